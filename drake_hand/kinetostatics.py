@@ -1,0 +1,413 @@
+r"""Closed-form kinetostatics of the finger (the article's Sec. 3, Eq. (1)-(11)).
+
+Problem. A planar chain of n links touches an object at one point per contacted
+link j. Given the joint angles q, the tendon tension T and the contact points,
+find the normal contact forces f_j the finger presses on the object.
+
+Notation (link frame j: x_j along the link, y_j = E x_j the palmar normal,
+E = [[0, -1], [1, 0]]; theta_j = q_1 + ... + q_j the absolute angle of link j):
+
+* r_kj, the vector from joint O_k to the contact point C_j on link j, with
+  C_j = O_j + l_j^x x_j (+ d_j y_j, the palmar surface offset; d_j = 0 in the
+  article, which puts contacts on the link axis).
+* Eq. (2): the twist of C_j is xi_j = sum_{k<=j} qdot_k [1; E r_kj], i.e. the
+  angular velocity w_j = sum_k qdot_k and the point velocity sum_k qdot_k E r_kj.
+* Eq. (3)-(5): the contact wrench is zeta_j = f_j (mu_j x* + y* + eta_j z*):
+  normal force f_j along y_j, tangential force f_t,j = mu_j f_j along x_j,
+  rolling moment tau_j = eta_j f_j.
+* Eq. (1) and (6), virtual power: M^T omega_a = sum_j zeta_j o xi_j = f^T J qdot,
+  where the reciprocal product gives, since (E r).y_j = r.x_j and
+  (E r).x_j = -r.y_j,
+
+      J = J1 - mu J2 + eta J3,                                         Eq. (6)
+      J1[j, k] = r_kj^T x_j,   J2[j, k] = r_kj^T y_j,   J3[j, k] = 1,    Eq. (7)
+
+  lower triangular (k <= j), and with the link geometry
+
+      r_kj^T x_j = l_j^x + sum_{m=k}^{j-1} l_m cos(theta_j - theta_m),   Eq. (8)
+      r_kj^T y_j = d_j   - sum_{m=k}^{j-1} l_m sin(theta_j - theta_m).
+
+* Eq. (10)-(11), the transmission: the actuator (tendon on the pulley of r_1)
+  turns by qdot_a = sum_i (r_i / r_1) qdot_i, so omega_a = [qdot_a; qdot] =
+  T* qdot with T* = [X; E_n], X = [1/X_1, -X_2/X_1, ..., -X_n/X_1],
+  X_1 = 1, X_i = -r_i / r_1. With M = [M_a; M_1..M_n], M_a = T r_1 the actuator
+  torque and M_i = -k_i (q_i - q0_i) the springs, T*^T M = T r + M_spring:
+  the "pseudo-inverse" is exact.
+* Eq. (9): with a contact on every link, J^T f = T*^T M, so f = J^-T T*^T M.
+
+Contact subsets. With contacts on a set S of links only, J^T f = tau has n
+equations and |S| unknowns. The closed form keeps |S| joint equations A and
+treats the other joints as locked (their torque taken by a constraint):
+f_S = (J[S, A]^T)^-1 tau_A. `active_joints` names the rules (DESIGN.md Sec. 2):
+``elastic`` keeps the elastic joint of each contacted phalanx, ``contact``
+keeps A = S, or an explicit A. A contact on every link is Eq. (9) under all
+rules. Nothing non-square is ever solved by least squares.
+
+Everything is vectorised over leading batch dimensions: ``q`` has shape
+(..., n) and results (..., |S|).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+
+import numpy as np
+
+from drake_hand.errors import ContactSetError, InputError, SingularConfigurationError
+from drake_hand.model import Finger
+
+REDUCTIONS = ("elastic", "contact")
+# A kept-joint Jacobian whose smallest pivot (or 1/condition number) falls
+# below this fraction of the finger length is singular: the forces it would
+# give are numerical noise, not physics.
+SINGULAR_TOLERANCE = 1e-9
+
+
+def link_angles(q: np.ndarray) -> np.ndarray:
+    """theta_j = q_1 + ... + q_j, the absolute angle of each link (..., n)."""
+    return np.cumsum(q, axis=-1)
+
+
+def jacobian_terms(
+    q: np.ndarray,
+    link_lengths_m: np.ndarray,
+    contact_x_m: np.ndarray,
+    contact_y_m: np.ndarray | float = 0.0,
+    rows: Sequence[int] | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """J1, J2, J3 of Eq. (7)-(8) for the contact rows ``rows`` (1-based links).
+
+    Args:
+        q: joint angles, (..., n).
+        link_lengths_m: l_m, (n,).
+        contact_x_m: l_j^x of each row's contact, (..., len(rows)).
+        contact_y_m: d_j, palmar offset of each row's contact (0 = on the axis).
+        rows: contact links, default all 1..n.
+
+    Returns:
+        Three arrays (..., len(rows), n), zero above the diagonal k > j.
+    """
+    q = np.asarray(q, dtype=float)
+    n = q.shape[-1]
+    rows = np.arange(1, n + 1) if rows is None else np.asarray(rows, dtype=int)
+    j = rows - 1
+    theta = link_angles(q)
+    cos_t, sin_t = np.cos(theta), np.sin(theta)
+    cos_j, sin_j = cos_t[..., j, None], sin_t[..., j, None]
+    cos_m, sin_m = cos_t[..., None, :], sin_t[..., None, :]
+    cos_jm = cos_j * cos_m + sin_j * sin_m  # cos(theta_j - theta_m)
+    sin_jm = sin_j * cos_m - cos_j * sin_m  # sin(theta_j - theta_m)
+    m = np.arange(n)
+    before_j = m[None, :] < j[:, None]  # m <= j - 1
+    lower = m[None, :] <= j[:, None]  # k <= j
+    lengths = np.asarray(link_lengths_m, dtype=float)
+
+    def tail_sum(terms: np.ndarray) -> np.ndarray:
+        # sum_{m=k}^{j-1} terms[m] for every column k (reverse cumulative sum).
+        terms = np.where(before_j, terms, 0.0)
+        return np.flip(np.cumsum(np.flip(terms, axis=-1), axis=-1), axis=-1)
+
+    contact_x = np.asarray(contact_x_m, dtype=float)[..., :, None]
+    contact_y = np.asarray(contact_y_m, dtype=float)
+    contact_y = contact_y[..., :, None] if contact_y.ndim else contact_y
+    J1 = np.where(lower, contact_x + tail_sum(lengths * cos_jm), 0.0)  # Eq. (8)
+    J2 = np.where(lower, contact_y - tail_sum(lengths * sin_jm), 0.0)  # Eq. (8)
+    J3 = np.broadcast_to(lower.astype(float), J1.shape)  # Eq. (7)
+    return J1, J2, J3
+
+
+def contact_jacobian(
+    q: np.ndarray,
+    link_lengths_m: np.ndarray,
+    contact_x_m: np.ndarray,
+    *,
+    mu: np.ndarray | float = 0.0,
+    eta: np.ndarray | float = 0.0,
+    contact_y_m: np.ndarray | float = 0.0,
+    rows: Sequence[int] | None = None,
+) -> np.ndarray:
+    """J = J1 - mu J2 + eta J3 (Eq. (6)); mu, eta per row or scalar."""
+    J1, J2, J3 = jacobian_terms(q, link_lengths_m, contact_x_m, contact_y_m, rows)
+    mu = np.asarray(mu, dtype=float)
+    eta = np.asarray(eta, dtype=float)
+    mu = mu[..., :, None] if mu.ndim else mu
+    eta = eta[..., :, None] if eta.ndim else eta
+    return J1 - mu * J2 + eta * J3
+
+
+def transmission_coefficients(pulley_radii_m: np.ndarray) -> np.ndarray:
+    """X of Eq. (11): X_1 = 1, X_i = -r_i / r_1."""
+    radii = np.asarray(pulley_radii_m, dtype=float)
+    X = -radii / radii[0]
+    X[0] = 1.0
+    return X
+
+
+def transmission_matrix(pulley_radii_m: np.ndarray) -> np.ndarray:
+    """T* of Eq. (10), (n+1, n): omega_a = T* qdot, first row the actuator."""
+    X = transmission_coefficients(pulley_radii_m)
+    n = len(X)
+    first_row = np.concatenate([[1.0 / X[0]], -X[1:] / X[0]])
+    return np.vstack([first_row, np.eye(n)])
+
+
+def input_torques(finger: Finger, q: np.ndarray, tendon_N: np.ndarray | float) -> np.ndarray:
+    """M = [M_a, M_1, ..., M_n] of Eq. (1): actuator torque T r_1 and springs."""
+    q = np.asarray(q, dtype=float)
+    tendon = np.asarray(tendon_N, dtype=float)[..., None]
+    actuator = tendon * finger.pulley_radii_m[0]
+    springs = -finger.stiffness_Nm_per_rad * (q - finger.spring_reference_rad)
+    batch = np.broadcast_shapes(actuator.shape[:-1], springs.shape[:-1])
+    return np.concatenate(
+        [np.broadcast_to(actuator, batch + (1,)), np.broadcast_to(springs, batch + springs.shape[-1:])],
+        axis=-1,
+    )
+
+
+def joint_torques(finger: Finger, q: np.ndarray, tendon_N: np.ndarray | float) -> np.ndarray:
+    """tau = T*^T M = T r + M_spring (Eq. (9)-(11)), (..., n)."""
+    T_star = transmission_matrix(finger.pulley_radii_m)
+    return input_torques(finger, q, tendon_N) @ T_star
+
+
+def active_joints(
+    finger: Finger,
+    contacts: Sequence[int],
+    reduction: str | Sequence[int] = "elastic",
+) -> tuple[int, ...]:
+    """The kept joint equations A (1-based) for the contact links ``contacts``.
+
+    ``elastic``: the elastic joint of each contacted phalanx (at most one
+    contact per phalanx). ``contact``: A = S. A sequence: that explicit A.
+    A contact on every link keeps every joint whatever the rule (Eq. (9)).
+    """
+    contacts = validate_contacts(finger, contacts)
+    n = finger.num_links
+    if len(contacts) == n:
+        return tuple(range(1, n + 1))
+    if isinstance(reduction, str):
+        if reduction == "contact":
+            return contacts
+        if reduction != "elastic":
+            raise InputError(f"unknown reduction {reduction!r}: use one of {REDUCTIONS} or a list of joints")
+        by_phalanx: dict[str, list[int]] = {}
+        for link in contacts:
+            by_phalanx.setdefault(finger.phalanx_of(link), []).append(link)
+        crowded = {name: links for name, links in by_phalanx.items() if len(links) > 1}
+        if crowded:
+            name, links = next(iter(crowded.items()))
+            raise ContactSetError(
+                f"the 'elastic' reduction keeps one joint per phalanx, but the {name} phalanx "
+                f"has contacts on links {links}: use --reduction contact, explicit "
+                "--active-joints, or the full Drake statics/equilibrium"
+            )
+        return tuple(finger.phalanges[name][0] for name in finger.phalanges if name in by_phalanx)
+    kept = tuple(sorted(int(a) for a in reduction))
+    if len(set(kept)) != len(kept) or any(not 1 <= a <= n for a in kept):
+        raise ContactSetError(f"active joints {list(reduction)} must be distinct joints in 1..{n}")
+    if len(kept) != len(contacts):
+        raise ContactSetError(
+            f"{len(contacts)} contacts need exactly {len(contacts)} active joints to be square, "
+            f"got {len(kept)} ({list(kept)}); for other cases use the full Drake statics"
+        )
+    return kept
+
+
+def validate_contacts(finger: Finger, contacts: Sequence[int]) -> tuple[int, ...]:
+    """Sorted, distinct, in-range 1-based contact links."""
+    n = finger.num_links
+    try:
+        links = tuple(sorted(int(c) for c in contacts))
+    except (TypeError, ValueError):
+        raise ContactSetError(f"contact links must be integers, got {contacts!r}") from None
+    if not links:
+        raise ContactSetError("the contact set is empty: name at least one link")
+    unknown = [c for c in links if not 1 <= c <= n]
+    if unknown:
+        raise ContactSetError(f"unknown link(s) {unknown}: this finger has links 1..{n}")
+    if len(set(links)) != len(links):
+        raise ContactSetError(f"contact links {list(contacts)} repeat a link: one contact per link")
+    return links
+
+
+def contact_positions(
+    finger: Finger, contacts: Sequence[int], contact_at: np.ndarray | float
+) -> np.ndarray:
+    """l_j^x from fractions of each contact link's length, (..., |S|).
+
+    A fraction must lie in (0, 1): 0 is the link's own joint and 1 the next
+    joint, where the contact would sit on a joint; the last link allows 1 (tip).
+    """
+    contacts = np.asarray(contacts, dtype=int)
+    fraction = np.asarray(contact_at, dtype=float)
+    if fraction.ndim == 0 or fraction.shape[-1] == 1:
+        fraction = np.broadcast_to(fraction[..., None] if fraction.ndim == 0 else fraction,
+                                   fraction.shape[:-1] + (len(contacts),))
+    if fraction.shape[-1] != len(contacts):
+        raise InputError(
+            f"{fraction.shape[-1]} contact positions given for {len(contacts)} contacts: "
+            "give one fraction per contact link, or one for all"
+        )
+    if not np.all(np.isfinite(fraction)):
+        raise InputError("contact positions hold NaN or infinity")
+    is_last = contacts == finger.num_links
+    upper_ok = np.where(is_last, fraction <= 1.0, fraction < 1.0)
+    if np.any(fraction <= 0.0) or not np.all(upper_ok):
+        bad = np.argwhere((fraction <= 0.0) | ~upper_ok)[0]
+        link = int(contacts[bad[-1]])
+        value = float(fraction[tuple(bad)])
+        where = "its own joint" if value <= 0 else "the next joint" if value == 1 else "outside the link"
+        raise ContactSetError(
+            f"contact on link {link} at fraction {value:g} of its length lies at {where}: "
+            "a contact must lie strictly inside the link (0 < fraction < 1; 1 allowed on the last link)"
+        )
+    return fraction * finger.link_lengths_m[contacts - 1]
+
+
+@dataclasses.dataclass(frozen=True)
+class ContactForces:
+    """Closed-form contact forces for one contact set over a batch.
+
+    Args:
+        contacts: contact links S (1-based, sorted).
+        active_joints: kept joint equations A (1-based, sorted).
+        normal_N: f_j, (..., |S|); positive presses the object.
+        tangential_N: f_t,j = mu_j f_j, along x_j.
+        rolling_Nm: tau_j = eta_j f_j.
+        singular: (...,) True where J[S, A] was singular (forces NaN there);
+            only ever True when asked with ``singular="nan"``.
+    """
+
+    contacts: tuple[int, ...]
+    active_joints: tuple[int, ...]
+    normal_N: np.ndarray
+    tangential_N: np.ndarray
+    rolling_Nm: np.ndarray
+    singular: np.ndarray
+
+    @property
+    def margin_N(self) -> np.ndarray:
+        """min_j f_j: positive when every contact stays pressed."""
+        return np.min(self.normal_N, axis=-1)
+
+    @property
+    def stable(self) -> np.ndarray:
+        """Stable contact (article Sec. 4.2): every contact force of the set > 0."""
+        return np.all(self.normal_N > 0.0, axis=-1) & ~self.singular
+
+
+def _is_triangular(contacts: tuple[int, ...], kept: tuple[int, ...]) -> bool:
+    # J[S, A] is lower triangular when a_i <= s_i < a_(i+1): contact s_i lies
+    # proximal to every later kept joint, whose column is then zero in row i.
+    return all(a <= s for a, s in zip(kept, contacts)) and all(
+        s < a for s, a in zip(contacts[:-1], kept[1:])
+    )
+
+
+def solve_kept_equations(
+    J_SA: np.ndarray,
+    tau_A: np.ndarray,
+    triangular: bool,
+    scale: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """f with J[S, A]^T f = tau_A, batched; returns (f, singular mask)."""
+    size = J_SA.shape[-1]
+    if triangular:
+        # J^T is upper triangular: back substitution from the last kept joint.
+        diagonal = np.diagonal(J_SA, axis1=-2, axis2=-1)
+        singular = np.any(np.abs(diagonal) <= SINGULAR_TOLERANCE * scale, axis=-1)
+        safe = np.where(singular[..., None], 1.0, diagonal)
+        f = np.zeros(np.broadcast_shapes(J_SA.shape[:-1], tau_A.shape))
+        for i in range(size - 1, -1, -1):
+            known = np.einsum("...k,...k->...", J_SA[..., i + 1 :, i], f[..., i + 1 :])
+            f[..., i] = (tau_A[..., i] - known) / safe[..., i]
+    else:
+        inverse_condition = 1.0 / np.linalg.cond(J_SA)
+        singular = ~(inverse_condition > SINGULAR_TOLERANCE)
+        safe = np.where(singular[..., None, None], np.eye(size), J_SA)
+        f = np.linalg.solve(np.swapaxes(safe, -1, -2), tau_A[..., None])[..., 0]
+    return np.where(singular[..., None], np.nan, f), singular
+
+
+def contact_forces(
+    finger: Finger,
+    q: np.ndarray,
+    contacts: Sequence[int],
+    tendon_N: np.ndarray | float,
+    *,
+    contact_at: np.ndarray | float = 0.5,
+    mu: np.ndarray | float = 0.0,
+    eta: np.ndarray | float = 0.0,
+    reduction: str | Sequence[int] = "elastic",
+    on_surface: bool = False,
+    singular: str = "raise",
+) -> ContactForces:
+    """Closed-form contact forces f_S = (J[S, A]^T)^-1 tau_A (Eq. (6)-(11)).
+
+    Args:
+        finger: the finger parameters.
+        q: joint angles (..., n), radians.
+        contacts: contact links S (1-based).
+        tendon_N: tendon tension T >= 0, scalar or (...,).
+        contact_at: contact position as a fraction of each contact link's
+            length, scalar or (..., |S|); the article uses 0.5.
+        mu, eta: friction and rolling ratios, scalar or per contact (|S|,).
+        reduction: ``elastic``, ``contact`` or explicit kept joints.
+        on_surface: put contacts on the palmar face (the model's offsets)
+            instead of the link axis (the article's zero-thickness links).
+        singular: ``raise`` (default) raises at a singular configuration;
+            ``nan`` marks it in ``ContactForces.singular`` with NaN forces.
+    """
+    contacts = validate_contacts(finger, contacts)
+    kept = active_joints(finger, contacts, reduction)
+    q = np.asarray(q, dtype=float)
+    if q.shape[-1:] != (finger.num_links,):
+        raise InputError(f"q must have {finger.num_links} joint angles, got shape {q.shape}")
+    if not np.all(np.isfinite(q)):
+        raise InputError("joint angles hold NaN or infinity")
+    tendon = np.asarray(tendon_N, dtype=float)
+    if not np.all(np.isfinite(tendon)) or np.any(tendon < 0):
+        raise InputError(f"tendon tension must be finite and >= 0 N (a tendon cannot push), got {tendon_N}")
+    for name, ratio in (("mu", mu), ("eta", eta)):
+        ratio = np.asarray(ratio, dtype=float)
+        if not np.all(np.isfinite(ratio)) or np.any(ratio < 0):
+            raise InputError(f"{name} must be finite and >= 0, got {ratio}")
+    if singular not in ("raise", "nan"):
+        raise InputError(f"singular must be 'raise' or 'nan', got {singular!r}")
+
+    contact_x = contact_positions(finger, contacts, contact_at)
+    contact_y = finger.contact_surface_offset_m[np.asarray(contacts) - 1] if on_surface else 0.0
+    J = contact_jacobian(q, finger.link_lengths_m, contact_x, mu=mu, eta=eta,
+                         contact_y_m=contact_y, rows=contacts)
+    columns = np.asarray(kept) - 1
+    J_SA = J[..., columns]
+    tau_A = joint_torques(finger, q, tendon)[..., columns]
+    if any(a > s for a, s in zip(kept, contacts)):
+        # Structurally singular: kept joint a_i lies distal to contacts s_1..s_i,
+        # so i+1 kept equations see only i contact forces.
+        raise SingularConfigurationError(
+            f"kept joints {list(kept)} cannot be balanced by contacts {list(contacts)}: "
+            "a kept joint distal to every remaining contact feels no contact force"
+        )
+    f, is_singular = solve_kept_equations(
+        J_SA, tau_A, _is_triangular(contacts, kept), float(np.sum(finger.link_lengths_m))
+    )
+    if singular == "raise" and np.any(is_singular):
+        where = np.argwhere(is_singular)[0] if is_singular.ndim else ()
+        q_bad = q[tuple(where)] if q.ndim > 1 else q
+        raise SingularConfigurationError(
+            f"J[S, A] for contacts {list(contacts)} and kept joints {list(kept)} is singular at "
+            f"q = {np.array2string(q_bad, precision=4, separator=', ')} rad: a contact normal passes "
+            "through a kept joint, so no finite force balances its torque"
+        )
+    mu = np.asarray(mu, dtype=float)
+    eta = np.asarray(eta, dtype=float)
+    return ContactForces(
+        contacts=contacts,
+        active_joints=kept,
+        normal_N=f,
+        tangential_N=mu * f,
+        rolling_Nm=eta * f,
+        singular=np.asarray(is_singular),
+    )

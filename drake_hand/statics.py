@@ -1,0 +1,292 @@
+r"""Full multibody statics of the finger from its Drake `MultibodyPlant`.
+
+This is the independent check of the closed form (`drake_hand.kinetostatics`):
+nothing here uses Eq. (7)-(8). The plant gives, at the configuration q,
+
+* the contact Jacobians at each contact point C_j (on link j at l_j^x along
+  the link axis, or on its palmar face): translational J_v,Cj (3 x n) and
+  angular J_w,j (3 x n) in the world frame, from which the rows
+  J_n = n_j^T J_v (normal y_j), J_t = t_j^T J_v (tangent x_j), J_w = z^T J_w;
+* the applied generalized forces: the torsion springs (and, optionally,
+  gravity) from the plant's own force elements, plus the tendon as the
+  generalized force T r.
+
+The finger presses the object with f_j n_j + f_t,j t_j and the moment tau_j; the
+object pushes back, so the static balance of the finger is
+
+    sum_j (J_n,j^T f_j + J_t,j^T f_t,j + J_w,j^T tau_j) - E_L lambda = tau_applied,
+
+with lambda the constraint torques of the locked joints L (the complement of
+the kept joints A, exactly as the closed form's reductions). It is solved as a
+`MathematicalProgram`:
+
+* ``friction="fixed"`` (the article's Eq. (3)-(4)): f_t = mu f, tau = eta f, so
+  each contact contributes the row J_n + mu J_t + eta J_w; a square linear
+  system. A negative f_j is a valid answer: that contact would separate.
+* ``friction="cone"``: |f_t| <= mu f, |tau| <= eta f. Whether a stable
+  solution exists is a feasibility question; the LP maximises the margin s
+  with f_j >= s. When no solution with every f_j >= 0 fits the cones, a second
+  LP gives the (negative) margin as the adhesion s each contact would need:
+  f_j >= s, |f_t| <= mu (f_j - s), |tau| <= eta (f_j - s).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+
+import numpy as np
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import ForceElementIndex, JacobianWrtVariable, MultibodyForces, RevoluteSpring
+from pydrake.solvers import MathematicalProgram, SolutionResult, Solve
+
+from drake_hand.errors import InputError, SingularConfigurationError, SolverError
+from drake_hand.kinetostatics import SINGULAR_TOLERANCE, active_joints, contact_positions, validate_contacts
+from drake_hand.model import Finger, load_plant, make_chain_plant
+
+FRICTION_MODELS = ("fixed", "cone")
+
+
+@dataclasses.dataclass(frozen=True)
+class StaticsResult:
+    """Contact forces from the Drake statics.
+
+    Args:
+        contacts: contact links S (1-based, sorted).
+        active_joints: kept joint equations A; the others are locked.
+        normal_N, tangential_N, rolling_Nm: per contact, (|S|,).
+        locked_torques_Nm: constraint torque of each locked joint (1-based).
+        margin_N: fixed: min f_j; cone: the LP's largest min f_j (negative:
+            the adhesion each contact would need).
+        friction: ``fixed`` or ``cone``.
+        solver: name of the solver `Solve` chose.
+    """
+
+    contacts: tuple[int, ...]
+    active_joints: tuple[int, ...]
+    normal_N: np.ndarray
+    tangential_N: np.ndarray
+    rolling_Nm: np.ndarray
+    locked_torques_Nm: dict[int, float]
+    margin_N: float
+    friction: str
+    solver: str
+
+    @property
+    def stable(self) -> bool:
+        """Every contact stays pressed (all f_j > 0)."""
+        return bool(self.margin_N > 0.0)
+
+
+class DrakeStatics:
+    """Statics of a finger built as a Drake `MultibodyPlant`.
+
+    Args:
+        finger: the finger parameters; its SDF (``finger.model``) is loaded, or
+            for a synthetic chain a plant is built in code. Spring stiffnesses
+            and rest angles of ``finger`` are written into the plant's context
+            parameters, so a finger edited with `dataclasses.replace` is honoured.
+        gravity: include gravity (in the finger plane, see `load_plant`).
+    """
+
+    def __init__(self, finger: Finger, *, gravity: bool = False) -> None:
+        self.finger = finger
+        if finger.model is not None:
+            self.plant: MultibodyPlant = load_plant(finger.model, gravity=gravity)[0]
+        else:
+            self.plant = make_chain_plant(finger, gravity=gravity)
+        self.context = self.plant.CreateDefaultContext()
+        joints = [self.plant.GetJointByName(name) for name in finger.joint_names]
+        if any(joint.num_velocities() != 1 for joint in joints):
+            raise InputError("every finger joint must be a one-degree-of-freedom revolute joint")
+        if self.plant.num_velocities() != finger.num_links:
+            raise InputError(
+                f"the plant has {self.plant.num_velocities()} velocities, the finger {finger.num_links} joints"
+            )
+        # Article joint i <-> plant position/velocity index.
+        self._q_index = np.array([joint.position_start() for joint in joints])
+        self._v_index = np.array([joint.velocity_start() for joint in joints])
+        self._bodies = [self.plant.GetBodyByName(name) for name in finger.link_names]
+        for index in range(self.plant.num_force_elements()):
+            element = self.plant.get_force_element(ForceElementIndex(index))
+            if isinstance(element, RevoluteSpring):
+                i = finger.joint_names.index(element.joint().name())
+                element.SetStiffness(self.context, finger.stiffness_Nm_per_rad[i])
+                element.SetNominalAngle(self.context, finger.spring_reference_rad[i])
+
+    def set_configuration(self, q: np.ndarray) -> None:
+        """Writes the article-ordered joint angles q into the plant context."""
+        q = np.asarray(q, dtype=float)
+        if q.shape != (self.finger.num_links,):
+            raise InputError(f"q must have {self.finger.num_links} joint angles, got shape {q.shape}")
+        if not np.all(np.isfinite(q)):
+            raise InputError("joint angles hold NaN or infinity")
+        positions = np.zeros(self.plant.num_positions())
+        positions[self._q_index] = q
+        self.plant.SetPositions(self.context, positions)
+
+    def contact_rows(
+        self,
+        q: np.ndarray,
+        contacts: Sequence[int],
+        *,
+        contact_at: np.ndarray | float = 0.5,
+        on_surface: bool = False,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """J_n, J_t, J_w (each |S| x n, article joint order) from Drake's Jacobians."""
+        contacts = validate_contacts(self.finger, contacts)
+        self.set_configuration(q)
+        contact_x = contact_positions(self.finger, contacts, contact_at)
+        world = self.plant.world_frame()
+        rows_n, rows_t, rows_w = [], [], []
+        for link, x in zip(contacts, contact_x):
+            body = self._bodies[link - 1]
+            offset = self.finger.contact_surface_offset_m[link - 1] if on_surface else 0.0
+            p_LC = np.array([x, offset, 0.0])
+            J_v_WC = self.plant.CalcJacobianTranslationalVelocity(
+                self.context, JacobianWrtVariable.kV, body.body_frame(), p_LC, world, world
+            )
+            J_w_WL = self.plant.CalcJacobianAngularVelocity(
+                self.context, JacobianWrtVariable.kV, body.body_frame(), world, world
+            )
+            R_WL = self.plant.EvalBodyPoseInWorld(self.context, body).rotation().matrix()
+            normal_W, tangent_W = R_WL[:, 1], R_WL[:, 0]
+            rows_n.append(normal_W @ J_v_WC[:, self._v_index])
+            rows_t.append(tangent_W @ J_v_WC[:, self._v_index])
+            rows_w.append(J_w_WL[2, self._v_index])
+        return np.array(rows_n), np.array(rows_t), np.array(rows_w)
+
+    def applied_torques(self, q: np.ndarray, tendon_N: float) -> np.ndarray:
+        """tau_applied (article order): plant force elements (springs, gravity) + T r."""
+        self.set_configuration(q)
+        forces = MultibodyForces(self.plant)
+        self.plant.CalcForceElementsContribution(self.context, forces)
+        # Gravity arrives as body forces, springs as generalized forces: map both.
+        tau_elements = self.plant.CalcGeneralizedForces(self.context, forces)[self._v_index]
+        return tau_elements + tendon_N * self.finger.pulley_radii_m
+
+    def solve(
+        self,
+        q: np.ndarray,
+        contacts: Sequence[int],
+        tendon_N: float,
+        *,
+        contact_at: np.ndarray | float = 0.5,
+        mu: float | Sequence[float] = 0.0,
+        eta: float | Sequence[float] = 0.0,
+        reduction: str | Sequence[int] = "elastic",
+        friction: str = "fixed",
+        on_surface: bool = False,
+    ) -> StaticsResult:
+        """Contact forces at configuration q for contacts S (see module docstring)."""
+        contacts = validate_contacts(self.finger, contacts)
+        kept = active_joints(self.finger, contacts, reduction)
+        if friction not in FRICTION_MODELS:
+            raise InputError(f"unknown friction model {friction!r}: use one of {FRICTION_MODELS}")
+        if not np.isfinite(tendon_N) or tendon_N < 0:
+            raise InputError(f"tendon tension must be finite and >= 0 N (a tendon cannot push), got {tendon_N}")
+        count = len(contacts)
+        mu_S = np.broadcast_to(np.asarray(mu, dtype=float), (count,))
+        eta_S = np.broadcast_to(np.asarray(eta, dtype=float), (count,))
+        if not (np.all(np.isfinite(mu_S)) and np.all(np.isfinite(eta_S))) or np.any(mu_S < 0) or np.any(eta_S < 0):
+            raise InputError(f"mu and eta must be finite and >= 0, got mu={mu}, eta={eta}")
+
+        J_n, J_t, J_w = self.contact_rows(q, contacts, contact_at=contact_at, on_surface=on_surface)
+        tau = self.applied_torques(q, tendon_N)
+        n = self.finger.num_links
+        columns = np.asarray(kept) - 1
+        locked = [i for i in range(n) if i + 1 not in kept]
+        E_locked = np.eye(n)[:, locked]
+
+        # The kept-joint block of the fixed-ratio rows decides solvability.
+        J_fixed = J_n + mu_S[:, None] * J_t + eta_S[:, None] * J_w
+        J_SA = J_fixed[:, columns]
+        scale = float(np.sum(self.finger.link_lengths_m))
+        if np.linalg.matrix_rank(J_SA, tol=SINGULAR_TOLERANCE * scale) < count:
+            raise SingularConfigurationError(
+                f"the Drake contact Jacobian for contacts {list(contacts)} on kept joints {list(kept)} "
+                f"is singular at q = {np.array2string(np.asarray(q, float), precision=4, separator=', ')} rad"
+            )
+
+        prog = MathematicalProgram()
+        if friction == "fixed":
+            f = prog.NewContinuousVariables(count, "f")
+            lam = prog.NewContinuousVariables(len(locked), "lambda")
+            prog.AddLinearEqualityConstraint(
+                np.hstack([J_fixed.T, -E_locked]), tau, np.concatenate([f, lam])
+            )
+            result = Solve(prog)
+            _check(result, "fixed-ratio statics")
+            normal = result.GetSolution(f)
+            tangential, rolling = mu_S * normal, eta_S * normal
+            margin = float(np.min(normal))
+            lam_value = result.GetSolution(lam)
+        else:
+            normal, tangential, rolling, lam_value, margin, result = self._solve_cone(
+                J_n, J_t, J_w, E_locked, tau, mu_S, eta_S
+            )
+        return StaticsResult(
+            contacts=contacts,
+            active_joints=kept,
+            normal_N=np.asarray(normal),
+            tangential_N=np.asarray(tangential),
+            rolling_Nm=np.asarray(rolling),
+            locked_torques_Nm={i + 1: float(value) for i, value in zip(locked, lam_value)},
+            margin_N=margin,
+            friction=friction,
+            solver=result.get_solver_id().name(),
+        )
+
+    @staticmethod
+    def _solve_cone(J_n, J_t, J_w, E_locked, tau, mu_S, eta_S):
+        count = len(mu_S)
+        for adhesion in (False, True):
+            prog = MathematicalProgram()
+            f = prog.NewContinuousVariables(count, "f")
+            f_t = prog.NewContinuousVariables(count, "f_t")
+            rolling = prog.NewContinuousVariables(count, "tau")
+            lam = prog.NewContinuousVariables(E_locked.shape[1], "lambda")
+            s = prog.NewContinuousVariables(1, "margin")[0]
+            prog.AddLinearEqualityConstraint(
+                np.hstack([J_n.T, J_t.T, J_w.T, -E_locked]), tau, np.concatenate([f, f_t, rolling, lam])
+            )
+            # With adhesion s <= 0 each cone is shifted to its apex at f = s.
+            apex = s if adhesion else 0.0
+            for j in range(count):
+                prog.AddLinearConstraint(f[j] - s >= 0)
+                prog.AddLinearConstraint(f_t[j] <= mu_S[j] * (f[j] - apex))
+                prog.AddLinearConstraint(-f_t[j] <= mu_S[j] * (f[j] - apex))
+                prog.AddLinearConstraint(rolling[j] <= eta_S[j] * (f[j] - apex))
+                prog.AddLinearConstraint(-rolling[j] <= eta_S[j] * (f[j] - apex))
+            if adhesion:
+                prog.AddLinearConstraint(s <= 0)
+            prog.AddLinearCost(-s)
+            result = Solve(prog)
+            status = result.get_solution_result()
+            if not adhesion and status in (
+                SolutionResult.kInfeasibleConstraints,
+                SolutionResult.kInfeasibleOrUnbounded,
+            ):
+                continue  # no stable solution fits the cones: measure the adhesion needed
+            if status == SolutionResult.kUnbounded:
+                raise SolverError(
+                    "the friction cones admit an unbounded internal squeeze at this configuration "
+                    "(the margin has no upper bound): lower mu/eta or use --friction fixed"
+                )
+            _check(result, "friction-cone statics LP" + (" (adhesion)" if adhesion else ""))
+            return (
+                result.GetSolution(f),
+                result.GetSolution(f_t),
+                result.GetSolution(rolling),
+                result.GetSolution(lam),
+                float(result.GetSolution(s)),
+                result,
+            )
+        raise AssertionError("unreachable")
+
+
+def _check(result, what: str) -> None:
+    if not result.is_success():
+        raise SolverError(
+            f"{what}: {result.get_solver_id().name()} returned {result.get_solution_result().name}"
+        )
