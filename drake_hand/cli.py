@@ -1,0 +1,234 @@
+"""The ``drake-hand`` command: describe a finger model and compute its contact forces.
+
+Links and joints are numbered 1..n as in the article; all quantities are SI.
+With ``--json`` stdout holds one JSON object and nothing else; logs go to
+stderr. Bad input exits with status 2 and one line on stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from drake_hand.errors import DrakeHandError, InputError
+from drake_hand.kinetostatics import REDUCTIONS, contact_forces
+from drake_hand.model import DEFAULT_MODEL, Finger, load_finger
+from drake_hand.statics import FRICTION_MODELS, DrakeStatics
+
+PROGRAM = "drake-hand"
+METHODS = ("closed-form", "drake")
+
+
+class _Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose usage errors are one line on stderr, status 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        sys.stderr.write(f"{self.prog}: error: {message} (see --help)\n")
+        sys.exit(2)
+
+
+def _floats(text: str) -> list[float]:
+    try:
+        return [float(item) for item in text.split(",") if item.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from None
+
+
+def _ints(text: str) -> list[int]:
+    try:
+        return [int(item) for item in text.split(",") if item.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated integers, got {text!r}") from None
+
+
+def _reduction(text: str) -> str:
+    if text not in REDUCTIONS:
+        raise argparse.ArgumentTypeError(f"choose one of {', '.join(REDUCTIONS)}")
+    return text
+
+
+def describe(args: argparse.Namespace) -> dict:
+    """The model's joints, tendon routing, springs and phalanges."""
+    finger = load_finger(args.model)
+    return describe_finger(finger)
+
+
+def describe_finger(finger: Finger) -> dict:
+    joints = [
+        {
+            "index": i + 1,
+            "name": finger.joint_names[i],
+            "link": finger.link_names[i],
+            "link_length_m": float(finger.link_lengths_m[i]),
+            "pulley_radius_m": float(finger.pulley_radii_m[i]),
+            "stiffness_Nm_per_rad": float(finger.stiffness_Nm_per_rad[i]),
+            "spring_reference_rad": float(finger.spring_reference_rad[i]),
+            "elastic": bool(finger.elastic[i]),
+            "contact_surface_offset_m": float(finger.contact_surface_offset_m[i]),
+        }
+        for i in range(finger.num_links)
+    ]
+    return {
+        "model": finger.model,
+        "joints": joints,
+        "phalanges": {name: list(links) for name, links in finger.phalanges.items()},
+    }
+
+
+def forces(args: argparse.Namespace) -> dict:
+    """Contact forces at a given configuration, closed form or Drake statics."""
+    finger = load_finger(args.model)
+    q = np.asarray(args.q, dtype=float)
+    if q.shape != (finger.num_links,):
+        raise InputError(f"--q needs {finger.num_links} joint angles (rad), got {len(q)}")
+    contact_at = args.contact_at if len(args.contact_at) != 1 else args.contact_at[0]
+    reduction: str | list[int] = args.active_joints if args.active_joints is not None else args.reduction
+    mu = args.mu if len(args.mu) != 1 else args.mu[0]
+    eta = args.eta if len(args.eta) != 1 else args.eta[0]
+    for name, value in (("--mu", args.mu), ("--eta", args.eta)):
+        if len(value) not in (1, len(args.contacts)):
+            raise InputError(f"{name} takes one value or one per contact ({len(args.contacts)})")
+    common = dict(contact_at=contact_at, mu=mu, eta=eta, reduction=reduction, on_surface=args.on_surface)
+    if args.method == "closed-form":
+        if args.friction != "fixed":
+            raise InputError(
+                "the closed form uses the article's fixed ratios f_t = mu f, tau = eta f (Eq. 3-4): "
+                "use --method drake for --friction cone"
+            )
+        result = contact_forces(finger, q, args.contacts, args.tendon, **common)
+        normal, tangential, rolling = result.normal_N, result.tangential_N, result.rolling_Nm
+        margin, locked = float(result.margin_N), None
+        stable = bool(result.stable)
+    else:
+        statics = DrakeStatics(finger)
+        result = statics.solve(q, args.contacts, args.tendon, friction=args.friction, **common)
+        normal, tangential, rolling = result.normal_N, result.tangential_N, result.rolling_Nm
+        margin, locked = result.margin_N, result.locked_torques_Nm
+        stable = result.stable
+    payload = {
+        "method": args.method,
+        "model": finger.model,
+        "q_rad": [float(v) for v in q],
+        "tendon_N": float(args.tendon),
+        "friction": args.friction,
+        "reduction": args.reduction if args.active_joints is None else "explicit",
+        "active_joints": list(result.active_joints),
+        "contacts": [
+            {
+                "link": link,
+                "contact_at": float(np.broadcast_to(contact_at, (len(result.contacts),))[j]),
+                "normal_force_N": float(normal[j]),
+                "tangential_force_N": float(tangential[j]),
+                "rolling_moment_Nm": float(rolling[j]),
+            }
+            for j, link in enumerate(result.contacts)
+        ],
+        "stable": stable,
+        "margin_N": margin,
+    }
+    if locked is not None:
+        payload["locked_joint_torques_Nm"] = {str(k): v for k, v in locked.items()}
+    return payload
+
+
+def _check_finite(value, path: str = "output") -> None:
+    """No NaN or infinity ever reaches the output."""
+    if isinstance(value, float) and not math.isfinite(value):
+        raise DrakeHandError(f"internal error: {path} is {value}; please report this input")
+    if isinstance(value, dict):
+        for key, item in value.items():
+            _check_finite(item, f"{path}.{key}")
+    elif isinstance(value, list):
+        for index, item in enumerate(value):
+            _check_finite(item, f"{path}[{index}]")
+
+
+def _print_human(command: str, payload: dict) -> None:
+    if command == "describe":
+        print(f"model: {payload['model']}")
+        print(f"{'joint':>5} {'name':<10} {'l [mm]':>7} {'r [mm]':>7} {'k [Nm/rad]':>11} {'elastic':>8}")
+        for joint in payload["joints"]:
+            print(
+                f"{joint['index']:>5} {joint['name']:<10} {joint['link_length_m'] * 1e3:>7.2f} "
+                f"{joint['pulley_radius_m'] * 1e3:>7.2f} {joint['stiffness_Nm_per_rad']:>11.4f} "
+                f"{'yes' if joint['elastic'] else 'no':>8}"
+            )
+        for name, links in payload["phalanges"].items():
+            print(f"{name} phalanx: links {', '.join(map(str, links))}")
+    elif command == "forces":
+        print(
+            f"method {payload['method']}, friction {payload['friction']}, T = {payload['tendon_N']} N, "
+            f"kept joints {payload['active_joints']}"
+        )
+        print(f"{'link':>4} {'f [N]':>10} {'f_t [N]':>10} {'tau [Nm]':>11}")
+        for contact in payload["contacts"]:
+            print(
+                f"{contact['link']:>4} {contact['normal_force_N']:>10.4f} "
+                f"{contact['tangential_force_N']:>10.4f} {contact['rolling_moment_Nm']:>11.2e}"
+            )
+        verdict = "stable (every contact pressed)" if payload["stable"] else "NOT stable (a contact would separate)"
+        print(f"{verdict}; margin {payload['margin_N']:.4f} N")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog=PROGRAM, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    def add(name: str, handler: Callable[[argparse.Namespace], dict], help_text: str) -> argparse.ArgumentParser:
+        sub = commands.add_parser(name, help=help_text, description=handler.__doc__)
+        sub.set_defaults(handler=handler)
+        sub.add_argument("--model", default=DEFAULT_MODEL, help=f"SDF URL or path (default {DEFAULT_MODEL})")
+        sub.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+        return sub
+
+    add("describe", describe, "joints, pulleys, springs and phalanges of a finger model")
+
+    sub = add("forces", forces, "contact forces at a configuration (closed form or Drake statics)")
+    sub.add_argument("--q", type=_floats, required=True, metavar="Q1,..,Qn",
+                     help="joint angles in rad, joint 1 (MCP) first")
+    sub.add_argument("--contacts", type=_ints, required=True, metavar="LINKS",
+                     help="contact links, 1-based, e.g. 2,6,7")
+    sub.add_argument("--tendon", type=float, required=True, metavar="T", help="tendon tension in N (>= 0)")
+    sub.add_argument("--contact-at", type=_floats, default=[0.5], metavar="FRACTIONS",
+                     help="contact position on each contact link as a fraction of its length "
+                          "(one for all, or one per contact; default 0.5 = mid-link)")
+    sub.add_argument("--mu", type=_floats, default=[0.0], help="friction ratio f_t = mu f (default 0)")
+    sub.add_argument("--eta", type=_floats, default=[0.0], help="rolling ratio tau = eta f, in m (default 0)")
+    sub.add_argument("--reduction", type=_reduction, default="elastic",
+                     help="which joint equations to keep for a contact subset: elastic (default: the "
+                          "elastic joint of each contacted phalanx) or contact (the joint of each contact link)")
+    sub.add_argument("--active-joints", type=_ints, default=None, metavar="JOINTS",
+                     help="explicit kept joint equations (overrides --reduction), e.g. 1,5,7")
+    sub.add_argument("--method", choices=METHODS, default="closed-form",
+                     help="closed-form (the article's Eq. 6-11) or drake (MultibodyPlant statics)")
+    sub.add_argument("--friction", choices=FRICTION_MODELS, default="fixed",
+                     help="fixed ratios (the article) or friction cones |f_t| <= mu f (drake only)")
+    sub.add_argument("--on-surface", action="store_true",
+                     help="contacts on the palmar face (the model's surface offsets) instead of the link axis")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        payload = args.handler(args)
+        _check_finite(payload)
+    except DrakeHandError as error:
+        sys.stderr.write(f"{PROGRAM}: error: {error}\n")
+        return 2
+    if args.json:
+        json.dump(payload, sys.stdout, indent=2)
+        sys.stdout.write("\n")
+    else:
+        _print_human(args.command, payload)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
