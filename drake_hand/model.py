@@ -150,10 +150,14 @@ class Finger:
             raise ModelError(f"spring stiffnesses must be >= 0, got {self.stiffness_Nm_per_rad}")
         if len(self.joint_names) != n or len(self.link_names) != n:
             raise ModelError(f"need {n} joint and link names")
-        links = [link for members in self.phalanges.values() for link in members]
+        # Phalanges ordered proximal to distal by their first link.
+        phalanges = {name: tuple(int(m) for m in members)
+                     for name, members in sorted(self.phalanges.items(), key=lambda item: min(item[1]))}
+        object.__setattr__(self, "phalanges", phalanges)
+        links = [link for members in phalanges.values() for link in members]
         if links != list(range(1, n + 1)):
             raise ModelError(
-                f"phalanges {self.phalanges} must list links 1..{n} once each, in order"
+                f"phalanges {phalanges} must list links 1..{n} once each, each phalanx consecutive"
             )
         for name, members in self.phalanges.items():
             if not self.elastic[members[0] - 1]:

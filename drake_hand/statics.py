@@ -210,21 +210,24 @@ class DrakeStatics:
 
         prog = MathematicalProgram()
         if friction == "fixed":
+            # Rows divided by the finger length so that every coefficient and
+            # unknown (f in N, lambda / length in N) is O(1) for the solver.
             f = prog.NewContinuousVariables(count, "f")
-            lam = prog.NewContinuousVariables(len(locked), "lambda")
+            lam_scaled = prog.NewContinuousVariables(len(locked), "lambda_over_length")
             prog.AddLinearEqualityConstraint(
-                np.hstack([J_fixed.T, -E_locked]), tau, np.concatenate([f, lam])
+                np.hstack([J_fixed.T / scale, -E_locked]), tau / scale, np.concatenate([f, lam_scaled])
             )
             result = Solve(prog)
             _check(result, "fixed-ratio statics")
             normal = result.GetSolution(f)
             tangential, rolling = mu_S * normal, eta_S * normal
             margin = float(np.min(normal))
-            lam_value = result.GetSolution(lam)
+            lam_value = scale * result.GetSolution(lam_scaled)
         else:
             normal, tangential, rolling, lam_value, margin, result = self._solve_cone(
-                J_n, J_t, J_w, E_locked, tau, mu_S, eta_S
+                J_n / scale, J_t / scale, J_w, E_locked, tau / scale, mu_S, eta_S / scale
             )
+            rolling, lam_value = rolling * scale, lam_value * scale
         return StaticsResult(
             contacts=contacts,
             active_joints=kept,

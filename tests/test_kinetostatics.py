@@ -1,0 +1,197 @@
+"""The closed form (Eq. (1)-(11)) against independent computations written out here."""
+
+import numpy as np
+import pytest
+from conftest import THREE_CONTACT_SETS
+
+from drake_hand.errors import ContactSetError, InputError, SingularConfigurationError
+from drake_hand.kinetostatics import (
+    active_joints,
+    contact_forces,
+    contact_jacobian,
+    jacobian_terms,
+    joint_torques,
+    input_torques,
+    transmission_matrix,
+)
+
+E = np.array([[0.0, -1.0], [1.0, 0.0]])
+
+
+def forward_kinematics(q, lengths, contact_x, contact_y):
+    """Joint origins O_k, link axes x_j, y_j and contact points C_j by a plain loop."""
+    n = len(q)
+    origins, x_axes, contacts = [], [], []
+    point, angle = np.zeros(2), 0.0
+    for j in range(n):
+        angle += q[j]
+        x_axis = np.array([np.cos(angle), np.sin(angle)])
+        origins.append(point.copy())
+        x_axes.append(x_axis)
+        contacts.append(point + contact_x[j] * x_axis + contact_y[j] * (E @ x_axis))
+        point = point + lengths[j] * x_axis
+    x_axes = np.array(x_axes)
+    return np.array(origins), x_axes, x_axes @ E.T, np.array(contacts)
+
+
+def random_case(rng, finger):
+    q = rng.uniform(-0.3, 1.6, finger.num_links)
+    fraction = rng.uniform(0.05, 0.95, finger.num_links)
+    return q, fraction * finger.link_lengths_m
+
+
+def test_eq8_equals_vector_geometry(finger, rng):
+    """r_kj^T x_j and r_kj^T y_j from positions equal the Eq. (8) sums, rtol 1e-12."""
+    for _ in range(20):
+        q, contact_x = random_case(rng, finger)
+        contact_y = rng.uniform(0, 0.005, finger.num_links)
+        J1, J2, J3 = jacobian_terms(q, finger.link_lengths_m, contact_x, contact_y)
+        origins, x_axes, y_axes, points = forward_kinematics(q, finger.link_lengths_m, contact_x, contact_y)
+        for j in range(finger.num_links):
+            for k in range(finger.num_links):
+                r_kj = points[j] - origins[k]
+                expected = (r_kj @ x_axes[j], r_kj @ y_axes[j], 1.0) if k <= j else (0.0, 0.0, 0.0)
+                np.testing.assert_allclose([J1[j, k], J2[j, k], J3[j, k]], expected, rtol=1e-12, atol=1e-15)
+
+
+def test_virtual_power_identity_from_eq2_and_eq5(finger, rng):
+    """sum_j zeta_j o xi_j (Eq. (2), (5)) = f^T J qdot, and = M^T omega_a at the Eq. (9) solution."""
+    mu, eta = 0.15, 0.002
+    for _ in range(10):
+        q, contact_x = random_case(rng, finger)
+        fraction = contact_x / finger.link_lengths_m
+        qdot = rng.normal(size=finger.num_links)
+        f = rng.normal(size=finger.num_links)
+        origins, x_axes, y_axes, points = forward_kinematics(q, finger.link_lengths_m, contact_x, np.zeros(7))
+        power = 0.0
+        for j in range(finger.num_links):
+            # Eq. (2): twist of contact j, point velocity sum_k qdot_k E r_kj, in frame j.
+            w = np.sum(qdot[: j + 1])
+            v = sum(qdot[k] * (E @ (points[j] - origins[k])) for k in range(j + 1))
+            xi = np.array([w, v @ x_axes[j], v @ y_axes[j]])
+            # Eq. (5): zeta = f (mu x* + y* + eta z*) = [f_t, f, tau]; reciprocal product.
+            f_t, f_n, tau = mu * f[j], f[j], eta * f[j]
+            power += f_t * xi[1] + f_n * xi[2] + tau * xi[0]
+        J = contact_jacobian(q, finger.link_lengths_m, contact_x, mu=mu, eta=eta)
+        assert power == pytest.approx(f @ J @ qdot, rel=1e-12)
+
+        # At the Eq. (9) solution the input power M^T omega_a equals the contact power.
+        result = contact_forces(finger, q, range(1, 8), 4.0, contact_at=fraction, mu=mu, eta=eta)
+        M = input_torques(finger, q, 4.0)
+        omega_a = transmission_matrix(finger.pulley_radii_m) @ qdot
+        assert M @ omega_a == pytest.approx(result.normal_N @ J @ qdot, rel=1e-10)
+
+
+def test_transmission_reproduces_actuator_rate(finger, rng):
+    """omega_a = T* qdot: the actuator turns by the tendon excursion over r_1; T T* = I."""
+    T_star = transmission_matrix(finger.pulley_radii_m)
+    qdot = rng.normal(size=7)
+    # The tendon is wound on every pulley: its length rate is sum_i r_i qdot_i.
+    tendon_rate = np.dot(finger.pulley_radii_m, qdot)
+    np.testing.assert_allclose(T_star @ qdot, np.concatenate([[tendon_rate / finger.pulley_radii_m[0]], qdot]),
+                               rtol=1e-14)
+    T = np.hstack([np.zeros((7, 1)), np.eye(7)])  # qdot = T omega_a
+    np.testing.assert_allclose(T @ T_star, np.eye(7), atol=0)
+
+
+def test_joint_torques_are_tendon_plus_springs(finger, rng):
+    """T*^T M = T r + M_spring exactly (Eq. (10)-(11))."""
+    q = rng.uniform(0, 1, 7)
+    expected = 3.0 * finger.pulley_radii_m - finger.stiffness_Nm_per_rad * q
+    np.testing.assert_allclose(joint_torques(finger, q, 3.0), expected, rtol=1e-14)
+
+
+def test_free_closing_balances_every_joint(finger, statics):
+    """q_i = T r_i / k_i makes the Drake plant's springs cancel the tendon at every joint."""
+    for tendon in (0.5, 3.5, 5.0):
+        q_free = finger.free_closing_angles(tendon)
+        np.testing.assert_allclose(q_free, tendon * finger.pulley_radii_m / finger.stiffness_Nm_per_rad)
+        np.testing.assert_allclose(statics.applied_torques(q_free, tendon), 0.0, atol=1e-15)
+        np.testing.assert_allclose(joint_torques(finger, q_free, tendon), 0.0, atol=1e-15)
+
+
+def test_reduction_rules(finger):
+    for a, b, c in THREE_CONTACT_SETS:
+        assert active_joints(finger, (a, b, c), "elastic") == (1, 5, 7)
+        assert active_joints(finger, (c, a, b), "contact") == (a, b, 7)
+    assert active_joints(finger, (3,), "elastic") == (1,)
+    assert active_joints(finger, (6, 7), "elastic") == (5, 7)
+    assert active_joints(finger, range(1, 8), "elastic") == tuple(range(1, 8))
+    assert active_joints(finger, (2, 6), (1, 5)) == (1, 5)
+    with pytest.raises(ContactSetError, match="proximal phalanx has contacts on links \\[2, 3\\]"):
+        active_joints(finger, (2, 3, 7), "elastic")
+    with pytest.raises(ContactSetError, match="exactly 2 active joints"):
+        active_joints(finger, (2, 6), (1, 5, 7))
+    with pytest.raises(ContactSetError, match="unknown link"):
+        active_joints(finger, (0, 6), "contact")
+    with pytest.raises(InputError, match="unknown reduction"):
+        active_joints(finger, (2, 6), "least-squares")
+
+
+def test_single_contact_contact_rule_is_tau_over_lx(finger, rng):
+    """Under 'contact', a single contact on link j gives f_j = tau_j / l_j^x (the Sec. 4.1 structure)."""
+    q = rng.uniform(0, 0.5, 7)
+    tau = joint_torques(finger, q, 5.0)
+    for j in range(1, 8):
+        f = contact_forces(finger, q, (j,), 5.0, reduction="contact").normal_N[0]
+        assert f == pytest.approx(tau[j - 1] / (0.5 * finger.link_lengths_m[j - 1]), rel=1e-12)
+
+
+def test_elastic_sign_does_not_depend_on_proximal_link(finger, rng):
+    """Under 'elastic' the stability of {a, b, 7} cannot depend on a (J[a, 1] > 0 only scales f_a)."""
+    q = rng.uniform(0, 1.5, (500, 7))
+    q[:, [1, 2, 3, 5]] = rng.uniform(0, 0.1, (500, 4))
+    for b in (5, 6):
+        stable = [contact_forces(finger, q, (a, b, 7), 4.0).stable for a in (1, 2, 3, 4)]
+        for other in stable[1:]:
+            np.testing.assert_array_equal(stable[0], other)
+
+
+def test_batch_equals_loop(finger, rng):
+    q = rng.uniform(-0.2, 1.4, (6, 5, 7))
+    fraction = rng.uniform(0.1, 0.9, (6, 5, 3))
+    tendon = rng.uniform(0, 5, (6, 5))
+    for reduction in ("elastic", "contact", (1, 2, 7)):
+        batch = contact_forces(finger, q, (2, 6, 7), tendon, contact_at=fraction, mu=0.1, eta=1e-3,
+                               reduction=reduction, singular="nan")
+        for index in np.ndindex(6, 5):
+            single = contact_forces(finger, q[index], (2, 6, 7), tendon[index], contact_at=fraction[index],
+                                    mu=0.1, eta=1e-3, reduction=reduction, singular="nan")
+            np.testing.assert_allclose(batch.normal_N[index], single.normal_N, rtol=1e-12)
+
+
+def test_general_solve_matches_triangular(finger, rng):
+    """A non-triangular explicit reduction (S = {3, 4}, A = {1, 2}) against numpy's solver."""
+    q = rng.uniform(0, 1, 7)
+    result = contact_forces(finger, q, (3, 4), 2.0, reduction=(1, 2))
+    J = contact_jacobian(q, finger.link_lengths_m, 0.5 * finger.link_lengths_m)
+    tau = joint_torques(finger, q, 2.0)
+    expected = np.linalg.solve(J[np.ix_([2, 3], [0, 1])].T, tau[[0, 1]])
+    np.testing.assert_allclose(result.normal_N, expected, rtol=1e-12)
+
+
+def test_error_paths(finger):
+    q = np.full(7, 0.2)
+    with pytest.raises(ContactSetError, match="at its own joint"):
+        contact_forces(finger, q, (2,), 5.0, contact_at=0.0)
+    with pytest.raises(ContactSetError, match="the next joint"):
+        contact_forces(finger, q, (2,), 5.0, contact_at=1.0)
+    contact_forces(finger, q, (7,), 5.0, contact_at=1.0)  # the fingertip is fine
+    with pytest.raises(InputError, match="NaN"):
+        contact_forces(finger, np.full(7, np.nan), (2,), 5.0)
+    with pytest.raises(InputError, match="tendon cannot push"):
+        contact_forces(finger, q, (2,), -1.0)
+    with pytest.raises(InputError, match="mu must be"):
+        contact_forces(finger, q, (2,), 1.0, mu=np.nan)
+    with pytest.raises(InputError, match="2 contact positions given for 3"):
+        contact_forces(finger, q, (2, 6, 7), 1.0, contact_at=[0.5, 0.5])
+    with pytest.raises(SingularConfigurationError, match="distal to every remaining contact"):
+        contact_forces(finger, q, (2, 3), 1.0, reduction=(1, 5))
+    # J[2, 1] = l_2/2 + l_1 cos(q_2) = 0 at cos(q_2) = -1/2: the normal passes through O_1.
+    q_singular = np.zeros(7)
+    q_singular[1] = 2 * np.pi / 3
+    with pytest.raises(SingularConfigurationError, match="singular at q"):
+        contact_forces(finger, q_singular, (2,), 1.0)
+    marked = contact_forces(finger, np.stack([q, q_singular]), (2,), 1.0, singular="nan")
+    np.testing.assert_array_equal(marked.singular, [False, True])
+    assert np.isnan(marked.normal_N[1, 0]) and not marked.stable[1]

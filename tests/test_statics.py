@@ -1,0 +1,112 @@
+"""Drake multibody statics against the closed form: Jacobian rows and contact forces."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+from conftest import THREE_CONTACT_SETS
+
+from drake_hand.errors import InputError, SingularConfigurationError
+from drake_hand.kinetostatics import contact_forces, contact_jacobian
+from drake_hand.statics import DrakeStatics
+
+MU, ETA = 0.12, 0.0015
+
+
+def sample_configurations(rng, count):
+    q = rng.uniform(0.0, 1.4, (count, 7))
+    q[:, [1, 2, 3, 5]] = rng.uniform(-0.05, 0.15, (count, 4))  # PRB joints deflect little
+    return q
+
+
+@pytest.mark.parametrize("on_surface", [False, True])
+def test_drake_rows_equal_eq7_eq8(finger, statics, rng, on_surface):
+    """J_n + mu J_t + eta J_w from Drake = J1 - mu J2 + eta J3 (Eq. (6)-(8)) to 1e-10."""
+    for q in sample_configurations(rng, 20):
+        fraction = rng.uniform(0.05, 0.95, 7)
+        J_n, J_t, J_w = statics.contact_rows(q, range(1, 8), contact_at=fraction, on_surface=on_surface)
+        offset = finger.contact_surface_offset_m if on_surface else 0.0
+        J = contact_jacobian(q, finger.link_lengths_m, fraction * finger.link_lengths_m,
+                             mu=MU, eta=ETA, contact_y_m=offset)
+        np.testing.assert_allclose(J_n + MU * J_t + ETA * J_w, J, rtol=0, atol=1e-10)
+
+
+@pytest.mark.parametrize("reduction", ["elastic", "contact"])
+@pytest.mark.parametrize("contacts", THREE_CONTACT_SETS + [tuple(range(1, 8))])
+def test_closed_form_equals_drake_statics(finger, statics, rng, contacts, reduction):
+    """Forces of both models agree for every three-contact set and the all-links set."""
+    for q in sample_configurations(rng, 5):
+        fraction = rng.uniform(0.1, 0.9, len(contacts))
+        for on_surface in (False, True):
+            closed = contact_forces(finger, q, contacts, 4.5, contact_at=fraction, mu=MU, eta=ETA,
+                                    reduction=reduction, on_surface=on_surface)
+            drake = statics.solve(q, contacts, 4.5, contact_at=fraction, mu=MU, eta=ETA,
+                                  reduction=reduction, on_surface=on_surface)
+            assert drake.active_joints == closed.active_joints
+            # Both solve the same well-conditioned 3x3 (7x7) system: round-off level.
+            np.testing.assert_allclose(drake.normal_N, closed.normal_N, rtol=1e-9, atol=1e-12)
+            np.testing.assert_allclose(drake.tangential_N, closed.tangential_N, rtol=1e-9, atol=1e-12)
+            assert drake.stable == bool(closed.stable)
+
+
+def test_locked_joint_torques_close_the_balance(finger, statics, rng):
+    """The locked joints' constraint torques are what the kept equations leave over."""
+    q = sample_configurations(rng, 1)[0]
+    result = statics.solve(q, (2, 6, 7), 5.0)
+    J_n, _, _ = statics.contact_rows(q, (2, 6, 7))
+    residual = J_n.T @ result.normal_N - statics.applied_torques(q, 5.0)
+    for joint, torque in result.locked_torques_Nm.items():
+        assert residual[joint - 1] == pytest.approx(torque, abs=1e-12)
+    for joint in result.active_joints:
+        assert residual[joint - 1] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_cone_without_friction_is_the_fixed_solution(statics, rng):
+    """With mu = eta = 0 the cone LP has one feasible force: the fixed-ratio one."""
+    for q in sample_configurations(rng, 10):
+        fixed = statics.solve(q, (2, 6, 7), 5.0)
+        cone = statics.solve(q, (2, 6, 7), 5.0, friction="cone")
+        # The LP solver's tolerance (CLP primal tolerance ~1e-7).
+        assert cone.margin_N == pytest.approx(fixed.margin_N, abs=1e-7)
+        assert cone.stable == fixed.stable
+
+
+def test_cone_margin_is_at_least_the_fixed_margin_when_stable(finger, statics, rng):
+    """A stable fixed-ratio solution lies inside the cones, so the LP can only do better."""
+    candidates = sample_configurations(rng, 5000)
+    # The closed form only picks the samples; Drake decides below.
+    candidates = candidates[contact_forces(finger, candidates, (2, 6, 7), 5.0, mu=MU, eta=ETA).stable][:20]
+    checked = 0
+    for q in candidates:
+        fixed = statics.solve(q, (2, 6, 7), 5.0, mu=MU, eta=ETA)
+        assert fixed.stable
+        cone = statics.solve(q, (2, 6, 7), 5.0, mu=MU, eta=ETA, friction="cone")
+        assert cone.stable
+        assert cone.margin_N >= fixed.margin_N - 1e-7
+        assert np.all(np.abs(cone.tangential_N) <= MU * cone.normal_N + 1e-7)
+        checked += 1
+    assert checked == 20, "too few stable samples to test anything"
+
+
+def test_edited_finger_is_honoured(finger, rng):
+    """Stiffness edits reach the plant's spring parameters, so Drake and the closed form still agree."""
+    stiffer = dataclasses.replace(finger, stiffness_Nm_per_rad=finger.stiffness_Nm_per_rad * 1.7)
+    q = sample_configurations(rng, 1)[0]
+    drake = DrakeStatics(stiffer).solve(q, (2, 6, 7), 5.0)
+    closed = contact_forces(stiffer, q, (2, 6, 7), 5.0)
+    np.testing.assert_allclose(drake.normal_N, closed.normal_N, rtol=1e-9)
+
+
+def test_statics_errors(statics):
+    q = np.zeros(7)
+    q[1] = 2 * np.pi / 3
+    with pytest.raises(SingularConfigurationError, match="singular"):
+        statics.solve(q, (2,), 1.0)
+    with pytest.raises(SingularConfigurationError, match="singular"):
+        statics.solve(np.full(7, 0.2), (2, 3), 1.0, reduction=(1, 5))
+    with pytest.raises(InputError, match="friction model"):
+        statics.solve(np.full(7, 0.2), (2,), 1.0, friction="coulomb")
+    with pytest.raises(InputError, match="NaN"):
+        statics.solve(np.full(7, np.nan), (2,), 1.0)
+    with pytest.raises(InputError, match="tendon cannot push"):
+        statics.solve(np.full(7, 0.2), (2,), -2.0)
