@@ -88,33 +88,43 @@ def jacobian_terms(
     Returns:
         Three arrays (..., len(rows), n), zero above the diagonal k > j.
     """
+    J1, J2, lower = _eq8(q, link_lengths_m, contact_x_m, contact_y_m, rows, with_J2=True)
+    J3 = np.broadcast_to(lower, J1.shape)  # Eq. (7)
+    return J1, J2, J3
+
+
+def _eq8(q, link_lengths_m, contact_x_m, contact_y_m, rows, with_J2: bool):
+    """Eq. (8) for rows j and columns k <= j; J2 only when asked (it costs half).
+
+    The sum over m = k..j-1 of l_m x_m is p_j - p_k, with p_k = sum_{m<k} l_m x_m
+    the position of joint O_k (prefix sums), so Eq. (8) reads
+    r_kj^T x_j = l_j^x + (p_j - p_k)^T x_j and r_kj^T y_j = d_j + (p_j - p_k)^T y_j:
+    n sines and cosines per configuration instead of n^2.
+    """
     q = np.asarray(q, dtype=float)
     n = q.shape[-1]
     rows = np.arange(1, n + 1) if rows is None else np.asarray(rows, dtype=int)
     j = rows - 1
     theta = link_angles(q)
     cos_t, sin_t = np.cos(theta), np.sin(theta)
-    cos_j, sin_j = cos_t[..., j, None], sin_t[..., j, None]
-    cos_m, sin_m = cos_t[..., None, :], sin_t[..., None, :]
-    cos_jm = cos_j * cos_m + sin_j * sin_m  # cos(theta_j - theta_m)
-    sin_jm = sin_j * cos_m - cos_j * sin_m  # sin(theta_j - theta_m)
-    m = np.arange(n)
-    before_j = m[None, :] < j[:, None]  # m <= j - 1
-    lower = m[None, :] <= j[:, None]  # k <= j
     lengths = np.asarray(link_lengths_m, dtype=float)
+    step_x, step_y = lengths * cos_t, lengths * sin_t
+    p_x = np.cumsum(step_x, axis=-1) - step_x  # joint O_k, exclusive prefix sum
+    p_y = np.cumsum(step_y, axis=-1) - step_y
+    cos_j, sin_j = cos_t[..., j], sin_t[..., j]
+    lower = (np.arange(n)[None, :] <= j[:, None]).astype(float)  # k <= j
 
-    def tail_sum(terms: np.ndarray) -> np.ndarray:
-        # sum_{m=k}^{j-1} terms[m] for every column k (reverse cumulative sum).
-        terms = np.where(before_j, terms, 0.0)
-        return np.flip(np.cumsum(np.flip(terms, axis=-1), axis=-1), axis=-1)
-
-    contact_x = np.asarray(contact_x_m, dtype=float)[..., :, None]
+    contact_x = np.asarray(contact_x_m, dtype=float)
+    p_j_dot_x = p_x[..., j] * cos_j + p_y[..., j] * sin_j
+    J1 = (contact_x + p_j_dot_x)[..., None] - (cos_j[..., None] * p_x[..., None, :] + sin_j[..., None] * p_y[..., None, :])
+    J1 *= lower
+    if not with_J2:
+        return J1, None, lower
     contact_y = np.asarray(contact_y_m, dtype=float)
-    contact_y = contact_y[..., :, None] if contact_y.ndim else contact_y
-    J1 = np.where(lower, contact_x + tail_sum(lengths * cos_jm), 0.0)  # Eq. (8)
-    J2 = np.where(lower, contact_y - tail_sum(lengths * sin_jm), 0.0)  # Eq. (8)
-    J3 = np.broadcast_to(lower.astype(float), J1.shape)  # Eq. (7)
-    return J1, J2, J3
+    p_j_dot_y = p_y[..., j] * cos_j - p_x[..., j] * sin_j
+    J2 = (contact_y + p_j_dot_y)[..., None] - (cos_j[..., None] * p_y[..., None, :] - sin_j[..., None] * p_x[..., None, :])
+    J2 *= lower
+    return J1, J2, lower
 
 
 def contact_jacobian(
@@ -128,12 +138,14 @@ def contact_jacobian(
     rows: Sequence[int] | None = None,
 ) -> np.ndarray:
     """J = J1 - mu J2 + eta J3 (Eq. (6)); mu, eta per row or scalar."""
-    J1, J2, J3 = jacobian_terms(q, link_lengths_m, contact_x_m, contact_y_m, rows)
     mu = np.asarray(mu, dtype=float)
     eta = np.asarray(eta, dtype=float)
-    mu = mu[..., :, None] if mu.ndim else mu
-    eta = eta[..., :, None] if eta.ndim else eta
-    return J1 - mu * J2 + eta * J3
+    J, J2, lower = _eq8(q, link_lengths_m, contact_x_m, contact_y_m, rows, with_J2=bool(np.any(mu)))
+    if J2 is not None:
+        J -= (mu[..., :, None] if mu.ndim else mu) * J2
+    if np.any(eta):
+        J += (eta[..., :, None] if eta.ndim else eta) * lower  # eta J3
+    return J
 
 
 def transmission_coefficients(pulley_radii_m: np.ndarray) -> np.ndarray:
@@ -300,34 +312,64 @@ class ContactForces:
 def _is_triangular(contacts: tuple[int, ...], kept: tuple[int, ...]) -> bool:
     # J[S, A] is lower triangular when a_i <= s_i < a_(i+1): contact s_i lies
     # proximal to every later kept joint, whose column is then zero in row i.
+    # This holds for the 'elastic' and 'contact' rules and for Eq. (9).
     return all(a <= s for a, s in zip(kept, contacts)) and all(
         s < a for s, a in zip(contacts[:-1], kept[1:])
     )
 
 
-def solve_kept_equations(
-    J_SA: np.ndarray,
-    tau_A: np.ndarray,
-    triangular: bool,
-    scale: float,
-) -> tuple[np.ndarray, np.ndarray]:
-    """f with J[S, A]^T f = tau_A, batched; returns (f, singular mask)."""
+def _back_substitution(finger, q, contacts, kept, contact_x, contact_y, mu, eta, tau_A, scale):
+    """J[S, A]^T f = tau_A for triangular J[S, A], O(|S|) per configuration.
+
+    Eq. (6)-(8) give every row as J[s, k] = r_ks^T (x_s - mu y_s) + eta with
+    r_ks = C_s - p_k (contact point minus joint O_k), i.e.
+
+        J[s, k] = g_s - p_k^T w_s,   w_s = x_s - mu_s y_s,   g_s = C_s^T w_s + eta_s,
+
+    the moment about O_k of a unit normal force at C_s with its friction and
+    rolling. J^T is upper triangular, so from the last kept joint back:
+
+        f_i = (tau_(a_i) - G + p_(a_i)^T F) / (g_i - p_(a_i)^T w_i),
+
+    with the suffix sums G = sum_(k>i) f_k g_k and F = sum_(k>i) f_k w_k.
+    """
+    # Joint axis first, so that each link's batch is one contiguous array.
+    theta = np.cumsum(np.moveaxis(q, -1, 0), axis=0)
+    cos_t, sin_t = np.cos(theta), np.sin(theta)
+    lengths = finger.link_lengths_m.reshape((-1,) + (1,) * (theta.ndim - 1))
+    step_x, step_y = lengths * cos_t, lengths * sin_t
+    p_x = np.cumsum(step_x, axis=0) - step_x  # joint O_k
+    p_y = np.cumsum(step_y, axis=0) - step_y
+    tau_A = np.moveaxis(tau_A, -1, 0)
+    contact_x = np.moveaxis(np.asarray(contact_x), -1, 0)
+    batch = np.broadcast_shapes(q.shape[:-1], tau_A.shape[1:], contact_x.shape[1:])
+    f = np.empty((len(contacts),) + batch)
+    singular = np.zeros(batch, dtype=bool)
+    G = np.zeros(batch)
+    F_x, F_y = np.zeros(batch), np.zeros(batch)
+    for i in range(len(contacts) - 1, -1, -1):
+        s, a = contacts[i] - 1, kept[i] - 1
+        c, sn = cos_t[s], sin_t[s]
+        w_x, w_y = c + mu[i] * sn, sn - mu[i] * c  # x_s - mu y_s, with y_s = (-sin, cos)
+        C_x = p_x[s] + contact_x[i] * c - contact_y[i] * sn
+        C_y = p_y[s] + contact_x[i] * sn + contact_y[i] * c
+        g = C_x * w_x + C_y * w_y + eta[i]
+        pivot = g - (p_x[a] * w_x + p_y[a] * w_y)  # J[s_i, a_i]
+        bad = np.abs(pivot) <= SINGULAR_TOLERANCE * scale
+        singular |= bad
+        f[i] = (tau_A[i] - G + p_x[a] * F_x + p_y[a] * F_y) / np.where(bad, 1.0, pivot)
+        G = G + f[i] * g
+        F_x, F_y = F_x + f[i] * w_x, F_y + f[i] * w_y
+    return np.moveaxis(f, 0, -1), singular
+
+
+def _general_solve(J_SA: np.ndarray, tau_A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """J[S, A]^T f = tau_A by LU for any square J[S, A]; singular by condition number."""
     size = J_SA.shape[-1]
-    if triangular:
-        # J^T is upper triangular: back substitution from the last kept joint.
-        diagonal = np.diagonal(J_SA, axis1=-2, axis2=-1)
-        singular = np.any(np.abs(diagonal) <= SINGULAR_TOLERANCE * scale, axis=-1)
-        safe = np.where(singular[..., None], 1.0, diagonal)
-        f = np.zeros(np.broadcast_shapes(J_SA.shape[:-1], tau_A.shape))
-        for i in range(size - 1, -1, -1):
-            known = np.einsum("...k,...k->...", J_SA[..., i + 1 :, i], f[..., i + 1 :])
-            f[..., i] = (tau_A[..., i] - known) / safe[..., i]
-    else:
-        inverse_condition = 1.0 / np.linalg.cond(J_SA)
-        singular = ~(inverse_condition > SINGULAR_TOLERANCE)
-        safe = np.where(singular[..., None, None], np.eye(size), J_SA)
-        f = np.linalg.solve(np.swapaxes(safe, -1, -2), tau_A[..., None])[..., 0]
-    return np.where(singular[..., None], np.nan, f), singular
+    inverse_condition = 1.0 / np.linalg.cond(J_SA)
+    singular = ~(inverse_condition > SINGULAR_TOLERANCE)
+    safe = np.where(singular[..., None, None], np.eye(size), J_SA)
+    return np.linalg.solve(np.swapaxes(safe, -1, -2), tau_A[..., None])[..., 0], singular
 
 
 def contact_forces(
@@ -376,13 +418,6 @@ def contact_forces(
     if singular not in ("raise", "nan"):
         raise InputError(f"singular must be 'raise' or 'nan', got {singular!r}")
 
-    contact_x = contact_positions(finger, contacts, contact_at)
-    contact_y = finger.contact_surface_offset_m[np.asarray(contacts) - 1] if on_surface else 0.0
-    J = contact_jacobian(q, finger.link_lengths_m, contact_x, mu=mu, eta=eta,
-                         contact_y_m=contact_y, rows=contacts)
-    columns = np.asarray(kept) - 1
-    J_SA = J[..., columns]
-    tau_A = joint_torques(finger, q, tendon)[..., columns]
     if any(a > s for a, s in zip(kept, contacts)):
         # Structurally singular: kept joint a_i lies distal to contacts s_1..s_i,
         # so i+1 kept equations see only i contact forces.
@@ -390,9 +425,21 @@ def contact_forces(
             f"kept joints {list(kept)} cannot be balanced by contacts {list(contacts)}: "
             "a kept joint distal to every remaining contact feels no contact force"
         )
-    f, is_singular = solve_kept_equations(
-        J_SA, tau_A, _is_triangular(contacts, kept), float(np.sum(finger.link_lengths_m))
-    )
+    count = len(contacts)
+    contact_x = contact_positions(finger, contacts, contact_at)
+    contact_y = finger.contact_surface_offset_m[np.asarray(contacts) - 1] if on_surface else np.zeros(count)
+    mu = np.broadcast_to(np.asarray(mu, dtype=float), (count,))
+    eta = np.broadcast_to(np.asarray(eta, dtype=float), (count,))
+    columns = np.asarray(kept) - 1
+    tau_A = joint_torques(finger, q, tendon)[..., columns]
+    scale = float(np.sum(finger.link_lengths_m))
+    if _is_triangular(contacts, kept):
+        f, is_singular = _back_substitution(finger, q, contacts, kept, contact_x, contact_y, mu, eta, tau_A, scale)
+    else:
+        J = contact_jacobian(q, finger.link_lengths_m, contact_x, mu=mu, eta=eta,
+                             contact_y_m=contact_y, rows=contacts)
+        f, is_singular = _general_solve(J[..., columns], tau_A)
+    f = np.where(is_singular[..., None], np.nan, f)
     if singular == "raise" and np.any(is_singular):
         where = np.argwhere(is_singular)[0] if is_singular.ndim else ()
         q_bad = q[tuple(where)] if q.ndim > 1 else q
@@ -401,8 +448,6 @@ def contact_forces(
             f"q = {np.array2string(q_bad, precision=4, separator=', ')} rad: a contact normal passes "
             "through a kept joint, so no finite force balances its torque"
         )
-    mu = np.asarray(mu, dtype=float)
-    eta = np.asarray(eta, dtype=float)
     return ContactForces(
         contacts=contacts,
         active_joints=kept,

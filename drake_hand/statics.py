@@ -214,11 +214,10 @@ class DrakeStatics:
             # unknown (f in N, lambda / length in N) is O(1) for the solver.
             f = prog.NewContinuousVariables(count, "f")
             lam_scaled = prog.NewContinuousVariables(len(locked), "lambda_over_length")
-            prog.AddLinearEqualityConstraint(
-                np.hstack([J_fixed.T / scale, -E_locked]), tau / scale, np.concatenate([f, lam_scaled])
-            )
+            A_eq, b_eq = np.hstack([J_fixed.T / scale, -E_locked]), tau / scale
+            prog.AddLinearEqualityConstraint(A_eq, b_eq, np.concatenate([f, lam_scaled]))
             result = Solve(prog)
-            _check(result, "fixed-ratio statics")
+            _check(result, "fixed-ratio statics", A_eq, b_eq)
             normal = result.GetSolution(f)
             tangential, rolling = mu_S * normal, eta_S * normal
             margin = float(np.min(normal))
@@ -288,8 +287,27 @@ class DrakeStatics:
         raise AssertionError("unreachable")
 
 
-def _check(result, what: str) -> None:
-    if not result.is_success():
-        raise SolverError(
-            f"{what}: {result.get_solver_id().name()} returned {result.get_solution_result().name}"
+def _check(result, what: str, A_eq: np.ndarray | None = None, b_eq: np.ndarray | None = None) -> None:
+    """Raises unless the solver succeeded.
+
+    For the square, full-rank (checked before) fixed-ratio system, Drake's
+    LinearSystemSolver reports kInfeasibleConstraints when its SVD solution
+    fails Eigen's forward-relative ``isApprox`` test, which a well-solved but
+    ill-conditioned system (cond ~1e4 and up) can fail. There the backward
+    error decides: a residual at round-off relative to |A| |x| + |b| is the
+    exact solution of a system within round-off of ours.
+    """
+    if result.is_success():
+        return
+    if (
+        A_eq is not None
+        and result.get_solver_id().name() == "Linear system"
+        and result.get_solution_result() == SolutionResult.kInfeasibleConstraints
+    ):
+        x = result.get_x_val()
+        backward_error = np.linalg.norm(A_eq @ x - b_eq) / (
+            np.linalg.norm(A_eq, 2) * np.linalg.norm(x) + np.linalg.norm(b_eq)
         )
+        if backward_error <= 1e-13:
+            return
+    raise SolverError(f"{what}: {result.get_solver_id().name()} returned {result.get_solution_result().name}")

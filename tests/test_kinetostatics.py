@@ -40,8 +40,15 @@ def random_case(rng, finger):
     return q, fraction * finger.link_lengths_m
 
 
-def test_eq8_equals_vector_geometry(finger, rng):
-    """r_kj^T x_j and r_kj^T y_j from positions equal the Eq. (8) sums, rtol 1e-12."""
+def eq8_literal(q, lengths, contact_x, j, k):
+    """r_kj^T x_j and r_kj^T y_j (axis contact) as Eq. (8) writes them, 0-based j, k <= j."""
+    cos_sum = sum(lengths[m] * np.cos(np.sum(q[m + 1 : j + 1])) for m in range(k, j))
+    sin_sum = sum(lengths[m] * np.sin(np.sum(q[m + 1 : j + 1])) for m in range(k, j))
+    return contact_x[j] + cos_sum, -sin_sum
+
+
+def test_eq8_equals_literal_sums_and_vector_geometry(finger, rng):
+    """J1, J2 equal Eq. (8)'s sums and r_kj^T x_j, r_kj^T y_j from positions, rtol 1e-12."""
     for _ in range(20):
         q, contact_x = random_case(rng, finger)
         contact_y = rng.uniform(0, 0.005, finger.num_links)
@@ -52,6 +59,26 @@ def test_eq8_equals_vector_geometry(finger, rng):
                 r_kj = points[j] - origins[k]
                 expected = (r_kj @ x_axes[j], r_kj @ y_axes[j], 1.0) if k <= j else (0.0, 0.0, 0.0)
                 np.testing.assert_allclose([J1[j, k], J2[j, k], J3[j, k]], expected, rtol=1e-12, atol=1e-15)
+                if k <= j:
+                    x_literal, y_literal = eq8_literal(q, finger.link_lengths_m, contact_x, j, k)
+                    np.testing.assert_allclose([J1[j, k], J2[j, k] - contact_y[j]], [x_literal, y_literal],
+                                               rtol=1e-12, atol=1e-15)
+
+
+@pytest.mark.parametrize("reduction", ["elastic", "contact"])
+def test_back_substitution_equals_dense_solve(finger, rng, reduction):
+    """The O(|S|) back substitution equals numpy's dense solve of J[S, A]^T f = tau_A (Eq. (6))."""
+    q = rng.uniform(-0.2, 1.5, (50, 7))
+    for contacts in THREE_CONTACT_SETS + [tuple(range(1, 8)), (3,), (6, 7)]:
+        fraction = rng.uniform(0.1, 0.9, (50, len(contacts)))
+        result = contact_forces(finger, q, contacts, 4.0, contact_at=fraction, mu=0.2, eta=2e-3,
+                                reduction=reduction, on_surface=True)
+        rows, columns = np.asarray(contacts) - 1, np.asarray(result.active_joints) - 1
+        J = contact_jacobian(q, finger.link_lengths_m, fraction * finger.link_lengths_m[rows], mu=0.2, eta=2e-3,
+                             contact_y_m=finger.contact_surface_offset_m[rows], rows=contacts)
+        tau = joint_torques(finger, q, 4.0)[:, columns]
+        expected = np.linalg.solve(np.swapaxes(J[..., columns], -1, -2), tau[..., None])[..., 0]
+        np.testing.assert_allclose(result.normal_N, expected, rtol=1e-9, atol=1e-12)
 
 
 def test_virtual_power_identity_from_eq2_and_eq5(finger, rng):

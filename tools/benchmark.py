@@ -1,0 +1,98 @@
+"""Benchmark of drake-hand: closed-form throughput against a per-configuration loop, Drake solve time.
+
+Everything is measured in one run on one core (BLAS threads pinned to 1), so
+the printed ratios compare like with like. Aims (issue 2): >= 1e6
+configurations/s and >= 50x the loop; one Drake statics solve <= 2 ms.
+"""
+
+import os
+
+for _variable in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_variable, "1")
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from drake_hand.kinetostatics import contact_forces, contact_jacobian, joint_torques  # noqa: E402
+from drake_hand.model import load_finger  # noqa: E402
+from drake_hand.statics import DrakeStatics  # noqa: E402
+
+ALL_LINKS = tuple(range(1, 8))
+
+
+def best_rate(function, count: int, repeats: int) -> float:
+    """Largest items per second over ``repeats`` timed calls of ``function``."""
+    best = np.inf
+    for _ in range(repeats):
+        start = time.perf_counter()
+        function()
+        best = min(best, time.perf_counter() - start)
+    return count / best
+
+
+def run(batch: int, loop_count: int, drake_count: int, repeats: int) -> dict:
+    finger = load_finger()
+    rng = np.random.default_rng(0)
+    q = rng.uniform(0.0, 1.4, (batch, 7))
+    tendon = 5.0
+
+    closed_all = best_rate(lambda: contact_forces(finger, q, ALL_LINKS, tendon, singular="nan"), batch, repeats)
+    closed_three = best_rate(lambda: contact_forces(finger, q, (2, 6, 7), tendon, singular="nan"), batch, repeats)
+
+    contact_x = 0.5 * finger.link_lengths_m
+
+    def loop() -> None:
+        for q_i in q[:loop_count]:
+            J = contact_jacobian(q_i, finger.link_lengths_m, contact_x)
+            np.linalg.solve(J.T, joint_torques(finger, q_i, tendon))
+
+    loop_rate = best_rate(loop, loop_count, repeats)
+
+    statics = DrakeStatics(finger)
+    times = []
+    for q_i in q[:drake_count]:
+        start = time.perf_counter()
+        statics.solve(q_i, (2, 6, 7), tendon)
+        times.append(time.perf_counter() - start)
+    cone_times = []
+    for q_i in q[: max(1, drake_count // 4)]:
+        start = time.perf_counter()
+        statics.solve(q_i, (2, 6, 7), tendon, mu=0.1, eta=1e-3, friction="cone")
+        cone_times.append(time.perf_counter() - start)
+
+    return {
+        "closed_form_configs_per_s": closed_all,
+        "closed_form_three_contact_configs_per_s": closed_three,
+        "loop_configs_per_s": loop_rate,
+        "closed_form_over_loop": closed_all / loop_rate,
+        "drake_statics_solve_ms": 1e3 * float(np.median(times)),
+        "drake_statics_cone_solve_ms": 1e3 * float(np.median(cone_times)),
+        "batch_size": batch,
+        "contacts": "all 7 links (Eq. 9); three-contact entry: {2, 6, 7}, elastic",
+        "threads": 1,
+    }
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--quick", action="store_true", help="small sizes, for a smoke test")
+    args = parser.parse_args()
+    sizes = dict(batch=20_000, loop_count=500, drake_count=50, repeats=2) if args.quick else dict(
+        batch=200_000, loop_count=5_000, drake_count=300, repeats=5)
+    result = run(**sizes)
+    if args.json:
+        json.dump(result, sys.stdout, indent=2)
+        sys.stdout.write("\n")
+    else:
+        for key, value in result.items():
+            print(f"{key:>42}: {value:.4g}" if isinstance(value, float) else f"{key:>42}: {value}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
