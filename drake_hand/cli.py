@@ -8,6 +8,7 @@ stderr. Bad input exits with status 2 and one line on stderr.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
@@ -15,9 +16,11 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
+from drake_hand.crosscheck import cross_check
 from drake_hand.errors import DrakeHandError, InputError
 from drake_hand.kinetostatics import REDUCTIONS, contact_forces
 from drake_hand.model import DEFAULT_MODEL, Finger, load_finger
+from drake_hand.output import write_csv_atomic
 from drake_hand.statics import FRICTION_MODELS, DrakeStatics
 
 PROGRAM = "drake-hand"
@@ -136,6 +139,33 @@ def forces(args: argparse.Namespace) -> dict:
     return payload
 
 
+def crosscheck(args: argparse.Namespace) -> dict:
+    """Closed form vs Drake statics for every one-contact-per-phalanx set and all links, both reductions."""
+    finger = load_finger(args.model)
+    for name in ("tendon", "mu", "eta"):
+        value = getattr(args, name)
+        if not math.isfinite(value) or value < 0:
+            raise InputError(f"--{name} must be finite and >= 0, got {value}")
+    rows = cross_check(finger, samples=args.samples, tendon_N=args.tendon, mu=args.mu, eta=args.eta,
+                       seed=args.seed, progress=not args.json)
+    table = [
+        {**dataclasses.asdict(row), "contacts": list(row.contacts)} for row in rows
+    ]
+    if args.csv:
+        write_csv_atomic(args.csv, [{**row, "contacts": " ".join(map(str, row["contacts"]))} for row in table])
+    worst = max(row.max_rel_difference for row in rows)
+    return {
+        "model": finger.model,
+        "tendon_N": args.tendon,
+        "mu": args.mu,
+        "eta": args.eta,
+        "samples_per_set": args.samples,
+        "rows": table,
+        "max_rel_difference": worst,
+        "all_verdicts_agree": all(row.verdicts_agree == row.samples for row in rows),
+    }
+
+
 def _check_finite(value, path: str = "output") -> None:
     """No NaN or infinity ever reaches the output."""
     if isinstance(value, float) and not math.isfinite(value):
@@ -173,6 +203,18 @@ def _print_human(command: str, payload: dict) -> None:
             )
         verdict = "stable (every contact pressed)" if payload["stable"] else "NOT stable (a contact would separate)"
         print(f"{verdict}; margin {payload['margin_N']:.4f} N")
+    elif command == "crosscheck":
+        print(f"closed form vs Drake statics, T = {payload['tendon_N']} N, mu = {payload['mu']}, "
+              f"eta = {payload['eta']}, {payload['samples_per_set']} random configurations per row")
+        print(f"{'contacts':<16} {'reduction':<9} {'max |df| [N]':>13} {'max rel':>9} {'verdicts':>9} "
+              f"{'stable':>7} {'closed [us]':>12} {'drake [ms]':>11}")
+        for row in payload["rows"]:
+            print(f"{','.join(map(str, row['contacts'])):<16} {row['reduction']:<9} "
+                  f"{row['max_abs_difference_N']:>13.2e} {row['max_rel_difference']:>9.1e} "
+                  f"{row['verdicts_agree']:>4}/{row['samples']:<4} {row['stable_samples']:>7} "
+                  f"{row['closed_form_us_per_config']:>12.2f} {row['drake_ms_per_solve']:>11.3f}")
+        agree = "all verdicts agree" if payload["all_verdicts_agree"] else "SOME VERDICTS DIFFER"
+        print(f"largest relative difference {payload['max_rel_difference']:.2e}; {agree}")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -210,6 +252,14 @@ def build_parser() -> argparse.ArgumentParser:
                      help="fixed ratios (the article) or friction cones |f_t| <= mu f (drake only)")
     sub.add_argument("--on-surface", action="store_true",
                      help="contacts on the palmar face (the model's surface offsets) instead of the link axis")
+
+    sub = add("crosscheck", crosscheck, "agreement table: closed form vs Drake statics on random configurations")
+    sub.add_argument("--samples", type=int, default=50, help="random configurations per contact set (default 50)")
+    sub.add_argument("--tendon", type=float, default=5.0, help="tendon tension in N (default 5)")
+    sub.add_argument("--mu", type=float, default=0.1, help="friction ratio (default 0.1)")
+    sub.add_argument("--eta", type=float, default=0.001, help="rolling ratio in m (default 0.001)")
+    sub.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    sub.add_argument("--csv", default=None, metavar="FILE", help="also write the table as CSV")
     return parser
 
 

@@ -50,6 +50,7 @@ Everything is vectorised over leading batch dimensions: ``q`` has shape
 from __future__ import annotations
 
 import dataclasses
+import itertools
 from collections.abc import Sequence
 
 import numpy as np
@@ -62,6 +63,8 @@ REDUCTIONS = ("elastic", "contact")
 # below this fraction of the finger length is singular: the forces it would
 # give are numerical noise, not physics.
 SINGULAR_TOLERANCE = 1e-9
+# Configurations per block of the batched back substitution (fits in L2 cache).
+BLOCK = 4096
 
 
 def link_angles(q: np.ndarray) -> np.ndarray:
@@ -226,6 +229,11 @@ def active_joints(
     return kept
 
 
+def one_contact_per_phalanx(finger: Finger) -> list[tuple[int, ...]]:
+    """Every contact set with one link on each phalanx: the article's 8 sets {a, b, 7}."""
+    return [tuple(links) for links in itertools.product(*finger.phalanges.values())]
+
+
 def validate_contacts(finger: Finger, contacts: Sequence[int]) -> tuple[int, ...]:
     """Sorted, distinct, in-range 1-based contact links."""
     n = finger.num_links
@@ -333,6 +341,21 @@ def _back_substitution(finger, q, contacts, kept, contact_x, contact_y, mu, eta,
 
     with the suffix sums G = sum_(k>i) f_k g_k and F = sum_(k>i) f_k w_k.
     """
+    count = len(contacts)
+    batch = np.broadcast_shapes(q.shape[:-1], tau_A.shape[:-1], np.shape(contact_x)[:-1])
+    size = int(np.prod(batch))
+    if size > BLOCK:
+        # Blocks that fit in cache: the same arithmetic, several times faster.
+        q = np.broadcast_to(q, batch + q.shape[-1:]).reshape(size, -1)
+        tau_A = np.broadcast_to(tau_A, batch + (count,)).reshape(size, count)
+        contact_x = np.broadcast_to(contact_x, batch + (count,)).reshape(size, count)
+        f, singular = np.empty((size, count)), np.empty(size, dtype=bool)
+        for start in range(0, size, BLOCK):
+            block = slice(start, start + BLOCK)
+            f[block], singular[block] = _back_substitution(
+                finger, q[block], contacts, kept, contact_x[block], contact_y, mu, eta, tau_A[block], scale
+            )
+        return f.reshape(batch + (count,)), singular.reshape(batch)
     # Joint axis first, so that each link's batch is one contiguous array.
     theta = np.cumsum(np.moveaxis(q, -1, 0), axis=0)
     cos_t, sin_t = np.cos(theta), np.sin(theta)
@@ -342,12 +365,11 @@ def _back_substitution(finger, q, contacts, kept, contact_x, contact_y, mu, eta,
     p_y = np.cumsum(step_y, axis=0) - step_y
     tau_A = np.moveaxis(tau_A, -1, 0)
     contact_x = np.moveaxis(np.asarray(contact_x), -1, 0)
-    batch = np.broadcast_shapes(q.shape[:-1], tau_A.shape[1:], contact_x.shape[1:])
-    f = np.empty((len(contacts),) + batch)
+    f = np.empty((count,) + batch)
     singular = np.zeros(batch, dtype=bool)
     G = np.zeros(batch)
     F_x, F_y = np.zeros(batch), np.zeros(batch)
-    for i in range(len(contacts) - 1, -1, -1):
+    for i in range(count - 1, -1, -1):
         s, a = contacts[i] - 1, kept[i] - 1
         c, sn = cos_t[s], sin_t[s]
         w_x, w_y = c + mu[i] * sn, sn - mu[i] * c  # x_s - mu y_s, with y_s = (-sin, cos)

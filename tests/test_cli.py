@@ -125,3 +125,13 @@ def test_console_script_json_is_pure(tmp_path):
     help_text = subprocess.run([sys.executable, "-m", "drake_hand.cli", "forces", "--help"],
                                capture_output=True, text=True, check=True).stdout
     assert "--contact-at" in help_text and "--friction" in help_text
+
+
+def test_crosscheck_table(capsys, tmp_path):
+    data = run_json(capsys, "crosscheck", "--samples", "4", "--csv", str(tmp_path / "table.csv"))
+    assert len(data["rows"]) == 18  # 8 three-contact sets + all links, two reductions
+    assert data["max_rel_difference"] < 1e-9 and data["all_verdicts_agree"]
+    lines = (tmp_path / "table.csv").read_text().splitlines()
+    assert len(lines) == 19 and lines[0].startswith("contacts,reduction,samples")
+    code, _, err = run(capsys, "crosscheck", "--samples", "0")
+    assert code == 2 and "samples must be >= 1" in err

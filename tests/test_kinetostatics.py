@@ -187,6 +187,19 @@ def test_batch_equals_loop(finger, rng):
             np.testing.assert_allclose(batch.normal_N[index], single.normal_N, rtol=1e-12)
 
 
+def test_large_batch_blocks_equal_small_batches(finger, rng):
+    """Batches beyond one cache block (kinetostatics.BLOCK) give the same forces as small ones."""
+    from drake_hand.kinetostatics import BLOCK
+
+    q = rng.uniform(-0.2, 1.4, (2 * BLOCK + 100, 7))
+    tendon = rng.uniform(1, 5, len(q))
+    whole = contact_forces(finger, q, (2, 6, 7), tendon, contact_at=[0.3, 0.5, 0.7], singular="nan")
+    for part in (slice(0, 1000), slice(BLOCK - 10, BLOCK + 10), slice(2 * BLOCK, None)):
+        piece = contact_forces(finger, q[part], (2, 6, 7), tendon[part], contact_at=[0.3, 0.5, 0.7],
+                               singular="nan")
+        np.testing.assert_array_equal(whole.normal_N[part], piece.normal_N)
+
+
 def test_general_solve_matches_triangular(finger, rng):
     """A non-triangular explicit reduction (S = {3, 4}, A = {1, 2}) against numpy's solver."""
     q = rng.uniform(0, 1, 7)
