@@ -117,15 +117,18 @@ def _eq8(q, link_lengths_m, contact_x_m, contact_y_m, rows, with_J2: bool):
     cos_j, sin_j = cos_t[..., j], sin_t[..., j]
     lower = (np.arange(n)[None, :] <= j[:, None]).astype(float)  # k <= j
 
+    # Rows j on axis -2, joints k on axis -1.
+    cos_row, sin_row = cos_j[..., None], sin_j[..., None]
+    p_x_col, p_y_col = p_x[..., None, :], p_y[..., None, :]
     contact_x = np.asarray(contact_x_m, dtype=float)
     p_j_dot_x = p_x[..., j] * cos_j + p_y[..., j] * sin_j
-    J1 = (contact_x + p_j_dot_x)[..., None] - (cos_j[..., None] * p_x[..., None, :] + sin_j[..., None] * p_y[..., None, :])
+    J1 = (contact_x + p_j_dot_x)[..., None] - (cos_row * p_x_col + sin_row * p_y_col)
     J1 *= lower
     if not with_J2:
         return J1, None, lower
     contact_y = np.asarray(contact_y_m, dtype=float)
     p_j_dot_y = p_y[..., j] * cos_j - p_x[..., j] * sin_j
-    J2 = (contact_y + p_j_dot_y)[..., None] - (cos_j[..., None] * p_y[..., None, :] - sin_j[..., None] * p_x[..., None, :])
+    J2 = (contact_y + p_j_dot_y)[..., None] - (cos_row * p_y_col - sin_row * p_x_col)
     J2 *= lower
     return J1, J2, lower
 

@@ -289,8 +289,9 @@ def load_plant(
     plant.mutable_gravity_field().set_gravity_vector(GRAVITY_IN_PLANE_m_per_s2 if gravity else [0.0, 0.0, 0.0])
     if builder is None:
         plant.Finalize()
-    finger = finger_from_plant(plant, model)
-    return plant, finger
+        return plant, finger_from_plant(plant, model)
+    # The caller finalizes later; read the parameters from a plant of our own.
+    return plant, load_finger(model)
 
 
 def load_finger(model: str = DEFAULT_MODEL) -> Finger:
@@ -342,9 +343,13 @@ def finger_from_plant(plant: MultibodyPlant, model: str) -> Finger:
         if not np.allclose(np.abs(joint.revolute_axis()), [0, 0, 1]):
             raise ModelError(f"{model}: joint '{name}' axis {joint.revolute_axis()} is not z (planar finger)")
         if joint.child_body().name() != link_names[i]:
-            raise ModelError(f"{model}: joint '{name}' moves '{joint.child_body().name()}', the companion says '{link_names[i]}'")
+            raise ModelError(
+                f"{model}: joint '{name}' moves '{joint.child_body().name()}', the companion says '{link_names[i]}'"
+            )
         if i > 0 and joint.parent_body().name() != link_names[i - 1]:
-            raise ModelError(f"{model}: joint '{name}' hangs from '{joint.parent_body().name()}', not '{link_names[i - 1]}'")
+            raise ModelError(
+                f"{model}: joint '{name}' hangs from '{joint.parent_body().name()}', not '{link_names[i - 1]}'"
+            )
         if name not in springs:
             raise ModelError(f"{model}: joint '{name}' has no torsion spring (<spring_stiffness> in <dynamics>)")
         sign = float(np.sign(joint.revolute_axis()[2]))

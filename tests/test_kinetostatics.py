@@ -9,9 +9,9 @@ from drake_hand.kinetostatics import (
     active_joints,
     contact_forces,
     contact_jacobian,
+    input_torques,
     jacobian_terms,
     joint_torques,
-    input_torques,
     transmission_matrix,
 )
 
