@@ -51,6 +51,9 @@ PACKAGE_NAME = "drake_hand"
 DEFAULT_MODEL = "package://drake_hand/finger.sdf"
 COMPANION_SUFFIX = ".tendons.yaml"
 PHALANX_NAMES = ("proximal", "middle", "distal")
+# Box links of make_chain_plant: 8 mm x 16 mm section, 1150 kg/m^3.
+CHAIN_THICKNESS_m, CHAIN_WIDTH_m, CHAIN_DENSITY_kg_per_m3 = 0.008, 0.016, 1150.0
+CHAIN_LINK_MASS_PER_LENGTH_kg_per_m = CHAIN_DENSITY_kg_per_m3 * CHAIN_THICKNESS_m * CHAIN_WIDTH_m
 # Optional gravity: in the finger plane, along -y (palm up, opposing flexion).
 GRAVITY_IN_PLANE_m_per_s2 = (0.0, -9.81, 0.0)
 
@@ -112,6 +115,11 @@ class Finger:
         link_names: names of the link bodies in the plant, link 1 first.
         tip_frame: name of the fingertip frame on the last link, if any.
         model: the SDF this finger came from; None for a synthetic chain.
+        link_masses_kg: mass of each link (for gravity), None if unknown.
+        link_com_m: centre of mass of each link in its own frame, (n, 2)
+            (x along the link, y palmar), None if unknown.
+        palm_box_m: ((x_min, x_max), (y_min, y_max)) of the palm in the finger
+            base frame, None if the model has no palm.
     """
 
     link_lengths_m: np.ndarray
@@ -125,6 +133,9 @@ class Finger:
     link_names: tuple[str, ...]
     tip_frame: str | None = None
     model: str | None = None
+    link_masses_kg: np.ndarray | None = None
+    link_com_m: np.ndarray | None = None
+    palm_box_m: tuple[tuple[float, float], tuple[float, float]] | None = None
 
     def __post_init__(self) -> None:
         n = len(self.link_lengths_m)
@@ -137,6 +148,16 @@ class Finger:
                 raise ModelError(f"{field} holds a non-finite value: {value}")
             value.setflags(write=False)
             object.__setattr__(self, field, value)
+        if (self.link_masses_kg is None) != (self.link_com_m is None):
+            raise ModelError("give both link_masses_kg and link_com_m, or neither")
+        if self.link_masses_kg is not None:
+            masses = np.asarray(self.link_masses_kg, dtype=float)
+            com = np.asarray(self.link_com_m, dtype=float)
+            if masses.shape != (n,) or com.shape != (n, 2) or np.any(masses < 0):
+                raise ModelError(f"link masses must be (n,) >= 0 and centres of mass (n, 2), got "
+                                 f"{masses.shape} and {com.shape}")
+            object.__setattr__(self, "link_masses_kg", masses)
+            object.__setattr__(self, "link_com_m", com)
         elastic = np.asarray(self.elastic, dtype=bool)
         if elastic.shape != (n,):
             raise ModelError(f"elastic has shape {elastic.shape}, expected ({n},)")
@@ -195,8 +216,13 @@ class Finger:
         spring_reference_rad=None,
         phalanx_sizes: tuple[int, ...] | None = None,
         contact_surface_offset_m=0.004,
+        link_masses_kg=None,
     ) -> Finger:
-        """A synthetic chain; ``phalanx_sizes`` (default: one link each) groups links."""
+        """A synthetic chain; ``phalanx_sizes`` (default: one link each) groups links.
+
+        Link masses default to the boxes `make_chain_plant` builds (centres of
+        mass at mid-link on the axis).
+        """
         n = len(link_lengths_m)
         sizes = phalanx_sizes or (1,) * n
         if sum(sizes) != n:
@@ -218,6 +244,9 @@ class Finger:
             phalanges=phalanges,
             joint_names=tuple(f"joint_{i}" for i in range(1, n + 1)),
             link_names=tuple(f"link_{i}" for i in range(1, n + 1)),
+            link_masses_kg=CHAIN_LINK_MASS_PER_LENGTH_kg_per_m * np.asarray(link_lengths_m, float)
+            if link_masses_kg is None else np.asarray(link_masses_kg, float),
+            link_com_m=np.column_stack([np.asarray(link_lengths_m, float) / 2, np.zeros(n)]),
         )
 
 
@@ -378,10 +407,23 @@ def finger_from_plant(plant: MultibodyPlant, model: str) -> Finger:
             )
         lengths.append(p_LoD[0])
 
+    masses, coms = [], []
+    for name in link_names:
+        body = plant.GetBodyByName(name)
+        masses.append(body.default_mass())
+        coms.append(body.default_com()[:2])
+
     phalanges_yaml = data["phalanges"]
     if not isinstance(phalanges_yaml, dict):
         raise ModelError(f"{companion}: 'phalanges' must map names to link lists")
     phalanges = {str(key): tuple(int(v) for v in value) for key, value in phalanges_yaml.items()}
+    palm_box = None
+    if "palm_box_m" in data:
+        try:
+            palm_box = tuple((float(data["palm_box_m"][axis][0]), float(data["palm_box_m"][axis][1]))
+                             for axis in ("x", "y"))
+        except (KeyError, TypeError, IndexError, ValueError):
+            raise ModelError(f"{companion}: palm_box_m must be {{x: [min, max], y: [min, max]}}") from None
     return Finger(
         link_lengths_m=np.array(lengths),
         pulley_radii_m=np.array(radii),
@@ -394,32 +436,32 @@ def finger_from_plant(plant: MultibodyPlant, model: str) -> Finger:
         link_names=link_names,
         tip_frame=tip_frame,
         model=model,
+        link_masses_kg=np.array(masses),
+        link_com_m=np.array(coms),
+        palm_box_m=palm_box,
     )
 
 
-def make_chain_plant(
-    finger: Finger,
-    *,
-    thickness_m: float = 0.008,
-    width_m: float = 0.016,
-    density_kg_per_m3: float = 1150.0,
-    gravity: bool = False,
-) -> MultibodyPlant:
+def make_chain_plant(finger: Finger, *, gravity: bool = False) -> MultibodyPlant:
     """A finalized continuous plant of ``finger`` built in code (no SDF).
 
-    Box links of the given section along +x, revolute joints about +z at each
-    link's proximal end, one ``RevoluteSpring`` per joint; gravity as in
-    `load_plant`.
+    Links of ``finger.link_masses_kg`` with the inertia of a box of the
+    CHAIN_* section along +x, revolute joints about +z at each link's proximal
+    end, one ``RevoluteSpring`` per joint; gravity as in `load_plant`.
     """
+    if finger.link_masses_kg is None:
+        raise ModelError("make_chain_plant needs link masses: build the finger with Finger.chain")
     plant = MultibodyPlant(0.0)
     parent = plant.world_body()
     for i in range(finger.num_links):
         length = finger.link_lengths_m[i]
-        mass = density_kg_per_m3 * length * thickness_m * width_m
+        p_LoLcm = [*finger.link_com_m[i], 0.0]
         inertia = SpatialInertia(
-            mass=mass,
-            p_PScm_E=[length / 2, 0, 0],
-            G_SP_E=UnitInertia.SolidBox(length, thickness_m, width_m).ShiftFromCenterOfMass([-length / 2, 0, 0]),
+            mass=finger.link_masses_kg[i],
+            p_PScm_E=p_LoLcm,
+            G_SP_E=UnitInertia.SolidBox(length, CHAIN_THICKNESS_m, CHAIN_WIDTH_m).ShiftFromCenterOfMass(
+                -np.asarray(p_LoLcm)
+            ),
         )
         body = plant.AddRigidBody(finger.link_names[i], inertia)
         X_PJ = RigidTransform([finger.link_lengths_m[i - 1] if i > 0 else 0.0, 0, 0])

@@ -52,6 +52,24 @@ def test_geometry_matches_kinematics():
         assert size[1] / 2 == pytest.approx(finger.contact_surface_offset_m[i])
 
 
+def test_palm_box_matches_sdf(finger):
+    root = ET.parse(resolve_model_path(DEFAULT_MODEL)).getroot()
+    palm = root.find(".//link[@name='palm']")
+    pose = [float(v) for v in palm.find("collision/pose").text.split()]
+    size = [float(v) for v in palm.find("collision/geometry/box/size").text.split()]
+    (x_min, x_max), (y_min, y_max) = finger.palm_box_m
+    assert (x_min, x_max) == pytest.approx((pose[0] - size[0] / 2, pose[0] + size[0] / 2))
+    assert (y_min, y_max) == pytest.approx((pose[1] - size[1] / 2, pose[1] + size[1] / 2))
+
+
+def test_masses_come_from_the_plant(finger):
+    plant, _ = load_plant()
+    for i, name in enumerate(finger.link_names):
+        body = plant.GetBodyByName(name)
+        assert finger.link_masses_kg[i] == pytest.approx(body.default_mass())
+        np.testing.assert_allclose(finger.link_com_m[i], [finger.link_lengths_m[i] / 2, 0.0], atol=1e-12)
+
+
 def test_plant_has_one_spring_per_joint_and_no_gravity_by_default():
     plant, finger = load_plant()
     assert plant.num_positions() == finger.num_links == 7

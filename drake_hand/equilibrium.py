@@ -1,0 +1,403 @@
+r"""Equilibrium of the finger closing on fixed cylinders (all joints free).
+
+Unknowns: the joint angles q (PRB joints deflect too) and the normal force
+lambda_c of every (link, object) pair c. Conditions, with the gaps phi_c(q) of
+`drake_hand.objects` (palmar faces against cylinders):
+
+    tau(q) + sum_c lambda_c dphi_c/dq - sum_c mu lambda_c J_Pc^T t_c = 0   (equilibrium)
+    phi_c(q) >= 0                                                        (no penetration)
+    lambda_c >= 0,  lambda_c phi_c = 0                                   (complementarity)
+
+where tau = T r - K (q - q0) - dV_g/dq is the tendon, the springs and the
+optional gravity, and the last sum is the article's fixed-ratio friction: the
+finger pushes the object with mu lambda along t_c (x_j on a face).
+
+Without friction these are exactly the KKT conditions of
+
+    min_q  V(q) = 1/2 (q - q0)^T K (q - q0) - T r^T q + V_g(q)   s.t.  phi_c(q) >= 0,
+
+the lambda_c being the multipliers, so that `MathematicalProgram` (SNOPT, or
+IPOPT) is what we solve. Equilibria are not unique (a cylinder can be wrapped
+in several ways), so the solve follows the closing finger: from the open
+finger T is ramped up in steps, and within a step every joint may move at
+most delta per program (a trust box), small enough that no link point moves
+more than the smallest cylinder's diameter: the finger cannot tunnel through
+an object between two solves, and it stops where a quasi-static closing would.
+
+The active set found (phi_c ~ 0, lambda_c > 0) is then polished by Newton's
+method on the square system [equilibrium; phi_C = 0], which also carries the
+fixed-ratio friction (ramped in from mu = 0), and every condition is checked
+explicitly: the residual is reported in N m.
+
+Friction. With ``friction="fixed"`` and mu > 0 the answer is the article's
+fixed-ratio model. With ``friction="cone"`` (|f_t| <= mu f) the equilibrium is
+not determined by statics: what a real finger reaches depends on its history
+(which contact stuck first, how it slid). The frictionless equilibrium is
+always admissible (f_t = 0 lies in every cone), and that is what is returned,
+flagged in ``EquilibriumResult.friction``; `drake_hand.simulation` shows one
+history-dependent outcome with Coulomb friction.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Sequence
+
+import numpy as np
+from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue, InitializeAutoDiff
+from pydrake.solvers import IpoptSolver, MathematicalProgram, SnoptSolver, SolverOptions
+
+from drake_hand.errors import InputError, SolverError
+from drake_hand.model import Finger
+from drake_hand.objects import Cylinder, FaceGaps, face_gaps, validate_cylinders
+from drake_hand.planar import chain_pose, gravity_potential_and_gradient
+
+FRICTION_MODES = ("fixed", "cone")
+# A pair is in contact when its gap is below this and it carries force.
+CONTACT_GAP_m = 1e-7
+# Newton stops at this residual (N m) of the equilibrium equations.
+NEWTON_TOLERANCE_Nm = 1e-12
+MAX_PROGRAMS = 4000
+
+
+@dataclasses.dataclass(frozen=True)
+class EquilibriumContact:
+    """One contact of the equilibrium.
+
+    Args:
+        link: 1-based link.
+        object: 0-based index of the cylinder.
+        normal_force_N: lambda, the force the finger presses on the object.
+        tangential_force_N: friction along t (the link axis on a face contact).
+        point_m: contact point on the finger's palmar face, finger base frame.
+        along_link_m: its distance from the link's joint along the link.
+        on_face: False when the contact is at an end (corner) of the face.
+    """
+
+    link: int
+    object: int
+    normal_force_N: float
+    tangential_force_N: float
+    point_m: tuple[float, float]
+    along_link_m: float
+    on_face: bool
+
+
+@dataclasses.dataclass(frozen=True)
+class EquilibriumResult:
+    """The equilibrium a closing finger reaches.
+
+    Args:
+        q_rad: joint angles.
+        tendon_N: tendon tension.
+        contacts: contacts with positive force, by link.
+        residual_Nm: max |equilibrium equation| over the joints.
+        max_penetration_m: max(0, -min gap) over all pairs.
+        complementarity: max lambda_c * phi_c (N m).
+        solver: the solver of the programs (and "+newton").
+        programs: number of programs solved along the continuation.
+        path: (tendon_N, q_rad) after every tendon step, from the start.
+        friction: ``none``, ``fixed`` or ``cone (frictionless equilibrium)``.
+        gravity: whether gravity was included.
+        solve_time_s: wall time.
+    """
+
+    q_rad: np.ndarray
+    tendon_N: float
+    contacts: tuple[EquilibriumContact, ...]
+    residual_Nm: float
+    max_penetration_m: float
+    complementarity: float
+    solver: str
+    programs: int
+    path: tuple[tuple[float, np.ndarray], ...]
+    friction: str
+    gravity: bool
+    solve_time_s: float
+
+    @property
+    def contact_links(self) -> tuple[int, ...]:
+        return tuple(sorted({contact.link for contact in self.contacts}))
+
+
+class EquilibriumSolver:
+    """Equilibria of ``finger`` against fixed ``cylinders`` (see module docstring).
+
+    Args:
+        finger: the finger parameters.
+        cylinders: the objects; validated (size, palm, open finger).
+        mu: friction ratio.
+        friction: ``fixed`` (the article's ratio) or ``cone``.
+        gravity: include gravity in the finger plane (along -y).
+        solver: ``snopt`` or ``ipopt``.
+    """
+
+    def __init__(
+        self,
+        finger: Finger,
+        cylinders: Sequence[Cylinder],
+        *,
+        mu: float = 0.0,
+        friction: str = "fixed",
+        gravity: bool = False,
+        solver: str = "snopt",
+    ) -> None:
+        if friction not in FRICTION_MODES:
+            raise InputError(f"unknown friction model {friction!r}: use one of {FRICTION_MODES}")
+        if not math.isfinite(mu) or mu < 0:
+            raise InputError(f"mu must be finite and >= 0, got {mu}")
+        if np.any(finger.stiffness_Nm_per_rad <= 0):
+            raise InputError("the equilibrium needs a positive spring stiffness at every joint")
+        self.finger = finger
+        self.cylinders = validate_cylinders(finger, cylinders)
+        self.mu = float(mu)
+        self.friction = friction
+        self.gravity = gravity
+        if solver == "snopt":
+            self._solver = SnoptSolver()
+            self._options = SolverOptions()
+            for name, value in (("Major feasibility tolerance", 1e-10), ("Major optimality tolerance", 1e-9),
+                                ("Major iterations limit", 500)):
+                self._options.SetOption(SnoptSolver.id(), name, value)
+        elif solver == "ipopt":
+            self._solver = IpoptSolver()
+            self._options = SolverOptions()
+            self._options.SetOption(IpoptSolver.id(), "tol", 1e-10)
+            self._options.SetOption(IpoptSolver.id(), "print_level", 0)
+        else:
+            raise InputError(f"unknown solver {solver!r}: use snopt or ipopt")
+        if not self._solver.available():
+            raise SolverError(f"{solver} is not available in this drake build")
+        self.solver_name = solver
+        # Trust box: a joint step of delta moves a point on link j by at most
+        # delta * sum_k |P - p_k| <= delta * sum_k (distance from O_k to the tip).
+        reach = float(np.sum(np.cumsum(finger.link_lengths_m[::-1])))
+        smallest = min((c.radius_m for c in self.cylinders), default=math.inf)
+        self.trust_rad = min(0.3, 2.0 * smallest / reach)
+
+    # -- the potential and the equations ---------------------------------------------------------
+
+    def applied_torques(self, q: np.ndarray, tendon_N: float) -> np.ndarray:
+        """tau(q) = T r - K (q - q0) - dV_g/dq."""
+        finger = self.finger
+        tau = tendon_N * finger.pulley_radii_m - finger.stiffness_Nm_per_rad * (q - finger.spring_reference_rad)
+        if self.gravity:
+            tau = tau - gravity_potential_and_gradient(finger, q)[1]
+        return tau
+
+    def residual(self, q: np.ndarray, tendon_N: float, forces: np.ndarray, gaps: FaceGaps | None = None,
+                 mu: float | None = None) -> np.ndarray:
+        """The equilibrium equations (N m) with normal forces ``forces`` on every pair."""
+        mu = self.mu if mu is None else mu
+        tau = self.applied_torques(q, tendon_N)
+        if not self.cylinders:
+            return tau
+        gaps = gaps or face_gaps(self.finger, q, self.cylinders)
+        tau = tau + gaps.gradient.T @ forces
+        if mu and self.friction == "fixed":
+            pose = chain_pose(self.finger, q)
+            for row, (link, _) in enumerate(gaps.pairs):
+                if forces[row]:
+                    J_P = pose.point_jacobian(link, gaps.points_m[row])
+                    tau -= mu * forces[row] * (gaps.tangents[row] @ J_P)
+        return tau
+
+    # -- one program of the continuation ---------------------------------------------------------
+
+    def _program(self, tendon_N: float, q_center: np.ndarray, trust: float):
+        finger = self.finger
+        n = finger.num_links
+        prog = MathematicalProgram()
+        q = prog.NewContinuousVariables(n, "q")
+        k = finger.stiffness_Nm_per_rad
+        prog.AddQuadraticCost(np.diag(k), -(k * finger.spring_reference_rad) - tendon_N * finger.pulley_radii_m,
+                              q, is_convex=True)
+        if self.gravity:
+            def gravity_cost(x):
+                if x.dtype == object:
+                    value, derivative = gravity_potential_and_gradient(finger, ExtractValue(x).ravel())
+                    return AutoDiffXd(value, derivative @ ExtractGradient(x))
+                return gravity_potential_and_gradient(finger, x)[0]
+
+            prog.AddCost(gravity_cost, q)
+        binding = None
+        if self.cylinders:
+            cylinders = self.cylinders
+
+            def gap_constraint(x):
+                if x.dtype == object:
+                    gaps = face_gaps(finger, ExtractValue(x).ravel(), cylinders)
+                    return InitializeAutoDiff(gaps.gap_m, gaps.gradient @ ExtractGradient(x)).ravel()
+                return face_gaps(finger, x, cylinders).gap_m
+
+            rows = n * len(cylinders)
+            binding = prog.AddConstraint(gap_constraint, np.zeros(rows), np.full(rows, np.inf), q)
+        if math.isfinite(trust):
+            prog.AddBoundingBoxConstraint(q_center - trust, q_center + trust, q)
+        result = self._solver.Solve(prog, q_center, self._options)
+        if not result.is_success():
+            raise SolverError(
+                f"equilibrium program at T = {tendon_N:.4g} N: {self.solver_name} returned "
+                f"{result.get_solution_result().name}; try --solver ipopt or a smaller tendon step"
+            )
+        q_value = result.GetSolution(q)
+        duals = np.maximum(result.GetDualSolution(binding), 0.0) if binding is not None else np.zeros(0)
+        return q_value, duals
+
+    # -- Newton polish of the active set ---------------------------------------------------------
+
+    def _newton(self, q: np.ndarray, tendon_N: float, forces: np.ndarray, active: list[int], mu: float):
+        n = self.finger.num_links
+
+        def equations(z):
+            q_z = z[:n]
+            full = np.zeros_like(forces)
+            full[active] = z[n:]
+            gaps = face_gaps(self.finger, q_z, self.cylinders) if self.cylinders else None
+            rest = gaps.gap_m[active] if gaps is not None else np.zeros(0)
+            return np.concatenate([self.residual(q_z, tendon_N, full, gaps, mu), rest])
+
+        z = np.concatenate([q, forces[active]])
+        for _ in range(30):
+            F = equations(z)
+            if np.max(np.abs(F)) < NEWTON_TOLERANCE_Nm:
+                break
+            # Central differences of the exact equations; the residual stays exact.
+            step = 1e-7 * np.maximum(1.0, np.abs(z))
+            jacobian = np.empty((len(F), len(z)))
+            for i in range(len(z)):
+                dz = np.zeros_like(z)
+                dz[i] = step[i]
+                jacobian[:, i] = (equations(z + dz) - equations(z - dz)) / (2 * step[i])
+            try:
+                z = z - np.linalg.solve(jacobian, F)
+            except np.linalg.LinAlgError:
+                raise SolverError("the equilibrium's contact Jacobian is singular (a contact normal through "
+                                  "a joint); move the object slightly") from None
+        full = np.zeros_like(forces)
+        full[active] = z[n:]
+        return z[:n], full
+
+    def _polish(self, q: np.ndarray, tendon_N: float, duals: np.ndarray, mu: float):
+        """Newton on the active set, adjusted until every condition holds."""
+        if not self.cylinders:
+            return self._newton(q, tendon_N, np.zeros(0), [], mu)
+        gaps = face_gaps(self.finger, q, self.cylinders)
+        active = [i for i in range(len(duals)) if gaps.gap_m[i] < CONTACT_GAP_m and duals[i] > 0]
+        forces = duals.copy()
+        for _ in range(2 * len(duals) + 2):
+            q_new, forces_new = self._newton(q, tendon_N, forces, active, mu)
+            gaps = face_gaps(self.finger, q_new, self.cylinders)
+            negative = [i for i in active if forces_new[i] < 0]
+            penetrating = [i for i in range(len(duals)) if i not in active and gaps.gap_m[i] < -1e-12]
+            if not negative and not penetrating:
+                return q_new, forces_new
+            if negative:
+                active.remove(min(negative, key=lambda i: forces_new[i]))
+            else:
+                active.append(min(penetrating, key=lambda i: gaps.gap_m[i]))
+                q_new = q
+            q, forces = q_new, np.maximum(forces_new, 0.0)
+        raise SolverError("the equilibrium's contact set did not settle (contacts keep opening and closing); "
+                          "try a smaller tendon step")
+
+    # -- the continuation ------------------------------------------------------------------------
+
+    def solve(
+        self,
+        tendon_N: float,
+        *,
+        q_start: np.ndarray | None = None,
+        tendon_start_N: float = 0.0,
+        tendon_steps: int = 10,
+    ) -> EquilibriumResult:
+        """The equilibrium reached by ramping T from ``tendon_start_N`` (at ``q_start``) to ``tendon_N``."""
+        finger = self.finger
+        if not math.isfinite(tendon_N) or tendon_N < 0:
+            raise InputError(f"tendon tension must be finite and >= 0 N (a tendon cannot push), got {tendon_N}")
+        if not 0 <= tendon_start_N <= tendon_N:
+            raise InputError(f"the ramp must start at 0 <= T_start <= T, got {tendon_start_N} and {tendon_N}")
+        if tendon_steps < 1:
+            raise InputError(f"tendon_steps must be >= 1, got {tendon_steps}")
+        q = np.zeros(finger.num_links) if q_start is None else np.asarray(q_start, dtype=float).copy()
+        if q.shape != (finger.num_links,) or not np.all(np.isfinite(q)):
+            raise InputError(f"q_start must hold {finger.num_links} finite joint angles")
+        if self.cylinders and np.min(face_gaps(finger, q, self.cylinders).gap_m) < -1e-9:
+            raise InputError("the start configuration penetrates an object: start from a configuration "
+                             "where every link is outside the cylinders")
+        started = time.perf_counter()
+        duals = np.zeros(finger.num_links * len(self.cylinders))
+        path = [(float(tendon_start_N), q.copy())]
+        programs = 0
+        for step in range(1, tendon_steps + 1):
+            tension = tendon_start_N + (tendon_N - tendon_start_N) * step / tendon_steps
+            while True:
+                q_new, duals = self._program(tension, q, self.trust_rad)
+                programs += 1
+                if programs > MAX_PROGRAMS:
+                    raise SolverError(f"the closing did not settle after {MAX_PROGRAMS} programs")
+                at_box = np.any(np.abs(q_new - q) >= self.trust_rad * (1 - 1e-6))
+                q = q_new
+                if not at_box:
+                    break  # a true local minimum inside the trust box
+            path.append((float(tension), q.copy()))
+
+        # Newton polish, with fixed-ratio friction ramped in from the frictionless answer.
+        q, forces = self._polish(q, tendon_N, duals, 0.0)
+        if self.mu and self.friction == "fixed":
+            for fraction in (0.25, 0.5, 0.75, 1.0):
+                q, forces = self._polish(q, tendon_N, forces, self.mu * fraction)
+        return self._result(q, tendon_N, forces, programs, path, time.perf_counter() - started)
+
+    def _result(self, q, tendon_N, forces, programs, path, elapsed) -> EquilibriumResult:
+        friction_on = self.mu and self.friction == "fixed"
+        contacts = []
+        penetration = complementarity = 0.0
+        if self.cylinders:
+            gaps = face_gaps(self.finger, q, self.cylinders)
+            penetration = max(0.0, -float(np.min(gaps.gap_m)))
+            complementarity = float(np.max(np.abs(forces * gaps.gap_m)))
+            for row, (link, index) in enumerate(gaps.pairs):
+                if forces[row] <= 0:
+                    continue
+                along = float(gaps.along_m[row])
+                contacts.append(EquilibriumContact(
+                    link=link,
+                    object=index,
+                    normal_force_N=float(forces[row]),
+                    tangential_force_N=float(self.mu * forces[row]) if friction_on else 0.0,
+                    point_m=(float(gaps.points_m[row, 0]), float(gaps.points_m[row, 1])),
+                    along_link_m=along,
+                    on_face=0.0 < along < self.finger.link_lengths_m[link - 1],
+                ))
+        residual = float(np.max(np.abs(self.residual(q, tendon_N, forces))))
+        friction = "none" if not self.mu else self.friction if self.friction == "fixed" \
+            else "cone (frictionless equilibrium, admissible in every cone)"
+        return EquilibriumResult(
+            q_rad=q,
+            tendon_N=float(tendon_N),
+            contacts=tuple(contacts),
+            residual_Nm=residual,
+            max_penetration_m=penetration,
+            complementarity=complementarity,
+            solver=f"{self.solver_name}+newton",
+            programs=programs,
+            path=tuple(path),
+            friction=friction,
+            gravity=self.gravity,
+            solve_time_s=elapsed,
+        )
+
+
+def solve_equilibrium(
+    finger: Finger,
+    cylinders: Sequence[Cylinder],
+    tendon_N: float,
+    **options,
+) -> EquilibriumResult:
+    """`EquilibriumSolver` in one call; ``options`` split between its constructor and `solve`."""
+    solve_keys = {"q_start", "tendon_start_N", "tendon_steps"}
+    solver = EquilibriumSolver(finger, cylinders, **{k: v for k, v in options.items() if k not in solve_keys})
+    return solver.solve(tendon_N, **{k: v for k, v in options.items() if k in solve_keys})

@@ -1,0 +1,241 @@
+"""Dynamic verification: the finger closing on cylinders in a discrete Drake simulation.
+
+The same SDF as everywhere, as a discrete `MultibodyPlant` (time step ~1 ms,
+SAP contact solver, point contact), with each cylinder a collision body welded
+to the world and the tendon an applied generalized force T(t) r, ramped
+linearly from 0 to T over ``ramp_time_s`` and then held. The simulation runs
+until the finger is at rest (every joint speed below ``rest_speed_rad_per_s``
+over a window) and reads the contact forces from `ContactResults`.
+
+The contact is compliant (stiffness ``contact_stiffness_N_per_m``, a penetration
+of ~1e-6 m per newton at the default) where the equilibrium solver's is rigid;
+finger self-contact is filtered out (the equilibrium does not model it either).
+
+Friction. With mu = 0 the simulated rest state is the frictionless equilibrium
+of `drake_hand.equilibrium` (same contact set, forces within a few percent,
+joint angles within ~1e-2 rad: the tests check it). With Coulomb friction
+(mu > 0) the rest state depends on the history: a contact that sticks early
+holds the finger short of the frictionless equilibrium, and another ramp time
+can give another answer. The tools report that rest state as it is; compare
+it with the equilibrium's `friction="cone"` answer (the frictionless one, which
+the cones always admit) to see how much friction changes.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Sequence
+
+import numpy as np
+from pydrake.geometry import (
+    AddContactMaterial,
+    CollisionFilterDeclaration,
+    Cylinder as CylinderShape,
+    GeometrySet,
+    ProximityProperties,
+    RoleAssign,
+)
+from pydrake.math import RigidTransform
+from pydrake.multibody.plant import (
+    AddMultibodyPlantSceneGraph,
+    ContactModel,
+    CoulombFriction,
+    DiscreteContactApproximation,
+)
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import TrajectorySource
+from pydrake.trajectories import PiecewisePolynomial
+
+from drake_hand.errors import InputError
+from drake_hand.model import DEFAULT_MODEL, GRAVITY_IN_PLANE_m_per_s2, add_finger, load_finger
+from drake_hand.objects import Cylinder, validate_cylinders
+from drake_hand.planar import E
+
+CYLINDER_LENGTH_m = 0.05  # along z; longer than the finger is wide
+# SAP softens "near-rigid" contacts to keep its problem well conditioned; with
+# gram-scale links its default (1.0) lets a 1 N contact sink ~0.1 mm, enough
+# to close micrometre gaps the rigid equilibrium keeps open. 0.01 keeps the
+# contact as stiff as asked and still converges on this model.
+NEAR_RIGID_THRESHOLD = 0.01
+
+
+@dataclasses.dataclass(frozen=True)
+class SimulatedContact:
+    """Contact force of one link on one cylinder at rest (summed over its point pairs)."""
+
+    link: int
+    object: int
+    normal_force_N: float
+    tangential_force_N: float
+    point_m: tuple[float, float]
+
+
+@dataclasses.dataclass(frozen=True)
+class SimulationResult:
+    """Rest state of the simulation.
+
+    Args:
+        q_rad: joint angles at the end.
+        contacts: per (link, cylinder) contact, by link.
+        settled: True when every joint speed stayed below the rest speed.
+        sim_time_s: simulated time.
+        wall_time_s: wall-clock time of the simulation.
+        max_speed_rad_per_s: largest joint speed at the end.
+        trajectory: (time_s, q_rad, tendon_N) samples, for recordings.
+    """
+
+    q_rad: np.ndarray
+    tendon_N: float
+    contacts: tuple[SimulatedContact, ...]
+    settled: bool
+    sim_time_s: float
+    wall_time_s: float
+    max_speed_rad_per_s: float
+    trajectory: tuple[tuple[float, np.ndarray, float], ...]
+
+    @property
+    def contact_links(self) -> tuple[int, ...]:
+        return tuple(sorted({contact.link for contact in self.contacts}))
+
+
+def simulate(
+    cylinders: Sequence[Cylinder],
+    tendon_N: float,
+    *,
+    model: str = DEFAULT_MODEL,
+    mu: float = 0.0,
+    gravity: bool = False,
+    time_step_s: float = 1e-3,
+    ramp_time_s: float = 0.5,
+    max_time_s: float = 5.0,
+    rest_speed_rad_per_s: float = 2e-3,
+    contact_stiffness_N_per_m: float = 1e6,
+    sample_period_s: float = 0.02,
+) -> SimulationResult:
+    """Simulates the finger closing on ``cylinders`` until at rest (see module docstring)."""
+    finger = load_finger(model)
+    cylinders = validate_cylinders(finger, cylinders)
+    for name, value in (("tendon", tendon_N), ("mu", mu)):
+        if not math.isfinite(value) or value < 0:
+            raise InputError(f"{name} must be finite and >= 0, got {value}")
+    if not (0 < time_step_s <= 0.01 and ramp_time_s >= 0 and max_time_s > ramp_time_s):
+        raise InputError("need 0 < time step <= 0.01 s, ramp time >= 0 and max time > ramp time")
+
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step_s)
+    add_finger(plant, model)
+    plant.mutable_gravity_field().set_gravity_vector(GRAVITY_IN_PLANE_m_per_s2 if gravity else [0.0, 0.0, 0.0])
+    plant.set_contact_model(ContactModel.kPoint)
+    plant.set_discrete_contact_approximation(DiscreteContactApproximation.kSap)
+    plant.set_sap_near_rigid_threshold(NEAR_RIGID_THRESHOLD)
+
+    def contact_properties() -> ProximityProperties:
+        properties = ProximityProperties()
+        # Both sides get twice the stiffness: point contact combines them in series.
+        AddContactMaterial(dissipation=None, point_stiffness=2 * contact_stiffness_N_per_m,
+                           friction=CoulombFriction(mu, mu), properties=properties)
+        properties.AddProperty("material", "relaxation_time", 2 * time_step_s)
+        return properties
+
+    source = plant.get_source_id()
+    finger_geometries = []
+    for body_index in plant.GetBodyIndices(plant.GetModelInstanceByName("drake_hand_finger")):
+        for geometry in plant.GetCollisionGeometriesForBody(plant.get_body(body_index)):
+            scene_graph.AssignRole(source, geometry, contact_properties(), RoleAssign.kReplace)
+            finger_geometries.append(geometry)
+    cylinder_geometries = {}
+    for index, cylinder in enumerate(cylinders):
+        X_WC = RigidTransform([cylinder.center_m[0], cylinder.center_m[1], 0.0])
+        shape = CylinderShape(cylinder.radius_m, CYLINDER_LENGTH_m)
+        geometry = plant.RegisterCollisionGeometry(plant.world_body(), X_WC, shape, f"cylinder_{index}",
+                                                   contact_properties())
+        plant.RegisterVisualGeometry(plant.world_body(), X_WC, shape, f"cylinder_{index}_visual",
+                                     np.array([0.8, 0.75, 0.6, 0.6]))
+        cylinder_geometries[geometry] = index
+    plant.Finalize()
+    scene_graph.collision_filter_manager().Apply(
+        CollisionFilterDeclaration().ExcludeWithin(GeometrySet(finger_geometries))
+    )
+
+    joints = [plant.GetJointByName(name) for name in finger.joint_names]
+    v_index = np.array([joint.velocity_start() for joint in joints])
+    q_index = np.array([joint.position_start() for joint in joints])
+    tau = np.zeros(plant.num_velocities())
+    tau[v_index] = tendon_N * finger.pulley_radii_m
+    breaks = [0.0, max(ramp_time_s, 1e-9), max_time_s + 1.0]
+    ramp = PiecewisePolynomial.FirstOrderHold(breaks, np.column_stack([0 * tau, tau, tau]))
+    source_system = builder.AddSystem(TrajectorySource(ramp))
+    builder.Connect(source_system.get_output_port(), plant.get_applied_generalized_force_input_port())
+    diagram = builder.Build()
+
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    plant_context = plant.GetMyContextFromRoot(context)
+    started = time.perf_counter()
+    trajectory = []
+    settled = False
+    quiet_since = None
+    t = 0.0
+    while t < max_time_s - 1e-12:
+        t = min(max_time_s, t + sample_period_s)
+        simulator.AdvanceTo(t)
+        q_now = plant.GetPositions(plant_context)[q_index]
+        speed = float(np.max(np.abs(plant.GetVelocities(plant_context))))
+        trajectory.append((t, q_now.copy(), float(ramp.value(t)[v_index[0], 0] / finger.pulley_radii_m[0])))
+        if t >= ramp_time_s and speed < rest_speed_rad_per_s:
+            quiet_since = t if quiet_since is None else quiet_since
+            if t - quiet_since >= 0.1 - 1e-12:
+                settled = True
+                break
+        else:
+            quiet_since = None
+    wall = time.perf_counter() - started
+
+    results = plant.get_contact_results_output_port().Eval(plant_context)
+    link_of_body = {plant.GetBodyByName(name).index(): i + 1 for i, name in enumerate(finger.link_names)}
+    totals: dict[tuple[int, int], list] = {}
+    for i in range(results.num_point_pair_contacts()):
+        info = results.point_pair_contact_info(i)
+        pair = info.point_pair()
+        if pair.id_A in cylinder_geometries:
+            index, finger_body, sign = cylinder_geometries[pair.id_A], info.bodyB_index(), -1.0
+        elif pair.id_B in cylinder_geometries:
+            index, finger_body, sign = cylinder_geometries[pair.id_B], info.bodyA_index(), 1.0
+        else:
+            continue  # finger against palm: filtered above, never here
+        if finger_body not in link_of_body:
+            continue
+        # contact_force() acts on body B; the force on the cylinder is +F when B is the cylinder.
+        force_on_cylinder = sign * info.contact_force()[:2]
+        point = info.contact_point()[:2]
+        key = (link_of_body[finger_body], index)
+        entry = totals.setdefault(key, [np.zeros(2), np.zeros(2), 0])
+        entry[0] += force_on_cylinder
+        entry[1] += point
+        entry[2] += 1
+    contacts = []
+    for (link, index), (force, point_sum, count) in sorted(totals.items()):
+        point = point_sum / count
+        to_center = np.asarray(cylinders[index].center_m) - point
+        normal = to_center / np.linalg.norm(to_center)
+        tangent = -(E @ normal)
+        contacts.append(SimulatedContact(
+            link=link,
+            object=index,
+            normal_force_N=float(force @ normal),
+            tangential_force_N=float(force @ tangent),
+            point_m=(float(point[0]), float(point[1])),
+        ))
+    return SimulationResult(
+        q_rad=plant.GetPositions(plant_context)[q_index].copy(),
+        tendon_N=float(tendon_N),
+        contacts=tuple(contacts),
+        settled=settled,
+        sim_time_s=float(context.get_time()),
+        wall_time_s=wall,
+        max_speed_rad_per_s=float(np.max(np.abs(plant.GetVelocities(plant_context)))),
+        trajectory=tuple(trajectory),
+    )
