@@ -17,10 +17,13 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from drake_hand.crosscheck import cross_check
+from drake_hand.equilibrium import FRICTION_MODES, solve_equilibrium
 from drake_hand.errors import DrakeHandError, InputError
 from drake_hand.kinetostatics import REDUCTIONS, contact_forces
 from drake_hand.model import DEFAULT_MODEL, Finger, load_finger
+from drake_hand.objects import Cylinder
 from drake_hand.output import write_csv_atomic
+from drake_hand.simulation import simulate
 from drake_hand.statics import FRICTION_MODELS, DrakeStatics
 
 PROGRAM = "drake-hand"
@@ -166,6 +169,102 @@ def crosscheck(args: argparse.Namespace) -> dict:
     }
 
 
+def _cylinders(args: argparse.Namespace) -> list[Cylinder]:
+    cylinders = []
+    if args.diameter is not None or args.center is not None:
+        if args.diameter is None or args.center is None or len(args.center) != 2:
+            raise InputError("give both --diameter D and --center x,y (m), or use --cylinder D,x,y")
+        cylinders.append(Cylinder(args.diameter, (args.center[0], args.center[1])))
+    for values in args.cylinder or []:
+        if len(values) != 3:
+            raise InputError(f"--cylinder takes D,x,y in m, got {values}")
+        cylinders.append(Cylinder(values[0], (values[1], values[2])))
+    return cylinders
+
+
+def equilibrium(args: argparse.Namespace) -> dict:
+    """The equilibrium a finger closing on fixed cylinders reaches (tendon ramped from 0)."""
+    finger = load_finger(args.model)
+    result = solve_equilibrium(finger, _cylinders(args), args.tendon, mu=args.mu, friction=args.friction,
+                               gravity=args.gravity, solver=args.solver, tendon_steps=args.tendon_steps)
+    return {
+        "q_rad": [float(v) for v in result.q_rad],
+        "tendon_N": result.tendon_N,
+        "cylinders": [c.as_dict() for c in _cylinders(args)],
+        "contacts": [
+            {
+                "link": contact.link,
+                "object": contact.object,
+                "normal_force_N": contact.normal_force_N,
+                "tangential_force_N": contact.tangential_force_N,
+                "point_m": list(contact.point_m),
+                "along_link_m": contact.along_link_m,
+                "on_face": bool(contact.on_face),
+            }
+            for contact in result.contacts
+        ],
+        "contact_links": list(result.contact_links),
+        "residual_Nm": result.residual_Nm,
+        "max_penetration_m": result.max_penetration_m,
+        "complementarity_Nm": result.complementarity,
+        "solver": result.solver,
+        "programs": result.programs,
+        "friction": result.friction,
+        "gravity": result.gravity,
+        "solve_time_s": result.solve_time_s,
+    }
+
+
+def simulation(args: argparse.Namespace) -> dict:
+    """Simulates the finger closing on fixed cylinders (Drake, SAP point contact) until at rest."""
+    cylinders = _cylinders(args)
+    result = simulate(cylinders, args.tendon, model=args.model, mu=args.mu, gravity=args.gravity,
+                      time_step_s=args.time_step, ramp_time_s=args.ramp_time, max_time_s=args.max_time)
+    finger = load_finger(args.model)
+    forces = {(c.link, c.object): c for c in result.contacts}
+    residual = _static_residual(finger, result.q_rad, args.tendon, cylinders, forces, args.gravity)
+    return {
+        "q_rad": [float(v) for v in result.q_rad],
+        "tendon_N": result.tendon_N,
+        "cylinders": [c.as_dict() for c in cylinders],
+        "contacts": [
+            {
+                "link": contact.link,
+                "object": contact.object,
+                "normal_force_N": contact.normal_force_N,
+                "tangential_force_N": contact.tangential_force_N,
+                "point_m": list(contact.point_m),
+            }
+            for contact in result.contacts
+        ],
+        "contact_links": list(result.contact_links),
+        "residual_Nm": residual,
+        "solver": f"drake discrete MultibodyPlant, SAP, point contact, dt = {args.time_step} s",
+        "settled": result.settled,
+        "sim_time_s": result.sim_time_s,
+        "wall_time_s": result.wall_time_s,
+        "max_speed_rad_per_s": result.max_speed_rad_per_s,
+    }
+
+
+def _static_residual(finger, q, tendon_N, cylinders, forces, gravity) -> float:
+    """max |tau(q) - sum J_P^T F| of a simulated rest state (N m): how static it is."""
+    from drake_hand.planar import chain_pose, gravity_potential_and_gradient
+
+    pose = chain_pose(finger, q)
+    tau = tendon_N * finger.pulley_radii_m - finger.stiffness_Nm_per_rad * (q - finger.spring_reference_rad)
+    if gravity:
+        tau = tau - gravity_potential_and_gradient(finger, q)[1]
+    for (link, index), contact in forces.items():
+        point = np.asarray(contact.point_m)
+        to_center = np.asarray(cylinders[index].center_m) - point
+        normal = to_center / np.linalg.norm(to_center)
+        tangent = np.array([normal[1], -normal[0]])
+        force_on_finger = -(contact.normal_force_N * normal + contact.tangential_force_N * tangent)
+        tau = tau + pose.point_jacobian(link, point).T @ force_on_finger
+    return float(np.max(np.abs(tau)))
+
+
 def _check_finite(value, path: str = "output") -> None:
     """No NaN or infinity ever reaches the output."""
     if isinstance(value, float) and not math.isfinite(value):
@@ -260,6 +359,30 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_argument("--eta", type=float, default=0.001, help="rolling ratio in m (default 0.001)")
     sub.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     sub.add_argument("--csv", default=None, metavar="FILE", help="also write the table as CSV")
+
+    def add_objects(sub: argparse.ArgumentParser) -> None:
+        sub.add_argument("--diameter", type=float, default=None, metavar="D", help="cylinder diameter in m")
+        sub.add_argument("--center", type=_floats, default=None, metavar="X,Y",
+                         help="cylinder centre in m, finger base frame (x along the finger, y toward the palm)")
+        sub.add_argument("--cylinder", type=_floats, action="append", metavar="D,X,Y",
+                         help="another cylinder (repeatable)")
+        sub.add_argument("--tendon", type=float, default=5.0, metavar="T", help="tendon tension in N (default 5)")
+        sub.add_argument("--mu", type=float, default=0.0, help="friction coefficient (default 0)")
+        sub.add_argument("--gravity", action="store_true", help="gravity along -y (palm up), in the finger plane")
+
+    sub = add("equilibrium", equilibrium, "equilibrium of the finger closing on fixed cylinders")
+    add_objects(sub)
+    sub.add_argument("--friction", choices=FRICTION_MODES, default="fixed",
+                     help="fixed: the article's f_t = mu f; cone: |f_t| <= mu f (returns the frictionless "
+                          "equilibrium, which every cone admits; see the docs)")
+    sub.add_argument("--solver", choices=("snopt", "ipopt"), default="snopt", help="NLP solver (default snopt)")
+    sub.add_argument("--tendon-steps", type=int, default=10, help="continuation steps of the tendon ramp")
+
+    sub = add("simulate", simulation, "simulate the finger closing on fixed cylinders until at rest")
+    add_objects(sub)
+    sub.add_argument("--time-step", type=float, default=1e-3, help="discrete time step in s (default 1e-3)")
+    sub.add_argument("--ramp-time", type=float, default=0.5, help="tendon ramp duration in s (default 0.5)")
+    sub.add_argument("--max-time", type=float, default=5.0, help="simulated time limit in s (default 5)")
     return parser
 
 
@@ -272,11 +395,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     except DrakeHandError as error:
         sys.stderr.write(f"{PROGRAM}: error: {error}\n")
         return 2
-    if args.json:
-        json.dump(payload, sys.stdout, indent=2)
-        sys.stdout.write("\n")
-    else:
-        _print_human(args.command, payload)
+    try:
+        if args.json:
+            json.dump(payload, sys.stdout, indent=2)
+            sys.stdout.write("\n")
+        else:
+            _print_human(args.command, payload)
+        sys.stdout.flush()
+    except BrokenPipeError:  # the reader (head, say) stopped early: not an error of ours
+        sys.stderr.close()
     return 0
 
 

@@ -155,22 +155,24 @@ class EquilibriumSolver:
         self.mu = float(mu)
         self.friction = friction
         self.gravity = gravity
-        if solver == "snopt":
-            self._solver = SnoptSolver()
-            self._options = SolverOptions()
-            for name, value in (("Major feasibility tolerance", 1e-10), ("Major optimality tolerance", 1e-9),
-                                ("Major iterations limit", 500)):
-                self._options.SetOption(SnoptSolver.id(), name, value)
-        elif solver == "ipopt":
-            self._solver = IpoptSolver()
-            self._options = SolverOptions()
-            self._options.SetOption(IpoptSolver.id(), "tol", 1e-10)
-            self._options.SetOption(IpoptSolver.id(), "print_level", 0)
-        else:
+        snopt_options = SolverOptions()
+        for name, value in (("Major feasibility tolerance", 1e-10), ("Major optimality tolerance", 1e-8),
+                            ("Major iterations limit", 500)):
+            snopt_options.SetOption(SnoptSolver.id(), name, value)
+        ipopt_options = SolverOptions()
+        ipopt_options.SetOption(IpoptSolver.id(), "tol", 1e-10)
+        ipopt_options.SetOption(IpoptSolver.id(), "print_level", 0)
+        solvers = {"snopt": (SnoptSolver(), snopt_options), "ipopt": (IpoptSolver(), ipopt_options)}
+        if solver not in solvers:
             raise InputError(f"unknown solver {solver!r}: use snopt or ipopt")
-        if not self._solver.available():
+        # The chosen solver first; the other one takes over a program the first gives up on
+        # (SNOPT's "cannot improve the current point" near tight tolerances, say).
+        self._solvers = [solvers[solver]] + [value for key, value in solvers.items() if key != solver]
+        self._solvers = [(s, o) for s, o in self._solvers if s.available()]
+        if not self._solvers or self._solvers[0][0].solver_id() != solvers[solver][0].solver_id():
             raise SolverError(f"{solver} is not available in this drake build")
         self.solver_name = solver
+        self.fallbacks = 0
         # Trust box: a joint step of delta moves a point on link j by at most
         # delta * sum_k |P - p_k| <= delta * sum_k (distance from O_k to the tip).
         reach = float(np.sum(np.cumsum(finger.link_lengths_m[::-1])))
@@ -236,12 +238,16 @@ class EquilibriumSolver:
             binding = prog.AddConstraint(gap_constraint, np.zeros(rows), np.full(rows, np.inf), q)
         if math.isfinite(trust):
             prog.AddBoundingBoxConstraint(q_center - trust, q_center + trust, q)
-        result = self._solver.Solve(prog, q_center, self._options)
-        if not result.is_success():
-            raise SolverError(
-                f"equilibrium program at T = {tendon_N:.4g} N: {self.solver_name} returned "
-                f"{result.get_solution_result().name}; try --solver ipopt or a smaller tendon step"
-            )
+        failures = []
+        for solver, options in self._solvers:
+            result = solver.Solve(prog, q_center, options)
+            if result.is_success():
+                break
+            detail = f" (info {result.get_solver_details().info})" if solver.solver_id() == SnoptSolver.id() else ""
+            failures.append(f"{solver.solver_id().name()} returned {result.get_solution_result().name}{detail}")
+        else:
+            raise SolverError(f"equilibrium program at T = {tendon_N:.4g} N: {'; '.join(failures)}")
+        self.fallbacks += len(failures)
         q_value = result.GetSolution(q)
         duals = np.maximum(result.GetDualSolution(binding), 0.0) if binding is not None else np.zeros(0)
         return q_value, duals

@@ -4,17 +4,19 @@ A cylinder of diameter D has its axis along z of the finger base frame and its
 centre at (x, y) in that frame (x along the straight finger, y toward the
 palm). A small cylinder serves as a pin.
 
-Links touch an object with their palmar face: the segment from (0, d_j) to
-(l_j, d_j) in link frame j (d_j the contact-surface offset). The gap of link j
-to cylinder c is the distance from the cylinder's centre C to that segment
-minus the radius,
+Links touch an object with their surface: a capsule of radius d_j (the
+contact-surface offset) around the axis segment from O_j to O_j + l_j x_j, so
+the palmar side lies d_j from the axis and the ends are rounded (models/finger.sdf
+uses the same capsules). The gap of link j to cylinder c is
 
-    phi = |C - P| - R,    P = A_j + clamp((C - A_j)^T x_j, 0, l_j) x_j,  A_j = O_j + d_j y_j,
+    phi = |C - A| - d_j - R,    A = O_j + clamp((C - O_j)^T x_j, 0, l_j) x_j,
 
-continuously differentiable wherever phi > -R (distance to a convex set). P is
-the contact point on the finger, n = (C - P)/|C - P| the direction in which the
-finger pushes the object, and by the envelope theorem
-dphi/dq = -n^T J_P with J_P the Jacobian of the material point P.
+continuously differentiable wherever |C - A| > 0 (distance to a convex set).
+n = (C - A)/|C - A| is the direction in which the finger pushes the object,
+P = A + d_j n the contact point on the finger's surface, and by the envelope
+theorem dphi/dq = -n^T J_A with J_A the Jacobian of the material point A (a
+rotation moves P and A alike along n). A contact with 0 < s = (A - O_j)^T x_j
+< l_j lies on the flat palmar side (n = y_j), where the article's model applies.
 """
 
 from __future__ import annotations
@@ -60,10 +62,10 @@ class FaceGaps:
         pairs: (link, object index) per row, 1-based link.
         gap_m: phi per pair (m,).
         gradient: dphi/dq (m, n).
-        points_m: contact point P on the finger face (m, 2).
+        points_m: contact point P on the finger's surface (m, 2).
         normals: unit n, finger toward cylinder centre (m, 2).
         tangents: unit t = -E n, along the link for a face contact (m, 2).
-        along_m: position of P along its link, from the link's joint (m,).
+        along_m: s, the position of the contact along its link from the link's joint (m,).
     """
 
     pairs: list[tuple[int, int]]
@@ -95,8 +97,8 @@ def validate_cylinders(finger: Finger, cylinders: Sequence[Cylinder]) -> tuple[C
             if np.linalg.norm(center - nearest) < radius:
                 raise InputError(f"{name} overlaps the finger base (palm): move it away from the palm")
         half = float(np.max(finger.contact_surface_offset_m))
-        nearest = np.clip(center, [0.0, -half], [float(np.sum(finger.link_lengths_m)), half])
-        if np.linalg.norm(center - nearest) < radius:
+        nearest = np.array([np.clip(center[0], 0.0, float(np.sum(finger.link_lengths_m))), 0.0])
+        if np.linalg.norm(center - nearest) < radius + half:
             raise InputError(
                 f"{name} overlaps the straight (open) finger: place it on the palm side, "
                 f"with y > {half:.4f} + D/2 where it is above the finger"
@@ -107,7 +109,7 @@ def validate_cylinders(finger: Finger, cylinders: Sequence[Cylinder]) -> tuple[C
 
 def face_gaps(finger: Finger, q: np.ndarray, cylinders: Sequence[Cylinder],
               pose: ChainPose | None = None) -> FaceGaps:
-    """Gap, gradient and contact geometry of every link face against every cylinder."""
+    """Gap, gradient and contact geometry of every link against every cylinder."""
     pose = pose or chain_pose(finger, q)
     n = finger.num_links
     rows = n * len(cylinders)
@@ -116,17 +118,17 @@ def face_gaps(finger: Finger, q: np.ndarray, cylinders: Sequence[Cylinder],
     pairs = []
     row = 0
     for j in range(n):
-        start = pose.point(j + 1, 0.0, finger.contact_surface_offset_m[j])
+        origin, radius_j = pose.joints[j], finger.contact_surface_offset_m[j]
         for c, cylinder in enumerate(cylinders):
             center = np.asarray(cylinder.center_m)
-            s = float(np.clip((center - start) @ pose.x_axes[j], 0.0, finger.link_lengths_m[j]))
-            point = start + s * pose.x_axes[j]
-            offset = center - point
+            s = float(np.clip((center - origin) @ pose.x_axes[j], 0.0, finger.link_lengths_m[j]))
+            axis_point = origin + s * pose.x_axes[j]
+            offset = center - axis_point
             distance = float(np.hypot(*offset))
             normal = offset / distance if distance > 0 else pose.y_axes[j]
-            gap[row] = distance - cylinder.radius_m
-            gradient[row] = -normal @ pose.point_jacobian(j + 1, point)
-            points[row], normals[row], along[row] = point, normal, s
+            gap[row] = distance - radius_j - cylinder.radius_m
+            gradient[row] = -normal @ pose.point_jacobian(j + 1, axis_point)
+            points[row], normals[row], along[row] = axis_point + radius_j * normal, normal, s
             pairs.append((j + 1, c))
             row += 1
     return FaceGaps(pairs=pairs, gap_m=gap, gradient=gradient, points_m=points, normals=normals,

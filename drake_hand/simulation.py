@@ -60,6 +60,10 @@ CYLINDER_LENGTH_m = 0.05  # along z; longer than the finger is wide
 # to close micrometre gaps the rigid equilibrium keeps open. 0.01 keeps the
 # contact as stiff as asked and still converges on this model.
 NEAR_RIGID_THRESHOLD = 0.01
+# SAP's contact dissipation (relaxation time). Light contacts on gram-scale links
+# otherwise keep a slow bouncing limit cycle; 0.1 s damps it within a second
+# and does not change the rest state (damping vanishes at rest).
+RELAXATION_TIME_s = 0.1
 
 
 @dataclasses.dataclass(frozen=True)
@@ -111,7 +115,7 @@ def simulate(
     time_step_s: float = 1e-3,
     ramp_time_s: float = 0.5,
     max_time_s: float = 5.0,
-    rest_speed_rad_per_s: float = 2e-3,
+    rest_speed_rad_per_s: float = 1e-3,
     contact_stiffness_N_per_m: float = 1e6,
     sample_period_s: float = 0.02,
 ) -> SimulationResult:
@@ -137,7 +141,7 @@ def simulate(
         # Both sides get twice the stiffness: point contact combines them in series.
         AddContactMaterial(dissipation=None, point_stiffness=2 * contact_stiffness_N_per_m,
                            friction=CoulombFriction(mu, mu), properties=properties)
-        properties.AddProperty("material", "relaxation_time", 2 * time_step_s)
+        properties.AddProperty("material", "relaxation_time", RELAXATION_TIME_s)
         return properties
 
     source = plant.get_source_id()

@@ -24,8 +24,9 @@ links:
   - {name: link_7, contact_surface_offset_m: 0.004}
 # The fingertip frame of the SDF that ends the distal link.
 tip_frame: tip
-# The palm's collision box in the finger base frame (objects must not overlap it).
-palm_box_m: {x: [-0.024, 0.0], y: [-0.008, 0.008]}
+# The palm's collision box in the finger base frame (objects must not overlap it);
+# its palmar face is flush with the fingers' (y = 4 mm).
+palm_box_m: {x: [-0.024, 0.0], y: [-0.008, 0.004]}
 phalanges:
   proximal: [1, 2, 3, 4]
   middle: [5, 6]

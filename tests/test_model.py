@@ -40,16 +40,19 @@ def test_prb_stiffness_follows_howell_formula(finger):
 
 
 def test_geometry_matches_kinematics():
-    """Each link's box spans exactly [0, l_i] along x_i, and the palmar face sits at the offset."""
+    """Each link's capsule runs along [0, l_i] of x_i with the contact-surface offset as radius."""
     finger = load_finger()
     root = ET.parse(resolve_model_path(DEFAULT_MODEL)).getroot()
     for i, name in enumerate(finger.link_names):
         link = root.find(f".//link[@name='{name}']")
-        pose = [float(v) for v in link.find("collision/pose").text.split()]
-        size = [float(v) for v in link.find("collision/geometry/box/size").text.split()]
-        assert size[0] == pytest.approx(finger.link_lengths_m[i])
-        assert pose[0] - size[0] / 2 == pytest.approx(0.0)
-        assert size[1] / 2 == pytest.approx(finger.contact_surface_offset_m[i])
+        for role in ("collision", "visual"):
+            pose = [float(v) for v in link.find(f"{role}/pose").text.split()]
+            capsule = link.find(f"{role}/geometry/capsule")
+            length, radius = float(capsule.find("length").text), float(capsule.find("radius").text)
+            assert length == pytest.approx(finger.link_lengths_m[i])
+            assert pose[0] == pytest.approx(length / 2) and pose[1:3] == [0, 0]
+            assert pose[4] == pytest.approx(np.pi / 2)  # capsule z axis turned onto the link's x axis
+            assert radius == pytest.approx(finger.contact_surface_offset_m[i])
 
 
 def test_palm_box_matches_sdf(finger):
