@@ -122,9 +122,10 @@ def simulate(
     """Simulates the finger closing on ``cylinders`` until at rest (see module docstring)."""
     finger = load_finger(model)
     cylinders = validate_cylinders(finger, cylinders)
-    for name, value in (("tendon", tendon_N), ("mu", mu)):
-        if not math.isfinite(value) or value < 0:
-            raise InputError(f"{name} must be finite and >= 0, got {value}")
+    if not math.isfinite(tendon_N) or tendon_N < 0:
+        raise InputError(f"tendon tension must be finite and >= 0 N (a tendon cannot push), got {tendon_N}")
+    if not math.isfinite(mu) or mu < 0:
+        raise InputError(f"mu must be finite and >= 0, got {mu}")
     if not (0 < time_step_s <= 0.01 and ramp_time_s >= 0 and max_time_s > ramp_time_s):
         raise InputError("need 0 < time step <= 0.01 s, ramp time >= 0 and max time > ramp time")
 

@@ -135,3 +135,30 @@ def test_crosscheck_table(capsys, tmp_path):
     assert len(lines) == 19 and lines[0].startswith("contacts,reduction,samples")
     code, _, err = run(capsys, "crosscheck", "--samples", "0")
     assert code == 2 and "samples must be >= 1" in err
+
+
+def test_equilibrium_json(capsys):
+    data = run_json(capsys, "equilibrium", "--diameter", "0.06", "--center", "0.03,0.0345", "--tendon", "5")
+    assert {"q_rad", "contacts", "residual_Nm", "solver"} <= set(data)
+    assert [c["link"] for c in data["contacts"]] == [3, 5, 7]
+    assert all({"link", "normal_force_N", "tangential_force_N", "point_m"} <= set(c) for c in data["contacts"])
+    assert data["residual_Nm"] <= 1e-8 and "snopt" in data["solver"]
+    two = run_json(capsys, "equilibrium", "--cylinder", "0.03,0.03,0.0205", "--cylinder", "0.03,0.065,0.045")
+    assert {c["object"] for c in two["contacts"]} == {0, 1}
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--diameter", "0.06"], "give both --diameter"),
+        (["--diameter", "0.06", "--center", "0,0"], "overlaps the finger base"),
+        (["--diameter", "-0.06", "--center", "0.05,0.05"], "diameter must be"),
+        (["--cylinder", "0.06,0.05"], "D,x,y"),
+        (["--diameter", "0.06", "--center", "0.05,0.05", "--tendon", "-2"], "tendon cannot push"),
+    ],
+)
+@pytest.mark.parametrize("command", ["equilibrium", "simulate"])
+def test_object_errors_are_one_line(capsys, command, argv, message):
+    code, out, err = run(capsys, command, *argv, "--json")
+    assert code == 2 and out == ""
+    assert len(err.strip().splitlines()) == 1 and message in err, err
