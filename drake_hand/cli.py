@@ -25,6 +25,7 @@ from drake_hand.objects import Cylinder
 from drake_hand.output import write_csv_atomic
 from drake_hand.simulation import simulate
 from drake_hand.statics import FRICTION_MODELS, DrakeStatics
+from drake_hand.sweep import summary_rows, summary_table, tendon_sweep, write_sweep
 
 PROGRAM = "drake-hand"
 METHODS = ("closed-form", "drake")
@@ -247,6 +248,16 @@ def simulation(args: argparse.Namespace) -> dict:
     }
 
 
+def sweep_tendon(args: argparse.Namespace) -> dict:
+    """The article's Fig. 3 study: contact force on each link against the tendon force."""
+    finger = load_finger(args.model)
+    sweeps = tendon_sweep(finger, links=args.links, tendon_onset_N=args.onset, tendon_final_N=args.final,
+                          points=args.points, diameter_m=args.diameter, progress=not args.json)
+    files = write_sweep(sweeps, args.out)
+    rows = summary_rows(sweeps)
+    return {"rows": rows, "files": {key: str(path) for key, path in files.items()}, "table": summary_table(rows)}
+
+
 def _static_residual(finger, q, tendon_N, cylinders, forces, gravity) -> float:
     """max |tau(q) - sum J_P^T F| of a simulated rest state (N m): how static it is."""
     from drake_hand.planar import chain_pose, gravity_potential_and_gradient
@@ -302,6 +313,9 @@ def _print_human(command: str, payload: dict) -> None:
             )
         verdict = "stable (every contact pressed)" if payload["stable"] else "NOT stable (a contact would separate)"
         print(f"{verdict}; margin {payload['margin_N']:.4f} N")
+    elif command == "sweep-tendon":
+        print(payload["table"], end="")
+        print("files: " + ", ".join(payload["files"].values()))
     elif command == "crosscheck":
         print(f"closed form vs Drake statics, T = {payload['tendon_N']} N, mu = {payload['mu']}, "
               f"eta = {payload['eta']}, {payload['samples_per_set']} random configurations per row")
@@ -383,6 +397,15 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_argument("--time-step", type=float, default=1e-3, help="discrete time step in s (default 1e-3)")
     sub.add_argument("--ramp-time", type=float, default=0.5, help="tendon ramp duration in s (default 0.5)")
     sub.add_argument("--max-time", type=float, default=5.0, help="simulated time limit in s (default 5)")
+
+    sub = add("sweep-tendon", sweep_tendon, "contact force on each link against the tendon force (Fig. 3)")
+    sub.add_argument("--out", default="out/sweep_tendon", help="output folder (default out/sweep_tendon)")
+    sub.add_argument("--links", type=_ints, default=None, help="links to sweep (default all)")
+    sub.add_argument("--onset", type=float, default=3.5, help="tendon force at first contact in N (default 3.5)")
+    sub.add_argument("--final", type=float, default=5.0, help="final tendon force in N (default 5)")
+    sub.add_argument("--points", type=int, default=16, help="tendon steps (default 16)")
+    sub.add_argument("--diameter", type=float, default=0.02,
+                     help="cylinder diameter in m (default 0.02; reduced where it would touch early)")
     return parser
 
 

@@ -366,25 +366,31 @@ def _back_substitution(finger, q, contacts, kept, contact_x, contact_y, mu, eta,
     step_x, step_y = lengths * cos_t, lengths * sin_t
     p_x = np.cumsum(step_x, axis=0) - step_x  # joint O_k
     p_y = np.cumsum(step_y, axis=0) - step_y
-    tau_A = np.moveaxis(tau_A, -1, 0)
-    contact_x = np.moveaxis(np.asarray(contact_x), -1, 0)
+    tau_A = np.moveaxis(np.broadcast_to(tau_A, batch + (count,)), -1, 0)
+    contact_x = np.moveaxis(np.broadcast_to(contact_x, batch + (count,)), -1, 0)
+    # Every contact's row at once: w_s, g_s and the pivots J[s_i, a_i].
+    rows, columns = np.asarray(contacts) - 1, np.asarray(kept) - 1
+    shape = (count,) + (1,) * len(batch)
+    mu_s, eta_s, offset_s = (np.asarray(v, dtype=float).reshape(shape) for v in (mu, eta, contact_y))
+    cos_s, sin_s = cos_t[rows], sin_t[rows]
+    w_x, w_y = cos_s + mu_s * sin_s, sin_s - mu_s * cos_s  # x_s - mu y_s, with y_s = (-sin, cos)
+    C_x = p_x[rows] + contact_x * cos_s - offset_s * sin_s
+    C_y = p_y[rows] + contact_x * sin_s + offset_s * cos_s
+    g = C_x * w_x + C_y * w_y + eta_s
+    p_ax, p_ay = p_x[columns], p_y[columns]
+    pivot = g - (p_ax * w_x + p_ay * w_y)
+    bad = np.abs(pivot) <= SINGULAR_TOLERANCE * scale
+    singular = np.any(bad, axis=0)
+    inverse_pivot = 1.0 / np.where(bad, 1.0, pivot)
+    # The suffix recursion, last kept joint first.
     f = np.empty((count,) + batch)
-    singular = np.zeros(batch, dtype=bool)
     G = np.zeros(batch)
     F_x, F_y = np.zeros(batch), np.zeros(batch)
     for i in range(count - 1, -1, -1):
-        s, a = contacts[i] - 1, kept[i] - 1
-        c, sn = cos_t[s], sin_t[s]
-        w_x, w_y = c + mu[i] * sn, sn - mu[i] * c  # x_s - mu y_s, with y_s = (-sin, cos)
-        C_x = p_x[s] + contact_x[i] * c - contact_y[i] * sn
-        C_y = p_y[s] + contact_x[i] * sn + contact_y[i] * c
-        g = C_x * w_x + C_y * w_y + eta[i]
-        pivot = g - (p_x[a] * w_x + p_y[a] * w_y)  # J[s_i, a_i]
-        bad = np.abs(pivot) <= SINGULAR_TOLERANCE * scale
-        singular |= bad
-        f[i] = (tau_A[i] - G + p_x[a] * F_x + p_y[a] * F_y) / np.where(bad, 1.0, pivot)
-        G = G + f[i] * g
-        F_x, F_y = F_x + f[i] * w_x, F_y + f[i] * w_y
+        f[i] = (tau_A[i] - G + p_ax[i] * F_x + p_ay[i] * F_y) * inverse_pivot[i]
+        G += f[i] * g[i]
+        F_x += f[i] * w_x[i]
+        F_y += f[i] * w_y[i]
     return np.moveaxis(f, 0, -1), singular
 
 
@@ -456,7 +462,10 @@ def contact_forces(
     mu = np.broadcast_to(np.asarray(mu, dtype=float), (count,))
     eta = np.broadcast_to(np.asarray(eta, dtype=float), (count,))
     columns = np.asarray(kept) - 1
-    tau_A = joint_torques(finger, q, tendon)[..., columns]
+    # tau_A of Eq. (9)-(11), T*^T M = T r + M_spring, on the kept joints only.
+    tau_A = tendon[..., None] * finger.pulley_radii_m[columns] - finger.stiffness_Nm_per_rad[columns] * (
+        q[..., columns] - finger.spring_reference_rad[columns]
+    )
     scale = float(np.sum(finger.link_lengths_m))
     if _is_triangular(contacts, kept):
         f, is_singular = _back_substitution(finger, q, contacts, kept, contact_x, contact_y, mu, eta, tau_A, scale)

@@ -28,7 +28,7 @@ import numpy as np
 
 from drake_hand.errors import InputError
 from drake_hand.model import Finger
-from drake_hand.planar import E, ChainPose, chain_pose
+from drake_hand.planar import ChainPose, E, chain_pose
 
 # A cylinder larger than this is surely a unit mistake (mm given as m).
 MAX_DIAMETER_m = 2.0

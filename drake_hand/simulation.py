@@ -32,11 +32,11 @@ import numpy as np
 from pydrake.geometry import (
     AddContactMaterial,
     CollisionFilterDeclaration,
-    Cylinder as CylinderShape,
     GeometrySet,
     ProximityProperties,
     RoleAssign,
 )
+from pydrake.geometry import Cylinder as CylinderShape
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import (
     AddMultibodyPlantSceneGraph,

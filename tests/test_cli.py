@@ -162,3 +162,11 @@ def test_object_errors_are_one_line(capsys, command, argv, message):
     code, out, err = run(capsys, command, *argv, "--json")
     assert code == 2 and out == ""
     assert len(err.strip().splitlines()) == 1 and message in err, err
+
+
+def test_sweep_tendon_cli(capsys, tmp_path):
+    data = run_json(capsys, "sweep-tendon", "--out", str(tmp_path), "--links", "2,7", "--points", "3")
+    assert [row["link"] for row in data["rows"]] == [2, 7]
+    assert (tmp_path / "sweep.png").exists() and (tmp_path / "sweep.csv").exists()
+    code, _, err = run(capsys, "sweep-tendon", "--out", str(tmp_path), "--onset", "6")
+    assert code == 2 and "T_onset < T_final" in err

@@ -3,6 +3,8 @@
 Everything is measured in one run on one core (BLAS threads pinned to 1), so
 the printed ratios compare like with like. Aims (issue 2): >= 1e6
 configurations/s and >= 50x the loop; one Drake statics solve <= 2 ms.
+Issue 3 adds the median equilibrium solve (closing from the open finger, T = 5 N)
+and the simulation's wall time per simulated second.
 """
 
 import os
@@ -17,9 +19,15 @@ import time  # noqa: E402
 
 import numpy as np  # noqa: E402
 
+from drake_hand.equilibrium import solve_equilibrium  # noqa: E402
 from drake_hand.kinetostatics import contact_forces, contact_jacobian, joint_torques  # noqa: E402
 from drake_hand.model import load_finger  # noqa: E402
+from drake_hand.objects import Cylinder  # noqa: E402
+from drake_hand.simulation import simulate  # noqa: E402
 from drake_hand.statics import DrakeStatics  # noqa: E402
+
+# Cylinders of issue 3's agreement tests: 1, 2 and 3 contacts.
+PLACEMENTS = [Cylinder(0.04, (0.02, 0.032)), Cylinder(0.084, (0.02, 0.05)), Cylinder(0.06, (0.03, 0.0345))]
 
 ALL_LINKS = tuple(range(1, 8))
 
@@ -34,7 +42,7 @@ def best_rate(function, count: int, repeats: int) -> float:
     return count / best
 
 
-def run(batch: int, loop_count: int, drake_count: int, repeats: int) -> dict:
+def run(batch: int, loop_count: int, drake_count: int, repeats: int, dynamics: int) -> dict:
     finger = load_finger()
     rng = np.random.default_rng(0)
     q = rng.uniform(0.0, 1.4, (batch, 7))
@@ -64,6 +72,13 @@ def run(batch: int, loop_count: int, drake_count: int, repeats: int) -> dict:
         statics.solve(q_i, (2, 6, 7), tendon, mu=0.1, eta=1e-3, friction="cone")
         cone_times.append(time.perf_counter() - start)
 
+    equilibrium_times, wall, simulated = [], 0.0, 0.0
+    for cylinder in PLACEMENTS * dynamics:
+        equilibrium_times.append(solve_equilibrium(finger, [cylinder], tendon).solve_time_s)
+    for cylinder in PLACEMENTS[:dynamics]:
+        result = simulate([cylinder], tendon)
+        wall, simulated = wall + result.wall_time_s, simulated + result.sim_time_s
+
     return {
         "closed_form_configs_per_s": closed_all,
         "closed_form_three_contact_configs_per_s": closed_three,
@@ -71,6 +86,8 @@ def run(batch: int, loop_count: int, drake_count: int, repeats: int) -> dict:
         "closed_form_over_loop": closed_all / loop_rate,
         "drake_statics_solve_ms": 1e3 * float(np.median(times)),
         "drake_statics_cone_solve_ms": 1e3 * float(np.median(cone_times)),
+        "equilibrium_solve_median_s": float(np.median(equilibrium_times)),
+        "simulation_wall_s_per_simulated_s": wall / simulated,
         "batch_size": batch,
         "contacts": "all 7 links (Eq. 9); three-contact entry: {2, 6, 7}, elastic",
         "threads": 1,
@@ -82,8 +99,8 @@ def main() -> int:
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--quick", action="store_true", help="small sizes, for a smoke test")
     args = parser.parse_args()
-    sizes = dict(batch=20_000, loop_count=500, drake_count=50, repeats=2) if args.quick else dict(
-        batch=200_000, loop_count=5_000, drake_count=300, repeats=5)
+    sizes = dict(batch=20_000, loop_count=500, drake_count=50, repeats=2, dynamics=1) if args.quick else dict(
+        batch=200_000, loop_count=5_000, drake_count=300, repeats=5, dynamics=3)
     result = run(**sizes)
     if args.json:
         json.dump(result, sys.stdout, indent=2)

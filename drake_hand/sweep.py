@@ -1,0 +1,288 @@
+"""The tendon sweep of the article's Fig. 3: contact force on each link against the tendon force.
+
+For each link j a cylinder (default D = 20 mm) is placed so that the freely
+closing finger first touches link j, at mid-link on its palmar surface, when
+the tendon reaches T_onset (3.5 N, as in the article): the finger's free-
+closing configuration q_i = T_onset r_i / k_i puts the mid-link surface point
+at P, and the cylinder's centre goes to P + R y_j. The placement is checked
+along the whole free closing (no other link, and not link j itself, touches
+before T_onset); when a cylinder that large would touch early, its diameter is
+reduced until it does not. Then T rises to T_final (5 N) and the equilibrium
+solver (`drake_hand.equilibrium`, every joint free) gives the force on every
+link at each tendon step.
+
+Beside it stand two closed-form readings of the article's single-contact
+model at the locked onset configuration: the ``contact`` rule f_j = tau_j / l_j^x
+(Eq. (9) on row and column j; tau_j = (T - T_onset) r_j there, because the
+springs balanced T_onset r_j at onset) and the ``elastic`` rule (the MCP, PIP or
+DIP joint of the link's phalanx kept). The closed form evaluated at the
+solved final configuration must reproduce the solved forces: the study checks
+that as it goes.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from drake_hand.equilibrium import EquilibriumResult, EquilibriumSolver
+from drake_hand.errors import InputError
+from drake_hand.kinetostatics import contact_forces
+from drake_hand.model import Finger
+from drake_hand.objects import Cylinder, face_gaps, validate_cylinders
+from drake_hand.output import write_csv_atomic, write_text_atomic
+from drake_hand.planar import chain_pose
+
+# The article's Sec. 4.1 figures at T = 5 N after contact at T = 3.5 N (None: not given).
+ARTICLE_FORCES_N = {1: 0.94, 2: None, 3: None, 4: 1.78, 5: 0.94, 6: 1.78, 7: 0.68}
+SMALLEST_DIAMETER_m = 0.002
+
+
+@dataclasses.dataclass(frozen=True)
+class LinkSweep:
+    """The sweep of one link.
+
+    Args:
+        link: the link the cylinder is placed against.
+        cylinder: the placement used.
+        tendon_N: tendon steps (K,), T_onset first.
+        forces_N: equilibrium force on every link at every step (K, n).
+        q_rad: equilibrium configurations (K, n).
+        closed_form_contact_N: the article's locked-onset 'contact' rule for link j (K,).
+        closed_form_elastic_N: the locked-onset 'elastic' rule for link j (K,).
+        closed_form_check_rel: largest relative difference between the closed form at the
+            solved final configuration and the solved forces (on-face contacts).
+    """
+
+    link: int
+    cylinder: Cylinder
+    tendon_N: np.ndarray
+    forces_N: np.ndarray
+    q_rad: np.ndarray
+    closed_form_contact_N: np.ndarray
+    closed_form_elastic_N: np.ndarray
+    closed_form_check_rel: float
+
+
+def onset_cylinder(finger: Finger, link: int, tendon_onset_N: float, diameter_m: float,
+                   contact_at: float = 0.5) -> Cylinder:
+    """A cylinder the free-closing finger first touches on ``link`` at ``contact_at`` when T = T_onset.
+
+    The diameter is reduced (by 30 % steps) until no link touches earlier.
+    """
+    if not 1 <= link <= finger.num_links:
+        raise InputError(f"unknown link {link}: this finger has links 1..{finger.num_links}")
+    q_onset = finger.free_closing_angles(tendon_onset_N)
+    pose = chain_pose(finger, q_onset)
+    j = link - 1
+    surface = pose.point(link, contact_at * finger.link_lengths_m[j], finger.contact_surface_offset_m[j])
+    diameter = diameter_m
+    while diameter >= SMALLEST_DIAMETER_m:
+        cylinder = Cylinder(diameter, tuple(float(v) for v in surface + 0.5 * diameter * pose.y_axes[j]))
+        if _touches_first_at_onset(finger, cylinder, link, tendon_onset_N):
+            return cylinder
+        diameter *= 0.7
+    raise InputError(
+        f"no cylinder of diameter >= {SMALLEST_DIAMETER_m} m touches link {link} first at T = "
+        f"{tendon_onset_N} N: another link always gets there earlier"
+    )
+
+
+def _touches_first_at_onset(finger: Finger, cylinder: Cylinder, link: int, tendon_onset_N: float) -> bool:
+    try:
+        validate_cylinders(finger, [cylinder])
+    except InputError:
+        return False
+    for tension in np.linspace(0.0, tendon_onset_N, 201)[:-1]:
+        if np.min(face_gaps(finger, finger.free_closing_angles(tension), [cylinder]).gap_m) <= 0.0:
+            return False
+    at_onset = face_gaps(finger, finger.free_closing_angles(tendon_onset_N), [cylinder]).gap_m
+    others = np.delete(at_onset, link - 1)
+    return abs(at_onset[link - 1]) < 1e-12 and bool(np.all(others > 0.0))
+
+
+def sweep_link(finger: Finger, link: int, *, tendon_onset_N: float = 3.5, tendon_final_N: float = 5.0,
+               points: int = 16, diameter_m: float = 0.02) -> LinkSweep:
+    """Force on every link while T rises from T_onset to T_final against the onset cylinder of ``link``."""
+    _check_ramp(tendon_onset_N, tendon_final_N, points)
+    cylinder = onset_cylinder(finger, link, tendon_onset_N, diameter_m)
+    solver = EquilibriumSolver(finger, [cylinder])
+    tensions = np.linspace(tendon_onset_N, tendon_final_N, points)
+    q = finger.free_closing_angles(tendon_onset_N)
+    forces, configurations = [], []
+    result: EquilibriumResult | None = None
+    for k, tension in enumerate(tensions):
+        if k > 0:
+            result = solver.solve(tension, q_start=q, tendon_start_N=tensions[k - 1], tendon_steps=1)
+            q = result.q_rad
+        row = np.zeros(finger.num_links)
+        for contact in result.contacts if result else ():
+            row[contact.link - 1] += contact.normal_force_N
+        forces.append(row)
+        configurations.append(q.copy())
+
+    # The article's single-contact readings at the locked onset configuration.
+    q_onset = finger.free_closing_angles(tendon_onset_N)
+    locked = {
+        rule: contact_forces(finger, np.broadcast_to(q_onset, (points, finger.num_links)), (link,), tensions,
+                             reduction=rule).normal_N[:, 0]
+        for rule in ("contact", "elastic")
+    }
+    # The closed form at the solved final configuration reproduces the solved forces.
+    check = 0.0
+    on_face = [c for c in result.contacts if c.on_face] if result else []
+    if on_face and len(on_face) == len(result.contacts):
+        links = [c.link for c in on_face]
+        fractions = [c.along_link_m / finger.link_lengths_m[c.link - 1] for c in on_face]
+        closed = contact_forces(finger, result.q_rad, links, tendon_final_N, contact_at=fractions,
+                                reduction="contact", on_surface=True)
+        solved = np.array([c.normal_force_N for c in on_face])
+        check = float(np.max(np.abs(closed.normal_N - solved) / np.abs(solved)))
+    return LinkSweep(
+        link=link,
+        cylinder=cylinder,
+        tendon_N=tensions,
+        forces_N=np.array(forces),
+        q_rad=np.array(configurations),
+        closed_form_contact_N=locked["contact"],
+        closed_form_elastic_N=locked["elastic"],
+        closed_form_check_rel=check,
+    )
+
+
+def _check_ramp(tendon_onset_N: float, tendon_final_N: float, points: int) -> None:
+    if not 0 < tendon_onset_N < tendon_final_N:
+        raise InputError(f"need 0 < T_onset < T_final, got {tendon_onset_N} and {tendon_final_N}")
+    if points < 2:
+        raise InputError(f"points must be >= 2, got {points}")
+
+
+def tendon_sweep(finger: Finger, *, links: list[int] | None = None, progress: bool = True,
+                 **options) -> list[LinkSweep]:
+    """`sweep_link` for every link (default all), with a progress bar."""
+    links = links or list(range(1, finger.num_links + 1))
+    _check_ramp(options.get("tendon_onset_N", 3.5), options.get("tendon_final_N", 5.0), options.get("points", 16))
+    unknown = [link for link in links if not 1 <= link <= finger.num_links]
+    if unknown:
+        raise InputError(f"unknown link(s) {unknown}: this finger has links 1..{finger.num_links}")
+    return [sweep_link(finger, link, **options)
+            for link in tqdm(links, desc="tendon sweep", unit="link", disable=not progress)]
+
+
+def summary_rows(sweeps: list[LinkSweep]) -> list[dict]:
+    """One row per link at T_final: our forces beside the article's."""
+    rows = []
+    for sweep in sweeps:
+        final = sweep.forces_N[-1]
+        rows.append({
+            "link": sweep.link,
+            "diameter_m": sweep.cylinder.diameter_m,
+            "center_m": list(sweep.cylinder.center_m),
+            "tendon_onset_N": float(sweep.tendon_N[0]),
+            "tendon_final_N": float(sweep.tendon_N[-1]),
+            "force_N": float(final[sweep.link - 1]),
+            "other_contacts": {str(j + 1): float(f) for j, f in enumerate(final) if f > 0 and j + 1 != sweep.link},
+            "closed_form_contact_rule_N": float(sweep.closed_form_contact_N[-1]),
+            "closed_form_elastic_rule_N": float(sweep.closed_form_elastic_N[-1]),
+            "article_N": ARTICLE_FORCES_N.get(sweep.link),
+            "closed_form_check_rel": sweep.closed_form_check_rel,
+        })
+    return rows
+
+
+def write_sweep(sweeps: list[LinkSweep], out_dir: str | os.PathLike) -> dict[str, Path]:
+    """Writes sweep.csv (every step), sweep.json (summary), sweep_table.md and sweep.png."""
+    out = Path(out_dir)
+    steps = []
+    for sweep in sweeps:
+        for k, tension in enumerate(sweep.tendon_N):
+            steps.append({
+                "placed_on_link": sweep.link,
+                "tendon_N": float(tension),
+                **{f"force_link_{j + 1}_N": float(f) for j, f in enumerate(sweep.forces_N[k])},
+                "closed_form_contact_rule_N": float(sweep.closed_form_contact_N[k]),
+                "closed_form_elastic_rule_N": float(sweep.closed_form_elastic_N[k]),
+            })
+    rows = summary_rows(sweeps)
+    files = {
+        "csv": write_csv_atomic(out / "sweep.csv", steps),
+        "json": write_text_atomic(out / "sweep.json", json.dumps(rows, indent=2) + "\n"),
+        "table": write_text_atomic(out / "sweep_table.md", summary_table(rows)),
+        "plot": plot_sweep(sweeps, out / "sweep.png"),
+    }
+    return files
+
+
+def summary_table(rows: list[dict]) -> str:
+    def number(value):
+        return "—" if value is None else f"{value:.3f}"
+
+    lines = [
+        "| link | ours: equilibrium (all joints free) [N] | closed form, locked onset, `contact` rule [N] "
+        "| closed form, locked onset, `elastic` rule [N] | article §4.1 [N] | other links touched |",
+        "|---|---|---|---|---|---|",
+    ]
+    for row in rows:
+        others = ", ".join(f"{link}: {force:.3f}" for link, force in row["other_contacts"].items()) or "none"
+        lines.append(
+            f"| {row['link']} | {number(row['force_N'])} | {number(row['closed_form_contact_rule_N'])} | "
+            f"{number(row['closed_form_elastic_rule_N'])} | {number(row['article_N'])} | {others} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def plot_sweep(sweeps: list[LinkSweep], path: Path) -> Path:
+    """Fig. 3 style: one panel per link, force against tendon force; a bar chart at T_final."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    columns = 4
+    panels = len(sweeps) + 1
+    rows = -(-panels // columns)
+    figure, axes = plt.subplots(rows, columns, figsize=(4.0 * columns, 3.2 * rows), squeeze=False)
+    for axis, sweep in zip(axes.flat, sweeps):
+        j = sweep.link - 1
+        axis.plot(sweep.tendon_N, sweep.forces_N[:, j], "o-", color="C0", ms=3, label="equilibrium (all joints free)")
+        for other in range(sweep.forces_N.shape[1]):
+            if other != j and np.any(sweep.forces_N[:, other] > 0):
+                axis.plot(sweep.tendon_N, sweep.forces_N[:, other], "-", lw=1, color="C3",
+                          label=f"link {other + 1} (also touched)")
+        axis.plot(sweep.tendon_N, sweep.closed_form_contact_N, "--", color="C2", label="closed form, 'contact' rule")
+        axis.plot(sweep.tendon_N, sweep.closed_form_elastic_N, ":", color="C1", label="closed form, 'elastic' rule")
+        article = ARTICLE_FORCES_N.get(sweep.link)
+        if article is not None:
+            axis.plot([sweep.tendon_N[-1]], [article], "k*", ms=9, label="article, T = 5 N")
+        axis.set_title(f"contact on link {sweep.link} (D = {1e3 * sweep.cylinder.diameter_m:.0f} mm)")
+        axis.set_xlabel("tendon force T [N]")
+        axis.set_ylabel(f"f_{sweep.link} [N]")
+        axis.grid(alpha=0.3)
+        axis.legend(fontsize=6, loc="upper left")
+    bars = axes.flat[len(sweeps)]
+    links = [s.link for s in sweeps]
+    bars.bar(np.array(links) - 0.2, [s.forces_N[-1, s.link - 1] for s in sweeps], width=0.4, label="ours")
+    article = [ARTICLE_FORCES_N.get(link) for link in links]
+    bars.bar(np.array(links) + 0.2, [a if a is not None else 0 for a in article], width=0.4, color="k",
+             alpha=0.6, label="article (where given)")
+    bars.set_xticks(links)
+    bars.set_xlabel("link")
+    bars.set_ylabel(f"force at T = {sweeps[0].tendon_N[-1]:g} N [N]")
+    bars.set_title("force per link at the final tendon force")
+    bars.legend(fontsize=7)
+    for axis in list(axes.flat)[panels:]:
+        axis.axis("off")
+    figure.suptitle(f"Tendon sweep: single contact at mid-link from T = {sweeps[0].tendon_N[0]:g} N "
+                    "(article Fig. 3 study; our model's parameters, not the article's)")
+    figure.tight_layout()
+    temporary = path.with_name(f".{path.name}.part.png")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(temporary, dpi=110)
+    plt.close(figure)
+    os.replace(temporary, path)
+    return path
