@@ -15,6 +15,7 @@ APT_PACKAGES := graphviz
 run: setup
 	$(BIN)/drake-hand describe
 	$(BIN)/drake-hand crosscheck --samples 50 --csv out/crosscheck.csv
+	$(BIN)/drake-hand sweep-tendon --out out/sweep_tendon
 
 test: setup
 	$(BIN)/python -m pytest
