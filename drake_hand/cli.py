@@ -258,6 +258,17 @@ def sweep_tendon(args: argparse.Namespace) -> dict:
     return {"rows": rows, "files": {key: str(path) for key, path in files.items()}, "table": summary_table(rows)}
 
 
+def study(args: argparse.Namespace) -> dict:
+    """The article's Sec. 4 study on the model, the placement maps and the cross-checks, as a report folder."""
+    from drake_hand.study import StudySettings, run_study
+
+    if args.workers is not None and args.workers < 1:
+        raise InputError(f"--workers must be >= 1, got {args.workers}")
+    settings = StudySettings.quick() if args.quick else StudySettings()
+    settings = dataclasses.replace(settings, workers=args.workers)
+    return run_study(load_finger(args.model), args.out, settings, progress=not args.json)
+
+
 def _static_residual(finger, q, tendon_N, cylinders, forces, gravity) -> float:
     """max |tau(q) - sum J_P^T F| of a simulated rest state (N m): how static it is."""
     from drake_hand.planar import chain_pose, gravity_potential_and_gradient
@@ -313,6 +324,14 @@ def _print_human(command: str, payload: dict) -> None:
             )
         verdict = "stable (every contact pressed)" if payload["stable"] else "NOT stable (a contact would separate)"
         print(f"{verdict}; margin {payload['margin_N']:.4f} N")
+    elif command == "study":
+        print(f"report: {payload['report']} (and {payload['html']})")
+        for name, rows in payload["ranking"].items():
+            print(f"  {name}: " + " ".join(f"{{{c}}}" for c, _, _ in rows))
+        check = payload["reduction_check"]
+        print("  reduction check, agreement with the full equilibrium: "
+              + ", ".join(f"{r} {check[r]['agreement_rate']:.0%}" for r in ("elastic", "contact")))
+        print("  timings: " + ", ".join(f"{k} {v:.1f}" for k, v in payload["timings_s"].items()))
     elif command == "sweep-tendon":
         print(payload["table"], end="")
         print("files: " + ", ".join(payload["files"].values()))
@@ -397,6 +416,11 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_argument("--time-step", type=float, default=1e-3, help="discrete time step in s (default 1e-3)")
     sub.add_argument("--ramp-time", type=float, default=0.5, help="tendon ramp duration in s (default 0.5)")
     sub.add_argument("--max-time", type=float, default=5.0, help="simulated time limit in s (default 5)")
+
+    sub = add("study", study, "the full study as a report folder (report.md, report.html, figures, data)")
+    sub.add_argument("--out", default="report", help="report folder (default report/)")
+    sub.add_argument("--quick", action="store_true", help="small grids and samples: under a minute (CI)")
+    sub.add_argument("--workers", type=int, default=None, help="processes (default: every core)")
 
     sub = add("sweep-tendon", sweep_tendon, "contact force on each link against the tendon force (Fig. 3)")
     sub.add_argument("--out", default="out/sweep_tendon", help="output folder (default out/sweep_tendon)")

@@ -132,6 +132,9 @@ class EquilibriumSolver:
         friction: ``fixed`` (the article's ratio) or ``cone``.
         gravity: include gravity in the finger plane (along -y).
         solver: ``snopt`` or ``ipopt``.
+        from_open_finger: the closing starts from the straight finger, so objects
+            must not overlap it; False when every solve gives its own ``q_start``
+            (pins at a planned grasp), which is then checked for penetration.
     """
 
     def __init__(
@@ -143,6 +146,7 @@ class EquilibriumSolver:
         friction: str = "fixed",
         gravity: bool = False,
         solver: str = "snopt",
+        from_open_finger: bool = True,
     ) -> None:
         if friction not in FRICTION_MODES:
             raise InputError(f"unknown friction model {friction!r}: use one of {FRICTION_MODES}")
@@ -151,7 +155,7 @@ class EquilibriumSolver:
         if np.any(finger.stiffness_Nm_per_rad <= 0):
             raise InputError("the equilibrium needs a positive spring stiffness at every joint")
         self.finger = finger
-        self.cylinders = validate_cylinders(finger, cylinders)
+        self.cylinders = validate_cylinders(finger, cylinders, open_finger=from_open_finger)
         self.mu = float(mu)
         self.friction = friction
         self.gravity = gravity

@@ -77,8 +77,9 @@ class FaceGaps:
     along_m: np.ndarray
 
 
-def validate_cylinders(finger: Finger, cylinders: Sequence[Cylinder]) -> tuple[Cylinder, ...]:
-    """Checks sizes and placement: not overlapping the palm nor the straight finger."""
+def validate_cylinders(finger: Finger, cylinders: Sequence[Cylinder], *,
+                       open_finger: bool = True) -> tuple[Cylinder, ...]:
+    """Checks sizes and placement: not overlapping the palm nor (``open_finger``) the straight finger."""
     checked = []
     for index, cylinder in enumerate(cylinders):
         name = f"cylinder {index + 1} (D = {cylinder.diameter_m} m at {tuple(cylinder.center_m)})"
@@ -98,7 +99,7 @@ def validate_cylinders(finger: Finger, cylinders: Sequence[Cylinder]) -> tuple[C
                 raise InputError(f"{name} overlaps the finger base (palm): move it away from the palm")
         half = float(np.max(finger.contact_surface_offset_m))
         nearest = np.array([np.clip(center[0], 0.0, float(np.sum(finger.link_lengths_m))), 0.0])
-        if np.linalg.norm(center - nearest) < radius + half:
+        if open_finger and np.linalg.norm(center - nearest) < radius + half:
             raise InputError(
                 f"{name} overlaps the straight (open) finger: place it on the palm side, "
                 f"with y > {half:.4f} + D/2 where it is above the finger"

@@ -1,0 +1,180 @@
+"""Object-placement map: where to put a cylinder so that the closing finger holds it well.
+
+For a cylinder of diameter D, a grid of centre positions (x along the finger,
+and the height h of the cylinder's lowest point above the finger's palmar
+surface, so that y = d + h + D/2) is swept. At each position the equilibrium
+solver closes the finger from open at tendon T and reports the contact set
+reached and its forces. The map shows the contact set, marks the positions
+where every phalanx holds a pressed contact (the article's "stable contact"
+on one link per phalanx), and where the set {2, 6, 7} the article recommends
+is reached: the planning answer "put the object here".
+
+The grid runs on every core with a progress bar. Finished points are
+appended to ``<out>/placement_D<mm>.partial.jsonl`` as they come; a run that
+is interrupted resumes from them, and the final JSON/CSV are written whole
+(atomically) before the partial file is removed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from drake_hand.equilibrium import solve_equilibrium
+from drake_hand.errors import DrakeHandError, InputError
+from drake_hand.model import Finger
+from drake_hand.objects import Cylinder
+from drake_hand.output import write_csv_atomic, write_text_atomic
+from drake_hand.parallel import parallel_map, worker_finger
+
+RECOMMENDED_SET = (2, 6, 7)
+
+
+@dataclasses.dataclass(frozen=True)
+class PlacementGrid:
+    """Centre x values and lowest-point heights h above the palmar surface (m)."""
+
+    diameter_m: float
+    x_m: np.ndarray
+    height_m: np.ndarray
+
+    def center(self, finger: Finger, x: float, height: float) -> tuple[float, float]:
+        return (float(x), float(np.max(finger.contact_surface_offset_m) + height + 0.5 * self.diameter_m))
+
+
+def default_grid(diameter_m: float, *, quick: bool = False) -> PlacementGrid:
+    """x from -10 to 70 mm, h from 0.5 to 20.5 mm (2.5 x 1 mm steps; coarse when quick)."""
+    if not np.isfinite(diameter_m) or diameter_m <= 0:
+        raise InputError(f"diameter must be a positive number of m, got {diameter_m}")
+    if quick:
+        return PlacementGrid(diameter_m, np.linspace(-0.01, 0.07, 9), np.linspace(0.0005, 0.0205, 5))
+    return PlacementGrid(diameter_m, np.arange(-0.01, 0.0701, 0.0025), np.arange(0.0005, 0.0206, 0.001))
+
+
+@dataclasses.dataclass(frozen=True)
+class PlacementPoint:
+    x_m: float
+    height_m: float
+    center_m: tuple[float, float]
+    contacts: tuple[int, ...]
+    forces_N: tuple[float, ...]
+    every_phalanx: bool
+    error: str = ""
+
+    @property
+    def label(self) -> str:
+        if self.error:
+            return "invalid"
+        return "{" + ",".join(map(str, self.contacts)) + "}" if self.contacts else "none"
+
+
+def _solve_point(task) -> PlacementPoint:
+    x, height, center, diameter, tendon = task
+    finger = worker_finger()
+    try:
+        result = solve_equilibrium(finger, [Cylinder(diameter, center)], tendon)
+    except DrakeHandError as error:
+        return PlacementPoint(x, height, center, (), (), False, str(error).splitlines()[0])
+    forces = {}
+    for contact in result.contacts:
+        forces[contact.link] = forces.get(contact.link, 0.0) + contact.normal_force_N
+    links = tuple(sorted(forces))
+    every = all(any(link in members for link in links) for members in finger.phalanges.values())
+    return PlacementPoint(x, height, center, links, tuple(forces[link] for link in links), every)
+
+
+def placement_map(finger: Finger, grid: PlacementGrid, tendon_N: float, out_dir: str | os.PathLike, *,
+                  workers_count: int | None = None, progress: bool = True) -> list[PlacementPoint]:
+    """Solves every grid point (resuming from a partial file), writes placement_D<mm>.json/.csv."""
+    if not np.isfinite(tendon_N) or tendon_N <= 0:
+        raise InputError(f"tendon tension must be a positive number of N, got {tendon_N}")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    stem = f"placement_D{1e3 * grid.diameter_m:.0f}mm"
+    partial = out / f"{stem}.partial.jsonl"
+    done: dict[tuple[float, float], PlacementPoint] = {}
+    if partial.exists():
+        for line in partial.read_text().splitlines():
+            try:
+                record = json.loads(line)
+            except json.JSONDecodeError:
+                continue  # the line an interruption cut short
+            point = PlacementPoint(**{**record, "center_m": tuple(record["center_m"]),
+                                      "contacts": tuple(record["contacts"]), "forces_N": tuple(record["forces_N"])})
+            done[(round(point.x_m, 9), round(point.height_m, 9))] = point
+    tasks = [(float(x), float(h), grid.center(finger, x, h), grid.diameter_m, float(tendon_N))
+             for h in grid.height_m for x in grid.x_m if (round(float(x), 9), round(float(h), 9)) not in done]
+    if tasks:
+        with partial.open("a") as stream:
+            label = f"placement D = {1e3 * grid.diameter_m:.0f} mm"
+            for point in parallel_map(_solve_point, tasks, finger, workers=workers_count, description=label,
+                                      progress=progress):
+                stream.write(json.dumps(dataclasses.asdict(point)) + "\n")
+                stream.flush()
+                done[(round(point.x_m, 9), round(point.height_m, 9))] = point
+    points = [done[(round(float(x), 9), round(float(h), 9))] for h in grid.height_m for x in grid.x_m]
+    summary = {
+        "diameter_m": grid.diameter_m,
+        "tendon_N": tendon_N,
+        "x_m": [float(v) for v in grid.x_m],
+        "height_m": [float(v) for v in grid.height_m],
+        "points": [dataclasses.asdict(point) | {"label": point.label} for point in points],
+    }
+    write_text_atomic(out / f"{stem}.json", json.dumps(summary, indent=1) + "\n")
+    write_csv_atomic(out / f"{stem}.csv", [
+        {"x_m": p.x_m, "height_m": p.height_m, "center_x_m": p.center_m[0], "center_y_m": p.center_m[1],
+         "contacts": p.label, "forces_N": " ".join(f"{f:.6g}" for f in p.forces_N),
+         "every_phalanx": p.every_phalanx, "error": p.error}
+        for p in points
+    ])
+    partial.unlink(missing_ok=True)
+    return points
+
+
+def plot_placement(grid: PlacementGrid, points: list[PlacementPoint], tendon_N: float, path: Path) -> Path:
+    """The map: colour = contact set reached, hatching = a pressed contact on every phalanx, star = {2, 6, 7}."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Patch
+
+    labels = sorted({p.label for p in points}, key=lambda s: (len(s), s))
+    index = {label: i for i, label in enumerate(labels)}
+    shape = (len(grid.height_m), len(grid.x_m))
+    codes = np.array([index[p.label] for p in points]).reshape(shape)
+    every = np.array([p.every_phalanx for p in points]).reshape(shape)
+    recommended = np.array([p.contacts == RECOMMENDED_SET for p in points]).reshape(shape)
+    centers_y = np.array([p.center_m[1] for p in points]).reshape(shape)[:, 0]
+    colors = plt.get_cmap("tab20", max(len(labels), 2))
+    figure, axis = plt.subplots(figsize=(9, 5.5))
+    dx = (grid.x_m[1] - grid.x_m[0]) if len(grid.x_m) > 1 else 0.001
+    dy = (centers_y[1] - centers_y[0]) if len(centers_y) > 1 else 0.001
+    extent = [1e3 * (grid.x_m[0] - dx / 2), 1e3 * (grid.x_m[-1] + dx / 2),
+              1e3 * (centers_y[0] - dy / 2), 1e3 * (centers_y[-1] + dy / 2)]
+    axis.imshow(codes, origin="lower", extent=extent, cmap=colors, vmin=-0.5, vmax=len(labels) - 0.5,
+                aspect="auto", interpolation="nearest")
+    X, Y = np.meshgrid(1e3 * grid.x_m, 1e3 * centers_y)
+    axis.scatter(X[every], Y[every], marker="o", s=14, facecolors="none", edgecolors="k", linewidths=0.8,
+                 label="a pressed contact on every phalanx")
+    axis.scatter(X[recommended], Y[recommended], marker="*", s=70, c="gold", edgecolors="k", linewidths=0.6,
+                 label="{2, 6, 7} reached")
+    handles = [Patch(color=colors(index[label]), label=label) for label in labels]
+    legend = axis.legend(handles=handles, title="contact set", fontsize=7, loc="upper left",
+                         bbox_to_anchor=(1.01, 1.0))
+    axis.add_artist(legend)
+    axis.legend(fontsize=7, loc="lower left", bbox_to_anchor=(1.01, 0.0))
+    axis.set_xlabel("cylinder centre x [mm] (along the straight finger)")
+    axis.set_ylabel("cylinder centre y [mm] (toward the palm)")
+    axis.set_title(f"Where the closing finger grips a D = {1e3 * grid.diameter_m:.0f} mm cylinder "
+                   f"(T = {tendon_N:g} N, from the open finger)")
+    figure.tight_layout()
+    temporary = path.with_name(f".{path.name}.part.png")
+    figure.savefig(temporary, dpi=110)
+    plt.close(figure)
+    os.replace(temporary, path)
+    return path

@@ -1,0 +1,149 @@
+"""Which closed-form reduction is right: the full equilibrium against pins decides.
+
+At a sample point of a grasp-state plane (a configuration q_s and three planned
+contact points), a pin (a small fixed cylinder, D = 6 mm by default) is placed
+touching each planned contact point on the link's palmar surface. The full
+equilibrium solver (every joint free, PRB joints deflect) starts at q_s with
+the tendon at T and follows the finger to the equilibrium it reaches. The
+true verdict is *stable* when that equilibrium lies near q_s (every joint
+within ``near_rad``) and all three pins stay pressed. Each reduction of the
+closed form predicts a verdict (and forces, evaluated with contacts on the
+palmar surface, where the pins are); the check reports how often each agrees
+with the truth and, where the truth is stable, how far its forces are.
+
+Samples: half uniform over the plane, half from the union of the two
+reductions' stable regions, where the two can disagree (a uniform sample
+alone would be mostly points that both call unstable).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from drake_hand.equilibrium import EquilibriumSolver
+from drake_hand.errors import DrakeHandError
+from drake_hand.kinetostatics import REDUCTIONS, contact_forces
+from drake_hand.model import Finger
+from drake_hand.objects import Cylinder
+from drake_hand.parallel import parallel_map, worker_finger
+from drake_hand.planar import chain_pose
+from drake_hand.regions import Region
+
+PIN_DIAMETER_m = 0.006
+
+
+@dataclasses.dataclass(frozen=True)
+class Verdict:
+    """One sample: the truth and each reduction's prediction."""
+
+    contacts: tuple[int, int, int]
+    tendon_N: float
+    plane: str
+    q_rad: tuple[float, ...]
+    contact_at: tuple[float, float, float]
+    true_stable: bool | None  # None: the sample could not be set up (pins overlap the finger)
+    true_forces_N: tuple[float, float, float] | None
+    predicted_stable: dict[str, bool]
+    predicted_forces_N: dict[str, tuple[float, float, float]]
+    moved_rad: float | None
+    note: str = ""
+
+
+def pins_for(finger: Finger, q: np.ndarray, contacts, contact_at, diameter_m: float) -> list[Cylinder]:
+    """Pins touching the palmar surface at the planned contact points of configuration q."""
+    pose = chain_pose(finger, q)
+    pins = []
+    for link, fraction in zip(contacts, contact_at):
+        j = link - 1
+        surface = pose.point(link, fraction * finger.link_lengths_m[j], finger.contact_surface_offset_m[j])
+        center = surface + 0.5 * diameter_m * pose.y_axes[j]
+        pins.append(Cylinder(diameter_m, (float(center[0]), float(center[1]))))
+    return pins
+
+
+def true_verdict(finger: Finger, q: np.ndarray, contacts, contact_at, tendon_N: float, *,
+                 pin_diameter_m: float = PIN_DIAMETER_m, near_rad: float = 0.1) -> Verdict:
+    """The full-equilibrium verdict at one sample, beside both reductions' predictions."""
+    predicted_stable, predicted_forces = {}, {}
+    for reduction in REDUCTIONS:
+        result = contact_forces(finger, q, contacts, tendon_N, contact_at=contact_at, reduction=reduction,
+                                on_surface=True, singular="nan")
+        predicted_stable[reduction] = bool(result.stable)
+        predicted_forces[reduction] = tuple(float(v) for v in result.normal_N)
+    common = dict(contacts=tuple(contacts), tendon_N=float(tendon_N), q_rad=tuple(float(v) for v in q),
+                  contact_at=tuple(float(v) for v in contact_at), predicted_stable=predicted_stable,
+                  predicted_forces_N=predicted_forces)
+    pins = pins_for(finger, q, contacts, contact_at, pin_diameter_m)
+    try:
+        solver = EquilibriumSolver(finger, pins, from_open_finger=False)
+        result = solver.solve(tendon_N, q_start=q, tendon_start_N=tendon_N, tendon_steps=1)
+    except DrakeHandError as error:
+        return Verdict(plane="", true_stable=None, true_forces_N=None, moved_rad=None,
+                       note=str(error).splitlines()[0], **common)
+    forces = np.zeros(3)
+    for contact in result.contacts:
+        if contact.object < 3 and contact.link == contacts[contact.object]:
+            forces[contact.object] = contact.normal_force_N
+    moved = float(np.max(np.abs(result.q_rad - q)))
+    stable = bool(np.all(forces > 0) and moved <= near_rad)
+    return Verdict(plane="", true_stable=stable, true_forces_N=tuple(float(v) for v in forces), moved_rad=moved,
+                   **common)
+
+
+def sample_points(finger: Finger, regions_by_key: dict, per_region: int, seed: int) -> list[tuple]:
+    """(set, tension, plane name, q, contact_at) samples: half uniform, half in a stable region."""
+    rng = np.random.default_rng(seed)
+    samples = []
+    for (contacts, tendon, plane_name), (elastic, contact) in sorted(regions_by_key.items()):
+        q_grid, at_grid = elastic.plane.grid(finger, contacts)
+        rows, columns = q_grid.shape[:2]
+        chosen = [(int(rng.integers(rows)), int(rng.integers(columns))) for _ in range(per_region - per_region // 2)]
+        union = np.argwhere(elastic.stable | contact.stable)
+        if len(union):
+            chosen += [tuple(union[i]) for i in rng.choice(len(union), size=per_region // 2)]
+        samples += [(contacts, tendon, plane_name, q_grid[i, j], at_grid[i, j]) for i, j in chosen]
+    return samples
+
+
+def _run_sample(sample) -> Verdict:
+    contacts, tendon, plane_name, q, at = sample
+    return dataclasses.replace(true_verdict(worker_finger(), q, contacts, at, tendon), plane=plane_name)
+
+
+def reduction_check(finger: Finger, regions: list[Region], *, per_region: int = 6, seed: int = 0,
+                    workers: int | None = None, progress: bool = True) -> list[Verdict]:
+    """Verdicts at sample points of every (set, tension, plane), in parallel on ``workers`` processes."""
+    by_key: dict = {}
+    for item in regions:
+        by_key.setdefault((item.contacts, item.tendon_N, item.plane.name), {})[item.reduction] = item
+    paired = {key: (value["elastic"], value["contact"]) for key, value in by_key.items()
+              if {"elastic", "contact"} <= set(value)}
+    samples = sample_points(finger, paired, per_region, seed)
+    return list(parallel_map(_run_sample, samples, finger, workers=workers, description="reduction check",
+                             progress=progress))
+
+
+def summarize(verdicts: list[Verdict]) -> dict[str, dict]:
+    """Per reduction: agreement rate with the truth, and force error where the truth is stable."""
+    valid = [v for v in verdicts if v.true_stable is not None]
+    summary = {}
+    for reduction in REDUCTIONS:
+        agree = [v.predicted_stable[reduction] == v.true_stable for v in valid]
+        errors = [
+            float(np.max(np.abs(np.subtract(v.predicted_forces_N[reduction], v.true_forces_N)))
+                  / max(np.max(np.abs(v.true_forces_N)), 1e-12))
+            for v in valid if v.true_stable
+        ]
+        summary[reduction] = {
+            "samples": len(valid),
+            "agreement_rate": float(np.mean(agree)) if agree else None,
+            "false_stable": int(sum(v.predicted_stable[reduction] and not v.true_stable for v in valid)),
+            "false_unstable": int(sum(not v.predicted_stable[reduction] and v.true_stable for v in valid)),
+            "median_force_error_rel": float(np.median(errors)) if errors else None,
+            "max_force_error_rel": float(np.max(errors)) if errors else None,
+        }
+    summary["setup_failures"] = {"count": len(verdicts) - len(valid)}
+    summary["truth"] = {"stable": int(sum(bool(v.true_stable) for v in valid)), "samples": len(valid)}
+    return summary

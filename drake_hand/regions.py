@@ -1,0 +1,309 @@
+"""Stable-contact regions in a grasp-state plane (the article's Fig. 4, Birglen's plot).
+
+For a three-contact set {a, b, 7} (one contact per phalanx), two variables of
+the grasp state are swept over a plane, the rest held fixed, and the closed
+form (`drake_hand.kinetostatics`) decides at every point whether all three
+contact forces are positive (stable contact, article Sec. 4.2). The article's
+axes were lost with its figures; our two default planes (DESIGN.md Sec. 4):
+
+* ``pip-dip``: the PIP and DIP angles q_5, q_7 over [0, 1.6] rad, MCP fixed at
+  0.2 rad, PRB joints straight, every contact at mid-link on the link axis;
+* ``positions``: the contact positions on b and on 7 along their links (mm) at
+  a representative enveloping posture of each tension (`enveloping_posture`:
+  MCP 0.2 rad, the PIP/DIP pair where mid-link contacts are most robustly
+  stable), contact a at mid-link.
+
+The stable area is reported in the plane's own units (rad^2 or mm^2) beside
+its range: springs make tau_e = T r_e - k_e (q_e - q0_e) change sign past the
+free-closing angle T r_e / k_e, so a wider sweep only adds unstable area and a
+bare fraction would depend on the range chosen. The margin field is min_j f_j.
+
+Everything is one batched closed-form evaluation per (set, tension,
+reduction, plane): 8 sets x 2 tensions x 2 reductions on a 201 x 201 grid is
+about a second.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import os
+from pathlib import Path
+
+import numpy as np
+
+from drake_hand.errors import InputError
+from drake_hand.kinetostatics import REDUCTIONS, contact_forces, one_contact_per_phalanx
+from drake_hand.model import Finger
+
+DEFAULT_TENSIONS_N = (4.0, 5.0)
+PLANE_NAMES = ("pip-dip", "positions")
+
+
+@dataclasses.dataclass(frozen=True)
+class RegionPlane:
+    """A plane of two swept grasp-state variables.
+
+    Args:
+        name: ``pip-dip`` or ``positions``.
+        x_label, y_label: axis names with units.
+        units: unit of the area (``rad^2`` or ``mm^2``).
+        x, y: the grid values along each axis (plane units).
+        posture_rad: the fixed joint angles (the swept ones are overwritten).
+        contact_at: fixed contact positions (fractions) of (a, b, 7) where not swept.
+    """
+
+    name: str
+    x_label: str
+    y_label: str
+    units: str
+    x: np.ndarray
+    y: np.ndarray
+    posture_rad: np.ndarray
+    contact_at: tuple[float, float, float]
+
+    @property
+    def cell_area(self) -> float:
+        return float((self.x[1] - self.x[0]) * (self.y[1] - self.y[0]))
+
+    @property
+    def range_text(self) -> str:
+        return f"{self.x_label} in [{self.x[0]:g}, {self.x[-1]:g}], {self.y_label} in [{self.y[0]:g}, {self.y[-1]:g}]"
+
+    def grid(self, finger: Finger, contacts: tuple[int, int, int]) -> tuple[np.ndarray, np.ndarray]:
+        """q (ny, nx, n) and contact_at (ny, nx, 3) at every grid point."""
+        X, Y = np.meshgrid(self.x, self.y)
+        q = np.broadcast_to(self.posture_rad, X.shape + (finger.num_links,)).copy()
+        at = np.broadcast_to(np.asarray(self.contact_at, float), X.shape + (3,)).copy()
+        if self.name == "pip-dip":
+            q[..., 4], q[..., 6] = X, Y
+        else:
+            b, last = contacts[1], contacts[2]
+            at[..., 1] = X / (1e3 * finger.link_lengths_m[b - 1])
+            at[..., 2] = Y / (1e3 * finger.link_lengths_m[last - 1])
+        return q, at
+
+
+MCP_ANGLE_rad = 0.2
+
+
+def pip_dip_plane(finger: Finger, resolution: int = 201) -> RegionPlane:
+    """PIP and DIP angles over [0, 1.6] rad, MCP at 0.2 rad, PRB joints straight, mid-link contacts."""
+    _check_finger(finger, resolution)
+    posture = np.zeros(7)
+    posture[0] = MCP_ANGLE_rad
+    angles = np.linspace(0.0, 1.6, resolution)
+    return RegionPlane("pip-dip", "PIP angle q5 [rad]", "DIP angle q7 [rad]", "rad^2", angles, angles,
+                       posture, (0.5, 0.5, 0.5))
+
+
+def positions_plane(finger: Finger, posture_rad: np.ndarray, resolution: int = 201) -> RegionPlane:
+    """Contact positions on b and on 7 (mm from their joints) at a fixed posture, contact a at mid-link."""
+    _check_finger(finger, resolution)
+    # Strictly inside the links (1 % margins); the fingertip itself is allowed.
+    along_b = np.linspace(0.01, 0.99, resolution) * 1e3 * finger.link_lengths_m[4]
+    along_7 = np.linspace(0.01, 1.0, resolution) * 1e3 * finger.link_lengths_m[6]
+    return RegionPlane("positions", "contact on b [mm from its joint]", "contact on 7 [mm from O7]", "mm^2",
+                       along_b, along_7, np.asarray(posture_rad, float), (0.5, 0.5, 0.5))
+
+
+def enveloping_posture(finger: Finger, tendon_N: float, resolution: int = 81) -> np.ndarray:
+    """The representative enveloping posture at T: MCP 0.2 rad and the (PIP, DIP) pair of the
+    pip-dip plane where the smallest 'elastic' margin over the 8 sets is largest, i.e. where
+    mid-link contacts on every set are most robustly pressed."""
+    plane = pip_dip_plane(finger, resolution)
+    margins = [region(finger, contacts, tendon_N, "elastic", plane).margin_N
+               for contacts in one_contact_per_phalanx(finger)]
+    worst = np.nan_to_num(np.min(margins, axis=0), nan=-np.inf)
+    i, j = np.unravel_index(np.argmax(worst), worst.shape)
+    posture = plane.posture_rad.copy()
+    posture[4], posture[6] = plane.x[j], plane.y[i]
+    return posture
+
+
+def _check_finger(finger: Finger, resolution: int) -> None:
+    if resolution < 2:
+        raise InputError(f"a region grid needs at least 2 points per axis, got {resolution}")
+    if finger.num_links != 7 or finger.phalanges != {"proximal": (1, 2, 3, 4), "middle": (5, 6), "distal": (7,)}:
+        raise InputError("the default planes are defined for the 7-link finger (phalanges 1-4, 5-6, 7)")
+    if not np.isclose(finger.link_lengths_m[4], finger.link_lengths_m[5]):
+        raise InputError("the positions plane assumes links 5 and 6 of equal length")
+
+
+@dataclasses.dataclass(frozen=True)
+class Region:
+    """The stable region of one contact set at one tension under one reduction in one plane."""
+
+    contacts: tuple[int, int, int]
+    tendon_N: float
+    reduction: str
+    plane: RegionPlane
+    forces_N: np.ndarray  # (ny, nx, 3)
+    singular: np.ndarray  # (ny, nx)
+
+    @property
+    def stable(self) -> np.ndarray:
+        return np.all(self.forces_N > 0, axis=-1) & ~self.singular
+
+    @property
+    def margin_N(self) -> np.ndarray:
+        return np.where(self.singular, np.nan, np.min(self.forces_N, axis=-1))
+
+    @property
+    def stable_fraction(self) -> float:
+        return float(np.mean(self.stable))
+
+    @property
+    def stable_area(self) -> float:
+        """Stable cells times the cell area, in the plane's units."""
+        return float(np.sum(self.stable)) * self.plane.cell_area
+
+    def as_dict(self) -> dict:
+        stable_margin = self.margin_N[self.stable]
+        return {
+            "contacts": list(self.contacts),
+            "tendon_N": self.tendon_N,
+            "reduction": self.reduction,
+            "plane": self.plane.name,
+            "stable_fraction": self.stable_fraction,
+            "stable_area": self.stable_area,
+            "area_units": self.plane.units,
+            "range": self.plane.range_text,
+            "grid": [len(self.plane.x), len(self.plane.y)],
+            "posture_rad": [float(v) for v in self.plane.posture_rad],
+            "max_margin_N": float(np.max(stable_margin)) if stable_margin.size else None,
+            "singular_points": int(np.sum(self.singular)),
+        }
+
+
+def region(finger: Finger, contacts, tendon_N: float, reduction: str, plane: RegionPlane) -> Region:
+    """One region: a single batched closed-form evaluation over the plane."""
+    contacts = tuple(int(c) for c in contacts)
+    if len(contacts) != 3:
+        raise InputError(f"a grasp-state region needs a three-contact set, got {list(contacts)}")
+    if contacts not in one_contact_per_phalanx(finger):
+        raise InputError(f"unknown contact set {list(contacts)}: use one link of each phalanx, such as 2,6,7")
+    if not np.isfinite(tendon_N) or tendon_N <= 0:
+        raise InputError(f"tendon tension must be a positive number of N, got {tendon_N}")
+    q, at = plane.grid(finger, contacts)
+    result = contact_forces(finger, q, contacts, tendon_N, contact_at=at, reduction=reduction, singular="nan")
+    return Region(contacts, float(tendon_N), reduction, plane, result.normal_N, result.singular)
+
+
+def all_regions(finger: Finger, *, tensions=DEFAULT_TENSIONS_N, reductions=REDUCTIONS, planes=PLANE_NAMES,
+                resolution: int = 201, sets=None) -> list[Region]:
+    """Every (plane, tension, reduction, set) region; the positions plane sits at the
+    `enveloping_posture` of each tension."""
+    sets = one_contact_per_phalanx(finger) if sets is None else sets
+    if not tensions:
+        raise InputError("give at least one tendon tension")
+    unknown = [name for name in planes if name not in PLANE_NAMES]
+    if unknown:
+        raise InputError(f"unknown plane(s) {unknown}: use {PLANE_NAMES}")
+    regions = []
+    for name in planes:
+        for tendon in tensions:
+            plane = pip_dip_plane(finger, resolution) if name == "pip-dip" else positions_plane(
+                finger, enveloping_posture(finger, tendon), resolution)
+            regions += [region(finger, contacts, tendon, reduction, plane)
+                        for reduction in reductions for contacts in sets]
+    return regions
+
+
+# The article's Sec. 4.2 ranking: larger regions first (ties share a rank).
+ARTICLE_RANKING = [
+    ((1, 5, 7), 1), ((2, 6, 7), 1),
+    ((2, 5, 7), 2), ((3, 5, 7), 2), ((4, 5, 7), 2), ((4, 6, 7), 2),
+    ((1, 6, 7), 3), ((3, 6, 7), 3),
+]
+
+
+def ranking(regions: list[Region], plane: str, tendon_N: float, reduction: str) -> list[tuple[tuple, float, int]]:
+    """(set, stable area, rank) sorted by area; equal areas share a rank."""
+    chosen = [r for r in regions if r.plane.name == plane and r.tendon_N == tendon_N and r.reduction == reduction]
+    chosen.sort(key=lambda r: -r.stable_area)
+    ranked, rank, previous = [], 0, None
+    for index, item in enumerate(chosen):
+        if previous is None or not np.isclose(item.stable_area, previous, rtol=1e-9, atol=1e-15):
+            rank = index + 1
+        previous = item.stable_area
+        ranked.append((item.contacts, item.stable_area, rank))
+    return ranked
+
+
+def _save(figure, path: Path) -> Path:
+    import matplotlib.pyplot as plt
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    temporary = path.with_name(f".{path.name}.part.png")
+    figure.savefig(temporary, dpi=100)
+    plt.close(figure)
+    os.replace(temporary, path)
+    return path
+
+
+def plot_regions(regions: list[Region], plane: str, tendon_N: float, path: Path) -> Path:
+    """Fig. 4 style: one panel per set; margin field (elastic) with both reductions' stable boundaries."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    chosen = {(r.contacts, r.reduction): r for r in regions if r.plane.name == plane and r.tendon_N == tendon_N}
+    sets = sorted({contacts for contacts, _ in chosen}, key=lambda c: (c[1], c[0]))
+    columns = 4
+    rows = -(-len(sets) // columns)
+    figure, axes = plt.subplots(rows, columns, figsize=(4.2 * columns, 3.8 * rows), squeeze=False)
+    image = None
+    for axis, contacts in zip(axes.flat, sets):
+        elastic, contact = chosen[(contacts, "elastic")], chosen[(contacts, "contact")]
+        x, y = elastic.plane.x, elastic.plane.y
+        margin = np.clip(elastic.margin_N, -1.0, 1.0)
+        image = axis.imshow(margin, origin="lower", extent=[x[0], x[-1], y[0], y[-1]], aspect="auto",
+                            cmap="RdBu", vmin=-1.0, vmax=1.0)
+        for item, style, color in ((elastic, "-", "k"), (contact, "--", "m")):
+            if np.any(item.stable) and not np.all(item.stable):
+                axis.contour(x, y, item.stable.astype(float), levels=[0.5], colors=color, linestyles=style)
+        axis.set_title(f"{{{','.join(map(str, contacts))}}}: elastic {elastic.stable_area:.3g}, "
+                       f"contact {contact.stable_area:.3g} {elastic.plane.units}", fontsize=8)
+        axis.set_xlabel(elastic.plane.x_label, fontsize=8)
+        axis.set_ylabel(elastic.plane.y_label, fontsize=8)
+    for axis in list(axes.flat)[len(sets):]:
+        axis.axis("off")
+    if image is not None:
+        figure.colorbar(image, ax=axes, shrink=0.6, label="margin min f [N] ('elastic', clipped to ±1)")
+    figure.suptitle(f"Stable contact regions, plane '{plane}', T = {tendon_N:g} N — black: 'elastic' boundary, "
+                    "magenta dashed: 'contact' boundary (stable side: margin > 0)", fontsize=10)
+    figure.subplots_adjust(hspace=0.38, wspace=0.3, right=0.82)
+    return _save(figure, path)
+
+
+def plot_ranking(regions: list[Region], path: Path) -> Path:
+    """Stable area of every set, per plane, tension and reduction."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    planes = sorted({r.plane.name for r in regions}, key=PLANE_NAMES.index)
+    figure, axes = plt.subplots(1, len(planes), figsize=(7 * len(planes), 4.2), squeeze=False)
+    for axis, plane in zip(axes.flat, planes):
+        chosen = [r for r in regions if r.plane.name == plane]
+        sets = sorted({r.contacts for r in chosen})
+        variants = sorted({(r.reduction, r.tendon_N) for r in chosen})
+        width = 0.8 / len(variants)
+        for k, (reduction, tendon) in enumerate(variants):
+            areas = [next(r.stable_area for r in chosen if r.contacts == c and r.reduction == reduction
+                          and r.tendon_N == tendon) for c in sets]
+            axis.bar(np.arange(len(sets)) + (k - (len(variants) - 1) / 2) * width, areas, width=width,
+                     label=f"{reduction}, T = {tendon:g} N")
+        axis.set_xticks(np.arange(len(sets)))
+        axis.set_xticklabels(["{" + ",".join(map(str, c)) + "}" for c in sets])
+        axis.set_ylabel(f"stable area [{chosen[0].plane.units}]")
+        axis.set_title(f"plane '{plane}'")
+        axis.legend(fontsize=8)
+        axis.grid(axis="y", alpha=0.3)
+    figure.suptitle("Stable area of the 8 three-contact sets (article: largest {1,5,7} and {2,6,7}; "
+                    "smallest {1,6,7} and {3,6,7})", fontsize=10)
+    figure.tight_layout()
+    return _save(figure, path)

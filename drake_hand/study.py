@@ -1,0 +1,487 @@
+"""The study: the article's Sec. 4 analysis on our finger, plus the placement map, as a report.
+
+`run_study` computes, in order,
+
+1. the stable regions of the 8 three-contact sets in two grasp-state planes at
+   T = 4 and 5 N under both reductions (`drake_hand.regions`), their ranking and
+   the article's;
+2. the reduction check: pins and the full equilibrium at sample points of every
+   plane (`drake_hand.reduction_check`);
+3. the object-placement maps for D = 60 and 84 mm (`drake_hand.placement`);
+4. the tendon sweep (`drake_hand.sweep`);
+5. the cross-checks: closed form vs Drake statics on random configurations, and
+   equilibrium vs closed form vs Drake statics vs simulation at placements;
+6. the error of the article's simplifications on our model: mu = eta = 0, zero
+   link thickness, locked PRB joints;
+
+and writes ``report.md``, ``report.html`` (figures embedded), the PNG figures
+and the data (``regions.json``/``.csv`` and one file per part) into one folder.
+``quick`` shrinks every grid and sample count so the whole run takes well
+under a minute (CI); the full run takes a few minutes on 2 cores.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from drake_hand.crosscheck import cross_check
+from drake_hand.equilibrium import solve_equilibrium
+from drake_hand.errors import InputError
+from drake_hand.kinetostatics import contact_forces
+from drake_hand.model import Finger
+from drake_hand.objects import Cylinder
+from drake_hand.output import write_csv_atomic, write_text_atomic
+from drake_hand.placement import RECOMMENDED_SET, default_grid, placement_map, plot_placement
+from drake_hand.reduction_check import reduction_check, summarize
+from drake_hand.regions import (
+    ARTICLE_RANKING,
+    DEFAULT_TENSIONS_N,
+    PLANE_NAMES,
+    all_regions,
+    plot_ranking,
+    plot_regions,
+    ranking,
+)
+from drake_hand.report import Report
+from drake_hand.simulation import simulate
+from drake_hand.statics import DrakeStatics
+from drake_hand.sweep import summary_rows, summary_table, tendon_sweep, write_sweep
+
+PLACEMENT_DIAMETERS_m = (0.06, 0.084)
+PLACEMENT_TENDON_N = 5.0
+
+
+@dataclasses.dataclass(frozen=True)
+class StudySettings:
+    """Sizes of the study.
+
+    Args:
+        resolution: grid points per axis of each region plane.
+        samples_per_region: reduction-check samples per (set, tension, plane).
+        crosscheck_samples: random configurations per row of the closed form vs Drake table.
+        sweep_points: tendon steps of the sweep.
+        quick_placement: the coarse placement grid.
+        simulations: placements re-run in the dynamic simulation.
+        workers: processes (default: every core).
+    """
+
+    resolution: int = 201
+    samples_per_region: int = 6
+    crosscheck_samples: int = 30
+    sweep_points: int = 16
+    quick_placement: bool = False
+    simulations: int = 4
+    workers: int | None = None
+
+    @classmethod
+    def quick(cls) -> StudySettings:
+        return cls(resolution=61, samples_per_region=2, crosscheck_samples=5, sweep_points=6,
+                   quick_placement=True, simulations=2)
+
+
+def run_study(finger: Finger, out_dir: str | os.PathLike, settings: StudySettings | None = None, *,
+              progress: bool = True) -> dict:
+    """Runs every part and writes the report folder; returns a summary (paths and headline numbers)."""
+    settings = settings or StudySettings()
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out {out} exists and is not a folder")
+    out.mkdir(parents=True, exist_ok=True)
+    timings: dict[str, float] = {}
+    report = Report("drake-hand study: stable contact of the rigid–soft finger")
+    _introduction(report, finger, settings)
+
+    # 1. Regions and ranking.
+    started = time.perf_counter()
+    regions = all_regions(finger, resolution=settings.resolution)
+    timings["regions_s"] = time.perf_counter() - started
+    region_rows = [r.as_dict() for r in regions]
+    write_text_atomic(out / "regions.json", json.dumps(region_rows, indent=1) + "\n")
+    write_csv_atomic(out / "regions.csv", [{**row, "contacts": " ".join(map(str, row["contacts"])),
+                                            "posture_rad": " ".join(f"{v:g}" for v in row["posture_rad"])}
+                                           for row in region_rows])
+    figures = {}
+    for plane in PLANE_NAMES:
+        for tendon in DEFAULT_TENSIONS_N:
+            figures[(plane, tendon)] = plot_regions(regions, plane, tendon, out / f"regions_{plane}_T{tendon:g}.png")
+    figures["ranking"] = plot_ranking(regions, out / "ranking.png")
+    _regions_section(report, regions, figures, timings["regions_s"])
+
+    # 2. Reduction check.
+    started = time.perf_counter()
+    verdicts = reduction_check(finger, regions, per_region=settings.samples_per_region, workers=settings.workers,
+                               progress=progress)
+    timings["reduction_check_s"] = time.perf_counter() - started
+    verdict_summary = summarize(verdicts)
+    write_text_atomic(out / "reduction_check.json", json.dumps(
+        {"summary": verdict_summary, "samples": [dataclasses.asdict(v) for v in verdicts]}, indent=1) + "\n")
+    _reduction_section(report, verdict_summary, settings)
+
+    # 3. Placement maps.
+    started = time.perf_counter()
+    placements = {}
+    for diameter in PLACEMENT_DIAMETERS_m:
+        grid = default_grid(diameter, quick=settings.quick_placement)
+        points = placement_map(finger, grid, PLACEMENT_TENDON_N, out, workers_count=settings.workers,
+                               progress=progress)
+        placements[diameter] = points
+        figures[("placement", diameter)] = plot_placement(grid, points, PLACEMENT_TENDON_N,
+                                                          out / f"placement_D{1e3 * diameter:.0f}mm.png")
+    timings["placement_s"] = time.perf_counter() - started
+    _placement_section(report, placements, figures)
+
+    # 4. Tendon sweep.
+    started = time.perf_counter()
+    sweeps = tendon_sweep(finger, points=settings.sweep_points, progress=progress)
+    sweep_files = write_sweep(sweeps, out)
+    timings["sweep_s"] = time.perf_counter() - started
+    _sweep_section(report, sweeps, sweep_files)
+
+    # 5. Cross-checks.
+    started = time.perf_counter()
+    agreement = cross_check(finger, samples=settings.crosscheck_samples, progress=progress)
+    write_csv_atomic(out / "crosscheck.csv", [{**dataclasses.asdict(r), "contacts": " ".join(map(str, r.contacts))}
+                                              for r in agreement])
+    placement_checks = _placement_crosscheck(finger, placements, settings.simulations)
+    write_text_atomic(out / "crosscheck_placements.json", json.dumps(placement_checks, indent=1) + "\n")
+    timings["crosscheck_s"] = time.perf_counter() - started
+    _crosscheck_section(report, agreement, placement_checks)
+
+    # 6. The article's simplifications.
+    simplifications = _simplification_errors(finger, regions, verdicts, verdict_summary)
+    write_text_atomic(out / "simplifications.json", json.dumps(simplifications, indent=1) + "\n")
+    _simplification_section(report, simplifications)
+
+    _files_section(report, out, timings)
+    write_text_atomic(out / "report.md", report.markdown())
+    write_text_atomic(out / "report.html", report.html())
+    summary = {
+        "out": str(out),
+        "report": str(out / "report.md"),
+        "html": str(out / "report.html"),
+        "timings_s": timings,
+        "reduction_check": verdict_summary,
+        "ranking": {f"{plane} T={tendon:g} {reduction}": [["".join(map(str, c)), area, rank] for c, area, rank in
+                                                           ranking(regions, plane, tendon, reduction)]
+                    for plane in PLANE_NAMES for tendon in DEFAULT_TENSIONS_N for reduction in ("elastic", "contact")},
+    }
+    write_text_atomic(out / "summary.json", json.dumps(summary, indent=1) + "\n")
+    return summary
+
+
+# -- report sections --------------------------------------------------------------------------------
+
+
+def _introduction(report: Report, finger: Finger, settings: StudySettings) -> None:
+    report.paragraph(
+        "What the finger presses on an object, whether every planned contact stays pressed, and where to "
+        "place the object so that it does: the article's §4 analysis (Li et al., *Electronics* 13(7) 1319, "
+        f"2024) run on our model `{finger.model}` (parameters and their sources: models/README.md). "
+        "The article's parameters and plot axes were in figures that are lost, so its numbers are compared "
+        "qualitatively: where ours differ, the report says why."
+    )
+    report.bullets([
+        "**Closed form**: the article's Eq. (1)–(11), with a contact subset solved on kept joint equations: "
+        "`elastic` keeps the MCP/PIP/DIP joint of each contacted phalanx (PRB joints locked), `contact` keeps "
+        "the joint at the base of each contact link (Eq. (9) read literally).",
+        "**Full equilibrium**: every joint free, PRB joints deflect, capsule links against fixed cylinders "
+        "(SNOPT, continuation from the open finger, Newton polish).",
+        "**Simulation**: the same scene in Drake's discrete MultibodyPlant (SAP, point contact).",
+        f"Grid {settings.resolution}×{settings.resolution} per plane; {settings.samples_per_region} reduction-check "
+        f"samples per (set, tension, plane); placement grid {'coarse (quick run)' if settings.quick_placement else 'full'}.",
+    ])
+
+
+def _regions_section(report: Report, regions, figures, seconds: float) -> None:
+    report.heading("1. Stable contact regions (article Fig. 4)")
+    plane_text = {r.plane.name: r.plane for r in regions}
+    postures = sorted({(r.tendon_N, tuple(r.plane.posture_rad)) for r in regions if r.plane.name == "positions"})
+    report.paragraph(
+        "Stable contact: all three forces of {a, b, 7} positive (article §4.2). Two planes (the article's axes "
+        f"are lost): **pip-dip**, {plane_text['pip-dip'].range_text}, MCP 0.2 rad, PRB joints straight, "
+        "contacts at mid-link; **positions**, the contact positions on b and on 7 along their links at a "
+        "representative enveloping posture per tension (MCP 0.2 rad and the PIP/DIP pair where mid-link "
+        "contacts are most robustly stable: "
+        + "; ".join(f"T = {t:g} N: q5 = {p[4]:.3f}, q7 = {p[6]:.3f} rad" for t, p in postures)
+        + "). Areas are in the plane's units over the stated range (a wider sweep past the free-closing angles "
+        f"only adds unstable area). All {len(regions)} regions took {seconds:.2f} s."
+    )
+    for plane in PLANE_NAMES:
+        for tendon in DEFAULT_TENSIONS_N:
+            report.figure(figures[(plane, tendon)], f"Stable regions, plane {plane}, T = {tendon:g} N; colour: "
+                          "the 'elastic' margin min f (N)")
+    header = ["set"] + [f"{plane} {reduction} T={tendon:g}" for plane in PLANE_NAMES
+                        for reduction in ("elastic", "contact") for tendon in DEFAULT_TENSIONS_N]
+    sets = sorted({r.contacts for r in regions}, key=lambda c: (c[1], c[0]))
+    lookup = {(r.contacts, r.plane.name, r.reduction, r.tendon_N): r for r in regions}
+    rows = [["{" + ",".join(map(str, c)) + "}"] + [lookup[(c, p, red, t)].stable_area for p in PLANE_NAMES
+                                                   for red in ("elastic", "contact") for t in DEFAULT_TENSIONS_N]
+            for c in sets]
+    report.paragraph(f"Stable areas (pip-dip in {plane_text['pip-dip'].units}, positions in "
+                     f"{plane_text['positions'].units}):")
+    report.table(header, rows)
+    grows = all(lookup[(c, p, red, 5.0)].stable_area >= lookup[(c, p, red, 4.0)].stable_area
+                for c in sets for p in PLANE_NAMES for red in ("elastic", "contact"))
+    report.paragraph(
+        ("A larger tendon force never shrinks a stable **area** here (T = 5 N ≥ T = 4 N for every set, plane and "
+         "reduction), as the article found. " if grows else
+         "A larger tendon force shrinks some stable areas here, unlike the article. ")
+        + "The regions are not nested point by point, though: f = T u − v is linear in T, and where the "
+        "tendon alone would pull a contact off (u_i < 0) a larger T lowers that force, so a few points stable at "
+        "4 N are not at 5 N (the tests check exactly that)."
+    )
+
+    report.heading("Ranking of the 8 sets", 3)
+    article = {c: rank for c, rank in ARTICLE_RANKING}
+    rows = []
+    for plane in PLANE_NAMES:
+        for reduction in ("elastic", "contact"):
+            ranked = ranking(regions, plane, 5.0, reduction)
+            rows.append([plane, reduction, ", ".join(f"{{{','.join(map(str, c))}}} ({rank})"
+                                                     for c, _, rank in ranked)])
+    rows.append(["article", "—", ", ".join(f"{{{','.join(map(str, c))}}} ({rank})" for c, rank in ARTICLE_RANKING)])
+    report.table(["plane", "reduction", "sets by stable area at T = 5 N, largest first (rank; ties share it)"], rows)
+    report.figure(figures["ranking"], "Stable area of every set, plane, tension and reduction")
+    best_267 = {key: next(rank for c, _, rank in ranking(regions, key[0], 5.0, key[1]) if c == (2, 6, 7))
+                for key in [(p, red) for p in PLANE_NAMES for red in ("elastic", "contact")]}
+    report.paragraph(
+        "Where we agree and where not. Under `elastic` the force on the proximal contact a only scales with "
+        "where it sits (its only kept-joint coefficient J[a, 1] is positive), so the 8 sets collapse into two "
+        "groups by b: here the sets with b = 6 are the larger ones in both planes, so {2,6,7} ties for first "
+        f"(its rank: {best_267}), as the article recommends, but so do {{1,6,7}} and {{3,6,7}}, which the "
+        "article ranks last. Under `contact` the sets differ by a, and here the ordering reverses: the sets "
+        "with b = 5 lead and a more distal a is better. The article's ranking (with {1,6,7} and {3,6,7} "
+        f"smallest and {{1,5,7}}, {{2,6,7}} largest, article rank {article[(2, 6, 7)]} for {{2,6,7}}) matches "
+        "neither reduction on our parameters; its own pulley radii, link lengths and plot axes, which decide "
+        "the ordering, are lost, so we cannot tell whether the difference is the model or the parameters. "
+        "Section 2 says which reduction the full model supports."
+    )
+
+
+def _reduction_section(report: Report, summary: dict, settings: StudySettings) -> None:
+    report.heading("2. Which reduction is right: pins and the full equilibrium")
+    report.paragraph(
+        "At sample points of every plane (half uniform, half inside a stable region), 6 mm pins touch the "
+        "planned contact points on the palmar surface; the full equilibrium (every joint free) starts at the "
+        "sampled configuration with the tendon at T. The true verdict is stable when the equilibrium it "
+        "reaches stays within 0.1 rad of the sample and keeps all three pins pressed. Each reduction predicts "
+        "a verdict and forces (contacts on the palmar surface, where the pins are)."
+    )
+    rows = []
+    for reduction in ("elastic", "contact"):
+        item = summary[reduction]
+        rows.append([reduction, item["samples"], item["agreement_rate"], item["false_stable"],
+                     item["false_unstable"], item["median_force_error_rel"], item["max_force_error_rel"]])
+    report.table(["reduction", "samples", "agreement with the full model", "predicted stable, truly not",
+                  "predicted unstable, truly stable", "median force error (truly stable)", "max force error"],
+                 rows)
+    report.paragraph(
+        f"Truly stable samples: {summary['truth']['stable']} of {summary['truth']['samples']}; samples that "
+        f"could not be set up (a pin overlapping another link at the sampled posture): "
+        f"{summary['setup_failures']['count']}. Force errors are relative to the largest true force."
+    )
+    better = max(("elastic", "contact"), key=lambda r: summary[r]["agreement_rate"] or 0)
+    report.paragraph(
+        f"`{better}` agrees more often with the full model. Neither is reliable at our PRB stiffness "
+        "(~0.6 N·m/rad): the sampled configurations have straight flexible segments, and under load the PRB "
+        "joints deflect by a few hundredths of a radian (T r_k / k_k ≈ 0.03 rad at 4 N); with three pins "
+        "holding the finger, that small change of geometry redistributes the forces (the moment balance about "
+        "the MCP joint is a near-cancellation of three terms), so a contact the closed form calls pressed can "
+        "open. The article's argument for locking the flexible segments (their stiffness far above the hinges') "
+        "holds for the configuration, not for the sign of a small contact force."
+    )
+
+
+def _placement_section(report: Report, placements, figures) -> None:
+    report.heading("3. Where to place the object (placement maps)")
+    report.paragraph(
+        f"A cylinder of diameter D on a grid of centre positions; at each, the finger closes from open to "
+        f"T = {PLACEMENT_TENDON_N:g} N and the full equilibrium decides which links touch. Circles: a pressed "
+        "contact on every phalanx; stars: the article's recommended set {2, 6, 7} reached."
+    )
+    rows = []
+    for diameter, points in placements.items():
+        labels: dict[str, int] = {}
+        for point in points:
+            labels[point.label] = labels.get(point.label, 0) + 1
+        every = [p for p in points if p.every_phalanx]
+        hit = [p for p in points if p.contacts == RECOMMENDED_SET]
+        best = max(every, key=lambda p: min(p.forces_N), default=None)
+        rows.append([f"{1e3 * diameter:.0f} mm", len(points), len(every), len(hit),
+                     ", ".join(f"{k}: {v}" for k, v in sorted(labels.items(), key=lambda kv: -kv[1])[:6]),
+                     "—" if best is None else f"({1e3 * best.center_m[0]:.1f}, {1e3 * best.center_m[1]:.1f}) mm, "
+                     f"{best.label}, min f {min(best.forces_N):.3f} N"])
+        report.figure(figures[("placement", diameter)], f"Placement map, D = {1e3 * diameter:.0f} mm")
+    report.table(["D", "positions", "every phalanx pressed", "{2,6,7} reached", "most frequent sets",
+                  "best position for a grip on every phalanx"], rows)
+    report.paragraph(
+        "On our finger the closing usually ends with two contacts, one on the proximal or middle phalanx and "
+        "the fingertip: once the tip touches, the middle phalanx stops short of the object, because the DIP "
+        "hinge is as soft as the PIP hinge (DESIGN.md's equal-stiffness defaults). Three-contact grips need "
+        "the object close to the proximal phalanx, and {2, 6, 7} is rare or absent. The article's experiments "
+        "(§5.2: with {1,6,7} link 6 loses contact; with {2,6,7} all three stay pressed) are consistent with "
+        "three-contact grips being fragile; the planning programs (optimization/) are where a designer would "
+        "search for the placement and finger parameters that make {2, 6, 7} reachable."
+    )
+
+
+def _sweep_section(report: Report, sweeps, files) -> None:
+    report.heading("4. Tendon sweep (article Fig. 3)")
+    report.paragraph(
+        "For each link, a cylinder the freely closing finger first touches at mid-link when T = 3.5 N; then T "
+        "rises to 5 N. The solid line is the full equilibrium; the dashed and dotted lines are the closed form "
+        "at the locked onset configuration (the article's reading) under the two reductions."
+    )
+    report.figure(files["plot"], "Contact force against tendon force, one panel per link")
+    rows = [[r["link"], r["force_N"], r["closed_form_contact_rule_N"], r["closed_form_elastic_rule_N"],
+             r["article_N"], ", ".join(f"{k}: {v:.3f}" for k, v in r["other_contacts"].items()) or "none"]
+            for r in summary_rows(sweeps)]
+    report.table(["link", "equilibrium [N]", "closed form `contact` [N]", "closed form `elastic` [N]",
+                  "article §4.1 [N]", "other links touched [N]"], rows)
+    report.paragraph(
+        "The article's numbers have the structure of the `contact` rule (f_j = (T − T_onset) r_j / l_j^x, "
+        "hence f1 = f5 and f4 = f6 when those links share r/l); ours differ in value because its r and l are "
+        "lost (our f7 = 0.60 N against its 0.68 N). In the full equilibrium the configuration keeps adjusting "
+        "after contact: on the proximal phalanx it follows the `elastic` rule (stiff PRB joints), while a "
+        "single contact on the middle or distal phalanx cannot hold the MCP joint, so the finger rolls on the "
+        "object and the force is several times smaller than either reading."
+    )
+
+
+def _placement_crosscheck(finger: Finger, placements, simulations: int) -> list[dict]:
+    """At placements reaching 1, 2 and 3 contacts: equilibrium vs closed form vs Drake statics vs simulation."""
+    chosen, seen = [], set()
+    for diameter, points in placements.items():
+        for point in sorted(points, key=lambda p: (-len(p.contacts), -min(p.forces_N, default=0))):
+            if point.contacts and len(point.contacts) not in seen and min(point.forces_N) > 0.05:
+                seen.add(len(point.contacts))
+                chosen.append(Cylinder(diameter, point.center_m))
+    statics = DrakeStatics(finger)
+    rows = []
+    for index, cylinder in enumerate(chosen):
+        equilibrium = solve_equilibrium(finger, [cylinder], PLACEMENT_TENDON_N)
+        if not all(c.on_face for c in equilibrium.contacts):
+            continue
+        links = [c.link for c in equilibrium.contacts]
+        fractions = [c.along_link_m / finger.link_lengths_m[c.link - 1] for c in equilibrium.contacts]
+        solved = np.array([c.normal_force_N for c in equilibrium.contacts])
+        closed = contact_forces(finger, equilibrium.q_rad, links, PLACEMENT_TENDON_N, contact_at=fractions,
+                                reduction="contact", on_surface=True).normal_N
+        drake = statics.solve(equilibrium.q_rad, links, PLACEMENT_TENDON_N, contact_at=fractions,
+                              reduction="contact", on_surface=True).normal_N
+        row = {"diameter_m": cylinder.diameter_m, "center_m": list(cylinder.center_m), "contacts": links,
+               "equilibrium_N": solved.tolist(), "closed_form_N": closed.tolist(), "drake_statics_N": drake.tolist(),
+               "closed_vs_equilibrium_rel": float(np.max(np.abs(closed - solved) / solved)),
+               "drake_vs_equilibrium_rel": float(np.max(np.abs(drake - solved) / solved))}
+        if index < simulations:
+            sim = simulate([cylinder], PLACEMENT_TENDON_N)
+            simulated = {c.link: c.normal_force_N for c in sim.contacts}
+            row.update({
+                "simulation_contacts": list(sim.contact_links),
+                "simulation_N": [simulated.get(link, 0.0) for link in links],
+                "simulation_vs_equilibrium_rel": float(np.max(np.abs(
+                    np.array([simulated.get(link, 0.0) for link in links]) - solved)) / np.max(solved)),
+                "simulation_q_error_rad": float(np.max(np.abs(sim.q_rad - equilibrium.q_rad))),
+                "simulation_settled": sim.settled,
+            })
+        rows.append(row)
+    return rows
+
+
+def _crosscheck_section(report: Report, agreement, placement_checks) -> None:
+    report.heading("5. Cross-checks: closed form vs Drake statics vs simulation")
+    worst = max(r.max_rel_difference for r in agreement)
+    agree = all(r.verdicts_agree == r.samples for r in agreement)
+    report.paragraph(
+        f"Closed form against the Drake MultibodyPlant statics at {agreement[0].samples} random configurations "
+        "for each of the 8 three-contact sets and the all-links set, both reductions, μ = 0.1, η = 0.001: largest "
+        f"relative force difference {worst:.1e}; stability verdicts {'all agree' if agree else 'DIFFER'}."
+    )
+    rows = [["{" + ",".join(map(str, r.contacts)) + "}", r.reduction, r.samples, r.max_rel_difference,
+             r.verdicts_agree, r.drake_ms_per_solve] for r in agreement]
+    report.table(["contacts", "reduction", "samples", "max relative difference", "verdicts agree",
+                  "Drake solve [ms]"], rows)
+    rows = [["{:.0f} mm at ({:.1f}, {:.1f}) mm".format(1e3 * r["diameter_m"], 1e3 * r["center_m"][0],
+                                                       1e3 * r["center_m"][1]),
+             "{" + ",".join(map(str, r["contacts"])) + "}",
+             " / ".join(f"{v:.4f}" for v in r["equilibrium_N"]),
+             r["closed_vs_equilibrium_rel"], r["drake_vs_equilibrium_rel"],
+             "{" + ",".join(map(str, r.get("simulation_contacts", []))) + "}" if "simulation_N" in r else "—",
+             r.get("simulation_vs_equilibrium_rel"), r.get("simulation_q_error_rad")]
+            for r in placement_checks]
+    report.paragraph("At placements of the maps (1, 2 and 3 contacts): the equilibrium's forces, and the "
+                     "closed form and Drake statics evaluated at the solved configuration, and the simulation:")
+    report.table(["cylinder", "contacts", "equilibrium forces [N]", "closed form rel. diff.",
+                  "Drake statics rel. diff.", "simulation contacts", "simulation force diff. (of max)",
+                  "simulation q error [rad]"], rows)
+
+
+def _simplification_errors(finger: Finger, regions, verdicts, verdict_summary) -> dict:
+    """The article's simplifications on our model, at the stable points of the 'elastic' pip-dip regions."""
+    rng = np.random.default_rng(0)
+    rows = {}
+    samples = []
+    for r in regions:
+        if r.plane.name != "pip-dip" or r.reduction != "elastic":
+            continue
+        q, at = r.plane.grid(finger, r.contacts)
+        stable = np.argwhere(r.stable)
+        for i, j in stable[rng.choice(len(stable), size=min(len(stable), 50), replace=False)] if len(stable) else []:
+            samples.append((r.contacts, r.tendon_N, q[i, j], at[i, j]))
+
+    def errors(reference, variant):
+        values = []
+        for contacts, tendon, q, at in samples:
+            a = contact_forces(finger, q, contacts, tendon, contact_at=at, **reference).normal_N
+            b = contact_forces(finger, q, contacts, tendon, contact_at=at, **variant).normal_N
+            values.append(float(np.max(np.abs(b - a)) / np.max(np.abs(a))))
+        return {"samples": len(values), "median_rel": float(np.median(values)) if values else None,
+                "max_rel": float(np.max(values)) if values else None}
+
+    rows["mu_eta_zero"] = errors({"mu": 0.1, "eta": 0.001, "on_surface": True}, {"on_surface": True})
+    rows["mu_eta_zero"]["note"] = "mu = 0.1, eta = 1 mm against mu = eta = 0, contacts on the palmar surface"
+    rows["zero_thickness"] = errors({"on_surface": True}, {"on_surface": False})
+    rows["zero_thickness"]["note"] = "contacts on the palmar surface (4 mm off the axis) against on the axis"
+    rows["locked_prb"] = {
+        "samples": verdict_summary["elastic"]["samples"],
+        "median_rel": verdict_summary["elastic"]["median_force_error_rel"],
+        "max_rel": verdict_summary["elastic"]["max_force_error_rel"],
+        "verdict_agreement": verdict_summary["elastic"]["agreement_rate"],
+        "note": "closed form with locked PRB joints ('elastic') against the full equilibrium with pins",
+    }
+    return rows
+
+
+def _simplification_section(report: Report, simplifications: dict) -> None:
+    report.heading("6. Error of the article's simplifications on our model")
+    names = {"mu_eta_zero": "μ = η = 0", "zero_thickness": "zero link thickness", "locked_prb": "locked PRB joints"}
+    rows = [[names[key], value["samples"], value["median_rel"], value["max_rel"], value["note"]]
+            for key, value in simplifications.items()]
+    report.table(["simplification", "samples", "median force error (rel.)", "max force error (rel.)",
+                  "compared"], rows)
+    report.paragraph(
+        "The first two are evaluated by the closed form at stable points of the 'elastic' pip-dip regions; "
+        "the third is the reduction check of section 2 (it also changes verdicts: agreement "
+        f"{simplifications['locked_prb']['verdict_agreement']}). Friction and rolling at the article's small "
+        "ratios and the link thickness change forces by a few to tens of percent; locking the flexible "
+        "segments is by far the largest simplification for three-contact grasps."
+    )
+
+
+def _files_section(report: Report, out: Path, timings: dict) -> None:
+    report.heading("Files and timings")
+    report.paragraph("Timings: " + ", ".join(f"{key.removesuffix('_s')} {value:.1f} s" for key, value in timings.items())
+                     + ".")
+    report.bullets([
+        "`regions.json`, `regions.csv`: every region (set, tension, reduction, plane, stable fraction and area)",
+        "`reduction_check.json`: every sample, its true verdict and both predictions",
+        "`placement_D60mm.json/.csv`, `placement_D84mm.json/.csv`: the placement maps",
+        "`sweep.csv`, `sweep.json`, `sweep_table.md`: the tendon sweep",
+        "`crosscheck.csv`, `crosscheck_placements.json`, `simplifications.json`, `summary.json`",
+    ])
