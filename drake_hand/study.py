@@ -54,6 +54,8 @@ from drake_hand.statics import DrakeStatics
 from drake_hand.sweep import summary_rows, summary_table, tendon_sweep, write_sweep
 
 PLACEMENT_DIAMETERS_m = (0.06, 0.084)
+# The reduction check is repeated on a finger with PRB joints this much stiffer.
+PRB_STIFFENING = 100.0
 PLACEMENT_TENDON_N = 5.0
 
 
@@ -119,9 +121,15 @@ def run_study(finger: Finger, out_dir: str | os.PathLike, settings: StudySetting
                                progress=progress)
     timings["reduction_check_s"] = time.perf_counter() - started
     verdict_summary = summarize(verdicts)
+    stiff = dataclasses.replace(finger, stiffness_Nm_per_rad=np.where(
+        finger.elastic, finger.stiffness_Nm_per_rad, PRB_STIFFENING * finger.stiffness_Nm_per_rad))
+    stiff_regions = all_regions(stiff, resolution=settings.resolution, planes=("pip-dip",))
+    stiff_summary = summarize(reduction_check(stiff, stiff_regions, per_region=settings.samples_per_region,
+                                              workers=settings.workers, progress=progress))
     write_text_atomic(out / "reduction_check.json", json.dumps(
-        {"summary": verdict_summary, "samples": [dataclasses.asdict(v) for v in verdicts]}, indent=1) + "\n")
-    _reduction_section(report, verdict_summary, settings)
+        {"summary": verdict_summary, "stiff_prb_summary": stiff_summary,
+         "samples": [dataclasses.asdict(v) for v in verdicts]}, indent=1) + "\n")
+    _reduction_section(report, verdict_summary, stiff_summary)
 
     # 3. Placement maps.
     started = time.perf_counter()
@@ -226,15 +234,18 @@ def _regions_section(report: Report, regions, figures, seconds: float) -> None:
     report.paragraph(f"Stable areas (pip-dip in {plane_text['pip-dip'].units}, positions in "
                      f"{plane_text['positions'].units}):")
     report.table(header, rows)
-    grows = all(lookup[(c, p, red, 5.0)].stable_area >= lookup[(c, p, red, 4.0)].stable_area
-                for c in sets for p in PLANE_NAMES for red in ("elastic", "contact"))
+    grows = all(lookup[(c, "pip-dip", red, 5.0)].stable_area >= lookup[(c, "pip-dip", red, 4.0)].stable_area
+                for c in sets for red in ("elastic", "contact"))
+    lost = sum(int(np.sum(lookup[(c, "pip-dip", red, 4.0)].stable & ~lookup[(c, "pip-dip", red, 5.0)].stable))
+               for c in sets for red in ("elastic", "contact"))
     report.paragraph(
-        ("A larger tendon force never shrinks a stable **area** here (T = 5 N ≥ T = 4 N for every set, plane and "
-         "reduction), as the article found. " if grows else
-         "A larger tendon force shrinks some stable areas here, unlike the article. ")
-        + "The regions are not nested point by point, though: f = T u − v is linear in T, and where the "
-        "tendon alone would pull a contact off (u_i < 0) a larger T lowers that force, so a few points stable at "
-        "4 N are not at 5 N (the tests check exactly that)."
+        ("In the pip-dip plane (the same plane at both tensions) a larger tendon force never shrinks a stable "
+         "**area**: T = 5 N ≥ T = 4 N for every set and reduction, as the article found. " if grows else
+         "In the pip-dip plane a larger tendon force shrinks some stable areas, unlike the article. ")
+        + f"The regions are not nested point by point, though ({lost} grid points over all sets are stable at "
+        "4 N and not at 5 N): the forces are linear in T, f = T u − v, and where the tendon alone would pull a "
+        "contact off (u_i < 0) a larger T lowers that force (the tests check exactly that). The positions "
+        "plane sits at a different posture for each tension, so its areas compare sets, not tensions."
     )
 
     report.heading("Ranking of the 8 sets", 3)
@@ -248,23 +259,28 @@ def _regions_section(report: Report, regions, figures, seconds: float) -> None:
     rows.append(["article", "—", ", ".join(f"{{{','.join(map(str, c))}}} ({rank})" for c, rank in ARTICLE_RANKING)])
     report.table(["plane", "reduction", "sets by stable area at T = 5 N, largest first (rank; ties share it)"], rows)
     report.figure(figures["ranking"], "Stable area of every set, plane, tension and reduction")
-    best_267 = {key: next(rank for c, _, rank in ranking(regions, key[0], 5.0, key[1]) if c == (2, 6, 7))
-                for key in [(p, red) for p in PLANE_NAMES for red in ("elastic", "contact")]}
+    group_text = []
+    for plane in PLANE_NAMES:
+        by_b = {b: np.mean([lookup[(c, plane, "elastic", 5.0)].stable_area for c in sets if c[1] == b]) for b in (5, 6)}
+        group_text.append(f"{plane}: b = {max(by_b, key=by_b.get)} larger ({by_b[6]:.4g} against {by_b[5]:.4g})")
+    leaders = {plane: ranking(regions, plane, 5.0, "contact")[0][0] for plane in PLANE_NAMES}
+    rank_267 = {f"{p} {red}": next(rank for c, _, rank in ranking(regions, p, 5.0, red) if c == (2, 6, 7))
+                for p in PLANE_NAMES for red in ("elastic", "contact")}
     report.paragraph(
         "Where we agree and where not. Under `elastic` the force on the proximal contact a only scales with "
-        "where it sits (its only kept-joint coefficient J[a, 1] is positive), so the 8 sets collapse into two "
-        "groups by b: here the sets with b = 6 are the larger ones in both planes, so {2,6,7} ties for first "
-        f"(its rank: {best_267}), as the article recommends, but so do {{1,6,7}} and {{3,6,7}}, which the "
-        "article ranks last. Under `contact` the sets differ by a, and here the ordering reverses: the sets "
-        "with b = 5 lead and a more distal a is better. The article's ranking (with {1,6,7} and {3,6,7} "
-        f"smallest and {{1,5,7}}, {{2,6,7}} largest, article rank {article[(2, 6, 7)]} for {{2,6,7}}) matches "
-        "neither reduction on our parameters; its own pulley radii, link lengths and plot axes, which decide "
-        "the ordering, are lost, so we cannot tell whether the difference is the model or the parameters. "
-        "Section 2 says which reduction the full model supports."
+        "where it sits (its one kept-joint coefficient J[a, 1] is positive), so the 8 sets collapse into two "
+        "groups by b (" + "; ".join(group_text) + "). Under `contact` the sets differ by a; the largest is "
+        + ", ".join(f"{{{','.join(map(str, c))}}} ({p})" for p, c in leaders.items())
+        + ". The rank of the article's choice {2,6,7} here: "
+        + ", ".join(f"{key} {value}" for key, value in rank_267.items())
+        + f" (article: {article[(2, 6, 7)]}). The article's ordering ({{1,5,7}} and {{2,6,7}} largest, "
+        "{1,6,7} and {3,6,7} smallest) is matched by neither reduction on our parameters: under `elastic` it "
+        "cannot be, since it separates sets with the same b; its own pulley radii, link lengths and plot axes, "
+        "which decide the ordering, are lost. Section 2 says which reduction the full model supports."
     )
 
 
-def _reduction_section(report: Report, summary: dict, settings: StudySettings) -> None:
+def _reduction_section(report: Report, summary: dict, stiff_summary: dict) -> None:
     report.heading("2. Which reduction is right: pins and the full equilibrium")
     report.paragraph(
         "At sample points of every plane (half uniform, half inside a stable region), 6 mm pins touch the "
@@ -287,14 +303,22 @@ def _reduction_section(report: Report, summary: dict, settings: StudySettings) -
         f"{summary['setup_failures']['count']}. Force errors are relative to the largest true force."
     )
     better = max(("elastic", "contact"), key=lambda r: summary[r]["agreement_rate"] or 0)
+    rows = [[reduction, stiff_summary[reduction]["samples"], stiff_summary[reduction]["agreement_rate"],
+             stiff_summary[reduction]["median_force_error_rel"]] for reduction in ("elastic", "contact")]
     report.paragraph(
-        f"`{better}` agrees more often with the full model. Neither is reliable at our PRB stiffness "
-        "(~0.6 N·m/rad): the sampled configurations have straight flexible segments, and under load the PRB "
-        "joints deflect by a few hundredths of a radian (T r_k / k_k ≈ 0.03 rad at 4 N); with three pins "
-        "holding the finger, that small change of geometry redistributes the forces (the moment balance about "
-        "the MCP joint is a near-cancellation of three terms), so a contact the closed form calls pressed can "
-        "open. The article's argument for locking the flexible segments (their stiffness far above the hinges') "
-        "holds for the configuration, not for the sign of a small contact force."
+        f"`{better}` agrees more often with the full model. To see why neither is exact, the same check was "
+        f"run in the pip-dip plane on a finger whose PRB joints are {PRB_STIFFENING:g}× stiffer:"
+    )
+    report.table(["reduction (PRB ×%g)" % PRB_STIFFENING, "samples", "agreement", "median force error"], rows)
+    report.paragraph(
+        "With stiff flexible segments `elastic` becomes the full model, as DESIGN.md argues (the limit of "
+        "locked PRB joints), while `contact` stays wrong: it balances each contact on the joint of its own "
+        "link and so treats the soft hinges as locked. At our PRB stiffness (~0.6 N·m/rad) the PRB joints "
+        "deflect under load by a few hundredths of a radian (T r_k / k_k ≈ 0.03 rad at 4 N), and with three "
+        "pins holding the finger that small change of geometry redistributes the forces: the moment balance "
+        "about the MCP joint is a near-cancellation of three terms, so a contact the closed form calls "
+        "pressed can open. Locking the flexible segments is right for the configuration, not for the sign of "
+        "a small contact force."
     )
 
 
@@ -320,14 +344,23 @@ def _placement_section(report: Report, placements, figures) -> None:
         report.figure(figures[("placement", diameter)], f"Placement map, D = {1e3 * diameter:.0f} mm")
     report.table(["D", "positions", "every phalanx pressed", "{2,6,7} reached", "most frequent sets",
                   "best position for a grip on every phalanx"], rows)
+    counts: dict[int, int] = {}
+    for points in placements.values():
+        for point in points:
+            if point.contacts:
+                counts[len(point.contacts)] = counts.get(len(point.contacts), 0) + 1
+    touched = sum(counts.values())
+    with_tip = sum(1 for points in placements.values() for p in points if 7 in p.contacts)
     report.paragraph(
-        "On our finger the closing usually ends with two contacts, one on the proximal or middle phalanx and "
-        "the fingertip: once the tip touches, the middle phalanx stops short of the object, because the DIP "
-        "hinge is as soft as the PIP hinge (DESIGN.md's equal-stiffness defaults). Three-contact grips need "
-        "the object close to the proximal phalanx, and {2, 6, 7} is rare or absent. The article's experiments "
-        "(§5.2: with {1,6,7} link 6 loses contact; with {2,6,7} all three stay pressed) are consistent with "
-        "three-contact grips being fragile; the planning programs (optimization/) are where a designer would "
-        "search for the placement and finger parameters that make {2, 6, 7} reachable."
+        f"Of the {touched} positions where the finger touches the cylinder, "
+        + ", ".join(f"{v} reach {k} contact{'s' if k > 1 else ''}" for k, v in sorted(counts.items()))
+        + f"; the fingertip (link 7) is among them at {with_tip}. Once the tip touches, the middle phalanx "
+        "stops short of the object, because our DIP hinge is as soft as the PIP hinge (DESIGN.md's "
+        "equal-stiffness defaults): a grip on every phalanx needs the object close to the proximal phalanx. "
+        "The article's experiments (§5.2: with {1,6,7} link 6 loses contact; with {2,6,7} all three stay "
+        "pressed) point the same way, three-contact grips being fragile; the planning programs "
+        "(optimization/) are where a designer searches for the placement and the finger parameters that make "
+        "{2, 6, 7} reachable."
     )
 
 
@@ -446,8 +479,11 @@ def _simplification_errors(finger: Finger, regions, verdicts, verdict_summary) -
 
     rows["mu_eta_zero"] = errors({"mu": 0.1, "eta": 0.001, "on_surface": True}, {"on_surface": True})
     rows["mu_eta_zero"]["note"] = "mu = 0.1, eta = 1 mm against mu = eta = 0, contacts on the palmar surface"
-    rows["zero_thickness"] = errors({"on_surface": True}, {"on_surface": False})
-    rows["zero_thickness"]["note"] = "contacts on the palmar surface (4 mm off the axis) against on the axis"
+    friction = {"mu": 0.1, "eta": 0.001}
+    rows["zero_thickness"] = errors({**friction, "on_surface": True}, {**friction, "on_surface": False})
+    rows["zero_thickness"]["note"] = ("contacts on the palmar surface (4 mm off the axis) against on the axis, "
+                                      "mu = 0.1, eta = 1 mm (with mu = 0 the offset drops out: it enters only "
+                                      "through mu J2)")
     rows["locked_prb"] = {
         "samples": verdict_summary["elastic"]["samples"],
         "median_rel": verdict_summary["elastic"]["median_force_error_rel"],
@@ -465,12 +501,13 @@ def _simplification_section(report: Report, simplifications: dict) -> None:
             for key, value in simplifications.items()]
     report.table(["simplification", "samples", "median force error (rel.)", "max force error (rel.)",
                   "compared"], rows)
+    largest = max(simplifications, key=lambda key: simplifications[key]["median_rel"] or 0)
     report.paragraph(
         "The first two are evaluated by the closed form at stable points of the 'elastic' pip-dip regions; "
         "the third is the reduction check of section 2 (it also changes verdicts: agreement "
-        f"{simplifications['locked_prb']['verdict_agreement']}). Friction and rolling at the article's small "
-        "ratios and the link thickness change forces by a few to tens of percent; locking the flexible "
-        "segments is by far the largest simplification for three-contact grasps."
+        f"{simplifications['locked_prb']['verdict_agreement']:.0%}). The largest, by median force error, is: "
+        f"{names[largest]}. The link thickness matters in the closed form only through friction; in the full "
+        "equilibrium it also moves where the object is touched (the capsules of the model)."
     )
 
 
