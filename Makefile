@@ -1,5 +1,5 @@
 # drake-hand: the two commands of the README, each self-sufficient on a fresh machine.
-#   make run    sets everything up, then runs the main job on the default model
+#   make run    sets everything up, then runs the study on the default model (report/)
 #   make test   sets everything up, then runs the test suite
 # Setup: Debian packages (graphviz, for pydot's diagrams) when missing, a virtual
 # environment in .venv, and drake-hand installed into it in editable mode.
@@ -14,8 +14,7 @@ APT_PACKAGES := graphviz
 
 run: setup
 	$(BIN)/drake-hand describe
-	$(BIN)/drake-hand crosscheck --samples 50 --csv out/crosscheck.csv
-	$(BIN)/drake-hand sweep-tendon --out out/sweep_tendon
+	$(BIN)/drake-hand study --out report
 
 test: setup
 	$(BIN)/python -m pytest
@@ -42,4 +41,4 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 clean:
-	rm -rf $(VENV) out .pytest_cache .hypothesis
+	rm -rf $(VENV) out report .pytest_cache .hypothesis

@@ -4,7 +4,9 @@ Everything is measured in one run on one core (BLAS threads pinned to 1), so
 the printed ratios compare like with like. Aims (issue 2): >= 1e6
 configurations/s and >= 50x the loop; one Drake statics solve <= 2 ms.
 Issue 3 adds the median equilibrium solve (closing from the open finger, T = 5 N)
-and the simulation's wall time per simulated second.
+and the simulation's wall time per simulated second; issue 4 the time of the 32
+regions (8 sets x 2 tensions x 2 reductions) of one 201 x 201 plane (aim: about
+a second) and of both default planes.
 """
 
 import os
@@ -23,6 +25,7 @@ from drake_hand.equilibrium import solve_equilibrium  # noqa: E402
 from drake_hand.kinetostatics import contact_forces, contact_jacobian, joint_torques  # noqa: E402
 from drake_hand.model import load_finger  # noqa: E402
 from drake_hand.objects import Cylinder  # noqa: E402
+from drake_hand.regions import all_regions  # noqa: E402
 from drake_hand.simulation import simulate  # noqa: E402
 from drake_hand.statics import DrakeStatics  # noqa: E402
 
@@ -72,6 +75,10 @@ def run(batch: int, loop_count: int, drake_count: int, repeats: int, dynamics: i
         statics.solve(q_i, (2, 6, 7), tendon, mu=0.1, eta=1e-3, friction="cone")
         cone_times.append(time.perf_counter() - start)
 
+    # Issue 4: 8 sets x 2 tensions x 2 reductions on a 201 x 201 plane, and both planes.
+    one_plane = 1.0 / best_rate(lambda: all_regions(finger, planes=("pip-dip",)), 1, repeats)
+    both_planes = 1.0 / best_rate(lambda: all_regions(finger), 1, max(1, repeats // 2))
+
     equilibrium_times, wall, simulated = [], 0.0, 0.0
     for cylinder in PLACEMENTS * dynamics:
         equilibrium_times.append(solve_equilibrium(finger, [cylinder], tendon).solve_time_s)
@@ -86,6 +93,8 @@ def run(batch: int, loop_count: int, drake_count: int, repeats: int, dynamics: i
         "closed_form_over_loop": closed_all / loop_rate,
         "drake_statics_solve_ms": 1e3 * float(np.median(times)),
         "drake_statics_cone_solve_ms": 1e3 * float(np.median(cone_times)),
+        "regions_one_plane_201x201_s": one_plane,
+        "regions_both_planes_201x201_s": both_planes,
         "equilibrium_solve_median_s": float(np.median(equilibrium_times)),
         "simulation_wall_s_per_simulated_s": wall / simulated,
         "batch_size": batch,

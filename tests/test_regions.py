@@ -1,0 +1,83 @@
+"""Stable-contact regions: batched planes against point-by-point evaluation, tension, errors."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from drake_hand.errors import InputError
+from drake_hand.kinetostatics import contact_forces, one_contact_per_phalanx
+from drake_hand.regions import all_regions, enveloping_posture, pip_dip_plane, positions_plane, ranking, region
+
+
+@pytest.mark.parametrize("reduction", ["elastic", "contact"])
+@pytest.mark.parametrize("plane_name", ["pip-dip", "positions"])
+def test_region_equals_point_by_point(finger, statics, reduction, plane_name):
+    plane = pip_dip_plane(finger, 9) if plane_name == "pip-dip" else positions_plane(
+        finger, enveloping_posture(finger, 5.0, 21), 9)
+    for contacts in [(2, 6, 7), (1, 5, 7), (4, 6, 7)]:
+        result = region(finger, contacts, 5.0, reduction, plane)
+        q, at = plane.grid(finger, contacts)
+        stable = np.zeros(q.shape[:2], dtype=bool)
+        for i, j in np.ndindex(*stable.shape):
+            single = contact_forces(finger, q[i, j], contacts, 5.0, contact_at=at[i, j], reduction=reduction,
+                                    singular="nan")
+            stable[i, j] = bool(single.stable)
+        np.testing.assert_array_equal(result.stable, stable)
+        assert result.stable_fraction == pytest.approx(stable.mean())
+        assert result.stable_area == pytest.approx(stable.sum() * plane.cell_area)
+    # And one point against the Drake statics, independent of the closed form.
+    i, j = np.argwhere(result.stable)[0] if np.any(result.stable) else (0, 0)
+    drake = statics.solve(q[i, j], contacts, 5.0, contact_at=at[i, j], reduction=reduction)
+    assert drake.stable == bool(result.stable[i, j])
+
+
+def test_larger_tension_grows_areas_but_regions_are_not_nested(finger):
+    """Areas grow from 4 to 5 N in the pip-dip plane. Pointwise, f = T u - v: points stable at 4 N and
+    not at 5 N must have a contact that the tendon alone pulls off (u_i < 0)."""
+    plane = pip_dip_plane(finger, 101)
+    tendon_only = dataclasses.replace(finger, stiffness_Nm_per_rad=np.zeros(7))
+    lost_total = 0
+    for contacts in one_contact_per_phalanx(finger):
+        for reduction in ("elastic", "contact"):
+            low, high = (region(finger, contacts, t, reduction, plane) for t in (4.0, 5.0))
+            assert high.stable_area >= low.stable_area
+            lost = low.stable & ~high.stable
+            lost_total += int(lost.sum())
+            if lost.any():
+                q, at = plane.grid(finger, contacts)
+                u = contact_forces(tendon_only, q[lost], contacts, 1.0, contact_at=at[lost],
+                                   reduction=reduction).normal_N
+                assert np.all(np.any(u < 0, axis=-1))
+    assert lost_total > 0  # the non-nesting is real on this model, so the check above ran
+
+
+def test_all_regions_and_ranking(finger):
+    regions = all_regions(finger, resolution=21)
+    assert len(regions) == 2 * 2 * 2 * 8
+    ranked = ranking(regions, "pip-dip", 5.0, "elastic")
+    areas = [area for _, area, _ in ranked]
+    assert areas == sorted(areas, reverse=True)
+    # Under 'elastic' the sets with the same b tie (the stability of f_a does not depend on a).
+    by_set = {c: area for c, area, _ in ranked}
+    for b in (5, 6):
+        assert len({round(by_set[(a, b, 7)], 12) for a in (1, 2, 3, 4)}) == 1
+    row = regions[0].as_dict()
+    assert {"contacts", "tendon_N", "reduction", "plane", "stable_fraction", "stable_area"} <= set(row)
+
+
+def test_region_errors(finger):
+    plane = pip_dip_plane(finger, 5)
+    with pytest.raises(InputError, match="at least 2 points"):
+        pip_dip_plane(finger, 1)
+    with pytest.raises(InputError, match="unknown contact set"):
+        region(finger, (5, 6, 7), 5.0, "elastic", plane)
+    with pytest.raises(InputError, match="three-contact set"):
+        region(finger, (2, 7), 5.0, "elastic", plane)
+    for bad in (0.0, -1.0, float("nan")):
+        with pytest.raises(InputError, match="tendon tension"):
+            region(finger, (2, 6, 7), bad, "elastic", plane)
+    with pytest.raises(InputError, match="unknown plane"):
+        all_regions(finger, planes=("mcp-pip",), resolution=5)
+    with pytest.raises(InputError, match="at least one tendon"):
+        all_regions(finger, tensions=(), resolution=5)
