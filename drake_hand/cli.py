@@ -192,18 +192,7 @@ def equilibrium(args: argparse.Namespace) -> dict:
         "q_rad": [float(v) for v in result.q_rad],
         "tendon_N": result.tendon_N,
         "cylinders": [c.as_dict() for c in _cylinders(args)],
-        "contacts": [
-            {
-                "link": contact.link,
-                "object": contact.object,
-                "normal_force_N": contact.normal_force_N,
-                "tangential_force_N": contact.tangential_force_N,
-                "point_m": list(contact.point_m),
-                "along_link_m": contact.along_link_m,
-                "on_face": bool(contact.on_face),
-            }
-            for contact in result.contacts
-        ],
+        "contacts": [dataclasses.asdict(contact) for contact in result.contacts],
         "contact_links": list(result.contact_links),
         "residual_Nm": result.residual_Nm,
         "max_penetration_m": result.max_penetration_m,
@@ -221,25 +210,13 @@ def simulation(args: argparse.Namespace) -> dict:
     cylinders = _cylinders(args)
     result = simulate(cylinders, args.tendon, model=args.model, mu=args.mu, gravity=args.gravity,
                       time_step_s=args.time_step, ramp_time_s=args.ramp_time, max_time_s=args.max_time)
-    finger = load_finger(args.model)
-    forces = {(c.link, c.object): c for c in result.contacts}
-    residual = _static_residual(finger, result.q_rad, args.tendon, cylinders, forces, args.gravity)
     return {
         "q_rad": [float(v) for v in result.q_rad],
         "tendon_N": result.tendon_N,
         "cylinders": [c.as_dict() for c in cylinders],
-        "contacts": [
-            {
-                "link": contact.link,
-                "object": contact.object,
-                "normal_force_N": contact.normal_force_N,
-                "tangential_force_N": contact.tangential_force_N,
-                "point_m": list(contact.point_m),
-            }
-            for contact in result.contacts
-        ],
+        "contacts": [dataclasses.asdict(contact) for contact in result.contacts],
         "contact_links": list(result.contact_links),
-        "residual_Nm": residual,
+        "residual_Nm": result.residual_Nm,
         "solver": f"drake discrete MultibodyPlant, SAP, point contact, dt = {args.time_step} s",
         "settled": result.settled,
         "sim_time_s": result.sim_time_s,
@@ -267,24 +244,6 @@ def study(args: argparse.Namespace) -> dict:
     settings = StudySettings.quick() if args.quick else StudySettings()
     settings = dataclasses.replace(settings, workers=args.workers)
     return run_study(load_finger(args.model), args.out, settings, progress=not args.json)
-
-
-def _static_residual(finger, q, tendon_N, cylinders, forces, gravity) -> float:
-    """max |tau(q) - sum J_P^T F| of a simulated rest state (N m): how static it is."""
-    from drake_hand.planar import chain_pose, gravity_potential_and_gradient
-
-    pose = chain_pose(finger, q)
-    tau = tendon_N * finger.pulley_radii_m - finger.stiffness_Nm_per_rad * (q - finger.spring_reference_rad)
-    if gravity:
-        tau = tau - gravity_potential_and_gradient(finger, q)[1]
-    for (link, index), contact in forces.items():
-        point = np.asarray(contact.point_m)
-        to_center = np.asarray(cylinders[index].center_m) - point
-        normal = to_center / np.linalg.norm(to_center)
-        tangent = np.array([normal[1], -normal[0]])
-        force_on_finger = -(contact.normal_force_N * normal + contact.tangential_force_N * tangent)
-        tau = tau + pose.point_jacobian(link, point).T @ force_on_finger
-    return float(np.max(np.abs(tau)))
 
 
 def _check_finite(value, path: str = "output") -> None:

@@ -122,6 +122,14 @@ class EquilibriumResult:
         return tuple(sorted({contact.link for contact in self.contacts}))
 
 
+def applied_torques(finger: Finger, q: np.ndarray, tendon_N: float, gravity: bool = False) -> np.ndarray:
+    """tau(q) = T r - K (q - q0) - dV_g/dq: tendon, springs and (optionally) gravity."""
+    tau = tendon_N * finger.pulley_radii_m - finger.stiffness_Nm_per_rad * (q - finger.spring_reference_rad)
+    if gravity:
+        tau = tau - gravity_potential_and_gradient(finger, q)[1]
+    return tau
+
+
 class EquilibriumSolver:
     """Equilibria of ``finger`` against fixed ``cylinders`` (see module docstring).
 
@@ -187,11 +195,7 @@ class EquilibriumSolver:
 
     def applied_torques(self, q: np.ndarray, tendon_N: float) -> np.ndarray:
         """tau(q) = T r - K (q - q0) - dV_g/dq."""
-        finger = self.finger
-        tau = tendon_N * finger.pulley_radii_m - finger.stiffness_Nm_per_rad * (q - finger.spring_reference_rad)
-        if self.gravity:
-            tau = tau - gravity_potential_and_gradient(finger, q)[1]
-        return tau
+        return applied_torques(self.finger, q, tendon_N, self.gravity)
 
     def residual(self, q: np.ndarray, tendon_N: float, forces: np.ndarray, gaps: FaceGaps | None = None,
                  mu: float | None = None) -> np.ndarray:
@@ -380,7 +384,7 @@ class EquilibriumSolver:
                     tangential_force_N=float(self.mu * forces[row]) if friction_on else 0.0,
                     point_m=(float(gaps.points_m[row, 0]), float(gaps.points_m[row, 1])),
                     along_link_m=along,
-                    on_face=0.0 < along < self.finger.link_lengths_m[link - 1],
+                    on_face=bool(0.0 < along < self.finger.link_lengths_m[link - 1]),
                 ))
         residual = float(np.max(np.abs(self.residual(q, tendon_N, forces))))
         friction = "none" if not self.mu else self.friction if self.friction == "fixed" \

@@ -26,7 +26,6 @@ about a second.
 from __future__ import annotations
 
 import dataclasses
-import itertools
 import os
 from pathlib import Path
 

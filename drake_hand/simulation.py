@@ -49,10 +49,11 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
+from drake_hand.equilibrium import applied_torques
 from drake_hand.errors import InputError
 from drake_hand.model import DEFAULT_MODEL, GRAVITY_IN_PLANE_m_per_s2, add_finger, load_finger
 from drake_hand.objects import Cylinder, validate_cylinders
-from drake_hand.planar import E
+from drake_hand.planar import E, chain_pose
 
 CYLINDER_LENGTH_m = 0.05  # along z; longer than the finger is wide
 # SAP softens "near-rigid" contacts to keep its problem well conditioned; with
@@ -88,6 +89,7 @@ class SimulationResult:
         sim_time_s: simulated time.
         wall_time_s: wall-clock time of the simulation.
         max_speed_rad_per_s: largest joint speed at the end.
+        residual_Nm: max |tau(q) - sum_c J_P^T F_c| of the rest state, how static it is.
         trajectory: (time_s, q_rad, tendon_N) samples, for recordings.
     """
 
@@ -98,6 +100,7 @@ class SimulationResult:
     sim_time_s: float
     wall_time_s: float
     max_speed_rad_per_s: float
+    residual_Nm: float
     trajectory: tuple[tuple[float, np.ndarray, float], ...]
 
     @property
@@ -234,13 +237,22 @@ def simulate(
             tangential_force_N=float(force @ tangent),
             point_m=(float(point[0]), float(point[1])),
         ))
+    q_final = plant.GetPositions(plant_context)[q_index].copy()
+    pose = chain_pose(finger, q_final)
+    residual = applied_torques(finger, q_final, tendon_N, gravity)
+    for contact in contacts:
+        to_center = np.asarray(cylinders[contact.object].center_m) - np.asarray(contact.point_m)
+        normal = to_center / np.linalg.norm(to_center)
+        force_on_finger = -(contact.normal_force_N * normal + contact.tangential_force_N * -(E @ normal))
+        residual = residual + pose.point_jacobian(contact.link, np.asarray(contact.point_m)).T @ force_on_finger
     return SimulationResult(
-        q_rad=plant.GetPositions(plant_context)[q_index].copy(),
+        q_rad=q_final,
         tendon_N=float(tendon_N),
         contacts=tuple(contacts),
         settled=settled,
         sim_time_s=float(context.get_time()),
         wall_time_s=wall,
         max_speed_rad_per_s=float(np.max(np.abs(plant.GetVelocities(plant_context)))),
+        residual_Nm=float(np.max(np.abs(residual))),
         trajectory=tuple(trajectory),
     )

@@ -51,7 +51,7 @@ from drake_hand.regions import (
 from drake_hand.report import Report
 from drake_hand.simulation import simulate
 from drake_hand.statics import DrakeStatics
-from drake_hand.sweep import summary_rows, summary_table, tendon_sweep, write_sweep
+from drake_hand.sweep import summary_rows, tendon_sweep, write_sweep
 
 PLACEMENT_DIAMETERS_m = (0.06, 0.084)
 # The reduction check is repeated on a finger with PRB joints this much stiffer.
@@ -166,7 +166,7 @@ def run_study(finger: Finger, out_dir: str | os.PathLike, settings: StudySetting
     write_text_atomic(out / "simplifications.json", json.dumps(simplifications, indent=1) + "\n")
     _simplification_section(report, simplifications)
 
-    _files_section(report, out, timings)
+    _files_section(report, timings)
     write_text_atomic(out / "report.md", report.markdown())
     write_text_atomic(out / "report.html", report.html())
     summary = {
@@ -202,7 +202,8 @@ def _introduction(report: Report, finger: Finger, settings: StudySettings) -> No
         "(SNOPT, continuation from the open finger, Newton polish).",
         "**Simulation**: the same scene in Drake's discrete MultibodyPlant (SAP, point contact).",
         f"Grid {settings.resolution}×{settings.resolution} per plane; {settings.samples_per_region} reduction-check "
-        f"samples per (set, tension, plane); placement grid {'coarse (quick run)' if settings.quick_placement else 'full'}.",
+        "samples per (set, tension, plane); placement grid "
+        + ("coarse (quick run)." if settings.quick_placement else "full."),
     ])
 
 
@@ -309,7 +310,7 @@ def _reduction_section(report: Report, summary: dict, stiff_summary: dict) -> No
         f"`{better}` agrees more often with the full model. To see why neither is exact, the same check was "
         f"run in the pip-dip plane on a finger whose PRB joints are {PRB_STIFFENING:g}× stiffer:"
     )
-    report.table(["reduction (PRB ×%g)" % PRB_STIFFENING, "samples", "agreement", "median force error"], rows)
+    report.table([f"reduction (PRB ×{PRB_STIFFENING:g})", "samples", "agreement", "median force error"], rows)
     report.paragraph(
         "With stiff flexible segments `elastic` becomes the full model, as DESIGN.md argues (the limit of "
         "locked PRB joints), while `contact` stays wrong: it balances each contact on the joint of its own "
@@ -511,10 +512,10 @@ def _simplification_section(report: Report, simplifications: dict) -> None:
     )
 
 
-def _files_section(report: Report, out: Path, timings: dict) -> None:
+def _files_section(report: Report, timings: dict) -> None:
     report.heading("Files and timings")
-    report.paragraph("Timings: " + ", ".join(f"{key.removesuffix('_s')} {value:.1f} s" for key, value in timings.items())
-                     + ".")
+    parts = [f"{key.removesuffix('_s')} {value:.1f} s" for key, value in timings.items()]
+    report.paragraph("Timings: " + ", ".join(parts) + ".")
     report.bullets([
         "`regions.json`, `regions.csv`: every region (set, tension, reduction, plane, stable fraction and area)",
         "`reduction_check.json`: every sample, its true verdict and both predictions",
