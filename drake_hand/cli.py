@@ -235,6 +235,49 @@ def sweep_tendon(args: argparse.Namespace) -> dict:
     return {"rows": rows, "files": {key: str(path) for key, path in files.items()}, "table": summary_table(rows)}
 
 
+def record_command(args: argparse.Namespace) -> dict:
+    """A standalone HTML animation: the finger closing, the 8-set tour, or one configuration."""
+    from drake_hand import recording
+
+    finger = load_finger(args.model)
+    if not str(args.out).endswith(".html"):
+        raise InputError(f"--out must name an .html file, got {args.out}")
+    cylinders: list[Cylinder] = []
+    if args.kind == "closing":
+        cylinders = _cylinders(args)
+        if not cylinders:
+            raise InputError("record closing needs an object: --diameter D --center x,y or --cylinder D,x,y")
+        frames = recording.closing_frames(finger, cylinders, args.tendon, frames=args.frames, source=args.source)
+        title = (f"Finger closing on {len(cylinders)} cylinder(s) as the tendon ramps to {args.tendon:g} N "
+                 f"({args.source})")
+        legend = [f"cylinder D = {1e3 * c.diameter_m:.0f} mm at ({1e3 * c.center_m[0]:.1f}, "
+                  f"{1e3 * c.center_m[1]:.1f}) mm" for c in cylinders]
+    elif args.kind == "tour":
+        frames, legend = recording.tour_frames(finger, args.tendon)
+        title = f"The 8 three-contact sets at their most robust stable configuration, T = {args.tendon:g} N"
+    else:
+        if args.q is None or args.contacts is None:
+            raise InputError("record configuration needs --q and --contacts")
+        contact_at = args.contact_at if len(args.contact_at) != 1 else args.contact_at[0]
+        frames = recording.configuration_frames(finger, np.asarray(args.q, float), args.contacts, args.tendon,
+                                                contact_at=contact_at, reduction=args.reduction)
+        legend = [f"{a.label}: {a.force_N:.3f} N" for a in frames[0].arrows]
+        title = f"Configuration with contacts {args.contacts}, T = {args.tendon:g} N ({args.reduction})"
+    page = recording.record(frames, cylinders, title=title, legend=legend, model=args.model)
+    return {"kind": args.kind, "out": recording.write_recording(args.out, page), "frames": len(frames),
+            "title": title}
+
+
+def diagram_command(args: argparse.Namespace) -> dict:
+    """The Drake system diagram (plant, scene graph, tendon source, visualizer) as SVG."""
+    from drake_hand.diagram import write_diagram
+
+    result = write_diagram(args.out, _cylinders(args), args.tendon, model=args.model)
+    if result["message"]:
+        sys.stderr.write(f"{PROGRAM}: {result['message']}\n")
+    return result
+
+
 def study(args: argparse.Namespace) -> dict:
     """The article's Sec. 4 study on the model, the placement maps and the cross-checks, as a report folder."""
     from drake_hand.study import StudySettings, run_study
@@ -283,6 +326,8 @@ def _print_human(command: str, payload: dict) -> None:
             )
         verdict = "stable (every contact pressed)" if payload["stable"] else "NOT stable (a contact would separate)"
         print(f"{verdict}; margin {payload['margin_N']:.4f} N")
+    elif command in ("record", "diagram"):
+        print(", ".join(f"{key}: {value}" for key, value in payload.items() if value))
     elif command == "study":
         print(f"report: {payload['report']} (and {payload['html']})")
         for name, rows in payload["ranking"].items():
@@ -375,6 +420,25 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_argument("--time-step", type=float, default=1e-3, help="discrete time step in s (default 1e-3)")
     sub.add_argument("--ramp-time", type=float, default=0.5, help="tendon ramp duration in s (default 0.5)")
     sub.add_argument("--max-time", type=float, default=5.0, help="simulated time limit in s (default 5)")
+
+    sub = add("record", record_command, "standalone HTML animation (Meshcat) of the finger and its forces")
+    sub.add_argument("kind", choices=("closing", "tour", "configuration"),
+                     help="closing: on a cylinder as the tendon ramps; tour: the 8 three-contact sets; "
+                          "configuration: --q with --contacts")
+    sub.add_argument("--out", required=True, metavar="FILE.html", help="the HTML file to write")
+    add_objects(sub)
+    sub.add_argument("--source", choices=("equilibrium", "simulation"), default="equilibrium",
+                     help="closing from the quasi-static equilibrium (default) or the simulation")
+    sub.add_argument("--frames", type=int, default=40, help="frames of the closing animation (default 40)")
+    sub.add_argument("--q", type=_floats, default=None, metavar="Q1,..,Qn", help="configuration (rad)")
+    sub.add_argument("--contacts", type=_ints, default=None, metavar="LINKS", help="contact links")
+    sub.add_argument("--contact-at", type=_floats, default=[0.5], metavar="FRACTIONS",
+                     help="contact positions along the contact links (default 0.5)")
+    sub.add_argument("--reduction", type=_reduction, default="elastic", help="elastic (default) or contact")
+
+    sub = add("diagram", diagram_command, "the Drake system diagram as SVG (graphviz)")
+    sub.add_argument("--out", required=True, metavar="FILE.svg", help="the SVG file to write")
+    add_objects(sub)
 
     sub = add("study", study, "the full study as a report folder (report.md, report.html, figures, data)")
     sub.add_argument("--out", default="report", help="report folder (default report/)")

@@ -33,8 +33,12 @@ from pydrake.geometry import (
     AddContactMaterial,
     CollisionFilterDeclaration,
     GeometrySet,
+    MeshcatVisualizer,
+    MeshcatVisualizerParams,
     ProximityProperties,
+    Role,
     RoleAssign,
+    SceneGraph,
 )
 from pydrake.geometry import Cylinder as CylinderShape
 from pydrake.math import RigidTransform
@@ -43,6 +47,7 @@ from pydrake.multibody.plant import (
     ContactModel,
     CoulombFriction,
     DiscreteContactApproximation,
+    MultibodyPlant,
 )
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
@@ -51,7 +56,7 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from drake_hand.equilibrium import applied_torques
 from drake_hand.errors import InputError
-from drake_hand.model import DEFAULT_MODEL, GRAVITY_IN_PLANE_m_per_s2, add_finger, load_finger
+from drake_hand.model import DEFAULT_MODEL, Finger, GRAVITY_IN_PLANE_m_per_s2, add_finger, load_finger
 from drake_hand.objects import Cylinder, validate_cylinders
 from drake_hand.planar import E, chain_pose
 
@@ -90,7 +95,7 @@ class SimulationResult:
         wall_time_s: wall-clock time of the simulation.
         max_speed_rad_per_s: largest joint speed at the end.
         residual_Nm: max |tau(q) - sum_c J_P^T F_c| of the rest state, how static it is.
-        trajectory: (time_s, q_rad, tendon_N) samples, for recordings.
+        trajectory: (time_s, q_rad, tendon_N, contacts) samples, for recordings.
     """
 
     q_rad: np.ndarray
@@ -101,14 +106,73 @@ class SimulationResult:
     wall_time_s: float
     max_speed_rad_per_s: float
     residual_Nm: float
-    trajectory: tuple[tuple[float, np.ndarray, float], ...]
+    trajectory: tuple[tuple[float, np.ndarray, float, tuple[SimulatedContact, ...]], ...]
 
     @property
     def contact_links(self) -> tuple[int, ...]:
         return tuple(sorted({contact.link for contact in self.contacts}))
 
 
-def simulate(
+@dataclasses.dataclass
+class Scene:
+    """The simulation diagram and what is needed to read it (see `build_scene`)."""
+
+    diagram: object
+    plant: MultibodyPlant
+    scene_graph: SceneGraph
+    finger: Finger
+    cylinders: tuple[Cylinder, ...]
+    cylinder_geometries: dict
+    q_index: np.ndarray
+    tendon: PiecewisePolynomial
+    tendon_N: float
+    visualizer: MeshcatVisualizer | None = None
+
+    def positions(self, plant_context) -> np.ndarray:
+        """Joint angles in article order."""
+        return self.plant.GetPositions(plant_context)[self.q_index].copy()
+
+    def tendon_at(self, t: float) -> float:
+        return float(self.tendon.value(t)[0, 0])
+
+    def contacts(self, plant_context) -> list[SimulatedContact]:
+        """Contact forces of every (link, cylinder) pair, summed over its point pairs."""
+        results = self.plant.get_contact_results_output_port().Eval(plant_context)
+        link_of_body = {self.plant.GetBodyByName(name).index(): i + 1
+                        for i, name in enumerate(self.finger.link_names)}
+        totals: dict[tuple[int, int], list] = {}
+        for i in range(results.num_point_pair_contacts()):
+            info = results.point_pair_contact_info(i)
+            pair = info.point_pair()
+            if pair.id_A in self.cylinder_geometries:
+                index, finger_body, sign = self.cylinder_geometries[pair.id_A], info.bodyB_index(), -1.0
+            elif pair.id_B in self.cylinder_geometries:
+                index, finger_body, sign = self.cylinder_geometries[pair.id_B], info.bodyA_index(), 1.0
+            else:
+                continue
+            if finger_body not in link_of_body:
+                continue  # the palm
+            # contact_force() acts on body B; the force on the cylinder is +F when B is the cylinder.
+            entry = totals.setdefault((link_of_body[finger_body], index), [np.zeros(2), np.zeros(2), 0])
+            entry[0] += sign * info.contact_force()[:2]
+            entry[1] += info.contact_point()[:2]
+            entry[2] += 1
+        contacts = []
+        for (link, index), (force, point_sum, count) in sorted(totals.items()):
+            point = point_sum / count
+            to_center = np.asarray(self.cylinders[index].center_m) - point
+            normal = to_center / np.linalg.norm(to_center)
+            contacts.append(SimulatedContact(
+                link=link,
+                object=index,
+                normal_force_N=float(force @ normal),
+                tangential_force_N=float(force @ -(E @ normal)),
+                point_m=(float(point[0]), float(point[1])),
+            ))
+        return contacts
+
+
+def build_scene(
     cylinders: Sequence[Cylinder],
     tendon_N: float,
     *,
@@ -118,11 +182,11 @@ def simulate(
     time_step_s: float = 1e-3,
     ramp_time_s: float = 0.5,
     max_time_s: float = 5.0,
-    rest_speed_rad_per_s: float = 1e-3,
     contact_stiffness_N_per_m: float = 1e6,
-    sample_period_s: float = 0.02,
-) -> SimulationResult:
-    """Simulates the finger closing on ``cylinders`` until at rest (see module docstring)."""
+    meshcat=None,
+) -> Scene:
+    """The diagram: discrete plant (finger + cylinders), scene graph, the tendon source
+    (``tendon_source``, a ramp of T r) and, when ``meshcat`` is given, a MeshcatVisualizer."""
     finger = load_finger(model)
     cylinders = validate_cylinders(finger, cylinders)
     if not math.isfinite(tendon_N) or tendon_N < 0:
@@ -170,16 +234,49 @@ def simulate(
 
     joints = [plant.GetJointByName(name) for name in finger.joint_names]
     v_index = np.array([joint.velocity_start() for joint in joints])
-    q_index = np.array([joint.position_start() for joint in joints])
     tau = np.zeros(plant.num_velocities())
     tau[v_index] = tendon_N * finger.pulley_radii_m
     breaks = [0.0, max(ramp_time_s, 1e-9), max_time_s + 1.0]
     ramp = PiecewisePolynomial.FirstOrderHold(breaks, np.column_stack([0 * tau, tau, tau]))
     source_system = builder.AddSystem(TrajectorySource(ramp))
+    source_system.set_name("tendon_source")
     builder.Connect(source_system.get_output_port(), plant.get_applied_generalized_force_input_port())
+    visualizer = None
+    if meshcat is not None:
+        parameters = MeshcatVisualizerParams()
+        parameters.role = Role.kIllustration
+        visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, parameters)
     diagram = builder.Build()
+    diagram.set_name("drake_hand_finger_closing")
+    tension = PiecewisePolynomial.FirstOrderHold(breaks, np.array([[0.0, tendon_N, tendon_N]]))
+    return Scene(diagram, plant, scene_graph, finger, cylinders, cylinder_geometries,
+                 np.array([joint.position_start() for joint in joints]), tension, float(tendon_N), visualizer)
 
-    simulator = Simulator(diagram)
+
+def simulate(
+    cylinders: Sequence[Cylinder],
+    tendon_N: float,
+    *,
+    model: str = DEFAULT_MODEL,
+    mu: float = 0.0,
+    gravity: bool = False,
+    time_step_s: float = 1e-3,
+    ramp_time_s: float = 0.5,
+    max_time_s: float = 5.0,
+    rest_speed_rad_per_s: float = 1e-3,
+    contact_stiffness_N_per_m: float = 1e6,
+    sample_period_s: float = 0.02,
+    meshcat=None,
+) -> SimulationResult:
+    """Simulates the finger closing on ``cylinders`` until at rest (see module docstring).
+
+    With ``meshcat``, a MeshcatVisualizer publishes the run there (`drake_hand.recording`).
+    """
+    scene = build_scene(cylinders, tendon_N, model=model, mu=mu, gravity=gravity, time_step_s=time_step_s,
+                        ramp_time_s=ramp_time_s, max_time_s=max_time_s,
+                        contact_stiffness_N_per_m=contact_stiffness_N_per_m, meshcat=meshcat)
+    finger, plant, cylinders = scene.finger, scene.plant, scene.cylinders
+    simulator = Simulator(scene.diagram)
     context = simulator.get_mutable_context()
     plant_context = plant.GetMyContextFromRoot(context)
     started = time.perf_counter()
@@ -190,9 +287,9 @@ def simulate(
     while t < max_time_s - 1e-12:
         t = min(max_time_s, t + sample_period_s)
         simulator.AdvanceTo(t)
-        q_now = plant.GetPositions(plant_context)[q_index]
         speed = float(np.max(np.abs(plant.GetVelocities(plant_context))))
-        trajectory.append((t, q_now.copy(), float(ramp.value(t)[v_index[0], 0] / finger.pulley_radii_m[0])))
+        trajectory.append((t, scene.positions(plant_context), scene.tendon_at(t),
+                           tuple(scene.contacts(plant_context))))
         if t >= ramp_time_s and speed < rest_speed_rad_per_s:
             quiet_since = t if quiet_since is None else quiet_since
             if t - quiet_since >= 0.1 - 1e-12:
@@ -202,42 +299,8 @@ def simulate(
             quiet_since = None
     wall = time.perf_counter() - started
 
-    results = plant.get_contact_results_output_port().Eval(plant_context)
-    link_of_body = {plant.GetBodyByName(name).index(): i + 1 for i, name in enumerate(finger.link_names)}
-    totals: dict[tuple[int, int], list] = {}
-    for i in range(results.num_point_pair_contacts()):
-        info = results.point_pair_contact_info(i)
-        pair = info.point_pair()
-        if pair.id_A in cylinder_geometries:
-            index, finger_body, sign = cylinder_geometries[pair.id_A], info.bodyB_index(), -1.0
-        elif pair.id_B in cylinder_geometries:
-            index, finger_body, sign = cylinder_geometries[pair.id_B], info.bodyA_index(), 1.0
-        else:
-            continue  # finger against palm: filtered above, never here
-        if finger_body not in link_of_body:
-            continue
-        # contact_force() acts on body B; the force on the cylinder is +F when B is the cylinder.
-        force_on_cylinder = sign * info.contact_force()[:2]
-        point = info.contact_point()[:2]
-        key = (link_of_body[finger_body], index)
-        entry = totals.setdefault(key, [np.zeros(2), np.zeros(2), 0])
-        entry[0] += force_on_cylinder
-        entry[1] += point
-        entry[2] += 1
-    contacts = []
-    for (link, index), (force, point_sum, count) in sorted(totals.items()):
-        point = point_sum / count
-        to_center = np.asarray(cylinders[index].center_m) - point
-        normal = to_center / np.linalg.norm(to_center)
-        tangent = -(E @ normal)
-        contacts.append(SimulatedContact(
-            link=link,
-            object=index,
-            normal_force_N=float(force @ normal),
-            tangential_force_N=float(force @ tangent),
-            point_m=(float(point[0]), float(point[1])),
-        ))
-    q_final = plant.GetPositions(plant_context)[q_index].copy()
+    contacts = scene.contacts(plant_context)
+    q_final = scene.positions(plant_context)
     pose = chain_pose(finger, q_final)
     residual = applied_torques(finger, q_final, tendon_N, gravity)
     for contact in contacts:

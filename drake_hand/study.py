@@ -166,6 +166,12 @@ def run_study(finger: Finger, out_dir: str | os.PathLike, settings: StudySetting
     write_text_atomic(out / "simplifications.json", json.dumps(simplifications, indent=1) + "\n")
     _simplification_section(report, simplifications)
 
+    # 7. Recordings: the 8-set tour and the finger closing on the best three-contact placement.
+    started = time.perf_counter()
+    recordings = _recordings(finger, placements, out)
+    timings["recordings_s"] = time.perf_counter() - started
+    _recordings_section(report, recordings)
+
     _files_section(report, timings)
     write_text_atomic(out / "report.md", report.markdown())
     write_text_atomic(out / "report.html", report.html())
@@ -512,6 +518,38 @@ def _simplification_section(report: Report, simplifications: dict) -> None:
     )
 
 
+def _recordings(finger: Finger, placements, out: Path) -> dict:
+    from drake_hand.recording import closing_frames, record, tour_frames, write_recording
+
+    frames, legend = tour_frames(finger, 5.0)
+    tour = write_recording(out / "recording_tour.html", record(
+        frames, [], title="The 8 three-contact sets at their most robust stable configuration, T = 5 N",
+        legend=legend))
+    candidates = [p for points in placements.values() for p in points if p.every_phalanx]
+    best = max(candidates, key=lambda p: min(p.forces_N), default=None)
+    diameter = next((d for d, points in placements.items() if best in points), 0.06)
+    cylinder = Cylinder(diameter, best.center_m) if best else Cylinder(0.06, (0.03, 0.0345))
+    frames = closing_frames(finger, [cylinder], PLACEMENT_TENDON_N)
+    closing = write_recording(out / "recording_closing.html", record(
+        frames, [cylinder], title=f"Closing on a D = {1e3 * cylinder.diameter_m:.0f} mm cylinder at "
+        f"({1e3 * cylinder.center_m[0]:.1f}, {1e3 * cylinder.center_m[1]:.1f}) mm, T ramped to "
+        f"{PLACEMENT_TENDON_N:g} N", legend=["the best grip on every phalanx of the placement maps",
+                                            "equilibrium at each tendon step (quasi-static closing)"]))
+    return {"tour": Path(tour).name, "closing": Path(closing).name,
+            "closing_contacts": [a.label for a in frames[-1].arrows]}
+
+
+def _recordings_section(report: Report, recordings: dict) -> None:
+    report.heading("7. Recordings (open in a browser)")
+    report.bullets([
+        f"[{recordings['tour']}]({recordings['tour']}): the 8 three-contact sets, each at the configuration where "
+        "its 'elastic' margin is largest, with the contact forces as arrows",
+        f"[{recordings['closing']}]({recordings['closing']}): the finger closing on the best three-contact placement "
+        f"of the maps as the tendon ramps, force arrows growing (final contacts: "
+        f"{', '.join(recordings['closing_contacts'])})",
+    ])
+
+
 def _files_section(report: Report, timings: dict) -> None:
     report.heading("Files and timings")
     parts = [f"{key.removesuffix('_s')} {value:.1f} s" for key, value in timings.items()]
@@ -522,4 +560,5 @@ def _files_section(report: Report, timings: dict) -> None:
         "`placement_D60mm.json/.csv`, `placement_D84mm.json/.csv`: the placement maps",
         "`sweep.csv`, `sweep.json`, `sweep_table.md`: the tendon sweep",
         "`crosscheck.csv`, `crosscheck_placements.json`, `simplifications.json`, `summary.json`",
+        "`recording_tour.html`, `recording_closing.html`: standalone Meshcat animations",
     ])

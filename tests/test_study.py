@@ -59,7 +59,8 @@ def test_report_folder_is_complete(report_folder):
     expected = ["report.md", "report.html", "regions.json", "regions.csv", "ranking.png", "reduction_check.json",
                 "placement_D60mm.png", "placement_D84mm.png", "placement_D60mm.json", "placement_D84mm.csv",
                 "sweep.png", "sweep.csv", "crosscheck.csv", "crosscheck_placements.json", "simplifications.json",
-                "summary.json"] + [f"regions_{p}_T{t}.png" for p in ("pip-dip", "positions") for t in (4, 5)]
+                "summary.json", "recording_tour.html", "recording_closing.html"] + [
+                    f"regions_{p}_T{t}.png" for p in ("pip-dip", "positions") for t in (4, 5)]
     missing = [name for name in expected if not (out / name).exists()]
     assert not missing
     assert not list(out.glob("*.part*")) and not list(out.glob("*.partial.jsonl"))
@@ -68,6 +69,7 @@ def test_report_folder_is_complete(report_folder):
     assert all((out / name).exists() for name in figures)
     html = (out / "report.html").read_text()
     assert html.count("data:image/png;base64,") == len(figures)  # every figure embedded
+    assert 'href="recording_tour.html"' in html and "(recording_closing.html)" in markdown
 
 
 def test_report_numbers_match_regions_json(report_folder):

@@ -1,0 +1,249 @@
+"""Meshcat recordings: standalone HTML files that animate the finger and its contact forces.
+
+A recording is a list of frames (time, joint angles, force arrows). The finger
+and the cylinders are Drake geometry in a `build_scene` diagram drawn by a
+`MeshcatVisualizer`, which records the link poses frame by frame. Force arrows
+are Meshcat objects of our own (a shaft and a cone head per arrow slot); since
+plain `SetObject` calls are not part of a recording, their pose, length (the
+shaft's ``scale``) and visibility are written as animation tracks at each
+frame. An arrow starts at the contact point on the finger's surface and points
+the way the finger pushes the object; its length is the force times
+``FORCE_SCALE_m_per_N`` (red: pressing; blue, reversed: a negative force, the
+contact would separate).
+
+`Meshcat.StaticHtml()` then gives one self-contained file; a title and legend
+are overlaid on it. The Meshcat server binds to localhost only, on an
+ephemeral port the OS picks, so runs at the same time never collide.
+
+Sources of frames: `closing_frames` (the equilibrium closing quasi-statically
+as the tendon ramps, or the dynamic simulation), `tour_frames` (the 8
+three-contact sets at their most robust stable configuration of the region
+study) and `configuration_frames` (one configuration and contact set).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import html
+import os
+from collections.abc import Sequence
+
+import numpy as np
+from pydrake.geometry import Cylinder as CylinderShape
+from pydrake.geometry import Meshcat, MeshcatCone, MeshcatParams, Rgba
+from pydrake.math import RigidTransform, RotationMatrix
+
+from drake_hand.equilibrium import EquilibriumSolver
+from drake_hand.errors import InputError
+from drake_hand.kinetostatics import contact_forces, one_contact_per_phalanx
+from drake_hand.model import DEFAULT_MODEL, Finger
+from drake_hand.objects import Cylinder
+from drake_hand.output import write_text_atomic
+from drake_hand.planar import chain_pose
+from drake_hand.regions import pip_dip_plane, region
+from drake_hand.simulation import build_scene, simulate
+
+FORCE_SCALE_m_per_N = 0.02  # 1 N is drawn 20 mm long
+ARROW_RADIUS_m = 0.0006
+HEAD_LENGTH_m = 0.003
+PRESS_COLOR = Rgba(0.85, 0.1, 0.1, 1.0)
+PULL_COLOR = Rgba(0.1, 0.3, 0.9, 1.0)
+FORCES_PATH = "/forces"
+
+
+@dataclasses.dataclass(frozen=True)
+class Arrow:
+    """A contact force: point on the finger (m), unit direction of the push, force (N), label."""
+
+    point_m: tuple[float, float]
+    direction: tuple[float, float]
+    force_N: float
+    label: str = ""
+
+
+@dataclasses.dataclass(frozen=True)
+class Frame:
+    time_s: float
+    q_rad: np.ndarray
+    arrows: tuple[Arrow, ...]
+
+
+def start_meshcat() -> Meshcat:
+    """A Meshcat server on localhost only, on an ephemeral port chosen by the OS."""
+    parameters = MeshcatParams()
+    parameters.host = "localhost"
+    parameters.port = 0
+    return Meshcat(parameters)
+
+
+def record(frames: Sequence[Frame], cylinders: Sequence[Cylinder], *, title: str, legend: Sequence[str] = (),
+           model: str = DEFAULT_MODEL, meshcat: Meshcat | None = None) -> str:
+    """The standalone HTML of ``frames`` (see module docstring)."""
+    if not frames:
+        raise InputError("a recording needs at least one frame")
+    times = [frame.time_s for frame in frames]
+    if any(b <= a for a, b in zip(times, times[1:])) or times[0] < 0:
+        raise InputError("frame times must start at >= 0 s and increase")
+    meshcat = meshcat or start_meshcat()
+    scene = build_scene(cylinders, 0.0, model=model, meshcat=meshcat)
+    visualizer = scene.visualizer
+    context = scene.diagram.CreateDefaultContext()
+    plant_context = scene.plant.GetMyContextFromRoot(context)
+    positions = np.zeros(scene.plant.num_positions())
+
+    visualizer.StartRecording(set_transforms_while_recording=False)
+    for frame in frames:
+        context.SetTime(frame.time_s)
+        positions[scene.q_index] = frame.q_rad
+        scene.plant.SetPositions(plant_context, positions)
+        scene.diagram.ForcedPublish(context)
+    visualizer.StopRecording()
+    animation = visualizer.get_mutable_recording()
+    fps = animation.frames_per_second()
+
+    slots = max(len(frame.arrows) for frame in frames)
+    for slot in range(slots):
+        for kind, color in (("press", PRESS_COLOR), ("pull", PULL_COLOR)):
+            meshcat.SetObject(f"{FORCES_PATH}/{slot}/{kind}/shaft", CylinderShape(ARROW_RADIUS_m, 1.0), color)
+            meshcat.SetObject(f"{FORCES_PATH}/{slot}/{kind}/head",
+                              MeshcatCone(HEAD_LENGTH_m, 2.5 * ARROW_RADIUS_m, 2.5 * ARROW_RADIUS_m), color)
+    for frame in frames:
+        index = int(round(frame.time_s * fps))
+        for slot in range(slots):
+            arrow = frame.arrows[slot] if slot < len(frame.arrows) else None
+            _animate_arrow(animation, index, f"{FORCES_PATH}/{slot}", arrow)
+    visualizer.PublishRecording()
+    meshcat.SetCameraPose(camera_in_world=[0.045, 0.03, 0.3], target_in_world=[0.045, 0.03, 0.0])
+    return _with_overlay(meshcat.StaticHtml(), title, legend)
+
+
+def _animate_arrow(animation, index: int, path: str, arrow: Arrow | None) -> None:
+    shown = arrow is not None and arrow.force_N != 0.0
+    pressing = shown and arrow.force_N > 0
+    animation.SetProperty(index, path, "visible", bool(shown))
+    animation.SetProperty(index, f"{path}/press", "visible", bool(pressing))
+    animation.SetProperty(index, f"{path}/pull", "visible", bool(shown and not pressing))
+    if arrow is None:
+        arrow = Arrow((0.0, 0.0), (0.0, 1.0), 0.0)
+    direction = np.array([*arrow.direction, 0.0]) * (1.0 if arrow.force_N >= 0 else -1.0)
+    length = max(abs(arrow.force_N) * FORCE_SCALE_m_per_N, 1e-6)
+    X_WA = RigidTransform(RotationMatrix.MakeFromOneVector(direction, 2), [*arrow.point_m, 0.0])
+    animation.SetTransform(index, path, X_WA)
+    for kind in ("press", "pull"):
+        animation.SetTransform(index, f"{path}/{kind}/shaft", RigidTransform([0.0, 0.0, 0.5 * length]))
+        animation.SetProperty(index, f"{path}/{kind}/shaft", "scale", [1.0, 1.0, length])
+        # The cone's apex sits at its origin and it opens along +z: turn it over, apex at the tip.
+        animation.SetTransform(index, f"{path}/{kind}/head",
+                               RigidTransform(RotationMatrix.MakeXRotation(np.pi), [0.0, 0.0, length + HEAD_LENGTH_m]))
+
+
+def _with_overlay(page: str, title: str, legend: Sequence[str]) -> str:
+    items = "".join(f"<li>{html.escape(line)}</li>" for line in legend)
+    overlay = (
+        '<div id="drake-hand-legend" style="position:absolute;top:8px;left:8px;z-index:10;max-width:40em;'
+        'background:rgba(255,255,255,0.85);padding:6px 10px;font:13px system-ui,sans-serif;border-radius:4px">'
+        f"<b>{html.escape(title)}</b><ul style='margin:4px 0;padding-left:18px'>{items}</ul>"
+        f"Arrows: contact force the finger presses on the object, {1e3 * FORCE_SCALE_m_per_N:g} mm per N "
+        "(red: pressing; blue: negative, the contact would separate). Open the Animation panel to replay."
+        "</div>"
+    )
+    position = page.find("<body>")
+    if position < 0:
+        return page + overlay
+    position += len("<body>")
+    return page[:position] + overlay + page[position:]
+
+
+def write_recording(path: str | os.PathLike, page: str) -> str:
+    write_text_atomic(path, page)
+    return str(path)
+
+
+# -- frame sources ------------------------------------------------------------------------------------
+
+
+def _equilibrium_arrows(finger: Finger, cylinders: Sequence[Cylinder], contacts) -> tuple[Arrow, ...]:
+    arrows = []
+    for contact in contacts:
+        center = np.asarray(cylinders[contact.object].center_m)
+        offset = center - np.asarray(contact.point_m)
+        direction = offset / np.linalg.norm(offset)
+        arrows.append(Arrow(tuple(contact.point_m), (float(direction[0]), float(direction[1])),
+                            float(contact.normal_force_N), f"link {contact.link}"))
+    return tuple(arrows)
+
+
+def closing_frames(finger: Finger, cylinders: Sequence[Cylinder], tendon_N: float, *, frames: int = 40,
+                   duration_s: float = 4.0, source: str = "equilibrium") -> list[Frame]:
+    """The finger closing on ``cylinders`` while T ramps from 0 to ``tendon_N``.
+
+    ``equilibrium``: the quasi-static closing (one equilibrium per frame, continued from the previous).
+    ``simulation``: the dynamic simulation, sampled at ``frames`` instants.
+    """
+    if frames < 2:
+        raise InputError(f"a closing animation needs at least 2 frames, got {frames}")
+    times = np.linspace(0.0, duration_s, frames)
+    if source == "equilibrium":
+        solver = EquilibriumSolver(finger, cylinders)
+        tensions = np.linspace(0.0, tendon_N, frames)
+        q = np.zeros(finger.num_links)
+        result = []
+        for k, tension in enumerate(tensions):
+            contacts = ()
+            if k > 0:
+                solved = solver.solve(float(tension), q_start=q, tendon_start_N=float(tensions[k - 1]),
+                                      tendon_steps=1)
+                q, contacts = solved.q_rad, solved.contacts
+            result.append(Frame(float(times[k]), q.copy(), _equilibrium_arrows(finger, solver.cylinders, contacts)))
+        return result
+    if source == "simulation":
+        simulated = simulate(cylinders, tendon_N, model=finger.model or DEFAULT_MODEL,
+                             sample_period_s=0.01)
+        samples = simulated.trajectory
+        chosen = np.unique(np.linspace(0, len(samples) - 1, min(frames, len(samples))).round().astype(int))
+        end = samples[-1][0]
+        return [Frame(duration_s * samples[i][0] / end, samples[i][1],
+                      _equilibrium_arrows(finger, cylinders, samples[i][3])) for i in chosen]
+    raise InputError(f"unknown source {source!r}: use equilibrium or simulation")
+
+
+def configuration_frames(finger: Finger, q: np.ndarray, contacts: Sequence[int], tendon_N: float, *,
+                         contact_at=0.5, reduction="elastic", time_s: float = 0.0) -> list[Frame]:
+    """One frame: the closed-form forces of ``contacts`` at configuration ``q``, drawn on the palmar surface."""
+    result = contact_forces(finger, q, contacts, tendon_N, contact_at=contact_at, reduction=reduction,
+                            on_surface=True)
+    return [Frame(time_s, np.asarray(q, float), _surface_arrows(finger, q, result.contacts, contact_at,
+                                                                result.normal_N))]
+
+
+def _surface_arrows(finger: Finger, q, contacts, contact_at, forces) -> tuple[Arrow, ...]:
+    pose = chain_pose(finger, np.asarray(q, float))
+    fractions = np.broadcast_to(np.asarray(contact_at, float), (len(contacts),))
+    arrows = []
+    for link, fraction, force in zip(contacts, fractions, forces):
+        j = link - 1
+        point = pose.point(link, fraction * finger.link_lengths_m[j], finger.contact_surface_offset_m[j])
+        arrows.append(Arrow((float(point[0]), float(point[1])), tuple(float(v) for v in pose.y_axes[j]),
+                            float(force), f"link {link}"))
+    return tuple(arrows)
+
+
+def tour_frames(finger: Finger, tendon_N: float = 5.0, *, hold_s: float = 1.5,
+                resolution: int = 81) -> tuple[list[Frame], list[str]]:
+    """The 8 three-contact sets, each held ``hold_s`` at the pip-dip configuration where its
+    'elastic' margin is largest, with its forces; and one legend line per set."""
+    plane = pip_dip_plane(finger, resolution)
+    frames, legend = [], []
+    for k, contacts in enumerate(one_contact_per_phalanx(finger)):
+        item = region(finger, contacts, tendon_N, "elastic", plane)
+        margin = np.nan_to_num(item.margin_N, nan=-np.inf)
+        i, j = np.unravel_index(np.argmax(margin), margin.shape)
+        q, at = plane.grid(finger, contacts)
+        frame = configuration_frames(finger, q[i, j], contacts, tendon_N, contact_at=at[i, j],
+                                     time_s=k * hold_s)[0]
+        frames.append(frame)
+        frames.append(dataclasses.replace(frame, time_s=(k + 1) * hold_s - 1e-3))
+        forces = ", ".join(f"f{a.label.split()[-1]} = {a.force_N:.2f} N" for a in frame.arrows)
+        legend.append(f"{k * hold_s:.1f}–{(k + 1) * hold_s:.1f} s: {{{','.join(map(str, contacts))}}} at "
+                      f"q5 = {q[i, j][4]:.2f}, q7 = {q[i, j][6]:.2f} rad: {forces}")
+    return frames, legend

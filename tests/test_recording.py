@@ -1,0 +1,133 @@
+"""Meshcat recordings and the system diagram, checked by decoding what the files embed."""
+
+import base64
+import re
+import shutil
+
+import msgpack
+import numpy as np
+import pytest
+
+from drake_hand.cli import main
+from drake_hand.diagram import write_diagram
+from drake_hand.objects import Cylinder
+from drake_hand.recording import FORCE_SCALE_m_per_N, closing_frames, record, start_meshcat, tour_frames
+
+
+def commands(page: str) -> list[dict]:
+    """The Meshcat commands StaticHtml embeds (base64 msgpack blobs)."""
+    blobs = re.findall(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)", page)
+    return [msgpack.unpackb(base64.b64decode(blob), raw=False) for blob in blobs]
+
+
+def animation_of(page: str) -> dict:
+    animations = [c for c in commands(page) if c.get("type") == "set_animation"]
+    assert len(animations) == 1
+    return {item["path"]: item["clip"] for item in animations[0]["animations"]}
+
+
+def track(clip: dict, name: str) -> list[dict]:
+    return next(t["keys"] for t in clip["tracks"] if t["name"] == name)
+
+
+@pytest.fixture(scope="module")
+def closing(finger):
+    cylinder = Cylinder(0.06, (0.03, 0.0345))
+    frames = closing_frames(finger, [cylinder], 5.0, frames=12)
+    return frames, record(frames, [cylinder], title="closing test", legend=["one line"])
+
+
+def test_closing_animation_has_every_link_and_arrow(finger, closing):
+    frames, page = closing
+    clips = animation_of(page)
+    link_paths = [p for p in clips if re.search(r"/link_\d$", p)]
+    assert sorted(p.rsplit("/", 1)[1] for p in link_paths) == [f"link_{i}" for i in range(1, 8)]
+    for path in link_paths:  # one key per frame, on each pose track
+        assert len(track(clips[path], ".position")) == len(frames)
+        assert len(track(clips[path], ".quaternion")) == len(frames)
+    slots = max(len(frame.arrows) for frame in frames)
+    assert slots == 3  # {3, 5, 7} at the end
+    for slot in range(slots):
+        assert len(track(clips[f"/forces/{slot}/press/shaft"], ".scale")) == len(frames)
+        assert len(track(clips[f"/forces/{slot}"], ".position")) == len(frames)
+
+
+def test_arrow_lengths_follow_the_forces(closing):
+    frames, page = closing
+    clips = animation_of(page)
+    for slot in range(3):
+        lengths = [key["value"][2] for key in track(clips[f"/forces/{slot}/press/shaft"], ".scale")]
+        for frame, length in zip(frames, lengths):
+            force = frame.arrows[slot].force_N if slot < len(frame.arrows) else 0.0
+            assert length == pytest.approx(max(abs(force) * FORCE_SCALE_m_per_N, 1e-6), rel=1e-9)
+        # The arrow sits at the contact point.
+        positions = track(clips[f"/forces/{slot}"], ".position")
+        last = frames[-1].arrows[slot]
+        np.testing.assert_allclose(positions[-1]["value"][:2], last.point_m, atol=1e-12)
+    # The last frame's forces are the equilibrium's (which the tests of the solver prove).
+    assert [a.label for a in frames[-1].arrows] == ["link 3", "link 5", "link 7"]
+
+
+def test_overlay_title_and_cylinder(closing):
+    _, page = closing
+    assert "closing test" in page and "one line" in page and "mm per N" in page
+    objects = [c for c in commands(page) if c.get("type") == "set_object"]
+    assert any("cylinder_0" in c["path"] for c in objects)
+
+
+def test_tour_has_eight_configurations(finger):
+    frames, legend = tour_frames(finger, resolution=21)
+    assert len(frames) == 16 and len(legend) == 8
+    assert all(len(frame.arrows) == 3 for frame in frames)
+    assert all(arrow.force_N > 0 for frame in frames for arrow in frame.arrows)  # stable configurations
+
+
+def test_server_listens_on_localhost_only():
+    meshcat = start_meshcat()
+    assert meshcat.web_url().startswith("http://localhost:")
+    port = meshcat.port()
+    listening = []
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        try:
+            lines = open(table).read().splitlines()[1:]
+        except FileNotFoundError:
+            continue
+        for line in lines:
+            local, state = line.split()[1], line.split()[3]
+            address, hex_port = local.split(":")
+            if int(hex_port, 16) == port and state == "0A":  # LISTEN
+                listening.append(address)
+    loopback = {"0100007F", "00000000000000000000000001000000"}
+    assert listening and set(listening) <= loopback, listening
+    second = start_meshcat()  # a second run at the same time gets its own port
+    assert second.port() != port
+
+
+def test_diagram_svg_names_plant_and_tendon(tmp_path):
+    result = write_diagram(tmp_path / "diagram.svg")
+    if shutil.which("dot") is None:
+        pytest.skip("graphviz is not installed (the setup command installs it)")
+    svg = (tmp_path / "diagram.svg").read_text()
+    assert "<svg" in svg and "plant" in svg and "tendon_source" in svg and "meshcat_visualizer" in svg
+    assert result["dot"] is None
+
+
+def test_diagram_without_graphviz_writes_dot(tmp_path, monkeypatch):
+    monkeypatch.setattr(shutil, "which", lambda name: None)
+    result = write_diagram(tmp_path / "diagram.svg")
+    assert result["svg"] is None and "graphviz" in result["message"]
+    assert "tendon_source" in (tmp_path / "diagram.dot").read_text()
+
+
+def test_record_cli(capsys, tmp_path):
+    out = tmp_path / "configuration.html"
+    code = main(["record", "configuration", "--q", "0.2,0,0,0,0.74,0,0.74", "--contacts", "2,6,7",
+                 "--out", str(out), "--json"])
+    assert code == 0 and out.exists()
+    clips = animation_of(out.read_text())
+    assert "/forces/2/press/shaft" in clips
+    for argv, message in ([["record", "closing", "--out", str(out)], "needs an object"],
+                          [["record", "tour", "--out", str(tmp_path / "t.txt")], ".html"],
+                          [["diagram", "--out", str(tmp_path / "d.png")], ".svg"]):
+        assert main(argv) == 2
+        assert message in capsys.readouterr().err
