@@ -44,7 +44,7 @@ from drake_hand.regions import pip_dip_plane, region
 from drake_hand.simulation import build_scene, simulate
 
 FORCE_SCALE_m_per_N = 0.02  # 1 N is drawn 20 mm long
-ARROW_RADIUS_m = 0.0006
+ARROW_RADIUS_m = 0.0009
 HEAD_LENGTH_m = 0.003
 PRESS_COLOR = Rgba(0.85, 0.1, 0.1, 1.0)
 PULL_COLOR = Rgba(0.1, 0.3, 0.9, 1.0)
@@ -113,7 +113,7 @@ def record(frames: Sequence[Frame], cylinders: Sequence[Cylinder], *, title: str
             arrow = frame.arrows[slot] if slot < len(frame.arrows) else None
             _animate_arrow(animation, index, f"{FORCES_PATH}/{slot}", arrow)
     visualizer.PublishRecording()
-    meshcat.SetCameraPose(camera_in_world=[0.045, 0.03, 0.3], target_in_world=[0.045, 0.03, 0.0])
+    meshcat.SetCameraPose(camera_in_world=[0.04, 0.035, 0.16], target_in_world=[0.04, 0.035, 0.0])
     return _with_overlay(meshcat.StaticHtml(), title, legend)
 
 
