@@ -19,7 +19,7 @@ import numpy as np
 from drake_hand.crosscheck import cross_check
 from drake_hand.equilibrium import FRICTION_MODES, solve_equilibrium
 from drake_hand.errors import DrakeHandError, InputError
-from drake_hand.kinetostatics import REDUCTIONS, contact_forces
+from drake_hand.kinetostatics import REDUCTIONS, contact_forces, sort_contacts
 from drake_hand.model import DEFAULT_MODEL, Finger, load_finger
 from drake_hand.objects import Cylinder
 from drake_hand.output import write_csv_atomic
@@ -117,6 +117,7 @@ def forces(args: argparse.Namespace) -> dict:
         normal, tangential, rolling = result.normal_N, result.tangential_N, result.rolling_Nm
         margin, locked = result.margin_N, result.locked_torques_Nm
         stable = result.stable
+    at_sorted = sort_contacts(finger, args.contacts, contact_at)[1]
     payload = {
         "method": args.method,
         "model": finger.model,
@@ -128,7 +129,7 @@ def forces(args: argparse.Namespace) -> dict:
         "contacts": [
             {
                 "link": link,
-                "contact_at": float(np.broadcast_to(contact_at, (len(result.contacts),))[j]),
+                "contact_at": float(np.broadcast_to(at_sorted, (len(result.contacts),))[j]),
                 "normal_force_N": float(normal[j]),
                 "tangential_force_N": float(tangential[j]),
                 "rolling_moment_Nm": float(rolling[j]),
@@ -136,7 +137,8 @@ def forces(args: argparse.Namespace) -> dict:
             for j, link in enumerate(result.contacts)
         ],
         "stable": stable,
-        "margin_N": margin,
+        "margin_N": margin if math.isfinite(margin) else None,
+        "margin_unbounded": not math.isfinite(margin),
     }
     if locked is not None:
         payload["locked_joint_torques_Nm"] = {str(k): v for k, v in locked.items()}
@@ -325,7 +327,20 @@ def _print_human(command: str, payload: dict) -> None:
                 f"{contact['tangential_force_N']:>10.4f} {contact['rolling_moment_Nm']:>11.2e}"
             )
         verdict = "stable (every contact pressed)" if payload["stable"] else "NOT stable (a contact would separate)"
-        print(f"{verdict}; margin {payload['margin_N']:.4f} N")
+        margin = "unbounded (the cones admit any squeeze)" if payload["margin_unbounded"] \
+            else f"{payload['margin_N']:.4f} N"
+        print(f"{verdict}; margin {margin}")
+    elif command in ("equilibrium", "simulate"):
+        print("q [rad]: " + ", ".join(f"{v:.4f}" for v in payload["q_rad"]))
+        if not payload["contacts"]:
+            print("no contact: the finger closes freely (the object is out of reach)")
+        print(f"{'link':>4} {'object':>6} {'f [N]':>9} {'f_t [N]':>9}  point [mm]")
+        for contact in payload["contacts"]:
+            x, y = (1e3 * v for v in contact["point_m"])
+            print(f"{contact['link']:>4} {contact['object']:>6} {contact['normal_force_N']:>9.4f} "
+                  f"{contact['tangential_force_N']:>9.4f}  ({x:.2f}, {y:.2f})")
+        extra = f", settled: {payload['settled']} after {payload['sim_time_s']:.2f} s" if command == "simulate" else ""
+        print(f"residual {payload['residual_Nm']:.2e} N m, solver {payload['solver']}{extra}")
     elif command in ("record", "diagram"):
         print(", ".join(f"{key}: {value}" for key, value in payload.items() if value))
     elif command == "study":
@@ -333,8 +348,9 @@ def _print_human(command: str, payload: dict) -> None:
         for name, rows in payload["ranking"].items():
             print(f"  {name}: " + " ".join(f"{{{c}}}" for c, _, _ in rows))
         check = payload["reduction_check"]
+        rates = {r: check[r]["agreement_rate"] for r in ("elastic", "contact")}
         print("  reduction check, agreement with the full equilibrium: "
-              + ", ".join(f"{r} {check[r]['agreement_rate']:.0%}" for r in ("elastic", "contact")))
+              + ", ".join(f"{r} {'—' if v is None else f'{v:.0%}'}" for r, v in rates.items()))
         print("  timings: " + ", ".join(f"{k} {v:.1f}" for k, v in payload["timings_s"].items()))
     elif command == "sweep-tendon":
         print(payload["table"], end="")

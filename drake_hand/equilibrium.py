@@ -57,8 +57,10 @@ from drake_hand.planar import chain_pose, gravity_potential_and_gradient
 FRICTION_MODES = ("fixed", "cone")
 # A pair is in contact when its gap is below this and it carries force.
 CONTACT_GAP_m = 1e-7
-# Newton stops at this residual (N m) of the equilibrium equations.
+# Newton stops at this residual (N m) of the equilibrium equations, and gives up
+# (an error) when 30 iterations leave more than NEWTON_ACCEPT_Nm.
 NEWTON_TOLERANCE_Nm = 1e-12
+NEWTON_ACCEPT_Nm = 1e-9
 MAX_PROGRAMS = 4000
 
 
@@ -184,7 +186,6 @@ class EquilibriumSolver:
         if not self._solvers or self._solvers[0][0].solver_id() != solvers[solver][0].solver_id():
             raise SolverError(f"{solver} is not available in this drake build")
         self.solver_name = solver
-        self.fallbacks = 0
         # Trust box: a joint step of delta moves a point on link j by at most
         # delta * sum_k |P - p_k| <= delta * sum_k (distance from O_k to the tip).
         reach = float(np.sum(np.cumsum(finger.link_lengths_m[::-1])))
@@ -255,7 +256,6 @@ class EquilibriumSolver:
             failures.append(f"{solver.solver_id().name()} returned {result.get_solution_result().name}{detail}")
         else:
             raise SolverError(f"equilibrium program at T = {tendon_N:.4g} N: {'; '.join(failures)}")
-        self.fallbacks += len(failures)
         q_value = result.GetSolution(q)
         duals = np.maximum(result.GetDualSolution(binding), 0.0) if binding is not None else np.zeros(0)
         return q_value, duals
@@ -290,6 +290,15 @@ class EquilibriumSolver:
             except np.linalg.LinAlgError:
                 raise SolverError("the equilibrium's contact Jacobian is singular (a contact normal through "
                                   "a joint); move the object slightly") from None
+        else:
+            residual = float(np.max(np.abs(equations(z))))
+            if residual > NEWTON_ACCEPT_Nm:
+                raise SolverError(
+                    f"the equilibrium's Newton polish did not converge (residual {residual:.2e} N m"
+                    + (f" with mu = {mu:g}" if mu else "") + "): "
+                    + ("the fixed-ratio friction may admit no equilibrium here; try a smaller mu"
+                       if mu else "try a smaller tendon step or another placement")
+                )
         full = np.zeros_like(forces)
         full[active] = z[n:]
         return z[:n], full
@@ -361,7 +370,7 @@ class EquilibriumSolver:
         # Newton polish, with fixed-ratio friction ramped in from the frictionless answer.
         q, forces = self._polish(q, tendon_N, duals, 0.0)
         if self.mu and self.friction == "fixed":
-            for fraction in (0.25, 0.5, 0.75, 1.0):
+            for fraction in np.linspace(0.125, 1.0, 8):
                 q, forces = self._polish(q, tendon_N, forces, self.mu * fraction)
         return self._result(q, tendon_N, forces, programs, path, time.perf_counter() - started)
 

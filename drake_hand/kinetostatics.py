@@ -239,19 +239,38 @@ def one_contact_per_phalanx(finger: Finger) -> list[tuple[int, ...]]:
 
 def validate_contacts(finger: Finger, contacts: Sequence[int]) -> tuple[int, ...]:
     """Sorted, distinct, in-range 1-based contact links."""
+    return sort_contacts(finger, contacts)[0]
+
+
+def sort_contacts(finger: Finger, contacts: Sequence[int], *per_contact) -> tuple:
+    """The contact links sorted, and every per-contact argument in the same order.
+
+    A per-contact argument holds one value per contact on its last axis (in the
+    order the links were given) or one value for all; it is permuted with the
+    links so that values never end up beside the wrong link.
+    """
     n = finger.num_links
     try:
-        links = tuple(sorted(int(c) for c in contacts))
+        given = [int(c) for c in contacts]
+        if any(int(c) != c for c in contacts):
+            raise ValueError
     except (TypeError, ValueError):
-        raise ContactSetError(f"contact links must be integers, got {contacts!r}") from None
-    if not links:
+        raise ContactSetError(f"contact links must be whole numbers, got {contacts!r}") from None
+    if not given:
         raise ContactSetError("the contact set is empty: name at least one link")
-    unknown = [c for c in links if not 1 <= c <= n]
+    unknown = [c for c in given if not 1 <= c <= n]
     if unknown:
         raise ContactSetError(f"unknown link(s) {unknown}: this finger has links 1..{n}")
-    if len(set(links)) != len(links):
-        raise ContactSetError(f"contact links {list(contacts)} repeat a link: one contact per link")
-    return links
+    if len(set(given)) != len(given):
+        raise ContactSetError(f"contact links {given} repeat a link: one contact per link")
+    order = np.argsort(given, kind="stable")
+    permuted = []
+    for values in per_contact:
+        array = np.asarray(values, dtype=float)
+        if array.ndim and array.shape[-1] == len(given) and len(given) > 1:
+            array = array[..., order]
+        permuted.append(array)
+    return (tuple(int(given[i]) for i in order), *permuted)
 
 
 def contact_positions(
@@ -280,9 +299,10 @@ def contact_positions(
         bad = np.argwhere((fraction <= 0.0) | ~upper_ok)[0]
         link = int(contacts[bad[-1]])
         value = float(fraction[tuple(bad)])
-        where = "its own joint" if value <= 0 else "the next joint" if value == 1 else "outside the link"
+        where = ("at its own joint" if value == 0 else "at the next joint" if value == 1
+                 else "outside the link")
         raise ContactSetError(
-            f"contact on link {link} at fraction {value:g} of its length lies at {where}: "
+            f"contact on link {link} at fraction {value:g} of its length lies {where}: "
             "a contact must lie strictly inside the link (0 < fraction < 1; 1 allowed on the last link)"
         )
     return fraction * finger.link_lengths_m[contacts - 1]
@@ -360,7 +380,7 @@ def _back_substitution(finger, q, contacts, kept, contact_x, contact_y, mu, eta,
             )
         return f.reshape(batch + (count,)), singular.reshape(batch)
     # Joint axis first, so that each link's batch is one contiguous array.
-    theta = np.cumsum(np.moveaxis(q, -1, 0), axis=0)
+    theta = np.cumsum(np.moveaxis(np.broadcast_to(q, batch + q.shape[-1:]), -1, 0), axis=0)
     cos_t, sin_t = np.cos(theta), np.sin(theta)
     lengths = finger.link_lengths_m.reshape((-1,) + (1,) * (theta.ndim - 1))
     step_x, step_y = lengths * cos_t, lengths * sin_t
@@ -432,7 +452,7 @@ def contact_forces(
         singular: ``raise`` (default) raises at a singular configuration;
             ``nan`` marks it in ``ContactForces.singular`` with NaN forces.
     """
-    contacts = validate_contacts(finger, contacts)
+    contacts, contact_at, mu, eta = sort_contacts(finger, contacts, contact_at, mu, eta)
     kept = active_joints(finger, contacts, reduction)
     q = np.asarray(q, dtype=float)
     if q.shape[-1:] != (finger.num_links,):
@@ -475,8 +495,8 @@ def contact_forces(
         f, is_singular = _general_solve(J[..., columns], tau_A)
     f = np.where(is_singular[..., None], np.nan, f)
     if singular == "raise" and np.any(is_singular):
-        where = np.argwhere(is_singular)[0] if is_singular.ndim else ()
-        q_bad = q[tuple(where)] if q.ndim > 1 else q
+        where = tuple(np.argwhere(is_singular)[0]) if is_singular.ndim else ()
+        q_bad = np.broadcast_to(q, is_singular.shape + q.shape[-1:])[where]
         raise SingularConfigurationError(
             f"J[S, A] for contacts {list(contacts)} and kept joints {list(kept)} is singular at "
             f"q = {np.array2string(q_bad, precision=4, separator=', ')} rad: a contact normal passes "

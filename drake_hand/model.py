@@ -171,6 +171,8 @@ class Finger:
             raise ModelError(f"spring stiffnesses must be >= 0, got {self.stiffness_Nm_per_rad}")
         if len(self.joint_names) != n or len(self.link_names) != n:
             raise ModelError(f"need {n} joint and link names")
+        if not self.phalanges or any(len(members) == 0 for members in self.phalanges.values()):
+            raise ModelError(f"every phalanx needs at least one link, got {self.phalanges}")
         # Phalanges ordered proximal to distal by their first link.
         phalanges = {name: tuple(int(m) for m in members)
                      for name, members in sorted(self.phalanges.items(), key=lambda item: min(item[1]))}
@@ -275,16 +277,15 @@ def _entry(entries: list, index: int, key: str, companion: Path, what: str):
     return value
 
 
-def add_finger(plant: MultibodyPlant, model: str = DEFAULT_MODEL) -> None:
-    """Adds the finger SDF to an unfinalized ``plant`` (strict parsing)."""
+def add_finger(plant: MultibodyPlant, model: str = DEFAULT_MODEL) -> list:
+    """Adds the finger SDF to an unfinalized ``plant`` (strict parsing); returns its model instances."""
     parser = Parser(plant)
     configure_parser(parser)
     path = resolve_model_path(model)
     try:
         if model.startswith("package://"):
-            parser.AddModels(url=model)
-        else:
-            parser.AddModels(file_name=str(path))
+            return parser.AddModels(url=model)
+        return parser.AddModels(file_name=str(path))
     except RuntimeError as error:
         first_line = str(error).strip().splitlines()[0] if str(error).strip() else repr(error)
         raise ModelError(f"could not parse {model}: {first_line}") from None
@@ -333,6 +334,9 @@ def finger_from_plant(plant: MultibodyPlant, model: str) -> Finger:
     data = _read_companion(resolve_model_path(model))
     companion: Path = data["_path"]
     joints_yaml, links_yaml = data["joints"], data["links"]
+    for key, entries in (("joints", joints_yaml), ("links", links_yaml)):
+        if not isinstance(entries, list) or not all(isinstance(e, dict) for e in entries):
+            raise ModelError(f"{companion}: '{key}' must be a list of mappings, one per {key[:-1]}")
     n = len(joints_yaml)
     if n < 1 or len(links_yaml) != n:
         raise ModelError(f"{companion}: needs one 'links' entry per joint ({n} joints, {len(links_yaml)} links)")
@@ -342,7 +346,7 @@ def finger_from_plant(plant: MultibodyPlant, model: str) -> Finger:
     radii, elastic, offsets = [], [], []
     for i in range(n):
         radius = _entry(joints_yaml, i, "pulley_radius_m", companion, "joint")
-        if not isinstance(radius, (int, float)) or not np.isfinite(radius) or radius <= 0:
+        if isinstance(radius, bool) or not isinstance(radius, (int, float)) or not np.isfinite(radius) or radius <= 0:
             raise ModelError(f"{companion}: joint {i + 1} pulley_radius_m must be a positive number, got {radius!r}")
         radii.append(float(radius))
         flag = _entry(joints_yaml, i, "elastic", companion, "joint")
@@ -350,7 +354,7 @@ def finger_from_plant(plant: MultibodyPlant, model: str) -> Finger:
             raise ModelError(f"{companion}: joint {i + 1} 'elastic' must be true or false, got {flag!r}")
         elastic.append(flag)
         offset = _entry(links_yaml, i, "contact_surface_offset_m", companion, "link")
-        if not isinstance(offset, (int, float)) or offset < 0:
+        if isinstance(offset, bool) or not isinstance(offset, (int, float)) or not np.isfinite(offset) or offset < 0:
             raise ModelError(f"{companion}: link {i + 1} contact_surface_offset_m must be >= 0, got {offset!r}")
         offsets.append(float(offset))
 
@@ -363,6 +367,8 @@ def finger_from_plant(plant: MultibodyPlant, model: str) -> Finger:
     context = plant.CreateDefaultContext()
     lengths, stiffness, reference = [], [], []
     tip_frame = data.get("tip_frame")
+    if tip_frame is not None and not isinstance(tip_frame, str):
+        raise ModelError(f"{companion}: tip_frame must be the name of a frame, got {tip_frame!r}")
     for i, name in enumerate(joint_names):
         if not plant.HasJointNamed(name):
             raise ModelError(f"{companion}: joint {i + 1} '{name}' is not in {model}")
@@ -416,7 +422,13 @@ def finger_from_plant(plant: MultibodyPlant, model: str) -> Finger:
     phalanges_yaml = data["phalanges"]
     if not isinstance(phalanges_yaml, dict):
         raise ModelError(f"{companion}: 'phalanges' must map names to link lists")
-    phalanges = {str(key): tuple(int(v) for v in value) for key, value in phalanges_yaml.items()}
+    try:
+        phalanges = {str(key): tuple(int(v) for v in value) for key, value in phalanges_yaml.items()}
+        if any(not members for members in phalanges.values()):
+            raise ValueError
+    except (TypeError, ValueError):
+        raise ModelError(f"{companion}: every phalanx must list its links as whole numbers, "
+                         f"got {phalanges_yaml!r}") from None
     palm_box = None
     if "palm_box_m" in data:
         try:

@@ -28,7 +28,7 @@ from drake_hand.equilibrium import solve_equilibrium
 from drake_hand.errors import DrakeHandError, InputError
 from drake_hand.model import Finger
 from drake_hand.objects import Cylinder
-from drake_hand.output import write_csv_atomic, write_text_atomic
+from drake_hand.output import save_figure_atomic, write_csv_atomic, write_text_atomic
 from drake_hand.parallel import parallel_map, worker_finger
 
 RECOMMENDED_SET = (2, 6, 7)
@@ -87,6 +87,35 @@ def _solve_point(task) -> PlacementPoint:
     return PlacementPoint(x, height, center, links, tuple(forces[link] for link in links), every)
 
 
+def placement_stem(diameter_m: float) -> str:
+    """File stem of a map: placement_D60mm, placement_D59.6mm."""
+    return f"placement_D{1e3 * diameter_m:.6g}mm"
+
+
+def _resume(partial: Path, header: dict) -> dict[tuple[float, float], PlacementPoint]:
+    """Finished points of an interrupted run with the same header; otherwise none (file removed)."""
+    if not partial.exists():
+        return {}
+    lines = partial.read_text().splitlines()
+    try:
+        same = json.loads(lines[0]).get("header") == json.loads(json.dumps(header))
+    except (IndexError, json.JSONDecodeError, AttributeError):
+        same = False
+    if not same:
+        partial.unlink()
+        return {}
+    done = {}
+    for line in lines[1:]:
+        try:
+            record = json.loads(line)
+            point = PlacementPoint(**{**record, "center_m": tuple(record["center_m"]),
+                                      "contacts": tuple(record["contacts"]), "forces_N": tuple(record["forces_N"])})
+        except (json.JSONDecodeError, TypeError, KeyError):
+            continue  # a line an interruption cut short, or damaged
+        done[(point.x_m, point.height_m)] = point
+    return done
+
+
 def placement_map(finger: Finger, grid: PlacementGrid, tendon_N: float, out_dir: str | os.PathLike, *,
                   workers_count: int | None = None, progress: bool = True) -> list[PlacementPoint]:
     """Solves every grid point (resuming from a partial file), writes placement_D<mm>.json/.csv."""
@@ -94,29 +123,30 @@ def placement_map(finger: Finger, grid: PlacementGrid, tendon_N: float, out_dir:
         raise InputError(f"tendon tension must be a positive number of N, got {tendon_N}")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    stem = f"placement_D{1e3 * grid.diameter_m:.0f}mm"
+    stem = placement_stem(grid.diameter_m)
     partial = out / f"{stem}.partial.jsonl"
-    done: dict[tuple[float, float], PlacementPoint] = {}
-    if partial.exists():
-        for line in partial.read_text().splitlines():
-            try:
-                record = json.loads(line)
-            except json.JSONDecodeError:
-                continue  # the line an interruption cut short
-            point = PlacementPoint(**{**record, "center_m": tuple(record["center_m"]),
-                                      "contacts": tuple(record["contacts"]), "forces_N": tuple(record["forces_N"])})
-            done[(round(point.x_m, 9), round(point.height_m, 9))] = point
+    # The partial file starts with what its points depend on; a file of another run is discarded.
+    header = {"diameter_m": grid.diameter_m, "tendon_N": float(tendon_N), "model": finger.model,
+              "x_m": [float(v) for v in grid.x_m], "height_m": [float(v) for v in grid.height_m],
+              "finger": {key: [float(v) for v in getattr(finger, key)] for key in
+                         ("link_lengths_m", "pulley_radii_m", "stiffness_Nm_per_rad", "spring_reference_rad",
+                          "contact_surface_offset_m")}}
+    done = _resume(partial, header)
     tasks = [(float(x), float(h), grid.center(finger, x, h), grid.diameter_m, float(tendon_N))
-             for h in grid.height_m for x in grid.x_m if (round(float(x), 9), round(float(h), 9)) not in done]
+             for h in grid.height_m for x in grid.x_m if (float(x), float(h)) not in done]
     if tasks:
         with partial.open("a") as stream:
-            label = f"placement D = {1e3 * grid.diameter_m:.0f} mm"
+            if not done:
+                stream.write(json.dumps({"header": header}) + "\n")
+            elif not partial.read_text().endswith("\n"):
+                stream.write("\n")  # after a line an interruption cut short
+            label = f"placement D = {1e3 * grid.diameter_m:g} mm"
             for point in parallel_map(_solve_point, tasks, finger, workers=workers_count, description=label,
                                       progress=progress):
                 stream.write(json.dumps(dataclasses.asdict(point)) + "\n")
                 stream.flush()
-                done[(round(point.x_m, 9), round(point.height_m, 9))] = point
-    points = [done[(round(float(x), 9), round(float(h), 9))] for h in grid.height_m for x in grid.x_m]
+                done[(point.x_m, point.height_m)] = point
+    points = [done[(float(x), float(h))] for h in grid.height_m for x in grid.x_m]
     summary = {
         "diameter_m": grid.diameter_m,
         "tendon_N": tendon_N,
@@ -173,8 +203,4 @@ def plot_placement(grid: PlacementGrid, points: list[PlacementPoint], tendon_N: 
     axis.set_title(f"Where the closing finger grips a D = {1e3 * grid.diameter_m:.0f} mm cylinder "
                    f"(T = {tendon_N:g} N, from the open finger)")
     figure.tight_layout()
-    temporary = path.with_name(f".{path.name}.part.png")
-    figure.savefig(temporary, dpi=110)
-    plt.close(figure)
-    os.replace(temporary, path)
-    return path
+    return save_figure_atomic(figure, path)

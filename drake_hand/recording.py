@@ -35,7 +35,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 
 from drake_hand.equilibrium import EquilibriumSolver
 from drake_hand.errors import InputError
-from drake_hand.kinetostatics import contact_forces, one_contact_per_phalanx
+from drake_hand.kinetostatics import contact_forces, one_contact_per_phalanx, sort_contacts
 from drake_hand.model import DEFAULT_MODEL, Finger
 from drake_hand.objects import Cylinder
 from drake_hand.output import write_text_atomic
@@ -210,6 +210,7 @@ def closing_frames(finger: Finger, cylinders: Sequence[Cylinder], tendon_N: floa
 def configuration_frames(finger: Finger, q: np.ndarray, contacts: Sequence[int], tendon_N: float, *,
                          contact_at=0.5, reduction="elastic", time_s: float = 0.0) -> list[Frame]:
     """One frame: the closed-form forces of ``contacts`` at configuration ``q``, drawn on the palmar surface."""
+    contacts, contact_at = sort_contacts(finger, contacts, contact_at)
     result = contact_forces(finger, q, contacts, tendon_N, contact_at=contact_at, reduction=reduction,
                             on_surface=True)
     return [Frame(time_s, np.asarray(q, float), _surface_arrows(finger, q, result.contacts, contact_at,

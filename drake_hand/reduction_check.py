@@ -102,7 +102,8 @@ def sample_points(finger: Finger, regions_by_key: dict, per_region: int, seed: i
         chosen = [(int(rng.integers(rows)), int(rng.integers(columns))) for _ in range(per_region - per_region // 2)]
         union = np.argwhere(elastic.stable | contact.stable)
         if len(union):
-            chosen += [tuple(union[i]) for i in rng.choice(len(union), size=per_region // 2)]
+            picks = rng.choice(len(union), size=min(per_region // 2, len(union)), replace=False)
+            chosen += [tuple(union[i]) for i in picks]
         samples += [(contacts, tendon, plane_name, q_grid[i, j], at_grid[i, j]) for i, j in chosen]
     return samples
 

@@ -26,7 +26,6 @@ about a second.
 from __future__ import annotations
 
 import dataclasses
-import os
 from pathlib import Path
 
 import numpy as np
@@ -34,6 +33,7 @@ import numpy as np
 from drake_hand.errors import InputError
 from drake_hand.kinetostatics import REDUCTIONS, contact_forces, one_contact_per_phalanx
 from drake_hand.model import Finger
+from drake_hand.output import save_figure_atomic
 
 DEFAULT_TENSIONS_N = (4.0, 5.0)
 PLANE_NAMES = ("pip-dip", "positions")
@@ -64,6 +64,18 @@ class RegionPlane:
     @property
     def cell_area(self) -> float:
         return float((self.x[1] - self.x[0]) * (self.y[1] - self.y[0]))
+
+    @property
+    def node_weights(self) -> np.ndarray:
+        """Trapezoid weights (ny, nx): 1 inside, 1/2 on an edge, 1/4 at a corner, so that the
+        weighted sum over all nodes times the cell area is the plane's area exactly."""
+        wx, wy = np.ones(len(self.x)), np.ones(len(self.y))
+        wx[[0, -1]] = wy[[0, -1]] = 0.5
+        return np.outer(wy, wx)
+
+    @property
+    def area(self) -> float:
+        return float((self.x[-1] - self.x[0]) * (self.y[-1] - self.y[0]))
 
     @property
     def range_text(self) -> str:
@@ -149,13 +161,14 @@ class Region:
         return np.where(self.singular, np.nan, np.min(self.forces_N, axis=-1))
 
     @property
-    def stable_fraction(self) -> float:
-        return float(np.mean(self.stable))
+    def stable_area(self) -> float:
+        """Area of the stable region in the plane's units (trapezoid rule over the grid nodes)."""
+        return float(np.sum(self.plane.node_weights * self.stable)) * self.plane.cell_area
 
     @property
-    def stable_area(self) -> float:
-        """Stable cells times the cell area, in the plane's units."""
-        return float(np.sum(self.stable)) * self.plane.cell_area
+    def stable_fraction(self) -> float:
+        """Stable area over the plane's area."""
+        return self.stable_area / self.plane.area
 
     def as_dict(self) -> dict:
         stable_margin = self.margin_N[self.stable]
@@ -230,17 +243,6 @@ def ranking(regions: list[Region], plane: str, tendon_N: float, reduction: str) 
     return ranked
 
 
-def _save(figure, path: Path) -> Path:
-    import matplotlib.pyplot as plt
-
-    path.parent.mkdir(parents=True, exist_ok=True)
-    temporary = path.with_name(f".{path.name}.part.png")
-    figure.savefig(temporary, dpi=100)
-    plt.close(figure)
-    os.replace(temporary, path)
-    return path
-
-
 def plot_regions(regions: list[Region], plane: str, tendon_N: float, path: Path) -> Path:
     """Fig. 4 style: one panel per set; margin field (elastic) with both reductions' stable boundaries."""
     import matplotlib
@@ -274,7 +276,7 @@ def plot_regions(regions: list[Region], plane: str, tendon_N: float, path: Path)
     figure.suptitle(f"Stable contact regions, plane '{plane}', T = {tendon_N:g} N — black: 'elastic' boundary, "
                     "magenta dashed: 'contact' boundary (stable side: margin > 0)", fontsize=10)
     figure.subplots_adjust(hspace=0.38, wspace=0.3, right=0.82)
-    return _save(figure, path)
+    return save_figure_atomic(figure, path, dpi=100)
 
 
 def plot_ranking(regions: list[Region], path: Path) -> Path:
@@ -305,4 +307,4 @@ def plot_ranking(regions: list[Region], path: Path) -> Path:
     figure.suptitle("Stable area of the 8 three-contact sets (article: largest {1,5,7} and {2,6,7}; "
                     "smallest {1,6,7} and {3,6,7})", fontsize=10)
     figure.tight_layout()
-    return _save(figure, path)
+    return save_figure_atomic(figure, path, dpi=100)

@@ -193,12 +193,12 @@ def build_scene(
         raise InputError(f"tendon tension must be finite and >= 0 N (a tendon cannot push), got {tendon_N}")
     if not math.isfinite(mu) or mu < 0:
         raise InputError(f"mu must be finite and >= 0, got {mu}")
-    if not (0 < time_step_s <= 0.01 and ramp_time_s >= 0 and max_time_s > ramp_time_s):
-        raise InputError("need 0 < time step <= 0.01 s, ramp time >= 0 and max time > ramp time")
+    if not (0 < time_step_s <= 0.01 and 0 <= ramp_time_s < max_time_s < math.inf):
+        raise InputError("need 0 < time step <= 0.01 s, ramp time >= 0 and a finite max time > ramp time")
 
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step_s)
-    add_finger(plant, model)
+    instances = add_finger(plant, model)
     plant.mutable_gravity_field().set_gravity_vector(GRAVITY_IN_PLANE_m_per_s2 if gravity else [0.0, 0.0, 0.0])
     plant.set_contact_model(ContactModel.kPoint)
     plant.set_discrete_contact_approximation(DiscreteContactApproximation.kSap)
@@ -214,7 +214,7 @@ def build_scene(
 
     source = plant.get_source_id()
     finger_geometries = []
-    for body_index in plant.GetBodyIndices(plant.GetModelInstanceByName("drake_hand_finger")):
+    for body_index in [index for instance in instances for index in plant.GetBodyIndices(instance)]:
         for geometry in plant.GetCollisionGeometriesForBody(plant.get_body(body_index)):
             scene_graph.AssignRole(source, geometry, contact_properties(), RoleAssign.kReplace)
             finger_geometries.append(geometry)
@@ -272,6 +272,10 @@ def simulate(
 
     With ``meshcat``, a MeshcatVisualizer publishes the run there (`drake_hand.recording`).
     """
+    for name, value in (("max_time_s", max_time_s), ("rest_speed_rad_per_s", rest_speed_rad_per_s),
+                        ("sample_period_s", sample_period_s), ("contact_stiffness_N_per_m", contact_stiffness_N_per_m)):
+        if not math.isfinite(value) or value <= 0:
+            raise InputError(f"{name} must be a finite positive number, got {value}")
     scene = build_scene(cylinders, tendon_N, model=model, mu=mu, gravity=gravity, time_step_s=time_step_s,
                         ramp_time_s=ramp_time_s, max_time_s=max_time_s,
                         contact_stiffness_N_per_m=contact_stiffness_N_per_m, meshcat=meshcat)

@@ -27,7 +27,9 @@ the kept joints A, exactly as the closed form's reductions). It is solved as a
   solution exists is a feasibility question; the LP maximises the margin s
   with f_j >= s. When no solution with every f_j >= 0 fits the cones, a second
   LP gives the (negative) margin as the adhesion s each contact would need:
-  f_j >= s, |f_t| <= mu (f_j - s), |tau| <= eta (f_j - s).
+  f_j >= s, |f_t| <= mu (f_j - s), |tau| <= eta (f_j - s). When friction is
+  large enough for the contacts to squeeze the object without limit, the margin
+  is infinite (the LP is capped at MARGIN_CAP_N to tell).
 """
 
 from __future__ import annotations
@@ -41,10 +43,12 @@ from pydrake.multibody.tree import ForceElementIndex, JacobianWrtVariable, Multi
 from pydrake.solvers import MathematicalProgram, SolutionResult, Solve
 
 from drake_hand.errors import InputError, SingularConfigurationError, SolverError
-from drake_hand.kinetostatics import SINGULAR_TOLERANCE, active_joints, contact_positions, validate_contacts
+from drake_hand.kinetostatics import SINGULAR_TOLERANCE, active_joints, contact_positions, sort_contacts
 from drake_hand.model import Finger, load_plant, make_chain_plant
 
 FRICTION_MODELS = ("fixed", "cone")
+# Cone margins this large (N) mean the contacts can squeeze the object without limit.
+MARGIN_CAP_N = 1e4
 
 
 @dataclasses.dataclass(frozen=True)
@@ -57,7 +61,8 @@ class StaticsResult:
         normal_N, tangential_N, rolling_Nm: per contact, (|S|,).
         locked_torques_Nm: constraint torque of each locked joint (1-based).
         margin_N: fixed: min f_j; cone: the LP's largest min f_j (negative:
-            the adhesion each contact would need).
+            the adhesion each contact would need; infinite: the cones admit an
+            unlimited squeeze, the forces shown are one solution at the cap).
         friction: ``fixed`` or ``cone``.
         solver: name of the solver `Solve` chose.
     """
@@ -134,7 +139,7 @@ class DrakeStatics:
         on_surface: bool = False,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """J_n, J_t, J_w (each |S| x n, article joint order) from Drake's Jacobians."""
-        contacts = validate_contacts(self.finger, contacts)
+        contacts, contact_at = sort_contacts(self.finger, contacts, contact_at)
         self.set_configuration(q)
         contact_x = contact_positions(self.finger, contacts, contact_at)
         world = self.plant.world_frame()
@@ -179,7 +184,7 @@ class DrakeStatics:
         on_surface: bool = False,
     ) -> StaticsResult:
         """Contact forces at configuration q for contacts S (see module docstring)."""
-        contacts = validate_contacts(self.finger, contacts)
+        contacts, contact_at, mu, eta = sort_contacts(self.finger, contacts, contact_at, mu, eta)
         kept = active_joints(self.finger, contacts, reduction)
         if friction not in FRICTION_MODELS:
             raise InputError(f"unknown friction model {friction!r}: use one of {FRICTION_MODELS}")
@@ -260,8 +265,9 @@ class DrakeStatics:
                 prog.AddLinearConstraint(-f_t[j] <= mu_S[j] * (f[j] - apex))
                 prog.AddLinearConstraint(rolling[j] <= eta_S[j] * (f[j] - apex))
                 prog.AddLinearConstraint(-rolling[j] <= eta_S[j] * (f[j] - apex))
-            if adhesion:
-                prog.AddLinearConstraint(s <= 0)
+            # Capped so that the LP is bounded: a margin at the cap means the cones
+            # admit an unlimited squeeze (reported as an infinite margin).
+            prog.AddLinearConstraint(s <= (0.0 if adhesion else MARGIN_CAP_N))
             prog.AddLinearCost(-s)
             result = Solve(prog)
             status = result.get_solution_result()
@@ -270,18 +276,14 @@ class DrakeStatics:
                 SolutionResult.kInfeasibleOrUnbounded,
             ):
                 continue  # no stable solution fits the cones: measure the adhesion needed
-            if status == SolutionResult.kUnbounded:
-                raise SolverError(
-                    "the friction cones admit an unbounded internal squeeze at this configuration "
-                    "(the margin has no upper bound): lower mu/eta or use --friction fixed"
-                )
             _check(result, "friction-cone statics LP" + (" (adhesion)" if adhesion else ""))
+            margin = float(result.GetSolution(s))
             return (
                 result.GetSolution(f),
                 result.GetSolution(f_t),
                 result.GetSolution(rolling),
                 result.GetSolution(lam),
-                float(result.GetSolution(s)),
+                np.inf if margin >= 0.999 * MARGIN_CAP_N else margin,
                 result,
             )
         raise AssertionError("unreachable")

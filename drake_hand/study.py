@@ -37,7 +37,7 @@ from drake_hand.kinetostatics import contact_forces
 from drake_hand.model import Finger
 from drake_hand.objects import Cylinder
 from drake_hand.output import write_csv_atomic, write_text_atomic
-from drake_hand.placement import RECOMMENDED_SET, default_grid, placement_map, plot_placement
+from drake_hand.placement import RECOMMENDED_SET, default_grid, placement_map, placement_stem, plot_placement
 from drake_hand.reduction_check import reduction_check, summarize
 from drake_hand.regions import (
     ARTICLE_RANKING,
@@ -140,7 +140,7 @@ def run_study(finger: Finger, out_dir: str | os.PathLike, settings: StudySetting
                                progress=progress)
         placements[diameter] = points
         figures[("placement", diameter)] = plot_placement(grid, points, PLACEMENT_TENDON_N,
-                                                          out / f"placement_D{1e3 * diameter:.0f}mm.png")
+                                                          out / f"{placement_stem(diameter)}.png")
     timings["placement_s"] = time.perf_counter() - started
     _placement_section(report, placements, figures)
 
@@ -404,7 +404,7 @@ def _placement_crosscheck(finger: Finger, placements, simulations: int) -> list[
                 chosen.append(Cylinder(diameter, point.center_m))
     statics = DrakeStatics(finger)
     rows = []
-    for index, cylinder in enumerate(chosen):
+    for cylinder in chosen:
         equilibrium = solve_equilibrium(finger, [cylinder], PLACEMENT_TENDON_N)
         if not all(c.on_face for c in equilibrium.contacts):
             continue
@@ -419,7 +419,7 @@ def _placement_crosscheck(finger: Finger, placements, simulations: int) -> list[
                "equilibrium_N": solved.tolist(), "closed_form_N": closed.tolist(), "drake_statics_N": drake.tolist(),
                "closed_vs_equilibrium_rel": float(np.max(np.abs(closed - solved) / solved)),
                "drake_vs_equilibrium_rel": float(np.max(np.abs(drake - solved) / solved))}
-        if index < simulations:
+        if len(rows) < simulations:
             sim = simulate([cylinder], PLACEMENT_TENDON_N)
             simulated = {c.link: c.normal_force_N for c in sim.contacts}
             row.update({

@@ -34,8 +34,8 @@ from drake_hand.equilibrium import EquilibriumResult, EquilibriumSolver
 from drake_hand.errors import InputError
 from drake_hand.kinetostatics import contact_forces
 from drake_hand.model import Finger
-from drake_hand.objects import Cylinder, face_gaps, validate_cylinders
-from drake_hand.output import write_csv_atomic, write_text_atomic
+from drake_hand.objects import Cylinder, MAX_DIAMETER_m, face_gaps, validate_cylinders
+from drake_hand.output import save_figure_atomic, write_csv_atomic, write_text_atomic
 from drake_hand.planar import chain_pose
 
 # The article's Sec. 4.1 figures at T = 5 N after contact at T = 3.5 N (None: not given).
@@ -77,6 +77,9 @@ def onset_cylinder(finger: Finger, link: int, tendon_onset_N: float, diameter_m:
     """
     if not 1 <= link <= finger.num_links:
         raise InputError(f"unknown link {link}: this finger has links 1..{finger.num_links}")
+    if not np.isfinite(diameter_m) or not SMALLEST_DIAMETER_m <= diameter_m <= MAX_DIAMETER_m:
+        raise InputError(f"the sweep's cylinder diameter must be in [{SMALLEST_DIAMETER_m}, {MAX_DIAMETER_m}] m, "
+                         f"got {diameter_m}")
     q_onset = finger.free_closing_angles(tendon_onset_N)
     pose = chain_pose(finger, q_onset)
     j = link - 1
@@ -167,6 +170,10 @@ def tendon_sweep(finger: Finger, *, links: list[int] | None = None, progress: bo
     """`sweep_link` for every link (default all), with a progress bar."""
     links = links or list(range(1, finger.num_links + 1))
     _check_ramp(options.get("tendon_onset_N", 3.5), options.get("tendon_final_N", 5.0), options.get("points", 16))
+    diameter = options.get("diameter_m", 0.02)
+    if not np.isfinite(diameter) or not SMALLEST_DIAMETER_m <= diameter <= MAX_DIAMETER_m:
+        raise InputError(f"the sweep's cylinder diameter must be in [{SMALLEST_DIAMETER_m}, {MAX_DIAMETER_m}] m, "
+                         f"got {diameter}")
     unknown = [link for link in links if not 1 <= link <= finger.num_links]
     if unknown:
         raise InputError(f"unknown link(s) {unknown}: this finger has links 1..{finger.num_links}")
@@ -280,9 +287,4 @@ def plot_sweep(sweeps: list[LinkSweep], path: Path) -> Path:
     figure.suptitle(f"Tendon sweep: single contact at mid-link from T = {sweeps[0].tendon_N[0]:g} N "
                     "(article Fig. 3 study; our model's parameters, not the article's)")
     figure.tight_layout()
-    temporary = path.with_name(f".{path.name}.part.png")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(temporary, dpi=110)
-    plt.close(figure)
-    os.replace(temporary, path)
-    return path
+    return save_figure_atomic(figure, path)

@@ -119,3 +119,13 @@ def test_bad_options(finger):
         solve_equilibrium(finger, [], 1.0, solver="gurobi")
     with pytest.raises(InputError, match="penetrates"):
         solve_equilibrium(finger, [Cylinder(0.06, (0.045, 0.045))], 1.0, q_start=np.full(7, 0.3))
+
+
+def test_unconverged_newton_is_an_error(finger):
+    """Fixed-ratio friction this large admits no equilibrium here: an error, not a wrong answer."""
+    from drake_hand.errors import SolverError
+
+    cylinder = Cylinder(0.034084, (0.069175, 0.004 + 0.015287 + 0.017042))
+    with pytest.raises(SolverError, match="did not converge"):
+        solve_equilibrium(finger, [cylinder], 5.0, mu=0.8)
+    assert solve_equilibrium(finger, [cylinder], 5.0, mu=0.4).residual_Nm <= 1e-8

@@ -141,3 +141,34 @@ def test_phalanx_must_start_at_an_elastic_joint(model_copy):
     companion.write_text(yaml.safe_dump(data, sort_keys=False))
     with pytest.raises(ModelError, match="middle phalanx starts at joint 5, which is not elastic"):
         load_finger(str(model_copy / "finger.sdf"))
+
+
+@pytest.mark.parametrize(
+    "edit, message",
+    [
+        (lambda d: d["phalanges"].update(proximal=[1, 2, "x", 4]), "whole numbers"),
+        (lambda d: d["phalanges"].update(proximal=[]), "whole numbers"),
+        (lambda d: d.update(links=None), "list of mappings"),
+        (lambda d: d.update(tip_frame=7), "tip_frame"),
+        (lambda d: d["links"][0].update(contact_surface_offset_m=True), "contact_surface_offset_m"),
+        (lambda d: d["joints"][0].update(pulley_radius_m=True), "pulley_radius_m"),
+    ],
+)
+def test_malformed_companion_is_a_model_error(model_copy, edit, message):
+    companion = model_copy / "finger.tendons.yaml"
+    data = yaml.safe_load(companion.read_text())
+    edit(data)
+    companion.write_text(yaml.safe_dump(data, sort_keys=False))
+    with pytest.raises(ModelError, match=message):
+        load_finger(str(model_copy / "finger.sdf"))
+
+
+def test_renamed_model_simulates(model_copy):
+    """Nothing depends on the SDF's model name."""
+    from drake_hand.objects import Cylinder
+    from drake_hand.simulation import simulate
+
+    sdf = model_copy / "finger.sdf"
+    sdf.write_text(sdf.read_text().replace('name="drake_hand_finger"', 'name="my_finger"'))
+    result = simulate([Cylinder(0.06, (0.045, 0.045))], 5.0, model=str(sdf), max_time_s=1.0)
+    assert result.contact_links == (7,)

@@ -24,8 +24,14 @@ def test_region_equals_point_by_point(finger, statics, reduction, plane_name):
                                     singular="nan")
             stable[i, j] = bool(single.stable)
         np.testing.assert_array_equal(result.stable, stable)
-        assert result.stable_fraction == pytest.approx(stable.mean())
-        assert result.stable_area == pytest.approx(stable.sum() * plane.cell_area)
+        # Trapezoid rule: edge nodes count half, corners a quarter.
+        weights = np.ones(stable.shape)
+        weights[[0, -1], :] *= 0.5
+        weights[:, [0, -1]] *= 0.5
+        expected = float(np.sum(weights * stable)) * plane.cell_area
+        assert result.stable_area == pytest.approx(expected, rel=1e-12)
+        assert result.stable_fraction == pytest.approx(expected / ((plane.x[-1] - plane.x[0]) *
+                                                                   (plane.y[-1] - plane.y[0])), rel=1e-12)
     # And one point against the Drake statics, independent of the closed form.
     i, j = np.argwhere(result.stable)[0] if np.any(result.stable) else (0, 0)
     drake = statics.solve(q[i, j], contacts, 5.0, contact_at=at[i, j], reduction=reduction)
@@ -64,6 +70,15 @@ def test_all_regions_and_ranking(finger):
         assert len({round(by_set[(a, b, 7)], 12) for a in (1, 2, 3, 4)}) == 1
     row = regions[0].as_dict()
     assert {"contacts", "tendon_N", "reduction", "plane", "stable_fraction", "stable_area"} <= set(row)
+
+
+def test_full_plane_area_is_exact(finger):
+    """A plane where every node is stable reports exactly the plane's area (no grid bias)."""
+    plane = pip_dip_plane(finger, 11)
+    full = dataclasses.replace(region(finger, (2, 6, 7), 5.0, "elastic", plane),
+                               forces_N=np.ones((11, 11, 3)), singular=np.zeros((11, 11), bool))
+    assert full.stable_area == pytest.approx(1.6 * 1.6, rel=1e-12)
+    assert full.stable_fraction == pytest.approx(1.0, rel=1e-12)
 
 
 def test_region_errors(finger):

@@ -54,3 +54,12 @@ def test_simulate_cli_json(capsys):
     assert data["settled"] and data["contacts"][0]["link"] == 7
     assert data["residual_Nm"] < 1e-4  # a rest state of the compliant simulation is nearly static
     assert {"link", "normal_force_N", "tangential_force_N", "point_m"} <= set(data["contacts"][0])
+
+
+@pytest.mark.parametrize("option", [{"sample_period_s": 0.0}, {"max_time_s": float("inf")},
+                                    {"rest_speed_rad_per_s": -1.0}, {"contact_stiffness_N_per_m": 0.0}])
+def test_bad_simulation_options(option):
+    from drake_hand.errors import InputError
+
+    with pytest.raises(InputError):
+        simulate([Cylinder(0.06, (0.045, 0.045))], 5.0, **option)

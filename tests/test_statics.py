@@ -110,3 +110,22 @@ def test_statics_errors(statics):
         statics.solve(np.full(7, np.nan), (2,), 1.0)
     with pytest.raises(InputError, match="tendon cannot push"):
         statics.solve(np.full(7, 0.2), (2,), -2.0)
+
+
+def test_contact_order_does_not_matter(finger, statics):
+    """Per-contact positions follow their links whatever order the links are given in."""
+    q = np.full(7, 0.3)
+    a = statics.solve(q, (2, 6, 7), 5.0, contact_at=[0.2, 0.5, 0.9], mu=[0.1, 0.2, 0.3], reduction="contact")
+    b = statics.solve(q, (7, 2, 6), 5.0, contact_at=[0.9, 0.2, 0.5], mu=[0.3, 0.1, 0.2], reduction="contact")
+    np.testing.assert_allclose(a.normal_N, b.normal_N, rtol=1e-12)
+    c = contact_forces(finger, q, (7, 2, 6), 5.0, contact_at=[0.9, 0.2, 0.5], mu=[0.3, 0.1, 0.2],
+                       reduction="contact")
+    np.testing.assert_allclose(c.normal_N, a.normal_N, rtol=1e-9)
+
+
+def test_unbounded_cone_margin_is_infinite(statics):
+    """With mu above l_x / d a single contact can squeeze without limit: stable, infinite margin."""
+    result = statics.solve(np.full(7, 0.3), (7,), 1.0, mu=3.0, friction="cone", on_surface=True)
+    assert result.stable and result.margin_N == np.inf
+    bounded = statics.solve(np.full(7, 0.3), (7,), 1.0, mu=2.0, friction="cone", on_surface=True)
+    assert np.isfinite(bounded.margin_N)

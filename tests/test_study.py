@@ -30,12 +30,15 @@ def test_stiff_prb_finger_makes_elastic_the_truth(finger):
 
 def test_placement_map_resumes_and_leaves_no_partial(finger, tmp_path):
     grid = PlacementGrid(0.06, np.array([0.03, 0.045]), np.array([0.0005, 0.0105]))
+    # Run once, then fake an interruption: keep the header and one point (altered, to see that it is
+    # reused rather than recomputed) and a line cut short.
+    placement_map(finger, grid, 5.0, tmp_path, workers_count=1, progress=False)
     partial = tmp_path / "placement_D60mm.partial.jsonl"
-    # A finished point from an "earlier run" (deliberately fake, to see that it is reused) and a
-    # line an interruption cut short.
+    assert not partial.exists()
+    header = _header_of(finger, grid, 5.0, tmp_path)
     fake = {"x_m": 0.03, "height_m": 0.0005, "center_m": [0.03, 0.0345], "contacts": [4], "forces_N": [9.0],
             "every_phalanx": False, "error": ""}
-    partial.write_text(json.dumps(fake) + "\n" + '{"x_m": 0.045, "hei')
+    partial.write_text(json.dumps({"header": header}) + "\n" + json.dumps(fake) + "\n" + '{"x_m": 0.045, "hei')
     points = placement_map(finger, grid, 5.0, tmp_path, workers_count=1, progress=False)
     assert not partial.exists()
     assert points[0].contacts == (4,) and points[0].forces_N == (9.0,)  # resumed, not recomputed
@@ -43,6 +46,34 @@ def test_placement_map_resumes_and_leaves_no_partial(finger, tmp_path):
     assert points[1].contacts == direct.contact_links  # computed, and as the solver says
     saved = json.loads((tmp_path / "placement_D60mm.json").read_text())
     assert [p["label"] for p in saved["points"]] == [p.label for p in points]
+    # A partial file of another tension is not reused.
+    partial.write_text(json.dumps({"header": {**header, "tendon_N": 1.0}}) + "\n" + json.dumps(fake) + "\n")
+    points = placement_map(finger, grid, 5.0, tmp_path, workers_count=1, progress=False)
+    assert points[0].contacts != (4,)
+
+
+def _header_of(finger, grid, tendon, folder):
+    """The header placement_map writes, captured by interrupting a run after its first point."""
+    import drake_hand.placement as placement
+
+    partial = folder / "placement_D60mm.partial.jsonl"
+    original = placement.parallel_map
+
+    def interrupted(*args, **kwargs):
+        for index, point in enumerate(original(*args, **kwargs)):
+            yield point
+            if index == 0:
+                raise KeyboardInterrupt
+
+    placement.parallel_map = interrupted
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            placement_map(finger, grid, tendon, folder, workers_count=1, progress=False)
+    finally:
+        placement.parallel_map = original
+    lines = partial.read_text().splitlines()
+    assert len(lines) == 2  # the header and the one finished point: an interruption keeps them
+    return json.loads(lines[0])["header"]
 
 
 @pytest.fixture(scope="module")

@@ -51,3 +51,6 @@ def test_sweep_errors(finger):
         tendon_sweep(finger, tendon_onset_N=6.0, progress=False)
     with pytest.raises(InputError, match="unknown link"):
         tendon_sweep(finger, links=[8], progress=False)
+    for bad in (0.0, -1.0, float("nan"), 5.0):
+        with pytest.raises(InputError, match="diameter must be"):
+            tendon_sweep(finger, diameter_m=bad, progress=False)
