@@ -22,7 +22,7 @@ from drake_hand.errors import DrakeHandError, InputError
 from drake_hand.kinetostatics import REDUCTIONS, contact_forces, sort_contacts
 from drake_hand.model import DEFAULT_MODEL, Finger, load_finger
 from drake_hand.objects import Cylinder
-from drake_hand.output import write_csv_atomic
+from drake_hand.output import write_csv_atomic, write_text_atomic
 from drake_hand.simulation import simulate
 from drake_hand.statics import FRICTION_MODELS, DrakeStatics
 from drake_hand.sweep import summary_rows, summary_table, tendon_sweep, write_sweep
@@ -280,6 +280,63 @@ def diagram_command(args: argparse.Namespace) -> dict:
     return result
 
 
+def plan(args: argparse.Namespace) -> dict:
+    """Where to place a cylinder so that the target contact set holds with the largest margin."""
+    from pathlib import Path
+
+    from optimization.planning import plan_placement, plot_plan
+
+    finger = load_finger(args.model)
+    target = "best" if args.target == "best" else _ints(args.target)
+    box = None
+    if args.box is not None:
+        if len(args.box) != 4:
+            raise InputError("--box takes x_min,x_max,y_min,y_max (m) of the cylinder centre")
+        box = ((args.box[0], args.box[1]), (args.box[2], args.box[3]))
+    result = plan_placement(finger, args.diameter, target, args.tendon, box=box)
+    payload = result.as_dict()
+    payload["plot"] = str(plot_plan(finger, result, Path(args.out) / "plan.png"))
+    write_text_atomic(Path(args.out) / "plan.json", json.dumps(payload, indent=1) + "\n")
+    return payload
+
+
+def design(args: argparse.Namespace) -> dict:
+    """Pulley radii and hinge stiffnesses that maximise the stable area of the chosen sets."""
+    from pathlib import Path
+
+    from optimization.design import Bounds, design_finger, plot_design
+
+    finger = load_finger(args.model)
+    for name in ("radius_bounds", "stiffness_bounds"):
+        if len(getattr(args, name)) != 2:
+            raise InputError(f"--{name.replace('_', '-')} takes lower,upper")
+    bounds = Bounds(tuple(args.radius_bounds), tuple(args.stiffness_bounds))
+    sets = [tuple(s) for s in args.sets] if args.sets else [(2, 6, 7)]
+    result = design_finger(finger, sets=sets, weights=args.weights, tendon_N=args.tendon, bounds=bounds,
+                           starts=args.starts, reduction=args.reduction)
+    payload = result.as_dict()
+    payload["plot"] = str(plot_design(result, Path(args.out) / "design.png"))
+    write_text_atomic(Path(args.out) / "design.json", json.dumps(payload, indent=1) + "\n")
+    return payload
+
+
+def identify_command(args: argparse.Namespace) -> dict:
+    """Least-squares fit of pulley radii, stiffnesses or contact positions to measured forces."""
+    from pathlib import Path
+
+    from optimization.identification import ARTICLE_DATA, Measurement, identify, plot_fit, read_measurements
+
+    finger = load_finger(args.model)
+    if (args.data is None) == (not args.article):
+        raise InputError("give --data FILE.csv (columns link, tendon_N, force_N[, tendon_onset_N]) or --article")
+    data = [Measurement(*row) for row in ARTICLE_DATA] if args.article else read_measurements(args.data, args.onset)
+    fit = identify(finger, data, fit=tuple(args.fit.split(",")), reduction=args.reduction)
+    payload = fit.as_dict()
+    payload["plot"] = str(plot_fit(fit, data, Path(args.out) / "identify.png"))
+    write_text_atomic(Path(args.out) / "identify.json", json.dumps(payload, indent=1) + "\n")
+    return payload
+
+
 def study(args: argparse.Namespace) -> dict:
     """The article's Sec. 4 study on the model, the placement maps and the cross-checks, as a report folder."""
     from drake_hand.study import StudySettings, run_study
@@ -341,6 +398,30 @@ def _print_human(command: str, payload: dict) -> None:
                   f"{contact['tangential_force_N']:>9.4f}  ({x:.2f}, {y:.2f})")
         extra = f", settled: {payload['settled']} after {payload['sim_time_s']:.2f} s" if command == "simulate" else ""
         print(f"residual {payload['residual_Nm']:.2e} N m, solver {payload['solver']}{extra}")
+    elif command == "plan":
+        best = payload["placement"] or payload["best_found"]
+        if payload["achievable"]:
+            print(f"place the D = {1e3 * payload['diameter_m']:.0f} mm cylinder at "
+                  f"({1e3 * best['center_m'][0]:.2f}, {1e3 * best['center_m'][1]:.2f}) mm: contacts "
+                  f"{best['contacts']}, forces " + ", ".join(f"{f:.3f}" for f in best["forces_N"])
+                  + f" N; stays pressed down to T = {payload['min_tendon_N']:.2f} N")
+        else:
+            print(payload["message"])
+        print(f"{payload['equilibrium_solves']} equilibrium solves, {payload['programs']} programs, "
+              f"{payload['wall_time_s']:.1f} s; plot {payload['plot']}")
+    elif command == "design":
+        print(f"stable area {payload['area_before']:.4g} -> {payload['area_after']:.4g} {payload['area_units']}")
+        for parameter in payload["parameters"]:
+            print(f"  {parameter['name']:<16} {parameter['before']:.4g} -> {parameter['after']:.4g}")
+        print("starts: " + ", ".join(f"{s['from']} {s['area']:.4g}" for s in payload["starts"]))
+        print(f"plot {payload['plot']}")
+    elif command == "identify":
+        for parameter in payload["parameters"]:
+            error = "not identifiable from these data" if not parameter["identifiable"] else (
+                "(exact fit: no data left for an uncertainty)" if parameter["standard_error"] is None
+                else f"± {parameter['standard_error']:.3g}")
+            print(f"  {parameter['name']:<22} {parameter['value']:.4g} {error}")
+        print(f"RMS residual {payload['rms_N']:.3g} N; plot {payload['plot']}")
     elif command in ("record", "diagram"):
         print(", ".join(f"{key}: {value}" for key, value in payload.items() if value))
     elif command == "study":
@@ -455,6 +536,36 @@ def build_parser() -> argparse.ArgumentParser:
     sub = add("diagram", diagram_command, "the Drake system diagram as SVG (graphviz)")
     sub.add_argument("--out", required=True, metavar="FILE.svg", help="the SVG file to write")
     add_objects(sub)
+
+    sub = add("plan", plan, "where to place a cylinder so that a contact set holds best")
+    sub.add_argument("--diameter", type=float, required=True, metavar="D", help="cylinder diameter in m")
+    sub.add_argument("--target", default="2,6,7", help="contact set, e.g. 2,6,7, or 'best' (default 2,6,7)")
+    sub.add_argument("--tendon", type=float, default=5.0, help="tendon tension in N (default 5)")
+    sub.add_argument("--box", type=_floats, default=None, metavar="XMIN,XMAX,YMIN,YMAX",
+                     help="search box of the cylinder centre in m (default: the placement-map range)")
+    sub.add_argument("--out", default="out/plan", help="output folder (default out/plan)")
+
+    sub = add("design", design, "pulley radii and hinge stiffnesses that enlarge the stable region")
+    sub.add_argument("--sets", type=_ints, action="append", metavar="A,B,7",
+                     help="contact set to enlarge (repeatable; default 2,6,7)")
+    sub.add_argument("--weights", type=_floats, default=None, help="one weight per --sets (default equal)")
+    sub.add_argument("--tendon", type=float, default=5.0, help="tendon tension in N (default 5)")
+    sub.add_argument("--reduction", type=_reduction, default="elastic", help="elastic (default) or contact")
+    sub.add_argument("--radius-bounds", type=_floats, default=[0.002, 0.009], help="pulley radius bounds in m")
+    sub.add_argument("--stiffness-bounds", type=_floats, default=[0.01, 0.1],
+                     help="elastic-joint stiffness bounds in N m/rad")
+    sub.add_argument("--starts", type=int, default=4, help="multi-start count (default 4)")
+    sub.add_argument("--out", default="out/design", help="output folder (default out/design)")
+
+    sub = add("identify", identify_command, "fit finger parameters to measured contact forces")
+    sub.add_argument("--data", default=None, metavar="FILE.csv",
+                     help="measurements: columns link, tendon_N, force_N[, tendon_onset_N]")
+    sub.add_argument("--article", action="store_true", help="use the article's Sec. 4.1 numbers as data")
+    sub.add_argument("--onset", type=float, default=None, help="onset tension in N for rows without one")
+    sub.add_argument("--fit", default="radii", help="parameter groups: radii,stiffness,positions (default radii)")
+    sub.add_argument("--reduction", type=_reduction, default="contact",
+                     help="the model's reduction: contact (the article's, default) or elastic")
+    sub.add_argument("--out", default="out/identify", help="output folder (default out/identify)")
 
     sub = add("study", study, "the full study as a report folder (report.md, report.html, figures, data)")
     sub.add_argument("--out", default="report", help="report folder (default report/)")

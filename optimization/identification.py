@@ -1,0 +1,252 @@
+"""Parameter identification: which finger parameters explain measured contact forces?
+
+Data: rows of (link, tendon force T, measured normal force f), each a single
+contact that began at the onset tension T_onset (a column, or one value for
+all rows), the finger then held at its onset configuration, as in the
+article's Sec. 4.1 experiment. The model is the closed form at the locked
+onset configuration q_on = q0 + T_onset r / k under a chosen reduction:
+
+* ``contact`` (the article's literal reading): f_j = tau_j / l_j^x with
+  tau_j = (T - T_onset) r_j, so only r_j / l_j^x is seen by the data;
+* ``elastic``: the elastic joint of the link's phalanx is kept, and the
+  onset geometry (hence the stiffnesses) enters through J[j, a].
+
+Parameters that can be fitted: the pulley radii r_1..r_n (``radii``; the
+output also gives the ratios r_i / r_1 the article's Eq. (11) uses), the stiffnesses of the elastic joints (``stiffness``, as factors
+on the model's), and the contact positions l_j^x / l_j of the links in the data
+(``positions``). The fit is `scipy.optimize.least_squares` — a small bounded
+nonlinear least-squares problem whose Jacobian at the solution gives the
+covariance s^2 (J^T J)^-1 with s^2 = RSS / (m - p); a MathematicalProgram would
+solve the same problem but offers no covariance. Directions the data cannot
+see (a rank-deficient Jacobian, or as many parameters as data) are reported
+as not identifiable instead of a made-up uncertainty.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import math
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from drake_hand.errors import InputError
+from drake_hand.kinetostatics import contact_forces
+from drake_hand.model import Finger
+
+FIT_GROUPS = ("radii", "stiffness", "positions")
+# The article's Sec. 4.1: contact at T = 3.5 N, forces at T = 5 N.
+ARTICLE_DATA = [(1, 5.0, 0.94, 3.5), (5, 5.0, 0.94, 3.5), (4, 5.0, 1.78, 3.5), (6, 5.0, 1.78, 3.5),
+                (7, 5.0, 0.68, 3.5)]
+
+
+@dataclasses.dataclass(frozen=True)
+class Measurement:
+    link: int
+    tendon_N: float
+    force_N: float
+    tendon_onset_N: float
+
+
+def read_measurements(path: str | Path, tendon_onset_N: float | None = None) -> list[Measurement]:
+    """Rows of a CSV with columns link, tendon_N, force_N (and tendon_onset_N, or the argument)."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"data file not found: {path}")
+    with path.open(newline="") as stream:
+        reader = csv.DictReader(stream)
+        missing = {"link", "tendon_N", "force_N"} - set(reader.fieldnames or [])
+        if missing:
+            raise InputError(f"{path}: needs columns link, tendon_N, force_N (missing {sorted(missing)})")
+        rows = []
+        for number, row in enumerate(reader, start=2):
+            try:
+                onset = row.get("tendon_onset_N") or tendon_onset_N
+                if onset is None:
+                    raise InputError(f"{path}:{number}: no tendon_onset_N column and no --onset given")
+                rows.append(Measurement(int(row["link"]), float(row["tendon_N"]), float(row["force_N"]),
+                                        float(onset)))
+            except ValueError:
+                raise InputError(f"{path}:{number}: link, tendon_N and force_N must be numbers, got {row}") from None
+    return rows
+
+
+@dataclasses.dataclass(frozen=True)
+class Fit:
+    """The fitted parameters.
+
+    Args:
+        names: parameter names.
+        values: fitted values; initial: the model's values they started from.
+        standard_errors: one sigma each, None where not identifiable.
+        identifiable: False for parameters in a direction the data cannot see.
+        residuals_N: measured minus modelled force per row; rms_N their RMS.
+        finger: the finger with the fitted parameters.
+    """
+
+    names: list[str]
+    values: np.ndarray
+    initial: np.ndarray
+    standard_errors: list[float | None]
+    identifiable: list[bool]
+    residuals_N: np.ndarray
+    rms_N: float
+    reduction: str
+    finger: Finger
+
+    def as_dict(self) -> dict:
+        return {
+            "reduction": self.reduction,
+            "parameters": [
+                {"name": name, "value": float(value), "initial": float(start), "standard_error": error,
+                 "identifiable": ok}
+                for name, value, start, error, ok in zip(self.names, self.values, self.initial,
+                                                         self.standard_errors, self.identifiable)
+            ],
+            "residuals_N": [float(r) for r in self.residuals_N],
+            "rms_N": self.rms_N,
+            "pulley_radii_m": [float(v) for v in self.finger.pulley_radii_m],
+            "pulley_radius_ratios": [float(v / self.finger.pulley_radii_m[0]) for v in self.finger.pulley_radii_m],
+        }
+
+
+class _Model:
+    """Maps a parameter vector to a finger and the measured rows to predicted forces."""
+
+    def __init__(self, finger: Finger, data: list[Measurement], groups: tuple[str, ...], reduction: str):
+        self.finger, self.data, self.reduction = finger, data, reduction
+        self.links = sorted({m.link for m in data})
+        self.elastic = [int(i) for i in np.flatnonzero(finger.elastic)]
+        self.names, initial, lower, upper = [], [], [], []
+        if "radii" in groups:
+            for i in range(finger.num_links):
+                self.names.append(f"r{i + 1} [mm]")
+                initial.append(1e3 * finger.pulley_radii_m[i])
+                lower.append(0.5)
+                upper.append(30.0)
+        if "stiffness" in groups:
+            for i in self.elastic:
+                self.names.append(f"k{i + 1} factor")
+                initial.append(1.0)
+                lower.append(0.1)
+                upper.append(10.0)
+        if "positions" in groups:
+            for link in self.links:
+                self.names.append(f"contact on {link} / l{link}")
+                initial.append(0.5)
+                lower.append(0.05)
+                upper.append(0.95 if link < finger.num_links else 1.0)
+        self.groups = groups
+        self.initial, self.lower, self.upper = map(np.array, (initial, lower, upper))
+
+    def finger_of(self, theta: np.ndarray) -> tuple[Finger, dict[int, float]]:
+        finger, k = self.finger, 0
+        radii, stiffness = finger.pulley_radii_m.copy(), finger.stiffness_Nm_per_rad.copy()
+        positions = {link: 0.5 for link in self.links}
+        if "radii" in self.groups:
+            radii = 1e-3 * np.asarray(theta[k:k + finger.num_links], float)
+            k += finger.num_links
+        if "stiffness" in self.groups:
+            stiffness[self.elastic] *= theta[k:k + len(self.elastic)]
+            k += len(self.elastic)
+        if "positions" in self.groups:
+            positions = {link: float(theta[k + i]) for i, link in enumerate(self.links)}
+        return dataclasses.replace(finger, pulley_radii_m=radii, stiffness_Nm_per_rad=stiffness), positions
+
+    def predict(self, theta: np.ndarray) -> np.ndarray:
+        finger, positions = self.finger_of(theta)
+        predicted = []
+        for m in self.data:
+            q_onset = finger.free_closing_angles(m.tendon_onset_N)
+            result = contact_forces(finger, q_onset, (m.link,), m.tendon_N, contact_at=positions[m.link],
+                                    reduction=self.reduction, singular="nan")
+            predicted.append(float(result.normal_N[0]))
+        return np.array(predicted)
+
+
+def identify(finger: Finger, data: list[Measurement], *, fit: tuple[str, ...] = ("radii",),
+             reduction: str = "contact") -> Fit:
+    """Least-squares fit of the chosen parameter groups to the measurements."""
+    if not data:
+        raise InputError("no measurements: give at least one row of link, tendon_N, force_N")
+    unknown = [group for group in fit if group not in FIT_GROUPS]
+    if unknown or not fit:
+        raise InputError(f"fit takes some of {FIT_GROUPS}, got {list(fit)}")
+    for m in data:
+        if not 1 <= m.link <= finger.num_links:
+            raise InputError(f"measurement on unknown link {m.link}: this finger has links 1..{finger.num_links}")
+        if not all(math.isfinite(v) for v in (m.tendon_N, m.force_N, m.tendon_onset_N)):
+            raise InputError(f"measurement {m} holds NaN or infinity")
+        if not 0 <= m.tendon_onset_N <= m.tendon_N:
+            raise InputError(f"measurement {m}: need 0 <= tendon_onset_N <= tendon_N")
+    model = _Model(finger, data, tuple(fit), reduction)
+    measured = np.array([m.force_N for m in data])
+
+    def residual(theta):
+        predicted = model.predict(theta)
+        return np.where(np.isfinite(predicted), predicted - measured, 1e3)
+
+    solution = least_squares(residual, model.initial, bounds=(model.lower, model.upper), x_scale="jac",
+                             xtol=1e-12, ftol=1e-12, gtol=1e-12)
+    J = solution.jac
+    m_rows, p = J.shape
+    singular_values = np.linalg.svd(J, compute_uv=False) if J.size else np.zeros(0)
+    tolerance = max(J.shape) * np.finfo(float).eps * (singular_values[0] if singular_values.size else 0)
+    # Finite-difference Jacobian: directions below 1e-6 of the strongest are not seen by the data.
+    rank = int(np.sum(singular_values > max(tolerance, 1e-6 * (singular_values[0] if singular_values.size else 0))))
+    identifiable = [False] * p
+    errors: list[float | None] = [None] * p
+    if rank == p:
+        identifiable = [True] * p
+        if m_rows > p:
+            sigma2 = float(np.sum(solution.fun**2)) / (m_rows - p)
+            covariance = sigma2 * np.linalg.inv(J.T @ J)
+            errors = [float(np.sqrt(max(c, 0.0))) for c in np.diag(covariance)]
+    else:
+        # Parameters with a component in the null space of J are not identifiable.
+        _, _, Vt = np.linalg.svd(J)
+        null = Vt[rank:]
+        identifiable = [bool(np.all(np.abs(null[:, i]) < 1e-3)) for i in range(p)]
+    fitted_finger, _ = model.finger_of(solution.x)
+    residuals = measured - model.predict(solution.x)
+    return Fit(model.names, solution.x, model.initial, errors, identifiable, residuals,
+               float(np.sqrt(np.mean(residuals**2))), reduction, fitted_finger)
+
+
+def synthetic_data(finger: Finger, links, tensions, tendon_onset_N: float, *, noise_N: float, seed: int = 0,
+                   reduction: str = "contact", contact_at: float = 0.5) -> list[Measurement]:
+    """Forces the closed form predicts for ``finger``, plus Gaussian noise: for testing the fit."""
+    rng = np.random.default_rng(seed)
+    rows = []
+    for link in links:
+        for tension in tensions:
+            force = contact_forces(finger, finger.free_closing_angles(tendon_onset_N), (link,), tension,
+                                   contact_at=contact_at, reduction=reduction).normal_N[0]
+            rows.append(Measurement(link, float(tension), float(force + rng.normal(0, noise_N)), tendon_onset_N))
+    return rows
+
+
+def plot_fit(fit: Fit, data: list[Measurement], path) -> object:
+    """Measured against fitted forces, per row."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from drake_hand.output import save_figure_atomic
+
+    measured = np.array([m.force_N for m in data])
+    fitted = measured - fit.residuals_N
+    figure, axis = plt.subplots(figsize=(6, 5))
+    axis.plot(measured, fitted, "o")
+    for m, y in zip(data, fitted):
+        axis.annotate(f"link {m.link}, T = {m.tendon_N:g}", (m.force_N, y), fontsize=7)
+    top = 1.1 * max(float(np.max(measured)), float(np.max(fitted)), 1e-3)
+    axis.plot([0, top], [0, top], "k--", lw=1)
+    axis.set_xlabel("measured force [N]")
+    axis.set_ylabel("fitted model force [N]")
+    axis.set_title(f"Identification ({fit.reduction} rule): RMS residual {fit.rms_N:.3g} N")
+    axis.grid(alpha=0.3)
+    return save_figure_atomic(figure, path)

@@ -1,0 +1,291 @@
+r"""Contact planning: where to put a cylinder so that a chosen contact set holds best.
+
+For a cylinder of diameter D and a target contact set S (say {3, 5, 7}, or the
+best of the 8 three-contact sets), find the placement c = (x, y) that
+maximises the smallest contact force of S at tendon T, subject to the
+finger's equilibrium. It is a `MathematicalProgram` solved by SNOPT:
+
+    max  s   over q, c, lambda_S, s
+    s.t. tau(q) + sum_{j in S} lambda_j dphi_j/dq (q, c) = 0       (equilibrium, every joint free)
+         phi_j(q, c) = 0,  lambda_j >= s              for j in S   (touching and pressed)
+         phi_k(q, c) >= 0                              for k not in S
+         the cylinder clear of the palm, c in the search box.
+
+The gaps phi are those of `drake_hand.objects`; the gradients of these
+constraints are taken by central differences of the exact functions.
+Equilibria are not unique, so a program's answer is then *verified*: the
+closing finger (`drake_hand.equilibrium`, from the open finger) must reach S
+at that placement, and the verified forces are what is reported. Starts come
+from a coarse placement grid (the closing equilibria reaching S, or the ones
+touching most links of S); if no verified placement reaches S, the answer is
+"not achievable" with the best placement found.
+
+The minimum tendon force that keeps S pressed at the chosen placement is
+found by bisection on T with the closing solver.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
+from pydrake.solvers import MathematicalProgram, SnoptSolver, SolverOptions
+
+from drake_hand.equilibrium import applied_torques, solve_equilibrium
+from drake_hand.errors import DrakeHandError, InputError
+from drake_hand.kinetostatics import one_contact_per_phalanx, validate_contacts
+from drake_hand.model import Finger
+from drake_hand.objects import Cylinder, face_gaps, validate_cylinders
+
+MARGIN_CAP_N = 100.0
+
+
+@dataclasses.dataclass(frozen=True)
+class Placement:
+    center_m: tuple[float, float]
+    contacts: tuple[int, ...]
+    forces_N: tuple[float, ...]
+
+    @property
+    def margin_N(self) -> float:
+        return min(self.forces_N) if self.forces_N else 0.0
+
+
+@dataclasses.dataclass(frozen=True)
+class PlanResult:
+    """The plan: the best verified placement for the target set (or the best found)."""
+
+    diameter_m: float
+    tendon_N: float
+    target: tuple[int, ...]
+    achievable: bool
+    placement: Placement | None
+    best_found: Placement | None
+    min_tendon_N: float | None
+    equilibrium_solves: int
+    programs: int
+    wall_time_s: float
+    message: str
+
+    def as_dict(self) -> dict:
+        def placement(p):
+            return None if p is None else {"center_m": list(p.center_m), "contacts": list(p.contacts),
+                                           "forces_N": list(p.forces_N), "margin_N": p.margin_N}
+        return {"diameter_m": self.diameter_m, "tendon_N": self.tendon_N, "target": list(self.target),
+                "achievable": self.achievable, "placement": placement(self.placement),
+                "best_found": placement(self.best_found), "min_tendon_N": self.min_tendon_N,
+                "equilibrium_solves": self.equilibrium_solves, "programs": self.programs,
+                "wall_time_s": self.wall_time_s, "message": self.message}
+
+
+def _closing(finger: Finger, diameter: float, center, tendon: float) -> Placement | None:
+    try:
+        result = solve_equilibrium(finger, [Cylinder(diameter, tuple(center))], tendon)
+    except DrakeHandError:
+        return None
+    forces: dict[int, float] = {}
+    for contact in result.contacts:
+        forces[contact.link] = forces.get(contact.link, 0.0) + contact.normal_force_N
+    links = tuple(sorted(forces))
+    return Placement((float(center[0]), float(center[1])), links, tuple(forces[k] for k in links))
+
+
+def _with_fd_gradient(function, step: float = 1e-7):
+    """Wraps a float function of z into one a MathematicalProgram can call with AutoDiff."""
+    def wrapped(z):
+        if z.dtype != object:
+            return function(z)
+        value = ExtractValue(z).ravel()
+        base = function(value)
+        jacobian = np.empty((len(base), len(value)))
+        for i in range(len(value)):
+            dz = np.zeros_like(value)
+            dz[i] = step * max(1.0, abs(value[i]))
+            jacobian[:, i] = (function(value + dz) - function(value - dz)) / (2 * dz[i])
+        return InitializeAutoDiff(base, jacobian @ ExtractGradient(z)).ravel()
+    return wrapped
+
+
+def _program(finger: Finger, diameter: float, target: tuple[int, ...], tendon: float, box, start_q, start_c,
+             start_forces):
+    n, m = finger.num_links, len(target)
+    others = [k for k in range(1, n + 1) if k not in target]
+    prog = MathematicalProgram()
+    z = prog.NewContinuousVariables(n + 2 + m + 1, "z")
+    q, c, lam, s = z[:n], z[n:n + 2], z[n + 2:n + 2 + m], z[-1]
+
+    def unpack(values):
+        return values[:n], values[n:n + 2], values[n + 2:n + 2 + m]
+
+    def gaps(values):
+        q_v, c_v, _ = unpack(values)
+        return face_gaps(finger, q_v, [Cylinder(diameter, (c_v[0], c_v[1]))])
+
+    def equilibrium(values):
+        q_v, _, lam_v = unpack(values)
+        g = gaps(values)
+        return applied_torques(finger, q_v, tendon) + g.gradient[np.asarray(target) - 1].T @ lam_v
+
+    def touching(values):
+        return gaps(values).gap_m[np.asarray(target) - 1]
+
+    def clear(values):
+        return gaps(values).gap_m[np.asarray(others) - 1]
+
+    prog.AddConstraint(_with_fd_gradient(equilibrium), np.zeros(n), np.zeros(n), z[:n + 2 + m])
+    prog.AddConstraint(_with_fd_gradient(touching), np.zeros(m), np.zeros(m), z[:n + 2 + m])
+    if others:
+        prog.AddConstraint(_with_fd_gradient(clear), np.zeros(len(others)), np.full(len(others), np.inf),
+                           z[:n + 2 + m])
+    if finger.palm_box_m is not None:
+        (x_min, x_max), (y_min, y_max) = finger.palm_box_m
+
+        def palm_clearance(values):
+            center = values[:2]
+            nearest = np.clip(center, [x_min, y_min], [x_max, y_max])
+            return np.array([np.hypot(*(center - nearest)) - 0.5 * diameter])
+
+        prog.AddConstraint(_with_fd_gradient(palm_clearance), [0.0], [np.inf], c)
+    for j in range(m):
+        prog.AddLinearConstraint(lam[j] - s >= 0)
+    prog.AddBoundingBoxConstraint([box[0][0], box[1][0]], [box[0][1], box[1][1]], c)
+    prog.AddBoundingBoxConstraint(-0.5, 2.5, q)
+    prog.AddBoundingBoxConstraint(-MARGIN_CAP_N, MARGIN_CAP_N, s)
+    prog.AddLinearCost(-s)
+    guess = np.concatenate([start_q, start_c, start_forces, [min(start_forces)]])
+    options = SolverOptions()
+    options.SetOption(SnoptSolver.id(), "Major feasibility tolerance", 1e-9)
+    options.SetOption(SnoptSolver.id(), "Major optimality tolerance", 1e-6)
+    options.SetOption(SnoptSolver.id(), "Major iterations limit", 300)
+    result = SnoptSolver().Solve(prog, guess, options)
+    if not result.is_success():
+        return None
+    return result.GetSolution(c)
+
+
+def plan_placement(finger: Finger, diameter_m: float, target, tendon_N: float = 5.0, *, box=None,
+                   seed_grid: tuple[int, int] = (9, 6), programs_per_target: int = 3,
+                   find_min_tendon: bool = True) -> PlanResult:
+    """The best placement for ``target`` (a contact set, or "best": every three-contact set)."""
+    started = time.perf_counter()
+    if not np.isfinite(tendon_N) or tendon_N <= 0:
+        raise InputError(f"tendon tension must be a positive number of N, got {tendon_N}")
+    validate_cylinders(finger, [Cylinder(diameter_m, (0.2, 0.2))])  # size checks only
+    half = float(np.max(finger.contact_surface_offset_m))
+    box = box or ((-0.01, 0.07), (half + 0.0005 + 0.5 * diameter_m, half + 0.0205 + 0.5 * diameter_m))
+    (x_lo, x_hi), (y_lo, y_hi) = box
+    if not (np.all(np.isfinite([x_lo, x_hi, y_lo, y_hi])) and x_lo < x_hi and y_lo < y_hi):
+        raise InputError(f"infeasible search box {box}: need finite lower < upper")
+    targets = one_contact_per_phalanx(finger) if target == "best" else [validate_contacts(finger, target)]
+
+    # Starts: the closing equilibrium on a coarse grid of the box.
+    seeds, solves = [], 0
+    for y in np.linspace(y_lo, y_hi, seed_grid[1]):
+        for x in np.linspace(x_lo, x_hi, seed_grid[0]):
+            solves += 1
+            placement = _closing(finger, diameter_m, (x, y), tendon_N)
+            if placement is not None:
+                seeds.append(placement)
+
+    best_verified: Placement | None = None
+    best_target: tuple[int, ...] = targets[0]
+    best_any: Placement | None = None
+    programs = 0
+    for goal in targets:
+        reaching = sorted((p for p in seeds if p.contacts == goal), key=lambda p: -p.margin_N)
+        closest = sorted(seeds, key=lambda p: (-len(set(p.contacts) & set(goal)), -p.margin_N))
+        for p in reaching[:1] + closest[:1]:
+            if best_any is None or _score(p, goal) > _score(best_any, best_target):
+                best_any, best_target = p, goal if best_verified is None else best_target
+        if reaching and (best_verified is None or reaching[0].margin_N > best_verified.margin_N):
+            best_verified, best_target = reaching[0], goal
+        for start in (reaching or closest)[:programs_per_target]:
+            result = solve_equilibrium(finger, [Cylinder(diameter_m, start.center_m)], tendon_N)
+            solves += 1
+            forces = np.full(len(goal), 0.1)
+            for contact in result.contacts:
+                if contact.link in goal:
+                    forces[goal.index(contact.link)] = max(contact.normal_force_N, 1e-3)
+            programs += 1
+            center = _program(finger, diameter_m, goal, tendon_N, box, result.q_rad, np.array(start.center_m),
+                              forces)
+            if center is None:
+                continue
+            solves += 1
+            verified = _closing(finger, diameter_m, center, tendon_N)
+            if verified is not None and verified.contacts == goal and (
+                    best_verified is None or verified.margin_N > best_verified.margin_N):
+                best_verified, best_target = verified, goal
+    achievable = best_verified is not None
+    minimum = None
+    if achievable and find_min_tendon:
+        minimum, extra = _min_tendon(finger, diameter_m, best_verified, tendon_N)
+        solves += extra
+    message = "" if achievable else (
+        f"not achievable: no placement in the box makes the closing finger reach {list(targets[0]) if target != 'best' else 'any three-contact set'}"
+        f"; the best found touches {list(best_any.contacts) if best_any else 'nothing'}")
+    return PlanResult(float(diameter_m), float(tendon_N), best_target, achievable, best_verified,
+                      best_verified or best_any, minimum, solves, programs, time.perf_counter() - started, message)
+
+
+def _score(placement: Placement, goal) -> tuple:
+    return (len(set(placement.contacts) & set(goal)), placement.margin_N)
+
+
+def _min_tendon(finger: Finger, diameter: float, placement: Placement, tendon: float, tolerance: float = 0.05):
+    """Smallest T (bisection) at which the closing still reaches the planned set with every force > 0."""
+    low, high, solves = 0.0, tendon, 0
+    while high - low > tolerance:
+        middle = 0.5 * (low + high)
+        solves += 1
+        reached = _closing(finger, diameter, placement.center_m, middle)
+        if reached is not None and reached.contacts == placement.contacts and reached.margin_N > 0:
+            high = middle
+        else:
+            low = middle
+    return high, solves
+
+
+def plot_plan(finger: Finger, result: PlanResult, path) -> object:
+    """The finger at its verified equilibrium on the planned placement, with the contact forces."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Circle, Rectangle
+
+    from drake_hand.output import save_figure_atomic
+    from drake_hand.planar import chain_pose
+
+    figure, axis = plt.subplots(figsize=(6.5, 5.5))
+    shown = result.placement or result.best_found
+    if finger.palm_box_m is not None:
+        (x0, x1), (y0, y1) = finger.palm_box_m
+        axis.add_patch(Rectangle((1e3 * x0, 1e3 * y0), 1e3 * (x1 - x0), 1e3 * (y1 - y0), color="0.6"))
+    if shown is not None:
+        cylinder = Cylinder(result.diameter_m, shown.center_m)
+        equilibrium = solve_equilibrium(finger, [cylinder], result.tendon_N)
+        pose = chain_pose(finger, equilibrium.q_rad)
+        tip = pose.point(finger.num_links, finger.link_lengths_m[-1], 0.0)
+        points = 1e3 * np.vstack([pose.joints, tip])
+        axis.plot(points[:, 0], points[:, 1], "-o", color="C1", lw=6, ms=4, solid_capstyle="round")
+        axis.add_patch(Circle((1e3 * shown.center_m[0], 1e3 * shown.center_m[1]), 500 * result.diameter_m,
+                              fill=False, lw=2, color="0.3"))
+        for contact in equilibrium.contacts:
+            start = 1e3 * np.asarray(contact.point_m)
+            direction = np.asarray(cylinder.center_m) - np.asarray(contact.point_m)
+            direction = 20.0 * contact.normal_force_N * direction / np.linalg.norm(direction)
+            axis.arrow(*start, *direction, width=0.4, color="C3", length_includes_head=True)
+            axis.annotate(f"{contact.link}: {contact.normal_force_N:.2f} N", start, fontsize=8)
+    verdict = (f"margin {result.placement.margin_N:.3f} N, stays pressed down to T = {result.min_tendon_N:.2f} N"
+               if result.achievable and result.min_tendon_N is not None else
+               f"margin {result.placement.margin_N:.3f} N" if result.achievable else "NOT achievable")
+    axis.set_title(f"Plan for {{{','.join(map(str, result.target))}}}, D = {1e3 * result.diameter_m:.0f} mm, "
+                   f"T = {result.tendon_N:g} N: {verdict}\n(arrows: 20 mm per N)", fontsize=9)
+    axis.set_aspect("equal")
+    axis.set_xlabel("x [mm]")
+    axis.set_ylabel("y [mm]")
+    axis.grid(alpha=0.3)
+    return save_figure_atomic(figure, path)
