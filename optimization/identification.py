@@ -12,9 +12,10 @@ onset configuration q_on = q0 + T_onset r / k under a chosen reduction:
   onset geometry (hence the stiffnesses) enters through J[j, a].
 
 Parameters that can be fitted: the pulley radii r_1..r_n (``radii``; the
-output also gives the ratios r_i / r_1 the article's Eq. (11) uses), the stiffnesses of the elastic joints (``stiffness``, as factors
-on the model's), and the contact positions l_j^x / l_j of the links in the data
-(``positions``). The fit is `scipy.optimize.least_squares` — a small bounded
+output also gives the ratios r_i / r_1 the article's Eq. (11) uses), the
+stiffnesses of the elastic joints (``stiffness``, as factors on the model's),
+and the contact positions l_j^x / l_j of the links in the data (``positions``).
+The fit is `scipy.optimize.least_squares` — a small bounded
 nonlinear least-squares problem whose Jacobian at the solution gives the
 covariance s^2 (J^T J)^-1 with s^2 = RSS / (m - p); a MathematicalProgram would
 solve the same problem but offers no covariance. Directions the data cannot

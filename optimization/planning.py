@@ -223,9 +223,11 @@ def plan_placement(finger: Finger, diameter_m: float, target, tendon_N: float = 
     if achievable and find_min_tendon:
         minimum, extra = _min_tendon(finger, diameter_m, best_verified, tendon_N)
         solves += extra
+    wanted = "any three-contact set" if target == "best" else str(list(targets[0]))
+    touched = str(list(best_any.contacts)) if best_any else "nothing"
     message = "" if achievable else (
-        f"not achievable: no placement in the box makes the closing finger reach {list(targets[0]) if target != 'best' else 'any three-contact set'}"
-        f"; the best found touches {list(best_any.contacts) if best_any else 'nothing'}")
+        f"not achievable: no placement in the box makes the closing finger reach {wanted}; "
+        f"the best found touches {touched}")
     return PlanResult(float(diameter_m), float(tendon_N), best_target, achievable, best_verified,
                       best_verified or best_any, minimum, solves, programs, time.perf_counter() - started, message)
 
