@@ -166,7 +166,13 @@ def run_study(finger: Finger, out_dir: str | os.PathLike, settings: StudySetting
     write_text_atomic(out / "simplifications.json", json.dumps(simplifications, indent=1) + "\n")
     _simplification_section(report, simplifications)
 
-    # 7. Recordings: the 8-set tour and the finger closing on the best three-contact placement.
+    # 7. Planning, design, identification (optimization/).
+    started = time.perf_counter()
+    optimization = _optimization(finger, out, settings)
+    timings["optimization_s"] = time.perf_counter() - started
+    _optimization_section(report, optimization, figures_of=out)
+
+    # 8. Recordings: the 8-set tour and the finger closing on the best three-contact placement.
     started = time.perf_counter()
     recordings = _recordings(finger, placements, out)
     timings["recordings_s"] = time.perf_counter() - started
@@ -518,6 +524,89 @@ def _simplification_section(report: Report, simplifications: dict) -> None:
     )
 
 
+def _optimization(finger: Finger, out: Path, settings: StudySettings) -> dict:
+    from optimization.design import design_finger, plot_design
+    from optimization.identification import ARTICLE_DATA, Measurement, identify, plot_fit
+    from optimization.planning import plan_placement, plot_plan
+
+    quick = settings.quick_placement
+    targets = [(2, 6, 7)] if quick else [(2, 6, 7), "best"]
+    plans = []
+    for target in targets:
+        plan = plan_placement(finger, 0.06, target, PLACEMENT_TENDON_N, seed_grid=(5, 4) if quick else (9, 6),
+                              programs_per_target=1 if quick else 3)
+        name = "plan_best" if target == "best" else "plan_" + "".join(map(str, target))
+        plot_plan(finger, plan, out / f"{name}.png")
+        write_text_atomic(out / f"{name}.json", json.dumps(plan.as_dict(), indent=1) + "\n")
+        plans.append((name, target, plan))
+    design = design_finger(finger, sets=[(2, 6, 7)], starts=2 if quick else 4, resolution=21 if quick else 41,
+                           final_resolution=61 if quick else 201, max_evaluations=60 if quick else 400)
+    plot_design(design, out / "design.png", resolution=61 if quick else 201)
+    write_text_atomic(out / "design.json", json.dumps(design.as_dict(), indent=1) + "\n")
+    data = [Measurement(*row) for row in ARTICLE_DATA]
+    fit = identify(finger, data)
+    plot_fit(fit, data, out / "identify.png")
+    write_text_atomic(out / "identify.json", json.dumps(fit.as_dict(), indent=1) + "\n")
+    return {"plans": plans, "design": design, "fit": fit}
+
+
+def _optimization_section(report: Report, results: dict, figures_of: Path) -> None:
+    report.heading("7. Planning, design and identification (optimization/)")
+    rows = []
+    for _, target, plan in results["plans"]:
+        best = plan.placement or plan.best_found
+        rows.append([
+            "best set" if target == "best" else "{" + ",".join(map(str, target)) + "}",
+            "yes" if plan.achievable else "no",
+            "—" if best is None else f"({1e3 * best.center_m[0]:.1f}, {1e3 * best.center_m[1]:.1f}) mm",
+            "—" if best is None else "{" + ",".join(map(str, best.contacts)) + "}",
+            None if best is None else best.margin_N, plan.min_tendon_N, plan.equilibrium_solves,
+            f"{plan.wall_time_s:.1f} s"])
+    report.paragraph(
+        "**Contact planning** (`drake-hand plan`): the placement of a 60 mm cylinder that maximises the "
+        "smallest force of the target set, as a SNOPT program over the finger's equilibrium, each answer "
+        "verified by closing the finger from open; and the smallest tendon force that keeps the set pressed. "
+        "A target no placement reaches is reported as not achievable, with the best found."
+    )
+    report.table(["target", "achievable", "placement", "contacts reached", "margin [N]", "min tendon [N]",
+                  "equilibrium solves", "time"], rows)
+    for name, _, _ in results["plans"]:
+        report.figure(figures_of / f"{name}.png", f"Planned placement ({name})")
+    design = results["design"]
+    changed = sorted(design.sensitivity.items(), key=lambda kv: -abs(kv[1]))[:3]
+    report.paragraph(
+        "**Finger design** (`drake-hand design`): pulley radii and hinge stiffnesses within bounds that "
+        f"maximise the stable area of {{2,6,7}} in the pip-dip plane at T = {design.tendon_N:g} N: "
+        f"{design.area_before:.4g} → {design.area_after:.4g} rad² (multi-start: "
+        + ", ".join(f"{s['from']} {s['area']:.4g}" for s in design.starts)
+        + "). Most sensitive at the optimum: " + ", ".join(f"{name} ({value:+.3g} per +5 %)" for name, value in changed)
+        + f". {_direction(design)} More tendon torque per spring torque moves the free-closing angles, "
+        "and the stable region with them, into the swept window; the bounds decide how far, so read the "
+        "result with the bounds it ran with."
+    )
+    report.figure(figures_of / "design.png", "Stable region before and after, and the sensitivity")
+    fit = results["fit"]
+    report.paragraph(
+        "**Identification** (`drake-hand identify`): the pulley radii that explain the article's §4.1 "
+        "forces under its own (`contact`) reading, with our link lengths: "
+        + ", ".join(f"{name} = {value:.3g}" + ("" if ok else " (not identifiable: no data)")
+                    for name, value, ok in zip(fit.names, fit.values, fit.identifiable))
+        + f"; RMS residual {fit.rms_N:.2g} N (five numbers, five radii: an exact fit, so no uncertainty "
+        "can be given); ratios to r1: "
+        + ", ".join(f"{v / fit.finger.pulley_radii_m[0]:.2f}" for v in fit.finger.pulley_radii_m)
+        + ". A consistency check of its numbers with our geometry, not a measurement of its finger."
+    )
+    report.figure(figures_of / "identify.png", "The article's forces against the fitted model")
+
+
+def _direction(design) -> str:
+    """How the optimum moved from the current design, in words."""
+    n = design.finger_before.num_links
+    ratio = np.asarray(design.best) / np.asarray(design.initial)
+    radii, hinges = float(np.mean(ratio[:n])), float(np.mean(ratio[n:]))
+    return (f"On average the radii went ×{radii:.2f} and the hinge stiffnesses ×{hinges:.2f}.")
+
+
 def _recordings(finger: Finger, placements, out: Path) -> dict:
     from drake_hand.recording import closing_frames, record, tour_frames, write_recording
 
@@ -540,7 +629,7 @@ def _recordings(finger: Finger, placements, out: Path) -> dict:
 
 
 def _recordings_section(report: Report, recordings: dict) -> None:
-    report.heading("7. Recordings (open in a browser)")
+    report.heading("8. Recordings (open in a browser)")
     report.bullets([
         f"[{recordings['tour']}]({recordings['tour']}): the 8 three-contact sets, each at the configuration where "
         "its 'elastic' margin is largest, with the contact forces as arrows",

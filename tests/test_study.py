@@ -90,7 +90,8 @@ def test_report_folder_is_complete(report_folder):
     expected = ["report.md", "report.html", "regions.json", "regions.csv", "ranking.png", "reduction_check.json",
                 "placement_D60mm.png", "placement_D84mm.png", "placement_D60mm.json", "placement_D84mm.csv",
                 "sweep.png", "sweep.csv", "crosscheck.csv", "crosscheck_placements.json", "simplifications.json",
-                "summary.json", "recording_tour.html", "recording_closing.html"] + [
+                "summary.json", "recording_tour.html", "recording_closing.html", "plan_267.png", "plan_267.json",
+                "design.png", "design.json", "identify.png", "identify.json"] + [
                     f"regions_{p}_T{t}.png" for p in ("pip-dip", "positions") for t in (4, 5)]
     missing = [name for name in expected if not (out / name).exists()]
     assert not missing
