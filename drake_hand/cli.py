@@ -22,7 +22,7 @@ from drake_hand.errors import DrakeHandError, InputError
 from drake_hand.kinetostatics import REDUCTIONS, contact_forces, sort_contacts
 from drake_hand.model import DEFAULT_MODEL, Finger, load_finger
 from drake_hand.objects import Cylinder
-from drake_hand.output import write_csv_atomic, write_text_atomic
+from drake_hand.output import write_csv_atomic, write_json_atomic
 from drake_hand.simulation import simulate
 from drake_hand.statics import FRICTION_MODELS, DrakeStatics
 from drake_hand.sweep import summary_rows, summary_table, tendon_sweep, write_sweep
@@ -51,6 +51,10 @@ def _ints(text: str) -> list[int]:
         return [int(item) for item in text.split(",") if item.strip()]
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected comma-separated integers, got {text!r}") from None
+
+
+def _target(text: str):
+    return "best" if text.strip().lower() == "best" else _ints(text)
 
 
 def _reduction(text: str) -> str:
@@ -287,7 +291,7 @@ def plan(args: argparse.Namespace) -> dict:
     from optimization.planning import plan_placement, plot_plan
 
     finger = load_finger(args.model)
-    target = "best" if args.target == "best" else _ints(args.target)
+    target = args.target
     box = None
     if args.box is not None:
         if len(args.box) != 4:
@@ -296,7 +300,7 @@ def plan(args: argparse.Namespace) -> dict:
     result = plan_placement(finger, args.diameter, target, args.tendon, box=box)
     payload = result.as_dict()
     payload["plot"] = str(plot_plan(finger, result, Path(args.out) / "plan.png"))
-    write_text_atomic(Path(args.out) / "plan.json", json.dumps(payload, indent=1) + "\n")
+    write_json_atomic(Path(args.out) / "plan.json", payload)
     return payload
 
 
@@ -316,7 +320,7 @@ def design(args: argparse.Namespace) -> dict:
                            starts=args.starts, reduction=args.reduction)
     payload = result.as_dict()
     payload["plot"] = str(plot_design(result, Path(args.out) / "design.png"))
-    write_text_atomic(Path(args.out) / "design.json", json.dumps(payload, indent=1) + "\n")
+    write_json_atomic(Path(args.out) / "design.json", payload)
     return payload
 
 
@@ -333,7 +337,7 @@ def identify_command(args: argparse.Namespace) -> dict:
     fit = identify(finger, data, fit=tuple(args.fit.split(",")), reduction=args.reduction)
     payload = fit.as_dict()
     payload["plot"] = str(plot_fit(fit, data, Path(args.out) / "identify.png"))
-    write_text_atomic(Path(args.out) / "identify.json", json.dumps(payload, indent=1) + "\n")
+    write_json_atomic(Path(args.out) / "identify.json", payload)
     return payload
 
 
@@ -417,9 +421,9 @@ def _print_human(command: str, payload: dict) -> None:
         print(f"plot {payload['plot']}")
     elif command == "identify":
         for parameter in payload["parameters"]:
-            error = "not identifiable from these data" if not parameter["identifiable"] else (
-                "(exact fit: no data left for an uncertainty)" if parameter["standard_error"] is None
-                else f"± {parameter['standard_error']:.3g}")
+            error = "not identifiable from these data (model value kept)" if not parameter["identifiable"] \
+                else "(exact fit: no data left for an uncertainty)" if payload["exact_fit"] \
+                else f"± {parameter['standard_error']:.3g}"
             print(f"  {parameter['name']:<22} {parameter['value']:.4g} {error}")
         print(f"RMS residual {payload['rms_N']:.3g} N; plot {payload['plot']}")
     elif command in ("record", "diagram"):
@@ -494,15 +498,17 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     sub.add_argument("--csv", default=None, metavar="FILE", help="also write the table as CSV")
 
-    def add_objects(sub: argparse.ArgumentParser) -> None:
+    def add_objects(sub: argparse.ArgumentParser, physics: bool = True) -> None:
         sub.add_argument("--diameter", type=float, default=None, metavar="D", help="cylinder diameter in m")
         sub.add_argument("--center", type=_floats, default=None, metavar="X,Y",
                          help="cylinder centre in m, finger base frame (x along the finger, y toward the palm)")
         sub.add_argument("--cylinder", type=_floats, action="append", metavar="D,X,Y",
                          help="another cylinder (repeatable)")
         sub.add_argument("--tendon", type=float, default=5.0, metavar="T", help="tendon tension in N (default 5)")
-        sub.add_argument("--mu", type=float, default=0.0, help="friction coefficient (default 0)")
-        sub.add_argument("--gravity", action="store_true", help="gravity along -y (palm up), in the finger plane")
+        if physics:
+            sub.add_argument("--mu", type=float, default=0.0, help="friction coefficient (default 0)")
+            sub.add_argument("--gravity", action="store_true",
+                             help="gravity along -y (palm up), in the finger plane")
 
     sub = add("equilibrium", equilibrium, "equilibrium of the finger closing on fixed cylinders")
     add_objects(sub)
@@ -523,7 +529,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="closing: on a cylinder as the tendon ramps; tour: the 8 three-contact sets; "
                           "configuration: --q with --contacts")
     sub.add_argument("--out", required=True, metavar="FILE.html", help="the HTML file to write")
-    add_objects(sub)
+    add_objects(sub, physics=False)
     sub.add_argument("--source", choices=("equilibrium", "simulation"), default="equilibrium",
                      help="closing from the quasi-static equilibrium (default) or the simulation")
     sub.add_argument("--frames", type=int, default=40, help="frames of the closing animation (default 40)")
@@ -535,11 +541,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     sub = add("diagram", diagram_command, "the Drake system diagram as SVG (graphviz)")
     sub.add_argument("--out", required=True, metavar="FILE.svg", help="the SVG file to write")
-    add_objects(sub)
+    add_objects(sub, physics=False)
 
     sub = add("plan", plan, "where to place a cylinder so that a contact set holds best")
     sub.add_argument("--diameter", type=float, required=True, metavar="D", help="cylinder diameter in m")
-    sub.add_argument("--target", default="2,6,7", help="contact set, e.g. 2,6,7, or 'best' (default 2,6,7)")
+    sub.add_argument("--target", type=_target, default=[2, 6, 7],
+                     help="contact set, e.g. 2,6,7, or 'best' (default 2,6,7)")
     sub.add_argument("--tendon", type=float, default=5.0, help="tendon tension in N (default 5)")
     sub.add_argument("--box", type=_floats, default=None, metavar="XMIN,XMAX,YMIN,YMAX",
                      help="search box of the cylinder centre in m (default: the placement-map range)")

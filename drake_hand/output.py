@@ -10,10 +10,13 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 import os
 import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+
+from drake_hand.errors import DrakeHandError
 
 
 def _umask() -> int:
@@ -59,6 +62,16 @@ def save_figure_atomic(figure, path: str | os.PathLike, dpi: int = 110) -> Path:
         return _write_atomic(Path(path), lambda temporary: figure.savefig(temporary, dpi=dpi, format="png"))
     finally:
         plt.close(figure)
+
+
+def write_json_atomic(path: str | os.PathLike, data) -> Path:
+    """Writes ``data`` as JSON atomically; NaN or infinity is an error, never a file."""
+    try:
+        text = json.dumps(data, indent=1, allow_nan=False)
+    except ValueError:
+        raise DrakeHandError(f"internal error: a NaN or infinity would be written to {path}; "
+                             "please report this input") from None
+    return write_text_atomic(path, text + "\n")
 
 
 def write_csv_atomic(path: str | os.PathLike, rows: Sequence[Mapping[str, object]]) -> Path:

@@ -28,7 +28,7 @@ from drake_hand.equilibrium import solve_equilibrium
 from drake_hand.errors import DrakeHandError, InputError
 from drake_hand.model import Finger
 from drake_hand.objects import Cylinder
-from drake_hand.output import save_figure_atomic, write_csv_atomic, write_text_atomic
+from drake_hand.output import save_figure_atomic, write_csv_atomic, write_json_atomic
 from drake_hand.parallel import parallel_map, worker_finger
 
 RECOMMENDED_SET = (2, 6, 7)
@@ -154,7 +154,7 @@ def placement_map(finger: Finger, grid: PlacementGrid, tendon_N: float, out_dir:
         "height_m": [float(v) for v in grid.height_m],
         "points": [dataclasses.asdict(point) | {"label": point.label} for point in points],
     }
-    write_text_atomic(out / f"{stem}.json", json.dumps(summary, indent=1) + "\n")
+    write_json_atomic(out / f"{stem}.json", summary)
     write_csv_atomic(out / f"{stem}.csv", [
         {"x_m": p.x_m, "height_m": p.height_m, "center_x_m": p.center_m[0], "center_y_m": p.center_m[1],
          "contacts": p.label, "forces_N": " ".join(f"{f:.6g}" for f in p.forces_N),

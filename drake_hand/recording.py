@@ -99,7 +99,6 @@ def record(frames: Sequence[Frame], cylinders: Sequence[Cylinder], *, title: str
         scene.diagram.ForcedPublish(context)
     visualizer.StopRecording()
     animation = visualizer.get_mutable_recording()
-    fps = animation.frames_per_second()
 
     slots = max(len(frame.arrows) for frame in frames)
     for slot in range(slots):
@@ -108,7 +107,7 @@ def record(frames: Sequence[Frame], cylinders: Sequence[Cylinder], *, title: str
             meshcat.SetObject(f"{FORCES_PATH}/{slot}/{kind}/head",
                               MeshcatCone(HEAD_LENGTH_m, 2.5 * ARROW_RADIUS_m, 2.5 * ARROW_RADIUS_m), color)
     for frame in frames:
-        index = int(round(frame.time_s * fps))
+        index = animation.frame(frame.time_s)  # the frame the visualizer used for the links
         for slot in range(slots):
             arrow = frame.arrows[slot] if slot < len(frame.arrows) else None
             _animate_arrow(animation, index, f"{FORCES_PATH}/{slot}", arrow)
@@ -127,14 +126,18 @@ def _animate_arrow(animation, index: int, path: str, arrow: Arrow | None) -> Non
         arrow = Arrow((0.0, 0.0), (0.0, 1.0), 0.0)
     direction = np.array([*arrow.direction, 0.0]) * (1.0 if arrow.force_N >= 0 else -1.0)
     length = max(abs(arrow.force_N) * FORCE_SCALE_m_per_N, 1e-6)
+    # The whole arrow, shaft plus head, is `length` long; a short arrow gets a shrunken head.
+    head = min(HEAD_LENGTH_m, 0.5 * length)
+    shaft = length - head
     X_WA = RigidTransform(RotationMatrix.MakeFromOneVector(direction, 2), [*arrow.point_m, 0.0])
     animation.SetTransform(index, path, X_WA)
     for kind in ("press", "pull"):
-        animation.SetTransform(index, f"{path}/{kind}/shaft", RigidTransform([0.0, 0.0, 0.5 * length]))
-        animation.SetProperty(index, f"{path}/{kind}/shaft", "scale", [1.0, 1.0, length])
+        animation.SetTransform(index, f"{path}/{kind}/shaft", RigidTransform([0.0, 0.0, 0.5 * shaft]))
+        animation.SetProperty(index, f"{path}/{kind}/shaft", "scale", [1.0, 1.0, shaft])
         # The cone's apex sits at its origin and it opens along +z: turn it over, apex at the tip.
         animation.SetTransform(index, f"{path}/{kind}/head",
-                               RigidTransform(RotationMatrix.MakeXRotation(np.pi), [0.0, 0.0, length + HEAD_LENGTH_m]))
+                               RigidTransform(RotationMatrix.MakeXRotation(np.pi), [0.0, 0.0, length]))
+        animation.SetProperty(index, f"{path}/{kind}/head", "scale", [1.0, 1.0, head / HEAD_LENGTH_m])
 
 
 def _with_overlay(page: str, title: str, legend: Sequence[str]) -> str:
@@ -162,7 +165,7 @@ def write_recording(path: str | os.PathLike, page: str) -> str:
 # -- frame sources ------------------------------------------------------------------------------------
 
 
-def _equilibrium_arrows(finger: Finger, cylinders: Sequence[Cylinder], contacts) -> tuple[Arrow, ...]:
+def _equilibrium_arrows(cylinders: Sequence[Cylinder], contacts) -> tuple[Arrow, ...]:
     arrows = []
     for contact in contacts:
         center = np.asarray(cylinders[contact.object].center_m)
@@ -194,16 +197,17 @@ def closing_frames(finger: Finger, cylinders: Sequence[Cylinder], tendon_N: floa
                 solved = solver.solve(float(tension), q_start=q, tendon_start_N=float(tensions[k - 1]),
                                       tendon_steps=1)
                 q, contacts = solved.q_rad, solved.contacts
-            result.append(Frame(float(times[k]), q.copy(), _equilibrium_arrows(finger, solver.cylinders, contacts)))
+            result.append(Frame(float(times[k]), q.copy(), _equilibrium_arrows(solver.cylinders, contacts)))
         return result
     if source == "simulation":
-        simulated = simulate(cylinders, tendon_N, model=finger.model or DEFAULT_MODEL,
-                             sample_period_s=0.01)
+        if finger.model is None:
+            raise InputError("the simulation source needs a finger loaded from an SDF")
+        simulated = simulate(cylinders, tendon_N, model=finger.model, sample_period_s=0.01)
         samples = simulated.trajectory
         chosen = np.unique(np.linspace(0, len(samples) - 1, min(frames, len(samples))).round().astype(int))
         end = samples[-1][0]
         return [Frame(duration_s * samples[i][0] / end, samples[i][1],
-                      _equilibrium_arrows(finger, cylinders, samples[i][3])) for i in chosen]
+                      _equilibrium_arrows(cylinders, samples[i][3])) for i in chosen]
     raise InputError(f"unknown source {source!r}: use equilibrium or simulation")
 
 
@@ -232,7 +236,8 @@ def _surface_arrows(finger: Finger, q, contacts, contact_at, forces) -> tuple[Ar
 def tour_frames(finger: Finger, tendon_N: float = 5.0, *, hold_s: float = 1.5,
                 resolution: int = 81) -> tuple[list[Frame], list[str]]:
     """The 8 three-contact sets, each held ``hold_s`` at the pip-dip configuration where its
-    'elastic' margin is largest, with its forces; and one legend line per set."""
+    'elastic' margin is largest, with its forces; and one legend line per set (which says so when a
+    set has no stable configuration in the plane at this tension)."""
     plane = pip_dip_plane(finger, resolution)
     frames, legend = [], []
     for k, contacts in enumerate(one_contact_per_phalanx(finger)):
@@ -245,6 +250,7 @@ def tour_frames(finger: Finger, tendon_N: float = 5.0, *, hold_s: float = 1.5,
         frames.append(frame)
         frames.append(dataclasses.replace(frame, time_s=(k + 1) * hold_s - 1e-3))
         forces = ", ".join(f"f{a.label.split()[-1]} = {a.force_N:.2f} N" for a in frame.arrows)
+        verdict = "" if np.any(item.stable) else " (no stable configuration in the plane: largest margin shown)"
         legend.append(f"{k * hold_s:.1f}–{(k + 1) * hold_s:.1f} s: {{{','.join(map(str, contacts))}}} at "
-                      f"q5 = {q[i, j][4]:.2f}, q7 = {q[i, j][6]:.2f} rad: {forces}")
+                      f"q5 = {q[i, j][4]:.2f}, q7 = {q[i, j][6]:.2f} rad: {forces}{verdict}")
     return frames, legend

@@ -46,7 +46,7 @@ class Verdict:
     true_stable: bool | None  # None: the sample could not be set up (pins overlap the finger)
     true_forces_N: tuple[float, float, float] | None
     predicted_stable: dict[str, bool]
-    predicted_forces_N: dict[str, tuple[float, float, float]]
+    predicted_forces_N: dict[str, tuple[float, float, float] | None]
     moved_rad: float | None
     note: str = ""
 
@@ -71,7 +71,8 @@ def true_verdict(finger: Finger, q: np.ndarray, contacts, contact_at, tendon_N: 
         result = contact_forces(finger, q, contacts, tendon_N, contact_at=contact_at, reduction=reduction,
                                 on_surface=True, singular="nan")
         predicted_stable[reduction] = bool(result.stable)
-        predicted_forces[reduction] = tuple(float(v) for v in result.normal_N)
+        # A singular prediction has no forces (None, never NaN in the data).
+        predicted_forces[reduction] = None if result.singular else tuple(float(v) for v in result.normal_N)
     common = dict(contacts=tuple(contacts), tendon_N=float(tendon_N), q_rad=tuple(float(v) for v in q),
                   contact_at=tuple(float(v) for v in contact_at), predicted_stable=predicted_stable,
                   predicted_forces_N=predicted_forces)
@@ -135,7 +136,7 @@ def summarize(verdicts: list[Verdict]) -> dict[str, dict]:
         errors = [
             float(np.max(np.abs(np.subtract(v.predicted_forces_N[reduction], v.true_forces_N)))
                   / max(np.max(np.abs(v.true_forces_N)), 1e-12))
-            for v in valid if v.true_stable
+            for v in valid if v.true_stable and v.predicted_forces_N[reduction] is not None
         ]
         summary[reduction] = {
             "samples": len(valid),

@@ -23,7 +23,6 @@ under a minute (CI); the full run takes a few minutes on 2 cores.
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 import time
 from pathlib import Path
@@ -36,7 +35,7 @@ from drake_hand.errors import InputError
 from drake_hand.kinetostatics import contact_forces
 from drake_hand.model import Finger
 from drake_hand.objects import Cylinder
-from drake_hand.output import write_csv_atomic, write_text_atomic
+from drake_hand.output import write_csv_atomic, write_json_atomic, write_text_atomic
 from drake_hand.placement import RECOMMENDED_SET, default_grid, placement_map, placement_stem, plot_placement
 from drake_hand.reduction_check import reduction_check, summarize
 from drake_hand.regions import (
@@ -104,7 +103,7 @@ def run_study(finger: Finger, out_dir: str | os.PathLike, settings: StudySetting
     regions = all_regions(finger, resolution=settings.resolution)
     timings["regions_s"] = time.perf_counter() - started
     region_rows = [r.as_dict() for r in regions]
-    write_text_atomic(out / "regions.json", json.dumps(region_rows, indent=1) + "\n")
+    write_json_atomic(out / "regions.json", region_rows)
     write_csv_atomic(out / "regions.csv", [{**row, "contacts": " ".join(map(str, row["contacts"])),
                                             "posture_rad": " ".join(f"{v:g}" for v in row["posture_rad"])}
                                            for row in region_rows])
@@ -126,9 +125,9 @@ def run_study(finger: Finger, out_dir: str | os.PathLike, settings: StudySetting
     stiff_regions = all_regions(stiff, resolution=settings.resolution, planes=("pip-dip",))
     stiff_summary = summarize(reduction_check(stiff, stiff_regions, per_region=settings.samples_per_region,
                                               workers=settings.workers, progress=progress))
-    write_text_atomic(out / "reduction_check.json", json.dumps(
-        {"summary": verdict_summary, "stiff_prb_summary": stiff_summary,
-         "samples": [dataclasses.asdict(v) for v in verdicts]}, indent=1) + "\n")
+    write_json_atomic(out / "reduction_check.json", {
+        "summary": verdict_summary, "stiff_prb_summary": stiff_summary,
+        "samples": [dataclasses.asdict(v) for v in verdicts]})
     _reduction_section(report, verdict_summary, stiff_summary)
 
     # 3. Placement maps.
@@ -157,13 +156,13 @@ def run_study(finger: Finger, out_dir: str | os.PathLike, settings: StudySetting
     write_csv_atomic(out / "crosscheck.csv", [{**dataclasses.asdict(r), "contacts": " ".join(map(str, r.contacts))}
                                               for r in agreement])
     placement_checks = _placement_crosscheck(finger, placements, settings.simulations)
-    write_text_atomic(out / "crosscheck_placements.json", json.dumps(placement_checks, indent=1) + "\n")
+    write_json_atomic(out / "crosscheck_placements.json", placement_checks)
     timings["crosscheck_s"] = time.perf_counter() - started
     _crosscheck_section(report, agreement, placement_checks)
 
     # 6. The article's simplifications.
     simplifications = _simplification_errors(finger, regions, verdicts, verdict_summary)
-    write_text_atomic(out / "simplifications.json", json.dumps(simplifications, indent=1) + "\n")
+    write_json_atomic(out / "simplifications.json", simplifications)
     _simplification_section(report, simplifications)
 
     # 7. Planning, design, identification (optimization/).
@@ -191,7 +190,7 @@ def run_study(finger: Finger, out_dir: str | os.PathLike, settings: StudySetting
                                                            ranking(regions, plane, tendon, reduction)]
                     for plane in PLANE_NAMES for tendon in DEFAULT_TENSIONS_N for reduction in ("elastic", "contact")},
     }
-    write_text_atomic(out / "summary.json", json.dumps(summary, indent=1) + "\n")
+    write_json_atomic(out / "summary.json", summary)
     return summary
 
 
@@ -537,16 +536,16 @@ def _optimization(finger: Finger, out: Path, settings: StudySettings) -> dict:
                               programs_per_target=1 if quick else 3)
         name = "plan_best" if target == "best" else "plan_" + "".join(map(str, target))
         plot_plan(finger, plan, out / f"{name}.png")
-        write_text_atomic(out / f"{name}.json", json.dumps(plan.as_dict(), indent=1) + "\n")
+        write_json_atomic(out / f"{name}.json", plan.as_dict())
         plans.append((name, target, plan))
     design = design_finger(finger, sets=[(2, 6, 7)], starts=2 if quick else 4, resolution=21 if quick else 41,
                            final_resolution=61 if quick else 201, max_evaluations=60 if quick else 400)
     plot_design(design, out / "design.png", resolution=61 if quick else 201)
-    write_text_atomic(out / "design.json", json.dumps(design.as_dict(), indent=1) + "\n")
+    write_json_atomic(out / "design.json", design.as_dict())
     data = [Measurement(*row) for row in ARTICLE_DATA]
     fit = identify(finger, data)
     plot_fit(fit, data, out / "identify.png")
-    write_text_atomic(out / "identify.json", json.dumps(fit.as_dict(), indent=1) + "\n")
+    write_json_atomic(out / "identify.json", fit.as_dict())
     return {"plans": plans, "design": design, "fit": fit}
 
 
@@ -589,12 +588,16 @@ def _optimization_section(report: Report, results: dict, figures_of: Path) -> No
     report.paragraph(
         "**Identification** (`drake-hand identify`): the pulley radii that explain the article's §4.1 "
         "forces under its own (`contact`) reading, with our link lengths: "
-        + ", ".join(f"{name} = {value:.3g}" + ("" if ok else " (not identifiable: no data)")
-                    for name, value, ok in zip(fit.names, fit.values, fit.identifiable))
+        + ", ".join(f"{name} = {value:.3g}" for name, value, ok in zip(fit.names, fit.values, fit.identifiable)
+                    if ok)
+        + " (" + ", ".join(name for name, ok in zip(fit.names, fit.identifiable) if not ok)
+        + " not identifiable: no data on those links)"
         + f"; RMS residual {fit.rms_N:.2g} N (five numbers, five radii: an exact fit, so no uncertainty "
         "can be given); ratios to r1: "
-        + ", ".join(f"{v / fit.finger.pulley_radii_m[0]:.2f}" for v in fit.finger.pulley_radii_m)
-        + ". A consistency check of its numbers with our geometry, not a measurement of its finger."
+        + ", ".join(f"{v / fit.finger.pulley_radii_m[0]:.2f}"
+                    for v, ok in zip(fit.finger.pulley_radii_m, fit.identifiable) if ok)
+        + " for the identifiable ones. A consistency check of its numbers with our geometry, "
+        "not a measurement of its finger."
     )
     report.figure(figures_of / "identify.png", "The article's forces against the fitted model")
 

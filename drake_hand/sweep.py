@@ -23,7 +23,6 @@ that as it goes.
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 from pathlib import Path
 
@@ -35,7 +34,7 @@ from drake_hand.errors import InputError
 from drake_hand.kinetostatics import contact_forces
 from drake_hand.model import Finger
 from drake_hand.objects import Cylinder, MAX_DIAMETER_m, face_gaps, validate_cylinders
-from drake_hand.output import save_figure_atomic, write_csv_atomic, write_text_atomic
+from drake_hand.output import save_figure_atomic, write_csv_atomic, write_json_atomic, write_text_atomic
 from drake_hand.planar import chain_pose
 
 # The article's Sec. 4.1 figures at T = 5 N after contact at T = 3.5 N (None: not given).
@@ -218,7 +217,7 @@ def write_sweep(sweeps: list[LinkSweep], out_dir: str | os.PathLike) -> dict[str
     rows = summary_rows(sweeps)
     files = {
         "csv": write_csv_atomic(out / "sweep.csv", steps),
-        "json": write_text_atomic(out / "sweep.json", json.dumps(rows, indent=2) + "\n"),
+        "json": write_json_atomic(out / "sweep.json", rows),
         "table": write_text_atomic(out / "sweep_table.md", summary_table(rows)),
         "plot": plot_sweep(sweeps, out / "sweep.png"),
     }

@@ -17,10 +17,11 @@ stiffnesses of the elastic joints (``stiffness``, as factors on the model's),
 and the contact positions l_j^x / l_j of the links in the data (``positions``).
 The fit is `scipy.optimize.least_squares` — a small bounded
 nonlinear least-squares problem whose Jacobian at the solution gives the
-covariance s^2 (J^T J)^-1 with s^2 = RSS / (m - p); a MathematicalProgram would
-solve the same problem but offers no covariance. Directions the data cannot
-see (a rank-deficient Jacobian, or as many parameters as data) are reported
-as not identifiable instead of a made-up uncertainty.
+covariance s^2 (J^T J)^-1 of the identifiable parameters, s^2 = RSS / (m - rank);
+a MathematicalProgram would solve the same problem but offers no covariance.
+Parameters in a direction the data cannot see (the null space of the Jacobian)
+are reported as not identifiable and keep the model's value; an exact fit (as
+many identifiable directions as data) reports no uncertainty, not a made-up one.
 """
 
 from __future__ import annotations
@@ -56,21 +57,25 @@ def read_measurements(path: str | Path, tendon_onset_N: float | None = None) -> 
     path = Path(path)
     if not path.is_file():
         raise InputError(f"data file not found: {path}")
-    with path.open(newline="") as stream:
-        reader = csv.DictReader(stream)
-        missing = {"link", "tendon_N", "force_N"} - set(reader.fieldnames or [])
-        if missing:
-            raise InputError(f"{path}: needs columns link, tendon_N, force_N (missing {sorted(missing)})")
-        rows = []
-        for number, row in enumerate(reader, start=2):
-            try:
+    try:
+        with path.open(newline="", encoding="utf-8") as stream:
+            reader = csv.DictReader(stream)
+            missing = {"link", "tendon_N", "force_N"} - set(reader.fieldnames or [])
+            if missing:
+                raise InputError(f"{path}: needs columns link, tendon_N, force_N (missing {sorted(missing)})")
+            rows = []
+            for number, row in enumerate(reader, start=2):
                 onset = row.get("tendon_onset_N") or tendon_onset_N
                 if onset is None:
                     raise InputError(f"{path}:{number}: no tendon_onset_N column and no --onset given")
-                rows.append(Measurement(int(row["link"]), float(row["tendon_N"]), float(row["force_N"]),
-                                        float(onset)))
-            except ValueError:
-                raise InputError(f"{path}:{number}: link, tendon_N and force_N must be numbers, got {row}") from None
+                try:
+                    rows.append(Measurement(int(row["link"]), float(row["tendon_N"]), float(row["force_N"]),
+                                            float(onset)))
+                except (TypeError, ValueError):
+                    raise InputError(f"{path}:{number}: link, tendon_N and force_N must be numbers, "
+                                     f"got {dict(row)}") from None
+    except (UnicodeDecodeError, csv.Error) as error:
+        raise InputError(f"{path} is not a readable UTF-8 CSV file: {error}") from None
     return rows
 
 
@@ -81,10 +86,13 @@ class Fit:
     Args:
         names: parameter names.
         values: fitted values; initial: the model's values they started from.
-        standard_errors: one sigma each, None where not identifiable.
-        identifiable: False for parameters in a direction the data cannot see.
+        standard_errors: one sigma each; None where not identifiable, or for an exact fit.
+        identifiable: False for parameters in a direction the data cannot see (they keep the
+            model's value).
         residuals_N: measured minus modelled force per row; rms_N their RMS.
         finger: the finger with the fitted parameters.
+        exact: as many identifiable directions as data: the fit is exact and leaves nothing to
+            estimate an uncertainty from.
     """
 
     names: list[str]
@@ -96,6 +104,7 @@ class Fit:
     rms_N: float
     reduction: str
     finger: Finger
+    exact: bool = False
 
     def as_dict(self) -> dict:
         return {
@@ -108,6 +117,7 @@ class Fit:
             ],
             "residuals_N": [float(r) for r in self.residuals_N],
             "rms_N": self.rms_N,
+            "exact_fit": self.exact,
             "pulley_radii_m": [float(v) for v in self.finger.pulley_radii_m],
             "pulley_radius_ratios": [float(v / self.finger.pulley_radii_m[0]) for v in self.finger.pulley_radii_m],
         }
@@ -193,27 +203,27 @@ def identify(finger: Finger, data: list[Measurement], *, fit: tuple[str, ...] = 
                              xtol=1e-12, ftol=1e-12, gtol=1e-12)
     J = solution.jac
     m_rows, p = J.shape
-    singular_values = np.linalg.svd(J, compute_uv=False) if J.size else np.zeros(0)
-    tolerance = max(J.shape) * np.finfo(float).eps * (singular_values[0] if singular_values.size else 0)
-    # Finite-difference Jacobian: directions below 1e-6 of the strongest are not seen by the data.
-    rank = int(np.sum(singular_values > max(tolerance, 1e-6 * (singular_values[0] if singular_values.size else 0))))
-    identifiable = [False] * p
+    singular_values = np.linalg.svd(J, compute_uv=False)
+    # A finite-difference Jacobian: directions below 1e-6 of the strongest are not seen by the data.
+    rank = int(np.sum(singular_values > 1e-6 * singular_values[0])) if singular_values.size else 0
+    _, _, Vt = np.linalg.svd(J)
+    null = Vt[rank:]
+    identifiable = [bool(np.all(np.abs(null[:, i]) < 1e-3)) for i in range(p)]
+    # What the data cannot see keeps the model's value, rather than wherever the solver left it.
+    values = np.where(identifiable, solution.x, model.initial)
+    residuals = measured - model.predict(values)
     errors: list[float | None] = [None] * p
-    if rank == p:
-        identifiable = [True] * p
-        if m_rows > p:
-            sigma2 = float(np.sum(solution.fun**2)) / (m_rows - p)
-            covariance = sigma2 * np.linalg.inv(J.T @ J)
-            errors = [float(np.sqrt(max(c, 0.0))) for c in np.diag(covariance)]
-    else:
-        # Parameters with a component in the null space of J are not identifiable.
-        _, _, Vt = np.linalg.svd(J)
-        null = Vt[rank:]
-        identifiable = [bool(np.all(np.abs(null[:, i]) < 1e-3)) for i in range(p)]
-    fitted_finger, _ = model.finger_of(solution.x)
-    residuals = measured - model.predict(solution.x)
-    return Fit(model.names, solution.x, model.initial, errors, identifiable, residuals,
-               float(np.sqrt(np.mean(residuals**2))), reduction, fitted_finger)
+    seen = np.flatnonzero(identifiable)
+    exact = m_rows <= rank
+    if seen.size and not exact:
+        J_seen = J[:, seen]
+        sigma2 = float(np.sum(residuals**2)) / (m_rows - rank)
+        covariance = sigma2 * np.linalg.pinv(J_seen.T @ J_seen)
+        for k, i in enumerate(seen):
+            errors[i] = float(np.sqrt(max(covariance[k, k], 0.0)))
+    fitted_finger, _ = model.finger_of(values)
+    return Fit(model.names, values, model.initial, errors, identifiable, residuals,
+               float(np.sqrt(np.mean(residuals**2))), reduction, fitted_finger, exact)
 
 
 def synthetic_data(finger: Finger, links, tensions, tendon_onset_N: float, *, noise_N: float, seed: int = 0,

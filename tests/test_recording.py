@@ -11,7 +11,14 @@ import pytest
 from drake_hand.cli import main
 from drake_hand.diagram import write_diagram
 from drake_hand.objects import Cylinder
-from drake_hand.recording import FORCE_SCALE_m_per_N, closing_frames, record, start_meshcat, tour_frames
+from drake_hand.recording import (
+    FORCE_SCALE_m_per_N,
+    HEAD_LENGTH_m,
+    closing_frames,
+    record,
+    start_meshcat,
+    tour_frames,
+)
 
 
 def commands(page: str) -> list[dict]:
@@ -56,10 +63,14 @@ def test_arrow_lengths_follow_the_forces(closing):
     frames, page = closing
     clips = animation_of(page)
     for slot in range(3):
-        lengths = [key["value"][2] for key in track(clips[f"/forces/{slot}/press/shaft"], ".scale")]
-        for frame, length in zip(frames, lengths):
+        shafts = [key["value"][2] for key in track(clips[f"/forces/{slot}/press/shaft"], ".scale")]
+        heads = [key["value"][2] * HEAD_LENGTH_m for key in track(clips[f"/forces/{slot}/press/head"], ".scale")]
+        tips = [key["value"][2] for key in track(clips[f"/forces/{slot}/press/head"], ".position")]
+        for frame, shaft, head, tip in zip(frames, shafts, heads, tips):
             force = frame.arrows[slot].force_N if slot < len(frame.arrows) else 0.0
-            assert length == pytest.approx(max(abs(force) * FORCE_SCALE_m_per_N, 1e-6), rel=1e-9)
+            length = max(abs(force) * FORCE_SCALE_m_per_N, 1e-6)
+            assert tip == pytest.approx(length, rel=1e-9)  # the head's apex at force x scale
+            assert shaft + head == pytest.approx(length, rel=1e-9)
         # The arrow sits at the contact point.
         positions = track(clips[f"/forces/{slot}"], ".position")
         last = frames[-1].arrows[slot]
@@ -78,6 +89,14 @@ def test_overlay_title_and_cylinder(closing):
 def test_tour_has_eight_configurations(finger):
     frames, legend = tour_frames(finger, resolution=21)
     assert len(frames) == 16 and len(legend) == 8
+    assert not any("no stable" in line for line in legend)
+    # Each set is held: its two frames land on distinct animation frames, arrows and links alike.
+    page = record(frames, [], title="tour")
+    clips = animation_of(page)
+    arrow_frames = [key["time"] for key in track(clips["/forces/0"], ".position")]
+    link_frames = [key["time"] for key in track(clips[next(p for p in clips if p.endswith("/link_7"))],
+                                                ".position")]
+    assert arrow_frames == link_frames and len(set(arrow_frames)) == 16
     assert all(len(frame.arrows) == 3 for frame in frames)
     assert all(arrow.force_N > 0 for frame in frames for arrow in frame.arrows)  # stable configurations
 
