@@ -579,9 +579,10 @@ def _optimization_section(report: Report, results: dict, figures_of: Path) -> No
         f"{design.area_before:.4g} → {design.area_after:.4g} rad² (multi-start: "
         + ", ".join(f"{s['from']} {s['area']:.4g}" for s in design.starts)
         + "). Most sensitive at the optimum: " + ", ".join(f"{name} ({value:+.3g} per +5 %)" for name, value in changed)
-        + f". {_direction(design)} More tendon torque per spring torque moves the free-closing angles, "
-        "and the stable region with them, into the swept window; the bounds decide how far, so read the "
-        "result with the bounds it ran with."
+        + f". {_direction(design)} More tendon torque per spring torque (r/k: only the ratio matters, "
+        "scaling r and k together changes nothing) moves the free-closing angles, and the stable region "
+        "with them, into the swept window; the bounds decide how far, so read the result with the "
+        "bounds it ran with."
     )
     report.figure(figures_of / "design.png", "Stable region before and after, and the sensitivity")
     fit = results["fit"]
@@ -604,10 +605,10 @@ def _optimization_section(report: Report, results: dict, figures_of: Path) -> No
 
 def _direction(design) -> str:
     """How the optimum moved from the current design, in words."""
-    n = design.finger_before.num_links
-    ratio = np.asarray(design.best) / np.asarray(design.initial)
-    radii, hinges = float(np.mean(ratio[:n])), float(np.mean(ratio[n:]))
-    return (f"On average the radii went ×{radii:.2f} and the hinge stiffnesses ×{hinges:.2f}.")
+    moves = [f"{name.split()[0]} ×{after / before:.2f}" for name, before, after in
+             zip(design.names, design.initial, design.best) if design.sensitivity.get(name, 0.0) != 0.0]
+    return "The parameters the area responds to moved: " + ", ".join(moves) + "." if moves else \
+        "No parameter changes the area locally."
 
 
 def _recordings(finger: Finger, placements, out: Path) -> dict:
@@ -616,7 +617,7 @@ def _recordings(finger: Finger, placements, out: Path) -> dict:
     frames, legend = tour_frames(finger, 5.0)
     tour = write_recording(out / "recording_tour.html", record(
         frames, [], title="The 8 three-contact sets at their most robust stable configuration, T = 5 N",
-        legend=legend))
+        legend=legend, model=finger.model))
     candidates = [p for points in placements.values() for p in points if p.every_phalanx]
     best = max(candidates, key=lambda p: min(p.forces_N), default=None)
     diameter = next((d for d, points in placements.items() if best in points), 0.06)
@@ -626,7 +627,8 @@ def _recordings(finger: Finger, placements, out: Path) -> dict:
         frames, [cylinder], title=f"Closing on a D = {1e3 * cylinder.diameter_m:.0f} mm cylinder at "
         f"({1e3 * cylinder.center_m[0]:.1f}, {1e3 * cylinder.center_m[1]:.1f}) mm, T ramped to "
         f"{PLACEMENT_TENDON_N:g} N", legend=["the best grip on every phalanx of the placement maps",
-                                            "equilibrium at each tendon step (quasi-static closing)"]))
+                                            "equilibrium at each tendon step (quasi-static closing)"],
+        model=finger.model))
     return {"tour": Path(tour).name, "closing": Path(closing).name,
             "closing_contacts": [a.label for a in frames[-1].arrows]}
 

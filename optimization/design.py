@@ -1,7 +1,11 @@
 """Finger design: pulley radii and hinge stiffnesses that enlarge the stable region.
 
-The design variables are the pulley radii r_1..r_n and the stiffnesses of the
-elastic joints (MCP, PIP, DIP), each within bounds. The objective is the
+The design variables are the pulley radii and the elastic-joint stiffnesses of
+the joints the reduction keeps for the chosen sets (MCP, PIP, DIP under
+``elastic``; the other joints are locked and cannot change the region), each
+within bounds. Only the sign of tau_e = T r_e - k_e q_e decides stability, so
+scaling r_e and k_e together changes nothing: one direction per hinge is inert,
+and the optimum is a ridge, not a point. The objective is the
 stable area (`drake_hand.regions`, the pip-dip plane at tension T) of a
 chosen contact set, or a weighted sum over sets.
 
@@ -27,7 +31,7 @@ from scipy.optimize import minimize
 from scipy.special import expit
 
 from drake_hand.errors import InputError
-from drake_hand.kinetostatics import one_contact_per_phalanx
+from drake_hand.kinetostatics import active_joints, one_contact_per_phalanx, validate_contacts
 from drake_hand.model import Finger
 from drake_hand.output import save_figure_atomic
 from drake_hand.regions import pip_dip_plane, region
@@ -82,21 +86,30 @@ class DesignResult:
 
 
 class _Design:
-    def __init__(self, finger: Finger, bounds: Bounds):
+    """The design variables: radii and elastic stiffnesses of the joints the reduction keeps.
+
+    The other joints are locked in the closed form, so their radius and stiffness cannot change
+    the stable region: they stay at the model's values instead of drifting to a bound.
+    """
+
+    def __init__(self, finger: Finger, bounds: Bounds, sets, reduction: str):
         self.finger = finger
-        self.elastic = [int(i) for i in np.flatnonzero(finger.elastic)]
-        n = finger.num_links
-        self.names = [f"r{i + 1} [m]" for i in range(n)] + [f"k{i + 1} [N m/rad]" for i in self.elastic]
-        self.lower = np.array([bounds.radius_m[0]] * n + [bounds.stiffness_Nm_per_rad[0]] * len(self.elastic))
-        self.upper = np.array([bounds.radius_m[1]] * n + [bounds.stiffness_Nm_per_rad[1]] * len(self.elastic))
-        self.initial = np.concatenate([finger.pulley_radii_m, finger.stiffness_Nm_per_rad[self.elastic]])
+        kept = sorted({a - 1 for contacts in sets for a in active_joints(finger, contacts, reduction)})
+        self.radii = kept
+        self.hinges = [i for i in kept if finger.elastic[i]]
+        self.names = [f"r{i + 1} [m]" for i in self.radii] + [f"k{i + 1} [N m/rad]" for i in self.hinges]
+        self.lower = np.array([bounds.radius_m[0]] * len(self.radii)
+                              + [bounds.stiffness_Nm_per_rad[0]] * len(self.hinges))
+        self.upper = np.array([bounds.radius_m[1]] * len(self.radii)
+                              + [bounds.stiffness_Nm_per_rad[1]] * len(self.hinges))
+        self.initial = np.concatenate([finger.pulley_radii_m[self.radii],
+                                       finger.stiffness_Nm_per_rad[self.hinges]])
 
     def finger_of(self, theta: np.ndarray) -> Finger:
-        n = self.finger.num_links
-        stiffness = self.finger.stiffness_Nm_per_rad.copy()
-        stiffness[self.elastic] = theta[n:]
-        return dataclasses.replace(self.finger, pulley_radii_m=np.asarray(theta[:n], float),
-                                   stiffness_Nm_per_rad=stiffness)
+        radii, stiffness = self.finger.pulley_radii_m.copy(), self.finger.stiffness_Nm_per_rad.copy()
+        radii[self.radii] = theta[:len(self.radii)]
+        stiffness[self.hinges] = theta[len(self.radii):]
+        return dataclasses.replace(self.finger, pulley_radii_m=radii, stiffness_Nm_per_rad=stiffness)
 
 
 def stable_area(finger: Finger, sets, weights, tendon_N: float, reduction: str, resolution: int,
@@ -121,7 +134,7 @@ def design_finger(finger: Finger, *, sets=((2, 6, 7),), weights=None, tendon_N: 
     """Multi-start search of the design maximising the (weighted) stable area."""
     bounds.check()
     valid = one_contact_per_phalanx(finger)
-    sets = [tuple(int(c) for c in s) for s in sets]
+    sets = [validate_contacts(finger, s) for s in sets]
     unknown = [s for s in sets if s not in valid]
     if unknown or not sets:
         raise InputError(f"unknown contact set(s) {unknown or sets}: use one link of each phalanx, e.g. 2,6,7")
@@ -130,7 +143,7 @@ def design_finger(finger: Finger, *, sets=((2, 6, 7),), weights=None, tendon_N: 
         raise InputError("give one finite, non-negative weight per set, not all zero")
     if starts < 1:
         raise InputError(f"starts must be >= 1, got {starts}")
-    space = _Design(finger, bounds)
+    space = _Design(finger, bounds, sets, reduction)
     rng = np.random.default_rng(seed)
     # The current design (clipped into the bounds) first, then random designs (log-uniform).
     seeds = [np.clip(space.initial, space.lower, space.upper)]

@@ -37,7 +37,7 @@ from drake_hand.equilibrium import applied_torques, solve_equilibrium
 from drake_hand.errors import DrakeHandError, InputError
 from drake_hand.kinetostatics import one_contact_per_phalanx, validate_contacts
 from drake_hand.model import Finger
-from drake_hand.objects import Cylinder, face_gaps, validate_cylinders
+from drake_hand.objects import Cylinder, MAX_DIAMETER_m, face_gaps
 
 MARGIN_CAP_N = 100.0
 
@@ -172,7 +172,8 @@ def plan_placement(finger: Finger, diameter_m: float, target, tendon_N: float = 
     started = time.perf_counter()
     if not np.isfinite(tendon_N) or tendon_N <= 0:
         raise InputError(f"tendon tension must be a positive number of N, got {tendon_N}")
-    validate_cylinders(finger, [Cylinder(diameter_m, (0.2, 0.2))])  # size checks only
+    if not np.isfinite(diameter_m) or not 0 < diameter_m <= MAX_DIAMETER_m:
+        raise InputError(f"cylinder diameter must be in (0, {MAX_DIAMETER_m}] m (60 mm is 0.06), got {diameter_m}")
     half = float(np.max(finger.contact_surface_offset_m))
     box = box or ((-0.01, 0.07), (half + 0.0005 + 0.5 * diameter_m, half + 0.0205 + 0.5 * diameter_m))
     (x_lo, x_hi), (y_lo, y_hi) = box

@@ -72,6 +72,20 @@ def test_design_improves_the_area_and_reports_every_start(finger):
     radii = result.finger_after.pulley_radii_m
     assert np.all(radii >= lower - 1e-12) and np.all(radii <= upper + 1e-12)
     assert set(result.sensitivity) == set(result.names)
+    # Under 'elastic' only the kept joints (MCP, PIP, DIP) are design variables; the others stay put.
+    assert result.names == ["r1 [m]", "r5 [m]", "r7 [m]", "k1 [N m/rad]", "k5 [N m/rad]", "k7 [N m/rad]"]
+    np.testing.assert_array_equal(radii[[1, 2, 3, 5]], finger.pulley_radii_m[[1, 2, 3, 5]])
+    # Only r_e / k_e matters: scaling both together leaves the area unchanged.
+    from optimization.design import stable_area
+
+    factor = np.where(finger.elastic, 1.5, 1.0)
+    same = dataclasses.replace(finger, pulley_radii_m=finger.pulley_radii_m * factor,
+                               stiffness_Nm_per_rad=finger.stiffness_Nm_per_rad * factor)
+    assert stable_area(same, [(2, 6, 7)], [1.0], 5.0, "elastic", 41) == pytest.approx(
+        stable_area(finger, [(2, 6, 7)], [1.0], 5.0, "elastic", 41))
+    # The order of the links in a set does not matter.
+    assert design_finger(finger, sets=[(7, 6, 2)], starts=1, resolution=11, final_resolution=11,
+                         max_evaluations=5).sets == [(2, 6, 7)]
 
 
 def test_design_errors(finger):
