@@ -1,4 +1,5 @@
-"""The ``drake-hand`` command: describe a finger model and compute its contact forces.
+"""The ``drake-hand`` command: contact forces, equilibria, stable-contact studies, plans and
+animations of a tendon-driven rigid-soft finger (run ``drake-hand COMMAND --help``).
 
 Links and joints are numbered 1..n as in the article; all quantities are SI.
 With ``--json`` stdout holds one JSON object and nothing else; logs go to
