@@ -271,11 +271,12 @@ def plot_regions(regions: list[Region], plane: str, tendon_N: float, path: Path)
         axis.set_ylabel(elastic.plane.y_label, fontsize=8)
     for axis in list(axes.flat)[len(sets):]:
         axis.axis("off")
+    figure.subplots_adjust(hspace=0.38, wspace=0.3, right=0.86)
     if image is not None:
-        figure.colorbar(image, ax=axes, shrink=0.6, label="margin min f [N] ('elastic', clipped to ±1)")
+        figure.colorbar(image, cax=figure.add_axes([0.89, 0.2, 0.012, 0.6]),
+                        label="margin min f [N] ('elastic', clipped to ±1)")
     figure.suptitle(f"Stable contact regions, plane '{plane}', T = {tendon_N:g} N — black: 'elastic' boundary, "
                     "magenta dashed: 'contact' boundary (stable side: margin > 0)", fontsize=10)
-    figure.subplots_adjust(hspace=0.38, wspace=0.3, right=0.82)
     return save_figure_atomic(figure, path, dpi=100)
 
 

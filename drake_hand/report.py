@@ -92,8 +92,9 @@ def _cell(value) -> str:
 
 
 def _inline(text: str) -> str:
-    """Escapes HTML, then renders `code`, **bold** and [text](link) of the Markdown subset we use."""
+    """Escapes HTML, then renders `code`, **bold**, *italic* and [text](link) of our Markdown subset."""
     text = html.escape(text)
     text = re.sub(r"`([^`]+)`", r"<code>\1</code>", text)
     text = re.sub(r"\*\*([^*]+)\*\*", r"<b>\1</b>", text)
+    text = re.sub(r"\*([^*]+)\*", r"<i>\1</i>", text)
     return re.sub(r"\[([^\]]+)\]\(([^)]+)\)", r'<a href="\2">\1</a>', text)
