@@ -8,7 +8,8 @@ from drake_hand.kinetostatics import active_joints, contact_forces, contact_jaco
 from drake_hand.model import Finger
 from drake_hand.statics import DrakeStatics
 
-SETTINGS = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+# Derandomized: CI sees the same 40 chains every run (a failure is reproducible, never a flake).
+SETTINGS = settings(max_examples=40, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 
 
 @st.composite
