@@ -76,7 +76,7 @@ def cross_check(
     sets = one_contact_per_phalanx(finger) + [tuple(range(1, finger.num_links + 1))]
     cases = [(contacts, reduction) for contacts in sets for reduction in REDUCTIONS]
     rows = []
-    for contacts, reduction in tqdm(cases, desc="cross-check", disable=not progress, unit="set"):
+    for contacts, reduction in tqdm(cases, desc="cross-check", disable=None if progress else True, unit="set"):
         q = sample_configurations(finger, samples, rng)
         fraction = rng.uniform(0.1, 0.9, (samples, len(contacts)))
         start = time.perf_counter()

@@ -30,6 +30,9 @@ def worker_finger() -> Finger:
     return _FINGER
 
 
+# Progress bars: tqdm disable=None shows them on a terminal and stays quiet in logs (CI, pipes).
+
+
 def parallel_map(function: Callable, tasks: list, finger: Finger, *, workers: int | None = None,
                  description: str = "", progress: bool = True) -> Iterator:
     """``function(task)`` for every task, on ``workers`` processes (default: every core)."""
@@ -37,8 +40,8 @@ def parallel_map(function: Callable, tasks: list, finger: Finger, *, workers: in
     if count == 1 or len(tasks) <= 1:
         _start(finger)
         results: Iterable = map(function, tasks)
-        yield from tqdm(results, total=len(tasks), desc=description, disable=not progress)
+        yield from tqdm(results, total=len(tasks), desc=description, disable=None if progress else True)
         return
     with ProcessPoolExecutor(max_workers=count, initializer=_start, initargs=(finger,)) as pool:
         yield from tqdm(pool.map(function, tasks, chunksize=1), total=len(tasks), desc=description,
-                        disable=not progress)
+                        disable=None if progress else True)

@@ -177,7 +177,7 @@ def tendon_sweep(finger: Finger, *, links: list[int] | None = None, progress: bo
     if unknown:
         raise InputError(f"unknown link(s) {unknown}: this finger has links 1..{finger.num_links}")
     return [sweep_link(finger, link, **options)
-            for link in tqdm(links, desc="tendon sweep", unit="link", disable=not progress)]
+            for link in tqdm(links, desc="tendon sweep", unit="link", disable=None if progress else True)]
 
 
 def summary_rows(sweeps: list[LinkSweep]) -> list[dict]:
