@@ -123,6 +123,13 @@ class EquilibriumResult:
     def contact_links(self) -> tuple[int, ...]:
         return tuple(sorted({contact.link for contact in self.contacts}))
 
+    def forces_by_link(self) -> dict[int, float]:
+        """Normal force on each touching link (summed over objects), by link."""
+        forces: dict[int, float] = {}
+        for contact in self.contacts:
+            forces[contact.link] = forces.get(contact.link, 0.0) + contact.normal_force_N
+        return dict(sorted(forces.items()))
+
 
 def applied_torques(finger: Finger, q: np.ndarray, tendon_N: float, gravity: bool = False) -> np.ndarray:
     """tau(q) = T r - K (q - q0) - dV_g/dq: tendon, springs and (optionally) gravity."""

@@ -79,12 +79,10 @@ def _solve_point(task) -> PlacementPoint:
         result = solve_equilibrium(finger, [Cylinder(diameter, center)], tendon)
     except DrakeHandError as error:
         return PlacementPoint(x, height, center, (), (), False, str(error).splitlines()[0])
-    forces = {}
-    for contact in result.contacts:
-        forces[contact.link] = forces.get(contact.link, 0.0) + contact.normal_force_N
-    links = tuple(sorted(forces))
+    forces = result.forces_by_link()
+    links = tuple(forces)
     every = all(any(link in members for link in links) for members in finger.phalanges.values())
-    return PlacementPoint(x, height, center, links, tuple(forces[link] for link in links), every)
+    return PlacementPoint(x, height, center, links, tuple(forces.values()), every)
 
 
 def placement_stem(diameter_m: float) -> str:

@@ -76,9 +76,7 @@ def onset_cylinder(finger: Finger, link: int, tendon_onset_N: float, diameter_m:
     """
     if not 1 <= link <= finger.num_links:
         raise InputError(f"unknown link {link}: this finger has links 1..{finger.num_links}")
-    if not np.isfinite(diameter_m) or not SMALLEST_DIAMETER_m <= diameter_m <= MAX_DIAMETER_m:
-        raise InputError(f"the sweep's cylinder diameter must be in [{SMALLEST_DIAMETER_m}, {MAX_DIAMETER_m}] m, "
-                         f"got {diameter_m}")
+    _check_diameter(diameter_m)
     q_onset = finger.free_closing_angles(tendon_onset_N)
     pose = chain_pose(finger, q_onset)
     j = link - 1
@@ -111,7 +109,7 @@ def _touches_first_at_onset(finger: Finger, cylinder: Cylinder, link: int, tendo
 def sweep_link(finger: Finger, link: int, *, tendon_onset_N: float = 3.5, tendon_final_N: float = 5.0,
                points: int = 16, diameter_m: float = 0.02) -> LinkSweep:
     """Force on every link while T rises from T_onset to T_final against the onset cylinder of ``link``."""
-    _check_ramp(tendon_onset_N, tendon_final_N, points)
+    _check_options(tendon_onset_N, tendon_final_N, points, diameter_m)
     cylinder = onset_cylinder(finger, link, tendon_onset_N, diameter_m)
     solver = EquilibriumSolver(finger, [cylinder])
     tensions = np.linspace(tendon_onset_N, tendon_final_N, points)
@@ -123,8 +121,8 @@ def sweep_link(finger: Finger, link: int, *, tendon_onset_N: float = 3.5, tendon
             result = solver.solve(tension, q_start=q, tendon_start_N=tensions[k - 1], tendon_steps=1)
             q = result.q_rad
         row = np.zeros(finger.num_links)
-        for contact in result.contacts if result else ():
-            row[contact.link - 1] += contact.normal_force_N
+        for touched, force in (result.forces_by_link() if result else {}).items():
+            row[touched - 1] = force
         forces.append(row)
         configurations.append(q.copy())
 
@@ -157,22 +155,27 @@ def sweep_link(finger: Finger, link: int, *, tendon_onset_N: float = 3.5, tendon
     )
 
 
-def _check_ramp(tendon_onset_N: float, tendon_final_N: float, points: int) -> None:
+def _check_options(tendon_onset_N: float = 3.5, tendon_final_N: float = 5.0, points: int = 16,
+                   diameter_m: float = 0.02) -> None:
+    """The sweep's options, checked once before any solve (defaults: those of `sweep_link`)."""
     if not 0 < tendon_onset_N < tendon_final_N:
         raise InputError(f"need 0 < T_onset < T_final, got {tendon_onset_N} and {tendon_final_N}")
     if points < 2:
         raise InputError(f"points must be >= 2, got {points}")
+    _check_diameter(diameter_m)
+
+
+def _check_diameter(diameter_m: float) -> None:
+    if not np.isfinite(diameter_m) or not SMALLEST_DIAMETER_m <= diameter_m <= MAX_DIAMETER_m:
+        raise InputError(f"the sweep's cylinder diameter must be in [{SMALLEST_DIAMETER_m}, {MAX_DIAMETER_m}] m, "
+                         f"got {diameter_m}")
 
 
 def tendon_sweep(finger: Finger, *, links: list[int] | None = None, progress: bool = True,
                  **options) -> list[LinkSweep]:
     """`sweep_link` for every link (default all), with a progress bar."""
     links = links or list(range(1, finger.num_links + 1))
-    _check_ramp(options.get("tendon_onset_N", 3.5), options.get("tendon_final_N", 5.0), options.get("points", 16))
-    diameter = options.get("diameter_m", 0.02)
-    if not np.isfinite(diameter) or not SMALLEST_DIAMETER_m <= diameter <= MAX_DIAMETER_m:
-        raise InputError(f"the sweep's cylinder diameter must be in [{SMALLEST_DIAMETER_m}, {MAX_DIAMETER_m}] m, "
-                         f"got {diameter}")
+    _check_options(**options)
     unknown = [link for link in links if not 1 <= link <= finger.num_links]
     if unknown:
         raise InputError(f"unknown link(s) {unknown}: this finger has links 1..{finger.num_links}")

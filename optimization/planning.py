@@ -85,11 +85,8 @@ def _closing(finger: Finger, diameter: float, center, tendon: float) -> Placemen
         result = solve_equilibrium(finger, [Cylinder(diameter, tuple(center))], tendon)
     except DrakeHandError:
         return None
-    forces: dict[int, float] = {}
-    for contact in result.contacts:
-        forces[contact.link] = forces.get(contact.link, 0.0) + contact.normal_force_N
-    links = tuple(sorted(forces))
-    return Placement((float(center[0]), float(center[1])), links, tuple(forces[k] for k in links))
+    forces = result.forces_by_link()
+    return Placement((float(center[0]), float(center[1])), tuple(forces), tuple(forces.values()))
 
 
 def _with_fd_gradient(function, step: float = 1e-7):
