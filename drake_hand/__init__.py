@@ -1,19 +1,16 @@
 """drake-hand: contact forces and stable contacts of tendon-driven rigid-soft fingers.
 
-Modules, one concept each:
+Subpackages, each holding one kind of thing:
 
-* `drake_hand.model`: the finger SDF + companion data -> `Finger`, Drake plants.
-* `drake_hand.kinetostatics`: the article's closed-form model, Eq. (1)-(11).
-* `drake_hand.statics`: full multibody statics from the plant (MathematicalProgram).
-* `drake_hand.planar`, `drake_hand.objects`: chain kinematics, cylinders and link gaps.
-* `drake_hand.equilibrium`: equilibrium on fixed cylinders, every joint free.
-* `drake_hand.simulation`: the SAP simulation of the same scene.
-* `drake_hand.sweep`, `drake_hand.regions`, `drake_hand.reduction_check`, `drake_hand.placement`:
-  the studies; `drake_hand.study` and `drake_hand.report`: the report.
-* `drake_hand.recording`, `drake_hand.diagram`: Meshcat animations and the system diagram.
-* `drake_hand.crosscheck`, `drake_hand.parallel`, `drake_hand.output`: support.
-* `drake_hand.cli`: the ``drake-hand`` command. Planning, design and identification live in
-  the top-level `optimization` package.
+* `drake_hand.physics`: the model, kinematics, closed form, Drake statics, equilibrium
+  solvers and simulation (the physics core every study is built on).
+* `drake_hand.studies`: the tendon sweep, stable regions, reduction check, placement maps,
+  cross-check, and the executor that runs sweeps.
+* `drake_hand.viz`: Meshcat recordings and the system diagram.
+* `drake_hand.report`: the study assembly and its Markdown/HTML document.
+* `drake_hand.optimization` (the checkout's top-level `optimization/` folder): planning,
+  design and identification programs; only the command line and the study call them.
+* `drake_hand.cli`: the ``drake-hand`` command; `errors`, `output`: error types, atomic files.
 """
 
 __version__ = "0.1.0"

@@ -17,16 +17,16 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from drake_hand.crosscheck import cross_check
-from drake_hand.equilibrium import FRICTION_MODES, solve_equilibrium
+from drake_hand.studies.crosscheck import cross_check
+from drake_hand.physics.equilibrium import FRICTION_MODES, solve_equilibrium
 from drake_hand.errors import DrakeHandError, InputError
-from drake_hand.kinetostatics import REDUCTIONS, contact_forces, sort_contacts
-from drake_hand.model import DEFAULT_MODEL, Finger, load_finger
-from drake_hand.objects import Cylinder
+from drake_hand.physics.closed_form import REDUCTIONS, contact_forces, sort_contacts
+from drake_hand.physics.model import DEFAULT_MODEL, Finger, load_finger
+from drake_hand.physics.objects import Cylinder
 from drake_hand.output import write_csv_atomic, write_json_atomic
-from drake_hand.simulation import simulate
-from drake_hand.statics import FRICTION_MODELS, DrakeStatics
-from drake_hand.sweep import summary_rows, summary_table, tendon_sweep, write_sweep
+from drake_hand.physics.simulation import simulate
+from drake_hand.physics.statics import FRICTION_MODELS, DrakeStatics
+from drake_hand.studies.sweep import summary_rows, summary_table, tendon_sweep, write_sweep
 
 PROGRAM = "drake-hand"
 METHODS = ("closed-form", "drake")
@@ -244,7 +244,7 @@ def sweep_tendon(args: argparse.Namespace) -> dict:
 
 def record_command(args: argparse.Namespace) -> dict:
     """A standalone HTML animation: the finger closing, the 8-set tour, or one configuration."""
-    from drake_hand import recording
+    from drake_hand.viz import recording
 
     finger = load_finger(args.model)
     if not str(args.out).endswith(".html"):
@@ -277,7 +277,7 @@ def record_command(args: argparse.Namespace) -> dict:
 
 def diagram_command(args: argparse.Namespace) -> dict:
     """The Drake system diagram (plant, scene graph, tendon source, visualizer) as SVG."""
-    from drake_hand.diagram import write_diagram
+    from drake_hand.viz.diagram import write_diagram
 
     result = write_diagram(args.out, _cylinders(args), args.tendon, model=args.model)
     if result["message"]:
@@ -289,7 +289,7 @@ def plan(args: argparse.Namespace) -> dict:
     """Where to place a cylinder so that the target contact set holds with the largest margin."""
     from pathlib import Path
 
-    from optimization.planning import plan_placement, plot_plan
+    from drake_hand.optimization.planning import plan_placement, plot_plan
 
     finger = load_finger(args.model)
     target = args.target
@@ -309,7 +309,7 @@ def design(args: argparse.Namespace) -> dict:
     """Pulley radii and hinge stiffnesses that maximise the stable area of the chosen sets."""
     from pathlib import Path
 
-    from optimization.design import Bounds, design_finger, plot_design
+    from drake_hand.optimization.design import Bounds, design_finger, plot_design
 
     finger = load_finger(args.model)
     for name in ("radius_bounds", "stiffness_bounds"):
@@ -329,7 +329,7 @@ def identify_command(args: argparse.Namespace) -> dict:
     """Least-squares fit of pulley radii, stiffnesses or contact positions to measured forces."""
     from pathlib import Path
 
-    from optimization.identification import ARTICLE_DATA, Measurement, identify, plot_fit, read_measurements
+    from drake_hand.optimization.identification import ARTICLE_DATA, Measurement, identify, plot_fit, read_measurements
 
     finger = load_finger(args.model)
     if (args.data is None) == (not args.article):
@@ -344,7 +344,7 @@ def identify_command(args: argparse.Namespace) -> dict:
 
 def study(args: argparse.Namespace) -> dict:
     """The article's Sec. 4 study on the model, the placement maps and the cross-checks, as a report folder."""
-    from drake_hand.study import StudySettings, run_study
+    from drake_hand.report.study import StudySettings, run_study
 
     if args.workers is not None and args.workers < 1:
         raise InputError(f"--workers must be >= 1, got {args.workers}")

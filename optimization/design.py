@@ -6,7 +6,7 @@ the joints the reduction keeps for the chosen sets (MCP, PIP, DIP under
 within bounds. Only the sign of tau_e = T r_e - k_e q_e decides stability, so
 scaling r_e and k_e together changes nothing: one direction per hinge is inert,
 and the optimum is a ridge, not a point. The objective is the
-stable area (`drake_hand.regions`, the pip-dip plane at tension T) of a
+stable area (`drake_hand.studies.regions`, the pip-dip plane at tension T) of a
 chosen contact set, or a weighted sum over sets.
 
 The area counts grid nodes, so it is piecewise constant in the parameters and
@@ -31,10 +31,10 @@ from scipy.optimize import minimize
 from scipy.special import expit
 
 from drake_hand.errors import InputError
-from drake_hand.kinetostatics import active_joints, one_contact_per_phalanx, validate_contacts
-from drake_hand.model import Finger
+from drake_hand.physics.closed_form import active_joints, one_contact_per_phalanx, validate_contacts
+from drake_hand.physics.model import Finger
 from drake_hand.output import save_figure_atomic
-from drake_hand.regions import pip_dip_plane, region
+from drake_hand.studies.regions import pip_dip_plane, region
 
 SOFT_MARGIN_N = 0.01
 

@@ -35,8 +35,8 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from drake_hand.errors import InputError
-from drake_hand.kinetostatics import contact_forces
-from drake_hand.model import Finger
+from drake_hand.physics.closed_form import contact_forces
+from drake_hand.physics.model import Finger
 
 FIT_GROUPS = ("radii", "stiffness", "positions")
 # The article's Sec. 4.1: contact at T = 3.5 N, forces at T = 5 N.

@@ -11,10 +11,10 @@ finger's equilibrium. It is a `MathematicalProgram` solved by SNOPT:
          phi_k(q, c) >= 0                              for k not in S
          the cylinder clear of the palm, c in the search box.
 
-The gaps phi are those of `drake_hand.objects`; the gradients of these
+The gaps phi are those of `drake_hand.physics.objects`; the gradients of these
 constraints are taken by central differences of the exact functions.
 Equilibria are not unique, so a program's answer is then *verified*: the
-closing finger (`drake_hand.equilibrium`, from the open finger) must reach S
+closing finger (`drake_hand.physics.equilibrium`, from the open finger) must reach S
 at that placement, and the verified forces are what is reported. Starts come
 from a coarse placement grid (the closing equilibria reaching S, or the ones
 touching most links of S); if no verified placement reaches S, the answer is
@@ -33,11 +33,11 @@ import numpy as np
 from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
 from pydrake.solvers import MathematicalProgram, SnoptSolver, SolverOptions
 
-from drake_hand.equilibrium import applied_torques, solve_equilibrium
+from drake_hand.physics.equilibrium import applied_torques, solve_equilibrium
 from drake_hand.errors import DrakeHandError, InputError
-from drake_hand.kinetostatics import one_contact_per_phalanx, validate_contacts
-from drake_hand.model import Finger
-from drake_hand.objects import Cylinder, MAX_DIAMETER_m, face_gaps
+from drake_hand.physics.closed_form import one_contact_per_phalanx, validate_contacts
+from drake_hand.physics.model import Finger
+from drake_hand.physics.objects import Cylinder, MAX_DIAMETER_m, face_gaps
 
 MARGIN_CAP_N = 100.0
 
@@ -257,7 +257,7 @@ def plot_plan(finger: Finger, result: PlanResult, path) -> object:
     from matplotlib.patches import Circle, Rectangle
 
     from drake_hand.output import save_figure_atomic
-    from drake_hand.planar import chain_pose
+    from drake_hand.physics.kinematics import chain_pose
 
     figure, axis = plt.subplots(figsize=(6.5, 5.5))
     shown = result.placement or result.best_found

@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from drake_hand.equilibrium import EquilibriumSolver, solve_equilibrium
+from drake_hand.physics.equilibrium import EquilibriumSolver, solve_equilibrium
 from drake_hand.errors import InputError
-from drake_hand.kinetostatics import contact_forces
-from drake_hand.objects import Cylinder
-from drake_hand.statics import DrakeStatics
+from drake_hand.physics.closed_form import contact_forces
+from drake_hand.physics.objects import Cylinder
+from drake_hand.physics.statics import DrakeStatics
 
 # Placements (D, centre) and the contact set the closing finger reaches on the default model.
 PLACEMENTS = [

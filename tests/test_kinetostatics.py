@@ -5,7 +5,7 @@ import pytest
 from conftest import THREE_CONTACT_SETS
 
 from drake_hand.errors import ContactSetError, InputError, SingularConfigurationError
-from drake_hand.kinetostatics import (
+from drake_hand.physics.closed_form import (
     active_joints,
     contact_forces,
     contact_jacobian,
@@ -189,7 +189,7 @@ def test_batch_equals_loop(finger, rng):
 
 def test_large_batch_blocks_equal_small_batches(finger, rng):
     """Batches beyond one cache block (kinetostatics.BLOCK) give the same forces as small ones."""
-    from drake_hand.kinetostatics import BLOCK
+    from drake_hand.physics.closed_form import BLOCK
 
     q = rng.uniform(-0.2, 1.4, (2 * BLOCK + 100, 7))
     tendon = rng.uniform(1, 5, len(q))

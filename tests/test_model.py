@@ -8,7 +8,7 @@ import pytest
 import yaml
 
 from drake_hand.errors import ModelError
-from drake_hand.model import (
+from drake_hand.physics.model import (
     DEFAULT_MODEL,
     load_finger,
     load_plant,
@@ -165,8 +165,8 @@ def test_malformed_companion_is_a_model_error(model_copy, edit, message):
 
 def test_renamed_model_simulates(model_copy):
     """Nothing depends on the SDF's model name."""
-    from drake_hand.objects import Cylinder
-    from drake_hand.simulation import simulate
+    from drake_hand.physics.objects import Cylinder
+    from drake_hand.physics.simulation import simulate
 
     sdf = model_copy / "finger.sdf"
     sdf.write_text(sdf.read_text().replace('name="drake_hand_finger"', 'name="my_finger"'))

@@ -8,15 +8,15 @@ import pytest
 
 from drake_hand.cli import main
 from drake_hand.errors import InputError
-from optimization.design import Bounds, design_finger
-from optimization.identification import (
+from drake_hand.optimization.design import Bounds, design_finger
+from drake_hand.optimization.identification import (
     ARTICLE_DATA,
     Measurement,
     identify,
     read_measurements,
     synthetic_data,
 )
-from optimization.planning import _closing, plan_placement
+from drake_hand.optimization.planning import _closing, plan_placement
 
 BOX = ((0.02, 0.04), (0.0345, 0.0455))  # around the band where a 60 mm cylinder gets {3, 5, 7}
 
@@ -76,7 +76,7 @@ def test_design_improves_the_area_and_reports_every_start(finger):
     assert result.names == ["r1 [m]", "r5 [m]", "r7 [m]", "k1 [N m/rad]", "k5 [N m/rad]", "k7 [N m/rad]"]
     np.testing.assert_array_equal(radii[[1, 2, 3, 5]], finger.pulley_radii_m[[1, 2, 3, 5]])
     # Only r_e / k_e matters: scaling both together leaves the area unchanged.
-    from optimization.design import stable_area
+    from drake_hand.optimization.design import stable_area
 
     factor = np.where(finger.elastic, 1.5, 1.0)
     same = dataclasses.replace(finger, pulley_radii_m=finger.pulley_radii_m * factor,

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from drake_hand.errors import InputError
-from drake_hand.kinetostatics import contact_forces, one_contact_per_phalanx
-from drake_hand.regions import all_regions, enveloping_posture, pip_dip_plane, positions_plane, ranking, region
+from drake_hand.physics.closed_form import contact_forces, one_contact_per_phalanx
+from drake_hand.studies.regions import all_regions, enveloping_posture, pip_dip_plane, positions_plane, ranking, region
 
 
 @pytest.mark.parametrize("reduction", ["elastic", "contact"])

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from drake_hand.cli import main
-from drake_hand.equilibrium import solve_equilibrium
-from drake_hand.objects import Cylinder
-from drake_hand.simulation import simulate
+from drake_hand.physics.equilibrium import solve_equilibrium
+from drake_hand.physics.objects import Cylinder
+from drake_hand.physics.simulation import simulate
 
 # Diameters 40-90 mm, reaching 1, 2 and 3 contacts on the default model.
 CASES = [

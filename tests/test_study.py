@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 
 from drake_hand.cli import main
-from drake_hand.equilibrium import solve_equilibrium
-from drake_hand.kinetostatics import contact_forces
-from drake_hand.objects import Cylinder
-from drake_hand.placement import PlacementGrid, placement_map
-from drake_hand.reduction_check import true_verdict
-from drake_hand.study import StudySettings, run_study
+from drake_hand.physics.equilibrium import solve_equilibrium
+from drake_hand.physics.closed_form import contact_forces
+from drake_hand.physics.objects import Cylinder
+from drake_hand.studies.placement import PlacementGrid, placement_map
+from drake_hand.studies.reduction_check import true_verdict
+from drake_hand.report.study import StudySettings, run_study
 
 
 def test_stiff_prb_finger_makes_elastic_the_truth(finger):
@@ -54,7 +54,7 @@ def test_placement_map_resumes_and_leaves_no_partial(finger, tmp_path):
 
 def _header_of(finger, grid, tendon, folder):
     """The header placement_map writes, captured by interrupting a run after its first point."""
-    import drake_hand.placement as placement
+    import drake_hand.studies.placement as placement
 
     partial = folder / "placement_D60mm.partial.jsonl"
     original = placement.parallel_map

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from drake_hand.errors import InputError
-from drake_hand.objects import face_gaps
-from drake_hand.sweep import onset_cylinder, sweep_link, tendon_sweep, write_sweep
+from drake_hand.physics.objects import face_gaps
+from drake_hand.studies.sweep import onset_cylinder, sweep_link, tendon_sweep, write_sweep
 
 
 @pytest.mark.parametrize("link", [1, 4, 7])

@@ -1,6 +1,6 @@
 r"""Full multibody statics of the finger from its Drake `MultibodyPlant`.
 
-This is the independent check of the closed form (`drake_hand.kinetostatics`):
+This is the independent check of the closed form (`drake_hand.physics.closed_form`):
 nothing here uses Eq. (7)-(8). The plant gives, at the configuration q,
 
 * the contact Jacobians at each contact point C_j (on link j at l_j^x along
@@ -43,8 +43,8 @@ from pydrake.multibody.tree import ForceElementIndex, JacobianWrtVariable, Multi
 from pydrake.solvers import MathematicalProgram, SolutionResult, Solve
 
 from drake_hand.errors import InputError, SingularConfigurationError, SolverError
-from drake_hand.kinetostatics import SINGULAR_TOLERANCE, active_joints, contact_positions, sort_contacts
-from drake_hand.model import Finger, load_plant, make_chain_plant
+from drake_hand.physics.closed_form import SINGULAR_TOLERANCE, active_joints, contact_positions, sort_contacts
+from drake_hand.physics.model import Finger, load_plant, make_chain_plant
 
 FRICTION_MODELS = ("fixed", "cone")
 # Cone margins this large (N) mean the contacts can squeeze the object without limit.

@@ -2,7 +2,7 @@ r"""Equilibrium of the finger closing on fixed cylinders (all joints free).
 
 Unknowns: the joint angles q (PRB joints deflect too) and the normal force
 lambda_c of every (link, object) pair c. Conditions, with the gaps phi_c(q) of
-`drake_hand.objects` (palmar faces against cylinders):
+`drake_hand.physics.objects` (palmar faces against cylinders):
 
     tau(q) + sum_c lambda_c dphi_c/dq - sum_c mu lambda_c J_Pc^T t_c = 0   (equilibrium)
     phi_c(q) >= 0                                                        (no penetration)
@@ -34,7 +34,7 @@ fixed-ratio model. With ``friction="cone"`` (|f_t| <= mu f) the equilibrium is
 not determined by statics: what a real finger reaches depends on its history
 (which contact stuck first, how it slid). The frictionless equilibrium is
 always admissible (f_t = 0 lies in every cone), and that is what is returned,
-flagged in ``EquilibriumResult.friction``; `drake_hand.simulation` shows one
+flagged in ``EquilibriumResult.friction``; `drake_hand.physics.simulation` shows one
 history-dependent outcome with Coulomb friction.
 """
 
@@ -50,9 +50,9 @@ from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue, Ini
 from pydrake.solvers import IpoptSolver, MathematicalProgram, SnoptSolver, SolverOptions
 
 from drake_hand.errors import InputError, SolverError
-from drake_hand.model import Finger
-from drake_hand.objects import Cylinder, FaceGaps, face_gaps, validate_cylinders
-from drake_hand.planar import chain_pose, gravity_potential_and_gradient
+from drake_hand.physics.model import Finger
+from drake_hand.physics.objects import Cylinder, FaceGaps, face_gaps, validate_cylinders
+from drake_hand.physics.kinematics import chain_pose, gravity_potential_and_gradient
 
 FRICTION_MODES = ("fixed", "cone")
 # A pair is in contact when its gap is below this and it carries force.

@@ -22,14 +22,14 @@ import dataclasses
 
 import numpy as np
 
-from drake_hand.equilibrium import EquilibriumSolver
+from drake_hand.physics.equilibrium import EquilibriumSolver
 from drake_hand.errors import DrakeHandError
-from drake_hand.kinetostatics import REDUCTIONS, contact_forces
-from drake_hand.model import Finger
-from drake_hand.objects import Cylinder
-from drake_hand.parallel import parallel_map, worker_finger
-from drake_hand.planar import chain_pose
-from drake_hand.regions import Region
+from drake_hand.physics.closed_form import REDUCTIONS, contact_forces
+from drake_hand.physics.model import Finger
+from drake_hand.physics.objects import Cylinder
+from drake_hand.studies.parallel import parallel_map, worker_finger
+from drake_hand.physics.kinematics import chain_pose
+from drake_hand.studies.regions import Region
 
 PIN_DIAMETER_m = 0.006
 

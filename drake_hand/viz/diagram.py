@@ -1,6 +1,6 @@
 """The Drake system diagram of the closing simulation, as SVG (graphviz through pydot).
 
-The diagram is the one `drake_hand.simulation.build_scene` builds with a
+The diagram is the one `drake_hand.physics.simulation.build_scene` builds with a
 Meshcat visualizer attached: the MultibodyPlant ``plant`` (finger and
 cylinders), the ``scene_graph``, the ``tendon_source`` (the tendon force ramp,
 applied as generalized forces) and the MeshcatVisualizer. Without graphviz's
@@ -18,11 +18,11 @@ from pathlib import Path
 import pydot
 
 from drake_hand.errors import InputError
-from drake_hand.model import DEFAULT_MODEL
-from drake_hand.objects import Cylinder
+from drake_hand.physics.model import DEFAULT_MODEL
+from drake_hand.physics.objects import Cylinder
 from drake_hand.output import write_text_atomic
-from drake_hand.recording import start_meshcat
-from drake_hand.simulation import build_scene
+from drake_hand.viz.recording import start_meshcat
+from drake_hand.physics.simulation import build_scene
 
 
 def diagram_dot(cylinders: Sequence[Cylinder] = (), tendon_N: float = 5.0, *, model: str = DEFAULT_MODEL) -> str:

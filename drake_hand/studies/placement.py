@@ -24,12 +24,12 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_hand.equilibrium import solve_equilibrium
+from drake_hand.physics.equilibrium import solve_equilibrium
 from drake_hand.errors import DrakeHandError, InputError
-from drake_hand.model import Finger
-from drake_hand.objects import Cylinder
+from drake_hand.physics.model import Finger
+from drake_hand.physics.objects import Cylinder
 from drake_hand.output import save_figure_atomic, write_csv_atomic, write_json_atomic
-from drake_hand.parallel import parallel_map, worker_finger
+from drake_hand.studies.parallel import parallel_map, worker_finger
 
 RECOMMENDED_SET = (2, 6, 7)
 

@@ -18,9 +18,9 @@ import numpy as np
 from tqdm import tqdm
 
 from drake_hand.errors import InputError
-from drake_hand.kinetostatics import REDUCTIONS, contact_forces, one_contact_per_phalanx
-from drake_hand.model import Finger
-from drake_hand.statics import DrakeStatics
+from drake_hand.physics.closed_form import REDUCTIONS, contact_forces, one_contact_per_phalanx
+from drake_hand.physics.model import Finger
+from drake_hand.physics.statics import DrakeStatics
 
 
 @dataclasses.dataclass(frozen=True)

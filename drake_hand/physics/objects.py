@@ -27,8 +27,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from drake_hand.errors import InputError
-from drake_hand.model import Finger
-from drake_hand.planar import ChainPose, E, chain_pose
+from drake_hand.physics.model import Finger
+from drake_hand.physics.kinematics import ChainPose, E, chain_pose
 
 # A cylinder larger than this is surely a unit mistake (mm given as m).
 MAX_DIAMETER_m = 2.0

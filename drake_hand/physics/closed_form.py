@@ -56,7 +56,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from drake_hand.errors import ContactSetError, InputError, SingularConfigurationError
-from drake_hand.model import Finger
+from drake_hand.physics.model import Finger
 
 REDUCTIONS = ("elastic", "contact")
 # A kept-joint Jacobian whose smallest pivot (or 1/condition number) falls

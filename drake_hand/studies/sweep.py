@@ -8,7 +8,7 @@ at P, and the cylinder's centre goes to P + R y_j. The placement is checked
 along the whole free closing (no other link, and not link j itself, touches
 before T_onset); when a cylinder that large would touch early, its diameter is
 reduced until it does not. Then T rises to T_final (5 N) and the equilibrium
-solver (`drake_hand.equilibrium`, every joint free) gives the force on every
+solver (`drake_hand.physics.equilibrium`, every joint free) gives the force on every
 link at each tendon step.
 
 Beside it stand two closed-form readings of the article's single-contact
@@ -29,13 +29,13 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from drake_hand.equilibrium import EquilibriumResult, EquilibriumSolver
+from drake_hand.physics.equilibrium import EquilibriumResult, EquilibriumSolver
 from drake_hand.errors import InputError
-from drake_hand.kinetostatics import contact_forces
-from drake_hand.model import Finger
-from drake_hand.objects import Cylinder, MAX_DIAMETER_m, face_gaps, validate_cylinders
+from drake_hand.physics.closed_form import contact_forces
+from drake_hand.physics.model import Finger
+from drake_hand.physics.objects import Cylinder, MAX_DIAMETER_m, face_gaps, validate_cylinders
 from drake_hand.output import save_figure_atomic, write_csv_atomic, write_json_atomic, write_text_atomic
-from drake_hand.planar import chain_pose
+from drake_hand.physics.kinematics import chain_pose
 
 # The article's Sec. 4.1 figures at T = 5 N after contact at T = 3.5 N (None: not given).
 ARTICLE_FORCES_N = {1: 0.94, 2: None, 3: None, 4: 1.78, 5: 0.94, 6: 1.78, 7: 0.68}

@@ -3,12 +3,12 @@
 `run_study` computes, in order,
 
 1. the stable regions of the 8 three-contact sets in two grasp-state planes at
-   T = 4 and 5 N under both reductions (`drake_hand.regions`), their ranking and
+   T = 4 and 5 N under both reductions (`drake_hand.studies.regions`), their ranking and
    the article's;
 2. the reduction check: pins and the full equilibrium at sample points of every
-   plane (`drake_hand.reduction_check`);
-3. the object-placement maps for D = 60 and 84 mm (`drake_hand.placement`);
-4. the tendon sweep (`drake_hand.sweep`);
+   plane (`drake_hand.studies.reduction_check`);
+3. the object-placement maps for D = 60 and 84 mm (`drake_hand.studies.placement`);
+4. the tendon sweep (`drake_hand.studies.sweep`);
 5. the cross-checks: closed form vs Drake statics on random configurations, and
    equilibrium vs closed form vs Drake statics vs simulation at placements;
 6. the error of the article's simplifications on our model: mu = eta = 0, zero
@@ -29,16 +29,16 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_hand.crosscheck import cross_check
-from drake_hand.equilibrium import solve_equilibrium
+from drake_hand.studies.crosscheck import cross_check
+from drake_hand.physics.equilibrium import solve_equilibrium
 from drake_hand.errors import InputError
-from drake_hand.kinetostatics import contact_forces
-from drake_hand.model import Finger
-from drake_hand.objects import Cylinder
+from drake_hand.physics.closed_form import contact_forces
+from drake_hand.physics.model import Finger
+from drake_hand.physics.objects import Cylinder
 from drake_hand.output import write_csv_atomic, write_json_atomic, write_text_atomic
-from drake_hand.placement import RECOMMENDED_SET, default_grid, placement_map, placement_stem, plot_placement
-from drake_hand.reduction_check import reduction_check, summarize
-from drake_hand.regions import (
+from drake_hand.studies.placement import RECOMMENDED_SET, default_grid, placement_map, placement_stem, plot_placement
+from drake_hand.studies.reduction_check import reduction_check, summarize
+from drake_hand.studies.regions import (
     ARTICLE_RANKING,
     DEFAULT_TENSIONS_N,
     PLANE_NAMES,
@@ -47,10 +47,10 @@ from drake_hand.regions import (
     plot_regions,
     ranking,
 )
-from drake_hand.report import Report
-from drake_hand.simulation import simulate
-from drake_hand.statics import DrakeStatics
-from drake_hand.sweep import summary_rows, tendon_sweep, write_sweep
+from drake_hand.report.document import Report
+from drake_hand.physics.simulation import simulate
+from drake_hand.physics.statics import DrakeStatics
+from drake_hand.studies.sweep import summary_rows, tendon_sweep, write_sweep
 
 PLACEMENT_DIAMETERS_m = (0.06, 0.084)
 # The reduction check is repeated on a finger with PRB joints this much stiffer.
@@ -524,9 +524,9 @@ def _simplification_section(report: Report, simplifications: dict) -> None:
 
 
 def _optimization(finger: Finger, out: Path, settings: StudySettings) -> dict:
-    from optimization.design import design_finger, plot_design
-    from optimization.identification import ARTICLE_DATA, Measurement, identify, plot_fit
-    from optimization.planning import plan_placement, plot_plan
+    from drake_hand.optimization.design import design_finger, plot_design
+    from drake_hand.optimization.identification import ARTICLE_DATA, Measurement, identify, plot_fit
+    from drake_hand.optimization.planning import plan_placement, plot_plan
 
     quick = settings.quick_placement
     targets = [(2, 6, 7)] if quick else [(2, 6, 7), "best"]
@@ -612,7 +612,7 @@ def _direction(design) -> str:
 
 
 def _recordings(finger: Finger, placements, out: Path) -> dict:
-    from drake_hand.recording import closing_frames, record, tour_frames, write_recording
+    from drake_hand.viz.recording import closing_frames, record, tour_frames, write_recording
 
     frames, legend = tour_frames(finger, 5.0)
     tour = write_recording(out / "recording_tour.html", record(

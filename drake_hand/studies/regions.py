@@ -2,7 +2,7 @@
 
 For a three-contact set {a, b, 7} (one contact per phalanx), two variables of
 the grasp state are swept over a plane, the rest held fixed, and the closed
-form (`drake_hand.kinetostatics`) decides at every point whether all three
+form (`drake_hand.physics.closed_form`) decides at every point whether all three
 contact forces are positive (stable contact, article Sec. 4.2). The article's
 axes were lost with its figures; our two default planes (DESIGN.md Sec. 4):
 
@@ -31,8 +31,8 @@ from pathlib import Path
 import numpy as np
 
 from drake_hand.errors import InputError
-from drake_hand.kinetostatics import REDUCTIONS, contact_forces, one_contact_per_phalanx
-from drake_hand.model import Finger
+from drake_hand.physics.closed_form import REDUCTIONS, contact_forces, one_contact_per_phalanx
+from drake_hand.physics.model import Finger
 from drake_hand.output import save_figure_atomic
 
 DEFAULT_TENSIONS_N = (4.0, 5.0)

@@ -33,15 +33,15 @@ from pydrake.geometry import Cylinder as CylinderShape
 from pydrake.geometry import Meshcat, MeshcatCone, MeshcatParams, Rgba
 from pydrake.math import RigidTransform, RotationMatrix
 
-from drake_hand.equilibrium import EquilibriumSolver
+from drake_hand.physics.equilibrium import EquilibriumSolver
 from drake_hand.errors import InputError
-from drake_hand.kinetostatics import contact_forces, one_contact_per_phalanx, sort_contacts
-from drake_hand.model import DEFAULT_MODEL, Finger
-from drake_hand.objects import Cylinder
+from drake_hand.physics.closed_form import contact_forces, one_contact_per_phalanx, sort_contacts
+from drake_hand.physics.model import DEFAULT_MODEL, Finger
+from drake_hand.physics.objects import Cylinder
 from drake_hand.output import write_text_atomic
-from drake_hand.planar import chain_pose
-from drake_hand.regions import pip_dip_plane, region
-from drake_hand.simulation import build_scene, simulate
+from drake_hand.physics.kinematics import chain_pose
+from drake_hand.studies.regions import pip_dip_plane, region
+from drake_hand.physics.simulation import build_scene, simulate
 
 FORCE_SCALE_m_per_N = 0.02  # 1 N is drawn 20 mm long
 ARROW_RADIUS_m = 0.0009

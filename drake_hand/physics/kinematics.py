@@ -14,7 +14,7 @@ import dataclasses
 import numpy as np
 
 from drake_hand.errors import ModelError
-from drake_hand.model import Finger
+from drake_hand.physics.model import Finger
 
 E = np.array([[0.0, -1.0], [1.0, 0.0]])
 STANDARD_GRAVITY_m_per_s2 = 9.81

@@ -12,7 +12,7 @@ of ~1e-6 m per newton at the default) where the equilibrium solver's is rigid;
 finger self-contact is filtered out (the equilibrium does not model it either).
 
 Friction. With mu = 0 the simulated rest state is the frictionless equilibrium
-of `drake_hand.equilibrium` (same contact set, forces within a few percent,
+of `drake_hand.physics.equilibrium` (same contact set, forces within a few percent,
 joint angles within ~1e-2 rad: the tests check it). With Coulomb friction
 (mu > 0) the rest state depends on the history: a contact that sticks early
 holds the finger short of the frictionless equilibrium, and another ramp time
@@ -54,11 +54,11 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from drake_hand.equilibrium import applied_torques
+from drake_hand.physics.equilibrium import applied_torques
 from drake_hand.errors import InputError
-from drake_hand.model import DEFAULT_MODEL, Finger, GRAVITY_IN_PLANE_m_per_s2, add_finger, load_finger
-from drake_hand.objects import Cylinder, validate_cylinders
-from drake_hand.planar import E, chain_pose
+from drake_hand.physics.model import DEFAULT_MODEL, Finger, GRAVITY_IN_PLANE_m_per_s2, add_finger, load_finger
+from drake_hand.physics.objects import Cylinder, validate_cylinders
+from drake_hand.physics.kinematics import E, chain_pose
 
 CYLINDER_LENGTH_m = 0.05  # along z; longer than the finger is wide
 # SAP softens "near-rigid" contacts to keep its problem well conditioned; with
@@ -270,7 +270,7 @@ def simulate(
 ) -> SimulationResult:
     """Simulates the finger closing on ``cylinders`` until at rest (see module docstring).
 
-    With ``meshcat``, a MeshcatVisualizer publishes the run there (`drake_hand.recording`).
+    With ``meshcat``, a MeshcatVisualizer publishes the run there (`drake_hand.viz.recording`).
     """
     for name, value in (("max_time_s", max_time_s), ("rest_speed_rad_per_s", rest_speed_rad_per_s),
                         ("sample_period_s", sample_period_s), ("contact_stiffness_N_per_m", contact_stiffness_N_per_m)):

@@ -13,7 +13,7 @@ from concurrent.futures import ProcessPoolExecutor
 
 from tqdm import tqdm
 
-from drake_hand.model import Finger
+from drake_hand.physics.model import Finger
 
 _FINGER: Finger | None = None
 

@@ -1,0 +1,1 @@
+"""Pictures: Meshcat recordings and the Drake system diagram."""
