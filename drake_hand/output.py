@@ -19,6 +19,11 @@ from pathlib import Path
 from drake_hand.errors import DrakeHandError
 
 
+def contact_label(links) -> str:
+    """The label of a contact set for people and files: (2, 6, 7) -> "{2,6,7}", () -> "{}"."""
+    return "{" + ",".join(str(int(link)) for link in links) + "}"
+
+
 def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)

@@ -34,14 +34,14 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import least_squares
 
+from drake_hand.article import sec41_measurements
 from drake_hand.errors import InputError
 from drake_hand.physics.closed_form import contact_forces
 from drake_hand.physics.model import Finger
 
 FIT_GROUPS = ("radii", "stiffness", "positions")
-# The article's Sec. 4.1: contact at T = 3.5 N, forces at T = 5 N.
-ARTICLE_DATA = [(1, 5.0, 0.94, 3.5), (5, 5.0, 0.94, 3.5), (4, 5.0, 1.78, 3.5), (6, 5.0, 1.78, 3.5),
-                (7, 5.0, 0.68, 3.5)]
+# The article's Sec. 4.1 data: contact at T = 3.5 N, forces at T = 5 N.
+ARTICLE_DATA = sec41_measurements()
 
 
 @dataclasses.dataclass(frozen=True)

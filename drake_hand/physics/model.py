@@ -45,7 +45,7 @@ from pydrake.multibody.tree import (
 )
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_hand.errors import ModelError
+from drake_hand.errors import InputError, ModelError
 
 PACKAGE_NAME = "drake_hand"
 DEFAULT_MODEL = "package://drake_hand/finger.sdf"
@@ -56,6 +56,17 @@ CHAIN_THICKNESS_m, CHAIN_WIDTH_m, CHAIN_DENSITY_kg_per_m3 = 0.008, 0.016, 1150.0
 CHAIN_LINK_MASS_PER_LENGTH_kg_per_m = CHAIN_DENSITY_kg_per_m3 * CHAIN_THICKNESS_m * CHAIN_WIDTH_m
 # Optional gravity: in the finger plane, along -y (palm up, opposing flexion).
 GRAVITY_IN_PLANE_m_per_s2 = (0.0, -9.81, 0.0)
+
+
+def check_tendon_N(tendon_N, what: str = "tendon tension") -> float:
+    """``tendon_N`` as a float, or an `InputError`: a tension is finite and >= 0 (a tendon cannot push)."""
+    try:
+        value = float(tendon_N)
+    except (TypeError, ValueError):
+        raise InputError(f"{what} must be a number of N, got {tendon_N!r}") from None
+    if not np.isfinite(value) or value < 0:
+        raise InputError(f"{what} must be finite and >= 0 N (a tendon cannot push), got {tendon_N}")
+    return value
 
 
 def models_directory() -> Path:

@@ -36,10 +36,10 @@ from drake_hand.physics.closed_form import contact_forces
 from drake_hand.physics.model import Finger
 from drake_hand.physics.objects import Cylinder
 from drake_hand.output import write_csv_atomic, write_json_atomic, write_text_atomic
-from drake_hand.studies.placement import RECOMMENDED_SET, default_grid, placement_map, placement_stem, plot_placement
+from drake_hand.article import RECOMMENDED_SET, SEC42_RANKING
+from drake_hand.studies.placement import default_grid, placement_map, placement_stem, plot_placement
 from drake_hand.studies.reduction_check import reduction_check, summarize
 from drake_hand.studies.regions import (
-    ARTICLE_RANKING,
     DEFAULT_TENSIONS_N,
     PLANE_NAMES,
     all_regions,
@@ -261,14 +261,14 @@ def _regions_section(report: Report, regions, figures, seconds: float) -> None:
     )
 
     report.heading("Ranking of the 8 sets", 3)
-    article = {c: rank for c, rank in ARTICLE_RANKING}
+    article = {c: rank for c, rank in SEC42_RANKING}
     rows = []
     for plane in PLANE_NAMES:
         for reduction in ("elastic", "contact"):
             ranked = ranking(regions, plane, 5.0, reduction)
             rows.append([plane, reduction, ", ".join(f"{{{','.join(map(str, c))}}} ({rank})"
                                                      for c, _, rank in ranked)])
-    rows.append(["article", "—", ", ".join(f"{{{','.join(map(str, c))}}} ({rank})" for c, rank in ARTICLE_RANKING)])
+    rows.append(["article", "—", ", ".join(f"{{{','.join(map(str, c))}}} ({rank})" for c, rank in SEC42_RANKING)])
     report.table(["plane", "reduction", "sets by stable area at T = 5 N, largest first (rank; ties share it)"], rows)
     report.figure(figures["ranking"], "Stable area of every set, plane, tension and reduction")
     group_text = []

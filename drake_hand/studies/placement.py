@@ -25,13 +25,13 @@ from pathlib import Path
 import numpy as np
 
 from drake_hand.physics.equilibrium import solve_equilibrium
+from drake_hand.article import RECOMMENDED_SET
 from drake_hand.errors import DrakeHandError, InputError
 from drake_hand.physics.model import Finger
 from drake_hand.physics.objects import Cylinder
 from drake_hand.output import save_figure_atomic, write_csv_atomic, write_json_atomic
 from drake_hand.studies.parallel import parallel_map, worker_finger
 
-RECOMMENDED_SET = (2, 6, 7)
 
 
 @dataclasses.dataclass(frozen=True)

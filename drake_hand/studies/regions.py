@@ -222,12 +222,6 @@ def all_regions(finger: Finger, *, tensions=DEFAULT_TENSIONS_N, reductions=REDUC
     return regions
 
 
-# The article's Sec. 4.2 ranking: larger regions first (ties share a rank).
-ARTICLE_RANKING = [
-    ((1, 5, 7), 1), ((2, 6, 7), 1),
-    ((2, 5, 7), 2), ((3, 5, 7), 2), ((4, 5, 7), 2), ((4, 6, 7), 2),
-    ((1, 6, 7), 3), ((3, 6, 7), 3),
-]
 
 
 def ranking(regions: list[Region], plane: str, tendon_N: float, reduction: str) -> list[tuple[tuple, float, int]]:

@@ -30,6 +30,7 @@ import numpy as np
 from tqdm import tqdm
 
 from drake_hand.physics.equilibrium import EquilibriumResult, EquilibriumSolver
+from drake_hand.article import SEC41_FORCES_N, SEC41_FINAL_N, SEC41_ONSET_N
 from drake_hand.errors import InputError
 from drake_hand.physics.closed_form import contact_forces
 from drake_hand.physics.model import Finger
@@ -37,8 +38,6 @@ from drake_hand.physics.objects import Cylinder, MAX_DIAMETER_m, face_gaps, vali
 from drake_hand.output import save_figure_atomic, write_csv_atomic, write_json_atomic, write_text_atomic
 from drake_hand.physics.kinematics import chain_pose
 
-# The article's Sec. 4.1 figures at T = 5 N after contact at T = 3.5 N (None: not given).
-ARTICLE_FORCES_N = {1: 0.94, 2: None, 3: None, 4: 1.78, 5: 0.94, 6: 1.78, 7: 0.68}
 SMALLEST_DIAMETER_m = 0.002
 
 
@@ -106,7 +105,7 @@ def _touches_first_at_onset(finger: Finger, cylinder: Cylinder, link: int, tendo
     return abs(at_onset[link - 1]) < 1e-12 and bool(np.all(others > 0.0))
 
 
-def sweep_link(finger: Finger, link: int, *, tendon_onset_N: float = 3.5, tendon_final_N: float = 5.0,
+def sweep_link(finger: Finger, link: int, *, tendon_onset_N: float = SEC41_ONSET_N, tendon_final_N: float = SEC41_FINAL_N,
                points: int = 16, diameter_m: float = 0.02) -> LinkSweep:
     """Force on every link while T rises from T_onset to T_final against the onset cylinder of ``link``."""
     _check_options(tendon_onset_N, tendon_final_N, points, diameter_m)
@@ -155,7 +154,7 @@ def sweep_link(finger: Finger, link: int, *, tendon_onset_N: float = 3.5, tendon
     )
 
 
-def _check_options(tendon_onset_N: float = 3.5, tendon_final_N: float = 5.0, points: int = 16,
+def _check_options(tendon_onset_N: float = SEC41_ONSET_N, tendon_final_N: float = SEC41_FINAL_N, points: int = 16,
                    diameter_m: float = 0.02) -> None:
     """The sweep's options, checked once before any solve (defaults: those of `sweep_link`)."""
     if not 0 < tendon_onset_N < tendon_final_N:
@@ -198,7 +197,7 @@ def summary_rows(sweeps: list[LinkSweep]) -> list[dict]:
             "other_contacts": {str(j + 1): float(f) for j, f in enumerate(final) if f > 0 and j + 1 != sweep.link},
             "closed_form_contact_rule_N": float(sweep.closed_form_contact_N[-1]),
             "closed_form_elastic_rule_N": float(sweep.closed_form_elastic_N[-1]),
-            "article_N": ARTICLE_FORCES_N.get(sweep.link),
+            "article_N": SEC41_FORCES_N.get(sweep.link),
             "closed_form_check_rel": sweep.closed_form_check_rel,
         })
     return rows
@@ -265,7 +264,7 @@ def plot_sweep(sweeps: list[LinkSweep], path: Path) -> Path:
                           label=f"link {other + 1} (also touched)")
         axis.plot(sweep.tendon_N, sweep.closed_form_contact_N, "--", color="C2", label="closed form, 'contact' rule")
         axis.plot(sweep.tendon_N, sweep.closed_form_elastic_N, ":", color="C1", label="closed form, 'elastic' rule")
-        article = ARTICLE_FORCES_N.get(sweep.link)
+        article = SEC41_FORCES_N.get(sweep.link)
         if article is not None:
             axis.plot([sweep.tendon_N[-1]], [article], "k*", ms=9, label="article, T = 5 N")
         axis.set_title(f"contact on link {sweep.link} (D = {1e3 * sweep.cylinder.diameter_m:.0f} mm)")
@@ -276,7 +275,7 @@ def plot_sweep(sweeps: list[LinkSweep], path: Path) -> Path:
     bars = axes.flat[len(sweeps)]
     links = [s.link for s in sweeps]
     bars.bar(np.array(links) - 0.2, [s.forces_N[-1, s.link - 1] for s in sweeps], width=0.4, label="ours")
-    article = [ARTICLE_FORCES_N.get(link) for link in links]
+    article = [SEC41_FORCES_N.get(link) for link in links]
     bars.bar(np.array(links) + 0.2, [a if a is not None else 0 for a in article], width=0.4, color="k",
              alpha=0.6, label="article (where given)")
     bars.set_xticks(links)
