@@ -33,11 +33,12 @@ import numpy as np
 from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
 from pydrake.solvers import MathematicalProgram, SnoptSolver, SolverOptions
 
-from drake_hand.physics.equilibrium import applied_torques, solve_equilibrium
 from drake_hand.errors import DrakeHandError, InputError
 from drake_hand.physics.closed_form import one_contact_per_phalanx, validate_contacts
+from drake_hand.physics.equilibrium import equilibrium_residual, solve_equilibrium
 from drake_hand.physics.model import Finger
-from drake_hand.physics.objects import Cylinder, MAX_DIAMETER_m, face_gaps
+from drake_hand.physics.objects import Cylinder, MAX_DIAMETER_m, face_gaps, palm_clearance_m
+from drake_hand.studies.placement import placement_box
 
 MARGIN_CAP_N = 100.0
 
@@ -122,8 +123,9 @@ def _program(finger: Finger, diameter: float, target: tuple[int, ...], tendon: f
 
     def equilibrium(values):
         q_v, _, lam_v = unpack(values)
-        g = gaps(values)
-        return applied_torques(finger, q_v, tendon) + g.gradient[np.asarray(target) - 1].T @ lam_v
+        forces = np.zeros(n)  # one pair per link (one cylinder); only the target links press
+        forces[np.asarray(target) - 1] = lam_v
+        return equilibrium_residual(finger, q_v, tendon, gaps(values), forces)
 
     def touching(values):
         return gaps(values).gap_m[np.asarray(target) - 1]
@@ -137,12 +139,8 @@ def _program(finger: Finger, diameter: float, target: tuple[int, ...], tendon: f
         prog.AddConstraint(_with_fd_gradient(clear), np.zeros(len(others)), np.full(len(others), np.inf),
                            z[:n + 2 + m])
     if finger.palm_box_m is not None:
-        (x_min, x_max), (y_min, y_max) = finger.palm_box_m
-
         def palm_clearance(values):
-            center = values[:2]
-            nearest = np.clip(center, [x_min, y_min], [x_max, y_max])
-            return np.array([np.hypot(*(center - nearest)) - 0.5 * diameter])
+            return np.array([palm_clearance_m(finger, values[:2], 0.5 * diameter)])
 
         prog.AddConstraint(_with_fd_gradient(palm_clearance), [0.0], [np.inf], c)
     for j in range(m):
@@ -171,8 +169,7 @@ def plan_placement(finger: Finger, diameter_m: float, target, tendon_N: float = 
         raise InputError(f"tendon tension must be a positive number of N, got {tendon_N}")
     if not np.isfinite(diameter_m) or not 0 < diameter_m <= MAX_DIAMETER_m:
         raise InputError(f"cylinder diameter must be in (0, {MAX_DIAMETER_m}] m (60 mm is 0.06), got {diameter_m}")
-    half = float(np.max(finger.contact_surface_offset_m))
-    box = box or ((-0.01, 0.07), (half + 0.0005 + 0.5 * diameter_m, half + 0.0205 + 0.5 * diameter_m))
+    box = box or placement_box(finger, diameter_m)
     (x_lo, x_hi), (y_lo, y_hi) = box
     if not (np.all(np.isfinite([x_lo, x_hi, y_lo, y_hi])) and x_lo < x_hi and y_lo < y_hi):
         raise InputError(f"infeasible search box {box}: need finite lower < upper")

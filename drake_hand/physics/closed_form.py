@@ -56,7 +56,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from drake_hand.errors import ContactSetError, InputError, SingularConfigurationError
-from drake_hand.physics.model import Finger
+from drake_hand.physics.kinematics import chain_frames
+from drake_hand.physics.model import Finger, check_tendon_N
 
 REDUCTIONS = ("elastic", "contact")
 # A kept-joint Jacobian whose smallest pivot (or 1/condition number) falls
@@ -65,11 +66,6 @@ REDUCTIONS = ("elastic", "contact")
 SINGULAR_TOLERANCE = 1e-9
 # Configurations per block of the batched back substitution (fits in L2 cache).
 BLOCK = 4096
-
-
-def link_angles(q: np.ndarray) -> np.ndarray:
-    """theta_j = q_1 + ... + q_j, the absolute angle of each link (..., n)."""
-    return np.cumsum(q, axis=-1)
 
 
 def jacobian_terms(
@@ -108,12 +104,7 @@ def _eq8(q, link_lengths_m, contact_x_m, contact_y_m, rows, with_J2: bool):
     n = q.shape[-1]
     rows = np.arange(1, n + 1) if rows is None else np.asarray(rows, dtype=int)
     j = rows - 1
-    theta = link_angles(q)
-    cos_t, sin_t = np.cos(theta), np.sin(theta)
-    lengths = np.asarray(link_lengths_m, dtype=float)
-    step_x, step_y = lengths * cos_t, lengths * sin_t
-    p_x = np.cumsum(step_x, axis=-1) - step_x  # joint O_k, exclusive prefix sum
-    p_y = np.cumsum(step_y, axis=-1) - step_y
+    cos_t, sin_t, p_x, p_y = chain_frames(q, link_lengths_m)  # p: joint O_k
     cos_j, sin_j = cos_t[..., j], sin_t[..., j]
     lower = (np.arange(n)[None, :] <= j[:, None]).astype(float)  # k <= j
 
@@ -380,12 +371,8 @@ def _back_substitution(finger, q, contacts, kept, contact_x, contact_y, mu, eta,
             )
         return f.reshape(batch + (count,)), singular.reshape(batch)
     # Joint axis first, so that each link's batch is one contiguous array.
-    theta = np.cumsum(np.moveaxis(np.broadcast_to(q, batch + q.shape[-1:]), -1, 0), axis=0)
-    cos_t, sin_t = np.cos(theta), np.sin(theta)
-    lengths = finger.link_lengths_m.reshape((-1,) + (1,) * (theta.ndim - 1))
-    step_x, step_y = lengths * cos_t, lengths * sin_t
-    p_x = np.cumsum(step_x, axis=0) - step_x  # joint O_k
-    p_y = np.cumsum(step_y, axis=0) - step_y
+    cos_t, sin_t, p_x, p_y = chain_frames(np.moveaxis(np.broadcast_to(q, batch + q.shape[-1:]), -1, 0),
+                                          finger.link_lengths_m, axis=0)  # p: joint O_k
     tau_A = np.moveaxis(np.broadcast_to(tau_A, batch + (count,)), -1, 0)
     contact_x = np.moveaxis(np.broadcast_to(contact_x, batch + (count,)), -1, 0)
     # Every contact's row at once: w_s, g_s and the pivots J[s_i, a_i].
@@ -460,8 +447,9 @@ def contact_forces(
     if not np.all(np.isfinite(q)):
         raise InputError("joint angles hold NaN or infinity")
     tendon = np.asarray(tendon_N, dtype=float)
-    if not np.all(np.isfinite(tendon)) or np.any(tendon < 0):
-        raise InputError(f"tendon tension must be finite and >= 0 N (a tendon cannot push), got {tendon_N}")
+    bad = ~np.isfinite(tendon) | (tendon < 0)
+    if np.any(bad):
+        check_tendon_N(tendon[bad].flat[0])
     for name, ratio in (("mu", mu), ("eta", eta)):
         ratio = np.asarray(ratio, dtype=float)
         if not np.all(np.isfinite(ratio)) or np.any(ratio < 0):
@@ -482,10 +470,8 @@ def contact_forces(
     mu = np.broadcast_to(np.asarray(mu, dtype=float), (count,))
     eta = np.broadcast_to(np.asarray(eta, dtype=float), (count,))
     columns = np.asarray(kept) - 1
-    # tau_A of Eq. (9)-(11), T*^T M = T r + M_spring, on the kept joints only.
-    tau_A = tendon[..., None] * finger.pulley_radii_m[columns] - finger.stiffness_Nm_per_rad[columns] * (
-        q[..., columns] - finger.spring_reference_rad[columns]
-    )
+    # tau_A of Eq. (9)-(11): T*^T M on the kept joints only.
+    tau_A = joint_torques(finger, q, tendon)[..., columns]
     scale = float(np.sum(finger.link_lengths_m))
     if _is_triangular(contacts, kept):
         f, is_singular = _back_substitution(finger, q, contacts, kept, contact_x, contact_y, mu, eta, tau_A, scale)

@@ -50,41 +50,16 @@ from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue, Ini
 from pydrake.solvers import IpoptSolver, MathematicalProgram, SnoptSolver, SolverOptions
 
 from drake_hand.errors import InputError, SolverError
-from drake_hand.physics.model import Finger
+from drake_hand.physics.contact import FRICTION_MODES, Contact, CONTACT_GAP_m, forces_by_link
+from drake_hand.physics.kinematics import applied_torques, chain_pose, gravity_potential_and_gradient
+from drake_hand.physics.model import Finger, check_tendon_N
 from drake_hand.physics.objects import Cylinder, FaceGaps, face_gaps, validate_cylinders
-from drake_hand.physics.kinematics import chain_pose, gravity_potential_and_gradient
 
-FRICTION_MODES = ("fixed", "cone")
-# A pair is in contact when its gap is below this and it carries force.
-CONTACT_GAP_m = 1e-7
 # Newton stops at this residual (N m) of the equilibrium equations, and gives up
 # (an error) when 30 iterations leave more than NEWTON_ACCEPT_Nm.
 NEWTON_TOLERANCE_Nm = 1e-12
 NEWTON_ACCEPT_Nm = 1e-9
 MAX_PROGRAMS = 4000
-
-
-@dataclasses.dataclass(frozen=True)
-class EquilibriumContact:
-    """One contact of the equilibrium.
-
-    Args:
-        link: 1-based link.
-        object: 0-based index of the cylinder.
-        normal_force_N: lambda, the force the finger presses on the object.
-        tangential_force_N: friction along t (the link axis on a face contact).
-        point_m: contact point on the finger's palmar face, finger base frame.
-        along_link_m: its distance from the link's joint along the link.
-        on_face: False when the contact is at an end (corner) of the face.
-    """
-
-    link: int
-    object: int
-    normal_force_N: float
-    tangential_force_N: float
-    point_m: tuple[float, float]
-    along_link_m: float
-    on_face: bool
 
 
 @dataclasses.dataclass(frozen=True)
@@ -108,7 +83,7 @@ class EquilibriumResult:
 
     q_rad: np.ndarray
     tendon_N: float
-    contacts: tuple[EquilibriumContact, ...]
+    contacts: tuple[Contact, ...]
     residual_Nm: float
     max_penetration_m: float
     complementarity: float
@@ -125,17 +100,26 @@ class EquilibriumResult:
 
     def forces_by_link(self) -> dict[int, float]:
         """Normal force on each touching link (summed over objects), by link."""
-        forces: dict[int, float] = {}
-        for contact in self.contacts:
-            forces[contact.link] = forces.get(contact.link, 0.0) + contact.normal_force_N
-        return dict(sorted(forces.items()))
+        return forces_by_link(self.contacts)
 
 
-def applied_torques(finger: Finger, q: np.ndarray, tendon_N: float, gravity: bool = False) -> np.ndarray:
-    """tau(q) = T r - K (q - q0) - dV_g/dq: tendon, springs and (optionally) gravity."""
-    tau = tendon_N * finger.pulley_radii_m - finger.stiffness_Nm_per_rad * (q - finger.spring_reference_rad)
-    if gravity:
-        tau = tau - gravity_potential_and_gradient(finger, q)[1]
+def equilibrium_residual(finger: Finger, q: np.ndarray, tendon_N: float, gaps: FaceGaps | None,
+                         forces: np.ndarray, *, mu: float = 0.0, gravity: bool = False) -> np.ndarray:
+    """The equilibrium equations (N m): tau(q) + sum_c lambda_c dphi_c/dq - sum_c mu lambda_c J_Pc^T t_c.
+
+    ``gaps`` are the pairs' gaps at q (`face_gaps`), ``forces`` their normal forces
+    lambda_c; ``mu`` > 0 adds the article's fixed-ratio friction along t_c.
+    """
+    tau = applied_torques(finger, q, tendon_N, gravity)
+    if gaps is None:
+        return tau
+    tau = tau + gaps.gradient.T @ forces
+    if mu:
+        pose = chain_pose(finger, q)
+        for row, (link, _) in enumerate(gaps.pairs):
+            if forces[row]:
+                J_P = pose.point_jacobian(link, gaps.points_m[row])
+                tau -= mu * forces[row] * (gaps.tangents[row] @ J_P)
     return tau
 
 
@@ -209,18 +193,10 @@ class EquilibriumSolver:
                  mu: float | None = None) -> np.ndarray:
         """The equilibrium equations (N m) with normal forces ``forces`` on every pair."""
         mu = self.mu if mu is None else mu
-        tau = self.applied_torques(q, tendon_N)
-        if not self.cylinders:
-            return tau
-        gaps = gaps or face_gaps(self.finger, q, self.cylinders)
-        tau = tau + gaps.gradient.T @ forces
-        if mu and self.friction == "fixed":
-            pose = chain_pose(self.finger, q)
-            for row, (link, _) in enumerate(gaps.pairs):
-                if forces[row]:
-                    J_P = pose.point_jacobian(link, gaps.points_m[row])
-                    tau -= mu * forces[row] * (gaps.tangents[row] @ J_P)
-        return tau
+        if self.cylinders:
+            gaps = gaps or face_gaps(self.finger, q, self.cylinders)
+        return equilibrium_residual(self.finger, q, tendon_N, gaps if self.cylinders else None, forces,
+                                    mu=mu if self.friction == "fixed" else 0.0, gravity=self.gravity)
 
     # -- one program of the continuation ---------------------------------------------------------
 
@@ -345,8 +321,7 @@ class EquilibriumSolver:
     ) -> EquilibriumResult:
         """The equilibrium reached by ramping T from ``tendon_start_N`` (at ``q_start``) to ``tendon_N``."""
         finger = self.finger
-        if not math.isfinite(tendon_N) or tendon_N < 0:
-            raise InputError(f"tendon tension must be finite and >= 0 N (a tendon cannot push), got {tendon_N}")
+        tendon_N = check_tendon_N(tendon_N)
         if not 0 <= tendon_start_N <= tendon_N:
             raise InputError(f"the ramp must start at 0 <= T_start <= T, got {tendon_start_N} and {tendon_N}")
         if tendon_steps < 1:
@@ -393,7 +368,7 @@ class EquilibriumSolver:
                 if forces[row] <= 0:
                     continue
                 along = float(gaps.along_m[row])
-                contacts.append(EquilibriumContact(
+                contacts.append(Contact(
                     link=link,
                     object=index,
                     normal_force_N=float(forces[row]),

@@ -22,13 +22,14 @@ rotation moves P and A alike along n). A contact with 0 < s = (A - O_j)^T x_j
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Sequence
 
 import numpy as np
 
 from drake_hand.errors import InputError
-from drake_hand.physics.model import Finger
 from drake_hand.physics.kinematics import ChainPose, E, chain_pose
+from drake_hand.physics.model import Finger
 
 # A cylinder larger than this is surely a unit mistake (mm given as m).
 MAX_DIAMETER_m = 2.0
@@ -77,6 +78,25 @@ class FaceGaps:
     along_m: np.ndarray
 
 
+def cylinder_on_face(finger: Finger, q: np.ndarray, link: int, along_m: float, diameter_m: float) -> Cylinder:
+    """The cylinder of diameter D touching the palmar face of ``link`` at ``along_m`` from its joint, at q."""
+    pose = chain_pose(finger, q)
+    j = link - 1
+    surface = pose.point(link, along_m, finger.contact_surface_offset_m[j])
+    center = surface + 0.5 * diameter_m * pose.y_axes[j]
+    return Cylinder(float(diameter_m), (float(center[0]), float(center[1])))
+
+
+def palm_clearance_m(finger: Finger, center_m, radius_m: float) -> float:
+    """Distance from a cylinder's surface to the palm box (negative: they overlap; inf: no palm)."""
+    if finger.palm_box_m is None:
+        return math.inf
+    (x_min, x_max), (y_min, y_max) = finger.palm_box_m
+    center = np.asarray(center_m, dtype=float)
+    nearest = np.clip(center, [x_min, y_min], [x_max, y_max])
+    return float(np.hypot(*(center - nearest))) - radius_m
+
+
 def validate_cylinders(finger: Finger, cylinders: Sequence[Cylinder], *,
                        open_finger: bool = True) -> tuple[Cylinder, ...]:
     """Checks sizes and placement: not overlapping the palm nor (``open_finger``) the straight finger."""
@@ -92,11 +112,8 @@ def validate_cylinders(finger: Finger, cylinders: Sequence[Cylinder], *,
             )
         center = np.asarray(cylinder.center_m, dtype=float)
         radius = cylinder.radius_m
-        if finger.palm_box_m is not None:
-            (x_min, x_max), (y_min, y_max) = finger.palm_box_m
-            nearest = np.clip(center, [x_min, y_min], [x_max, y_max])
-            if np.linalg.norm(center - nearest) < radius:
-                raise InputError(f"{name} overlaps the finger base (palm): move it away from the palm")
+        if palm_clearance_m(finger, center, radius) < 0:
+            raise InputError(f"{name} overlaps the finger base (palm): move it away from the palm")
         half = float(np.max(finger.contact_surface_offset_m))
         nearest = np.array([np.clip(center[0], 0.0, float(np.sum(finger.link_lengths_m))), 0.0])
         if open_finger and np.linalg.norm(center - nearest) < radius + half:

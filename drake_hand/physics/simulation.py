@@ -54,11 +54,12 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from drake_hand.physics.equilibrium import applied_torques
+from drake_hand.physics.contact import Contact, contact_normal, contact_tangent
+from drake_hand.physics.kinematics import applied_torques
 from drake_hand.errors import InputError
 from drake_hand.physics.model import DEFAULT_MODEL, Finger, GRAVITY_IN_PLANE_m_per_s2, add_finger, load_finger
 from drake_hand.physics.objects import Cylinder, validate_cylinders
-from drake_hand.physics.kinematics import E, chain_pose
+from drake_hand.physics.kinematics import chain_pose
 
 CYLINDER_LENGTH_m = 0.05  # along z; longer than the finger is wide
 # SAP softens "near-rigid" contacts to keep its problem well conditioned; with
@@ -70,17 +71,6 @@ NEAR_RIGID_THRESHOLD = 0.01
 # otherwise keep a slow bouncing limit cycle; 0.1 s damps it within a second
 # and does not change the rest state (damping vanishes at rest).
 RELAXATION_TIME_s = 0.1
-
-
-@dataclasses.dataclass(frozen=True)
-class SimulatedContact:
-    """Contact force of one link on one cylinder at rest (summed over its point pairs)."""
-
-    link: int
-    object: int
-    normal_force_N: float
-    tangential_force_N: float
-    point_m: tuple[float, float]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -100,13 +90,13 @@ class SimulationResult:
 
     q_rad: np.ndarray
     tendon_N: float
-    contacts: tuple[SimulatedContact, ...]
+    contacts: tuple[Contact, ...]
     settled: bool
     sim_time_s: float
     wall_time_s: float
     max_speed_rad_per_s: float
     residual_Nm: float
-    trajectory: tuple[tuple[float, np.ndarray, float, tuple[SimulatedContact, ...]], ...]
+    trajectory: tuple[tuple[float, np.ndarray, float, tuple[Contact, ...]], ...]
 
     @property
     def contact_links(self) -> tuple[int, ...]:
@@ -135,7 +125,7 @@ class Scene:
     def tendon_at(self, t: float) -> float:
         return float(self.tendon.value(t)[0, 0])
 
-    def contacts(self, plant_context) -> list[SimulatedContact]:
+    def contacts(self, plant_context) -> list[Contact]:
         """Contact forces of every (link, cylinder) pair, summed over its point pairs."""
         results = self.plant.get_contact_results_output_port().Eval(plant_context)
         link_of_body = {self.plant.GetBodyByName(name).index(): i + 1
@@ -160,13 +150,12 @@ class Scene:
         contacts = []
         for (link, index), (force, point_sum, count) in sorted(totals.items()):
             point = point_sum / count
-            to_center = np.asarray(self.cylinders[index].center_m) - point
-            normal = to_center / np.linalg.norm(to_center)
-            contacts.append(SimulatedContact(
+            normal = contact_normal(point, self.cylinders[index].center_m)
+            contacts.append(Contact(
                 link=link,
                 object=index,
                 normal_force_N=float(force @ normal),
-                tangential_force_N=float(force @ -(E @ normal)),
+                tangential_force_N=float(force @ contact_tangent(normal)),
                 point_m=(float(point[0]), float(point[1])),
             ))
         return contacts
@@ -308,9 +297,8 @@ def simulate(
     pose = chain_pose(finger, q_final)
     residual = applied_torques(finger, q_final, tendon_N, gravity)
     for contact in contacts:
-        to_center = np.asarray(cylinders[contact.object].center_m) - np.asarray(contact.point_m)
-        normal = to_center / np.linalg.norm(to_center)
-        force_on_finger = -(contact.normal_force_N * normal + contact.tangential_force_N * -(E @ normal))
+        normal = contact_normal(contact.point_m, cylinders[contact.object].center_m)
+        force_on_finger = -(contact.normal_force_N * normal + contact.tangential_force_N * contact_tangent(normal))
         residual = residual + pose.point_jacobian(contact.link, np.asarray(contact.point_m)).T @ force_on_finger
     return SimulationResult(
         q_rad=q_final,

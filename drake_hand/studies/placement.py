@@ -24,14 +24,13 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_hand.physics.equilibrium import solve_equilibrium
 from drake_hand.article import RECOMMENDED_SET
 from drake_hand.errors import DrakeHandError, InputError
+from drake_hand.output import save_figure_atomic, write_csv_atomic, write_json_atomic
+from drake_hand.physics.equilibrium import solve_equilibrium
 from drake_hand.physics.model import Finger
 from drake_hand.physics.objects import Cylinder
-from drake_hand.output import save_figure_atomic, write_csv_atomic, write_json_atomic
 from drake_hand.studies.parallel import parallel_map, worker_finger
-
 
 
 @dataclasses.dataclass(frozen=True)
@@ -46,13 +45,26 @@ class PlacementGrid:
         return (float(x), float(np.max(finger.contact_surface_offset_m) + height + 0.5 * self.diameter_m))
 
 
+# Where a cylinder is placed in maps and planning: centre x along the finger, and the
+# height h of its lowest point above the palmar surface of the straight finger.
+PLACEMENT_X_m = (-0.01, 0.07)
+PLACEMENT_HEIGHT_m = (0.0005, 0.0205)
+
+
+def placement_box(finger: Finger, diameter_m: float) -> tuple[tuple[float, float], tuple[float, float]]:
+    """((x_min, x_max), (y_min, y_max)) of the cylinder centres of the placement ranges."""
+    lift = float(np.max(finger.contact_surface_offset_m)) + 0.5 * diameter_m
+    return PLACEMENT_X_m, (PLACEMENT_HEIGHT_m[0] + lift, PLACEMENT_HEIGHT_m[1] + lift)
+
+
 def default_grid(diameter_m: float, *, quick: bool = False) -> PlacementGrid:
-    """x from -10 to 70 mm, h from 0.5 to 20.5 mm (2.5 x 1 mm steps; coarse when quick)."""
+    """The placement ranges on a grid of 2.5 mm in x and 1 mm in h (9 x 5 points when quick)."""
     if not np.isfinite(diameter_m) or diameter_m <= 0:
         raise InputError(f"diameter must be a positive number of m, got {diameter_m}")
     if quick:
-        return PlacementGrid(diameter_m, np.linspace(-0.01, 0.07, 9), np.linspace(0.0005, 0.0205, 5))
-    return PlacementGrid(diameter_m, np.arange(-0.01, 0.0701, 0.0025), np.arange(0.0005, 0.0206, 0.001))
+        return PlacementGrid(diameter_m, np.linspace(*PLACEMENT_X_m, 9), np.linspace(*PLACEMENT_HEIGHT_m, 5))
+    return PlacementGrid(diameter_m, np.arange(PLACEMENT_X_m[0], PLACEMENT_X_m[1] + 1e-4, 0.0025),
+                         np.arange(PLACEMENT_HEIGHT_m[0], PLACEMENT_HEIGHT_m[1] + 1e-4, 0.001))
 
 
 @dataclasses.dataclass(frozen=True)

@@ -22,13 +22,12 @@ import dataclasses
 
 import numpy as np
 
-from drake_hand.physics.equilibrium import EquilibriumSolver
 from drake_hand.errors import DrakeHandError
 from drake_hand.physics.closed_form import REDUCTIONS, contact_forces
+from drake_hand.physics.equilibrium import EquilibriumSolver
 from drake_hand.physics.model import Finger
-from drake_hand.physics.objects import Cylinder
+from drake_hand.physics.objects import Cylinder, cylinder_on_face
 from drake_hand.studies.parallel import parallel_map, worker_finger
-from drake_hand.physics.kinematics import chain_pose
 from drake_hand.studies.regions import Region
 
 PIN_DIAMETER_m = 0.006
@@ -53,14 +52,8 @@ class Verdict:
 
 def pins_for(finger: Finger, q: np.ndarray, contacts, contact_at, diameter_m: float) -> list[Cylinder]:
     """Pins touching the palmar surface at the planned contact points of configuration q."""
-    pose = chain_pose(finger, q)
-    pins = []
-    for link, fraction in zip(contacts, contact_at):
-        j = link - 1
-        surface = pose.point(link, fraction * finger.link_lengths_m[j], finger.contact_surface_offset_m[j])
-        center = surface + 0.5 * diameter_m * pose.y_axes[j]
-        pins.append(Cylinder(diameter_m, (float(center[0]), float(center[1]))))
-    return pins
+    return [cylinder_on_face(finger, q, link, fraction * finger.link_lengths_m[link - 1], diameter_m)
+            for link, fraction in zip(contacts, contact_at)]
 
 
 def true_verdict(finger: Finger, q: np.ndarray, contacts, contact_at, tendon_N: float, *,

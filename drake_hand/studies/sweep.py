@@ -29,14 +29,13 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from drake_hand.physics.equilibrium import EquilibriumResult, EquilibriumSolver
-from drake_hand.article import SEC41_FORCES_N, SEC41_FINAL_N, SEC41_ONSET_N
+from drake_hand.article import SEC41_FINAL_N, SEC41_FORCES_N, SEC41_ONSET_N
 from drake_hand.errors import InputError
-from drake_hand.physics.closed_form import contact_forces
-from drake_hand.physics.model import Finger
-from drake_hand.physics.objects import Cylinder, MAX_DIAMETER_m, face_gaps, validate_cylinders
 from drake_hand.output import save_figure_atomic, write_csv_atomic, write_json_atomic, write_text_atomic
-from drake_hand.physics.kinematics import chain_pose
+from drake_hand.physics.closed_form import contact_forces
+from drake_hand.physics.equilibrium import EquilibriumResult, EquilibriumSolver
+from drake_hand.physics.model import Finger
+from drake_hand.physics.objects import Cylinder, MAX_DIAMETER_m, cylinder_on_face, face_gaps, validate_cylinders
 
 SMALLEST_DIAMETER_m = 0.002
 
@@ -77,12 +76,9 @@ def onset_cylinder(finger: Finger, link: int, tendon_onset_N: float, diameter_m:
         raise InputError(f"unknown link {link}: this finger has links 1..{finger.num_links}")
     _check_diameter(diameter_m)
     q_onset = finger.free_closing_angles(tendon_onset_N)
-    pose = chain_pose(finger, q_onset)
-    j = link - 1
-    surface = pose.point(link, contact_at * finger.link_lengths_m[j], finger.contact_surface_offset_m[j])
     diameter = diameter_m
     while diameter >= SMALLEST_DIAMETER_m:
-        cylinder = Cylinder(diameter, tuple(float(v) for v in surface + 0.5 * diameter * pose.y_axes[j]))
+        cylinder = cylinder_on_face(finger, q_onset, link, contact_at * finger.link_lengths_m[link - 1], diameter)
         if _touches_first_at_onset(finger, cylinder, link, tendon_onset_N):
             return cylinder
         diameter *= 0.7

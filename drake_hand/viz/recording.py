@@ -33,15 +33,16 @@ from pydrake.geometry import Cylinder as CylinderShape
 from pydrake.geometry import Meshcat, MeshcatCone, MeshcatParams, Rgba
 from pydrake.math import RigidTransform, RotationMatrix
 
-from drake_hand.physics.equilibrium import EquilibriumSolver
 from drake_hand.errors import InputError
+from drake_hand.output import write_text_atomic
 from drake_hand.physics.closed_form import contact_forces, one_contact_per_phalanx, sort_contacts
+from drake_hand.physics.contact import contact_normal
+from drake_hand.physics.equilibrium import EquilibriumSolver
+from drake_hand.physics.kinematics import chain_pose
 from drake_hand.physics.model import DEFAULT_MODEL, Finger
 from drake_hand.physics.objects import Cylinder
-from drake_hand.output import write_text_atomic
-from drake_hand.physics.kinematics import chain_pose
-from drake_hand.studies.regions import pip_dip_plane, region
 from drake_hand.physics.simulation import build_scene, simulate
+from drake_hand.studies.regions import pip_dip_plane, region
 
 FORCE_SCALE_m_per_N = 0.02  # 1 N is drawn 20 mm long
 ARROW_RADIUS_m = 0.0009
@@ -168,9 +169,7 @@ def write_recording(path: str | os.PathLike, page: str) -> str:
 def _equilibrium_arrows(cylinders: Sequence[Cylinder], contacts) -> tuple[Arrow, ...]:
     arrows = []
     for contact in contacts:
-        center = np.asarray(cylinders[contact.object].center_m)
-        offset = center - np.asarray(contact.point_m)
-        direction = offset / np.linalg.norm(offset)
+        direction = contact_normal(contact.point_m, cylinders[contact.object].center_m)
         arrows.append(Arrow(tuple(contact.point_m), (float(direction[0]), float(direction[1])),
                             float(contact.normal_force_N), f"link {contact.link}"))
     return tuple(arrows)

@@ -1,0 +1,74 @@
+"""One contact record for every solver, and the contact geometry they share.
+
+A contact is link j of the finger pressing object c. Its normal n points from the
+contact point on the finger toward the object's centre (the direction in which the
+finger pushes the object); its tangent is t = -E n, which on the palmar face of a
+link is the link axis x_j (toward the link's distal end). The equilibrium solver,
+the quasi-static frictional closing and the simulation all report `Contact`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Iterable
+
+import numpy as np
+
+from drake_hand.physics.kinematics import E
+
+# The friction models of the statics and the closing: the article's fixed ratio
+# f_t = mu f (its direction assumed along +x_j), or Coulomb cones |f_t| <= mu f.
+FRICTION_MODES = ("fixed", "cone")
+# A pair is in contact when its gap is below this (m) and it carries force.
+CONTACT_GAP_m = 1e-7
+
+
+@dataclasses.dataclass(frozen=True)
+class Contact:
+    """The force one link presses on one object with.
+
+    Args:
+        link: 1-based link.
+        object: 0-based index of the object (cylinder).
+        normal_force_N: f_n >= 0 along the normal n (finger toward the object's centre).
+        tangential_force_N: the friction force the object exerts on the link, along the
+            link's tangent t = -E n (toward the link's distal end on its palmar face).
+        point_m: contact point on the finger's surface, finger base frame (x, y).
+        along_link_m: its distance from the link's joint along the link, if known.
+        on_face: False when the contact is at a rounded end of the link, None if unknown.
+        rolling_moment_Nm: rolling-resistance moment on the link, about +z.
+        mode: ``sticking``, ``sliding`` or ``separated`` for the frictional closing.
+    """
+
+    link: int
+    object: int
+    normal_force_N: float
+    tangential_force_N: float
+    point_m: tuple[float, float]
+    along_link_m: float | None = None
+    on_face: bool | None = None
+    rolling_moment_Nm: float = 0.0
+    mode: str | None = None
+
+    def as_dict(self) -> dict:
+        return {key: (list(value) if isinstance(value, tuple) else value)
+                for key, value in dataclasses.asdict(self).items() if value is not None}
+
+
+def contact_normal(point_m, center_m) -> np.ndarray:
+    """Unit normal n at a contact: from the contact point toward the object's centre."""
+    offset = np.asarray(center_m, dtype=float) - np.asarray(point_m, dtype=float)
+    return offset / np.linalg.norm(offset)
+
+
+def contact_tangent(normal: np.ndarray) -> np.ndarray:
+    """t = -E n: the link axis direction at a palmar-face contact."""
+    return -(E @ np.asarray(normal, dtype=float))
+
+
+def forces_by_link(contacts: Iterable[Contact]) -> dict[int, float]:
+    """Normal force on each touching link (summed over objects), by link."""
+    forces: dict[int, float] = {}
+    for contact in contacts:
+        forces[contact.link] = forces.get(contact.link, 0.0) + contact.normal_force_N
+    return dict(sorted(forces.items()))
