@@ -14,22 +14,66 @@ import json
 import math
 import sys
 from collections.abc import Callable, Sequence
+from pathlib import Path
 
 import numpy as np
 
-from drake_hand.studies.crosscheck import cross_check
-from drake_hand.physics.equilibrium import FRICTION_MODES, solve_equilibrium
 from drake_hand.errors import DrakeHandError, InputError
+from drake_hand.output import contact_label, write_csv_atomic, write_json_atomic
 from drake_hand.physics.closed_form import REDUCTIONS, contact_forces, sort_contacts
+from drake_hand.physics.equilibrium import FRICTION_MODES, solve_equilibrium
 from drake_hand.physics.model import DEFAULT_MODEL, Finger, load_finger
 from drake_hand.physics.objects import Cylinder
-from drake_hand.output import write_csv_atomic, write_json_atomic
 from drake_hand.physics.simulation import simulate
 from drake_hand.physics.statics import FRICTION_MODELS, DrakeStatics
+from drake_hand.studies.crosscheck import cross_check
 from drake_hand.studies.sweep import summary_rows, summary_table, tendon_sweep, write_sweep
 
 PROGRAM = "drake-hand"
 METHODS = ("closed-form", "drake")
+
+
+# -- the command table --------------------------------------------------------------------------
+
+
+def _show_items(payload: dict) -> None:
+    """The default human output: ``key: value`` for every non-empty item, on one line."""
+    print(", ".join(f"{key}: {value}" for key, value in payload.items() if value))
+
+
+@dataclasses.dataclass(frozen=True)
+class Command:
+    """One subcommand of ``drake-hand``.
+
+    Args:
+        name: what the user types (``drake-hand NAME``).
+        help: one line for ``drake-hand --help``.
+        run: computes the command's result, the JSON object printed with ``--json``
+            (its docstring is the command's description in ``drake-hand NAME --help``).
+        arguments: adds the command's own options to its parser (``--model`` and ``--json``
+            are added to every command).
+        show: prints the result for people (without ``--json``).
+    """
+
+    name: str
+    help: str
+    run: Callable[[argparse.Namespace], dict]
+    arguments: Callable[[argparse.ArgumentParser], None] = lambda parser: None
+    show: Callable[[dict], None] = _show_items
+
+
+COMMANDS: dict[str, Command] = {}
+
+
+def register(command: Command) -> Command:
+    """Adds a command to ``drake-hand`` (in the order of ``--help``)."""
+    if command.name in COMMANDS:
+        raise ValueError(f"command {command.name!r} is registered twice")
+    COMMANDS[command.name] = command
+    return command
+
+
+# -- argument types and shared option groups ------------------------------------------------------
 
 
 class _Parser(argparse.ArgumentParser):
@@ -64,10 +108,58 @@ def _reduction(text: str) -> str:
     return text
 
 
+def _one_or_many(values: list[float]):
+    """A per-contact option: one value for all contacts, or the list."""
+    return values if len(values) != 1 else values[0]
+
+
+def _add_objects(parser: argparse.ArgumentParser, physics: bool = True) -> None:
+    """--diameter/--center or --cylinder (repeatable), --tendon; with ``physics`` also --mu and --gravity."""
+    parser.add_argument("--diameter", type=float, default=None, metavar="D", help="cylinder diameter in m")
+    parser.add_argument("--center", type=_floats, default=None, metavar="X,Y",
+                        help="cylinder centre in m, finger base frame (x along the finger, y toward the palm)")
+    parser.add_argument("--cylinder", type=_floats, action="append", metavar="D,X,Y",
+                        help="another cylinder (repeatable)")
+    parser.add_argument("--tendon", type=float, default=5.0, metavar="T", help="tendon tension in N (default 5)")
+    if physics:
+        parser.add_argument("--mu", type=float, default=0.0, help="friction coefficient (default 0)")
+        parser.add_argument("--gravity", action="store_true",
+                            help="gravity along -y (palm up), in the finger plane")
+
+
+def _cylinders(args: argparse.Namespace) -> list[Cylinder]:
+    cylinders = []
+    if args.diameter is not None or args.center is not None:
+        if args.diameter is None or args.center is None or len(args.center) != 2:
+            raise InputError("give both --diameter D and --center x,y (m), or use --cylinder D,x,y")
+        cylinders.append(Cylinder(args.diameter, (args.center[0], args.center[1])))
+    for values in args.cylinder or []:
+        if len(values) != 3:
+            raise InputError(f"--cylinder takes D,x,y in m, got {values}")
+        cylinders.append(Cylinder(values[0], (values[1], values[2])))
+    return cylinders
+
+
+def _add_reduction(parser: argparse.ArgumentParser, default: str = "elastic", help_text: str | None = None) -> None:
+    parser.add_argument("--reduction", type=_reduction, default=default,
+                        help=help_text or f"{default} (default) or {'contact' if default == 'elastic' else 'elastic'}")
+
+
+def _write_folder(out: str, stem: str, payload: dict, draw: Callable[[Path], object]) -> dict:
+    """The tail of the folder commands: ``OUT/STEM.png`` drawn by ``draw``, then ``OUT/STEM.json``
+    holding ``payload`` with the figure's path (the JSON is the last file written)."""
+    folder = Path(out)
+    payload["plot"] = str(draw(folder / f"{stem}.png"))
+    write_json_atomic(folder / f"{stem}.json", payload)
+    return payload
+
+
+# -- describe -----------------------------------------------------------------------------------
+
+
 def describe(args: argparse.Namespace) -> dict:
     """The model's joints, tendon routing, springs and phalanges."""
-    finger = load_finger(args.model)
-    return describe_finger(finger)
+    return describe_finger(load_finger(args.model))
 
 
 def describe_finger(finger: Finger) -> dict:
@@ -92,20 +184,39 @@ def describe_finger(finger: Finger) -> dict:
     }
 
 
+def _show_describe(payload: dict) -> None:
+    print(f"model: {payload['model']}")
+    print(f"{'joint':>5} {'name':<10} {'l [mm]':>7} {'r [mm]':>7} {'k [Nm/rad]':>11} {'elastic':>8}")
+    for joint in payload["joints"]:
+        print(
+            f"{joint['index']:>5} {joint['name']:<10} {joint['link_length_m'] * 1e3:>7.2f} "
+            f"{joint['pulley_radius_m'] * 1e3:>7.2f} {joint['stiffness_Nm_per_rad']:>11.4f} "
+            f"{'yes' if joint['elastic'] else 'no':>8}"
+        )
+    for name, links in payload["phalanges"].items():
+        print(f"{name} phalanx: links {', '.join(map(str, links))}")
+
+
+register(Command("describe", "joints, pulleys, springs and phalanges of a finger model", describe,
+                 show=_show_describe))
+
+
+# -- forces -------------------------------------------------------------------------------------
+
+
 def forces(args: argparse.Namespace) -> dict:
     """Contact forces at a given configuration, closed form or Drake statics."""
     finger = load_finger(args.model)
     q = np.asarray(args.q, dtype=float)
     if q.shape != (finger.num_links,):
         raise InputError(f"--q needs {finger.num_links} joint angles (rad), got {len(q)}")
-    contact_at = args.contact_at if len(args.contact_at) != 1 else args.contact_at[0]
+    contact_at = _one_or_many(args.contact_at)
     reduction: str | list[int] = args.active_joints if args.active_joints is not None else args.reduction
-    mu = args.mu if len(args.mu) != 1 else args.mu[0]
-    eta = args.eta if len(args.eta) != 1 else args.eta[0]
     for name, value in (("--mu", args.mu), ("--eta", args.eta)):
         if len(value) not in (1, len(args.contacts)):
             raise InputError(f"{name} takes one value or one per contact ({len(args.contacts)})")
-    common = dict(contact_at=contact_at, mu=mu, eta=eta, reduction=reduction, on_surface=args.on_surface)
+    common = dict(contact_at=contact_at, mu=_one_or_many(args.mu), eta=_one_or_many(args.eta),
+                  reduction=reduction, on_surface=args.on_surface)
     if args.method == "closed-form":
         if args.friction != "fixed":
             raise InputError(
@@ -113,15 +224,10 @@ def forces(args: argparse.Namespace) -> dict:
                 "use --method drake for --friction cone"
             )
         result = contact_forces(finger, q, args.contacts, args.tendon, **common)
-        normal, tangential, rolling = result.normal_N, result.tangential_N, result.rolling_Nm
         margin, locked = float(result.margin_N), None
-        stable = bool(result.stable)
     else:
-        statics = DrakeStatics(finger)
-        result = statics.solve(q, args.contacts, args.tendon, friction=args.friction, **common)
-        normal, tangential, rolling = result.normal_N, result.tangential_N, result.rolling_Nm
+        result = DrakeStatics(finger).solve(q, args.contacts, args.tendon, friction=args.friction, **common)
         margin, locked = result.margin_N, result.locked_torques_Nm
-        stable = result.stable
     at_sorted = sort_contacts(finger, args.contacts, contact_at)[1]
     payload = {
         "method": args.method,
@@ -135,19 +241,67 @@ def forces(args: argparse.Namespace) -> dict:
             {
                 "link": link,
                 "contact_at": float(np.broadcast_to(at_sorted, (len(result.contacts),))[j]),
-                "normal_force_N": float(normal[j]),
-                "tangential_force_N": float(tangential[j]),
-                "rolling_moment_Nm": float(rolling[j]),
+                "normal_force_N": float(result.normal_N[j]),
+                "tangential_force_N": float(result.tangential_N[j]),
+                "rolling_moment_Nm": float(result.rolling_Nm[j]),
             }
             for j, link in enumerate(result.contacts)
         ],
-        "stable": stable,
+        "stable": bool(result.stable),
         "margin_N": margin if math.isfinite(margin) else None,
         "margin_unbounded": not math.isfinite(margin),
     }
     if locked is not None:
         payload["locked_joint_torques_Nm"] = {str(k): v for k, v in locked.items()}
     return payload
+
+
+def _forces_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--q", type=_floats, required=True, metavar="Q1,..,Qn",
+                        help="joint angles in rad, joint 1 (MCP) first")
+    parser.add_argument("--contacts", type=_ints, required=True, metavar="LINKS",
+                        help="contact links, 1-based, e.g. 2,6,7")
+    parser.add_argument("--tendon", type=float, required=True, metavar="T", help="tendon tension in N (>= 0)")
+    parser.add_argument("--contact-at", type=_floats, default=[0.5], metavar="FRACTIONS",
+                        help="contact position on each contact link as a fraction of its length "
+                             "(one for all, or one per contact; default 0.5 = mid-link)")
+    parser.add_argument("--mu", type=_floats, default=[0.0], help="friction ratio f_t = mu f (default 0)")
+    parser.add_argument("--eta", type=_floats, default=[0.0], help="rolling ratio tau = eta f, in m (default 0)")
+    _add_reduction(parser, help_text="which joint equations to keep for a contact subset: elastic (default: the "
+                                     "elastic joint of each contacted phalanx) or contact (the joint of each "
+                                     "contact link)")
+    parser.add_argument("--active-joints", type=_ints, default=None, metavar="JOINTS",
+                        help="explicit kept joint equations (overrides --reduction), e.g. 1,5,7")
+    parser.add_argument("--method", choices=METHODS, default="closed-form",
+                        help="closed-form (the article's Eq. 6-11) or drake (MultibodyPlant statics)")
+    parser.add_argument("--friction", choices=FRICTION_MODELS, default="fixed",
+                        help="fixed ratios (the article) or friction cones |f_t| <= mu f (drake only)")
+    parser.add_argument("--on-surface", action="store_true",
+                        help="contacts on the palmar face (the model's surface offsets) instead of the link axis")
+
+
+def _show_forces(payload: dict) -> None:
+    print(
+        f"method {payload['method']}, friction {payload['friction']}, T = {payload['tendon_N']} N, "
+        f"kept joints {payload['active_joints']}"
+    )
+    print(f"{'link':>4} {'f [N]':>10} {'f_t [N]':>10} {'tau [Nm]':>11}")
+    for contact in payload["contacts"]:
+        print(
+            f"{contact['link']:>4} {contact['normal_force_N']:>10.4f} "
+            f"{contact['tangential_force_N']:>10.4f} {contact['rolling_moment_Nm']:>11.2e}"
+        )
+    verdict = "stable (every contact pressed)" if payload["stable"] else "NOT stable (a contact would separate)"
+    margin = "unbounded (the cones admit any squeeze)" if payload["margin_unbounded"] \
+        else f"{payload['margin_N']:.4f} N"
+    print(f"{verdict}; margin {margin}")
+
+
+register(Command("forces", "contact forces at a configuration (closed form or Drake statics)", forces,
+                 arguments=_forces_arguments, show=_show_forces))
+
+
+# -- crosscheck ---------------------------------------------------------------------------------
 
 
 def crosscheck(args: argparse.Namespace) -> dict:
@@ -159,12 +313,9 @@ def crosscheck(args: argparse.Namespace) -> dict:
             raise InputError(f"--{name} must be finite and >= 0, got {value}")
     rows = cross_check(finger, samples=args.samples, tendon_N=args.tendon, mu=args.mu, eta=args.eta,
                        seed=args.seed, progress=not args.json)
-    table = [
-        {**dataclasses.asdict(row), "contacts": list(row.contacts)} for row in rows
-    ]
+    table = [{**dataclasses.asdict(row), "contacts": list(row.contacts)} for row in rows]
     if args.csv:
         write_csv_atomic(args.csv, [{**row, "contacts": " ".join(map(str, row["contacts"]))} for row in table])
-    worst = max(row.max_rel_difference for row in rows)
     return {
         "model": finger.model,
         "tendon_N": args.tendon,
@@ -172,33 +323,51 @@ def crosscheck(args: argparse.Namespace) -> dict:
         "eta": args.eta,
         "samples_per_set": args.samples,
         "rows": table,
-        "max_rel_difference": worst,
+        "max_rel_difference": max(row.max_rel_difference for row in rows),
         "all_verdicts_agree": all(row.verdicts_agree == row.samples for row in rows),
     }
 
 
-def _cylinders(args: argparse.Namespace) -> list[Cylinder]:
-    cylinders = []
-    if args.diameter is not None or args.center is not None:
-        if args.diameter is None or args.center is None or len(args.center) != 2:
-            raise InputError("give both --diameter D and --center x,y (m), or use --cylinder D,x,y")
-        cylinders.append(Cylinder(args.diameter, (args.center[0], args.center[1])))
-    for values in args.cylinder or []:
-        if len(values) != 3:
-            raise InputError(f"--cylinder takes D,x,y in m, got {values}")
-        cylinders.append(Cylinder(values[0], (values[1], values[2])))
-    return cylinders
+def _crosscheck_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--samples", type=int, default=50, help="random configurations per contact set (default 50)")
+    parser.add_argument("--tendon", type=float, default=5.0, help="tendon tension in N (default 5)")
+    parser.add_argument("--mu", type=float, default=0.1, help="friction ratio (default 0.1)")
+    parser.add_argument("--eta", type=float, default=0.001, help="rolling ratio in m (default 0.001)")
+    parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    parser.add_argument("--csv", default=None, metavar="FILE", help="also write the table as CSV")
+
+
+def _show_crosscheck(payload: dict) -> None:
+    print(f"closed form vs Drake statics, T = {payload['tendon_N']} N, mu = {payload['mu']}, "
+          f"eta = {payload['eta']}, {payload['samples_per_set']} random configurations per row")
+    print(f"{'contacts':<16} {'reduction':<9} {'max |df| [N]':>13} {'max rel':>9} {'verdicts':>9} "
+          f"{'stable':>7} {'closed [us]':>12} {'drake [ms]':>11}")
+    for row in payload["rows"]:
+        print(f"{','.join(map(str, row['contacts'])):<16} {row['reduction']:<9} "
+              f"{row['max_abs_difference_N']:>13.2e} {row['max_rel_difference']:>9.1e} "
+              f"{row['verdicts_agree']:>4}/{row['samples']:<4} {row['stable_samples']:>7} "
+              f"{row['closed_form_us_per_config']:>12.2f} {row['drake_ms_per_solve']:>11.3f}")
+    agree = "all verdicts agree" if payload["all_verdicts_agree"] else "SOME VERDICTS DIFFER"
+    print(f"largest relative difference {payload['max_rel_difference']:.2e}; {agree}")
+
+
+register(Command("crosscheck", "agreement table: closed form vs Drake statics on random configurations",
+                 crosscheck, arguments=_crosscheck_arguments, show=_show_crosscheck))
+
+
+# -- equilibrium and simulate -------------------------------------------------------------------
 
 
 def equilibrium(args: argparse.Namespace) -> dict:
     """The equilibrium a finger closing on fixed cylinders reaches (tendon ramped from 0)."""
     finger = load_finger(args.model)
-    result = solve_equilibrium(finger, _cylinders(args), args.tendon, mu=args.mu, friction=args.friction,
+    cylinders = _cylinders(args)
+    result = solve_equilibrium(finger, cylinders, args.tendon, mu=args.mu, friction=args.friction,
                                gravity=args.gravity, solver=args.solver, tendon_steps=args.tendon_steps)
     return {
         "q_rad": [float(v) for v in result.q_rad],
         "tendon_N": result.tendon_N,
-        "cylinders": [c.as_dict() for c in _cylinders(args)],
+        "cylinders": [c.as_dict() for c in cylinders],
         "contacts": [dataclasses.asdict(contact) for contact in result.contacts],
         "contact_links": list(result.contact_links),
         "residual_Nm": result.residual_Nm,
@@ -210,6 +379,32 @@ def equilibrium(args: argparse.Namespace) -> dict:
         "gravity": result.gravity,
         "solve_time_s": result.solve_time_s,
     }
+
+
+def _equilibrium_arguments(parser: argparse.ArgumentParser) -> None:
+    _add_objects(parser)
+    parser.add_argument("--friction", choices=FRICTION_MODES, default="fixed",
+                        help="fixed: the article's f_t = mu f; cone: |f_t| <= mu f (returns the frictionless "
+                             "equilibrium, which every cone admits; see the docs)")
+    parser.add_argument("--solver", choices=("snopt", "ipopt"), default="snopt", help="NLP solver (default snopt)")
+    parser.add_argument("--tendon-steps", type=int, default=10, help="continuation steps of the tendon ramp")
+
+
+def _show_rest(payload: dict, extra: str = "") -> None:
+    """Where the finger came to rest on its objects (equilibrium or simulation)."""
+    print("q [rad]: " + ", ".join(f"{v:.4f}" for v in payload["q_rad"]))
+    if not payload["contacts"]:
+        print("no contact: the finger closes freely (the object is out of reach)")
+    print(f"{'link':>4} {'object':>6} {'f [N]':>9} {'f_t [N]':>9}  point [mm]")
+    for contact in payload["contacts"]:
+        x, y = (1e3 * v for v in contact["point_m"])
+        print(f"{contact['link']:>4} {contact['object']:>6} {contact['normal_force_N']:>9.4f} "
+              f"{contact['tangential_force_N']:>9.4f}  ({x:.2f}, {y:.2f})")
+    print(f"residual {payload['residual_Nm']:.2e} N m, solver {payload['solver']}{extra}")
+
+
+register(Command("equilibrium", "equilibrium of the finger closing on fixed cylinders", equilibrium,
+                 arguments=_equilibrium_arguments, show=_show_rest))
 
 
 def simulation(args: argparse.Namespace) -> dict:
@@ -232,14 +427,20 @@ def simulation(args: argparse.Namespace) -> dict:
     }
 
 
-def sweep_tendon(args: argparse.Namespace) -> dict:
-    """The article's Fig. 3 study: contact force on each link against the tendon force."""
-    finger = load_finger(args.model)
-    sweeps = tendon_sweep(finger, links=args.links, tendon_onset_N=args.onset, tendon_final_N=args.final,
-                          points=args.points, diameter_m=args.diameter, progress=not args.json)
-    files = write_sweep(sweeps, args.out)
-    rows = summary_rows(sweeps)
-    return {"rows": rows, "files": {key: str(path) for key, path in files.items()}, "table": summary_table(rows)}
+def _simulate_arguments(parser: argparse.ArgumentParser) -> None:
+    _add_objects(parser)
+    parser.add_argument("--time-step", type=float, default=1e-3, help="discrete time step in s (default 1e-3)")
+    parser.add_argument("--ramp-time", type=float, default=0.5, help="tendon ramp duration in s (default 0.5)")
+    parser.add_argument("--max-time", type=float, default=5.0, help="simulated time limit in s (default 5)")
+
+
+register(Command("simulate", "simulate the finger closing on fixed cylinders until at rest", simulation,
+                 arguments=_simulate_arguments,
+                 show=lambda payload: _show_rest(
+                     payload, f", settled: {payload['settled']} after {payload['sim_time_s']:.2f} s")))
+
+
+# -- record and diagram -------------------------------------------------------------------------
 
 
 def record_command(args: argparse.Namespace) -> dict:
@@ -265,14 +466,34 @@ def record_command(args: argparse.Namespace) -> dict:
     else:
         if args.q is None or args.contacts is None:
             raise InputError("record configuration needs --q and --contacts")
-        contact_at = args.contact_at if len(args.contact_at) != 1 else args.contact_at[0]
         frames = recording.configuration_frames(finger, np.asarray(args.q, float), args.contacts, args.tendon,
-                                                contact_at=contact_at, reduction=args.reduction)
+                                                contact_at=_one_or_many(args.contact_at),
+                                                reduction=args.reduction)
         legend = [f"{a.label}: {a.force_N:.3f} N" for a in frames[0].arrows]
         title = f"Configuration with contacts {args.contacts}, T = {args.tendon:g} N ({args.reduction})"
     page = recording.record(frames, cylinders, title=title, legend=legend, model=args.model)
     return {"kind": args.kind, "out": recording.write_recording(args.out, page), "frames": len(frames),
             "title": title}
+
+
+def _record_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("kind", choices=("closing", "tour", "configuration"),
+                        help="closing: on a cylinder as the tendon ramps; tour: the 8 three-contact sets; "
+                             "configuration: --q with --contacts")
+    parser.add_argument("--out", required=True, metavar="FILE.html", help="the HTML file to write")
+    _add_objects(parser, physics=False)
+    parser.add_argument("--source", choices=("equilibrium", "simulation"), default="equilibrium",
+                        help="closing from the quasi-static equilibrium (default) or the simulation")
+    parser.add_argument("--frames", type=int, default=40, help="frames of the closing animation (default 40)")
+    parser.add_argument("--q", type=_floats, default=None, metavar="Q1,..,Qn", help="configuration (rad)")
+    parser.add_argument("--contacts", type=_ints, default=None, metavar="LINKS", help="contact links")
+    parser.add_argument("--contact-at", type=_floats, default=[0.5], metavar="FRACTIONS",
+                        help="contact positions along the contact links (default 0.5)")
+    _add_reduction(parser)
+
+
+register(Command("record", "standalone HTML animation (Meshcat) of the finger and its forces", record_command,
+                 arguments=_record_arguments))
 
 
 def diagram_command(args: argparse.Namespace) -> dict:
@@ -285,30 +506,61 @@ def diagram_command(args: argparse.Namespace) -> dict:
     return result
 
 
+def _diagram_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--out", required=True, metavar="FILE.svg", help="the SVG file to write")
+    _add_objects(parser, physics=False)
+
+
+register(Command("diagram", "the Drake system diagram as SVG (graphviz)", diagram_command,
+                 arguments=_diagram_arguments))
+
+
+# -- plan, design, identify: a result, its figure and its JSON in one folder ---------------------
+
+
 def plan(args: argparse.Namespace) -> dict:
     """Where to place a cylinder so that the target contact set holds with the largest margin."""
-    from pathlib import Path
-
     from drake_hand.optimization.planning import plan_placement, plot_plan
 
     finger = load_finger(args.model)
-    target = args.target
     box = None
     if args.box is not None:
         if len(args.box) != 4:
             raise InputError("--box takes x_min,x_max,y_min,y_max (m) of the cylinder centre")
         box = ((args.box[0], args.box[1]), (args.box[2], args.box[3]))
-    result = plan_placement(finger, args.diameter, target, args.tendon, box=box)
-    payload = result.as_dict()
-    payload["plot"] = str(plot_plan(finger, result, Path(args.out) / "plan.png"))
-    write_json_atomic(Path(args.out) / "plan.json", payload)
-    return payload
+    result = plan_placement(finger, args.diameter, args.target, args.tendon, box=box)
+    return _write_folder(args.out, "plan", result.as_dict(), lambda path: plot_plan(finger, result, path))
+
+
+def _plan_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--diameter", type=float, required=True, metavar="D", help="cylinder diameter in m")
+    parser.add_argument("--target", type=_target, default=[2, 6, 7],
+                        help="contact set, e.g. 2,6,7, or 'best' (default 2,6,7)")
+    parser.add_argument("--tendon", type=float, default=5.0, help="tendon tension in N (default 5)")
+    parser.add_argument("--box", type=_floats, default=None, metavar="XMIN,XMAX,YMIN,YMAX",
+                        help="search box of the cylinder centre in m (default: the placement-map range)")
+    parser.add_argument("--out", default="out/plan", help="output folder (default out/plan)")
+
+
+def _show_plan(payload: dict) -> None:
+    best = payload["placement"] or payload["best_found"]
+    if payload["achievable"]:
+        print(f"place the D = {1e3 * payload['diameter_m']:.0f} mm cylinder at "
+              f"({1e3 * best['center_m'][0]:.2f}, {1e3 * best['center_m'][1]:.2f}) mm: contacts "
+              f"{best['contacts']}, forces " + ", ".join(f"{f:.3f}" for f in best["forces_N"])
+              + f" N; stays pressed down to T = {payload['min_tendon_N']:.2f} N")
+    else:
+        print(payload["message"])
+    print(f"{payload['equilibrium_solves']} equilibrium solves, {payload['programs']} programs, "
+          f"{payload['wall_time_s']:.1f} s; plot {payload['plot']}")
+
+
+register(Command("plan", "where to place a cylinder so that a contact set holds best", plan,
+                 arguments=_plan_arguments, show=_show_plan))
 
 
 def design(args: argparse.Namespace) -> dict:
     """Pulley radii and hinge stiffnesses that maximise the stable area of the chosen sets."""
-    from pathlib import Path
-
     from drake_hand.optimization.design import Bounds, design_finger, plot_design
 
     finger = load_finger(args.model)
@@ -319,16 +571,36 @@ def design(args: argparse.Namespace) -> dict:
     sets = [tuple(s) for s in args.sets] if args.sets else [(2, 6, 7)]
     result = design_finger(finger, sets=sets, weights=args.weights, tendon_N=args.tendon, bounds=bounds,
                            starts=args.starts, reduction=args.reduction)
-    payload = result.as_dict()
-    payload["plot"] = str(plot_design(result, Path(args.out) / "design.png"))
-    write_json_atomic(Path(args.out) / "design.json", payload)
-    return payload
+    return _write_folder(args.out, "design", result.as_dict(), lambda path: plot_design(result, path))
+
+
+def _design_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--sets", type=_ints, action="append", metavar="A,B,7",
+                        help="contact set to enlarge (repeatable; default 2,6,7)")
+    parser.add_argument("--weights", type=_floats, default=None, help="one weight per --sets (default equal)")
+    parser.add_argument("--tendon", type=float, default=5.0, help="tendon tension in N (default 5)")
+    _add_reduction(parser)
+    parser.add_argument("--radius-bounds", type=_floats, default=[0.002, 0.009], help="pulley radius bounds in m")
+    parser.add_argument("--stiffness-bounds", type=_floats, default=[0.01, 0.1],
+                        help="elastic-joint stiffness bounds in N m/rad")
+    parser.add_argument("--starts", type=int, default=4, help="multi-start count (default 4)")
+    parser.add_argument("--out", default="out/design", help="output folder (default out/design)")
+
+
+def _show_design(payload: dict) -> None:
+    print(f"stable area {payload['area_before']:.4g} -> {payload['area_after']:.4g} {payload['area_units']}")
+    for parameter in payload["parameters"]:
+        print(f"  {parameter['name']:<16} {parameter['before']:.4g} -> {parameter['after']:.4g}")
+    print("starts: " + ", ".join(f"{s['from']} {s['area']:.4g}" for s in payload["starts"]))
+    print(f"plot {payload['plot']}")
+
+
+register(Command("design", "pulley radii and hinge stiffnesses that enlarge the stable region", design,
+                 arguments=_design_arguments, show=_show_design))
 
 
 def identify_command(args: argparse.Namespace) -> dict:
     """Least-squares fit of pulley radii, stiffnesses or contact positions to measured forces."""
-    from pathlib import Path
-
     from drake_hand.optimization.identification import ARTICLE_DATA, Measurement, identify, plot_fit, read_measurements
 
     finger = load_finger(args.model)
@@ -336,10 +608,34 @@ def identify_command(args: argparse.Namespace) -> dict:
         raise InputError("give --data FILE.csv (columns link, tendon_N, force_N[, tendon_onset_N]) or --article")
     data = [Measurement(*row) for row in ARTICLE_DATA] if args.article else read_measurements(args.data, args.onset)
     fit = identify(finger, data, fit=tuple(args.fit.split(",")), reduction=args.reduction)
-    payload = fit.as_dict()
-    payload["plot"] = str(plot_fit(fit, data, Path(args.out) / "identify.png"))
-    write_json_atomic(Path(args.out) / "identify.json", payload)
-    return payload
+    return _write_folder(args.out, "identify", fit.as_dict(), lambda path: plot_fit(fit, data, path))
+
+
+def _identify_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--data", default=None, metavar="FILE.csv",
+                        help="measurements: columns link, tendon_N, force_N[, tendon_onset_N]")
+    parser.add_argument("--article", action="store_true", help="use the article's Sec. 4.1 numbers as data")
+    parser.add_argument("--onset", type=float, default=None, help="onset tension in N for rows without one")
+    parser.add_argument("--fit", default="radii", help="parameter groups: radii,stiffness,positions (default radii)")
+    _add_reduction(parser, default="contact",
+                   help_text="the model's reduction: contact (the article's, default) or elastic")
+    parser.add_argument("--out", default="out/identify", help="output folder (default out/identify)")
+
+
+def _show_identify(payload: dict) -> None:
+    for parameter in payload["parameters"]:
+        error = "not identifiable from these data (model value kept)" if not parameter["identifiable"] \
+            else "(exact fit: no data left for an uncertainty)" if payload["exact_fit"] \
+            else f"± {parameter['standard_error']:.3g}"
+        print(f"  {parameter['name']:<22} {parameter['value']:.4g} {error}")
+    print(f"RMS residual {payload['rms_N']:.3g} N; plot {payload['plot']}")
+
+
+register(Command("identify", "fit finger parameters to measured contact forces", identify_command,
+                 arguments=_identify_arguments, show=_show_identify))
+
+
+# -- study and sweep-tendon ---------------------------------------------------------------------
 
 
 def study(args: argparse.Namespace) -> dict:
@@ -351,6 +647,59 @@ def study(args: argparse.Namespace) -> dict:
     settings = StudySettings.quick() if args.quick else StudySettings()
     settings = dataclasses.replace(settings, workers=args.workers)
     return run_study(load_finger(args.model), args.out, settings, progress=not args.json)
+
+
+def _study_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--out", default="report", help="report folder (default report/)")
+    parser.add_argument("--quick", action="store_true", help="small grids and samples: under a minute (CI)")
+    parser.add_argument("--workers", type=int, default=None, help="processes (default: every core)")
+
+
+def _show_study(payload: dict) -> None:
+    print(f"report: {payload['report']} (and {payload['html']})")
+    for name, rows in payload["ranking"].items():
+        print(f"  {name}: " + " ".join(contact_label(c) for c, _, _ in rows))
+    check = payload["reduction_check"]
+    rates = {r: check[r]["agreement_rate"] for r in ("elastic", "contact")}
+    print("  reduction check, agreement with the full equilibrium: "
+          + ", ".join(f"{r} {'—' if v is None else f'{v:.0%}'}" for r, v in rates.items()))
+    print("  timings: " + ", ".join(f"{k} {v:.1f}" for k, v in payload["timings_s"].items()))
+
+
+register(Command("study", "the full study as a report folder (report.md, report.html, figures, data)", study,
+                 arguments=_study_arguments, show=_show_study))
+
+
+def sweep_tendon(args: argparse.Namespace) -> dict:
+    """The article's Fig. 3 study: contact force on each link against the tendon force."""
+    finger = load_finger(args.model)
+    sweeps = tendon_sweep(finger, links=args.links, tendon_onset_N=args.onset, tendon_final_N=args.final,
+                          points=args.points, diameter_m=args.diameter, progress=not args.json)
+    files = write_sweep(sweeps, args.out)
+    rows = summary_rows(sweeps)
+    return {"rows": rows, "files": {key: str(path) for key, path in files.items()}, "table": summary_table(rows)}
+
+
+def _sweep_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--out", default="out/sweep_tendon", help="output folder (default out/sweep_tendon)")
+    parser.add_argument("--links", type=_ints, default=None, help="links to sweep (default all)")
+    parser.add_argument("--onset", type=float, default=3.5, help="tendon force at first contact in N (default 3.5)")
+    parser.add_argument("--final", type=float, default=5.0, help="final tendon force in N (default 5)")
+    parser.add_argument("--points", type=int, default=16, help="tendon steps (default 16)")
+    parser.add_argument("--diameter", type=float, default=0.02,
+                        help="cylinder diameter in m (default 0.02; reduced where it would touch early)")
+
+
+def _show_sweep(payload: dict) -> None:
+    print(payload["table"], end="")
+    print("files: " + ", ".join(payload["files"].values()))
+
+
+register(Command("sweep-tendon", "contact force on each link against the tendon force (Fig. 3)", sweep_tendon,
+                 arguments=_sweep_arguments, show=_show_sweep))
+
+
+# -- main ---------------------------------------------------------------------------------------
 
 
 def _check_finite(value, path: str = "output") -> None:
@@ -365,237 +714,23 @@ def _check_finite(value, path: str = "output") -> None:
             _check_finite(item, f"{path}[{index}]")
 
 
-def _print_human(command: str, payload: dict) -> None:
-    if command == "describe":
-        print(f"model: {payload['model']}")
-        print(f"{'joint':>5} {'name':<10} {'l [mm]':>7} {'r [mm]':>7} {'k [Nm/rad]':>11} {'elastic':>8}")
-        for joint in payload["joints"]:
-            print(
-                f"{joint['index']:>5} {joint['name']:<10} {joint['link_length_m'] * 1e3:>7.2f} "
-                f"{joint['pulley_radius_m'] * 1e3:>7.2f} {joint['stiffness_Nm_per_rad']:>11.4f} "
-                f"{'yes' if joint['elastic'] else 'no':>8}"
-            )
-        for name, links in payload["phalanges"].items():
-            print(f"{name} phalanx: links {', '.join(map(str, links))}")
-    elif command == "forces":
-        print(
-            f"method {payload['method']}, friction {payload['friction']}, T = {payload['tendon_N']} N, "
-            f"kept joints {payload['active_joints']}"
-        )
-        print(f"{'link':>4} {'f [N]':>10} {'f_t [N]':>10} {'tau [Nm]':>11}")
-        for contact in payload["contacts"]:
-            print(
-                f"{contact['link']:>4} {contact['normal_force_N']:>10.4f} "
-                f"{contact['tangential_force_N']:>10.4f} {contact['rolling_moment_Nm']:>11.2e}"
-            )
-        verdict = "stable (every contact pressed)" if payload["stable"] else "NOT stable (a contact would separate)"
-        margin = "unbounded (the cones admit any squeeze)" if payload["margin_unbounded"] \
-            else f"{payload['margin_N']:.4f} N"
-        print(f"{verdict}; margin {margin}")
-    elif command in ("equilibrium", "simulate"):
-        print("q [rad]: " + ", ".join(f"{v:.4f}" for v in payload["q_rad"]))
-        if not payload["contacts"]:
-            print("no contact: the finger closes freely (the object is out of reach)")
-        print(f"{'link':>4} {'object':>6} {'f [N]':>9} {'f_t [N]':>9}  point [mm]")
-        for contact in payload["contacts"]:
-            x, y = (1e3 * v for v in contact["point_m"])
-            print(f"{contact['link']:>4} {contact['object']:>6} {contact['normal_force_N']:>9.4f} "
-                  f"{contact['tangential_force_N']:>9.4f}  ({x:.2f}, {y:.2f})")
-        extra = f", settled: {payload['settled']} after {payload['sim_time_s']:.2f} s" if command == "simulate" else ""
-        print(f"residual {payload['residual_Nm']:.2e} N m, solver {payload['solver']}{extra}")
-    elif command == "plan":
-        best = payload["placement"] or payload["best_found"]
-        if payload["achievable"]:
-            print(f"place the D = {1e3 * payload['diameter_m']:.0f} mm cylinder at "
-                  f"({1e3 * best['center_m'][0]:.2f}, {1e3 * best['center_m'][1]:.2f}) mm: contacts "
-                  f"{best['contacts']}, forces " + ", ".join(f"{f:.3f}" for f in best["forces_N"])
-                  + f" N; stays pressed down to T = {payload['min_tendon_N']:.2f} N")
-        else:
-            print(payload["message"])
-        print(f"{payload['equilibrium_solves']} equilibrium solves, {payload['programs']} programs, "
-              f"{payload['wall_time_s']:.1f} s; plot {payload['plot']}")
-    elif command == "design":
-        print(f"stable area {payload['area_before']:.4g} -> {payload['area_after']:.4g} {payload['area_units']}")
-        for parameter in payload["parameters"]:
-            print(f"  {parameter['name']:<16} {parameter['before']:.4g} -> {parameter['after']:.4g}")
-        print("starts: " + ", ".join(f"{s['from']} {s['area']:.4g}" for s in payload["starts"]))
-        print(f"plot {payload['plot']}")
-    elif command == "identify":
-        for parameter in payload["parameters"]:
-            error = "not identifiable from these data (model value kept)" if not parameter["identifiable"] \
-                else "(exact fit: no data left for an uncertainty)" if payload["exact_fit"] \
-                else f"± {parameter['standard_error']:.3g}"
-            print(f"  {parameter['name']:<22} {parameter['value']:.4g} {error}")
-        print(f"RMS residual {payload['rms_N']:.3g} N; plot {payload['plot']}")
-    elif command in ("record", "diagram"):
-        print(", ".join(f"{key}: {value}" for key, value in payload.items() if value))
-    elif command == "study":
-        print(f"report: {payload['report']} (and {payload['html']})")
-        for name, rows in payload["ranking"].items():
-            print(f"  {name}: " + " ".join(f"{{{c}}}" for c, _, _ in rows))
-        check = payload["reduction_check"]
-        rates = {r: check[r]["agreement_rate"] for r in ("elastic", "contact")}
-        print("  reduction check, agreement with the full equilibrium: "
-              + ", ".join(f"{r} {'—' if v is None else f'{v:.0%}'}" for r, v in rates.items()))
-        print("  timings: " + ", ".join(f"{k} {v:.1f}" for k, v in payload["timings_s"].items()))
-    elif command == "sweep-tendon":
-        print(payload["table"], end="")
-        print("files: " + ", ".join(payload["files"].values()))
-    elif command == "crosscheck":
-        print(f"closed form vs Drake statics, T = {payload['tendon_N']} N, mu = {payload['mu']}, "
-              f"eta = {payload['eta']}, {payload['samples_per_set']} random configurations per row")
-        print(f"{'contacts':<16} {'reduction':<9} {'max |df| [N]':>13} {'max rel':>9} {'verdicts':>9} "
-              f"{'stable':>7} {'closed [us]':>12} {'drake [ms]':>11}")
-        for row in payload["rows"]:
-            print(f"{','.join(map(str, row['contacts'])):<16} {row['reduction']:<9} "
-                  f"{row['max_abs_difference_N']:>13.2e} {row['max_rel_difference']:>9.1e} "
-                  f"{row['verdicts_agree']:>4}/{row['samples']:<4} {row['stable_samples']:>7} "
-                  f"{row['closed_form_us_per_config']:>12.2f} {row['drake_ms_per_solve']:>11.3f}")
-        agree = "all verdicts agree" if payload["all_verdicts_agree"] else "SOME VERDICTS DIFFER"
-        print(f"largest relative difference {payload['max_rel_difference']:.2e}; {agree}")
-
-
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog=PROGRAM, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-
-    def add(name: str, handler: Callable[[argparse.Namespace], dict], help_text: str) -> argparse.ArgumentParser:
-        sub = commands.add_parser(name, help=help_text, description=handler.__doc__)
-        sub.set_defaults(handler=handler)
+    subparsers = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    for command in COMMANDS.values():
+        sub = subparsers.add_parser(command.name, help=command.help, description=command.run.__doc__)
+        sub.set_defaults(command_spec=command)
         sub.add_argument("--model", default=DEFAULT_MODEL, help=f"SDF URL or path (default {DEFAULT_MODEL})")
         sub.add_argument("--json", action="store_true", help="print one JSON object on stdout")
-        return sub
-
-    add("describe", describe, "joints, pulleys, springs and phalanges of a finger model")
-
-    sub = add("forces", forces, "contact forces at a configuration (closed form or Drake statics)")
-    sub.add_argument("--q", type=_floats, required=True, metavar="Q1,..,Qn",
-                     help="joint angles in rad, joint 1 (MCP) first")
-    sub.add_argument("--contacts", type=_ints, required=True, metavar="LINKS",
-                     help="contact links, 1-based, e.g. 2,6,7")
-    sub.add_argument("--tendon", type=float, required=True, metavar="T", help="tendon tension in N (>= 0)")
-    sub.add_argument("--contact-at", type=_floats, default=[0.5], metavar="FRACTIONS",
-                     help="contact position on each contact link as a fraction of its length "
-                          "(one for all, or one per contact; default 0.5 = mid-link)")
-    sub.add_argument("--mu", type=_floats, default=[0.0], help="friction ratio f_t = mu f (default 0)")
-    sub.add_argument("--eta", type=_floats, default=[0.0], help="rolling ratio tau = eta f, in m (default 0)")
-    sub.add_argument("--reduction", type=_reduction, default="elastic",
-                     help="which joint equations to keep for a contact subset: elastic (default: the "
-                          "elastic joint of each contacted phalanx) or contact (the joint of each contact link)")
-    sub.add_argument("--active-joints", type=_ints, default=None, metavar="JOINTS",
-                     help="explicit kept joint equations (overrides --reduction), e.g. 1,5,7")
-    sub.add_argument("--method", choices=METHODS, default="closed-form",
-                     help="closed-form (the article's Eq. 6-11) or drake (MultibodyPlant statics)")
-    sub.add_argument("--friction", choices=FRICTION_MODELS, default="fixed",
-                     help="fixed ratios (the article) or friction cones |f_t| <= mu f (drake only)")
-    sub.add_argument("--on-surface", action="store_true",
-                     help="contacts on the palmar face (the model's surface offsets) instead of the link axis")
-
-    sub = add("crosscheck", crosscheck, "agreement table: closed form vs Drake statics on random configurations")
-    sub.add_argument("--samples", type=int, default=50, help="random configurations per contact set (default 50)")
-    sub.add_argument("--tendon", type=float, default=5.0, help="tendon tension in N (default 5)")
-    sub.add_argument("--mu", type=float, default=0.1, help="friction ratio (default 0.1)")
-    sub.add_argument("--eta", type=float, default=0.001, help="rolling ratio in m (default 0.001)")
-    sub.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    sub.add_argument("--csv", default=None, metavar="FILE", help="also write the table as CSV")
-
-    def add_objects(sub: argparse.ArgumentParser, physics: bool = True) -> None:
-        sub.add_argument("--diameter", type=float, default=None, metavar="D", help="cylinder diameter in m")
-        sub.add_argument("--center", type=_floats, default=None, metavar="X,Y",
-                         help="cylinder centre in m, finger base frame (x along the finger, y toward the palm)")
-        sub.add_argument("--cylinder", type=_floats, action="append", metavar="D,X,Y",
-                         help="another cylinder (repeatable)")
-        sub.add_argument("--tendon", type=float, default=5.0, metavar="T", help="tendon tension in N (default 5)")
-        if physics:
-            sub.add_argument("--mu", type=float, default=0.0, help="friction coefficient (default 0)")
-            sub.add_argument("--gravity", action="store_true",
-                             help="gravity along -y (palm up), in the finger plane")
-
-    sub = add("equilibrium", equilibrium, "equilibrium of the finger closing on fixed cylinders")
-    add_objects(sub)
-    sub.add_argument("--friction", choices=FRICTION_MODES, default="fixed",
-                     help="fixed: the article's f_t = mu f; cone: |f_t| <= mu f (returns the frictionless "
-                          "equilibrium, which every cone admits; see the docs)")
-    sub.add_argument("--solver", choices=("snopt", "ipopt"), default="snopt", help="NLP solver (default snopt)")
-    sub.add_argument("--tendon-steps", type=int, default=10, help="continuation steps of the tendon ramp")
-
-    sub = add("simulate", simulation, "simulate the finger closing on fixed cylinders until at rest")
-    add_objects(sub)
-    sub.add_argument("--time-step", type=float, default=1e-3, help="discrete time step in s (default 1e-3)")
-    sub.add_argument("--ramp-time", type=float, default=0.5, help="tendon ramp duration in s (default 0.5)")
-    sub.add_argument("--max-time", type=float, default=5.0, help="simulated time limit in s (default 5)")
-
-    sub = add("record", record_command, "standalone HTML animation (Meshcat) of the finger and its forces")
-    sub.add_argument("kind", choices=("closing", "tour", "configuration"),
-                     help="closing: on a cylinder as the tendon ramps; tour: the 8 three-contact sets; "
-                          "configuration: --q with --contacts")
-    sub.add_argument("--out", required=True, metavar="FILE.html", help="the HTML file to write")
-    add_objects(sub, physics=False)
-    sub.add_argument("--source", choices=("equilibrium", "simulation"), default="equilibrium",
-                     help="closing from the quasi-static equilibrium (default) or the simulation")
-    sub.add_argument("--frames", type=int, default=40, help="frames of the closing animation (default 40)")
-    sub.add_argument("--q", type=_floats, default=None, metavar="Q1,..,Qn", help="configuration (rad)")
-    sub.add_argument("--contacts", type=_ints, default=None, metavar="LINKS", help="contact links")
-    sub.add_argument("--contact-at", type=_floats, default=[0.5], metavar="FRACTIONS",
-                     help="contact positions along the contact links (default 0.5)")
-    sub.add_argument("--reduction", type=_reduction, default="elastic", help="elastic (default) or contact")
-
-    sub = add("diagram", diagram_command, "the Drake system diagram as SVG (graphviz)")
-    sub.add_argument("--out", required=True, metavar="FILE.svg", help="the SVG file to write")
-    add_objects(sub, physics=False)
-
-    sub = add("plan", plan, "where to place a cylinder so that a contact set holds best")
-    sub.add_argument("--diameter", type=float, required=True, metavar="D", help="cylinder diameter in m")
-    sub.add_argument("--target", type=_target, default=[2, 6, 7],
-                     help="contact set, e.g. 2,6,7, or 'best' (default 2,6,7)")
-    sub.add_argument("--tendon", type=float, default=5.0, help="tendon tension in N (default 5)")
-    sub.add_argument("--box", type=_floats, default=None, metavar="XMIN,XMAX,YMIN,YMAX",
-                     help="search box of the cylinder centre in m (default: the placement-map range)")
-    sub.add_argument("--out", default="out/plan", help="output folder (default out/plan)")
-
-    sub = add("design", design, "pulley radii and hinge stiffnesses that enlarge the stable region")
-    sub.add_argument("--sets", type=_ints, action="append", metavar="A,B,7",
-                     help="contact set to enlarge (repeatable; default 2,6,7)")
-    sub.add_argument("--weights", type=_floats, default=None, help="one weight per --sets (default equal)")
-    sub.add_argument("--tendon", type=float, default=5.0, help="tendon tension in N (default 5)")
-    sub.add_argument("--reduction", type=_reduction, default="elastic", help="elastic (default) or contact")
-    sub.add_argument("--radius-bounds", type=_floats, default=[0.002, 0.009], help="pulley radius bounds in m")
-    sub.add_argument("--stiffness-bounds", type=_floats, default=[0.01, 0.1],
-                     help="elastic-joint stiffness bounds in N m/rad")
-    sub.add_argument("--starts", type=int, default=4, help="multi-start count (default 4)")
-    sub.add_argument("--out", default="out/design", help="output folder (default out/design)")
-
-    sub = add("identify", identify_command, "fit finger parameters to measured contact forces")
-    sub.add_argument("--data", default=None, metavar="FILE.csv",
-                     help="measurements: columns link, tendon_N, force_N[, tendon_onset_N]")
-    sub.add_argument("--article", action="store_true", help="use the article's Sec. 4.1 numbers as data")
-    sub.add_argument("--onset", type=float, default=None, help="onset tension in N for rows without one")
-    sub.add_argument("--fit", default="radii", help="parameter groups: radii,stiffness,positions (default radii)")
-    sub.add_argument("--reduction", type=_reduction, default="contact",
-                     help="the model's reduction: contact (the article's, default) or elastic")
-    sub.add_argument("--out", default="out/identify", help="output folder (default out/identify)")
-
-    sub = add("study", study, "the full study as a report folder (report.md, report.html, figures, data)")
-    sub.add_argument("--out", default="report", help="report folder (default report/)")
-    sub.add_argument("--quick", action="store_true", help="small grids and samples: under a minute (CI)")
-    sub.add_argument("--workers", type=int, default=None, help="processes (default: every core)")
-
-    sub = add("sweep-tendon", sweep_tendon, "contact force on each link against the tendon force (Fig. 3)")
-    sub.add_argument("--out", default="out/sweep_tendon", help="output folder (default out/sweep_tendon)")
-    sub.add_argument("--links", type=_ints, default=None, help="links to sweep (default all)")
-    sub.add_argument("--onset", type=float, default=3.5, help="tendon force at first contact in N (default 3.5)")
-    sub.add_argument("--final", type=float, default=5.0, help="final tendon force in N (default 5)")
-    sub.add_argument("--points", type=int, default=16, help="tendon steps (default 16)")
-    sub.add_argument("--diameter", type=float, default=0.02,
-                     help="cylinder diameter in m (default 0.02; reduced where it would touch early)")
+        command.arguments(sub)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    args = build_parser().parse_args(argv)
+    command: Command = args.command_spec
     try:
-        payload = args.handler(args)
+        payload = command.run(args)
         _check_finite(payload)
     except DrakeHandError as error:
         sys.stderr.write(f"{PROGRAM}: error: {error}\n")
@@ -605,7 +740,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             json.dump(payload, sys.stdout, indent=2)
             sys.stdout.write("\n")
         else:
-            _print_human(args.command, payload)
+            command.show(payload)
         sys.stdout.flush()
     except BrokenPipeError:  # the reader (head, say) stopped early: not an error of ours
         sys.stderr.close()
