@@ -520,7 +520,8 @@ register(Command("diagram", "the Drake system diagram as SVG (graphviz)", diagra
 
 def plan(args: argparse.Namespace) -> dict:
     """Where to place a cylinder so that the target contact set holds with the largest margin."""
-    from drake_hand.optimization.planning import plan_placement, plot_plan
+    from drake_hand.optimization.planning import plan_placement
+    from drake_hand.viz.plots import plot_plan
 
     finger = load_finger(args.model)
     box = None
@@ -561,7 +562,8 @@ register(Command("plan", "where to place a cylinder so that a contact set holds 
 
 def design(args: argparse.Namespace) -> dict:
     """Pulley radii and hinge stiffnesses that maximise the stable area of the chosen sets."""
-    from drake_hand.optimization.design import Bounds, design_finger, plot_design
+    from drake_hand.optimization.design import Bounds, design_finger
+    from drake_hand.viz.plots import plot_design
 
     finger = load_finger(args.model)
     for name in ("radius_bounds", "stiffness_bounds"):
@@ -601,7 +603,8 @@ register(Command("design", "pulley radii and hinge stiffnesses that enlarge the 
 
 def identify_command(args: argparse.Namespace) -> dict:
     """Least-squares fit of pulley radii, stiffnesses or contact positions to measured forces."""
-    from drake_hand.optimization.identification import ARTICLE_DATA, Measurement, identify, plot_fit, read_measurements
+    from drake_hand.optimization.identification import ARTICLE_DATA, Measurement, identify, read_measurements
+    from drake_hand.viz.plots import plot_fit
 
     finger = load_finger(args.model)
     if (args.data is None) == (not args.article):
@@ -672,10 +675,12 @@ register(Command("study", "the full study as a report folder (report.md, report.
 
 def sweep_tendon(args: argparse.Namespace) -> dict:
     """The article's Fig. 3 study: contact force on each link against the tendon force."""
+    from drake_hand.viz.plots import plot_sweep
+
     finger = load_finger(args.model)
     sweeps = tendon_sweep(finger, links=args.links, tendon_onset_N=args.onset, tendon_final_N=args.final,
                           points=args.points, diameter_m=args.diameter, progress=not args.json)
-    files = write_sweep(sweeps, args.out)
+    files = {**write_sweep(sweeps, args.out), "plot": plot_sweep(sweeps, Path(args.out) / "sweep.png")}
     rows = summary_rows(sweeps)
     return {"rows": rows, "files": {key: str(path) for key, path in files.items()}, "table": summary_table(rows)}
 

@@ -24,7 +24,6 @@ a fine grid, before and after; the sensitivity is the change of the area per
 from __future__ import annotations
 
 import dataclasses
-from pathlib import Path
 
 import numpy as np
 from scipy.optimize import minimize
@@ -33,7 +32,6 @@ from scipy.special import expit
 from drake_hand.errors import InputError
 from drake_hand.physics.closed_form import active_joints, one_contact_per_phalanx, validate_contacts
 from drake_hand.physics.model import Finger
-from drake_hand.output import save_figure_atomic
 from drake_hand.studies.regions import pip_dip_plane, region
 
 SOFT_MARGIN_N = 0.01
@@ -180,33 +178,3 @@ def design_finger(finger: Finger, *, sets=((2, 6, 7),), weights=None, tendon_N: 
         sensitivity=sensitivity, finger_before=finger, finger_after=space.finger_of(theta), sets=sets,
         weights=weights, tendon_N=float(tendon_N), reduction=reduction, units="rad^2",
     )
-
-
-def plot_design(result: DesignResult, path: str | Path, resolution: int = 201) -> Path:
-    """Before/after stable regions of the first set, and the sensitivity bars."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    figure, axes = plt.subplots(1, 3, figsize=(15, 4.2))
-    contacts = result.sets[0]
-    for axis, finger, label in ((axes[0], result.finger_before, "before"), (axes[1], result.finger_after, "after")):
-        plane = pip_dip_plane(finger, resolution)
-        item = region(finger, contacts, result.tendon_N, result.reduction, plane)
-        axis.imshow(np.clip(item.margin_N, -1, 1), origin="lower", extent=[0, 1.6, 0, 1.6], cmap="RdBu",
-                    vmin=-1, vmax=1, aspect="auto")
-        if np.any(item.stable) and not np.all(item.stable):
-            axis.contour(plane.x, plane.y, item.stable.astype(float), levels=[0.5], colors="k")
-        axis.set_title(f"{label}: {{{','.join(map(str, contacts))}}} stable area {item.stable_area:.4g} rad^2",
-                       fontsize=9)
-        axis.set_xlabel(plane.x_label)
-        axis.set_ylabel(plane.y_label)
-    names = list(result.sensitivity)
-    axes[2].barh(names, [result.sensitivity[n] for n in names])
-    axes[2].set_xlabel("change of the stable area per +5 % of the parameter [rad^2]")
-    axes[2].set_title("sensitivity at the optimum")
-    figure.suptitle(f"Finger design, T = {result.tendon_N:g} N, '{result.reduction}' reduction "
-                    f"(weighted area {result.area_before:.4g} -> {result.area_after:.4g} rad^2)")
-    figure.tight_layout()
-    return save_figure_atomic(figure, path)

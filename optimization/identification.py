@@ -237,27 +237,3 @@ def synthetic_data(finger: Finger, links, tensions, tendon_onset_N: float, *, no
                                    contact_at=contact_at, reduction=reduction).normal_N[0]
             rows.append(Measurement(link, float(tension), float(force + rng.normal(0, noise_N)), tendon_onset_N))
     return rows
-
-
-def plot_fit(fit: Fit, data: list[Measurement], path) -> object:
-    """Measured against fitted forces, per row."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from drake_hand.output import save_figure_atomic
-
-    measured = np.array([m.force_N for m in data])
-    fitted = measured - fit.residuals_N
-    figure, axis = plt.subplots(figsize=(6, 5))
-    axis.plot(measured, fitted, "o")
-    for m, y in zip(data, fitted):
-        axis.annotate(f"link {m.link}, T = {m.tendon_N:g}", (m.force_N, y), fontsize=7)
-    top = 1.1 * max(float(np.max(measured)), float(np.max(fitted)), 1e-3)
-    axis.plot([0, top], [0, top], "k--", lw=1)
-    axis.set_xlabel("measured force [N]")
-    axis.set_ylabel("fitted model force [N]")
-    axis.set_title(f"Identification ({fit.reduction} rule): RMS residual {fit.rms_N:.3g} N")
-    axis.grid(alpha=0.3)
-    return save_figure_atomic(figure, path)

@@ -8,6 +8,7 @@ import pytest
 from drake_hand.errors import InputError
 from drake_hand.physics.objects import face_gaps
 from drake_hand.studies.sweep import onset_cylinder, sweep_link, tendon_sweep, write_sweep
+from drake_hand.viz.plots import plot_sweep
 
 
 @pytest.mark.parametrize("link", [1, 4, 7])
@@ -42,7 +43,7 @@ def test_full_sweep_files(finger, tmp_path):
     for row, sweep in zip(rows, sweeps):
         assert row["force_N"] == pytest.approx(sweep.forces_N[-1, sweep.link - 1])
         assert row["closed_form_check_rel"] < 1e-8
-    assert files["plot"].stat().st_size > 10_000
+    assert plot_sweep(sweeps, tmp_path / "sweep.png").stat().st_size > 10_000  # a drawn figure, not an empty one
     assert "| 7 |" in files["table"].read_text()
 
 

@@ -29,28 +29,35 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_hand.studies.crosscheck import cross_check
-from drake_hand.physics.equilibrium import solve_equilibrium
+from drake_hand.article import RECOMMENDED_SET, SEC42_RANKING
 from drake_hand.errors import InputError
+from drake_hand.output import write_csv_atomic, write_json_atomic, write_text_atomic
 from drake_hand.physics.closed_form import contact_forces
+from drake_hand.physics.equilibrium import solve_equilibrium
 from drake_hand.physics.model import Finger
 from drake_hand.physics.objects import Cylinder
-from drake_hand.output import write_csv_atomic, write_json_atomic, write_text_atomic
-from drake_hand.article import RECOMMENDED_SET, SEC42_RANKING
-from drake_hand.studies.placement import default_grid, placement_map, placement_stem, plot_placement
+from drake_hand.physics.simulation import simulate
+from drake_hand.physics.statics import DrakeStatics
+from drake_hand.report.document import Report
+from drake_hand.studies.crosscheck import cross_check
+from drake_hand.studies.placement import default_grid, placement_map, placement_stem
 from drake_hand.studies.reduction_check import reduction_check, summarize
 from drake_hand.studies.regions import (
     DEFAULT_TENSIONS_N,
     PLANE_NAMES,
     all_regions,
-    plot_ranking,
-    plot_regions,
     ranking,
 )
-from drake_hand.report.document import Report
-from drake_hand.physics.simulation import simulate
-from drake_hand.physics.statics import DrakeStatics
 from drake_hand.studies.sweep import summary_rows, tendon_sweep, write_sweep
+from drake_hand.viz.plots import (
+    plot_design,
+    plot_fit,
+    plot_placement,
+    plot_plan,
+    plot_ranking,
+    plot_regions,
+    plot_sweep,
+)
 
 PLACEMENT_DIAMETERS_m = (0.06, 0.084)
 # The reduction check is repeated on a finger with PRB joints this much stiffer.
@@ -147,6 +154,7 @@ def run_study(finger: Finger, out_dir: str | os.PathLike, settings: StudySetting
     started = time.perf_counter()
     sweeps = tendon_sweep(finger, points=settings.sweep_points, progress=progress)
     sweep_files = write_sweep(sweeps, out)
+    sweep_files["plot"] = plot_sweep(sweeps, out / "sweep.png")
     timings["sweep_s"] = time.perf_counter() - started
     _sweep_section(report, sweeps, sweep_files)
 
@@ -524,9 +532,9 @@ def _simplification_section(report: Report, simplifications: dict) -> None:
 
 
 def _optimization(finger: Finger, out: Path, settings: StudySettings) -> dict:
-    from drake_hand.optimization.design import design_finger, plot_design
-    from drake_hand.optimization.identification import ARTICLE_DATA, Measurement, identify, plot_fit
-    from drake_hand.optimization.planning import plan_placement, plot_plan
+    from drake_hand.optimization.design import design_finger
+    from drake_hand.optimization.identification import ARTICLE_DATA, Measurement, identify
+    from drake_hand.optimization.planning import plan_placement
 
     quick = settings.quick_placement
     targets = [(2, 6, 7)] if quick else [(2, 6, 7), "best"]

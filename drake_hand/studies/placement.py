@@ -24,9 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_hand.article import RECOMMENDED_SET
 from drake_hand.errors import DrakeHandError, InputError
-from drake_hand.output import save_figure_atomic, write_csv_atomic, write_json_atomic
+from drake_hand.output import write_csv_atomic, write_json_atomic
 from drake_hand.physics.equilibrium import solve_equilibrium
 from drake_hand.physics.model import Finger
 from drake_hand.physics.objects import Cylinder
@@ -173,44 +172,3 @@ def placement_map(finger: Finger, grid: PlacementGrid, tendon_N: float, out_dir:
     ])
     partial.unlink(missing_ok=True)
     return points
-
-
-def plot_placement(grid: PlacementGrid, points: list[PlacementPoint], tendon_N: float, path: Path) -> Path:
-    """The map: colour = contact set reached, hatching = a pressed contact on every phalanx, star = {2, 6, 7}."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from matplotlib.patches import Patch
-
-    labels = sorted({p.label for p in points}, key=lambda s: (len(s), s))
-    index = {label: i for i, label in enumerate(labels)}
-    shape = (len(grid.height_m), len(grid.x_m))
-    codes = np.array([index[p.label] for p in points]).reshape(shape)
-    every = np.array([p.every_phalanx for p in points]).reshape(shape)
-    recommended = np.array([p.contacts == RECOMMENDED_SET for p in points]).reshape(shape)
-    centers_y = np.array([p.center_m[1] for p in points]).reshape(shape)[:, 0]
-    colors = plt.get_cmap("tab20", max(len(labels), 2))
-    figure, axis = plt.subplots(figsize=(9, 5.5))
-    dx = (grid.x_m[1] - grid.x_m[0]) if len(grid.x_m) > 1 else 0.001
-    dy = (centers_y[1] - centers_y[0]) if len(centers_y) > 1 else 0.001
-    extent = [1e3 * (grid.x_m[0] - dx / 2), 1e3 * (grid.x_m[-1] + dx / 2),
-              1e3 * (centers_y[0] - dy / 2), 1e3 * (centers_y[-1] + dy / 2)]
-    axis.imshow(codes, origin="lower", extent=extent, cmap=colors, vmin=-0.5, vmax=len(labels) - 0.5,
-                aspect="auto", interpolation="nearest")
-    X, Y = np.meshgrid(1e3 * grid.x_m, 1e3 * centers_y)
-    axis.scatter(X[every], Y[every], marker="o", s=14, facecolors="none", edgecolors="k", linewidths=0.8,
-                 label="a pressed contact on every phalanx")
-    axis.scatter(X[recommended], Y[recommended], marker="*", s=70, c="gold", edgecolors="k", linewidths=0.6,
-                 label="{2, 6, 7} reached")
-    handles = [Patch(color=colors(index[label]), label=label) for label in labels]
-    legend = axis.legend(handles=handles, title="contact set", fontsize=7, loc="upper left",
-                         bbox_to_anchor=(1.01, 1.0))
-    axis.add_artist(legend)
-    axis.legend(fontsize=7, loc="lower left", bbox_to_anchor=(1.01, 0.0))
-    axis.set_xlabel("cylinder centre x [mm] (along the straight finger)")
-    axis.set_ylabel("cylinder centre y [mm] (toward the palm)")
-    axis.set_title(f"Where the closing finger grips a D = {1e3 * grid.diameter_m:.0f} mm cylinder "
-                   f"(T = {tendon_N:g} N, from the open finger)")
-    figure.tight_layout()
-    return save_figure_atomic(figure, path)

@@ -26,14 +26,12 @@ about a second.
 from __future__ import annotations
 
 import dataclasses
-from pathlib import Path
 
 import numpy as np
 
 from drake_hand.errors import InputError
 from drake_hand.physics.closed_form import REDUCTIONS, contact_forces, one_contact_per_phalanx
 from drake_hand.physics.model import Finger
-from drake_hand.output import save_figure_atomic
 
 DEFAULT_TENSIONS_N = (4.0, 5.0)
 PLANE_NAMES = ("pip-dip", "positions")
@@ -235,71 +233,3 @@ def ranking(regions: list[Region], plane: str, tendon_N: float, reduction: str) 
         previous = item.stable_area
         ranked.append((item.contacts, item.stable_area, rank))
     return ranked
-
-
-def plot_regions(regions: list[Region], plane: str, tendon_N: float, path: Path) -> Path:
-    """Fig. 4 style: one panel per set; margin field (elastic) with both reductions' stable boundaries."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    chosen = {(r.contacts, r.reduction): r for r in regions if r.plane.name == plane and r.tendon_N == tendon_N}
-    sets = sorted({contacts for contacts, _ in chosen}, key=lambda c: (c[1], c[0]))
-    columns = 4
-    rows = -(-len(sets) // columns)
-    figure, axes = plt.subplots(rows, columns, figsize=(4.2 * columns, 3.8 * rows), squeeze=False)
-    image = None
-    for axis, contacts in zip(axes.flat, sets):
-        elastic, contact = chosen[(contacts, "elastic")], chosen[(contacts, "contact")]
-        x, y = elastic.plane.x, elastic.plane.y
-        margin = np.clip(elastic.margin_N, -1.0, 1.0)
-        image = axis.imshow(margin, origin="lower", extent=[x[0], x[-1], y[0], y[-1]], aspect="auto",
-                            cmap="RdBu", vmin=-1.0, vmax=1.0)
-        for item, style, color in ((elastic, "-", "k"), (contact, "--", "m")):
-            if np.any(item.stable) and not np.all(item.stable):
-                axis.contour(x, y, item.stable.astype(float), levels=[0.5], colors=color, linestyles=style)
-        axis.set_title(f"{{{','.join(map(str, contacts))}}}: elastic {elastic.stable_area:.3g}, "
-                       f"contact {contact.stable_area:.3g} {elastic.plane.units}", fontsize=8)
-        axis.set_xlabel(elastic.plane.x_label, fontsize=8)
-        axis.set_ylabel(elastic.plane.y_label, fontsize=8)
-    for axis in list(axes.flat)[len(sets):]:
-        axis.axis("off")
-    figure.subplots_adjust(hspace=0.38, wspace=0.3, right=0.86)
-    if image is not None:
-        figure.colorbar(image, cax=figure.add_axes([0.89, 0.2, 0.012, 0.6]),
-                        label="margin min f [N] ('elastic', clipped to ±1)")
-    figure.suptitle(f"Stable contact regions, plane '{plane}', T = {tendon_N:g} N — black: 'elastic' boundary, "
-                    "magenta dashed: 'contact' boundary (stable side: margin > 0)", fontsize=10)
-    return save_figure_atomic(figure, path, dpi=100)
-
-
-def plot_ranking(regions: list[Region], path: Path) -> Path:
-    """Stable area of every set, per plane, tension and reduction."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    planes = sorted({r.plane.name for r in regions}, key=PLANE_NAMES.index)
-    figure, axes = plt.subplots(1, len(planes), figsize=(7 * len(planes), 4.2), squeeze=False)
-    for axis, plane in zip(axes.flat, planes):
-        chosen = [r for r in regions if r.plane.name == plane]
-        sets = sorted({r.contacts for r in chosen})
-        variants = sorted({(r.reduction, r.tendon_N) for r in chosen})
-        width = 0.8 / len(variants)
-        for k, (reduction, tendon) in enumerate(variants):
-            areas = [next(r.stable_area for r in chosen if r.contacts == c and r.reduction == reduction
-                          and r.tendon_N == tendon) for c in sets]
-            axis.bar(np.arange(len(sets)) + (k - (len(variants) - 1) / 2) * width, areas, width=width,
-                     label=f"{reduction}, T = {tendon:g} N")
-        axis.set_xticks(np.arange(len(sets)))
-        axis.set_xticklabels(["{" + ",".join(map(str, c)) + "}" for c in sets])
-        axis.set_ylabel(f"stable area [{chosen[0].plane.units}]")
-        axis.set_title(f"plane '{plane}'")
-        axis.legend(fontsize=8)
-        axis.grid(axis="y", alpha=0.3)
-    figure.suptitle("Stable area of the 8 three-contact sets (article: largest {1,5,7} and {2,6,7}; "
-                    "smallest {1,6,7} and {3,6,7})", fontsize=10)
-    figure.tight_layout()
-    return save_figure_atomic(figure, path, dpi=100)

@@ -31,7 +31,7 @@ from tqdm import tqdm
 
 from drake_hand.article import SEC41_FINAL_N, SEC41_FORCES_N, SEC41_ONSET_N
 from drake_hand.errors import InputError
-from drake_hand.output import save_figure_atomic, write_csv_atomic, write_json_atomic, write_text_atomic
+from drake_hand.output import write_csv_atomic, write_json_atomic, write_text_atomic
 from drake_hand.physics.closed_form import contact_forces
 from drake_hand.physics.equilibrium import EquilibriumResult, EquilibriumSolver
 from drake_hand.physics.model import Finger
@@ -200,7 +200,8 @@ def summary_rows(sweeps: list[LinkSweep]) -> list[dict]:
 
 
 def write_sweep(sweeps: list[LinkSweep], out_dir: str | os.PathLike) -> dict[str, Path]:
-    """Writes sweep.csv (every step), sweep.json (summary), sweep_table.md and sweep.png."""
+    """Writes sweep.csv (every step), sweep.json (summary) and sweep_table.md (the figure:
+    `drake_hand.viz.plots.plot_sweep`)."""
     out = Path(out_dir)
     steps = []
     for sweep in sweeps:
@@ -217,7 +218,6 @@ def write_sweep(sweeps: list[LinkSweep], out_dir: str | os.PathLike) -> dict[str
         "csv": write_csv_atomic(out / "sweep.csv", steps),
         "json": write_json_atomic(out / "sweep.json", rows),
         "table": write_text_atomic(out / "sweep_table.md", summary_table(rows)),
-        "plot": plot_sweep(sweeps, out / "sweep.png"),
     }
     return files
 
@@ -238,50 +238,3 @@ def summary_table(rows: list[dict]) -> str:
             f"{number(row['closed_form_elastic_rule_N'])} | {number(row['article_N'])} | {others} |"
         )
     return "\n".join(lines) + "\n"
-
-
-def plot_sweep(sweeps: list[LinkSweep], path: Path) -> Path:
-    """Fig. 3 style: one panel per link, force against tendon force; a bar chart at T_final."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    columns = 4
-    panels = len(sweeps) + 1
-    rows = -(-panels // columns)
-    figure, axes = plt.subplots(rows, columns, figsize=(4.0 * columns, 3.2 * rows), squeeze=False)
-    for axis, sweep in zip(axes.flat, sweeps):
-        j = sweep.link - 1
-        axis.plot(sweep.tendon_N, sweep.forces_N[:, j], "o-", color="C0", ms=3, label="equilibrium (all joints free)")
-        for other in range(sweep.forces_N.shape[1]):
-            if other != j and np.any(sweep.forces_N[:, other] > 0):
-                axis.plot(sweep.tendon_N, sweep.forces_N[:, other], "-", lw=1, color="C3",
-                          label=f"link {other + 1} (also touched)")
-        axis.plot(sweep.tendon_N, sweep.closed_form_contact_N, "--", color="C2", label="closed form, 'contact' rule")
-        axis.plot(sweep.tendon_N, sweep.closed_form_elastic_N, ":", color="C1", label="closed form, 'elastic' rule")
-        article = SEC41_FORCES_N.get(sweep.link)
-        if article is not None:
-            axis.plot([sweep.tendon_N[-1]], [article], "k*", ms=9, label="article, T = 5 N")
-        axis.set_title(f"contact on link {sweep.link} (D = {1e3 * sweep.cylinder.diameter_m:.0f} mm)")
-        axis.set_xlabel("tendon force T [N]")
-        axis.set_ylabel(f"f_{sweep.link} [N]")
-        axis.grid(alpha=0.3)
-        axis.legend(fontsize=6, loc="upper left")
-    bars = axes.flat[len(sweeps)]
-    links = [s.link for s in sweeps]
-    bars.bar(np.array(links) - 0.2, [s.forces_N[-1, s.link - 1] for s in sweeps], width=0.4, label="ours")
-    article = [SEC41_FORCES_N.get(link) for link in links]
-    bars.bar(np.array(links) + 0.2, [a if a is not None else 0 for a in article], width=0.4, color="k",
-             alpha=0.6, label="article (where given)")
-    bars.set_xticks(links)
-    bars.set_xlabel("link")
-    bars.set_ylabel(f"force at T = {sweeps[0].tendon_N[-1]:g} N [N]")
-    bars.set_title("force per link at the final tendon force")
-    bars.legend(fontsize=7)
-    for axis in list(axes.flat)[panels:]:
-        axis.axis("off")
-    figure.suptitle(f"Tendon sweep: single contact at mid-link from T = {sweeps[0].tendon_N[0]:g} N "
-                    "(article Fig. 3 study; our model's parameters, not the article's)")
-    figure.tight_layout()
-    return save_figure_atomic(figure, path)

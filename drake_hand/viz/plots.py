@@ -1,0 +1,301 @@
+"""Every figure of drake-hand, drawn with one matplotlib backend and one style.
+
+The computation modules (`drake_hand.physics`, `drake_hand.studies`,
+`drake_hand.optimization`) import no matplotlib: they return result objects,
+and the functions here draw them. Each function takes a result (or plain
+arrays), a target path, and returns the path of the PNG it wrote atomically
+(`drake_hand.output.save_figure_atomic`). Nothing here imports the
+optimization programs: their results are read by attribute.
+
+Figures:
+
+* `plot_regions`, `plot_ranking`: stable regions of the three-contact sets (article Fig. 4);
+* `plot_placement`: the object-placement map;
+* `plot_sweep`: the tendon sweep (article Fig. 3);
+* `plot_plan`, `plot_design`, `plot_fit`: planning, design and identification.
+"""
+
+from __future__ import annotations
+
+import functools
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")  # files only, never a window: the one backend setup of the project
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.patches import Circle, Patch, Rectangle  # noqa: E402
+
+from drake_hand.article import RECOMMENDED_SET, SEC41_FORCES_N, SEC42_RANKING  # noqa: E402
+from drake_hand.output import contact_label, save_figure_atomic  # noqa: E402
+from drake_hand.physics.equilibrium import solve_equilibrium  # noqa: E402
+from drake_hand.physics.kinematics import chain_pose  # noqa: E402
+from drake_hand.physics.model import Finger  # noqa: E402
+from drake_hand.physics.objects import Cylinder  # noqa: E402
+from drake_hand.studies.regions import PLANE_NAMES, pip_dip_plane, region  # noqa: E402
+
+# The one style of every figure; applied per figure so that it never leaks into a caller's plots.
+STYLE = {
+    "font.size": 9,
+    "axes.titlesize": 9,
+    "axes.labelsize": 9,
+    "xtick.labelsize": 8,
+    "ytick.labelsize": 8,
+    "legend.fontsize": 7,
+    "grid.alpha": 0.3,
+    "image.origin": "lower",
+}
+# Colour scale of the margin fields (N): clipped to +-1 so that small margins stay visible.
+MARGIN_CLIP_N = 1.0
+MARGIN_COLORMAP = "RdBu"
+
+
+def _styled(draw):
+    """Runs a plot function inside the project's style."""
+    @functools.wraps(draw)
+    def wrapped(*args, **kwargs):
+        with matplotlib.rc_context(STYLE):
+            return draw(*args, **kwargs)
+    return wrapped
+
+
+def _margin_image(axis, margin_N: np.ndarray, x: np.ndarray, y: np.ndarray):
+    return axis.imshow(np.clip(margin_N, -MARGIN_CLIP_N, MARGIN_CLIP_N), extent=[x[0], x[-1], y[0], y[-1]],
+                       aspect="auto", cmap=MARGIN_COLORMAP, vmin=-MARGIN_CLIP_N, vmax=MARGIN_CLIP_N)
+
+
+# -- stable regions (drake_hand.studies.regions) ---------------------------------------------------------
+
+
+@_styled
+def plot_regions(regions, plane: str, tendon_N: float, path: Path) -> Path:
+    """Fig. 4 style: one panel per set; margin field (elastic) with both reductions' stable boundaries."""
+    chosen = {(r.contacts, r.reduction): r for r in regions if r.plane.name == plane and r.tendon_N == tendon_N}
+    sets = sorted({contacts for contacts, _ in chosen}, key=lambda c: (c[1], c[0]))
+    columns = 4
+    rows = -(-len(sets) // columns)
+    figure, axes = plt.subplots(rows, columns, figsize=(4.2 * columns, 3.8 * rows), squeeze=False)
+    image = None
+    for axis, contacts in zip(axes.flat, sets):
+        elastic, contact = chosen[(contacts, "elastic")], chosen[(contacts, "contact")]
+        x, y = elastic.plane.x, elastic.plane.y
+        image = _margin_image(axis, elastic.margin_N, x, y)
+        for item, style, color in ((elastic, "-", "k"), (contact, "--", "m")):
+            if np.any(item.stable) and not np.all(item.stable):
+                axis.contour(x, y, item.stable.astype(float), levels=[0.5], colors=color, linestyles=style)
+        axis.set_title(f"{contact_label(contacts)}: elastic {elastic.stable_area:.3g}, "
+                       f"contact {contact.stable_area:.3g} {elastic.plane.units}", fontsize=8)
+        axis.set_xlabel(elastic.plane.x_label, fontsize=8)
+        axis.set_ylabel(elastic.plane.y_label, fontsize=8)
+    for axis in list(axes.flat)[len(sets):]:
+        axis.axis("off")
+    figure.subplots_adjust(hspace=0.38, wspace=0.3, right=0.86)
+    if image is not None:
+        figure.colorbar(image, cax=figure.add_axes([0.89, 0.2, 0.012, 0.6]),
+                        label=f"margin min f [N] ('elastic', clipped to ±{MARGIN_CLIP_N:g})")
+    figure.suptitle(f"Stable contact regions, plane '{plane}', T = {tendon_N:g} N — black: 'elastic' boundary, "
+                    "magenta dashed: 'contact' boundary (stable side: margin > 0)", fontsize=10)
+    return save_figure_atomic(figure, path, dpi=100)
+
+
+def _article_ranking_text() -> str:
+    """The article's largest and smallest sets, from `drake_hand.article.SEC42_RANKING`."""
+    ranks = [rank for _, rank in SEC42_RANKING]
+    largest = [contact_label(c) for c, rank in SEC42_RANKING if rank == min(ranks)]
+    smallest = [contact_label(c) for c, rank in SEC42_RANKING if rank == max(ranks)]
+    return f"article: largest {' and '.join(largest)}; smallest {' and '.join(smallest)}"
+
+
+@_styled
+def plot_ranking(regions, path: Path) -> Path:
+    """Stable area of every set, per plane, tension and reduction."""
+    planes = sorted({r.plane.name for r in regions}, key=PLANE_NAMES.index)
+    figure, axes = plt.subplots(1, len(planes), figsize=(7 * len(planes), 4.2), squeeze=False)
+    for axis, plane in zip(axes.flat, planes):
+        chosen = [r for r in regions if r.plane.name == plane]
+        sets = sorted({r.contacts for r in chosen})
+        variants = sorted({(r.reduction, r.tendon_N) for r in chosen})
+        width = 0.8 / len(variants)
+        for k, (reduction, tendon) in enumerate(variants):
+            areas = [next(r.stable_area for r in chosen if r.contacts == c and r.reduction == reduction
+                          and r.tendon_N == tendon) for c in sets]
+            axis.bar(np.arange(len(sets)) + (k - (len(variants) - 1) / 2) * width, areas, width=width,
+                     label=f"{reduction}, T = {tendon:g} N")
+        axis.set_xticks(np.arange(len(sets)))
+        axis.set_xticklabels([contact_label(c) for c in sets])
+        axis.set_ylabel(f"stable area [{chosen[0].plane.units}]")
+        axis.set_title(f"plane '{plane}'")
+        axis.legend()
+        axis.grid(axis="y")
+    figure.suptitle(f"Stable area of the 8 three-contact sets ({_article_ranking_text()})", fontsize=10)
+    figure.tight_layout()
+    return save_figure_atomic(figure, path, dpi=100)
+
+
+# -- placement map (drake_hand.studies.placement) --------------------------------------------------------
+
+
+@_styled
+def plot_placement(grid, points, tendon_N: float, path: Path) -> Path:
+    """The map: colour = contact set reached, circle = a pressed contact on every phalanx,
+    star = the article's recommended set reached."""
+    labels = sorted({p.label for p in points}, key=lambda s: (len(s), s))
+    index = {label: i for i, label in enumerate(labels)}
+    shape = (len(grid.height_m), len(grid.x_m))
+    codes = np.array([index[p.label] for p in points]).reshape(shape)
+    every = np.array([p.every_phalanx for p in points]).reshape(shape)
+    recommended = np.array([p.contacts == RECOMMENDED_SET for p in points]).reshape(shape)
+    centers_y = np.array([p.center_m[1] for p in points]).reshape(shape)[:, 0]
+    colors = plt.get_cmap("tab20", max(len(labels), 2))
+    figure, axis = plt.subplots(figsize=(9, 5.5))
+    dx = (grid.x_m[1] - grid.x_m[0]) if len(grid.x_m) > 1 else 0.001
+    dy = (centers_y[1] - centers_y[0]) if len(centers_y) > 1 else 0.001
+    extent = [1e3 * (grid.x_m[0] - dx / 2), 1e3 * (grid.x_m[-1] + dx / 2),
+              1e3 * (centers_y[0] - dy / 2), 1e3 * (centers_y[-1] + dy / 2)]
+    axis.imshow(codes, extent=extent, cmap=colors, vmin=-0.5, vmax=len(labels) - 0.5,
+                aspect="auto", interpolation="nearest")
+    X, Y = np.meshgrid(1e3 * grid.x_m, 1e3 * centers_y)
+    axis.scatter(X[every], Y[every], marker="o", s=14, facecolors="none", edgecolors="k", linewidths=0.8,
+                 label="a pressed contact on every phalanx")
+    axis.scatter(X[recommended], Y[recommended], marker="*", s=70, c="gold", edgecolors="k", linewidths=0.6,
+                 label=f"{contact_label(RECOMMENDED_SET)} reached")
+    handles = [Patch(color=colors(index[label]), label=label) for label in labels]
+    legend = axis.legend(handles=handles, title="contact set", loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    axis.add_artist(legend)
+    axis.legend(loc="lower left", bbox_to_anchor=(1.01, 0.0))
+    axis.set_xlabel("cylinder centre x [mm] (along the straight finger)")
+    axis.set_ylabel("cylinder centre y [mm] (toward the palm)")
+    axis.set_title(f"Where the closing finger grips a D = {1e3 * grid.diameter_m:.0f} mm cylinder "
+                   f"(T = {tendon_N:g} N, from the open finger)", fontsize=10)
+    figure.tight_layout()
+    return save_figure_atomic(figure, path)
+
+
+# -- tendon sweep (drake_hand.studies.sweep) -------------------------------------------------------------
+
+
+@_styled
+def plot_sweep(sweeps, path: Path) -> Path:
+    """Fig. 3 style: one panel per link, force against tendon force; a bar chart at T_final."""
+    columns = 4
+    panels = len(sweeps) + 1
+    rows = -(-panels // columns)
+    figure, axes = plt.subplots(rows, columns, figsize=(4.0 * columns, 3.2 * rows), squeeze=False)
+    for axis, sweep in zip(axes.flat, sweeps):
+        j = sweep.link - 1
+        axis.plot(sweep.tendon_N, sweep.forces_N[:, j], "o-", color="C0", ms=3, label="equilibrium (all joints free)")
+        for other in range(sweep.forces_N.shape[1]):
+            if other != j and np.any(sweep.forces_N[:, other] > 0):
+                axis.plot(sweep.tendon_N, sweep.forces_N[:, other], "-", lw=1, color="C3",
+                          label=f"link {other + 1} (also touched)")
+        axis.plot(sweep.tendon_N, sweep.closed_form_contact_N, "--", color="C2", label="closed form, 'contact' rule")
+        axis.plot(sweep.tendon_N, sweep.closed_form_elastic_N, ":", color="C1", label="closed form, 'elastic' rule")
+        article = SEC41_FORCES_N.get(sweep.link)
+        if article is not None:
+            axis.plot([sweep.tendon_N[-1]], [article], "k*", ms=9, label="article §4.1")
+        axis.set_title(f"contact on link {sweep.link} (D = {1e3 * sweep.cylinder.diameter_m:.0f} mm)")
+        axis.set_xlabel("tendon force T [N]")
+        axis.set_ylabel(f"f_{sweep.link} [N]")
+        axis.grid()
+        axis.legend(fontsize=6, loc="upper left")
+    bars = axes.flat[len(sweeps)]
+    links = [s.link for s in sweeps]
+    bars.bar(np.array(links) - 0.2, [s.forces_N[-1, s.link - 1] for s in sweeps], width=0.4, label="ours")
+    article = [SEC41_FORCES_N.get(link) for link in links]
+    bars.bar(np.array(links) + 0.2, [a if a is not None else 0 for a in article], width=0.4, color="k",
+             alpha=0.6, label="article (where given)")
+    bars.set_xticks(links)
+    bars.set_xlabel("link")
+    bars.set_ylabel(f"force at T = {sweeps[0].tendon_N[-1]:g} N [N]")
+    bars.set_title("force per link at the final tendon force")
+    bars.legend()
+    for axis in list(axes.flat)[panels:]:
+        axis.axis("off")
+    figure.suptitle(f"Tendon sweep: single contact at mid-link from T = {sweeps[0].tendon_N[0]:g} N "
+                    "(article Fig. 3 study; our model's parameters, not the article's)", fontsize=10)
+    figure.tight_layout()
+    return save_figure_atomic(figure, path)
+
+
+# -- planning, design, identification (drake_hand.optimization) -----------------------------------------
+
+
+@_styled
+def plot_plan(finger: Finger, result, path) -> Path:
+    """The finger at its equilibrium on the planned placement (a `PlanResult`), with the contact forces."""
+    arrow_mm_per_N = 20.0
+    figure, axis = plt.subplots(figsize=(6.5, 5.5))
+    shown = result.placement or result.best_found
+    if finger.palm_box_m is not None:
+        (x0, x1), (y0, y1) = finger.palm_box_m
+        axis.add_patch(Rectangle((1e3 * x0, 1e3 * y0), 1e3 * (x1 - x0), 1e3 * (y1 - y0), color="0.6"))
+    if shown is not None:
+        cylinder = Cylinder(result.diameter_m, shown.center_m)
+        equilibrium = solve_equilibrium(finger, [cylinder], result.tendon_N)
+        pose = chain_pose(finger, equilibrium.q_rad)
+        tip = pose.point(finger.num_links, finger.link_lengths_m[-1], 0.0)
+        points = 1e3 * np.vstack([pose.joints, tip])
+        axis.plot(points[:, 0], points[:, 1], "-o", color="C1", lw=6, ms=4, solid_capstyle="round")
+        axis.add_patch(Circle((1e3 * shown.center_m[0], 1e3 * shown.center_m[1]), 500 * result.diameter_m,
+                              fill=False, lw=2, color="0.3"))
+        for contact in equilibrium.contacts:
+            start = 1e3 * np.asarray(contact.point_m)
+            direction = np.asarray(cylinder.center_m) - np.asarray(contact.point_m)
+            direction = arrow_mm_per_N * contact.normal_force_N * direction / np.linalg.norm(direction)
+            axis.arrow(*start, *direction, width=0.4, color="C3", length_includes_head=True)
+            axis.annotate(f"{contact.link}: {contact.normal_force_N:.2f} N", start, fontsize=8)
+    verdict = (f"margin {result.placement.margin_N:.3f} N, stays pressed down to T = {result.min_tendon_N:.2f} N"
+               if result.achievable and result.min_tendon_N is not None else
+               f"margin {result.placement.margin_N:.3f} N" if result.achievable else "NOT achievable")
+    axis.set_title(f"Plan for {contact_label(result.target)}, D = {1e3 * result.diameter_m:.0f} mm, "
+                   f"T = {result.tendon_N:g} N: {verdict}\n(arrows: {arrow_mm_per_N:g} mm per N)")
+    axis.set_aspect("equal")
+    axis.set_xlabel("x [mm]")
+    axis.set_ylabel("y [mm]")
+    axis.grid()
+    return save_figure_atomic(figure, path)
+
+
+@_styled
+def plot_design(result, path: str | Path, resolution: int = 201) -> Path:
+    """Before/after stable regions of the first set of a `DesignResult`, and the sensitivity bars."""
+    figure, axes = plt.subplots(1, 3, figsize=(15, 4.2))
+    contacts = result.sets[0]
+    for axis, finger, label in ((axes[0], result.finger_before, "before"), (axes[1], result.finger_after, "after")):
+        plane = pip_dip_plane(finger, resolution)
+        item = region(finger, contacts, result.tendon_N, result.reduction, plane)
+        _margin_image(axis, item.margin_N, plane.x, plane.y)
+        if np.any(item.stable) and not np.all(item.stable):
+            axis.contour(plane.x, plane.y, item.stable.astype(float), levels=[0.5], colors="k")
+        axis.set_title(f"{label}: {contact_label(contacts)} stable area {item.stable_area:.4g} {plane.units}")
+        axis.set_xlabel(plane.x_label)
+        axis.set_ylabel(plane.y_label)
+    names = list(result.sensitivity)
+    axes[2].barh(names, [result.sensitivity[n] for n in names])
+    axes[2].set_xlabel(f"change of the stable area per +5 % of the parameter [{result.units}]")
+    axes[2].set_title("sensitivity at the optimum")
+    figure.suptitle(f"Finger design, T = {result.tendon_N:g} N, '{result.reduction}' reduction "
+                    f"(weighted area {result.area_before:.4g} -> {result.area_after:.4g} {result.units})",
+                    fontsize=10)
+    figure.tight_layout()
+    return save_figure_atomic(figure, path)
+
+
+@_styled
+def plot_fit(fit, data, path) -> Path:
+    """Measured against fitted forces, per row (a `Fit` and its measurements)."""
+    measured = np.array([m.force_N for m in data])
+    fitted = measured - fit.residuals_N
+    figure, axis = plt.subplots(figsize=(6, 5))
+    axis.plot(measured, fitted, "o")
+    for m, y in zip(data, fitted):
+        axis.annotate(f"link {m.link}, T = {m.tendon_N:g}", (m.force_N, y), fontsize=7)
+    top = 1.1 * max(float(np.max(measured)), float(np.max(fitted)), 1e-3)
+    axis.plot([0, top], [0, top], "k--", lw=1)
+    axis.set_xlabel("measured force [N]")
+    axis.set_ylabel("fitted model force [N]")
+    axis.set_title(f"Identification ({fit.reduction} rule): RMS residual {fit.rms_N:.3g} N")
+    axis.grid()
+    return save_figure_atomic(figure, path)
