@@ -25,7 +25,7 @@ from drake_hand.physics.equilibrium import FRICTION_MODES, solve_equilibrium
 from drake_hand.physics.model import DEFAULT_MODEL, Finger, load_finger
 from drake_hand.physics.objects import Cylinder
 from drake_hand.physics.simulation import simulate
-from drake_hand.physics.statics import FRICTION_MODELS, DrakeStatics
+from drake_hand.physics.statics import DrakeStatics
 from drake_hand.studies.crosscheck import cross_check
 from drake_hand.studies.sweep import summary_rows, summary_table, tendon_sweep, write_sweep
 
@@ -274,7 +274,7 @@ def _forces_arguments(parser: argparse.ArgumentParser) -> None:
                         help="explicit kept joint equations (overrides --reduction), e.g. 1,5,7")
     parser.add_argument("--method", choices=METHODS, default="closed-form",
                         help="closed-form (the article's Eq. 6-11) or drake (MultibodyPlant statics)")
-    parser.add_argument("--friction", choices=FRICTION_MODELS, default="fixed",
+    parser.add_argument("--friction", choices=FRICTION_MODES, default="fixed",
                         help="fixed ratios (the article) or friction cones |f_t| <= mu f (drake only)")
     parser.add_argument("--on-surface", action="store_true",
                         help="contacts on the palmar face (the model's surface offsets) instead of the link axis")

@@ -40,7 +40,8 @@ from drake_hand.physics.model import Finger
 from drake_hand.physics.objects import Cylinder, MAX_DIAMETER_m, face_gaps, palm_clearance_m
 from drake_hand.studies.placement import placement_box
 
-MARGIN_CAP_N = 100.0
+# The planning NLP bounds its margin variable (N) so that SNOPT never wanders off to infinity.
+MARGIN_BOUND_N = 100.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -147,7 +148,7 @@ def _program(finger: Finger, diameter: float, target: tuple[int, ...], tendon: f
         prog.AddLinearConstraint(lam[j] - s >= 0)
     prog.AddBoundingBoxConstraint([box[0][0], box[1][0]], [box[0][1], box[1][1]], c)
     prog.AddBoundingBoxConstraint(-0.5, 2.5, q)
-    prog.AddBoundingBoxConstraint(-MARGIN_CAP_N, MARGIN_CAP_N, s)
+    prog.AddBoundingBoxConstraint(-MARGIN_BOUND_N, MARGIN_BOUND_N, s)
     prog.AddLinearCost(-s)
     guess = np.concatenate([start_q, start_c, start_forces, [min(start_forces)]])
     options = SolverOptions()

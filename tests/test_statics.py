@@ -129,3 +129,27 @@ def test_unbounded_cone_margin_is_infinite(statics):
     assert result.stable and result.margin_N == np.inf
     bounded = statics.solve(np.full(7, 0.3), (7,), 1.0, mu=2.0, friction="cone", on_surface=True)
     assert np.isfinite(bounded.margin_N)
+
+
+@pytest.mark.parametrize("contacts", THREE_CONTACT_SETS)
+def test_kept_joints_follow_the_phalanx_rule(finger, statics, contacts):
+    """The plant-derived reductions equal the rules written out here from the phalanx grouping."""
+    first_joint_of_phalanx = {link: members[0] for members in finger.phalanges.values() for link in members}
+    assert statics.kept_joints(contacts, "elastic") == tuple(first_joint_of_phalanx[c] for c in contacts)
+    assert statics.kept_joints(contacts, "contact") == contacts
+    assert statics.kept_joints(tuple(range(1, 8)), "elastic") == tuple(range(1, 8))  # Eq. (9)
+
+
+def test_comparison_detects_a_wrong_transmission(finger, statics, rng):
+    """A closed form whose tendon pulled joint 5 with r6 (a wrong T*) disagrees with the plant.
+
+    The Drake side takes the tendon's generalized force from its own length function, so
+    the agreement of the two above is a check of Eq. (10)-(11), not an identity.
+    """
+    radii = finger.pulley_radii_m.copy()
+    radii[4], radii[5] = radii[5], radii[4]
+    wrong = dataclasses.replace(finger, pulley_radii_m=radii)
+    q = sample_configurations(rng, 1)[0]
+    right = statics.solve(q, (2, 5, 7), 5.0).normal_N
+    closed = contact_forces(wrong, q, (2, 5, 7), 5.0).normal_N
+    assert np.max(np.abs(closed - right) / np.abs(right)) > 1e-2

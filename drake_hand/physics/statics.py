@@ -9,7 +9,17 @@ nothing here uses Eq. (7)-(8). The plant gives, at the configuration q,
   J_n = n_j^T J_v (normal y_j), J_t = t_j^T J_v (tangent x_j), J_w = z^T J_w;
 * the applied generalized forces: the torsion springs (and, optionally,
   gravity) from the plant's own force elements, plus the tendon as the
-  generalized force T r.
+  generalized force T dl/dq of its length l(q) = sum_i r_i q_i over the plant's
+  joint positions (mapped to generalized velocities by the plant), not the
+  closed form's transmission T* of Eq. (10)-(11).
+
+The reduction rules are derived here from the plant's kinematic tree, not taken
+from the closed form: under ``contact`` the kept joint of a contact is the one
+whose child body is the contact link; under ``elastic`` it is the first elastic
+hinge met walking from the contact link toward the base. The contact point is
+placed at the fraction of the link's length measured between the plant's joint
+frames. So a wrong rule, a wrong T* or a wrong Eq. (8) in either model fails the
+comparison of the two.
 
 The finger presses the object with f_j n_j + f_t,j t_j and the moment tau_j; the
 object pushes back, so the static balance of the finger is
@@ -29,7 +39,7 @@ the kept joints A, exactly as the closed form's reductions). It is solved as a
   LP gives the (negative) margin as the adhesion s each contact would need:
   f_j >= s, |f_t| <= mu (f_j - s), |tau| <= eta (f_j - s). When friction is
   large enough for the contacts to squeeze the object without limit, the margin
-  is infinite (the LP is capped at MARGIN_CAP_N to tell).
+  is infinite (the LP is capped at CONE_MARGIN_CAP_N to tell).
 """
 
 from __future__ import annotations
@@ -42,13 +52,15 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import ForceElementIndex, JacobianWrtVariable, MultibodyForces, RevoluteSpring
 from pydrake.solvers import MathematicalProgram, SolutionResult, Solve
 
-from drake_hand.errors import InputError, SingularConfigurationError, SolverError
-from drake_hand.physics.closed_form import SINGULAR_TOLERANCE, active_joints, contact_positions, sort_contacts
-from drake_hand.physics.model import Finger, load_plant, make_chain_plant
+from drake_hand.errors import ContactSetError, InputError, SingularConfigurationError, SolverError
+from drake_hand.physics.contact import FRICTION_MODES
+from drake_hand.physics.model import Finger, check_tendon_N, load_plant, make_chain_plant
 
-FRICTION_MODELS = ("fixed", "cone")
 # Cone margins this large (N) mean the contacts can squeeze the object without limit.
-MARGIN_CAP_N = 1e4
+CONE_MARGIN_CAP_N = 1e4
+# A kept-joint block whose rank falls below full at this fraction of the finger
+# length is singular: no finite force balances it.
+RANK_TOLERANCE = 1e-9
 
 
 @dataclasses.dataclass(frozen=True)
@@ -112,12 +124,86 @@ class DrakeStatics:
         self._q_index = np.array([joint.position_start() for joint in joints])
         self._v_index = np.array([joint.velocity_start() for joint in joints])
         self._bodies = [self.plant.GetBodyByName(name) for name in finger.link_names]
+        self._joints = joints
+        self._link_of_body = {body.index(): i + 1 for i, body in enumerate(self._bodies)}
+        self._lengths_m = self._link_lengths_from_plant()
         for index in range(self.plant.num_force_elements()):
             element = self.plant.get_force_element(ForceElementIndex(index))
             if isinstance(element, RevoluteSpring):
                 i = finger.joint_names.index(element.joint().name())
                 element.SetStiffness(self.context, finger.stiffness_Nm_per_rad[i])
                 element.SetNominalAngle(self.context, finger.spring_reference_rad[i])
+
+    def _link_lengths_from_plant(self) -> np.ndarray:
+        """Length of each link: its joint frame to the next joint's frame (or the tip frame)."""
+        context = self.plant.CreateDefaultContext()
+        lengths = []
+        for i, joint in enumerate(self._joints):
+            body_frame = self._bodies[i].body_frame()
+            if i + 1 < len(self._joints):
+                distal = self._joints[i + 1].frame_on_parent()
+            elif self.finger.tip_frame is not None:
+                distal = self.plant.GetFrameByName(self.finger.tip_frame)
+            else:  # a chain built in code ends at its last link's length
+                return np.append(np.array(lengths), self.finger.link_lengths_m[-1])
+            p_BoOi = joint.frame_on_child().CalcPose(context, body_frame).translation()
+            p_BoD = distal.CalcPose(context, body_frame).translation()
+            lengths.append(float(np.linalg.norm(p_BoD - p_BoOi)))
+        return np.array(lengths)
+
+    def _sorted(self, contacts: Sequence[int], *per_contact) -> tuple:
+        """Contact links checked and sorted, per-contact values permuted alike."""
+        n = self.finger.num_links
+        try:
+            links = [int(c) for c in contacts]
+        except (TypeError, ValueError):
+            raise ContactSetError(f"contact links must be whole numbers, got {contacts!r}") from None
+        if not links or len(set(links)) != len(links) or any(not 1 <= c <= n for c in links):
+            raise ContactSetError(f"contact links {links} must be distinct links in 1..{n}, at least one")
+        order = np.argsort(links, kind="stable")
+        values = []
+        for value in per_contact:
+            array = np.asarray(value, dtype=float)
+            values.append(array[order] if array.ndim and array.shape[-1] == len(links) else array)
+        return (tuple(links[i] for i in order), *values)
+
+    def kept_joints(self, contacts: tuple[int, ...], reduction: str | Sequence[int]) -> tuple[int, ...]:
+        """The kept joint equations (1-based) of a reduction, from the plant's kinematic tree."""
+        n = self.finger.num_links
+        number_of_joint = {joint.index(): i + 1 for i, joint in enumerate(self._joints)}
+        joint_moving = {joint.child_body().index(): joint for joint in self._joints}
+        if len(contacts) == n:
+            return tuple(range(1, n + 1))  # Eq. (9): every joint balanced
+        if not isinstance(reduction, str):
+            kept = tuple(sorted(int(a) for a in reduction))
+            if len(set(kept)) != len(kept) or len(kept) != len(contacts) or any(not 1 <= a <= n for a in kept):
+                raise ContactSetError(f"active joints {list(reduction)} must be {len(contacts)} distinct joints "
+                                      f"in 1..{n}, one per contact")
+            return kept
+        kept = []
+        for link in contacts:
+            joint = joint_moving[self._bodies[link - 1].index()]
+            if reduction == "elastic":
+                # Walk toward the base until an elastic hinge: the one that bends this phalanx.
+                while not self.finger.elastic[number_of_joint[joint.index()] - 1]:
+                    joint = joint_moving[joint.parent_body().index()]
+            elif reduction != "contact":
+                raise InputError(f"unknown reduction {reduction!r}: use elastic, contact or a list of joints")
+            kept.append(number_of_joint[joint.index()])
+        if len(set(kept)) != len(kept):
+            raise ContactSetError(f"the {reduction!r} reduction gives contacts {list(contacts)} the same joint "
+                                  f"twice ({kept}): one contact per phalanx, or use the full equilibrium")
+        return tuple(kept)
+
+    def tendon_generalized_forces(self, tendon_N: float) -> np.ndarray:
+        """T dl/dq, l = sum_i r_i q_i over the plant's positions, as generalized forces (article order)."""
+        gradient_q = np.zeros(self.plant.num_positions())
+        for joint, radius in zip(self._joints, self.finger.pulley_radii_m):
+            gradient_q[joint.position_start()] += radius
+        # Generalized force tau_v with tau_v^T v = T dl/dt = T dl/dq qdot, qdot = N(q) v.
+        tau_v = np.array([gradient_q @ self.plant.MapVelocityToQDot(self.context, unit)
+                          for unit in np.eye(self.plant.num_velocities())])
+        return tendon_N * tau_v[self._v_index]
 
     def set_configuration(self, q: np.ndarray) -> None:
         """Writes the article-ordered joint angles q into the plant context."""
@@ -139,9 +225,12 @@ class DrakeStatics:
         on_surface: bool = False,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """J_n, J_t, J_w (each |S| x n, article joint order) from Drake's Jacobians."""
-        contacts, contact_at = sort_contacts(self.finger, contacts, contact_at)
+        contacts, contact_at = self._sorted(contacts, contact_at)
+        fraction = np.broadcast_to(contact_at, (len(contacts),))
+        if not np.all(np.isfinite(fraction)) or np.any(fraction <= 0) or np.any(fraction > 1):
+            raise InputError(f"contact positions must be fractions in (0, 1] of each link, got {fraction}")
         self.set_configuration(q)
-        contact_x = contact_positions(self.finger, contacts, contact_at)
+        contact_x = fraction * self._lengths_m[np.asarray(contacts) - 1]
         world = self.plant.world_frame()
         rows_n, rows_t, rows_w = [], [], []
         for link, x in zip(contacts, contact_x):
@@ -162,13 +251,13 @@ class DrakeStatics:
         return np.array(rows_n), np.array(rows_t), np.array(rows_w)
 
     def applied_torques(self, q: np.ndarray, tendon_N: float) -> np.ndarray:
-        """tau_applied (article order): plant force elements (springs, gravity) + T r."""
+        """tau_applied (article order): plant force elements (springs, gravity) + the tendon."""
         self.set_configuration(q)
         forces = MultibodyForces(self.plant)
         self.plant.CalcForceElementsContribution(self.context, forces)
         # Gravity arrives as body forces, springs as generalized forces: map both.
         tau_elements = self.plant.CalcGeneralizedForces(self.context, forces)[self._v_index]
-        return tau_elements + tendon_N * self.finger.pulley_radii_m
+        return tau_elements + self.tendon_generalized_forces(tendon_N)
 
     def solve(
         self,
@@ -184,12 +273,11 @@ class DrakeStatics:
         on_surface: bool = False,
     ) -> StaticsResult:
         """Contact forces at configuration q for contacts S (see module docstring)."""
-        contacts, contact_at, mu, eta = sort_contacts(self.finger, contacts, contact_at, mu, eta)
-        kept = active_joints(self.finger, contacts, reduction)
-        if friction not in FRICTION_MODELS:
-            raise InputError(f"unknown friction model {friction!r}: use one of {FRICTION_MODELS}")
-        if not np.isfinite(tendon_N) or tendon_N < 0:
-            raise InputError(f"tendon tension must be finite and >= 0 N (a tendon cannot push), got {tendon_N}")
+        contacts, contact_at, mu, eta = self._sorted(contacts, contact_at, mu, eta)
+        kept = self.kept_joints(contacts, reduction)
+        if friction not in FRICTION_MODES:
+            raise InputError(f"unknown friction model {friction!r}: use one of {FRICTION_MODES}")
+        tendon_N = check_tendon_N(tendon_N)
         count = len(contacts)
         mu_S = np.broadcast_to(np.asarray(mu, dtype=float), (count,))
         eta_S = np.broadcast_to(np.asarray(eta, dtype=float), (count,))
@@ -207,7 +295,7 @@ class DrakeStatics:
         J_fixed = J_n + mu_S[:, None] * J_t + eta_S[:, None] * J_w
         J_SA = J_fixed[:, columns]
         scale = float(np.sum(self.finger.link_lengths_m))
-        if np.linalg.matrix_rank(J_SA, tol=SINGULAR_TOLERANCE * scale) < count:
+        if np.linalg.matrix_rank(J_SA, tol=RANK_TOLERANCE * scale) < count:
             raise SingularConfigurationError(
                 f"the Drake contact Jacobian for contacts {list(contacts)} on kept joints {list(kept)} "
                 f"is singular at q = {np.array2string(np.asarray(q, float), precision=4, separator=', ')} rad"
@@ -267,7 +355,7 @@ class DrakeStatics:
                 prog.AddLinearConstraint(-rolling[j] <= eta_S[j] * (f[j] - apex))
             # Capped so that the LP is bounded: a margin at the cap means the cones
             # admit an unlimited squeeze (reported as an infinite margin).
-            prog.AddLinearConstraint(s <= (0.0 if adhesion else MARGIN_CAP_N))
+            prog.AddLinearConstraint(s <= (0.0 if adhesion else CONE_MARGIN_CAP_N))
             prog.AddLinearCost(-s)
             result = Solve(prog)
             status = result.get_solution_result()
@@ -283,7 +371,7 @@ class DrakeStatics:
                 result.GetSolution(f_t),
                 result.GetSolution(rolling),
                 result.GetSolution(lam),
-                np.inf if margin >= 0.999 * MARGIN_CAP_N else margin,
+                np.inf if margin >= 0.999 * CONE_MARGIN_CAP_N else margin,
                 result,
             )
         raise AssertionError("unreachable")
