@@ -32,14 +32,10 @@ import numpy as np
 from drake_hand.article import RECOMMENDED_SET, SEC42_RANKING
 from drake_hand.errors import InputError
 from drake_hand.output import write_csv_atomic, write_json_atomic, write_text_atomic
-from drake_hand.physics.closed_form import contact_forces
-from drake_hand.physics.equilibrium import solve_equilibrium
 from drake_hand.physics.model import Finger
 from drake_hand.physics.objects import Cylinder
-from drake_hand.physics.simulation import simulate
-from drake_hand.physics.statics import DrakeStatics
 from drake_hand.report.document import Report
-from drake_hand.studies.crosscheck import cross_check
+from drake_hand.studies.crosscheck import cross_check, placement_crosscheck, placements_to_check
 from drake_hand.studies.placement import default_grid, placement_map, placement_stem
 from drake_hand.studies.reduction_check import reduction_check, summarize
 from drake_hand.studies.regions import (
@@ -48,6 +44,7 @@ from drake_hand.studies.regions import (
     all_regions,
     ranking,
 )
+from drake_hand.studies.simplifications import simplification_errors
 from drake_hand.studies.sweep import summary_rows, tendon_sweep, write_sweep
 from drake_hand.viz.plots import (
     plot_design,
@@ -163,13 +160,14 @@ def run_study(finger: Finger, out_dir: str | os.PathLike, settings: StudySetting
     agreement = cross_check(finger, samples=settings.crosscheck_samples, progress=progress)
     write_csv_atomic(out / "crosscheck.csv", [{**dataclasses.asdict(r), "contacts": " ".join(map(str, r.contacts))}
                                               for r in agreement])
-    placement_checks = _placement_crosscheck(finger, placements, settings.simulations)
+    placement_checks = placement_crosscheck(finger, placements_to_check(placements), PLACEMENT_TENDON_N,
+                                            simulations=settings.simulations)
     write_json_atomic(out / "crosscheck_placements.json", placement_checks)
     timings["crosscheck_s"] = time.perf_counter() - started
     _crosscheck_section(report, agreement, placement_checks)
 
     # 6. The article's simplifications.
-    simplifications = _simplification_errors(finger, regions, verdicts, verdict_summary)
+    simplifications = simplification_errors(finger, regions, verdict_summary)
     write_json_atomic(out / "simplifications.json", simplifications)
     _simplification_section(report, simplifications)
 
@@ -407,45 +405,6 @@ def _sweep_section(report: Report, sweeps, files) -> None:
     )
 
 
-def _placement_crosscheck(finger: Finger, placements, simulations: int) -> list[dict]:
-    """At placements reaching 1, 2 and 3 contacts: equilibrium vs closed form vs Drake statics vs simulation."""
-    chosen, seen = [], set()
-    for diameter, points in placements.items():
-        for point in sorted(points, key=lambda p: (-len(p.contacts), -min(p.forces_N, default=0))):
-            if point.contacts and len(point.contacts) not in seen and min(point.forces_N) > 0.05:
-                seen.add(len(point.contacts))
-                chosen.append(Cylinder(diameter, point.center_m))
-    statics = DrakeStatics(finger)
-    rows = []
-    for cylinder in chosen:
-        equilibrium = solve_equilibrium(finger, [cylinder], PLACEMENT_TENDON_N)
-        if not all(c.on_face for c in equilibrium.contacts):
-            continue
-        links = [c.link for c in equilibrium.contacts]
-        fractions = [c.along_link_m / finger.link_lengths_m[c.link - 1] for c in equilibrium.contacts]
-        solved = np.array([c.normal_force_N for c in equilibrium.contacts])
-        closed = contact_forces(finger, equilibrium.q_rad, links, PLACEMENT_TENDON_N, contact_at=fractions,
-                                reduction="contact", on_surface=True).normal_N
-        drake = statics.solve(equilibrium.q_rad, links, PLACEMENT_TENDON_N, contact_at=fractions,
-                              reduction="contact", on_surface=True).normal_N
-        row = {"diameter_m": cylinder.diameter_m, "center_m": list(cylinder.center_m), "contacts": links,
-               "equilibrium_N": solved.tolist(), "closed_form_N": closed.tolist(), "drake_statics_N": drake.tolist(),
-               "closed_vs_equilibrium_rel": float(np.max(np.abs(closed - solved) / solved)),
-               "drake_vs_equilibrium_rel": float(np.max(np.abs(drake - solved) / solved))}
-        if len(rows) < simulations:
-            sim = simulate([cylinder], PLACEMENT_TENDON_N)
-            simulated = {c.link: c.normal_force_N for c in sim.contacts}
-            row.update({
-                "simulation_contacts": list(sim.contact_links),
-                "simulation_N": [simulated.get(link, 0.0) for link in links],
-                "simulation_vs_equilibrium_rel": float(np.max(np.abs(
-                    np.array([simulated.get(link, 0.0) for link in links]) - solved)) / np.max(solved)),
-                "simulation_q_error_rad": float(np.max(np.abs(sim.q_rad - equilibrium.q_rad))),
-                "simulation_settled": sim.settled,
-            })
-        rows.append(row)
-    return rows
-
 
 def _crosscheck_section(report: Report, agreement, placement_checks) -> None:
     report.heading("5. Cross-checks: closed form vs Drake statics vs simulation")
@@ -475,48 +434,11 @@ def _crosscheck_section(report: Report, agreement, placement_checks) -> None:
                   "simulation q error [rad]"], rows)
 
 
-def _simplification_errors(finger: Finger, regions, verdicts, verdict_summary) -> dict:
-    """The article's simplifications on our model, at the stable points of the 'elastic' pip-dip regions."""
-    rng = np.random.default_rng(0)
-    rows = {}
-    samples = []
-    for r in regions:
-        if r.plane.name != "pip-dip" or r.reduction != "elastic":
-            continue
-        q, at = r.plane.grid(finger, r.contacts)
-        stable = np.argwhere(r.stable)
-        for i, j in stable[rng.choice(len(stable), size=min(len(stable), 50), replace=False)] if len(stable) else []:
-            samples.append((r.contacts, r.tendon_N, q[i, j], at[i, j]))
-
-    def errors(reference, variant):
-        values = []
-        for contacts, tendon, q, at in samples:
-            a = contact_forces(finger, q, contacts, tendon, contact_at=at, **reference).normal_N
-            b = contact_forces(finger, q, contacts, tendon, contact_at=at, **variant).normal_N
-            values.append(float(np.max(np.abs(b - a)) / np.max(np.abs(a))))
-        return {"samples": len(values), "median_rel": float(np.median(values)) if values else None,
-                "max_rel": float(np.max(values)) if values else None}
-
-    rows["mu_eta_zero"] = errors({"mu": 0.1, "eta": 0.001, "on_surface": True}, {"on_surface": True})
-    rows["mu_eta_zero"]["note"] = "mu = 0.1, eta = 1 mm against mu = eta = 0, contacts on the palmar surface"
-    friction = {"mu": 0.1, "eta": 0.001}
-    rows["zero_thickness"] = errors({**friction, "on_surface": True}, {**friction, "on_surface": False})
-    rows["zero_thickness"]["note"] = ("contacts on the palmar surface (4 mm off the axis) against on the axis, "
-                                      "mu = 0.1, eta = 1 mm (with mu = 0 the offset drops out: it enters only "
-                                      "through mu J2)")
-    rows["locked_prb"] = {
-        "samples": verdict_summary["elastic"]["samples"],
-        "median_rel": verdict_summary["elastic"]["median_force_error_rel"],
-        "max_rel": verdict_summary["elastic"]["max_force_error_rel"],
-        "verdict_agreement": verdict_summary["elastic"]["agreement_rate"],
-        "note": "closed form with locked PRB joints ('elastic') against the full equilibrium with pins",
-    }
-    return rows
-
 
 def _simplification_section(report: Report, simplifications: dict) -> None:
     report.heading("6. Error of the article's simplifications on our model")
-    names = {"mu_eta_zero": "μ = η = 0", "zero_thickness": "zero link thickness", "locked_prb": "locked PRB joints"}
+    names = {"mu_eta_zero": "μ = η = 0", "zero_thickness": "zero link thickness",
+             "zero_thickness_frictionless": "zero link thickness, μ = η = 0", "locked_prb": "locked PRB joints"}
     rows = [[names[key], value["samples"], value["median_rel"], value["max_rel"], value["note"]]
             for key, value in simplifications.items()]
     report.table(["simplification", "samples", "median force error (rel.)", "max force error (rel.)",

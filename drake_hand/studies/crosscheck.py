@@ -7,6 +7,11 @@ and the Drake statics (`statics.DrakeStatics.solve`, fixed ratios) compute the
 forces, and the table reports their largest difference and whether both gave
 the same stability verdict. Joint angles: elastic joints uniform in
 [0, max_elastic_angle_rad], PRB joints uniform in [-0.05, 0.15] rad.
+
+`placement_crosscheck` compares the methods where the finger really holds an
+object: at placements of the maps reaching 1, 2 and 3 contacts, the full
+equilibrium's forces against the closed form and the Drake statics evaluated at
+the solved configuration, and against the dynamic simulation of the same scene.
 """
 
 from __future__ import annotations
@@ -19,8 +24,15 @@ from tqdm import tqdm
 
 from drake_hand.errors import InputError
 from drake_hand.physics.closed_form import REDUCTIONS, contact_forces, one_contact_per_phalanx
+from drake_hand.physics.equilibrium import solve_equilibrium
 from drake_hand.physics.model import Finger
+from drake_hand.physics.objects import Cylinder
+from drake_hand.physics.simulation import simulate
 from drake_hand.physics.statics import DrakeStatics
+
+# A placement is compared only where its smallest force is at least this (N): a contact barely
+# pressed makes relative differences meaningless.
+PLACEMENT_MIN_FORCE_N = 0.05
 
 
 @dataclasses.dataclass(frozen=True)
@@ -109,4 +121,52 @@ def cross_check(
             closed_form_us_per_config=1e6 * closed_time / samples,
             drake_ms_per_solve=1e3 * drake_time / max(compared, 1),
         ))
+    return rows
+
+
+def placements_to_check(placements: dict, min_force_N: float = PLACEMENT_MIN_FORCE_N) -> list[Cylinder]:
+    """One cylinder per number of contacts reached (most contacts first), each the placement of
+    the maps whose smallest force is largest; ``placements`` maps a diameter to its map's points."""
+    chosen, seen = [], set()
+    for diameter, points in placements.items():
+        for point in sorted(points, key=lambda p: (-len(p.contacts), -min(p.forces_N, default=0))):
+            if point.contacts and len(point.contacts) not in seen and min(point.forces_N) >= min_force_N:
+                seen.add(len(point.contacts))
+                chosen.append(Cylinder(diameter, point.center_m))
+    return chosen
+
+
+def placement_crosscheck(finger: Finger, cylinders: list[Cylinder], tendon_N: float, *,
+                         simulations: int) -> list[dict]:
+    """Equilibrium vs closed form vs Drake statics (and, for the first ``simulations`` rows, the
+    simulation) at each cylinder; placements touching a rounded link end are left out (the closed
+    form has contacts on the faces only). The simulation loads ``finger.model`` (none: not run)."""
+    statics = DrakeStatics(finger)
+    rows = []
+    for cylinder in cylinders:
+        equilibrium = solve_equilibrium(finger, [cylinder], tendon_N)
+        if not equilibrium.contacts or not all(c.on_face for c in equilibrium.contacts):
+            continue
+        links = [c.link for c in equilibrium.contacts]
+        fractions = [c.along_link_m / finger.link_lengths_m[c.link - 1] for c in equilibrium.contacts]
+        solved = np.array([c.normal_force_N for c in equilibrium.contacts])
+        closed = contact_forces(finger, equilibrium.q_rad, links, tendon_N, contact_at=fractions,
+                                reduction="contact", on_surface=True).normal_N
+        drake = statics.solve(equilibrium.q_rad, links, tendon_N, contact_at=fractions,
+                              reduction="contact", on_surface=True).normal_N
+        row = {"diameter_m": cylinder.diameter_m, "center_m": list(cylinder.center_m), "contacts": links,
+               "equilibrium_N": solved.tolist(), "closed_form_N": closed.tolist(), "drake_statics_N": drake.tolist(),
+               "closed_vs_equilibrium_rel": float(np.max(np.abs(closed - solved) / solved)),
+               "drake_vs_equilibrium_rel": float(np.max(np.abs(drake - solved) / solved))}
+        if len(rows) < simulations and finger.model is not None:
+            sim = simulate([cylinder], tendon_N, model=finger.model)
+            simulated = np.array([sum(c.normal_force_N for c in sim.contacts if c.link == link) for link in links])
+            row.update({
+                "simulation_contacts": list(sim.contact_links),
+                "simulation_N": simulated.tolist(),
+                "simulation_vs_equilibrium_rel": float(np.max(np.abs(simulated - solved)) / np.max(solved)),
+                "simulation_q_error_rad": float(np.max(np.abs(sim.q_rad - equilibrium.q_rad))),
+                "simulation_settled": sim.settled,
+            })
+        rows.append(row)
     return rows
