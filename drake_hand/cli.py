@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from drake_hand.errors import DrakeHandError, InputError
-from drake_hand.output import contact_label, write_csv_atomic, write_json_atomic
+from drake_hand.output import contact_label, human_parameter, write_csv_atomic, write_json_atomic
 from drake_hand.physics.closed_form import REDUCTIONS, contact_forces, sort_contacts
 from drake_hand.physics.equilibrium import FRICTION_MODES, solve_equilibrium
 from drake_hand.physics.model import DEFAULT_MODEL, Finger, load_finger
@@ -629,8 +629,8 @@ def _show_identify(payload: dict) -> None:
     for parameter in payload["parameters"]:
         error = "not identifiable from these data (model value kept)" if not parameter["identifiable"] \
             else "(exact fit: no data left for an uncertainty)" if payload["exact_fit"] \
-            else f"± {parameter['standard_error']:.3g}"
-        print(f"  {parameter['name']:<22} {parameter['value']:.4g} {error}")
+            else "± " + human_parameter(parameter["name"], parameter["standard_error"]).split(" = ")[1]
+        print(f"  {human_parameter(parameter['name'], parameter['value']):<28} {error}")
     print(f"RMS residual {payload['rms_N']:.3g} N; plot {payload['plot']}")
 
 

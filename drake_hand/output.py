@@ -19,6 +19,13 @@ from pathlib import Path
 from drake_hand.errors import DrakeHandError
 
 
+def human_parameter(name: str, value: float) -> str:
+    """``"r1 [m]", 0.00345`` -> ``"r1 = 3.45 mm"``: SI values shown in the units people read."""
+    if name.endswith(" [m]"):
+        return f"{name[:-4]} = {1e3 * value:.3g} mm"
+    return f"{name} = {value:.3g}"
+
+
 def contact_label(links) -> str:
     """The label of a contact set for people and files: (2, 6, 7) -> "{2,6,7}", () -> "{}"."""
     return "{" + ",".join(str(int(link)) for link in links) + "}"

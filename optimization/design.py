@@ -93,20 +93,22 @@ class _Design:
     def __init__(self, finger: Finger, bounds: Bounds, sets, reduction: str):
         self.finger = finger
         kept = sorted({a - 1 for contacts in sets for a in active_joints(finger, contacts, reduction)})
-        self.radii = kept
-        self.hinges = [i for i in kept if finger.elastic[i]]
-        self.names = [f"r{i + 1} [m]" for i in self.radii] + [f"k{i + 1} [N m/rad]" for i in self.hinges]
-        self.lower = np.array([bounds.radius_m[0]] * len(self.radii)
-                              + [bounds.stiffness_Nm_per_rad[0]] * len(self.hinges))
-        self.upper = np.array([bounds.radius_m[1]] * len(self.radii)
-                              + [bounds.stiffness_Nm_per_rad[1]] * len(self.hinges))
-        self.initial = np.concatenate([finger.pulley_radii_m[self.radii],
-                                       finger.stiffness_Nm_per_rad[self.hinges]])
+        # 0-based joint indices of the designed radii and (elastic) hinge stiffnesses.
+        self.radius_joints = kept
+        self.hinge_joints = [i for i in kept if finger.elastic[i]]
+        self.names = ([f"r{i + 1} [m]" for i in self.radius_joints]
+                      + [f"k{i + 1} [N m/rad]" for i in self.hinge_joints])
+        self.lower = np.array([bounds.radius_m[0]] * len(self.radius_joints)
+                              + [bounds.stiffness_Nm_per_rad[0]] * len(self.hinge_joints))
+        self.upper = np.array([bounds.radius_m[1]] * len(self.radius_joints)
+                              + [bounds.stiffness_Nm_per_rad[1]] * len(self.hinge_joints))
+        self.initial = np.concatenate([finger.pulley_radii_m[self.radius_joints],
+                                       finger.stiffness_Nm_per_rad[self.hinge_joints]])
 
     def finger_of(self, theta: np.ndarray) -> Finger:
         radii, stiffness = self.finger.pulley_radii_m.copy(), self.finger.stiffness_Nm_per_rad.copy()
-        radii[self.radii] = theta[:len(self.radii)]
-        stiffness[self.hinges] = theta[len(self.radii):]
+        radii[self.radius_joints] = theta[:len(self.radius_joints)]
+        stiffness[self.hinge_joints] = theta[len(self.radius_joints):]
         return dataclasses.replace(self.finger, pulley_radii_m=radii, stiffness_Nm_per_rad=stiffness)
 
 

@@ -40,6 +40,8 @@ from drake_hand.physics.closed_form import contact_forces
 from drake_hand.physics.model import Finger
 
 FIT_GROUPS = ("radii", "stiffness", "positions")
+# Pulley radii the fit may choose (m): from a thin cable guide to a moment arm wider than any finger.
+RADIUS_BOUNDS_m = (0.0005, 0.03)
 # The article's Sec. 4.1 data: contact at T = 3.5 N, forces at T = 5 N.
 ARTICLE_DATA = sec41_measurements()
 
@@ -133,10 +135,10 @@ class _Model:
         self.names, initial, lower, upper = [], [], [], []
         if "radii" in groups:
             for i in range(finger.num_links):
-                self.names.append(f"r{i + 1} [mm]")
-                initial.append(1e3 * finger.pulley_radii_m[i])
-                lower.append(0.5)
-                upper.append(30.0)
+                self.names.append(f"r{i + 1} [m]")
+                initial.append(finger.pulley_radii_m[i])
+                lower.append(RADIUS_BOUNDS_m[0])
+                upper.append(RADIUS_BOUNDS_m[1])
         if "stiffness" in groups:
             for i in self.elastic:
                 self.names.append(f"k{i + 1} factor")
@@ -157,7 +159,7 @@ class _Model:
         radii, stiffness = finger.pulley_radii_m.copy(), finger.stiffness_Nm_per_rad.copy()
         positions = {link: 0.5 for link in self.links}
         if "radii" in self.groups:
-            radii = 1e-3 * np.asarray(theta[k:k + finger.num_links], float)
+            radii = np.asarray(theta[k:k + finger.num_links], float)
             k += finger.num_links
         if "stiffness" in self.groups:
             stiffness[self.elastic] *= theta[k:k + len(self.elastic)]

@@ -103,8 +103,7 @@ def test_identification_recovers_known_radii(finger):
     fit = identify(finger, data)
     assert all(fit.identifiable)
     errors = np.array(fit.standard_errors)
-    true_mm = 1e3 * truth.pulley_radii_m
-    assert np.all(np.abs(fit.values - true_mm) <= 4 * errors)  # within 4 sigma
+    assert np.all(np.abs(fit.values - truth.pulley_radii_m) <= 4 * errors)  # within 4 sigma (SI: m)
     assert fit.rms_N == pytest.approx(0.01, rel=0.5)  # the noise level
     # Radii and contact positions together are confounded under the 'contact' rule (only r / l^x is seen).
     assert not any(identify(finger, data, fit=("radii", "positions")).identifiable)
@@ -116,9 +115,9 @@ def test_identification_of_the_article_numbers(finger):
     by_name = dict(zip(fit.names, fit.values))
     # f_j = (T - T_onset) r_j / (l_j / 2) with our lengths.
     for link, _, force, _ in ARTICLE_DATA:
-        expected_mm = 1e3 * force * 0.5 * finger.link_lengths_m[link - 1] / 1.5
-        assert by_name[f"r{link} [mm]"] == pytest.approx(expected_mm, rel=1e-6)
-    assert not dict(zip(fit.names, fit.identifiable))["r2 [mm]"]  # no data on link 2
+        expected_m = force * 0.5 * finger.link_lengths_m[link - 1] / 1.5
+        assert by_name[f"r{link} [m]"] == pytest.approx(expected_m, rel=1e-6)
+    assert not dict(zip(fit.names, fit.identifiable))["r2 [m]"]  # no data on link 2
 
 
 def test_identification_errors(finger, tmp_path):

@@ -32,14 +32,14 @@ def test_placement_map_resumes_and_leaves_no_partial(finger, tmp_path):
     grid = PlacementGrid(0.06, np.array([0.03, 0.045]), np.array([0.0005, 0.0105]))
     # Run once, then fake an interruption: keep the header and one point (altered, to see that it is
     # reused rather than recomputed) and a line cut short.
-    placement_map(finger, grid, 5.0, tmp_path, workers_count=1, progress=False)
+    placement_map(finger, grid, 5.0, tmp_path, workers=1, progress=False)
     partial = tmp_path / "placement_D60mm.partial.jsonl"
     assert not partial.exists()
     header = _header_of(finger, grid, 5.0, tmp_path)
     fake = {"x_m": 0.03, "height_m": 0.0005, "center_m": [0.03, 0.0345], "contacts": [4], "forces_N": [9.0],
             "every_phalanx": False, "error": ""}
     partial.write_text(json.dumps({"header": header}) + "\n" + json.dumps(fake) + "\n" + '{"x_m": 0.045, "hei')
-    points = placement_map(finger, grid, 5.0, tmp_path, workers_count=1, progress=False)
+    points = placement_map(finger, grid, 5.0, tmp_path, workers=1, progress=False)
     assert not partial.exists()
     assert points[0].contacts == (4,) and points[0].forces_N == (9.0,)  # resumed, not recomputed
     direct = solve_equilibrium(finger, [Cylinder(0.06, points[1].center_m)], 5.0)
@@ -48,7 +48,7 @@ def test_placement_map_resumes_and_leaves_no_partial(finger, tmp_path):
     assert [p["label"] for p in saved["points"]] == [p.label for p in points]
     # A partial file of another tension is not reused.
     partial.write_text(json.dumps({"header": {**header, "tendon_N": 1.0}}) + "\n" + json.dumps(fake) + "\n")
-    points = placement_map(finger, grid, 5.0, tmp_path, workers_count=1, progress=False)
+    points = placement_map(finger, grid, 5.0, tmp_path, workers=1, progress=False)
     assert points[0].contacts != (4,)
 
 
@@ -68,7 +68,7 @@ def _header_of(finger, grid, tendon, folder):
     placement.parallel_map = interrupted
     try:
         with pytest.raises(KeyboardInterrupt):
-            placement_map(finger, grid, tendon, folder, workers_count=1, progress=False)
+            placement_map(finger, grid, tendon, folder, workers=1, progress=False)
     finally:
         placement.parallel_map = original
     lines = partial.read_text().splitlines()

@@ -31,7 +31,7 @@ import numpy as np
 
 from drake_hand.article import RECOMMENDED_SET, SEC42_RANKING
 from drake_hand.errors import InputError
-from drake_hand.output import write_csv_atomic, write_json_atomic, write_text_atomic
+from drake_hand.output import human_parameter, write_csv_atomic, write_json_atomic, write_text_atomic
 from drake_hand.physics.model import Finger
 from drake_hand.physics.objects import Cylinder
 from drake_hand.report.document import Report
@@ -139,7 +139,7 @@ def run_study(finger: Finger, out_dir: str | os.PathLike, settings: StudySetting
     placements = {}
     for diameter in PLACEMENT_DIAMETERS_m:
         grid = default_grid(diameter, quick=settings.quick_placement)
-        points = placement_map(finger, grid, PLACEMENT_TENDON_N, out, workers_count=settings.workers,
+        points = placement_map(finger, grid, PLACEMENT_TENDON_N, out, workers=settings.workers,
                                progress=progress)
         placements[diameter] = points
         figures[("placement", diameter)] = plot_placement(grid, points, PLACEMENT_TENDON_N,
@@ -519,7 +519,7 @@ def _optimization_section(report: Report, results: dict, figures_of: Path) -> No
     report.paragraph(
         "**Identification** (`drake-hand identify`): the pulley radii that explain the article's §4.1 "
         "forces under its own (`contact`) reading, with our link lengths: "
-        + ", ".join(f"{name} = {value:.3g}" for name, value, ok in zip(fit.names, fit.values, fit.identifiable)
+        + ", ".join(human_parameter(name, value) for name, value, ok in zip(fit.names, fit.values, fit.identifiable)
                     if ok)
         + " (" + ", ".join(name for name, ok in zip(fit.names, fit.identifiable) if not ok)
         + " not identifiable: no data on those links)"

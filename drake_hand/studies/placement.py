@@ -126,7 +126,7 @@ def _resume(partial: Path, header: dict) -> dict[tuple[float, float], PlacementP
 
 
 def placement_map(finger: Finger, grid: PlacementGrid, tendon_N: float, out_dir: str | os.PathLike, *,
-                  workers_count: int | None = None, progress: bool = True) -> list[PlacementPoint]:
+                  workers: int | None = None, progress: bool = True) -> list[PlacementPoint]:
     """Solves every grid point (resuming from a partial file), writes placement_D<mm>.json/.csv."""
     if not np.isfinite(tendon_N) or tendon_N <= 0:
         raise InputError(f"tendon tension must be a positive number of N, got {tendon_N}")
@@ -150,7 +150,7 @@ def placement_map(finger: Finger, grid: PlacementGrid, tendon_N: float, out_dir:
             elif not partial.read_text().endswith("\n"):
                 stream.write("\n")  # after a line an interruption cut short
             label = f"placement D = {1e3 * grid.diameter_m:g} mm"
-            for point in parallel_map(_solve_point, tasks, finger, workers=workers_count, description=label,
+            for point in parallel_map(_solve_point, tasks, finger, workers=workers, description=label,
                                       progress=progress):
                 stream.write(json.dumps(dataclasses.asdict(point)) + "\n")
                 stream.flush()
