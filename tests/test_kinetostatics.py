@@ -7,11 +7,11 @@ from conftest import THREE_CONTACT_SETS
 from drake_hand.errors import ContactSetError, InputError, SingularConfigurationError
 from drake_hand.physics.closed_form import (
     active_joints,
+    applied_torques,
     contact_forces,
     contact_jacobian,
     input_torques,
     jacobian_terms,
-    joint_torques,
     transmission_matrix,
 )
 
@@ -76,7 +76,7 @@ def test_back_substitution_equals_dense_solve(finger, rng, reduction):
         rows, columns = np.asarray(contacts) - 1, np.asarray(result.active_joints) - 1
         J = contact_jacobian(q, finger.link_lengths_m, fraction * finger.link_lengths_m[rows], mu=0.2, eta=2e-3,
                              contact_y_m=finger.contact_surface_offset_m[rows], rows=contacts)
-        tau = joint_torques(finger, q, 4.0)[:, columns]
+        tau = applied_torques(finger, q, 4.0)[:, columns]
         expected = np.linalg.solve(np.swapaxes(J[..., columns], -1, -2), tau[..., None])[..., 0]
         np.testing.assert_allclose(result.normal_N, expected, rtol=1e-9, atol=1e-12)
 
@@ -125,7 +125,7 @@ def test_joint_torques_are_tendon_plus_springs(finger, rng):
     """T*^T M = T r + M_spring exactly (Eq. (10)-(11))."""
     q = rng.uniform(0, 1, 7)
     expected = 3.0 * finger.pulley_radii_m - finger.stiffness_Nm_per_rad * q
-    np.testing.assert_allclose(joint_torques(finger, q, 3.0), expected, rtol=1e-14)
+    np.testing.assert_allclose(applied_torques(finger, q, 3.0), expected, rtol=1e-14)
 
 
 def test_free_closing_balances_every_joint(finger, statics):
@@ -134,7 +134,7 @@ def test_free_closing_balances_every_joint(finger, statics):
         q_free = finger.free_closing_angles(tendon)
         np.testing.assert_allclose(q_free, tendon * finger.pulley_radii_m / finger.stiffness_Nm_per_rad)
         np.testing.assert_allclose(statics.applied_torques(q_free, tendon), 0.0, atol=1e-15)
-        np.testing.assert_allclose(joint_torques(finger, q_free, tendon), 0.0, atol=1e-15)
+        np.testing.assert_allclose(applied_torques(finger, q_free, tendon), 0.0, atol=1e-15)
 
 
 def test_reduction_rules(finger):
@@ -158,7 +158,7 @@ def test_reduction_rules(finger):
 def test_single_contact_contact_rule_is_tau_over_lx(finger, rng):
     """Under 'contact', a single contact on link j gives f_j = tau_j / l_j^x (the Sec. 4.1 structure)."""
     q = rng.uniform(0, 0.5, 7)
-    tau = joint_torques(finger, q, 5.0)
+    tau = applied_torques(finger, q, 5.0)
     for j in range(1, 8):
         f = contact_forces(finger, q, (j,), 5.0, reduction="contact").normal_N[0]
         assert f == pytest.approx(tau[j - 1] / (0.5 * finger.link_lengths_m[j - 1]), rel=1e-12)
@@ -205,7 +205,7 @@ def test_general_solve_matches_triangular(finger, rng):
     q = rng.uniform(0, 1, 7)
     result = contact_forces(finger, q, (3, 4), 2.0, reduction=(1, 2))
     J = contact_jacobian(q, finger.link_lengths_m, 0.5 * finger.link_lengths_m)
-    tau = joint_torques(finger, q, 2.0)
+    tau = applied_torques(finger, q, 2.0)
     expected = np.linalg.solve(J[np.ix_([2, 3], [0, 1])].T, tau[[0, 1]])
     np.testing.assert_allclose(result.normal_N, expected, rtol=1e-12)
 

@@ -4,7 +4,7 @@ import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from drake_hand.physics.closed_form import active_joints, contact_forces, contact_jacobian, joint_torques
+from drake_hand.physics.closed_form import active_joints, applied_torques, contact_forces, contact_jacobian
 from drake_hand.physics.model import Finger
 from drake_hand.physics.statics import DrakeStatics
 
@@ -50,7 +50,7 @@ def test_random_chain_rows_and_forces_agree(chain, data):
     np.testing.assert_allclose(J_n + mu * J_t + eta * J_w, J, atol=1e-10)
 
     # Joint torques: the plant's springs + tendon vs T*^T M.
-    np.testing.assert_allclose(statics.applied_torques(q, 3.0), joint_torques(finger, q, 3.0), atol=1e-12)
+    np.testing.assert_allclose(statics.applied_torques(q, 3.0), applied_torques(finger, q, 3.0), atol=1e-12)
 
     # Forces for one contact per phalanx ('elastic') and for a random subset ('contact').
     per_phalanx = tuple(data.draw(st.sampled_from(links)) for links in finger.phalanges.values())

@@ -21,13 +21,13 @@ import time  # noqa: E402
 
 import numpy as np  # noqa: E402
 
+from drake_hand.physics.closed_form import applied_torques, contact_forces, contact_jacobian  # noqa: E402
 from drake_hand.physics.equilibrium import solve_equilibrium  # noqa: E402
-from drake_hand.physics.closed_form import contact_forces, contact_jacobian, joint_torques  # noqa: E402
 from drake_hand.physics.model import load_finger  # noqa: E402
 from drake_hand.physics.objects import Cylinder  # noqa: E402
-from drake_hand.studies.regions import all_regions  # noqa: E402
 from drake_hand.physics.simulation import simulate  # noqa: E402
 from drake_hand.physics.statics import DrakeStatics  # noqa: E402
+from drake_hand.studies.regions import all_regions  # noqa: E402
 
 # Cylinders of issue 3's agreement tests: 1, 2 and 3 contacts.
 PLACEMENTS = [Cylinder(0.04, (0.02, 0.032)), Cylinder(0.084, (0.02, 0.05)), Cylinder(0.06, (0.03, 0.0345))]
@@ -59,7 +59,7 @@ def run(batch: int, loop_count: int, drake_count: int, repeats: int, dynamics: i
     def loop() -> None:
         for q_i in q[:loop_count]:
             J = contact_jacobian(q_i, finger.link_lengths_m, contact_x)
-            np.linalg.solve(J.T, joint_torques(finger, q_i, tendon))
+            np.linalg.solve(J.T, applied_torques(finger, q_i, tendon))
 
     loop_rate = best_rate(loop, loop_count, repeats)
 

@@ -174,8 +174,12 @@ def input_torques(finger: Finger, q: np.ndarray, tendon_N: np.ndarray | float) -
     )
 
 
-def joint_torques(finger: Finger, q: np.ndarray, tendon_N: np.ndarray | float) -> np.ndarray:
-    """tau = T*^T M = T r + M_spring (Eq. (9)-(11)), (..., n)."""
+def applied_torques(finger: Finger, q: np.ndarray, tendon_N: np.ndarray | float) -> np.ndarray:
+    """tau = T*^T M (Eq. (9)-(11)): the applied torques derived through the transmission, (..., n).
+
+    The same concept as `drake_hand.physics.kinematics.applied_torques` (T r - K (q - q0)),
+    derived here from the article's Eq. (10)-(11) so that the two can be compared.
+    """
     T_star = transmission_matrix(finger.pulley_radii_m)
     return input_torques(finger, q, tendon_N) @ T_star
 
@@ -471,7 +475,7 @@ def contact_forces(
     eta = np.broadcast_to(np.asarray(eta, dtype=float), (count,))
     columns = np.asarray(kept) - 1
     # tau_A of Eq. (9)-(11): T*^T M on the kept joints only.
-    tau_A = joint_torques(finger, q, tendon)[..., columns]
+    tau_A = applied_torques(finger, q, tendon)[..., columns]
     scale = float(np.sum(finger.link_lengths_m))
     if _is_triangular(contacts, kept):
         f, is_singular = _back_substitution(finger, q, contacts, kept, contact_x, contact_y, mu, eta, tau_A, scale)
