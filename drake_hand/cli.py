@@ -2,8 +2,10 @@
 animations of a tendon-driven rigid-soft finger (run ``drake-hand COMMAND --help``).
 
 Links and joints are numbered 1..n as in the article; all quantities are SI.
-With ``--json`` stdout holds one JSON object and nothing else; logs go to
-stderr. Bad input exits with status 2 and one line on stderr.
+With ``--json`` stdout holds one JSON object and nothing else; logs and progress
+go to stderr (a bar on a terminal, otherwise a line per finished part). Bad input,
+including an output folder that cannot be written, exits with status 2 and one
+line on stderr before any long computation starts.
 """
 
 from __future__ import annotations
@@ -12,7 +14,10 @@ import argparse
 import dataclasses
 import json
 import math
+import os
+import re
 import sys
+import tempfile
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -22,15 +27,20 @@ from drake_hand.errors import DrakeHandError, InputError
 from drake_hand.output import contact_label, human_parameter, write_csv_atomic, write_json_atomic
 from drake_hand.physics.closed_form import REDUCTIONS, contact_forces, sort_contacts
 from drake_hand.physics.equilibrium import FRICTION_MODES, solve_equilibrium
-from drake_hand.physics.model import DEFAULT_MODEL, Finger, load_finger
+from drake_hand.physics.model import DEFAULT_MODEL, Finger, load_finger, load_plant
 from drake_hand.physics.objects import Cylinder
 from drake_hand.physics.simulation import simulate
 from drake_hand.physics.statics import DrakeStatics
 from drake_hand.studies.crosscheck import cross_check
+from drake_hand.studies.parallel import timed_part
 from drake_hand.studies.sweep import summary_rows, summary_table, tendon_sweep, write_sweep
 
 PROGRAM = "drake-hand"
 METHODS = ("closed-form", "drake")
+# Joint angles are checked against the model's joint limits; where the model gives none, against
+# |q| <= pi: every pose of a revolute hinge has an angle in [-pi, pi], and beyond half a turn a
+# link would fold back through its neighbour, so a larger angle is a typing or unit error.
+UNLIMITED_JOINT_BOUND_rad = math.pi
 
 
 # -- the command table --------------------------------------------------------------------------
@@ -53,6 +63,9 @@ class Command:
         arguments: adds the command's own options to its parser (``--model`` and ``--json``
             are added to every command).
         show: prints the result for people (without ``--json``).
+        outputs: ``(option, kind)`` of every destination the command writes, kind
+            "folder" or "file" (``("out", "folder")`` is ``--out``); each is checked before
+            ``run`` starts, so a destination that cannot be written fails at once.
     """
 
     name: str
@@ -60,6 +73,7 @@ class Command:
     run: Callable[[argparse.Namespace], dict]
     arguments: Callable[[argparse.ArgumentParser], None] = lambda parser: None
     show: Callable[[dict], None] = _show_items
+    outputs: tuple[tuple[str, str], ...] = ()
 
 
 COMMANDS: dict[str, Command] = {}
@@ -76,12 +90,42 @@ def register(command: Command) -> Command:
 # -- argument types and shared option groups ------------------------------------------------------
 
 
+# A value that starts with a minus sign and a number ("-0.02,0.03", "-1e-3", "-inf"): argparse
+# would take it for an option, since it only knows plain negative numbers such as "-2" or "-0.5".
+_NEGATIVE_NUMBER = re.compile(r"-(\d|\.\d|inf|nan)", re.IGNORECASE)
+
+
 class _Parser(argparse.ArgumentParser):
-    """An ArgumentParser whose usage errors are one line on stderr, status 2."""
+    """An ArgumentParser whose usage errors are one line on stderr, status 2, and whose options
+    take values that start with a minus sign (``--center -0.02,0.03`` as ``--center=-0.02,0.03``)."""
 
     def error(self, message: str) -> None:  # type: ignore[override]
         sys.stderr.write(f"{self.prog}: error: {message} (see --help)\n")
         sys.exit(2)
+
+    def parse_known_args(self, args=None, namespace=None):  # type: ignore[override]
+        args = list(sys.argv[1:] if args is None else args)
+        return super().parse_known_args(self._attach_negative_values(args), namespace)
+
+    def _attach_negative_values(self, args: list[str]) -> list[str]:
+        """``OPTION -NUMBER...`` -> ``OPTION=-NUMBER...`` for this parser's options that take one value."""
+        takes_value = {option for action in self._actions if action.nargs is None
+                       for option in action.option_strings}
+        attached: list[str] = []
+        index = 0
+        while index < len(args):
+            token = args[index]
+            if token == "--":
+                attached.extend(args[index:])
+                break
+            following = args[index + 1] if index + 1 < len(args) else ""
+            if token in takes_value and _NEGATIVE_NUMBER.match(following):
+                attached.append(f"{token}={following}")
+                index += 2
+            else:
+                attached.append(token)
+                index += 1
+        return attached
 
 
 def _floats(text: str) -> list[float]:
@@ -145,6 +189,55 @@ def _add_reduction(parser: argparse.ArgumentParser, default: str = "elastic", he
                         help=help_text or f"{default} (default) or {'contact' if default == 'elastic' else 'elastic'}")
 
 
+def _check_destination(option: str, path: str, kind: str) -> None:
+    """Refuses, before any work, a destination ``path`` (kind "folder" or "file") that cannot be written."""
+    target = Path(path)
+    if kind == "file" and target.is_dir():
+        raise InputError(f"{option} {path} is a folder: name the file to write")
+    folder = target if kind == "folder" else target.parent
+    existing = folder
+    while not existing.exists():  # the nearest existing folder, where the missing ones are created
+        existing = existing.parent
+    if not existing.is_dir():
+        if existing == target:
+            raise InputError(f"{option} {path} exists and is not a folder; choose another {option}")
+        missing = "" if existing == folder else f", so the folder {folder} cannot be created"
+        raise InputError(f"{option} {path}: {existing} is a file, not a folder{missing}; choose another {option}")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise InputError(f"{option} {path}: no permission to write in {existing}; choose another {option}")
+    try:  # the permission bits do not tell everything (root, read-only or special file systems): try it
+        with tempfile.TemporaryFile(dir=existing):
+            pass
+    except OSError as error:
+        raise InputError(f"{option} {path}: cannot write in {existing} ({error.strerror or error}); "
+                         f"choose another {option}") from None
+
+
+def _joint_angles(args: argparse.Namespace) -> tuple[Finger, np.ndarray]:
+    """The model's finger and ``--q``, checked: one finite angle per joint within the joint's limits
+    (the model's, or |q| <= `UNLIMITED_JOINT_BOUND_rad` where the model gives none)."""
+    plant, finger = load_plant(args.model)
+    q = np.asarray(args.q, dtype=float)
+    if q.shape != (finger.num_links,):
+        raise InputError(f"--q needs {finger.num_links} joint angles (rad), got {len(q)}")
+    for index, name in enumerate(finger.joint_names):
+        if not math.isfinite(q[index]):
+            raise InputError(f"--q: joint {index + 1} angle is not a finite number (NaN or infinity); "
+                             "give angles in rad")
+        joint = plant.GetJointByName(name)
+        limits = []
+        for limit, default in ((joint.position_lower_limits()[0], -UNLIMITED_JOINT_BOUND_rad),
+                               (joint.position_upper_limits()[0], UNLIMITED_JOINT_BOUND_rad)):
+            limits.append((float(limit), "the model's joint limit") if math.isfinite(limit)
+                          else (default, "half a turn, the bound of a joint without limits"))
+        (lower, lower_source), (upper, upper_source) = limits
+        if not lower <= q[index] <= upper:
+            bound, source = ((lower, lower_source) if q[index] < lower else (upper, upper_source))
+            raise InputError(f"--q: joint {index + 1} ({name}) angle {q[index]:.6g} rad is beyond "
+                             f"{bound:.6g} rad ({source}); give angles in rad within [{lower:.4g}, {upper:.4g}]")
+    return finger, q
+
+
 def _write_folder(out: str, stem: str, payload: dict, draw: Callable[[Path], object]) -> dict:
     """The tail of the folder commands: ``OUT/STEM.png`` drawn by ``draw``, then ``OUT/STEM.json``
     holding ``payload`` with the figure's path (the JSON is the last file written)."""
@@ -206,10 +299,7 @@ register(Command("describe", "joints, pulleys, springs and phalanges of a finger
 
 def forces(args: argparse.Namespace) -> dict:
     """Contact forces at a given configuration, closed form or Drake statics."""
-    finger = load_finger(args.model)
-    q = np.asarray(args.q, dtype=float)
-    if q.shape != (finger.num_links,):
-        raise InputError(f"--q needs {finger.num_links} joint angles (rad), got {len(q)}")
+    finger, q = _joint_angles(args)
     contact_at = _one_or_many(args.contact_at)
     reduction: str | list[int] = args.active_joints if args.active_joints is not None else args.reduction
     for name, value in (("--mu", args.mu), ("--eta", args.eta)):
@@ -312,7 +402,7 @@ def crosscheck(args: argparse.Namespace) -> dict:
         if not math.isfinite(value) or value < 0:
             raise InputError(f"--{name} must be finite and >= 0, got {value}")
     rows = cross_check(finger, samples=args.samples, tendon_N=args.tendon, mu=args.mu, eta=args.eta,
-                       seed=args.seed, progress=not args.json)
+                       seed=args.seed)
     table = [{**dataclasses.asdict(row), "contacts": list(row.contacts)} for row in rows]
     if args.csv:
         write_csv_atomic(args.csv, [{**row, "contacts": " ".join(map(str, row["contacts"]))} for row in table])
@@ -352,7 +442,7 @@ def _show_crosscheck(payload: dict) -> None:
 
 
 register(Command("crosscheck", "agreement table: closed form vs Drake statics on random configurations",
-                 crosscheck, arguments=_crosscheck_arguments, show=_show_crosscheck))
+                 crosscheck, arguments=_crosscheck_arguments, show=_show_crosscheck, outputs=(("csv", "file"),)))
 
 
 # -- equilibrium and simulate -------------------------------------------------------------------
@@ -455,18 +545,22 @@ def record_command(args: argparse.Namespace) -> dict:
         cylinders = _cylinders(args)
         if not cylinders:
             raise InputError("record closing needs an object: --diameter D --center x,y or --cylinder D,x,y")
-        frames = recording.closing_frames(finger, cylinders, args.tendon, frames=args.frames, source=args.source)
+        with timed_part(f"record closing: {args.frames} frames from the {args.source}"):
+            frames = recording.closing_frames(finger, cylinders, args.tendon, frames=args.frames,
+                                              source=args.source)
         title = (f"Finger closing on {len(cylinders)} cylinder(s) as the tendon ramps to {args.tendon:g} N "
                  f"({args.source})")
         legend = [f"cylinder D = {1e3 * c.diameter_m:.0f} mm at ({1e3 * c.center_m[0]:.1f}, "
                   f"{1e3 * c.center_m[1]:.1f}) mm" for c in cylinders]
     elif args.kind == "tour":
-        frames, legend = recording.tour_frames(finger, args.tendon)
+        with timed_part("record tour: the 8 three-contact sets"):
+            frames, legend = recording.tour_frames(finger, args.tendon)
         title = f"The 8 three-contact sets at their most robust stable configuration, T = {args.tendon:g} N"
     else:
         if args.q is None or args.contacts is None:
             raise InputError("record configuration needs --q and --contacts")
-        frames = recording.configuration_frames(finger, np.asarray(args.q, float), args.contacts, args.tendon,
+        finger, q = _joint_angles(args)
+        frames = recording.configuration_frames(finger, q, args.contacts, args.tendon,
                                                 contact_at=_one_or_many(args.contact_at),
                                                 reduction=args.reduction)
         legend = [f"{a.label}: {a.force_N:.3f} N" for a in frames[0].arrows]
@@ -493,7 +587,7 @@ def _record_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 register(Command("record", "standalone HTML animation (Meshcat) of the finger and its forces", record_command,
-                 arguments=_record_arguments))
+                 arguments=_record_arguments, outputs=(("out", "file"),)))
 
 
 def diagram_command(args: argparse.Namespace) -> dict:
@@ -512,7 +606,7 @@ def _diagram_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 register(Command("diagram", "the Drake system diagram as SVG (graphviz)", diagram_command,
-                 arguments=_diagram_arguments))
+                 arguments=_diagram_arguments, outputs=(("out", "file"),)))
 
 
 # -- plan, design, identify: a result, its figure and its JSON in one folder ---------------------
@@ -529,7 +623,8 @@ def plan(args: argparse.Namespace) -> dict:
         if len(args.box) != 4:
             raise InputError("--box takes x_min,x_max,y_min,y_max (m) of the cylinder centre")
         box = ((args.box[0], args.box[1]), (args.box[2], args.box[3]))
-    result = plan_placement(finger, args.diameter, args.target, args.tendon, box=box)
+    with timed_part("plan: placement search"):
+        result = plan_placement(finger, args.diameter, args.target, args.tendon, box=box)
     return _write_folder(args.out, "plan", result.as_dict(), lambda path: plot_plan(finger, result, path))
 
 
@@ -557,7 +652,7 @@ def _show_plan(payload: dict) -> None:
 
 
 register(Command("plan", "where to place a cylinder so that a contact set holds best", plan,
-                 arguments=_plan_arguments, show=_show_plan))
+                 arguments=_plan_arguments, show=_show_plan, outputs=(("out", "folder"),)))
 
 
 def design(args: argparse.Namespace) -> dict:
@@ -571,8 +666,9 @@ def design(args: argparse.Namespace) -> dict:
             raise InputError(f"--{name.replace('_', '-')} takes lower,upper")
     bounds = Bounds(tuple(args.radius_bounds), tuple(args.stiffness_bounds))
     sets = [tuple(s) for s in args.sets] if args.sets else [(2, 6, 7)]
-    result = design_finger(finger, sets=sets, weights=args.weights, tendon_N=args.tendon, bounds=bounds,
-                           starts=args.starts, reduction=args.reduction)
+    with timed_part(f"design: {args.starts} starts"):
+        result = design_finger(finger, sets=sets, weights=args.weights, tendon_N=args.tendon, bounds=bounds,
+                               starts=args.starts, reduction=args.reduction)
     return _write_folder(args.out, "design", result.as_dict(), lambda path: plot_design(result, path))
 
 
@@ -598,7 +694,7 @@ def _show_design(payload: dict) -> None:
 
 
 register(Command("design", "pulley radii and hinge stiffnesses that enlarge the stable region", design,
-                 arguments=_design_arguments, show=_show_design))
+                 arguments=_design_arguments, show=_show_design, outputs=(("out", "folder"),)))
 
 
 def identify_command(args: argparse.Namespace) -> dict:
@@ -635,7 +731,7 @@ def _show_identify(payload: dict) -> None:
 
 
 register(Command("identify", "fit finger parameters to measured contact forces", identify_command,
-                 arguments=_identify_arguments, show=_show_identify))
+                 arguments=_identify_arguments, show=_show_identify, outputs=(("out", "folder"),)))
 
 
 # -- study and sweep-tendon ---------------------------------------------------------------------
@@ -649,7 +745,7 @@ def study(args: argparse.Namespace) -> dict:
         raise InputError(f"--workers must be >= 1, got {args.workers}")
     settings = StudySettings.quick() if args.quick else StudySettings()
     settings = dataclasses.replace(settings, workers=args.workers)
-    return run_study(load_finger(args.model), args.out, settings, progress=not args.json)
+    return run_study(load_finger(args.model), args.out, settings)
 
 
 def _study_arguments(parser: argparse.ArgumentParser) -> None:
@@ -670,7 +766,7 @@ def _show_study(payload: dict) -> None:
 
 
 register(Command("study", "the full study as a report folder (report.md, report.html, figures, data)", study,
-                 arguments=_study_arguments, show=_show_study))
+                 arguments=_study_arguments, show=_show_study, outputs=(("out", "folder"),)))
 
 
 def sweep_tendon(args: argparse.Namespace) -> dict:
@@ -679,7 +775,7 @@ def sweep_tendon(args: argparse.Namespace) -> dict:
 
     finger = load_finger(args.model)
     sweeps = tendon_sweep(finger, links=args.links, tendon_onset_N=args.onset, tendon_final_N=args.final,
-                          points=args.points, diameter_m=args.diameter, progress=not args.json)
+                          points=args.points, diameter_m=args.diameter)
     files = {**write_sweep(sweeps, args.out), "plot": plot_sweep(sweeps, Path(args.out) / "sweep.png")}
     rows = summary_rows(sweeps)
     return {"rows": rows, "files": {key: str(path) for key, path in files.items()}, "table": summary_table(rows)}
@@ -701,7 +797,7 @@ def _show_sweep(payload: dict) -> None:
 
 
 register(Command("sweep-tendon", "contact force on each link against the tendon force (Fig. 3)", sweep_tendon,
-                 arguments=_sweep_arguments, show=_show_sweep))
+                 arguments=_sweep_arguments, show=_show_sweep, outputs=(("out", "folder"),)))
 
 
 # -- main ---------------------------------------------------------------------------------------
@@ -735,10 +831,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     command: Command = args.command_spec
     try:
+        for option, kind in command.outputs:
+            if getattr(args, option) is not None:
+                _check_destination(f"--{option}", getattr(args, option), kind)
         payload = command.run(args)
         _check_finite(payload)
     except DrakeHandError as error:
         sys.stderr.write(f"{PROGRAM}: error: {error}\n")
+        return 2
+    except OSError as error:  # a destination that failed after the checks (disk full, removed folder, ...)
+        where = f" {error.filename}" if error.filename else ""
+        sys.stderr.write(f"{PROGRAM}: error: cannot write{where}: {error.strerror or error}\n")
         return 2
     try:
         if args.json:

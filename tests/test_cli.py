@@ -1,6 +1,7 @@
 """The drake-hand command: JSON contracts, agreement of both methods, one-line errors."""
 
 import json
+import re
 import subprocess
 import sys
 
@@ -8,7 +9,7 @@ import numpy as np
 import pytest
 from conftest import THREE_CONTACT_SETS
 
-from drake_hand.cli import main
+from drake_hand.cli import build_parser, main
 
 Q = "0.9,0.03,0.02,0.04,0.7,0.02,0.3"
 
@@ -170,3 +171,150 @@ def test_sweep_tendon_cli(capsys, tmp_path):
     assert (tmp_path / "sweep.png").exists() and (tmp_path / "sweep.csv").exists()
     code, _, err = run(capsys, "sweep-tendon", "--out", str(tmp_path), "--onset", "6")
     assert code == 2 and "T_onset < T_final" in err
+
+
+# -- output destinations, negative numbers, joint-angle bounds, progress lines ------------------
+
+
+def _one_error_line(capsys, argv):
+    """Runs main(argv), expecting exit status 2, nothing on stdout and one line on stderr; returns it."""
+    try:
+        code = main(argv)
+    except SystemExit as usage_error:  # argparse's own checks
+        code = usage_error.code
+    out, err = capsys.readouterr()
+    assert code == 2 and out == "", (code, out, err)
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in err, err
+    return lines[0]
+
+
+# Each command that writes, with a destination under a regular file (so it cannot be created,
+# whatever the user's permissions: the tests may run as root, for whom chmod 000 is no obstacle).
+DESTINATIONS = [
+    (["plan", "--diameter", "0.06", "--out"], "{file}/plan"),
+    (["study", "--quick", "--out"], "{file}/report"),
+    (["study", "--quick", "--out"], "{file}"),
+    (["sweep-tendon", "--links", "7", "--out"], "{file}/sweep"),
+    (["design", "--starts", "1", "--out"], "{file}/design"),
+    (["identify", "--article", "--out"], "{file}/a/b"),
+    (["record", "tour", "--out"], "{file}/tour.html"),
+    (["diagram", "--out"], "{file}/diagram.svg"),
+    (["crosscheck", "--samples", "1", "--csv"], "{file}/table.csv"),
+]
+
+
+@pytest.mark.parametrize("argv, destination", DESTINATIONS)
+def test_unwritable_destination_is_one_line_before_any_work(capsys, tmp_path, argv, destination):
+    blocker = tmp_path / "file"
+    blocker.write_text("a file where a folder would have to be\n")
+    line = _one_error_line(capsys, [*argv, destination.format(file=blocker), "--json"])
+    assert str(blocker) in line and ("is a file" in line or "not a folder" in line), line
+    assert [p.name for p in tmp_path.iterdir()] == ["file"]  # nothing written beside it
+    assert blocker.read_text().startswith("a file")
+
+
+def test_destination_that_is_a_folder_where_a_file_is_needed(capsys, tmp_path):
+    line = _one_error_line(capsys, ["record", "tour", "--out", str(tmp_path), "--json"])
+    assert "is a folder" in line
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_console_script_unwritable_destination_has_no_traceback(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    done = subprocess.run([sys.executable, "-m", "drake_hand.cli", "plan", "--diameter", "0.06",
+                           "--out", str(blocker / "plan")], capture_output=True, text=True, check=False)
+    assert done.returncode == 2 and done.stdout == ""
+    assert len(done.stderr.strip().splitlines()) == 1 and "is a file" in done.stderr, done.stderr
+
+
+@pytest.mark.parametrize(
+    "argv, attribute, expected",
+    [
+        (["equilibrium", "--center", "-0.02,0.03", "--diameter", "0.02"], "center", [-0.02, 0.03]),
+        (["equilibrium", "--cylinder", "0.02,-0.01,-0.03"], "cylinder", [[0.02, -0.01, -0.03]]),
+        (["equilibrium", "--cylinder", "-0.02,0.01,0.03", "--cylinder", "0.02,-1e-3,0.03"], "cylinder",
+         [[-0.02, 0.01, 0.03], [0.02, -1e-3, 0.03]]),
+        (["forces", "--q", "-0.1,0,0,0,0,0,0", "--contacts", "7", "--tendon", "5"], "q", [-0.1, 0, 0, 0, 0, 0, 0]),
+        (["forces", "--q", Q, "--contacts", "7", "--tendon", "-1e-3"], "tendon", -1e-3),
+        (["forces", "--q", Q, "--contacts", "6,7", "--mu", "-.1,0.2", "--tendon", "5"], "mu", [-0.1, 0.2]),
+        (["plan", "--diameter", "0.06", "--box", "-0.01,0.05,-0.02,0.04"], "box", [-0.01, 0.05, -0.02, 0.04]),
+        (["record", "configuration", "--out", "a.html", "--q", "-0.2,0,0,0,0,0,0", "--contacts", "7"], "q",
+         [-0.2, 0, 0, 0, 0, 0, 0]),
+        (["design", "--weights", "-1,2"], "weights", [-1.0, 2.0]),
+    ],
+)
+def test_number_lists_may_start_with_a_minus_sign(argv, attribute, expected):
+    """`--center -0.02,0.03` means what `--center=-0.02,0.03` means (argparse alone refuses the first)."""
+    option = f"--{attribute}"
+    with_equals = []
+    for index, token in enumerate(argv):
+        if index > 0 and argv[index - 1] == option:
+            with_equals[-1] = f"{option}={token}"
+        else:
+            with_equals.append(token)
+    assert getattr(build_parser().parse_args(argv), attribute) == expected
+    assert getattr(build_parser().parse_args(with_equals), attribute) == expected
+
+
+def test_negative_angles_reach_the_physics(capsys):
+    data = run_json(capsys, "forces", "--q", "-0.1,0.03,0.02,0.04,0.7,0.02,0.3", "--contacts", "7", "--tendon", "5")
+    assert data["q_rad"][0] == -0.1
+
+
+@pytest.mark.parametrize(
+    "q, joint, bound",
+    [
+        ("1e308,0,0,0,0,0,0", 1, "3.14159"),
+        ("0,0,0,0,-4,0,0", 5, "-3.14159"),
+        ("0,0,0,0,0,0,inf", 7, "not a finite number"),
+    ],
+)
+def test_joint_angles_beyond_half_a_turn_are_refused(capsys, tmp_path, q, joint, bound):
+    # The default model may gain joint limits; then the message names those instead of half a turn.
+    line = _one_error_line(capsys, ["forces", "--q", q, "--contacts", "7", "--tendon", "5", "--json"])
+    assert f"joint {joint}" in line and ("limit" in line or "half a turn" in line or bound in line), line
+    out = tmp_path / "c.html"
+    _one_error_line(capsys, ["record", "configuration", "--q", q, "--contacts", "7", "--out", str(out)])
+    assert not out.exists()
+
+
+def _model_with_limits(tmp_path, joint_name: str, lower: float, upper: float) -> str:
+    """A copy of the default model whose ``joint_name`` has the limits [lower, upper] rad."""
+    from drake_hand.physics.model import models_directory
+
+    source = models_directory()
+    for path in source.iterdir():
+        if path.is_file():
+            (tmp_path / path.name).write_bytes(path.read_bytes())
+    sdf = tmp_path / "finger.sdf"
+    text = sdf.read_text()
+    start = text.index(f'<joint name="{joint_name}"')
+    end = text.index("</joint>", start)
+    block = re.sub(r"\s*<limit>.*?</limit>", "", text[start:end], flags=re.DOTALL)
+    block = block.replace("</xyz>", f"</xyz>\n        <limit><lower>{lower}</lower><upper>{upper}</upper></limit>", 1)
+    sdf.write_text(text[:start] + block + text[end:])
+    return str(sdf)
+
+
+def test_joint_angles_are_checked_against_the_models_limits(capsys, tmp_path, finger):
+    model = _model_with_limits(tmp_path, finger.joint_names[0], -0.25, 1.5)
+    args = ["forces", "--model", model, "--contacts", "7", "--tendon", "5", "--json"]
+    inside = "1.4,0.03,0.02,0.04,0.7,0.02,0.3"
+    assert run_json(capsys, *args[:-1], "--q", inside)["q_rad"][0] == 1.4
+    line = _one_error_line(capsys, [*args, "--q", "1.6,0.03,0.02,0.04,0.7,0.02,0.3"])
+    assert "joint 1" in line and "1.5 rad" in line and "joint limit" in line, line
+    line = _one_error_line(capsys, [*args, "--q", "-0.3,0.03,0.02,0.04,0.7,0.02,0.3"])
+    assert "joint 1" in line and "-0.25 rad" in line and "joint limit" in line, line
+
+
+def test_long_commands_report_each_finished_part_without_a_terminal(capsys, tmp_path):
+    """Without a terminal (capsys, CI, a pipe) progress is a line per finished part on stderr;
+    stdout holds only the JSON."""
+    code = main(["sweep-tendon", "--out", str(tmp_path), "--links", "2,7", "--points", "3", "--json"])
+    out, err = capsys.readouterr()
+    assert code == 0 and json.loads(out)["rows"]
+    lines = [line for line in err.splitlines() if line.startswith("tendon sweep:")]
+    assert len(lines) == 2 and lines[-1].startswith("tendon sweep: link 2/2 done in") and " s" in lines[-1]
+    assert "\r" not in err  # no bar redrawn in a log

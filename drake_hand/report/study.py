@@ -36,6 +36,7 @@ from drake_hand.physics.model import Finger
 from drake_hand.physics.objects import Cylinder
 from drake_hand.report.document import Report
 from drake_hand.studies.crosscheck import cross_check, placement_crosscheck, placements_to_check
+from drake_hand.studies.parallel import PartTimes
 from drake_hand.studies.placement import default_grid, placement_map, placement_stem
 from drake_hand.studies.reduction_check import reduction_check, summarize
 from drake_hand.studies.regions import (
@@ -98,7 +99,7 @@ def run_study(finger: Finger, out_dir: str | os.PathLike, settings: StudySetting
     if out.exists() and not out.is_dir():
         raise InputError(f"--out {out} exists and is not a folder")
     out.mkdir(parents=True, exist_ok=True)
-    timings: dict[str, float] = {}
+    timings: dict[str, float] = PartTimes("study", enabled=progress)  # a line per finished part
     report = Report("drake-hand study: stable contact of the rigid–soft finger")
     _introduction(report, finger, settings)
 

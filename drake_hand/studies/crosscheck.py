@@ -20,7 +20,6 @@ import dataclasses
 import time
 
 import numpy as np
-from tqdm import tqdm
 
 from drake_hand.errors import InputError
 from drake_hand.physics.closed_form import REDUCTIONS, contact_forces, one_contact_per_phalanx
@@ -29,6 +28,7 @@ from drake_hand.physics.model import Finger
 from drake_hand.physics.objects import Cylinder
 from drake_hand.physics.simulation import simulate
 from drake_hand.physics.statics import DrakeStatics
+from drake_hand.studies.parallel import track
 
 # A placement is compared only where its smallest force is at least this (N): a contact barely
 # pressed makes relative differences meaningless.
@@ -88,7 +88,8 @@ def cross_check(
     sets = one_contact_per_phalanx(finger) + [tuple(range(1, finger.num_links + 1))]
     cases = [(contacts, reduction) for contacts in sets for reduction in REDUCTIONS]
     rows = []
-    for contacts, reduction in tqdm(cases, desc="cross-check", disable=None if progress else True, unit="set"):
+    for contacts, reduction in track(cases, total=len(cases), description="cross-check", unit="set",
+                                     enabled=progress):
         q = sample_configurations(finger, samples, rng)
         fraction = rng.uniform(0.1, 0.9, (samples, len(contacts)))
         start = time.perf_counter()

@@ -27,7 +27,6 @@ import os
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
 from drake_hand.article import SEC41_FINAL_N, SEC41_FORCES_N, SEC41_ONSET_N
 from drake_hand.errors import InputError
@@ -36,6 +35,7 @@ from drake_hand.physics.closed_form import contact_forces
 from drake_hand.physics.equilibrium import EquilibriumResult, EquilibriumSolver
 from drake_hand.physics.model import Finger
 from drake_hand.physics.objects import Cylinder, MAX_DIAMETER_m, cylinder_on_face, face_gaps, validate_cylinders
+from drake_hand.studies.parallel import track
 
 SMALLEST_DIAMETER_m = 0.002
 
@@ -175,7 +175,7 @@ def tendon_sweep(finger: Finger, *, links: list[int] | None = None, progress: bo
     if unknown:
         raise InputError(f"unknown link(s) {unknown}: this finger has links 1..{finger.num_links}")
     return [sweep_link(finger, link, **options)
-            for link in tqdm(links, desc="tendon sweep", unit="link", disable=None if progress else True)]
+            for link in track(links, total=len(links), description="tendon sweep", unit="link", enabled=progress)]
 
 
 def summary_rows(sweeps: list[LinkSweep]) -> list[dict]:
