@@ -36,7 +36,7 @@ from pydrake.solvers import MathematicalProgram, SnoptSolver, SolverOptions
 from drake_hand.errors import DrakeHandError, InputError
 from drake_hand.physics.closed_form import one_contact_per_phalanx, validate_contacts
 from drake_hand.physics.equilibrium import equilibrium_residual, solve_equilibrium
-from drake_hand.physics.model import Finger
+from drake_hand.physics.model import Finger, check_tendon_N
 from drake_hand.physics.objects import Cylinder, MAX_DIAMETER_m, face_gaps, palm_clearance_m
 from drake_hand.studies.placement import placement_box
 
@@ -166,8 +166,7 @@ def plan_placement(finger: Finger, diameter_m: float, target, tendon_N: float = 
                    find_min_tendon: bool = True) -> PlanResult:
     """The best placement for ``target`` (a contact set, or "best": every three-contact set)."""
     started = time.perf_counter()
-    if not np.isfinite(tendon_N) or tendon_N <= 0:
-        raise InputError(f"tendon tension must be a positive number of N, got {tendon_N}")
+    tendon_N = check_tendon_N(tendon_N)
     if not np.isfinite(diameter_m) or not 0 < diameter_m <= MAX_DIAMETER_m:
         raise InputError(f"cylinder diameter must be in (0, {MAX_DIAMETER_m}] m (60 mm is 0.06), got {diameter_m}")
     box = box or placement_box(finger, diameter_m)

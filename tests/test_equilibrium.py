@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from drake_hand.physics.equilibrium import EquilibriumSolver, solve_equilibrium
 from drake_hand.errors import InputError
 from drake_hand.physics.closed_form import contact_forces
+from drake_hand.physics.equilibrium import EquilibriumSolver, solve_equilibrium
 from drake_hand.physics.objects import Cylinder
 from drake_hand.physics.statics import DrakeStatics
 

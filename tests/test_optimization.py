@@ -5,9 +5,6 @@ import json
 
 import numpy as np
 import pytest
-
-from drake_hand.cli import main
-from drake_hand.errors import InputError
 from drake_hand.optimization.design import Bounds, design_finger
 from drake_hand.optimization.identification import (
     ARTICLE_DATA,
@@ -17,6 +14,9 @@ from drake_hand.optimization.identification import (
     synthetic_data,
 )
 from drake_hand.optimization.planning import _closing, plan_placement
+
+from drake_hand.cli import main
+from drake_hand.errors import InputError
 
 BOX = ((0.02, 0.04), (0.0345, 0.0455))  # around the band where a 60 mm cylinder gets {3, 5, 7}
 

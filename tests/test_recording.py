@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from drake_hand.cli import main
-from drake_hand.viz.diagram import write_diagram
 from drake_hand.physics.objects import Cylinder
+from drake_hand.viz.diagram import write_diagram
 from drake_hand.viz.recording import (
     FORCE_SCALE_m_per_N,
     HEAD_LENGTH_m,

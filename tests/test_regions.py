@@ -89,9 +89,11 @@ def test_region_errors(finger):
         region(finger, (5, 6, 7), 5.0, "elastic", plane)
     with pytest.raises(InputError, match="three-contact set"):
         region(finger, (2, 7), 5.0, "elastic", plane)
-    for bad in (0.0, -1.0, float("nan")):
+    for bad in (-1.0, float("nan")):  # T = 0 is a tension (no contact force: no stable point)
         with pytest.raises(InputError, match="tendon tension"):
             region(finger, (2, 6, 7), bad, "elastic", plane)
+    # With no tendon every spring pushes the finger open: no contact force is positive anywhere.
+    assert region(finger, (2, 6, 7), 0.0, "elastic", plane).stable_area == 0.0
     with pytest.raises(InputError, match="unknown plane"):
         all_regions(finger, planes=("mcp-pip",), resolution=5)
     with pytest.raises(InputError, match="at least one tendon"):

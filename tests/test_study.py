@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 
 from drake_hand.cli import main
-from drake_hand.physics.equilibrium import solve_equilibrium
 from drake_hand.physics.closed_form import contact_forces
+from drake_hand.physics.equilibrium import solve_equilibrium
 from drake_hand.physics.objects import Cylinder
+from drake_hand.report.study import StudySettings, run_study
 from drake_hand.studies.placement import PlacementGrid, placement_map
 from drake_hand.studies.reduction_check import true_verdict
-from drake_hand.report.study import StudySettings, run_study
 
 
 def test_stiff_prb_finger_makes_elastic_the_truth(finger):

@@ -54,12 +54,11 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from drake_hand.physics.contact import Contact, contact_normal, contact_tangent
-from drake_hand.physics.kinematics import applied_torques
 from drake_hand.errors import InputError
+from drake_hand.physics.contact import Contact, contact_normal, contact_tangent
+from drake_hand.physics.kinematics import applied_torques, chain_pose
 from drake_hand.physics.model import DEFAULT_MODEL, Finger, GRAVITY_IN_PLANE_m_per_s2, add_finger, load_finger
 from drake_hand.physics.objects import Cylinder, validate_cylinders
-from drake_hand.physics.kinematics import chain_pose
 
 CYLINDER_LENGTH_m = 0.05  # along z; longer than the finger is wide
 # SAP softens "near-rigid" contacts to keep its problem well conditioned; with

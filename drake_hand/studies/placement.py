@@ -25,9 +25,9 @@ from pathlib import Path
 import numpy as np
 
 from drake_hand.errors import DrakeHandError, InputError
-from drake_hand.output import write_csv_atomic, write_json_atomic
+from drake_hand.output import contact_label, write_csv_atomic, write_json_atomic
 from drake_hand.physics.equilibrium import solve_equilibrium
-from drake_hand.physics.model import Finger
+from drake_hand.physics.model import Finger, check_tendon_N
 from drake_hand.physics.objects import Cylinder
 from drake_hand.studies.parallel import parallel_map, worker_finger
 
@@ -80,7 +80,7 @@ class PlacementPoint:
     def label(self) -> str:
         if self.error:
             return "invalid"
-        return "{" + ",".join(map(str, self.contacts)) + "}" if self.contacts else "none"
+        return contact_label(self.contacts) if self.contacts else "none"
 
 
 def _solve_point(task) -> PlacementPoint:
@@ -128,8 +128,7 @@ def _resume(partial: Path, header: dict) -> dict[tuple[float, float], PlacementP
 def placement_map(finger: Finger, grid: PlacementGrid, tendon_N: float, out_dir: str | os.PathLike, *,
                   workers: int | None = None, progress: bool = True) -> list[PlacementPoint]:
     """Solves every grid point (resuming from a partial file), writes placement_D<mm>.json/.csv."""
-    if not np.isfinite(tendon_N) or tendon_N <= 0:
-        raise InputError(f"tendon tension must be a positive number of N, got {tendon_N}")
+    tendon_N = check_tendon_N(tendon_N)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     stem = placement_stem(grid.diameter_m)

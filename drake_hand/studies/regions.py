@@ -31,7 +31,7 @@ import numpy as np
 
 from drake_hand.errors import InputError
 from drake_hand.physics.closed_form import REDUCTIONS, contact_forces, one_contact_per_phalanx
-from drake_hand.physics.model import Finger
+from drake_hand.physics.model import Finger, check_tendon_N
 
 DEFAULT_TENSIONS_N = (4.0, 5.0)
 PLANE_NAMES = ("pip-dip", "positions")
@@ -193,8 +193,7 @@ def region(finger: Finger, contacts, tendon_N: float, reduction: str, plane: Reg
         raise InputError(f"a grasp-state region needs a three-contact set, got {list(contacts)}")
     if contacts not in one_contact_per_phalanx(finger):
         raise InputError(f"unknown contact set {list(contacts)}: use one link of each phalanx, such as 2,6,7")
-    if not np.isfinite(tendon_N) or tendon_N <= 0:
-        raise InputError(f"tendon tension must be a positive number of N, got {tendon_N}")
+    tendon_N = check_tendon_N(tendon_N)
     q, at = plane.grid(finger, contacts)
     result = contact_forces(finger, q, contacts, tendon_N, contact_at=at, reduction=reduction, singular="nan")
     return Region(contacts, float(tendon_N), reduction, plane, result.normal_N, result.singular)

@@ -101,8 +101,8 @@ def _touches_first_at_onset(finger: Finger, cylinder: Cylinder, link: int, tendo
     return abs(at_onset[link - 1]) < 1e-12 and bool(np.all(others > 0.0))
 
 
-def sweep_link(finger: Finger, link: int, *, tendon_onset_N: float = SEC41_ONSET_N, tendon_final_N: float = SEC41_FINAL_N,
-               points: int = 16, diameter_m: float = 0.02) -> LinkSweep:
+def sweep_link(finger: Finger, link: int, *, tendon_onset_N: float = SEC41_ONSET_N,
+               tendon_final_N: float = SEC41_FINAL_N, points: int = 16, diameter_m: float = 0.02) -> LinkSweep:
     """Force on every link while T rises from T_onset to T_final against the onset cylinder of ``link``."""
     _check_options(tendon_onset_N, tendon_final_N, points, diameter_m)
     cylinder = onset_cylinder(finger, link, tendon_onset_N, diameter_m)

@@ -18,11 +18,11 @@ from pathlib import Path
 import pydot
 
 from drake_hand.errors import InputError
+from drake_hand.output import write_text_atomic
 from drake_hand.physics.model import DEFAULT_MODEL
 from drake_hand.physics.objects import Cylinder
-from drake_hand.output import write_text_atomic
-from drake_hand.viz.recording import start_meshcat
 from drake_hand.physics.simulation import build_scene
+from drake_hand.viz.recording import start_meshcat
 
 
 def diagram_dot(cylinders: Sequence[Cylinder] = (), tendon_N: float = 5.0, *, model: str = DEFAULT_MODEL) -> str:

@@ -34,7 +34,7 @@ from pydrake.geometry import Meshcat, MeshcatCone, MeshcatParams, Rgba
 from pydrake.math import RigidTransform, RotationMatrix
 
 from drake_hand.errors import InputError
-from drake_hand.output import write_text_atomic
+from drake_hand.output import contact_label, write_text_atomic
 from drake_hand.physics.closed_form import contact_forces, one_contact_per_phalanx, sort_contacts
 from drake_hand.physics.contact import contact_normal
 from drake_hand.physics.equilibrium import EquilibriumSolver
@@ -250,6 +250,6 @@ def tour_frames(finger: Finger, tendon_N: float = 5.0, *, hold_s: float = 1.5,
         frames.append(dataclasses.replace(frame, time_s=(k + 1) * hold_s - 1e-3))
         forces = ", ".join(f"f{a.label.split()[-1]} = {a.force_N:.2f} N" for a in frame.arrows)
         verdict = "" if np.any(item.stable) else " (no stable configuration in the plane: largest margin shown)"
-        legend.append(f"{k * hold_s:.1f}–{(k + 1) * hold_s:.1f} s: {{{','.join(map(str, contacts))}}} at "
+        legend.append(f"{k * hold_s:.1f}–{(k + 1) * hold_s:.1f} s: {contact_label(contacts)} at "
                       f"q5 = {q[i, j][4]:.2f}, q7 = {q[i, j][6]:.2f} rad: {forces}{verdict}")
     return frames, legend
