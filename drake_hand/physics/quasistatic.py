@@ -69,6 +69,7 @@ from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver, Sol
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_hand.errors import InputError, SolverError
+from drake_hand.physics.coulomb import CoulombCheck, check_coulomb
 from drake_hand.physics.contact import Contact, contact_tangent, forces_by_link
 from drake_hand.physics.kinematics import applied_torques
 from drake_hand.physics.model import DEFAULT_MODEL, Finger, check_tendon_N, load_plant
@@ -82,6 +83,8 @@ FORCE_TOLERANCE_N = 1e-6
 # A loaded contact is on its cone's edge (sliding, or at impending slip) when the
 # dual of its inner cone side is below this fraction of its normal force.
 EDGE_TOLERANCE = 1e-5
+# Largest scaling of a step at rest (Aitken extrapolation of a creeping iteration).
+MAX_EXTRAPOLATION = 10.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -361,7 +364,7 @@ class QuasistaticSolver:
         self._program = prog
 
     def _solve_step(self, q: np.ndarray, geometry: PairGeometry, tendon_N: float, excursion_target_m: float | None,
-                    step_label: str):
+                    step_label: str, gap_m: np.ndarray | None = None):
         finger, parameters = self.finger, self.parameters
         K = np.diag(finger.stiffness_Nm_per_rad)
         drive_tension = tendon_N if excursion_target_m is None else 0.0
@@ -371,7 +374,8 @@ class QuasistaticSolver:
             s, w = self._sides[:, 0], self._sides[:, 1]
             A = (geometry.J_n[:, None, :] + parameters.mu * s[None, :, None] * geometry.J_t[:, None, :]
                  + parameters.eta_m * w[None, :, None] * geometry.J_w[:, None, :]).reshape(-1, finger.num_links)
-            lower = np.repeat(-geometry.gap_m, len(self._sides))
+            gap_m = geometry.gap_m if gap_m is None else gap_m
+            lower = np.repeat(-gap_m, len(self._sides))
             # A pair that cannot close within the trust box keeps an inactive row.
             reach = self.trust_rad * (self._reach_m * (1.0 + parameters.mu) + parameters.eta_m * finger.num_links)
             far = np.repeat(geometry.gap_m > 2.0 * reach + 1e-3, len(self._sides))
@@ -462,13 +466,15 @@ class QuasistaticSolver:
                 programs += 1
                 step_rad = float(np.max(np.abs(dq)))
                 if final and previous is not None:
-                    # The contact's curvature is not in (1): the iteration at rest can overshoot and
-                    # alternate (ratio rho < 0 between successive steps). A step scaled by
-                    # 1/(1 - rho) cancels that mode; it stays feasible (0 and dq are, and (1) is
-                    # convex), and the forces at rest are those of the last, unscaled, program.
+                    # At rest the iteration converges linearly: the contact's curvature is not in
+                    # (1), so it can overshoot and alternate (ratio rho < 0 between successive
+                    # steps), and a sliding or rolling contact the relaxation lifted by mu |slip|
+                    # (eta |roll|) creeps back (0 < rho < 1). Scaling the step by 1/(1 - rho)
+                    # removes that mode (Aitken); a shorter step stays feasible (0 and dq are,
+                    # and (1) is convex), and the forces at rest are those of the last program.
                     rho = float(dq @ previous) / float(previous @ previous)
-                    if rho < 0:
-                        dq = dq * max(0.5, 1.0 / (1.0 - rho))
+                    if -1.0 < rho < 0.95:
+                        dq = dq * min(MAX_EXTRAPOLATION, 1.0 / (1.0 - rho))
                 previous = dq
                 contacts, slips = self._contacts(geometry, duals, dq)
                 q = q + dq
@@ -515,6 +521,15 @@ class QuasistaticSolver:
             parameters=parameters,
             solve_time_s=time.perf_counter() - started,
         )
+
+
+def check_rest_state(result: QuasistaticResult, cylinders: Sequence[Cylinder], finger: Finger) -> CoulombCheck:
+    """The exact Coulomb check (`drake_hand.physics.coulomb`) of a closing's rest state."""
+    last = result.history[-1]
+    slips = {(c.link, c.object): slip for c, slip in zip(last.contacts, last.slip_m)}
+    return check_coulomb(finger, cylinders, result.q_rad, result.tendon_N, result.contact_forces(),
+                         mu=result.parameters.mu, eta_m=result.parameters.eta_m,
+                         gravity=result.parameters.gravity, slips_m=slips)
 
 
 def quasistatic_closing(cylinders: Sequence[Cylinder], target: float,
