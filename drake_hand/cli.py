@@ -28,6 +28,7 @@ from drake_hand.output import contact_label, human_parameter, write_csv_atomic, 
 from drake_hand.physics.closed_form import REDUCTIONS, contact_forces, sort_contacts
 from drake_hand.physics.equilibrium import FRICTION_MODES, solve_equilibrium
 from drake_hand.physics.model import DEFAULT_MODEL, Finger, load_finger, load_plant
+from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSolver, check_rest_state
 from drake_hand.physics.objects import Cylinder
 from drake_hand.physics.simulation import simulate
 from drake_hand.physics.statics import DrakeStatics
@@ -450,10 +451,14 @@ register(Command("crosscheck", "agreement table: closed form vs Drake statics on
 
 def equilibrium(args: argparse.Namespace) -> dict:
     """The equilibrium a finger closing on fixed cylinders reaches (tendon ramped from 0)."""
+    if args.friction == "cone":
+        return _coulomb_closing(args)
     finger = load_finger(args.model)
     cylinders = _cylinders(args)
+    if args.eta:
+        raise InputError("--eta (rolling resistance) needs --friction cone, the quasi-static Coulomb closing")
     result = solve_equilibrium(finger, cylinders, args.tendon, mu=args.mu, friction=args.friction,
-                               gravity=args.gravity, solver=args.solver, tendon_steps=args.tendon_steps)
+                               gravity=args.gravity, solver=args.solver, tendon_steps=args.tendon_steps or 10)
     return {
         "q_rad": [float(v) for v in result.q_rad],
         "tendon_N": result.tendon_N,
@@ -471,13 +476,49 @@ def equilibrium(args: argparse.Namespace) -> dict:
     }
 
 
+def _coulomb_closing(args: argparse.Namespace) -> dict:
+    """--friction cone: the quasi-static closing with Coulomb friction (drake_hand.physics.quasistatic)."""
+    parameters = QuasistaticParameters(mu=args.mu, eta_m=args.eta, gravity=args.gravity,
+                                       steps=40 if args.tendon_steps is None else args.tendon_steps)
+    solver = QuasistaticSolver(_cylinders(args), parameters, model=args.model)
+    result = solver.close(args.tendon)
+    check = check_rest_state(result, solver.cylinders, solver.finger)
+    return {
+        "q_rad": [float(v) for v in result.q_rad],
+        "tendon_N": result.tendon_N,
+        "cylinders": [c.as_dict() for c in solver.cylinders],
+        "contacts": [contact.as_dict() for contact in result.contacts],
+        "contact_links": list(result.contact_links),
+        "residual_Nm": result.residual_Nm,
+        "max_penetration_m": result.max_penetration_m,
+        "max_contact_gap_m": result.max_contact_gap_m,
+        "solver": f"quasi-static convex program per step ({parameters.solver}), {parameters.steps} ramp steps",
+        "programs": result.programs,
+        "friction": "coulomb",
+        "mu": parameters.mu,
+        "eta_m": parameters.eta_m,
+        "gravity": parameters.gravity,
+        "coulomb_check": check.as_dict(),
+        "largest_violation": check.largest_violation,
+        "history": [{"tendon_N": step.tendon_N, "step_rad": step.step_rad,
+                     "contacts": [{key: c.as_dict()[key] for key in ("link", "object", "mode", "normal_force_N",
+                                                                     "tangential_force_N")}
+                                  for c in step.contacts]} for step in result.history],
+        "solve_time_s": result.solve_time_s,
+    }
+
+
 def _equilibrium_arguments(parser: argparse.ArgumentParser) -> None:
     _add_objects(parser)
     parser.add_argument("--friction", choices=FRICTION_MODES, default="fixed",
-                        help="fixed: the article's f_t = mu f; cone: |f_t| <= mu f (returns the frictionless "
-                             "equilibrium, which every cone admits; see the docs)")
-    parser.add_argument("--solver", choices=("snopt", "ipopt"), default="snopt", help="NLP solver (default snopt)")
-    parser.add_argument("--tendon-steps", type=int, default=10, help="continuation steps of the tendon ramp")
+                        help="fixed: the article's f_t = mu f along +x_j; cone: Coulomb friction |f_t| <= mu f, "
+                             "the quasi-static closing (history-dependent)")
+    parser.add_argument("--eta", type=float, default=0.0,
+                        help="rolling resistance |tau| <= eta f, in m (--friction cone; default 0)")
+    parser.add_argument("--solver", choices=("snopt", "ipopt"), default="snopt",
+                        help="NLP solver of --friction fixed (default snopt)")
+    parser.add_argument("--tendon-steps", type=int, default=None,
+                        help="steps of the tendon ramp (default 10 fixed, 40 cone)")
 
 
 def _show_rest(payload: dict, extra: str = "") -> None:
@@ -489,8 +530,11 @@ def _show_rest(payload: dict, extra: str = "") -> None:
     for contact in payload["contacts"]:
         x, y = (1e3 * v for v in contact["point_m"])
         print(f"{contact['link']:>4} {contact['object']:>6} {contact['normal_force_N']:>9.4f} "
-              f"{contact['tangential_force_N']:>9.4f}  ({x:.2f}, {y:.2f})")
+              f"{contact['tangential_force_N']:>9.4f}  ({x:.2f}, {y:.2f}){'  ' + contact['mode'] if 'mode' in contact else ''}")
     print(f"residual {payload['residual_Nm']:.2e} N m, solver {payload['solver']}{extra}")
+    if "largest_violation" in payload:
+        print("exact Coulomb check, largest violation: "
+              + ", ".join(f"{value:.1e} {unit}" for unit, value in payload["largest_violation"].items()))
 
 
 register(Command("equilibrium", "equilibrium of the finger closing on fixed cylinders", equilibrium,

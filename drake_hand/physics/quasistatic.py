@@ -50,7 +50,8 @@ the stall force the tension saturates and the excursion falls short.
 Steps: within a ramp step the program is repeated while the trust box (2) binds
 (a box of delta rad moves no point by more than a few mm, so no contact is
 tunnelled and the linearisation error stays below ~0.1 mm); at the final drive
-value it is repeated until max |dq| < ``rest_tolerance_rad`` (at rest) or a
+value it is repeated until at rest, max |K dq| < ``rest_tolerance_Nm`` (the step
+changes no spring torque by more: the state is static to that torque), or a
 `SolverError` says the closing never comes to rest.
 """
 
@@ -84,7 +85,7 @@ FORCE_TOLERANCE_N = 1e-6
 # dual of its inner cone side is below this fraction of its normal force.
 EDGE_TOLERANCE = 1e-5
 # Largest scaling of a step at rest (Aitken extrapolation of a creeping iteration).
-MAX_EXTRAPOLATION = 10.0
+MAX_EXTRAPOLATION = 1000.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -100,7 +101,8 @@ class QuasistaticParameters:
         stall_N: the motor's stall force (excursion drive): 0 <= T <= stall_N.
         trust_region_rad: largest joint step per program, delta of (2); None: 0.05 rad,
             less for cylinders so small that a point could cross their radius.
-        rest_tolerance_rad: at rest when a program at the final drive moves no joint more.
+        rest_tolerance_Nm: at rest when a program at the final drive changes no joint's spring
+            torque by more (max |K dq|; 1e-8 N m is ~1e-6 N at a contact 1 cm from a joint).
         max_rest_programs: programs allowed at the final drive before "never comes to rest".
         max_programs_per_step: programs allowed per ramp step (sub-steps of the trust box).
         regularization: P = regularization * K in the cost (0 for the fixed finger).
@@ -114,17 +116,19 @@ class QuasistaticParameters:
     drive: str = "tension"
     stall_N: float = math.inf
     trust_region_rad: float | None = None
-    rest_tolerance_rad: float = 1e-8
+    rest_tolerance_Nm: float = 1e-8
     max_rest_programs: int = 200
     max_programs_per_step: int = 200
     regularization: float = 0.0
     solver: str = "clarabel"
 
     def __post_init__(self) -> None:
-        for name in ("mu", "eta_m", "regularization"):
+        for name, label in (("mu", "mu (friction coefficient)"), ("eta_m", "eta (rolling resistance, m)"),
+                            ("regularization", "regularization")):
             value = getattr(self, name)
-            if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
-                raise InputError(f"{name} must be a finite number >= 0, got {value!r}")
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
+                    or value < 0:
+                raise InputError(f"{label} must be a finite number >= 0, got {value!r}")
         if isinstance(self.steps, bool) or not isinstance(self.steps, int) or self.steps < 1:
             raise InputError(f"the ramp needs at least one step (steps >= 1), got {self.steps!r}")
         if self.drive not in DRIVES:
@@ -133,8 +137,8 @@ class QuasistaticParameters:
             raise InputError(f"stall_N must be > 0 N (inf: no stall), got {self.stall_N}")
         if self.trust_region_rad is not None and not (0 < self.trust_region_rad <= 1):
             raise InputError(f"trust_region_rad must be in (0, 1] rad, got {self.trust_region_rad}")
-        if not (0 < self.rest_tolerance_rad < 1e-2):
-            raise InputError(f"rest_tolerance_rad must be in (0, 0.01) rad, got {self.rest_tolerance_rad}")
+        if not (0 < self.rest_tolerance_Nm < 1e-3):
+            raise InputError(f"rest_tolerance_Nm must be in (0, 1e-3) N m, got {self.rest_tolerance_Nm}")
         for name in ("max_rest_programs", "max_programs_per_step"):
             if getattr(self, name) < 1:
                 raise InputError(f"{name} must be >= 1, got {getattr(self, name)}")
@@ -458,23 +462,30 @@ class QuasistaticSolver:
             value = start + (target - start) * step / parameters.steps
             final = step == parameters.steps
             budget = parameters.max_rest_programs if final else parameters.max_programs_per_step
-            previous = None
+            previous = previous_rho = None
             for _ in range(budget):
                 label = f"step {step}/{parameters.steps}" + (" (at rest)" if final else "")
                 dq, duals, tendon_N = self._solve_step(q, geometry, value if tension_drive else 0.0,
                                                        None if tension_drive else value, label)
                 programs += 1
                 step_rad = float(np.max(np.abs(dq)))
+                unbalanced_Nm = float(np.max(np.abs(finger.stiffness_Nm_per_rad * dq)))
                 if final and previous is not None:
                     # At rest the iteration converges linearly: the contact's curvature is not in
                     # (1), so it can overshoot and alternate (ratio rho < 0 between successive
-                    # steps), and a sliding or rolling contact the relaxation lifted by mu |slip|
-                    # (eta |roll|) creeps back (0 < rho < 1). Scaling the step by 1/(1 - rho)
-                    # removes that mode (Aitken); a shorter step stays feasible (0 and dq are,
-                    # and (1) is convex), and the forces at rest are those of the last program.
+                    # steps) or, where the curvature nearly cancels the springs (a link rolling on
+                    # a convex object), creep (rho -> 1); a contact the relaxation lifted by
+                    # mu |slip| creeps back too. Scaling the step by 1/(1 - rho) removes that
+                    # mode (Aitken). A shorter step stays feasible (0 and dq are, and (1) is
+                    # convex); a longer one only when rho has settled, and the next program
+                    # corrects its second-order error. The forces at rest are those of the last
+                    # program, whose step is below the rest tolerance.
                     rho = float(dq @ previous) / float(previous @ previous)
-                    if -1.0 < rho < 0.95:
+                    if -1.0 < rho < 0:
+                        dq = dq * max(0.5, 1.0 / (1.0 - rho))
+                    elif 0 < rho < 1.0 and previous_rho is not None and abs(rho - previous_rho) < 0.02 * (1 - rho):
                         dq = dq * min(MAX_EXTRAPOLATION, 1.0 / (1.0 - rho))
+                    previous_rho = rho
                 previous = dq
                 contacts, slips = self._contacts(geometry, duals, dq)
                 q = q + dq
@@ -482,7 +493,7 @@ class QuasistaticSolver:
                                                step_rad, contacts, slips))
                 geometry = self.pair_geometry(q)
                 at_box = step_rad >= self.trust_rad * (1 - 1e-6)
-                if final and step_rad < parameters.rest_tolerance_rad:
+                if final and unbalanced_Nm < parameters.rest_tolerance_Nm:
                     break
                 if not final and not at_box:
                     break
@@ -491,7 +502,7 @@ class QuasistaticSolver:
                     raise SolverError(
                         f"the closing never comes to rest: {budget} programs at the final "
                         f"{'tension' if tension_drive else 'excursion'} {value:.4g} "
-                        f"({tendon_N:.4g} N) still move a joint by {step_rad:.2e} rad; try more steps, "
+                        f"({tendon_N:.4g} N) still change a joint torque by {unbalanced_Nm:.2e} N m; try more steps, "
                         "a larger rest tolerance or another placement")
                 raise SolverError(
                     f"step {step}/{parameters.steps} (tendon {tendon_N:.4g} N) did not finish within "
