@@ -35,9 +35,11 @@ penetration and the gap of loaded contacts (m, the relaxation's lift-off), and,
 for contacts that slid in the last step, how far their friction is from the cone
 edge opposing the slip (N).
 
-Three contacts with rolling resistance (9 force components, 7 joints) are
-statically indeterminate: the system is then singular, the check solves it in
-the least-squares sense and says so (``indeterminate``).
+Where statics does not decide the forces the check says so (``indeterminate``):
+three contacts with rolling resistance (9 force components, 7 joints), or a
+contact on link 1 (its one joint balances only the moment of f_n and f_t). A
+singular mode system is then solved in the least-squares sense, and of several
+exact rest states the one nearest the given forces is compared.
 """
 
 from __future__ import annotations
@@ -64,6 +66,8 @@ FORCE_TOL_N = 1e-9
 MOMENT_TOL_Nm = 1e-12
 DISPLACEMENT_TOL_m = 1e-12
 ROTATION_TOL_rad = 1e-10
+# Exact solutions whose steps differ by less than this (rad) are equally at rest.
+REST_STEP_rad = 1e-8
 # A given contact slid in its last step when it moved more than this along t (m).
 SLIP_TOL_m = 1e-9
 
@@ -262,10 +266,21 @@ def check_coulomb(
     for solution in sorted(solutions, key=lambda item: item[0]):
         if not any(np.max(np.abs(solution[2] - other[2]), initial=0.0) < 1e-9 for other in distinct):
             distinct.append(solution)
-    step, assignment, z, indeterminate = distinct[0]
-    exact = np.zeros((m_all, 3))
-    for c, r in enumerate(candidates):
-        exact[r] = z[n + 3 * c:n + 3 * c + 3]
+    # Several exact rest states (steps within REST_STEP_rad of the smallest) mean statics does not
+    # decide the forces (e.g. a contact on link 1, whose one joint cannot balance f_n and f_t
+    # separately): the one nearest the given forces is compared, and the check says so.
+    smallest = distinct[0][0]
+    resting = [solution for solution in distinct if solution[0] <= smallest + REST_STEP_rad]
+
+    def exact_forces(z):
+        exact = np.zeros((m_all, 3))
+        for c, r in enumerate(candidates):
+            exact[r] = z[n + 3 * c:n + 3 * c + 3]
+        return exact
+
+    step, assignment, z, indeterminate = min(resting, key=lambda item: np.max(np.abs(given - exact_forces(item[2]))))
+    indeterminate = indeterminate or len(resting) > 1
+    exact = exact_forces(z)
     difference = np.abs(given - exact)
     return CoulombCheck(
         pairs=tuple(gaps.pairs[r] for r in candidates),

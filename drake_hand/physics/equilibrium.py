@@ -30,12 +30,15 @@ fixed-ratio friction (ramped in from mu = 0), and every condition is checked
 explicitly: the residual is reported in N m.
 
 Friction. With ``friction="fixed"`` and mu > 0 the answer is the article's
-fixed-ratio model. With ``friction="cone"`` (|f_t| <= mu f) the equilibrium is
-not determined by statics: what a real finger reaches depends on its history
-(which contact stuck first, how it slid). The frictionless equilibrium is
-always admissible (f_t = 0 lies in every cone), and that is what is returned,
-flagged in ``EquilibriumResult.friction``; `drake_hand.physics.simulation` shows one
-history-dependent outcome with Coulomb friction.
+fixed-ratio model (f_t = mu f along +x_j, its direction assumed). With Coulomb
+friction (|f_t| <= mu f) the equilibrium is not determined by statics: what a
+real finger reaches depends on its history (which contact stuck first, how it
+slid). That closing is `drake_hand.physics.quasistatic` (one convex program per
+step of the tendon ramp, rolling resistance too, checked exactly by
+`drake_hand.physics.coulomb`), which ``drake-hand equilibrium --friction cone``
+runs. Here ``friction="cone"`` still returns the frictionless equilibrium,
+admissible in every cone (f_t = 0) and flagged in ``EquilibriumResult.friction``:
+the mu = 0 case of that closing.
 """
 
 from __future__ import annotations
