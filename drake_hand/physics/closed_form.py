@@ -56,6 +56,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from drake_hand.errors import ContactSetError, InputError, SingularConfigurationError
+from drake_hand.physics.contact import ContactSetForces
 from drake_hand.physics.kinematics import chain_frames
 from drake_hand.physics.model import Finger, check_tendon_N
 
@@ -304,35 +305,20 @@ def contact_positions(
 
 
 @dataclasses.dataclass(frozen=True)
-class ContactForces:
-    """Closed-form contact forces for one contact set over a batch.
+class ContactForces(ContactSetForces):
+    """Closed-form contact forces for one contact set over a batch (f_t = mu f, tau = eta f).
 
     Args:
-        contacts: contact links S (1-based, sorted).
-        active_joints: kept joint equations A (1-based, sorted).
-        normal_N: f_j, (..., |S|); positive presses the object.
-        tangential_N: f_t,j = mu_j f_j, along x_j.
-        rolling_Nm: tau_j = eta_j f_j.
         singular: (...,) True where J[S, A] was singular (forces NaN there);
             only ever True when asked with ``singular="nan"``.
     """
 
-    contacts: tuple[int, ...]
-    active_joints: tuple[int, ...]
-    normal_N: np.ndarray
-    tangential_N: np.ndarray
-    rolling_Nm: np.ndarray
     singular: np.ndarray
 
     @property
-    def margin_N(self) -> np.ndarray:
-        """min_j f_j: positive when every contact stays pressed."""
-        return np.min(self.normal_N, axis=-1)
-
-    @property
     def stable(self) -> np.ndarray:
-        """Stable contact (article Sec. 4.2): every contact force of the set > 0."""
-        return np.all(self.normal_N > 0.0, axis=-1) & ~self.singular
+        """Every contact force of the set > 0, at a regular configuration."""
+        return super().stable & ~self.singular
 
 
 def _is_triangular(contacts: tuple[int, ...], kept: tuple[int, ...]) -> bool:

@@ -55,6 +55,36 @@ class Contact:
                 for key, value in dataclasses.asdict(self).items() if value is not None}
 
 
+@dataclasses.dataclass(frozen=True)
+class ContactSetForces:
+    """Forces on a planned contact set S at a given configuration, with the kept joints A.
+
+    The closed form (batched over configurations) and the Drake statics both return one.
+
+    Args:
+        contacts: contact links S (1-based, sorted).
+        active_joints: kept joint equations A (1-based, sorted); the other joints are locked.
+        normal_N: f_j, (..., |S|); positive presses the object, negative would separate.
+        tangential_N: f_t,j along x_j; rolling_Nm: the rolling moment tau_j.
+    """
+
+    contacts: tuple[int, ...]
+    active_joints: tuple[int, ...]
+    normal_N: np.ndarray
+    tangential_N: np.ndarray
+    rolling_Nm: np.ndarray
+
+    @property
+    def margin_N(self):
+        """min_j f_j: positive when every contact stays pressed."""
+        return np.min(self.normal_N, axis=-1)
+
+    @property
+    def stable(self):
+        """Stable contact (article Sec. 4.2): every contact force of the set > 0."""
+        return np.all(self.normal_N > 0.0, axis=-1)
+
+
 def contact_normal(point_m, center_m) -> np.ndarray:
     """Unit normal n at a contact: from the contact point toward the object's centre."""
     offset = np.asarray(center_m, dtype=float) - np.asarray(point_m, dtype=float)

@@ -53,7 +53,7 @@ from pydrake.multibody.tree import ForceElementIndex, JacobianWrtVariable, Multi
 from pydrake.solvers import MathematicalProgram, SolutionResult, Solve
 
 from drake_hand.errors import ContactSetError, InputError, SingularConfigurationError, SolverError
-from drake_hand.physics.contact import FRICTION_MODES
+from drake_hand.physics.contact import FRICTION_MODES, ContactSetForces
 from drake_hand.physics.model import Finger, check_tendon_N, load_plant, make_chain_plant
 
 # Cone margins this large (N) mean the contacts can squeeze the object without limit.
@@ -64,30 +64,27 @@ RANK_TOLERANCE = 1e-9
 
 
 @dataclasses.dataclass(frozen=True)
-class StaticsResult:
-    """Contact forces from the Drake statics.
+class StaticsResult(ContactSetForces):
+    """Contact forces from the Drake statics, at one configuration ((|S|,) arrays).
 
     Args:
-        contacts: contact links S (1-based, sorted).
-        active_joints: kept joint equations A; the others are locked.
-        normal_N, tangential_N, rolling_Nm: per contact, (|S|,).
         locked_torques_Nm: constraint torque of each locked joint (1-based).
-        margin_N: fixed: min f_j; cone: the LP's largest min f_j (negative:
-            the adhesion each contact would need; infinite: the cones admit an
-            unlimited squeeze, the forces shown are one solution at the cap).
         friction: ``fixed`` or ``cone``.
         solver: name of the solver `Solve` chose.
+        cone_margin_N: with cones, the LP's largest min f_j (negative: the adhesion
+            each contact would need; infinite: the cones admit an unlimited squeeze,
+            the forces shown are one solution at the cap); None for fixed ratios.
     """
 
-    contacts: tuple[int, ...]
-    active_joints: tuple[int, ...]
-    normal_N: np.ndarray
-    tangential_N: np.ndarray
-    rolling_Nm: np.ndarray
     locked_torques_Nm: dict[int, float]
-    margin_N: float
     friction: str
     solver: str
+    cone_margin_N: float | None = None
+
+    @property
+    def margin_N(self) -> float:
+        """Fixed ratios: min f_j; cones: the largest min f_j the cones allow."""
+        return float(np.min(self.normal_N)) if self.cone_margin_N is None else self.cone_margin_N
 
     @property
     def stable(self) -> bool:
@@ -313,7 +310,7 @@ class DrakeStatics:
             _check(result, "fixed-ratio statics", A_eq, b_eq)
             normal = result.GetSolution(f)
             tangential, rolling = mu_S * normal, eta_S * normal
-            margin = float(np.min(normal))
+            margin = None  # min f_j of the solution itself
             lam_value = scale * result.GetSolution(lam_scaled)
         else:
             normal, tangential, rolling, lam_value, margin, result = self._solve_cone(
@@ -327,7 +324,7 @@ class DrakeStatics:
             tangential_N=np.asarray(tangential),
             rolling_Nm=np.asarray(rolling),
             locked_torques_Nm={i + 1: float(value) for i, value in zip(locked, lam_value)},
-            margin_N=margin,
+            cone_margin_N=margin,
             friction=friction,
             solver=result.get_solver_id().name(),
         )
