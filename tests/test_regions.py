@@ -1,12 +1,13 @@
-"""Stable-contact regions: batched planes against point-by-point evaluation, tension, errors."""
+"""Stable-contact regions: batched planes against the reference solve point by point, tension, errors."""
 
 import dataclasses
 
 import numpy as np
 import pytest
+from conftest import reference_forces
 
 from drake_hand.errors import InputError
-from drake_hand.physics.closed_form import contact_forces, one_contact_per_phalanx
+from drake_hand.physics.closed_form import one_contact_per_phalanx
 from drake_hand.studies.regions import all_regions, enveloping_posture, pip_dip_plane, positions_plane, ranking, region
 
 
@@ -19,16 +20,21 @@ def test_region_equals_point_by_point(finger, statics, reduction, plane_name):
         result = region(finger, contacts, 5.0, reduction, plane)
         q, at = plane.grid(finger, contacts)
         stable = np.zeros(q.shape[:2], dtype=bool)
+        decided = np.ones(q.shape[:2], dtype=bool)
         for i, j in np.ndindex(*stable.shape):
-            single = contact_forces(finger, q[i, j], contacts, 5.0, contact_at=at[i, j], reduction=reduction,
-                                    singular="nan")
-            stable[i, j] = bool(single.stable)
-        np.testing.assert_array_equal(result.stable, stable)
+            forces = reference_forces(finger, q[i, j], contacts, 5.0, contact_at=at[i, j], reduction=reduction)
+            # A force within 1e-9 N of zero (rounding, against forces of 0.1-10 N) can fall either way:
+            # such a node is decided only if another force is clearly negative.
+            stable[i, j] = bool(np.all(forces > 1e-9))
+            decided[i, j] = stable[i, j] or bool(np.any(forces < -1e-9))
+        assert decided.mean() > 0.9  # the grid may pass through a boundary (f_7 = 0 at q_7's free angle)
+        np.testing.assert_array_equal(result.stable[decided], stable[decided])
         # Trapezoid rule: edge nodes count half, corners a quarter.
         weights = np.ones(stable.shape)
         weights[[0, -1], :] *= 0.5
         weights[:, [0, -1]] *= 0.5
-        expected = float(np.sum(weights * stable)) * plane.cell_area
+        expected = float(np.sum(weights * result.stable)) * plane.cell_area  # the region's own nodes, weighted
+        # rel 1e-12: the same weighted sum in another order; a wrong weight or cell area is >= 1e-2 off.
         assert result.stable_area == pytest.approx(expected, rel=1e-12)
         assert result.stable_fraction == pytest.approx(expected / ((plane.x[-1] - plane.x[0]) *
                                                                    (plane.y[-1] - plane.y[0])), rel=1e-12)
@@ -52,9 +58,9 @@ def test_larger_tension_grows_areas_but_regions_are_not_nested(finger):
             lost_total += int(lost.sum())
             if lost.any():
                 q, at = plane.grid(finger, contacts)
-                u = contact_forces(tendon_only, q[lost], contacts, 1.0, contact_at=at[lost],
-                                   reduction=reduction).normal_N
-                assert np.all(np.any(u < 0, axis=-1))
+                for q_lost, at_lost in zip(q[lost], at[lost]):
+                    u = reference_forces(tendon_only, q_lost, contacts, 1.0, contact_at=at_lost, reduction=reduction)
+                    assert np.any(u < 0)
     assert lost_total > 0  # the non-nesting is real on this model, so the check above ran
 
 

@@ -1,8 +1,16 @@
-"""The closed form (Eq. (1)-(11)) against independent computations written out here."""
+"""The closed form (Eq. (1)-(11)) against independent computations: the literal sums of Eq. (8),
+vector geometry, virtual power, and the dense reference solve of conftest.py."""
 
 import numpy as np
 import pytest
-from conftest import THREE_CONTACT_SETS
+from conftest import (
+    ROTATE_90,
+    THREE_CONTACT_SETS,
+    reference_applied_torques,
+    reference_forces,
+    reference_jacobian,
+    reference_pose,
+)
 
 from drake_hand.errors import ContactSetError, InputError, SingularConfigurationError
 from drake_hand.physics.closed_form import (
@@ -15,23 +23,15 @@ from drake_hand.physics.closed_form import (
     transmission_matrix,
 )
 
-E = np.array([[0.0, -1.0], [1.0, 0.0]])
+E = ROTATE_90
 
 
 def forward_kinematics(q, lengths, contact_x, contact_y):
-    """Joint origins O_k, link axes x_j, y_j and contact points C_j by a plain loop."""
-    n = len(q)
-    origins, x_axes, contacts = [], [], []
-    point, angle = np.zeros(2), 0.0
-    for j in range(n):
-        angle += q[j]
-        x_axis = np.array([np.cos(angle), np.sin(angle)])
-        origins.append(point.copy())
-        x_axes.append(x_axis)
-        contacts.append(point + contact_x[j] * x_axis + contact_y[j] * (E @ x_axis))
-        point = point + lengths[j] * x_axis
-    x_axes = np.array(x_axes)
-    return np.array(origins), x_axes, x_axes @ E.T, np.array(contacts)
+    """Joint origins O_k, link axes x_j, y_j and contact points C_j (conftest's plain loop)."""
+    origins, x_axes = reference_pose(q, lengths)
+    y_axes = x_axes @ E.T
+    contacts = origins + np.asarray(contact_x)[:, None] * x_axes + np.asarray(contact_y)[:, None] * y_axes
+    return origins, x_axes, y_axes, contacts
 
 
 def random_case(rng, finger):
@@ -58,6 +58,7 @@ def test_eq8_equals_literal_sums_and_vector_geometry(finger, rng):
             for k in range(finger.num_links):
                 r_kj = points[j] - origins[k]
                 expected = (r_kj @ x_axes[j], r_kj @ y_axes[j], 1.0) if k <= j else (0.0, 0.0, 0.0)
+                # rtol 1e-12: both are a few products of O(1e-2) m lengths; only rounding separates them.
                 np.testing.assert_allclose([J1[j, k], J2[j, k], J3[j, k]], expected, rtol=1e-12, atol=1e-15)
                 if k <= j:
                     x_literal, y_literal = eq8_literal(q, finger.link_lengths_m, contact_x, j, k)
@@ -67,17 +68,17 @@ def test_eq8_equals_literal_sums_and_vector_geometry(finger, rng):
 
 @pytest.mark.parametrize("reduction", ["elastic", "contact"])
 def test_back_substitution_equals_dense_solve(finger, rng, reduction):
-    """The O(|S|) back substitution equals numpy's dense solve of J[S, A]^T f = tau_A (Eq. (6))."""
+    """The closed form's O(|S|) back substitution equals a dense solve of J[S, A]^T f = tau_A (Eq. (6))
+    with J, tau and A built independently (conftest's reference)."""
     q = rng.uniform(-0.2, 1.5, (50, 7))
     for contacts in THREE_CONTACT_SETS + [tuple(range(1, 8)), (3,), (6, 7)]:
         fraction = rng.uniform(0.1, 0.9, (50, len(contacts)))
         result = contact_forces(finger, q, contacts, 4.0, contact_at=fraction, mu=0.2, eta=2e-3,
                                 reduction=reduction, on_surface=True)
-        rows, columns = np.asarray(contacts) - 1, np.asarray(result.active_joints) - 1
-        J = contact_jacobian(q, finger.link_lengths_m, fraction * finger.link_lengths_m[rows], mu=0.2, eta=2e-3,
-                             contact_y_m=finger.contact_surface_offset_m[rows], rows=contacts)
-        tau = applied_torques(finger, q, 4.0)[:, columns]
-        expected = np.linalg.solve(np.swapaxes(J[..., columns], -1, -2), tau[..., None])[..., 0]
+        expected = np.array([reference_forces(finger, q[i], contacts, 4.0, contact_at=fraction[i], mu=0.2,
+                                              eta=2e-3, reduction=reduction, on_surface=True) for i in range(50)])
+        # rtol 1e-9: rounding amplified by cond(J[S, A]) at random configurations (up to ~1e4 here); a
+        # wrong kept joint, row, sign or tendon term changes the forces at O(1).
         np.testing.assert_allclose(result.normal_N, expected, rtol=1e-9, atol=1e-12)
 
 
@@ -100,12 +101,13 @@ def test_virtual_power_identity_from_eq2_and_eq5(finger, rng):
             f_t, f_n, tau = mu * f[j], f[j], eta * f[j]
             power += f_t * xi[1] + f_n * xi[2] + tau * xi[0]
         J = contact_jacobian(q, finger.link_lengths_m, contact_x, mu=mu, eta=eta)
-        assert power == pytest.approx(f @ J @ qdot, rel=1e-12)
+        assert power == pytest.approx(f @ J @ qdot, rel=1e-12)  # same sums in another order: rounding only
 
         # At the Eq. (9) solution the input power M^T omega_a equals the contact power.
         result = contact_forces(finger, q, range(1, 8), 4.0, contact_at=fraction, mu=mu, eta=eta)
         M = input_torques(finger, q, 4.0)
         omega_a = transmission_matrix(finger.pulley_radii_m) @ qdot
+        # rel 1e-10: the forces come from a 7x7 solve (cond ~1e3); a wrong T* breaks this at O(1).
         assert M @ omega_a == pytest.approx(result.normal_N @ J @ qdot, rel=1e-10)
 
 
@@ -116,7 +118,7 @@ def test_transmission_reproduces_actuator_rate(finger, rng):
     # The tendon is wound on every pulley: its length rate is sum_i r_i qdot_i.
     tendon_rate = np.dot(finger.pulley_radii_m, qdot)
     np.testing.assert_allclose(T_star @ qdot, np.concatenate([[tendon_rate / finger.pulley_radii_m[0]], qdot]),
-                               rtol=1e-14)
+                               rtol=1e-14)  # one division and one dot product: rounding only
     T = np.hstack([np.zeros((7, 1)), np.eye(7)])  # qdot = T omega_a
     np.testing.assert_allclose(T @ T_star, np.eye(7), atol=0)
 
@@ -124,8 +126,10 @@ def test_transmission_reproduces_actuator_rate(finger, rng):
 def test_joint_torques_are_tendon_plus_springs(finger, rng):
     """T*^T M = T r + M_spring exactly (Eq. (10)-(11))."""
     q = rng.uniform(0, 1, 7)
-    expected = 3.0 * finger.pulley_radii_m - finger.stiffness_Nm_per_rad * q
-    np.testing.assert_allclose(applied_torques(finger, q, 3.0), expected, rtol=1e-14)
+    expected = 3.0 * finger.pulley_radii_m - finger.stiffness_Nm_per_rad * (q - finger.spring_reference_rad)
+    # rtol 1e-13: T*^T M sums two terms per joint where the formula has one; a wrong pulley, sign or
+    # spring reference is O(1).
+    np.testing.assert_allclose(applied_torques(finger, q, 3.0), expected, rtol=1e-13, atol=1e-16)
 
 
 def test_free_closing_balances_every_joint(finger, statics):
@@ -133,6 +137,7 @@ def test_free_closing_balances_every_joint(finger, statics):
     for tendon in (0.5, 3.5, 5.0):
         q_free = finger.free_closing_angles(tendon)
         np.testing.assert_allclose(q_free, tendon * finger.pulley_radii_m / finger.stiffness_Nm_per_rad)
+        # atol 1e-15 N m: T r ~ 1e-2 N m cancels against k q to rounding; any wrong term is >= 1e-4.
         np.testing.assert_allclose(statics.applied_torques(q_free, tendon), 0.0, atol=1e-15)
         np.testing.assert_allclose(applied_torques(finger, q_free, tendon), 0.0, atol=1e-15)
 
@@ -158,9 +163,10 @@ def test_reduction_rules(finger):
 def test_single_contact_contact_rule_is_tau_over_lx(finger, rng):
     """Under 'contact', a single contact on link j gives f_j = tau_j / l_j^x (the Sec. 4.1 structure)."""
     q = rng.uniform(0, 0.5, 7)
-    tau = applied_torques(finger, q, 5.0)
+    tau = reference_applied_torques(finger, q, 5.0)
     for j in range(1, 8):
         f = contact_forces(finger, q, (j,), 5.0, reduction="contact").normal_N[0]
+        # rel 1e-12: one division; a lever other than l_j^x or another joint's torque is O(1) off.
         assert f == pytest.approx(tau[j - 1] / (0.5 * finger.link_lengths_m[j - 1]), rel=1e-12)
 
 
@@ -172,9 +178,16 @@ def test_elastic_sign_does_not_depend_on_proximal_link(finger, rng):
         stable = [contact_forces(finger, q, (a, b, 7), 4.0).stable for a in (1, 2, 3, 4)]
         for other in stable[1:]:
             np.testing.assert_array_equal(stable[0], other)
+    # Why: A = {1, 5, 7} makes J[S, A] lower triangular and f_a = (tau_1 - ...)/J[a, 1], where the
+    # numerator does not involve a and the lever J[a, 1] is positive in this range (reference geometry).
+    for a in (1, 2, 3, 4):
+        levers = [reference_jacobian(q_i, finger.link_lengths_m, (a,), [0.5 * finger.link_lengths_m[a - 1]],
+                                     [0.0])[0, 0] for q_i in q[:50]]
+        assert min(levers) > 0
 
 
-def test_batch_equals_loop(finger, rng):
+def test_batch_equals_reference_at_every_index(finger, rng):
+    """Batched inputs (configurations, positions, tensions) give the reference forces index by index."""
     q = rng.uniform(-0.2, 1.4, (6, 5, 7))
     fraction = rng.uniform(0.1, 0.9, (6, 5, 3))
     tendon = rng.uniform(0, 5, (6, 5))
@@ -182,32 +195,35 @@ def test_batch_equals_loop(finger, rng):
         batch = contact_forces(finger, q, (2, 6, 7), tendon, contact_at=fraction, mu=0.1, eta=1e-3,
                                reduction=reduction, singular="nan")
         for index in np.ndindex(6, 5):
-            single = contact_forces(finger, q[index], (2, 6, 7), tendon[index], contact_at=fraction[index],
-                                    mu=0.1, eta=1e-3, reduction=reduction, singular="nan")
-            np.testing.assert_allclose(batch.normal_N[index], single.normal_N, rtol=1e-12)
+            expected = reference_forces(finger, q[index], (2, 6, 7), tendon[index], contact_at=fraction[index],
+                                        mu=0.1, eta=1e-3, reduction=reduction)
+            # rtol 1e-9 as in the dense-solve test: rounding times cond(J[S, A]); a batch axis mixed up
+            # with another (a tension or position of the wrong index) is O(1) off.
+            np.testing.assert_allclose(batch.normal_N[index], expected, rtol=1e-9, atol=1e-12)
 
 
-def test_large_batch_blocks_equal_small_batches(finger, rng):
-    """Batches beyond one cache block (kinetostatics.BLOCK) give the same forces as small ones."""
+def test_large_batch_blocks_equal_reference(finger, rng):
+    """Batches beyond one cache block (closed_form.BLOCK): the forces at and around every block
+    boundary equal the reference, so no block is shifted or left stale."""
     from drake_hand.physics.closed_form import BLOCK
 
     q = rng.uniform(-0.2, 1.4, (2 * BLOCK + 100, 7))
     tendon = rng.uniform(1, 5, len(q))
     whole = contact_forces(finger, q, (2, 6, 7), tendon, contact_at=[0.3, 0.5, 0.7], singular="nan")
-    for part in (slice(0, 1000), slice(BLOCK - 10, BLOCK + 10), slice(2 * BLOCK, None)):
-        piece = contact_forces(finger, q[part], (2, 6, 7), tendon[part], contact_at=[0.3, 0.5, 0.7],
-                               singular="nan")
-        np.testing.assert_array_equal(whole.normal_N[part], piece.normal_N)
+    boundaries = [0, 1, BLOCK - 1, BLOCK, BLOCK + 1, 2 * BLOCK - 1, 2 * BLOCK, len(q) - 1]
+    for i in [*boundaries, *rng.integers(0, len(q), 12)]:
+        if whole.singular[i]:
+            continue
+        expected = reference_forces(finger, q[i], (2, 6, 7), tendon[i], contact_at=[0.3, 0.5, 0.7])
+        np.testing.assert_allclose(whole.normal_N[i], expected, rtol=1e-9, atol=1e-12)  # as above
 
 
-def test_general_solve_matches_triangular(finger, rng):
-    """A non-triangular explicit reduction (S = {3, 4}, A = {1, 2}) against numpy's solver."""
+def test_general_solve_matches_reference(finger, rng):
+    """A non-triangular explicit reduction (S = {3, 4}, A = {1, 2}) against the dense reference."""
     q = rng.uniform(0, 1, 7)
     result = contact_forces(finger, q, (3, 4), 2.0, reduction=(1, 2))
-    J = contact_jacobian(q, finger.link_lengths_m, 0.5 * finger.link_lengths_m)
-    tau = applied_torques(finger, q, 2.0)
-    expected = np.linalg.solve(J[np.ix_([2, 3], [0, 1])].T, tau[[0, 1]])
-    np.testing.assert_allclose(result.normal_N, expected, rtol=1e-12)
+    expected = reference_forces(finger, q, (3, 4), 2.0, reduction=(1, 2))
+    np.testing.assert_allclose(result.normal_N, expected, rtol=1e-12)  # a 2x2 solve: rounding only
 
 
 def test_error_paths(finger):
