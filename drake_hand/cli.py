@@ -553,17 +553,19 @@ def simulation(args: argparse.Namespace) -> dict:
         "contacts": [dataclasses.asdict(contact) for contact in result.contacts],
         "contact_links": list(result.contact_links),
         "residual_Nm": result.residual_Nm,
-        "solver": f"drake discrete MultibodyPlant, SAP, point contact, dt = {args.time_step} s",
+        "solver": f"drake discrete MultibodyPlant, SAP, point contact, dt = {result.time_step_s:g} s",
         "settled": result.settled,
         "sim_time_s": result.sim_time_s,
         "wall_time_s": result.wall_time_s,
         "max_speed_rad_per_s": result.max_speed_rad_per_s,
+        "unsettled_reason": result.unsettled_reason,
     }
 
 
 def _simulate_arguments(parser: argparse.ArgumentParser) -> None:
     _add_objects(parser)
-    parser.add_argument("--time-step", type=float, default=1e-3, help="discrete time step in s (default 1e-3)")
+    parser.add_argument("--time-step", type=float, default=None,
+                        help="discrete time step in s (default 1e-3, 1e-4 with friction)")
     parser.add_argument("--ramp-time", type=float, default=0.5, help="tendon ramp duration in s (default 0.5)")
     parser.add_argument("--max-time", type=float, default=5.0, help="simulated time limit in s (default 5)")
 

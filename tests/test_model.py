@@ -163,12 +163,139 @@ def test_malformed_companion_is_a_model_error(model_copy, edit, message):
         load_finger(str(model_copy / "finger.sdf"))
 
 
-def test_renamed_model_simulates(model_copy):
-    """Nothing depends on the SDF's model name."""
+def test_renamed_model_simulates_alike(finger, model_copy):
+    """Nothing depends on the SDF's model name: the renamed copy rests where the original does."""
     from drake_hand.physics.objects import Cylinder
     from drake_hand.physics.simulation import simulate
 
     sdf = model_copy / "finger.sdf"
     sdf.write_text(sdf.read_text().replace('name="drake_hand_finger"', 'name="my_finger"'))
-    result = simulate([Cylinder(0.06, (0.045, 0.045))], 5.0, model=str(sdf), max_time_s=1.0)
-    assert result.contact_links == (7,)
+    D = 0.06
+    cylinder = Cylinder(D, (0.045, finger.contact_surface_offset_m[0] + D / 2 + 0.011))
+    original = simulate([cylinder], 5.0, max_time_s=1.0)
+    renamed = simulate([cylinder], 5.0, model=str(sdf), max_time_s=1.0)
+    assert renamed.contact_links == original.contact_links and original.contacts
+    # Same model, same solver: the same numbers to round-off.
+    np.testing.assert_allclose(renamed.q_rad, original.q_rad, atol=1e-12)
+
+
+def _scene_graph_plant():
+    from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+    from pydrake.systems.framework import DiagramBuilder
+
+    from drake_hand.physics.model import add_finger
+
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 1e-3)
+    (instance,) = add_finger(plant)
+    plant.Finalize()
+    return plant, scene_graph, instance
+
+
+def test_contact_properties_are_in_the_sdf(finger):
+    """Every link's collision geometry carries the point-contact properties Drake reads from the SDF."""
+    plant, scene_graph, instance = _scene_graph_plant()
+    inspector = scene_graph.model_inspector()
+    root = ET.parse(resolve_model_path(DEFAULT_MODEL)).getroot()
+    ns = {"drake": "http://drake.mit.edu"}
+    for name in ("palm", *finger.link_names):
+        (geometry,) = plant.GetCollisionGeometriesForBody(plant.GetBodyByName(name, instance))
+        properties = inspector.GetProximityProperties(geometry)
+        xml = root.find(f".//link[@name='{name}']/collision/drake:proximity_properties", ns)
+        # What Drake stored equals what the SDF says (so the SDF is the one place to change it).
+        for tag, key in (("point_contact_stiffness", "point_contact_stiffness"),
+                         ("hunt_crossley_dissipation", "hunt_crossley_dissipation"),
+                         ("relaxation_time", "relaxation_time")):
+            assert properties.GetProperty("material", key) == float(xml.find(f"drake:{tag}", ns).text)
+        friction = properties.GetProperty("material", "coulomb_friction")
+        assert friction.dynamic_friction() == float(xml.find("drake:mu_dynamic", ns).text)
+        assert friction.static_friction() == float(xml.find("drake:mu_static", ns).text)
+
+
+def test_finger_links_do_not_collide_with_each_other(finger):
+    """The SDF's collision filter group removes self-contact, also between links that share no joint."""
+    plant, scene_graph, instance = _scene_graph_plant()
+    inspector = scene_graph.model_inspector()
+    geometries = [plant.GetCollisionGeometriesForBody(plant.GetBodyByName(name, instance))[0]
+                  for name in ("palm", *finger.link_names)]
+    for a in range(len(geometries)):
+        for b in range(a + 1, len(geometries)):
+            assert inspector.CollisionFiltered(geometries[a], geometries[b])
+
+
+def test_joint_limits_and_actuators(finger):
+    """Every joint has finite limits around the straight finger and one actuator (the tendon drives it)."""
+    plant, _ = load_plant()
+    for name in finger.joint_names:
+        joint = plant.GetJointByName(name)
+        lower, upper = joint.position_lower_limits()[0], joint.position_upper_limits()[0]
+        assert np.isfinite(lower) and np.isfinite(upper) and lower < 0 < upper
+    actuated = sorted(plant.get_joint_actuator(i).joint().name() for i in plant.GetJointActuatorIndices())
+    assert actuated == sorted(finger.joint_names)
+    # The elastic hinges reach the free-closing angles at the article's 5 N (no contact).
+    closing = finger.free_closing_angles(5.0)
+    for i in np.flatnonzero(finger.elastic):
+        assert closing[i] < plant.GetJointByName(finger.joint_names[i]).position_upper_limits()[0]
+
+
+def test_the_model_does_not_weld_itself_and_fingers_compose():
+    """The SDF parsed alone leaves its base free (no weld inside); add_finger welds it, twice if asked."""
+    from pydrake.math import RigidTransform
+    from pydrake.multibody.parsing import Parser
+    from pydrake.multibody.plant import MultibodyPlant
+
+    from drake_hand.physics.model import add_finger, configure_parser
+
+    bare = MultibodyPlant(0.0)
+    parser = Parser(bare)
+    configure_parser(parser)
+    parser.AddModels(url=DEFAULT_MODEL)
+    bare.Finalize()
+    assert bare.num_positions() == 7 + 7  # a free base (quaternion + position) and the 7 joints
+
+    hand = MultibodyPlant(0.0)
+    first = add_finger(hand)
+    second = add_finger(hand, X_PF=RigidTransform([0.0, 0.0, 0.02]))
+    hand.Finalize()
+    assert hand.num_positions() == 14 and first != second
+    context = hand.CreateDefaultContext()
+    base = hand.GetFrameByName("finger_base", second[0]).CalcPoseInWorld(context).translation()
+    np.testing.assert_allclose(base, [0.0, 0.0, 0.02], atol=1e-15)
+
+
+def test_negative_spring_stiffness_is_named(model_copy):
+    sdf = model_copy / "finger.sdf"
+    text = sdf.read_text()
+    start = text.index("<joint name=\"joint_6\"")
+    spring = text.index("<spring_stiffness>", start) + len("<spring_stiffness>")
+    sdf.write_text(text[:spring] + "-" + text[spring:])
+    with pytest.raises(ModelError, match="joint 'joint_6' has <spring_stiffness> -"):
+        load_finger(str(sdf))
+
+
+def test_negative_spring_stiffness_is_one_line_and_exit_2(model_copy, capsys):
+    from drake_hand.cli import main
+
+    sdf = model_copy / "finger.sdf"
+    sdf.write_text(sdf.read_text().replace("<spring_stiffness>0.025<", "<spring_stiffness>-0.025<", 1))
+    code = main(["equilibrium", "--model", str(sdf), "--diameter", "0.06", "--center", "0.045,0.05"])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert len(err.strip().splitlines()) == 1 and "spring_stiffness" in err and "joint_1" in err
+
+
+def test_modal_damping_ratios_are_as_documented(finger):
+    """models/README.md's damping ratios: zeta_k = phi_k^T C phi_k / (2 omega_k), mass-normalised modes
+    of K phi = omega^2 M phi at the straight finger (M from the plant, K and C from the SDF)."""
+    import scipy.linalg
+
+    plant, _ = load_plant()
+    mass = plant.CalcMassMatrix(plant.CreateDefaultContext())
+    damping = np.diag([plant.GetJointByName(name).default_damping() for name in finger.joint_names])
+    omega_squared, modes = scipy.linalg.eigh(np.diag(finger.stiffness_Nm_per_rad), mass)
+    omega = np.sqrt(omega_squared)
+    zeta = np.array([modes[:, k] @ damping @ modes[:, k] / (2 * omega[k]) for k in range(7)])
+    # The README quotes two significant digits.
+    np.testing.assert_allclose(omega[[0, 1, 2, 6]], [24, 150, 510, 8.1e3], rtol=0.03)
+    np.testing.assert_allclose(zeta[:3], [0.09, 0.57, 1.9], rtol=0.05)
+    assert 1.6 <= zeta[3:].min() and zeta[3:].max() <= 7.0

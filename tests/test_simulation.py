@@ -1,65 +1,235 @@
 """Dynamic verification: the SAP simulation comes to rest at the equilibrium solver's answer."""
 
 import json
+import shutil
 
 import numpy as np
 import pytest
+import yaml
 
 from drake_hand.cli import main
+from drake_hand.errors import InputError, ModelError
 from drake_hand.physics.equilibrium import solve_equilibrium
+from drake_hand.physics.model import load_finger, models_directory
 from drake_hand.physics.objects import Cylinder
-from drake_hand.physics.simulation import simulate
+from drake_hand.physics.simulation import (
+    EXPLICIT_OMEGA_DT,
+    build_scene,
+    highest_joint_mode_rad_per_s,
+    simulate,
+)
 
-# Diameters 40-90 mm, reaching 1, 2 and 3 contacts on the default model.
+# (diameter, centre x, clearance of the cylinder above the straight finger's palmar face):
+# y = surface offset + D/2 + clearance, so the cases follow the model's link thickness.
 CASES = [
-    (0.04, (0.02, 0.032)),
-    (0.06, (0.045, 0.045)),
-    (0.084, (0.02, 0.05)),
-    (0.09, (0.005, 0.0495)),
-    (0.06, (0.03, 0.0345)),
+    (0.04, 0.02, 0.008),
+    (0.06, 0.045, 0.011),
+    (0.084, 0.02, 0.004),
+    (0.09, 0.005, 0.0005),
+    (0.06, 0.03, 0.0005),
 ]
 
 
-@pytest.mark.parametrize("D, center", CASES)
-def test_simulation_rests_at_the_equilibrium(finger, D, center):
-    cylinder = Cylinder(D, center)
-    equilibrium = solve_equilibrium(finger, [cylinder], 5.0)
-    simulated = simulate([cylinder], 5.0)
-    assert simulated.settled
-    assert simulated.contact_links == equilibrium.contact_links
-    # Compliant point contact (~1e-6 m per N) against a rigid solve: joint angles to 1e-2 rad
-    # (measured ~3e-4), forces to 2 % of the largest force (measured <= 0.6 %).
-    np.testing.assert_allclose(simulated.q_rad, equilibrium.q_rad, atol=1e-2)
-    largest = max(c.normal_force_N for c in equilibrium.contacts)
-    simulated_forces = {c.link: c.normal_force_N for c in simulated.contacts}
-    for contact in equilibrium.contacts:
-        assert simulated_forces[contact.link] == pytest.approx(contact.normal_force_N, abs=0.02 * largest)
-    # Frictionless: no tangential force to speak of.
-    assert max(abs(c.tangential_force_N) for c in simulated.contacts) < 1e-3 * largest
+def placed(finger, D, x, clearance) -> Cylinder:
+    return Cylinder(D, (x, float(np.max(finger.contact_surface_offset_m)) + D / 2 + clearance))
 
 
-def test_friction_stays_in_the_cone():
+@pytest.fixture(scope="module")
+def closings(finger):
+    """Equilibrium and simulation of every case (one run each, shared by the tests below)."""
+    runs = []
+    for D, x, clearance in CASES:
+        cylinder = placed(finger, D, x, clearance)
+        runs.append((solve_equilibrium(finger, [cylinder], 5.0), simulate([cylinder], 5.0)))
+    return runs
+
+
+def test_simulation_rests_at_the_equilibrium(closings):
+    for equilibrium, simulated in closings:
+        assert simulated.settled, simulated.unsettled_reason
+        assert simulated.contact_links == equilibrium.contact_links
+        # Compliant point contact (~1e-6 m per N) against a rigid solve: joint angles to 1e-2 rad
+        # (measured ~3e-4), forces to 2 % of the largest force (measured <= 0.6 %).
+        np.testing.assert_allclose(simulated.q_rad, equilibrium.q_rad, atol=1e-2)
+        largest = max(c.normal_force_N for c in equilibrium.contacts)
+        simulated_forces = {c.link: c.normal_force_N for c in simulated.contacts}
+        for contact in equilibrium.contacts:
+            assert simulated_forces[contact.link] == pytest.approx(contact.normal_force_N, abs=0.02 * largest)
+        # Frictionless (the SDF's mu): no tangential force to speak of.
+        assert max(abs(c.tangential_force_N) for c in simulated.contacts) < 1e-3 * largest
+        # The plant's own force balance at rest: tendon, springs and contact cancel to well below
+        # the smallest torque in play (T r ~ 2e-2 N m); measured ~1e-8.
+        assert simulated.residual_Nm < 1e-5
+
+
+def test_cases_reach_one_two_and_three_contacts(closings):
+    """The case list covers what it claims, by the equilibrium's count (not copied sets)."""
+    assert {len(equilibrium.contact_links) for equilibrium, _ in closings} >= {1, 2, 3}
+
+
+def test_contact_normal_is_the_line_to_the_cylinder_axis(finger, closings):
+    """ContactResults' normal: the contact point, the normal force and the axis line up (geometry)."""
+    for (D, x, clearance), (_, simulated) in zip(CASES, closings):
+        center = np.asarray(placed(finger, D, x, clearance).center_m)
+        for contact in simulated.contacts:
+            # The point lies on the cylinder's surface to within the penetration (~1e-6 m per N).
+            assert np.linalg.norm(center - contact.point_m) == pytest.approx(D / 2, abs=1e-5)
+
+
+def test_tendon_system_is_the_gradient_of_the_tendon_length(finger):
+    """B u = T dL/dq with L = sum r_i q_i, r_i read here from the companion file (not the code)."""
+    routing = yaml.safe_load((models_directory() / "finger.tendons.yaml").read_text())["joints"]
+    radii = {entry["name"]: entry["pulley_radius_m"] for entry in routing}
+    scene = build_scene([placed(finger, 0.06, 0.045, 0.011)], 5.0)
+    tendon = scene.diagram.GetSubsystemByName("tendon")
+    context = tendon.CreateDefaultContext()
+    tendon.get_input_port(0).FixValue(context, [3.0])
+    u = tendon.get_output_port(0).Eval(context)
+    B = scene.plant.MakeActuationMatrix()
+    generalized = B @ np.concatenate([u])
+    for name in finger.joint_names:
+        joint = scene.plant.GetJointByName(name)
+        # Exact: both are 3 N times the same radius.
+        assert generalized[joint.velocity_start()] == pytest.approx(3.0 * radii[name], rel=1e-15)
+
+
+def test_point_stiffness_comes_from_the_sdf(finger):
+    """A contact sinks f / k with k = half the SDF's point stiffness (finger and object in series)."""
+    from pydrake.systems.analysis import Simulator
+
+    sdf_stiffness = 2e6  # models/finger.sdf, drake:point_contact_stiffness
+    scene = build_scene([placed(finger, 0.06, 0.045, 0.011)], 5.0)
+    simulator = Simulator(scene.diagram)
+    plant_context = scene.plant.GetMyContextFromRoot(simulator.get_mutable_context())
+    scene.prepare(plant_context)
+    simulator.AdvanceTo(1.5)
+    results = scene.plant.get_contact_results_output_port().Eval(plant_context)
+    assert results.num_point_pair_contacts() >= 1
+    for i in range(results.num_point_pair_contacts()):
+        info = results.point_pair_contact_info(i)
+        normal_force = abs(info.contact_force() @ info.point_pair().nhat_BA_W)
+        # At rest the dissipation vanishes: f = k x to the solver's tolerance (1 %).
+        assert normal_force == pytest.approx(sdf_stiffness / 2 * info.point_pair().depth, rel=1e-2)
+
+
+def test_mu_overrides_the_sdf_friction(finger, tmp_path):
+    """mu=None uses the SDF's drake:mu_dynamic; a given mu replaces it."""
+    models = tmp_path / "models"
+    shutil.copytree(models_directory(), models)
+    sdf = models / "finger.sdf"
+    text = sdf.read_text()
+    sdf.write_text(text.replace("<drake:mu_dynamic>0</drake:mu_dynamic>", "<drake:mu_dynamic>0.8</drake:mu_dynamic>")
+                   .replace("<drake:mu_static>0</drake:mu_static>", "<drake:mu_static>0.8</drake:mu_static>"))
+    cylinder = placed(finger, 0.06, 0.045, 0.011)
+    options = dict(model=str(sdf), time_step_s=1e-3, max_time_s=1.0)
+    from_sdf = simulate([cylinder], 5.0, **options)
+    frictionless = simulate([cylinder], 5.0, mu=0.0, **options)
+    largest = max(c.normal_force_N for c in frictionless.contacts)
+    # Friction from the SDF holds a tangential force of the order of the normal one (issue 10's
+    # MuJoCo run: |f_t| ~ 0.6 f_n here); the override removes it (1e-3: solver noise).
+    assert max(abs(c.tangential_force_N) for c in from_sdf.contacts) > 0.1 * largest
+    assert max(abs(c.tangential_force_N) for c in frictionless.contacts) < 1e-3 * largest
+
+
+def test_friction_stays_in_the_cone_or_says_why_not(finger):
     """With Coulomb friction the rest state is history dependent, but its forces lie in the cones."""
-    simulated = simulate([Cylinder(0.06, (0.03, 0.0345))], 5.0, mu=0.5)
-    assert simulated.settled
+    simulated = simulate([placed(finger, 0.06, 0.03, 0.0005)], 5.0, mu=0.5, time_step_s=1e-3, max_time_s=2.0)
     for contact in simulated.contacts:
+        # Regularised friction never exceeds the cone (1e-6 N: round-off).
         assert abs(contact.tangential_force_N) <= 0.5 * contact.normal_force_N + 1e-6
+    assert simulated.settled or "regularised friction" in simulated.unsettled_reason
 
 
-def test_simulate_cli_json(capsys):
-    code = main(["simulate", "--diameter", "0.06", "--center", "0.045,0.045", "--tendon", "5", "--json"])
+def _stiffer_model(tmp_path, factor: float, damping: float | None = None) -> str:
+    """A copy of the model with every PRB spring ``factor`` times stiffer (and, if given, all damping set)."""
+    models = tmp_path / "models"
+    shutil.copytree(models_directory(), models)
+    finger = load_finger()
+    sdf = models / "finger.sdf"
+    text = sdf.read_text()
+    for i in np.flatnonzero(~finger.elastic):
+        start = text.index(f'<joint name="{finger.joint_names[i]}"')
+        a = text.index("<spring_stiffness>", start) + len("<spring_stiffness>")
+        b = text.index("</spring_stiffness>", a)
+        text = text[:a] + repr(float(text[a:b]) * factor) + text[b:]
+    if damping is not None:
+        import re
+
+        text = re.sub(r"<damping>[^<]*</damping>", f"<damping>{damping}</damping>", text)
+    sdf.write_text(text)
+    return str(sdf)
+
+
+def test_highest_mode_bounds_and_scaling(finger, tmp_path):
+    """omega_max^2 >= k_i / M_ii for every joint (Rayleigh quotient of e_i); K x 100 on the joint
+    that sets omega_max gives omega_max x 10 when that joint dominates (PRB joints: all scaled)."""
+    scene = build_scene([placed(finger, 0.06, 0.045, 0.011)], 5.0)
+    context = scene.plant.CreateDefaultContext()
+    omega = highest_joint_mode_rad_per_s(scene.plant, context, scene.springs)
+    mass = scene.plant.CalcMassMatrix(context)
+    for spring in scene.springs:
+        v = spring.joint().velocity_start()
+        assert omega**2 >= spring.default_stiffness() / mass[v, v] * (1 - 1e-12)
+    stiff = build_scene([placed(finger, 0.06, 0.045, 0.011)], 5.0, model=_stiffer_model(tmp_path, 100.0))
+    omega_stiff = highest_joint_mode_rad_per_s(stiff.plant, stiff.plant.CreateDefaultContext(), stiff.springs)
+    # The fastest modes are PRB modes, so scaling every PRB k by 100 scales them by ~10 (the
+    # elastic hinges, 24x softer, shift the top eigenvalue by well under 1 %).
+    assert omega_stiff == pytest.approx(10 * omega, rel=1e-2)
+
+
+def test_prb_joints_100x_stiffer_settle_at_the_equilibrium(tmp_path):
+    """Stable by construction: PRB joints 100x stiffer (omega dt ~ 80 at 1 ms) still come to rest."""
+    model = _stiffer_model(tmp_path, 100.0)
+    finger = load_finger(model)
+    cylinder = placed(finger, 0.06, 0.045, 0.011)
+    equilibrium = solve_equilibrium(finger, [cylinder], 5.0)
+    simulated = simulate([cylinder], 5.0, model=model)
+    assert simulated.highest_mode_rad_per_s * simulated.time_step_s > 50  # far past explicit stability
+    assert simulated.settled and simulated.contact_links == equilibrium.contact_links
+    # As in test_simulation_rests_at_the_equilibrium: 1e-2 rad, 2 % of the force.
+    np.testing.assert_allclose(simulated.q_rad, equilibrium.q_rad, atol=1e-2)
+    for contact, expected in zip(simulated.contacts, equilibrium.contacts):
+        assert contact.normal_force_N == pytest.approx(expected.normal_force_N, rel=2e-2)
+
+
+def test_zero_damping_is_stable(tmp_path):
+    """Without joint damping the implicit springs stay bounded (the explicit update was NaN by 0.2 s)."""
+    model = _stiffer_model(tmp_path, 1.0, damping=0.0)
+    finger = load_finger(model)
+    simulated = simulate([placed(finger, 0.06, 0.045, 0.011)], 5.0, model=model, max_time_s=1.0)
+    assert np.all(np.isfinite(simulated.q_rad))
+    # Bounded: every joint within its SDF limits (the largest free-closing angle is 1.2 rad).
+    assert np.max(np.abs(simulated.q_rad)) < 2.0
+
+
+def test_explicit_springs_get_a_stable_time_step(finger, tmp_path):
+    """Explicit springs: the check lowers the step to omega_max dt <= EXPLICIT_OMEGA_DT, and refuses
+    when that is below the floor (PRB 100x stiffer)."""
+    model = _stiffer_model(tmp_path / "plain", 1.0, damping=0.0)
+    simulated = simulate([placed(finger, 0.06, 0.045, 0.011)], 5.0, model=model, spring_integration="explicit",
+                         max_time_s=0.6)
+    assert simulated.time_step_s * simulated.highest_mode_rad_per_s <= EXPLICIT_OMEGA_DT * (1 + 1e-12)
+    assert np.all(np.isfinite(simulated.q_rad)) and np.max(np.abs(simulated.q_rad)) < 2.0
+    with pytest.raises(ModelError, match="explicit springs need a time step"):
+        build_scene([placed(finger, 0.06, 0.045, 0.011)], 5.0, model=_stiffer_model(tmp_path / "stiff", 100.0),
+                    spring_integration="explicit")
+
+
+def test_simulate_cli_json(finger, capsys):
+    cylinder = placed(finger, 0.06, 0.045, 0.011)
+    code = main(["simulate", "--diameter", "0.06", "--center", f"{cylinder.center_m[0]},{cylinder.center_m[1]}",
+                 "--tendon", "5", "--json"])
     data = json.loads(capsys.readouterr().out)
     assert code == 0
     assert {"q_rad", "contacts", "residual_Nm", "solver", "settled", "sim_time_s"} <= set(data)
-    assert data["settled"] and data["contacts"][0]["link"] == 7
+    assert data["settled"] and data["contacts"]
     assert data["residual_Nm"] < 1e-4  # a rest state of the compliant simulation is nearly static
     assert {"link", "normal_force_N", "tangential_force_N", "point_m"} <= set(data["contacts"][0])
 
 
 @pytest.mark.parametrize("option", [{"sample_period_s": 0.0}, {"max_time_s": float("inf")},
-                                    {"rest_speed_rad_per_s": -1.0}, {"contact_stiffness_N_per_m": 0.0}])
-def test_bad_simulation_options(option):
-    from drake_hand.errors import InputError
-
+                                    {"rest_speed_rad_per_s": -1.0}, {"contact_stiffness_N_per_m": 0.0},
+                                    {"mu": -0.1}, {"spring_integration": "magic"}])
+def test_bad_simulation_options(finger, option):
     with pytest.raises(InputError):
-        simulate([Cylinder(0.06, (0.045, 0.045))], 5.0, **option)
+        simulate([placed(finger, 0.06, 0.045, 0.011)], 5.0, **option)

@@ -29,6 +29,7 @@ from __future__ import annotations
 import dataclasses
 import os
 from pathlib import Path
+from xml.etree import ElementTree
 
 import numpy as np
 import yaml
@@ -288,18 +289,64 @@ def _entry(entries: list, index: int, key: str, companion: Path, what: str):
     return value
 
 
-def add_finger(plant: MultibodyPlant, model: str = DEFAULT_MODEL) -> list:
-    """Adds the finger SDF to an unfinalized ``plant`` (strict parsing); returns its model instances."""
+FINGER_BASE_FRAME = "finger_base"
+
+
+def _check_sdf_springs(path: Path, model: str) -> None:
+    """Refuses a negative or non-finite ``<spring_stiffness>`` before Drake asserts on it."""
+    try:
+        root = ElementTree.parse(path).getroot()
+    except ElementTree.ParseError:
+        return  # Drake's parser names the XML error itself
+    for joint in root.iter("joint"):
+        for tag in ("spring_stiffness", "spring_reference"):
+            for element in joint.iterfind(f"axis/dynamics/{tag}"):
+                try:
+                    value = float(element.text)
+                except (TypeError, ValueError):
+                    raise ModelError(f"{model}: joint '{joint.get('name')}' has <{tag}> "
+                                     f"{element.text!r}, not a number") from None
+                if not np.isfinite(value) or (tag == "spring_stiffness" and value < 0):
+                    raise ModelError(f"{model}: joint '{joint.get('name')}' has <{tag}> {element.text.strip()}: "
+                                     "a torsion spring needs a finite stiffness >= 0 N*m/rad")
+
+
+def add_finger(
+    plant: MultibodyPlant,
+    model: str = DEFAULT_MODEL,
+    *,
+    X_PF: RigidTransform | None = None,
+    parent_frame=None,
+) -> list:
+    """Adds the finger SDF to an unfinalized ``plant`` and welds its base; returns its model instances.
+
+    The SDF has no weld of its own (so fingers compose into a hand): its
+    ``finger_base`` frame is welded here to ``parent_frame`` (default: the
+    world frame) at pose ``X_PF`` (default: identity). Parsing is strict.
+    """
     parser = Parser(plant)
     configure_parser(parser)
+    parser.SetAutoRenaming(True)  # a second finger of the same SDF gets its own instance name
     path = resolve_model_path(model)
+    _check_sdf_springs(path, model)
     try:
         if model.startswith("package://"):
-            return parser.AddModels(url=model)
-        return parser.AddModels(file_name=str(path))
+            instances = parser.AddModels(url=model)
+        else:
+            instances = parser.AddModels(file_name=str(path))
     except RuntimeError as error:
         first_line = str(error).strip().splitlines()[0] if str(error).strip() else repr(error)
         raise ModelError(f"could not parse {model}: {first_line}") from None
+    bases = [plant.GetFrameByName(FINGER_BASE_FRAME, instance) for instance in instances
+             if plant.HasFrameNamed(FINGER_BASE_FRAME, instance)]
+    if len(bases) != 1:
+        raise ModelError(f"{model} must define one frame '{FINGER_BASE_FRAME}' (the finger base the loader welds)")
+    try:
+        plant.WeldFrames(parent_frame or plant.world_frame(), bases[0], X_PF or RigidTransform())
+    except RuntimeError as error:
+        raise ModelError(f"could not weld the base of {model}: {str(error).strip().splitlines()[0]} "
+                         "(the model must not weld itself to the world)") from None
+    return instances
 
 
 def load_plant(
