@@ -413,7 +413,7 @@ def build_scene(
     meshcat=None,
 ) -> Scene:
     """The diagram: discrete plant (finger + cylinders), scene graph, the tendon ramp
-    (``tendon_tension``) into `TendonActuation` (``tendon``) into the finger's actuation
+    (``tendon_source``) into `TendonActuation` (``tendon``) into the finger's actuation
     input and, when ``meshcat`` is given, a MeshcatVisualizer.
 
     ``mu`` and ``contact_stiffness_N_per_m`` (the finger-object pair's stiffness)
@@ -510,7 +510,7 @@ def build_scene(
     breaks = [0.0, max(ramp_time_s, 1e-9), max_time_s + 1.0]
     tension = PiecewisePolynomial.FirstOrderHold(breaks, np.array([[0.0, tendon_N, tendon_N]]))
     source_system = builder.AddSystem(TrajectorySource(tension))
-    source_system.set_name("tendon_tension")
+    source_system.set_name("tendon_source")
     builder.Connect(source_system.get_output_port(), tendon.get_input_port(0))
     builder.Connect(tendon.get_output_port(0), plant.get_actuation_input_port(instance))
     visualizer = None
