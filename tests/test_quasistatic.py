@@ -201,7 +201,8 @@ def test_agrees_with_the_sap_simulation(cases, count):
     """
     mu = 0.5
     _, dut = closing(cases[count], mu=mu)
-    simulated = simulate(cases[count], TENDON_N, mu=mu, ramp_time_s=2.0, max_time_s=6.0)
+    # The 1 ms step this test was written against (the simulation's friction default is now 0.1 ms).
+    simulated = simulate(cases[count], TENDON_N, mu=mu, ramp_time_s=2.0, max_time_s=6.0, time_step_s=1e-3)
     if not simulated.settled:
         pytest.xfail("the SAP simulation with friction does not settle (regularised friction creeps)")
     assert simulated.contact_links == dut.contact_links
