@@ -2,14 +2,18 @@
 
 import dataclasses
 import json
+import math
 import re
+import shutil
 
 import numpy as np
 import pytest
+import yaml
 
 from drake_hand.cli import main
 from drake_hand.physics.closed_form import contact_forces
 from drake_hand.physics.equilibrium import solve_equilibrium
+from drake_hand.physics.model import load_finger, models_directory
 from drake_hand.physics.objects import Cylinder
 from drake_hand.report.study import StudySettings, run_study
 from drake_hand.studies.placement import PlacementGrid, placement_map
@@ -76,12 +80,42 @@ def _header_of(finger, grid, tendon, folder):
     return json.loads(lines[0])["header"]
 
 
+def _modified_model(folder):
+    """The default model with the PIP and DIP pulley radii swapped and the soft hinges 3x stiffer,
+    written as an SDF and its companion file (the report must stay true on it)."""
+    source = models_directory()
+    companion = yaml.safe_load((source / "finger.tendons.yaml").read_text())
+    joints = {joint["name"]: joint for joint in companion["joints"]}
+    joints["joint_5"]["pulley_radius_m"], joints["joint_7"]["pulley_radius_m"] = (
+        joints["joint_7"]["pulley_radius_m"], joints["joint_5"]["pulley_radius_m"])
+    sdf = (source / "finger.sdf").read_text()
+    for joint in companion["joints"]:
+        if joint["elastic"]:
+            pattern = re.compile(rf'(<joint name="{joint["name"]}".*?<spring_stiffness>)([^<]+)(</spring_stiffness>)',
+                                 re.S)
+            sdf, count = pattern.subn(lambda m: m.group(1) + repr(3 * float(m.group(2))) + m.group(3), sdf)
+            assert count == 1
+    (folder / "stiff_swapped.sdf").write_text(sdf)
+    (folder / "stiff_swapped.tendons.yaml").write_text(yaml.safe_dump(companion))
+    return str(folder / "stiff_swapped.sdf")
+
+
 @pytest.fixture(scope="module")
-def report_folder(finger, tmp_path_factory):
+def modified_finger(finger, tmp_path_factory):
+    dut = load_finger(_modified_model(tmp_path_factory.mktemp("model")))
+    # The modification took: r5 and r7 swapped, the soft hinges stiffer, the PRB joints as they were.
+    assert dut.pulley_radii_m[4] == finger.pulley_radii_m[6] and dut.pulley_radii_m[6] == finger.pulley_radii_m[4]
+    np.testing.assert_allclose(dut.stiffness_Nm_per_rad[dut.elastic], 3 * finger.stiffness_Nm_per_rad[finger.elastic])
+    np.testing.assert_allclose(dut.stiffness_Nm_per_rad[~dut.elastic], finger.stiffness_Nm_per_rad[~finger.elastic])
+    return dut
+
+
+@pytest.fixture(scope="module")
+def report_folder(modified_finger, tmp_path_factory):
     out = tmp_path_factory.mktemp("report")
     settings = StudySettings(resolution=21, samples_per_region=1, crosscheck_samples=2, sweep_points=3,
                              quick_placement=True, simulations=1)
-    summary = run_study(finger, out, settings, progress=False)
+    summary = run_study(modified_finger, out, settings, progress=False)
     return out, summary
 
 
@@ -128,3 +162,161 @@ def test_study_cli_errors(capsys, tmp_path):
     blocker.write_text("")
     code = main(["study", "--out", str(blocker), "--quick"])
     assert code == 2 and "not a folder" in capsys.readouterr().err
+
+
+# -- the prose states only what the data beside it says ----------------------------------------------
+#
+# An evaluator of the claim records of its own (not drake_hand.report.claims): every number a sentence
+# quotes is recomputed from the data files, every comparison that chose a sentence's words is decided
+# again, and no sentence holds a digit that is not a quoted part (or a citation such as "Eq. (9)").
+
+
+def _many(values):
+    return list(values[0]) if len(values) == 1 and isinstance(values[0], list) else list(values)
+
+
+def _competition_ranks(values, rel):
+    tolerance = rel * max(abs(v) for v in values)
+    return [1 + sum(w - v > tolerance for w in values) for v in values]
+
+
+def _orders_alike(a, b):
+    pairs = [(i, j) for i in range(len(a)) for j in range(i + 1, len(a))]
+    return all(np.sign(a[j] - a[i]) == np.sign(b[j] - b[i]) for i, j in pairs)
+
+
+OPERATIONS = {
+    "min": lambda *v: min(_many(v)), "max": lambda *v: max(_many(v)), "sum": lambda *v: sum(_many(v)),
+    "mean": lambda *v: sum(_many(v)) / len(_many(v)), "median": lambda *v: float(np.median(_many(v))),
+    "len": len, "add": lambda a, b: a + b, "sub": lambda a, b: a - b, "mul": lambda a, b: a * b,
+    "div": lambda a, b: a / b, "abs": abs, "not": np.logical_not, "and": np.logical_and,
+    "count": lambda *v: int(sum(np.sum(x) for x in _many(v))),
+    "mask": lambda rows: np.array([[c == "1" for c in row] for row in rows]),
+    "argmax": lambda *v: int(np.argmax(_many(v))), "pick": lambda i, *v: _many(v)[i],
+    "all": lambda *v: all(_many(v)), "any": lambda *v: any(_many(v)), "eq": lambda a, b: a == b,
+    "lt": lambda a, b: a < b, "le": lambda a, b: a <= b, "gt": lambda a, b: a > b, "ge": lambda a, b: a >= b,
+    "if": lambda c, a, b: a if c else b, "list": lambda *v: list(v),
+    "field": lambda rows, key: [row[key] for row in rows], "lengths": lambda rows: [len(r) for r in rows],
+    "select": lambda values, keep: [v for v, k in zip(values, keep) if k],
+    "count_eq": lambda values, x: sum(v == x for v in values),
+    "count_contains": lambda rows, x: sum(x in row for row in rows),
+    "join": lambda values, sep: sep.join(map(str, values)), "nz": lambda v: 0.0 if v is None else v,
+    "concat": lambda *v: [x for values in v for x in values],
+    "ranks": _competition_ranks, "same_order": _orders_alike,
+    "removesuffix": lambda text, suffix: text[:-len(suffix)] if text.endswith(suffix) else text,
+}
+COMPARE = {"<": lambda a, b: a < b, "<=": lambda a, b: a <= b, ">": lambda a, b: a > b,
+           ">=": lambda a, b: a >= b, "==": lambda a, b: a == b, "!=": lambda a, b: a != b}
+# What may carry digits outside a quoted part: citations of the article, section numbers, names of
+# variables (q5, J2) and signs in definitions (u_i < 0); any other digit in a sentence would be a number
+# typed in, not computed.
+CITATIONS = re.compile(r"Eq\. \(\d+\)(–\(\d+\))?|§\d+(\.\d+)*|Fig\. \d+|\*Electronics\* 13\(7\) 1319, 2024"
+                       r"|[Ss]ection \d+|μ = η = 0|[<>] 0\b|\b[A-Za-z]+_?\d+\b")
+
+
+def _evaluate(expression, folder, cache):
+    if "const" in expression:
+        return expression["const"]
+    if "source" in expression:
+        if expression["source"] not in cache:
+            cache[expression["source"]] = json.loads((folder / expression["source"]).read_text())
+        value = cache[expression["source"]]
+        for key in expression["at"]:
+            value = value[key]
+        return value
+    return OPERATIONS[expression["op"]](*(_evaluate(arg, folder, cache) for arg in expression["args"]))
+
+
+def _formatted(value, fmt):
+    if fmt == "label":
+        return "{" + ",".join(str(v) for v in value) + "}"
+    return format(value, fmt)
+
+
+def _same(a, b):
+    if isinstance(a, float) or isinstance(b, float):
+        return math.isclose(a, b, rel_tol=1e-12, abs_tol=1e-15)  # JSON round trip of a float: exact up to repr
+    return a == b
+
+
+def _prose_blocks(markdown: str) -> list[str]:
+    """Paragraphs and bullets of the report: not headings, tables, figures or their captions."""
+    blocks, after_figure = [], False
+    for block in markdown.split("\n\n"):
+        block = block.strip()
+        if not block or block.startswith(("#", "|")):
+            after_figure = False
+            continue
+        if block.startswith("!["):
+            after_figure = True
+            continue
+        if after_figure and block.startswith("*") and block.endswith("*"):
+            after_figure = False
+            continue
+        after_figure = False
+        blocks += [line[2:] for line in block.splitlines()] if block.startswith("- ") else [block]
+    return blocks
+
+
+def claim_problems(folder) -> list[str]:
+    """Everything in report.md that the data files beside it do not say (empty: the report is true)."""
+    claims = json.loads((folder / "claims.json").read_text())
+    texts = {claim["text"] for claim in claims}
+    problems = [f"unrecorded prose: {block[:80]}" for block in _prose_blocks((folder / "report.md").read_text())
+                if block not in texts]
+    cache: dict = {}
+    for claim in claims:
+        parts = claim["parts"]
+        where = claim["text"][:60]
+        if claim["template"].format(**{name: part["text"] for name, part in parts.items()}) != claim["text"]:
+            problems.append(f"text is not its template filled: {where}")
+        typed = [re.sub(r"\{[a-zA-Z_0-9]+\}", "", claim["template"])] + [
+            part["text"] for part in parts.values() if part["kind"] == "text"]
+        for piece in typed:
+            if re.search(r"\d", CITATIONS.sub("", piece)):
+                problems.append(f"a number typed into the prose: {CITATIONS.sub('', piece)[:80]!r}")
+        for name, part in parts.items():
+            if part["kind"] == "quote":
+                value = _evaluate(part["expression"], folder, cache)
+                value = value.item() if isinstance(value, np.generic) else value
+                if not _same(value, part["value"]) or _formatted(value, part["format"]) != part["text"]:
+                    problems.append(f"{name} = {part['text']} but the data say {value!r}: {where}")
+            elif part["kind"] == "verdict":
+                holds = bool(COMPARE[part["comparison"]](_evaluate(part["left"], folder, cache),
+                                                         _evaluate(part["right"], folder, cache)))
+                if part["text"] != (part["if_true"] if holds else part["if_false"]):
+                    problems.append(f"{name} says {part['text']!r} but the comparison is {holds}: {where}")
+    return problems
+
+
+def test_report_states_only_what_its_data_say(report_folder):
+    out, _ = report_folder
+    claims = json.loads((out / "claims.json").read_text())
+    quoted = [part for claim in claims for part in claim["parts"].values() if part["kind"] == "quote"]
+    decided = [part for claim in claims for part in claim["parts"].values() if part["kind"] == "verdict"]
+    assert len(quoted) > 100 and len(decided) > 10  # the check below is not vacuous
+    assert claim_problems(out) == []
+
+
+def test_the_claim_check_fails_on_a_report_its_data_contradict(report_folder, tmp_path):
+    out, _ = report_folder
+    shutil.copytree(out, tmp_path / "copy")
+    copy = tmp_path / "copy"
+    # A quoted number: the sweep's closed-form force on the last link, as if the data said otherwise.
+    sweep = json.loads((copy / "sweep.json").read_text())
+    sweep[-1]["closed_form_contact_rule_N"] += 0.5
+    (copy / "sweep.json").write_text(json.dumps(sweep))
+    # A comparison: the reduction check, with the agreement rates of the two reductions exchanged.
+    check = json.loads((copy / "reduction_check.json").read_text())
+    summary = check["summary"]
+    summary["elastic"]["agreement_rate"], summary["contact"]["agreement_rate"] = (
+        summary["contact"]["agreement_rate"] - 0.01, summary["elastic"]["agreement_rate"] + 0.01)
+    (copy / "reduction_check.json").write_text(json.dumps(check))
+    # And a sentence typed in.
+    report = (copy / "report.md").read_text()
+    (copy / "report.md").write_text(report.replace("## 5.", "Our f7 is 0.60 N.\n\n## 5.", 1))
+    problems = claim_problems(copy)
+    assert any("but the data say" in p and "sweep" not in p for p in problems) or any(
+        "but the data say" in p for p in problems)
+    assert any("but the comparison is" in p for p in problems)
+    assert any(p.startswith("unrecorded prose: Our f7") for p in problems)

@@ -4,6 +4,13 @@ Blocks: headings, paragraphs, tables and figures. The HTML embeds every figure
 (base64 PNG), so the file can be mailed or opened anywhere; the Markdown links
 the PNGs beside it. Both renderings come from the same blocks, so their
 numbers cannot drift apart.
+
+Paragraphs and bullets are templates (`str.format` syntax, literal braces
+doubled) filled with the parts of `drake_hand.report.claims`; each rendered
+sentence keeps a record of its parts in `Report.claims` (what it quotes, from
+which file, and which comparison chose its words), written beside the report
+as ``claims.json``. Prose without parts is a definition or a statement about
+the method, and its record says so by having none.
 """
 
 from __future__ import annotations
@@ -14,20 +21,34 @@ import html
 import re
 from pathlib import Path
 
+from drake_hand.report.claims import Text
+
 
 @dataclasses.dataclass
 class Report:
     title: str
     blocks: list[tuple] = dataclasses.field(default_factory=list)
+    claims: list[dict] = dataclasses.field(default_factory=list)
 
     def heading(self, text: str, level: int = 2) -> None:
         self.blocks.append(("heading", level, text))
 
-    def paragraph(self, text: str) -> None:
-        self.blocks.append(("paragraph", text))
+    def paragraph(self, template: str, **parts) -> None:
+        """A paragraph: ``template`` filled with ``parts`` (Quote, Verdict, Text; a str is a Text)."""
+        self.blocks.append(("paragraph", self._claim("paragraph", template, parts)))
 
-    def bullets(self, items: list[str]) -> None:
-        self.blocks.append(("bullets", items))
+    def bullets(self, items: list) -> None:
+        """Bullets, each a template or a (template, parts) pair."""
+        self.blocks.append(("bullets", [self._claim("bullet", *((item, {}) if isinstance(item, str) else item))
+                                        for item in items]))
+
+    def _claim(self, kind: str, template: str, parts: dict) -> str:
+        parts = {name: Text(part) if isinstance(part, str) else part for name, part in parts.items()}
+        text = template.format(**{name: part.text for name, part in parts.items()})
+        section = next((block[2] for block in reversed(self.blocks) if block[0] == "heading"), "")
+        self.claims.append({"section": section, "kind": kind, "template": template, "text": text,
+                            "parts": {name: part.record() for name, part in parts.items()}})
+        return text
 
     def table(self, header: list[str], rows: list[list]) -> None:
         self.blocks.append(("table", header, [[_cell(value) for value in row] for row in rows]))

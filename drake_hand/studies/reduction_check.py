@@ -31,6 +31,8 @@ from drake_hand.studies.parallel import parallel_map, worker_finger
 from drake_hand.studies.regions import Region
 
 PIN_DIAMETER_m = 0.006
+# The true verdict is 'stable' when the equilibrium stays this close to the sample (every joint).
+NEAR_rad = 0.1
 
 
 @dataclasses.dataclass(frozen=True)
@@ -57,7 +59,7 @@ def pins_for(finger: Finger, q: np.ndarray, contacts, contact_at, diameter_m: fl
 
 
 def true_verdict(finger: Finger, q: np.ndarray, contacts, contact_at, tendon_N: float, *,
-                 pin_diameter_m: float = PIN_DIAMETER_m, near_rad: float = 0.1) -> Verdict:
+                 pin_diameter_m: float = PIN_DIAMETER_m, near_rad: float = NEAR_rad) -> Verdict:
     """The full-equilibrium verdict at one sample, beside both reductions' predictions."""
     predicted_stable, predicted_forces = {}, {}
     for reduction in REDUCTIONS:
