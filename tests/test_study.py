@@ -316,7 +316,6 @@ def test_the_claim_check_fails_on_a_report_its_data_contradict(report_folder, tm
     report = (copy / "report.md").read_text()
     (copy / "report.md").write_text(report.replace("## 5.", "Our f7 is 0.60 N.\n\n## 5.", 1))
     problems = claim_problems(copy)
-    assert any("but the data say" in p and "sweep" not in p for p in problems) or any(
-        "but the data say" in p for p in problems)
-    assert any("but the comparison is" in p for p in problems)
+    assert any("but the data say" in p and "§4.1 forces" in p for p in problems)  # the sweep's paragraph
+    assert any("but the comparison is" in p and "agrees" in p for p in problems)  # the reduction verdict
     assert any(p.startswith("unrecorded prose: Our f7") for p in problems)
