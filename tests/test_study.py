@@ -5,6 +5,7 @@ import json
 import math
 import re
 import shutil
+import string
 
 import numpy as np
 import pytest
@@ -270,6 +271,9 @@ def claim_problems(folder) -> list[str]:
         where = claim["text"][:60]
         if claim["template"].format(**{name: part["text"] for name, part in parts.items()}) != claim["text"]:
             problems.append(f"text is not its template filled: {where}")
+        fields = {field for _, field, _, _ in string.Formatter().parse(claim["template"]) if field}
+        if fields != set(parts):
+            problems.append(f"parts recorded but not said, or said but not recorded: {where}")
         typed = [re.sub(r"\{[a-zA-Z_0-9]+\}", "", claim["template"])] + [
             part["text"] for part in parts.values() if part["kind"] == "text"]
         for piece in typed:

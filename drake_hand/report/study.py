@@ -946,8 +946,8 @@ def _optimization_section(report: Report, facts: Facts, results: dict, figures_o
                                    "standard errors in `identify.json`")
     text += " ({exact})"
     if ratios:
-        parts["r1"] = facts.quote(fitted("parameters", 0, "name"), "")
-        text += "; ratios of the identifiable radii to the first: " + ", ".join(ratios)
+        parts["first"] = facts.quote(op("removesuffix", fitted("parameters", 0, "name"), const(" [m]")), "")
+        text += "; ratios of the identifiable radii to {first}: " + ", ".join(ratios)
     report.paragraph(text + ". A consistency check of its numbers with our geometry, not a measurement of its "
                      "finger.", **parts)
     report.figure(figures_of / "identify.png", "The article's forces against the fitted model")
