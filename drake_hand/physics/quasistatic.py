@@ -257,9 +257,10 @@ class QuasistaticSolver:
             raise InputError("the quasi-static closing needs a positive spring stiffness at every joint")
         self.finger: Finger = finger
         self.cylinders = validate_cylinders(finger, cylinders)
-        self._object_geometries = []
+        self._object_geometries, self._object_poses = [], []
         for index, cylinder in enumerate(self.cylinders):
             X_WC = RigidTransform([cylinder.center_m[0], cylinder.center_m[1], 0.0])
+            self._object_poses.append(X_WC)
             self._object_geometries.append(plant.RegisterCollisionGeometry(
                 plant.world_body(), X_WC, Sphere(cylinder.radius_m), f"cylinder_{index}", ProximityProperties()))
         plant.Finalize()
@@ -311,29 +312,23 @@ class QuasistaticSolver:
         world = plant.world_frame()
         rows = []
         for link, frame, geometry, X_BG in self._links:
-            results, points_B = [], []
             for index, object_geometry in enumerate(self._object_geometries):
                 result = query.ComputeSignedDistancePairClosestPoints(geometry, object_geometry)
                 if result.id_A == geometry:
-                    p_GC, nhat_finger_to_object = result.p_ACa, -result.nhat_BA_W
+                    p_GC, p_OC, nhat_object_to_finger = result.p_ACa, result.p_BCb, result.nhat_BA_W
                 else:
-                    p_GC, nhat_finger_to_object = result.p_BCb, result.nhat_BA_W
-                points_B.append(X_BG @ p_GC)
-                results.append((index, result.distance, nhat_finger_to_object))
-            if not results:
-                continue
-            p_BoC_B = np.column_stack(points_B)
-            J_v = plant.CalcJacobianTranslationalVelocity(context, JacobianWrtVariable.kV, frame, p_BoC_B,
-                                                          world, world)[:, self._v_index]
-            J_w = plant.CalcJacobianAngularVelocity(context, JacobianWrtVariable.kV, frame, world,
-                                                    world)[2, self._v_index]
-            p_WC = frame.CalcPoseInWorld(context) @ p_BoC_B
-            for k, (index, distance, normal3) in enumerate(results):
-                normal = normal3[:2] / math.hypot(normal3[0], normal3[1])
-                J_P = J_v[3 * k:3 * k + 2]
+                    p_GC, p_OC, nhat_object_to_finger = result.p_BCb, result.p_ACa, -result.nhat_BA_W
+                p_BoC_B = X_BG @ p_GC
+                # The finger's witness in the world: the object's (fixed) witness moved by phi along n.
+                p_WC = self._object_poses[index] @ p_OC + result.distance * nhat_object_to_finger
+                # One call gives both rows at the point: angular (0..2) and translational (3..5).
+                J_V = plant.CalcJacobianSpatialVelocity(context, JacobianWrtVariable.kV, frame, p_BoC_B,
+                                                        world, world)[:, self._v_index]
+                normal = -nhat_object_to_finger[:2] / math.hypot(nhat_object_to_finger[0], nhat_object_to_finger[1])
+                J_P = J_V[3:5]
                 # The link frame has its joint at the origin and x along the link (model.py checks).
-                rows.append(((link, index), distance, p_WC[:2, k], normal, float(p_BoC_B[0, k]),
-                             -normal @ J_P, contact_tangent(normal) @ J_P, J_w))
+                rows.append(((link, index), result.distance, p_WC[:2], normal, float(p_BoC_B[0]),
+                             -normal @ J_P, contact_tangent(normal) @ J_P, J_V[2]))
         if not rows:
             empty = np.zeros((0, self.finger.num_links))
             return PairGeometry((), np.zeros(0), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0), empty, empty, empty)
