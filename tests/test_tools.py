@@ -14,7 +14,7 @@ def test_benchmark_quick_prints_every_figure():
     figures = json.loads(done.stdout)
     for key in ("closed_form_configs_per_s", "loop_configs_per_s", "closed_form_over_loop",
                 "drake_statics_solve_ms", "regions_one_plane_201x201_s", "equilibrium_solve_median_s",
-                "simulation_wall_s_per_simulated_s"):
+                "simulation_wall_s_per_simulated_s", "quasistatic_closing_ms"):
         assert figures[key] > 0, key
     # The batched closed form must beat the loop it is compared with (the aim is 50x; the
     # measured ratio is reported, not asserted, since it depends on the machine).

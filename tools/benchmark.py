@@ -6,7 +6,10 @@ configurations/s and >= 50x the loop; one Drake statics solve <= 2 ms.
 Issue 3 adds the median equilibrium solve (closing from the open finger, T = 5 N)
 and the simulation's wall time per simulated second; issue 4 the time of the 32
 regions (8 sets x 2 tensions x 2 reductions) of one 201 x 201 plane (aim: about
-a second) and of both default planes.
+a second) and of both default planes; issue 10 the median time of one quasi-static
+frictional closing to 5 N (mu = 0.5, the 84 mm cylinder reaching {3, 7}; aim <= 20 ms
+on one core), wall and CPU time (the CPU time is what the closing costs when other
+processes share the core), and of a small placement map with friction.
 """
 
 import os
@@ -21,10 +24,12 @@ import time  # noqa: E402
 
 import numpy as np  # noqa: E402
 
+from drake_hand.errors import DrakeHandError  # noqa: E402
 from drake_hand.physics.closed_form import applied_torques, contact_forces, contact_jacobian  # noqa: E402
 from drake_hand.physics.equilibrium import solve_equilibrium  # noqa: E402
 from drake_hand.physics.model import load_finger  # noqa: E402
 from drake_hand.physics.objects import Cylinder  # noqa: E402
+from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSolver  # noqa: E402
 from drake_hand.physics.simulation import simulate  # noqa: E402
 from drake_hand.physics.statics import DrakeStatics  # noqa: E402
 from drake_hand.studies.regions import all_regions  # noqa: E402
@@ -45,7 +50,40 @@ def best_rate(function, count: int, repeats: int) -> float:
     return count / best
 
 
-def run(batch: int, loop_count: int, drake_count: int, repeats: int, dynamics: int) -> dict:
+def quasistatic_timings(finger, repeats: int, map_side: int) -> dict:
+    """Issue 10: one frictional closing (solver built once), and a map_side^2 placement map with friction."""
+    solver = QuasistaticSolver([PLACEMENTS[1]], QuasistaticParameters(mu=0.5))
+    solver.close(5.0)  # warm-up
+    wall, cpu = [], []
+    for _ in range(repeats):
+        start_wall, start_cpu = time.perf_counter(), time.process_time()
+        result = solver.close(5.0)
+        wall.append(time.perf_counter() - start_wall)
+        cpu.append(time.process_time() - start_cpu)
+    # A small map: each placement builds its diagram (finger + cylinder) and closes it.
+    diameter = 0.06
+    lift = float(np.max(finger.contact_surface_offset_m)) + 0.5 * diameter
+    start_map, failed = time.perf_counter(), 0
+    for x in np.linspace(-0.01, 0.07, map_side):
+        for height in np.linspace(0.0005, 0.0205, map_side):
+            try:
+                QuasistaticSolver([Cylinder(diameter, (float(x), lift + float(height)))],
+                                  QuasistaticParameters(mu=0.5)).close(5.0)
+            except DrakeHandError:
+                failed += 1  # a placement the closing reports as an error still counts its time
+    map_time = time.perf_counter() - start_map
+    return {
+        "quasistatic_closing_ms": 1e3 * float(np.median(wall)),
+        "quasistatic_closing_cpu_ms": 1e3 * float(np.median(cpu)),
+        "quasistatic_closing_programs": result.programs,
+        "quasistatic_closing_contacts": list(result.contact_links),
+        f"quasistatic_placement_map_{map_side}x{map_side}_s": map_time,
+        "quasistatic_placement_point_ms": 1e3 * map_time / map_side**2,
+        "quasistatic_placement_map_errors": failed,
+    }
+
+
+def run(batch: int, loop_count: int, drake_count: int, repeats: int, dynamics: int, map_side: int) -> dict:
     finger = load_finger()
     rng = np.random.default_rng(0)
     q = rng.uniform(0.0, 1.4, (batch, 7))
@@ -97,6 +135,7 @@ def run(batch: int, loop_count: int, drake_count: int, repeats: int, dynamics: i
         "regions_both_planes_201x201_s": both_planes,
         "equilibrium_solve_median_s": float(np.median(equilibrium_times)),
         "simulation_wall_s_per_simulated_s": wall / simulated,
+        **quasistatic_timings(finger, max(3, 3 * repeats), map_side),
         "batch_size": batch,
         "contacts": "all 7 links (Eq. 9); three-contact entry: {2, 6, 7}, elastic",
         "threads": 1,
@@ -108,8 +147,8 @@ def main() -> int:
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--quick", action="store_true", help="small sizes, for a smoke test")
     args = parser.parse_args()
-    sizes = dict(batch=20_000, loop_count=500, drake_count=50, repeats=2, dynamics=1) if args.quick else dict(
-        batch=200_000, loop_count=5_000, drake_count=300, repeats=5, dynamics=3)
+    sizes = dict(batch=20_000, loop_count=500, drake_count=50, repeats=2, dynamics=1, map_side=2) if args.quick \
+        else dict(batch=200_000, loop_count=5_000, drake_count=300, repeats=5, dynamics=3, map_side=5)
     result = run(**sizes)
     if args.json:
         json.dump(result, sys.stdout, indent=2)
