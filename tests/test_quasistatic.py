@@ -211,6 +211,18 @@ def test_agrees_with_the_sap_simulation(cases, count):
         assert forces[link] == pytest.approx(force, rel=0.05, abs=0.01)
 
 
+def test_moved_objects_close_like_new_ones(cases):
+    """`move_objects` (placement maps) gives the closing of a solver built for the new placement."""
+    dut = QuasistaticSolver(cases[1], QuasistaticParameters(mu=0.5))
+    dut.move_objects(cases[2])
+    moved = dut.close(TENDON_N)
+    _, fresh = closing(cases[2], mu=0.5)
+    assert moved.contact_links == fresh.contact_links
+    np.testing.assert_allclose(moved.q_rad, fresh.q_rad, atol=1e-12)  # the same programs, to round-off
+    with pytest.raises(InputError, match="needs 1 cylinders"):
+        dut.move_objects(cases[1] + cases[2])
+
+
 @pytest.mark.parametrize(
     "parameters, message",
     [

@@ -60,15 +60,16 @@ def quasistatic_timings(finger, repeats: int, map_side: int) -> dict:
         result = solver.close(5.0)
         wall.append(time.perf_counter() - start_wall)
         cpu.append(time.process_time() - start_cpu)
-    # A small map: each placement builds its diagram (finger + cylinder) and closes it.
+    # A small map on one core: one diagram, the cylinder moved to each placement and closed on.
     diameter = 0.06
     lift = float(np.max(finger.contact_surface_offset_m)) + 0.5 * diameter
     start_map, failed = time.perf_counter(), 0
+    mapper = QuasistaticSolver([Cylinder(diameter, (0.03, lift + 0.01))], QuasistaticParameters(mu=0.5))
     for x in np.linspace(-0.01, 0.07, map_side):
         for height in np.linspace(0.0005, 0.0205, map_side):
             try:
-                QuasistaticSolver([Cylinder(diameter, (float(x), lift + float(height)))],
-                                  QuasistaticParameters(mu=0.5)).close(5.0)
+                mapper.move_objects([Cylinder(diameter, (float(x), lift + float(height)))])
+                mapper.close(5.0)
             except DrakeHandError:
                 failed += 1  # a placement the closing reports as an error still counts its time
     map_time = time.perf_counter() - start_map

@@ -63,15 +63,15 @@ import time
 from collections.abc import Sequence
 
 import numpy as np
-from pydrake.geometry import ProximityProperties, Sphere
+from pydrake.geometry import ProximityProperties, SceneGraph, Sphere
 from pydrake.math import RigidTransform
-from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.multibody.tree import JacobianWrtVariable, PlanarJoint, SpatialInertia
 from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver, SolverOptions
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_hand.errors import InputError, SolverError
 from drake_hand.physics.coulomb import CoulombCheck, check_coulomb
-from drake_hand.physics.contact import Contact, contact_tangent, forces_by_link
+from drake_hand.physics.contact import Contact, forces_by_link
 from drake_hand.physics.kinematics import applied_torques
 from drake_hand.physics.model import DEFAULT_MODEL, Finger, check_tendon_N, load_plant
 from drake_hand.physics.objects import Cylinder, validate_cylinders
@@ -257,31 +257,38 @@ class QuasistaticSolver:
             raise InputError("the quasi-static closing needs a positive spring stiffness at every joint")
         self.finger: Finger = finger
         self.cylinders = validate_cylinders(finger, cylinders)
-        self._object_geometries, self._object_poses = [], []
+        # Each object is a body on a planar joint (x, y in the finger plane), its proximity sphere
+        # on that body: placing the objects is then setting positions, without a new diagram.
+        self._object_geometries, self._object_joints = [], []
+        objects = plant.AddModelInstance("objects")
         for index, cylinder in enumerate(self.cylinders):
-            X_WC = RigidTransform([cylinder.center_m[0], cylinder.center_m[1], 0.0])
-            self._object_poses.append(X_WC)
+            body = plant.AddRigidBody(f"cylinder_{index}", objects,
+                                      SpatialInertia.SolidSphereWithMass(1.0, cylinder.radius_m))
+            self._object_joints.append(plant.AddJoint(PlanarJoint(f"cylinder_{index}_placement",
+                                                                  plant.world_frame(), body.body_frame())))
             self._object_geometries.append(plant.RegisterCollisionGeometry(
-                plant.world_body(), X_WC, Sphere(cylinder.radius_m), f"cylinder_{index}", ProximityProperties()))
+                body, RigidTransform(), Sphere(cylinder.radius_m), f"cylinder_{index}", ProximityProperties()))
         plant.Finalize()
         self.plant = plant
+        self._scene_graph = next(system for system in builder.GetSystems() if isinstance(system, SceneGraph))
         self.diagram = builder.Build()
         self._context = self.diagram.CreateDefaultContext()
         self._plant_context = plant.GetMyContextFromRoot(self._context)
         joints = [plant.GetJointByName(name) for name in finger.joint_names]
         self._q_index = np.array([joint.position_start() for joint in joints])
+        self._place(self.cylinders)
         self._v_index = np.array([joint.velocity_start() for joint in joints])
         inspector = plant.get_geometry_query_input_port().Eval(self._plant_context).inspector()
-        self._links = []  # (link, body frame, geometry id, X_BG) per link collision geometry
+        self._links = []  # (link, body frame, geometry id, (R_BG, p_BG)) per link collision geometry
         for j, name in enumerate(finger.link_names):
             body = plant.GetBodyByName(name)
             for geometry in plant.GetCollisionGeometriesForBody(body):
-                self._links.append((j + 1, body.body_frame(), geometry, inspector.GetPoseInFrame(geometry)))
+                X_BG = inspector.GetPoseInFrame(geometry)
+                self._links.append((j + 1, body.body_frame(), geometry, (X_BG.rotation().matrix(), X_BG.translation())))
         n = finger.num_links
         # Trust box: a joint step of delta moves a point by at most delta * reach.
         self._reach_m = float(np.sum(np.cumsum(finger.link_lengths_m[::-1])))
-        smallest = min((c.radius_m for c in self.cylinders), default=math.inf)
-        self.trust_rad = parameters.trust_region_rad or min(0.05, smallest / self._reach_m)
+        self._set_trust_region()
         # Cone sides of (1): (s, w) per row of every pair.
         signs_t = (-1.0, 1.0) if parameters.mu > 0 else (0.0,)
         signs_w = (-1.0, 1.0) if parameters.eta_m > 0 else (0.0,)
@@ -300,12 +307,36 @@ class QuasistaticSolver:
         if not self._solver.available():
             raise SolverError(f"{parameters.solver} is not available in this drake build")
 
+    def _place(self, cylinders: Sequence[Cylinder]) -> None:
+        for joint, cylinder in zip(self._object_joints, cylinders):
+            joint.set_translation(self._plant_context, np.asarray(cylinder.center_m, dtype=float))
+            joint.set_rotation(self._plant_context, 0.0)
+        self._positions = self.plant.GetPositions(self._plant_context).copy()
+        self._object_origins = [np.array([*cylinder.center_m, 0.0]) for cylinder in cylinders]
+
+    def _set_trust_region(self) -> None:
+        smallest = min((c.radius_m for c in self.cylinders), default=math.inf)
+        self.trust_rad = self.parameters.trust_region_rad or min(0.05, smallest / self._reach_m)
+
+    def move_objects(self, cylinders: Sequence[Cylinder]) -> None:
+        """Replaces the cylinders (as many as before) without rebuilding the diagram (placement maps)."""
+        cylinders = validate_cylinders(self.finger, cylinders)
+        if len(cylinders) != len(self.cylinders):
+            raise InputError(f"move_objects needs {len(self.cylinders)} cylinders, got {len(cylinders)}")
+        scene_graph_context = self._scene_graph.GetMyMutableContextFromRoot(self._context)
+        for geometry, cylinder in zip(self._object_geometries, cylinders):
+            self._scene_graph.ChangeShape(scene_graph_context, self.plant.get_source_id(), geometry,
+                                          Sphere(cylinder.radius_m))
+        self._place(cylinders)
+        self.cylinders = cylinders
+        self._set_trust_region()
+
     # -- geometry ----------------------------------------------------------------------------------
 
     def pair_geometry(self, q: np.ndarray) -> PairGeometry:
         """Signed distances, witness points and Jacobians of every (link, cylinder) pair at ``q``."""
         plant, context = self.plant, self._plant_context
-        positions = np.zeros(plant.num_positions())
+        positions = self._positions
         positions[self._q_index] = q
         plant.SetPositions(context, positions)
         query = plant.get_geometry_query_input_port().Eval(context)
@@ -318,17 +349,18 @@ class QuasistaticSolver:
                     p_GC, p_OC, nhat_object_to_finger = result.p_ACa, result.p_BCb, result.nhat_BA_W
                 else:
                     p_GC, p_OC, nhat_object_to_finger = result.p_BCb, result.p_ACa, -result.nhat_BA_W
-                p_BoC_B = X_BG @ p_GC
+                p_BoC_B = X_BG[0] @ p_GC + X_BG[1]
                 # The finger's witness in the world: the object's (fixed) witness moved by phi along n.
-                p_WC = self._object_poses[index] @ p_OC + result.distance * nhat_object_to_finger
+                p_WC = self._object_origins[index] + p_OC + result.distance * nhat_object_to_finger
                 # One call gives both rows at the point: angular (0..2) and translational (3..5).
                 J_V = plant.CalcJacobianSpatialVelocity(context, JacobianWrtVariable.kV, frame, p_BoC_B,
                                                         world, world)[:, self._v_index]
                 normal = -nhat_object_to_finger[:2] / math.hypot(nhat_object_to_finger[0], nhat_object_to_finger[1])
+                tangent = np.array([normal[1], -normal[0]])  # t = -E n (`contact.contact_tangent`)
                 J_P = J_V[3:5]
                 # The link frame has its joint at the origin and x along the link (model.py checks).
                 rows.append(((link, index), result.distance, p_WC[:2], normal, float(p_BoC_B[0]),
-                             -normal @ J_P, contact_tangent(normal) @ J_P, J_V[2]))
+                             -normal @ J_P, tangent @ J_P, J_V[2]))
         if not rows:
             empty = np.zeros((0, self.finger.num_links))
             return PairGeometry((), np.zeros(0), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0), empty, empty, empty)
