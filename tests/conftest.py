@@ -123,3 +123,44 @@ def free_closing_q(finger, tendon_N):
     """The angles where the tendon and the springs balance at every joint: q0 + T r / k."""
     return np.asarray(finger.spring_reference_rad) + tendon_N * np.asarray(finger.pulley_radii_m) / np.asarray(
         finger.stiffness_Nm_per_rad)
+
+
+# -- placements derived from the free-closing finger ------------------------------------------------
+
+
+def cylinder_pressed_by(finger, q, link, diameter_m, fraction=0.5, penetration_m=1e-3):
+    """Centre of a cylinder that the palmar face of ``link`` presses into by ``penetration_m`` at
+    ``fraction`` of its length, with the finger at ``q``."""
+    origins, axes = reference_pose(q, finger.link_lengths_m)
+    j = link - 1
+    normal = ROTATE_90 @ axes[j]
+    along = fraction * finger.link_lengths_m[j]
+    standoff = finger.contact_surface_offset_m[j] + 0.5 * diameter_m - penetration_m
+    return tuple(float(v) for v in origins[j] + along * axes[j] + standoff * normal)
+
+
+def cylinder_in_closing_path(finger, link, tendon_N, diameter_m, fraction=0.5, penetration_m=1e-3):
+    """Centre of a cylinder that the finger closing freely (tension ramped to T, no object) would
+    press into with the palmar face of ``link``, at ``fraction`` of its length, by ``penetration_m``
+    at the free-closing pose: placed from the free-closing angles and the link geometry alone."""
+    return cylinder_pressed_by(finger, free_closing_q(finger, tendon_N), link, diameter_m, fraction, penetration_m)
+
+
+def closing_gaps(finger, center_m, radius_m, tendon_N, steps=200):
+    """Capsule gaps (steps, n) of every link to the cylinder along the free-closing path
+    q(s) = q0 + s T r / k, s from 0 to 1 (the finger before it touches anything)."""
+    q0 = np.asarray(finger.spring_reference_rad)
+    q_free = free_closing_q(finger, tendon_N)
+    return np.array([capsule_gaps(finger, q0 + s * (q_free - q0), center_m, radius_m)
+                     for s in np.linspace(0.0, 1.0, steps)])
+
+
+def first_touch(finger, center_m, radius_m, tendon_N):
+    """(link touched first, smallest gap of every other link up to that moment) on the free-closing path."""
+    gaps = closing_gaps(finger, center_m, radius_m, tendon_N)
+    touching = np.argwhere(gaps <= 0)
+    if len(touching) == 0:
+        return None, float(np.min(gaps))
+    step, j = touching[0]
+    others = np.delete(gaps[: step + 1], j, axis=1)
+    return int(j) + 1, float(np.min(others))

@@ -7,7 +7,14 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import THREE_CONTACT_SETS
+from conftest import (
+    THREE_CONTACT_SETS,
+    closing_gaps,
+    cylinder_in_closing_path,
+    first_touch,
+    kept_joints,
+    reference_forces,
+)
 
 from drake_hand.cli import build_parser, main
 
@@ -39,13 +46,16 @@ def test_describe_json(capsys):
 
 @pytest.mark.parametrize("reduction", ["elastic", "contact"])
 @pytest.mark.parametrize("contacts", THREE_CONTACT_SETS)
-def test_both_methods_give_the_same_numbers(capsys, contacts, reduction):
+def test_both_methods_give_the_same_numbers(capsys, finger, contacts, reduction):
     args = ["forces", "--q", Q, "--contacts", ",".join(map(str, contacts)), "--tendon", "5",
             "--contact-at", "0.3,0.6,0.8", "--mu", "0.1", "--eta", "0.001", "--reduction", reduction]
     closed = run_json(capsys, *args, "--method", "closed-form")
     drake = run_json(capsys, *args, "--method", "drake")
-    assert closed["active_joints"] == drake["active_joints"]
+    kept = list(kept_joints(finger.phalanges, contacts, reduction, finger.num_links))  # from the grouping
+    assert closed["active_joints"] == kept and drake["active_joints"] == kept
     assert closed["stable"] == drake["stable"]
+    # rel 1e-9: two independent solves of a 3x3 system (cond up to ~1e3 here) printed as JSON floats;
+    # a wrong kept joint or tendon force is O(1) off.
     assert closed["margin_N"] == pytest.approx(drake["margin_N"], rel=1e-9, abs=1e-12)
     for a, b in zip(closed["contacts"], drake["contacts"]):
         assert a["link"] == b["link"]
@@ -54,26 +64,33 @@ def test_both_methods_give_the_same_numbers(capsys, contacts, reduction):
     assert set(closed) >= {"method", "active_joints", "contacts", "stable", "margin_N"}
 
 
-def test_forces_values_and_cone(capsys):
+def test_forces_values_and_cone(capsys, finger):
     data = run_json(capsys, "forces", "--q", Q, "--contacts", "7", "--tendon", "5")
-    # Single distal contact under 'elastic': f_7 = (T r_7 - k_7 q_7) / (l_7 / 2).
-    expected = (5 * 0.004 - 0.025 * 0.3) / 0.010
+    # Single distal contact under 'elastic': f_7 = (T r_7 - k_7 (q_7 - q0_7)) / (l_7 / 2).
+    q_7 = float(Q.split(",")[6])
+    expected = (5 * finger.pulley_radii_m[6] - finger.stiffness_Nm_per_rad[6] * (q_7 - finger.spring_reference_rad[6])
+                ) / (0.5 * finger.link_lengths_m[6])
+    assert expected > 0  # the case is meant to be stable
+    # rel 1e-12: one division, printed with repr precision; a wrong lever or torque is O(1) off.
     assert data["contacts"][0]["normal_force_N"] == pytest.approx(expected, rel=1e-12)
-    assert data["stable"] is True and data["margin_N"] == pytest.approx(expected)
+    assert data["stable"] is True and data["margin_N"] == pytest.approx(expected, rel=1e-12)
     cone = run_json(capsys, "forces", "--q", Q, "--contacts", "7", "--tendon", "5", "--method", "drake",
                     "--friction", "cone", "--mu", "0.2")
     assert cone["stable"] is True
     assert abs(cone["contacts"][0]["tangential_force_N"]) <= 0.2 * cone["contacts"][0]["normal_force_N"] + 1e-9
 
 
-def test_negative_force_is_an_answer_not_an_error(capsys):
-    data = run_json(capsys, "forces", "--q", "0.5,0.03,0.03,0.03,0.6,0.03,0.4", "--contacts", "2,6,7",
-                    "--tendon", "5")
+def test_negative_force_is_an_answer_not_an_error(capsys, finger):
+    q = [0.5, 0.03, 0.03, 0.03, 0.6, 0.03, 0.4]
+    expected = reference_forces(finger, q, (2, 6, 7), 5.0)
+    assert np.any(expected < 0)  # a configuration where a contact would separate (the reference says)
+    data = run_json(capsys, "forces", "--q", ",".join(map(str, q)), "--contacts", "2,6,7", "--tendon", "5")
     assert data["stable"] is False and data["margin_N"] < 0
-    assert data["contacts"][1]["normal_force_N"] < 0
+    assert [c["normal_force_N"] < 0 for c in data["contacts"]] == list(expected < 0)
 
 
-SINGULAR_Q = "0,2.0943951023931953,0,0,0,0,0"
+# J[2, 1] = l_2/2 + l_1 cos(q_2) = 0: the normal at mid-link 2 passes through O_1 (filled in per model).
+SINGULAR_Q = "SINGULAR_Q"
 
 
 @pytest.mark.parametrize(
@@ -97,7 +114,9 @@ SINGULAR_Q = "0,2.0943951023931953,0,0,0,0,0"
         (["--contacts", "two"], "comma-separated integers"),
     ],
 )
-def test_bad_input_is_one_line_and_status_2(capsys, extra, message):
+def test_bad_input_is_one_line_and_status_2(capsys, finger, extra, message):
+    q_2 = float(np.arccos(-0.5 * finger.link_lengths_m[1] / finger.link_lengths_m[0]))
+    extra = [f"0,{q_2!r},0,0,0,0,0" if item == SINGULAR_Q else item for item in extra]
     argv = ["forces", "--q", Q, "--tendon", "5", *extra, "--json"]
     # Later options win in argparse, so extra can override --q and --tendon.
     try:
@@ -138,14 +157,29 @@ def test_crosscheck_table(capsys, tmp_path):
     assert code == 2 and "samples must be >= 1" in err
 
 
-def test_equilibrium_json(capsys):
-    data = run_json(capsys, "equilibrium", "--diameter", "0.06", "--center", "0.03,0.0345", "--tendon", "5")
+def test_equilibrium_json(capsys, finger):
+    # A 10 mm pin that the freely closing distal link presses into by 0.5 mm (placed from the
+    # free-closing angles and the link geometry; the other links keep > 1 mm from it on the way):
+    # the closing finger rests on it with link 7 alone.
+    center = cylinder_in_closing_path(finger, 7, 5.0, 0.01, penetration_m=5e-4)
+    assert first_touch(finger, center, 0.005, 5.0)[0] == 7
+    assert np.min(closing_gaps(finger, center, 0.005, 5.0)[:, :6]) > 1e-3
+    data = run_json(capsys, "equilibrium", "--diameter", "0.01", "--center", f"{center[0]!r},{center[1]!r}",
+                    "--tendon", "5")
     assert {"q_rad", "contacts", "residual_Nm", "solver"} <= set(data)
-    assert [c["link"] for c in data["contacts"]] == [3, 5, 7]
+    assert [c["link"] for c in data["contacts"]] == [7]
     assert all({"link", "normal_force_N", "tangential_force_N", "point_m"} <= set(c) for c in data["contacts"])
     assert data["residual_Nm"] <= 1e-8 and "snopt" in data["solver"]
-    two = run_json(capsys, "equilibrium", "--cylinder", "0.03,0.03,0.0205", "--cylinder", "0.03,0.065,0.045")
-    assert {c["object"] for c in two["contacts"]} == {0, 1}
+    # Two objects: each contact names the cylinder whose surface its point lies on.
+    first = (0.03, 0.03, float(finger.contact_surface_offset_m[0]) + 0.015 + 0.0015)
+    second = (0.01, *cylinder_in_closing_path(finger, 7, 5.0, 0.01, penetration_m=5e-4))
+    cylinders = [first, second]
+    two = run_json(capsys, "equilibrium", *[arg for c in cylinders for arg in ("--cylinder", ",".join(map(repr, c)))])
+    assert two["contacts"]
+    for contact in two["contacts"]:
+        diameter, *center = cylinders[contact["object"]]
+        # 1e-9 m: the solver's gaps are exact to ~1e-12 m; the other cylinder is centimetres away.
+        assert np.hypot(*np.subtract(contact["point_m"], center)) == pytest.approx(diameter / 2, abs=1e-9)
 
 
 @pytest.mark.parametrize(

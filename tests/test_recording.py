@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from drake_hand.cli import main
+from drake_hand.physics.equilibrium import solve_equilibrium
 from drake_hand.physics.objects import Cylinder
 from drake_hand.viz.diagram import write_diagram
 from drake_hand.viz.recording import (
@@ -38,13 +39,23 @@ def track(clip: dict, name: str) -> list[dict]:
 
 
 @pytest.fixture(scope="module")
-def closing(finger):
-    cylinder = Cylinder(0.06, (0.03, 0.0345))
+def wrapped(finger):
+    """A 60 mm cylinder 0.5 mm above the straight finger's palmar face at x = 30 mm, and the contacts
+    the equilibrium solver (not the recording under test) finds when the finger closes on it."""
+    cylinder = Cylinder(0.06, (0.03, float(finger.contact_surface_offset_m[0]) + 0.03 + 0.0005))
+    links = solve_equilibrium(finger, [cylinder], 5.0).contact_links
+    assert len(links) >= 2  # several arrows, so that slots cannot be confused
+    return cylinder, links
+
+
+@pytest.fixture(scope="module")
+def closing(finger, wrapped):
+    cylinder, _ = wrapped
     frames = closing_frames(finger, [cylinder], 5.0, frames=12)
     return frames, record(frames, [cylinder], title="closing test", legend=["one line"])
 
 
-def test_closing_animation_has_every_link_and_arrow(finger, closing):
+def test_closing_animation_has_every_link_and_arrow(finger, closing, wrapped):
     frames, page = closing
     clips = animation_of(page)
     link_paths = [p for p in clips if re.search(r"/link_\d$", p)]
@@ -53,30 +64,31 @@ def test_closing_animation_has_every_link_and_arrow(finger, closing):
         assert len(track(clips[path], ".position")) == len(frames)
         assert len(track(clips[path], ".quaternion")) == len(frames)
     slots = max(len(frame.arrows) for frame in frames)
-    assert slots == 3  # {3, 5, 7} at the end
+    assert slots == len(wrapped[1])  # one arrow per contact of the final equilibrium
     for slot in range(slots):
         assert len(track(clips[f"/forces/{slot}/press/shaft"], ".scale")) == len(frames)
         assert len(track(clips[f"/forces/{slot}"], ".position")) == len(frames)
 
 
-def test_arrow_lengths_follow_the_forces(closing):
+def test_arrow_lengths_follow_the_forces(closing, wrapped):
     frames, page = closing
     clips = animation_of(page)
-    for slot in range(3):
+    for slot in range(len(wrapped[1])):
         shafts = [key["value"][2] for key in track(clips[f"/forces/{slot}/press/shaft"], ".scale")]
         heads = [key["value"][2] * HEAD_LENGTH_m for key in track(clips[f"/forces/{slot}/press/head"], ".scale")]
         tips = [key["value"][2] for key in track(clips[f"/forces/{slot}/press/head"], ".position")]
         for frame, shaft, head, tip in zip(frames, shafts, heads, tips):
             force = frame.arrows[slot].force_N if slot < len(frame.arrows) else 0.0
             length = max(abs(force) * FORCE_SCALE_m_per_N, 1e-6)
+            # rel 1e-9: the page keeps float64 values; a wrong scale or a head counted twice is O(1) off.
             assert tip == pytest.approx(length, rel=1e-9)  # the head's apex at force x scale
             assert shaft + head == pytest.approx(length, rel=1e-9)
         # The arrow sits at the contact point.
         positions = track(clips[f"/forces/{slot}"], ".position")
         last = frames[-1].arrows[slot]
-        np.testing.assert_allclose(positions[-1]["value"][:2], last.point_m, atol=1e-12)
+        np.testing.assert_allclose(positions[-1]["value"][:2], last.point_m, atol=1e-12)  # copied, not computed
     # The last frame's forces are the equilibrium's (which the tests of the solver prove).
-    assert [a.label for a in frames[-1].arrows] == ["link 3", "link 5", "link 7"]
+    assert [a.label for a in frames[-1].arrows] == [f"link {link}" for link in wrapped[1]]
 
 
 def test_overlay_title_and_cylinder(closing):
