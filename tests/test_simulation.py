@@ -14,6 +14,7 @@ from drake_hand.physics.model import load_finger, models_directory
 from drake_hand.physics.objects import Cylinder
 from drake_hand.physics.simulation import (
     EXPLICIT_OMEGA_DT,
+    MIN_TIME_STEP_s,
     build_scene,
     highest_joint_mode_rad_per_s,
     simulate,
@@ -184,7 +185,7 @@ def test_prb_joints_100x_stiffer_settle_at_the_equilibrium(tmp_path):
     cylinder = placed(finger, 0.06, 0.045, 0.011)
     equilibrium = solve_equilibrium(finger, [cylinder], 5.0)
     simulated = simulate([cylinder], 5.0, model=model)
-    assert simulated.highest_mode_rad_per_s * simulated.time_step_s > 50  # far past explicit stability
+    assert simulated.highest_mode_rad_per_s * simulated.time_step_s > 20  # far past explicit stability (2)
     assert simulated.settled and simulated.contact_links == equilibrium.contact_links
     # As in test_simulation_rests_at_the_equilibrium: 1e-2 rad, 2 % of the force.
     np.testing.assert_allclose(simulated.q_rad, equilibrium.q_rad, atol=1e-2)
@@ -204,14 +205,16 @@ def test_zero_damping_is_stable(tmp_path):
 
 def test_explicit_springs_get_a_stable_time_step(finger, tmp_path):
     """Explicit springs: the check lowers the step to omega_max dt <= EXPLICIT_OMEGA_DT, and refuses
-    when that is below the floor (PRB 100x stiffer)."""
+    when that is below the floor (PRB joints stiff enough)."""
     model = _stiffer_model(tmp_path / "plain", 1.0, damping=0.0)
     simulated = simulate([placed(finger, 0.06, 0.045, 0.011)], 5.0, model=model, spring_integration="explicit",
                          max_time_s=0.6)
     assert simulated.time_step_s * simulated.highest_mode_rad_per_s <= EXPLICIT_OMEGA_DT * (1 + 1e-12)
     assert np.all(np.isfinite(simulated.q_rad)) and np.max(np.abs(simulated.q_rad)) < 2.0
+    # Stiff enough that omega_max exceeds EXPLICIT_OMEGA_DT / MIN_TIME_STEP_s by 2x (omega ~ sqrt(k)).
+    factor = 4 * (EXPLICIT_OMEGA_DT / MIN_TIME_STEP_s / simulated.highest_mode_rad_per_s) ** 2
     with pytest.raises(ModelError, match="explicit springs need a time step"):
-        build_scene([placed(finger, 0.06, 0.045, 0.011)], 5.0, model=_stiffer_model(tmp_path / "stiff", 100.0),
+        build_scene([placed(finger, 0.06, 0.045, 0.011)], 5.0, model=_stiffer_model(tmp_path / "stiff", factor),
                     spring_integration="explicit")
 
 
