@@ -15,6 +15,7 @@ from drake_hand.physics.kinematics import chain_pose
 from drake_hand.physics.objects import Cylinder, cylinder_on_face, face_gaps
 from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSolver, check_rest_state
 from drake_hand.physics.simulation import simulate
+from drake_hand.studies.placement import PlacementGrid, placement_map
 
 TENDON_N = 5.0
 
@@ -221,6 +222,17 @@ def test_moved_objects_close_like_new_ones(cases):
     np.testing.assert_allclose(moved.q_rad, fresh.q_rad, atol=1e-12)  # the same programs, to round-off
     with pytest.raises(InputError, match="needs 1 cylinders"):
         dut.move_objects(cases[1] + cases[2])
+
+
+def test_placement_map_with_friction(finger, tmp_path):
+    """`placement_map(..., mu=)` closes every point with Coulomb friction, as one closing would."""
+    grid = PlacementGrid(0.06, np.array([0.02, 0.045]), np.array([0.0005, 0.011]))
+    points = placement_map(finger, grid, TENDON_N, tmp_path, workers=1, progress=False, mu=0.8)
+    assert (tmp_path / "placement_D60mm_mu0.8.json").exists()
+    for point in points:
+        _, expected = closing([Cylinder(0.06, point.center_m)], mu=0.8)
+        assert point.contacts == expected.contact_links
+        np.testing.assert_allclose(point.forces_N, list(expected.forces_by_link().values()), atol=1e-9)
 
 
 @pytest.mark.parametrize(

@@ -83,11 +83,32 @@ class PlacementPoint:
         return contact_label(self.contacts) if self.contacts else "none"
 
 
+# Per worker process: the quasi-static solver of each (model, D, mu), moved from point to point.
+_CLOSINGS: dict = {}
+
+
+def _coulomb_closing(finger: Finger, cylinder: Cylinder, tendon_N: float, mu: float):
+    """The quasi-static Coulomb closing (`drake_hand.physics.quasistatic`) on one placement."""
+    from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSolver
+
+    if finger.model is None:
+        raise InputError("the Coulomb closing needs a finger loaded from its SDF (finger.model)")
+    key = (finger.model, cylinder.diameter_m, mu)
+    if key not in _CLOSINGS:
+        _CLOSINGS[key] = QuasistaticSolver([cylinder], QuasistaticParameters(mu=mu), model=finger.model)
+    solver = _CLOSINGS[key]
+    solver.move_objects([cylinder])
+    return solver.close(tendon_N)
+
+
 def _solve_point(task) -> PlacementPoint:
-    x, height, center, diameter, tendon = task
+    x, height, center, diameter, tendon, mu = task
     finger = worker_finger()
     try:
-        result = solve_equilibrium(finger, [Cylinder(diameter, center)], tendon)
+        if mu is None:
+            result = solve_equilibrium(finger, [Cylinder(diameter, center)], tendon)
+        else:
+            result = _coulomb_closing(finger, Cylinder(diameter, center), tendon, mu)
     except DrakeHandError as error:
         return PlacementPoint(x, height, center, (), (), False, str(error).splitlines()[0])
     forces = result.forces_by_link()
@@ -96,9 +117,9 @@ def _solve_point(task) -> PlacementPoint:
     return PlacementPoint(x, height, center, links, tuple(forces.values()), every)
 
 
-def placement_stem(diameter_m: float) -> str:
-    """File stem of a map: placement_D60mm, placement_D59.6mm."""
-    return f"placement_D{1e3 * diameter_m:.6g}mm"
+def placement_stem(diameter_m: float, mu: float | None = None) -> str:
+    """File stem of a map: placement_D60mm, placement_D59.6mm (placement_D60mm_mu0.5 with Coulomb friction)."""
+    return f"placement_D{1e3 * diameter_m:.6g}mm" + ("" if mu is None else f"_mu{mu:g}")
 
 
 def _resume(partial: Path, header: dict) -> dict[tuple[float, float], PlacementPoint]:
@@ -126,12 +147,19 @@ def _resume(partial: Path, header: dict) -> dict[tuple[float, float], PlacementP
 
 
 def placement_map(finger: Finger, grid: PlacementGrid, tendon_N: float, out_dir: str | os.PathLike, *,
-                  workers: int | None = None, progress: bool = True) -> list[PlacementPoint]:
-    """Solves every grid point (resuming from a partial file), writes placement_D<mm>.json/.csv."""
+                  workers: int | None = None, progress: bool = True,
+                  mu: float | None = None) -> list[PlacementPoint]:
+    """Solves every grid point (resuming from a partial file), writes placement_D<mm>.json/.csv.
+
+    ``mu`` (>= 0) closes the finger with Coulomb friction |f_t| <= mu f_n (the quasi-static
+    closing of `drake_hand.physics.quasistatic`); None, the frictionless equilibrium.
+    """
     tendon_N = check_tendon_N(tendon_N)
+    if mu is not None and (not np.isfinite(mu) or mu < 0):
+        raise InputError(f"mu must be a finite number >= 0, got {mu}")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    stem = placement_stem(grid.diameter_m)
+    stem = placement_stem(grid.diameter_m, mu)
     partial = out / f"{stem}.partial.jsonl"
     # The partial file starts with what its points depend on; a file of another run is discarded.
     header = {"diameter_m": grid.diameter_m, "tendon_N": float(tendon_N), "model": finger.model,
@@ -139,8 +167,11 @@ def placement_map(finger: Finger, grid: PlacementGrid, tendon_N: float, out_dir:
               "finger": {key: [float(v) for v in getattr(finger, key)] for key in
                          ("link_lengths_m", "pulley_radii_m", "stiffness_Nm_per_rad", "spring_reference_rad",
                           "contact_surface_offset_m")}}
+    if mu is not None:
+        header["friction"] = {"model": "coulomb", "mu": float(mu)}
     done = _resume(partial, header)
-    tasks = [(float(x), float(h), grid.center(finger, x, h), grid.diameter_m, float(tendon_N))
+    tasks = [(float(x), float(h), grid.center(finger, x, h), grid.diameter_m, float(tendon_N),
+              None if mu is None else float(mu))
              for h in grid.height_m for x in grid.x_m if (float(x), float(h)) not in done]
     if tasks:
         with partial.open("a") as stream:
@@ -162,6 +193,8 @@ def placement_map(finger: Finger, grid: PlacementGrid, tendon_N: float, out_dir:
         "height_m": [float(v) for v in grid.height_m],
         "points": [dataclasses.asdict(point) | {"label": point.label} for point in points],
     }
+    if mu is not None:
+        summary["friction"] = {"model": "coulomb", "mu": float(mu)}
     write_json_atomic(out / f"{stem}.json", summary)
     write_csv_atomic(out / f"{stem}.csv", [
         {"x_m": p.x_m, "height_m": p.height_m, "center_x_m": p.center_m[0], "center_y_m": p.center_m[1],
