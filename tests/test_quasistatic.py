@@ -212,6 +212,16 @@ def test_agrees_with_the_sap_simulation(cases, count):
         assert forces[link] == pytest.approx(force, rel=0.05, abs=0.01)
 
 
+def test_gravity(finger, cases):
+    """With gravity (palm up, along -y) the rest state balances it too, by the independent check."""
+    solver, dut = closing(cases[2], mu=0.5, gravity=True)
+    _, weightless = closing(cases[2], mu=0.5)
+    check = check_rest_state(dut, solver.cylinders, finger)
+    assert check.equilibrium_Nm <= 1e-7 and check.largest_violation["N"] <= 1e-5
+    # Gravity opposes flexion: it must change the answer (by more than the solver's tolerances).
+    assert np.max(np.abs(dut.q_rad - weightless.q_rad)) > 1e-4
+
+
 def test_moved_objects_close_like_new_ones(cases):
     """`move_objects` (placement maps) gives the closing of a solver built for the new placement."""
     dut = QuasistaticSolver(cases[1], QuasistaticParameters(mu=0.5))
