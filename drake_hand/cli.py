@@ -28,8 +28,8 @@ from drake_hand.output import contact_label, human_parameter, write_csv_atomic, 
 from drake_hand.physics.closed_form import REDUCTIONS, contact_forces, sort_contacts
 from drake_hand.physics.equilibrium import FRICTION_MODES, solve_equilibrium
 from drake_hand.physics.model import DEFAULT_MODEL, Finger, load_finger, load_plant
-from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSolver, check_rest_state
 from drake_hand.physics.objects import Cylinder
+from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSolver, check_rest_state
 from drake_hand.physics.simulation import simulate
 from drake_hand.physics.statics import DrakeStatics
 from drake_hand.studies.crosscheck import cross_check
@@ -529,8 +529,9 @@ def _show_rest(payload: dict, extra: str = "") -> None:
     print(f"{'link':>4} {'object':>6} {'f [N]':>9} {'f_t [N]':>9}  point [mm]")
     for contact in payload["contacts"]:
         x, y = (1e3 * v for v in contact["point_m"])
+        mode = f"  {contact['mode']}" if "mode" in contact else ""
         print(f"{contact['link']:>4} {contact['object']:>6} {contact['normal_force_N']:>9.4f} "
-              f"{contact['tangential_force_N']:>9.4f}  ({x:.2f}, {y:.2f}){'  ' + contact['mode'] if 'mode' in contact else ''}")
+              f"{contact['tangential_force_N']:>9.4f}  ({x:.2f}, {y:.2f}){mode}")
     print(f"residual {payload['residual_Nm']:.2e} N m, solver {payload['solver']}{extra}")
     if "largest_violation" in payload:
         print("exact Coulomb check, largest violation: "

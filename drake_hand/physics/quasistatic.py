@@ -70,8 +70,8 @@ from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver, Sol
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_hand.errors import InputError, SolverError
-from drake_hand.physics.coulomb import CoulombCheck, check_coulomb
 from drake_hand.physics.contact import Contact, forces_by_link
+from drake_hand.physics.coulomb import CoulombCheck, check_coulomb
 from drake_hand.physics.kinematics import applied_torques
 from drake_hand.physics.model import DEFAULT_MODEL, Finger, check_tendon_N, load_plant
 from drake_hand.physics.objects import Cylinder, validate_cylinders
