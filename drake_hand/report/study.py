@@ -725,7 +725,8 @@ def _sweep_section(report: Report, facts: Facts, sweeps, files) -> None:
         if moved:
             for link in moved:
                 parts[f"m{link}"] = facts.quote(ref("sweep.json", row_of[link], "link"), "d")
-            text += (" (left out: link " + ", ".join(f"{{m{link}}}" for link in moved)
+            text += (" (left out: link" + ("s " if len(moved) > 1 else " ")
+                     + ", ".join(f"{{m{link}}}" for link in moved)
                      + ", where the closing finger also touches another link)")
         text += "."
     report.paragraph(text, **parts)
@@ -867,6 +868,26 @@ def _optimization_section(report: Report, facts: Facts, results: dict, figures_o
         diameter=facts.quote(op("mul", ref(name, "diameter_m"), const(1e3)), ".0f"))
     report.table(["target", "achievable", "placement", "contacts reached", "margin [N]", "min tendon [N]",
                   "equilibrium solves", "time"], rows)
+    parts, sentences = {}, []
+    for k, (plan_name, target, plan) in enumerate(results["plans"]):
+        def planned(*path, _name=plan_name):
+            return ref(f"{_name}.json", *path)
+
+        parts[f"target{k}"] = facts.quote(planned("target"), "label")
+        parts[f"reached{k}"] = facts.verdict(planned("achievable"), "==", const(True), "is reached",
+                                             "is reached nowhere in the search box")
+        sentence = (("the best of the three-contact sets, " if target == "best" else "")
+                    + f"{{target{k}}} {{reached{k}}}")
+        if plan.best_found is not None:
+            parts |= {f"found{k}": facts.quote(planned("best_found", "contacts"), "label"),
+                      f"margin{k}": facts.quote(planned("best_found", "margin_N"), ".3f")}
+            sentence += f" (best placement found: {{found{k}}}, smallest force {{margin{k}}} N"
+            if plan.min_tendon_N is not None:
+                parts[f"min{k}"] = facts.quote(planned("min_tendon_N"), ".2f")
+                sentence += f", pressed down to T = {{min{k}}} N"
+            sentence += ")"
+        sentences.append(sentence)
+    report.paragraph("Planned: " + "; ".join(sentences) + ".", **parts)
     for plan_name, _, _ in results["plans"]:
         report.figure(figures_of / f"{plan_name}.png", f"Planned placement ({plan_name})")
 
