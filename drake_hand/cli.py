@@ -529,7 +529,7 @@ def _show_rest(payload: dict, extra: str = "") -> None:
     print(f"{'link':>4} {'object':>6} {'f [N]':>9} {'f_t [N]':>9}  point [mm]")
     for contact in payload["contacts"]:
         x, y = (1e3 * v for v in contact["point_m"])
-        mode = f"  {contact['mode']}" if "mode" in contact else ""
+        mode = f"  {contact['mode']}" if contact.get("mode") else ""
         print(f"{contact['link']:>4} {contact['object']:>6} {contact['normal_force_N']:>9.4f} "
               f"{contact['tangential_force_N']:>9.4f}  ({x:.2f}, {y:.2f}){mode}")
     print(f"residual {payload['residual_Nm']:.2e} N m, solver {payload['solver']}{extra}")

@@ -236,3 +236,12 @@ def test_simulate_cli_json(finger, capsys):
 def test_bad_simulation_options(finger, option):
     with pytest.raises(InputError):
         simulate([placed(finger, 0.06, 0.045, 0.011)], 5.0, **option)
+
+
+def test_simulate_cli_human_output(finger, capsys):
+    """The human-readable output of a simulation prints its contacts and whether it settled."""
+    cylinder = placed(finger, 0.06, 0.045, 0.011)
+    code = main(["simulate", "--diameter", "0.06", "--center", f"{cylinder.center_m[0]},{cylinder.center_m[1]}",
+                 "--max-time", "1.5"])
+    out = capsys.readouterr().out
+    assert code == 0 and "settled" in out and "residual" in out
