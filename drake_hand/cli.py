@@ -816,6 +816,58 @@ register(Command("study", "the full study as a report folder (report.md, report.
                  arguments=_study_arguments, show=_show_study, outputs=(("out", "folder"),)))
 
 
+def experiments(args: argparse.Namespace) -> dict:
+    """The article's experiments (Sec. 5: Fig. 5, 7, 8) in simulation on a finger model, and the table of
+    its claims (supported, contradicted or untestable, each with the number that decided it)."""
+    from drake_hand.report.experiments import ExperimentSettings, run_experiments, summary
+    from drake_hand.studies.experiments import check_diameters
+
+    finger = load_finger(args.model)
+    overrides = {"seed": args.seed}
+    if args.random is not None:
+        overrides["random_count"] = args.random
+    if args.mu is not None:
+        overrides["mu"] = args.mu
+    if args.diameters is not None:
+        overrides["diameters_m"] = check_diameters(finger, args.diameters)
+    if args.workers is not None:
+        overrides["workers"] = args.workers
+    for name in ("random_count", "seed", "workers"):
+        value = overrides.get(name)
+        if value is not None and value < (0 if name == "seed" else 1):
+            raise InputError(f"--{name.replace('_count', '').replace('_', '-')} must be >= "
+                             f"{0 if name == 'seed' else 1}, got {value}")
+    if "mu" in overrides and not (math.isfinite(overrides["mu"]) and overrides["mu"] >= 0):
+        raise InputError(f"--mu must be a finite number >= 0, got {overrides['mu']}")
+    settings = ExperimentSettings.quick(**overrides) if args.quick else ExperimentSettings(**overrides)
+    return summary(run_experiments(finger, args.out, settings, progress=True))
+
+
+def _experiments_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--out", default="out/experiments", help="output folder (default out/experiments)")
+    parser.add_argument("--quick", action="store_true", help="small grids and two diameters (under a minute)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the random placements (default 0)")
+    parser.add_argument("--random", type=int, default=None, metavar="N",
+                        help="random placements per diameter (default 20, quick 6)")
+    parser.add_argument("--diameters", type=_floats, default=None, metavar="D1,D2,..",
+                        help="cylinder diameters in m (default 0.05,0.06,0.07,0.084; quick 0.06,0.084)")
+    parser.add_argument("--mu", type=float, default=None, help="rubber-pad friction (default 0.8)")
+    parser.add_argument("--workers", type=int, default=None, help="processes for Fig. 8 (default every core)")
+
+
+def _show_experiments(payload: dict) -> None:
+    from drake_hand.report.experiments import format_claims
+
+    print(format_claims(payload["claims"]))
+    counts = payload["verdicts"]
+    print(", ".join(f"{verdict}: {count}" for verdict, count in counts.items())
+          + f"; report {payload['files']['markdown']} (and {payload['files']['html']})")
+
+
+register(Command("experiments", "the article's experiments (Fig. 5, 7, 8) and the table of its claims", experiments,
+                 arguments=_experiments_arguments, show=_show_experiments, outputs=(("out", "folder"),)))
+
+
 def sweep_tendon(args: argparse.Namespace) -> dict:
     """The article's Fig. 3 study: contact force on each link against the tendon force."""
     from drake_hand.viz.plots import plot_sweep

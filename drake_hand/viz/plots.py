@@ -12,7 +12,9 @@ Figures:
 * `plot_regions`, `plot_ranking`: stable regions of the three-contact sets (article Fig. 4);
 * `plot_placement`: the object-placement map;
 * `plot_sweep`: the tendon sweep (article Fig. 3);
-* `plot_plan`, `plot_design`, `plot_fit`: planning, design and identification.
+* `plot_plan`, `plot_design`, `plot_fit`: planning, design and identification;
+* `plot_sensor_pins`, `plot_grasp_histories`, `plot_random_vs_planned`: the article's
+  experiments (Fig. 5, 7, 8; `drake_hand.studies.experiments`).
 """
 
 from __future__ import annotations
@@ -298,4 +300,101 @@ def plot_fit(fit, data, path) -> Path:
     axis.set_ylabel("fitted model force [N]")
     axis.set_title(f"Identification ({fit.reduction} rule): RMS residual {fit.rms_N:.3g} N")
     axis.grid()
+    return save_figure_atomic(figure, path)
+
+
+# -- the article's experiments (drake_hand.studies.experiments) ----------------------------------------
+
+
+@_styled
+def plot_sensor_pins(result, path) -> Path:
+    """Fig. 5 style: one panel per pair of links, pin force against tendon force (a `SensorPinResult`)."""
+    figure, axes = plt.subplots(1, len(result.pairs), figsize=(4.2 * len(result.pairs), 3.4), squeeze=False)
+    for axis, pair in zip(axes.flat, result.pairs):
+        for colour, link in zip(("C0", "C3"), pair):
+            curve = result.curve(link)
+            axis.plot(curve.tendon_N, curve.force_N, "-", color=colour, lw=2, label=f"link {link}: closing on the pin")
+            axis.plot(curve.tendon_N, curve.closed_form_contact_N, "--", color=colour, lw=1,
+                      label=f"link {link}: closed form, 'contact' rule")
+            axis.plot(curve.tendon_N, curve.closed_form_elastic_N, ":", color=colour, lw=1,
+                      label=f"link {link}: closed form, 'elastic' rule")
+            article = SEC41_FORCES_N.get(link)
+            if article is not None:
+                axis.plot([result.tendon_final_N], [article], "*", color=colour, ms=9, mec="k",
+                          label=f"link {link}: article Sec. 4.1")
+        axis.set_title(f"sensor pin under link {pair[0]}, then link {pair[1]} (mu = {result.mu:g})")
+        axis.set_xlabel("tendon force T [N]")
+        axis.set_ylabel("pin force [N]")
+        axis.grid()
+        axis.legend(fontsize=5.5, loc="upper left")
+    figure.suptitle(f"Fig. 5 in simulation: a stiff pin at mid-link, first touched at T = {result.tendon_onset_N:g} N",
+                    fontsize=10)
+    figure.tight_layout()
+    return save_figure_atomic(figure, path)
+
+
+def _history_panel(axis, history, x_label: str) -> None:
+    if history is None or history.error or not len(history.forces_N):
+        axis.text(0.5, 0.5, "closing failed" if history is not None and history.error else "no closing",
+                  ha="center", va="center", transform=axis.transAxes)
+        return
+    for link in range(history.forces_N.shape[1]):
+        if np.any(history.forces_N[:, link] > 0):
+            axis.plot(history.axis, history.forces_N[:, link], "-", color=f"C{link}", lw=1.5, label=f"f{link + 1}")
+    axis.set_xlabel(x_label)
+    axis.grid()
+    axis.legend(fontsize=6, loc="upper left")
+
+
+@_styled
+def plot_grasp_histories(result, path, source: str = "quasistatic-tension") -> Path:
+    """Fig. 7 style: rows of diameters, columns of planned sets; every link's contact force along one
+    kind of closing (``source``: ``quasistatic-tension``, ``quasistatic-motor`` or ``simulation``)."""
+    diameters = sorted({run.planned.diameter_m for run in result.runs})
+    targets = sorted({run.planned.target for run in result.runs})
+    figure, axes = plt.subplots(len(diameters), len(targets), figsize=(4.2 * len(targets), 2.6 * len(diameters)),
+                                squeeze=False)
+    x_label = {"quasistatic-tension": "tendon T / T_final", "quasistatic-motor": "excursion / final excursion",
+               "simulation": "time [s]"}[source]
+    for run in result.runs:
+        axis = axes[diameters.index(run.planned.diameter_m), targets.index(run.planned.target)]
+        _history_panel(axis, run.history(source), x_label)
+        state = "planned" if run.planned.achievable else "NOT achievable, best found"
+        axis.set_title(f"D = {1e3 * run.planned.diameter_m:.0f} mm, {contact_label(run.planned.target)}: {state}",
+                       fontsize=8)
+        axis.set_ylabel("contact force [N]")
+    figure.suptitle(f"Fig. 7 in simulation ({source}, mu = {result.mu:g}, T = {result.tendon_N:g} N)", fontsize=10)
+    figure.tight_layout()
+    return save_figure_atomic(figure, path)
+
+
+@_styled
+def plot_random_vs_planned(results, path) -> Path:
+    """Fig. 8 style: per diameter, the number of contacts and the force margin of random placements
+    (a list of `RandomVsPlanned`), the planned placement marked."""
+    figure, (counts, margins) = plt.subplots(1, 2, figsize=(10, 3.6))
+    width = 0.8 / max(1, len(results))
+    for index, entry in enumerate(results):
+        numbers = [len(o.contacts) for o in entry.random if not o.error]
+        values, frequency = np.unique(numbers, return_counts=True)
+        counts.bar(values + (index - (len(results) - 1) / 2) * width, frequency / max(1, len(numbers)), width=width,
+                   color=f"C{index}", label=f"D = {1e3 * entry.diameter_m:.0f} mm, random (N = {len(numbers)})")
+        position = 1 + index
+        margins.scatter(np.full(len(entry.random), position) + 0.08 * np.random.default_rng(index).standard_normal(
+            len(entry.random)), [o.margin_N for o in entry.random], s=10, color=f"C{index}", alpha=0.6)
+        if entry.planned_outcome is not None:
+            counts.axvline(len(entry.planned_outcome.contacts) + (index - (len(results) - 1) / 2) * width,
+                           color=f"C{index}", ls="--", lw=1.5)
+            margins.plot([position], [entry.planned_outcome.margin_N], "*", ms=12, color=f"C{index}", mec="k")
+    counts.set_xlabel("number of contacts")
+    counts.set_ylabel("fraction of random placements")
+    counts.set_title("contacts: random (bars) vs planned (dashed)")
+    counts.legend(fontsize=6)
+    counts.grid()
+    margins.set_xticks(range(1, len(results) + 1), [f"{1e3 * e.diameter_m:.0f} mm" for e in results])
+    margins.set_ylabel("force margin (smallest contact force) [N]")
+    margins.set_title("margin: random (dots) vs planned (star)")
+    margins.grid()
+    figure.suptitle("Fig. 8 in simulation: random against planned placements", fontsize=10)
+    figure.tight_layout()
     return save_figure_atomic(figure, path)
