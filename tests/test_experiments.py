@@ -32,7 +32,8 @@ from drake_hand.studies.placement import PLACEMENT_HEIGHT_m, placement_box
 # A contact carries force above 1 mN (the experiments' reading; an independent copy of the number).
 PRESSED = 1e-3
 TINY = ExperimentSettings(diameters_m=(SEC52_DIAMETER_m,), random_count=3, steps=20, regions_resolution=21,
-                          plan_seed_grid=(3, 2), plan_programs=1, workers=1)
+                          plan_seed_grid=(3, 2), plan_programs=1, workers=1,
+                          sim_time_step_s=1e-3, sim_hold_s=0.3)
 
 
 @pytest.fixture(scope="module")
@@ -201,7 +202,7 @@ def test_a_reached_target_gets_a_computed_verdict(finger):
         return PlannedPlacement(diameter, target, True, center, message="")
 
     grasps = grasp_histories(finger, claims_it, diameters_m=(0.06,), sets=(RECOMMENDED_SET,), steps=15,
-                             progress=False)
+                             time_step_s=1e-3, hold_s=0.3, progress=False)
     claim = next(c for c in evaluate_claims({"fig7": grasps.as_dict()}, finger.model)
                  if c.id == "sec52-267-all-pressed/quasistatic-tension")
     forces = grasps.runs[0].history("quasistatic-tension").forces_N[:, [1, 5, 6]]

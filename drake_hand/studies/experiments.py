@@ -348,10 +348,11 @@ def _quasistatic_history(finger: Finger, cylinder: Cylinder, parameters: Quasist
 
 
 def _simulated_history(finger: Finger, cylinder: Cylinder, mu: float, tendon_N: float, *, ramp_time_s: float,
-                       sample_period_s: float) -> ContactHistory:
+                       hold_s: float, time_step_s: float | None, sample_period_s: float) -> ContactHistory:
     try:
         result = simulate([cylinder], tendon_N, model=finger.model, mu=mu, ramp_time_s=ramp_time_s,
-                          sample_period_s=sample_period_s, max_time_s=ramp_time_s + 3.0)
+                          time_step_s=time_step_s, sample_period_s=sample_period_s,
+                          max_time_s=ramp_time_s + hold_s)
     except DrakeHandError as error:
         empty = np.zeros((0, finger.num_links))
         return ContactHistory("simulation", np.zeros(0), np.zeros(0), empty, str(error).splitlines()[0])
@@ -386,9 +387,14 @@ def impact(simulation: ContactHistory, quasistatic: ContactHistory) -> tuple[int
 
 def grasp_histories(finger: Finger, planner: Planner, *, diameters_m: Sequence[float] = FIG7_DIAMETERS_m,
                     sets=FIG7_SETS, mu: float = RUBBER_PAD_MU, tendon_N: float = GRASP_TENDON_N,
-                    steps: int = 40, ramp_time_s: float = 0.5, sample_period_s: float = 0.005,
-                    progress: bool = True) -> GraspHistories:
-    """Fig. 7: for each diameter and set, the planned placement and the finger closing on it."""
+                    steps: int = 40, ramp_time_s: float = 0.5, hold_s: float = 1.0, time_step_s: float | None = None,
+                    sample_period_s: float = 0.005, progress: bool = True) -> GraspHistories:
+    """Fig. 7: for each diameter and set, the planned placement and the finger closing on it.
+
+    The simulation ramps the tendon over ``ramp_time_s`` and holds it ``hold_s`` (with friction it
+    creeps and never settles exactly: see `drake_hand.physics.simulation`), at ``time_step_s``
+    (None: the simulation's default, 0.1 ms with friction), sampled every ``sample_period_s``.
+    """
     _check_article_links(finger)
     diameters = check_diameters(finger, diameters_m, tendon_N)
     targets = [validate_contacts(finger, target) for target in sets]
@@ -410,8 +416,8 @@ def grasp_histories(finger: Finger, planner: Planner, *, diameters_m: Sequence[f
             # at the same final tension: the rest state of a tension ramp, reached excursion-controlled.
             histories.append(_quasistatic_history(finger, cylinder, motor, 1.05 * excursion_m,
                                                   "quasistatic-motor")[0])
-        simulated = _simulated_history(finger, cylinder, mu, tendon_N, ramp_time_s=ramp_time_s,
-                                       sample_period_s=sample_period_s)
+        simulated = _simulated_history(finger, cylinder, mu, tendon_N, ramp_time_s=ramp_time_s, hold_s=hold_s,
+                                       time_step_s=time_step_s, sample_period_s=sample_period_s)
         histories.append(simulated)
         link, excess = impact(simulated, force_driven)
         runs.append(GraspRun(planned, tuple(histories), link, excess))

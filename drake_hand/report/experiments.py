@@ -1,0 +1,276 @@
+"""The article's experiments (Sec. 5) on one finger model, as a report folder with its claims table.
+
+`run_experiments` computes, in order (one line per finished part when not on a terminal):
+
+1. Fig. 5, the stiff sensor pin under links 1 and 5, 2 and 3, 4 and 6
+   (`drake_hand.studies.experiments.sensor_pin_curves`);
+2. the Sec. 4.2 stable regions the claims need (`drake_hand.studies.regions`);
+3. Fig. 7, the planned placements for {1, 6, 7} and {2, 6, 7} and the closings on them
+   (`grasp_histories`, with `plan_placement` of drake_hand.optimization as the planner: the
+   report layer may import the optimization package, the studies below it may not);
+4. Fig. 8, random against planned placements (`random_vs_planned`);
+5. the claims table (`evaluate_claims`), computed from the data files just written, read back;
+
+and writes into one folder: ``claims.json`` (and ``claims.csv``), ``fig5_pins.json/.csv/.png``,
+``regions.json``, ``fig7_grasps.json`` with ``fig7_quasistatic.png``, ``fig7_motor.png`` and
+``fig7_simulation.png``, ``fig8_random.json/.csv/.png``, and ``experiments.md`` /
+``experiments.html``. `experiments_section` adds the same section to another report.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+from drake_hand.article import SEC41_FORCES_N
+from drake_hand.output import contact_label, write_csv_atomic, write_json_atomic, write_text_atomic
+from drake_hand.physics.model import Finger
+from drake_hand.report.document import Report
+from drake_hand.studies.experiments import (
+    FIG7_DIAMETERS_m,
+    FIG7_SETS,
+    PRESSED_N,
+    RUBBER_PAD_MU,
+    SENSOR_MU,
+    PlannedPlacement,
+    Planner,
+    check_diameters,
+    evaluate_claims,
+    grasp_histories,
+    planned_for_fig8,
+    random_vs_planned,
+    sensor_pin_curves,
+)
+from drake_hand.studies.parallel import PartTimes
+from drake_hand.studies.regions import all_regions
+from drake_hand.viz.plots import plot_grasp_histories, plot_random_vs_planned, plot_sensor_pins
+
+
+@dataclasses.dataclass(frozen=True)
+class ExperimentSettings:
+    """Sizes of the experiments.
+
+    Args:
+        diameters_m: cylinder diameters of Fig. 7 and 8.
+        sets: the target contact sets of Fig. 7.
+        random_count: random placements per diameter (Fig. 8).
+        seed: the random placements' seed.
+        mu: friction of the rubber pads (Fig. 7, 8).
+        steps: ramp steps of every quasi-static closing.
+        regions_resolution: grid points per axis of the Sec. 4.2 planes.
+        plan_seed_grid, plan_programs: the planner's start grid and programs per target.
+        workers: processes for Fig. 8 (default: every core).
+        sim_time_step_s: the simulation's time step (None: its default, 0.1 ms with friction).
+        sim_hold_s: simulated time after the tendon ramp (0.5 s).
+    """
+
+    diameters_m: tuple[float, ...] = FIG7_DIAMETERS_m
+    sets: tuple[tuple[int, ...], ...] = FIG7_SETS
+    random_count: int = 20
+    seed: int = 0
+    mu: float = RUBBER_PAD_MU
+    steps: int = 40
+    regions_resolution: int = 201
+    plan_seed_grid: tuple[int, int] = (9, 6)
+    plan_programs: int = 2
+    workers: int | None = None
+    sim_time_step_s: float | None = None
+    sim_hold_s: float = 1.0
+
+    @classmethod
+    def quick(cls, **overrides) -> ExperimentSettings:
+        """Small sizes for CI: two diameters, coarse grids and plans, 6 random placements."""
+        values = {"diameters_m": (0.06, 0.084), "random_count": 6, "steps": 25, "regions_resolution": 41,
+                  "plan_seed_grid": (4, 2), "plan_programs": 1,
+                  "sim_time_step_s": 1e-3, "sim_hold_s": 0.5}
+        return cls(**{**values, **overrides})
+
+
+def article_planner(seed_grid: tuple[int, int] = (9, 6), programs: int = 2) -> Planner:
+    """`plan_placement` (drake_hand.optimization.planning) as the experiments' planner."""
+    from drake_hand.optimization.planning import plan_placement
+
+    def planner(finger: Finger, diameter_m: float, target: tuple, tendon_N: float) -> PlannedPlacement:
+        result = plan_placement(finger, diameter_m, target, tendon_N, seed_grid=seed_grid,
+                                programs_per_target=programs, find_min_tendon=False)
+        shown = result.placement if result.achievable else result.best_found
+        return PlannedPlacement(
+            diameter_m=float(diameter_m), target=tuple(target), achievable=bool(result.achievable),
+            center_m=None if shown is None else tuple(float(v) for v in shown.center_m),
+            contacts=() if shown is None else tuple(shown.contacts),
+            forces_N=() if shown is None else tuple(float(f) for f in shown.forces_N),
+            message=result.message)
+    return planner
+
+
+def run_experiments(finger: Finger, out_dir: str | os.PathLike, settings: ExperimentSettings | None = None, *,
+                    planner: Planner | None = None, progress: bool = True) -> dict:
+    """Runs the experiments, writes the folder (see module docstring) and returns its summary."""
+    settings = settings or ExperimentSettings()
+    check_diameters(finger, settings.diameters_m)  # refused before any long work
+    planner = planner or article_planner(settings.plan_seed_grid, settings.plan_programs)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    timings = PartTimes("experiments", enabled=progress)
+    files: dict[str, Path] = {}
+
+    started = time.perf_counter()
+    pins = sensor_pin_curves(finger, steps=max(settings.steps, 30), progress=False)
+    files["fig5_json"] = write_json_atomic(out / "fig5_pins.json", pins.as_dict())
+    files["fig5_csv"] = write_csv_atomic(out / "fig5_pins.csv", [
+        {"link": curve.link, "tendon_N": t, "force_N": f, "other_links_N": o, "closed_form_contact_N": c,
+         "closed_form_elastic_N": e}
+        for curve in pins.curves for t, f, o, c, e in zip(curve.tendon_N, curve.force_N, curve.other_links_N,
+                                                          curve.closed_form_contact_N, curve.closed_form_elastic_N)])
+    files["fig5_png"] = plot_sensor_pins(pins, out / "fig5_pins.png")
+    timings["fig5_s"] = time.perf_counter() - started
+
+    started = time.perf_counter()
+    regions = all_regions(finger, resolution=settings.regions_resolution)
+    files["regions_json"] = write_json_atomic(out / "regions.json", [r.as_dict() for r in regions])
+    timings["regions_s"] = time.perf_counter() - started
+
+    started = time.perf_counter()
+    grasps = grasp_histories(finger, planner, diameters_m=settings.diameters_m, sets=settings.sets, mu=settings.mu,
+                             steps=settings.steps, time_step_s=settings.sim_time_step_s,
+                             hold_s=settings.sim_hold_s, progress=progress)
+    files["fig7_json"] = write_json_atomic(out / "fig7_grasps.json", grasps.as_dict())
+    for source, stem in (("quasistatic-tension", "fig7_quasistatic"), ("quasistatic-motor", "fig7_motor"),
+                         ("simulation", "fig7_simulation")):
+        files[f"{stem}_png"] = plot_grasp_histories(grasps, out / f"{stem}.png", source)
+    timings["fig7_s"] = time.perf_counter() - started
+
+    started = time.perf_counter()
+    comparison = random_vs_planned(finger, planned_for_fig8(grasps.runs), count=settings.random_count,
+                                   seed=settings.seed, mu=settings.mu, steps=settings.steps,
+                                   workers=settings.workers, progress=progress)
+    files["fig8_json"] = write_json_atomic(out / "fig8_random.json", [entry.as_dict() for entry in comparison])
+    files["fig8_csv"] = write_csv_atomic(out / "fig8_random.csv", [
+        {"diameter_m": entry.diameter_m, "seed": entry.seed, "kind": kind, "center_x_m": o.center_m[0],
+         "center_y_m": o.center_m[1], "contacts": contact_label(o.contacts), "count": len(o.contacts),
+         "margin_N": o.margin_N, "error": o.error}
+        for entry in comparison
+        for kind, o in ([("planned", entry.planned_outcome)] if entry.planned_outcome else [])
+        + [("random", o) for o in entry.random]])
+    files["fig8_png"] = plot_random_vs_planned(comparison, out / "fig8_random.png")
+    timings["fig8_s"] = time.perf_counter() - started
+
+    # The verdicts come from the files as written, read back: what the table says is what the data say.
+    data = {"fig5": _read(files["fig5_json"]), "regions": _read(files["regions_json"]),
+            "fig7": _read(files["fig7_json"]), "fig8": _read(files["fig8_json"])}
+    claims = [claim.as_dict() for claim in evaluate_claims(data, finger.model or "synthetic")]
+    files["claims_json"] = write_json_atomic(out / "claims.json", claims)
+    files["claims_csv"] = write_csv_atomic(out / "claims.csv", claims)
+    results = {"model": finger.model, "settings": _settings_dict(settings), "claims": claims,
+               "plans": [run.planned.as_dict() for run in grasps.runs], "pins": pins, "grasps": grasps,
+               "comparison": comparison, "files": {key: str(path) for key, path in files.items()},
+               "timings_s": dict(timings)}
+    report = Report(f"The article's experiments in simulation: {finger.model}")
+    experiments_section(report, results, level=2)
+    files["markdown"] = write_text_atomic(out / "experiments.md", report.markdown())
+    files["html"] = write_text_atomic(out / "experiments.html", report.html())
+    results["files"] = {key: str(path) for key, path in files.items()}
+    return results
+
+
+def _read(path: Path):
+    return json.loads(Path(path).read_text())
+
+
+def _settings_dict(settings: ExperimentSettings) -> dict:
+    return {key: (list(value) if isinstance(value, tuple) else value)
+            for key, value in dataclasses.asdict(settings).items()}
+
+
+def summary(results: dict) -> dict:
+    """The JSON-able part of `run_experiments`' answer (what ``--json`` prints)."""
+    counts = {verdict: sum(c["verdict"] == verdict for c in results["claims"])
+              for verdict in ("supported", "contradicted", "untestable")}
+    return {"model": results["model"], "settings": results["settings"], "verdicts": counts,
+            "claims": results["claims"], "plans": results["plans"], "files": results["files"],
+            "timings_s": results["timings_s"]}
+
+
+def experiments_section(report: Report, results: dict, *, level: int = 2, title: str | None = None) -> None:
+    """The experiments as report blocks: setup, the claims table, Fig. 5, 7, 8 and what they show."""
+    settings = results["settings"]
+    report.heading(title or "The article's experiments (Sec. 5) and its claims", level)
+    report.paragraph(
+        f"Model `{results['model']}`. Fig. 5: a stiff pin (friction {SENSOR_MU:g}) under one link at a time, "
+        "where the free-closing finger reaches mid-link at 3.5 N, tendon ramped 0 to 5 N in the frictional "
+        f"quasi-static closing. Fig. 7: cylinders of {', '.join(f'{1e3 * d:.0f}' for d in settings['diameters_m'])} mm "
+        f"placed by `plan` for {', '.join(contact_label(s) for s in settings['sets'])}, closing with rubber-pad "
+        f"friction mu = {settings['mu']:g} (an assumption: the article gives none; dry rubber on rigid surfaces "
+        "is 0.5-1), force-driven, motor-driven (excursion ramp, stall at 5 N) and in the SAP simulation. "
+        f"Fig. 8: {settings['random_count']} random placements per diameter (seed {settings['seed']}) against the "
+        f"planned one, all closed alike. A contact is pressed above {PRESSED_N:g} N. Every verdict below is "
+        "computed from the data files of this folder (`claims.json`).")
+    report.heading("Claims", level + 1)
+    report.table(["id", "section", "claim (our words)", "verdict", "evidence"],
+                 [[c["id"], c["section"], c["claim"], f"**{c['verdict']}**", c["evidence"]]
+                  for c in results["claims"]])
+    files = {key: Path(value) for key, value in results["files"].items()}
+    report.heading("Fig. 5: a stiff sensor under one link", level + 1)
+    pins = results["pins"]
+    report.table(["link", "pin force at 5 N [N]", "article [N]", "mean abs. error, contact rule [N]",
+                  "mean abs. error, elastic rule [N]"],
+                 [[c.link, float(c.force_N[-1]), SEC41_FORCES_N.get(c.link),
+                   c.mean_abs_error_N("contact", pins.tendon_onset_N),
+                   c.mean_abs_error_N("elastic", pins.tendon_onset_N)] for c in pins.curves])
+    if "fig5_png" in files:
+        report.figure(files["fig5_png"], "Pin force against tendon force, per pair of links, with the article's "
+                      "single-contact model (closed form at the locked onset configuration) and its Sec. 4.1 values.")
+    report.heading("Fig. 7: contact forces during the grasp", level + 1)
+    rows = []
+    for run in results["grasps"].runs:
+        finals = {h.source: h for h in run.histories}
+        def pressed(source):
+            history = finals.get(source)
+            if history is None or history.error or not len(history.forces_N):
+                return "failed" if history is not None else "—"
+            return contact_label([j + 1 for j, f in enumerate(history.final_N) if f > PRESSED_N])
+        center = run.planned.center_m
+        rows.append([f"{1e3 * run.planned.diameter_m:.0f}", contact_label(run.planned.target),
+                     "yes" if run.planned.achievable else "no",
+                     "—" if center is None else f"({1e3 * center[0]:.1f}, {1e3 * center[1]:.1f})",
+                     pressed("quasistatic-tension"), pressed("quasistatic-motor"), pressed("simulation"),
+                     run.first_contact_link, run.impact_excess_N])
+    report.table(["D [mm]", "target", "plan achievable", "centre [mm]", "quasi-static, tension", "quasi-static, motor",
+                  "simulation", "first link touched (sim.)", "impact excess [N]"], rows)
+    for stem, caption in (("fig7_quasistatic", "force-driven quasi-static closing"),
+                          ("fig7_motor", "motor-driven quasi-static closing"),
+                          ("fig7_simulation", "SAP simulation, tendon ramped over 0.5 s, time step "
+                           + ("the simulation's default" if settings["sim_time_step_s"] is None
+                              else f"{1e3 * settings['sim_time_step_s']:g} ms"))):
+        if f"{stem}_png" in files:
+            report.figure(files[f"{stem}_png"], f"Contact force on every link along the {caption}, per diameter "
+                          "and planned set (a set the planner cannot reach is closed at its best placement found).")
+    report.heading("Fig. 8: random against planned placements", level + 1)
+    rows = []
+    for entry in results["comparison"]:
+        numbers = [len(o.contacts) for o in entry.random if not o.error]
+        planned = entry.planned_outcome
+        rows.append([f"{1e3 * entry.diameter_m:.0f}", contact_label(entry.planned.target),
+                     "yes" if entry.planned.achievable else "no",
+                     None if planned is None else len(planned.contacts),
+                     None if planned is None else planned.margin_N,
+                     sum(numbers) / len(numbers) if numbers else None,
+                     max((o.margin_N for o in entry.random), default=None),
+                     sum(1 for o in entry.random if o.error)])
+    report.table(["D [mm]", "plan for", "achievable", "planned: contacts", "planned: margin [N]",
+                  "random: mean contacts", "random: best margin [N]", "random: failed closings"], rows)
+    if "fig8_png" in files:
+        report.figure(files["fig8_png"], "Number of contacts and force margin of random placements against the "
+                      "planned one.")
+    report.paragraph("Times: " + ", ".join(f"{key.removesuffix('_s')} {value:.1f} s"
+                                           for key, value in results["timings_s"].items()) + ".")
+
+
+def format_claims(claims: Sequence[dict]) -> str:
+    """The claims table for a terminal: one line per claim."""
+    width = max((len(c["id"]) for c in claims), default=0)
+    return "\n".join(f"{c['id']:<{width}}  {c['verdict']:<12}  {c['evidence']}" for c in claims)
