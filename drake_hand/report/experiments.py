@@ -85,7 +85,7 @@ class ExperimentSettings:
     def quick(cls, **overrides) -> ExperimentSettings:
         """Small sizes for CI: two diameters, coarse grids and plans, 6 random placements."""
         values = {"diameters_m": (0.06, 0.084), "random_count": 6, "steps": 25, "regions_resolution": 41,
-                  "plan_seed_grid": (4, 2), "plan_programs": 1,
+                  "plan_seed_grid": (3, 2), "plan_programs": 1,
                   "sim_time_step_s": 1e-3, "sim_hold_s": 0.5}
         return cls(**{**values, **overrides})
 
@@ -108,8 +108,13 @@ def article_planner(seed_grid: tuple[int, int] = (9, 6), programs: int = 2) -> P
 
 
 def run_experiments(finger: Finger, out_dir: str | os.PathLike, settings: ExperimentSettings | None = None, *,
-                    planner: Planner | None = None, progress: bool = True) -> dict:
-    """Runs the experiments, writes the folder (see module docstring) and returns its summary."""
+                    planner: Planner | None = None, progress: bool = True, prefix: str = "",
+                    standalone_report: bool = True) -> dict:
+    """Runs the experiments, writes the folder (see module docstring) and returns its summary.
+
+    ``prefix`` starts every file name (``experiments_`` inside the study's folder, whose own
+    ``claims.json`` is another file); ``standalone_report=False`` skips ``experiments.md/.html``.
+    """
     settings = settings or ExperimentSettings()
     check_diameters(finger, settings.diameters_m)  # refused before any long work
     planner = planner or article_planner(settings.plan_seed_grid, settings.plan_programs)
@@ -120,60 +125,62 @@ def run_experiments(finger: Finger, out_dir: str | os.PathLike, settings: Experi
 
     started = time.perf_counter()
     pins = sensor_pin_curves(finger, steps=max(settings.steps, 30), progress=False)
-    files["fig5_json"] = write_json_atomic(out / "fig5_pins.json", pins.as_dict())
-    files["fig5_csv"] = write_csv_atomic(out / "fig5_pins.csv", [
+    files["fig5_json"] = write_json_atomic(out / f"{prefix}fig5_pins.json", pins.as_dict())
+    files["fig5_csv"] = write_csv_atomic(out / f"{prefix}fig5_pins.csv", [
         {"link": curve.link, "tendon_N": t, "force_N": f, "other_links_N": o, "closed_form_contact_N": c,
          "closed_form_elastic_N": e}
         for curve in pins.curves for t, f, o, c, e in zip(curve.tendon_N, curve.force_N, curve.other_links_N,
                                                           curve.closed_form_contact_N, curve.closed_form_elastic_N)])
-    files["fig5_png"] = plot_sensor_pins(pins, out / "fig5_pins.png")
+    files["fig5_png"] = plot_sensor_pins(pins, out / f"{prefix}fig5_pins.png")
     timings["fig5_s"] = time.perf_counter() - started
 
     started = time.perf_counter()
     regions = all_regions(finger, resolution=settings.regions_resolution)
-    files["regions_json"] = write_json_atomic(out / "regions.json", [r.as_dict() for r in regions])
+    files["regions_json"] = write_json_atomic(out / f"{prefix}regions.json", [r.as_dict() for r in regions])
     timings["regions_s"] = time.perf_counter() - started
 
     started = time.perf_counter()
     grasps = grasp_histories(finger, planner, diameters_m=settings.diameters_m, sets=settings.sets, mu=settings.mu,
                              steps=settings.steps, time_step_s=settings.sim_time_step_s,
                              hold_s=settings.sim_hold_s, progress=progress)
-    files["fig7_json"] = write_json_atomic(out / "fig7_grasps.json", grasps.as_dict())
+    files["fig7_json"] = write_json_atomic(out / f"{prefix}fig7_grasps.json", grasps.as_dict())
     for source, stem in (("quasistatic-tension", "fig7_quasistatic"), ("quasistatic-motor", "fig7_motor"),
                          ("simulation", "fig7_simulation")):
-        files[f"{stem}_png"] = plot_grasp_histories(grasps, out / f"{stem}.png", source)
+        files[f"{stem}_png"] = plot_grasp_histories(grasps, out / f"{prefix}{stem}.png", source)
     timings["fig7_s"] = time.perf_counter() - started
 
     started = time.perf_counter()
     comparison = random_vs_planned(finger, planned_for_fig8(grasps.runs), count=settings.random_count,
                                    seed=settings.seed, mu=settings.mu, steps=settings.steps,
                                    workers=settings.workers, progress=progress)
-    files["fig8_json"] = write_json_atomic(out / "fig8_random.json", [entry.as_dict() for entry in comparison])
-    files["fig8_csv"] = write_csv_atomic(out / "fig8_random.csv", [
+    files["fig8_json"] = write_json_atomic(out / f"{prefix}fig8_random.json",
+                                           [entry.as_dict() for entry in comparison])
+    files["fig8_csv"] = write_csv_atomic(out / f"{prefix}fig8_random.csv", [
         {"diameter_m": entry.diameter_m, "seed": entry.seed, "kind": kind, "center_x_m": o.center_m[0],
          "center_y_m": o.center_m[1], "contacts": contact_label(o.contacts), "count": len(o.contacts),
          "margin_N": o.margin_N, "error": o.error}
         for entry in comparison
         for kind, o in ([("planned", entry.planned_outcome)] if entry.planned_outcome else [])
         + [("random", o) for o in entry.random]])
-    files["fig8_png"] = plot_random_vs_planned(comparison, out / "fig8_random.png")
+    files["fig8_png"] = plot_random_vs_planned(comparison, out / f"{prefix}fig8_random.png")
     timings["fig8_s"] = time.perf_counter() - started
 
     # The verdicts come from the files as written, read back: what the table says is what the data say.
     data = {"fig5": _read(files["fig5_json"]), "regions": _read(files["regions_json"]),
             "fig7": _read(files["fig7_json"]), "fig8": _read(files["fig8_json"])}
     claims = [claim.as_dict() for claim in evaluate_claims(data, finger.model or "synthetic")]
-    files["claims_json"] = write_json_atomic(out / "claims.json", claims)
-    files["claims_csv"] = write_csv_atomic(out / "claims.csv", claims)
+    files["claims_json"] = write_json_atomic(out / f"{prefix}claims.json", claims)
+    files["claims_csv"] = write_csv_atomic(out / f"{prefix}claims.csv", claims)
     results = {"model": finger.model, "settings": _settings_dict(settings), "claims": claims,
                "plans": [run.planned.as_dict() for run in grasps.runs], "pins": pins, "grasps": grasps,
                "comparison": comparison, "files": {key: str(path) for key, path in files.items()},
                "timings_s": dict(timings)}
-    report = Report(f"The article's experiments in simulation: {finger.model}")
-    experiments_section(report, results, level=2)
-    files["markdown"] = write_text_atomic(out / "experiments.md", report.markdown())
-    files["html"] = write_text_atomic(out / "experiments.html", report.html())
-    results["files"] = {key: str(path) for key, path in files.items()}
+    if standalone_report:
+        report = Report(f"The article's experiments in simulation: {finger.model}")
+        experiments_section(report, results, level=2)
+        files["markdown"] = write_text_atomic(out / f"{prefix}experiments.md", report.markdown())
+        files["html"] = write_text_atomic(out / f"{prefix}experiments.html", report.html())
+        results["files"] = {key: str(path) for key, path in files.items()}
     return results
 
 
@@ -199,7 +206,7 @@ def experiments_section(report: Report, results: dict, *, level: int = 2, title:
     """The experiments as report blocks: setup, the claims table, Fig. 5, 7, 8 and what they show."""
     settings = results["settings"]
     report.heading(title or "The article's experiments (Sec. 5) and its claims", level)
-    report.paragraph(
+    _method_paragraph(report, 
         f"Model `{results['model']}`. Fig. 5: a stiff pin (friction {SENSOR_MU:g}) under one link at a time, "
         "where the free-closing finger reaches mid-link at 3.5 N, tendon ramped 0 to 5 N in the frictional "
         f"quasi-static closing. Fig. 7: cylinders of {', '.join(f'{1e3 * d:.0f}' for d in settings['diameters_m'])} mm "
@@ -266,8 +273,13 @@ def experiments_section(report: Report, results: dict, *, level: int = 2, title:
     if "fig8_png" in files:
         report.figure(files["fig8_png"], "Number of contacts and force margin of random placements against the "
                       "planned one.")
-    report.paragraph("Times: " + ", ".join(f"{key.removesuffix('_s')} {value:.1f} s"
-                                           for key, value in results["timings_s"].items()) + ".")
+    report.table(["part", "wall time [s]"], [[key.removesuffix("_s"), value]
+                                              for key, value in results["timings_s"].items()])
+
+
+def _method_paragraph(report: Report, text: str) -> None:
+    """A paragraph about the method and its settings (no computed result: a template without parts)."""
+    report.paragraph(text.replace("{", "{{").replace("}", "}}"))
 
 
 def format_claims(claims: Sequence[dict]) -> str:
