@@ -449,6 +449,18 @@ register(Command("crosscheck", "agreement table: closed form vs Drake statics on
 # -- equilibrium and simulate -------------------------------------------------------------------
 
 
+def _rest_state(result, cylinders) -> dict:
+    """The JSON every closing command shares: where the finger rests and what it touches."""
+    return {
+        "q_rad": [float(v) for v in result.q_rad],
+        "tendon_N": result.tendon_N,
+        "cylinders": [c.as_dict() for c in cylinders],
+        "contacts": [dataclasses.asdict(contact) for contact in result.contacts],
+        "contact_links": list(result.contact_links),
+        "residual_Nm": result.residual_Nm,
+    }
+
+
 def equilibrium(args: argparse.Namespace) -> dict:
     """The equilibrium a finger closing on fixed cylinders reaches (tendon ramped from 0)."""
     if args.friction == "cone":
@@ -460,12 +472,7 @@ def equilibrium(args: argparse.Namespace) -> dict:
     result = solve_equilibrium(finger, cylinders, args.tendon, mu=args.mu, friction=args.friction,
                                gravity=args.gravity, solver=args.solver, tendon_steps=args.tendon_steps or 10)
     return {
-        "q_rad": [float(v) for v in result.q_rad],
-        "tendon_N": result.tendon_N,
-        "cylinders": [c.as_dict() for c in cylinders],
-        "contacts": [dataclasses.asdict(contact) for contact in result.contacts],
-        "contact_links": list(result.contact_links),
-        "residual_Nm": result.residual_Nm,
+        **_rest_state(result, cylinders),
         "max_penetration_m": result.max_penetration_m,
         "complementarity_Nm": result.complementarity,
         "solver": result.solver,
@@ -484,12 +491,7 @@ def _coulomb_closing(args: argparse.Namespace) -> dict:
     result = solver.close(args.tendon)
     check = check_rest_state(result, solver.cylinders, solver.finger)
     return {
-        "q_rad": [float(v) for v in result.q_rad],
-        "tendon_N": result.tendon_N,
-        "cylinders": [c.as_dict() for c in solver.cylinders],
-        "contacts": [contact.as_dict() for contact in result.contacts],
-        "contact_links": list(result.contact_links),
-        "residual_Nm": result.residual_Nm,
+        **_rest_state(result, solver.cylinders),
         "max_penetration_m": result.max_penetration_m,
         "max_contact_gap_m": result.max_contact_gap_m,
         "solver": f"quasi-static convex program per step ({parameters.solver}), {parameters.steps} ramp steps",
@@ -548,12 +550,7 @@ def simulation(args: argparse.Namespace) -> dict:
     result = simulate(cylinders, args.tendon, model=args.model, mu=args.mu, gravity=args.gravity,
                       time_step_s=args.time_step, ramp_time_s=args.ramp_time, max_time_s=args.max_time)
     return {
-        "q_rad": [float(v) for v in result.q_rad],
-        "tendon_N": result.tendon_N,
-        "cylinders": [c.as_dict() for c in cylinders],
-        "contacts": [dataclasses.asdict(contact) for contact in result.contacts],
-        "contact_links": list(result.contact_links),
-        "residual_Nm": result.residual_Nm,
+        **_rest_state(result, cylinders),
         "solver": f"drake discrete MultibodyPlant, SAP, point contact, dt = {result.time_step_s:g} s",
         "settled": result.settled,
         "sim_time_s": result.sim_time_s,

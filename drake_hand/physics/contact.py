@@ -85,6 +85,21 @@ class ContactSetForces:
         return np.all(self.normal_N > 0.0, axis=-1)
 
 
+class ContactsAtRest:
+    """What every rest state (equilibrium, closing, simulation) answers about its ``contacts``."""
+
+    contacts: tuple[Contact, ...]
+
+    @property
+    def contact_links(self) -> tuple[int, ...]:
+        """The touching links, sorted."""
+        return tuple(sorted({contact.link for contact in self.contacts}))
+
+    def forces_by_link(self) -> dict[int, float]:
+        """Normal force on each touching link (summed over objects), by link."""
+        return forces_by_link(self.contacts)
+
+
 def contact_normal(point_m, center_m) -> np.ndarray:
     """Unit normal n at a contact: from the contact point toward the object's centre."""
     offset = np.asarray(center_m, dtype=float) - np.asarray(point_m, dtype=float)

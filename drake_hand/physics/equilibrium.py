@@ -53,7 +53,7 @@ from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue, Ini
 from pydrake.solvers import IpoptSolver, MathematicalProgram, SnoptSolver, SolverOptions
 
 from drake_hand.errors import InputError, SolverError
-from drake_hand.physics.contact import FRICTION_MODES, Contact, CONTACT_GAP_m, forces_by_link
+from drake_hand.physics.contact import FRICTION_MODES, Contact, CONTACT_GAP_m, ContactsAtRest
 from drake_hand.physics.kinematics import applied_torques, chain_pose, gravity_potential_and_gradient
 from drake_hand.physics.model import Finger, check_tendon_N
 from drake_hand.physics.objects import Cylinder, FaceGaps, face_gaps, validate_cylinders
@@ -66,7 +66,7 @@ MAX_PROGRAMS = 4000
 
 
 @dataclasses.dataclass(frozen=True)
-class EquilibriumResult:
+class EquilibriumResult(ContactsAtRest):
     """The equilibrium a closing finger reaches.
 
     Args:
@@ -97,13 +97,7 @@ class EquilibriumResult:
     gravity: bool
     solve_time_s: float
 
-    @property
-    def contact_links(self) -> tuple[int, ...]:
-        return tuple(sorted({contact.link for contact in self.contacts}))
 
-    def forces_by_link(self) -> dict[int, float]:
-        """Normal force on each touching link (summed over objects), by link."""
-        return forces_by_link(self.contacts)
 
 
 def equilibrium_residual(finger: Finger, q: np.ndarray, tendon_N: float, gaps: FaceGaps | None,

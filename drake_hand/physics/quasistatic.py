@@ -70,7 +70,7 @@ from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver, Sol
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_hand.errors import InputError, SolverError
-from drake_hand.physics.contact import Contact, forces_by_link
+from drake_hand.physics.contact import Contact, ContactsAtRest
 from drake_hand.physics.coulomb import CoulombCheck, check_coulomb
 from drake_hand.physics.kinematics import applied_torques
 from drake_hand.physics.model import DEFAULT_MODEL, Finger, check_tendon_N, load_plant
@@ -191,7 +191,7 @@ class QuasistaticStep:
 
 
 @dataclasses.dataclass(frozen=True)
-class QuasistaticResult:
+class QuasistaticResult(ContactsAtRest):
     """The rest state of the closing and its history.
 
     Args:
@@ -222,13 +222,7 @@ class QuasistaticResult:
     parameters: QuasistaticParameters
     solve_time_s: float
 
-    @property
-    def contact_links(self) -> tuple[int, ...]:
-        return tuple(sorted({contact.link for contact in self.contacts}))
 
-    def forces_by_link(self) -> dict[int, float]:
-        """Normal force on each touching link (summed over objects), by link."""
-        return forces_by_link(self.contacts)
 
     def contact_forces(self) -> dict[tuple[int, int], tuple[float, float, float]]:
         """(f_n, f_t, tau_roll) of every loaded contact, by (link, object)."""

@@ -79,6 +79,7 @@ from collections.abc import Sequence
 
 import numpy as np
 import scipy.linalg
+from pydrake.geometry import Cylinder as CylinderShape
 from pydrake.geometry import (
     MeshcatVisualizer,
     MeshcatVisualizerParams,
@@ -87,7 +88,6 @@ from pydrake.geometry import (
     RoleAssign,
     SceneGraph,
 )
-from pydrake.geometry import Cylinder as CylinderShape
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import (
     AddMultibodyPlantSceneGraph,
@@ -109,7 +109,7 @@ from pydrake.systems.primitives import ConstantVectorSource, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
 from drake_hand.errors import InputError, ModelError
-from drake_hand.physics.contact import Contact, contact_tangent
+from drake_hand.physics.contact import Contact, ContactsAtRest, contact_tangent
 from drake_hand.physics.model import (
     DEFAULT_MODEL,
     Finger,
@@ -138,7 +138,7 @@ REST_WINDOW_s = 0.1
 
 
 @dataclasses.dataclass(frozen=True)
-class SimulationResult:
+class SimulationResult(ContactsAtRest):
     """Rest state of the simulation.
 
     Args:
@@ -173,9 +173,6 @@ class SimulationResult:
     max_slip_speed_m_per_s: float = 0.0
     unsettled_reason: str | None = None
 
-    @property
-    def contact_links(self) -> tuple[int, ...]:
-        return tuple(sorted({contact.link for contact in self.contacts}))
 
 
 class TendonActuation(LeafSystem):
