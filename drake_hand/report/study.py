@@ -564,10 +564,13 @@ def _reduction_section(report: Report, facts: Facts) -> None:
         parts |= {"kmin": facts.quote(op("min", *stiffness), ".3g"),
                   "kmax": facts.quote(op("max", *stiffness), ".3g"),
                   "dmin": facts.quote(op("min", *deflection), ".2g"),
-                  "dmax": facts.quote(op("max", *deflection), ".2g"), "low": facts.quote(low, "g")}
+                  "dmax": facts.quote(op("max", *deflection), ".2g"), "low": facts.quote(low, "g"),
+                  "near": _setting(facts, "near_rad", "g"),
+                  "size": facts.verdict(op("max", *deflection), "<", ref(SETTINGS, "settings", "near_rad"),
+                                        "smaller than", "not smaller than")}
         text += (" At the model's PRB stiffness ({kmin} to {kmax} N·m/rad) the tendon alone would turn a PRB "
-                 "joint by T r_k / k_k = {dmin} to {dmax} rad at T = {low} N: a small change of geometry, which "
-                 "the `elastic` reduction neglects.")
+                 "joint by T r_k / k_k = {dmin} to {dmax} rad at T = {low} N, {size} the {near} rad within which "
+                 "a pinned sample counts as held: the change of geometry the `elastic` reduction neglects.")
     report.paragraph(text, **parts)
 
 
@@ -812,9 +815,10 @@ def _simplification_section(report: Report, facts: Facts) -> None:
         parts |= {"frictionless": facts.quote(frictionless, ".1e"),
                   "drops": facts.verdict(frictionless, "<=", const(EQUAL_REL), "changes no force",
                                          "changes forces")}
+        drops = parts["drops"]
         text += (" Without friction the link thickness {drops} of the closed form (largest relative change "
-                 "{frictionless}): there it enters only through μ J2. In the full equilibrium the thickness also "
-                 "sets where the capsule links touch the object.")
+                 "{frictionless})" + (": there it enters only through μ J2." if drops else ".")
+                 + " In the full equilibrium the thickness also sets where the capsule links touch the object.")
     report.paragraph(text, **parts)
 
 
