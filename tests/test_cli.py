@@ -314,8 +314,8 @@ def test_joint_angles_beyond_half_a_turn_are_refused(capsys, tmp_path, q, joint,
     assert not out.exists()
 
 
-def _model_with_limits(tmp_path, joint_name: str, lower: float, upper: float) -> str:
-    """A copy of the default model whose ``joint_name`` has the limits [lower, upper] rad."""
+def _model_with_limits(tmp_path, joint_name: str, lower: float | None, upper: float | None) -> str:
+    """A copy of the default model whose ``joint_name`` has the limits [lower, upper] rad (None: none)."""
     from drake_hand.physics.model import models_directory
 
     source = models_directory()
@@ -327,7 +327,9 @@ def _model_with_limits(tmp_path, joint_name: str, lower: float, upper: float) ->
     start = text.index(f'<joint name="{joint_name}"')
     end = text.index("</joint>", start)
     block = re.sub(r"\s*<limit>.*?</limit>", "", text[start:end], flags=re.DOTALL)
-    block = block.replace("</xyz>", f"</xyz>\n        <limit><lower>{lower}</lower><upper>{upper}</upper></limit>", 1)
+    if lower is not None:
+        block = block.replace("</xyz>", f"</xyz>\n        <limit><lower>{lower}</lower><upper>{upper}</upper></limit>",
+                              1)
     sdf.write_text(text[:start] + block + text[end:])
     return str(sdf)
 
@@ -341,6 +343,14 @@ def test_joint_angles_are_checked_against_the_models_limits(capsys, tmp_path, fi
     assert "joint 1" in line and "1.5 rad" in line and "joint limit" in line, line
     line = _one_error_line(capsys, [*args, "--q", "-0.3,0.03,0.02,0.04,0.7,0.02,0.3"])
     assert "joint 1" in line and "-0.25 rad" in line and "joint limit" in line, line
+
+
+def test_a_joint_without_limits_is_bounded_by_half_a_turn(capsys, tmp_path, finger):
+    model = _model_with_limits(tmp_path, finger.joint_names[1], None, None)
+    args = ["forces", "--model", model, "--contacts", "7", "--tendon", "5", "--json"]
+    assert run_json(capsys, *args[:-1], "--q", "0,3.1,0,0,0,0,0")["q_rad"][1] == 3.1
+    line = _one_error_line(capsys, [*args, "--q", "0,-3.2,0,0,0,0,0"])
+    assert "joint 2" in line and "half a turn" in line and "-3.14159 rad" in line, line
 
 
 def test_long_commands_report_each_finished_part_without_a_terminal(capsys, tmp_path):
