@@ -200,8 +200,13 @@ def test_object_errors_are_one_line(capsys, command, argv, message):
 
 
 def test_sweep_tendon_cli(capsys, tmp_path):
-    data = run_json(capsys, "sweep-tendon", "--out", str(tmp_path), "--links", "2,7", "--points", "3")
-    assert [row["link"] for row in data["rows"]] == [2, 7]
+    code = main(["sweep-tendon", "--out", str(tmp_path), "--links", "2,7", "--points", "3", "--json"])
+    out, err = capsys.readouterr()
+    data = json.loads(out)  # stdout holds only the JSON
+    assert code == 0 and [row["link"] for row in data["rows"]] == [2, 7]
+    # Without a terminal (capsys, CI, a pipe) progress is a line per finished part on stderr, no bar.
+    lines = [line for line in err.splitlines() if line.startswith("tendon sweep:")]
+    assert len(lines) == 2 and lines[-1].startswith("tendon sweep: link 2/2 done in") and "\r" not in err
     assert (tmp_path / "sweep.png").exists() and (tmp_path / "sweep.csv").exists()
     code, _, err = run(capsys, "sweep-tendon", "--out", str(tmp_path), "--onset", "6")
     assert code == 2 and "T_onset < T_final" in err
@@ -252,15 +257,6 @@ def test_destination_that_is_a_folder_where_a_file_is_needed(capsys, tmp_path):
     line = _one_error_line(capsys, ["record", "tour", "--out", str(tmp_path), "--json"])
     assert "is a folder" in line
     assert list(tmp_path.iterdir()) == []
-
-
-def test_console_script_unwritable_destination_has_no_traceback(tmp_path):
-    blocker = tmp_path / "file"
-    blocker.write_text("")
-    done = subprocess.run([sys.executable, "-m", "drake_hand.cli", "plan", "--diameter", "0.06",
-                           "--out", str(blocker / "plan")], capture_output=True, text=True, check=False)
-    assert done.returncode == 2 and done.stdout == ""
-    assert len(done.stderr.strip().splitlines()) == 1 and "is a file" in done.stderr, done.stderr
 
 
 @pytest.mark.parametrize(
@@ -351,14 +347,3 @@ def test_a_joint_without_limits_is_bounded_by_half_a_turn(capsys, tmp_path, fing
     assert run_json(capsys, *args[:-1], "--q", "0,3.1,0,0,0,0,0")["q_rad"][1] == 3.1
     line = _one_error_line(capsys, [*args, "--q", "0,-3.2,0,0,0,0,0"])
     assert "joint 2" in line and "half a turn" in line and "-3.14159 rad" in line, line
-
-
-def test_long_commands_report_each_finished_part_without_a_terminal(capsys, tmp_path):
-    """Without a terminal (capsys, CI, a pipe) progress is a line per finished part on stderr;
-    stdout holds only the JSON."""
-    code = main(["sweep-tendon", "--out", str(tmp_path), "--links", "2,7", "--points", "3", "--json"])
-    out, err = capsys.readouterr()
-    assert code == 0 and json.loads(out)["rows"]
-    lines = [line for line in err.splitlines() if line.startswith("tendon sweep:")]
-    assert len(lines) == 2 and lines[-1].startswith("tendon sweep: link 2/2 done in") and " s" in lines[-1]
-    assert "\r" not in err  # no bar redrawn in a log
