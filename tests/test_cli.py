@@ -150,6 +150,7 @@ def test_console_script_json_is_pure(tmp_path):
 def test_crosscheck_table(capsys, tmp_path):
     data = run_json(capsys, "crosscheck", "--samples", "4", "--csv", str(tmp_path / "table.csv"))
     assert len(data["rows"]) == 18  # 8 three-contact sets + all links, two reductions
+    # 1e-9: the two methods agree to rounding times cond(J[S, A]); a wrong reduction is O(1).
     assert data["max_rel_difference"] < 1e-9 and data["all_verdicts_agree"]
     lines = (tmp_path / "table.csv").read_text().splitlines()
     assert len(lines) == 19 and lines[0].startswith("contacts,reduction,samples")
@@ -169,7 +170,7 @@ def test_equilibrium_json(capsys, finger):
     assert {"q_rad", "contacts", "residual_Nm", "solver"} <= set(data)
     assert [c["link"] for c in data["contacts"]] == [7]
     assert all({"link", "normal_force_N", "tangential_force_N", "point_m"} <= set(c) for c in data["contacts"])
-    assert data["residual_Nm"] <= 1e-8 and "snopt" in data["solver"]
+    assert data["residual_Nm"] <= 1e-8 and "snopt" in data["solver"]  # the solver's acceptance bar
     # Two objects: each contact names the cylinder whose surface its point lies on.
     first = (0.03, 0.03, float(finger.contact_surface_offset_m[0]) + 0.015 + 0.0015)
     second = (0.01, *cylinder_in_closing_path(finger, 7, 5.0, 0.01, penetration_m=5e-4))

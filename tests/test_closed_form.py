@@ -6,6 +6,7 @@ import pytest
 from conftest import (
     ROTATE_90,
     THREE_CONTACT_SETS,
+    free_closing_q,
     reference_applied_torques,
     reference_forces,
     reference_jacobian,
@@ -120,7 +121,7 @@ def test_transmission_reproduces_actuator_rate(finger, rng):
     np.testing.assert_allclose(T_star @ qdot, np.concatenate([[tendon_rate / finger.pulley_radii_m[0]], qdot]),
                                rtol=1e-14)  # one division and one dot product: rounding only
     T = np.hstack([np.zeros((7, 1)), np.eye(7)])  # qdot = T omega_a
-    np.testing.assert_allclose(T @ T_star, np.eye(7), atol=0)
+    np.testing.assert_allclose(T @ T_star, np.eye(7), atol=0)  # entries 0 and 1 only: exact
 
 
 def test_joint_torques_are_tendon_plus_springs(finger, rng):
@@ -133,10 +134,11 @@ def test_joint_torques_are_tendon_plus_springs(finger, rng):
 
 
 def test_free_closing_balances_every_joint(finger, statics):
-    """q_i = T r_i / k_i makes the Drake plant's springs cancel the tendon at every joint."""
+    """q_i = q0_i + T r_i / k_i makes the Drake plant's springs cancel the tendon at every joint."""
     for tendon in (0.5, 3.5, 5.0):
         q_free = finger.free_closing_angles(tendon)
-        np.testing.assert_allclose(q_free, tendon * finger.pulley_radii_m / finger.stiffness_Nm_per_rad)
+        # rtol 1e-7 (numpy's default): one division; a missing q0 or r/k inverted is O(1) off.
+        np.testing.assert_allclose(q_free, free_closing_q(finger, tendon))
         # atol 1e-15 N m: T r ~ 1e-2 N m cancels against k q to rounding; any wrong term is >= 1e-4.
         np.testing.assert_allclose(statics.applied_torques(q_free, tendon), 0.0, atol=1e-15)
         np.testing.assert_allclose(applied_torques(finger, q_free, tendon), 0.0, atol=1e-15)
@@ -243,9 +245,9 @@ def test_error_paths(finger):
         contact_forces(finger, q, (2, 6, 7), 1.0, contact_at=[0.5, 0.5])
     with pytest.raises(SingularConfigurationError, match="distal to every remaining contact"):
         contact_forces(finger, q, (2, 3), 1.0, reduction=(1, 5))
-    # J[2, 1] = l_2/2 + l_1 cos(q_2) = 0 at cos(q_2) = -1/2: the normal passes through O_1.
+    # J[2, 1] = l_2/2 + l_1 cos(q_2) = 0: the normal at mid-link 2 passes through O_1.
     q_singular = np.zeros(7)
-    q_singular[1] = 2 * np.pi / 3
+    q_singular[1] = np.arccos(-0.5 * finger.link_lengths_m[1] / finger.link_lengths_m[0])
     with pytest.raises(SingularConfigurationError, match="singular at q"):
         contact_forces(finger, q_singular, (2,), 1.0)
     marked = contact_forces(finger, np.stack([q, q_singular]), (2,), 1.0, singular="nan")

@@ -109,8 +109,8 @@ def test_the_simulation_reaches_the_same_contacts(solved, key):
 def test_equilibrium_conditions_hold(finger, solved, case):
     cylinder, result = solved[case]
     assert result.residual_Nm <= 1e-8  # the bar; Newton reaches ~1e-15
-    assert result.max_penetration_m <= 1e-12
-    assert result.complementarity <= 1e-12
+    assert result.max_penetration_m <= 1e-12  # the solver's own gaps: exact at a converged answer
+    assert result.complementarity <= 1e-12  # f * gap: zero at a touching contact, f = 0 otherwise
     assert all(contact.normal_force_N > 0 for contact in result.contacts)
     # The test's own capsule geometry: the contact links touch (1e-9 m: the solver's gaps are exact to
     # ~1e-12; a contact on the wrong link is >= 1e-4 m off), every other link is clear.

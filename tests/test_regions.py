@@ -83,7 +83,8 @@ def test_full_plane_area_is_exact(finger):
     plane = pip_dip_plane(finger, 11)
     full = dataclasses.replace(region(finger, (2, 6, 7), 5.0, "elastic", plane),
                                forces_N=np.ones((11, 11, 3)), singular=np.zeros((11, 11), bool))
-    assert full.stable_area == pytest.approx(1.6 * 1.6, rel=1e-12)
+    # rel 1e-12: a weighted sum of ones; any edge weight other than 1/2 (1/4 at corners) is >= 1 % off.
+    assert full.stable_area == pytest.approx((plane.x[-1] - plane.x[0]) * (plane.y[-1] - plane.y[0]), rel=1e-12)
     assert full.stable_fraction == pytest.approx(1.0, rel=1e-12)
 
 
