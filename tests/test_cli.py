@@ -241,6 +241,7 @@ DESTINATIONS = [
     (["record", "tour", "--out"], "{file}/tour.html"),
     (["diagram", "--out"], "{file}/diagram.svg"),
     (["crosscheck", "--samples", "1", "--csv"], "{file}/table.csv"),
+    (["experiments", "--quick", "--out"], "{file}/experiments"),
 ]
 
 
@@ -348,3 +349,15 @@ def test_a_joint_without_limits_is_bounded_by_half_a_turn(capsys, tmp_path, fing
     assert run_json(capsys, *args[:-1], "--q", "0,3.1,0,0,0,0,0")["q_rad"][1] == 3.1
     line = _one_error_line(capsys, [*args, "--q", "0,-3.2,0,0,0,0,0"])
     assert "joint 2" in line and "half a turn" in line and "-3.14159 rad" in line, line
+
+
+def test_every_destination_option_is_checked_before_the_work():
+    """A command with an --out or --csv option declares it in `Command.outputs`, so the destination
+    check runs before its computation (a new command cannot forget it)."""
+    from drake_hand.cli import COMMANDS
+
+    parser = build_parser()
+    subparsers = next(action for action in parser._actions if action.dest == "command")
+    for name, command in COMMANDS.items():
+        destinations = {action.dest for action in subparsers.choices[name]._actions if action.dest in ("out", "csv")}
+        assert destinations == {option for option, _ in command.outputs}, name
