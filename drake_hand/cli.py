@@ -667,8 +667,7 @@ def plan(args: argparse.Namespace) -> dict:
         if len(args.box) != 4:
             raise InputError("--box takes x_min,x_max,y_min,y_max (m) of the cylinder centre")
         box = ((args.box[0], args.box[1]), (args.box[2], args.box[3]))
-    with timed_part("plan: placement search"):
-        result = plan_placement(finger, args.diameter, args.target, args.tendon, box=box)
+    result = plan_placement(finger, args.diameter, args.target, args.tendon, box=box)  # progress lines per part
     return _write_folder(args.out, "plan", result.as_dict(), lambda path: plot_plan(finger, result, path))
 
 
@@ -710,9 +709,8 @@ def design(args: argparse.Namespace) -> dict:
             raise InputError(f"--{name.replace('_', '-')} takes lower,upper")
     bounds = Bounds(tuple(args.radius_bounds), tuple(args.stiffness_bounds))
     sets = [tuple(s) for s in args.sets] if args.sets else [(2, 6, 7)]
-    with timed_part(f"design: {args.starts} starts"):
-        result = design_finger(finger, sets=sets, weights=args.weights, tendon_N=args.tendon, bounds=bounds,
-                               starts=args.starts, reduction=args.reduction)
+    result = design_finger(finger, sets=sets, weights=args.weights, tendon_N=args.tendon, bounds=bounds,
+                           starts=args.starts, reduction=args.reduction)  # a progress line per start
     return _write_folder(args.out, "design", result.as_dict(), lambda path: plot_design(result, path))
 
 

@@ -32,6 +32,7 @@ from scipy.special import expit
 from drake_hand.errors import InputError
 from drake_hand.physics.closed_form import active_joints, one_contact_per_phalanx, validate_contacts
 from drake_hand.physics.model import Finger
+from drake_hand.studies.parallel import track
 from drake_hand.studies.regions import pip_dip_plane, region
 
 SOFT_MARGIN_N = 0.01
@@ -130,8 +131,9 @@ def stable_area(finger: Finger, sets, weights, tendon_N: float, reduction: str, 
 
 def design_finger(finger: Finger, *, sets=((2, 6, 7),), weights=None, tendon_N: float = 5.0,
                   reduction: str = "elastic", bounds: Bounds = Bounds(), starts: int = 4, resolution: int = 41,
-                  final_resolution: int = 201, max_evaluations: int = 400, seed: int = 0) -> DesignResult:
-    """Multi-start search of the design maximising the (weighted) stable area."""
+                  final_resolution: int = 201, max_evaluations: int = 400, seed: int = 0,
+                  progress: bool = True) -> DesignResult:
+    """Multi-start search of the design maximising the (weighted) stable area (``progress``: a line per start)."""
     bounds.check()
     valid = one_contact_per_phalanx(finger)
     sets = [validate_contacts(finger, s) for s in sets]
@@ -154,7 +156,8 @@ def design_finger(finger: Finger, *, sets=((2, 6, 7),), weights=None, tendon_N: 
         return -stable_area(space.finger_of(theta), sets, weights, tendon_N, reduction, resolution, soft=True)
 
     results = []
-    for index, start in enumerate(seeds):
+    for index, start in enumerate(track(seeds, total=len(seeds), description="design", unit="start",
+                                        enabled=progress)):
         solution = minimize(objective, start, method="Powell",
                             bounds=list(zip(space.lower, space.upper)),
                             options={"maxfev": max_evaluations, "xtol": 1e-4, "ftol": 1e-6})

@@ -38,6 +38,7 @@ from drake_hand.physics.closed_form import one_contact_per_phalanx, validate_con
 from drake_hand.physics.equilibrium import equilibrium_residual, solve_equilibrium
 from drake_hand.physics.model import Finger, check_tendon_N
 from drake_hand.physics.objects import Cylinder, MAX_DIAMETER_m, face_gaps, palm_clearance_m
+from drake_hand.studies.parallel import track
 from drake_hand.studies.placement import placement_box
 
 # The planning NLP bounds its margin variable (N) so that SNOPT never wanders off to infinity.
@@ -163,8 +164,9 @@ def _program(finger: Finger, diameter: float, target: tuple[int, ...], tendon: f
 
 def plan_placement(finger: Finger, diameter_m: float, target, tendon_N: float = 5.0, *, box=None,
                    seed_grid: tuple[int, int] = (9, 6), programs_per_target: int = 3,
-                   find_min_tendon: bool = True) -> PlanResult:
-    """The best placement for ``target`` (a contact set, or "best": every three-contact set)."""
+                   find_min_tendon: bool = True, progress: bool = True) -> PlanResult:
+    """The best placement for ``target`` (a contact set, or "best": every three-contact set);
+    ``progress``: a line per finished row of the seed grid and per target set."""
     started = time.perf_counter()
     tendon_N = check_tendon_N(tendon_N)
     if not np.isfinite(diameter_m) or not 0 < diameter_m <= MAX_DIAMETER_m:
@@ -177,7 +179,8 @@ def plan_placement(finger: Finger, diameter_m: float, target, tendon_N: float = 
 
     # Starts: the closing equilibrium on a coarse grid of the box.
     seeds, solves = [], 0
-    for y in np.linspace(y_lo, y_hi, seed_grid[1]):
+    for y in track(np.linspace(y_lo, y_hi, seed_grid[1]), total=seed_grid[1], description="plan: seed grid",
+                   unit="row", enabled=progress):
         for x in np.linspace(x_lo, x_hi, seed_grid[0]):
             solves += 1
             placement = _closing(finger, diameter_m, (x, y), tendon_N)
@@ -188,7 +191,8 @@ def plan_placement(finger: Finger, diameter_m: float, target, tendon_N: float = 
     best_target: tuple[int, ...] = targets[0]
     best_any: Placement | None = None
     programs = 0
-    for goal in targets:
+    for goal in track(targets, total=len(targets), description="plan: programs", unit="target set",
+                      enabled=progress):
         reaching = sorted((p for p in seeds if p.contacts == goal), key=lambda p: -p.margin_N)
         closest = sorted(seeds, key=lambda p: (-len(set(p.contacts) & set(goal)), -p.margin_N))
         for p in reaching[:1] + closest[:1]:
