@@ -26,13 +26,16 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from drake_hand.article import SEC41_FORCES_N
+from drake_hand.article import SEC41_FORCES_N, SEC41_ONSET_N, SEC52_DIAMETER_m
 from drake_hand.output import contact_label, write_csv_atomic, write_json_atomic, write_text_atomic
 from drake_hand.physics.model import Finger
+from drake_hand.report.claims import Facts, Text, const, op, ref
 from drake_hand.report.document import Report
 from drake_hand.studies.experiments import (
     FIG7_DIAMETERS_m,
     FIG7_SETS,
+    GRASP_TENDON_N,
+    PIN_DIAMETER_m,
     PRESSED_N,
     RUBBER_PAD_MU,
     SENSOR_MU,
@@ -90,6 +93,14 @@ class ExperimentSettings:
         return cls(**{**values, **overrides})
 
 
+def study_settings(quick: bool, workers: int | None = None) -> ExperimentSettings:
+    """The experiments' sizes inside `drake-hand study`: the full set, or (quick) the article's
+    84 mm cylinder alone with 4 random placements, so that the quick study stays short."""
+    if quick:
+        return ExperimentSettings.quick(diameters_m=(SEC52_DIAMETER_m,), random_count=4, workers=workers)
+    return ExperimentSettings(workers=workers)
+
+
 def article_planner(seed_grid: tuple[int, int] = (9, 6), programs: int = 2) -> Planner:
     """`plan_placement` (drake_hand.optimization.planning) as the experiments' planner."""
     from drake_hand.optimization.planning import plan_placement
@@ -122,6 +133,9 @@ def run_experiments(finger: Finger, out_dir: str | os.PathLike, settings: Experi
     out.mkdir(parents=True, exist_ok=True)
     timings = PartTimes("experiments", enabled=progress)
     files: dict[str, Path] = {}
+    files["settings_json"] = write_json_atomic(out / f"{prefix}settings.json", {
+        "model": finger.model or "synthetic", "settings": _settings_dict(settings), "pin_diameter_m": PIN_DIAMETER_m,
+        "sensor_mu": SENSOR_MU, "tendon_onset_N": SEC41_ONSET_N, "tendon_N": GRASP_TENDON_N, "pressed_N": PRESSED_N})
 
     started = time.perf_counter()
     pins = sensor_pin_curves(finger, steps=max(settings.steps, 30), progress=False)
@@ -174,7 +188,8 @@ def run_experiments(finger: Finger, out_dir: str | os.PathLike, settings: Experi
     results = {"model": finger.model, "settings": _settings_dict(settings), "claims": claims,
                "plans": [run.planned.as_dict() for run in grasps.runs], "pins": pins, "grasps": grasps,
                "comparison": comparison, "files": {key: str(path) for key, path in files.items()},
-               "timings_s": dict(timings)}
+               "timings_s": dict(timings), "folder": str(out),
+               "names": {"settings": f"{prefix}settings.json", "claims": f"{prefix}claims.json"}}
     if standalone_report:
         report = Report(f"The article's experiments in simulation: {finger.model}")
         experiments_section(report, results, level=2)
@@ -202,20 +217,17 @@ def summary(results: dict) -> dict:
             "timings_s": results["timings_s"]}
 
 
-def experiments_section(report: Report, results: dict, *, level: int = 2, title: str | None = None) -> None:
-    """The experiments as report blocks: setup, the claims table, Fig. 5, 7, 8 and what they show."""
+def experiments_section(report: Report, results: dict, *, level: int = 2, title: str | None = None,
+                        facts: Facts | None = None) -> None:
+    """The experiments as report blocks: setup, the claims table, Fig. 5, 7, 8 and what they show.
+
+    The prose quotes its numbers from the folder's files (``settings.json`` and ``claims.json``,
+    with the run's prefix) through ``facts`` (`drake_hand.report.claims.Facts`; one over the
+    run's folder by default), so each sentence records where its numbers come from.
+    """
     settings = results["settings"]
-    report.heading(title or "The article's experiments (Sec. 5) and its claims", level)
-    _method_paragraph(report, 
-        f"Model `{results['model']}`. Fig. 5: a stiff pin (friction {SENSOR_MU:g}) under one link at a time, "
-        "where the free-closing finger reaches mid-link at 3.5 N, tendon ramped 0 to 5 N in the frictional "
-        f"quasi-static closing. Fig. 7: cylinders of {', '.join(f'{1e3 * d:.0f}' for d in settings['diameters_m'])} mm "
-        f"placed by `plan` for {', '.join(contact_label(s) for s in settings['sets'])}, closing with rubber-pad "
-        f"friction mu = {settings['mu']:g} (an assumption: the article gives none; dry rubber on rigid surfaces "
-        "is 0.5-1), force-driven, motor-driven (excursion ramp, stall at 5 N) and in the SAP simulation. "
-        f"Fig. 8: {settings['random_count']} random placements per diameter (seed {settings['seed']}) against the "
-        f"planned one, all closed alike. A contact is pressed above {PRESSED_N:g} N. Every verdict below is "
-        "computed from the data files of this folder (`claims.json`).")
+    report.heading(title or "The article's experiments (§5) and its claims", level)
+    _method_paragraph(report, results, facts)
     report.heading("Claims", level + 1)
     report.table(["id", "section", "claim (our words)", "verdict", "evidence"],
                  [[c["id"], c["section"], c["claim"], f"**{c['verdict']}**", c["evidence"]]
@@ -277,12 +289,36 @@ def experiments_section(report: Report, results: dict, *, level: int = 2, title:
                                               for key, value in results["timings_s"].items()])
 
 
-def _method_paragraph(report: Report, text: str) -> None:
-    """A paragraph about the method and its settings (no computed result: a template without parts)."""
-    report.paragraph(text.replace("{", "{{").replace("}", "}}"))
+def _method_paragraph(report: Report, results: dict, facts: Facts | None) -> None:
+    """The method and its settings, every number quoted from the written settings and claims."""
+    names = results["names"]
+    facts = facts or Facts(results["folder"])
+    settings = facts.load(names["settings"])
+    facts.load(names["claims"])
 
+    def setting(*at, fmt=".3g"):
+        return facts.quote(ref(names["settings"], *at), fmt)
 
-def format_claims(claims: Sequence[dict]) -> str:
-    """The claims table for a terminal: one line per claim."""
-    width = max((len(c["id"]) for c in claims), default=0)
-    return "\n".join(f"{c['id']:<{width}}  {c['verdict']:<12}  {c['evidence']}" for c in claims)
+    def verdicts(verdict):
+        return facts.quote(op("count_eq", op("field", ref(names["claims"]), const("verdict")), const(verdict)), "d")
+
+    sets = {f"set{index}": setting("settings", "sets", index, fmt="label")
+            for index in range(len(settings["settings"]["sets"]))}
+    report.paragraph(
+        "Model `{model}`. Fig. 5: a stiff pin of {pin} m (friction {sensor_mu}) under one link at a time, where the "
+        "freely closing finger reaches mid-link at {onset} N; the tendon ramps from zero to {final} N in the "
+        "frictional quasi-static closing. Fig. 7: cylinders of {diameters} m placed by `plan` for "
+        + ", ".join("{" + name + "}" for name in sets)
+        + "; the finger closes with rubber-pad friction μ = {mu} (an assumption: the article gives none), "
+        "force-driven, motor-driven (stall at {final} N) and in the SAP simulation. Fig. 8: {random} random "
+        "placements per diameter (seed {seed}) against the planned one, all closed alike. A contact is pressed "
+        "above {pressed} N. Of the {total} claims, {supported} are supported, {contradicted} contradicted and "
+        "{untestable} untestable, each computed from the data files beside this report ({claims_file}).",
+        model=setting("model", fmt="s"), pin=setting("pin_diameter_m"), sensor_mu=setting("sensor_mu"),
+        onset=setting("tendon_onset_N"), final=setting("tendon_N"),
+        diameters=facts.quote(op("join", ref(names["settings"], "settings", "diameters_m"), const(", ")), "s"),
+        mu=setting("settings", "mu"), random=setting("settings", "random_count", fmt="d"),
+        seed=setting("settings", "seed", fmt="d"), pressed=setting("pressed_N"),
+        total=facts.quote(op("len", ref(names["claims"])), "d"), supported=verdicts("supported"),
+        contradicted=verdicts("contradicted"), untestable=verdicts("untestable"),
+        claims_file=Text(f"`{names['claims']}`"), **sets)

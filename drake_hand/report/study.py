@@ -232,6 +232,15 @@ def run_study(finger: Finger, out_dir: str | os.PathLike, settings: StudySetting
     timings["recordings_s"] = time.perf_counter() - started
     _recordings_section(report, facts)
 
+    # 9. The article's experiments (§5) and its claims table: drake_hand/report/experiments.py, files experiments_*.
+    from drake_hand.report.experiments import experiments_section, run_experiments, study_settings
+
+    started = time.perf_counter()
+    experiments = run_experiments(finger, out, study_settings(settings.quick_placement, settings.workers),
+                                  progress=progress, prefix="experiments_", standalone_report=False)
+    timings["experiments_s"] = time.perf_counter() - started
+    experiments_section(report, experiments, title="9. The article's experiments (§5) and its claims", facts=facts)
+
     _files_section(report, timings)
     write_text_atomic(out / "report.md", report.markdown())
     write_text_atomic(out / "report.html", report.html())

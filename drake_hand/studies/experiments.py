@@ -486,12 +486,22 @@ def random_placements(finger: Finger, diameter_m: float, count: int, seed: int) 
                      "of the palm: choose a smaller diameter")
 
 
+# Per worker process: one quasi-static solver per (model, D, mu, steps), moved from placement to placement.
+_CLOSINGS: dict = {}
+
+
 def _close_outcome(task) -> GraspOutcome:
     diameter, center, mu, tendon, steps = task
     finger = worker_finger()
+    cylinder = Cylinder(diameter, center)
     try:
-        result = QuasistaticSolver([Cylinder(diameter, center)], QuasistaticParameters(mu=mu, steps=steps),
-                                   model=finger.model).close(tendon)
+        key = (finger.model, diameter, mu, steps)
+        if key not in _CLOSINGS:
+            _CLOSINGS[key] = QuasistaticSolver([cylinder], QuasistaticParameters(mu=mu, steps=steps),
+                                               model=finger.model)
+        solver = _CLOSINGS[key]
+        solver.move_objects([cylinder])
+        result = solver.close(tendon)
     except DrakeHandError as error:
         return GraspOutcome(center, (), (), str(error).splitlines()[0])
     forces = {link: force for link, force in result.forces_by_link().items() if force > PRESSED_N}
