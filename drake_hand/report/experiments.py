@@ -102,12 +102,13 @@ def study_settings(quick: bool, workers: int | None = None) -> ExperimentSetting
 
 
 def article_planner(seed_grid: tuple[int, int] = (9, 6), programs: int = 2) -> Planner:
-    """`plan_placement` (drake_hand.optimization.planning) as the experiments' planner."""
+    """`plan_placement` (drake_hand.optimization.planning) as the experiments' planner (its own progress
+    lines off: the experiments report one line per planned grasp)."""
     from drake_hand.optimization.planning import plan_placement
 
     def planner(finger: Finger, diameter_m: float, target: tuple, tendon_N: float) -> PlannedPlacement:
         result = plan_placement(finger, diameter_m, target, tendon_N, seed_grid=seed_grid,
-                                programs_per_target=programs, find_min_tendon=False)
+                                programs_per_target=programs, find_min_tendon=False, progress=False)
         shown = result.placement if result.achievable else result.best_found
         return PlannedPlacement(
             diameter_m=float(diameter_m), target=tuple(target), achievable=bool(result.achievable),
