@@ -234,3 +234,16 @@ def test_diameters_the_finger_cannot_touch_are_refused(finger, tmp_path, capsys)
     error = capsys.readouterr().err
     assert len(error.strip().splitlines()) == 1 and "diameter" in error
     assert not (tmp_path / "x" / "claims.json").exists()
+
+
+def test_command_prints_one_json_object_with_the_written_claims(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["experiments", "--quick", "--diameters", "0.084", "--random", "2", "--seed", "5", "--json",
+                 "--out", str(out)]) == 0
+    captured = capsys.readouterr()
+    payload = json.loads(captured.out)  # stdout is one JSON object and nothing else
+    assert payload["claims"] == json.loads((out / "claims.json").read_text())
+    assert payload["settings"]["seed"] == 5 and payload["settings"]["random_count"] == 2
+    assert sum(payload["verdicts"].values()) == len(payload["claims"])
+    # Without a terminal, progress is a line per finished part on stderr.
+    assert all(f"experiments: {part} done in" in captured.err for part in ("fig5", "regions", "fig7", "fig8"))
