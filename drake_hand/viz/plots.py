@@ -12,6 +12,7 @@ Figures:
 * `plot_regions`, `plot_ranking`: stable regions of the three-contact sets (article Fig. 4);
 * `plot_placement`: the object-placement map;
 * `plot_sweep`: the tendon sweep (article Fig. 3);
+* `plot_friction`: the friction study (Coulomb maps at every mu, where the fixed ratio differs);
 * `plot_plan`, `plot_design`, `plot_fit`: planning, design and identification;
 * `plot_sensor_pins`, `plot_grasp_histories`, `plot_random_vs_planned`: the article's
   experiments (Fig. 5, 7, 8; `drake_hand.studies.experiments`).
@@ -172,6 +173,54 @@ def plot_placement(grid, points, tendon_N: float, path: Path) -> Path:
     axis.set_title(f"Where the closing finger grips a D = {1e3 * grid.diameter_m:.0f} mm cylinder "
                    f"(T = {tendon_N:g} N, from the open finger)", fontsize=10)
     figure.tight_layout()
+    return save_figure_atomic(figure, path)
+
+
+# -- friction study (drake_hand.studies.friction) --------------------------------------------------------
+
+
+@_styled
+def plot_friction(data: dict, path: Path) -> Path:
+    """One map per (cylinder, mu): colour = contact set of the Coulomb closing, x = the article's fixed
+    ratio reaches another set there, grey = a closing failed (`drake_hand.studies.friction` data)."""
+    mus = data["settings"]["mus"]
+    labels = sorted({"+".join(map(str, r["contacts"])) or "none" for d in data["diameters"] for p in d["points"]
+                     for r in p["coulomb"] if not r["error"]}, key=lambda s: (s.count("+"), s))
+    index = {label: i for i, label in enumerate(labels)}
+    colors = plt.get_cmap("tab20", max(len(labels), 2))
+    rows, columns = len(data["diameters"]), len(mus)
+    figure, axes = plt.subplots(rows, columns, figsize=(3.6 * columns + 1.6, 2.9 * rows), squeeze=False)
+    for row, diameter in enumerate(data["diameters"]):
+        x_mm, h_mm = 1e3 * np.array(diameter["x_m"]), 1e3 * np.array(diameter["height_m"])
+        shape = (len(h_mm), len(x_mm))
+        for column, mu in enumerate(mus):
+            axis = axes[row, column]
+            codes = np.full(shape, np.nan)
+            differs = np.zeros(shape, dtype=bool)
+            for k, point in enumerate(diameter["points"]):
+                coulomb, fixed = point["coulomb"][column], point["fixed"][column]
+                i, j = divmod(k, len(x_mm))
+                if not coulomb["error"]:
+                    codes[i, j] = index["+".join(map(str, coulomb["contacts"])) or "none"]
+                    differs[i, j] = not fixed["error"] and fixed["contacts"] != coulomb["contacts"]
+            dx = x_mm[1] - x_mm[0] if len(x_mm) > 1 else 1.0
+            dh = h_mm[1] - h_mm[0] if len(h_mm) > 1 else 1.0
+            axis.set_facecolor("0.8")
+            axis.imshow(np.ma.masked_invalid(codes), cmap=colors, vmin=-0.5, vmax=len(labels) - 0.5,
+                        extent=[x_mm[0] - dx / 2, x_mm[-1] + dx / 2, h_mm[0] - dh / 2, h_mm[-1] + dh / 2],
+                        aspect="auto", interpolation="nearest")
+            X, H = np.meshgrid(x_mm, h_mm)
+            axis.scatter(X[differs], H[differs], marker="x", s=18, c="k", linewidths=0.8)
+            axis.set_title(f"D = {1e3 * diameter['diameter_m']:.0f} mm, μ = {mu:g}")
+            axis.set_xlabel("centre x [mm]")
+            axis.set_ylabel("height above the palm surface [mm]")
+    handles = [Patch(color=colors(index[label]), label="{" + label.replace("+", ",") + "}") for label in labels]
+    handles.append(plt.Line2D([], [], marker="x", color="k", linestyle="", label="fixed ratio: another set"))
+    handles.append(Patch(color="0.8", label="closing failed"))
+    figure.legend(handles=handles, loc="center right", title="Coulomb contact set")
+    figure.suptitle(f"Friction study: contact sets of the quasi-static Coulomb closing to T = "
+                    f"{data['settings']['tendon_N']:g} N (η = {1e3 * data['settings']['eta_m']:g} mm)", fontsize=10)
+    figure.tight_layout(rect=(0, 0, 1 - 1.5 / (3.6 * columns + 1.6), 0.95))
     return save_figure_atomic(figure, path)
 
 
