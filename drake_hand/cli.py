@@ -185,6 +185,16 @@ def _cylinders(args: argparse.Namespace) -> list[Cylinder]:
     return cylinders
 
 
+def _add_friction(parser: argparse.ArgumentParser) -> None:
+    """--friction fixed|cone, --mu, --eta of the closings (cone: the quasi-static Coulomb closing)."""
+    parser.add_argument("--friction", choices=FRICTION_MODES, default="fixed",
+                        help="fixed: the article's f_t = mu f (mu 0: frictionless, the default); cone: Coulomb "
+                             "friction |f_t| <= mu f, the quasi-static closing")
+    parser.add_argument("--mu", type=float, default=0.0, help="friction coefficient (default 0)")
+    parser.add_argument("--eta", type=float, default=0.0,
+                        help="rolling resistance |tau| <= eta f, in m (--friction cone; default 0)")
+
+
 def _add_reduction(parser: argparse.ArgumentParser, default: str = "elastic", help_text: str | None = None) -> None:
     parser.add_argument("--reduction", type=_reduction, default=default,
                         help=help_text or f"{default} (default) or {'contact' if default == 'elastic' else 'elastic'}")
@@ -591,9 +601,12 @@ def record_command(args: argparse.Namespace) -> dict:
             raise InputError("record closing needs an object: --diameter D --center x,y or --cylinder D,x,y")
         with timed_part(f"record closing: {args.frames} frames from the {args.source}"):
             frames = recording.closing_frames(finger, cylinders, args.tendon, frames=args.frames,
-                                              source=args.source)
+                                              source=args.source, friction=args.friction, mu=args.mu,
+                                              eta_m=args.eta)
+        friction = f", Coulomb friction mu = {args.mu:g}" if args.friction == "cone" else (
+            f", fixed friction ratio {args.mu:g}" if args.mu else "")
         title = (f"Finger closing on {len(cylinders)} cylinder(s) as the tendon ramps to {args.tendon:g} N "
-                 f"({args.source})")
+                 f"({args.source}{friction})")
         legend = [f"cylinder D = {1e3 * c.diameter_m:.0f} mm at ({1e3 * c.center_m[0]:.1f}, "
                   f"{1e3 * c.center_m[1]:.1f}) mm" for c in cylinders]
     elif args.kind == "tour":
@@ -623,6 +636,7 @@ def _record_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--source", choices=("equilibrium", "simulation"), default="equilibrium",
                         help="closing from the quasi-static equilibrium (default) or the simulation")
     parser.add_argument("--frames", type=int, default=40, help="frames of the closing animation (default 40)")
+    _add_friction(parser)
     parser.add_argument("--q", type=_floats, default=None, metavar="Q1,..,Qn", help="configuration (rad)")
     parser.add_argument("--contacts", type=_ints, default=None, metavar="LINKS", help="contact links")
     parser.add_argument("--contact-at", type=_floats, default=[0.5], metavar="FRACTIONS",
@@ -667,7 +681,8 @@ def plan(args: argparse.Namespace) -> dict:
         if len(args.box) != 4:
             raise InputError("--box takes x_min,x_max,y_min,y_max (m) of the cylinder centre")
         box = ((args.box[0], args.box[1]), (args.box[2], args.box[3]))
-    result = plan_placement(finger, args.diameter, args.target, args.tendon, box=box)  # progress lines per part
+    result = plan_placement(finger, args.diameter, args.target, args.tendon, box=box, friction=args.friction,
+                            mu=args.mu, eta_m=args.eta)  # progress lines per part
     return _write_folder(args.out, "plan", result.as_dict(), lambda path: plot_plan(finger, result, path))
 
 
@@ -679,6 +694,7 @@ def _plan_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--box", type=_floats, default=None, metavar="XMIN,XMAX,YMIN,YMAX",
                         help="search box of the cylinder centre in m (default: the placement-map range)")
     parser.add_argument("--out", default="out/plan", help="output folder (default out/plan)")
+    _add_friction(parser)
 
 
 def _show_plan(payload: dict) -> None:
@@ -869,7 +885,8 @@ def sweep_tendon(args: argparse.Namespace) -> dict:
 
     finger = load_finger(args.model)
     sweeps = tendon_sweep(finger, links=args.links, tendon_onset_N=args.onset, tendon_final_N=args.final,
-                          points=args.points, diameter_m=args.diameter)
+                          points=args.points, diameter_m=args.diameter, friction=args.friction, mu=args.mu,
+                          eta_m=args.eta)
     files = {**write_sweep(sweeps, args.out), "plot": plot_sweep(sweeps, Path(args.out) / "sweep.png")}
     rows = summary_rows(sweeps)
     return {"rows": rows, "files": {key: str(path) for key, path in files.items()}, "table": summary_table(rows)}
@@ -883,6 +900,7 @@ def _sweep_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--points", type=int, default=16, help="tendon steps (default 16)")
     parser.add_argument("--diameter", type=float, default=0.02,
                         help="cylinder diameter in m (default 0.02; reduced where it would touch early)")
+    _add_friction(parser)
 
 
 def _show_sweep(payload: dict) -> None:

@@ -22,6 +22,12 @@ touching most links of S); if no verified placement reaches S, the answer is
 
 The minimum tendon force that keeps S pressed at the chosen placement is
 found by bisection on T with the closing solver.
+
+Friction: with ``friction="cone"`` and mu (eta) every closing above (the seeds,
+the verification and the bisection) is the quasi-static Coulomb closing
+(`drake_hand.physics.quasistatic`), so a plan is verified on the finger with
+friction; the program itself stays frictionless (its answer is only a
+candidate). ``friction="fixed"`` with mu > 0 is the article's fixed ratio.
 """
 
 from __future__ import annotations
@@ -38,6 +44,8 @@ from drake_hand.physics.closed_form import one_contact_per_phalanx, validate_con
 from drake_hand.physics.equilibrium import equilibrium_residual, solve_equilibrium
 from drake_hand.physics.model import Finger, check_tendon_N
 from drake_hand.physics.objects import Cylinder, MAX_DIAMETER_m, face_gaps, palm_clearance_m
+from drake_hand.physics.quasistatic import QuasistaticSolver
+from drake_hand.studies.friction import coulomb_parameters
 from drake_hand.studies.parallel import track
 from drake_hand.studies.placement import placement_box
 
@@ -71,6 +79,7 @@ class PlanResult:
     programs: int
     wall_time_s: float
     message: str
+    friction: dict | None = None
 
     def as_dict(self) -> dict:
         def placement(p):
@@ -80,12 +89,29 @@ class PlanResult:
                 "achievable": self.achievable, "placement": placement(self.placement),
                 "best_found": placement(self.best_found), "min_tendon_N": self.min_tendon_N,
                 "equilibrium_solves": self.equilibrium_solves, "programs": self.programs,
-                "wall_time_s": self.wall_time_s, "message": self.message}
+                "wall_time_s": self.wall_time_s, "message": self.message} | (
+                    {} if self.friction is None else {"friction": self.friction})
 
 
-def _closing(finger: Finger, diameter: float, center, tendon: float) -> Placement | None:
+# The quasi-static solvers of the Coulomb closings, per (model, D, parameters), moved from placement to placement.
+_COULOMB_SOLVERS: dict = {}
+
+
+def _closing(finger: Finger, diameter: float, center, tendon: float, friction: str = "fixed", mu: float = 0.0,
+             eta_m: float = 0.0) -> Placement | None:
+    """The closing from the open finger at ``center`` (Coulomb with ``friction="cone"``); None if it fails."""
+    cylinder = Cylinder(diameter, tuple(center))
     try:
-        result = solve_equilibrium(finger, [Cylinder(diameter, tuple(center))], tendon)
+        coulomb = coulomb_parameters(friction, mu, eta_m)
+        if coulomb is None:
+            result = solve_equilibrium(finger, [cylinder], tendon, mu=mu)
+        else:
+            key = (finger.model, float(diameter), coulomb)
+            if key not in _COULOMB_SOLVERS:
+                _COULOMB_SOLVERS[key] = QuasistaticSolver([cylinder], coulomb, model=finger.model)
+            solver = _COULOMB_SOLVERS[key]
+            solver.move_objects([cylinder])
+            result = solver.close(tendon)
     except DrakeHandError:
         return None
     forces = result.forces_by_link()
@@ -164,11 +190,16 @@ def _program(finger: Finger, diameter: float, target: tuple[int, ...], tendon: f
 
 def plan_placement(finger: Finger, diameter_m: float, target, tendon_N: float = 5.0, *, box=None,
                    seed_grid: tuple[int, int] = (9, 6), programs_per_target: int = 3,
-                   find_min_tendon: bool = True, progress: bool = True) -> PlanResult:
+                   find_min_tendon: bool = True, progress: bool = True, friction: str = "fixed", mu: float = 0.0,
+                   eta_m: float = 0.0) -> PlanResult:
     """The best placement for ``target`` (a contact set, or "best": every three-contact set);
-    ``progress``: a line per finished row of the seed grid and per target set."""
+    ``progress``: a line per finished row of the seed grid and per target set; closings with
+    ``friction`` (``cone``: Coulomb, mu and eta; ``fixed``: the fixed ratio mu, 0 frictionless)."""
     started = time.perf_counter()
     tendon_N = check_tendon_N(tendon_N)
+    if coulomb_parameters(friction, mu, eta_m) is not None and finger.model is None:
+        raise InputError("the Coulomb closing needs a finger loaded from its SDF (finger.model)")
+    with_friction = {"friction": friction, "mu": float(mu), "eta_m": float(eta_m)}
     if not np.isfinite(diameter_m) or not 0 < diameter_m <= MAX_DIAMETER_m:
         raise InputError(f"cylinder diameter must be in (0, {MAX_DIAMETER_m}] m (60 mm is 0.06), got {diameter_m}")
     box = box or placement_box(finger, diameter_m)
@@ -183,7 +214,7 @@ def plan_placement(finger: Finger, diameter_m: float, target, tendon_N: float = 
                    unit="row", enabled=progress):
         for x in np.linspace(x_lo, x_hi, seed_grid[0]):
             solves += 1
-            placement = _closing(finger, diameter_m, (x, y), tendon_N)
+            placement = _closing(finger, diameter_m, (x, y), tendon_N, **with_friction)
             if placement is not None:
                 seeds.append(placement)
 
@@ -213,14 +244,14 @@ def plan_placement(finger: Finger, diameter_m: float, target, tendon_N: float = 
             if center is None:
                 continue
             solves += 1
-            verified = _closing(finger, diameter_m, center, tendon_N)
+            verified = _closing(finger, diameter_m, center, tendon_N, **with_friction)
             if verified is not None and verified.contacts == goal and (
                     best_verified is None or verified.margin_N > best_verified.margin_N):
                 best_verified, best_target = verified, goal
     achievable = best_verified is not None
     minimum = None
     if achievable and find_min_tendon:
-        minimum, extra = _min_tendon(finger, diameter_m, best_verified, tendon_N)
+        minimum, extra = _min_tendon(finger, diameter_m, best_verified, tendon_N, with_friction)
         solves += extra
     wanted = "any three-contact set" if target == "best" else str(list(targets[0]))
     touched = str(list(best_any.contacts)) if best_any else "nothing"
@@ -228,20 +259,22 @@ def plan_placement(finger: Finger, diameter_m: float, target, tendon_N: float = 
         f"not achievable: no placement in the box makes the closing finger reach {wanted}; "
         f"the best found touches {touched}")
     return PlanResult(float(diameter_m), float(tendon_N), best_target, achievable, best_verified,
-                      best_verified or best_any, minimum, solves, programs, time.perf_counter() - started, message)
+                      best_verified or best_any, minimum, solves, programs, time.perf_counter() - started, message,
+                      friction=None if friction == "fixed" and mu == 0 else with_friction)
 
 
 def _score(placement: Placement, goal) -> tuple:
     return (len(set(placement.contacts) & set(goal)), placement.margin_N)
 
 
-def _min_tendon(finger: Finger, diameter: float, placement: Placement, tendon: float, tolerance: float = 0.05):
+def _min_tendon(finger: Finger, diameter: float, placement: Placement, tendon: float, with_friction: dict,
+                tolerance: float = 0.05):
     """Smallest T (bisection) at which the closing still reaches the planned set with every force > 0."""
     low, high, solves = 0.0, tendon, 0
     while high - low > tolerance:
         middle = 0.5 * (low + high)
         solves += 1
-        reached = _closing(finger, diameter, placement.center_m, middle)
+        reached = _closing(finger, diameter, placement.center_m, middle, **with_friction)
         if reached is not None and reached.contacts == placement.contacts and reached.margin_N > 0:
             high = middle
         else:

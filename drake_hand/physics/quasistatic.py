@@ -240,17 +240,20 @@ class QuasistaticSolver:
         cylinders: the fixed objects; validated against the open finger and the palm.
         parameters: friction, ramp, drive and tolerances.
         model: the finger's SDF.
+        from_open_finger: the objects must clear the straight finger (the closing starts open);
+            False when the closing starts from its own ``q_start`` (pins at a planned grasp).
     """
 
     def __init__(self, cylinders: Sequence[Cylinder], parameters: QuasistaticParameters | None = None,
-                 *, model: str = DEFAULT_MODEL) -> None:
+                 *, model: str = DEFAULT_MODEL, from_open_finger: bool = True) -> None:
         self.parameters = parameters = parameters or QuasistaticParameters()
         builder = DiagramBuilder()
         plant, finger = load_plant(model, gravity=parameters.gravity, builder=builder)
         if np.any(finger.stiffness_Nm_per_rad <= 0):
             raise InputError("the quasi-static closing needs a positive spring stiffness at every joint")
         self.finger: Finger = finger
-        self.cylinders = validate_cylinders(finger, cylinders)
+        self._open_finger = from_open_finger
+        self.cylinders = validate_cylinders(finger, cylinders, open_finger=from_open_finger)
         # Each object is a body on a planar joint (x, y in the finger plane), its proximity sphere
         # on that body: placing the objects is then setting positions, without a new diagram.
         self._object_geometries, self._object_joints = [], []
@@ -314,7 +317,7 @@ class QuasistaticSolver:
 
     def move_objects(self, cylinders: Sequence[Cylinder]) -> None:
         """Replaces the cylinders (as many as before) without rebuilding the diagram (placement maps)."""
-        cylinders = validate_cylinders(self.finger, cylinders)
+        cylinders = validate_cylinders(self.finger, cylinders, open_finger=self._open_finger)
         if len(cylinders) != len(self.cylinders):
             raise InputError(f"move_objects needs {len(self.cylinders)} cylinders, got {len(cylinders)}")
         scene_graph_context = self._scene_graph.GetMyMutableContextFromRoot(self._context)

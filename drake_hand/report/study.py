@@ -1074,7 +1074,8 @@ def _friction_section(report: Report, facts: Facts, name: str, figure: Path) -> 
     diameters = data["settings"]["diameters_m"]
     parts = {f"d{k}": facts.quote(op("mul", at("settings", "diameters_m", k), const(1e3)), "g")
              for k in range(len(diameters))}
-    parts |= {"nx": facts.quote(at("settings", "x_points"), "d"), "nh": facts.quote(at("settings", "height_points"), "d"),
+    parts |= {"nx": facts.quote(at("settings", "x_points"), "d"),
+              "nh": facts.quote(at("settings", "height_points"), "d"),
               "tendon": facts.quote(at("settings", "tendon_N"), "g"),
               "mus": facts.quote(op("join", at("settings", "mus"), const(", ")), ""),
               "eta": facts.quote(op("mul", at("settings", "eta_m"), const(1e3)), "g"),
@@ -1086,8 +1087,8 @@ def _friction_section(report: Report, facts: Facts, name: str, figure: Path) -> 
         "friction, |f_t| ≤ μ f, the quasi-static closing ({steps} ramp steps, one convex program per step, the "
         "reference here), and with the article's fixed ratio f_t = μ f along the link (the equilibrium solver), at "
         "μ = {mus}; rolling resistance η = {eta} mm ({eta_source}). At μ = {zero} the fixed ratio is the "
-        "frictionless equilibrium. Force differences are max_j |f_j − f_j,ref| / max_j f_j,ref over the links either touches. "
-        "The simulation is not the reference here: SAP's regularised friction creeps.", **parts)
+        "frictionless equilibrium. Force differences are max_j |f_j − f_j,ref| / max_j f_j,ref over the links "
+        "either touches. The simulation is not the reference here: SAP's regularised friction creeps.", **parts)
     report.figure(figure, "Contact set of the Coulomb closing per placement and μ; x: the fixed ratio reaches "
                           "another set")
     rows = data["summary"]["by_mu"]

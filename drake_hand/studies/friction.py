@@ -42,13 +42,14 @@ The study writes ``friction.json`` (settings, every placement, the summary).
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 from pathlib import Path
 
 import numpy as np
 
 from drake_hand.article import RECOMMENDED_SET, SEC41_FINAL_N, SEC52_DIAMETER_m
-from drake_hand.errors import DrakeHandError, InputError
+from drake_hand.errors import DrakeHandError, InputError, SolverError
 from drake_hand.output import contact_label, write_json_atomic
 from drake_hand.physics.equilibrium import solve_equilibrium
 from drake_hand.physics.model import Finger, check_tendon_N
@@ -100,6 +101,52 @@ class FrictionSettings:
         if self.x_points < 1 or self.height_points < 1:
             raise InputError("the friction study's grid needs at least one point per axis")
         check_tendon_N(self.tendon_N)
+
+
+def coulomb_parameters(friction: str, mu: float = 0.0, eta_m: float = 0.0, *, steps: int = 40):
+    """The studies' friction option: `QuasistaticParameters` of the Coulomb closing for ``cone``; None for
+    ``fixed`` (the equilibrium solver, ``mu`` its fixed ratio; mu = 0 is the frictionless closing)."""
+    from drake_hand.physics.contact import FRICTION_MODES
+    from drake_hand.physics.quasistatic import QuasistaticParameters
+
+    if friction not in FRICTION_MODES:
+        raise InputError(f"unknown friction {friction!r}: use one of {', '.join(FRICTION_MODES)}")
+    parameters = QuasistaticParameters(mu=mu, eta_m=eta_m, steps=steps)  # checks mu and eta
+    if friction == "fixed":
+        if eta_m:
+            raise InputError("rolling resistance (eta) needs friction 'cone', the quasi-static Coulomb closing")
+        return None
+    return parameters
+
+
+def coulomb_ramp(cylinders, tensions: np.ndarray, parameters, *, model: str, q_start: np.ndarray | None = None):
+    """One quasi-static Coulomb closing through equally spaced ``tensions`` (N, increasing), read at each.
+
+    The ramp runs from tensions[0] (at ``q_start``, the open finger by default, touching nothing) to
+    tensions[-1] with a whole number of steps per interval (at least ``parameters.steps`` in all); the last
+    program of a ramp step is the state at its tension, the last of all the rest state. Returns the
+    (q, loaded contacts) at every tension and the closing's result.
+    """
+    from drake_hand.physics.quasistatic import QuasistaticSolver
+
+    tensions = np.asarray(tensions, dtype=float)
+    if len(tensions) < 2 or np.any(np.diff(tensions) <= 0):
+        raise InputError("the Coulomb ramp needs at least two increasing tensions")
+    per_interval = max(1, math.ceil(parameters.steps / (len(tensions) - 1)))
+    parameters = dataclasses.replace(parameters, steps=per_interval * (len(tensions) - 1))
+    solver = QuasistaticSolver(cylinders, parameters, model=model)
+    q0 = np.zeros(solver.finger.num_links) if q_start is None else np.asarray(q_start, dtype=float)
+    result = solver.close(float(tensions[-1]), start=float(tensions[0]), q_start=q0)
+    # Programs of one ramp step share its tension: the last of each run of equal tensions ends the step.
+    history = result.history
+    ends = [k for k, step in enumerate(history) if k + 1 == len(history) or history[k + 1].tendon_N != step.tendon_N]
+    if len(ends) != parameters.steps:
+        raise SolverError(f"the Coulomb closing has {len(ends)} ramp steps, expected {parameters.steps}")
+    states = [(q0.copy(), ())]
+    for k in range(1, len(tensions)):
+        step = history[ends[k * per_interval - 1]]
+        states.append((step.q_rad.copy(), tuple(c for c in step.contacts if c.mode != "separated")))
+    return states, result
 
 
 def friction_grid(diameter_m: float, settings: FrictionSettings) -> PlacementGrid:

@@ -11,6 +11,12 @@ closed form predicts a verdict (and forces, evaluated with contacts on the
 palmar surface, where the pins are); the check reports how often each agrees
 with the truth and, where the truth is stable, how far its forces are.
 
+Friction: ``friction="cone"`` with mu (and eta) decides the truth by the
+quasi-static Coulomb closing (`drake_hand.physics.quasistatic`) from q_s at
+tension T instead: the pins' friction holds links that would slide off them
+without it. ``friction="fixed"`` with mu > 0 is the article's fixed ratio in the
+equilibrium solver; the reductions' predictions stay frictionless.
+
 Samples: half uniform over the plane, half from the union of the two
 reductions' stable regions, where the two can disagree (a uniform sample
 alone would be mostly points that both call unstable).
@@ -22,11 +28,12 @@ import dataclasses
 
 import numpy as np
 
-from drake_hand.errors import DrakeHandError
+from drake_hand.errors import DrakeHandError, InputError
 from drake_hand.physics.closed_form import REDUCTIONS, contact_forces
 from drake_hand.physics.equilibrium import EquilibriumSolver
 from drake_hand.physics.model import Finger
 from drake_hand.physics.objects import Cylinder, cylinder_on_face
+from drake_hand.studies.friction import coulomb_parameters
 from drake_hand.studies.parallel import parallel_map, worker_finger
 from drake_hand.studies.regions import Region
 
@@ -59,8 +66,11 @@ def pins_for(finger: Finger, q: np.ndarray, contacts, contact_at, diameter_m: fl
 
 
 def true_verdict(finger: Finger, q: np.ndarray, contacts, contact_at, tendon_N: float, *,
-                 pin_diameter_m: float = PIN_DIAMETER_m, near_rad: float = NEAR_rad) -> Verdict:
-    """The full-equilibrium verdict at one sample, beside both reductions' predictions."""
+                 pin_diameter_m: float = PIN_DIAMETER_m, near_rad: float = NEAR_rad, friction: str = "fixed",
+                 mu: float = 0.0, eta_m: float = 0.0) -> Verdict:
+    """The full-equilibrium verdict at one sample (the Coulomb closing with ``friction="cone"``),
+    beside both reductions' predictions."""
+    coulomb = coulomb_parameters(friction, mu, eta_m)
     predicted_stable, predicted_forces = {}, {}
     for reduction in REDUCTIONS:
         result = contact_forces(finger, q, contacts, tendon_N, contact_at=contact_at, reduction=reduction,
@@ -73,8 +83,11 @@ def true_verdict(finger: Finger, q: np.ndarray, contacts, contact_at, tendon_N: 
                   predicted_forces_N=predicted_forces)
     pins = pins_for(finger, q, contacts, contact_at, pin_diameter_m)
     try:
-        solver = EquilibriumSolver(finger, pins, from_open_finger=False)
-        result = solver.solve(tendon_N, q_start=q, tendon_start_N=tendon_N, tendon_steps=1)
+        if coulomb is None:
+            solver = EquilibriumSolver(finger, pins, mu=mu, from_open_finger=False)
+            result = solver.solve(tendon_N, q_start=q, tendon_start_N=tendon_N, tendon_steps=1)
+        else:
+            result = _coulomb_truth(finger, pins, q, tendon_N, coulomb)
     except DrakeHandError as error:
         return Verdict(plane="", true_stable=None, true_forces_N=None, moved_rad=None,
                        note=str(error).splitlines()[0], **common)
@@ -86,6 +99,17 @@ def true_verdict(finger: Finger, q: np.ndarray, contacts, contact_at, tendon_N: 
     stable = bool(np.all(forces > 0) and moved <= near_rad)
     return Verdict(plane="", true_stable=stable, true_forces_N=tuple(float(v) for v in forces), moved_rad=moved,
                    **common)
+
+
+def _coulomb_truth(finger: Finger, pins: list[Cylinder], q: np.ndarray, tendon_N: float, parameters):
+    """The Coulomb closing from the sample at constant tension T (one ramp step, then to rest)."""
+    from drake_hand.physics.quasistatic import QuasistaticSolver
+
+    if finger.model is None:
+        raise InputError("the Coulomb closing needs a finger loaded from its SDF (finger.model)")
+    solver = QuasistaticSolver(pins, dataclasses.replace(parameters, steps=1), model=finger.model,
+                               from_open_finger=False)
+    return solver.close(tendon_N, start=tendon_N, q_start=q)
 
 
 def sample_points(finger: Finger, regions_by_key: dict, per_region: int, seed: int) -> list[tuple]:
@@ -105,19 +129,23 @@ def sample_points(finger: Finger, regions_by_key: dict, per_region: int, seed: i
 
 
 def _run_sample(sample) -> Verdict:
-    contacts, tendon, plane_name, q, at = sample
-    return dataclasses.replace(true_verdict(worker_finger(), q, contacts, at, tendon), plane=plane_name)
+    contacts, tendon, plane_name, q, at, friction = sample
+    return dataclasses.replace(true_verdict(worker_finger(), q, contacts, at, tendon, **friction), plane=plane_name)
 
 
 def reduction_check(finger: Finger, regions: list[Region], *, per_region: int = 6, seed: int = 0,
-                    workers: int | None = None, progress: bool = True) -> list[Verdict]:
-    """Verdicts at sample points of every (set, tension, plane), in parallel on ``workers`` processes."""
+                    workers: int | None = None, progress: bool = True, friction: str = "fixed", mu: float = 0.0,
+                    eta_m: float = 0.0) -> list[Verdict]:
+    """Verdicts at sample points of every (set, tension, plane), in parallel on ``workers`` processes
+    (the truth with ``friction``, ``mu`` and ``eta_m`` as `true_verdict`)."""
+    coulomb_parameters(friction, mu, eta_m)
+    options = {"friction": friction, "mu": float(mu), "eta_m": float(eta_m)}
     by_key: dict = {}
     for item in regions:
         by_key.setdefault((item.contacts, item.tendon_N, item.plane.name), {})[item.reduction] = item
     paired = {key: (value["elastic"], value["contact"]) for key, value in by_key.items()
               if {"elastic", "contact"} <= set(value)}
-    samples = sample_points(finger, paired, per_region, seed)
+    samples = [(*sample, options) for sample in sample_points(finger, paired, per_region, seed)]
     return list(parallel_map(_run_sample, samples, finger, workers=workers, description="reduction check",
                              progress=progress))
 

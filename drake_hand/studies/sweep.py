@@ -9,7 +9,12 @@ along the whole free closing (no other link, and not link j itself, touches
 before T_onset); when a cylinder that large would touch early, its diameter is
 reduced until it does not. Then T rises to T_final (5 N) and the equilibrium
 solver (`drake_hand.physics.equilibrium`, every joint free) gives the force on every
-link at each tendon step.
+link at each tendon step. With ``friction="cone"`` the finger closes instead with
+Coulomb friction (|f_t| <= mu f_n, rolling resistance eta): one quasi-static
+closing (`drake_hand.physics.quasistatic`) per link from T_onset to T_final, whose
+history gives the force against the tendon directly (its ramp steps land on the
+sweep's tensions); ``friction="fixed"`` with mu > 0 is the article's fixed ratio in
+the equilibrium solver.
 
 Beside it stand two closed-form readings of the article's single-contact
 model at the locked onset configuration: the ``contact`` rule f_j = tau_j / l_j^x
@@ -35,6 +40,7 @@ from drake_hand.physics.closed_form import contact_forces
 from drake_hand.physics.equilibrium import EquilibriumResult, EquilibriumSolver
 from drake_hand.physics.model import Finger
 from drake_hand.physics.objects import Cylinder, MAX_DIAMETER_m, cylinder_on_face, face_gaps, validate_cylinders
+from drake_hand.studies.friction import coulomb_parameters, coulomb_ramp
 from drake_hand.studies.parallel import track
 
 SMALLEST_DIAMETER_m = 0.002
@@ -53,7 +59,10 @@ class LinkSweep:
         closed_form_contact_N: the article's locked-onset 'contact' rule for link j (K,).
         closed_form_elastic_N: the locked-onset 'elastic' rule for link j (K,).
         closed_form_check_rel: largest relative difference between the closed form at the
-            solved final configuration and the solved forces (on-face contacts).
+            solved final configuration and the solved forces (on-face contacts; without friction,
+            None with it: the closed form has no Coulomb friction).
+        tangential_N: friction force on every link at every step (K, n), along its tangent.
+        friction: the friction model (``fixed`` or ``cone``), mu and eta of the sweep.
     """
 
     link: int
@@ -63,7 +72,9 @@ class LinkSweep:
     q_rad: np.ndarray
     closed_form_contact_N: np.ndarray
     closed_form_elastic_N: np.ndarray
-    closed_form_check_rel: float
+    closed_form_check_rel: float | None
+    tangential_N: np.ndarray | None = None
+    friction: dict | None = None
 
 
 def onset_cylinder(finger: Finger, link: int, tendon_onset_N: float, diameter_m: float,
@@ -102,24 +113,17 @@ def _touches_first_at_onset(finger: Finger, cylinder: Cylinder, link: int, tendo
 
 
 def sweep_link(finger: Finger, link: int, *, tendon_onset_N: float = SEC41_ONSET_N,
-               tendon_final_N: float = SEC41_FINAL_N, points: int = 16, diameter_m: float = 0.02) -> LinkSweep:
+               tendon_final_N: float = SEC41_FINAL_N, points: int = 16, diameter_m: float = 0.02,
+               friction: str = "fixed", mu: float = 0.0, eta_m: float = 0.0) -> LinkSweep:
     """Force on every link while T rises from T_onset to T_final against the onset cylinder of ``link``."""
     _check_options(tendon_onset_N, tendon_final_N, points, diameter_m)
+    coulomb = coulomb_parameters(friction, mu, eta_m)
     cylinder = onset_cylinder(finger, link, tendon_onset_N, diameter_m)
-    solver = EquilibriumSolver(finger, [cylinder])
     tensions = np.linspace(tendon_onset_N, tendon_final_N, points)
-    q = finger.free_closing_angles(tendon_onset_N)
-    forces, configurations = [], []
-    result: EquilibriumResult | None = None
-    for k, tension in enumerate(tensions):
-        if k > 0:
-            result = solver.solve(tension, q_start=q, tendon_start_N=tensions[k - 1], tendon_steps=1)
-            q = result.q_rad
-        row = np.zeros(finger.num_links)
-        for touched, force in (result.forces_by_link() if result else {}).items():
-            row[touched - 1] = force
-        forces.append(row)
-        configurations.append(q.copy())
+    if coulomb is not None:
+        forces, tangential, configurations, result = _coulomb_sweep(finger, cylinder, tensions, coulomb)
+    else:
+        forces, tangential, configurations, result = _equilibrium_sweep(finger, cylinder, tensions, mu)
 
     # The article's single-contact readings at the locked onset configuration.
     q_onset = finger.free_closing_angles(tendon_onset_N)
@@ -129,9 +133,9 @@ def sweep_link(finger: Finger, link: int, *, tendon_onset_N: float = SEC41_ONSET
         for rule in ("contact", "elastic")
     }
     # The closed form at the solved final configuration reproduces the solved forces.
-    check = 0.0
+    check = 0.0 if friction == "fixed" and mu == 0 else None
     on_face = [c for c in result.contacts if c.on_face] if result else []
-    if on_face and len(on_face) == len(result.contacts):
+    if check is not None and on_face and len(on_face) == len(result.contacts):
         links = [c.link for c in on_face]
         fractions = [c.along_link_m / finger.link_lengths_m[c.link - 1] for c in on_face]
         closed = contact_forces(finger, result.q_rad, links, tendon_final_N, contact_at=fractions,
@@ -147,7 +151,48 @@ def sweep_link(finger: Finger, link: int, *, tendon_onset_N: float = SEC41_ONSET
         closed_form_contact_N=locked["contact"],
         closed_form_elastic_N=locked["elastic"],
         closed_form_check_rel=check,
+        tangential_N=tangential,
+        friction={"model": "coulomb" if coulomb is not None else "fixed ratio", "mu": float(mu),
+                  "eta_m": float(eta_m)},
     )
+
+
+def _equilibrium_sweep(finger: Finger, cylinder: Cylinder, tensions: np.ndarray, mu: float):
+    """The equilibrium continued from the free-closing onset configuration, one tendon step at a time."""
+    solver = EquilibriumSolver(finger, [cylinder], mu=mu)
+    q = finger.free_closing_angles(tensions[0])
+    forces, tangential, configurations = [], [], []
+    result: EquilibriumResult | None = None
+    for k, tension in enumerate(tensions):
+        if k > 0:
+            result = solver.solve(tension, q_start=q, tendon_start_N=tensions[k - 1], tendon_steps=1)
+            q = result.q_rad
+        normal, friction = _link_rows(finger, result.contacts if result else ())
+        forces.append(normal)
+        tangential.append(friction)
+        configurations.append(q.copy())
+    return np.array(forces), np.array(tangential), np.array(configurations), result
+
+
+def _coulomb_sweep(finger: Finger, cylinder: Cylinder, tensions: np.ndarray, parameters):
+    """One quasi-static Coulomb closing from the free-closing onset configuration at T_onset to T_final
+    (`drake_hand.studies.friction.coulomb_ramp`), read at the sweep's tensions."""
+    if finger.model is None:
+        raise InputError("the Coulomb closing needs a finger loaded from its SDF (finger.model)")
+    states, result = coulomb_ramp([cylinder], tensions, parameters, model=finger.model,
+                                  q_start=finger.free_closing_angles(tensions[0]))
+    rows = [_link_rows(finger, contacts) for _, contacts in states]
+    return (np.array([normal for normal, _ in rows]), np.array([tangential for _, tangential in rows]),
+            np.array([q for q, _ in states]), result)
+
+
+def _link_rows(finger: Finger, contacts) -> tuple[np.ndarray, np.ndarray]:
+    """Normal and tangential force on every link (summed over objects)."""
+    normal, tangential = np.zeros(finger.num_links), np.zeros(finger.num_links)
+    for contact in contacts:
+        normal[contact.link - 1] += contact.normal_force_N
+        tangential[contact.link - 1] += contact.tangential_force_N
+    return normal, tangential
 
 
 def _check_options(tendon_onset_N: float = SEC41_ONSET_N, tendon_final_N: float = SEC41_FINAL_N, points: int = 16,
@@ -170,7 +215,8 @@ def tendon_sweep(finger: Finger, *, links: list[int] | None = None, progress: bo
                  **options) -> list[LinkSweep]:
     """`sweep_link` for every link (default all), with a progress bar."""
     links = links or list(range(1, finger.num_links + 1))
-    _check_options(**options)
+    _check_options(**{key: value for key, value in options.items() if key not in ("friction", "mu", "eta_m")})
+    coulomb_parameters(options.get("friction", "fixed"), options.get("mu", 0.0), options.get("eta_m", 0.0))
     unknown = [link for link in links if not 1 <= link <= finger.num_links]
     if unknown:
         raise InputError(f"unknown link(s) {unknown}: this finger has links 1..{finger.num_links}")
@@ -196,6 +242,9 @@ def summary_rows(sweeps: list[LinkSweep]) -> list[dict]:
             "article_N": SEC41_FORCES_N.get(sweep.link),
             "closed_form_check_rel": sweep.closed_form_check_rel,
         })
+        if sweep.friction is not None and (sweep.friction["mu"] > 0 or sweep.friction["model"] == "coulomb"):
+            rows[-1] |= {"friction": sweep.friction,
+                         "tangential_force_N": float(sweep.tangential_N[-1][sweep.link - 1])}
     return rows
 
 
@@ -213,6 +262,8 @@ def write_sweep(sweeps: list[LinkSweep], out_dir: str | os.PathLike) -> dict[str
                 "closed_form_contact_rule_N": float(sweep.closed_form_contact_N[k]),
                 "closed_form_elastic_rule_N": float(sweep.closed_form_elastic_N[k]),
             })
+            if sweep.friction is not None and sweep.friction["mu"] > 0:
+                steps[-1] |= {f"tangential_link_{j + 1}_N": float(f) for j, f in enumerate(sweep.tangential_N[k])}
     rows = summary_rows(sweeps)
     files = {
         "csv": write_csv_atomic(out / "sweep.csv", steps),

@@ -236,7 +236,9 @@ def plot_sweep(sweeps, path: Path) -> Path:
     figure, axes = plt.subplots(rows, columns, figsize=(4.0 * columns, 3.2 * rows), squeeze=False)
     for axis, sweep in zip(axes.flat, sweeps):
         j = sweep.link - 1
-        axis.plot(sweep.tendon_N, sweep.forces_N[:, j], "o-", color="C0", ms=3, label="equilibrium (all joints free)")
+        coulomb = (sweep.friction or {}).get("model") == "coulomb"
+        solved = f"Coulomb closing, μ = {sweep.friction['mu']:g}" if coulomb else "equilibrium (all joints free)"
+        axis.plot(sweep.tendon_N, sweep.forces_N[:, j], "o-", color="C0", ms=3, label=solved)
         for other in range(sweep.forces_N.shape[1]):
             if other != j and np.any(sweep.forces_N[:, other] > 0):
                 axis.plot(sweep.tendon_N, sweep.forces_N[:, other], "-", lw=1, color="C3",
@@ -284,7 +286,14 @@ def plot_plan(finger: Finger, result, path) -> Path:
         axis.add_patch(Rectangle((1e3 * x0, 1e3 * y0), 1e3 * (x1 - x0), 1e3 * (y1 - y0), color="0.6"))
     if shown is not None:
         cylinder = Cylinder(result.diameter_m, shown.center_m)
-        equilibrium = solve_equilibrium(finger, [cylinder], result.tendon_N)
+        friction = getattr(result, "friction", None) or {}
+        if friction.get("friction") == "cone":  # a plan verified with Coulomb friction: drawn as it closes
+            from drake_hand.physics.quasistatic import QuasistaticParameters, quasistatic_closing
+
+            equilibrium = quasistatic_closing([cylinder], result.tendon_N, QuasistaticParameters(
+                mu=friction["mu"], eta_m=friction["eta_m"]), model=finger.model)
+        else:
+            equilibrium = solve_equilibrium(finger, [cylinder], result.tendon_N, mu=friction.get("mu", 0.0))
         pose = chain_pose(finger, equilibrium.q_rad)
         tip = pose.point(finger.num_links, finger.link_lengths_m[-1], 0.0)
         points = 1e3 * np.vstack([pose.joints, tip])

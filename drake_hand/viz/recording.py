@@ -36,12 +36,13 @@ from pydrake.math import RigidTransform, RotationMatrix
 from drake_hand.errors import InputError
 from drake_hand.output import contact_label, write_text_atomic
 from drake_hand.physics.closed_form import contact_forces, one_contact_per_phalanx, sort_contacts
-from drake_hand.physics.contact import contact_normal
+from drake_hand.physics.contact import contact_normal, contact_tangent
 from drake_hand.physics.equilibrium import EquilibriumSolver
 from drake_hand.physics.kinematics import chain_pose
-from drake_hand.physics.model import DEFAULT_MODEL, Finger
+from drake_hand.physics.model import DEFAULT_MODEL, Finger, check_tendon_N
 from drake_hand.physics.objects import Cylinder
 from drake_hand.physics.simulation import build_scene, simulate
+from drake_hand.studies.friction import coulomb_parameters, coulomb_ramp
 from drake_hand.studies.regions import pip_dip_plane, region
 
 FORCE_SCALE_m_per_N = 0.02  # 1 N is drawn 20 mm long
@@ -166,27 +167,45 @@ def write_recording(path: str | os.PathLike, page: str) -> str:
 # -- frame sources ------------------------------------------------------------------------------------
 
 
-def _equilibrium_arrows(cylinders: Sequence[Cylinder], contacts) -> tuple[Arrow, ...]:
+def _equilibrium_arrows(cylinders: Sequence[Cylinder], contacts, with_friction: bool = False) -> tuple[Arrow, ...]:
+    """One arrow per contact: its normal force, or (``with_friction``) the whole force the finger presses
+    the object with, f_n n - f_t t (the friction force on the link is f_t t)."""
     arrows = []
     for contact in contacts:
         direction = contact_normal(contact.point_m, cylinders[contact.object].center_m)
-        arrows.append(Arrow(tuple(contact.point_m), (float(direction[0]), float(direction[1])),
-                            float(contact.normal_force_N), f"link {contact.link}"))
+        force = float(contact.normal_force_N)
+        if with_friction and contact.tangential_force_N:
+            push = contact.normal_force_N * direction - contact.tangential_force_N * contact_tangent(direction)
+            force = float(np.hypot(*push))
+            direction = push / force
+        arrows.append(Arrow(tuple(contact.point_m), (float(direction[0]), float(direction[1])), force,
+                            f"link {contact.link}"))
     return tuple(arrows)
 
 
 def closing_frames(finger: Finger, cylinders: Sequence[Cylinder], tendon_N: float, *, frames: int = 40,
-                   duration_s: float = 4.0, source: str = "equilibrium") -> list[Frame]:
+                   duration_s: float = 4.0, source: str = "equilibrium", friction: str = "fixed", mu: float = 0.0,
+                   eta_m: float = 0.0) -> list[Frame]:
     """The finger closing on ``cylinders`` while T ramps from 0 to ``tendon_N``.
 
-    ``equilibrium``: the quasi-static closing (one equilibrium per frame, continued from the previous).
-    ``simulation``: the dynamic simulation, sampled at ``frames`` instants.
+    ``equilibrium``: the quasi-static closing (one equilibrium per frame, continued from the previous;
+    with ``friction="cone"`` one Coulomb closing, `drake_hand.physics.quasistatic`, read at every frame,
+    whose arrows then include the friction force; ``fixed`` with mu > 0: the article's fixed ratio).
+    ``simulation``: the dynamic simulation, sampled at ``frames`` instants (``mu`` its friction).
     """
     if frames < 2:
         raise InputError(f"a closing animation needs at least 2 frames, got {frames}")
     times = np.linspace(0.0, duration_s, frames)
+    coulomb = coulomb_parameters(friction, mu, eta_m)
+    if source == "equilibrium" and coulomb is not None:
+        if finger.model is None:
+            raise InputError("the Coulomb closing needs a finger loaded from its SDF (finger.model)")
+        states, _ = coulomb_ramp(cylinders, np.linspace(0.0, check_tendon_N(tendon_N), frames), coulomb,
+                                 model=finger.model)
+        return [Frame(float(time_s), q, _equilibrium_arrows(cylinders, contacts, with_friction=True))
+                for time_s, (q, contacts) in zip(times, states)]
     if source == "equilibrium":
-        solver = EquilibriumSolver(finger, cylinders)
+        solver = EquilibriumSolver(finger, cylinders, mu=mu)
         tensions = np.linspace(0.0, tendon_N, frames)
         q = np.zeros(finger.num_links)
         result = []
@@ -201,7 +220,11 @@ def closing_frames(finger: Finger, cylinders: Sequence[Cylinder], tendon_N: floa
     if source == "simulation":
         if finger.model is None:
             raise InputError("the simulation source needs a finger loaded from an SDF")
-        simulated = simulate(cylinders, tendon_N, model=finger.model, sample_period_s=0.01)
+        if eta_m or (friction == "fixed" and mu):
+            raise InputError("the simulation's friction is Coulomb's without rolling resistance: use friction cone "
+                             "with eta 0 for source simulation")
+        simulated = simulate(cylinders, tendon_N, model=finger.model, mu=mu if friction == "cone" else None,
+                             sample_period_s=0.01)
         samples = simulated.trajectory
         chosen = np.unique(np.linspace(0, len(samples) - 1, min(frames, len(samples))).round().astype(int))
         end = samples[-1][0]
