@@ -16,6 +16,9 @@
    (`drake_hand.studies.simplifications`);
 7. planning, design and identification (`drake_hand.optimization`);
 8. two recordings;
+9. the article's experiments (`drake_hand.report.experiments`);
+10. the friction study: Coulomb closing against the fixed ratio at mu 0, 0.3, 0.8
+    on placement grids (`drake_hand.studies.friction`);
 
 and writes ``report.md``, ``report.html`` (figures embedded), the PNG figures
 and the data (``regions.json``/``.csv`` and one file per part) into one folder.

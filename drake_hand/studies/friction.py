@@ -37,6 +37,14 @@ turns them into the study's numbers, from the data alone:
 A closing that fails (a program the solver refuses, or one that never comes to
 rest) is recorded with its error and left out of every comparison it belongs to.
 The study writes ``friction.json`` (settings, every placement, the summary).
+Cost: about 0.4 s of CPU per placement for its six closings (two models, three mu)
+(306 placements on the default 17 x 9 grids: ~2 min of CPU, ~1 min on 2 cores).
+
+The other studies' friction option goes through two helpers here:
+`coulomb_parameters` (``friction="cone"`` with mu and eta: the Coulomb closing's
+parameters; ``"fixed"``: the equilibrium solver, mu its ratio) and `coulomb_ramp`
+(one Coulomb closing read at equally spaced tensions: the tendon sweep, the
+closing recordings).
 """
 
 from __future__ import annotations
