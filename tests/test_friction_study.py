@@ -186,3 +186,10 @@ def test_cli_friction_options(capsys, tmp_path):
     assert code == 2 and "mu" in capsys.readouterr().err
     code = main(["sweep-tendon", "--eta", "0.001", "--out", str(tmp_path)])
     assert code == 2 and "friction 'cone'" in capsys.readouterr().err
+
+
+def test_friction_figure(study, tmp_path):
+    from drake_hand.viz.plots import plot_friction
+
+    path = plot_friction(study, tmp_path / "friction.png")
+    assert path.exists() and path.stat().st_size > 0

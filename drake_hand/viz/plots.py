@@ -182,7 +182,8 @@ def plot_placement(grid, points, tendon_N: float, path: Path) -> Path:
 @_styled
 def plot_friction(data: dict, path: Path) -> Path:
     """One map per (cylinder, mu): colour = contact set of the Coulomb closing, x = the article's fixed
-    ratio reaches another set there, grey = a closing failed (`drake_hand.studies.friction` data)."""
+    ratio reaches another set there, white = the Coulomb closing failed, o = the fixed-ratio equilibrium
+    failed (`drake_hand.studies.friction` data)."""
     mus = data["settings"]["mus"]
     labels = sorted({"+".join(map(str, r["contacts"])) or "none" for d in data["diameters"] for p in d["points"]
                      for r in p["coulomb"] if not r["error"]}, key=lambda s: (s.count("+"), s))
@@ -197,26 +198,32 @@ def plot_friction(data: dict, path: Path) -> Path:
             axis = axes[row, column]
             codes = np.full(shape, np.nan)
             differs = np.zeros(shape, dtype=bool)
+            fixed_failed = np.zeros(shape, dtype=bool)
             for k, point in enumerate(diameter["points"]):
                 coulomb, fixed = point["coulomb"][column], point["fixed"][column]
                 i, j = divmod(k, len(x_mm))
+                fixed_failed[i, j] = bool(fixed["error"])
                 if not coulomb["error"]:
                     codes[i, j] = index["+".join(map(str, coulomb["contacts"])) or "none"]
                     differs[i, j] = not fixed["error"] and fixed["contacts"] != coulomb["contacts"]
             dx = x_mm[1] - x_mm[0] if len(x_mm) > 1 else 1.0
             dh = h_mm[1] - h_mm[0] if len(h_mm) > 1 else 1.0
-            axis.set_facecolor("0.8")
+            axis.set_facecolor("white")
             axis.imshow(np.ma.masked_invalid(codes), cmap=colors, vmin=-0.5, vmax=len(labels) - 0.5,
                         extent=[x_mm[0] - dx / 2, x_mm[-1] + dx / 2, h_mm[0] - dh / 2, h_mm[-1] + dh / 2],
                         aspect="auto", interpolation="nearest")
             X, H = np.meshgrid(x_mm, h_mm)
             axis.scatter(X[differs], H[differs], marker="x", s=18, c="k", linewidths=0.8)
+            axis.scatter(X[fixed_failed], H[fixed_failed], marker="o", s=18, facecolors="none", edgecolors="k",
+                         linewidths=0.8)
             axis.set_title(f"D = {1e3 * diameter['diameter_m']:.0f} mm, μ = {mu:g}")
             axis.set_xlabel("centre x [mm]")
             axis.set_ylabel("height above the palm surface [mm]")
     handles = [Patch(color=colors(index[label]), label="{" + label.replace("+", ",") + "}") for label in labels]
     handles.append(plt.Line2D([], [], marker="x", color="k", linestyle="", label="fixed ratio: another set"))
-    handles.append(Patch(color="0.8", label="closing failed"))
+    handles.append(plt.Line2D([], [], marker="o", color="k", markerfacecolor="none", linestyle="",
+                              label="fixed ratio failed"))
+    handles.append(Patch(facecolor="white", edgecolor="k", label="Coulomb closing failed"))
     figure.legend(handles=handles, loc="center right", title="Coulomb contact set")
     figure.suptitle(f"Friction study: contact sets of the quasi-static Coulomb closing to T = "
                     f"{data['settings']['tendon_N']:g} N (η = {1e3 * data['settings']['eta_m']:g} mm)", fontsize=10)
