@@ -193,3 +193,20 @@ def test_friction_figure(study, tmp_path):
 
     path = plot_friction(study, tmp_path / "friction.png")
     assert path.exists() and path.stat().st_size > 0
+
+
+def test_reduction_truth_with_moved_pins_is_a_fresh_solve(finger):
+    """The Coulomb truth reuses one solver per process, its pins moved from sample to sample: the second
+    sample's answer is the one a fresh solver gives."""
+    import drake_hand.studies.reduction_check as check
+
+    first, second = np.zeros(finger.num_links), np.zeros(finger.num_links)
+    first[0], first[4], first[6] = 0.2, 0.74, 0.74
+    second[0], second[4], second[6] = 0.25, 0.6, 0.8
+    true_verdict(finger, first, (2, 6, 7), (0.5, 0.5, 0.5), 5.0, friction="cone", mu=0.3)
+    moved = true_verdict(finger, second, (2, 6, 7), (0.4, 0.5, 0.6), 5.0, friction="cone", mu=0.3)
+    check._COULOMB_SOLVERS.clear()
+    fresh = true_verdict(finger, second, (2, 6, 7), (0.4, 0.5, 0.6), 5.0, friction="cone", mu=0.3)
+    assert moved.note == fresh.note and moved.true_stable == fresh.true_stable
+    if fresh.true_forces_N is not None:
+        np.testing.assert_allclose(moved.true_forces_N, fresh.true_forces_N, atol=1e-9)  # the same programs

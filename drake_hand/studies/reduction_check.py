@@ -101,14 +101,22 @@ def true_verdict(finger: Finger, q: np.ndarray, contacts, contact_at, tendon_N: 
                    **common)
 
 
+# Per process: the quasi-static solver of each (model, pins, diameter, parameters), its pins moved per sample.
+_COULOMB_SOLVERS: dict = {}
+
+
 def _coulomb_truth(finger: Finger, pins: list[Cylinder], q: np.ndarray, tendon_N: float, parameters):
     """The Coulomb closing from the sample at constant tension T (one ramp step, then to rest)."""
     from drake_hand.physics.quasistatic import QuasistaticSolver
 
     if finger.model is None:
         raise InputError("the Coulomb closing needs a finger loaded from its SDF (finger.model)")
-    solver = QuasistaticSolver(pins, dataclasses.replace(parameters, steps=1), model=finger.model,
-                               from_open_finger=False)
+    parameters = dataclasses.replace(parameters, steps=1)
+    key = (finger.model, len(pins), tuple(pin.diameter_m for pin in pins), parameters)
+    if key not in _COULOMB_SOLVERS:
+        _COULOMB_SOLVERS[key] = QuasistaticSolver(pins, parameters, model=finger.model, from_open_finger=False)
+    solver = _COULOMB_SOLVERS[key]
+    solver.move_objects(pins)
     return solver.close(tendon_N, start=tendon_N, q_start=q)
 
 
