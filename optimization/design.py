@@ -24,6 +24,7 @@ a fine grid, before and after; the sensitivity is the change of the area per
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 from scipy.optimize import minimize
@@ -183,3 +184,126 @@ def design_finger(finger: Finger, *, sets=((2, 6, 7),), weights=None, tendon_N: 
         sensitivity=sensitivity, finger_before=finger, finger_after=space.finger_of(theta), sets=sets,
         weights=weights, tendon_N=float(tendon_N), reduction=reduction, units="rad^2",
     )
+
+
+# -- reachability: how often does the closing end in a target set? ----------------------------------
+
+# A contact counts as pressed at this normal force or more (N): a link the closing leaves touching
+# with less is not "holding" (the solvers' own thresholds, ~1e-6 N, only tell touching from not).
+PRESSED_N = 1e-3
+
+
+@dataclasses.dataclass(frozen=True)
+class Reachability:
+    """How often the closing from open ends in each target set, per cylinder diameter.
+
+    Args:
+        model: the finger model the closings ran on.
+        targets: the contact sets scored.
+        diameters_m: the cylinder diameters.
+        placements: (x, height) of the grid, the same for every diameter (`PlacementGrid`).
+        reached: per diameter, per placement, the contact set the closing ended in with every
+            contact pressed (>= PRESSED_N), () for none, None where the closing failed.
+        mu: the Coulomb friction of the closing (0: the frictionless equilibrium).
+        tendon_N: the final tension.
+    """
+
+    model: str
+    targets: tuple[tuple[int, ...], ...]
+    diameters_m: tuple[float, ...]
+    placements: tuple[tuple[float, float], ...]
+    reached: tuple[tuple[tuple[int, ...] | None, ...], ...]
+    mu: float
+    tendon_N: float
+
+    def fraction(self, target, diameter_index: int | None = None) -> float:
+        """Share of the placements (of one diameter, or of all) that end in ``target``."""
+        target = tuple(target)
+        rows = self.reached if diameter_index is None else (self.reached[diameter_index],)
+        total = sum(len(row) for row in rows)
+        return sum(1 for row in rows for sets in row if sets == target) / total if total else 0.0
+
+    def score(self) -> float:
+        """The objective: the mean over targets of the reachable fraction over all diameters."""
+        return float(np.mean([self.fraction(target) for target in self.targets]))
+
+    def as_dict(self) -> dict:
+        return {
+            "model": self.model, "mu": self.mu, "tendon_N": self.tendon_N, "pressed_N": PRESSED_N,
+            "placements_per_diameter": len(self.placements),
+            "fraction": {"{" + ",".join(map(str, t)) + "}": {
+                f"{1e3 * d:g} mm": self.fraction(t, k) for k, d in enumerate(self.diameters_m)}
+                for t in self.targets},
+            "score": self.score(),
+        }
+
+
+def _pressed_set(forces_by_link: dict[int, float]) -> tuple[int, ...]:
+    """The contact set of a closing when every contact is pressed, else () (a touching, unpressed link)."""
+    if any(force < PRESSED_N for force in forces_by_link.values()):
+        return ()
+    return tuple(sorted(forces_by_link))
+
+
+def reachability(model: str, targets=((1, 6, 7), (2, 6, 7)), diameters_m=(0.05, 0.06, 0.07, 0.084), *,
+                 tendon_N: float = 5.0, mu: float = 0.8, grid_size: tuple[int, int] = (9, 5),
+                 box: tuple[tuple[float, float], tuple[float, float]] | None = None,
+                 steps: int = 20) -> Reachability:
+    """The reachability objective: closings from open on a placement grid, for every diameter.
+
+    Each diameter's placements are the `placement_box` (centre x, height of the cylinder's lowest
+    point above the palmar surface) on a ``grid_size`` = (nx, nh) grid. With ``mu > 0`` each
+    ``box`` = ((x_min, x_max), (h_min, h_max)) narrows the grid (default: `placement_box`'s
+    ranges, `drake_hand.studies.placement.PLACEMENT_X_m` and ``PLACEMENT_HEIGHT_m``). With ``mu > 0`` each
+    closing is the quasi-static Coulomb closing (`quasistatic_closing`, tension ramped in
+    ``steps``), with ``mu = 0`` the frictionless equilibrium (`solve_equilibrium`). ``model``
+    is a ``package://`` URL or a path (candidate fingers are written by
+    `drake_hand.physics.finger_spec.write_finger_model`).
+    """
+    from drake_hand.errors import DrakeHandError
+    from drake_hand.physics.equilibrium import solve_equilibrium
+    from drake_hand.physics.model import check_tendon_N, load_finger
+    from drake_hand.physics.objects import Cylinder
+    from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSolver
+    from drake_hand.studies.placement import PLACEMENT_HEIGHT_m, PLACEMENT_X_m, PlacementGrid
+
+    tendon_N = check_tendon_N(tendon_N)
+    if not math.isfinite(mu) or mu < 0:
+        raise InputError(f"mu must be finite and >= 0, got {mu}")
+    if len(grid_size) != 2 or min(grid_size) < 1:
+        raise InputError(f"grid_size must be two counts >= 1, got {grid_size}")
+    finger = load_finger(model)
+    targets = tuple(validate_contacts(finger, t) for t in targets)
+    diameters = tuple(float(d) for d in diameters_m)
+    if not diameters or not all(math.isfinite(d) and d > 0 for d in diameters):
+        raise InputError(f"diameters must be positive numbers of m, got {diameters_m}")
+    x_range, height_range = box or (PLACEMENT_X_m, PLACEMENT_HEIGHT_m)
+    if not (len(x_range) == 2 and len(height_range) == 2 and x_range[0] <= x_range[1]
+            and 0 < height_range[0] <= height_range[1]):
+        raise InputError(f"box must be ((x_min, x_max), (h_min, h_max)) with 0 < h_min, got {box}")
+    xs, heights = np.linspace(*x_range, grid_size[0]), np.linspace(*height_range, grid_size[1])
+    placements = tuple((float(x), float(h)) for h in heights for x in xs)
+    reached = []
+    for diameter in diameters:
+        grid = PlacementGrid(diameter, xs, heights)
+        cylinders = [Cylinder(diameter, grid.center(finger, x, h)) for x, h in placements]
+        row: list[tuple[int, ...] | None] = []
+        solver = None
+        for cylinder in cylinders:
+            try:
+                if mu > 0:
+                    if solver is None:
+                        solver = QuasistaticSolver([cylinder], QuasistaticParameters(mu=mu, steps=steps),
+                                                   model=model)
+                    else:
+                        solver.move_objects([cylinder])
+                    forces = solver.close(tendon_N).forces_by_link()
+                else:
+                    forces = solve_equilibrium(finger, [cylinder], tendon_N).forces_by_link()
+            except DrakeHandError:
+                row.append(None)
+                continue
+            row.append(_pressed_set(forces))
+        reached.append(tuple(row))
+    return Reachability(model=str(model), targets=targets, diameters_m=diameters, placements=placements,
+                        reached=tuple(reached), mu=float(mu), tendon_N=tendon_N)

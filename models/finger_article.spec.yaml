@@ -1,0 +1,52 @@
+# Spec of the finger calibrated to the article (models/finger_article.sdf).
+# Regenerate the model with tools/make_finger_model.py; tools/calibrate_article_finger.py
+# rewrites pulley_radii_m (the §4.1 fit) and hinge_stiffness_Nm_per_rad (the reachability
+# search) and the calibration record beside it. Units SI; 'sources' says where each number
+# comes from (models/README.md, section "finger_article.sdf").
+model_name: drake_hand_finger_article
+title: 'drake_hand finger calibrated to the article (Li et al., Electronics 13(7) 1319, 2024): planar
+  7-link pseudo-rigid-body model of a tendon-driven rigid-soft finger, adult index-finger size.'
+link_lengths_m: [0.0235, 0.005, 0.005, 0.0065, 0.014, 0.012, 0.016]
+phalanx_sizes: [4, 2, 1]
+pulley_radii_m: [0.007363333333333281, 0.0038566666666666606, 0.0038566666666666606, 0.0038566666666666606,
+  0.004386666666666653, 0.007120000000000003, 0.003626666666663713]
+hinge_stiffness_Nm_per_rad: [0.025, 0.016, 0.036]
+hinge_limits_rad:
+- [-0.35, 1.57]
+- [-0.17, 1.92]
+- [-0.17, 1.4]
+prb_beam: {gamma: 0.85, K_theta: 2.65, youngs_modulus_Pa: 4300000.0, width_m: 0.016, thickness_m: 0.01}
+prb_limit_rad: 2.2
+hinge_damping_Nms_per_rad: 0.0002
+prb_damping_Nms_per_rad: 0.001
+surface_offset_m: 0.0085
+link_width_m: 0.016
+density_kg_per_m3: 1150.0
+palm_size_m: [0.024, 0.017, 0.016]
+palm_mass_kg: 0.01
+contact: {point_stiffness_N_per_m: 2000000.0, hunt_crossley_dissipation_s_per_m: 50.0, relaxation_time_s: 0.1,
+  mu: 0.0}
+sources:
+  link_lengths_m: 'adult index finger, DESIGN.md §7: proximal 40 mm (index 40), middle 26 mm (middle
+    finger 26; index 22), distal 16 mm (index 16). Split by the tangent geometry of DESIGN.md §8:
+    l2+l3+l4 = 16.5 mm < L_mid = 26 mm, so a cylinder tangent to both phalanges can touch link 1 (b
+    > 16.5 mm) or link 2 (11.5 < b < 16.5 mm) with link 6 (b > l5 = 14 mm); l2 = l3 = 5 mm < l4 =
+    6.5 mm so that links 2-3 transmit the most'
+  pulley_radii_m: 'fitted to the article''s Sec. 4.1 forces (T = 5 N after contact at 3.5 N, mid-link
+    contacts) by identify under the contact reading: r_j = f_j l_j / (2 (T - T_onset)) for links 1,
+    4, 5, 6, 7; r2 = r3 = r4 (one pulley size in the flexible segment: f2 = f3 > f4)'
+  hinge_stiffness_Nm_per_rad: MCP 0.025 N m/rad as the default finger; PIP and DIP from the reachability
+    grid search (tools/calibrate_article_finger.py, models/finger_article.calibration.json)
+  hinge_limits_rad: 'adult active range of motion: MCP -20..90 deg, PIP -10..110 deg, DIP -10..80
+    deg (as the default finger)'
+  prb_beam: Howell's PRB model, gamma 0.85, K_theta 2.65; E = 4.3 MPa, a cast polyurethane of Shore
+    ~60A (the default finger's material); a 10 mm thick, 16 mm wide flexible core inside the 17 mm
+    finger
+  surface_offset_m: '8.5 mm: a 17 mm thick finger (adult fingers are 15-18 mm thick); every pulley
+    radius lies inside it'
+  link_width_m: 16 mm, an adult finger's width (16-20 mm)
+  density_kg_per_m3: 1150, between cast polyurethane and printed rigid parts (as the default finger)
+  palm_size_m: 24 x 17 x 16 mm base box, its palmar face flush with the links'
+  contact: 'as the default finger: 2e6 N/m per side, 50 s/m, 0.1 s, frictionless by default (tools
+    set mu per run; rubber pads 0.8)'
+  damping: 'as the default finger: 2e-4 N m s/rad on the hinges, 1e-3 on the PRB joints'
