@@ -166,3 +166,21 @@ def test_make_finger_model_checks_and_regenerates(tmp_path):
     done = subprocess.run([sys.executable, str(tool), "--spec", str(tmp_path / "bad.spec.yaml")],
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 2 and "unknown keys" in done.stderr and len(done.stderr.splitlines()) == 1
+
+
+def test_calibration_tool_quick_run_writes_a_consistent_record(tmp_path):
+    import subprocess
+    import sys
+
+    tool = MODELS.parent / "tools" / "calibrate_article_finger.py"
+    subprocess.run([sys.executable, str(tool), "--quick", "--workers", "1", "--out", str(tmp_path)], check=True,
+                   capture_output=True, text=True, timeout=600)
+    record = json.loads((tmp_path / "finger_article.calibration.json").read_text())
+    spec = load_spec(tmp_path / "finger_article.spec.yaml")
+    # The record's §4.1 forces are the written spec's, and its radii the shipped finger's (same fit).
+    for link, force in record["sec41"]["model_N"].items():
+        j = int(link) - 1
+        assert force == pytest.approx(1.5 * spec.pulley_radii_m[j] / (0.5 * spec.link_lengths_m[j]), rel=1e-12)
+    shipped = load_spec(MODELS / "finger_article.spec.yaml")
+    np.testing.assert_allclose(spec.pulley_radii_m, shipped.pulley_radii_m, rtol=1e-9)
+    assert (tmp_path / "finger_article.sdf").is_file() and (tmp_path / "finger_article.tendons.yaml").is_file()
