@@ -6,8 +6,11 @@ geometry within adult ranges, see models/README.md), fits the pulley radii to th
 a small grid for the reachability of {1,6,7} and {2,6,7} (frictional closing, mu of rubber),
 writes the spec back, the calibration record models/finger_article.calibration.json (§4.1
 residuals, every candidate's shares, the final shares with and without friction) and the model
-(tools/make_finger_model.py's job). Takes a few minutes on 2 cores; ``--quick`` scores one
-candidate on a coarse grid (smoke test) and writes into ``--out`` only.
+(tools/make_finger_model.py's job). ``--plan-only`` then adds the plans of {2,6,7} at every
+diameter, each checked by closing from open and by the simulation (the record's ``plans`` and
+``plan``, which tests/test_article_finger.py reads). The search took 25 min wall on this
+project's 2 cores shared with other jobs (load average ~8), the plans 3 min; ``--quick``
+scores one candidate on a coarse grid (smoke test, ~10 s) and writes into ``--out``.
 """
 
 import argparse
