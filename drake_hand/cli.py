@@ -33,7 +33,8 @@ from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSol
 from drake_hand.physics.simulation import simulate
 from drake_hand.physics.statics import DrakeStatics
 from drake_hand.studies.crosscheck import cross_check
-from drake_hand.studies.parallel import timed_part
+from drake_hand.studies.executor import Executor, open_executor
+from drake_hand.studies.progress import timed_part
 from drake_hand.studies.sweep import summary_rows, summary_table, tendon_sweep, write_sweep
 
 PROGRAM = "drake-hand"
@@ -198,6 +199,20 @@ def _add_friction(parser: argparse.ArgumentParser) -> None:
 def _add_reduction(parser: argparse.ArgumentParser, default: str = "elastic", help_text: str | None = None) -> None:
     parser.add_argument("--reduction", type=_reduction, default=default,
                         help=help_text or f"{default} (default) or {'contact' if default == 'elastic' else 'elastic'}")
+
+
+def _add_engine(parser: argparse.ArgumentParser) -> None:
+    """--workers N (the local process pool, the default) or --scheduler ADDRESS (Dask)."""
+    engine = parser.add_mutually_exclusive_group()
+    engine.add_argument("--workers", type=int, default=None, metavar="N",
+                        help="processes of the local pool (default: every core)")
+    engine.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                        help="run on a Dask cluster: a scheduler address (tcp://host:8786), or local:N for N "
+                             "worker processes started for this run (needs pip install 'drake-hand[dask]')")
+
+
+def _executor(args: argparse.Namespace) -> Executor:
+    return open_executor(workers=args.workers, scheduler=args.scheduler)
 
 
 def _check_destination(option: str, path: str, kind: str) -> None:
@@ -725,8 +740,9 @@ def design(args: argparse.Namespace) -> dict:
             raise InputError(f"--{name.replace('_', '-')} takes lower,upper")
     bounds = Bounds(tuple(args.radius_bounds), tuple(args.stiffness_bounds))
     sets = [tuple(s) for s in args.sets] if args.sets else [(2, 6, 7)]
-    result = design_finger(finger, sets=sets, weights=args.weights, tendon_N=args.tendon, bounds=bounds,
-                           starts=args.starts, reduction=args.reduction)  # a progress line per start
+    with _executor(args) as executor:  # a progress line per start
+        result = design_finger(finger, sets=sets, weights=args.weights, tendon_N=args.tendon, bounds=bounds,
+                               starts=args.starts, reduction=args.reduction, executor=executor)
     return _write_folder(args.out, "design", result.as_dict(), lambda path: plot_design(result, path))
 
 
@@ -741,6 +757,7 @@ def _design_arguments(parser: argparse.ArgumentParser) -> None:
                         help="elastic-joint stiffness bounds in N m/rad")
     parser.add_argument("--starts", type=int, default=4, help="multi-start count (default 4)")
     parser.add_argument("--out", default="out/design", help="output folder (default out/design)")
+    _add_engine(parser)
 
 
 def _show_design(payload: dict) -> None:
@@ -792,6 +809,74 @@ register(Command("identify", "fit finger parameters to measured contact forces",
                  arguments=_identify_arguments, show=_show_identify, outputs=(("out", "folder"),)))
 
 
+# -- placement: one object-placement map ---------------------------------------------------------
+
+
+def placement_command(args: argparse.Namespace) -> dict:
+    """The object-placement map of one cylinder: at each centre of a grid, the contact set the finger
+    closing from open reaches, its forces, and whether every phalanx holds a pressed contact (stable).
+    Without --grid and --box: the study's grid (2.5 mm in x, 1 mm in y). An interrupted run resumes."""
+    from drake_hand.studies.placement import box_grid, default_grid, placement_map, placement_stem, placement_summary
+    from drake_hand.viz.plots import plot_placement
+
+    finger = load_finger(args.model)
+    if args.box is not None and len(args.box) != 4:
+        raise InputError("--box takes x_min,x_max,y_min,y_max (m) of the cylinder centre")
+    if args.grid is None and args.box is None:
+        grid = default_grid(args.diameter)
+    else:
+        box = None if args.box is None else ((args.box[0], args.box[1]), (args.box[2], args.box[3]))
+        grid = box_grid(finger, args.diameter, box, PLACEMENT_GRID_POINTS if args.grid is None else args.grid)
+    with _executor(args) as executor:
+        points = placement_map(finger, grid, args.tendon, args.out, mu=args.mu, friction=args.friction,
+                               executor=executor)
+        engine = executor.name
+    stem = placement_stem(args.diameter, args.mu, args.friction)
+    payload = {"model": finger.model, "engine": engine,
+               **placement_summary(grid, points, args.tendon, args.mu, args.friction),
+               "csv": str(Path(args.out) / f"{stem}.csv")}
+    return _write_folder(args.out, stem, payload,
+                         lambda path: plot_placement(grid, points, args.tendon, path))
+
+
+PLACEMENT_GRID_POINTS = 21
+
+
+def _placement_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--diameter", type=float, required=True, metavar="D", help="cylinder diameter in m")
+    parser.add_argument("--grid", type=int, default=None, metavar="N",
+                        help=f"N x N centres over the box (default {PLACEMENT_GRID_POINTS} with --box)")
+    parser.add_argument("--box", type=_floats, default=None, metavar="X0,X1,Y0,Y1",
+                        help="range of the cylinder centre in m, finger base frame (default: the placement range)")
+    parser.add_argument("--tendon", type=float, default=5.0, metavar="T", help="tendon tension in N (default 5)")
+    parser.add_argument("--mu", type=float, default=None,
+                        help="friction coefficient (default: none, the frictionless equilibrium)")
+    parser.add_argument("--friction", choices=FRICTION_MODES, default="cone",
+                        help="with --mu: cone (default), Coulomb friction |f_t| <= mu f, the quasi-static "
+                             "closing; fixed, the article's f_t = mu f in the equilibrium solver")
+    parser.add_argument("--out", required=True, metavar="DIR", help="output folder (JSON, CSV, PNG)")
+    _add_engine(parser)
+
+
+def _show_placement(payload: dict) -> None:
+    cells = payload["cells"]
+    counts: dict[str, int] = {}
+    for cell in cells:
+        counts[cell["label"]] = counts.get(cell["label"], 0) + 1
+    friction = payload.get("friction")
+    friction = f"{friction['model']} friction, mu = {friction['mu']:g}" if friction else "no friction"
+    print(f"D = {1e3 * payload['diameter_m']:g} mm, T = {payload['tendon_N']:g} N, {friction}, {len(cells)} cells "
+          f"on {payload['engine']}")
+    print("contact sets: " + ", ".join(f"{label} {count}" for label, count in
+                                      sorted(counts.items(), key=lambda item: -item[1])))
+    print(f"stable (a pressed contact on every phalanx): {sum(c['stable'] for c in cells)} cells")
+    print(f"files: {payload['csv']}, {payload['plot']}")
+
+
+register(Command("placement", "object-placement map of one cylinder (JSON, CSV, PNG)", placement_command,
+                 arguments=_placement_arguments, show=_show_placement, outputs=(("out", "folder"),)))
+
+
 # -- study and sweep-tendon ---------------------------------------------------------------------
 
 
@@ -802,14 +887,14 @@ def study(args: argparse.Namespace) -> dict:
     if args.workers is not None and args.workers < 1:
         raise InputError(f"--workers must be >= 1, got {args.workers}")
     settings = StudySettings.quick() if args.quick else StudySettings()
-    settings = dataclasses.replace(settings, workers=args.workers)
+    settings = dataclasses.replace(settings, workers=args.workers, scheduler=args.scheduler)
     return run_study(load_finger(args.model), args.out, settings)
 
 
 def _study_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", default="report", help="report folder (default report/)")
     parser.add_argument("--quick", action="store_true", help="small grids and samples: under a minute (CI)")
-    parser.add_argument("--workers", type=int, default=None, help="processes (default: every core)")
+    _add_engine(parser)
 
 
 def _show_study(payload: dict) -> None:
@@ -951,6 +1036,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except DrakeHandError as error:
         sys.stderr.write(f"{PROGRAM}: error: {error}\n")
         return 2
+    except KeyboardInterrupt:
+        sys.stderr.write(f"{PROGRAM}: interrupted; the finished cells of a placement map stay in its "
+                         "partial file, and the same command resumes from them\n")
+        return 130
     except OSError as error:  # a destination that failed after the checks (disk full, removed folder, ...)
         where = f" {error.filename}" if error.filename else ""
         sys.stderr.write(f"{PROGRAM}: error: cannot write{where}: {error.strerror or error}\n")

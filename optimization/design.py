@@ -16,7 +16,8 @@ has no useful gradient; the search maximises a smooth surrogate instead, the
 MathematicalProgram solver is not, so scipy is the better tool here. The
 landscape has several local optima, so the search starts from the current
 design and from random designs (multi-start) and reports every start's
-result, not only the best. The reported areas are the true (counted) ones on
+result, not only the best. The starts are independent tasks of
+`drake_hand.studies.executor` (the local pool, or a Dask cluster). The reported areas are the true (counted) ones on
 a fine grid, before and after; the sensitivity is the change of the area per
 +-5 % change of each parameter at the optimum.
 """
@@ -33,7 +34,7 @@ from scipy.special import expit
 from drake_hand.errors import InputError
 from drake_hand.physics.closed_form import active_joints, one_contact_per_phalanx, validate_contacts
 from drake_hand.physics.model import Finger
-from drake_hand.studies.parallel import track
+from drake_hand.studies.executor import Executor, run_all
 from drake_hand.studies.regions import pip_dip_plane, region
 
 SOFT_MARGIN_N = 0.01
@@ -130,11 +131,30 @@ def stable_area(finger: Finger, sets, weights, tendon_N: float, reduction: str, 
     return total
 
 
+def _run_start(finger: Finger, task: dict) -> dict:
+    """One start of the multi-start search (a task of the executor): Powell from ``task["theta"]``."""
+    sets, weights = [tuple(s) for s in task["sets"]], task["weights"]
+    tendon_N, reduction, resolution = task["tendon_N"], task["reduction"], task["resolution"]
+    space = _Design(finger, Bounds(*(tuple(b) for b in task["bounds"])), sets, reduction)
+
+    def objective(theta):
+        theta = np.clip(theta, space.lower, space.upper)
+        return -stable_area(space.finger_of(theta), sets, weights, tendon_N, reduction, resolution, soft=True)
+
+    solution = minimize(objective, np.asarray(task["theta"]), method="Powell",
+                        bounds=list(zip(space.lower, space.upper)),
+                        options={"maxfev": task["max_evaluations"], "xtol": 1e-4, "ftol": 1e-6})
+    theta = np.clip(solution.x, space.lower, space.upper)
+    area = stable_area(space.finger_of(theta), sets, weights, tendon_N, reduction, task["final_resolution"])
+    return {"area": area, "evaluations": int(solution.nfev), "theta": theta}
+
+
 def design_finger(finger: Finger, *, sets=((2, 6, 7),), weights=None, tendon_N: float = 5.0,
                   reduction: str = "elastic", bounds: Bounds = Bounds(), starts: int = 4, resolution: int = 41,
                   final_resolution: int = 201, max_evaluations: int = 400, seed: int = 0,
-                  progress: bool = True) -> DesignResult:
-    """Multi-start search of the design maximising the (weighted) stable area (``progress``: a line per start)."""
+                  executor: Executor | None = None, progress: bool = True) -> DesignResult:
+    """Multi-start search of the design maximising the (weighted) stable area; the starts run on
+    ``executor`` (default: the local pool on every core)."""
     bounds.check()
     valid = one_contact_per_phalanx(finger)
     sets = [validate_contacts(finger, s) for s in sets]
@@ -152,20 +172,13 @@ def design_finger(finger: Finger, *, sets=((2, 6, 7),), weights=None, tendon_N: 
     seeds = [np.clip(space.initial, space.lower, space.upper)]
     seeds += [np.exp(rng.uniform(np.log(space.lower), np.log(space.upper))) for _ in range(starts - 1)]
 
-    def objective(theta):
-        theta = np.clip(theta, space.lower, space.upper)
-        return -stable_area(space.finger_of(theta), sets, weights, tendon_N, reduction, resolution, soft=True)
-
-    results = []
-    for index, start in enumerate(track(seeds, total=len(seeds), description="design", unit="start",
-                                        enabled=progress)):
-        solution = minimize(objective, start, method="Powell",
-                            bounds=list(zip(space.lower, space.upper)),
-                            options={"maxfev": max_evaluations, "xtol": 1e-4, "ftol": 1e-6})
-        theta = np.clip(solution.x, space.lower, space.upper)
-        area = stable_area(space.finger_of(theta), sets, weights, tendon_N, reduction, final_resolution)
-        results.append({"start": index, "from": "current design" if index == 0 else "random",
-                        "area": area, "evaluations": int(solution.nfev), "theta": theta})
+    common = {"sets": [list(s) for s in sets], "weights": weights, "tendon_N": float(tendon_N),
+              "reduction": reduction, "bounds": [list(bounds.radius_m), list(bounds.stiffness_Nm_per_rad)],
+              "resolution": resolution, "final_resolution": final_resolution, "max_evaluations": max_evaluations}
+    outcomes = run_all(executor, _run_start, finger, [{**common, "theta": start.tolist()} for start in seeds],
+                       description="design", unit="start", progress=progress)
+    results = [{"start": index, "from": "current design" if index == 0 else "random", **outcome}
+               for index, outcome in enumerate(outcomes)]
     best = max(results, key=lambda r: r["area"])
     theta = best["theta"]
     before = stable_area(finger, sets, weights, tendon_N, reduction, final_resolution)

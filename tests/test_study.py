@@ -17,6 +17,7 @@ from drake_hand.physics.equilibrium import solve_equilibrium
 from drake_hand.physics.model import load_finger, models_directory
 from drake_hand.physics.objects import Cylinder
 from drake_hand.report.study import StudySettings, run_study
+from drake_hand.studies.executor import LocalPool
 from drake_hand.studies.placement import PlacementGrid, placement_map
 from drake_hand.studies.reduction_check import true_verdict
 
@@ -37,45 +38,43 @@ def test_placement_map_resumes_and_leaves_no_partial(finger, tmp_path):
     grid = PlacementGrid(0.06, np.array([0.03, 0.045]), np.array([0.0005, 0.0105]))
     # Run once, then fake an interruption: keep the header and one point (altered, to see that it is
     # reused rather than recomputed) and a line cut short.
-    placement_map(finger, grid, 5.0, tmp_path, workers=1, progress=False)
+    placement_map(finger, grid, 5.0, tmp_path, executor=LocalPool(1), progress=False)
     partial = tmp_path / "placement_D60mm.partial.jsonl"
     assert not partial.exists()
     header = _header_of(finger, grid, 5.0, tmp_path)
     fake = {"x_m": 0.03, "height_m": 0.0005, "center_m": [0.03, 0.0345], "contacts": [4], "forces_N": [9.0],
             "every_phalanx": False, "error": ""}
-    partial.write_text(json.dumps({"header": header}) + "\n" + json.dumps(fake) + "\n" + '{"x_m": 0.045, "hei')
-    points = placement_map(finger, grid, 5.0, tmp_path, workers=1, progress=False)
+    partial.write_text(json.dumps({"header": header}) + "\n" + json.dumps({"key": [0.03, 0.0005], "result": fake})
+                       + "\n" + '{"key": [0.045, 0.0005], "resu')
+    points = placement_map(finger, grid, 5.0, tmp_path, executor=LocalPool(1), progress=False)
     assert not partial.exists()
     assert points[0].contacts == (4,) and points[0].forces_N == (9.0,)  # resumed, not recomputed
     direct = solve_equilibrium(finger, [Cylinder(0.06, points[1].center_m)], 5.0)
     assert points[1].contacts == direct.contact_links  # computed, and as the solver says
     saved = json.loads((tmp_path / "placement_D60mm.json").read_text())
-    assert [p["label"] for p in saved["points"]] == [p.label for p in points]
+    assert [p["label"] for p in saved["cells"]] == [p.label for p in points]
     # A partial file of another tension is not reused.
-    partial.write_text(json.dumps({"header": {**header, "tendon_N": 1.0}}) + "\n" + json.dumps(fake) + "\n")
-    points = placement_map(finger, grid, 5.0, tmp_path, workers=1, progress=False)
+    partial.write_text(json.dumps({"header": {**header, "tendon_N": 1.0}}) + "\n"
+                       + json.dumps({"key": [0.03, 0.0005], "result": fake}) + "\n")
+    points = placement_map(finger, grid, 5.0, tmp_path, executor=LocalPool(1), progress=False)
     assert points[0].contacts != (4,)
+
+
+class _InterruptedPool(LocalPool):
+    """The local pool, interrupted (Ctrl-C) after its first result."""
+
+    def run(self, *args, **kwargs):
+        for index, outcome in enumerate(super().run(*args, **kwargs)):
+            yield outcome
+            if index == 0:
+                raise KeyboardInterrupt
 
 
 def _header_of(finger, grid, tendon, folder):
     """The header placement_map writes, captured by interrupting a run after its first point."""
-    import drake_hand.studies.placement as placement
-
     partial = folder / "placement_D60mm.partial.jsonl"
-    original = placement.parallel_map
-
-    def interrupted(*args, **kwargs):
-        for index, point in enumerate(original(*args, **kwargs)):
-            yield point
-            if index == 0:
-                raise KeyboardInterrupt
-
-    placement.parallel_map = interrupted
-    try:
-        with pytest.raises(KeyboardInterrupt):
-            placement_map(finger, grid, tendon, folder, workers=1, progress=False)
-    finally:
-        placement.parallel_map = original
+    with pytest.raises(KeyboardInterrupt):
+        placement_map(finger, grid, tendon, folder, executor=_InterruptedPool(1), progress=False)
     lines = partial.read_text().splitlines()
     assert len(lines) == 2  # the header and the one finished point: an interruption keeps them
     return json.loads(lines[0])["header"]

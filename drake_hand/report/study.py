@@ -58,7 +58,8 @@ from drake_hand.physics.objects import Cylinder
 from drake_hand.report.claims import Facts, const, op, ref
 from drake_hand.report.document import Report
 from drake_hand.studies.crosscheck import cross_check, placement_crosscheck, placements_to_check
-from drake_hand.studies.parallel import PartTimes
+from drake_hand.studies.executor import Executor, open_executor
+from drake_hand.studies.progress import PartTimes
 from drake_hand.studies.placement import default_grid, placement_map, placement_stem
 from drake_hand.studies.reduction_check import NEAR_rad, PIN_DIAMETER_m, reduction_check, summarize
 from drake_hand.studies.regions import PLANE_NAMES, all_regions, ranking
@@ -92,7 +93,9 @@ class StudySettings:
         sweep_points: tendon steps of the sweep.
         quick_placement: the coarse placement grid.
         simulations: placements re-run in the dynamic simulation.
-        workers: processes (default: every core).
+        workers: processes of the local pool (default: every core).
+        scheduler: a Dask scheduler address, or ``local:N``, to run the sweeps on instead
+            (`drake_hand.studies.executor`).
         tensions_N: the tendon tensions of the regions (the article's Sec. 4.2 figures).
         tendon_N: the tendon tension of the placement maps, cross-checks, plans, design and tour.
         placement_diameters_m: the cylinders of the placement maps (60 mm, and the article's Sec. 5.2 one).
@@ -107,6 +110,7 @@ class StudySettings:
     quick_placement: bool = False
     simulations: int = 4
     workers: int | None = None
+    scheduler: str | None = None
     tensions_N: tuple[float, ...] = SEC42_TENSIONS_N
     tendon_N: float = SEC41_FINAL_N
     placement_diameters_m: tuple[float, ...] = (0.06, SEC52_DIAMETER_m)
@@ -123,6 +127,12 @@ def run_study(finger: Finger, out_dir: str | os.PathLike, settings: StudySetting
               progress: bool = True) -> dict:
     """Runs every part and writes the report folder; returns a summary (paths and headline numbers)."""
     settings = settings or StudySettings()
+    with open_executor(workers=settings.workers, scheduler=settings.scheduler) as executor:
+        return _run_study(finger, out_dir, settings, executor, progress)
+
+
+def _run_study(finger: Finger, out_dir: str | os.PathLike, settings: StudySettings, executor: Executor,
+               progress: bool) -> dict:
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise InputError(f"--out {out} exists and is not a folder")
@@ -159,7 +169,7 @@ def run_study(finger: Finger, out_dir: str | os.PathLike, settings: StudySetting
 
     # 2. Reduction check.
     started = time.perf_counter()
-    verdicts = reduction_check(finger, regions, per_region=settings.samples_per_region, workers=settings.workers,
+    verdicts = reduction_check(finger, regions, per_region=settings.samples_per_region, executor=executor,
                                progress=progress)
     timings["reduction_check_s"] = time.perf_counter() - started
     verdict_summary = summarize(verdicts)
@@ -168,7 +178,7 @@ def run_study(finger: Finger, out_dir: str | os.PathLike, settings: StudySetting
     stiff_regions = all_regions(stiff, tensions=settings.tensions_N, resolution=settings.resolution,
                                 planes=("pip-dip",))
     stiff_summary = summarize(reduction_check(stiff, stiff_regions, per_region=settings.samples_per_region,
-                                              workers=settings.workers, progress=progress))
+                                              executor=executor, progress=progress))
     write_json_atomic(out / "reduction_check.json", {
         "summary": verdict_summary, "stiff_prb_summary": stiff_summary,
         "samples": [dataclasses.asdict(v) for v in verdicts]})
@@ -180,8 +190,7 @@ def run_study(finger: Finger, out_dir: str | os.PathLike, settings: StudySetting
     placements = {}
     for diameter in settings.placement_diameters_m:
         grid = default_grid(diameter, quick=settings.quick_placement)
-        points = placement_map(finger, grid, settings.tendon_N, out, workers=settings.workers,
-                               progress=progress)
+        points = placement_map(finger, grid, settings.tendon_N, out, executor=executor, progress=progress)
         placements[diameter] = points
         facts.load(f"{placement_stem(diameter)}.json")
         figures[("placement", diameter)] = plot_placement(grid, points, settings.tendon_N,
@@ -222,7 +231,7 @@ def run_study(finger: Finger, out_dir: str | os.PathLike, settings: StudySetting
 
     # 7. Planning, design, identification (optimization/).
     started = time.perf_counter()
-    optimization = _optimization(finger, out, settings)
+    optimization = _optimization(finger, out, settings, executor)
     for name in optimization["files"]:
         facts.load(name)
     timings["optimization_s"] = time.perf_counter() - started
@@ -245,7 +254,7 @@ def run_study(finger: Finger, out_dir: str | os.PathLike, settings: StudySetting
     experiments_section(report, experiments, title="9. The article's experiments (§5) and its claims", facts=facts)
 
     # 10. Friction: Coulomb closing against the article's fixed ratio (drake_hand.studies.friction).
-    _friction_part(finger, out, settings, report, facts, timings, progress)
+    _friction_part(finger, out, settings, report, facts, timings, progress, executor)
 
     _files_section(report, timings)
     write_text_atomic(out / "report.md", report.markdown())
@@ -619,7 +628,7 @@ def _placement_section(report: Report, facts: Facts, placements, figures) -> Non
                   "most frequent sets", "best position for a grip on every phalanx"], rows)
 
     files = _placement_files(facts)
-    contacts = [op("field", ref(name, "points"), const("contacts")) for name in files]
+    contacts = [op("field", ref(name, "cells"), const("contacts")) for name in files]
     sizes = sorted({len(p.contacts) for points in placements.values() for p in points if p.contacts})
     touched = op("sum", *[op("sub", op("len", c), op("count_eq", op("lengths", c), const(0))) for c in contacts])
     parts = {"touched": facts.quote(touched, "d"), "tip": facts.quote(ref(SETTINGS, "finger", "num_links"), "d"),
@@ -633,13 +642,13 @@ def _placement_section(report: Report, facts: Facts, placements, figures) -> Non
     text = ("Of the {touched} positions where the finger touches the cylinder, " + ", ".join(counts)
             + "; the fingertip (link {tip}) is among them at {with_tip}.") if sizes else \
         "At no position of the maps does the finger touch the cylinder."
-    every = [op("field", ref(name, "points"), const("every_phalanx")) for name in files]
+    every = [op("field", ref(name, "cells"), const("every_phalanx")) for name in files]
     n_every = op("sum", *[op("count", e) for e in every])
     parts["every"] = facts.quote(n_every, "d")
-    parts["positions"] = facts.quote(op("sum", *[op("len", ref(name, "points")) for name in files]), "d")
+    parts["positions"] = facts.quote(op("sum", *[op("len", ref(name, "cells")) for name in files]), "d")
     text += " A pressed contact on every phalanx: {every} of {positions} positions"
     if facts.value(n_every) > 0:
-        x = op("max", op("concat", *[op("select", op("field", ref(name, "points"), const("x_m")), e)
+        x = op("max", op("concat", *[op("select", op("field", ref(name, "cells"), const("x_m")), e)
                                      for name, e in zip(files, every)]))
         parts["x"] = facts.quote(op("mul", x, const(1e3)), ".1f")
         text += ", all with the cylinder centre at x ≤ {x} mm along the straight finger"
@@ -837,7 +846,7 @@ def _simplification_section(report: Report, facts: Facts) -> None:
     report.paragraph(text, **parts)
 
 
-def _optimization(finger: Finger, out: Path, settings: StudySettings) -> dict:
+def _optimization(finger: Finger, out: Path, settings: StudySettings, executor: Executor) -> dict:
     from drake_hand.optimization.design import design_finger
     from drake_hand.optimization.identification import ARTICLE_DATA, Measurement, identify
     from drake_hand.optimization.planning import plan_placement
@@ -856,7 +865,7 @@ def _optimization(finger: Finger, out: Path, settings: StudySettings) -> dict:
         files.append(f"{name}.json")
     design = design_finger(finger, sets=[recommended], tendon_N=settings.tendon_N, starts=2 if quick else 4,
                            resolution=21 if quick else 41, final_resolution=61 if quick else 201,
-                           max_evaluations=60 if quick else 400)
+                           max_evaluations=60 if quick else 400, executor=executor, progress=False)
     plot_design(design, out / "design.png", resolution=61 if quick else 201)
     write_json_atomic(out / "design.json", design.as_dict())
     data = [Measurement(*row) for row in ARTICLE_DATA]
@@ -1053,14 +1062,14 @@ def _recordings_section(report: Report, facts: Facts) -> None:
 
 
 def _friction_part(finger: Finger, out: Path, settings: StudySettings, report: Report, facts: Facts,
-                   timings: dict, progress: bool) -> None:
+                   timings: dict, progress: bool, executor: Executor) -> None:
     """Runs the friction study (quick grids with ``quick_placement``), draws it and writes its section."""
     from drake_hand.studies.friction import FRICTION_FILE, FrictionSettings, friction_study
     from drake_hand.viz.plots import plot_friction
 
     started = time.perf_counter()
     friction = FrictionSettings.quick() if settings.quick_placement else FrictionSettings()
-    data = friction_study(finger, out, friction, workers=settings.workers, progress=progress)
+    data = friction_study(finger, out, friction, executor=executor, progress=progress)
     figure = plot_friction(data, out / "friction.png")
     facts.load(FRICTION_FILE)
     timings["friction_s"] = time.perf_counter() - started

@@ -28,7 +28,7 @@ from drake_hand.physics.model import Finger
 from drake_hand.physics.objects import Cylinder
 from drake_hand.physics.simulation import simulate
 from drake_hand.physics.statics import DrakeStatics
-from drake_hand.studies.parallel import track
+from drake_hand.studies.progress import track
 
 # A placement is compared only where its smallest force is at least this (N): a contact barely
 # pressed makes relative differences meaningless.

@@ -62,7 +62,7 @@ from drake_hand.output import contact_label, write_json_atomic
 from drake_hand.physics.equilibrium import solve_equilibrium
 from drake_hand.physics.model import Finger, check_tendon_N
 from drake_hand.physics.objects import Cylinder
-from drake_hand.studies.parallel import parallel_map, worker_finger
+from drake_hand.studies.executor import Executor, LocalPool, run_all
 from drake_hand.studies.placement import PLACEMENT_HEIGHT_m, PLACEMENT_X_m, PlacementGrid
 
 # The study's friction coefficients (issue 10): frictionless, and two of the range of rubber pads.
@@ -220,13 +220,10 @@ def friction_point(finger: Finger, task: dict) -> dict:
             "coulomb": coulomb, "fixed": fixed}
 
 
-def _run(task: dict) -> dict:
-    return friction_point(worker_finger(), task)
-
-
 def friction_study(finger: Finger, out_dir: str | os.PathLike, settings: FrictionSettings | None = None, *,
-                   workers: int | None = None, progress: bool = True) -> dict:
-    """Every placement of every cylinder under every friction model; writes ``friction.json``."""
+                   executor: Executor | None = None, workers: int | None = None, progress: bool = True) -> dict:
+    """Every placement of every cylinder under every friction model, on ``executor``
+    (`drake_hand.studies.executor`; default: the local pool of ``workers`` processes); writes ``friction.json``."""
     settings = settings or FrictionSettings()
     if finger.model is None:
         raise InputError("the friction study's Coulomb closing needs a finger loaded from its SDF (finger.model)")
@@ -237,9 +234,9 @@ def friction_study(finger: Finger, out_dir: str | os.PathLike, settings: Frictio
               "diameter_m": float(grid.diameter_m), "tendon_N": float(settings.tendon_N),
               "mus": [float(mu) for mu in settings.mus], "eta_m": float(settings.eta_m), "steps": settings.steps}
              for grid in grids for h in grid.height_m for x in grid.x_m]
-    # One pool for every cylinder (results in task order).
-    points = iter(parallel_map(_run, tasks, finger, workers=workers, progress=progress,
-                               description="friction study"))
+    # One run for every cylinder (results in task order).
+    points = iter(run_all(executor or LocalPool(workers), friction_point, finger, tasks, description="friction study",
+                          unit="point", progress=progress))
     diameters = [{"diameter_m": float(grid.diameter_m), "x_m": [float(v) for v in grid.x_m],
                   "height_m": [float(v) for v in grid.height_m],
                   "points": [next(points) for _ in range(len(grid.x_m) * len(grid.height_m))]} for grid in grids]

@@ -9,16 +9,23 @@ where every phalanx holds a pressed contact (the article's "stable contact"
 on one link per phalanx), and where the set {2, 6, 7} the article recommends
 is reached: the planning answer "put the object here".
 
-The grid runs on every core with a progress bar. Finished points are
-appended to ``<out>/placement_D<mm>.partial.jsonl`` as they come; a run that
-is interrupted resumes from them, and the final JSON/CSV are written whole
+Without friction (``mu=None``) the closing is the equilibrium solver's; with
+a friction coefficient ``mu`` it is the quasi-static Coulomb closing
+(``friction="cone"``, `drake_hand.physics.quasistatic`: |f_t| <= mu f_n, one
+solver per worker process, its cylinder moved from point to point) or the
+equilibrium solver with the article's fixed ratio f_t = mu f
+(``friction="fixed"``). The grid's points are
+tasks of `drake_hand.studies.executor` (every core by default, or a Dask
+cluster), with a progress bar. Finished points are appended to
+``<out>/placement_D<mm>.partial.jsonl`` as they come; a run that is
+interrupted resumes from them, and the final JSON/CSV are written whole
 (atomically) before the partial file is removed.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import json
+import math
 import os
 from pathlib import Path
 
@@ -26,10 +33,19 @@ import numpy as np
 
 from drake_hand.errors import DrakeHandError, InputError
 from drake_hand.output import contact_label, write_csv_atomic, write_json_atomic
+from drake_hand.physics.contact import FRICTION_MODES
 from drake_hand.physics.equilibrium import solve_equilibrium
-from drake_hand.physics.model import Finger, check_tendon_N
+from drake_hand.physics.model import Finger, check_tendon_N, load_finger
 from drake_hand.physics.objects import Cylinder
-from drake_hand.studies.parallel import parallel_map, worker_finger
+from drake_hand.studies.executor import (
+    Executor,
+    FingerSpec,
+    LocalPool,
+    PartialFile,
+    Task,
+    resumable_run,
+    worker_cache,
+)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -66,6 +82,25 @@ def default_grid(diameter_m: float, *, quick: bool = False) -> PlacementGrid:
                          np.arange(PLACEMENT_HEIGHT_m[0], PLACEMENT_HEIGHT_m[1] + 1e-4, 0.001))
 
 
+def box_grid(finger: Finger, diameter_m: float, box=None, points: int = 21) -> PlacementGrid:
+    """``points`` x ``points`` cylinder centres over ``box`` = ((x_min, x_max), (y_min, y_max)) in m
+    (default: `placement_box`), as a grid of x and heights above the palmar surface."""
+    if not np.isfinite(diameter_m) or diameter_m <= 0:
+        raise InputError(f"diameter must be a positive number of m, got {diameter_m}")
+    if isinstance(points, bool) or not isinstance(points, int) or points < 1:
+        raise InputError(f"the grid needs at least 1 point per axis, got {points!r}")
+    (x_min, x_max), (y_min, y_max) = box if box is not None else placement_box(finger, diameter_m)
+    if not all(np.isfinite([x_min, x_max, y_min, y_max])) or x_min > x_max or y_min > y_max:
+        raise InputError(f"the box needs finite x_min <= x_max and y_min <= y_max (m), got "
+                         f"{x_min},{x_max},{y_min},{y_max}")
+    lift = float(np.max(finger.contact_surface_offset_m)) + 0.5 * diameter_m
+    if y_min < lift:
+        raise InputError(f"the box's y_min = {y_min:.6g} m puts the cylinder into the finger: its centre needs "
+                         f"y >= {lift:.6g} m (palmar surface + D/2)")
+    return PlacementGrid(diameter_m, np.linspace(x_min, x_max, points),
+                         np.linspace(y_min - lift, y_max - lift, points))
+
+
 @dataclasses.dataclass(frozen=True)
 class PlacementPoint:
     x_m: float
@@ -83,124 +118,126 @@ class PlacementPoint:
         return contact_label(self.contacts) if self.contacts else "none"
 
 
-# Per worker process: the quasi-static solver of each (model, D, mu), moved from point to point.
-_CLOSINGS: dict = {}
-
-
 def _coulomb_closing(finger: Finger, cylinder: Cylinder, tendon_N: float, mu: float):
-    """The quasi-static Coulomb closing (`drake_hand.physics.quasistatic`) on one placement."""
+    """The quasi-static Coulomb closing (`drake_hand.physics.quasistatic`) on one placement: one solver
+    per worker process and (model, mu), its cylinder moved from point to point."""
     from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSolver
 
     if finger.model is None:
         raise InputError("the Coulomb closing needs a finger loaded from its SDF (finger.model)")
-    key = (finger.model, cylinder.diameter_m, mu)
-    if key not in _CLOSINGS:
-        _CLOSINGS[key] = QuasistaticSolver([cylinder], QuasistaticParameters(mu=mu), model=finger.model)
-    solver = _CLOSINGS[key]
+    parameters = QuasistaticParameters(mu=mu)
+    solver = worker_cache(("quasistatic", finger.model, parameters),
+                          lambda: QuasistaticSolver([cylinder], parameters, model=finger.model))
     solver.move_objects([cylinder])
     return solver.close(tendon_N)
 
 
-def _solve_point(task) -> PlacementPoint:
-    x, height, center, diameter, tendon, mu = task
-    finger = worker_finger()
+def _solve_point(finger: Finger, task: dict) -> PlacementPoint:
+    """One grid point: the closing from the open finger on the cylinder at ``task["center_m"]``."""
+    center = tuple(task["center_m"])
+    cylinder = Cylinder(task["diameter_m"], center)
     try:
-        if mu is None:
-            result = solve_equilibrium(finger, [Cylinder(diameter, center)], tendon)
+        if task["mu"] is None:
+            result = solve_equilibrium(finger, [cylinder], task["tendon_N"])
+        elif task["friction"] == "cone":
+            result = _coulomb_closing(finger, cylinder, task["tendon_N"], task["mu"])
         else:
-            result = _coulomb_closing(finger, Cylinder(diameter, center), tendon, mu)
+            result = solve_equilibrium(finger, [cylinder], task["tendon_N"], mu=task["mu"])
     except DrakeHandError as error:
-        return PlacementPoint(x, height, center, (), (), False, str(error).splitlines()[0])
+        return PlacementPoint(task["x_m"], task["height_m"], center, (), (), False, str(error).splitlines()[0])
     forces = result.forces_by_link()
     links = tuple(forces)
     every = all(any(link in members for link in links) for members in finger.phalanges.values())
-    return PlacementPoint(x, height, center, links, tuple(forces.values()), every)
+    return PlacementPoint(task["x_m"], task["height_m"], center, links, tuple(forces.values()), every)
 
 
-def placement_stem(diameter_m: float, mu: float | None = None) -> str:
-    """File stem of a map: placement_D60mm, placement_D59.6mm (placement_D60mm_mu0.5 with Coulomb friction)."""
-    return f"placement_D{1e3 * diameter_m:.6g}mm" + ("" if mu is None else f"_mu{mu:g}")
+def _point_of(record: dict) -> PlacementPoint:
+    return PlacementPoint(**{**record, "center_m": tuple(record["center_m"]), "contacts": tuple(record["contacts"]),
+                             "forces_N": tuple(record["forces_N"])})
 
 
-def _resume(partial: Path, header: dict) -> dict[tuple[float, float], PlacementPoint]:
-    """Finished points of an interrupted run with the same header; otherwise none (file removed)."""
-    if not partial.exists():
-        return {}
-    lines = partial.read_text().splitlines()
-    try:
-        same = json.loads(lines[0]).get("header") == json.loads(json.dumps(header))
-    except (IndexError, json.JSONDecodeError, AttributeError):
-        same = False
-    if not same:
-        partial.unlink()
-        return {}
-    done = {}
-    for line in lines[1:]:
-        try:
-            record = json.loads(line)
-            point = PlacementPoint(**{**record, "center_m": tuple(record["center_m"]),
-                                      "contacts": tuple(record["contacts"]), "forces_N": tuple(record["forces_N"])})
-        except (json.JSONDecodeError, TypeError, KeyError):
-            continue  # a line an interruption cut short, or damaged
-        done[(point.x_m, point.height_m)] = point
-    return done
+def placement_stem(diameter_m: float, mu: float | None = None, friction: str = "cone") -> str:
+    """File stem of a map: placement_D60mm, placement_D59.6mm (placement_D60mm_mu0.5 with Coulomb
+    friction, placement_D60mm_mu0.5_fixed with the fixed ratio)."""
+    suffix = "" if mu is None else f"_mu{mu:g}" + ("" if friction == "cone" else f"_{friction}")
+    return f"placement_D{1e3 * diameter_m:.6g}mm" + suffix
+
+
+def _check_friction(finger: Finger, friction: str, mu: float | None) -> None:
+    if friction not in FRICTION_MODES:
+        raise InputError(f"unknown friction {friction!r}: use one of {', '.join(FRICTION_MODES)}")
+    if mu is None:
+        return
+    if isinstance(mu, bool) or not isinstance(mu, (int, float)) or not math.isfinite(mu) or mu < 0:
+        raise InputError(f"mu must be a finite number >= 0, got {mu!r}")
+    if friction == "cone":  # the Coulomb closing builds its plant from the model file
+        model_finger = load_finger(finger.model) if finger.model is not None else None
+        if model_finger is None or FingerSpec.of(model_finger).parameters != FingerSpec.of(finger).parameters:
+            raise InputError("the Coulomb closing (friction cone) builds the finger from its model file: "
+                             "give the model's finger, or write the changed parameters into a model file")
+
+
+def _friction_record(mu: float | None, friction: str) -> dict | None:
+    return None if mu is None else {"model": "coulomb" if friction == "cone" else "fixed ratio", "mu": float(mu)}
+
+
+def placement_summary(grid: PlacementGrid, points: list[PlacementPoint], tendon_N: float, mu: float | None = None,
+                      friction: str = "cone") -> dict:
+    """The map as JSON: the grid, and per cell its centre, contact set, forces and stability."""
+    summary = {
+        "diameter_m": grid.diameter_m,
+        "tendon_N": float(tendon_N),
+        "x_m": [float(v) for v in grid.x_m],
+        "height_m": [float(v) for v in grid.height_m],
+        # stable: a pressed contact on every phalanx (the article's stable contact, one link per phalanx).
+        "cells": [dataclasses.asdict(point) | {"label": point.label, "stable": point.every_phalanx}
+                  for point in points],
+    }
+    if mu is not None:
+        summary["friction"] = _friction_record(mu, friction)
+    return summary
 
 
 def placement_map(finger: Finger, grid: PlacementGrid, tendon_N: float, out_dir: str | os.PathLike, *,
-                  workers: int | None = None, progress: bool = True,
-                  mu: float | None = None) -> list[PlacementPoint]:
+                  mu: float | None = None, friction: str = "cone", executor: Executor | None = None,
+                  workers: int | None = None, progress: bool = True) -> list[PlacementPoint]:
     """Solves every grid point (resuming from a partial file), writes placement_D<mm>.json/.csv.
 
-    ``mu`` (>= 0) closes the finger with Coulomb friction |f_t| <= mu f_n (the quasi-static
-    closing of `drake_hand.physics.quasistatic`); None, the frictionless equilibrium.
+    ``mu`` (>= 0) closes the finger with friction: Coulomb (``friction="cone"``, the quasi-static
+    closing) or the article's fixed ratio (``"fixed"``); None, the frictionless equilibrium.
+    ``executor`` runs the points (`drake_hand.studies.executor`; default: the local pool of
+    ``workers`` processes, every core).
     """
     tendon_N = check_tendon_N(tendon_N)
-    if mu is not None and (not np.isfinite(mu) or mu < 0):
-        raise InputError(f"mu must be a finite number >= 0, got {mu}")
+    _check_friction(finger, friction, mu)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    stem = placement_stem(grid.diameter_m, mu)
-    partial = out / f"{stem}.partial.jsonl"
+    stem = placement_stem(grid.diameter_m, mu, friction)
+    spec = FingerSpec.of(finger)
     # The partial file starts with what its points depend on; a file of another run is discarded.
-    header = {"diameter_m": grid.diameter_m, "tendon_N": float(tendon_N), "model": finger.model,
+    header = {"diameter_m": grid.diameter_m, "tendon_N": float(tendon_N),
+              "friction": _friction_record(mu, friction), "model": finger.model, "model_digest": spec.digest,
               "x_m": [float(v) for v in grid.x_m], "height_m": [float(v) for v in grid.height_m],
-              "finger": {key: [float(v) for v in getattr(finger, key)] for key in
+              "finger": {key: spec.parameters[key] for key in
                          ("link_lengths_m", "pulley_radii_m", "stiffness_Nm_per_rad", "spring_reference_rad",
                           "contact_surface_offset_m")}}
-    if mu is not None:
-        header["friction"] = {"model": "coulomb", "mu": float(mu)}
-    done = _resume(partial, header)
-    tasks = [(float(x), float(h), grid.center(finger, x, h), grid.diameter_m, float(tendon_N),
-              None if mu is None else float(mu))
-             for h in grid.height_m for x in grid.x_m if (float(x), float(h)) not in done]
-    if tasks:
-        with partial.open("a") as stream:
-            if not done:
-                stream.write(json.dumps({"header": header}) + "\n")
-            elif not partial.read_text().endswith("\n"):
-                stream.write("\n")  # after a line an interruption cut short
-            label = f"placement D = {1e3 * grid.diameter_m:g} mm"
-            for point in parallel_map(_solve_point, tasks, finger, workers=workers, description=label,
-                                      progress=progress):
-                stream.write(json.dumps(dataclasses.asdict(point)) + "\n")
-                stream.flush()
-                done[(point.x_m, point.height_m)] = point
+    tasks = [Task((float(x), float(h)), spec,
+                  {"x_m": float(x), "height_m": float(h), "center_m": grid.center(finger, x, h),
+                   "diameter_m": grid.diameter_m, "tendon_N": float(tendon_N), "friction": friction,
+                   "mu": None if mu is None else float(mu)})
+             for h in grid.height_m for x in grid.x_m]
+    partial = PartialFile(out / f"{stem}.partial.jsonl", header)
+    done, _ = resumable_run(executor or LocalPool(workers), _solve_point, tasks, partial,
+                            encode=dataclasses.asdict, decode=_point_of,
+                            description=f"placement D = {1e3 * grid.diameter_m:g} mm", unit="point",
+                            progress=progress)
     points = [done[(float(x), float(h))] for h in grid.height_m for x in grid.x_m]
-    summary = {
-        "diameter_m": grid.diameter_m,
-        "tendon_N": tendon_N,
-        "x_m": [float(v) for v in grid.x_m],
-        "height_m": [float(v) for v in grid.height_m],
-        "points": [dataclasses.asdict(point) | {"label": point.label} for point in points],
-    }
-    if mu is not None:
-        summary["friction"] = {"model": "coulomb", "mu": float(mu)}
-    write_json_atomic(out / f"{stem}.json", summary)
+    write_json_atomic(out / f"{stem}.json", placement_summary(grid, points, tendon_N, mu, friction))
     write_csv_atomic(out / f"{stem}.csv", [
         {"x_m": p.x_m, "height_m": p.height_m, "center_x_m": p.center_m[0], "center_y_m": p.center_m[1],
          "contacts": p.label, "forces_N": " ".join(f"{f:.6g}" for f in p.forces_N),
          "every_phalanx": p.every_phalanx, "error": p.error}
         for p in points
     ])
-    partial.unlink(missing_ok=True)
+    partial.path.unlink(missing_ok=True)
     return points

@@ -33,8 +33,8 @@ from drake_hand.physics.closed_form import REDUCTIONS, contact_forces
 from drake_hand.physics.equilibrium import EquilibriumSolver
 from drake_hand.physics.model import Finger
 from drake_hand.physics.objects import Cylinder, cylinder_on_face
+from drake_hand.studies.executor import Executor, LocalPool, run_all
 from drake_hand.studies.friction import coulomb_parameters
-from drake_hand.studies.parallel import parallel_map, worker_finger
 from drake_hand.studies.regions import Region
 
 PIN_DIAMETER_m = 0.006
@@ -136,15 +136,17 @@ def sample_points(finger: Finger, regions_by_key: dict, per_region: int, seed: i
     return samples
 
 
-def _run_sample(sample) -> Verdict:
+def _run_sample(finger: Finger, sample: tuple) -> Verdict:
     contacts, tendon, plane_name, q, at, friction = sample
-    return dataclasses.replace(true_verdict(worker_finger(), q, contacts, at, tendon, **friction), plane=plane_name)
+    return dataclasses.replace(true_verdict(finger, np.asarray(q), contacts, at, tendon, **friction),
+                               plane=plane_name)
 
 
 def reduction_check(finger: Finger, regions: list[Region], *, per_region: int = 6, seed: int = 0,
-                    workers: int | None = None, progress: bool = True, friction: str = "fixed", mu: float = 0.0,
-                    eta_m: float = 0.0) -> list[Verdict]:
-    """Verdicts at sample points of every (set, tension, plane), in parallel on ``workers`` processes
+                    executor: Executor | None = None, workers: int | None = None, progress: bool = True,
+                    friction: str = "fixed", mu: float = 0.0, eta_m: float = 0.0) -> list[Verdict]:
+    """Verdicts at sample points of every (set, tension, plane), in the order of the samples, on
+    ``executor`` (`drake_hand.studies.executor`; default: the local pool of ``workers`` processes)
     (the truth with ``friction``, ``mu`` and ``eta_m`` as `true_verdict`)."""
     coulomb_parameters(friction, mu, eta_m)
     options = {"friction": friction, "mu": float(mu), "eta_m": float(eta_m)}
@@ -153,9 +155,10 @@ def reduction_check(finger: Finger, regions: list[Region], *, per_region: int = 
         by_key.setdefault((item.contacts, item.tendon_N, item.plane.name), {})[item.reduction] = item
     paired = {key: (value["elastic"], value["contact"]) for key, value in by_key.items()
               if {"elastic", "contact"} <= set(value)}
-    samples = [(*sample, options) for sample in sample_points(finger, paired, per_region, seed)]
-    return list(parallel_map(_run_sample, samples, finger, workers=workers, description="reduction check",
-                             progress=progress))
+    payloads = [(tuple(contacts), float(tendon), plane, [float(v) for v in q], [float(v) for v in at], options)
+                for contacts, tendon, plane, q, at in sample_points(finger, paired, per_region, seed)]
+    return run_all(executor or LocalPool(workers), _run_sample, finger, payloads, description="reduction check",
+                   unit="sample", progress=progress)
 
 
 def summarize(verdicts: list[Verdict]) -> dict[str, dict]:

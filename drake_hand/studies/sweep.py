@@ -41,7 +41,7 @@ from drake_hand.physics.equilibrium import EquilibriumResult, EquilibriumSolver
 from drake_hand.physics.model import Finger
 from drake_hand.physics.objects import Cylinder, MAX_DIAMETER_m, cylinder_on_face, face_gaps, validate_cylinders
 from drake_hand.studies.friction import coulomb_parameters, coulomb_ramp
-from drake_hand.studies.parallel import track
+from drake_hand.studies.progress import track
 
 SMALLEST_DIAMETER_m = 0.002
 

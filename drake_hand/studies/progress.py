@@ -1,44 +1,23 @@
-"""Running many independent solves on every core, with progress reports.
-
-Worker processes are started once with the `Finger` they need (held in
-`worker_finger`), then map a function over tasks; results come back in task
-order as they finish, so a caller can store each one (resumable studies).
+"""Progress reports of long runs: a tqdm bar on a terminal, a line per finished part otherwise.
 
 Progress goes to stderr (stdout stays for results and ``--json``): a tqdm bar
 when stderr is a terminal, otherwise one line per finished part with the elapsed
-time, so CI logs and pipes show how far a long run got (`track`, `timed_part`).
+time, so CI logs and pipes show how far a long run got (`track`, `timed_part`,
+`PartTimes`). The sweeps of `drake_hand.studies.executor` report through `track`.
 """
 
 from __future__ import annotations
 
 import contextlib
 import math
-import os
 import sys
 import time
-from collections.abc import Callable, Iterable, Iterator
-from concurrent.futures import ProcessPoolExecutor
+from collections.abc import Iterable, Iterator
 
 from tqdm import tqdm
 
-from drake_hand.physics.model import Finger
-
 # Without a terminal, a loop reports at most about this many lines (one per part when it has fewer parts).
 PROGRESS_LINES = 10
-
-_FINGER: Finger | None = None
-
-
-def _start(finger: Finger) -> None:
-    global _FINGER
-    _FINGER = finger
-
-
-def worker_finger() -> Finger:
-    """The finger of this worker process."""
-    if _FINGER is None:
-        raise RuntimeError("worker_finger() is only available inside parallel_map")
-    return _FINGER
 
 
 def _on_terminal() -> bool:
@@ -46,7 +25,8 @@ def _on_terminal() -> bool:
     return bool(isatty and isatty())
 
 
-def _log(line: str) -> None:
+def log(line: str) -> None:
+    """One line on stderr (progress and notes; stdout stays for results)."""
     sys.stderr.write(line + "\n")
     sys.stderr.flush()
 
@@ -75,7 +55,7 @@ def track(items: Iterable, *, total: int, description: str, unit: str = "part",
         if done % every == 0 or done == total:
             now = time.perf_counter()
             parts = f"{unit} {done}" if done - first == 1 else f"{unit}s {first + 1}-{done}"
-            _log(f"{description}: {parts}/{total} done in {now - last:.2f} s, {now - started:.1f} s elapsed")
+            log(f"{description}: {parts}/{total} done in {now - last:.2f} s, {now - started:.1f} s elapsed")
             first, last = done, now
 
 
@@ -85,7 +65,7 @@ def timed_part(description: str, enabled: bool = True) -> Iterator[None]:
     started = time.perf_counter()
     yield
     if enabled:
-        _log(f"{description}: done, {time.perf_counter() - started:.1f} s")
+        log(f"{description}: done, {time.perf_counter() - started:.1f} s")
 
 
 class PartTimes(dict):
@@ -99,18 +79,4 @@ class PartTimes(dict):
     def __setitem__(self, key: str, seconds: float) -> None:
         super().__setitem__(key, seconds)
         if self.enabled:
-            _log(f"{self.prefix}: {key.removesuffix('_s').replace('_', ' ')} done in {seconds:.1f} s")
-
-
-def parallel_map(function: Callable, tasks: list, finger: Finger, *, workers: int | None = None,
-                 description: str = "", progress: bool = True) -> Iterator:
-    """``function(task)`` for every task, on ``workers`` processes (default: every core)."""
-    count = workers or os.cpu_count() or 1
-    if count == 1 or len(tasks) <= 1:
-        _start(finger)
-        yield from track(map(function, tasks), total=len(tasks), description=description, unit="task",
-                         enabled=progress)
-        return
-    with ProcessPoolExecutor(max_workers=count, initializer=_start, initargs=(finger,)) as pool:
-        yield from track(pool.map(function, tasks, chunksize=1), total=len(tasks), description=description,
-                         unit="task", enabled=progress)
+            log(f"{self.prefix}: {key.removesuffix('_s').replace('_', ' ')} done in {seconds:.1f} s")
