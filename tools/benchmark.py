@@ -9,7 +9,11 @@ regions (8 sets x 2 tensions x 2 reductions) of one 201 x 201 plane (aim: about
 a second) and of both default planes; issue 10 the median time of one quasi-static
 frictional closing to 5 N (mu = 0.5, the 84 mm cylinder reaching {3, 7}; aim <= 20 ms
 on one core), wall and CPU time (the CPU time is what the closing costs when other
-processes share the core), and of a small placement map with friction.
+processes share the core), and of a small placement map with friction. Issue 13: the
+same placement map (D = 60 mm, fixed friction) serially, on the local pool of 2 processes,
+and on a Dask LocalCluster of 1 and of 2 workers (clusters started and warmed before the
+clock starts): the speed-up with 2 workers, and the per-task overhead of each engine from
+tasks that do nothing (the pool's includes starting its processes). These use both cores.
 """
 
 import os
@@ -20,6 +24,7 @@ for _variable in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 import argparse  # noqa: E402
 import json  # noqa: E402
 import sys  # noqa: E402
+import tempfile  # noqa: E402
 import time  # noqa: E402
 
 import numpy as np  # noqa: E402
@@ -32,6 +37,8 @@ from drake_hand.physics.objects import Cylinder  # noqa: E402
 from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSolver  # noqa: E402
 from drake_hand.physics.simulation import simulate  # noqa: E402
 from drake_hand.physics.statics import DrakeStatics  # noqa: E402
+from drake_hand.studies.executor import DaskExecutor, FingerSpec, LocalPool, Task  # noqa: E402
+from drake_hand.studies.placement import box_grid, placement_map  # noqa: E402
 from drake_hand.studies.regions import all_regions  # noqa: E402
 
 # Cylinders of issue 3's agreement tests: 1, 2 and 3 contacts.
@@ -84,7 +91,59 @@ def quasistatic_timings(finger, repeats: int, map_side: int) -> dict:
     }
 
 
-def run(batch: int, loop_count: int, drake_count: int, repeats: int, dynamics: int, map_side: int) -> dict:
+def _nothing(finger, payload):
+    """A task that does nothing: what is left of its time is the engine's."""
+    return payload
+
+
+def executor_timings(finger, side: int, empty_tasks: int) -> dict:
+    """Issue 13: one side x side placement map on every engine, and the engines' per-task overhead."""
+    grid = box_grid(finger, 0.06, None, side)
+    spec = FingerSpec.of(finger)
+    empty = [Task(index, spec, index) for index in range(empty_tasks)]
+
+    def timed_map(executor) -> float:
+        with tempfile.TemporaryDirectory() as folder:
+            started = time.perf_counter()
+            placement_map(finger, grid, 5.0, folder, executor=executor, progress=False)
+            return time.perf_counter() - started
+
+    def per_task_ms(executor) -> float:
+        started = time.perf_counter()
+        for _ in executor.run(_nothing, empty, progress=False):
+            pass
+        return 1e3 * (time.perf_counter() - started) / empty_tasks
+
+    times = {"serial": timed_map(LocalPool(1)), "pool_2": timed_map(LocalPool(2))}
+    pool_ms = per_task_ms(LocalPool(2))
+    started = time.perf_counter()
+    with DaskExecutor("local:1") as dask:
+        cluster_start = time.perf_counter() - started
+        dask.client.run(__import__, "drake_hand.studies.placement")  # warm: imports done before the clock
+        times["dask_1"] = timed_map(dask)
+        dask.cluster.scale(2)
+        dask.client.wait_for_workers(2)
+        dask.client.run(__import__, "drake_hand.studies.placement")
+        per_task_ms(dask)  # the new worker's first tasks
+        times["dask_2"] = timed_map(dask)
+        dask_ms = per_task_ms(dask)
+    cells = side * side
+    return {
+        "executor_map_cells": cells,
+        **{f"executor_map_{name}_s": value for name, value in times.items()},
+        "executor_dask_speedup_2_workers": times["dask_1"] / times["dask_2"],
+        "executor_pool_speedup_2_workers": times["serial"] / times["pool_2"],
+        "executor_dask_2_over_pool_2": times["dask_2"] / times["pool_2"],
+        "executor_empty_task_pool_2_ms": pool_ms,
+        "executor_empty_task_dask_2_ms": dask_ms,
+        "executor_dask_overhead_per_task_ms": dask_ms - pool_ms,
+        "executor_dask_local_cluster_start_s": cluster_start,
+        "executor_load_average_1min": os.getloadavg()[0],  # other processes on the 2 cores during the run
+    }
+
+
+def run(batch: int, loop_count: int, drake_count: int, repeats: int, dynamics: int, map_side: int,
+        executor_side: int, empty_tasks: int) -> dict:
     finger = load_finger()
     rng = np.random.default_rng(0)
     q = rng.uniform(0.0, 1.4, (batch, 7))
@@ -137,6 +196,7 @@ def run(batch: int, loop_count: int, drake_count: int, repeats: int, dynamics: i
         "equilibrium_solve_median_s": float(np.median(equilibrium_times)),
         "simulation_wall_s_per_simulated_s": wall / simulated,
         **quasistatic_timings(finger, max(3, 3 * repeats), map_side),
+        **executor_timings(finger, executor_side, empty_tasks),
         "batch_size": batch,
         "contacts": "all 7 links (Eq. 9); three-contact entry: {2, 6, 7}, elastic",
         "threads": 1,
@@ -148,8 +208,10 @@ def main() -> int:
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--quick", action="store_true", help="small sizes, for a smoke test")
     args = parser.parse_args()
-    sizes = dict(batch=20_000, loop_count=500, drake_count=50, repeats=2, dynamics=1, map_side=2) if args.quick \
-        else dict(batch=200_000, loop_count=5_000, drake_count=300, repeats=5, dynamics=3, map_side=5)
+    sizes = dict(batch=20_000, loop_count=500, drake_count=50, repeats=2, dynamics=1, map_side=2, executor_side=2,
+                 empty_tasks=20) if args.quick \
+        else dict(batch=200_000, loop_count=5_000, drake_count=300, repeats=5, dynamics=3, map_side=5, executor_side=6,
+                  empty_tasks=200)
     result = run(**sizes)
     if args.json:
         json.dump(result, sys.stdout, indent=2)
