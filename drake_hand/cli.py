@@ -811,6 +811,9 @@ register(Command("identify", "fit finger parameters to measured contact forces",
 
 # -- placement: one object-placement map ---------------------------------------------------------
 
+# Centres per axis of a map over --box without --grid.
+PLACEMENT_GRID_POINTS = 21
+
 
 def placement_command(args: argparse.Namespace) -> dict:
     """The object-placement map of one cylinder: at each centre of a grid, the contact set the finger
@@ -837,9 +840,6 @@ def placement_command(args: argparse.Namespace) -> dict:
                "csv": str(Path(args.out) / f"{stem}.csv")}
     return _write_folder(args.out, stem, payload,
                          lambda path: plot_placement(grid, points, args.tendon, path))
-
-
-PLACEMENT_GRID_POINTS = 21
 
 
 def _placement_arguments(parser: argparse.ArgumentParser) -> None:

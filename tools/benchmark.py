@@ -96,8 +96,11 @@ def _nothing(finger, payload):
     return payload
 
 
-def executor_timings(finger, side: int, empty_tasks: int) -> dict:
-    """Issue 13: one side x side placement map on every engine, and the engines' per-task overhead."""
+def executor_timings(finger, side: int, empty_tasks: int, repeats: int) -> dict:
+    """Issue 13: one side x side placement map on every engine, and the engines' per-task overhead.
+
+    The machine is shared, so each figure is the best of ``repeats`` runs, the engines taking
+    turns (a burst of other work then slows one run of each, not every run of one engine)."""
     grid = box_grid(finger, 0.06, None, side)
     spec = FingerSpec.of(finger)
     empty = [Task(index, spec, index) for index in range(empty_tasks)]
@@ -114,19 +117,25 @@ def executor_timings(finger, side: int, empty_tasks: int) -> dict:
             pass
         return 1e3 * (time.perf_counter() - started) / empty_tasks
 
-    times = {"serial": timed_map(LocalPool(1)), "pool_2": timed_map(LocalPool(2))}
-    pool_ms = per_task_ms(LocalPool(2))
+    times: dict[str, float] = {}
+
+    def keep_best(name: str, value: float) -> None:
+        times[name] = min(times.get(name, np.inf), value)
+
     started = time.perf_counter()
-    with DaskExecutor("local:1") as dask:
-        cluster_start = time.perf_counter() - started
-        dask.client.run(__import__, "drake_hand.studies.placement")  # warm: imports done before the clock
-        times["dask_1"] = timed_map(dask)
-        dask.cluster.scale(2)
-        dask.client.wait_for_workers(2)
-        dask.client.run(__import__, "drake_hand.studies.placement")
-        per_task_ms(dask)  # the new worker's first tasks
-        times["dask_2"] = timed_map(dask)
-        dask_ms = per_task_ms(dask)
+    with DaskExecutor("local:1") as dask_1, DaskExecutor("local:2") as dask_2:
+        cluster_start = (time.perf_counter() - started) / 2
+        for dask in (dask_1, dask_2):  # warm: imports done and the finger built before the clock starts
+            dask.client.run(__import__, "drake_hand.studies.placement")
+            per_task_ms(dask)
+        for _ in range(repeats):
+            keep_best("serial", timed_map(LocalPool(1)))
+            keep_best("pool_2", timed_map(LocalPool(2)))
+            keep_best("dask_1", timed_map(dask_1))
+            keep_best("dask_2", timed_map(dask_2))
+            keep_best("empty_pool_2", per_task_ms(LocalPool(2)))
+            keep_best("empty_dask_2", per_task_ms(dask_2))
+    pool_ms, dask_ms = times.pop("empty_pool_2"), times.pop("empty_dask_2")
     cells = side * side
     return {
         "executor_map_cells": cells,
@@ -196,7 +205,7 @@ def run(batch: int, loop_count: int, drake_count: int, repeats: int, dynamics: i
         "equilibrium_solve_median_s": float(np.median(equilibrium_times)),
         "simulation_wall_s_per_simulated_s": wall / simulated,
         **quasistatic_timings(finger, max(3, 3 * repeats), map_side),
-        **executor_timings(finger, executor_side, empty_tasks),
+        **executor_timings(finger, executor_side, empty_tasks, max(1, repeats // 2)),
         "batch_size": batch,
         "contacts": "all 7 links (Eq. 9); three-contact entry: {2, 6, 7}, elastic",
         "threads": 1,
