@@ -928,6 +928,8 @@ def experiments(args: argparse.Namespace) -> dict:
         overrides["diameters_m"] = check_diameters(finger, args.diameters)
     if args.workers is not None:
         overrides["workers"] = args.workers
+    if args.scheduler is not None:
+        overrides["scheduler"] = args.scheduler
     for name in ("random_count", "seed", "workers"):
         value = overrides.get(name)
         if value is not None and value < (0 if name == "seed" else 1):
@@ -948,7 +950,7 @@ def _experiments_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--diameters", type=_floats, default=None, metavar="D1,D2,..",
                         help="cylinder diameters in m (default 0.05,0.06,0.07,0.084; quick 0.06,0.084)")
     parser.add_argument("--mu", type=float, default=None, help="rubber-pad friction (default 0.8)")
-    parser.add_argument("--workers", type=int, default=None, help="processes for Fig. 8 (default every core)")
+    _add_engine(parser)  # for Fig. 8
 
 
 def _show_experiments(payload: dict) -> None:

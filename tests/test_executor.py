@@ -213,6 +213,19 @@ def test_design_multistart_on_dask_is_identical(finger, cluster):
     assert dask.as_dict() == local.as_dict()
 
 
+def test_random_vs_planned_on_dask_is_identical(finger, cluster):
+    """The experiments' Fig. 8 closings (random and planned placements) on the seam."""
+    from drake_hand.article import RECOMMENDED_SET
+    from drake_hand.studies.experiments import PlannedPlacement, random_placements, random_vs_planned
+
+    plan = PlannedPlacement(DIAMETER_m, RECOMMENDED_SET, False, random_placements(finger, DIAMETER_m, 1, seed=5)[0],
+                            message="a stand-in plan")
+    local = random_vs_planned(finger, [plan], count=2, seed=3, executor=LocalPool(1), progress=False)
+    with DaskExecutor(cluster.scheduler_address) as executor:
+        dask = random_vs_planned(finger, [plan], count=2, seed=3, executor=executor, progress=False)
+    assert dask == local and len(local[0].random) == 2 and local[0].planned_outcome is not None
+
+
 @pytest.mark.slow
 def test_quick_study_on_dask_matches_the_local_pool(tmp_path):
     """The whole quick study with --scheduler local:2 and with the local pool: the same data files."""

@@ -19,6 +19,7 @@ and writes into one folder: ``claims.json`` (and ``claims.csv``), ``fig5_pins.js
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import os
@@ -48,7 +49,8 @@ from drake_hand.studies.experiments import (
     random_vs_planned,
     sensor_pin_curves,
 )
-from drake_hand.studies.parallel import PartTimes
+from drake_hand.studies.executor import Executor, open_executor
+from drake_hand.studies.progress import PartTimes
 from drake_hand.studies.regions import all_regions
 from drake_hand.viz.plots import plot_grasp_histories, plot_random_vs_planned, plot_sensor_pins
 
@@ -67,6 +69,8 @@ class ExperimentSettings:
         regions_resolution: grid points per axis of the Sec. 4.2 planes.
         plan_seed_grid, plan_programs: the planner's start grid and programs per target.
         workers: processes for Fig. 8 (default: every core).
+        scheduler: a Dask scheduler address, or ``local:N``, to run Fig. 8 on instead
+            (`drake_hand.studies.executor`).
         sim_time_step_s: the simulation's time step (None: its default, 0.1 ms with friction).
         sim_hold_s: simulated time after the tendon ramp (0.5 s).
     """
@@ -81,6 +85,7 @@ class ExperimentSettings:
     plan_seed_grid: tuple[int, int] = (9, 6)
     plan_programs: int = 2
     workers: int | None = None
+    scheduler: str | None = None
     sim_time_step_s: float | None = None
     sim_hold_s: float = 1.0
 
@@ -121,7 +126,7 @@ def article_planner(seed_grid: tuple[int, int] = (9, 6), programs: int = 2) -> P
 
 def run_experiments(finger: Finger, out_dir: str | os.PathLike, settings: ExperimentSettings | None = None, *,
                     planner: Planner | None = None, progress: bool = True, prefix: str = "",
-                    standalone_report: bool = True) -> dict:
+                    standalone_report: bool = True, executor: Executor | None = None) -> dict:
     """Runs the experiments, writes the folder (see module docstring) and returns its summary.
 
     ``prefix`` starts every file name (``experiments_`` inside the study's folder, whose own
@@ -165,9 +170,12 @@ def run_experiments(finger: Finger, out_dir: str | os.PathLike, settings: Experi
     timings["fig7_s"] = time.perf_counter() - started
 
     started = time.perf_counter()
-    comparison = random_vs_planned(finger, planned_for_fig8(grasps.runs), count=settings.random_count,
-                                   seed=settings.seed, mu=settings.mu, steps=settings.steps,
-                                   workers=settings.workers, progress=progress)
+    # Fig. 8 on the caller's executor (the study's), else on the settings' engine.
+    with contextlib.nullcontext(executor) if executor else open_executor(workers=settings.workers,
+                                                                          scheduler=settings.scheduler) as engine:
+        comparison = random_vs_planned(finger, planned_for_fig8(grasps.runs), count=settings.random_count,
+                                       seed=settings.seed, mu=settings.mu, steps=settings.steps,
+                                       executor=engine, progress=progress)
     files["fig8_json"] = write_json_atomic(out / f"{prefix}fig8_random.json",
                                            [entry.as_dict() for entry in comparison])
     files["fig8_csv"] = write_csv_atomic(out / f"{prefix}fig8_random.csv", [

@@ -249,7 +249,8 @@ def _run_study(finger: Finger, out_dir: str | os.PathLike, settings: StudySettin
 
     started = time.perf_counter()
     experiments = run_experiments(finger, out, study_settings(settings.quick_placement, settings.workers),
-                                  progress=progress, prefix="experiments_", standalone_report=False)
+                                  progress=progress, prefix="experiments_", standalone_report=False,
+                                  executor=executor)
     timings["experiments_s"] = time.perf_counter() - started
     experiments_section(report, experiments, title="9. The article's experiments (§5) and its claims", facts=facts)
 

@@ -54,8 +54,9 @@ from drake_hand.physics.model import Finger, check_tendon_N
 from drake_hand.physics.objects import MAX_DIAMETER_m, Cylinder, face_gaps, palm_clearance_m
 from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSolver
 from drake_hand.physics.simulation import simulate
-from drake_hand.studies.parallel import parallel_map, track, worker_finger
+from drake_hand.studies.executor import Executor, LocalPool, run_all, worker_cache
 from drake_hand.studies.placement import PLACEMENT_HEIGHT_m, placement_box
+from drake_hand.studies.progress import track
 from drake_hand.studies.sweep import onset_cylinder
 
 # Friction of the article's rubber pads (Sec. 5.2). The article gives no value; dry rubber on
@@ -486,20 +487,14 @@ def random_placements(finger: Finger, diameter_m: float, count: int, seed: int) 
                      "of the palm: choose a smaller diameter")
 
 
-# Per worker process: one quasi-static solver per (model, D, mu, steps), moved from placement to placement.
-_CLOSINGS: dict = {}
-
-
-def _close_outcome(task) -> GraspOutcome:
+def _close_outcome(finger: Finger, task: tuple) -> GraspOutcome:
     diameter, center, mu, tendon, steps = task
-    finger = worker_finger()
+    center = tuple(center)
     cylinder = Cylinder(diameter, center)
     try:
-        key = (finger.model, diameter, mu, steps)
-        if key not in _CLOSINGS:
-            _CLOSINGS[key] = QuasistaticSolver([cylinder], QuasistaticParameters(mu=mu, steps=steps),
-                                               model=finger.model)
-        solver = _CLOSINGS[key]
+        # Per worker process: one quasi-static solver per (model, D, mu, steps), moved from placement to placement.
+        solver = worker_cache(("fig8 closing", finger.model, diameter, mu, steps), lambda: QuasistaticSolver(
+            [cylinder], QuasistaticParameters(mu=mu, steps=steps), model=finger.model))
         solver.move_objects([cylinder])
         result = solver.close(tendon)
     except DrakeHandError as error:
@@ -510,9 +505,11 @@ def _close_outcome(task) -> GraspOutcome:
 
 def random_vs_planned(finger: Finger, planned: Sequence[PlannedPlacement], *, count: int, seed: int,
                       mu: float = RUBBER_PAD_MU, tendon_N: float = GRASP_TENDON_N, steps: int = 40,
-                      workers: int | None = None, progress: bool = True) -> list[RandomVsPlanned]:
+                      executor: Executor | None = None, workers: int | None = None,
+                      progress: bool = True) -> list[RandomVsPlanned]:
     """Fig. 8: per planned placement (one per diameter), ``count`` random ones, all closed alike
-    (the frictional quasi-static closing, force-driven), on ``workers`` processes."""
+    (the frictional quasi-static closing, force-driven), on ``executor`` (`drake_hand.studies.executor`;
+    default: the local pool of ``workers`` processes)."""
     tendon_N = check_tendon_N(tendon_N)
     check_diameters(finger, [p.diameter_m for p in planned], tendon_N)
     tasks, owners = [], []
@@ -523,8 +520,8 @@ def random_vs_planned(finger: Finger, planned: Sequence[PlannedPlacement], *, co
             owners.append((index, "planned"))
         tasks += [(plan.diameter_m, center, mu, tendon_N, steps) for center in centers]
         owners += [(index, "random")] * len(centers)
-    outcomes = list(parallel_map(_close_outcome, tasks, finger, workers=workers,
-                                 description="Fig. 8 random vs planned", progress=progress))
+    outcomes = run_all(executor or LocalPool(workers), _close_outcome, finger, tasks,
+                       description="Fig. 8 random vs planned", progress=progress)
     results = []
     for index, plan in enumerate(planned):
         mine = [(kind, outcome) for (owner, kind), outcome in zip(owners, outcomes) if owner == index]
