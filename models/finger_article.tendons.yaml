@@ -7,9 +7,9 @@ joints:
   # pulley_radius_m: tendon moment arm r_i at O_i (tendon torque T * r_i).
   # elastic: true for the soft hinges, false for the pseudo-rigid-body joints.
   - {name: joint_1, pulley_radius_m: 0.00736333, elastic: true}
-  - {name: joint_2, pulley_radius_m: 0.00385667, elastic: false}
-  - {name: joint_3, pulley_radius_m: 0.00385667, elastic: false}
-  - {name: joint_4, pulley_radius_m: 0.00385667, elastic: false}
+  - {name: joint_2, pulley_radius_m: 0.00623, elastic: false}
+  - {name: joint_3, pulley_radius_m: 0.00623, elastic: false}
+  - {name: joint_4, pulley_radius_m: 0.00623, elastic: false}
   - {name: joint_5, pulley_radius_m: 0.00438667, elastic: true}
   - {name: joint_6, pulley_radius_m: 0.00712, elastic: false}
   - {name: joint_7, pulley_radius_m: 0.00362667, elastic: true}

@@ -9,8 +9,10 @@ Three steps, each with its own program (DESIGN.md §8 "Calibration"):
    link 1 needs b > l_2 + l_3 + l_4, one on link 6 needs b > l_5, and the set {a, 6, 7}
    then has c < L_mid - max(l_2 + l_3 + l_4, l_5). So both {1, 6, 7} and {2, 6, 7} are
    possible when l_2 + l_3 + l_4 < L_mid (the distal part of the proximal phalanx shorter
-   than the middle phalanx) and l_3 + l_4 < l_2 + l_3 + l_4 overlaps (l_5, L_mid): the
-   split of the phalanges is chosen in the spec from these inequalities, within adult lengths.
+   than the middle phalanx) and (l_3 + l_4, l_2 + l_3 + l_4) overlaps (l_5, L_mid); and a pin
+   at mid-link of every link must be reachable at the §4.1 onset (Fig. 5), so each half link
+   must exceed the inner corner d tan(q / 2) of the joint after it. The split of the phalanges
+   is chosen in the spec from these inequalities, within adult lengths.
 2. The §4.1 forces by `drake_hand.optimization.identification.identify` under the
    ``contact`` reading (f_j = (T - T_onset) r_j / l_j^x, mid-link contacts): the radii of the
    links with data (1, 4, 5, 6, 7) follow exactly; r_2 = r_3 = r_4 (one pulley size in the

@@ -184,3 +184,15 @@ def test_calibration_tool_quick_run_writes_a_consistent_record(tmp_path):
     shipped = load_spec(MODELS / "finger_article.spec.yaml")
     np.testing.assert_allclose(spec.pulley_radii_m, shipped.pulley_radii_m, rtol=1e-9)
     assert (tmp_path / "finger_article.sdf").is_file() and (tmp_path / "finger_article.tendons.yaml").is_file()
+
+
+def test_every_link_has_a_mid_link_pin_at_the_sec41_onset(article_finger):
+    """Fig. 5 needs a sensor pin that link j alone touches at mid-link when T reaches 3.5 N."""
+    from drake_hand.physics.objects import face_gaps
+    from drake_hand.studies.sweep import onset_cylinder
+
+    for link in range(1, 8):
+        pin = onset_cylinder(article_finger, link, SEC41_ONSET_N, 0.006)
+        gaps = face_gaps(article_finger, article_finger.free_closing_angles(SEC41_ONSET_N), [pin]).gap_m
+        # At the onset the pin touches link j (to the solver's micrometre) and no other link.
+        assert abs(gaps[link - 1]) < 1e-9 and np.all(np.delete(gaps, link - 1) > 0), link
