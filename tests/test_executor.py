@@ -18,7 +18,7 @@ from drake_hand.errors import InputError, ModelError
 from drake_hand.physics.equilibrium import solve_equilibrium
 from drake_hand.physics.model import Finger
 from drake_hand.physics.objects import Cylinder
-from drake_hand.studies.executor import DaskExecutor, FingerSpec, LocalPool, open_executor
+from drake_hand.studies.executor import DaskExecutor, FingerRecord, LocalPool, open_executor
 from drake_hand.studies.placement import box_grid, placement_map
 
 distributed = pytest.importorskip("distributed")
@@ -186,19 +186,19 @@ def test_engine_options_are_checked():
         open_executor(workers=0)
 
 
-def test_finger_spec_rebuilds_the_finger(finger):
+def test_finger_record_rebuilds_the_finger(finger):
     """Plain data in, the same finger out: every parameter, for the model's finger and a changed one."""
     stiff = dataclasses.replace(finger, stiffness_Nm_per_rad=2 * finger.stiffness_Nm_per_rad)
     for original in (finger, stiff):
-        spec = FingerSpec.of(original)
-        json.dumps(spec.parameters)  # JSON types only: nothing of Drake, no numpy
-        rebuilt = spec.build()
+        record = FingerRecord.of(original)
+        json.dumps(record.parameters)  # JSON types only: nothing of Drake, no numpy
+        rebuilt = record.build()
         for field in dataclasses.fields(Finger):
             np.testing.assert_array_equal(np.asarray(getattr(rebuilt, field.name), dtype=object),
                                           np.asarray(getattr(original, field.name), dtype=object))
-    assert FingerSpec.of(finger).key != FingerSpec.of(stiff).key
+    assert FingerRecord.of(finger).key != FingerRecord.of(stiff).key
     # A worker whose model files differ from the client's refuses the task.
-    other = dataclasses.replace(FingerSpec.of(finger), digest="0" * 64)
+    other = dataclasses.replace(FingerRecord.of(finger), digest="0" * 64)
     with pytest.raises(ModelError, match="DRAKE_HAND_MODELS"):
         other.build()
 

@@ -37,7 +37,7 @@ from drake_hand.physics.objects import Cylinder  # noqa: E402
 from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSolver  # noqa: E402
 from drake_hand.physics.simulation import simulate  # noqa: E402
 from drake_hand.physics.statics import DrakeStatics  # noqa: E402
-from drake_hand.studies.executor import DaskExecutor, FingerSpec, LocalPool, Task  # noqa: E402
+from drake_hand.studies.executor import DaskExecutor, FingerRecord, LocalPool, Task  # noqa: E402
 from drake_hand.studies.placement import box_grid, placement_map  # noqa: E402
 from drake_hand.studies.regions import all_regions  # noqa: E402
 
@@ -102,8 +102,8 @@ def executor_timings(finger, side: int, empty_tasks: int, repeats: int) -> dict:
     The machine is shared, so each figure is the best of ``repeats`` runs, the engines taking
     turns (a burst of other work then slows one run of each, not every run of one engine)."""
     grid = box_grid(finger, 0.06, None, side)
-    spec = FingerSpec.of(finger)
-    empty = [Task(index, spec, index) for index in range(empty_tasks)]
+    record = FingerRecord.of(finger)
+    empty = [Task(index, record, index) for index in range(empty_tasks)]
 
     def timed_map(executor) -> float:
         with tempfile.TemporaryDirectory() as folder:

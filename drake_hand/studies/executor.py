@@ -2,11 +2,11 @@
 
 A sweep (a placement map, the reduction check, a design multi-start) is many
 independent solves. Each is a `Task`: a key, the finger as plain data
-(`FingerSpec`: the model URL, a digest of its files and the kinetostatic
+(`FingerRecord`: the model URL, a digest of its files and the kinetostatic
 parameters) and a payload of plain data (a placement, friction settings, a
 start point). A module-level function ``function(finger, payload)`` computes one
 task's result. Pydrake plants and programs do not pickle, so nothing of Drake
-travels: each worker process rebuilds the `Finger` from its spec once and keeps
+travels: each worker process rebuilds the `Finger` from its record once and keeps
 it (`worker_finger`), and a task function builds whatever Drake objects it
 needs where it runs, keeping what it can reuse in `worker_cache` (the Coulomb
 closing's diagram, whose cylinder is moved from cell to cell).
@@ -88,7 +88,7 @@ def model_digest(model: str) -> str:
 
 
 @dataclasses.dataclass(frozen=True)
-class FingerSpec:
+class FingerRecord:
     """A `Finger` as plain data: its model URL (None for a synthetic chain), the digest of the
     model's files, and every parameter (JSON types). ``key`` names it in a worker's cache."""
 
@@ -98,7 +98,7 @@ class FingerSpec:
     key: str
 
     @classmethod
-    def of(cls, finger: Finger) -> FingerSpec:
+    def of(cls, finger: Finger) -> FingerRecord:
         parameters = {field.name: _plain(getattr(finger, field.name)) for field in dataclasses.fields(Finger)}
         digest = model_digest(finger.model) if finger.model is not None else None
         text = json.dumps({"model": finger.model, "digest": digest, "parameters": parameters}, sort_keys=True)
@@ -128,7 +128,7 @@ class Task:
     """One solve: its key (a JSON-able value, unique in its sweep), the finger, and a payload of plain data."""
 
     key: Hashable
-    finger: FingerSpec
+    finger: FingerRecord
     payload: Any
 
 
@@ -143,9 +143,9 @@ def worker_cache(key: Hashable, build: Callable[[], Any]) -> Any:
     return _CACHE[key]
 
 
-def worker_finger(spec: FingerSpec) -> Finger:
-    """The finger of ``spec``, built once per process."""
-    return worker_cache(("finger", spec.key), spec.build)
+def worker_finger(record: FingerRecord) -> Finger:
+    """The finger of ``record``, built once per process."""
+    return worker_cache(("finger", record.key), record.build)
 
 
 def _execute(function: Callable, task: Task) -> tuple[Hashable, Any, DrakeHandError | None]:
@@ -310,8 +310,8 @@ def run_all(executor: Executor | None, function: Callable, finger: Finger, paylo
             description: str = "", unit: str = "task", progress: bool = True) -> list:
     """``function(finger, payload)`` for every payload, on ``executor`` (default: the local pool),
     in the order of ``payloads``."""
-    spec = FingerSpec.of(finger)
-    tasks = [Task(index, spec, payload) for index, payload in enumerate(payloads)]
+    record = FingerRecord.of(finger)
+    tasks = [Task(index, record, payload) for index, payload in enumerate(payloads)]
     results = dict((executor or LocalPool()).run(function, tasks, description=description, unit=unit,
                                                  progress=progress))
     return [results[index] for index in range(len(tasks))]

@@ -39,7 +39,7 @@ from drake_hand.physics.model import Finger, check_tendon_N, load_finger
 from drake_hand.physics.objects import Cylinder
 from drake_hand.studies.executor import (
     Executor,
-    FingerSpec,
+    FingerRecord,
     LocalPool,
     PartialFile,
     Task,
@@ -172,7 +172,7 @@ def _check_friction(finger: Finger, friction: str, mu: float | None) -> None:
         raise InputError(f"mu must be a finite number >= 0, got {mu!r}")
     if friction == "cone":  # the Coulomb closing builds its plant from the model file
         model_finger = load_finger(finger.model) if finger.model is not None else None
-        if model_finger is None or FingerSpec.of(model_finger).parameters != FingerSpec.of(finger).parameters:
+        if model_finger is None or FingerRecord.of(model_finger).parameters != FingerRecord.of(finger).parameters:
             raise InputError("the Coulomb closing (friction cone) builds the finger from its model file: "
                              "give the model's finger, or write the changed parameters into a model file")
 
@@ -213,15 +213,15 @@ def placement_map(finger: Finger, grid: PlacementGrid, tendon_N: float, out_dir:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     stem = placement_stem(grid.diameter_m, mu, friction)
-    spec = FingerSpec.of(finger)
+    record = FingerRecord.of(finger)
     # The partial file starts with what its points depend on; a file of another run is discarded.
     header = {"diameter_m": grid.diameter_m, "tendon_N": float(tendon_N),
-              "friction": _friction_record(mu, friction), "model": finger.model, "model_digest": spec.digest,
+              "friction": _friction_record(mu, friction), "model": finger.model, "model_digest": record.digest,
               "x_m": [float(v) for v in grid.x_m], "height_m": [float(v) for v in grid.height_m],
-              "finger": {key: spec.parameters[key] for key in
+              "finger": {key: record.parameters[key] for key in
                          ("link_lengths_m", "pulley_radii_m", "stiffness_Nm_per_rad", "spring_reference_rad",
                           "contact_surface_offset_m")}}
-    tasks = [Task((float(x), float(h)), spec,
+    tasks = [Task((float(x), float(h)), record,
                   {"x_m": float(x), "height_m": float(h), "center_m": grid.center(finger, x, h),
                    "diameter_m": grid.diameter_m, "tendon_N": float(tendon_N), "friction": friction,
                    "mu": None if mu is None else float(mu)})
