@@ -258,7 +258,7 @@ class DaskExecutor(Executor):
                 raise InputError(f"--scheduler local:N needs N >= 1 worker processes, got {address!r}")
             workers = int(count) if count else os.cpu_count() or 1
             self.cluster = distributed.LocalCluster(n_workers=workers, processes=True, threads_per_worker=1,
-                                                    host="127.0.0.1", dashboard_address=None)
+                                                    host="127.0.0.1", dashboard_address=":0")  # any free port
             self.client = distributed.Client(self.cluster)
             self.name = f"Dask LocalCluster of {workers} worker process{'es' if workers > 1 else ''}"
             return
