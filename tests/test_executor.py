@@ -18,7 +18,7 @@ from drake_hand.errors import InputError, ModelError
 from drake_hand.physics.equilibrium import solve_equilibrium
 from drake_hand.physics.model import Finger
 from drake_hand.physics.objects import Cylinder
-from drake_hand.studies.executor import DaskExecutor, FingerRecord, LocalPool, open_executor
+from drake_hand.studies.executor import DaskExecutor, FingerRecord, LocalPool, open_executor, run_all
 from drake_hand.studies.placement import box_grid, placement_map
 
 distributed = pytest.importorskip("distributed")
@@ -99,6 +99,34 @@ def test_killed_worker_tasks_run_again(finger, grid, reference, cluster, tmp_pat
         points = placement_map(finger, grid, 5.0, tmp_path, executor=executor, progress=False)
     assert executor.killed and executor.killed[0][1] >= 1  # a worker died while it held a task
     assert points == reference  # complete, and identical to the run without a death
+
+
+def _die_once(finger, payload):
+    """Squares the value; the first task of value 0 kills its worker process instead."""
+    flag, value = payload
+    if value == 0 and not os.path.exists(flag):
+        open(flag, "w").close()
+        os._exit(1)
+    return value * value
+
+
+def test_local_pool_reruns_the_tasks_of_a_dead_worker(finger, tmp_path):
+    flag = str(tmp_path / "died")
+    results = run_all(LocalPool(2), _die_once, finger, [(flag, value) for value in range(6)], progress=False)
+    assert os.path.exists(flag)  # a worker did die
+    assert results == [value * value for value in range(6)]  # every task done once the pool restarted
+
+
+def _refuse(finger, payload):
+    raise InputError(f"task {payload} refused")
+
+
+def test_a_task_error_reaches_the_caller_as_itself(finger, cluster):
+    """A drake-hand error in a task is the caller's one-line error, on either engine (not retried)."""
+    with pytest.raises(InputError, match="refused"):
+        run_all(LocalPool(2), _refuse, finger, [1, 2, 3], progress=False)
+    with DaskExecutor(cluster.scheduler_address) as executor, pytest.raises(InputError, match="refused"):
+        run_all(executor, _refuse, finger, [1, 2, 3], progress=False)
 
 
 class _InterruptedDask(DaskExecutor):
