@@ -6,10 +6,10 @@
 model_name: drake_hand_finger_article
 title: 'drake_hand finger calibrated to the article (Li et al., Electronics 13(7) 1319, 2024): planar
   7-link pseudo-rigid-body model of a tendon-driven rigid-soft finger, adult index-finger size.'
-link_lengths_m: [0.0235, 0.003, 0.003, 0.0105, 0.014, 0.012, 0.016]
+link_lengths_m: [0.0235, 0.003, 0.003, 0.0105, 0.013, 0.013, 0.016]
 phalanx_sizes: [4, 2, 1]
-pulley_radii_m: [0.007363333333333428, 0.006230000000000012, 0.006230000000000012, 0.006230000000000012,
-  0.004386666666667214, 0.007119999999999999, 0.0036266666666729666]
+pulley_radii_m: [0.007363333333333742, 0.006229999999999999, 0.006229999999999999, 0.006229999999999999,
+  0.004073333333333474, 0.007713333333333335, 0.0036266666666666643]
 hinge_stiffness_Nm_per_rad: [0.025, 0.016, 0.036]
 hinge_limits_rad:
 - [-0.35, 1.57]
@@ -30,9 +30,10 @@ sources:
   link_lengths_m: 'adult index finger, DESIGN.md §7: proximal 40 mm (index 40), middle 26 mm (middle
     finger 26; index 22), distal 16 mm (index 16). Split by the tangent geometry of DESIGN.md §8:
     l2+l3+l4 = 16.5 mm < L_mid = 26 mm, so a cylinder tangent to both phalanges can touch link 1 (b
-    > 16.5 mm) or link 2 (13.5 < b < 16.5 mm) with link 6 (b > l5 = 14 mm); l4 = 10.5 mm so that a
-    pin at mid-link 4 is reachable at the 3.5 N onset (a shorter link 4 lies inside the PIP''s inner
-    corner, d tan(q_PIP/2) = 4.4 mm, of the 17 mm thick finger); l2 = l3 = 3 mm'
+    > 16.5 mm) or link 2 (13.5 < b < 16.5 mm) with link 6 (b > l5 = 13 mm); l5 = l6 = 13 mm (the Sec.
+    4.2 positions plane takes the middle links equal); l4 = 10.5 mm so that a pin at mid-link 4 is
+    reachable at the 3.5 N onset (a shorter link 4 lies inside the PIP''s inner corner, d tan(q_PIP/2)
+    = 4.1 mm, of the 17 mm thick finger); l2 = l3 = 3 mm'
   pulley_radii_m: 'fitted to the article''s Sec. 4.1 forces (T = 5 N after contact at 3.5 N, mid-link
     contacts) by identify under the contact reading: r_j = f_j l_j / (2 (T - T_onset)) for links 1,
     4, 5, 6, 7; r2 = r3 = r4 (one pulley size in the flexible segment: the shorter links 2, 3 then

@@ -10,8 +10,8 @@ joints:
   - {name: joint_2, pulley_radius_m: 0.00623, elastic: false}
   - {name: joint_3, pulley_radius_m: 0.00623, elastic: false}
   - {name: joint_4, pulley_radius_m: 0.00623, elastic: false}
-  - {name: joint_5, pulley_radius_m: 0.00438667, elastic: true}
-  - {name: joint_6, pulley_radius_m: 0.00712, elastic: false}
+  - {name: joint_5, pulley_radius_m: 0.00407333, elastic: true}
+  - {name: joint_6, pulley_radius_m: 0.00771333, elastic: false}
   - {name: joint_7, pulley_radius_m: 0.00362667, elastic: true}
 links:
   # contact_surface_offset_m: distance from the link axis to its palmar face.

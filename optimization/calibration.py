@@ -104,6 +104,25 @@ def _score_candidate(task) -> tuple[tuple[float, ...], dict, list[float]]:
     return spec.hinge_stiffness_Nm_per_rad, records, shares
 
 
+def pins_reachable(spec: FingerSpec, pin_diameter_m: float = 0.006) -> bool:
+    """Fig. 5 is possible: for every link, a pin that link alone touches at mid-link when T = T_onset.
+
+    A soft PIP flexes far by the onset, and its inner corner, d tan(q_PIP / 2) from the joint,
+    then covers the middle of a short link 4 (`drake_hand.studies.sweep.onset_cylinder`).
+    """
+    from drake_hand.errors import InputError
+    from drake_hand.studies.sweep import onset_cylinder
+
+    with tempfile.TemporaryDirectory() as folder:
+        finger = load_finger(_written(spec, Path(folder)))
+    try:
+        for link in range(1, finger.num_links + 1):
+            onset_cylinder(finger, link, SEC41_ONSET_N, pin_diameter_m)
+    except InputError:
+        return False
+    return True
+
+
 def search_hinges(spec: FingerSpec, pip_Nm_per_rad, dip_Nm_per_rad, *, mu: float = RUBBER_MU,
                   workers: int = 2, log=print) -> tuple[FingerSpec, list[dict]]:
     """The grid search of (k_PIP, k_DIP) maximising the smallest reachable share.
@@ -116,6 +135,13 @@ def search_hinges(spec: FingerSpec, pip_Nm_per_rad, dip_Nm_per_rad, *, mu: float
     mcp = spec.hinge_stiffness_Nm_per_rad[0]
     candidates = [spec.replace(hinge_stiffness_Nm_per_rad=(mcp, float(k5), float(k7)))
                   for k5, k7 in itertools.product(pip_Nm_per_rad, dip_Nm_per_rad)]
+    feasible = [c for c in candidates if pins_reachable(c)]
+    for c in candidates:
+        if c not in feasible:
+            log(f"k = {c.hinge_stiffness_Nm_per_rad}: skipped, no Fig. 5 pin at mid-link of every link at the onset")
+    if not feasible:
+        raise ModelError("no hinge candidate leaves a mid-link pin on every link at the §4.1 onset")
+    candidates = feasible
     records = []
     with ProcessPoolExecutor(max_workers=max(1, workers)) as pool:
         for hinges, data, shares in pool.map(_score_candidate, [(c, mu) for c in candidates]):
