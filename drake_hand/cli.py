@@ -954,9 +954,8 @@ def _experiments_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _show_experiments(payload: dict) -> None:
-    from drake_hand.report.experiments import format_claims
-
-    print(format_claims(payload["claims"]))
+    for claim in payload["claims"]:
+        print(f"  §{claim['section']:<4} {claim['verdict']:<13} {claim['id']}: {claim['evidence']}")
     counts = payload["verdicts"]
     print(", ".join(f"{verdict}: {count}" for verdict, count in counts.items())
           + f"; report {payload['files']['markdown']} (and {payload['files']['html']})")

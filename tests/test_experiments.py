@@ -247,3 +247,9 @@ def test_command_prints_one_json_object_with_the_written_claims(tmp_path, capsys
     assert sum(payload["verdicts"].values()) == len(payload["claims"])
     # Without a terminal, progress is a line per finished part on stderr.
     assert all(f"experiments: {part} done in" in captured.err for part in ("fig5", "regions", "fig7", "fig8"))
+    # The human output (without --json) lists every claim with its verdict.
+    from drake_hand.cli import COMMANDS
+
+    COMMANDS["experiments"].show(payload)
+    shown = capsys.readouterr().out
+    assert all(claim["id"] in shown and claim["verdict"] in shown for claim in payload["claims"])
