@@ -36,11 +36,11 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
-
-from drake_hand.article import SEC41_FORCES_N, SEC41_FINAL_N, SEC41_ONSET_N
-from drake_hand.errors import ModelError
 from drake_hand.optimization.design import Reachability, reachability
 from drake_hand.optimization.identification import ARTICLE_DATA, Measurement, identify
+
+from drake_hand.article import SEC41_FINAL_N, SEC41_FORCES_N, SEC41_ONSET_N
+from drake_hand.errors import ModelError
 from drake_hand.physics.finger_spec import FingerSpec, write_finger_model
 from drake_hand.physics.model import load_finger
 
@@ -87,8 +87,8 @@ def sec41_radii(spec: FingerSpec, data: list[Measurement] | None = None) -> tupl
 
 def sec41_forces(spec: FingerSpec, tendon_N: float = SEC41_FINAL_N, onset_N: float = SEC41_ONSET_N) -> dict:
     """f_j = (T - T_onset) r_j / (l_j / 2) of every link: the ``contact`` reading at mid-link."""
-    return {i + 1: (tendon_N - onset_N) * r / (0.5 * l)
-            for i, (r, l) in enumerate(zip(spec.pulley_radii_m, spec.link_lengths_m))}
+    return {i + 1: (tendon_N - onset_N) * radius / (0.5 * length)
+            for i, (radius, length) in enumerate(zip(spec.pulley_radii_m, spec.link_lengths_m))}
 
 
 def _score_candidate(task) -> tuple[tuple[float, ...], dict, list[float]]:
@@ -183,6 +183,7 @@ def plan_targets(model: str, targets=((2, 6, 7),), diameters_m=ARTICLE_DIAMETERS
     simulation (frictionless, the SDF's contact); the record says whether each reached the set.
     """
     from drake_hand.optimization.planning import plan_placement
+
     from drake_hand.physics.contact import forces_by_link
     from drake_hand.physics.equilibrium import solve_equilibrium
     from drake_hand.physics.objects import Cylinder

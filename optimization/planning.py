@@ -46,8 +46,8 @@ from drake_hand.physics.model import Finger, check_tendon_N
 from drake_hand.physics.objects import Cylinder, MAX_DIAMETER_m, face_gaps, palm_clearance_m
 from drake_hand.physics.quasistatic import QuasistaticSolver
 from drake_hand.studies.friction import coulomb_parameters
-from drake_hand.studies.progress import track
 from drake_hand.studies.placement import placement_box
+from drake_hand.studies.progress import track
 
 # The planning NLP bounds its margin variable (N) so that SNOPT never wanders off to infinity.
 MARGIN_BOUND_N = 100.0

@@ -16,8 +16,8 @@ import pytest
 from drake_hand.article import RECOMMENDED_SET, SEC41_FORCES_N, SEC51_MEAN_ABS_ERROR_N, SEC52_DIAMETER_m
 from drake_hand.cli import main
 from drake_hand.errors import InputError
-from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSolver
 from drake_hand.physics.objects import Cylinder
+from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSolver
 from drake_hand.report.experiments import ExperimentSettings, article_planner, run_experiments
 from drake_hand.studies.experiments import (
     PlannedPlacement,

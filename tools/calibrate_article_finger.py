@@ -19,8 +19,9 @@ import sys
 import tempfile
 from pathlib import Path
 
-from drake_hand.errors import DrakeHandError
 from drake_hand.optimization import calibration
+
+from drake_hand.errors import DrakeHandError
 from drake_hand.output import write_json_atomic, write_text_atomic
 from drake_hand.physics.finger_spec import load_spec, spec_yaml, write_finger_model
 from drake_hand.physics.model import models_directory

@@ -50,6 +50,8 @@ from drake_hand.errors import InputError, ModelError
 
 PACKAGE_NAME = "drake_hand"
 DEFAULT_MODEL = "package://drake_hand/finger.sdf"
+# The finger calibrated to the article's data (models/finger_article.spec.yaml, models/README.md).
+ARTICLE_MODEL = "package://drake_hand/finger_article.sdf"
 COMPANION_SUFFIX = ".tendons.yaml"
 PHALANX_NAMES = ("proximal", "middle", "distal")
 # Box links of make_chain_plant: 8 mm x 16 mm section, 1150 kg/m^3.

@@ -24,7 +24,6 @@ import dataclasses
 import json
 import os
 import time
-from collections.abc import Sequence
 from pathlib import Path
 
 from drake_hand.article import SEC41_FORCES_N, SEC41_ONSET_N, SEC52_DIAMETER_m
@@ -32,14 +31,15 @@ from drake_hand.output import contact_label, write_csv_atomic, write_json_atomic
 from drake_hand.physics.model import Finger
 from drake_hand.report.claims import Facts, Text, const, op, ref
 from drake_hand.report.document import Report
+from drake_hand.studies.executor import Executor, open_executor
 from drake_hand.studies.experiments import (
-    FIG7_DIAMETERS_m,
     FIG7_SETS,
     GRASP_TENDON_N,
-    PIN_DIAMETER_m,
     PRESSED_N,
     RUBBER_PAD_MU,
     SENSOR_MU,
+    FIG7_DIAMETERS_m,
+    PIN_DIAMETER_m,
     PlannedPlacement,
     Planner,
     check_diameters,
@@ -49,7 +49,6 @@ from drake_hand.studies.experiments import (
     random_vs_planned,
     sensor_pin_curves,
 )
-from drake_hand.studies.executor import Executor, open_executor
 from drake_hand.studies.progress import PartTimes
 from drake_hand.studies.regions import all_regions
 from drake_hand.viz.plots import plot_grasp_histories, plot_random_vs_planned, plot_sensor_pins
@@ -256,7 +255,8 @@ def experiments_section(report: Report, results: dict, *, level: int = 2, title:
     rows = []
     for run in results["grasps"].runs:
         finals = {h.source: h for h in run.histories}
-        def pressed(source):
+
+        def pressed(source, finals=finals):
             history = finals.get(source)
             if history is None or history.error or not len(history.forces_N):
                 return "failed" if history is not None else "—"

@@ -53,14 +53,14 @@ from drake_hand.article import (
 )
 from drake_hand.errors import InputError
 from drake_hand.output import contact_label, write_csv_atomic, write_json_atomic, write_text_atomic
-from drake_hand.physics.model import Finger
+from drake_hand.physics.model import ARTICLE_MODEL, DEFAULT_MODEL, Finger, load_finger
 from drake_hand.physics.objects import Cylinder
 from drake_hand.report.claims import Facts, const, op, ref
 from drake_hand.report.document import Report
 from drake_hand.studies.crosscheck import cross_check, placement_crosscheck, placements_to_check
 from drake_hand.studies.executor import Executor, open_executor
-from drake_hand.studies.progress import PartTimes
 from drake_hand.studies.placement import default_grid, placement_map, placement_stem
+from drake_hand.studies.progress import PartTimes
 from drake_hand.studies.reduction_check import NEAR_rad, PIN_DIAMETER_m, reduction_check, summarize
 from drake_hand.studies.regions import PLANE_NAMES, all_regions, ranking
 from drake_hand.studies.simplifications import MU, ETA_m, simplification_errors
@@ -253,6 +253,16 @@ def _run_study(finger: Finger, out_dir: str | os.PathLike, settings: StudySettin
                                   executor=executor)
     timings["experiments_s"] = time.perf_counter() - started
     experiments_section(report, experiments, title="9. The article's experiments (§5) and its claims", facts=facts)
+    if finger.model == DEFAULT_MODEL:
+        # The same experiments on the finger calibrated to the article, so that each claim has a
+        # verdict for both fingers (files experiments_article_*).
+        started = time.perf_counter()
+        article = run_experiments(load_finger(ARTICLE_MODEL), out,
+                                  study_settings(settings.quick_placement, settings.workers), progress=progress,
+                                  prefix="experiments_article_", standalone_report=False, executor=executor)
+        timings["experiments_article_s"] = time.perf_counter() - started
+        experiments_section(report, article, facts=facts,
+                            title="9b. The same experiments on the finger calibrated to the article")
 
     # 10. Friction: Coulomb closing against the article's fixed ratio (drake_hand.studies.friction).
     _friction_part(finger, out, settings, report, facts, timings, progress, executor)

@@ -51,7 +51,7 @@ from drake_hand.errors import DrakeHandError, InputError
 from drake_hand.output import contact_label
 from drake_hand.physics.closed_form import contact_forces, validate_contacts
 from drake_hand.physics.model import Finger, check_tendon_N
-from drake_hand.physics.objects import MAX_DIAMETER_m, Cylinder, face_gaps, palm_clearance_m
+from drake_hand.physics.objects import Cylinder, MAX_DIAMETER_m, face_gaps, palm_clearance_m
 from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSolver
 from drake_hand.physics.simulation import simulate
 from drake_hand.studies.executor import Executor, LocalPool, run_all, worker_cache

@@ -209,9 +209,9 @@ def friction_point(finger: Finger, task: dict) -> dict:
     cylinder = Cylinder(task["diameter_m"], tuple(task["center_m"]))
     coulomb, fixed = [], []
     for mu in task["mus"]:
-        for records, solve in ((coulomb, lambda: _coulomb(finger, cylinder, task["tendon_N"], mu, task["eta_m"],
-                                                          task["steps"])),
-                               (fixed, lambda: _fixed(finger, cylinder, task["tendon_N"], mu))):
+        for records, solve in ((coulomb, lambda mu=mu: _coulomb(finger, cylinder, task["tendon_N"], mu,
+                                                                task["eta_m"], task["steps"])),
+                               (fixed, lambda mu=mu: _fixed(finger, cylinder, task["tendon_N"], mu))):
             try:
                 records.append(solve())
             except DrakeHandError as error:
