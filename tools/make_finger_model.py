@@ -19,7 +19,7 @@ from pathlib import Path
 
 from drake_hand.errors import DrakeHandError
 from drake_hand.physics.finger_spec import load_spec, write_finger_model
-from drake_hand.physics.model import models_directory
+from drake_hand.physics.model import companion_path, models_directory
 
 
 def main(argv=None) -> int:
@@ -39,7 +39,7 @@ def main(argv=None) -> int:
         if args.check:
             with tempfile.TemporaryDirectory() as folder:
                 fresh = write_finger_model(spec, Path(folder) / out.name)
-                stale = [str(old) for new, old in zip(fresh, (out, out.with_name(out.stem + ".tendons.yaml")))
+                stale = [str(old) for new, old in zip(fresh, (out, companion_path(out)))
                          if not old.is_file() or old.read_text() != new.read_text()]
             if stale:
                 print(f"out of date with {spec_path}: {', '.join(stale)} (run tools/make_finger_model.py)")

@@ -37,6 +37,7 @@ import yaml
 
 from drake_hand.errors import InputError, ModelError
 from drake_hand.output import write_text_atomic
+from drake_hand.physics.model import companion_path
 
 PHALANX_ORDER = ("proximal", "middle", "distal")
 
@@ -461,7 +462,7 @@ def write_finger_model(spec: FingerSpec, sdf_path: str | os.PathLike) -> tuple[P
         raise InputError(f"the model file must end in .sdf, got {sdf_path}")
     if not sdf_path.parent.is_dir():
         raise InputError(f"no folder {sdf_path.parent} to write {sdf_path.name} into")
-    companion = sdf_path.with_name(sdf_path.stem + ".tendons.yaml")
+    companion = companion_path(sdf_path)
     write_text_atomic(companion, finger_companion(spec, sdf_path.name))
     write_text_atomic(sdf_path, finger_sdf(spec))
     return sdf_path, companion

@@ -266,8 +266,14 @@ class Finger:
         )
 
 
+def companion_path(sdf_path: str | os.PathLike) -> Path:
+    """The companion file beside an SDF: ``finger.sdf`` -> ``finger.tendons.yaml``."""
+    sdf_path = Path(sdf_path)
+    return sdf_path.with_name(sdf_path.name.removesuffix(".sdf") + COMPANION_SUFFIX)
+
+
 def _read_companion(sdf_path: Path) -> dict:
-    companion = sdf_path.with_name(sdf_path.name.removesuffix(".sdf") + COMPANION_SUFFIX)
+    companion = companion_path(sdf_path)
     if not companion.is_file():
         raise ModelError(f"missing companion file {companion} (pulley radii, phalanges) for {sdf_path}")
     try:

@@ -48,7 +48,7 @@ from typing import Any
 import numpy as np
 
 from drake_hand.errors import DrakeHandError, InputError, ModelError, SolverError
-from drake_hand.physics.model import COMPANION_SUFFIX, Finger, resolve_model_path
+from drake_hand.physics.model import Finger, companion_path, resolve_model_path
 from drake_hand.studies.progress import log, track
 
 # Seconds to reach a Dask scheduler before giving up (a wrong address fails fast, not a hang).
@@ -80,7 +80,7 @@ def _plain(value):
 def model_digest(model: str) -> str:
     """SHA-256 of a model's SDF and companion YAML as this process finds them."""
     sdf = resolve_model_path(model)
-    companion = sdf.with_name(sdf.name.removesuffix(".sdf") + COMPANION_SUFFIX)
+    companion = companion_path(sdf)
     digest = hashlib.sha256()
     for path in (sdf, companion):
         digest.update(path.read_bytes() if path.is_file() else b"")
