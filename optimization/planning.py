@@ -45,6 +45,7 @@ from drake_hand.physics.equilibrium import equilibrium_residual, solve_equilibri
 from drake_hand.physics.model import Finger, check_tendon_N
 from drake_hand.physics.objects import Cylinder, MAX_DIAMETER_m, face_gaps, palm_clearance_m
 from drake_hand.physics.quasistatic import QuasistaticSolver
+from drake_hand.studies.executor import worker_cache
 from drake_hand.studies.friction import coulomb_parameters
 from drake_hand.studies.placement import placement_box
 from drake_hand.studies.progress import track
@@ -93,10 +94,6 @@ class PlanResult:
                     {} if self.friction is None else {"friction": self.friction})
 
 
-# The quasi-static solvers of the Coulomb closings, per (model, D, parameters), moved from placement to placement.
-_COULOMB_SOLVERS: dict = {}
-
-
 def _closing(finger: Finger, diameter: float, center, tendon: float, friction: str = "fixed", mu: float = 0.0,
              eta_m: float = 0.0) -> Placement | None:
     """The closing from the open finger at ``center`` (Coulomb with ``friction="cone"``); None if it fails."""
@@ -106,10 +103,9 @@ def _closing(finger: Finger, diameter: float, center, tendon: float, friction: s
         if coulomb is None:
             result = solve_equilibrium(finger, [cylinder], tendon, mu=mu)
         else:
-            key = (finger.model, float(diameter), coulomb)
-            if key not in _COULOMB_SOLVERS:
-                _COULOMB_SOLVERS[key] = QuasistaticSolver([cylinder], coulomb, model=finger.model)
-            solver = _COULOMB_SOLVERS[key]
+            # One solver per process and (model, D, parameters), moved from placement to placement.
+            solver = worker_cache(("planning closing", finger.model, float(diameter), coulomb),
+                                  lambda: QuasistaticSolver([cylinder], coulomb, model=finger.model))
             solver.move_objects([cylinder])
             result = solver.close(tendon)
     except DrakeHandError:

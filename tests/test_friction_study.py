@@ -10,6 +10,7 @@ from drake_hand.errors import InputError
 from drake_hand.physics.equilibrium import solve_equilibrium
 from drake_hand.physics.objects import Cylinder
 from drake_hand.physics.quasistatic import QuasistaticParameters, quasistatic_closing
+from drake_hand.studies.executor import clear_worker_cache
 from drake_hand.studies.friction import FrictionSettings, friction_study
 from drake_hand.studies.reduction_check import true_verdict
 from drake_hand.studies.sweep import summary_rows, sweep_link
@@ -198,14 +199,12 @@ def test_friction_figure(study, tmp_path):
 def test_reduction_truth_with_moved_pins_is_a_fresh_solve(finger):
     """The Coulomb truth reuses one solver per process, its pins moved from sample to sample: the second
     sample's answer is the one a fresh solver gives."""
-    import drake_hand.studies.reduction_check as check
-
     first, second = np.zeros(finger.num_links), np.zeros(finger.num_links)
     first[0], first[4], first[6] = 0.2, 0.74, 0.74
     second[0], second[4], second[6] = 0.25, 0.6, 0.8
     true_verdict(finger, first, (2, 6, 7), (0.5, 0.5, 0.5), 5.0, friction="cone", mu=0.3)
     moved = true_verdict(finger, second, (2, 6, 7), (0.4, 0.5, 0.6), 5.0, friction="cone", mu=0.3)
-    check._COULOMB_SOLVERS.clear()
+    clear_worker_cache()  # the per-process solver goes: the next sample builds a fresh one
     fresh = true_verdict(finger, second, (2, 6, 7), (0.4, 0.5, 0.6), 5.0, friction="cone", mu=0.3)
     assert moved.note == fresh.note and moved.true_stable == fresh.true_stable
     if fresh.true_forces_N is not None:

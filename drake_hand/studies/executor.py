@@ -143,6 +143,11 @@ def worker_cache(key: Hashable, build: Callable[[], Any]) -> Any:
     return _CACHE[key]
 
 
+def clear_worker_cache() -> None:
+    """Forgets what `worker_cache` kept in this process (the next task builds afresh)."""
+    _CACHE.clear()
+
+
 def worker_finger(record: FingerRecord) -> Finger:
     """The finger of ``record``, built once per process."""
     return worker_cache(("finger", record.key), record.build)

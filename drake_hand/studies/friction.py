@@ -62,7 +62,7 @@ from drake_hand.output import contact_label, write_json_atomic
 from drake_hand.physics.equilibrium import solve_equilibrium
 from drake_hand.physics.model import Finger, check_tendon_N
 from drake_hand.physics.objects import Cylinder
-from drake_hand.studies.executor import Executor, LocalPool, run_all
+from drake_hand.studies.executor import Executor, LocalPool, run_all, worker_cache
 from drake_hand.studies.placement import PLACEMENT_HEIGHT_m, PLACEMENT_X_m, PlacementGrid
 
 # The study's friction coefficients (issue 10): frictionless, and two of the range of rubber pads.
@@ -163,18 +163,13 @@ def friction_grid(diameter_m: float, settings: FrictionSettings) -> PlacementGri
                          np.linspace(*PLACEMENT_HEIGHT_m, settings.height_points))
 
 
-# Per worker process: the quasi-static solver of each (model, D, mu, eta, steps), moved from point to point.
-_SOLVERS: dict = {}
-
-
 def _coulomb(finger: Finger, cylinder: Cylinder, tendon_N: float, mu: float, eta_m: float, steps: int) -> dict:
     from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSolver
 
-    key = (finger.model, cylinder.diameter_m, mu, eta_m, steps)
-    if key not in _SOLVERS:
-        _SOLVERS[key] = QuasistaticSolver([cylinder], QuasistaticParameters(mu=mu, eta_m=eta_m, steps=steps),
-                                          model=finger.model)
-    solver = _SOLVERS[key]
+    # One solver per worker process and (model, D, mu, eta, steps), moved from point to point.
+    solver = worker_cache(("friction closing", finger.model, cylinder.diameter_m, mu, eta_m, steps),
+                          lambda: QuasistaticSolver([cylinder], QuasistaticParameters(mu=mu, eta_m=eta_m, steps=steps),
+                                                    model=finger.model))
     solver.move_objects([cylinder])
     loaded = [c for c in solver.close(tendon_N).contacts if c.mode != "separated"]
     record = _record(loaded)

@@ -33,7 +33,7 @@ from drake_hand.physics.closed_form import REDUCTIONS, contact_forces
 from drake_hand.physics.equilibrium import EquilibriumSolver
 from drake_hand.physics.model import Finger
 from drake_hand.physics.objects import Cylinder, cylinder_on_face
-from drake_hand.studies.executor import Executor, LocalPool, run_all
+from drake_hand.studies.executor import Executor, LocalPool, run_all, worker_cache
 from drake_hand.studies.friction import coulomb_parameters
 from drake_hand.studies.regions import Region
 
@@ -101,10 +101,6 @@ def true_verdict(finger: Finger, q: np.ndarray, contacts, contact_at, tendon_N: 
                    **common)
 
 
-# Per process: the quasi-static solver of each (model, pins, diameter, parameters), its pins moved per sample.
-_COULOMB_SOLVERS: dict = {}
-
-
 def _coulomb_truth(finger: Finger, pins: list[Cylinder], q: np.ndarray, tendon_N: float, parameters):
     """The Coulomb closing from the sample at constant tension T (one ramp step, then to rest)."""
     from drake_hand.physics.quasistatic import QuasistaticSolver
@@ -112,10 +108,9 @@ def _coulomb_truth(finger: Finger, pins: list[Cylinder], q: np.ndarray, tendon_N
     if finger.model is None:
         raise InputError("the Coulomb closing needs a finger loaded from its SDF (finger.model)")
     parameters = dataclasses.replace(parameters, steps=1)
-    key = (finger.model, len(pins), tuple(pin.diameter_m for pin in pins), parameters)
-    if key not in _COULOMB_SOLVERS:
-        _COULOMB_SOLVERS[key] = QuasistaticSolver(pins, parameters, model=finger.model, from_open_finger=False)
-    solver = _COULOMB_SOLVERS[key]
+    # One solver per worker process and (model, pin diameters, parameters), its pins moved per sample.
+    solver = worker_cache(("reduction-check closing", finger.model, tuple(pin.diameter_m for pin in pins), parameters),
+                          lambda: QuasistaticSolver(pins, parameters, model=finger.model, from_open_finger=False))
     solver.move_objects(pins)
     return solver.close(tendon_N, start=tendon_N, q_start=q)
 
