@@ -329,32 +329,43 @@ def _opening_comment(spec: FingerSpec) -> str:
 
 def finger_sdf(spec: FingerSpec) -> str:
     """The SDF text of ``spec``."""
+    return "".join(['<?xml version="1.0"?>\n', _opening_comment(spec),
+                    '<sdf version="1.9" xmlns:drake="http://drake.mit.edu">\n',
+                    finger_model_xml(spec), '</sdf>\n'])
+
+
+def finger_model_xml(spec: FingerSpec, *, name: str | None = None, base_link: str = "palm",
+                     base_collision: bool = True, pose: str | None = None, indent: str = "  ") -> str:
+    """The ``<model>`` element of ``spec``: ``name`` (default ``spec.model_name``), its base link
+    ``base_link`` (the palm box, without collision when ``base_collision`` is False: a hand's
+    finger sits on the hand's palm), an optional ``<pose>`` text, indented by ``indent``."""
     d = spec.surface_offset_m
     px, py, pz = spec.palm_size_m
     palm_center = (-px / 2, d - py / 2)
     proximity = _proximity(spec.contact, "        ")
     palm_box = f"<geometry><box><size>{_g(px)} {_g(py)} {_g(pz)}</size></box></geometry>"
     parts = [
-        '<?xml version="1.0"?>\n',
-        _opening_comment(spec),
-        '<sdf version="1.9" xmlns:drake="http://drake.mit.edu">\n',
-        f'  <model name="{spec.model_name}">\n',
+        f'  <model name="{name or spec.model_name}">\n',
+        f'    {pose}\n' if pose else '',
         '    <frame name="finger_base"/>\n',
-        '    <link name="palm">\n',
+        f'    <link name="{base_link}">\n',
         '      <pose>0 0 0 0 0 0</pose>\n',
         _inertial(spec.palm_mass_kg, palm_center, spec.palm_size_m, "      "),
-        '      <collision name="palm_collision">\n',
-        f'        <pose>{_g(palm_center[0])} {_g(palm_center[1])} 0 0 0 0</pose>\n',
-        f'        {palm_box}\n',
-        proximity,
-        '      </collision>\n',
-        '      <visual name="palm_visual">\n',
-        f'        <pose>{_g(palm_center[0])} {_g(palm_center[1])} 0 0 0 0</pose>\n',
-        f'        {palm_box}\n',
-        '        <material><diffuse>0.35 0.35 0.4 1</diffuse></material>\n',
-        '      </visual>\n',
-        '    </link>\n',
     ]
+    if base_collision:
+        parts += [
+            f'      <collision name="{base_link}_collision">\n',
+            f'        <pose>{_g(palm_center[0])} {_g(palm_center[1])} 0 0 0 0</pose>\n',
+            f'        {palm_box}\n',
+            proximity,
+            '      </collision>\n',
+            f'      <visual name="{base_link}_visual">\n',
+            f'        <pose>{_g(palm_center[0])} {_g(palm_center[1])} 0 0 0 0</pose>\n',
+            f'        {palm_box}\n',
+            '        <material><diffuse>0.35 0.35 0.4 1</diffuse></material>\n',
+            '      </visual>\n',
+        ]
+    parts.append('    </link>\n')
     masses = spec.link_masses_kg()
     stiffness, limits = spec.stiffness_Nm_per_rad, spec.limits_rad
     phalanx_of = {link: p for p, members in enumerate(spec.phalanges.values()) for link in members}
@@ -365,7 +376,7 @@ def finger_sdf(spec: FingerSpec) -> str:
         capsule = f"<geometry><capsule><radius>{_g(d)}</radius><length>{_g(length)}</length></capsule></geometry>"
         pose = f"<pose>{_g(half)} 0 0 0 1.5707963267948966 0</pose>"
         color = _PHALANX_COLORS[phalanx_of[link] % len(_PHALANX_COLORS)]
-        parent = "palm" if i == 0 else f"link_{i}"
+        parent = base_link if i == 0 else f"link_{i}"
         damping = spec.hinge_damping_Nms_per_rad if spec.elastic[i] else spec.prb_damping_Nms_per_rad
         parts += [
             f'    <link name="link_{link}">\n',
@@ -398,8 +409,8 @@ def finger_sdf(spec: FingerSpec) -> str:
         ]
         x += length
     n = spec.num_links
-    members = "".join(f"      <drake:member>{name}</drake:member>\n"
-                      for name in ["palm"] + [f"link_{i}" for i in range(1, n + 1)])
+    members = "".join(f"      <drake:member>{member}</drake:member>\n"
+                      for member in [base_link] + [f"link_{i}" for i in range(1, n + 1)])
     parts += [
         f'    <frame name="tip" attached_to="link_{n}">\n',
         f'      <pose relative_to="link_{n}">{_g(spec.link_lengths_m[-1])} 0 0 0 0 0</pose>\n',
@@ -409,9 +420,11 @@ def finger_sdf(spec: FingerSpec) -> str:
         '      <drake:ignored_collision_filter_group>finger_links</drake:ignored_collision_filter_group>\n',
         '    </drake:collision_filter_group>\n',
         '  </model>\n',
-        '</sdf>\n',
     ]
-    return "".join(parts)
+    text = "".join(parts)
+    if indent != "  ":
+        text = "".join(indent + line[2:] if line.strip() else line for line in text.splitlines(keepends=True))
+    return text
 
 
 def finger_companion(spec: FingerSpec, sdf_name: str) -> str:

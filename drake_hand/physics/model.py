@@ -39,6 +39,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import (
     FixedOffsetFrame,
     ForceElementIndex,
+    ModelInstanceIndex,
     RevoluteJoint,
     RevoluteSpring,
     SpatialInertia,
@@ -282,9 +283,6 @@ def _read_companion(sdf_path: Path) -> dict:
         raise ModelError(f"{companion} is not valid YAML: {error}") from None
     if not isinstance(data, dict):
         raise ModelError(f"{companion} must hold a mapping with keys joints, links, phalanges")
-    for key in ("joints", "links", "phalanges"):
-        if key not in data:
-            raise ModelError(f"{companion} has no '{key}' entry")
     data["_path"] = companion
     return data
 
@@ -395,9 +393,19 @@ def load_finger(model: str = DEFAULT_MODEL) -> Finger:
     return load_plant(model)[1]
 
 
-def finger_from_plant(plant: MultibodyPlant, model: str) -> Finger:
-    """Reads a `Finger` from a plant holding ``model`` and from its companion file."""
-    data = _read_companion(resolve_model_path(model))
+def finger_from_plant(plant: MultibodyPlant, model: str, *, data: dict | None = None,
+                      instance: ModelInstanceIndex | None = None) -> Finger:
+    """Reads a `Finger` from a plant holding ``model`` and from its companion file.
+
+    ``data`` (with ``instance``, the finger's model instance) reads one digit of a hand:
+    a companion entry of the same keys (joints, links, phalanges, tip_frame, ``_path``).
+    """
+    if data is None:
+        data = _read_companion(resolve_model_path(model))
+        for key in ("joints", "links", "phalanges"):
+            if key not in data:
+                raise ModelError(f"{data['_path']} has no '{key}' entry")
+    scope = () if instance is None else (instance,)
     companion: Path = data["_path"]
     joints_yaml, links_yaml = data["joints"], data["links"]
     for key, entries in (("joints", joints_yaml), ("links", links_yaml)):
@@ -427,7 +435,7 @@ def finger_from_plant(plant: MultibodyPlant, model: str) -> Finger:
     springs = {}
     for index in range(plant.num_force_elements()):
         element = plant.get_force_element(ForceElementIndex(index))
-        if isinstance(element, RevoluteSpring):
+        if isinstance(element, RevoluteSpring) and (instance is None or element.joint().model_instance() == instance):
             springs[element.joint().name()] = element
 
     context = plant.CreateDefaultContext()
@@ -436,9 +444,9 @@ def finger_from_plant(plant: MultibodyPlant, model: str) -> Finger:
     if tip_frame is not None and not isinstance(tip_frame, str):
         raise ModelError(f"{companion}: tip_frame must be the name of a frame, got {tip_frame!r}")
     for i, name in enumerate(joint_names):
-        if not plant.HasJointNamed(name):
+        if not plant.HasJointNamed(name, *scope):
             raise ModelError(f"{companion}: joint {i + 1} '{name}' is not in {model}")
-        joint = plant.GetJointByName(name)
+        joint = plant.GetJointByName(name, *scope)
         if not isinstance(joint, RevoluteJoint):
             raise ModelError(f"{model}: joint '{name}' must be revolute, is {joint.type_name()}")
         if not np.allclose(np.abs(joint.revolute_axis()), [0, 0, 1]):
@@ -459,13 +467,13 @@ def finger_from_plant(plant: MultibodyPlant, model: str) -> Finger:
         stiffness.append(springs[name].default_stiffness())
         reference.append(springs[name].default_nominal_angle())
         # Length of link i: from O_i to O_(i+1), or to the tip frame for the last link.
-        link_frame = plant.GetBodyByName(link_names[i]).body_frame()
+        link_frame = plant.GetBodyByName(link_names[i], *scope).body_frame()
         if i + 1 < n:
-            distal = plant.GetJointByName(joint_names[i + 1]).frame_on_parent()
+            distal = plant.GetJointByName(joint_names[i + 1], *scope).frame_on_parent()
         elif tip_frame is not None:
-            if not plant.HasFrameNamed(tip_frame):
+            if not plant.HasFrameNamed(tip_frame, *scope):
                 raise ModelError(f"{model}: tip frame '{tip_frame}' named in {companion} does not exist")
-            distal = plant.GetFrameByName(tip_frame)
+            distal = plant.GetFrameByName(tip_frame, *scope)
         else:
             raise ModelError(f"{companion}: needs 'tip_frame' to give the length of the last link")
         proximal = joint.frame_on_child()
@@ -481,7 +489,7 @@ def finger_from_plant(plant: MultibodyPlant, model: str) -> Finger:
 
     masses, coms = [], []
     for name in link_names:
-        body = plant.GetBodyByName(name)
+        body = plant.GetBodyByName(name, *scope)
         masses.append(body.default_mass())
         coms.append(body.default_com()[:2])
 
