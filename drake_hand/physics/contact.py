@@ -56,6 +56,41 @@ class Contact:
 
 
 @dataclasses.dataclass(frozen=True)
+class HandContact:
+    """The force one link of a hand's digit (or the palm) presses the grasped object with.
+
+    Vectors are in the palm frame. The normal n points from the hand's surface into the
+    object; the force the hand applies on the object is normal_force_N n + friction_N.
+
+    Args:
+        digit: the digit's name, or ``palm``.
+        link: 1-based link of the digit (0 for the palm).
+        normal_force_N: f_n >= 0.
+        friction_N: the tangential force the hand applies on the object (3,), normal to n.
+        point_m: the contact point on the hand's surface (3,).
+        normal: unit n (3,).
+        mode: ``sticking``, ``sliding`` or ``separated`` (None if the solver does not say).
+    """
+
+    digit: str
+    link: int
+    normal_force_N: float
+    friction_N: tuple[float, float, float]
+    point_m: tuple[float, float, float]
+    normal: tuple[float, float, float]
+    mode: str | None = None
+
+    @property
+    def force_N(self) -> np.ndarray:
+        """The whole force the hand applies on the object at this contact (3,)."""
+        return self.normal_force_N * np.asarray(self.normal) + np.asarray(self.friction_N)
+
+    def as_dict(self) -> dict:
+        return {key: (list(value) if isinstance(value, tuple) else value)
+                for key, value in dataclasses.asdict(self).items() if value is not None}
+
+
+@dataclasses.dataclass(frozen=True)
 class ContactSetForces:
     """Forces on a planned contact set S at a given configuration, with the kept joints A.
 

@@ -56,6 +56,50 @@ class Cylinder:
 
 
 @dataclasses.dataclass(frozen=True)
+class GraspCylinder:
+    """A cylinder the hand grasps, in the palm frame (`drake_hand.physics.hand_spec`).
+
+    Args:
+        diameter_m: D > 0.
+        center_m: (x, y, z) of its centre in the palm frame.
+        axis: its axis direction in the palm frame (normalised here); default along y,
+            across the palm (the fingers wrap around it).
+        length_m: L > 0 (its flat ends are not contact surfaces of the solvers: the
+            hand must touch its side).
+        mass_kg: its mass when it is free (> 0).
+    """
+
+    diameter_m: float
+    center_m: tuple[float, float, float]
+    axis: tuple[float, float, float] = (0.0, 1.0, 0.0)
+    length_m: float = 0.15
+    mass_kg: float = 0.2
+
+    def __post_init__(self) -> None:
+        for what, values in (("diameter", (self.diameter_m,)), ("length", (self.length_m,)),
+                             ("mass", (self.mass_kg,))):
+            if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0
+                       for v in values):
+                raise InputError(f"the cylinder's {what} must be a finite number > 0, got {values[0]!r}")
+        center = np.asarray(self.center_m, dtype=float)
+        axis = np.asarray(self.axis, dtype=float)
+        if center.shape != (3,) or not np.all(np.isfinite(center)):
+            raise InputError(f"the cylinder's centre must be 3 finite numbers (m, palm frame), got {self.center_m!r}")
+        if axis.shape != (3,) or not np.all(np.isfinite(axis)) or np.linalg.norm(axis) < 1e-9:
+            raise InputError(f"the cylinder's axis must be a non-zero finite 3-vector, got {self.axis!r}")
+        object.__setattr__(self, "center_m", tuple(float(v) for v in center))
+        object.__setattr__(self, "axis", tuple(float(v) for v in axis / np.linalg.norm(axis)))
+
+    @property
+    def radius_m(self) -> float:
+        return 0.5 * self.diameter_m
+
+    def as_dict(self) -> dict:
+        return {"diameter_m": self.diameter_m, "center_m": list(self.center_m), "axis": list(self.axis),
+                "length_m": self.length_m, "mass_kg": self.mass_kg}
+
+
+@dataclasses.dataclass(frozen=True)
 class FaceGaps:
     """Gaps of every (link, object) pair, pairs ordered link-major.
 
