@@ -32,7 +32,7 @@ fingers:
 thumb:
   # CMC beside the palm's radial edge; the extended thumb points to the wrist (-x), the
   # relaxed one stands up (CMC flexion rest 1.3 rad) and flexes over toward the fingers.
-  base_m: [-0.035, -0.05, -0.009]
+  base_m: [-0.02, -0.05, -0.009]
   base_rpy_rad: [1.5707963267948966, 0.0, 3.141592653589793]
   link_lengths_m: [0.046, 0.032, 0.022]
   pulley_radii_m: [0.007, 0.006, 0.005]

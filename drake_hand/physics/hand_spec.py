@@ -345,7 +345,8 @@ def load_hand_spec(path: str | os.PathLike | None = None) -> HandSpec:
 # -- writing the model ------------------------------------------------------------------------------
 
 def _rpy_pose(xyz, rpy) -> str:
-    return " ".join(_g(v) for v in (*xyz, *rpy))
+    """A pose: positions to 6 digits, angles exact (pi/2 to 6 digits tilts a frame by 4e-6 rad)."""
+    return " ".join([*(_g(v) for v in xyz), *(repr(float(v)) for v in rpy)])
 
 
 def _capsule_link(name: str, length: float, radius: float, width: float, mass: float, pose_x: float,

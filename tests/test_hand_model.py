@@ -1,0 +1,169 @@
+"""The hand model: generated from models/hand.yaml, loadable by plain pydrake, as described.
+
+Expectations come from the description file read as plain YAML and from the finger
+generator's own standalone fingers, not from the hand loader under test.
+"""
+
+import math
+
+import numpy as np
+import pytest
+import yaml
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
+from pydrake.systems.framework import DiagramBuilder
+
+from drake_hand.errors import DrakeHandError
+from drake_hand.physics.finger_spec import write_finger_model
+from drake_hand.physics.hand_model import HAND_MODEL, load_hand, load_hand_plant
+from drake_hand.physics.hand_spec import hand_spec_from_dict, hand_spec_path, load_hand_spec, write_hand_model
+from drake_hand.physics.model import companion_path, load_finger, models_directory
+
+
+@pytest.fixture(scope="module")
+def description():
+    return yaml.safe_load(hand_spec_path().read_text())
+
+
+@pytest.fixture(scope="module")
+def hand_plant():
+    return load_hand_plant()
+
+
+def test_shipped_model_is_up_to_date(tmp_path):
+    fresh_sdf, fresh_companion = write_hand_model(load_hand_spec(), tmp_path / "hand.sdf")
+    shipped = models_directory() / "hand.sdf"
+    assert fresh_sdf.read_text() == shipped.read_text(), "models/hand.sdf is stale: run tools/make_hand_model.py"
+    assert fresh_companion.read_text() == companion_path(shipped).read_text()
+
+
+def test_plain_pydrake_parser_loads_it_strictly():
+    # No drake_hand helper: the package by its package.xml, strict parsing (warnings are errors).
+    plant = MultibodyPlant(0.0)
+    parser = Parser(plant)
+    parser.SetStrictParsing()
+    parser.package_map().AddPackageXml(str(models_directory() / "package.xml"))
+    instances = parser.AddModels(url=HAND_MODEL)
+    names = sorted(plant.GetModelInstanceName(i) for i in instances)
+    assert names == sorted(["hand", "hand::index", "hand::middle", "hand::ring", "hand::little", "hand::thumb"])
+    plant.WeldFrames(plant.world_frame(), plant.GetBodyByName("palm").body_frame())
+    plant.Finalize()
+    # Four 7-link fingers (3 flexion DOF as soft hinges + 4 PRB joints each) and a 4-DOF thumb.
+    assert plant.num_positions() == 4 * 7 + 4
+
+
+def test_degrees_of_freedom_and_mass_as_described(hand_plant, description):
+    plant, hand = hand_plant
+    assert hand.digit_names == ("index", "middle", "ring", "little", "thumb")
+    for digit in hand.digits[:4]:
+        assert digit.finger.num_links == 7 and sum(digit.finger.elastic) == 3 and not digit.servos
+    thumb = hand.digit("thumb")
+    assert thumb.finger.num_links == 3 and len(thumb.servos) == 1  # CMC flexion, MCP, IP + abduction
+    # The whole plant weighs what the description says (the palm takes the rest); 1e-9 kg is rounding.
+    total = plant.CalcTotalMass(plant.CreateDefaultContext())
+    assert total == pytest.approx(description["total_mass_kg"], abs=1e-9)
+    # A finger's links are solid boxes: density x length x thickness x width, summed independently.
+    template = description["finger_template"]
+    for entry in description["fingers"]:
+        instance = plant.GetModelInstanceByName(f"hand::{entry['name']}")
+        links = sum(plant.GetBodyByName(f"link_{i}", instance).default_mass() for i in range(1, 8))
+        box = template["density_kg_per_m3"] * sum(entry["phalanx_lengths_m"]) * 2 * template["surface_offset_m"] \
+            * template["link_width_m"]
+        assert links == pytest.approx(box, rel=1e-4)  # the SDF writes masses to 6 digits
+
+
+def test_fingers_have_the_described_phalanges_and_bases(hand_plant, description):
+    plant, hand = hand_plant
+    context = plant.CreateDefaultContext()
+    L, W, _ = description["palm"]["size_m"]
+    d = description["finger_template"]["surface_offset_m"]
+    palm = plant.GetBodyByName("palm").body_frame()
+    for entry in description["fingers"]:
+        finger = hand.digit(entry["name"]).finger
+        lengths = [sum(finger.link_lengths_m[m - 1] for m in members) for members in finger.phalanges.values()]
+        np.testing.assert_allclose(lengths, entry["phalanx_lengths_m"], atol=1e-12)
+        instance = plant.GetModelInstanceByName(f"hand::{entry['name']}")
+        X_PF = plant.GetFrameByName("finger_base", instance).CalcPose(context, palm)
+        # The base at the palm's distal edge, palmar face flush with the palm's (z = -d).
+        np.testing.assert_allclose(X_PF.translation(), [L / 2, entry["y_m"], -d], atol=1e-12)
+        # Finger x = palm x (distal), finger y = palm z (flexion toward the palm).
+        np.testing.assert_allclose(X_PF.rotation().matrix()[:, 0], [1, 0, 0], atol=1e-12)
+        np.testing.assert_allclose(X_PF.rotation().matrix()[:, 1], [0, 0, 1], atol=1e-12)
+        assert abs(entry["y_m"]) <= W / 2
+
+
+def test_each_finger_is_the_generated_standalone_finger(hand_plant, tmp_path):
+    _, hand = hand_plant
+    spec = load_hand_spec()
+    for placement in spec.fingers:
+        sdf, _ = write_finger_model(placement.spec, tmp_path / f"{placement.name}.sdf")
+        alone = load_finger(str(sdf))
+        digit = hand.digit(placement.name).finger
+        for field in ("link_lengths_m", "pulley_radii_m", "stiffness_Nm_per_rad", "spring_reference_rad",
+                      "contact_surface_offset_m", "link_masses_kg"):
+            np.testing.assert_allclose(getattr(digit, field), getattr(alone, field), rtol=1e-12, err_msg=field)
+        assert digit.phalanges == alone.phalanges
+
+
+def test_collision_filters_leave_only_contacts_between_digits():
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
+    parser = Parser(plant)
+    parser.package_map().AddPackageXml(str(models_directory() / "package.xml"))
+    parser.AddModels(url=HAND_MODEL)
+    plant.WeldFrames(plant.world_frame(), plant.GetBodyByName("palm").body_frame())
+    plant.Finalize()
+    inspector = scene_graph.model_inspector()
+    pairs = [(inspector.GetName(a), inspector.GetName(b)) for a, b in inspector.GetCollisionCandidates()]
+
+    def digit(name):
+        return name.split("::")[1] if name.count("::") == 2 else "palm"
+
+    assert pairs, "digits should still be able to touch each other"
+    for a, b in pairs:
+        assert "palm" not in (digit(a), digit(b)), (a, b)
+        assert digit(a) != digit(b), (a, b)
+    # Every pair of links from two different digits remains: 31 links, minus the pairs inside a digit.
+    assert len(pairs) == math.comb(4 * 7 + 3, 2) - 4 * math.comb(7, 2) - math.comb(3, 2)
+
+
+def test_relaxed_thumb_stands_up_beside_the_palm(hand_plant):
+    plant, hand = hand_plant
+    context = plant.CreateDefaultContext()
+    instance = plant.GetModelInstanceByName("hand::thumb")
+    thumb = hand.digit("thumb").finger
+    for name, q in zip(thumb.joint_names, thumb.spring_reference_rad):
+        plant.GetJointByName(name, instance).set_angle(context, q)
+    tip = plant.GetFrameByName("tip", instance).CalcPoseInWorld(context).translation()
+    L, W = hand.palm_box_m[0][1] * 2, hand.palm_box_m[1][1] * 2
+    assert tip[2] > 0.03  # well above the palmar face: it can oppose the fingers over an object
+    assert tip[1] < -W / 2 + 0.01  # on the radial side, beside the index
+    assert abs(tip[0]) < L / 2
+
+
+@pytest.mark.parametrize("change, named", [
+    (lambda d: d.pop("thumb"), "missing 'thumb'"),
+    (lambda d: d["fingers"][0].pop("phalanx_lengths_m"), "missing 'phalanx_lengths_m'"),
+    (lambda d: d["fingers"][1].update(phalanx_lengths_m=[0.04, 0.02]), "needs 3 values"),
+    (lambda d: d["fingers"][2].update(y_m=0.2), "off the palm"),
+    (lambda d: d["fingers"][3].update(colour="red"), "unknown keys ['colour']"),
+    (lambda d: d.update(total_mass_kg=0.05), "more than total_mass_kg"),
+    (lambda d: d["thumb"].update(pulley_radii_m=[0.02, 0.006, 0.005]), "reach the thumb's surface"),
+    (lambda d: d["thumb"].update(abduction_rad=1.0), "outside its limits"),
+    (lambda d: d["finger_template"].update(pulley_radii_m=[0.006] * 6), "index"),
+])
+def test_bad_descriptions_name_the_field(description, change, named):
+    data = yaml.safe_load(yaml.safe_dump(description))
+    change(data)
+    with pytest.raises(DrakeHandError, match=None) as error:
+        hand_spec_from_dict(data)
+    assert named in str(error.value)
+
+
+def test_loader_names_a_missing_companion_field(tmp_path):
+    sdf, companion = write_hand_model(load_hand_spec(), tmp_path / "hand.sdf")
+    data = yaml.safe_load(companion.read_text())
+    del data["digits"][4]["tendon"]
+    companion.write_text(yaml.safe_dump(data))
+    with pytest.raises(DrakeHandError, match="digit thumb has no 'tendon'"):
+        load_hand(str(sdf))
