@@ -15,7 +15,6 @@ import dataclasses
 import json
 import math
 import os
-import re
 import sys
 import tempfile
 from collections.abc import Callable, Sequence
@@ -23,11 +22,13 @@ from pathlib import Path
 
 import numpy as np
 
+from drake_hand.cli_base import COMMANDS, Command, _Parser, describe_finger, register
+from drake_hand.cli_hand import HAND_COMMANDS
 from drake_hand.errors import DrakeHandError, InputError
 from drake_hand.output import contact_label, human_parameter, write_csv_atomic, write_json_atomic
 from drake_hand.physics.closed_form import REDUCTIONS, contact_forces, sort_contacts
 from drake_hand.physics.equilibrium import FRICTION_MODES, solve_equilibrium
-from drake_hand.physics.model import DEFAULT_MODEL, Finger, load_finger, load_plant
+from drake_hand.physics.model import Finger, load_finger, load_plant
 from drake_hand.physics.objects import Cylinder
 from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSolver, check_rest_state
 from drake_hand.physics.simulation import simulate
@@ -48,86 +49,7 @@ UNLIMITED_JOINT_BOUND_rad = math.pi
 # -- the command table --------------------------------------------------------------------------
 
 
-def _show_items(payload: dict) -> None:
-    """The default human output: ``key: value`` for every non-empty item, on one line."""
-    print(", ".join(f"{key}: {value}" for key, value in payload.items() if value))
-
-
-@dataclasses.dataclass(frozen=True)
-class Command:
-    """One subcommand of ``drake-hand``.
-
-    Args:
-        name: what the user types (``drake-hand NAME``).
-        help: one line for ``drake-hand --help``.
-        run: computes the command's result, the JSON object printed with ``--json``
-            (its docstring is the command's description in ``drake-hand NAME --help``).
-        arguments: adds the command's own options to its parser (``--model`` and ``--json``
-            are added to every command).
-        show: prints the result for people (without ``--json``).
-        outputs: ``(option, kind)`` of every destination the command writes, kind
-            "folder" or "file" (``("out", "folder")`` is ``--out``); each is checked before
-            ``run`` starts, so a destination that cannot be written fails at once.
-    """
-
-    name: str
-    help: str
-    run: Callable[[argparse.Namespace], dict]
-    arguments: Callable[[argparse.ArgumentParser], None] = lambda parser: None
-    show: Callable[[dict], None] = _show_items
-    outputs: tuple[tuple[str, str], ...] = ()
-
-
-COMMANDS: dict[str, Command] = {}
-
-
-def register(command: Command) -> Command:
-    """Adds a command to ``drake-hand`` (in the order of ``--help``)."""
-    if command.name in COMMANDS:
-        raise ValueError(f"command {command.name!r} is registered twice")
-    COMMANDS[command.name] = command
-    return command
-
-
 # -- argument types and shared option groups ------------------------------------------------------
-
-
-# A value that starts with a minus sign and a number ("-0.02,0.03", "-1e-3", "-inf"): argparse
-# would take it for an option, since it only knows plain negative numbers such as "-2" or "-0.5".
-_NEGATIVE_NUMBER = re.compile(r"-(\d|\.\d|inf|nan)", re.IGNORECASE)
-
-
-class _Parser(argparse.ArgumentParser):
-    """An ArgumentParser whose usage errors are one line on stderr, status 2, and whose options
-    take values that start with a minus sign (``--center -0.02,0.03`` as ``--center=-0.02,0.03``)."""
-
-    def error(self, message: str) -> None:  # type: ignore[override]
-        sys.stderr.write(f"{self.prog}: error: {message} (see --help)\n")
-        sys.exit(2)
-
-    def parse_known_args(self, args=None, namespace=None):  # type: ignore[override]
-        args = list(sys.argv[1:] if args is None else args)
-        return super().parse_known_args(self._attach_negative_values(args), namespace)
-
-    def _attach_negative_values(self, args: list[str]) -> list[str]:
-        """``OPTION -NUMBER...`` -> ``OPTION=-NUMBER...`` for this parser's options that take one value."""
-        takes_value = {option for action in self._actions if action.nargs is None
-                       for option in action.option_strings}
-        attached: list[str] = []
-        index = 0
-        while index < len(args):
-            token = args[index]
-            if token == "--":
-                attached.extend(args[index:])
-                break
-            following = args[index + 1] if index + 1 < len(args) else ""
-            if token in takes_value and _NEGATIVE_NUMBER.match(following):
-                attached.append(f"{token}={following}")
-                index += 2
-            else:
-                attached.append(token)
-                index += 1
-        return attached
 
 
 def _floats(text: str) -> list[float]:
@@ -279,28 +201,6 @@ def _write_folder(out: str, stem: str, payload: dict, draw: Callable[[Path], obj
 def describe(args: argparse.Namespace) -> dict:
     """The model's joints, tendon routing, springs and phalanges."""
     return describe_finger(load_finger(args.model))
-
-
-def describe_finger(finger: Finger) -> dict:
-    joints = [
-        {
-            "index": i + 1,
-            "name": finger.joint_names[i],
-            "link": finger.link_names[i],
-            "link_length_m": float(finger.link_lengths_m[i]),
-            "pulley_radius_m": float(finger.pulley_radii_m[i]),
-            "stiffness_Nm_per_rad": float(finger.stiffness_Nm_per_rad[i]),
-            "spring_reference_rad": float(finger.spring_reference_rad[i]),
-            "elastic": bool(finger.elastic[i]),
-            "contact_surface_offset_m": float(finger.contact_surface_offset_m[i]),
-        }
-        for i in range(finger.num_links)
-    ]
-    return {
-        "model": finger.model,
-        "joints": joints,
-        "phalanges": {name: list(links) for name, links in finger.phalanges.items()},
-    }
 
 
 def _show_describe(payload: dict) -> None:
@@ -998,6 +898,12 @@ register(Command("sweep-tendon", "contact force on each link against the tendon 
                  arguments=_sweep_arguments, show=_show_sweep, outputs=(("out", "folder"),)))
 
 
+# -- the hand -----------------------------------------------------------------------------------
+
+register(Command("hand", "the whole hand: describe, grasp a cylinder, plan its placement, record",
+                 run=None, subcommands=HAND_COMMANDS))
+
+
 # -- main ---------------------------------------------------------------------------------------
 
 
@@ -1017,12 +923,23 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog=PROGRAM, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     subparsers = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for command in COMMANDS.values():
-        sub = subparsers.add_parser(command.name, help=command.help, description=command.run.__doc__)
-        sub.set_defaults(command_spec=command)
-        sub.add_argument("--model", default=DEFAULT_MODEL, help=f"SDF URL or path (default {DEFAULT_MODEL})")
-        sub.add_argument("--json", action="store_true", help="print one JSON object on stdout")
-        command.arguments(sub)
+        if command.subcommands:
+            group = subparsers.add_parser(command.name, help=command.help, description=command.help)
+            leaves = group.add_subparsers(dest="subcommand", required=True, parser_class=_Parser)
+            for leaf in command.subcommands:
+                _add_command(leaves, leaf)
+        else:
+            _add_command(subparsers, command)
     return parser
+
+
+def _add_command(subparsers, command: Command) -> None:
+    sub = subparsers.add_parser(command.name, help=command.help, description=command.run.__doc__)
+    sub.set_defaults(command_spec=command)
+    sub.add_argument("--model", default=command.model_default,
+                     help=f"SDF URL or path (default {command.model_default})")
+    sub.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    command.arguments(sub)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -359,5 +359,10 @@ def test_every_destination_option_is_checked_before_the_work():
     parser = build_parser()
     subparsers = next(action for action in parser._actions if action.dest == "command")
     for name, command in COMMANDS.items():
-        destinations = {action.dest for action in subparsers.choices[name]._actions if action.dest in ("out", "csv")}
-        assert destinations == {option for option, _ in command.outputs}, name
+        parsers = {name: (subparsers.choices[name], command)}
+        if command.subcommands:  # a group (drake-hand hand ...): check each of its commands
+            group = next(action for action in subparsers.choices[name]._actions if action.dest == "subcommand")
+            parsers = {f"{name} {leaf.name}": (group.choices[leaf.name], leaf) for leaf in command.subcommands}
+        for label, (sub, leaf) in parsers.items():
+            destinations = {action.dest for action in sub._actions if action.dest in ("out", "csv")}
+            assert destinations == {option for option, _ in leaf.outputs}, label

@@ -1,0 +1,119 @@
+"""The command table of ``drake-hand``: one `Command` per subcommand, shared by `drake_hand.cli`
+(the finger's commands, the parser, ``main``) and `drake_hand.cli_hand` (the hand's group)."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import re
+import sys
+from collections.abc import Callable
+
+from drake_hand.physics.model import DEFAULT_MODEL, Finger
+
+
+def _show_items(payload: dict) -> None:
+    """The default human output: ``key: value`` for every non-empty item, on one line."""
+    print(", ".join(f"{key}: {value}" for key, value in payload.items() if value))
+
+
+@dataclasses.dataclass(frozen=True)
+class Command:
+    """One subcommand of ``drake-hand``.
+
+    Args:
+        name: what the user types (``drake-hand NAME``).
+        help: one line for ``drake-hand --help``.
+        run: computes the command's result, the JSON object printed with ``--json``
+            (its docstring is the command's description in ``drake-hand NAME --help``).
+        arguments: adds the command's own options to its parser (``--model`` and ``--json``
+            are added to every command).
+        show: prints the result for people (without ``--json``).
+        outputs: ``(option, kind)`` of every destination the command writes, kind
+            "folder" or "file" (``("out", "folder")`` is ``--out``); each is checked before
+            ``run`` starts, so a destination that cannot be written fails at once.
+        model_default: the default of ``--model``.
+        subcommands: a group's commands (``drake-hand hand grasp``); a group itself has no ``run``.
+    """
+
+    name: str
+    help: str
+    run: Callable[[argparse.Namespace], dict]
+    arguments: Callable[[argparse.ArgumentParser], None] = lambda parser: None
+    show: Callable[[dict], None] = _show_items
+    outputs: tuple[tuple[str, str], ...] = ()
+    model_default: str = DEFAULT_MODEL
+    subcommands: tuple[Command, ...] = ()
+
+
+COMMANDS: dict[str, Command] = {}
+
+
+def register(command: Command) -> Command:
+    """Adds a command to ``drake-hand`` (in the order of ``--help``)."""
+    if command.name in COMMANDS:
+        raise ValueError(f"command {command.name!r} is registered twice")
+    COMMANDS[command.name] = command
+    return command
+
+
+# A value that starts with a minus sign and a number ("-0.02,0.03", "-1e-3", "-inf"): argparse
+# would take it for an option, since it only knows plain negative numbers such as "-2" or "-0.5".
+_NEGATIVE_NUMBER = re.compile(r"-(\d|\.\d|inf|nan)", re.IGNORECASE)
+
+
+class _Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose usage errors are one line on stderr, status 2, and whose options
+    take values that start with a minus sign (``--center -0.02,0.03`` as ``--center=-0.02,0.03``)."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        sys.stderr.write(f"{self.prog}: error: {message} (see --help)\n")
+        sys.exit(2)
+
+    def parse_known_args(self, args=None, namespace=None):  # type: ignore[override]
+        args = list(sys.argv[1:] if args is None else args)
+        return super().parse_known_args(self._attach_negative_values(args), namespace)
+
+    def _attach_negative_values(self, args: list[str]) -> list[str]:
+        """``OPTION -NUMBER...`` -> ``OPTION=-NUMBER...`` for this parser's options that take one value."""
+        takes_value = {option for action in self._actions if action.nargs is None
+                       for option in action.option_strings}
+        attached: list[str] = []
+        index = 0
+        while index < len(args):
+            token = args[index]
+            if token == "--":
+                attached.extend(args[index:])
+                break
+            following = args[index + 1] if index + 1 < len(args) else ""
+            if token in takes_value and _NEGATIVE_NUMBER.match(following):
+                attached.append(f"{token}={following}")
+                index += 2
+            else:
+                attached.append(token)
+                index += 1
+        return attached
+
+
+def describe_finger(finger: Finger) -> dict:
+    joints = [
+        {
+            "index": i + 1,
+            "name": finger.joint_names[i],
+            "link": finger.link_names[i],
+            "link_length_m": float(finger.link_lengths_m[i]),
+            "pulley_radius_m": float(finger.pulley_radii_m[i]),
+            "stiffness_Nm_per_rad": float(finger.stiffness_Nm_per_rad[i]),
+            "spring_reference_rad": float(finger.spring_reference_rad[i]),
+            "elastic": bool(finger.elastic[i]),
+            "contact_surface_offset_m": float(finger.contact_surface_offset_m[i]),
+        }
+        for i in range(finger.num_links)
+    ]
+    return {
+        "model": finger.model,
+        "joints": joints,
+        "phalanges": {name: list(links) for name, links in finger.phalanges.items()},
+    }
+
+
