@@ -3,7 +3,7 @@
 A sweep (a placement map, the reduction check, a design multi-start) is many
 independent solves. Each is a `Task`: a key, the finger as plain data
 (`FingerRecord`: the model URL, a digest of its files and the kinetostatic
-parameters) and a payload of plain data (a placement, friction settings, a
+parameters; a hand's `HandRecord`: its URL and digest) and a payload of plain data (a placement, friction settings, a
 start point). A module-level function ``function(finger, payload)`` computes one
 task's result. Pydrake plants and programs do not pickle, so nothing of Drake
 travels: each worker process rebuilds the `Finger` from its record once and keeps
@@ -48,6 +48,7 @@ from typing import Any
 import numpy as np
 
 from drake_hand.errors import DrakeHandError, InputError, ModelError, SolverError
+from drake_hand.physics.hand_model import Hand, load_hand
 from drake_hand.physics.model import Finger, companion_path, resolve_model_path
 from drake_hand.studies.progress import log, track
 
@@ -124,11 +125,43 @@ class FingerRecord:
 
 
 @dataclasses.dataclass(frozen=True)
+class HandRecord:
+    """A hand model as plain data: its URL and the digest of its files (the hand's parameters all
+    live in them). ``key`` names it in a worker's cache."""
+
+    model: str
+    digest: str
+    key: str
+
+    @classmethod
+    def of(cls, hand: Hand) -> HandRecord:
+        digest = model_digest(hand.model)
+        return cls(hand.model, digest, hashlib.sha256(f"hand {hand.model} {digest}".encode()).hexdigest())
+
+    def build(self) -> Hand:
+        """The `Hand`, after checking that this process has the same model files as the client."""
+        try:
+            digest = model_digest(self.model)
+        except DrakeHandError as error:
+            raise ModelError(f"on worker {socket.gethostname()}: {error}") from None
+        if digest != self.digest:
+            raise ModelError(f"on worker {socket.gethostname()}: the hand model {self.model} differs from the "
+                             "client's; give every worker the same models/ folder (DRAKE_HAND_MODELS)")
+        return load_hand(self.model)
+
+
+def record_of(model: Finger | Hand) -> FingerRecord | HandRecord:
+    """The plain-data record of a finger or a hand."""
+    return HandRecord.of(model) if isinstance(model, Hand) else FingerRecord.of(model)
+
+
+@dataclasses.dataclass(frozen=True)
 class Task:
-    """One solve: its key (a JSON-able value, unique in its sweep), the finger, and a payload of plain data."""
+    """One solve: its key (a JSON-able value, unique in its sweep), the finger (or hand) as a record,
+    and a payload of plain data."""
 
     key: Hashable
-    finger: FingerRecord
+    finger: FingerRecord | HandRecord
     payload: Any
 
 
@@ -148,8 +181,8 @@ def clear_worker_cache() -> None:
     _CACHE.clear()
 
 
-def worker_finger(record: FingerRecord) -> Finger:
-    """The finger of ``record``, built once per process."""
+def worker_finger(record: FingerRecord | HandRecord) -> Finger | Hand:
+    """The finger (or hand) of ``record``, built once per process."""
     return worker_cache(("finger", record.key), record.build)
 
 
@@ -311,11 +344,11 @@ def open_executor(*, workers: int | None = None, scheduler: str | None = None) -
     return LocalPool(workers)
 
 
-def run_all(executor: Executor | None, function: Callable, finger: Finger, payloads: Sequence, *,
+def run_all(executor: Executor | None, function: Callable, finger: Finger | Hand, payloads: Sequence, *,
             description: str = "", unit: str = "task", progress: bool = True) -> list:
     """``function(finger, payload)`` for every payload, on ``executor`` (default: the local pool),
-    in the order of ``payloads``."""
-    record = FingerRecord.of(finger)
+    in the order of ``payloads``; ``finger`` may be a `Hand`."""
+    record = record_of(finger)
     tasks = [Task(index, record, payload) for index, payload in enumerate(payloads)]
     results = dict((executor or LocalPool()).run(function, tasks, description=description, unit=unit,
                                                  progress=progress))
