@@ -219,3 +219,27 @@ def load_hand_plant(model: str = HAND_MODEL, *, time_step: float = 0.0, gravity_
 def load_hand(model: str = HAND_MODEL) -> Hand:
     """The `Hand` record of a hand SDF and its companion file."""
     return load_hand_plant(model)[1]
+
+
+def set_digit_positions(plant: MultibodyPlant, context, hand: Hand, q_by_digit: dict[str, np.ndarray]) -> None:
+    """Sets each named digit's tendon-chain angles (its servos stay where ``context`` has them)."""
+    for name, q in q_by_digit.items():
+        digit = hand.digit(name)
+        q = np.asarray(q, dtype=float)
+        if q.shape != (digit.finger.num_links,) or not np.all(np.isfinite(q)):
+            raise InputError(f"digit {name} needs {digit.finger.num_links} finite joint angles, got {q!r}")
+        instance = plant.GetModelInstanceByName(digit.instance)
+        for joint_name, angle in zip(digit.finger.joint_names, q):
+            plant.GetJointByName(joint_name, instance).set_angle(context, float(angle))
+
+
+def digit_polylines(plant: MultibodyPlant, context, hand: Hand) -> dict[str, np.ndarray]:
+    """Each digit's joints and tip in the world, (n + 1, 3) per digit, at ``context``'s positions."""
+    lines = {}
+    for digit in hand.digits:
+        instance = plant.GetModelInstanceByName(digit.instance)
+        points = [plant.GetBodyByName(name, instance).EvalPoseInWorld(context).translation()
+                  for name in digit.finger.link_names]
+        points.append(plant.GetFrameByName(digit.finger.tip_frame, instance).CalcPoseInWorld(context).translation())
+        lines[digit.name] = np.array(points)
+    return lines

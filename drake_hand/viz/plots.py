@@ -15,7 +15,8 @@ Figures:
 * `plot_friction`: the friction study (Coulomb maps at every mu, where the fixed ratio differs);
 * `plot_plan`, `plot_design`, `plot_fit`: planning, design and identification;
 * `plot_sensor_pins`, `plot_grasp_histories`, `plot_random_vs_planned`: the article's
-  experiments (Fig. 5, 7, 8; `drake_hand.studies.experiments`).
+  experiments (Fig. 5, 7, 8; `drake_hand.studies.experiments`);
+* `plot_hand_grasp`: the hand on its cylinder with the contact forces.
 """
 
 from __future__ import annotations
@@ -461,5 +462,61 @@ def plot_random_vs_planned(results, path) -> Path:
     margins.set_title("margin: random (dots) vs planned (star)")
     margins.grid()
     figure.suptitle("Fig. 8 in simulation: random against planned placements", fontsize=10)
+    figure.tight_layout()
+    return save_figure_atomic(figure, path)
+
+
+_DIGIT_COLORS = {"index": "C0", "middle": "C1", "ring": "C2", "little": "C4", "thumb": "C3", "palm": "0.3"}
+
+
+@_styled
+def plot_hand_grasp(polylines: dict, cylinder, contacts, palm_box_m, path, title: str = "") -> Path:
+    """The hand on its cylinder, side view (along the cylinder's default axis, palm y) and top view.
+
+    Args:
+        polylines: digit -> (n + 1, 3) joints and tip in the palm frame (`hand_model.digit_polylines`).
+        cylinder: the `GraspCylinder`.
+        contacts: `HandContact` records; each drawn as the force the hand applies on the object.
+        palm_box_m: ((x0, x1), (y0, y1), (z0, z1)).
+    """
+    figure, (side, top) = plt.subplots(1, 2, figsize=(10, 4.4))
+    (x0, x1), (y0, y1), (z0, z1) = palm_box_m
+    side.add_patch(Rectangle((x0, z0), x1 - x0, z1 - z0, color="0.85", zorder=0))
+    top.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, color="0.9", zorder=0))
+    c, a, r = np.asarray(cylinder.center_m), np.asarray(cylinder.axis), cylinder.radius_m
+    side.add_patch(Circle((c[0], c[2]), r, fill=False, color="k", lw=1.2))
+    ends = np.array([c - 0.5 * cylinder.length_m * a, c + 0.5 * cylinder.length_m * a])[:, :2]
+    if np.linalg.norm(a[:2]) < 1e-9:  # axis normal to the palm: its outline is a circle
+        top.add_patch(Circle((c[0], c[1]), r, fill=False, color="k", lw=1.2))
+    else:  # its outline: the rectangle of the axis' projection widened by r
+        across = r * np.array([-a[1], a[0]]) / np.linalg.norm(a[:2])
+        corners = np.array([ends[0] + across, ends[1] + across, ends[1] - across, ends[0] - across, ends[0] + across])
+        top.plot(corners[:, 0], corners[:, 1], color="k", lw=1.2)
+    for name, points in polylines.items():
+        color = _DIGIT_COLORS.get(name, "C5")
+        side.plot(points[:, 0], points[:, 2], "-o", color=color, ms=2.5, lw=2, label=name)
+        top.plot(points[:, 0], points[:, 1], "-o", color=color, ms=2.5, lw=2)
+    forces = [c_.force_N for c_ in contacts]
+    scale = 0.03 / max([float(np.linalg.norm(f)) for f in forces] + [1e-9])  # the largest arrow 30 mm
+    for contact, force in zip(contacts, forces):
+        p = np.asarray(contact.point_m)
+        color = _DIGIT_COLORS.get(contact.digit, "C5")
+        side.annotate("", xy=(p[0] + scale * force[0], p[2] + scale * force[2]), xytext=(p[0], p[2]),
+                      arrowprops={"arrowstyle": "->", "color": color, "lw": 1.2})
+        top.annotate("", xy=(p[0] + scale * force[0], p[1] + scale * force[1]), xytext=(p[0], p[1]),
+                     arrowprops={"arrowstyle": "->", "color": color, "lw": 1.2})
+    for axis, (label_x, label_y) in ((side, ("x (toward the fingers) [m]", "z (out of the palm) [m]")),
+                                     (top, ("x [m]", "y (toward the little finger) [m]"))):
+        axis.set_aspect("equal")
+        axis.set_xlabel(label_x)
+        axis.set_ylabel(label_y)
+        axis.grid()
+        axis.autoscale_view()
+    side.set_title("side view (palm y into the page)")
+    top.set_title("top view (looking at the palm)")
+    side.legend(loc="upper left", fontsize=6)
+    largest = max([float(np.linalg.norm(f)) for f in forces], default=0.0)
+    figure.suptitle((title + "; " if title else "") + f"arrows: contact forces on the object (largest {largest:.2f} N "
+                    "= 30 mm)", fontsize=9)
     figure.tight_layout()
     return save_figure_atomic(figure, path)
