@@ -55,10 +55,12 @@ FORCES_PATH = "/forces"
 
 @dataclasses.dataclass(frozen=True)
 class Arrow:
-    """A contact force: point on the finger (m), unit direction of the push, force (N), label."""
+    """A contact force: point on the finger (m), unit direction of the push, force (N), label.
 
-    point_m: tuple[float, float]
-    direction: tuple[float, float]
+    Point and direction are (x, y) in the finger plane, or (x, y, z) for the hand."""
+
+    point_m: tuple[float, ...]
+    direction: tuple[float, ...]
     force_N: float
     label: str = ""
 
@@ -102,20 +104,24 @@ def record(frames: Sequence[Frame], cylinders: Sequence[Cylinder], *, title: str
     visualizer.StopRecording()
     animation = visualizer.get_mutable_recording()
 
-    slots = max(len(frame.arrows) for frame in frames)
+    animate_arrows(meshcat, animation, [(frame.time_s, frame.arrows) for frame in frames])
+    visualizer.PublishRecording()
+    meshcat.SetCameraPose(camera_in_world=[0.04, 0.035, 0.16], target_in_world=[0.04, 0.035, 0.0])
+    return with_overlay(meshcat.StaticHtml(), title, legend)
+
+
+def animate_arrows(meshcat: Meshcat, animation, frames: Sequence[tuple[float, Sequence[Arrow]]]) -> None:
+    """Adds the force arrows of ``(time, arrows)`` frames to a visualizer's recording ``animation``."""
+    slots = max((len(arrows) for _, arrows in frames), default=0)
     for slot in range(slots):
         for kind, color in (("press", PRESS_COLOR), ("pull", PULL_COLOR)):
             meshcat.SetObject(f"{FORCES_PATH}/{slot}/{kind}/shaft", CylinderShape(ARROW_RADIUS_m, 1.0), color)
             meshcat.SetObject(f"{FORCES_PATH}/{slot}/{kind}/head",
                               MeshcatCone(HEAD_LENGTH_m, 2.5 * ARROW_RADIUS_m, 2.5 * ARROW_RADIUS_m), color)
-    for frame in frames:
-        index = animation.frame(frame.time_s)  # the frame the visualizer used for the links
+    for time_s, arrows in frames:
+        index = animation.frame(time_s)  # the frame the visualizer used for the links
         for slot in range(slots):
-            arrow = frame.arrows[slot] if slot < len(frame.arrows) else None
-            _animate_arrow(animation, index, f"{FORCES_PATH}/{slot}", arrow)
-    visualizer.PublishRecording()
-    meshcat.SetCameraPose(camera_in_world=[0.04, 0.035, 0.16], target_in_world=[0.04, 0.035, 0.0])
-    return _with_overlay(meshcat.StaticHtml(), title, legend)
+            _animate_arrow(animation, index, f"{FORCES_PATH}/{slot}", arrows[slot] if slot < len(arrows) else None)
 
 
 def _animate_arrow(animation, index: int, path: str, arrow: Arrow | None) -> None:
@@ -126,12 +132,12 @@ def _animate_arrow(animation, index: int, path: str, arrow: Arrow | None) -> Non
     animation.SetProperty(index, f"{path}/pull", "visible", bool(shown and not pressing))
     if arrow is None:
         arrow = Arrow((0.0, 0.0), (0.0, 1.0), 0.0)
-    direction = np.array([*arrow.direction, 0.0]) * (1.0 if arrow.force_N >= 0 else -1.0)
+    direction = np.array([*arrow.direction, 0.0][:3]) * (1.0 if arrow.force_N >= 0 else -1.0)
     length = max(abs(arrow.force_N) * FORCE_SCALE_m_per_N, 1e-6)
     # The whole arrow, shaft plus head, is `length` long; a short arrow gets a shrunken head.
     head = min(HEAD_LENGTH_m, 0.5 * length)
     shaft = length - head
-    X_WA = RigidTransform(RotationMatrix.MakeFromOneVector(direction, 2), [*arrow.point_m, 0.0])
+    X_WA = RigidTransform(RotationMatrix.MakeFromOneVector(direction, 2), [*arrow.point_m, 0.0][:3])
     animation.SetTransform(index, path, X_WA)
     for kind in ("press", "pull"):
         animation.SetTransform(index, f"{path}/{kind}/shaft", RigidTransform([0.0, 0.0, 0.5 * shaft]))
@@ -142,7 +148,7 @@ def _animate_arrow(animation, index: int, path: str, arrow: Arrow | None) -> Non
         animation.SetProperty(index, f"{path}/{kind}/head", "scale", [1.0, 1.0, head / HEAD_LENGTH_m])
 
 
-def _with_overlay(page: str, title: str, legend: Sequence[str]) -> str:
+def with_overlay(page: str, title: str, legend: Sequence[str]) -> str:
     items = "".join(f"<li>{html.escape(line)}</li>" for line in legend)
     overlay = (
         '<div id="drake-hand-legend" style="position:absolute;top:8px;left:8px;z-index:10;max-width:40em;'
