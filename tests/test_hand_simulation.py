@@ -1,0 +1,218 @@
+"""The hand grasping a cylinder in the SAP simulation: independent checks of its answers.
+
+Placement: a 60 mm cylinder across the palm (axis along palm y) in front of the palm, its
+centre 1 mm more than R above the palmar face and overhanging the palm's distal edge by
+R/3 (centre x = L/2 - 2R/3), so that the fingers, flexing up from the edge, meet its side
+with the proximal phalanx and its top with the distal one, and the thumb its wrist side.
+Everything is computed from the hand's palm box and R, nothing from a link thickness.
+
+Friction: the shipped SDF gives the fingers mu 0.5 but the thumb and palm mu 0 (the
+hand description's default contact properties), so the tests set mu = 0.5 on every
+digit (the palm stays frictionless). The thumb pulls harder than the fingers (20 N vs
+5 N): four fingers pulling toward the wrist otherwise squeeze a free cylinder out past
+the thumb (seen in simulation at equal tensions).
+"""
+
+import math
+
+import numpy as np
+import pytest
+from pydrake.multibody.tree import JacobianWrtVariable
+
+from drake_hand.errors import InputError
+from drake_hand.physics.hand_model import load_hand, load_hand_plant
+from drake_hand.physics.hand_simulation import build_hand_scene, resisted_force, simulate_hand_grasp
+from drake_hand.physics.objects import GraspCylinder
+
+D_m = 0.06
+MU = 0.5
+FINGER_N = 5.0
+THUMB_N = 20.0
+LIGHT_kg = 0.05  # a light plastic cylinder: the 5 N fingers hold it against gravity
+G_m_per_s2 = 9.81
+
+
+@pytest.fixture(scope="module")
+def hand():
+    return load_hand()
+
+
+def in_front_of_palm(hand, D, *, mass_kg=0.2, beyond_edge_m=None, clearance_m=0.001) -> GraspCylinder:
+    """Axis along palm y; centre x = L/2 - R + beyond_edge (default R/3), z = R + clearance."""
+    R = D / 2
+    beyond = R / 3 if beyond_edge_m is None else beyond_edge_m
+    return GraspCylinder(D, (hand.palm_box_m[0][1] - R + beyond, 0.0, hand.palm_box_m[2][1] + R + clearance_m),
+                         mass_kg=mass_kg)
+
+
+def tensions(hand, fingers_N=FINGER_N, thumb_N=THUMB_N) -> dict:
+    return {name: (thumb_N if hand.digit(name).is_thumb else fingers_N) for name in hand.digit_names}
+
+
+@pytest.fixture(scope="module")
+def fixed_grasp(hand):
+    cylinder = in_front_of_palm(hand, D_m)
+    return cylinder, simulate_hand_grasp(cylinder, tensions(hand), mu=MU)
+
+
+@pytest.fixture(scope="module")
+def free_grasp(hand):
+    cylinder = in_front_of_palm(hand, D_m, mass_kg=LIGHT_kg)
+    return cylinder, simulate_hand_grasp(cylinder, tensions(hand), free=True, mu=MU, hold_time_s=1.0)
+
+
+def test_fixed_grasp_every_digit_touches(hand, fixed_grasp):
+    _, result = fixed_grasp
+    for name in hand.digit_names:
+        assert result.contact_links(name), f"{name} does not touch the cylinder"
+    assert [entry["name"] for entry in result.fingers()] == list(hand.digit_names)
+    assert result.held is None and result.object_displacement_norm_m == 0.0  # fixed object
+    # At rest up to SAP's friction creep (measured ~3e-3 rad/s); anything near a closing
+    # finger's speed (~1 rad/s) would mean it never came to rest.
+    assert result.max_joint_speed_rad_per_s < 0.1
+
+
+def test_fixed_grasp_contacts_lie_on_the_cylinder(fixed_grasp):
+    """Geometry: each contact point is on the side, its normal radial into the axis, friction in the cone."""
+    cylinder, result = fixed_grasp
+    center, axis = np.asarray(cylinder.center_m), np.asarray(cylinder.axis)
+    for contact in result.contacts:
+        offset = center - np.asarray(contact.point_m)
+        radial = offset - (offset @ axis) * axis
+        # The point is the middle of the penetration (~1e-6 m per N at 1e6 N/m): 0.1 mm.
+        assert np.linalg.norm(radial) == pytest.approx(cylinder.radius_m, abs=1e-4)
+        # The normal is the radial direction toward the axis, to the accuracy of Drake's
+        # capsule-cylinder penetration (FCL's GJK/EPA on micrometre depths: measured up to
+        # 0.11 rad off): 0.2 rad, and never along the axis.
+        radial_unit = radial / np.linalg.norm(radial)
+        assert math.acos(min(1.0, float(np.dot(contact.normal, radial_unit)))) < 0.2
+        assert abs(float(np.dot(contact.normal, axis))) < 1e-3
+        assert contact.normal_force_N > 0
+        # Coulomb cone (the palm is frictionless): |f_t| <= mu f_n, 1e-6 N for rounding.
+        mu = 0.0 if contact.digit == "palm" else MU
+        assert np.linalg.norm(contact.friction_N) <= mu * contact.normal_force_N + 1e-6
+
+
+def test_fixed_grasp_contact_forces_balance_the_tendons(hand, fixed_grasp):
+    """Per joint: T r_i - k_i (q_i - q0_i) + (J_i^T F_hand)_i = 0, with our own plant's Jacobians.
+
+    T r from the tendon's moment arms, the springs from the finger record (the thumb's
+    abduction: its servo), F_hand = -(force on the object) at each reported contact point;
+    no gravity (fixed object). Nothing comes from the simulation but q and the contacts.
+    """
+    _, result = fixed_grasp
+    plant, _ = load_hand_plant()
+    context = plant.CreateDefaultContext()
+    for digit in hand.digits:
+        instance = plant.GetModelInstanceByName(digit.instance)
+        for name, angle in result.joints_rad[digit.name].items():
+            plant.GetJointByName(name, instance).set_angle(context, angle)
+    tau_contact = np.zeros(plant.num_velocities())
+    world = plant.world_frame()
+    for contact in result.contacts:
+        if contact.digit == "palm":
+            continue  # welded: no joint to balance
+        instance = plant.GetModelInstanceByName(hand.digit(contact.digit).instance)
+        frame = plant.GetBodyByName(hand.digit(contact.digit).finger.link_names[contact.link - 1],
+                                    instance).body_frame()
+        p_BC = frame.CalcPoseInWorld(context).inverse() @ np.asarray(contact.point_m)
+        J = plant.CalcJacobianTranslationalVelocity(context, JacobianWrtVariable.kV, frame, p_BC, world, world)
+        tau_contact -= J.T @ contact.force_N
+    tendon = result.tendon_N
+    for digit in hand.digits:
+        finger = digit.finger
+        instance = plant.GetModelInstanceByName(digit.instance)
+        rows = []
+        for i, name in enumerate(finger.joint_names):
+            v = plant.GetJointByName(name, instance).velocity_start()
+            spring = -finger.stiffness_Nm_per_rad[i] * (result.joints_rad[digit.name][name]
+                                                        - finger.spring_reference_rad[i])
+            rows.append((plant.GetJointByName(name, instance), tendon[digit.name] * finger.pulley_radii_m[i],
+                         spring + tau_contact[v]))
+        for servo in digit.servos:
+            v = plant.GetJointByName(servo.joint, instance).velocity_start()
+            rows.append((plant.GetJointByName(servo.joint, instance), 0.0,
+                         -servo.stiffness_Nm_per_rad * (result.joints_rad[digit.name][servo.joint] - servo.command_rad)
+                         + tau_contact[v]))
+        for joint, tendon_Nm, rest_Nm in rows:
+            q = result.joints_rad[digit.name][joint.name()]
+            # The creep (joints at ~3e-3 rad/s, damping 2e-4 N m s) and the contact compliance leave
+            # a residual far below the smallest tendon torque in play (5 N x 4 mm = 0.02 N m):
+            # 2 % of it (measured ~1e-4 N m).
+            tolerance = 0.02 * FINGER_N * 0.004
+            # On a limit (1e-3 rad: the limit constraint's compliance) the limit's reaction takes
+            # the rest, and it can only push the joint off the limit.
+            if q > joint.position_upper_limits()[0] - 1e-3:
+                assert tendon_Nm + rest_Nm > -tolerance, (digit.name, joint.name())
+                assert (digit.name, joint.name()) in result.joints_at_limit
+            elif q < joint.position_lower_limits()[0] + 1e-3:
+                assert tendon_Nm + rest_Nm < tolerance, (digit.name, joint.name())
+            else:
+                assert tendon_Nm + rest_Nm == pytest.approx(0.0, abs=tolerance), (digit.name, joint.name())
+
+
+def test_free_cylinder_is_held_and_its_contacts_carry_its_weight(hand, free_grasp):
+    cylinder, result = free_grasp
+    assert result.held, result.unsettled_reason
+    assert result.object_displacement_norm_m < result.held_displacement_m
+    assert result.release_time_s is not None and result.sim_time_s >= result.release_time_s + 1.0 - 1e-9
+    # Newton on the object at rest: the contact forces cancel its weight m g (+y, the glass pose).
+    # The creep leaves the object at ~3e-4 m/s, nearly unaccelerated: 5 % of m g.
+    net = sum((contact.force_N for contact in result.contacts), np.zeros(3))
+    np.testing.assert_allclose(net, [0.0, -LIGHT_kg * G_m_per_s2, 0.0], atol=0.05 * LIGHT_kg * G_m_per_s2)
+    assert sum(len(result.contact_links(name)) for name in hand.digit_names) >= len(hand.digit_names)
+
+
+def test_free_cylinder_beyond_the_fingertips_drops(hand):
+    """Placed beyond the longest finger's reach, nothing touches it: it falls freely along gravity."""
+    reach = max(float(np.sum(digit.finger.link_lengths_m)) for digit in hand.digits if not digit.is_thumb)
+    cylinder = in_front_of_palm(hand, D_m, mass_kg=LIGHT_kg, beyond_edge_m=reach + D_m + 0.01)
+    result = simulate_hand_grasp(cylinder, tensions(hand), free=True, mu=MU, max_closing_s=0.2)
+    assert result.held is False and "dropped" in result.unsettled_reason
+    assert result.object_displacement_norm_m > result.held_displacement_m
+    # Free fall: the displacement is along +y (gravity), other components from the sampling only.
+    d = result.object_displacement_m
+    assert d[1] > 0.99 * np.linalg.norm(d)
+    # It fell for about sqrt(2 x / g) after release: within one 10 ms sample.
+    fall = math.sqrt(2 * d[1] / G_m_per_s2)
+    assert result.sim_time_s - result.release_time_s == pytest.approx(fall, abs=0.011)
+
+
+def test_one_finger_pulling_drops_the_cylinder(hand):
+    cylinder = in_front_of_palm(hand, D_m, mass_kg=LIGHT_kg)
+    result = simulate_hand_grasp(cylinder, {"little": FINGER_N}, free=True, mu=MU, max_closing_s=0.2)
+    assert result.tendon_N["little"] == FINGER_N and result.tendon_N["index"] == 0.0
+    assert result.held is False
+
+
+def test_bad_input_is_refused_in_one_line(hand):
+    cylinder = in_front_of_palm(hand, D_m)
+    with pytest.raises(InputError, match="unknown digits"):
+        build_hand_scene(cylinder, {"pinky": 3.0})
+    with pytest.raises(InputError):
+        build_hand_scene(cylinder, -1.0)
+    with pytest.raises(InputError, match="free object"):
+        build_hand_scene(cylinder, 1.0, push=True)
+    with pytest.raises(InputError, match="GraspCylinder"):
+        build_hand_scene((0.06, (0.0, 0.0, 0.05)), 1.0)
+    with pytest.raises(InputError, match="directions"):
+        resisted_force(cylinder, 1.0, directions=("up",))
+
+
+def test_axial_pushes_measure_the_friction_and_the_weight(hand, free_grasp):
+    """Pushing along the axis (+-y) slides the object against mu sum f_n (normals are radial).
+
+    Independent prediction from the held grasp's contacts: +y (with gravity) resists
+    mu sum f_n - m g, -y resists mu sum f_n + m g. Their mean is the friction capacity (to
+    15 %: the normal forces shift under the load and the ramp overshoots by
+    ~rate (6 m x / rate)^(1/3) = 0.2 N), and -y resists more than +y.
+    """
+    cylinder, held = free_grasp
+    pushes = resisted_force(cylinder, tensions(hand), mu=MU, directions=("+y", "-y"), rate_N_per_s=2.0,
+                            max_force_N=5.0, hold_time_s=1.0)
+    assert pushes.grasp.held
+    capacity = MU * sum(c.normal_force_N for c in held.contacts if c.digit != "palm")
+    up, down = pushes.resisted_N["+y"], pushes.resisted_N["-y"]
+    assert not pushes.capped["+y"] and not pushes.capped["-y"]
+    assert (up + down) / 2 == pytest.approx(capacity, rel=0.15)
+    assert down > up
