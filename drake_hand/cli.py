@@ -17,15 +17,25 @@ import math
 import os
 import sys
 import tempfile
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
-from drake_hand.cli_base import COMMANDS, Command, _Parser, describe_finger, register
+from drake_hand.cli_base import (
+    COMMANDS,
+    Command,
+    _add_engine,
+    _executor,
+    _floats,
+    _Parser,
+    _write_folder,
+    describe_finger,
+    register,
+)
 from drake_hand.cli_hand import HAND_COMMANDS
 from drake_hand.errors import DrakeHandError, InputError
-from drake_hand.output import contact_label, human_parameter, write_csv_atomic, write_json_atomic
+from drake_hand.output import contact_label, human_parameter, write_csv_atomic
 from drake_hand.physics.closed_form import REDUCTIONS, contact_forces, sort_contacts
 from drake_hand.physics.equilibrium import FRICTION_MODES, solve_equilibrium
 from drake_hand.physics.model import Finger, load_finger, load_plant
@@ -34,7 +44,6 @@ from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSol
 from drake_hand.physics.simulation import simulate
 from drake_hand.physics.statics import DrakeStatics
 from drake_hand.studies.crosscheck import cross_check
-from drake_hand.studies.executor import Executor, open_executor
 from drake_hand.studies.progress import timed_part
 from drake_hand.studies.sweep import summary_rows, summary_table, tendon_sweep, write_sweep
 
@@ -50,13 +59,6 @@ UNLIMITED_JOINT_BOUND_rad = math.pi
 
 
 # -- argument types and shared option groups ------------------------------------------------------
-
-
-def _floats(text: str) -> list[float]:
-    try:
-        return [float(item) for item in text.split(",") if item.strip()]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from None
 
 
 def _ints(text: str) -> list[int]:
@@ -123,20 +125,6 @@ def _add_reduction(parser: argparse.ArgumentParser, default: str = "elastic", he
                         help=help_text or f"{default} (default) or {'contact' if default == 'elastic' else 'elastic'}")
 
 
-def _add_engine(parser: argparse.ArgumentParser) -> None:
-    """--workers N (the local process pool, the default) or --scheduler ADDRESS (Dask)."""
-    engine = parser.add_mutually_exclusive_group()
-    engine.add_argument("--workers", type=int, default=None, metavar="N",
-                        help="processes of the local pool (default: every core)")
-    engine.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                        help="run on a Dask cluster: a scheduler address (tcp://host:8786), or local:N for N "
-                             "worker processes started for this run (needs pip install 'drake-hand[dask]')")
-
-
-def _executor(args: argparse.Namespace) -> Executor:
-    return open_executor(workers=args.workers, scheduler=args.scheduler)
-
-
 def _check_destination(option: str, path: str, kind: str) -> None:
     """Refuses, before any work, a destination ``path`` (kind "folder" or "file") that cannot be written."""
     target = Path(path)
@@ -184,15 +172,6 @@ def _joint_angles(args: argparse.Namespace) -> tuple[Finger, np.ndarray]:
             raise InputError(f"--q: joint {index + 1} ({name}) angle {q[index]:.6g} rad is beyond "
                              f"{bound:.6g} rad ({source}); give angles in rad within [{lower:.4g}, {upper:.4g}]")
     return finger, q
-
-
-def _write_folder(out: str, stem: str, payload: dict, draw: Callable[[Path], object]) -> dict:
-    """The tail of the folder commands: ``OUT/STEM.png`` drawn by ``draw``, then ``OUT/STEM.json``
-    holding ``payload`` with the figure's path (the JSON is the last file written)."""
-    folder = Path(out)
-    payload["plot"] = str(draw(folder / f"{stem}.png"))
-    write_json_atomic(folder / f"{stem}.json", payload)
-    return payload
 
 
 # -- describe -----------------------------------------------------------------------------------

@@ -8,8 +8,11 @@ import dataclasses
 import re
 import sys
 from collections.abc import Callable
+from pathlib import Path
 
+from drake_hand.output import write_json_atomic
 from drake_hand.physics.model import DEFAULT_MODEL, Finger
+from drake_hand.studies.executor import Executor, open_executor
 
 
 def _show_items(payload: dict) -> None:
@@ -117,3 +120,34 @@ def describe_finger(finger: Finger) -> dict:
     }
 
 
+# -- argument types and shared option groups ------------------------------------------------------
+
+
+def _floats(text: str) -> list[float]:
+    try:
+        return [float(item) for item in text.split(",") if item.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from None
+
+
+def _add_engine(parser: argparse.ArgumentParser) -> None:
+    """--workers N (the local process pool, the default) or --scheduler ADDRESS (Dask)."""
+    engine = parser.add_mutually_exclusive_group()
+    engine.add_argument("--workers", type=int, default=None, metavar="N",
+                        help="processes of the local pool (default: every core)")
+    engine.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                        help="run on a Dask cluster: a scheduler address (tcp://host:8786), or local:N for N "
+                             "worker processes started for this run (needs pip install 'drake-hand[dask]')")
+
+
+def _executor(args: argparse.Namespace) -> Executor:
+    return open_executor(workers=args.workers, scheduler=args.scheduler)
+
+
+def _write_folder(out: str, stem: str, payload: dict, draw: Callable[[Path], object]) -> dict:
+    """The tail of the folder commands: ``OUT/STEM.png`` drawn by ``draw``, then ``OUT/STEM.json``
+    holding ``payload`` with the figure's path (the JSON is the last file written)."""
+    folder = Path(out)
+    payload["plot"] = str(draw(folder / f"{stem}.png"))
+    write_json_atomic(folder / f"{stem}.json", payload)
+    return payload

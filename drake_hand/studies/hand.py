@@ -1,0 +1,303 @@
+"""The hand grasping a cylinder: per-digit answers, grasp quality, planning, random vs planned.
+
+Built on the hand's quasi-static frictional grasp (`drake_hand.physics.hand_quasistatic`,
+the reference here: it comes to rest exactly, on a linearised cone) and, as a check, its
+SAP simulation (`drake_hand.physics.hand_simulation`); the quality measures are
+`drake_hand.physics.grasp_quality`'s (DESIGN.md §7).
+
+* `grasp_answer`: what ``drake-hand hand grasp`` prints: per digit its contacts (link,
+  normal force, mode) and whether its contact state is stable; the object's displacement
+  and whether it is held; force closure, the Ferrari-Canny epsilon and the grasp stiffness.
+  A digit's contact state is *stable* when it touches and every one of its contacts
+  carries at least `STABLE_FORCE_N` and sticks (none at the cone's edge, sliding); it is
+  *multi-contact* when two or more of its links touch.
+* `plan_placement`: the article's Sec. 5.3 question for the hand: where to put the object
+  (the cylinder's centre over the palm's centre line, axis across the palm; its x and its
+  height above the palm on a grid) so that, placed there by an arm and released, it is
+  held, the most digits reach a stable multi-contact set, and among those the largest
+  epsilon.
+* `random_vs_planned`: free objects released at random placements of the same box and at
+  the planned one: contacts per digit, held or dropped, epsilon.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+
+import numpy as np
+
+from drake_hand.errors import DrakeHandError, InputError
+from drake_hand.physics.contact import HandContact
+from drake_hand.physics.grasp_quality import (
+    contact_stiffness_matrix,
+    grasp_matrix,
+    grasp_quality,
+    grasp_stiffness,
+    stiffness_summary,
+)
+from drake_hand.physics.hand_model import Hand
+from drake_hand.physics.hand_quasistatic import (
+    DEFAULT_GRASP_TENDON_N,
+    HandGraspResult,
+    HandGraspSolver,
+    HandQuasistaticParameters,
+)
+from drake_hand.physics.objects import GraspCylinder
+from drake_hand.studies.executor import Executor, LocalPool, run_all
+
+# A contact carrying less normal force (N) is not a stable contact (a grazing touch).
+STABLE_FORCE_N = 0.01
+# The hand-object contact stiffness of the grasp stiffness (N/m): the hand SDF's point
+# stiffness, 2e6 N/m on each side, in series.
+CONTACT_STIFFNESS_N_per_m = 1.0e6
+# The friction coefficient of the hand studies: the hand model's rubber pads.
+HAND_MU = 0.5
+# A released object that comes to rest within this distance (m) of where it was placed is
+# held. Without gravity a released cylinder already settles into the hand by ~12 mm where
+# all digits touch it (the fingers push it toward the thumb, which yields), so 20 mm tells
+# settling from falling out or rolling away.
+HELD_DISPLACEMENT_m = 0.02
+# The placement box, as offsets of the cylinder's distal side beyond the palm's distal edge
+# (m) and as gaps between the cylinder and the palmar face (m).
+PLAN_OFFSETS_m = (-0.015, 0.025)
+PLAN_GAPS_m = (0.001, 0.02)
+
+
+# -- one grasp ------------------------------------------------------------------------------------
+
+
+def digit_answers(contacts: Sequence[HandContact], digits: Sequence[str]) -> list[dict]:
+    """Per digit (in ``digits``' order): its contacts (link, normal force, mode), links, stable, multi-contact."""
+    answers = []
+    for name in digits:
+        own = sorted((c for c in contacts if c.digit == name), key=lambda c: c.link)
+        loaded = [c for c in own if c.normal_force_N >= STABLE_FORCE_N]
+        links = sorted({c.link for c in own})
+        answers.append({
+            "name": name,
+            "contacts": [{"link": c.link, "normal_force_N": c.normal_force_N,
+                          "friction_N": float(np.linalg.norm(c.friction_N)), "mode": c.mode} for c in own],
+            "links": links,
+            "multi_contact": len(links) >= 2,
+            "stable": bool(own) and len(loaded) == len(own) and all(c.mode != "sliding" for c in own),
+        })
+    return answers
+
+
+def quality_of(contacts: Sequence[HandContact], center_m, radius_m: float, mu: float, *,
+               hand_jacobian: np.ndarray | None = None, joint_stiffness: np.ndarray | None = None,
+               edges: int = 8, contact_stiffness_N_per_m: float = CONTACT_STIFFNESS_N_per_m) -> dict:
+    """Force closure, epsilon (torques over rho = the object's radius) and, given J and Kq, the grasp stiffness."""
+    loaded = [c for c in contacts if c.normal_force_N > 0]
+    if not loaded:
+        return {"force_closure": False, "epsilon": 0.0, "torque_scale_m": radius_m, "wrench_rank": 0,
+                "contacts": 0, "grasp_stiffness": None, "stiffness": None}
+    points = np.array([c.point_m for c in loaded])
+    normals = np.array([c.normal for c in loaded])
+    quality = grasp_quality(points, normals, center_m, mu, torque_scale_m=radius_m, edges=edges)
+    answer = {"force_closure": quality.force_closure, "epsilon": quality.epsilon, "torque_scale_m": radius_m,
+              "wrench_rank": quality.wrench_rank, "contacts": len(loaded), "grasp_stiffness": None,
+              "stiffness": None}
+    if hand_jacobian is not None and joint_stiffness is not None:
+        G = grasp_matrix(points, normals, center_m)
+        Kc = contact_stiffness_matrix(normals, contact_stiffness_N_per_m)
+        K = grasp_stiffness(G, hand_jacobian, joint_stiffness, Kc)
+        answer["grasp_stiffness"] = K.tolist()
+        answer["stiffness"] = stiffness_summary(K, torque_scale_m=radius_m).as_dict()
+    return answer
+
+
+def grasp_quality_of(result: HandGraspResult, *, contact_stiffness_N_per_m: float = CONTACT_STIFFNESS_N_per_m) -> dict:
+    """`quality_of` the loaded contacts of a quasi-static grasp, with its hand Jacobian and joint stiffness."""
+    loaded = [index for index, c in enumerate(result.contacts) if c.normal_force_N > 0]
+    rows = np.concatenate([np.arange(3 * i, 3 * i + 3) for i in loaded]) if loaded else np.zeros(0, dtype=int)
+    return quality_of(result.contacts, result.object_center_m, result.cylinder.radius_m, result.parameters.mu,
+                      hand_jacobian=result.hand_jacobian[rows], joint_stiffness=result.joint_stiffness,
+                      edges=result.parameters.cone_edges, contact_stiffness_N_per_m=contact_stiffness_N_per_m)
+
+
+def grasp_answer(result: HandGraspResult, quality: dict | None = None) -> dict:
+    """The JSON answer of one grasp (the issue's keys first; `HandGraspResult.as_dict` for the rest)."""
+    quality = quality if quality is not None else grasp_quality_of(result)
+    digits = list(result.q_rad)
+    return {
+        "fingers": digit_answers(result.contacts, digits),
+        "palm_contacts": [c.as_dict() for c in result.contacts if c.digit == "palm"],
+        "object_displacement_m": result.displacement_m,
+        "object_displacement_vector_m": result.object_displacement_m.tolist(),
+        "object_rotation_rad": result.rotation_rad,
+        "held": result.held,
+        "force_closure": quality["force_closure"],
+        "epsilon": quality["epsilon"],
+        "torque_scale_m": quality["torque_scale_m"],
+        "grasp_stiffness": quality["grasp_stiffness"],
+        "stiffness": quality["stiffness"],
+        "cylinder": result.cylinder.as_dict(),
+        "free": result.free,
+        "mu": result.parameters.mu,
+        "cone_edges": result.parameters.cone_edges,
+        "tendon_N": dict(result.tendon_N),
+        "q_rad": {name: q.tolist() for name, q in result.q_rad.items()},
+        "residual_Nm": result.residual_Nm,
+        "object_residual_N": result.object_residual_N,
+        "max_penetration_m": result.max_penetration_m,
+        "programs": result.programs,
+        "solve_time_s": result.solve_time_s,
+    }
+
+
+# -- placements -----------------------------------------------------------------------------------
+
+
+def placed_cylinder(hand: Hand, diameter_m: float, offset_m: float, gap_m: float, *, y_m: float = 0.0,
+                    length_m: float = 0.15, mass_kg: float = 0.2) -> GraspCylinder:
+    """A cylinder across the palm (axis along y): its distal side ``offset_m`` beyond the palm's
+    distal edge, ``gap_m`` above the palmar face, its centre at ``y_m``."""
+    (_, x1), _, _ = hand.palm_box_m
+    radius = 0.5 * diameter_m
+    return GraspCylinder(diameter_m, (x1 - radius + offset_m, y_m, radius + gap_m), length_m=length_m,
+                         mass_kg=mass_kg)
+
+
+def _summary(answer: dict) -> dict:
+    fingers = answer["fingers"]
+    return {"links": {f["name"]: f["links"] for f in fingers},
+            "forces_N": {f["name"]: [c["normal_force_N"] for c in f["contacts"]] for f in fingers},
+            "stable_multi": sum(1 for f in fingers if f["stable"] and f["multi_contact"]),
+            "touching": sum(1 for f in fingers if f["links"]),
+            "palm": bool(answer["palm_contacts"]), "epsilon": answer["epsilon"],
+            "force_closure": answer["force_closure"], "held": answer["held"],
+            "displacement_m": answer["object_displacement_m"]}
+
+
+def _grasp_task(hand: Hand, payload: dict) -> dict:
+    """One grasp of a placement: plain data in (placement, tension, friction, free), plain data out."""
+    cylinder = placed_cylinder(hand, payload["diameter_m"], payload["offset_m"], payload["gap_m"],
+                               y_m=payload.get("y_m", 0.0), mass_kg=payload.get("mass_kg", 0.2))
+    cell = {key: payload[key] for key in ("offset_m", "gap_m")} | {"y_m": payload.get("y_m", 0.0),
+                                                                     "center_m": list(cylinder.center_m)}
+    parameters = HandQuasistaticParameters(mu=payload["mu"], held_displacement_m=payload["held_displacement_m"])
+    try:
+        result = HandGraspSolver(cylinder, parameters, model=hand.model, free=payload["free"]).grasp(
+            payload["tendon_N"])
+        return cell | {"error": None} | _summary(grasp_answer(result))
+    except InputError as error:  # overlaps the palm or the open hand: not a placement
+        return cell | {"error": f"invalid: {error}"}
+    except DrakeHandError as error:  # a grasp that never settles
+        return cell | {"error": f"failed: {error}"}
+
+
+@dataclasses.dataclass(frozen=True)
+class HandPlan:
+    """The placement grid and its best cell.
+
+    Args:
+        diameter_m, tendon_N, mu, mass_kg, held_displacement_m: what was solved.
+        offsets_m, gaps_m: the grid's axes.
+        cells: per (offset, gap) the grasp's summary (``error`` set when it is no placement).
+        best: index of the planned cell in ``cells`` (None: no valid cell).
+    """
+
+    diameter_m: float
+    tendon_N: float
+    mu: float
+    mass_kg: float
+    held_displacement_m: float
+    offsets_m: tuple[float, ...]
+    gaps_m: tuple[float, ...]
+    cells: tuple[dict, ...]
+    best: int | None
+
+    def cylinder(self, hand: Hand) -> GraspCylinder:
+        if self.best is None:
+            raise InputError(f"no placement of the D = {self.diameter_m} m cylinder is valid on the grid: "
+                             "widen the grid or change the diameter")
+        cell = self.cells[self.best]
+        return placed_cylinder(hand, self.diameter_m, cell["offset_m"], cell["gap_m"], mass_kg=self.mass_kg)
+
+    def as_dict(self) -> dict:
+        return {"diameter_m": self.diameter_m, "tendon_N": self.tendon_N, "mu": self.mu, "mass_kg": self.mass_kg,
+                "held_displacement_m": self.held_displacement_m,
+                "offsets_m": list(self.offsets_m), "gaps_m": list(self.gaps_m), "cells": list(self.cells),
+                "best": self.best}
+
+
+def _score(cell: dict) -> tuple:
+    return (bool(cell["held"]), cell["stable_multi"], cell["touching"], cell["epsilon"])
+
+
+def plan_placement(hand: Hand, diameter_m: float, *, tendon_N: float = DEFAULT_GRASP_TENDON_N, mu: float = HAND_MU,
+                   mass_kg: float = 0.2, offsets: int = 5, gaps: int = 4,
+                   held_displacement_m: float = HELD_DISPLACEMENT_m, executor: Executor | None = None,
+                   progress: bool = True) -> HandPlan:
+    """The grid search of the placement (module docstring): at each placement the free object is placed,
+    the hand closes, the object is released; the plan holds it, with the most stable multi-contact
+    digits, then the most touching digits, then the largest epsilon."""
+    if offsets < 1 or gaps < 1:
+        raise InputError(f"the placement grid needs at least 1 x 1 cells, got {offsets} x {gaps}")
+    offset_values = tuple(float(v) for v in np.linspace(*PLAN_OFFSETS_m, offsets))
+    gap_values = tuple(float(v) for v in np.linspace(*PLAN_GAPS_m, gaps))
+    payloads = [{"diameter_m": diameter_m, "offset_m": o, "gap_m": g, "tendon_N": tendon_N, "mu": mu, "free": True,
+                 "mass_kg": mass_kg, "held_displacement_m": held_displacement_m}
+                for o in offset_values for g in gap_values]
+    cells = run_all(executor or LocalPool(1), _grasp_task, hand, payloads, description="hand placements",
+                    unit="placement", progress=progress)
+    valid = [index for index, cell in enumerate(cells) if cell["error"] is None]
+    best = max(valid, key=lambda index: _score(cells[index])) if valid else None
+    return HandPlan(diameter_m, tendon_N, mu, mass_kg, held_displacement_m, offset_values, gap_values, tuple(cells),
+                    best)
+
+
+def random_vs_planned(hand: Hand, plan: HandPlan, *, count: int = 12, seed: int = 0, y_spread_m: float = 0.01,
+                      executor: Executor | None = None, progress: bool = True) -> dict:
+    """Free cylinders released at ``count`` random placements of the plan's box (and up to ``y_spread_m``
+    off the centre line) and at the planned one, at the plan's tension, friction and mass."""
+    if count < 1:
+        raise InputError(f"random_vs_planned needs at least one random placement, got {count}")
+    rng = np.random.default_rng(seed)
+    common = {"diameter_m": plan.diameter_m, "tendon_N": plan.tendon_N, "mu": plan.mu, "free": True,
+              "mass_kg": plan.mass_kg, "held_displacement_m": plan.held_displacement_m}
+    randoms = [common | {"offset_m": float(rng.uniform(*PLAN_OFFSETS_m)), "gap_m": float(rng.uniform(*PLAN_GAPS_m)),
+                         "y_m": float(rng.uniform(-y_spread_m, y_spread_m))} for _ in range(count)]
+    planned_cell = plan.cells[plan.best] if plan.best is not None else None
+    payloads = randoms + ([common | {"offset_m": planned_cell["offset_m"], "gap_m": planned_cell["gap_m"]}]
+                          if planned_cell else [])
+    outcomes = run_all(executor or LocalPool(1), _grasp_task, hand, payloads, description="random vs planned",
+                       unit="grasp", progress=progress)
+    random_outcomes, planned = outcomes[:count], (outcomes[count] if planned_cell else None)
+    return {"diameter_m": plan.diameter_m, "tendon_N": plan.tendon_N, "mu": plan.mu, "mass_kg": plan.mass_kg,
+            "held_displacement_m": plan.held_displacement_m,
+            "seed": seed, "random": random_outcomes, "planned": planned,
+            "summary": summarize_outcomes(random_outcomes, planned, [d.name for d in hand.digits])}
+
+
+def summarize_outcomes(random_outcomes: Sequence[dict], planned: dict | None, digits: Sequence[str]) -> dict:
+    """Counts of random vs planned: valid, held, dropped, failed; mean contacts per digit; epsilon."""
+    valid = [o for o in random_outcomes if o["error"] is None]
+
+    def per_digit(outcome: dict) -> float:
+        return float(np.mean([len(outcome["links"][name]) for name in digits]))
+
+    def mean(values) -> float | None:
+        values = list(values)
+        return float(np.mean(values)) if values else None
+
+    return {
+        "random_count": len(random_outcomes),
+        "random_invalid": sum(1 for o in random_outcomes if o["error"] and o["error"].startswith("invalid")),
+        "random_failed": sum(1 for o in random_outcomes if o["error"] and o["error"].startswith("failed")),
+        "random_valid": len(valid),
+        "random_held": sum(1 for o in valid if o["held"]),
+        "random_dropped": sum(1 for o in valid if not o["held"]),
+        "random_contacts_per_digit": mean(per_digit(o) for o in valid),
+        "random_single_contact_digits": mean(sum(1 for name in digits if len(o["links"][name]) == 1) for o in valid),
+        "random_epsilon_median": float(np.median([o["epsilon"] for o in valid])) if valid else None,
+        "random_closure": sum(1 for o in valid if o["force_closure"]),
+        "planned_held": None if planned is None or planned["error"] else planned["held"],
+        "planned_contacts_per_digit": None if planned is None or planned["error"] else per_digit(planned),
+        "planned_epsilon": None if planned is None or planned["error"] else planned["epsilon"],
+        "planned_closure": None if planned is None or planned["error"] else planned["force_closure"],
+        "planned_error": None if planned is None else planned["error"],
+    }
+
