@@ -72,12 +72,12 @@ def test_each_finger_closes_as_the_planar_finger(hand_spec, tmp_path, name, mu):
     forces = dut.forces_by_link(name)
     links = expected.contact_links
     if mu == 0:
-        # The 3D program's rows are the planar program's (one normal row each), both at Clarabel's
-        # 1e-12 tolerances and the same 1e-8 N m rest test: they agree far below the rest
-        # resolution (measured 1e-12).
+        # The frictionless rest state is unique: both stop when no step changes a spring torque by
+        # more than 1e-8 N m, i.e. within 4e-7 rad on the softest (0.025 N m/rad) hinge and ~1e-6 N
+        # at a contact a centimetre from a joint (measured 2e-9 rad, 1e-11 N).
         np.testing.assert_allclose([forces[k] for k in links], [expected.forces_by_link()[k] for k in links],
-                                   atol=1e-8)
-        np.testing.assert_allclose(dut.q_rad[name], expected.q_rad, atol=1e-9)
+                                   atol=1e-6)
+        np.testing.assert_allclose(dut.q_rad[name], expected.q_rad, atol=1e-6)
     else:
         # With the edge of the 8-edge cone along the link, the feasible steps are the planar
         # program's exactly, but a sticking rest state is one point of a set of admissible

@@ -44,9 +44,10 @@ tolerances) within that displacement of its placement. A grasp that never settle
 `SolverError`.
 
 Steps, trust boxes and rest as in the finger's solver: within a ramp step the program is
-repeated while a trust box binds (halved whenever a step reverses the previous one: a
-frictionless link sliding on the curved surface, whose curvature (2) lacks, would
-otherwise bounce between the box's faces); at the final tension it is repeated until the step
+repeated while a trust box binds; whenever a step reverses the previous one (a link
+sliding on the curved surface, whose curvature (2) lacks, bouncing past its rest and
+back) the cost's matrix is scaled by 1 + c, c doubling from 1 (a proximal term: the rest
+states are unchanged, the rest test uses the scaled matrix); at the final tension it is repeated until the step
 changes no spring torque by more than ``rest_tolerance_Nm`` (max |K dq|) and, for a
 free object, leaves no unbalanced force above ``rest_tolerance_N`` (max |m dp| / h^2,
 torque |I dw| / h^2 below ``rest_tolerance_N`` R), with the same Aitken extrapolation of
@@ -399,7 +400,7 @@ class HandGraspSolver:
         # Placement checks against the palm and the open hand.
         self._p_object, self._R_object = np.asarray(cylinder.center_m, dtype=float), np.eye(3)
         self._check_placement()
-        self._shrink = 1.0
+        self._damping = 0.0
         self._build_program()
         self._solver = ClarabelSolver() if parameters.solver == "clarabel" else OsqpSolver()
         if not self._solver.available():
@@ -580,6 +581,7 @@ class HandGraspSolver:
         Q[:nj, :nj] = np.diag(self._K)
         if self.free:
             Q[nj:, nj:] = self._object_matrices()[0]
+        Q *= 1.0 + self._damping
         tau = self._applied(q, tensions)
         self._cost.evaluator().UpdateCoefficients(Q, -tau)
         edges = self._edges(pairs)                                         # (m, e, 3)
@@ -590,9 +592,9 @@ class HandGraspSolver:
         A[far] = 0.0
         lower[far] = -np.inf
         self._rows.evaluator().UpdateCoefficients(A, lower, np.full(len(lower), np.inf))
-        bound = np.full(n, self.trust_rad * self._shrink)
+        bound = np.full(n, self.trust_rad)
         if self.free:
-            box = parameters.object_trust_m * self._shrink if object_free else 0.0
+            box = parameters.object_trust_m if object_free else 0.0
             bound[nj:nj + 3] = box / self.cylinder.radius_m
             bound[nj + 3:] = box
         self._bound = bound
@@ -608,12 +610,12 @@ class HandGraspSolver:
 
     def _unbalanced(self, dv: np.ndarray) -> tuple[float, float]:
         """(max |K dq| in N m, the object's unbalanced force and torque/R in N)."""
-        nj = self._num_joints
-        torque = float(np.max(np.abs(self._K * dv[:nj]))) if nj else 0.0
+        nj, scale = self._num_joints, 1.0 + self._damping
+        torque = scale * float(np.max(np.abs(self._K * dv[:nj]))) if nj else 0.0
         if not self.free:
             return torque, 0.0
         M = self._object_matrices()[0]
-        wrench = M @ dv[nj:]
+        wrench = scale * M @ dv[nj:]
         return torque, max(float(np.max(np.abs(wrench[3:]))),
                            float(np.max(np.abs(wrench[:3]))) / self.cylinder.radius_m)
 
@@ -642,15 +644,16 @@ class HandGraspSolver:
         """
         parameters = self.parameters
         previous = previous_rho = None
-        self._shrink = 1.0
+        self._damping = 0.0
         for _ in range(budget):
             dv, duals = self._solve(q, pairs, tensions, object_free, label)
             counter[0] += 1
             torque_Nm, force_N = self._unbalanced(dv)
-            if not at_rest and previous is not None and float(dv @ previous) < -0.5 * float(previous @ previous):
-                # A ramp step bouncing at the trust box (a contact's curvature, absent from (2), sends
-                # a sliding link back and forth): halve the box for the next programs of this step.
-                self._shrink = max(self._shrink * 0.5, 1e-3)
+            if previous is not None and float(dv @ previous) < -0.5 * float(previous @ previous):
+                # Steps bouncing back and forth: the surface's curvature, absent from (2), holds a
+                # sliding link that the linearised program sends past its rest and back. A proximal
+                # term c (K + P) damps the iteration (its fixed points are unchanged).
+                self._damping = max(2.0 * self._damping, 1.0)
             if at_rest and previous is not None:
                 # Aitken, as the finger's solver (its docstring): overshoot (rho < 0) damped, creep
                 # (rho -> 1, settled) extrapolated; capped at the trust box.
