@@ -7,9 +7,19 @@ Registered by `drake_hand.cli` as the command group ``hand``; the commands share
 from __future__ import annotations
 
 import argparse
+import dataclasses
 
-from drake_hand.cli_base import Command, describe_finger
-from drake_hand.physics.hand_model import HAND_MODEL, load_hand
+from drake_hand.cli_base import Command, _add_engine, _executor, _floats, _write_folder, describe_finger
+from drake_hand.errors import InputError
+from drake_hand.physics.hand_model import (
+    HAND_MODEL,
+    Hand,
+    digit_polylines,
+    load_hand,
+    load_hand_plant,
+    set_digit_positions,
+)
+from drake_hand.physics.objects import GraspCylinder
 
 
 def hand_describe(args: argparse.Namespace) -> dict:
@@ -49,7 +59,254 @@ def _show_hand_describe(payload: dict) -> None:
         print(f"{digit['name']:<7} {count:>6} {phalanges:<18} {radii:<34} {digit['tendon']}{servos}")
 
 
+# -- grasp ----------------------------------------------------------------------------------------
+
+
+def _tensions(text: str) -> float | dict[str, float]:
+    """``10`` (every digit) or ``index=10,thumb=20`` (the digits named; the others 0 N)."""
+    try:
+        if "=" not in text:
+            return float(text)
+        tensions = {}
+        for item in text.split(","):
+            name, _, value = item.partition("=")
+            tensions[name.strip()] = float(value)
+        return tensions
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a tension in N or name=N,... (index=10,thumb=20), got {text!r}") \
+            from None
+
+
+def _vector3(text: str) -> list[float]:
+    values = _floats(text)
+    if len(values) != 3:
+        raise argparse.ArgumentTypeError(f"expected three comma-separated numbers x,y,z, got {text!r}")
+    return values
+
+
+def _cylinder(args: argparse.Namespace, hand: Hand) -> GraspCylinder:
+    """The cylinder of ``--diameter``, ``--center``, ``--axis``, ``--length``, ``--mass``; the
+    default centre is `default_cylinder`'s (in front of the palm, the fingers and thumb wrap it)."""
+    from drake_hand.physics.hand_quasistatic import default_cylinder
+
+    if args.center is None:
+        placed = default_cylinder(hand, args.diameter, length_m=args.length, mass_kg=args.mass)
+        center = placed.center_m
+    else:
+        center = tuple(args.center)
+    return GraspCylinder(args.diameter, center, axis=tuple(args.axis), length_m=args.length, mass_kg=args.mass)
+
+
+def _grasp_arguments(parser: argparse.ArgumentParser) -> None:
+    from drake_hand.physics.hand_quasistatic import DEFAULT_GRASP_TENDON_N
+    from drake_hand.studies.hand import HAND_MU, HELD_DISPLACEMENT_m
+
+    parser.add_argument("--diameter", type=float, default=0.06, help="cylinder diameter in m (default 0.06)")
+    parser.add_argument("--center", type=_vector3, default=None, metavar="X,Y,Z",
+                        help="the cylinder's centre in the palm frame, m (x toward the fingers, z out of the palm; "
+                             "default: in front of the palm where the fingers and the thumb wrap it)")
+    parser.add_argument("--axis", type=_vector3, default=[0.0, 1.0, 0.0], metavar="AX,AY,AZ",
+                        help="its axis in the palm frame (default 0,1,0: across the palm)")
+    parser.add_argument("--length", type=float, default=0.15, help="cylinder length in m (default 0.15)")
+    parser.add_argument("--free", action="store_true",
+                        help="a free object under gravity (placed, the hand closes, released); default: held fixed")
+    parser.add_argument("--mass", type=float, default=0.2, help="the free object's mass in kg (default 0.2)")
+    parser.add_argument("--tendon", type=_tensions, default=DEFAULT_GRASP_TENDON_N, metavar="T|NAME=T,...",
+                        help=f"tendon tension in N for every digit, or per digit (index=10,thumb=20; the others 0); "
+                             f"default {DEFAULT_GRASP_TENDON_N:g}")
+    parser.add_argument("--mu", type=float, default=HAND_MU, help=f"friction coefficient (default {HAND_MU:g})")
+    parser.add_argument("--held-displacement", type=float, default=HELD_DISPLACEMENT_m,
+                        help=f"a released object that moves further (m) is dropped (default {HELD_DISPLACEMENT_m:g})")
+    parser.add_argument("--simulate", action="store_true", help="also simulate the grasp in SAP (a check)")
+    parser.add_argument("--resist", action="store_true",
+                        help="with --free: the largest push along +-x, +-y, +-z the simulated grasp resists")
+    parser.add_argument("--out", default=None, help="folder for grasp.json and grasp.png (optional)")
+
+
+def hand_grasp(args: argparse.Namespace) -> dict:
+    """The hand closes on a cylinder, fixed or free (quasi-static with Coulomb friction; --simulate: SAP too).
+
+    Answers per finger which links touch, their normal forces and whether the contact state is
+    stable; for a free object its displacement and whether it is held; force closure, the
+    Ferrari-Canny epsilon (torques over the cylinder's radius) and the grasp stiffness (6 x 6).
+    """
+    from drake_hand.physics.hand_quasistatic import HandGraspSolver, HandQuasistaticParameters
+    from drake_hand.studies.hand import digit_answers, grasp_answer
+
+    hand = load_hand(args.model)
+    cylinder = _cylinder(args, hand)
+    parameters = HandQuasistaticParameters(mu=args.mu, held_displacement_m=args.held_displacement)
+    result = HandGraspSolver(cylinder, parameters, model=args.model, free=args.free).grasp(args.tendon)
+    payload = {"model": args.model, **grasp_answer(result)}
+    if args.resist and not args.free:
+        raise InputError("--resist pushes a free object: add --free")
+    if args.simulate or args.resist:
+        from drake_hand.physics.hand_simulation import resisted_force, simulate_hand_grasp
+
+        if args.resist:
+            resisted = resisted_force(cylinder, args.tendon, model=args.model, mu=args.mu,
+                                      held_displacement_m=args.held_displacement)
+            simulated, payload["resisted_force"] = resisted.grasp, resisted.as_dict()
+        else:
+            simulated = simulate_hand_grasp(cylinder, args.tendon, model=args.model, free=args.free, mu=args.mu,
+                                            held_displacement_m=args.held_displacement)
+        payload["simulation"] = {**simulated.as_dict(),
+                                 "fingers": digit_answers(simulated.contacts, list(simulated.tendon_N))}
+    if args.out:
+        plant, _ = load_hand_plant(args.model)
+        context = plant.CreateDefaultContext()
+        set_digit_positions(plant, context, hand, result.q_rad)
+        from drake_hand.viz.plots import plot_hand_grasp
+
+        title = f"D = {1e3 * cylinder.diameter_m:g} mm, {'free' if args.free else 'fixed'}, mu = {args.mu:g}"
+        at_rest = dataclasses.replace(cylinder, center_m=tuple(result.object_center_m), axis=tuple(result.object_axis))
+        _write_folder(args.out, "grasp", payload, lambda path: plot_hand_grasp(
+            digit_polylines(plant, context, hand), at_rest, result.contacts, hand.palm_box_m, path, title))
+    return payload
+
+
+def _show_hand_grasp(payload: dict) -> None:
+    cylinder = payload["cylinder"]
+    center = ", ".join(f"{1e3 * v:.1f}" for v in cylinder["center_m"])
+    print(f"cylinder D = {1e3 * cylinder['diameter_m']:g} mm at ({center}) mm, "
+          f"{'free, ' + format(cylinder['mass_kg'], 'g') + ' kg' if payload['free'] else 'fixed'}, "
+          f"mu = {payload['mu']:g}")
+    _show_fingers("quasi-static", payload["fingers"], payload["palm_contacts"])
+    if payload["free"]:
+        print(f"object moved {1e3 * payload['object_displacement_m']:.1f} mm: "
+              f"{'held' if payload['held'] else 'dropped'}")
+    print(f"force closure: {'yes' if payload['force_closure'] else 'no'}; epsilon = {payload['epsilon']:.4g} "
+          f"(torques over {1e3 * payload['torque_scale_m']:g} mm)")
+    if payload["stiffness"] is not None:
+        principal = ", ".join(f"{v:.3g}" for v in payload["stiffness"]["principal"])
+        print(f"grasp stiffness, principal values (N/m, torques over rho): {principal}")
+    simulated = payload.get("simulation")
+    if simulated:
+        _show_fingers("simulation (SAP)", simulated["fingers"], [])
+        if simulated["free"]:
+            print(f"simulated object moved {1e3 * simulated['object_displacement_norm_m']:.1f} mm: "
+                  f"{'held' if simulated['held'] else 'dropped'}")
+        if not simulated["settled"]:
+            print(f"simulation: {simulated['unsettled_reason']}")
+    resisted = payload.get("resisted_force")
+    if resisted:
+        print("resisted push (N): " + ", ".join(f"{d} {v:.2f}{'+' if resisted['capped'][d] else ''}"
+                                                  for d, v in resisted["resisted_N"].items()))
+    if payload.get("plot"):
+        print(f"files: {payload['plot']}")
+
+
+def _show_fingers(title: str, fingers: list, palm: list) -> None:
+    print(f"{title}:")
+    for finger in fingers:
+        contacts = ", ".join(f"link {c['link']} {c['normal_force_N']:.3f} N" for c in finger["contacts"]) or "none"
+        state = "stable" if finger["stable"] else ("touching" if finger["contacts"] else "no contact")
+        print(f"  {finger['name']:<7} {state:<10} {contacts}")
+    if palm:
+        print("  palm    " + ", ".join(f"{c['normal_force_N']:.3f} N" for c in palm))
+
+
+# -- plan -----------------------------------------------------------------------------------------
+
+
+def _plan_arguments(parser: argparse.ArgumentParser) -> None:
+    from drake_hand.physics.hand_quasistatic import DEFAULT_GRASP_TENDON_N
+    from drake_hand.studies.hand import HAND_MU, HELD_DISPLACEMENT_m
+
+    parser.add_argument("--diameter", type=float, default=0.06, help="cylinder diameter in m (default 0.06)")
+    parser.add_argument("--tendon", type=float, default=DEFAULT_GRASP_TENDON_N,
+                        help=f"tendon tension of every digit in N (default {DEFAULT_GRASP_TENDON_N:g})")
+    parser.add_argument("--mass", type=float, default=0.2, help="the object's mass in kg (default 0.2)")
+    parser.add_argument("--mu", type=float, default=HAND_MU, help=f"friction coefficient (default {HAND_MU:g})")
+    parser.add_argument("--held-displacement", type=float, default=HELD_DISPLACEMENT_m,
+                        help=f"a released object that moves further (m) is dropped (default {HELD_DISPLACEMENT_m:g})")
+    parser.add_argument("--grid", default="5x4", metavar="NxM",
+                        help="placements along x and along the height above the palm (default 5x4)")
+    parser.add_argument("--random", type=int, default=12, help="random placements to compare with (default 12)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the random placements (default 0)")
+    parser.add_argument("--out", default="out/hand_plan", help="output folder (default out/hand_plan)")
+    _add_engine(parser)
+
+
+def hand_plan(args: argparse.Namespace) -> dict:
+    """Where to put a cylinder relative to the palm so that it is held with the most stable multi-contact
+    digits and the largest epsilon; random placements against the planned one (the article's Fig. 8)."""
+    from drake_hand.studies.hand import plan_placement, random_vs_planned
+    from drake_hand.viz.plots import plot_hand_plan
+
+    try:
+        offsets, gaps = (int(v) for v in args.grid.lower().split("x"))
+    except ValueError:
+        raise InputError(f"--grid must be NxM (placements along x and height, e.g. 5x4), got {args.grid!r}") from None
+    hand = load_hand(args.model)
+    with _executor(args) as executor:
+        plan = plan_placement(hand, args.diameter, tendon_N=args.tendon, mu=args.mu, mass_kg=args.mass,
+                              offsets=offsets, gaps=gaps, held_displacement_m=args.held_displacement,
+                              executor=executor)
+        comparison = random_vs_planned(hand, plan, count=args.random, seed=args.seed, executor=executor)
+    planned = plan.cylinder(hand) if plan.best is not None else None
+    payload = {"model": args.model, "plan": plan.as_dict(),
+               "planned_cylinder": planned.as_dict() if planned else None, "random_vs_planned": comparison}
+    return _write_folder(args.out, "hand_plan", payload, lambda path: plot_hand_plan(plan, comparison, path))
+
+
+def _show_hand_plan(payload: dict) -> None:
+    plan, summary = payload["plan"], payload["random_vs_planned"]["summary"]
+    if plan["best"] is None:
+        print("no placement of the grid is valid")
+    else:
+        cell = plan["cells"][plan["best"]]
+        center = ", ".join(f"{1e3 * v:.1f}" for v in cell["center_m"])
+        links = "; ".join(f"{name} {sorted(links)}" for name, links in cell["links"].items())
+        print(f"planned centre ({center}) mm: {'held' if cell['held'] else 'dropped'}, "
+              f"{cell['stable_multi']} digits with a stable multi-contact set, epsilon {cell['epsilon']:.3g}")
+        print(f"  links: {links}")
+    print(f"random placements: {summary['random_held']} held, {summary['random_dropped']} dropped of "
+          f"{summary['random_valid']} valid ({summary['random_invalid']} invalid, {summary['random_failed']} failed)")
+    if summary["random_contacts_per_digit"] is not None:
+        print(f"contacts per digit: random {summary['random_contacts_per_digit']:.2f}, planned "
+              f"{summary['planned_contacts_per_digit'] if summary['planned_contacts_per_digit'] is not None else '-'}")
+    print(f"files: {payload['plot']}")
+
+
+# -- record ---------------------------------------------------------------------------------------
+
+
+def _record_arguments(parser: argparse.ArgumentParser) -> None:
+    _grasp_arguments(parser)
+    for action in parser._actions:
+        if action.dest == "out":
+            action.default, action.help = "out/hand_grasp.html", "the HTML file to write (default out/hand_grasp.html)"
+
+
+def hand_record(args: argparse.Namespace) -> dict:
+    """A Meshcat recording (standalone HTML) of the simulated grasp, with contact-force arrows."""
+    from drake_hand.physics.hand_simulation import simulate_hand_grasp
+    from drake_hand.viz.hand_recording import HandFrame, contact_arrows, record_hand
+    from drake_hand.viz.recording import write_recording
+
+    hand = load_hand(args.model)
+    cylinder = _cylinder(args, hand)
+    result = simulate_hand_grasp(cylinder, args.tendon, model=args.model, free=args.free, mu=args.mu,
+                                 held_displacement_m=args.held_displacement, record=True)
+    frames = [HandFrame(sample.time_s, sample.q_by_digit, sample.object_center_m, contact_arrows(sample.contacts),
+                        sample.object_rotation) for sample in result.trajectory]
+    outcome = "" if not args.free else (", held" if result.held else ", dropped")
+    title = (f"drake-hand: the hand closing on a {1e3 * cylinder.diameter_m:g} mm cylinder "
+             f"({'free' if args.free else 'fixed'}{outcome}), SAP simulation")
+    legend = [f"tendon {args.tendon} N, mu = {args.mu:g}; {len(frames)} frames over {result.sim_time_s:.2f} s",
+              "links: " + "; ".join(f"{name} {list(result.contact_links(name))}" for name in hand.digit_names)]
+    path = write_recording(args.out, record_hand(frames, cylinder, title=title, legend=legend, model=args.model))
+    return {"recording": path, "frames": len(frames), "simulation": result.as_dict()}
+
+
 HAND_COMMANDS = (
     Command("describe", "palm, digits, tendons, springs and mass of the hand model", hand_describe,
             show=_show_hand_describe, model_default=HAND_MODEL),
+    Command("grasp", "the hand closing on a fixed or free cylinder: contacts, held, quality", hand_grasp,
+            arguments=_grasp_arguments, show=_show_hand_grasp, outputs=(("out", "folder"),), model_default=HAND_MODEL),
+    Command("plan", "where to place a cylinder in the hand; random against planned placements", hand_plan,
+            arguments=_plan_arguments, show=_show_hand_plan, outputs=(("out", "folder"),), model_default=HAND_MODEL),
+    Command("record", "standalone HTML animation (Meshcat) of the simulated grasp with force arrows", hand_record,
+            arguments=_record_arguments, outputs=(("out", "file"),), model_default=HAND_MODEL),
 )
