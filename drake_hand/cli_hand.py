@@ -247,7 +247,7 @@ def hand_plan(args: argparse.Namespace) -> dict:
     planned = plan.cylinder(hand) if plan.best is not None else None
     payload = {"model": args.model, "plan": plan.as_dict(),
                "planned_cylinder": planned.as_dict() if planned else None, "random_vs_planned": comparison}
-    return _write_folder(args.out, "hand_plan", payload, lambda path: plot_hand_plan(plan, comparison, path))
+    return _write_folder(args.out, "hand_plan", payload, lambda path: plot_hand_plan(payload["plan"], comparison, path))
 
 
 def _show_hand_plan(payload: dict) -> None:

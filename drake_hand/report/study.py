@@ -19,6 +19,9 @@
 9. the article's experiments (`drake_hand.report.experiments`);
 10. the friction study: Coulomb closing against the fixed ratio at mu 0, 0.3, 0.8
     on placement grids (`drake_hand.studies.friction`);
+11. the whole hand grasping a cylinder: per-digit contacts, held or dropped, grasp
+    quality, the push test, placement planning and random against planned placements
+    (`drake_hand.report.hand`);
 
 and writes ``report.md``, ``report.html`` (figures embedded), the PNG figures
 and the data (``regions.json``/``.csv`` and one file per part) into one folder.
@@ -266,6 +269,11 @@ def _run_study(finger: Finger, out_dir: str | os.PathLike, settings: StudySettin
 
     # 10. Friction: Coulomb closing against the article's fixed ratio (drake_hand.studies.friction).
     _friction_part(finger, out, settings, report, facts, timings, progress, executor)
+
+    # 11. The whole hand (drake_hand/report/hand.py, files hand*): the grasp, its quality, planning.
+    from drake_hand.report.hand import hand_part
+
+    hand_part(out, settings.quick_placement, report, facts, timings, executor=executor, progress=progress)
 
     _files_section(report, timings)
     write_text_atomic(out / "report.md", report.markdown())
@@ -1214,5 +1222,9 @@ def _files_section(report: Report, timings: dict) -> None:
         ["`recordings.json`, `recording_tour.html`, `recording_closing.html`", "standalone Meshcat animations"],
         ["`friction.json`, `friction.png`", "the friction study: every placement under every friction model, "
                                              "and its summary"],
+        ["`hand.json`, `hand_grasp_*.png`, `hand_plan.png`, `hand_grasp.html`", "the whole hand: its grasps "
+                                                                             "(quasi-static and SAP), quality, push "
+                                                                             "test, plan and random placements, and "
+                                                                             "the recording"],
         ["`summary.json`", "paths, timings, the reduction check and every ranking"],
     ])

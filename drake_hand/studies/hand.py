@@ -68,7 +68,8 @@ PLAN_GAPS_m = (0.001, 0.02)
 
 
 def digit_answers(contacts: Sequence[HandContact], digits: Sequence[str]) -> list[dict]:
-    """Per digit (in ``digits``' order): its contacts (link, normal force, mode), links, stable, multi-contact."""
+    """Per digit (in ``digits``' order): its contacts (link, normal force, friction magnitude and vector, point,
+    normal, mode; palm frame), links, stable, multi-contact."""
     answers = []
     for name in digits:
         own = sorted((c for c in contacts if c.digit == name), key=lambda c: c.link)
@@ -77,7 +78,8 @@ def digit_answers(contacts: Sequence[HandContact], digits: Sequence[str]) -> lis
         answers.append({
             "name": name,
             "contacts": [{"link": c.link, "normal_force_N": c.normal_force_N,
-                          "friction_N": float(np.linalg.norm(c.friction_N)), "mode": c.mode} for c in own],
+                          "friction_N": float(np.linalg.norm(c.friction_N)), "friction_vector_N": list(c.friction_N),
+                          "point_m": list(c.point_m), "normal": list(c.normal), "mode": c.mode} for c in own],
             "links": links,
             "multi_contact": len(links) >= 2,
             "stable": bool(own) and len(loaded) == len(own) and all(c.mode != "sliding" for c in own),
@@ -301,3 +303,97 @@ def summarize_outcomes(random_outcomes: Sequence[dict], planned: dict | None, di
         "planned_error": None if planned is None else planned["error"],
     }
 
+
+
+# -- the study's hand part ------------------------------------------------------------------------
+
+
+@dataclasses.dataclass(frozen=True)
+class HandStudySettings:
+    """What the study's hand part runs.
+
+    Args:
+        diameter_m: the cylinder of every grasp (60 mm: the single finger's maps).
+        tendon_N: every digit's tension.
+        mu: hand-object friction.
+        mass_kg: the free object's mass.
+        held_displacement_m: "held" threshold of a released object.
+        plan_grid: placements along x and along the height of the plan.
+        random_count: random placements against the planned one.
+        seed: their seed.
+        push_directions: palm-frame axes of the simulated push test (empty: none).
+    """
+
+    diameter_m: float = 0.06
+    tendon_N: float = DEFAULT_GRASP_TENDON_N
+    mu: float = HAND_MU
+    mass_kg: float = 0.2
+    held_displacement_m: float = HELD_DISPLACEMENT_m
+    plan_grid: tuple[int, int] = (5, 4)
+    random_count: int = 12
+    seed: int = 0
+    push_directions: tuple[str, ...] = ("+x", "-x", "+y", "-y", "+z", "-z")
+
+    @classmethod
+    def quick(cls) -> HandStudySettings:
+        return cls(plan_grid=(2, 2), random_count=3, push_directions=("+y",))
+
+
+def _same_links(quasistatic: list[dict], simulated: list[dict]) -> dict:
+    links = {f["name"]: f["links"] for f in simulated}
+    same = [f["name"] for f in quasistatic if f["links"] == links.get(f["name"])]
+    return {"same": same, "count": len(same), "of": len(quasistatic)}
+
+
+def _total_normal_N(fingers: list[dict]) -> float:
+    return float(sum(c["normal_force_N"] for f in fingers for c in f["contacts"]))
+
+
+def hand_study(hand: Hand, settings: HandStudySettings | None = None, *, executor: Executor | None = None,
+               progress: bool = True, log=None) -> dict:
+    """The hand part of the study, as plain data: the default grasp (fixed and free) quasi-static and
+    simulated, the push test, the placement plan and random against planned placements."""
+    from drake_hand.physics.hand_quasistatic import default_cylinder
+    from drake_hand.physics.hand_simulation import resisted_force, simulate_hand_grasp
+
+    settings = settings or HandStudySettings()
+    say = log or (lambda text: None)
+    cylinder = default_cylinder(hand, settings.diameter_m, mass_kg=settings.mass_kg)
+    parameters = HandQuasistaticParameters(mu=settings.mu, held_displacement_m=settings.held_displacement_m)
+    data: dict = {"settings": dataclasses.asdict(settings), "model": hand.model,
+                  "hand": {"digits": list(hand.digit_names), "joints": hand.num_joints, "mass_kg": hand.mass_kg},
+                  "cylinder": cylinder.as_dict(), "gravity_m_per_s2": list(parameters.gravity_m_per_s2)}
+    for name, free in (("fixed", False), ("free", True)):
+        result = HandGraspSolver(cylinder, parameters, model=hand.model, free=free).grasp(settings.tendon_N)
+        answer = grasp_answer(result)
+        simulated = simulate_hand_grasp(cylinder, settings.tendon_N, model=hand.model, free=free, mu=settings.mu,
+                                        held_displacement_m=settings.held_displacement_m)
+        sim = simulated.as_dict() | {"fingers": digit_answers(simulated.contacts, list(simulated.tendon_N))}
+        answer["touching"] = sum(1 for f in answer["fingers"] if f["links"])
+        answer["stable_count"] = sum(1 for f in answer["fingers"] if f["stable"])
+        answer["multi_count"] = sum(1 for f in answer["fingers"] if f["multi_contact"])
+        answer["palm_touches"] = bool(answer["palm_contacts"])
+        answer["total_normal_N"] = _total_normal_N(answer["fingers"])
+        sim["total_normal_N"] = _total_normal_N(sim["fingers"])
+        data[name] = answer
+        data[f"{name}_simulation"] = sim
+        data[f"{name}_agreement"] = _same_links(answer["fingers"], sim["fingers"]) | {
+            "force_ratio": sim["total_normal_N"] / answer["total_normal_N"] if answer["total_normal_N"] else None}
+        say(f"{name} grasp: quasi-static {result.solve_time_s:.2f} s, simulated {simulated.wall_time_s:.2f} s")
+    if settings.push_directions:
+        pushed = resisted_force(cylinder, settings.tendon_N, directions=settings.push_directions, model=hand.model,
+                                mu=settings.mu, held_displacement_m=settings.held_displacement_m)
+        data["resisted"] = pushed.as_dict()
+        say(f"push test: {len(settings.push_directions)} directions in {pushed.wall_time_s:.1f} s")
+    else:
+        data["resisted"] = None
+    offsets, gaps = settings.plan_grid
+    plan = plan_placement(hand, settings.diameter_m, tendon_N=settings.tendon_N, mu=settings.mu,
+                          mass_kg=settings.mass_kg, offsets=offsets, gaps=gaps,
+                          held_displacement_m=settings.held_displacement_m, executor=executor, progress=progress)
+    data["plan"] = plan.as_dict()
+    data["plan_valid"] = sum(1 for cell in plan.cells if cell["error"] is None)
+    data["planned"] = plan.cells[plan.best] if plan.best is not None else None
+    data["comparison"] = random_vs_planned(hand, plan, count=settings.random_count, seed=settings.seed,
+                                           executor=executor, progress=progress)
+    return data

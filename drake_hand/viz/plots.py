@@ -525,12 +525,13 @@ def plot_hand_grasp(polylines: dict, cylinder, contacts, palm_box_m, path, title
 
 @_styled
 def plot_hand_plan(plan, comparison: dict, path) -> Path:
-    """The hand's placement grid (`drake_hand.studies.hand.HandPlan`) and random against planned placements."""
+    """The hand's placement grid (`drake_hand.studies.hand.HandPlan.as_dict`) and random against planned placements
+    (`random_vs_planned`)."""
     figure, (grid, spread) = plt.subplots(1, 2, figsize=(10, 4))
-    offsets, gaps = np.array(plan.offsets_m), np.array(plan.gaps_m)
+    offsets, gaps = np.array(plan["offsets_m"]), np.array(plan["gaps_m"])
     values = np.full((len(gaps), len(offsets)), np.nan)
-    for cell in plan.cells:
-        i, j = plan.gaps_m.index(cell["gap_m"]), plan.offsets_m.index(cell["offset_m"])
+    for cell in plan["cells"]:
+        i, j = plan["gaps_m"].index(cell["gap_m"]), plan["offsets_m"].index(cell["offset_m"])
         if cell["error"] is None:
             values[i, j] = cell["stable_multi"]
             grid.text(1e3 * cell["offset_m"], 1e3 * cell["gap_m"], "held" if cell["held"] else "drop",
@@ -544,13 +545,13 @@ def plot_hand_plan(plan, comparison: dict, path) -> Path:
                                         1e3 * gaps[0] - step_y / 2, 1e3 * gaps[-1] + step_y / 2),
                         aspect="auto", cmap="viridis", vmin=0, vmax=5)
     figure.colorbar(image, ax=grid, label="digits with a stable multi-contact set")
-    if plan.best is not None:
-        best = plan.cells[plan.best]
+    if plan["best"] is not None:
+        best = plan["cells"][plan["best"]]
         grid.plot(1e3 * best["offset_m"], 1e3 * best["gap_m"], "*", ms=16, color="C3", mec="k", label="planned")
         grid.legend(loc="upper right", fontsize=7)
     grid.set_xlabel("cylinder's distal side beyond the palm's edge [mm]")
     grid.set_ylabel("gap above the palm [mm]")
-    grid.set_title(f"placements of D = {1e3 * plan.diameter_m:g} mm (x: overlaps the open hand)")
+    grid.set_title(f"placements of D = {1e3 * plan['diameter_m']:g} mm (x: overlaps the open hand)")
     outcomes = [o for o in comparison["random"] if o["error"] is None]
     per_digit = [float(np.mean([len(links) for links in o["links"].values()])) for o in outcomes]
     spread.scatter(per_digit, [o["epsilon"] for o in outcomes], c=["C2" if o["held"] else "C7" for o in outcomes],

@@ -1,0 +1,204 @@
+"""The study's hand section: the whole hand grasping a cylinder (`drake_hand.studies.hand.hand_study`).
+
+Runs the hand part, writes ``hand.json`` (every number the section quotes), the figures
+``hand_grasp_fixed.png``, ``hand_grasp_free.png``, ``hand_plan.png`` and the recording
+``hand_grasp.html``, and renders the section: every sentence that states a result is a
+claim over ``hand.json``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from pathlib import Path
+
+import numpy as np
+
+from drake_hand.output import write_json_atomic
+from drake_hand.physics.hand_model import HAND_MODEL, digit_polylines, load_hand, load_hand_plant, set_digit_positions
+from drake_hand.physics.objects import GraspCylinder
+from drake_hand.report.claims import Facts, const, op, ref
+from drake_hand.report.document import Report
+from drake_hand.studies.executor import Executor
+from drake_hand.studies.hand import HandStudySettings, hand_study
+
+HAND_FILE = "hand.json"
+
+
+def _contacts_text(finger: dict) -> str:
+    return ", ".join(f"{c['link']}: {c['normal_force_N']:.2f}" for c in finger["contacts"]) or "—"
+
+
+def _grasp_figure(hand, data: dict, name: str, out: Path) -> Path:
+    from drake_hand.physics.contact import HandContact
+    from drake_hand.viz.plots import plot_hand_grasp
+
+    answer = data[name]
+    plant, _ = load_hand_plant(hand.model)
+    context = plant.CreateDefaultContext()
+    set_digit_positions(plant, context, hand, {k: np.array(v) for k, v in answer["q_rad"].items()})
+    placed = answer["cylinder"]
+    moved = np.array(placed["center_m"]) + np.array(answer["object_displacement_vector_m"])
+    cylinder = dataclasses.replace(GraspCylinder(**placed), center_m=tuple(moved))
+    contacts = []
+    for finger in answer["fingers"]:
+        contacts += [HandContact(finger["name"], c["link"], c["normal_force_N"], tuple(c["friction_vector_N"]),
+                                 tuple(c["point_m"]), tuple(c["normal"]), c["mode"]) for c in finger["contacts"]]
+    contacts += [HandContact("palm", 0, c["normal_force_N"], tuple(c["friction_N"]), tuple(c["point_m"]),
+                             tuple(c["normal"]), c.get("mode")) for c in answer["palm_contacts"]]
+    title = f"quasi-static, {'free' if answer['free'] else 'fixed'} D = {1e3 * cylinder.diameter_m:g} mm"
+    return plot_hand_grasp(digit_polylines(plant, context, hand), cylinder, contacts, hand.palm_box_m,
+                           out / f"hand_grasp_{name}.png", title)
+
+
+def hand_part(out: Path, quick: bool, report: Report, facts: Facts, timings: dict, *, executor: Executor,
+              progress: bool, log=None) -> None:
+    """Runs the hand part, writes its files and its section (module docstring)."""
+    from drake_hand.viz.plots import plot_hand_plan
+
+    started = time.perf_counter()
+    hand = load_hand(HAND_MODEL)
+    settings = HandStudySettings.quick() if quick else HandStudySettings()
+    data = hand_study(hand, settings, executor=executor, progress=progress, log=log)
+    data["recording"] = _recording(hand, data, out)
+    write_json_atomic(out / HAND_FILE, data)
+    facts.load(HAND_FILE)
+    figures = {name: _grasp_figure(hand, data, name, out) for name in ("fixed", "free")}
+    figures["plan"] = plot_hand_plan(data["plan"], data["comparison"], out / "hand_plan.png")
+    timings["hand_s"] = time.perf_counter() - started
+    hand_section(report, facts, figures)
+
+
+def _recording(hand, data: dict, out: Path) -> str:
+    """The simulated free grasp as a Meshcat recording (hand_grasp.html)."""
+    from drake_hand.physics.hand_simulation import simulate_hand_grasp
+    from drake_hand.viz.hand_recording import HandFrame, contact_arrows, record_hand
+    from drake_hand.viz.recording import write_recording
+
+    settings = data["settings"]
+    cylinder = GraspCylinder(**data["cylinder"])
+    result = simulate_hand_grasp(cylinder, settings["tendon_N"], model=hand.model, free=True, mu=settings["mu"],
+                                 held_displacement_m=settings["held_displacement_m"], record=True)
+    frames = [HandFrame(s.time_s, s.q_by_digit, s.object_center_m, contact_arrows(s.contacts), s.object_rotation)
+              for s in result.trajectory]
+    title = (f"drake-hand: the hand closing on a free {1e3 * cylinder.diameter_m:g} mm cylinder, then releasing it "
+             f"({'held' if result.held else 'dropped'}), SAP simulation")
+    legend = [f"tendon {settings['tendon_N']:g} N per digit, mu = {settings['mu']:g}, "
+              f"{cylinder.mass_kg:g} kg under gravity along the cylinder's axis",
+              f"released at {result.release_time_s:.2f} s; moved {1e3 * result.object_displacement_norm_m:.1f} mm"]
+    path = out / "hand_grasp.html"
+    write_recording(path, record_hand(frames, cylinder, title=title, legend=legend, model=hand.model))
+    return path.name
+
+
+def hand_section(report: Report, facts: Facts, figures: dict) -> None:
+    """The section's text, tables and figures over ``hand.json``."""
+    data = facts.data[HAND_FILE]
+    report.heading("11. The whole hand grasping a cylinder")
+
+    def at(*path):
+        return ref(HAND_FILE, *path)
+
+    def q(expression, fmt=".3g"):
+        return facts.quote(expression, fmt)
+
+    def mm(*path):
+        return q(op("mul", at(*path), const(1e3)), ".3g")
+
+    digits = len(data["hand"]["digits"])
+    report.paragraph(
+        "The hand model {model} has {joints} joints in {digits} digits and weighs {mass} g. Each grasp below closes "
+        "every digit's tendon to T = {tendon} N on a cylinder of D = {d} mm (axis across the palm, the default "
+        "placement in front of it), with Coulomb friction μ = {mu} on an {edges}-edge cone, first quasi-statically "
+        "(the reference: it comes to rest exactly) and then in the SAP simulation (a check).",
+        model=q(at("model"), ""), joints=q(at("hand", "joints"), "d"), digits=q(op("len", at("hand", "digits")), "d"),
+        mass=q(op("mul", at("hand", "mass_kg"), const(1e3)), ".0f"), tendon=q(at("settings", "tendon_N"), "g"),
+        d=mm("settings", "diameter_m"), mu=q(at("settings", "mu"), "g"), edges=q(at("fixed", "cone_edges"), "d"))
+    for name, label in (("fixed", "Held fixed"), ("free", "Placed, then released")):
+        rows = []
+        simulated = {f["name"]: f for f in data[f"{name}_simulation"]["fingers"]}
+        for finger in data[name]["fingers"]:
+            sim = simulated.get(finger["name"], {"contacts": [], "stable": False})
+            rows.append([finger["name"], _contacts_text(finger), "yes" if finger["stable"] else "no",
+                         _contacts_text(sim), "yes" if sim["stable"] else "no"])
+        palm = ", ".join(f"{c['normal_force_N']:.2f}" for c in data[name]["palm_contacts"]) or "—"
+        rows.append(["palm", palm, "", ", ".join(f"{c['normal_force_N']:.2f}" for c in
+                                               data[f"{name}_simulation"]["contacts"] if c["digit"] == "palm")
+                     or "—", ""])
+        parts = {"touching": q(at(name, "touching"), "d"), "n": q(const(digits), "d"),
+                 "stable": q(at(name, "stable_count"), "d"), "multi": q(at(name, "multi_count"), "d"),
+                 "palm": facts.verdict(at(name, "palm_touches"), "==", const(True), "touches", "does not touch"),
+                 "closure": facts.verdict(at(name, "force_closure"), "==", const(True), "is", "is not"),
+                 "eps": q(at(name, "epsilon"), ".3g"), "rho": mm(name, "torque_scale_m"),
+                 "same": q(at(f"{name}_agreement", "count"), "d")}
+        text = (label + ": {touching} of {n} digits touch the cylinder, {stable} in a stable contact state (every "
+                "contact pressed by at least 0.01 N and sticking), {multi} with two or more links; the palm {palm} it. "
+                "The grasp {closure} force closure, ε = {eps} (torques over ρ = {rho} mm).")
+        if data[name]["stiffness"] is not None:
+            parts |= {"kmin": q(op("min", at(name, "stiffness", "principal")), ".3g"),
+                      "kmax": q(op("max", at(name, "stiffness", "principal")), ".3g")}
+            text += " The grasp stiffness's principal values (rotations scaled by ρ) span {kmin} to {kmax} N/m."
+        text += " The simulation reaches the same contact links on {same} of {n} digits"
+        if data[f"{name}_agreement"]["force_ratio"] is not None:
+            parts["ratio"] = q(at(f"{name}_agreement", "force_ratio"), ".2f")
+            text += ", with {ratio} times the quasi-static total normal force"
+        text += "."
+        if name == "free":
+            parts |= {"mass": q(at("settings", "mass_kg"), "g"), "dq": mm("free", "object_displacement_m"),
+                      "heldq": facts.verdict(at("free", "held"), "==", const(True), "held", "dropped"),
+                      "ds": mm("free_simulation", "object_displacement_norm_m"),
+                      "helds": facts.verdict(at("free_simulation", "held"), "==", const(True), "held", "dropped"),
+                      "limit": mm("settings", "held_displacement_m")}
+            text += (" Released under gravity along the cylinder's axis, the {mass} kg cylinder moves {dq} mm in the "
+                     "quasi-static grasp ({heldq}; held means at rest within {limit} mm of its placement) and {ds} mm "
+                     "in the simulation ({helds}).")
+        report.paragraph(text, **parts)
+        report.table(["digit", "quasi-static: link: f_n [N]", "stable", "SAP: link: f_n [N]", "stable"], rows)
+        report.figure(figures[name], f"{label}: the hand at rest on the cylinder, contact forces on the object "
+                                     "(quasi-static)")
+    if data["resisted"] is not None:
+        resisted = data["resisted"]
+        report.paragraph(
+            "Pushed in the simulation after the release (a force on the cylinder's centre rising at {rate} N/s), the "
+            "grasp resists, before the cylinder slips by {slip} mm, the forces of the table (+: it did not slip up "
+            "to {cap} N).", rate=q(at("resisted", "rate_N_per_s"), "g"), slip=mm("resisted", "slip_displacement_m"),
+            cap=q(at("resisted", "max_force_N"), "g"))
+        report.table(["direction (palm frame)", "resisted force [N]"],
+                     [[d, f"{v:.2f}{'+' if resisted['capped'][d] else ''}"] for d, v in resisted["resisted_N"].items()])
+    _plan_paragraph(report, facts, data, q, mm, at)
+    report.figure(figures["plan"], "Left: held (white) or dropped per placement, colour = digits with a stable "
+                                   "multi-contact set, star = planned. Right: random placements against the planned "
+                                   "one")
+    report.paragraph("Recording: {file} (the simulated free grasp: closing with the object held, release, hold).",
+                     file=q(at("recording"), ""))
+
+
+def _plan_paragraph(report: Report, facts: Facts, data: dict, q, mm, at) -> None:
+    summary = data["comparison"]["summary"]
+    parts = {"cells": q(op("len", at("plan", "cells")), "d"), "valid": q(at("plan_valid"), "d"),
+             "count": q(at("comparison", "summary", "random_count"), "d"),
+             "rvalid": q(at("comparison", "summary", "random_valid"), "d"),
+             "rheld": q(at("comparison", "summary", "random_held"), "d"),
+             "rdropped": q(at("comparison", "summary", "random_dropped"), "d")}
+    text = ("Planning (the article's §5.3 question for the hand): the free cylinder placed at {cells} positions over "
+            "the palm's centre line, {valid} of them clear of the open hand, the hand closing and releasing it; the "
+            "plan holds it with the most digits in a stable multi-contact set, then the most touching digits, then "
+            "the largest ε.")
+    if data["planned"] is not None:
+        parts |= {"px": mm("planned", "center_m", 0), "pz": mm("planned", "center_m", 2),
+                  "pheld": facts.verdict(at("planned", "held"), "==", const(True), "holds", "does not hold"),
+                  "psm": q(at("planned", "stable_multi"), "d"), "peps": q(at("planned", "epsilon"), ".3g")}
+        text += (" The planned centre, x = {px} mm and z = {pz} mm in the palm frame, {pheld} the cylinder with "
+                 "{psm} digits in a stable multi-contact set and ε = {peps}.")
+    text += " Of {count} random placements, {rvalid} are clear of the hand: {rheld} are held and {rdropped} dropped."
+    if summary["random_contacts_per_digit"] is not None and summary["planned_contacts_per_digit"] is not None:
+        parts |= {"rcpd": q(at("comparison", "summary", "random_contacts_per_digit"), ".2f"),
+                  "pcpd": q(at("comparison", "summary", "planned_contacts_per_digit"), ".2f"),
+                  "more": facts.verdict(at("comparison", "summary", "planned_contacts_per_digit"), ">",
+                                        at("comparison", "summary", "random_contacts_per_digit"),
+                                        "more than", "not more than"),
+                  "single": q(at("comparison", "summary", "random_single_contact_digits"), ".1f")}
+        text += (" Random placements touch with {rcpd} links per digit on average ({single} digits of each grasp with a "
+                 "single contact), the planned one with {pcpd}: {more} at random, as the article's Fig. 8 reports for "
+                 "its hand (one contact per finger at random, several when planned).")
+    report.paragraph(text, **parts)
