@@ -186,7 +186,8 @@ class HandSpec:
         ys = sorted(finger.y_m for finger in self.fingers)
         for a, b, finger in zip(ys, ys[1:], self.fingers):
             if b - a < 2 * finger.spec.surface_offset_m:
-                raise ModelError(f"fingers {b - a:.4g} m apart overlap (each {2 * finger.spec.surface_offset_m} m thick)")
+                raise ModelError(f"fingers {b - a:.4g} m apart overlap "
+                                 f"(each {2 * finger.spec.surface_offset_m} m thick)")
         if self.palm_mass_kg <= 0:
             raise ModelError(f"the digits weigh {self.digits_mass_kg:.4g} kg, more than total_mass_kg "
                              f"{self.total_mass_kg} kg: raise the total or lighten the links")
@@ -286,7 +287,8 @@ def hand_spec_from_dict(data: dict, *, source: str = "hand description") -> Hand
             raise InputError(f"{where} ({name}): unknown keys {unknown}; a finger takes {sorted(_FINGER_KEYS)}")
         lengths = _split_lengths(_floats(_require(entry, "phalanx_lengths_m", where), f"{where}.phalanx_lengths_m"),
                                  sizes, name)
-        values = {"palm_mass_kg": KNUCKLE_MASS_kg, **template, "model_name": f"{model_name}_{name}", "link_lengths_m": list(lengths),
+        values = {"palm_mass_kg": KNUCKLE_MASS_kg, **template, "model_name": f"{model_name}_{name}",
+                  "link_lengths_m": list(lengths),
                   "title": f"{name} finger of the drake_hand hand", "sources": entry.get("sources") or {}}
         try:
             spec = spec_from_dict(values, source=f"{where} ({name}) with the finger template")
@@ -417,7 +419,8 @@ def _thumb_xml(spec: HandSpec) -> str:
                                thumb.limits_rad[i], thumb.damping_Nms_per_rad, thumb.spring_reference_rad[i],
                                thumb.stiffness_Nm_per_rad[i]))
         x += length
-    members = "".join(f"        <drake:member>{m}</drake:member>\n" for m in ("base", "cmc", "link_1", "link_2", "link_3"))
+    members = "".join(f"        <drake:member>{m}</drake:member>\n"
+                      for m in ("base", "cmc", "link_1", "link_2", "link_3"))
     parts += [
         '      <frame name="tip" attached_to="link_3">\n',
         f'        <pose relative_to="link_3">{_g(thumb.link_lengths_m[-1])} 0 0 0 0 0</pose>\n',

@@ -198,7 +198,7 @@ def _plan_paragraph(report: Report, facts: Facts, data: dict, q, mm, at) -> None
                                         at("comparison", "summary", "random_contacts_per_digit"),
                                         "more than", "not more than"),
                   "single": q(at("comparison", "summary", "random_single_contact_digits"), ".1f")}
-        text += (" Random placements touch with {rcpd} links per digit on average ({single} digits of each grasp with a "
-                 "single contact), the planned one with {pcpd}: {more} at random, as the article's Fig. 8 reports for "
-                 "its hand (one contact per finger at random, several when planned).")
+        text += (" Random placements touch with {rcpd} links per digit on average ({single} digits of each grasp "
+                 "with a single contact), the planned one with {pcpd}: {more} at random, as the article's Fig. 8 "
+                 "reports for its hand (one contact per finger at random, several when planned).")
     report.paragraph(text, **parts)

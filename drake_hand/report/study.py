@@ -1151,38 +1151,38 @@ def _friction_section(report: Report, facts: Facts, name: str, figure: Path) -> 
     for k, r in enumerate(rows[1:], start=1):
         change, fixed = r["coulomb_vs_mu0"], r["fixed_vs_coulomb"]
         parts[f"mu{k}"] = facts.quote(row(k, "mu"), "g")
-        text = "At μ = {mu%d}" % k
+        text = f"At μ = {{mu{k}}}"
         if change["compared"]:
             parts |= {f"changed{k}": facts.quote(row(k, "coulomb_vs_mu0", "set_differs"), "d"),
                       f"cn{k}": facts.quote(row(k, "coulomb_vs_mu0", "compared"), "d")}
-            text += " Coulomb friction changes the contact set at {changed%d} of {cn%d} placements" % (k, k)
+            text += f" Coulomb friction changes the contact set at {{changed{k}}} of {{cn{k}}} placements"
             if change["median_force_rel"] is not None:
                 parts |= {f"cmed{k}": facts.quote(row(k, "coulomb_vs_mu0", "median_force_rel"), ".2g"),
                           f"cmax{k}": facts.quote(row(k, "coulomb_vs_mu0", "max_force_rel"), ".2g")}
-                text += " and the forces by {cmed%d} (median; at most {cmax%d}) of the largest frictionless force" % (
-                    k, k)
+                text += (f" and the forces by {{cmed{k}}} (median; at most {{cmax{k}}}) of the largest frictionless "
+                         "force")
             parts |= {f"edge{k}": facts.quote(row(k, "at_cone_edge"), "d"),
                       f"loaded{k}": facts.quote(op("add", row(k, "sticking"), row(k, "sliding")), "d"),
                       f"cone{k}": facts.verdict(row(k, "max_cone_ratio"), "<=", const(1.0 + CONE_SLACK),
                                                 "inside", "outside")}
-            text += ("; at rest {edge%d} of its {loaded%d} contacts are at the edge of their cone, every friction "
-                     "force {cone%d} its cone") % (k, k, k)
+            text += (f"; at rest {{edge{k}}} of its {{loaded{k}}} contacts are at the edge of their cone, every "
+                     f"friction force {{cone{k}}} its cone")
         if fixed["compared"]:
             parts |= {f"differs{k}": facts.quote(row(k, "fixed_vs_coulomb", "set_differs"), "d"),
                       f"fn{k}": facts.quote(row(k, "fixed_vs_coulomb", "compared"), "d"),
                       f"rate{k}": facts.quote(row(k, "fixed_vs_coulomb", "set_differs_rate"), ".0%")}
             text += (". The article's fixed ratio at the same μ reaches another contact set than Coulomb friction "
-                     "at {differs%d} of {fn%d} placements ({rate%d})") % (k, k, k)
+                     f"at {{differs{k}}} of {{fn{k}}} placements ({{rate{k}}})")
             if fixed["median_force_rel"] is not None:
                 parts |= {f"fmed{k}": facts.quote(row(k, "fixed_vs_coulomb", "median_force_rel"), ".2g"),
                           f"fmax{k}": facts.quote(row(k, "fixed_vs_coulomb", "max_force_rel"), ".2g")}
-                text += ", and its forces err by {fmed%d} (median), up to {fmax%d}, of the largest Coulomb force" % (
-                    k, k)
+                text += (f", and its forces err by {{fmed{k}}} (median), up to {{fmax{k}}}, of the largest Coulomb "
+                         "force")
         failed = r["coulomb_failed"] + r["fixed_failed"]
         if failed:
             parts |= {f"cf{k}": facts.quote(row(k, "coulomb_failed"), "d"),
                       f"ff{k}": facts.quote(row(k, "fixed_failed"), "d")}
-            text += " (left out: {cf%d} Coulomb and {ff%d} fixed-ratio closings that failed)" % (k, k)
+            text += f" (left out: {{cf{k}}} Coulomb and {{ff{k}}} fixed-ratio closings that failed)"
         sentences.append(text + ".")
     errors = [k for k, r in enumerate(rows) if k > 0 and r["fixed_vs_coulomb"]["median_force_rel"] is not None]
     if len(errors) >= 2:
