@@ -14,6 +14,8 @@ same placement map (D = 60 mm, fixed friction) serially, on the local pool of 2 
 and on a Dask LocalCluster of 1 and of 2 workers (clusters started and warmed before the
 clock starts): the speed-up with 2 workers, and the per-task overhead of each engine from
 tasks that do nothing (the pool's includes starting its processes). These use both cores.
+Issue 12: the wall time of one hand grasp (60 mm cylinder, fixed and free), quasi-static and
+simulated in SAP to rest, each with its set-up (aim: under 5 s each on one core).
 """
 
 import os
@@ -151,6 +153,33 @@ def executor_timings(finger, side: int, empty_tasks: int, repeats: int) -> dict:
     }
 
 
+def hand_timings(repeats: int) -> dict:
+    """Issue 12: one hand grasp of the default 60 mm cylinder at the default tension, fixed and free,
+    quasi-static (building the solver included) and simulated in SAP to rest (building the diagram
+    included); the median of ``repeats`` (aim: under 5 s each on one core)."""
+    from drake_hand.physics.hand_model import load_hand
+    from drake_hand.physics.hand_quasistatic import DEFAULT_GRASP_TENDON_N, HandGraspSolver, default_cylinder
+    from drake_hand.physics.hand_simulation import simulate_hand_grasp
+
+    cylinder = default_cylinder(load_hand(), 0.06)
+    timings = {}
+    for free in (False, True):
+        label = "free" if free else "fixed"
+        quasistatic, simulated, simulated_s = [], [], []
+        for _ in range(repeats):
+            start = time.perf_counter()
+            HandGraspSolver(cylinder, free=free).grasp(DEFAULT_GRASP_TENDON_N)
+            quasistatic.append(time.perf_counter() - start)
+            start = time.perf_counter()
+            result = simulate_hand_grasp(cylinder, DEFAULT_GRASP_TENDON_N, free=free)
+            simulated.append(time.perf_counter() - start)
+            simulated_s.append(result.sim_time_s)
+        timings[f"hand_grasp_quasistatic_{label}_s"] = float(np.median(quasistatic))
+        timings[f"hand_grasp_simulated_{label}_s"] = float(np.median(simulated))
+        timings[f"hand_grasp_simulated_{label}_sim_time_s"] = float(np.median(simulated_s))
+    return timings
+
+
 def run(batch: int, loop_count: int, drake_count: int, repeats: int, dynamics: int, map_side: int,
         executor_side: int, empty_tasks: int) -> dict:
     finger = load_finger()
@@ -206,6 +235,7 @@ def run(batch: int, loop_count: int, drake_count: int, repeats: int, dynamics: i
         "simulation_wall_s_per_simulated_s": wall / simulated,
         **quasistatic_timings(finger, max(3, 3 * repeats), map_side),
         **executor_timings(finger, executor_side, empty_tasks, max(1, repeats // 2)),
+        **hand_timings(max(1, repeats // 2)),
         "batch_size": batch,
         "contacts": "all 7 links (Eq. 9); three-contact entry: {2, 6, 7}, elastic",
         "threads": 1,
