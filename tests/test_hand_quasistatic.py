@@ -113,10 +113,11 @@ def hand_state(plant, hand, result):
     return context
 
 
-def plant_residual(hand, result):
-    """max |T r - K (q - q0) - sum J^T F| over the active joints, recomputed from a fresh plant."""
-    plant, _ = load_hand_plant()
+def plant_residual(hand, result, gravity_m_per_s2=(0.0, 0.0, 0.0)):
+    """max |T r - K (q - q0) + tau_g - sum J^T F| over the active joints, recomputed from a fresh plant."""
+    plant, _ = load_hand_plant(gravity_m_per_s2=gravity_m_per_s2)
     context = hand_state(plant, hand, result)
+    tau_g = plant.CalcGravityGeneralizedForces(context)
     world = plant.world_frame()
     worst, rows = 0.0, []
     for name in result.q_rad:
@@ -129,8 +130,8 @@ def plant_residual(hand, result):
         k = np.array([s.stiffness_Nm_per_rad for s in digit.servos] + list(finger.stiffness_Nm_per_rad))
         q0 = np.array([s.command_rad for s in digit.servos] + list(finger.spring_reference_rad))
         r = np.array([0.0] * len(digit.servos) + list(finger.pulley_radii_m))
-        tau = result.tendon_N[name] * r - k * (q - q0)
         columns = [joint.velocity_start() for joint in joints]
+        tau = result.tendon_N[name] * r - k * (q - q0) + tau_g[columns]
         for contact in result.contacts:
             if contact.digit != name:
                 continue
@@ -239,6 +240,34 @@ def test_bad_placements(hand):
         HandGraspSolver(default_cylinder(hand, 0.05), digits=("index",)).grasp({"thumb": 3.0})
     with pytest.raises(InputError, match="out of reach"):
         default_cylinder(hand, 0.05, reach_tendon_N=0.01)
+
+
+def test_link_gravity_and_per_digit_tensions(hand):
+    """The links' weight (palm vertical, gravity along +y) and a tension per digit: the plant's statics hold."""
+    gravity = (0.0, 9.81, 0.0)
+    tensions = {"index": 6.0, "middle": 7.0, "thumb": 9.0}
+    dut = HandGraspSolver(default_cylinder(hand, DIAMETER_m),
+                          HandQuasistaticParameters(link_gravity=True, gravity_m_per_s2=gravity),
+                          digits=tuple(tensions))
+    result = dut.grasp(tensions)
+    assert result.tendon_N == tensions
+    assert set(result.contact_links) == set(tensions)
+    residual, _, _ = plant_residual(hand, result, gravity)
+    assert residual < 1e-7  # the rest tolerance, as without gravity
+    check_contacts(result)
+
+
+def test_moving_the_cylinder_reuses_the_solver(hand, fixed_grasp):
+    """move_cylinder then grasp gives what a fresh solver gives; a rejected placement keeps the old one."""
+    dut = HandGraspSolver(default_cylinder(hand, 0.04), HandQuasistaticParameters(mu=0.5))
+    dut.move_cylinder(fixed_grasp.cylinder)
+    result = dut.grasp(DEFAULT_GRASP_TENDON_N)
+    # The same programs from the same start: identical to round-off.
+    for name in hand.digit_names:
+        np.testing.assert_allclose(result.q_rad[name], fixed_grasp.q_rad[name], atol=1e-12)
+    with pytest.raises(InputError, match="palm"):
+        dut.move_cylinder(GraspCylinder(0.05, (0.0, 0.0, 0.0)))
+    assert dut.cylinder == fixed_grasp.cylinder
 
 
 def test_a_grasp_that_never_settles_raises(hand):

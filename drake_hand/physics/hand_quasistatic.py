@@ -311,11 +311,8 @@ class HandGraspSolver:
                  model: str = HAND_MODEL, free: bool = False, digits: Sequence[str] | None = None) -> None:
         if not isinstance(cylinder, GraspCylinder):
             raise InputError(f"the hand grasps a GraspCylinder, got {type(cylinder).__name__}")
-        if cylinder.diameter_m > MAX_DIAMETER_m:
-            raise InputError(f"the cylinder's diameter {cylinder.diameter_m} m is above {MAX_DIAMETER_m} m "
-                             "(SI units: 60 mm is 0.06)")
         self.parameters = parameters = parameters or HandQuasistaticParameters()
-        self.cylinder, self.free = cylinder, bool(free)
+        self.free = bool(free)
         plant = MultibodyPlant(0.0)
         instances = add_hand(plant, model)
         self._object_body = None
@@ -324,9 +321,10 @@ class HandGraspSolver:
             self._object_body = plant.AddRigidBody(
                 "cylinder", objects, SpatialInertia.SolidCylinderWithMass(
                     cylinder.mass_kg, cylinder.radius_m, cylinder.length_m, np.asarray(cylinder.axis)))
-        gravity = np.asarray(parameters.gravity_m_per_s2)
+        # The plant's gravity acts on the links only when asked; the object's weight is m g in (1)
+        # (its body in the plant serves the Jacobians: kinematics only).
         plant.mutable_gravity_field().set_gravity_vector(
-            gravity if (self.free or parameters.link_gravity) else np.zeros(3))
+            np.asarray(parameters.gravity_m_per_s2) if parameters.link_gravity else np.zeros(3))
         plant.Finalize()
         self.plant = plant
         self.hand: Hand = hand_from_plant(plant, model, instances)
@@ -381,15 +379,10 @@ class HandGraspSolver:
         self._num_joints = len(labels)
         self._positions = positions
         self._reach_m = reach
-        R = cylinder.radius_m
-        self.trust_rad = parameters.trust_region_rad or min(0.05, R / reach)
         self._object_v = np.zeros(0, dtype=int)
         if self.free:
             start = self._object_body.floating_velocities_start_in_v()
             self._object_v = np.arange(start, start + 6)      # (w_WO, v_WO), world = palm frame
-            inertia = SpatialInertia.SolidCylinderWithMass(cylinder.mass_kg, R, cylinder.length_m,
-                                                           np.asarray(cylinder.axis))
-            self._inertia_B = inertia.CalcRotationalInertia().CopyToFullMatrix3()
         self._num_vars = self._num_joints + len(self._object_v)
         self._columns = np.concatenate([self._v_index, self._object_v]).astype(int)
         edges = parameters.cone_edges if parameters.mu > 0 else 1
@@ -397,9 +390,7 @@ class HandGraspSolver:
         self._edge_cos, self._edge_sin = np.cos(angles), np.sin(angles)
         self._num_pairs = len(self._capsules) + PALM_ROWS
         self._palm_face = (self.hand.palm_box_m[0], self.hand.palm_box_m[1])
-        # Placement checks against the palm and the open hand.
-        self._p_object, self._R_object = np.asarray(cylinder.center_m, dtype=float), np.eye(3)
-        self._check_placement()
+        self._place(cylinder)
         self._damping = 0.0
         self._build_program()
         self._solver = ClarabelSolver() if parameters.solver == "clarabel" else OsqpSolver()
@@ -415,6 +406,33 @@ class HandGraspSolver:
                 self._options.SetOption(OsqpSolver.id(), name, value)
 
     # -- placement ------------------------------------------------------------------------------------
+
+    def _place(self, cylinder: GraspCylinder) -> None:
+        if not isinstance(cylinder, GraspCylinder):
+            raise InputError(f"the hand grasps a GraspCylinder, got {type(cylinder).__name__}")
+        if cylinder.diameter_m > MAX_DIAMETER_m:
+            raise InputError(f"the cylinder's diameter {cylinder.diameter_m} m is above {MAX_DIAMETER_m} m "
+                             "(SI units: 60 mm is 0.06)")
+        self.cylinder = cylinder
+        self.trust_rad = self.parameters.trust_region_rad or min(0.05, cylinder.radius_m / self._reach_m)
+        # The object's body frame is the palm frame's orientation at the placement.
+        self._inertia_B = SpatialInertia.SolidCylinderWithMass(
+            cylinder.mass_kg, cylinder.radius_m, cylinder.length_m,
+            np.asarray(cylinder.axis)).CalcRotationalInertia().CopyToFullMatrix3()
+        self._p_object, self._R_object = np.asarray(cylinder.center_m, dtype=float), np.eye(3)
+        self._check_placement()
+
+    def move_cylinder(self, cylinder: GraspCylinder) -> None:
+        """Grasps another cylinder (any size, pose or mass) without rebuilding the plant (placement sweeps).
+
+        A rejected placement (`InputError`) leaves the previous cylinder in place.
+        """
+        previous = self.cylinder
+        try:
+            self._place(cylinder)
+        except InputError:
+            self._place(previous)
+            raise
 
     def _check_placement(self) -> None:
         cylinder = self.cylinder
@@ -567,10 +585,8 @@ class HandGraspSolver:
         """tau (nvar,): tendons, springs, the links' gravity; the object's weight."""
         tau = np.zeros(self._num_vars)
         tau[:self._num_joints] = self._r * tensions - self._K * (q - self._q0)
-        if self.parameters.link_gravity or self.free:
-            gravity = self.plant.CalcGravityGeneralizedForces(self._context)
-            if self.parameters.link_gravity:
-                tau[:self._num_joints] += gravity[self._v_index]
+        if self.parameters.link_gravity:
+            tau[:self._num_joints] += self.plant.CalcGravityGeneralizedForces(self._context)[self._v_index]
         if self.free:
             tau[self._num_joints:] = self._object_matrices()[1]
         return tau
