@@ -48,6 +48,11 @@ at which the object was still within ``slip_displacement_m`` of where the push b
 One ramp per direction (six runs from one closing); the answer is within
 rate x `sample_period_s` of the sampled onset, and a dynamic overshoot of about
 rate (6 m x / rate)^(1/3) can add to it (the object needs time to travel x once it slips).
+It is not the friction capacity alone: under a push the grasp also tilts and the digits
+yield (measured on the tests' 50 mm grasp: +y 3.3 N, -y 2.1 N, against mu sum f_n = 4.0 N).
+
+The hand starts relaxed (every joint at its spring's rest angle); an object overlapping
+the relaxed hand by more than `OVERLAP_m` is refused with an `InputError`.
 
 Performance (measured on the shared 2-core machine, one process): point contact (the SDF
 declares no hydroelastic properties, and point contact is what the quasi-static solvers
@@ -112,6 +117,9 @@ UNSTABLE_SPEED_rad_per_s = 1e4
 # Palm-frame axes of the push test, in this order.
 PUSH_DIRECTIONS = {"+x": (1.0, 0.0, 0.0), "-x": (-1.0, 0.0, 0.0), "+y": (0.0, 1.0, 0.0),
                    "-y": (0.0, -1.0, 0.0), "+z": (0.0, 0.0, 1.0), "-z": (0.0, 0.0, -1.0)}
+# An object placed deeper than this into the relaxed hand is refused (an initial overlap
+# would start the simulation with a large contact force).
+OVERLAP_m = 1e-3
 # A joint this close to a position limit is taken to rest on it.
 AT_LIMIT_rad = 1e-3
 _OBJECT_COLOR = np.array([0.8, 0.75, 0.6, 0.6])
@@ -196,9 +204,28 @@ class HandScene:
     hand_velocity_index: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0, dtype=int))
 
     def prepare(self, plant_context) -> None:
-        """Zeroes the `RevoluteSpring`s whose law the actuators' PD gains carry (module docstring)."""
+        """The relaxed hand (every joint at its spring's rest angle, within its limits) and the
+        `RevoluteSpring`s zeroed whose law the actuators' PD gains carry (module docstring)."""
         for spring in self.springs:
+            joint = spring.joint()
+            angle = float(np.clip(spring.default_nominal_angle(), joint.position_lower_limits()[0],
+                                  joint.position_upper_limits()[0]))
+            joint.set_angle(plant_context, angle)
             spring.SetStiffness(plant_context, 0.0)
+
+    def check_no_overlap(self, plant_context) -> None:
+        """Raises InputError when the placed object overlaps the relaxed hand by more than `OVERLAP_m`."""
+        query = self.plant.get_geometry_query_input_port().Eval(plant_context)
+        inspector = query.inspector()
+        for pair in query.ComputePointPairPenetration():
+            if self.object_geometry not in (pair.id_A, pair.id_B) or pair.depth <= OVERLAP_m:
+                continue
+            other = pair.id_B if pair.id_A == self.object_geometry else pair.id_A
+            body = self.plant.GetBodyFromFrameId(inspector.GetFrameId(other))
+            digit, link = self.body_labels.get(body.index(), ("palm", 0))
+            where = "the palm" if digit == "palm" else f"{digit} link {link}"
+            raise InputError(f"the cylinder overlaps {where} of the relaxed hand by {pair.depth * 1e3:.1f} mm: "
+                             "place it clear of the hand (centre at least R above the palmar face)")
 
     def digit_positions(self, plant_context) -> dict[str, np.ndarray]:
         """Per digit its tendon joints' angles in article order (the thumb's without abduction)."""
@@ -338,8 +365,9 @@ def build_hand_scene(
         free: a floating object of the cylinder's mass, else welded to the world.
         gravity_m_per_s2: the world's gravity; None: `GLASS_GRAVITY_P_m_per_s2` when free,
             none when fixed.
-        mu: the hand-object friction (overrides the digits' and the object's ``mu``; the
-            palm keeps the SDF's); None: the SDF's.
+        mu: the hand-object friction (overrides the ``mu`` of every hand geometry, the
+            palm's too, and the object's); None: the SDF's (the object copies a finger
+            link's).
         push: add an `ObjectPush` on the free object (for `resisted_force`).
         meshcat: add a MeshcatVisualizer and a ContactVisualizer (force arrows) there.
     """
@@ -365,7 +393,7 @@ def build_hand_scene(
 
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step_s)
-    add_hand(plant, model)
+    hand_instances = add_hand(plant, model)
     plant.mutable_gravity_field().set_gravity_vector(gravity)
     plant.set_contact_model(ContactModel.kPoint)
     plant.set_discrete_contact_approximation(CONTACT_APPROXIMATION)
@@ -387,8 +415,7 @@ def build_hand_scene(
         return properties
 
     if mu is not None:
-        for digit in hand.digits:
-            instance = plant.GetModelInstanceByName(digit.instance)
+        for instance in hand_instances:
             for index in plant.GetBodyIndices(instance):
                 for geometry in plant.GetCollisionGeometriesForBody(plant.get_body(index)):
                     scene_graph.AssignRole(source, geometry, with_mu(inspector.GetProximityProperties(geometry)),
@@ -478,6 +505,27 @@ def build_hand_scene(
 
 
 @dataclasses.dataclass(frozen=True)
+class HandSample:
+    """One recorded instant of a simulated grasp (what a recording frame needs).
+
+    Args:
+        time_s: simulated time.
+        q_by_digit: per digit its tendon joints' angles (article order), as
+            `drake_hand.physics.hand_model.set_digit_positions` takes them.
+        object_center_m: the object's centre (palm frame).
+        object_rotation: its rotation from the placed pose, 3 x 3, palm frame
+            (R_now = object_rotation @ R_placed; the identity for a fixed object).
+        contacts: the hand-object contacts then.
+    """
+
+    time_s: float
+    q_by_digit: dict[str, np.ndarray]
+    object_center_m: tuple[float, float, float]
+    object_rotation: np.ndarray
+    contacts: tuple[HandContact, ...]
+
+
+@dataclasses.dataclass(frozen=True)
 class HandSimulationResult:
     """The end of a simulated grasp.
 
@@ -508,7 +556,7 @@ class HandSimulationResult:
         wall_time_s: wall-clock time of the simulation (building the diagram excluded).
         build_time_s: wall-clock time of building the diagram.
         time_step_s: the plant's step.
-        trajectory: (time_s, plant positions, contacts) samples, for recordings.
+        trajectory: `HandSample`s every sample period when asked (``record``), for recordings.
     """
 
     cylinder: GraspCylinder
@@ -533,7 +581,7 @@ class HandSimulationResult:
     wall_time_s: float
     build_time_s: float
     time_step_s: float
-    trajectory: tuple = ()
+    trajectory: tuple[HandSample, ...] = ()
 
     @property
     def object_displacement_norm_m(self) -> float:
@@ -581,10 +629,12 @@ class _Run:
         self.context = self.simulator.get_mutable_context()
         self.plant_context = scene.plant.GetMyContextFromRoot(self.context)
         scene.prepare(self.plant_context)
+        scene.check_no_overlap(self.plant_context)
         self.sample_period_s = sample_period_s
         self.record = record
         self.trajectory = []
         self.X_WO0 = scene.object_pose(self.plant_context)
+        self.sample()
 
     @property
     def time_s(self) -> float:
@@ -611,9 +661,18 @@ class _Run:
         if not np.all(np.isfinite(v)) or speed > UNSTABLE_SPEED_rad_per_s:
             raise SolverError(f"the hand simulation is unstable at t = {t:.3f} s (joint speed {speed:.3g} rad/s, "
                               f"time step {scene.time_step_s:g} s): lower time_step_s")
+        self.sample()
+
+    def sample(self) -> None:
+        """Records a `HandSample` when recording."""
+        scene, plant_context = self.scene, self.plant_context
         if self.record:
-            self.trajectory.append((self.time_s, scene.plant.GetPositions(plant_context).copy(),
-                                    tuple(scene.contacts(plant_context))))
+            X = scene.object_pose(plant_context)
+            rotation = X.rotation() @ self.X_WO0.rotation().inverse()
+            self.trajectory.append(HandSample(
+                time_s=self.time_s, q_by_digit=scene.digit_positions(plant_context),
+                object_center_m=tuple(float(v) for v in X.translation()), object_rotation=rotation.matrix(),
+                contacts=tuple(scene.contacts(plant_context))))
 
     def at_rest(self, rest_speed_rad_per_s: float, rest_object_speed_m_per_s: float) -> bool:
         return (self.scene.max_joint_speed(self.plant_context) < rest_speed_rad_per_s
@@ -712,7 +771,8 @@ def simulate_hand_grasp(
             fixed grasp ends, a free object is released anyway).
         held_displacement_m: "held" threshold on the free object's displacement.
         rest_speed_rad_per_s, rest_object_speed_m_per_s: the rest speeds.
-        record: keep (time, positions, contacts) every sample in ``trajectory``.
+        record: keep a `HandSample` every sample period in ``trajectory`` (for
+            `drake_hand.viz.hand_recording`).
         meshcat: publish there (MeshcatVisualizer and contact-force arrows); with
             ``record`` the run is also recorded in Meshcat (``meshcat.StaticHtml()`` after).
     """
