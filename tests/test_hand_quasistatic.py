@@ -204,6 +204,18 @@ def test_free_object_is_held_at_the_default_pose(hand, free_grasp):
     # hand's witness points, phi (< 1e-6 m) from the object's, times forces of a few N.
     assert np.linalg.norm(force) < 1e-5
     assert np.linalg.norm(torque) < 1e-6
+    # Every loaded contact touches the cylinder where it came to rest: its hand point lies R from
+    # the final axis, to the relaxation's lift-off and the last step (micrometres at most), and
+    # the normal points at the axis.
+    for contact in result.contacts:
+        if contact.digit == "palm":
+            assert contact.point_m[2] == pytest.approx(0.0, abs=1e-15)
+            continue
+        offset = np.asarray(contact.point_m) - result.object_center_m
+        radial = offset - (offset @ result.object_axis) * result.object_axis
+        assert np.linalg.norm(radial) == pytest.approx(result.cylinder.radius_m, abs=1e-6)
+        np.testing.assert_allclose(contact.normal, -radial / np.linalg.norm(radial), atol=1e-6)
+    assert result.max_contact_gap_m < 1e-6
     # The weight along the axis is carried by friction alone (normals are across the axis).
     axial = sum(np.asarray(contact.friction_N) for contact in result.contacts) @ result.object_axis
     assert axial == pytest.approx(-weight @ result.object_axis, rel=1e-3)

@@ -74,9 +74,9 @@ from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver, Sol
 from drake_hand.errors import InputError, SolverError
 from drake_hand.physics.contact import HandContact
 from drake_hand.physics.distance import SurfaceDistance, capsule_cylinder, palm_face_cylinder
-from drake_hand.physics.hand_model import GLASS_GRAVITY_P_m_per_s2, HAND_MODEL, Hand, add_hand, hand_from_plant
+from drake_hand.physics.hand_model import HAND_MODEL, GLASS_GRAVITY_P_m_per_s2, Hand, add_hand, hand_from_plant
 from drake_hand.physics.model import check_tendon_N
-from drake_hand.physics.objects import MAX_DIAMETER_m, GraspCylinder
+from drake_hand.physics.objects import GraspCylinder, MAX_DIAMETER_m
 
 PALM = "palm"
 # A pair carries force when its normal force exceeds this (N) (inactive rows: duals ~1e-12 N).
@@ -187,6 +187,9 @@ class HandGraspResult:
         cylinder: the cylinder as placed.
         parameters: what was solved.
         free: whether the object was free.
+        axis_tilt_rad: the angle between the object's axis at rest and as placed (the rest of
+            ``rotation_rad`` is rolling about its axis).
+        max_contact_gap_m: largest |phi| of a loaded contact at rest (the relaxation's lift-off).
     """
 
     q_rad: dict[str, np.ndarray]
@@ -213,6 +216,8 @@ class HandGraspResult:
     cylinder: GraspCylinder
     parameters: HandQuasistaticParameters
     free: bool
+    axis_tilt_rad: float = 0.0
+    max_contact_gap_m: float = 0.0
 
     @property
     def contact_points_m(self) -> np.ndarray:
@@ -247,6 +252,8 @@ class HandGraspResult:
             "object_displacement_m": self.displacement_m,
             "object_displacement_vector_m": self.object_displacement_m.tolist(),
             "object_rotation_rad": self.rotation_rad,
+            "object_axis_tilt_rad": self.axis_tilt_rad,
+            "max_contact_gap_m": self.max_contact_gap_m,
             "held": self.held,
             "free": self.free,
             "residual_Nm": self.residual_Nm,
@@ -820,7 +827,10 @@ class HandGraspSolver:
             max_penetration_m=max(0.0, -float(np.min(gaps))) if len(gaps) else 0.0,
             joint_labels=self.joint_labels, hand_jacobian=hand_jacobian, joint_stiffness=np.diag(self._K),
             programs=programs, release_programs=release_programs, solve_time_s=solve_time_s,
-            cylinder=self.cylinder, parameters=self.parameters, free=self.free)
+            cylinder=self.cylinder, parameters=self.parameters, free=self.free,
+            axis_tilt_rad=float(math.acos(max(-1.0, min(1.0, float(self._axis @ np.asarray(self.cylinder.axis)))))),
+            max_contact_gap_m=max((abs(float(pairs.gap_m[row])) for row, _ in rows_contacts if pairs.near[row]),
+                                  default=0.0))
 
 
 def hand_grasp(cylinder: GraspCylinder, tendon_N: float | Mapping[str, float],
