@@ -167,3 +167,21 @@ def test_loader_names_a_missing_companion_field(tmp_path):
     companion.write_text(yaml.safe_dump(data))
     with pytest.raises(DrakeHandError, match="digit thumb has no 'tendon'"):
         load_hand(str(sdf))
+
+
+def test_every_collision_has_the_described_friction(description):
+    # One pad material on the whole hand: the finger template's mu on the palm and the thumb too.
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
+    parser = Parser(plant)
+    parser.package_map().AddPackageXml(str(models_directory() / "package.xml"))
+    parser.AddModels(url=HAND_MODEL)
+    plant.WeldFrames(plant.world_frame(), plant.GetBodyByName("palm").body_frame())
+    plant.Finalize()
+    inspector = scene_graph.model_inspector()
+    mu = description["finger_template"]["contact"]["mu"]
+    geometries = inspector.GetAllGeometryIds()
+    frictions = [inspector.GetProximityProperties(g).GetProperty("material", "coulomb_friction")
+                 for g in geometries if inspector.GetProximityProperties(g) is not None]
+    assert len(frictions) == 1 + 4 * 7 + 3  # the palm and every link
+    assert all(f.static_friction() == mu and f.dynamic_friction() == mu for f in frictions)

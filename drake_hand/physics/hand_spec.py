@@ -157,7 +157,8 @@ class HandSpec:
         fingers: the four fingers, radial (index) first.
         thumb: the thumb.
         density_kg_per_m3: of the thumb's links (the fingers' is in their spec).
-        contact: proximity properties of the palm and thumb (the fingers' is in their spec).
+        contact: proximity properties of the palm and thumb (``palm.contact`` in the YAML, by default
+            the finger template's: one pad material on the whole hand).
         sources: quantity -> where its number comes from.
     """
 
@@ -316,7 +317,12 @@ def hand_spec_from_dict(data: dict, *, source: str = "hand description") -> Hand
                                                   f"{where}.abduction_limits_rad")[0]
     try:
         thumb = ThumbSpec(**thumb_values)
-        contact = ContactProperties(**(palm.get("contact") or {})) if isinstance(palm, dict) else None
+        # The palm and the thumb take the palm's contact properties if given, else the fingers' (one
+        # material: the rubber pads); the fingers take the template's.
+        if isinstance(palm, dict) and palm.get("contact"):
+            contact = ContactProperties(**palm["contact"])
+        else:
+            contact = ContactProperties(**template["contact"]) if template.get("contact") else None
         return HandSpec(
             model_name=model_name,
             title=str(_require(data, "title", source)),

@@ -159,10 +159,12 @@ def hand_section(report: Report, facts: Facts, figures: dict) -> None:
     if data["resisted"] is not None:
         resisted = data["resisted"]
         report.paragraph(
-            "Pushed in the simulation after the release (a force on the cylinder's centre rising at {rate} N/s), the "
-            "grasp resists, before the cylinder slips by {slip} mm, the forces of the table (+: it did not slip up "
-            "to {cap} N).", rate=q(at("resisted", "rate_N_per_s"), "g"), slip=mm("resisted", "slip_displacement_m"),
-            cap=q(at("resisted", "max_force_N"), "g"))
+            "Pushed in the simulation after the release (a force on the cylinder's centre rising at {rate} N/s; the "
+            "simulated grasp {held} the cylinder before the pushes, and a dropped one resists 0 N), the grasp "
+            "resists, before the cylinder slips by {slip} mm, the forces of the table (+: it did not slip up to "
+            "{cap} N).", rate=q(at("resisted", "rate_N_per_s"), "g"), slip=mm("resisted", "slip_displacement_m"),
+            cap=q(at("resisted", "max_force_N"), "g"),
+            held=facts.verdict(at("resisted", "held"), "==", const(True), "held", "dropped"))
         report.table(["direction (palm frame)", "resisted force [N]"],
                      [[d, f"{v:.2f}{'+' if resisted['capped'][d] else ''}"] for d, v in resisted["resisted_N"].items()])
     _plan_paragraph(report, facts, data, q, mm, at)
@@ -188,9 +190,10 @@ def _plan_paragraph(report: Report, facts: Facts, data: dict, q, mm, at) -> None
         parts |= {"px": mm("planned", "center_m", 0), "pz": mm("planned", "center_m", 2),
                   "pheld": facts.verdict(at("planned", "held"), "==", const(True), "holds", "does not hold"),
                   "psm": q(at("planned", "stable_multi"), "d"), "peps": q(at("planned", "epsilon"), ".3g")}
-        text += (" The planned centre, x = {px} mm and z = {pz} mm in the palm frame, {pheld} the cylinder with "
-                 "{psm} digits in a stable multi-contact set and ε = {peps}.")
-    text += " Of {count} random placements, {rvalid} are clear of the hand: {rheld} are held and {rdropped} dropped."
+        text += (" The planned centre, x = {px} mm and z = {pz} mm in the palm frame, {pheld} the cylinder; "
+                 "digits in a stable multi-contact set there: {psm}; ε = {peps}.")
+    text += (" Random placements: {count}, of which {rvalid} clear of the hand; held: {rheld}, "
+             "dropped: {rdropped}.")
     if summary["random_contacts_per_digit"] is not None and summary["planned_contacts_per_digit"] is not None:
         parts |= {"rcpd": q(at("comparison", "summary", "random_contacts_per_digit"), ".2f"),
                   "pcpd": q(at("comparison", "summary", "planned_contacts_per_digit"), ".2f"),
