@@ -130,10 +130,10 @@ def hand_section(report: Report, facts: Facts, figures: dict) -> None:
                  "palm": facts.verdict(at(name, "palm_touches"), "==", const(True), "touches", "does not touch"),
                  "closure": facts.verdict(at(name, "force_closure"), "==", const(True), "is", "is not"),
                  "eps": q(at(name, "epsilon"), ".3g"), "rho": mm(name, "torque_scale_m"),
-                 "same": q(at(f"{name}_agreement", "count"), "d")}
+                 "same": q(at(f"{name}_agreement", "count"), "d"), "fmin": q(at("settings", "stable_force_N"), "g")}
         text = (label + ": {touching} of {n} digits touch the cylinder, {stable} in a stable contact state (every "
-                "contact pressed by at least 0.01 N and sticking), {multi} with two or more links; the palm {palm} it. "
-                "The grasp {closure} force closure, ε = {eps} (torques over ρ = {rho} mm).")
+                "contact pressed by at least {fmin} N and sticking), {multi} with two or more links; the palm {palm} "
+                "it. The grasp {closure} force closure, ε = {eps} (torques over ρ = {rho} mm).")
         if data[name]["stiffness"] is not None:
             parts |= {"kmin": q(op("min", at(name, "stiffness", "principal")), ".3g"),
                       "kmax": q(op("max", at(name, "stiffness", "principal")), ".3g")}
@@ -160,7 +160,7 @@ def hand_section(report: Report, facts: Facts, figures: dict) -> None:
         resisted = data["resisted"]
         report.paragraph(
             "Pushed in the simulation after the release (a force on the cylinder's centre rising at {rate} N/s; the "
-            "simulated grasp {held} the cylinder before the pushes, and a dropped one resists 0 N), the grasp "
+            "simulated grasp {held} the cylinder before the pushes; a dropped one resists nothing), the grasp "
             "resists, before the cylinder slips by {slip} mm, the forces of the table (+: it did not slip up to "
             "{cap} N).", rate=q(at("resisted", "rate_N_per_s"), "g"), slip=mm("resisted", "slip_displacement_m"),
             cap=q(at("resisted", "max_force_N"), "g"),

@@ -360,7 +360,7 @@ def hand_study(hand: Hand, settings: HandStudySettings | None = None, *, executo
     say = log or (lambda text: None)
     cylinder = default_cylinder(hand, settings.diameter_m, mass_kg=settings.mass_kg)
     parameters = HandQuasistaticParameters(mu=settings.mu, held_displacement_m=settings.held_displacement_m)
-    data: dict = {"settings": dataclasses.asdict(settings), "model": hand.model,
+    data: dict = {"settings": dataclasses.asdict(settings) | {"stable_force_N": STABLE_FORCE_N}, "model": hand.model,
                   "hand": {"digits": list(hand.digit_names), "joints": hand.num_joints, "mass_kg": hand.mass_kg},
                   "cylinder": cylinder.as_dict(), "gravity_m_per_s2": list(parameters.gravity_m_per_s2)}
     for name, free in (("fixed", False), ("free", True)):
