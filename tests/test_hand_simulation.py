@@ -212,6 +212,12 @@ def test_bad_input_is_refused_in_one_line(hand):
         build_hand_scene((0.06, (0.0, 0.0, 0.05)), 1.0)
     with pytest.raises(InputError, match="directions"):
         resisted_force(cylinder, 1.0, directions=("up",))
+    with pytest.raises(InputError, match="contact_approximation"):
+        build_hand_scene(cylinder, 1.0, contact_approximation="hydro")
+    # Overlapping the palm (centre only R/2 above its face) is refused before simulating.
+    sunk = GraspCylinder(D_m, (0.0, 0.0, hand.palm_box_m[2][1] + D_m / 4))
+    with pytest.raises(InputError, match="overlaps the relaxed hand .*the palm by 15.0 mm"):
+        simulate_hand_grasp(sunk, 1.0)
 
 
 def test_pushes_are_bounded_by_friction_and_the_palm_holds(hand, free_grasp):
@@ -232,3 +238,29 @@ def test_pushes_are_bounded_by_friction_and_the_palm_holds(hand, free_grasp):
     along_gravity = pushes.resisted_N["+y"]
     assert not pushes.capped["+y"]
     assert 0.0 < along_gravity <= 1.1 * (capacity - LIGHT_kg * G_m_per_s2) + 0.2
+
+
+def test_meshcat_recording_animates_the_hand_and_its_contact_forces(hand):
+    """With ``meshcat`` and ``record``, Meshcat's own recording holds the links and Drake's force arrows."""
+    import base64
+    import re
+
+    import msgpack
+
+    from drake_hand.viz.recording import start_meshcat
+
+    meshcat = start_meshcat()
+    result = simulate_hand_grasp(in_front_of_palm(hand, D_m), tensions(hand), mu=MU, max_closing_s=0.2,
+                                 meshcat=meshcat, record=True)
+    blobs = re.findall(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)", meshcat.StaticHtml())
+    commands = [msgpack.unpackb(base64.b64decode(blob), raw=False) for blob in blobs]
+    (animation,) = [command for command in commands if command.get("type") == "set_animation"]
+    paths = {item["path"] for item in animation["animations"]}
+    for digit in hand.digits:
+        assert any(path.endswith(f"/{digit.name}/link_1") for path in paths), digit.name
+    touching = {(c.digit, c.link) for c in result.contacts if c.digit != "palm"}
+    arrows = {path for path in paths if "/contact_forces/" in path}
+    for digit, link in touching:
+        assert any(f"{digit}.link_{link}" in path for path in arrows), (digit, link)
+    # The samples a recording of our own would use: one per sample period from t = 0.
+    assert result.trajectory[0].time_s == 0.0 and len(result.trajectory) == round(result.sim_time_s / 0.01) + 1

@@ -54,11 +54,28 @@ yield (measured on the tests' 50 mm grasp: +y 3.3 N, -y 2.1 N, against mu sum f_
 The hand starts relaxed (every joint at its spring's rest angle); an object overlapping
 the relaxed hand by more than `OVERLAP_m` is refused with an `InputError`.
 
-Performance (measured on the shared 2-core machine, one process): point contact (the SDF
-declares no hydroelastic properties, and point contact is what the quasi-static solvers
-model); time step `HAND_TIME_STEP_s` = 1 ms; building the diagram ~0.2 s. The 60 mm
-cylinder of the tests (fingers 5 N, thumb 20 N): fixed, 1.3 s simulated in 0.9 s of wall
-time; free (closing, release, 1 s of hold), 2.3 s simulated in 2.1 s.
+Performance and contact model (measured on the shared 2-core machine at load ~2, one
+process; the tests' grasps: fixed 60 mm, free 50 mm of 50 g, fingers 5 N, thumb 20 N,
+mu 0.5). Building the diagram takes 0.2-0.4 s. Point contact: the SDF declares no
+hydroelastic properties, and point contact is what the quasi-static solvers model.
+
+* ``contact_approximation="lagged"`` (default; Hunt-Crossley with the SDF's stiffness,
+  as the finger's simulation), time step 1 ms: fixed 1.3 s simulated in 0.8-1.1 s of wall
+  time, free (closing, release, 1 s of hold) 1.6 s in 1.0-1.2 s; penetrations are F/k
+  (4 um at 2.6 N). Neither quite reaches the rest speed 1e-2 rad/s: the distal links and
+  the thumb stick-slip (spikes to 0.2 rad/s, 1.0-1.1e-2 rad/s at the end), reported in
+  ``unsettled_reason``. SAP's near-rigid threshold (0 or Drake's 1) changes nothing here.
+* time step: 2 ms is 1.3x faster but loses the free grasp (the object drops); 0.5 ms
+  settles the free grasp (4.7e-3 rad/s) at 2.4x the cost of 1 ms, the fixed one not.
+* ``"sap"`` settles both (fixed 0.5 s wall, free 1.3 s) but only because its near-rigid
+  regularisation softens the gram-scale links' contacts 100-1000x (penetrations 0.3-2.7 mm
+  at 0.1-2.4 N; 0.01-0.13 mm with the threshold at 0): not the SDF's contact.
+* ``"similar"``: joints at 0.2-0.5 rad/s at the end, no better.
+
+The push test of the free 50 mm grasp (5 N/s, 5 mm, 10 N cap): +x 0.95, -x 0.85, +y 3.7,
+-y 2.5, +z 1.4, -z 6.1 N (mu sum f_n = 4.0 N), 3.3 s of wall time for the six ramps.
+Across the axis the 5 mm are reached by the digits yielding as much as by slipping (the
+grasp is ~200 N/m stiff there): the answer is "the force that moves it 5 mm".
 """
 
 from __future__ import annotations
@@ -78,6 +95,7 @@ from pydrake.multibody.plant import (
     AddMultibodyPlantSceneGraph,
     ContactModel,
     CoulombFriction,
+    DiscreteContactApproximation,
     ExternallyAppliedSpatialForce,
     MultibodyPlant,
 )
@@ -101,13 +119,17 @@ from drake_hand.physics.hand_model import HAND_MODEL, PALM_BODY, GLASS_GRAVITY_P
 from drake_hand.physics.model import check_tendon_N
 from drake_hand.physics.objects import GraspCylinder
 from drake_hand.physics.simulation import (
-    CONTACT_APPROXIMATION,
     REST_WINDOW_s,
     STICTION_TOLERANCE_m_per_s,
     TendonActuation,
 )
 
 HAND_TIME_STEP_s = 1e-3
+# SAP's discrete contact approximations by name (module docstring: why "lagged").
+CONTACT_APPROXIMATIONS = {"sap": DiscreteContactApproximation.kSap,
+                          "lagged": DiscreteContactApproximation.kLagged,
+                          "similar": DiscreteContactApproximation.kSimilar}
+DEFAULT_CONTACT_APPROXIMATION = "lagged"
 OBJECT_NAME = "grasp_cylinder"
 OBJECT_JOINT = "grasp_cylinder_free"
 DEFAULT_HELD_DISPLACEMENT_m = 0.01
@@ -217,15 +239,26 @@ class HandScene:
         """Raises InputError when the placed object overlaps the relaxed hand by more than `OVERLAP_m`."""
         query = self.plant.get_geometry_query_input_port().Eval(plant_context)
         inspector = query.inspector()
+        overlaps = []
         for pair in query.ComputePointPairPenetration():
             if self.object_geometry not in (pair.id_A, pair.id_B) or pair.depth <= OVERLAP_m:
                 continue
             other = pair.id_B if pair.id_A == self.object_geometry else pair.id_A
             body = self.plant.GetBodyFromFrameId(inspector.GetFrameId(other))
             digit, link = self.body_labels.get(body.index(), ("palm", 0))
-            where = "the palm" if digit == "palm" else f"{digit} link {link}"
-            raise InputError(f"the cylinder overlaps {where} of the relaxed hand by {pair.depth * 1e3:.1f} mm: "
-                             "place it clear of the hand (centre at least R above the palmar face)")
+            overlaps.append((pair.depth, "the palm" if digit == "palm" else f"{digit} link {link}"))
+        if self.object_body is None:
+            # A welded object and the palm are both fixed to the world: their pair is filtered
+            # out of contact, so measure the palm's overlap directly.
+            palm = self.plant.GetBodyByName(PALM_BODY)
+            for geometry in self.plant.GetCollisionGeometriesForBody(palm):
+                depth = -query.ComputeSignedDistancePairClosestPoints(self.object_geometry, geometry).distance
+                if depth > OVERLAP_m:
+                    overlaps.append((depth, "the palm"))
+        if overlaps:
+            listed = ", ".join(f"{where} by {depth * 1e3:.1f} mm" for depth, where in sorted(overlaps, reverse=True))
+            raise InputError(f"the cylinder overlaps the relaxed hand ({listed}): place it clear of the hand "
+                             "(centre at least R above the palmar face)")
 
     def digit_positions(self, plant_context) -> dict[str, np.ndarray]:
         """Per digit its tendon joints' angles in article order (the thumb's without abduction)."""
@@ -355,6 +388,7 @@ def build_hand_scene(
     time_step_s: float = HAND_TIME_STEP_s,
     ramp_time_s: float = 0.3,
     push: bool = False,
+    contact_approximation: str = DEFAULT_CONTACT_APPROXIMATION,
     meshcat=None,
 ) -> HandScene:
     """The diagram: the hand (palm at the world origin) and the cylinder, one tendon per digit.
@@ -369,6 +403,7 @@ def build_hand_scene(
             palm's too, and the object's); None: the SDF's (the object copies a finger
             link's).
         push: add an `ObjectPush` on the free object (for `resisted_force`).
+        contact_approximation: one of `CONTACT_APPROXIMATIONS` (module docstring).
         meshcat: add a MeshcatVisualizer and a ContactVisualizer (force arrows) there.
     """
     if not isinstance(cylinder, GraspCylinder):
@@ -383,6 +418,9 @@ def build_hand_scene(
         raise InputError(f"ramp_time_s must be in [0, 60) s, got {ramp_time_s!r}")
     if push and not free:
         raise InputError("an external push needs a free object (free=True)")
+    if contact_approximation not in CONTACT_APPROXIMATIONS:
+        raise InputError(f"contact_approximation must be one of {list(CONTACT_APPROXIMATIONS)}, "
+                         f"got {contact_approximation!r}")
     hand = load_hand(model)
     tensions = tendon_tensions(hand, tendon_N)
     if gravity_m_per_s2 is None:
@@ -396,7 +434,7 @@ def build_hand_scene(
     hand_instances = add_hand(plant, model)
     plant.mutable_gravity_field().set_gravity_vector(gravity)
     plant.set_contact_model(ContactModel.kPoint)
-    plant.set_discrete_contact_approximation(CONTACT_APPROXIMATION)
+    plant.set_discrete_contact_approximation(CONTACT_APPROXIMATIONS[contact_approximation])
     plant.set_stiction_tolerance(STICTION_TOLERANCE_m_per_s)
 
     inspector = scene_graph.model_inspector()
@@ -755,6 +793,7 @@ def simulate_hand_grasp(
     rest_speed_rad_per_s: float = 1e-2,
     rest_object_speed_m_per_s: float = 1e-3,
     sample_period_s: float = 0.01,
+    contact_approximation: str = DEFAULT_CONTACT_APPROXIMATION,
     record: bool = False,
     meshcat=None,
 ) -> HandSimulationResult:
@@ -771,6 +810,7 @@ def simulate_hand_grasp(
             fixed grasp ends, a free object is released anyway).
         held_displacement_m: "held" threshold on the free object's displacement.
         rest_speed_rad_per_s, rest_object_speed_m_per_s: the rest speeds.
+        contact_approximation: SAP's contact model, one of `CONTACT_APPROXIMATIONS`.
         record: keep a `HandSample` every sample period in ``trajectory`` (for
             `drake_hand.viz.hand_recording`).
         meshcat: publish there (MeshcatVisualizer and contact-force arrows); with
@@ -783,7 +823,8 @@ def simulate_hand_grasp(
                                        sample_period_s=sample_period_s)
     started = time.perf_counter()
     scene = build_hand_scene(cylinder, tendon_N, model=model, free=free, gravity_m_per_s2=gravity_m_per_s2, mu=mu,
-                             time_step_s=time_step_s, ramp_time_s=ramp_time_s, meshcat=meshcat)
+                             time_step_s=time_step_s, ramp_time_s=ramp_time_s,
+                             contact_approximation=contact_approximation, meshcat=meshcat)
     built = time.perf_counter()
     if meshcat is not None and record:
         meshcat.StartRecording()
@@ -878,6 +919,7 @@ def resisted_force(
     rest_speed_rad_per_s: float = 1e-2,
     rest_object_speed_m_per_s: float = 1e-3,
     sample_period_s: float = 0.005,
+    contact_approximation: str = DEFAULT_CONTACT_APPROXIMATION,
 ) -> ResistedForces:
     """The largest external force along each palm axis the free grasp resists (module docstring).
 
@@ -898,7 +940,8 @@ def resisted_force(
                                        sample_period_s=sample_period_s)
     started = time.perf_counter()
     scene = build_hand_scene(cylinder, tendon_N, model=model, free=True, gravity_m_per_s2=gravity_m_per_s2, mu=mu,
-                             time_step_s=time_step_s, ramp_time_s=ramp_time_s, push=True)
+                             time_step_s=time_step_s, ramp_time_s=ramp_time_s, push=True,
+                             contact_approximation=contact_approximation)
     built = time.perf_counter()
     run, info = _grasp(scene, record=False, **parameters)
     grasp = _result(scene, run, info, parameters["held_displacement_m"], parameters["rest_speed_rad_per_s"],
