@@ -99,7 +99,7 @@ def _cylinder(args: argparse.Namespace, hand: Hand) -> GraspCylinder:
 
 def _grasp_arguments(parser: argparse.ArgumentParser) -> None:
     from drake_hand.physics.hand_quasistatic import DEFAULT_GRASP_TENDON_N
-    from drake_hand.studies.hand import HAND_MU, HELD_DISPLACEMENT_m
+    from drake_hand.studies.hand import HAND_MU
 
     parser.add_argument("--diameter", type=float, default=0.06, help="cylinder diameter in m (default 0.06)")
     parser.add_argument("--center", type=_vector3, default=None, metavar="X,Y,Z",
@@ -115,8 +115,8 @@ def _grasp_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f"tendon tension in N for every digit, or per digit (index=10,thumb=20; the others 0); "
                              f"default {DEFAULT_GRASP_TENDON_N:g}")
     parser.add_argument("--mu", type=float, default=HAND_MU, help=f"friction coefficient (default {HAND_MU:g})")
-    parser.add_argument("--held-displacement", type=float, default=HELD_DISPLACEMENT_m,
-                        help=f"a released object that moves further (m) is dropped (default {HELD_DISPLACEMENT_m:g})")
+    parser.add_argument("--held-displacement", type=float, default=None,
+                        help="a released object that moves further (m) is dropped (default: its radius)")
     parser.add_argument("--simulate", action="store_true", help="also simulate the grasp in SAP (a check)")
     parser.add_argument("--resist", action="store_true",
                         help="with --free: the largest push along +-x, +-y, +-z the simulated grasp resists")
@@ -131,10 +131,11 @@ def hand_grasp(args: argparse.Namespace) -> dict:
     Ferrari-Canny epsilon (torques over the cylinder's radius) and the grasp stiffness (6 x 6).
     """
     from drake_hand.physics.hand_quasistatic import HandGraspSolver, HandQuasistaticParameters
-    from drake_hand.studies.hand import digit_answers, grasp_answer
+    from drake_hand.studies.hand import digit_answers, grasp_answer, held_limit_m
 
     hand = load_hand(args.model)
     cylinder = _cylinder(args, hand)
+    args.held_displacement = held_limit_m(cylinder.diameter_m, args.held_displacement)
     parameters = HandQuasistaticParameters(mu=args.mu, held_displacement_m=args.held_displacement)
     result = HandGraspSolver(cylinder, parameters, model=args.model, free=args.free).grasp(args.tendon)
     payload = {"model": args.model, **grasp_answer(result)}
@@ -211,15 +212,15 @@ def _show_fingers(title: str, fingers: list, palm: list) -> None:
 
 def _plan_arguments(parser: argparse.ArgumentParser) -> None:
     from drake_hand.physics.hand_quasistatic import DEFAULT_GRASP_TENDON_N
-    from drake_hand.studies.hand import HAND_MU, HELD_DISPLACEMENT_m
+    from drake_hand.studies.hand import HAND_MU
 
     parser.add_argument("--diameter", type=float, default=0.06, help="cylinder diameter in m (default 0.06)")
     parser.add_argument("--tendon", type=float, default=DEFAULT_GRASP_TENDON_N,
                         help=f"tendon tension of every digit in N (default {DEFAULT_GRASP_TENDON_N:g})")
     parser.add_argument("--mass", type=float, default=0.2, help="the object's mass in kg (default 0.2)")
     parser.add_argument("--mu", type=float, default=HAND_MU, help=f"friction coefficient (default {HAND_MU:g})")
-    parser.add_argument("--held-displacement", type=float, default=HELD_DISPLACEMENT_m,
-                        help=f"a released object that moves further (m) is dropped (default {HELD_DISPLACEMENT_m:g})")
+    parser.add_argument("--held-displacement", type=float, default=None,
+                        help="a released object that moves further (m) is dropped (default: its radius)")
     parser.add_argument("--grid", default="5x4", metavar="NxM",
                         help="placements along x and along the height above the palm (default 5x4)")
     parser.add_argument("--random", type=int, default=12, help="random placements to compare with (default 12)")
@@ -282,13 +283,15 @@ def _record_arguments(parser: argparse.ArgumentParser) -> None:
 def hand_record(args: argparse.Namespace) -> dict:
     """A Meshcat recording (standalone HTML) of the simulated grasp, with contact-force arrows."""
     from drake_hand.physics.hand_simulation import simulate_hand_grasp
+    from drake_hand.studies.hand import held_limit_m
     from drake_hand.viz.hand_recording import HandFrame, contact_arrows, record_hand
     from drake_hand.viz.recording import write_recording
 
     hand = load_hand(args.model)
     cylinder = _cylinder(args, hand)
     result = simulate_hand_grasp(cylinder, args.tendon, model=args.model, free=args.free, mu=args.mu,
-                                 held_displacement_m=args.held_displacement, record=True)
+                                 held_displacement_m=held_limit_m(cylinder.diameter_m, args.held_displacement),
+                                 record=True)
     frames = [HandFrame(sample.time_s, sample.q_by_digit, sample.object_center_m, contact_arrows(sample.contacts),
                         sample.object_rotation) for sample in result.trajectory]
     outcome = "" if not args.free else (", held" if result.held else ", dropped")

@@ -151,7 +151,12 @@ def hand_section(report: Report, facts: Facts, figures: dict) -> None:
                       "limit": mm("settings", "held_displacement_m")}
             text += (" Released under gravity along the cylinder's axis, the {mass} kg cylinder moves {dq} mm in the "
                      "quasi-static grasp ({heldq}; held means at rest within {limit} mm of its placement) and {ds} mm "
-                     "in the simulation ({helds}).")
+                     "in the simulation ({helds}")
+            if not data["free_simulation"]["settled"]:
+                parts |= {"speed": mm("free_simulation", "object_speed_m_per_s"),
+                          "end": q(at("free_simulation", "sim_time_s"), ".2f")}
+                text += ", but still moving at {speed} mm/s at {end} s: SAP's regularised friction creeps"
+            text += ")."
         report.paragraph(text, **parts)
         report.table(["digit", "quasi-static: link: f_n [N]", "stable", "SAP: link: f_n [N]", "stable"], rows)
         report.figure(figures[name], f"{label}: the hand at rest on the cylinder, contact forces on the object "

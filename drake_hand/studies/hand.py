@@ -23,6 +23,7 @@ SAP simulation (`drake_hand.physics.hand_simulation`); the quality measures are
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -53,11 +54,20 @@ STABLE_FORCE_N = 0.01
 CONTACT_STIFFNESS_N_per_m = 1.0e6
 # The friction coefficient of the hand studies: the hand model's rubber pads.
 HAND_MU = 0.5
-# A released object that comes to rest within this distance (m) of where it was placed is
-# held. Without gravity a released cylinder already settles into the hand by ~12 mm where
-# all digits touch it (the fingers push it toward the thumb, which yields), so 20 mm tells
-# settling from falling out or rolling away.
-HELD_DISPLACEMENT_m = 0.02
+
+
+def held_limit_m(diameter_m: float, given_m: float | None = None) -> float:
+    """The "held" threshold: a released object that comes to rest within this distance of where it
+    was placed is held; by default its radius (it has not left the grip). Released, a cylinder first
+    settles into the hand: the four fingers push it toward the thumb, which yields, by 4-6 mm in the
+    quasi-static grasp and 10-21 mm in SAP (60 mm cylinder, default placement, measured), with
+    no gravity as with it; a dropped one keeps sliding (quasi-static) or falls (SAP)."""
+    if given_m is None:
+        return 0.5 * diameter_m
+    if not (isinstance(given_m, (int, float)) and math.isfinite(given_m) and given_m > 0):
+        raise InputError(f"the held displacement must be a finite number > 0 (m), got {given_m!r}")
+    return float(given_m)
+
 # The placement box, as offsets of the cylinder's distal side beyond the palm's distal edge
 # (m) and as gaps between the cylinder and the palmar face (m).
 PLAN_OFFSETS_m = (-0.015, 0.025)
@@ -231,13 +241,14 @@ def _score(cell: dict) -> tuple:
 
 def plan_placement(hand: Hand, diameter_m: float, *, tendon_N: float = DEFAULT_GRASP_TENDON_N, mu: float = HAND_MU,
                    mass_kg: float = 0.2, offsets: int = 5, gaps: int = 4,
-                   held_displacement_m: float = HELD_DISPLACEMENT_m, executor: Executor | None = None,
+                   held_displacement_m: float | None = None, executor: Executor | None = None,
                    progress: bool = True) -> HandPlan:
     """The grid search of the placement (module docstring): at each placement the free object is placed,
     the hand closes, the object is released; the plan holds it, with the most stable multi-contact
     digits, then the most touching digits, then the largest epsilon."""
     if offsets < 1 or gaps < 1:
         raise InputError(f"the placement grid needs at least 1 x 1 cells, got {offsets} x {gaps}")
+    held_displacement_m = held_limit_m(diameter_m, held_displacement_m)
     offset_values = tuple(float(v) for v in np.linspace(*PLAN_OFFSETS_m, offsets))
     gap_values = tuple(float(v) for v in np.linspace(*PLAN_GAPS_m, gaps))
     payloads = [{"diameter_m": diameter_m, "offset_m": o, "gap_m": g, "tendon_N": tendon_N, "mu": mu, "free": True,
@@ -317,7 +328,7 @@ class HandStudySettings:
         tendon_N: every digit's tension.
         mu: hand-object friction.
         mass_kg: the free object's mass.
-        held_displacement_m: "held" threshold of a released object.
+        held_displacement_m: "held" threshold of a released object (None: its radius, `held_limit_m`).
         plan_grid: placements along x and along the height of the plan.
         random_count: random placements against the planned one.
         seed: their seed.
@@ -328,7 +339,7 @@ class HandStudySettings:
     tendon_N: float = DEFAULT_GRASP_TENDON_N
     mu: float = HAND_MU
     mass_kg: float = 0.2
-    held_displacement_m: float = HELD_DISPLACEMENT_m
+    held_displacement_m: float | None = None
     plan_grid: tuple[int, int] = (5, 4)
     random_count: int = 12
     seed: int = 0
@@ -357,6 +368,8 @@ def hand_study(hand: Hand, settings: HandStudySettings | None = None, *, executo
     from drake_hand.physics.hand_simulation import resisted_force, simulate_hand_grasp
 
     settings = settings or HandStudySettings()
+    settings = dataclasses.replace(settings, held_displacement_m=held_limit_m(settings.diameter_m,
+                                                                               settings.held_displacement_m))
     say = log or (lambda text: None)
     cylinder = default_cylinder(hand, settings.diameter_m, mass_kg=settings.mass_kg)
     parameters = HandQuasistaticParameters(mu=settings.mu, held_displacement_m=settings.held_displacement_m)
