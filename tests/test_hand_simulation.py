@@ -11,9 +11,9 @@ the thumb's CMC frame), never from a link thickness:
   the fingertips. Placements nearer the fingers were measured to be squeezed out toward
   the wrist (the four fingers push it there past the thumb), so they are no "good" one.
 
-Friction: the shipped SDF gives the fingers mu 0.5 but the thumb and palm mu 0 (the hand
-description's default contact properties), so the tests set mu = 0.5 on the whole hand.
-The thumb pulls harder than the fingers (20 N vs 5 N): it opposes four of them.
+Friction: the tests set mu = 0.5 on the whole hand themselves (the SDF's pads' value), so
+that a change of the model's friction does not change what they check. The thumb pulls
+harder than the fingers (20 N vs 5 N): it opposes four of them.
 """
 
 import math
@@ -105,6 +105,9 @@ def test_fixed_grasp_contacts_lie_on_the_cylinder(fixed_grasp):
         # Coulomb cone: |f_t| <= mu f_n; a sliding contact sits on the cone, to SAP's
         # convergence (measured 7e-5 relative): 1e-3.
         assert np.linalg.norm(contact.friction_N) <= MU * contact.normal_force_N * (1 + 1e-3) + 1e-9
+        # Its mode says whether it is on the cone (to 1 %, SAP's sticking contacts sit well inside).
+        on_cone = np.linalg.norm(contact.friction_N) >= 0.99 * MU * contact.normal_force_N
+        assert contact.mode == ("sliding" if on_cone else "sticking")
 
 
 def test_fixed_grasp_contact_forces_balance_the_tendons(hand, fixed_grasp):

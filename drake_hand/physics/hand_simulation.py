@@ -142,6 +142,9 @@ PUSH_DIRECTIONS = {"+x": (1.0, 0.0, 0.0), "-x": (-1.0, 0.0, 0.0), "+y": (0.0, 1.
 # An object placed deeper than this into the relaxed hand is refused (an initial overlap
 # would start the simulation with a large contact force).
 OVERLAP_m = 1e-3
+# A contact whose friction is at least this fraction of mu f_n is on the cone: "sliding"
+# (SAP's sticking contacts creep well inside it, at 0.8 mu f_n and less; see simulation.py).
+SLIDING_CONE_FRACTION = 0.99
 # A joint this close to a position limit is taken to rest on it.
 AT_LIMIT_rad = 1e-3
 _OBJECT_COLOR = np.array([0.8, 0.75, 0.6, 0.6])
@@ -292,26 +295,42 @@ class HandScene:
         V = self.object_body.EvalSpatialVelocityInWorld(plant_context)
         return float(np.linalg.norm(V.translational()) + np.linalg.norm(V.rotational()) * self.cylinder.radius_m)
 
+    def pair_mu(self, hand_geometry) -> float:
+        """The hand-object friction of a hand geometry's pair, combined as Drake does: 2 mu_a mu_b / (mu_a + mu_b)."""
+        inspector = self.scene_graph.model_inspector()
+
+        def mu_of(geometry) -> float:
+            properties = inspector.GetProximityProperties(geometry)
+            if properties is None or not properties.HasProperty("material", "coulomb_friction"):
+                return 0.0
+            return float(properties.GetProperty("material", "coulomb_friction").dynamic_friction())
+
+        a, b = mu_of(hand_geometry), mu_of(self.object_geometry)
+        return 0.0 if a + b == 0 else 2 * a * b / (a + b)
+
     def _pairs(self, plant_context):
-        """(label, force on the object, normal hand -> object, point, hand body index) per hand-object point pair."""
+        """(label, force on the object, normal hand -> object, point, hand body index, pair mu, slip speed)
+        per hand-object point pair."""
         results = self.plant.get_contact_results_output_port().Eval(plant_context)
         for i in range(results.num_point_pair_contacts()):
             info = results.point_pair_contact_info(i)
             pair = info.point_pair()
             # contact_force() acts on body B; nhat_BA_W points from B into A.
             if pair.id_A == self.object_geometry:
-                body, force, normal = info.bodyB_index(), -info.contact_force(), pair.nhat_BA_W
+                body, force, normal, other = info.bodyB_index(), -info.contact_force(), pair.nhat_BA_W, pair.id_B
             elif pair.id_B == self.object_geometry:
-                body, force, normal = info.bodyA_index(), info.contact_force(), -pair.nhat_BA_W
+                body, force, normal, other = info.bodyA_index(), info.contact_force(), -pair.nhat_BA_W, pair.id_A
             else:
                 continue  # digit-digit contact
             yield (self.body_labels.get(body, ("palm", 0)), np.asarray(force), np.asarray(normal),
-                   np.asarray(info.contact_point()), body, info.slip_speed())
+                   np.asarray(info.contact_point()), body, self.pair_mu(other), info.slip_speed())
 
     def contacts(self, plant_context) -> list[HandContact]:
         """One `HandContact` per touching (digit, link), its point pairs summed (palm frame = world)."""
         totals: dict[tuple[str, int], list] = {}
-        for label, force, normal, point, _, _ in self._pairs(plant_context):
+        mu_of: dict[tuple[str, int], float] = {}
+        for label, force, normal, point, _, mu, _ in self._pairs(plant_context):
+            mu_of[label] = mu
             entry = totals.setdefault(label, [np.zeros(3), np.zeros(3), np.zeros(3), 0])
             entry[0] += force
             # Normals weighted by their normal force (a unit weight keeps a force-free pair's normal).
@@ -325,10 +344,15 @@ class HandScene:
             normal = normal_sum / np.linalg.norm(normal_sum)
             normal_force = float(force @ normal)
             friction = force - normal_force * normal
+            mu = mu_of[(digit, link)]
+            mode = None  # frictionless: neither sticks nor slides in the Coulomb sense
+            if mu > 0:
+                saturated = np.linalg.norm(friction) >= SLIDING_CONE_FRACTION * mu * max(normal_force, 0.0)
+                mode = "sliding" if saturated else "sticking"
             contacts.append(HandContact(digit=digit, link=link, normal_force_N=normal_force,
                                         friction_N=tuple(float(v) for v in friction),
                                         point_m=tuple(float(v) for v in point_sum / count),
-                                        normal=tuple(float(v) for v in normal)))
+                                        normal=tuple(float(v) for v in normal), mode=mode))
         return contacts
 
     def max_slip_speed_m_per_s(self, plant_context) -> float:
@@ -363,7 +387,7 @@ class HandScene:
                - plant.CalcInverseDynamics(plant_context, zero, forces))
         tau = tau + plant.MakeActuationMatrix() @ plant.get_net_actuation_output_port().Eval(plant_context)
         world = plant.world_frame()
-        for _, force, _, point, body_index, _ in self._pairs(plant_context):
+        for _, force, _, point, body_index, _, _ in self._pairs(plant_context):
             frame = plant.get_body(body_index).body_frame()
             p_BoC_B = frame.CalcPoseInWorld(plant_context).inverse() @ point
             J = plant.CalcJacobianTranslationalVelocity(plant_context, JacobianWrtVariable.kV, frame, p_BoC_B,
@@ -572,7 +596,9 @@ class HandSimulationResult:
         free: whether it was a free object.
         tendon_N: tension per digit.
         contacts: every touching (digit, link) with the object, palm frame, digits in the
-            hand's order (the palm as digit ``palm``, link 0).
+            hand's order (the palm as digit ``palm``, link 0); ``mode`` is ``sliding`` when
+            the friction is on the cone (>= `SLIDING_CONE_FRACTION` mu f_n), else
+            ``sticking`` (None when frictionless).
         q_rad: per digit its tendon joints' angles (article order; the thumb's CMC
             flexion, MCP, IP).
         joints_rad: per digit every joint's angle by joint name (with the abduction).
