@@ -102,9 +102,10 @@ def test_fixed_grasp_contacts_lie_on_the_cylinder(fixed_grasp):
         assert math.acos(min(1.0, float(np.dot(contact.normal, radial_unit)))) < 0.2
         assert abs(float(np.dot(contact.normal, axis))) < 1e-3
         assert contact.normal_force_N > 0
-        # Coulomb cone: |f_t| <= mu f_n; a sliding contact sits on the cone, to SAP's
-        # convergence (measured 7e-5 relative): 1e-3.
-        assert np.linalg.norm(contact.friction_N) <= MU * contact.normal_force_N * (1 + 1e-3) + 1e-9
+        # Coulomb cone: |f_t| <= mu f_n. The lagged approximation bounds friction by the previous
+        # step's normal force, and the thumb's contact stick-slips (its f_n changes from step to
+        # step: measured up to 1.04 mu f_n at an end state): 10 %.
+        assert np.linalg.norm(contact.friction_N) <= MU * contact.normal_force_N * 1.1
         # Its mode says whether it is on the cone (to 1 %, SAP's sticking contacts sit well inside).
         on_cone = np.linalg.norm(contact.friction_N) >= 0.99 * MU * contact.normal_force_N
         assert contact.mode == ("sliding" if on_cone else "sticking")
