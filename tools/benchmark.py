@@ -156,10 +156,12 @@ def executor_timings(finger, side: int, empty_tasks: int, repeats: int) -> dict:
 def hand_timings(repeats: int) -> dict:
     """Issue 12: one hand grasp of the default 60 mm cylinder at the default tension, fixed and free,
     quasi-static (building the solver included) and simulated in SAP to rest (building the diagram
-    included); the median of ``repeats`` (aim: under 5 s each on one core)."""
+    included; the free object closed on, released and held, "held" as in the study); the median of
+    ``repeats`` (aim: under 5 s each on one core)."""
     from drake_hand.physics.hand_model import load_hand
     from drake_hand.physics.hand_quasistatic import DEFAULT_GRASP_TENDON_N, HandGraspSolver, default_cylinder
     from drake_hand.physics.hand_simulation import simulate_hand_grasp
+    from drake_hand.studies.hand import held_limit_m
 
     cylinder = default_cylinder(load_hand(), 0.06)
     timings = {}
@@ -171,7 +173,8 @@ def hand_timings(repeats: int) -> dict:
             HandGraspSolver(cylinder, free=free).grasp(DEFAULT_GRASP_TENDON_N)
             quasistatic.append(time.perf_counter() - start)
             start = time.perf_counter()
-            result = simulate_hand_grasp(cylinder, DEFAULT_GRASP_TENDON_N, free=free)
+            result = simulate_hand_grasp(cylinder, DEFAULT_GRASP_TENDON_N, free=free,
+                                         held_displacement_m=held_limit_m(cylinder.diameter_m))
             simulated.append(time.perf_counter() - start)
             simulated_s.append(result.sim_time_s)
         timings[f"hand_grasp_quasistatic_{label}_s"] = float(np.median(quasistatic))
