@@ -280,6 +280,13 @@ def test_moving_the_cylinder_reuses_the_solver(hand, fixed_grasp):
     with pytest.raises(InputError, match="palm"):
         dut.move_cylinder(GraspCylinder(0.05, (0.0, 0.0, 0.0)))
     assert dut.cylinder == fixed_grasp.cylinder
+    # After a grasp the placement is checked against the open hand again, not the closed one.
+    small = default_cylinder(hand, 0.04)
+    dut.move_cylinder(small)
+    fresh = HandGraspSolver(small, HandQuasistaticParameters(mu=0.5)).grasp(DEFAULT_GRASP_TENDON_N)
+    again = dut.grasp(DEFAULT_GRASP_TENDON_N)
+    for name in hand.digit_names:
+        np.testing.assert_allclose(again.q_rad[name], fresh.q_rad[name], atol=1e-12)
 
 
 def test_a_grasp_that_never_settles_raises(hand):

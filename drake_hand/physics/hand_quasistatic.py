@@ -385,6 +385,7 @@ class HandGraspSolver:
         self._owner = np.array(owner)
         self._num_joints = len(labels)
         self._positions = positions
+        self._open_positions = positions.copy()   # every digit open: the placement checks' state
         self._reach_m = reach
         self._object_v = np.zeros(0, dtype=int)
         if self.free:
@@ -453,7 +454,9 @@ class HandGraspSolver:
             if np.linalg.norm(point - nearest) < cylinder.radius_m - 1e-12:
                 raise InputError(f"the cylinder (D = {cylinder.diameter_m} m at {cylinder.center_m}) overlaps the "
                                  "palm: move it out along the palm's normal (z > D/2)")
-        self._set_state(self._positions[self._q_index] if self._num_joints else np.zeros(0))
+        # Against the open hand, whatever an earlier grasp left in the positions (`move_cylinder`).
+        self._positions[:] = self._open_positions
+        self._set_state(self._open_positions[self._q_index] if self._num_joints else np.zeros(0))
         for capsule in self._open_capsules:
             distance = self._capsule_distance(capsule)
             if distance.distance_m < 0:

@@ -45,7 +45,7 @@ from drake_hand.physics.hand_quasistatic import (
     HandQuasistaticParameters,
 )
 from drake_hand.physics.objects import GraspCylinder
-from drake_hand.studies.executor import Executor, LocalPool, run_all
+from drake_hand.studies.executor import Executor, LocalPool, run_all, worker_cache
 
 # A contact carrying less normal force (N) is not a stable contact (a grazing touch).
 STABLE_FORCE_N = 0.01
@@ -191,8 +191,11 @@ def _grasp_task(hand: Hand, payload: dict) -> dict:
                                                                      "center_m": list(cylinder.center_m)}
     parameters = HandQuasistaticParameters(mu=payload["mu"], held_displacement_m=payload["held_displacement_m"])
     try:
-        result = HandGraspSolver(cylinder, parameters, model=hand.model, free=payload["free"]).grasp(
-            payload["tendon_N"])
+        # One solver per process and setting; each placement moves its cylinder (no new plant).
+        solver = worker_cache(("hand grasp", hand.model, parameters, payload["free"]),
+                              lambda: HandGraspSolver(cylinder, parameters, model=hand.model, free=payload["free"]))
+        solver.move_cylinder(cylinder)
+        result = solver.grasp(payload["tendon_N"])
         return cell | {"error": None} | _summary(grasp_answer(result))
     except InputError as error:  # overlaps the palm or the open hand: not a placement
         return cell | {"error": f"invalid: {error}"}
