@@ -19,7 +19,7 @@ from drake_hand.physics.hand_model import (
     load_hand_plant,
     set_digit_positions,
 )
-from drake_hand.physics.objects import GraspCylinder
+from drake_hand.physics.objects import GraspCylinder, held_limit_m
 
 
 def hand_describe(args: argparse.Namespace) -> dict:
@@ -131,11 +131,11 @@ def hand_grasp(args: argparse.Namespace) -> dict:
     Ferrari-Canny epsilon (torques over the cylinder's radius) and the grasp stiffness (6 x 6).
     """
     from drake_hand.physics.hand_quasistatic import HandGraspSolver, HandQuasistaticParameters
-    from drake_hand.studies.hand import digit_answers, grasp_answer, held_limit_m
+    from drake_hand.studies.hand import digit_answers, grasp_answer
 
     hand = load_hand(args.model)
     cylinder = _cylinder(args, hand)
-    args.held_displacement = held_limit_m(cylinder.diameter_m, args.held_displacement)
+    args.held_displacement = held_limit_m(cylinder, args.held_displacement)
     parameters = HandQuasistaticParameters(mu=args.mu, held_displacement_m=args.held_displacement)
     result = HandGraspSolver(cylinder, parameters, model=args.model, free=args.free).grasp(args.tendon)
     payload = {"model": args.model, **grasp_answer(result)}
@@ -283,14 +283,13 @@ def _record_arguments(parser: argparse.ArgumentParser) -> None:
 def hand_record(args: argparse.Namespace) -> dict:
     """A Meshcat recording (standalone HTML) of the simulated grasp, with contact-force arrows."""
     from drake_hand.physics.hand_simulation import simulate_hand_grasp
-    from drake_hand.studies.hand import held_limit_m
     from drake_hand.viz.hand_recording import HandFrame, contact_arrows, record_hand
     from drake_hand.viz.recording import write_recording
 
     hand = load_hand(args.model)
     cylinder = _cylinder(args, hand)
     result = simulate_hand_grasp(cylinder, args.tendon, model=args.model, free=args.free, mu=args.mu,
-                                 held_displacement_m=held_limit_m(cylinder.diameter_m, args.held_displacement),
+                                 held_displacement_m=held_limit_m(cylinder, args.held_displacement),
                                  record=True)
     frames = [HandFrame(sample.time_s, sample.q_by_digit, sample.object_center_m, contact_arrows(sample.contacts),
                         sample.object_rotation) for sample in result.trajectory]

@@ -17,7 +17,7 @@ from drake_hand.physics.hand_quasistatic import (
     default_cylinder,
 )
 from drake_hand.physics.hand_spec import FINGER_NAMES, load_hand_spec
-from drake_hand.physics.objects import Cylinder, GraspCylinder
+from drake_hand.physics.objects import Cylinder, GraspCylinder, held_limit_m
 from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSolver
 
 TENDON_N = 5.0
@@ -191,7 +191,7 @@ def test_free_object_is_held_at_the_default_pose(hand, free_grasp):
     """Released under gravity along its axis, the cylinder comes to rest in the default grasp; its wrench balances."""
     result = free_grasp
     assert result.held is True
-    assert result.displacement_m < result.parameters.held_displacement_m
+    assert result.displacement_m < held_limit_m(result.cylinder, result.parameters.held_displacement_m)
     residual, _, _ = plant_residual(hand, result)
     assert residual < 1e-7  # as for the fixed grasp
     check_contacts(result)
@@ -230,7 +230,7 @@ def test_free_object_is_dropped(hand, case):
     dut = HandGraspSolver(cylinder, HandQuasistaticParameters(mu=mu), free=True, digits=digits)
     result = dut.grasp(DEFAULT_GRASP_TENDON_N)
     assert result.held is False
-    assert result.displacement_m > result.parameters.held_displacement_m
+    assert result.displacement_m > held_limit_m(result.cylinder, result.parameters.held_displacement_m)
 
 
 # -- bad input -------------------------------------------------------------------------------------------

@@ -161,7 +161,6 @@ def hand_timings(repeats: int) -> dict:
     from drake_hand.physics.hand_model import load_hand
     from drake_hand.physics.hand_quasistatic import DEFAULT_GRASP_TENDON_N, HandGraspSolver, default_cylinder
     from drake_hand.physics.hand_simulation import simulate_hand_grasp
-    from drake_hand.studies.hand import held_limit_m
 
     cylinder = default_cylinder(load_hand(), 0.06)
     timings = {}
@@ -173,8 +172,7 @@ def hand_timings(repeats: int) -> dict:
             HandGraspSolver(cylinder, free=free).grasp(DEFAULT_GRASP_TENDON_N)
             quasistatic.append(time.perf_counter() - start)
             start = time.perf_counter()
-            result = simulate_hand_grasp(cylinder, DEFAULT_GRASP_TENDON_N, free=free,
-                                         held_displacement_m=held_limit_m(cylinder.diameter_m))
+            result = simulate_hand_grasp(cylinder, DEFAULT_GRASP_TENDON_N, free=free)
             simulated.append(time.perf_counter() - start)
             simulated_s.append(result.sim_time_s)
         timings[f"hand_grasp_quasistatic_{label}_s"] = float(np.median(quasistatic))

@@ -76,7 +76,7 @@ from drake_hand.physics.contact import HandContact
 from drake_hand.physics.distance import SurfaceDistance, capsule_cylinder, palm_face_cylinder
 from drake_hand.physics.hand_model import HAND_MODEL, GLASS_GRAVITY_P_m_per_s2, Hand, add_hand, hand_from_plant
 from drake_hand.physics.model import check_tendon_N
-from drake_hand.physics.objects import GraspCylinder, MAX_DIAMETER_m
+from drake_hand.physics.objects import GraspCylinder, MAX_DIAMETER_m, held_limit_m
 
 PALM = "palm"
 # A pair carries force when its normal force exceeds this (N) (inactive rows: duals ~1e-12 N).
@@ -109,7 +109,8 @@ class HandQuasistaticParameters:
         max_rest_programs: programs at the final tension before "never comes to rest".
         max_programs_per_step: programs per ramp step (sub-steps of the trust box).
         max_release_programs: programs after releasing a free object.
-        held_displacement_m: a released object that moves further is dropped (m).
+        held_displacement_m: a released object that moves further is dropped (m); None: its radius
+            (`drake_hand.physics.objects.held_limit_m`).
         solver: ``clarabel`` (interior point, accurate duals) or ``osqp``.
     """
 
@@ -126,7 +127,7 @@ class HandQuasistaticParameters:
     max_rest_programs: int = 400
     max_programs_per_step: int = 200
     max_release_programs: int = 1500
-    held_displacement_m: float = 0.01
+    held_displacement_m: float | None = None
     solver: str = "clarabel"
 
     def __post_init__(self) -> None:
@@ -142,7 +143,9 @@ class HandQuasistaticParameters:
         if gravity.shape != (3,) or not np.all(np.isfinite(gravity)):
             raise InputError(f"gravity_m_per_s2 must be a finite 3-vector (palm frame), got {self.gravity_m_per_s2!r}")
         object.__setattr__(self, "gravity_m_per_s2", tuple(float(v) for v in gravity))
-        for name in ("time_step_s", "object_trust_m", "held_displacement_m"):
+        if self.held_displacement_m is not None:
+            held_limit_m(GraspCylinder(1.0, (0.0, 0.0, 0.0)), self.held_displacement_m)  # validates it
+        for name in ("time_step_s", "object_trust_m"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise InputError(f"{name} must be a finite number > 0, got {value!r}")
@@ -737,7 +740,7 @@ class HandGraspSolver:
         held = None
         if self.free:
             placed = np.asarray(self.cylinder.center_m, dtype=float)
-            limit = parameters.held_displacement_m
+            limit = held_limit_m(self.cylinder, parameters.held_displacement_m)
             q, pairs, dv, duals, used, outcome = self._iterate(
                 q, pairs, target, parameters.max_release_programs, at_rest=True, object_free=True,
                 label="after the release", counter=counter,

@@ -117,7 +117,7 @@ from drake_hand.errors import InputError, ModelError, SolverError
 from drake_hand.physics.contact import HandContact
 from drake_hand.physics.hand_model import HAND_MODEL, PALM_BODY, GLASS_GRAVITY_P_m_per_s2, Hand, add_hand, load_hand
 from drake_hand.physics.model import check_tendon_N
-from drake_hand.physics.objects import GraspCylinder
+from drake_hand.physics.objects import GraspCylinder, held_limit_m
 from drake_hand.physics.simulation import (
     REST_WINDOW_s,
     STICTION_TOLERANCE_m_per_s,
@@ -132,7 +132,6 @@ CONTACT_APPROXIMATIONS = {"sap": DiscreteContactApproximation.kSap,
 DEFAULT_CONTACT_APPROXIMATION = "lagged"
 OBJECT_NAME = "grasp_cylinder"
 OBJECT_JOINT = "grasp_cylinder_free"
-DEFAULT_HELD_DISPLACEMENT_m = 0.01
 # A joint faster than this is no creep or closing motion (a closing finger moves at
 # ~10 rad/s): the step has blown up.
 UNSTABLE_SPEED_rad_per_s = 1e4
@@ -815,7 +814,7 @@ def simulate_hand_grasp(
     ramp_time_s: float = 0.3,
     max_closing_s: float = 1.0,
     hold_time_s: float = 0.5,
-    held_displacement_m: float = DEFAULT_HELD_DISPLACEMENT_m,
+    held_displacement_m: float | None = None,
     rest_speed_rad_per_s: float = 1e-2,
     rest_object_speed_m_per_s: float = 1e-3,
     sample_period_s: float = 0.01,
@@ -834,7 +833,8 @@ def simulate_hand_grasp(
         ramp_time_s: the tendons rise from 0 over this time, then stay.
         max_closing_s: after the ramp, the longest wait for the hand to come to rest (then a
             fixed grasp ends, a free object is released anyway).
-        held_displacement_m: "held" threshold on the free object's displacement.
+        held_displacement_m: "held" threshold on the free object's displacement (None: its radius,
+            `drake_hand.physics.objects.held_limit_m`).
         rest_speed_rad_per_s, rest_object_speed_m_per_s: the rest speeds.
         contact_approximation: SAP's contact model, one of `CONTACT_APPROXIMATIONS`.
         record: keep a `HandSample` every sample period in ``trajectory`` (for
@@ -843,7 +843,7 @@ def simulate_hand_grasp(
             ``record`` the run is also recorded in Meshcat (``meshcat.StaticHtml()`` after).
     """
     parameters = _check_run_parameters(max_closing_s=max_closing_s, hold_time_s=hold_time_s,
-                                       held_displacement_m=held_displacement_m,
+                                       held_displacement_m=held_limit_m(cylinder, held_displacement_m),
                                        rest_speed_rad_per_s=rest_speed_rad_per_s,
                                        rest_object_speed_m_per_s=rest_object_speed_m_per_s,
                                        sample_period_s=sample_period_s)
@@ -941,7 +941,7 @@ def resisted_force(
     ramp_time_s: float = 0.3,
     max_closing_s: float = 1.0,
     hold_time_s: float = 0.5,
-    held_displacement_m: float = DEFAULT_HELD_DISPLACEMENT_m,
+    held_displacement_m: float | None = None,
     rest_speed_rad_per_s: float = 1e-2,
     rest_object_speed_m_per_s: float = 1e-3,
     sample_period_s: float = 0.005,
@@ -960,7 +960,7 @@ def resisted_force(
     limits = _check_run_parameters(max_force_N=max_force_N, rate_N_per_s=rate_N_per_s,
                                    slip_displacement_m=slip_displacement_m)
     parameters = _check_run_parameters(max_closing_s=max_closing_s, hold_time_s=hold_time_s,
-                                       held_displacement_m=held_displacement_m,
+                                       held_displacement_m=held_limit_m(cylinder, held_displacement_m),
                                        rest_speed_rad_per_s=rest_speed_rad_per_s,
                                        rest_object_speed_m_per_s=rest_object_speed_m_per_s,
                                        sample_period_s=sample_period_s)

@@ -99,6 +99,20 @@ class GraspCylinder:
                 "length_m": self.length_m, "mass_kg": self.mass_kg}
 
 
+def held_limit_m(cylinder: GraspCylinder, given_m: float | None = None) -> float:
+    """The "held" threshold of a released cylinder (m): ``given_m``, by default its radius (it has
+    not left the grip). Released, a cylinder first settles into the hand: the four fingers push it
+    toward the thumb, which yields, by 4-6 mm in the quasi-static grasp and 10-28 mm in SAP (60 mm
+    cylinder at the default placement, measured), with no gravity as with it; a dropped one keeps
+    sliding (quasi-static) or falls (SAP)."""
+    if given_m is None:
+        return cylinder.radius_m
+    if isinstance(given_m, bool) or not isinstance(given_m, (int, float)) or not math.isfinite(given_m) \
+            or given_m <= 0:
+        raise InputError(f"the held displacement must be a finite number > 0 (m), got {given_m!r}")
+    return float(given_m)
+
+
 @dataclasses.dataclass(frozen=True)
 class FaceGaps:
     """Gaps of every (link, object) pair, pairs ordered link-major.

@@ -23,7 +23,6 @@ SAP simulation (`drake_hand.physics.hand_simulation`); the quality measures are
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -44,7 +43,7 @@ from drake_hand.physics.hand_quasistatic import (
     HandGraspSolver,
     HandQuasistaticParameters,
 )
-from drake_hand.physics.objects import GraspCylinder
+from drake_hand.physics.objects import GraspCylinder, held_limit_m
 from drake_hand.studies.executor import Executor, LocalPool, run_all, worker_cache
 
 # A contact carrying less normal force (N) is not a stable contact (a grazing touch).
@@ -54,19 +53,6 @@ STABLE_FORCE_N = 0.01
 CONTACT_STIFFNESS_N_per_m = 1.0e6
 # The friction coefficient of the hand studies: the hand model's rubber pads.
 HAND_MU = 0.5
-
-
-def held_limit_m(diameter_m: float, given_m: float | None = None) -> float:
-    """The "held" threshold: a released object that comes to rest within this distance of where it
-    was placed is held; by default its radius (it has not left the grip). Released, a cylinder first
-    settles into the hand: the four fingers push it toward the thumb, which yields, by 4-6 mm in the
-    quasi-static grasp and 10-21 mm in SAP (60 mm cylinder, default placement, measured), with
-    no gravity as with it; a dropped one keeps sliding (quasi-static) or falls (SAP)."""
-    if given_m is None:
-        return 0.5 * diameter_m
-    if not (isinstance(given_m, (int, float)) and math.isfinite(given_m) and given_m > 0):
-        raise InputError(f"the held displacement must be a finite number > 0 (m), got {given_m!r}")
-    return float(given_m)
 
 # The placement box, as offsets of the cylinder's distal side beyond the palm's distal edge
 # (m) and as gaps between the cylinder and the palmar face (m).
@@ -251,7 +237,7 @@ def plan_placement(hand: Hand, diameter_m: float, *, tendon_N: float = DEFAULT_G
     digits, then the most touching digits, then the largest epsilon."""
     if offsets < 1 or gaps < 1:
         raise InputError(f"the placement grid needs at least 1 x 1 cells, got {offsets} x {gaps}")
-    held_displacement_m = held_limit_m(diameter_m, held_displacement_m)
+    held_displacement_m = held_limit_m(placed_cylinder(hand, diameter_m, 0.0, 0.0), held_displacement_m)
     offset_values = tuple(float(v) for v in np.linspace(*PLAN_OFFSETS_m, offsets))
     gap_values = tuple(float(v) for v in np.linspace(*PLAN_GAPS_m, gaps))
     payloads = [{"diameter_m": diameter_m, "offset_m": o, "gap_m": g, "tendon_N": tendon_N, "mu": mu, "free": True,
@@ -371,10 +357,9 @@ def hand_study(hand: Hand, settings: HandStudySettings | None = None, *, executo
     from drake_hand.physics.hand_simulation import resisted_force, simulate_hand_grasp
 
     settings = settings or HandStudySettings()
-    settings = dataclasses.replace(settings, held_displacement_m=held_limit_m(settings.diameter_m,
-                                                                               settings.held_displacement_m))
-    say = log or (lambda text: None)
     cylinder = default_cylinder(hand, settings.diameter_m, mass_kg=settings.mass_kg)
+    settings = dataclasses.replace(settings, held_displacement_m=held_limit_m(cylinder, settings.held_displacement_m))
+    say = log or (lambda text: None)
     parameters = HandQuasistaticParameters(mu=settings.mu, held_displacement_m=settings.held_displacement_m)
     data: dict = {"settings": dataclasses.asdict(settings) | {"stable_force_N": STABLE_FORCE_N}, "model": hand.model,
                   "hand": {"digits": list(hand.digit_names), "joints": hand.num_joints, "mass_kg": hand.mass_kg},
