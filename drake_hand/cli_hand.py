@@ -70,6 +70,8 @@ def _tensions(text: str) -> float | dict[str, float]:
         tensions = {}
         for item in text.split(","):
             name, _, value = item.partition("=")
+            if not name.strip():
+                raise ValueError
             tensions[name.strip()] = float(value)
         return tensions
     except ValueError:
@@ -97,7 +99,7 @@ def _cylinder(args: argparse.Namespace, hand: Hand) -> GraspCylinder:
     return GraspCylinder(args.diameter, center, axis=tuple(args.axis), length_m=args.length, mass_kg=args.mass)
 
 
-def _grasp_arguments(parser: argparse.ArgumentParser) -> None:
+def _grasp_arguments(parser: argparse.ArgumentParser, checks: bool = True) -> None:
     from drake_hand.physics.hand_quasistatic import DEFAULT_GRASP_TENDON_N
     from drake_hand.studies.hand import HAND_MU
 
@@ -117,9 +119,11 @@ def _grasp_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--mu", type=float, default=HAND_MU, help=f"friction coefficient (default {HAND_MU:g})")
     parser.add_argument("--held-displacement", type=float, default=None,
                         help="a released object that moves further (m) is dropped (default: its radius)")
-    parser.add_argument("--simulate", action="store_true", help="also simulate the grasp in SAP (a check)")
-    parser.add_argument("--resist", action="store_true",
-                        help="with --free: the largest push along +-x, +-y, +-z the simulated grasp resists")
+    if checks:
+        parser.add_argument("--simulate", action="store_true", help="also simulate the grasp in SAP (a check)")
+        parser.add_argument("--resist", action="store_true",
+                            help="with --free: the largest push along +-x, +-y, +-z the simulated grasp takes "
+                                 "before the cylinder has moved 5 mm (slipping, or the digits yielding)")
     parser.add_argument("--out", default=None, help="folder for grasp.json and grasp.png (optional)")
 
 
@@ -137,10 +141,10 @@ def hand_grasp(args: argparse.Namespace) -> dict:
     cylinder = _cylinder(args, hand)
     args.held_displacement = held_limit_m(cylinder, args.held_displacement)
     parameters = HandQuasistaticParameters(mu=args.mu, held_displacement_m=args.held_displacement)
-    result = HandGraspSolver(cylinder, parameters, model=args.model, free=args.free).grasp(args.tendon)
-    payload = {"model": args.model, **grasp_answer(result)}
     if args.resist and not args.free:
         raise InputError("--resist pushes a free object: add --free")
+    result = HandGraspSolver(cylinder, parameters, model=args.model, free=args.free).grasp(args.tendon)
+    payload = {"model": args.model, **grasp_answer(result)}
     if args.simulate or args.resist:
         from drake_hand.physics.hand_simulation import resisted_force, simulate_hand_grasp
 
@@ -152,11 +156,12 @@ def hand_grasp(args: argparse.Namespace) -> dict:
             simulated = simulate_hand_grasp(cylinder, args.tendon, model=args.model, free=args.free, mu=args.mu,
                                             held_displacement_m=args.held_displacement)
         payload["simulation"] = {**simulated.as_dict(),
-                                 "fingers": digit_answers(simulated.contacts, list(simulated.tendon_N))}
+                                 "fingers": digit_answers(simulated.contacts, list(simulated.tendon_N),
+                                                          frictionless=args.mu == 0)}
     if args.out:
         plant, _ = load_hand_plant(args.model)
         context = plant.CreateDefaultContext()
-        set_digit_positions(plant, context, hand, result.q_rad)
+        set_digit_positions(plant, context, hand, result.q_rad, result.servo_rad)
         from drake_hand.viz.plots import plot_hand_grasp
 
         title = f"D = {1e3 * cylinder.diameter_m:g} mm, {'free' if args.free else 'fixed'}, mu = {args.mu:g}"
@@ -216,7 +221,7 @@ def _plan_arguments(parser: argparse.ArgumentParser) -> None:
 
     parser.add_argument("--diameter", type=float, default=0.06, help="cylinder diameter in m (default 0.06)")
     parser.add_argument("--tendon", type=float, default=DEFAULT_GRASP_TENDON_N,
-                        help=f"tendon tension of every digit in N (default {DEFAULT_GRASP_TENDON_N:g})")
+                        help=f"tendon tension of every digit in N, one number (default {DEFAULT_GRASP_TENDON_N:g})")
     parser.add_argument("--mass", type=float, default=0.2, help="the object's mass in kg (default 0.2)")
     parser.add_argument("--mu", type=float, default=HAND_MU, help=f"friction coefficient (default {HAND_MU:g})")
     parser.add_argument("--held-displacement", type=float, default=None,
@@ -274,7 +279,7 @@ def _show_hand_plan(payload: dict) -> None:
 
 
 def _record_arguments(parser: argparse.ArgumentParser) -> None:
-    _grasp_arguments(parser)
+    _grasp_arguments(parser, checks=False)
     for action in parser._actions:
         if action.dest == "out":
             action.default, action.help = "out/hand_grasp.html", "the HTML file to write (default out/hand_grasp.html)"
@@ -296,7 +301,8 @@ def hand_record(args: argparse.Namespace) -> dict:
     outcome = "" if not args.free else (", held" if result.held else ", dropped")
     title = (f"drake-hand: the hand closing on a {1e3 * cylinder.diameter_m:g} mm cylinder "
              f"({'free' if args.free else 'fixed'}{outcome}), SAP simulation")
-    legend = [f"tendon {args.tendon} N, mu = {args.mu:g}; {len(frames)} frames over {result.sim_time_s:.2f} s",
+    tensions = ", ".join(f"{name} {value:g}" for name, value in result.tendon_N.items())
+    legend = [f"tendons (N): {tensions}; mu = {args.mu:g}; {len(frames)} frames over {result.sim_time_s:.2f} s",
               "links: " + "; ".join(f"{name} {list(result.contact_links(name))}" for name in hand.digit_names)]
     path = write_recording(args.out, record_hand(frames, cylinder, title=title, legend=legend, model=args.model))
     return {"recording": path, "frames": len(frames), "simulation": result.as_dict()}

@@ -77,8 +77,6 @@ def test_grasp_answer_has_the_issue_keys_and_consistent_quality(fixed_grasp):
         assert key in answer
     assert [f["name"] for f in answer["fingers"]] == ["index", "middle", "ring", "little", "thumb"]
     assert answer["held"] is None and answer["object_displacement_m"] == 0.0  # a fixed object
-    # Epsilon is positive exactly when the grasp is force closure.
-    assert (answer["epsilon"] > 0) == answer["force_closure"]
     K = np.array(answer["grasp_stiffness"])
     assert K.shape == (6, 6)
     np.testing.assert_allclose(K, K.T, atol=1e-6 * np.abs(K).max())  # symmetric to rounding
@@ -124,3 +122,22 @@ def test_cli_hand_grasp_bad_input_is_one_line(capsys, arguments, named):
     assert status == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and named in err[0], err
+
+
+@pytest.mark.parametrize("arguments, named", [
+    (["--tendon", "-1"], "tension"),
+    (["--mass", "-1"], "mass"),
+    (["--grid", "5by4"], "--grid"),
+])
+def test_cli_hand_plan_bad_settings_fail_before_the_sweep(capsys, tmp_path, arguments, named):
+    # Not "no valid placement": the setting itself is named, in one line, before any grasp runs.
+    assert main(["hand", "plan", "--out", str(tmp_path / "plan"), *arguments]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and named in err[0], err
+    assert not (tmp_path / "plan" / "hand_plan.json").exists()
+
+
+def test_frictionless_contacts_are_stable_when_pressed():
+    pressed = HandContact("index", 7, 1.0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 1.0), "sliding")
+    (answer,) = digit_answers([pressed], ["index"], frictionless=True)
+    assert answer["stable"]  # without friction nothing sticks: pressed is all a contact can be

@@ -221,8 +221,15 @@ def load_hand(model: str = HAND_MODEL) -> Hand:
     return load_hand_plant(model)[1]
 
 
-def set_digit_positions(plant: MultibodyPlant, context, hand: Hand, q_by_digit: dict[str, np.ndarray]) -> None:
-    """Sets each named digit's tendon-chain angles (its servos stay where ``context`` has them)."""
+def set_digit_positions(plant: MultibodyPlant, context, hand: Hand, q_by_digit: dict[str, np.ndarray],
+                        servo_rad: dict[str, np.ndarray] | None = None) -> None:
+    """Sets each named digit's tendon-chain angles and, given, its servos' angles (``servo_rad``, in
+    `Digit.servos` order; else the servos stay where ``context`` has them)."""
+    for name, angles in (servo_rad or {}).items():
+        digit = hand.digit(name)
+        instance = plant.GetModelInstanceByName(digit.instance)
+        for servo, angle in zip(digit.servos, np.atleast_1d(np.asarray(angles, dtype=float))):
+            plant.GetJointByName(servo.joint, instance).set_angle(context, float(angle))
     for name, q in q_by_digit.items():
         digit = hand.digit(name)
         q = np.asarray(q, dtype=float)

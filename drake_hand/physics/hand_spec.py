@@ -184,11 +184,12 @@ class HandSpec:
         for finger in self.fingers:
             if abs(finger.y_m) > half_width:
                 raise ModelError(f"finger {finger.name}: y_m {finger.y_m} m lies off the palm (|y| <= {half_width} m)")
-        ys = sorted(finger.y_m for finger in self.fingers)
-        for a, b, finger in zip(ys, ys[1:], self.fingers):
-            if b - a < 2 * finger.spec.surface_offset_m:
-                raise ModelError(f"fingers {b - a:.4g} m apart overlap "
-                                 f"(each {2 * finger.spec.surface_offset_m} m thick)")
+        across = sorted(self.fingers, key=lambda finger: finger.y_m)
+        for left, right in zip(across, across[1:]):
+            a, b = left.y_m, right.y_m
+            if b - a < left.spec.surface_offset_m + right.spec.surface_offset_m:
+                raise ModelError(f"fingers {left.name} and {right.name} ({b - a:.4g} m apart) overlap: "
+                                 "their centres must be at least their half-thicknesses apart")
         if self.palm_mass_kg <= 0:
             raise ModelError(f"the digits weigh {self.digits_mass_kg:.4g} kg, more than total_mass_kg "
                              f"{self.total_mass_kg} kg: raise the total or lighten the links")
@@ -254,7 +255,7 @@ def _pairs(value, what: str) -> tuple[tuple[float, float], ...]:
 
 
 def _split_lengths(lengths: tuple[float, ...], sizes: tuple[int, ...], name: str) -> tuple[float, ...]:
-    """Link lengths of a finger: each phalanx split into its links in the template's proportions."""
+    """Link lengths of a finger: each phalanx split equally into the template's number of links."""
     if len(lengths) != len(sizes):
         raise InputError(f"finger {name}: phalanx_lengths_m needs {len(sizes)} values (one per phalanx), "
                          f"got {len(lengths)}")
@@ -277,7 +278,11 @@ def hand_spec_from_dict(data: dict, *, source: str = "hand description") -> Hand
         raise InputError(f"{source}: 'fingers' must be a list of finger entries")
     if "phalanx_sizes" not in template:
         raise InputError(f"{source}: finger_template: missing 'phalanx_sizes'")
-    sizes = tuple(int(v) for v in template["phalanx_sizes"])
+    try:
+        sizes = tuple(int(v) for v in template["phalanx_sizes"])
+    except (TypeError, ValueError):
+        raise InputError(f"{source}: finger_template.phalanx_sizes must be whole numbers, "
+                         f"got {template['phalanx_sizes']!r}") from None
     model_name = str(_require(data, "model_name", source))
     fingers = []
     for index, entry in enumerate(fingers_data):

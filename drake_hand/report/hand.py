@@ -36,7 +36,8 @@ def _grasp_figure(hand, data: dict, name: str, out: Path) -> Path:
     answer = data[name]
     plant, _ = load_hand_plant(hand.model)
     context = plant.CreateDefaultContext()
-    set_digit_positions(plant, context, hand, {k: np.array(v) for k, v in answer["q_rad"].items()})
+    set_digit_positions(plant, context, hand, {k: np.array(v) for k, v in answer["q_rad"].items()},
+                        answer["servo_rad"])
     placed = answer["cylinder"]
     moved = np.array(placed["center_m"]) + np.array(answer["object_displacement_vector_m"])
     cylinder = dataclasses.replace(GraspCylinder(**placed), center_m=tuple(moved))
@@ -110,11 +111,12 @@ def hand_section(report: Report, facts: Facts, figures: dict) -> None:
         "The hand model {model} has {joints} joints in {digits} digits and weighs {mass} g. Each grasp below closes "
         "every digit's tendon to T = {tendon} N on a cylinder of D = {d} mm (axis across the palm, the default "
         "placement in front of it), with Coulomb friction μ = {mu} on an {edges}-edge cone, first quasi-statically "
-        "(the reference: it comes to rest exactly) and then in the SAP simulation (a check).",
+        "(the reference: one convex program per step; the fixed grasp's rest state balances in the plant to "
+        "{residual} N·m) and then in the SAP simulation (a check).", residual=q(at("fixed", "residual_Nm"), ".1e"),
         model=q(at("model"), ""), joints=q(at("hand", "joints"), "d"), digits=q(op("len", at("hand", "digits")), "d"),
         mass=q(op("mul", at("hand", "mass_kg"), const(1e3)), ".0f"), tendon=q(at("settings", "tendon_N"), "g"),
         d=mm("settings", "diameter_m"), mu=q(at("settings", "mu"), "g"), edges=q(at("fixed", "cone_edges"), "d"))
-    for name, label in (("fixed", "Held fixed"), ("free", "Placed, then released")):
+    for name, label in (("fixed", "Fixed"), ("free", "Placed, then released")):
         rows = []
         simulated = {f["name"]: f for f in data[f"{name}_simulation"]["fingers"]}
         for finger in data[name]["fingers"]:
@@ -187,10 +189,11 @@ def _plan_paragraph(report: Report, facts: Facts, data: dict, q, mm, at) -> None
              "rvalid": q(at("comparison", "summary", "random_valid"), "d"),
              "rheld": q(at("comparison", "summary", "random_held"), "d"),
              "rdropped": q(at("comparison", "summary", "random_dropped"), "d")}
+    parts |= {"invalid": q(at("plan_invalid"), "d"), "failed": q(at("plan_failed"), "d")}
     text = ("Planning (the article's §5.3 question for the hand): the free cylinder placed at {cells} positions over "
-            "the palm's centre line, {valid} of them clear of the open hand, the hand closing and releasing it; the "
-            "plan holds it with the most digits in a stable multi-contact set, then the most touching digits, then "
-            "the largest ε.")
+            "the palm's centre line (solved: {valid}; overlapping the open hand: {invalid}; failed: {failed}), the "
+            "hand closing and releasing it; the plan holds it with the most digits in a stable multi-contact set, "
+            "then the most touching digits, then the largest ε.")
     if data["planned"] is not None:
         parts |= {"px": mm("planned", "center_m", 0), "pz": mm("planned", "center_m", 2),
                   "pheld": facts.verdict(at("planned", "held"), "==", const(True), "holds", "does not hold"),
@@ -204,9 +207,10 @@ def _plan_paragraph(report: Report, facts: Facts, data: dict, q, mm, at) -> None
                   "pcpd": q(at("comparison", "summary", "planned_contacts_per_digit"), ".2f"),
                   "more": facts.verdict(at("comparison", "summary", "planned_contacts_per_digit"), ">",
                                         at("comparison", "summary", "random_contacts_per_digit"),
-                                        "more than", "not more than"),
+                                        "more than at random, as the article's Fig. 8 reports for its hand",
+                                        "not more than at random, unlike the article's Fig. 8"),
                   "single": q(at("comparison", "summary", "random_single_contact_digits"), ".1f")}
         text += (" Random placements touch with {rcpd} links per digit on average ({single} digits of each grasp "
-                 "with a single contact), the planned one with {pcpd}: {more} at random, as the article's Fig. 8 "
-                 "reports for its hand (one contact per finger at random, several when planned).")
+                 "with a single contact), the planned one with {pcpd}: {more} (one contact per finger at random, "
+                 "several when planned).")
     report.paragraph(text, **parts)

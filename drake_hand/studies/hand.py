@@ -43,6 +43,7 @@ from drake_hand.physics.hand_quasistatic import (
     HandGraspSolver,
     HandQuasistaticParameters,
 )
+from drake_hand.physics.model import check_tendon_N
 from drake_hand.physics.objects import GraspCylinder, held_limit_m
 from drake_hand.studies.executor import Executor, LocalPool, run_all, worker_cache
 
@@ -63,7 +64,7 @@ PLAN_GAPS_m = (0.001, 0.02)
 # -- one grasp ------------------------------------------------------------------------------------
 
 
-def digit_answers(contacts: Sequence[HandContact], digits: Sequence[str]) -> list[dict]:
+def digit_answers(contacts: Sequence[HandContact], digits: Sequence[str], *, frictionless: bool = False) -> list[dict]:
     """Per digit (in ``digits``' order): its contacts (link, normal force, friction magnitude and vector, point,
     normal, mode; palm frame), links, stable, multi-contact."""
     answers = []
@@ -78,7 +79,8 @@ def digit_answers(contacts: Sequence[HandContact], digits: Sequence[str]) -> lis
                           "point_m": list(c.point_m), "normal": list(c.normal), "mode": c.mode} for c in own],
             "links": links,
             "multi_contact": len(links) >= 2,
-            "stable": bool(own) and len(loaded) == len(own) and all(c.mode != "sliding" for c in own),
+            # Without friction nothing sticks: every pressed contact is a stable one.
+            "stable": bool(own) and len(loaded) == len(own) and (frictionless or all(c.mode != "sliding" for c in own)),
         })
     return answers
 
@@ -120,7 +122,7 @@ def grasp_answer(result: HandGraspResult, quality: dict | None = None) -> dict:
     quality = quality if quality is not None else grasp_quality_of(result)
     digits = list(result.q_rad)
     return {
-        "fingers": digit_answers(result.contacts, digits),
+        "fingers": digit_answers(result.contacts, digits, frictionless=result.parameters.mu == 0),
         "palm_contacts": [c.as_dict() for c in result.contacts if c.digit == "palm"],
         "object_displacement_m": result.displacement_m,
         "object_displacement_vector_m": result.object_displacement_m.tolist(),
@@ -137,6 +139,7 @@ def grasp_answer(result: HandGraspResult, quality: dict | None = None) -> dict:
         "cone_edges": result.parameters.cone_edges,
         "tendon_N": dict(result.tendon_N),
         "q_rad": {name: q.tolist() for name, q in result.q_rad.items()},
+        "servo_rad": {name: np.atleast_1d(q).tolist() for name, q in result.servo_rad.items()},
         "residual_Nm": result.residual_Nm,
         "object_residual_N": result.object_residual_N,
         "max_penetration_m": result.max_penetration_m,
@@ -237,6 +240,10 @@ def plan_placement(hand: Hand, diameter_m: float, *, tendon_N: float = DEFAULT_G
     digits, then the most touching digits, then the largest epsilon."""
     if offsets < 1 or gaps < 1:
         raise InputError(f"the placement grid needs at least 1 x 1 cells, got {offsets} x {gaps}")
+    # Bad settings fail here, once, not as "invalid" cells of the sweep.
+    check_tendon_N(tendon_N)
+    HandQuasistaticParameters(mu=mu)
+    placed_cylinder(hand, diameter_m, 0.0, 0.0, mass_kg=mass_kg)
     held_displacement_m = held_limit_m(placed_cylinder(hand, diameter_m, 0.0, 0.0), held_displacement_m)
     offset_values = tuple(float(v) for v in np.linspace(*PLAN_OFFSETS_m, offsets))
     gap_values = tuple(float(v) for v in np.linspace(*PLAN_GAPS_m, gaps))
@@ -369,7 +376,8 @@ def hand_study(hand: Hand, settings: HandStudySettings | None = None, *, executo
         answer = grasp_answer(result)
         simulated = simulate_hand_grasp(cylinder, settings.tendon_N, model=hand.model, free=free, mu=settings.mu,
                                         held_displacement_m=settings.held_displacement_m)
-        sim = simulated.as_dict() | {"fingers": digit_answers(simulated.contacts, list(simulated.tendon_N))}
+        sim = simulated.as_dict() | {"fingers": digit_answers(simulated.contacts, list(simulated.tendon_N),
+                                                              frictionless=settings.mu == 0)}
         answer["touching"] = sum(1 for f in answer["fingers"] if f["links"])
         answer["stable_count"] = sum(1 for f in answer["fingers"] if f["stable"])
         answer["multi_count"] = sum(1 for f in answer["fingers"] if f["multi_contact"])
@@ -394,6 +402,8 @@ def hand_study(hand: Hand, settings: HandStudySettings | None = None, *, executo
                           held_displacement_m=settings.held_displacement_m, executor=executor, progress=progress)
     data["plan"] = plan.as_dict()
     data["plan_valid"] = sum(1 for cell in plan.cells if cell["error"] is None)
+    data["plan_invalid"] = sum(1 for cell in plan.cells if (cell["error"] or "").startswith("invalid"))
+    data["plan_failed"] = sum(1 for cell in plan.cells if (cell["error"] or "").startswith("failed"))
     data["planned"] = plan.cells[plan.best] if plan.best is not None else None
     data["comparison"] = random_vs_planned(hand, plan, count=settings.random_count, seed=settings.seed,
                                            executor=executor, progress=progress)

@@ -536,14 +536,15 @@ def plot_hand_plan(plan, comparison: dict, path) -> Path:
             values[i, j] = cell["stable_multi"]
             grid.text(1e3 * cell["offset_m"], 1e3 * cell["gap_m"], "held" if cell["held"] else "drop",
                       ha="center", va="center", fontsize=7, color="w" if cell["held"] else "0.75")
-        else:
-            grid.text(1e3 * cell["offset_m"], 1e3 * cell["gap_m"], "x", ha="center", va="center", fontsize=9,
-                      color="0.5")
+        else:  # x: overlaps the open hand; f: the grasp failed (never came to rest)
+            grid.text(1e3 * cell["offset_m"], 1e3 * cell["gap_m"], "x" if cell["error"].startswith("invalid") else "f",
+                      ha="center", va="center", fontsize=9, color="0.5")
     step_x = 1e3 * (offsets[1] - offsets[0]) if len(offsets) > 1 else 1.0
     step_y = 1e3 * (gaps[1] - gaps[0]) if len(gaps) > 1 else 1.0
     image = grid.imshow(values, extent=(1e3 * offsets[0] - step_x / 2, 1e3 * offsets[-1] + step_x / 2,
                                         1e3 * gaps[0] - step_y / 2, 1e3 * gaps[-1] + step_y / 2),
-                        aspect="auto", cmap="viridis", vmin=0, vmax=5)
+                        aspect="auto", cmap="viridis", vmin=0,
+                        vmax=max([len(c["links"]) for c in plan["cells"] if c["error"] is None], default=1))
     figure.colorbar(image, ax=grid, label="digits with a stable multi-contact set")
     if plan["best"] is not None:
         best = plan["cells"][plan["best"]]
@@ -551,7 +552,7 @@ def plot_hand_plan(plan, comparison: dict, path) -> Path:
         grid.legend(loc="upper right", fontsize=7)
     grid.set_xlabel("cylinder's distal side beyond the palm's edge [mm]")
     grid.set_ylabel("gap above the palm [mm]")
-    grid.set_title(f"placements of D = {1e3 * plan['diameter_m']:g} mm (x: overlaps the open hand)")
+    grid.set_title(f"placements of D = {1e3 * plan['diameter_m']:g} mm (x: overlaps the open hand, f: failed)")
     outcomes = [o for o in comparison["random"] if o["error"] is None]
     per_digit = [float(np.mean([len(links) for links in o["links"].values()])) for o in outcomes]
     spread.scatter(per_digit, [o["epsilon"] for o in outcomes], c=["C2" if o["held"] else "C7" for o in outcomes],
