@@ -248,7 +248,7 @@ def test_bad_placements(hand):
         HandGraspSolver(GraspCylinder(0.05, default_cylinder(hand, 0.05).center_m, length_m=0.02)).grasp(5.0)
     with pytest.raises(InputError, match="digits"):
         HandGraspSolver(default_cylinder(hand, 0.05), digits=("pinky",))
-    with pytest.raises(InputError, match="not active"):
+    with pytest.raises(InputError, match="not among"):
         HandGraspSolver(default_cylinder(hand, 0.05), digits=("index",)).grasp({"thumb": 3.0})
     with pytest.raises(InputError, match="out of reach"):
         default_cylinder(hand, 0.05, reach_tendon_N=0.01)

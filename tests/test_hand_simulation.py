@@ -206,7 +206,7 @@ def test_one_finger_pulling_drops_the_cylinder(hand):
 
 def test_bad_input_is_refused_in_one_line(hand):
     cylinder = in_front_of_palm(hand, D_m)
-    with pytest.raises(InputError, match="unknown digits"):
+    with pytest.raises(InputError, match="not among"):
         build_hand_scene(cylinder, {"pinky": 3.0})
     with pytest.raises(InputError):
         build_hand_scene(cylinder, -1.0)

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -31,6 +32,7 @@ from drake_hand.errors import InputError, ModelError
 from drake_hand.physics.model import (
     Finger,
     _read_companion,
+    check_tendon_N,
     configure_parser,
     finger_from_plant,
     resolve_model_path,
@@ -250,3 +252,15 @@ def digit_polylines(plant: MultibodyPlant, context, hand: Hand) -> dict[str, np.
         points.append(plant.GetFrameByName(digit.finger.tip_frame, instance).CalcPoseInWorld(context).translation())
         lines[digit.name] = np.array(points)
     return lines
+
+
+def digit_tensions(tendon_N, digits: Sequence[str]) -> dict[str, float]:
+    """Per-digit tendon tensions (N) of ``digits`` from one number (every digit) or a mapping by digit
+    name (digits it leaves out: 0 N); each checked by `check_tendon_N`."""
+    if isinstance(tendon_N, Mapping):
+        unknown = sorted(set(tendon_N) - set(digits))
+        if unknown:
+            raise InputError(f"tendon tensions name digits {unknown} that are not among {list(digits)}")
+        return {name: check_tendon_N(tendon_N.get(name, 0.0), f"the {name} tendon") for name in digits}
+    tension = check_tendon_N(tendon_N)
+    return {name: tension for name in digits}

@@ -74,7 +74,14 @@ from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver, Sol
 from drake_hand.errors import InputError, SolverError
 from drake_hand.physics.contact import HandContact
 from drake_hand.physics.distance import SurfaceDistance, capsule_cylinder, palm_face_cylinder
-from drake_hand.physics.hand_model import HAND_MODEL, GLASS_GRAVITY_P_m_per_s2, Hand, add_hand, hand_from_plant
+from drake_hand.physics.hand_model import (
+    HAND_MODEL,
+    GLASS_GRAVITY_P_m_per_s2,
+    Hand,
+    add_hand,
+    digit_tensions,
+    hand_from_plant,
+)
 from drake_hand.physics.model import check_tendon_N
 from drake_hand.physics.objects import GraspCylinder, MAX_DIAMETER_m, held_limit_m
 
@@ -657,15 +664,6 @@ class HandGraspSolver:
 
     # -- the grasp --------------------------------------------------------------------------------------
 
-    def _tensions(self, tendon_N: float | Mapping[str, float]) -> dict[str, float]:
-        if isinstance(tendon_N, Mapping):
-            unknown = sorted(set(tendon_N) - set(self.digits))
-            if unknown:
-                raise InputError(f"tendon tensions for {unknown}: not active digits {list(self.digits)}")
-            return {name: check_tendon_N(tendon_N.get(name, 0.0), f"the {name} tendon") for name in self.digits}
-        tension = check_tendon_N(tendon_N)
-        return {name: tension for name in self.digits}
-
     def _iterate(self, q, pairs, tensions, budget, *, at_rest, object_free, label, counter, watch=None):
         """Programs until the trust box stops binding (a ramp step) or at rest (or ``watch`` says dropped).
 
@@ -716,7 +714,7 @@ class HandGraspSolver:
     def grasp(self, tendon_N: float | Mapping[str, float]) -> HandGraspResult:
         """Ramps every active digit's tendon from 0 to ``tendon_N`` (N; one value or by digit) and settles."""
         parameters = self.parameters
-        targets = self._tensions(tendon_N)
+        targets = digit_tensions(tendon_N, self.digits)
         target = np.array([targets[name] for name in self._owner]) if self._num_joints else np.zeros(0)
         started = time.perf_counter()
         self._p_object, self._R_object = np.asarray(self.cylinder.center_m, dtype=float), np.eye(3)

@@ -83,7 +83,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -115,8 +115,15 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from drake_hand.errors import InputError, ModelError, SolverError
 from drake_hand.physics.contact import HandContact
-from drake_hand.physics.hand_model import HAND_MODEL, PALM_BODY, GLASS_GRAVITY_P_m_per_s2, Hand, add_hand, load_hand
-from drake_hand.physics.model import check_tendon_N
+from drake_hand.physics.hand_model import (
+    HAND_MODEL,
+    PALM_BODY,
+    GLASS_GRAVITY_P_m_per_s2,
+    Hand,
+    add_hand,
+    digit_tensions,
+    load_hand,
+)
 from drake_hand.physics.objects import GraspCylinder, held_limit_m
 from drake_hand.physics.simulation import (
     REST_WINDOW_s,
@@ -153,17 +160,6 @@ def _positive(name: str, value) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
         raise InputError(f"{name} must be a finite number > 0, got {value!r}")
     return float(value)
-
-
-def tendon_tensions(hand: Hand, tendon_N) -> dict[str, float]:
-    """Per-digit tensions from one float (every digit) or a dict by digit name (missing digits: 0 N)."""
-    if isinstance(tendon_N, Mapping):
-        unknown = sorted(set(tendon_N) - set(hand.digit_names))
-        if unknown:
-            raise InputError(f"tendon tensions name unknown digits {unknown}: the hand has {list(hand.digit_names)}")
-        return {name: check_tendon_N(tendon_N.get(name, 0.0)) for name in hand.digit_names}
-    tension = check_tendon_N(tendon_N)
-    return {name: tension for name in hand.digit_names}
 
 
 def cylinder_pose(cylinder: GraspCylinder) -> RigidTransform:
@@ -445,7 +441,7 @@ def build_hand_scene(
         raise InputError(f"contact_approximation must be one of {list(CONTACT_APPROXIMATIONS)}, "
                          f"got {contact_approximation!r}")
     hand = load_hand(model)
-    tensions = tendon_tensions(hand, tendon_N)
+    tensions = digit_tensions(tendon_N, hand.digit_names)
     if gravity_m_per_s2 is None:
         gravity_m_per_s2 = GLASS_GRAVITY_P_m_per_s2 if free else (0.0, 0.0, 0.0)
     gravity = np.asarray(gravity_m_per_s2, dtype=float)
