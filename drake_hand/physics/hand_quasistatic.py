@@ -84,14 +84,11 @@ from drake_hand.physics.hand_model import (
 )
 from drake_hand.physics.model import check_tendon_N
 from drake_hand.physics.objects import GraspCylinder, MAX_DIAMETER_m, held_limit_m
+from drake_hand.physics.quasistatic import EDGE_TOLERANCE, FORCE_TOLERANCE_N, MAX_EXTRAPOLATION
 
 PALM = "palm"
-# A pair carries force when its normal force exceeds this (N) (inactive rows: duals ~1e-12 N).
-FORCE_TOLERANCE_N = 1e-6
-# A loaded contact is at impending slip when its friction reaches this fraction of the polygon.
-EDGE_TOLERANCE = 1e-5
-# Largest scaling of a step at rest (Aitken extrapolation of a creeping iteration).
-MAX_EXTRAPOLATION = 1000.0
+# The finger solver's tolerances (a loaded pair, impending slip) and its cap on Aitken's
+# extrapolation of a creeping iteration serve the hand's programs unchanged.
 # Palm contact rows (the two ends of the support line).
 PALM_ROWS = 2
 
