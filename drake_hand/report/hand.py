@@ -152,8 +152,8 @@ def hand_section(report: Report, facts: Facts, figures: dict) -> None:
                       "helds": facts.verdict(at("free_simulation", "held"), "==", const(True), "held", "dropped"),
                       "limit": mm("settings", "held_displacement_m")}
             text += (" Released under gravity along the cylinder's axis, the {mass} kg cylinder moves {dq} mm in the "
-                     "quasi-static grasp ({heldq}; held means at rest within {limit} mm of its placement) and {ds} mm "
-                     "in the simulation ({helds}")
+                     "quasi-static grasp ({heldq}; held means at rest within {limit} mm of its placement; in the "
+                     "simulation, still within it at the end) and {ds} mm in the simulation ({helds}")
             if not data["free_simulation"]["settled"]:
                 parts |= {"speed": mm("free_simulation", "object_speed_m_per_s"),
                           "end": q(at("free_simulation", "sim_time_s"), ".2f")}
@@ -168,9 +168,9 @@ def hand_section(report: Report, facts: Facts, figures: dict) -> None:
         report.paragraph(
             "Pushed in the simulation after the release (a force on the cylinder's centre rising at {rate} N/s; the "
             "simulated grasp {held} the cylinder before the pushes; a dropped one resists nothing), the grasp "
-            "resists, before the cylinder slips by {slip} mm, the forces of the table (+: it did not slip up to "
-            "{cap} N).", rate=q(at("resisted", "rate_N_per_s"), "g"), slip=mm("resisted", "slip_displacement_m"),
-            cap=q(at("resisted", "max_force_N"), "g"),
+            "takes, before the cylinder has moved {slip} mm (slipping, or the digits yielding), the forces of the "
+            "table (+: it had not moved that far at {cap} N).", rate=q(at("resisted", "rate_N_per_s"), "g"),
+            slip=mm("resisted", "slip_displacement_m"), cap=q(at("resisted", "max_force_N"), "g"),
             held=facts.verdict(at("resisted", "held"), "==", const(True), "held", "dropped"))
         report.table(["direction (palm frame)", "resisted force [N]"],
                      [[d, f"{v:.2f}{'+' if resisted['capped'][d] else ''}"] for d, v in resisted["resisted_N"].items()])
