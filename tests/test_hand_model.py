@@ -151,6 +151,7 @@ def test_relaxed_thumb_stands_up_beside_the_palm(hand_plant):
     (lambda d: d["thumb"].update(pulley_radii_m=[0.02, 0.006, 0.005]), "reach the thumb's surface"),
     (lambda d: d["thumb"].update(abduction_rad=1.0), "outside its limits"),
     (lambda d: d["finger_template"].update(pulley_radii_m=[0.006] * 6), "index"),
+    (lambda d: d["palm"].update(contakt={}), "palm takes size_m and contact"),
 ])
 def test_bad_descriptions_name_the_field(description, change, named):
     data = yaml.safe_load(yaml.safe_dump(description))

@@ -271,6 +271,9 @@ def hand_spec_from_dict(data: dict, *, source: str = "hand description") -> Hand
     if unknown:
         raise InputError(f"{source}: unknown keys {unknown}; a hand description takes {sorted(known)}")
     palm = _require(data, "palm", source)
+    if not isinstance(palm, dict) or sorted(set(palm) - {"size_m", "contact"}):
+        extra = sorted(set(palm) - {"size_m", "contact"}) if isinstance(palm, dict) else palm
+        raise InputError(f"{source}: palm takes size_m and contact, got {extra!r}")
     template = dict(_require(data, "finger_template", source))
     fingers_data = _require(data, "fingers", source)
     thumb_data = _require(data, "thumb", source)
