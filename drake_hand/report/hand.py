@@ -60,8 +60,8 @@ def hand_part(out: Path, quick: bool, report: Report, facts: Facts, timings: dic
     started = time.perf_counter()
     hand = load_hand(HAND_MODEL)
     settings = HandStudySettings.quick() if quick else HandStudySettings()
-    data = hand_study(hand, settings, executor=executor, progress=progress, log=log)
-    data["recording"] = _recording(hand, data, out)
+    data, trajectory = hand_study(hand, settings, executor=executor, progress=progress, log=log)
+    data["recording"] = _recording(hand, data, trajectory, out)
     write_json_atomic(out / HAND_FILE, data)
     facts.load(HAND_FILE)
     figures = {name: _grasp_figure(hand, data, name, out) for name in ("fixed", "free")}
@@ -70,23 +70,21 @@ def hand_part(out: Path, quick: bool, report: Report, facts: Facts, timings: dic
     hand_section(report, facts, figures)
 
 
-def _recording(hand, data: dict, out: Path) -> str:
-    """The simulated free grasp as a Meshcat recording (hand_grasp.html)."""
-    from drake_hand.physics.hand_simulation import simulate_hand_grasp
+def _recording(hand, data: dict, trajectory, out: Path) -> str:
+    """The simulated free grasp of the section (its samples) as a Meshcat recording (hand_grasp.html)."""
     from drake_hand.viz.hand_recording import HandFrame, contact_arrows, record_hand
     from drake_hand.viz.recording import write_recording
 
-    settings = data["settings"]
+    settings, simulated = data["settings"], data["free_simulation"]
     cylinder = GraspCylinder(**data["cylinder"])
-    result = simulate_hand_grasp(cylinder, settings["tendon_N"], model=hand.model, free=True, mu=settings["mu"],
-                                 held_displacement_m=settings["held_displacement_m"], record=True)
     frames = [HandFrame(s.time_s, s.q_by_digit, s.object_center_m, contact_arrows(s.contacts), s.object_rotation)
-              for s in result.trajectory]
+              for s in trajectory]
     title = (f"drake-hand: the hand closing on a free {1e3 * cylinder.diameter_m:g} mm cylinder, then releasing it "
-             f"({'held' if result.held else 'dropped'}), SAP simulation")
+             f"({'held' if simulated['held'] else 'dropped'}), SAP simulation")
     legend = [f"tendon {settings['tendon_N']:g} N per digit, mu = {settings['mu']:g}, "
               f"{cylinder.mass_kg:g} kg under gravity along the cylinder's axis",
-              f"released at {result.release_time_s:.2f} s; moved {1e3 * result.object_displacement_norm_m:.1f} mm"]
+              f"released at {simulated['release_time_s']:.2f} s; moved "
+              f"{1e3 * simulated['object_displacement_norm_m']:.1f} mm"]
     path = out / "hand_grasp.html"
     write_recording(path, record_hand(frames, cylinder, title=title, legend=legend, model=hand.model))
     return path.name

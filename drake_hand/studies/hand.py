@@ -357,9 +357,10 @@ def _total_normal_N(fingers: list[dict]) -> float:
 
 
 def hand_study(hand: Hand, settings: HandStudySettings | None = None, *, executor: Executor | None = None,
-               progress: bool = True, log=None) -> dict:
-    """The hand part of the study, as plain data: the default grasp (fixed and free) quasi-static and
-    simulated, the push test, the placement plan and random against planned placements."""
+               progress: bool = True, log=None) -> tuple[dict, tuple]:
+    """The hand part of the study: the default grasp (fixed and free) quasi-static and simulated, the push
+    test, the placement plan and random against planned placements, as plain data; and the simulated free
+    grasp's samples (`HandSample`s, for its recording)."""
     from drake_hand.physics.hand_quasistatic import default_cylinder
     from drake_hand.physics.hand_simulation import resisted_force, simulate_hand_grasp
 
@@ -375,7 +376,9 @@ def hand_study(hand: Hand, settings: HandStudySettings | None = None, *, executo
         result = HandGraspSolver(cylinder, parameters, model=hand.model, free=free).grasp(settings.tendon_N)
         answer = grasp_answer(result)
         simulated = simulate_hand_grasp(cylinder, settings.tendon_N, model=hand.model, free=free, mu=settings.mu,
-                                        held_displacement_m=settings.held_displacement_m)
+                                        held_displacement_m=settings.held_displacement_m, record=free)
+        if free:
+            trajectory = simulated.trajectory
         sim = simulated.as_dict() | {"fingers": digit_answers(simulated.contacts, list(simulated.tendon_N),
                                                               frictionless=settings.mu == 0)}
         answer["touching"] = sum(1 for f in answer["fingers"] if f["links"])
@@ -407,4 +410,4 @@ def hand_study(hand: Hand, settings: HandStudySettings | None = None, *, executo
     data["planned"] = plan.cells[plan.best] if plan.best is not None else None
     data["comparison"] = random_vs_planned(hand, plan, count=settings.random_count, seed=settings.seed,
                                            executor=executor, progress=progress)
-    return data
+    return data, trajectory
