@@ -14,12 +14,11 @@ up to date (exit status 1 when they are not).
 
 import argparse
 import sys
-import tempfile
 from pathlib import Path
 
 from drake_hand.errors import DrakeHandError
-from drake_hand.physics.finger_spec import load_spec, write_finger_model
-from drake_hand.physics.model import companion_path, models_directory
+from drake_hand.physics.finger_spec import load_spec, stale_model_files, write_finger_model
+from drake_hand.physics.model import models_directory
 
 
 def main(argv=None) -> int:
@@ -37,10 +36,7 @@ def main(argv=None) -> int:
         out = Path(args.out) if args.out else spec_path.with_name(spec_path.name.removesuffix(".spec.yaml") + ".sdf")
         spec = load_spec(spec_path)
         if args.check:
-            with tempfile.TemporaryDirectory() as folder:
-                fresh = write_finger_model(spec, Path(folder) / out.name)
-                stale = [str(old) for new, old in zip(fresh, (out, companion_path(out)))
-                         if not old.is_file() or old.read_text() != new.read_text()]
+            stale = stale_model_files(lambda path: write_finger_model(spec, path), out)
             if stale:
                 print(f"out of date with {spec_path}: {', '.join(stale)} (run tools/make_finger_model.py)")
                 return 1

@@ -12,12 +12,11 @@ status 1 when they are not).
 
 import argparse
 import sys
-import tempfile
 from pathlib import Path
 
 from drake_hand.errors import DrakeHandError
+from drake_hand.physics.finger_spec import stale_model_files
 from drake_hand.physics.hand_spec import hand_spec_path, load_hand_spec, write_hand_model
-from drake_hand.physics.model import companion_path
 
 
 def main(argv=None) -> int:
@@ -33,10 +32,7 @@ def main(argv=None) -> int:
         out = Path(args.out) if args.out else spec_path.with_suffix(".sdf")
         spec = load_hand_spec(spec_path)
         if args.check:
-            with tempfile.TemporaryDirectory() as folder:
-                fresh = write_hand_model(spec, Path(folder) / out.name)
-                stale = [str(old) for new, old in zip(fresh, (out, companion_path(out)))
-                         if not old.is_file() or old.read_text() != new.read_text()]
+            stale = stale_model_files(lambda path: write_hand_model(spec, path), out)
             if stale:
                 print(f"out of date with {spec_path}: {', '.join(stale)} (run tools/make_hand_model.py)")
                 return 1

@@ -30,6 +30,8 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import tempfile
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -468,17 +470,33 @@ def finger_companion(spec: FingerSpec, sdf_name: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_finger_model(spec: FingerSpec, sdf_path: str | os.PathLike) -> tuple[Path, Path]:
-    """Writes ``<stem>.sdf`` and ``<stem>.tendons.yaml`` (atomically); returns both paths."""
+def write_model(sdf_path: str | os.PathLike, sdf_text: str, companion_text: Callable[[str], str]) -> tuple[Path, Path]:
+    """Writes a generated model: ``<stem>.tendons.yaml`` (``companion_text`` of the SDF's file name), then
+    ``<stem>.sdf`` (``sdf_text``), each atomically; returns both paths."""
     sdf_path = Path(sdf_path)
     if sdf_path.suffix != ".sdf":
         raise InputError(f"the model file must end in .sdf, got {sdf_path}")
     if not sdf_path.parent.is_dir():
         raise InputError(f"no folder {sdf_path.parent} to write {sdf_path.name} into")
     companion = companion_path(sdf_path)
-    write_text_atomic(companion, finger_companion(spec, sdf_path.name))
-    write_text_atomic(sdf_path, finger_sdf(spec))
+    write_text_atomic(companion, companion_text(sdf_path.name))
+    write_text_atomic(sdf_path, sdf_text)
     return sdf_path, companion
+
+
+def stale_model_files(write: Callable[[Path], tuple[Path, Path]], sdf_path: str | os.PathLike) -> list[str]:
+    """The files of a generated model (``sdf_path`` and its companion) that are missing or differ from what
+    ``write`` (a path -> the written SDF and companion) generates now; [] when up to date."""
+    sdf_path = Path(sdf_path)
+    with tempfile.TemporaryDirectory() as folder:
+        fresh = write(Path(folder) / sdf_path.name)
+        return [str(old) for new, old in zip(fresh, (sdf_path, companion_path(sdf_path)))
+                if not old.is_file() or old.read_text() != new.read_text()]
+
+
+def write_finger_model(spec: FingerSpec, sdf_path: str | os.PathLike) -> tuple[Path, Path]:
+    """Writes ``<stem>.sdf`` and ``<stem>.tendons.yaml`` (atomically); returns both paths."""
+    return write_model(sdf_path, finger_sdf(spec), lambda name: finger_companion(spec, name))
 
 
 def spec_to_dict(spec: FingerSpec) -> dict:

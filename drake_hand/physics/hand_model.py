@@ -23,7 +23,6 @@ from pathlib import Path
 
 import numpy as np
 from pydrake.math import RigidTransform
-from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import ForceElementIndex, RevoluteJoint, RevoluteSpring
 from pydrake.systems.framework import DiagramBuilder
@@ -33,8 +32,8 @@ from drake_hand.physics.model import (
     Finger,
     _read_companion,
     check_tendon_N,
-    configure_parser,
     finger_from_plant,
+    parse_models,
     resolve_model_path,
 )
 
@@ -114,17 +113,7 @@ class Hand:
 
 def add_hand(plant: MultibodyPlant, model: str = HAND_MODEL, *, X_WP: RigidTransform | None = None) -> list:
     """Adds the hand SDF to an unfinalized ``plant``, welds its palm at ``X_WP``; returns its instances."""
-    parser = Parser(plant)
-    configure_parser(parser)
-    path = resolve_model_path(model)
-    try:
-        if model.startswith("package://"):
-            instances = parser.AddModels(url=model)
-        else:
-            instances = parser.AddModels(file_name=str(path))
-    except RuntimeError as error:
-        first_line = str(error).strip().splitlines()[0] if str(error).strip() else repr(error)
-        raise ModelError(f"could not parse {model}: {first_line}") from None
+    instances = parse_models(plant, model)
     palms = [instance for instance in instances if plant.HasBodyNamed(PALM_BODY, instance)]
     if len(palms) != 1:
         raise ModelError(f"{model} must hold one body '{PALM_BODY}' (the palm the loader welds)")

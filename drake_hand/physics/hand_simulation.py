@@ -838,15 +838,23 @@ def simulate_hand_grasp(
         meshcat: publish there (MeshcatVisualizer and contact-force arrows); with
             ``record`` the run is also recorded in Meshcat (``meshcat.StaticHtml()`` after).
     """
-    parameters = _check_run_parameters(max_closing_s=max_closing_s, hold_time_s=hold_time_s,
-                                       held_displacement_m=held_limit_m(cylinder, held_displacement_m),
-                                       rest_speed_rad_per_s=rest_speed_rad_per_s,
-                                       rest_object_speed_m_per_s=rest_object_speed_m_per_s,
-                                       sample_period_s=sample_period_s)
+    _, _, result, _ = _simulate(
+        cylinder, tendon_N, dict(max_closing_s=max_closing_s, hold_time_s=hold_time_s,
+                                 held_displacement_m=held_limit_m(cylinder, held_displacement_m),
+                                 rest_speed_rad_per_s=rest_speed_rad_per_s,
+                                 rest_object_speed_m_per_s=rest_object_speed_m_per_s, sample_period_s=sample_period_s),
+        record=record, meshcat=meshcat, model=model, free=free, gravity_m_per_s2=gravity_m_per_s2, mu=mu,
+        time_step_s=time_step_s, ramp_time_s=ramp_time_s, contact_approximation=contact_approximation)
+    return result
+
+
+def _simulate(cylinder: GraspCylinder, tendon_N, run_settings: dict, *, record: bool = False, meshcat=None,
+              **scene_options) -> tuple[HandScene, _Run, HandSimulationResult, dict]:
+    """Builds the scene (``scene_options`` of `build_hand_scene`) and runs one grasp (`_grasp` with the checked
+    ``run_settings``); returns the scene, the run, its result and the checked settings."""
+    parameters = _check_run_parameters(**run_settings)
     started = time.perf_counter()
-    scene = build_hand_scene(cylinder, tendon_N, model=model, free=free, gravity_m_per_s2=gravity_m_per_s2, mu=mu,
-                             time_step_s=time_step_s, ramp_time_s=ramp_time_s,
-                             contact_approximation=contact_approximation, meshcat=meshcat)
+    scene = build_hand_scene(cylinder, tendon_N, meshcat=meshcat, **scene_options)
     built = time.perf_counter()
     if meshcat is not None and record:
         meshcat.StartRecording()
@@ -855,8 +863,9 @@ def simulate_hand_grasp(
     if meshcat is not None and record:
         meshcat.StopRecording()
         meshcat.PublishRecording()
-    return _result(scene, run, info, parameters["held_displacement_m"], parameters["rest_speed_rad_per_s"],
-                   parameters["rest_object_speed_m_per_s"], wall, built - started)
+    result = _result(scene, run, info, parameters["held_displacement_m"], parameters["rest_speed_rad_per_s"],
+                     parameters["rest_object_speed_m_per_s"], wall, built - started)
+    return scene, run, result, parameters
 
 
 def _result(scene: HandScene, run: _Run, info: dict, held_displacement_m: float, rest_speed_rad_per_s: float,
@@ -955,19 +964,13 @@ def resisted_force(
         raise InputError(f"push directions must be among {list(PUSH_DIRECTIONS)}, got {list(directions)!r}")
     limits = _check_run_parameters(max_force_N=max_force_N, rate_N_per_s=rate_N_per_s,
                                    slip_displacement_m=slip_displacement_m)
-    parameters = _check_run_parameters(max_closing_s=max_closing_s, hold_time_s=hold_time_s,
-                                       held_displacement_m=held_limit_m(cylinder, held_displacement_m),
-                                       rest_speed_rad_per_s=rest_speed_rad_per_s,
-                                       rest_object_speed_m_per_s=rest_object_speed_m_per_s,
-                                       sample_period_s=sample_period_s)
-    started = time.perf_counter()
-    scene = build_hand_scene(cylinder, tendon_N, model=model, free=True, gravity_m_per_s2=gravity_m_per_s2, mu=mu,
-                             time_step_s=time_step_s, ramp_time_s=ramp_time_s, push=True,
-                             contact_approximation=contact_approximation)
-    built = time.perf_counter()
-    run, info = _grasp(scene, record=False, **parameters)
-    grasp = _result(scene, run, info, parameters["held_displacement_m"], parameters["rest_speed_rad_per_s"],
-                    parameters["rest_object_speed_m_per_s"], time.perf_counter() - built, built - started)
+    scene, run, grasp, parameters = _simulate(
+        cylinder, tendon_N, dict(max_closing_s=max_closing_s, hold_time_s=hold_time_s,
+                                 held_displacement_m=held_limit_m(cylinder, held_displacement_m),
+                                 rest_speed_rad_per_s=rest_speed_rad_per_s,
+                                 rest_object_speed_m_per_s=rest_object_speed_m_per_s, sample_period_s=sample_period_s),
+        model=model, free=True, gravity_m_per_s2=gravity_m_per_s2, mu=mu, time_step_s=time_step_s,
+        ramp_time_s=ramp_time_s, push=True, contact_approximation=contact_approximation)
     pushes_started = time.perf_counter()
     resisted, capped = {}, {}
     if grasp.held:

@@ -46,7 +46,6 @@ import numpy as np
 import yaml
 
 from drake_hand.errors import InputError, ModelError
-from drake_hand.output import write_text_atomic
 from drake_hand.physics.finger_spec import (
     ContactProperties,
     FingerSpec,
@@ -55,8 +54,9 @@ from drake_hand.physics.finger_spec import (
     _proximity,
     finger_model_xml,
     spec_from_dict,
+    write_model,
 )
-from drake_hand.physics.model import companion_path, models_directory
+from drake_hand.physics.model import models_directory
 
 HAND_SPEC_FILE = "hand.yaml"
 FINGER_NAMES = ("index", "middle", "ring", "little")
@@ -584,12 +584,4 @@ def hand_companion(spec: HandSpec, sdf_name: str) -> str:
 
 def write_hand_model(spec: HandSpec, sdf_path: str | os.PathLike) -> tuple[Path, Path]:
     """Writes ``<stem>.sdf`` and ``<stem>.tendons.yaml`` of the hand (atomically); returns both."""
-    sdf_path = Path(sdf_path)
-    if sdf_path.suffix != ".sdf":
-        raise InputError(f"the model file must end in .sdf, got {sdf_path}")
-    if not sdf_path.parent.is_dir():
-        raise InputError(f"no folder {sdf_path.parent} to write {sdf_path.name} into")
-    companion = companion_path(sdf_path)
-    write_text_atomic(companion, hand_companion(spec, sdf_path.name))
-    write_text_atomic(sdf_path, hand_sdf(spec))
-    return sdf_path, companion
+    return write_model(sdf_path, hand_sdf(spec), lambda name: hand_companion(spec, name))

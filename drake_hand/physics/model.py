@@ -317,6 +317,23 @@ def _check_sdf_springs(path: Path, model: str) -> None:
                                      "a torsion spring needs a finite stiffness >= 0 N*m/rad")
 
 
+def parse_models(plant: MultibodyPlant, model: str, *, auto_renaming: bool = False) -> list:
+    """Adds the models of an SDF (``package://`` URL, ``file://`` URL or path) to ``plant``, strictly, its
+    springs checked first; a parse error is a one-line `ModelError`. Returns the model instances."""
+    parser = Parser(plant)
+    configure_parser(parser)
+    parser.SetAutoRenaming(auto_renaming)
+    path = resolve_model_path(model)
+    _check_sdf_springs(path, model)
+    try:
+        if model.startswith("package://"):
+            return parser.AddModels(url=model)
+        return parser.AddModels(file_name=str(path))
+    except RuntimeError as error:
+        first_line = str(error).strip().splitlines()[0] if str(error).strip() else repr(error)
+        raise ModelError(f"could not parse {model}: {first_line}") from None
+
+
 def add_finger(
     plant: MultibodyPlant,
     model: str = DEFAULT_MODEL,
@@ -330,19 +347,8 @@ def add_finger(
     ``finger_base`` frame is welded here to ``parent_frame`` (default: the
     world frame) at pose ``X_PF`` (default: identity). Parsing is strict.
     """
-    parser = Parser(plant)
-    configure_parser(parser)
-    parser.SetAutoRenaming(True)  # a second finger of the same SDF gets its own instance name
-    path = resolve_model_path(model)
-    _check_sdf_springs(path, model)
-    try:
-        if model.startswith("package://"):
-            instances = parser.AddModels(url=model)
-        else:
-            instances = parser.AddModels(file_name=str(path))
-    except RuntimeError as error:
-        first_line = str(error).strip().splitlines()[0] if str(error).strip() else repr(error)
-        raise ModelError(f"could not parse {model}: {first_line}") from None
+    # A second finger of the same SDF gets its own instance name.
+    instances = parse_models(plant, model, auto_renaming=True)
     bases = [plant.GetFrameByName(FINGER_BASE_FRAME, instance) for instance in instances
              if plant.HasFrameNamed(FINGER_BASE_FRAME, instance)]
     if len(bases) != 1:
