@@ -105,7 +105,9 @@ def test_each_finger_is_the_generated_standalone_finger(hand_plant, tmp_path):
         assert digit.phalanges == alone.phalanges
 
 
-def test_collision_filters_leave_only_contacts_between_digits():
+@pytest.fixture(scope="module")
+def plain_inspector():
+    """The SceneGraph inspector of the hand loaded by plain pydrake (no drake_hand loader), palm welded."""
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
     parser = Parser(plant)
@@ -113,7 +115,12 @@ def test_collision_filters_leave_only_contacts_between_digits():
     parser.AddModels(url=HAND_MODEL)
     plant.WeldFrames(plant.world_frame(), plant.GetBodyByName("palm").body_frame())
     plant.Finalize()
-    inspector = scene_graph.model_inspector()
+    yield scene_graph.model_inspector()
+    del builder  # the builder owns the scene graph the inspector reads: kept alive until the module's tests end
+
+
+def test_collision_filters_leave_only_contacts_between_digits(plain_inspector):
+    inspector = plain_inspector
     pairs = [(inspector.GetName(a), inspector.GetName(b)) for a, b in inspector.GetCollisionCandidates()]
 
     def digit(name):
@@ -170,16 +177,9 @@ def test_loader_names_a_missing_companion_field(tmp_path):
         load_hand(str(sdf))
 
 
-def test_every_collision_has_the_described_friction(description):
+def test_every_collision_has_the_described_friction(description, plain_inspector):
     # One pad material on the whole hand: the finger template's mu on the palm and the thumb too.
-    builder = DiagramBuilder()
-    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
-    parser = Parser(plant)
-    parser.package_map().AddPackageXml(str(models_directory() / "package.xml"))
-    parser.AddModels(url=HAND_MODEL)
-    plant.WeldFrames(plant.world_frame(), plant.GetBodyByName("palm").body_frame())
-    plant.Finalize()
-    inspector = scene_graph.model_inspector()
+    inspector = plain_inspector
     mu = description["finger_template"]["contact"]["mu"]
     geometries = inspector.GetAllGeometryIds()
     frictions = [inspector.GetProximityProperties(g).GetProperty("material", "coulomb_friction")
