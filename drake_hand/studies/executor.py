@@ -88,6 +88,17 @@ def model_digest(model: str) -> str:
     return digest.hexdigest()
 
 
+def _check_same_model(model: str, digest: str) -> None:
+    """Refuses to work on a worker whose model files differ from the client's (their digests)."""
+    try:
+        here = model_digest(model)
+    except DrakeHandError as error:
+        raise ModelError(f"on worker {socket.gethostname()}: {error}") from None
+    if here != digest:
+        raise ModelError(f"on worker {socket.gethostname()}: the model {model} differs from the "
+                         "client's; give every worker the same models/ folder (DRAKE_HAND_MODELS)")
+
+
 @dataclasses.dataclass(frozen=True)
 class FingerRecord:
     """A `Finger` as plain data: its model URL (None for a synthetic chain), the digest of the
@@ -108,13 +119,7 @@ class FingerRecord:
     def build(self) -> Finger:
         """The finger, after checking that this process has the same model files as the client."""
         if self.model is not None:
-            try:
-                digest = model_digest(self.model)
-            except DrakeHandError as error:
-                raise ModelError(f"on worker {socket.gethostname()}: {error}") from None
-            if digest != self.digest:
-                raise ModelError(f"on worker {socket.gethostname()}: the model {self.model} differs from the "
-                                 "client's; give every worker the same models/ folder (DRAKE_HAND_MODELS)")
+            _check_same_model(self.model, self.digest)
         fields = dict(self.parameters)
         fields["phalanges"] = {name: tuple(links) for name, links in fields["phalanges"].items()}
         for name in ("joint_names", "link_names"):
@@ -140,13 +145,7 @@ class HandRecord:
 
     def build(self) -> Hand:
         """The `Hand`, after checking that this process has the same model files as the client."""
-        try:
-            digest = model_digest(self.model)
-        except DrakeHandError as error:
-            raise ModelError(f"on worker {socket.gethostname()}: {error}") from None
-        if digest != self.digest:
-            raise ModelError(f"on worker {socket.gethostname()}: the hand model {self.model} differs from the "
-                             "client's; give every worker the same models/ folder (DRAKE_HAND_MODELS)")
+        _check_same_model(self.model, self.digest)
         return load_hand(self.model)
 
 
