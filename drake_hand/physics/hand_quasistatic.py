@@ -83,7 +83,7 @@ from drake_hand.physics.hand_model import (
     hand_from_plant,
 )
 from drake_hand.physics.model import check_tendon_N
-from drake_hand.physics.objects import GraspCylinder, MAX_DIAMETER_m, held_limit_m
+from drake_hand.physics.objects import GraspCylinder, MAX_DIAMETER_m, check_held_displacement_m, held_limit_m
 from drake_hand.physics.quasistatic import EDGE_TOLERANCE, FORCE_TOLERANCE_N, MAX_EXTRAPOLATION
 
 PALM = "palm"
@@ -148,7 +148,7 @@ class HandQuasistaticParameters:
             raise InputError(f"gravity_m_per_s2 must be a finite 3-vector (palm frame), got {self.gravity_m_per_s2!r}")
         object.__setattr__(self, "gravity_m_per_s2", tuple(float(v) for v in gravity))
         if self.held_displacement_m is not None:
-            held_limit_m(GraspCylinder(1.0, (0.0, 0.0, 0.0)), self.held_displacement_m)  # validates it
+            check_held_displacement_m(self.held_displacement_m)
         for name in ("time_step_s", "object_trust_m"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):

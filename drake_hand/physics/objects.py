@@ -105,12 +105,14 @@ def held_limit_m(cylinder: GraspCylinder, given_m: float | None = None) -> float
     toward the thumb, which yields, by 4-6 mm in the quasi-static grasp and 10-28 mm in SAP (60 mm
     cylinder at the default placement, measured), with no gravity as with it; a dropped one keeps
     sliding (quasi-static) or falls (SAP)."""
-    if given_m is None:
-        return cylinder.radius_m
-    if isinstance(given_m, bool) or not isinstance(given_m, (int, float)) or not math.isfinite(given_m) \
-            or given_m <= 0:
-        raise InputError(f"the held displacement must be a finite number > 0 (m), got {given_m!r}")
-    return float(given_m)
+    return cylinder.radius_m if given_m is None else check_held_displacement_m(given_m)
+
+
+def check_held_displacement_m(value) -> float:
+    """A "held" threshold given by the user: a finite number > 0 (m)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+        raise InputError(f"the held displacement must be a finite number > 0 (m), got {value!r}")
+    return float(value)
 
 
 @dataclasses.dataclass(frozen=True)
