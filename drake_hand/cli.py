@@ -389,8 +389,12 @@ def equilibrium(args: argparse.Namespace) -> dict:
 
 def _coulomb_closing(args: argparse.Namespace) -> dict:
     """--friction cone: the quasi-static closing with Coulomb friction (drake_hand.physics.quasistatic)."""
-    parameters = QuasistaticParameters(mu=args.mu, eta_m=args.eta, gravity=args.gravity,
-                                       steps=40 if args.tendon_steps is None else args.tendon_steps)
+    if args.tendon_steps is not None and args.tendon_steps < 1:
+        raise InputError(f"--tendon-steps must be >= 1, got {args.tendon_steps}")
+    # Given steps: that ramp once (unless --tolerance asks for refinement); default: refined until converged.
+    tolerance = args.tolerance if args.tolerance is not None else (None if args.tendon_steps else 0.01)
+    parameters = QuasistaticParameters(mu=args.mu, eta_m=args.eta, gravity=args.gravity, tolerance=tolerance,
+                                       **({"steps": args.tendon_steps} if args.tendon_steps else {}))
     solver = QuasistaticSolver(_cylinders(args), parameters, model=args.model)
     result = solver.close(args.tendon)
     check = check_rest_state(result, solver.cylinders, solver.finger)
@@ -398,8 +402,8 @@ def _coulomb_closing(args: argparse.Namespace) -> dict:
         **_rest_state(result, solver.cylinders),
         "max_penetration_m": result.max_penetration_m,
         "max_contact_gap_m": result.max_contact_gap_m,
-        "solver": f"quasi-static convex program per step ({parameters.solver}), {parameters.steps} ramp steps",
-        "programs": result.programs,
+        "solver": f"quasi-static convex program per step ({parameters.solver}), {result.steps} ramp steps",
+        **result.convergence_dict(),
         "friction": "coulomb",
         "mu": parameters.mu,
         "eta_m": parameters.eta_m,
@@ -424,7 +428,11 @@ def _equilibrium_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--solver", choices=("snopt", "ipopt"), default="snopt",
                         help="NLP solver of --friction fixed (default snopt)")
     parser.add_argument("--tendon-steps", type=int, default=None,
-                        help="steps of the tendon ramp (default 10 fixed, 40 cone)")
+                        help="steps of the tendon ramp (default 10 fixed; cone: 20, doubled until converged)")
+    parser.add_argument("--tolerance", type=float, default=None,
+                        help="--friction cone: refine the ramp until doubling its steps moves no contact force by "
+                             "more than this fraction of the largest (default 0.01 = 1 %%; with --tendon-steps "
+                             "the ramp runs once unless this is given)")
 
 
 def _show_rest(payload: dict, extra: str = "") -> None:

@@ -63,7 +63,7 @@ def test_each_finger_closes_as_the_planar_finger(hand_spec, tmp_path, name, mu):
     d = spec.surface_offset_m
     x_f = 0.5 * sum(spec.link_lengths_m[:4]) + 0.01
     y_f = d + 0.5 * 0.04 + 0.0005  # surface offset + D/2 + clearance
-    settings = dict(mu=mu, steps=20, trust_region_rad=0.04)
+    settings = dict(mu=mu, steps=20, trust_region_rad=0.04, tolerance=None)
     expected = QuasistaticSolver([Cylinder(0.04, (x_f, y_f))], QuasistaticParameters(**settings),
                                  model=str(sdf)).close(TENDON_N)
     cylinder = GraspCylinder(0.04, (0.5 * hand_spec.palm_size_m[0] + x_f, placement.y_m, y_f - d), length_m=0.05)

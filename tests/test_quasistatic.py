@@ -15,7 +15,7 @@ from drake_hand.physics.kinematics import chain_pose
 from drake_hand.physics.objects import Cylinder, cylinder_on_face, face_gaps
 from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSolver, check_rest_state
 from drake_hand.physics.simulation import simulate
-from drake_hand.studies.placement import PlacementGrid, placement_map
+from drake_hand.studies.placement import SWEEP_STEPS, PlacementGrid, placement_map
 
 TENDON_N = 5.0
 
@@ -240,7 +240,9 @@ def test_placement_map_with_friction(finger, tmp_path):
     points = placement_map(finger, grid, TENDON_N, tmp_path, workers=1, progress=False, mu=0.8)
     assert (tmp_path / "placement_D60mm_mu0.8.json").exists()
     for point in points:
-        _, expected = closing([Cylinder(0.06, point.center_m)], mu=0.8)
+        # The map's closings: SWEEP_STEPS corrected steps, not refined.
+        expected = QuasistaticSolver([Cylinder(0.06, point.center_m)],
+                                     QuasistaticParameters(mu=0.8, steps=SWEEP_STEPS, tolerance=None)).close(TENDON_N)
         assert point.contacts == expected.contact_links
         np.testing.assert_allclose(point.forces_N, list(expected.forces_by_link().values()), atol=1e-9)
 
@@ -252,7 +254,7 @@ def test_placement_map_with_friction(finger, tmp_path):
         (dict(mu=math.nan), "mu"),
         (dict(eta_m=-0.001), "eta"),
         (dict(eta_m=math.nan), "eta"),
-        (dict(steps=0), "at least one step"),
+        (dict(steps=0), "steps must be an integer >= 1"),
         (dict(drive="position"), "unknown drive"),
         (dict(stall_N=0.0), "stall"),
     ],
@@ -276,11 +278,11 @@ def test_bad_closings(cases):
             return MathematicalProgramResult()
 
         def solver_id(self):
-            return QuasistaticSolver(cases[1]).__dict__["_solver"].solver_id()
+            return QuasistaticSolver(cases[1])._core._solver.solver_id()
 
     solver = QuasistaticSolver(cases[2], QuasistaticParameters(mu=0.5))
-    solver._solver = FailingSolver()
-    with pytest.raises(SolverError, match=r"step 1/40 \(tendon 0.125 N\)"):
+    solver._core._solver = FailingSolver()
+    with pytest.raises(SolverError, match=r"step 1/20 \(tendon 0.25 N\)"):
         solver.close(TENDON_N)
 
 

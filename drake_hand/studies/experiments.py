@@ -216,7 +216,7 @@ def sensor_pin_curves(finger: Finger, *, tendon_onset_N: float = SEC41_ONSET_N,
     if not 0 < tendon_onset_N < tendon_final_N:
         raise InputError(f"need 0 < T_onset < T_final, got {tendon_onset_N} and {tendon_final_N}")
     links = [link for pair in pairs for link in pair]
-    parameters = QuasistaticParameters(mu=mu, steps=steps)
+    parameters = QuasistaticParameters(mu=mu, steps=steps, tolerance=None)
     q_onset = finger.free_closing_angles(tendon_onset_N)
     curves = []
     for link in track(links, total=len(links), description="Fig. 5 sensor pins", unit="link", enabled=progress):
@@ -399,8 +399,9 @@ def grasp_histories(finger: Finger, planner: Planner, *, diameters_m: Sequence[f
     _check_article_links(finger)
     diameters = check_diameters(finger, diameters_m, tendon_N)
     targets = [validate_contacts(finger, target) for target in sets]
-    tension = QuasistaticParameters(mu=mu, steps=steps)
-    motor = QuasistaticParameters(mu=mu, steps=steps, drive="excursion", stall_N=tendon_N)
+    tension = QuasistaticParameters(mu=mu, steps=steps, tolerance=None)
+    motor = QuasistaticParameters(mu=mu, steps=steps, tolerance=None, drive="excursion",
+                                  stall_N=tendon_N)
     tasks = [(diameter, target) for diameter in diameters for target in targets]
     runs = []
     for diameter, target in track(tasks, total=len(tasks), description="Fig. 7 grasps", unit="grasp",
@@ -494,7 +495,7 @@ def _close_outcome(finger: Finger, task: tuple) -> GraspOutcome:
     try:
         # Per worker process: one quasi-static solver per (model, D, mu, steps), moved from placement to placement.
         solver = worker_cache(("fig8 closing", finger.model, diameter, mu, steps), lambda: QuasistaticSolver(
-            [cylinder], QuasistaticParameters(mu=mu, steps=steps), model=finger.model))
+            [cylinder], QuasistaticParameters(mu=mu, steps=steps, tolerance=None), model=finger.model))
         solver.move_objects([cylinder])
         result = solver.close(tendon)
     except DrakeHandError as error:

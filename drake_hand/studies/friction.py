@@ -119,7 +119,7 @@ def coulomb_parameters(friction: str, mu: float = 0.0, eta_m: float = 0.0, *, st
 
     if friction not in FRICTION_MODES:
         raise InputError(f"unknown friction {friction!r}: use one of {', '.join(FRICTION_MODES)}")
-    parameters = QuasistaticParameters(mu=mu, eta_m=eta_m, steps=steps)  # checks mu and eta
+    parameters = QuasistaticParameters(mu=mu, eta_m=eta_m, steps=steps, tolerance=None)  # checks mu and eta
     if friction == "fixed":
         if eta_m:
             raise InputError("rolling resistance (eta) needs friction 'cone', the quasi-static Coulomb closing")
@@ -168,7 +168,7 @@ def _coulomb(finger: Finger, cylinder: Cylinder, tendon_N: float, mu: float, eta
 
     # One solver per worker process and (model, D, mu, eta, steps), moved from point to point.
     solver = worker_cache(("friction closing", finger.model, cylinder.diameter_m, mu, eta_m, steps),
-                          lambda: QuasistaticSolver([cylinder], QuasistaticParameters(mu=mu, eta_m=eta_m, steps=steps),
+                          lambda: QuasistaticSolver([cylinder], QuasistaticParameters(mu=mu, eta_m=eta_m, steps=steps, tolerance=None),
                                                     model=finger.model))
     solver.move_objects([cylinder])
     loaded = [c for c in solver.close(tendon_N).contacts if c.mode != "separated"]

@@ -47,6 +47,10 @@ from drake_hand.studies.executor import (
     worker_cache,
 )
 
+# A map's Coulomb closings: 40 ramp steps, each with the exact Coulomb correction (1-2 % of the
+# largest force from a converged closing in the measured cases), not refined per point.
+SWEEP_STEPS = 40
+
 
 @dataclasses.dataclass(frozen=True)
 class PlacementGrid:
@@ -125,7 +129,7 @@ def _coulomb_closing(finger: Finger, cylinder: Cylinder, tendon_N: float, mu: fl
 
     if finger.model is None:
         raise InputError("the Coulomb closing needs a finger loaded from its SDF (finger.model)")
-    parameters = QuasistaticParameters(mu=mu)
+    parameters = QuasistaticParameters(mu=mu, steps=SWEEP_STEPS, tolerance=None)
     solver = worker_cache(("quasistatic", finger.model, parameters),
                           lambda: QuasistaticSolver([cylinder], parameters, model=finger.model))
     solver.move_objects([cylinder])

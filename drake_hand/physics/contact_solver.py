@@ -1,0 +1,1137 @@
+r"""The one quasi-static contact solver: any tendon-driven plant, fixed or free objects, Coulomb friction.
+
+A finger is a hand with one digit. This module holds the physics both use; the planar
+finger (`drake_hand.physics.quasistatic`) and the hand (`drake_hand.physics.hand_quasistatic`)
+are adapters that build a `Mechanism` from their model and turn the rest state into their
+records.
+
+The model (the convex quasi-static contact model of Pang and Tedrake, with the joint springs
+as the stiffness). Unknowns of one program: the steps dq of the mechanism's joints and, for
+each free object, its 6 velocity coordinates dv_O = (dw, dp) (world frame):
+
+    min  1/2 dq^T K dq + 1/2 dv_O^T (M / h^2) dv_O - tau(q)^T dq - f_g^T dv_O            (1)
+    s.t. phi_i + [(n_i + mu e_ik)^T J_rel,i + w eta b_i^T Jw_rel,i] dv >= 0               (2)
+         max(-delta, q_lower - q) <= dq <= min(delta, q_upper - q)                         (3)
+         |dp| <= delta_O,  |dw| <= delta_O / R                                             (4)
+         r_c^T dq + e_c >= s_c - r_c^T q,  e_c >= 0      (excursion-driven tendons)        (5)
+
+tau = sum_c T_c r_c - K (q - q0) + the links' gravity, per tendon c its moment arms r_c
+(zero at a servo, a stiff spring at its commanded angle); M the object's spatial inertia
+about its centre, f_g = (0, m g) its weight, h the regularisation's "time step" (the object
+moves by f h^2 / m per program under an unbalanced force f; at rest dv_O -> 0 and it drops
+out). Per pair i (a link's capsule, or the palm's face, against an object; closed-form
+distances of `drake_hand.physics.distance`): phi_i its signed distance, n_i the unit normal
+from the hand into the object, J_rel,i = J_O,i - J_H,i and Jw_rel,i the plant's translational
+and angular Jacobians (w.r.t. v) of the object's and the hand's witness points, so
+n^T J_rel = dphi/dv (envelope theorem); e_ik the m = ``cone_edges`` unit directions of the
+tangent plane at angles 2 pi k / m from t_i (the link axis projected on the tangent plane,
+the palm's x), b_i = t_i x n_i the rolling axis (+z for the planar finger), and w in {-1, +1}
+when eta > 0. By the KKT conditions of (1)-(2) the duals lambda_ikw >= 0 are the contact's
+generators: the hand presses the object with the force and the moment (about the point)
+
+    F_i = sum lambda (n_i + mu e_ik),   M_i = eta sum w lambda b_i,                        (6)
+
+so f_n = sum lambda, the friction lies in the m-gon inscribed in |f_t| <= mu f_n (exact in the
+plane with m = 2: e = +-t) and |M . b| <= eta f_n. The dual of a joint limit in (3) is the
+stop's reaction torque, of (5) the tendon's tension (0 <= T_c <= stall).
+
+A relaxation and its correction. A contact sliding by u in a step of (2) has the cone edge
+opposing u loaded and lifts off by mu |u| (the relaxation); over a tendon ramp that makes the
+forces first-order wrong in the step size (8 % of the largest force at 40 steps in a measured
+finger closing). After each ramp program the solver therefore solves the exact Coulomb step in
+the modes the program found (`_corrected_step`): per loaded contact, sticking (J_rel dv =
+-phi n: no slip, the force free) or sliding (n^T J_rel dv = -phi: no lift-off, F = f (n + mu d)
+with d the program's friction direction), per variable at a bound (trust box, joint limit,
+held object) dv fixed there, and the balance
+
+    Q dv - sum_i (J_rel,i^T F_i + Jw_rel,i^T M_i) - sum_bound nu_j e_j = tau               (7)
+
+a square linear system. Its step is taken when its modes are consistent (f_n >= 0, sticking
+friction inside the cone, sliding friction opposing the slip, no other pair penetrating, the
+bounds' reactions pushing inward); otherwise (a mode changes within the step) the program's.
+
+Converged by default. The rest state depends on the ramp. `ContactSolver.close` runs the ramp
+with ``steps`` equal steps and again with twice as many, until the rest forces of the last two
+runs differ by at most ``tolerance`` times the largest force (``converged``); the difference
+is the reported ``error_estimate_N`` (the error of a first-order method halves with the
+step: the finer run is at least that accurate). ``tolerance=None`` runs ``steps`` once.
+
+Steps, trust boxes and rest: within a ramp step the program is repeated while the trust box
+binds (delta moves no point by more than a few mm, so nothing tunnels); a step that reverses
+the previous one scales the cost's matrix by 1 + c, c doubling from 1 (a proximal term: the
+rest states are unchanged); at the final drive the program is repeated until the step
+changes no spring torque by more than ``rest_tolerance_Nm`` (and leaves no free object's force
+above ``rest_tolerance_N``), with an Aitken extrapolation of a creeping iteration. A free
+object is held while the hand closes (its box (4) is zero), then released at the final drive
+and iterated to rest, or given up once it moved more than ``held_displacement_m``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Callable, Sequence
+
+import numpy as np
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver, SolverOptions
+
+from drake_hand.errors import InputError, SolverError
+from drake_hand.physics.distance import SurfaceDistance
+
+DRIVES = ("tension", "excursion")
+MODES = ("sticking", "sliding", "separated")
+# A pair carries force when its normal force exceeds this (N); below it is separated
+# (inactive rows have duals ~1e-12 N; a contact the relaxation lifted by ~1e-7 m keeps ~1e-7 N).
+FORCE_TOLERANCE_N = 1e-6
+# A loaded contact is on its cone's edge (sliding, or at impending slip) when its friction
+# reaches this fraction of the cone's boundary in its direction.
+EDGE_TOLERANCE = 1e-5
+# Largest scaling of a step at rest (Aitken extrapolation of a creeping iteration).
+MAX_EXTRAPOLATION = 1000.0
+# A joint is reported at its limit when within this of it (rad) with a reaction.
+AT_LIMIT_rad = 1e-9
+PALM = "palm"
+
+
+@dataclasses.dataclass(frozen=True)
+class ContactParameters:
+    """Parameters of the quasi-static closing, for any mechanism.
+
+    Args:
+        mu: Coulomb friction coefficient, |f_t| <= mu f_n (>= 0).
+        eta_m: rolling-resistance length, |M . b| <= eta f_n (m, >= 0).
+        cone_edges: m, edges of the inscribed polygonal cone; None: exact in the plane (2 edges
+            along the link axis) for a planar mechanism, else 8.
+        steps: equal steps of the drive ramp of the first run (>= 1).
+        tolerance: the rest forces are converged when doubling the steps changes none by more
+            than this fraction of the largest (default 1 %); None: one run of ``steps``.
+        max_steps: the ramp is refined up to this many steps; beyond, ``converged`` is False.
+        drive: ``tension`` (T prescribed) or ``excursion`` (a motor prescribes s = r^T q).
+        stall_N: the motor's stall force (excursion drive): 0 <= T <= stall_N.
+        gravity: the links' weight (the plant's gravity field) in tau.
+        gravity_m_per_s2: gravity on free objects (world frame).
+        time_step_s: h of the objects' regularisation M / h^2 (s, > 0).
+        trust_region_rad: delta of (3); None: min(0.05, R / reach), R the smallest object size.
+        object_trust_m: delta_O of (4), a free object's largest step per program (m).
+        rest_tolerance_Nm: at rest when max |K dq| stays below this (N m).
+        rest_tolerance_N: and every free object's unbalanced force below this (N).
+        max_rest_programs: programs at the final drive before "never comes to rest".
+        max_programs_per_step: programs per ramp step (sub-steps of the trust box).
+        max_release_programs: programs after releasing a free object.
+        held_displacement_m: a released object that moves further is given up (m); None: its size.
+        correct: solve the exact Coulomb step in the program's modes after each ramp program.
+        solver: ``clarabel`` (interior point, accurate duals) or ``osqp``.
+    """
+
+    mu: float = 0.0
+    eta_m: float = 0.0
+    cone_edges: int | None = None
+    steps: int = 20
+    tolerance: float | None = 0.01
+    max_steps: int = 160
+    drive: str = "tension"
+    stall_N: float = math.inf
+    gravity: bool = False
+    gravity_m_per_s2: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    time_step_s: float = 0.02
+    trust_region_rad: float | None = None
+    object_trust_m: float = 0.002
+    rest_tolerance_Nm: float = 1e-8
+    rest_tolerance_N: float = 1e-6
+    max_rest_programs: int = 400
+    max_programs_per_step: int = 200
+    max_release_programs: int = 1500
+    held_displacement_m: float | None = None
+    correct: bool = True
+    solver: str = "clarabel"
+
+    def __post_init__(self) -> None:
+        for name, label in (("mu", "mu (friction coefficient)"), ("eta_m", "eta (rolling resistance, m)")):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
+                    or value < 0:
+                raise InputError(f"{label} must be a finite number >= 0, got {value!r}")
+        for name, lowest in (("steps", 1), ("max_steps", 1), ("max_rest_programs", 1),
+                             ("max_programs_per_step", 1), ("max_release_programs", 1)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < lowest:
+                raise InputError(f"{name} must be an integer >= {lowest}, got {value!r}")
+        if self.cone_edges is not None and (isinstance(self.cone_edges, bool) or not isinstance(self.cone_edges, int)
+                                            or self.cone_edges < 2):
+            raise InputError(f"cone_edges must be an integer >= 2 (or None), got {self.cone_edges!r}")
+        if self.tolerance is not None and not (isinstance(self.tolerance, (int, float)) and 0 < self.tolerance < 1):
+            raise InputError(f"the convergence tolerance must be a fraction in (0, 1) of the largest force "
+                             f"(0.01 is 1 %), got {self.tolerance!r}")
+        if self.drive not in DRIVES:
+            raise InputError(f"unknown drive {self.drive!r}: use one of {DRIVES}")
+        if math.isnan(self.stall_N) or self.stall_N <= 0:
+            raise InputError(f"stall_N must be > 0 N (inf: no stall), got {self.stall_N}")
+        gravity = np.asarray(self.gravity_m_per_s2, dtype=float)
+        if gravity.shape != (3,) or not np.all(np.isfinite(gravity)):
+            raise InputError(f"gravity_m_per_s2 must be a finite 3-vector, got {self.gravity_m_per_s2!r}")
+        object.__setattr__(self, "gravity_m_per_s2", tuple(float(v) for v in gravity))
+        for name in ("time_step_s", "object_trust_m"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise InputError(f"{name} must be a finite number > 0, got {value!r}")
+        if self.held_displacement_m is not None and not (
+                isinstance(self.held_displacement_m, (int, float)) and not isinstance(self.held_displacement_m, bool)
+                and math.isfinite(self.held_displacement_m) and self.held_displacement_m > 0):
+            raise InputError(f"the held displacement must be a finite number > 0 (m), got {self.held_displacement_m!r}")
+        if self.trust_region_rad is not None and not (0 < self.trust_region_rad <= 1):
+            raise InputError(f"trust_region_rad must be in (0, 1] rad, got {self.trust_region_rad}")
+        if not (0 < self.rest_tolerance_Nm < 1e-3) or not (0 < self.rest_tolerance_N < 1e-1):
+            raise InputError(f"rest tolerances must be in (0, 1e-3) N m and (0, 0.1) N, got "
+                             f"{self.rest_tolerance_Nm} and {self.rest_tolerance_N}")
+        if self.solver not in ("clarabel", "osqp"):
+            raise InputError(f"unknown solver {self.solver!r}: use clarabel or osqp")
+
+
+@dataclasses.dataclass(frozen=True)
+class LinkCapsule:
+    """A link's contact surface: the capsule around the segment from its frame's origin along its x.
+
+    Args:
+        chain: the digit (tendon) it belongs to.
+        link: its 1-based number in the digit.
+        body: the plant's body.
+        length_m: the segment's length.
+        radius_m: the capsule's radius (the contact surface's offset from the link axis).
+    """
+
+    chain: str
+    link: int
+    body: object
+    length_m: float
+    radius_m: float
+
+
+@dataclasses.dataclass(frozen=True)
+class PalmFace:
+    """The palm's contact face: the rectangle z = 0 of the world frame, the palm below (z < 0)."""
+
+    x_m: tuple[float, float]
+    y_m: tuple[float, float]
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Mechanism:
+    """What the solver needs of a plant: its joints (springs, tendons, limits) and contact surfaces.
+
+    Args:
+        plant: a finalized continuous plant; free objects' bodies among its floating bodies.
+        labels: (chain, joint name) per unknown joint, in the order of the program's dq.
+        q_index, v_index: the joints' position and velocity indices in the plant.
+        stiffness_Nm_per_rad: K per joint (> 0).
+        reference_rad: the springs' rest angles q0 (a servo: its command).
+        moment_arms_m: per joint its tendon's moment arm (0 at a servo).
+        chain_index: per joint the index of its tendon in ``chains``.
+        chains: the tendons' (digits') names.
+        lower_rad, upper_rad: the joints' limits (-inf/inf without).
+        capsules: the links' contact surfaces.
+        palm: the palm's face, if the hand has one.
+        open_positions: the plant's positions of the open mechanism (every joint at its reference).
+        reach_m: the largest sum over a chain's joints of their distance to its tip (trust box scale).
+        planar: every capsule moves in the plane z = 0 (the planar finger): 2 cone edges are exact.
+    """
+
+    plant: MultibodyPlant
+    labels: tuple[tuple[str, str], ...]
+    q_index: np.ndarray
+    v_index: np.ndarray
+    stiffness_Nm_per_rad: np.ndarray
+    reference_rad: np.ndarray
+    moment_arms_m: np.ndarray
+    chain_index: np.ndarray
+    chains: tuple[str, ...]
+    lower_rad: np.ndarray
+    upper_rad: np.ndarray
+    capsules: tuple[LinkCapsule, ...]
+    palm: PalmFace | None
+    open_positions: np.ndarray
+    reach_m: float
+    planar: bool = False
+
+    @property
+    def num_joints(self) -> int:
+        return len(self.labels)
+
+
+def joint_limits(plant: MultibodyPlant, joints) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper position limits of single-DOF ``joints`` (rad; +-inf where there is none)."""
+    lower = np.array([float(joint.position_lower_limits()[0]) for joint in joints])
+    upper = np.array([float(joint.position_upper_limits()[0]) for joint in joints])
+    return lower, upper
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class SolverObject:
+    """An object the mechanism touches, as the solver sees it.
+
+    Args:
+        name: for messages.
+        capsule_distance: (p_A, p_B, capsule radius, p_WO, R_WO) -> `SurfaceDistance` (closed form).
+        face_distances: (palm face, p_WO, R_WO) -> the face's point contacts with the object.
+        size_m: a length scale (the radius): the trust box and the rotation step's scale.
+        position_m: its centre's position in the world when placed (3,).
+        rotation: its orientation when placed (3 x 3).
+        mass_kg: its mass (free objects).
+        inertia_kg_m2: its rotational inertia about its centre, object frame (3 x 3).
+        body: its floating body in the plant when free, else None (fixed).
+    """
+
+    name: str
+    capsule_distance: Callable[..., SurfaceDistance]
+    face_distances: Callable[..., tuple[SurfaceDistance, ...]]
+    size_m: float
+    position_m: np.ndarray
+    rotation: np.ndarray
+    mass_kg: float = 0.0
+    inertia_kg_m2: np.ndarray | None = None
+    body: object = None
+
+    @property
+    def free(self) -> bool:
+        return self.body is not None
+
+
+@dataclasses.dataclass(frozen=True)
+class PairContact:
+    """One loaded (or touching) pair at a program, in the world frame.
+
+    Args:
+        pair: row of the pair (capsules x objects, then palm rows x objects).
+        chain: the digit, or ``palm``.
+        link: 1-based link (0 for the palm).
+        object: 0-based object index.
+        normal_force_N: f_n = sum lambda.
+        friction_N: the friction the hand applies on the object (3,).
+        rolling_moment_Nm: M . b, the rolling moment the hand applies on the object about b.
+        point_m: the contact point on the hand's surface (3,).
+        object_point_m: the object's witness point (3,).
+        normal: n, hand into object (3,).
+        tangent: t (3,); b = t x n is the rolling axis.
+        along_m: the point's distance along its link's segment from the joint (0 for the palm).
+        gap_m: phi at the state the program was solved at.
+        slip_m: the object's tangential displacement relative to the hand's point in the program (3,).
+        mode: ``sticking``, ``sliding`` or ``separated``.
+    """
+
+    pair: int
+    chain: str
+    link: int
+    object: int
+    normal_force_N: float
+    friction_N: np.ndarray
+    rolling_moment_Nm: float
+    point_m: np.ndarray
+    object_point_m: np.ndarray
+    normal: np.ndarray
+    tangent: np.ndarray
+    along_m: float
+    gap_m: float
+    slip_m: np.ndarray
+    mode: str
+
+    @property
+    def force_N(self) -> np.ndarray:
+        """The whole force the hand applies on the object at this contact (3,)."""
+        return self.normal_force_N * self.normal + self.friction_N
+
+
+@dataclasses.dataclass(frozen=True)
+class ProgramRecord:
+    """One program of a closing: the drive, the state after it, its loaded contacts."""
+
+    tensions_N: np.ndarray
+    excursions_m: np.ndarray
+    q_rad: np.ndarray
+    step_rad: float
+    contacts: tuple[PairContact, ...]
+    corrected: bool
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class RestState:
+    """The rest state of a closing (the finest run), in the world frame.
+
+    Args:
+        q_rad: the joints at rest (mechanism order).
+        tensions_N: per chain its final tension.
+        contacts: the loaded contacts at rest (forces of the last program, geometry at rest).
+        object_poses: per object (p, R) at rest.
+        history: the finest run's programs.
+        programs: programs of every run.
+        release_programs: programs after releasing the free objects (finest run).
+        held: free objects: whether they came to rest within the held displacement; None if none free.
+        steps: ramp steps of the reported run.
+        converged: the runs agree within the tolerance (True when no tolerance was asked).
+        error_estimate_N: largest difference of a rest force between the last two runs (N; None: one run).
+        at_limit: (joint index, reaction torque N m) of every joint at a limit at rest.
+        residual_Nm: max |tau + sum J_H^T (-F) + limit reactions| over the joints at rest.
+        object_residual_N: per free object |m g + sum F|.
+        object_residual_Nm: per free object |sum (p - c) x F + M|.
+        max_penetration_m: max(0, -phi) over every pair at rest.
+        max_contact_gap_m: largest |phi| of a loaded contact at rest.
+        corrected_programs: ramp programs whose exact Coulomb step was taken.
+        solve_time_s: wall time of every run.
+    """
+
+    q_rad: np.ndarray
+    tensions_N: np.ndarray
+    contacts: tuple[PairContact, ...]
+    object_poses: tuple[tuple[np.ndarray, np.ndarray], ...]
+    history: tuple[ProgramRecord, ...]
+    programs: int
+    release_programs: int
+    held: bool | None
+    steps: int
+    converged: bool
+    error_estimate_N: float | None
+    at_limit: tuple[tuple[int, float], ...]
+    residual_Nm: float
+    object_residual_N: tuple[float, ...]
+    object_residual_Nm: tuple[float, ...]
+    max_penetration_m: float
+    max_contact_gap_m: float
+    corrected_programs: int
+    solve_time_s: float
+
+
+@dataclasses.dataclass(frozen=True)
+class _Pairs:
+    """Every pair's geometry at one state; Jacobians only for the near ones."""
+
+    distances: tuple[SurfaceDistance | None, ...]
+    gap_m: np.ndarray
+    near: np.ndarray
+    normals: np.ndarray        # (m, 3)
+    tangents: np.ndarray       # (m, 3)
+    J_rel: np.ndarray          # (m, 3, nvar)
+    Jw_rel: np.ndarray         # (m, 3, nvar)
+    J_hand: np.ndarray         # (m, 3, nvar)
+
+
+def _exp_so3(w: np.ndarray) -> np.ndarray:
+    angle = float(np.linalg.norm(w))
+    W = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+    if angle < 1e-12:
+        return np.eye(3) + W
+    return np.eye(3) + math.sin(angle) / angle * W + (1 - math.cos(angle)) / angle ** 2 * W @ W
+
+
+def _tangent(normal: np.ndarray, direction: np.ndarray) -> np.ndarray:
+    t = direction - (direction @ normal) * normal
+    if np.linalg.norm(t) < 1e-9:
+        t = np.cross(normal, [0.0, 0.0, 1.0] if abs(normal[2]) < 0.9 else [1.0, 0.0, 0.0])
+    return t / np.linalg.norm(t)
+
+
+class ContactSolver:
+    """The quasi-static closing of a `Mechanism` on `SolverObject` s (see the module docstring).
+
+    Builds the program once; `close` runs a closing (refined until converged).
+    """
+
+    def __init__(self, mechanism: Mechanism, objects: Sequence[SolverObject],
+                 parameters: ContactParameters | None = None) -> None:
+        self.mechanism = mechanism
+        self.parameters = parameters = parameters or ContactParameters()
+        if np.any(mechanism.stiffness_Nm_per_rad <= 0):
+            raise InputError("the quasi-static closing needs a positive spring stiffness at every joint")
+        self.plant = mechanism.plant
+        self._context = self.plant.CreateDefaultContext()
+        self._positions = mechanism.open_positions.copy()
+        self._nj = mechanism.num_joints
+        self._K = np.asarray(mechanism.stiffness_Nm_per_rad, dtype=float)
+        self._q0 = np.asarray(mechanism.reference_rad, dtype=float)
+        edges = parameters.cone_edges or (2 if mechanism.planar else 8)
+        edges = edges if parameters.mu > 0 else 1
+        angles = 2 * math.pi * np.arange(edges) / edges
+        self._edge_cos, self._edge_sin = np.cos(angles), np.sin(angles)
+        self._rolling = (-1.0, 1.0) if parameters.eta_m > 0 else (0.0,)
+        self._generators = len(self._edge_cos) * len(self._rolling)
+        self._num_objects_max = 0
+        self.objects: tuple[SolverObject, ...] = ()
+        self.set_objects(objects)
+        self._solver = ClarabelSolver() if parameters.solver == "clarabel" else OsqpSolver()
+        if not self._solver.available():
+            raise SolverError(f"{parameters.solver} is not available in this drake build")
+        self._options = SolverOptions()
+        if parameters.solver == "clarabel":
+            # Steps at rest are ~1e-9 rad; the default 1e-8 gaps would leave them unresolved.
+            for name in ("tol_gap_abs", "tol_gap_rel", "tol_feas", "tol_ktratio"):
+                self._options.SetOption(ClarabelSolver.id(), name, 1e-12)
+        else:
+            for name, value in (("eps_abs", 1e-10), ("eps_rel", 1e-10), ("max_iter", 20000), ("polish", 1)):
+                self._options.SetOption(OsqpSolver.id(), name, value)
+
+    # -- objects ---------------------------------------------------------------------------------------
+
+    def set_objects(self, objects: Sequence[SolverObject]) -> None:
+        """Places (other) objects; the program is rebuilt only when their number or freedom changes."""
+        objects = tuple(objects)
+        layout = tuple(o.free for o in objects)
+        rebuild = layout != tuple(o.free for o in self.objects) or not hasattr(self, "_program")
+        self.objects = objects
+        self._object_v = []
+        for obj in objects:
+            if obj.free:
+                start = obj.body.floating_velocities_start_in_v()
+                self._object_v.append(np.arange(start, start + 6))
+        self._columns = np.concatenate([self.mechanism.v_index, *self._object_v]).astype(int) \
+            if self._object_v else np.asarray(self.mechanism.v_index, dtype=int)
+        self._nvar = len(self._columns)
+        mech = self.mechanism
+        palm_rows = 0 if mech.palm is None else 4
+        self._palm_rows = palm_rows
+        self._num_pairs = (len(mech.capsules) + palm_rows) * len(objects)
+        smallest = min((o.size_m for o in objects), default=math.inf)
+        self.trust_rad = self.parameters.trust_region_rad or min(0.05, smallest / max(mech.reach_m, 1e-9))
+        self._poses = [(np.asarray(o.position_m, dtype=float).copy(), np.asarray(o.rotation, dtype=float).copy())
+                       for o in objects]
+        if rebuild:
+            self._build_program()
+
+    def _pair_owner(self, row: int) -> tuple[str, int, int]:
+        """(chain or palm, link, object) of a pair row."""
+        per_object = len(self.mechanism.capsules) + self._palm_rows
+        obj, local = divmod(int(row), per_object)
+        if local < len(self.mechanism.capsules):
+            capsule = self.mechanism.capsules[local]
+            return capsule.chain, capsule.link, obj
+        return PALM, 0, obj
+
+    # -- state and geometry ----------------------------------------------------------------------------
+
+    def _set_state(self, q: np.ndarray) -> None:
+        self._positions[self.mechanism.q_index] = q
+        self.plant.SetPositions(self._context, self._positions)
+        for obj, (p, R) in zip(self.objects, self._poses):
+            if obj.free:
+                self.plant.SetFreeBodyPose(self._context, obj.body, RigidTransform(RotationMatrix(R), p))
+
+    def capsule_segments(self, q: np.ndarray | None = None) -> list[tuple[np.ndarray, np.ndarray]]:
+        """(A, B) world end points of every capsule's segment at ``q`` (default: open)."""
+        if q is None:
+            self.plant.SetPositions(self._context, self.mechanism.open_positions)
+        else:
+            self._set_state(q)
+        segments = []
+        for capsule in self.mechanism.capsules:
+            X_WB = self.plant.EvalBodyPoseInWorld(self._context, capsule.body)
+            A = X_WB.translation()
+            segments.append((A, A + capsule.length_m * X_WB.rotation().matrix()[:, 0]))
+        return segments
+
+    def _near_m(self) -> float:
+        mu, eta = self.parameters.mu, self.parameters.eta_m
+        step = self.trust_rad * (self.mechanism.reach_m * (1 + mu) + eta * max(self._nj, 1))
+        if self._object_v:
+            step += 2 * self.parameters.object_trust_m * (1 + mu)
+        return 2 * step + 1e-3
+
+    def _pairs(self, q: np.ndarray) -> _Pairs:
+        self._set_state(q)
+        plant, context, mech = self.plant, self._context, self.mechanism
+        world = plant.world_frame()
+        m, nvar = self._num_pairs, self._nvar
+        near_m = self._near_m()
+        distances: list[SurfaceDistance | None] = [None] * m
+        gaps = np.full(m, np.inf)
+        near = np.zeros(m, dtype=bool)
+        normals, tangents = np.zeros((m, 3)), np.zeros((m, 3))
+        J_rel, Jw_rel, J_hand = np.zeros((m, 3, nvar)), np.zeros((m, 3, nvar)), np.zeros((m, 3, nvar))
+        poses = [plant.EvalBodyPoseInWorld(context, capsule.body) for capsule in mech.capsules]
+        row = 0
+        for index, (obj, (p, R)) in enumerate(zip(self.objects, self._poses)):
+            for capsule, X_WB in zip(mech.capsules, poses):
+                A = X_WB.translation()
+                axis = X_WB.rotation().matrix()[:, 0]
+                distance = obj.capsule_distance(A, A + capsule.length_m * axis, capsule.radius_m, p, R)
+                distances[row] = distance
+                gaps[row] = distance.distance_m
+                if distance.distance_m < near_m:
+                    if not distance.on_side:
+                        raise InputError(f"the hand touches the end of {obj.name} ({capsule.chain} link "
+                                         f"{capsule.link}): the solver models its side only; use a longer "
+                                         "object or another pose")
+                    near[row] = True
+                    p_BoC_B = X_WB.inverse() @ distance.p_hand_m
+                    J_V = plant.CalcJacobianSpatialVelocity(context, JacobianWrtVariable.kV, capsule.body.body_frame(),
+                                                            p_BoC_B, world, world)[:, self._columns]
+                    J_hand[row] = J_V[3:]
+                    Jw_rel[row] = -J_V[:3]
+                    tangents[row] = _tangent(distance.normal, axis)
+                row += 1
+            if mech.palm is not None:
+                face = obj.face_distances(mech.palm, p, R)
+                for k in range(self._palm_rows):
+                    distance = face[k] if k < len(face) else None
+                    distances[row] = distance
+                    if distance is not None:
+                        gaps[row] = distance.distance_m
+                        if distance.distance_m < near_m:
+                            near[row] = True
+                            tangents[row] = _tangent(distance.normal, np.array([1.0, 0.0, 0.0]))
+                    row += 1
+            if obj.free:
+                X_WO = plant.EvalBodyPoseInWorld(context, obj.body)
+                for r in range(row - len(mech.capsules) - self._palm_rows, row):
+                    if near[r]:
+                        J_V = plant.CalcJacobianSpatialVelocity(
+                            context, JacobianWrtVariable.kV, obj.body.body_frame(),
+                            X_WO.inverse() @ distances[r].p_object_m, world, world)[:, self._columns]
+                        J_rel[r] += J_V[3:]
+                        Jw_rel[r] += J_V[:3]
+        for r in np.flatnonzero(near):
+            normals[r] = distances[r].normal
+            J_rel[r] -= J_hand[r]
+        return _Pairs(tuple(distances), gaps, near, normals, tangents, J_rel, Jw_rel, J_hand)
+
+    def _generator_directions(self, pairs: _Pairs) -> tuple[np.ndarray, np.ndarray]:
+        """(n + mu e_k) (m, g, 3) and w eta b (m, g, 3) per generator (edge-major, rolling sign minor)."""
+        mu, eta = self.parameters.mu, self.parameters.eta_m
+        bitangents = np.cross(pairs.normals, pairs.tangents)       # n x t = -b
+        edges = (self._edge_cos[None, :, None] * pairs.tangents[:, None, :]
+                 + self._edge_sin[None, :, None] * bitangents[:, None, :])
+        force = pairs.normals[:, None, :] + mu * edges                            # (m, e, 3)
+        b = -bitangents                                                           # t x n
+        w = np.asarray(self._rolling)
+        force = np.repeat(force, len(w), axis=1)
+        moment = np.tile(w, len(self._edge_cos))[None, :, None] * eta * b[:, None, :]
+        return force, moment
+
+    # -- the program (1)-(5) ---------------------------------------------------------------------------
+
+    def _build_program(self) -> None:
+        n = self._nvar
+        prog = MathematicalProgram()
+        self._dv = prog.NewContinuousVariables(n, "dv")
+        self._cost = prog.AddQuadraticCost(np.eye(n), np.zeros(n), self._dv, is_convex=True)
+        rows = self._num_pairs * self._generators
+        self._rows = None
+        if rows:
+            self._rows = prog.AddLinearConstraint(np.zeros((rows, n)), np.full(rows, -np.inf),
+                                                  np.full(rows, np.inf), self._dv)
+        self._box = prog.AddBoundingBoxConstraint(-np.ones(n), np.ones(n), self._dv)
+        self._tendon_rows, self._slacks = [], []
+        if self.parameters.drive == "excursion":
+            for c in range(len(self.mechanism.chains)):
+                r = np.where(self.mechanism.chain_index == c, self.mechanism.moment_arms_m, 0.0)
+                r = np.concatenate([r, np.zeros(n - self._nj)])
+                if math.isfinite(self.parameters.stall_N):
+                    slack = prog.NewContinuousVariables(1, f"stall_slack_{c}")
+                    prog.AddLinearCost(np.array([self.parameters.stall_N]), 0.0, slack)
+                    prog.AddBoundingBoxConstraint(0.0, np.inf, slack)
+                    self._tendon_rows.append(prog.AddLinearConstraint(
+                        np.concatenate([r, [1.0]])[None, :], [0.0], [np.inf], np.concatenate([self._dv, slack])))
+                    self._slacks.append(slack)
+                else:
+                    self._tendon_rows.append(prog.AddLinearConstraint(r[None, :], [0.0], [np.inf], self._dv))
+        self._program = prog
+
+    def _object_matrices(self) -> tuple[np.ndarray, np.ndarray]:
+        """Block-diagonal M / h^2 of the free objects (6k x 6k, each (w, p)) and their weights (6k,)."""
+        h = self.parameters.time_step_s
+        blocks, weights = [], []
+        for obj, (_, R) in zip(self.objects, self._poses):
+            if not obj.free:
+                continue
+            M = np.zeros((6, 6))
+            M[:3, :3] = R @ np.asarray(obj.inertia_kg_m2) @ R.T
+            M[3:, 3:] = obj.mass_kg * np.eye(3)
+            blocks.append(M / h ** 2)
+            weights.append(np.concatenate([np.zeros(3), obj.mass_kg * np.asarray(self.parameters.gravity_m_per_s2)]))
+        if not blocks:
+            return np.zeros((0, 0)), np.zeros(0)
+        k = len(blocks)
+        M = np.zeros((6 * k, 6 * k))
+        for i, block in enumerate(blocks):
+            M[6 * i:6 * i + 6, 6 * i:6 * i + 6] = block
+        return M, np.concatenate(weights)
+
+    def applied(self, q: np.ndarray, tensions_N: np.ndarray) -> np.ndarray:
+        """tau (nvar,): tendons, springs, the links' gravity; the free objects' weights."""
+        mech = self.mechanism
+        tau = np.zeros(self._nvar)
+        tau[:self._nj] = mech.moment_arms_m * np.asarray(tensions_N)[mech.chain_index] - self._K * (q - self._q0)
+        if self.parameters.gravity:
+            self._set_state(q)
+            tau[:self._nj] += self.plant.CalcGravityGeneralizedForces(self._context)[mech.v_index]
+        if self._object_v:
+            tau[self._nj:] = self._object_matrices()[1]
+        return tau
+
+    def _bounds(self, q: np.ndarray, objects_free: bool) -> tuple[np.ndarray, np.ndarray]:
+        mech, n, nj = self.mechanism, self._nvar, self._nj
+        lower, upper = np.full(n, -self.trust_rad), np.full(n, self.trust_rad)
+        lower[:nj] = np.maximum(lower[:nj], np.minimum(mech.lower_rad - q, 0.0))
+        upper[:nj] = np.minimum(upper[:nj], np.maximum(mech.upper_rad - q, 0.0))
+        column = nj
+        for obj in self.objects:
+            if not obj.free:
+                continue
+            box = self.parameters.object_trust_m if objects_free else 0.0
+            lower[column:column + 3], upper[column:column + 3] = -box / obj.size_m, box / obj.size_m
+            lower[column + 3:column + 6], upper[column + 3:column + 6] = -box, box
+            column += 6
+        return lower, upper
+
+    def _solve(self, q: np.ndarray, pairs: _Pairs, tensions: np.ndarray, excursions: np.ndarray | None,
+               objects_free: bool, damping: float, label: str):
+        parameters, n, nj = self.parameters, self._nvar, self._nj
+        Q = np.zeros((n, n))
+        Q[:nj, :nj] = np.diag(self._K)
+        if self._object_v:
+            Q[nj:, nj:] = self._object_matrices()[0]
+        Q *= 1.0 + damping
+        drive = tensions if excursions is None else np.zeros(len(self.mechanism.chains))
+        tau = self.applied(q, drive)
+        self._cost.evaluator().UpdateCoefficients(Q, -tau)
+        if self._rows is not None:
+            force, moment = self._generator_directions(pairs)
+            A = (np.einsum("mgk,mkv->mgv", force, pairs.J_rel)
+                 + np.einsum("mgk,mkv->mgv", moment, pairs.Jw_rel)).reshape(-1, n)
+            lower = np.repeat(-pairs.gap_m, self._generators)
+            far = np.repeat(~pairs.near, self._generators)
+            A[far] = 0.0
+            lower[far] = -np.inf
+            self._rows.evaluator().UpdateCoefficients(A, lower, np.full(len(lower), np.inf))
+        lower_bound, upper_bound = self._bounds(q, objects_free)
+        self._box.evaluator().set_bounds(lower_bound, upper_bound)
+        if excursions is not None:
+            mech = self.mechanism
+            for c, row in enumerate(self._tendon_rows):
+                r = np.where(mech.chain_index == c, mech.moment_arms_m, 0.0)
+                needed = float(excursions[c] - r @ q)
+                coefficients = np.concatenate([r, np.zeros(n - nj)])
+                if self._slacks:
+                    coefficients = np.concatenate([coefficients, [1.0]])
+                row.evaluator().UpdateCoefficients(coefficients[None, :], [needed], [np.inf])
+        result = self._solver.Solve(self._program, None, self._options)
+        if not result.is_success():
+            raise SolverError(f"the quasi-static program of {label} failed: {self._solver.solver_id().name()} "
+                              f"returned {result.get_solution_result().name}; try more steps or a smaller trust region")
+        dv = result.GetSolution(self._dv)
+        duals = np.zeros((self._num_pairs, self._generators))
+        if self._rows is not None:
+            duals = np.maximum(result.GetDualSolution(self._rows), 0.0).reshape(duals.shape)
+        box_duals = result.GetDualSolution(self._box)
+        if excursions is not None:
+            tensions = np.array([max(float(result.GetDualSolution(row)[0]), 0.0) for row in self._tendon_rows])
+        return dv, duals, box_duals, np.asarray(tensions, dtype=float), Q, tau, (lower_bound, upper_bound)
+
+    # -- contacts of a program -------------------------------------------------------------------------
+
+    def _contacts(self, pairs: _Pairs, duals: np.ndarray, dv: np.ndarray | None) -> list[PairContact]:
+        mu = self.parameters.mu
+        force, moment = self._generator_directions(pairs)
+        bitangents = np.cross(pairs.normals, pairs.tangents)
+        contacts = []
+        edges_count = len(self._edge_cos)
+        for row in np.flatnonzero(pairs.near):
+            distance = pairs.distances[row]
+            f_n = float(duals[row].sum())
+            if f_n <= FORCE_TOLERANCE_N and distance.distance_m > 1e-9:
+                continue
+            F = duals[row] @ force[row]
+            friction = F - f_n * pairs.normals[row]
+            rolling = float((duals[row] @ moment[row]) @ -bitangents[row])
+            if f_n <= FORCE_TOLERANCE_N:
+                mode = "separated"
+            elif mu == 0:
+                mode = "sliding"
+            else:
+                along = float(friction @ pairs.tangents[row])
+                across = float(friction @ bitangents[row])
+                if edges_count == 2:
+                    boundary = mu * f_n
+                    reach = abs(along)
+                else:
+                    angle = math.atan2(across, along)
+                    sector = 2 * math.pi / edges_count
+                    middle = (math.floor(angle / sector) + 0.5) * sector
+                    boundary = mu * f_n * math.cos(sector / 2) / math.cos(angle - middle)
+                    reach = math.hypot(along, across)
+                mode = "sliding" if reach >= (1 - EDGE_TOLERANCE) * boundary else "sticking"
+            chain, link, obj = self._pair_owner(row)
+            slip = (pairs.J_rel[row] @ dv) if dv is not None else np.zeros(3)
+            slip = slip - (slip @ pairs.normals[row]) * pairs.normals[row]
+            contacts.append(PairContact(
+                pair=int(row), chain=chain, link=link, object=obj, normal_force_N=f_n, friction_N=friction,
+                rolling_moment_Nm=rolling, point_m=np.asarray(distance.p_hand_m, dtype=float),
+                object_point_m=np.asarray(distance.p_object_m, dtype=float), normal=pairs.normals[row].copy(),
+                tangent=pairs.tangents[row].copy(), along_m=float(distance.along_m), gap_m=float(distance.distance_m),
+                slip_m=slip, mode=mode))
+        return contacts
+
+    # -- the exact Coulomb step in the program's modes (7) ---------------------------------------------
+
+    def _corrected_step(self, pairs: _Pairs, duals: np.ndarray, dv: np.ndarray, Q: np.ndarray, tau: np.ndarray,
+                        bounds: tuple[np.ndarray, np.ndarray], box_duals: np.ndarray) -> np.ndarray | None:
+        """The exact Coulomb step in the modes of the program's solution, or None when they are inconsistent."""
+        mu, eta = self.parameters.mu, self.parameters.eta_m
+        n = self._nvar
+        force, moment = self._generator_directions(pairs)
+        bitangents = np.cross(pairs.normals, pairs.tangents)
+        lower, upper = bounds
+        tight = 1e-12 + 1e-9 * np.abs(dv)
+        fixed = np.flatnonzero((np.abs(dv - lower) <= tight) | (np.abs(dv - upper) <= tight) | (lower == upper))
+        blocks_eq, blocks_rhs = [], []      # constraint rows on dv
+        columns = []                        # generalised-force columns of the unknown forces
+        kinds = []                          # per contact: (row, mode, column slice, direction)
+        for row in np.flatnonzero(pairs.near):
+            f_n = float(duals[row].sum())
+            if f_n <= FORCE_TOLERANCE_N:
+                continue
+            normal = pairs.normals[row]
+            F = duals[row] @ force[row]
+            friction = F - f_n * normal
+            b = -bitangents[row]
+            rolling = float((duals[row] @ moment[row]) @ b)
+            start = len(columns)
+            if mu > 0 and np.linalg.norm(friction) < (1 - 1e-4) * self._cone_boundary(pairs, row, friction, f_n):
+                # Sticking: the points do not move relative to each other; the force is free.
+                blocks_eq.append(pairs.J_rel[row])
+                blocks_rhs.append(-pairs.gap_m[row] * normal)
+                columns += [pairs.J_rel[row].T[:, k] for k in range(3)]
+                kinds.append((row, "sticking", slice(start, start + 3), None))
+            else:
+                direction = friction / np.linalg.norm(friction) if mu > 0 and np.linalg.norm(friction) > 0 \
+                    else np.zeros(3)
+                blocks_eq.append(normal[None, :] @ pairs.J_rel[row])
+                blocks_rhs.append(np.array([-pairs.gap_m[row]]))
+                columns.append(pairs.J_rel[row].T @ (normal + mu * direction))
+                kinds.append((row, "sliding", slice(start, start + 1), direction))
+            if eta > 0:
+                cap = eta * f_n
+                if abs(rolling) < (1 - 1e-4) * cap:
+                    blocks_eq.append(b[None, :] @ pairs.Jw_rel[row])
+                    blocks_rhs.append(np.zeros(1))
+                    columns.append(pairs.Jw_rel[row].T @ b)
+                    kinds.append((row, "rolling-locked", slice(len(columns) - 1, len(columns)), None))
+                else:
+                    # The rolling moment rides on the normal force: add it to that contact's column(s).
+                    sign = math.copysign(1.0, rolling)
+                    extra = eta * sign * (pairs.Jw_rel[row].T @ b)
+                    kind = kinds[-1]
+                    if kind[1] == "sliding":
+                        columns[kind[2].start] = columns[kind[2].start] + extra
+                    else:
+                        return None
+        k = len(columns)
+        nf = len(fixed)
+        G = np.column_stack(columns) if columns else np.zeros((n, 0))
+        C = np.vstack(blocks_eq) if blocks_eq else np.zeros((0, n))
+        c_rhs = np.concatenate(blocks_rhs) if blocks_rhs else np.zeros(0)
+        size = n + k + nf
+        if C.shape[0] != k:
+            return None
+        S = np.zeros((size, size))
+        rhs = np.zeros(size)
+        S[:n, :n] = Q
+        S[:n, n:n + k] = -G
+        for j, var in enumerate(fixed):
+            S[var, n + k + j] = -1.0
+            S[n + k + j, var] = 1.0
+            rhs[n + k + j] = lower[var] if abs(dv[var] - lower[var]) <= abs(dv[var] - upper[var]) else upper[var]
+        rhs[:n] = tau
+        S[n:n + k, :n] = C
+        rhs[n:n + k] = c_rhs
+        try:
+            solution, _, rank, _ = np.linalg.lstsq(S, rhs, rcond=1e-12)
+        except np.linalg.LinAlgError:
+            return None
+        if not np.all(np.isfinite(solution)) or np.max(np.abs(S @ solution - rhs)) > 1e-9 * (1 + np.max(np.abs(rhs))):
+            return None
+        step, forces, reactions = solution[:n], solution[n:n + k], solution[n + k:]
+        # Consistency of the modes.
+        for row, mode, where, direction in kinds:
+            normal = pairs.normals[row]
+            if mode == "sticking":
+                F = forces[where]
+                f_n = float(F @ normal)
+                if f_n < -FORCE_TOLERANCE_N or np.linalg.norm(F - f_n * normal) > mu * max(f_n, 0.0) * (1 + 1e-6) \
+                        + FORCE_TOLERANCE_N:
+                    return None
+            elif mode == "sliding":
+                f_n = float(forces[where][0])
+                slip = pairs.J_rel[row] @ step
+                slip = slip - (slip @ normal) * normal
+                if f_n < -FORCE_TOLERANCE_N or (mu > 0 and float(direction @ slip) > 1e-9 * (1 + np.linalg.norm(slip))
+                                                and np.linalg.norm(slip) > 1e-12):
+                    return None
+            elif mode == "rolling-locked":
+                pass
+        # Pairs not in the system must not penetrate.
+        free_pairs = np.flatnonzero(pairs.near)
+        loaded = {row for row, *_ in kinds}
+        for row in free_pairs:
+            if row in loaded:
+                continue
+            if pairs.gap_m[row] + pairs.normals[row] @ (pairs.J_rel[row] @ step) < -1e-9:
+                return None
+        # Bounds: the step stays inside, the reactions push inward.
+        if np.any(step < lower - 1e-9) or np.any(step > upper + 1e-9):
+            return None
+        for j, var in enumerate(fixed):
+            at_lower = abs(dv[var] - lower[var]) <= abs(dv[var] - upper[var])
+            if lower[var] == upper[var]:
+                continue
+            if (at_lower and reactions[j] < -1e-9) or (not at_lower and reactions[j] > 1e-9):
+                return None
+        return step
+
+    def _cone_boundary(self, pairs: _Pairs, row: int, friction: np.ndarray, f_n: float) -> float:
+        mu, edges_count = self.parameters.mu, len(self._edge_cos)
+        if edges_count == 2:
+            return mu * f_n
+        bitangent = np.cross(pairs.normals[row], pairs.tangents[row])
+        angle = math.atan2(float(friction @ bitangent), float(friction @ pairs.tangents[row]))
+        sector = 2 * math.pi / edges_count
+        middle = (math.floor(angle / sector) + 0.5) * sector
+        return mu * f_n * math.cos(sector / 2) / math.cos(angle - middle)
+
+    # -- iterations ------------------------------------------------------------------------------------
+
+    def _unbalanced(self, dv: np.ndarray, damping: float) -> tuple[float, float]:
+        """(max |K dq| in N m, the free objects' largest unbalanced force, torques / size, in N)."""
+        nj, scale = self._nj, 1.0 + damping
+        torque = scale * float(np.max(np.abs(self._K * dv[:nj]))) if nj else 0.0
+        if not self._object_v:
+            return torque, 0.0
+        wrench = scale * self._object_matrices()[0] @ dv[nj:]
+        force = 0.0
+        column = 0
+        for obj in self.objects:
+            if obj.free:
+                w = wrench[column:column + 6]
+                force = max(force, float(np.max(np.abs(w[3:]))), float(np.max(np.abs(w[:3]))) / obj.size_m)
+                column += 6
+        return torque, force
+
+    def _move(self, q: np.ndarray, dv: np.ndarray) -> np.ndarray:
+        column = self._nj
+        for index, obj in enumerate(self.objects):
+            if obj.free:
+                p, R = self._poses[index]
+                self._poses[index] = (p + dv[column + 3:column + 6], _exp_so3(dv[column:column + 3]) @ R)
+                column += 6
+        return q + dv[:self._nj]
+
+    def _iterate(self, state, budget: int, *, at_rest: bool, objects_free: bool, label: str, watch=None):
+        """Programs until the trust box stops binding (a ramp step) or at rest (or ``watch`` says given up)."""
+        parameters = self.parameters
+        q, pairs, tensions, excursions = state["q"], state["pairs"], state["tensions"], state["excursions"]
+        previous = previous_rho = None
+        damping = 0.0
+        for program in range(budget):
+            dv, duals, box_duals, used_tensions, Q, tau, bounds = self._solve(
+                q, pairs, tensions, excursions, objects_free, damping, label)
+            state["programs"] += 1
+            corrected = False
+            # The ramp's programs take the exact Coulomb step; at rest only the first (the last
+            # increment of the drive): the rest iteration's own fixed point is exact Coulomb.
+            if parameters.correct and excursions is None and parameters.mu > 0 and (not at_rest or program == 0):
+                step = self._corrected_step(pairs, duals, dv, Q, tau, bounds, box_duals)
+                if step is not None:
+                    dv, corrected = step, True
+                    state["corrected"] += 1
+            torque_Nm, force_N = self._unbalanced(dv, damping)
+            if previous is not None and float(dv @ previous) < -0.5 * float(previous @ previous):
+                # Steps bouncing back and forth: the surface's curvature, absent from (2), holds a
+                # sliding link that the linearised program sends past its rest and back. A proximal
+                # term c Q damps the iteration (its fixed points are unchanged).
+                damping = max(2.0 * damping, 1.0)
+            if at_rest and previous is not None and float(previous @ previous) > 0:
+                # At rest the iteration converges linearly: it can overshoot and alternate (rho < 0)
+                # or, where the contact's curvature nearly cancels the springs, creep (rho -> 1).
+                # Scaling the step by 1/(1 - rho) removes that mode (Aitken); a shorter step stays
+                # feasible (the program is convex), a longer one is capped at the bounds.
+                rho = float(dv @ previous) / float(previous @ previous)
+                if -1.0 < rho < 0:
+                    dv = dv * max(0.5, 1.0 / (1.0 - rho))
+                elif 0 < rho < 1.0 and previous_rho is not None and abs(rho - previous_rho) < 0.02 * (1 - rho):
+                    scale = min(MAX_EXTRAPOLATION, 1.0 / (1.0 - rho))
+                    lower, upper = bounds
+                    moving = np.abs(dv) > 0
+                    room = np.where(dv > 0, upper, -lower)[moving] / np.abs(dv[moving])
+                    dv = dv * min(scale, float(np.min(room, initial=scale)))
+                previous_rho = rho
+            previous = dv
+            contacts = self._contacts(pairs, duals, dv)
+            q = self._move(q, dv)
+            step_rad = float(np.max(np.abs(dv[:self._nj]))) if self._nj else 0.0
+            state["history"].append(ProgramRecord(used_tensions.copy(), self._excursions(q), q.copy(), step_rad,
+                                                  tuple(contacts), corrected))
+            state.update(used=pairs, duals=duals, box_duals=box_duals, bounds=bounds, dv=dv, tensions_used=used_tensions)
+            pairs = self._pairs(q)
+            state.update(q=q, pairs=pairs)
+            lower, upper = bounds
+            movable = upper > lower
+            trust = np.full(self._nvar, self.trust_rad)
+            trust[self._nj:] = np.inf
+            at_box = bool(np.any((np.abs(dv) >= trust * (1 - 1e-6))[movable]))
+            if watch is not None and watch():
+                return "given up"
+            if at_rest and torque_Nm < parameters.rest_tolerance_Nm and force_N < parameters.rest_tolerance_N:
+                return "rest"
+            if not at_rest and not at_box:
+                return "step"
+        if at_rest:
+            raise SolverError(f"the closing never comes to rest: {budget} programs {label} still change a joint "
+                              f"torque by {torque_Nm:.2e} N m (object {force_N:.2e} N); try more steps, a larger "
+                              "rest tolerance or another placement")
+        raise SolverError(f"{label} did not finish within {budget} programs of the trust box {self.trust_rad:.3g} rad; "
+                          "try more steps")
+
+    def _excursions(self, q: np.ndarray) -> np.ndarray:
+        mech = self.mechanism
+        return np.array([float(np.where(mech.chain_index == c, mech.moment_arms_m, 0.0) @ q)
+                         for c in range(len(mech.chains))])
+
+    # -- the closing -----------------------------------------------------------------------------------
+
+    def close(self, target, *, start=None, q_start: np.ndarray | None = None) -> RestState:
+        """Drives every chain from ``start`` to ``target`` (per chain: tension N, or excursion m) to rest.
+
+        Refines the ramp until two runs agree within the tolerance (module docstring).
+        """
+        parameters = self.parameters
+        chains = len(self.mechanism.chains)
+        target = np.broadcast_to(np.asarray(target, dtype=float), (chains,)).copy()
+        start = np.zeros(chains) if start is None else np.broadcast_to(np.asarray(start, dtype=float), (chains,)).copy()
+        if not (np.all(np.isfinite(target)) and np.all(np.isfinite(start))):
+            raise InputError(f"the drive must be finite, got {start} -> {target}")
+        started = time.perf_counter()
+        steps, runs, programs = parameters.steps, [], 0
+        while True:
+            run = self._run(target, start, q_start, steps)
+            programs += run["programs"]
+            runs.append(run)
+            if parameters.tolerance is None:
+                break
+            if len(runs) >= 2:
+                error = _force_difference(runs[-2]["rest"], runs[-1]["rest"])
+                scale = max((float(np.linalg.norm(c.force_N)) for c in runs[-1]["rest"]), default=0.0)
+                if error <= parameters.tolerance * max(scale, 1e-9) or 2 * steps > parameters.max_steps:
+                    break
+            steps *= 2
+        final = runs[-1]
+        error_estimate = _force_difference(runs[-2]["rest"], final["rest"]) if len(runs) >= 2 else None
+        scale = max((float(np.linalg.norm(c.force_N)) for c in final["rest"]), default=0.0)
+        converged = parameters.tolerance is None or (
+            error_estimate is not None and error_estimate <= parameters.tolerance * max(scale, 1e-9))
+        return self._rest_state(final, programs, steps, converged, error_estimate, time.perf_counter() - started)
+
+    def _run(self, target: np.ndarray, start: np.ndarray, q_start, steps: int) -> dict:
+        parameters = self.parameters
+        tension_drive = parameters.drive == "tension"
+        self._poses = [(np.asarray(o.position_m, dtype=float).copy(), np.asarray(o.rotation, dtype=float).copy())
+                       for o in self.objects]
+        q = self._q0.copy() if q_start is None else np.asarray(q_start, dtype=float).copy()
+        if q.shape != (self._nj,) or not np.all(np.isfinite(q)):
+            raise InputError(f"q_start must hold {self._nj} finite joint angles")
+        mech = self.mechanism
+        if np.any(q < mech.lower_rad - 1e-12) or np.any(q > mech.upper_rad + 1e-12):
+            raise InputError("the start configuration is beyond a joint limit")
+        pairs = self._pairs(q)
+        if len(pairs.gap_m) and np.min(pairs.gap_m) < -1e-9:
+            raise InputError("the start configuration penetrates an object: start where every link is outside")
+        state = {"q": q, "pairs": pairs, "programs": 0, "corrected": 0, "history": [], "release_programs": 0,
+                 "held": None}
+        for step in range(1, steps + 1):
+            value = start + (target - start) * step / steps
+            final = step == steps
+            state["tensions"] = value if tension_drive else np.zeros(len(mech.chains))
+            state["excursions"] = None if tension_drive else value
+            label = (f"step {step}/{steps}" + (f" (tendon {value.max():.4g} N)" if tension_drive else "")
+                     + (" (at rest)" if final else ""))
+            self._iterate(state, parameters.max_rest_programs if final else parameters.max_programs_per_step,
+                          at_rest=final, objects_free=False, label=label)
+        if any(o.free for o in self.objects):
+            placed = [np.asarray(o.position_m, dtype=float) for o in self.objects]
+            limits = [parameters.held_displacement_m or o.size_m for o in self.objects]
+            before = state["programs"]
+
+            def given_up() -> bool:
+                return any(obj.free and float(np.linalg.norm(self._poses[i][0] - placed[i])) > limits[i]
+                           for i, obj in enumerate(self.objects))
+
+            outcome = self._iterate(state, parameters.max_release_programs, at_rest=True, objects_free=True,
+                                    label="after the release", watch=given_up)
+            state["held"] = outcome == "rest"
+            state["release_programs"] = state["programs"] - before
+        state["rest"] = self._rest_contacts(state)
+        return state
+
+    def _rest_contacts(self, state: dict) -> tuple[PairContact, ...]:
+        """Forces of the last program, geometry at the rest state (a pair the last step lifted out of
+        range, only after a release, keeps the geometry it was solved at)."""
+        pairs, used, duals, dv = state["pairs"], state["used"], state["duals"], state["dv"]
+        final = self._contacts(pairs, duals, dv)
+        rows = {c.pair for c in final}
+        final += [c for c in self._contacts(used, duals, dv) if c.pair not in rows and not pairs.near[c.pair]]
+        return tuple(c for c in sorted(final, key=lambda c: c.pair) if c.mode != "separated")
+
+    def _rest_state(self, run: dict, programs: int, steps: int, converged: bool, error_estimate: float | None,
+                    solve_time_s: float) -> RestState:
+        q, pairs, contacts = run["q"], run["pairs"], run["rest"]
+        nj = self._nj
+        tensions = run["tensions_used"]
+        tau = self.applied(q, tensions)
+        residual = tau.copy()
+        torques = {i: np.zeros(3) for i, o in enumerate(self.objects) if o.free}
+        for contact in contacts:
+            if not pairs.near[contact.pair]:
+                continue
+            F = contact.force_N
+            b = np.cross(contact.tangent, contact.normal)
+            M = contact.rolling_moment_Nm * b
+            residual += pairs.J_rel[contact.pair].T @ F + pairs.Jw_rel[contact.pair].T @ M
+            if contact.object in torques:
+                p = self._poses[contact.object][0]
+                torques[contact.object] += np.cross(contact.object_point_m - p, F) + M
+        # The joints at a limit: their reaction (the box dual) balances the rest.
+        mech = self.mechanism
+        at_limit = []
+        box = run["box_duals"]
+        for j in range(nj):
+            near_lower = q[j] - mech.lower_rad[j] <= AT_LIMIT_rad
+            near_upper = mech.upper_rad[j] - q[j] <= AT_LIMIT_rad
+            if near_lower or near_upper:
+                reaction = float(box[j])
+                at_limit.append((j, reaction))
+                residual[j] += reaction
+        object_residual_N, object_residual_Nm = [], []
+        column = nj
+        for i, obj in enumerate(self.objects):
+            if obj.free:
+                object_residual_N.append(float(np.linalg.norm(residual[column + 3:column + 6])))
+                object_residual_Nm.append(float(np.linalg.norm(torques[i])))
+                column += 6
+        gaps = pairs.gap_m[np.isfinite(pairs.gap_m)]
+        return RestState(
+            q_rad=q.copy(), tensions_N=np.asarray(tensions, dtype=float).copy(), contacts=contacts,
+            object_poses=tuple((p.copy(), R.copy()) for p, R in self._poses), history=tuple(run["history"]),
+            programs=programs, release_programs=run["release_programs"], held=run["held"], steps=steps,
+            converged=converged, error_estimate_N=error_estimate, at_limit=tuple(at_limit),
+            residual_Nm=float(np.max(np.abs(residual[:nj]))) if nj else 0.0,
+            object_residual_N=tuple(object_residual_N), object_residual_Nm=tuple(object_residual_Nm),
+            max_penetration_m=max(0.0, -float(np.min(gaps))) if len(gaps) else 0.0,
+            max_contact_gap_m=max((abs(float(pairs.gap_m[c.pair])) for c in contacts if pairs.near[c.pair]),
+                                  default=0.0),
+            corrected_programs=run["corrected"], solve_time_s=solve_time_s)
+
+
+def _force_difference(first: Sequence[PairContact], second: Sequence[PairContact]) -> float:
+    """Largest difference of a contact's force vector between two rest states (a contact in one only counts whole)."""
+    a = {c.pair: c.force_N for c in first}
+    b = {c.pair: c.force_N for c in second}
+    return max((float(np.linalg.norm(a.get(key, np.zeros(3)) - b.get(key, np.zeros(3)))) for key in {*a, *b}),
+               default=0.0)
