@@ -77,6 +77,7 @@ class HandQuasistaticParameters(ContactParameters):
 
     mu: float = 0.5
     cone_edges: int | None = 8
+    steps: int = 20
     tolerance: float | None = None
     link_gravity: bool = False
     gravity_m_per_s2: tuple[float, float, float] = GLASS_GRAVITY_P_m_per_s2
