@@ -282,7 +282,7 @@ def test_bad_closings(cases):
 
     solver = QuasistaticSolver(cases[2], QuasistaticParameters(mu=0.5))
     solver._core._solver = FailingSolver()
-    with pytest.raises(SolverError, match=r"step 1/20 \(tendon 0.25 N\)"):
+    with pytest.raises(SolverError, match=r"step 1/40 \(tendon 0.125 N\)"):
         solver.close(TENDON_N)
 
 

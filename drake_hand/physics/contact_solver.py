@@ -56,7 +56,8 @@ largest force at 40 steps, 0.2-1.6 % at 80, halving with each doubling). `Contac
 runs the ramp with ``steps`` equal steps, then with twice as many, until the rest forces of
 the last two runs differ by at most ``tolerance`` times the largest force (``converged``); that
 difference is the reported ``error_estimate_N`` (for a first-order method it is the finer
-run's error). ``tolerance=None`` runs ``steps`` once.
+run's error). ``tolerance=None`` runs ``steps`` once, and so does a frictionless closing (its
+rest state, a minimum of the potential energy, does not depend on the ramp).
 
 Steps, trust boxes and rest: within a ramp step the program is repeated while the trust box
 binds (delta moves no point by more than a few mm, so nothing tunnels); a step that reverses
@@ -1022,10 +1023,12 @@ class ContactSolver:
             raise InputError(f"the drive must be finite, got {start} -> {target}")
         started = time.perf_counter()
         steps, programs, previous, error = parameters.steps, 0, None, None
+        # Without friction the rest state does not depend on the ramp (a minimum of the potential energy).
+        refine = parameters.tolerance is not None and (parameters.mu > 0 or parameters.eta_m > 0)
         while True:
             run = self._run(target, start, q_start, steps)
             programs += run["programs"]
-            if parameters.tolerance is None:
+            if not refine:
                 break
             scale = max((float(np.linalg.norm(c.force_N)) for c in run["rest"]), default=0.0)
             if previous is not None:
@@ -1035,8 +1038,7 @@ class ContactSolver:
             if 2 * steps > parameters.max_steps:
                 break
             previous, steps = run, 2 * steps
-        converged = parameters.tolerance is None or (
-            error is not None and error <= parameters.tolerance * max(scale, FORCE_TOLERANCE_N))
+        converged = not refine or (error is not None and error <= parameters.tolerance * max(scale, FORCE_TOLERANCE_N))
         return self._rest_state(run, programs, steps, converged, error, time.perf_counter() - started)
 
     def _run(self, target: np.ndarray, start: np.ndarray, q_start, steps: int) -> dict:

@@ -1,0 +1,89 @@
+"""The contact solver keeps the model's joint limits, reports the stops' reactions, and agrees with SAP there.
+
+The variant finger has a softer DIP hinge (0.010 N m/rad instead of 0.025): its free closing at 5 N
+would reach T r7 / k7 = 2 rad, past the model's 1.40 rad limit. The limits and spring numbers the
+checks use are read from the SDF text here (xml), not from the project's loaders.
+"""
+
+import json
+import shutil
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pytest
+import yaml
+
+from drake_hand.cli import main
+from drake_hand.physics.model import resolve_model_path
+from drake_hand.physics.objects import Cylinder
+from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSolver
+from drake_hand.physics.simulation import simulate
+
+TENDON_N = 5.0
+SOFT_DIP_Nm_per_rad = 0.010
+# The cylinder of the measured case: the tip presses it at its stop.
+AT_LIMIT_CYLINDER = Cylinder(0.06, (0.07, 0.0445))
+
+
+@pytest.fixture(scope="module")
+def soft_dip(tmp_path_factory):
+    """The default finger with a DIP spring of 0.010 N m/rad, and its joint_7 numbers from the SDF."""
+    source = resolve_model_path("package://drake_hand/finger.sdf")
+    text = source.read_text()
+    start = text.index('<joint name="joint_7"')
+    end = text.index("</joint>", start)
+    block = text[start:end]
+    assert block.count("<spring_stiffness>") == 1
+    softened = block[:block.index("<spring_stiffness>")] + f"<spring_stiffness>{SOFT_DIP_Nm_per_rad}" \
+        + block[block.index("</spring_stiffness>"):]
+    folder = tmp_path_factory.mktemp("soft_dip")
+    sdf = folder / "soft_dip.sdf"
+    sdf.write_text(text[:start] + softened + text[end:])
+    shutil.copy(source.with_name("finger.tendons.yaml"), folder / "soft_dip.tendons.yaml")
+    joint = next(j for j in ET.parse(sdf).getroot().iter("joint") if j.get("name") == "joint_7")
+    upper = float(joint.find("axis/limit/upper").text)
+    k = float(joint.find("axis/dynamics/spring_stiffness").text)
+    q0 = float(joint.find("axis/dynamics/spring_reference").text)
+    companion = yaml.safe_load((folder / "soft_dip.tendons.yaml").read_text())
+    r7 = next(entry["pulley_radius_m"] for entry in companion["joints"] if entry["name"] == "joint_7")
+    return str(sdf), {"upper": upper, "k": k, "q0": q0, "r": r7}
+
+
+@pytest.mark.parametrize("mu", [0.0, 0.5])
+def test_free_closing_stops_at_the_dip_limit(soft_dip, mu):
+    """No object: every joint closes to T r / k but the DIP, held at its stop by the stop's reaction."""
+    model, dip = soft_dip
+    assert TENDON_N * dip["r"] / dip["k"] > dip["upper"] + 0.5  # the spring alone would pass the stop
+    dut = QuasistaticSolver([], QuasistaticParameters(mu=mu), model=model).close(TENDON_N)
+    assert dut.q_rad[6] == pytest.approx(dip["upper"], abs=1e-12)
+    assert dut.at_limit == (7,)
+    # The stop balances tendon and spring: T r7 - k7 (q7 - q0) + reaction = 0.
+    expected = -(TENDON_N * dip["r"] - dip["k"] * (dip["upper"] - dip["q0"]))
+    assert dut.limit_torque_Nm[7] == pytest.approx(expected, rel=1e-9)
+    assert dut.residual_Nm < 1e-9
+
+
+def test_closing_at_the_limit_agrees_with_sap(soft_dip):
+    """The tip presses the cylinder at its stop: the quasi-static closing and SAP (which enforces the
+    SDF's limits itself) end on the same link at the same joint angles."""
+    model, dip = soft_dip
+    dut = QuasistaticSolver([AT_LIMIT_CYLINDER], QuasistaticParameters(mu=0.0), model=model).close(TENDON_N)
+    assert dut.at_limit == (7,)
+    assert np.all(dut.q_rad <= dip["upper"] + 1e-12)
+    simulated = simulate([AT_LIMIT_CYLINDER], TENDON_N, model=model, mu=0.0)
+    assert simulated.contact_links == dut.contact_links == (7,)
+    # SAP's contact compliance and rest threshold (1e-3 rad/s) leave ~1e-4 rad and ~1 % of the force.
+    np.testing.assert_allclose(simulated.q_rad, dut.q_rad, atol=2e-3)
+    assert simulated.forces_by_link()[7] == pytest.approx(dut.forces_by_link()[7], rel=0.03)
+
+
+def test_equilibrium_command_lists_the_joints_at_a_limit(soft_dip, capsys):
+    model, _ = soft_dip
+    x, y = AT_LIMIT_CYLINDER.center_m
+    argv = ["equilibrium", "--model", model, "--diameter", str(AT_LIMIT_CYLINDER.diameter_m), "--center",
+            f"{x},{y}", "--tendon", str(TENDON_N), "--friction", "cone", "--mu", "0.3", "--json"]
+    assert main(argv) == 0
+    payload = json.loads(capsys.readouterr().out)
+    assert payload["at_limit"] == [7]
+    assert payload["limit_torque_Nm"]["7"] < 0  # the stop pushes the tip back (extension)
+    assert payload["converged"] is True and payload["error_estimate_N"] is not None
