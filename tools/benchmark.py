@@ -40,7 +40,7 @@ from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSol
 from drake_hand.physics.simulation import simulate  # noqa: E402
 from drake_hand.physics.statics import DrakeStatics  # noqa: E402
 from drake_hand.studies.executor import DaskExecutor, FingerRecord, LocalPool, Task  # noqa: E402
-from drake_hand.studies.placement import box_grid, placement_map  # noqa: E402
+from drake_hand.studies.placement import SWEEP_STEPS, box_grid, placement_map  # noqa: E402
 from drake_hand.studies.regions import all_regions  # noqa: E402
 
 # Cylinders of issue 3's agreement tests: 1, 2 and 3 contacts.
@@ -60,20 +60,33 @@ def best_rate(function, count: int, repeats: int) -> float:
 
 
 def quasistatic_timings(finger, repeats: int, map_side: int) -> dict:
-    """Issue 10: one frictional closing (solver built once), and a map_side^2 placement map with friction."""
-    solver = QuasistaticSolver([PLACEMENTS[1]], QuasistaticParameters(mu=0.5))
-    solver.close(5.0)  # warm-up
-    wall, cpu = [], []
-    for _ in range(repeats):
-        start_wall, start_cpu = time.perf_counter(), time.process_time()
-        result = solver.close(5.0)
-        wall.append(time.perf_counter() - start_wall)
-        cpu.append(time.process_time() - start_cpu)
-    # A small map on one core: one diagram, the cylinder moved to each placement and closed on.
+    """One frictional closing (solver built once): converged by default, and the 40-step ramp of
+    the sweeps with its error against the converged one; a map_side^2 placement map with friction."""
+
+    def timed(parameters):
+        solver = QuasistaticSolver([PLACEMENTS[1]], parameters)
+        solver.close(5.0)  # warm-up
+        wall, cpu = [], []
+        for _ in range(repeats):
+            start_wall, start_cpu = time.perf_counter(), time.process_time()
+            result = solver.close(5.0)
+            wall.append(time.perf_counter() - start_wall)
+            cpu.append(time.process_time() - start_cpu)
+        return result, 1e3 * float(np.median(wall)), 1e3 * float(np.median(cpu))
+
+    converged, converged_ms, converged_cpu_ms = timed(QuasistaticParameters(mu=0.5))
+    fixed, fixed_ms, fixed_cpu_ms = timed(QuasistaticParameters(mu=0.5, steps=SWEEP_STEPS, tolerance=None))
+    reference = {c.link: np.array([c.normal_force_N, c.tangential_force_N]) for c in converged.contacts}
+    swept = {c.link: np.array([c.normal_force_N, c.tangential_force_N]) for c in fixed.contacts}
+    error = max(float(np.linalg.norm(reference.get(k, np.zeros(2)) - swept.get(k, np.zeros(2))))
+                for k in {*reference, *swept})
+    largest = max(float(np.linalg.norm(v)) for v in reference.values())
+    # A small map on one core: one solver, the cylinder moved to each placement and closed on.
     diameter = 0.06
     lift = float(np.max(finger.contact_surface_offset_m)) + 0.5 * diameter
     start_map, failed = time.perf_counter(), 0
-    mapper = QuasistaticSolver([Cylinder(diameter, (0.03, lift + 0.01))], QuasistaticParameters(mu=0.5))
+    mapper = QuasistaticSolver([Cylinder(diameter, (0.03, lift + 0.01))],
+                               QuasistaticParameters(mu=0.5, steps=SWEEP_STEPS, tolerance=None))
     for x in np.linspace(-0.01, 0.07, map_side):
         for height in np.linspace(0.0005, 0.0205, map_side):
             try:
@@ -83,10 +96,18 @@ def quasistatic_timings(finger, repeats: int, map_side: int) -> dict:
                 failed += 1  # a placement the closing reports as an error still counts its time
     map_time = time.perf_counter() - start_map
     return {
-        "quasistatic_closing_ms": 1e3 * float(np.median(wall)),
-        "quasistatic_closing_cpu_ms": 1e3 * float(np.median(cpu)),
-        "quasistatic_closing_programs": result.programs,
-        "quasistatic_closing_contacts": list(result.contact_links),
+        "quasistatic_closing_ms": converged_ms,
+        "quasistatic_closing_cpu_ms": converged_cpu_ms,
+        "quasistatic_closing_programs": converged.programs,
+        "quasistatic_closing_steps": converged.steps,
+        "quasistatic_closing_converged": converged.converged,
+        "quasistatic_closing_error_estimate_N": converged.error_estimate_N,
+        "quasistatic_closing_contacts": list(converged.contact_links),
+        "quasistatic_closing_40_steps_ms": fixed_ms,
+        "quasistatic_closing_40_steps_cpu_ms": fixed_cpu_ms,
+        "quasistatic_closing_40_steps_programs": fixed.programs,
+        "quasistatic_closing_40_steps_error_N": error,
+        "quasistatic_closing_40_steps_error_fraction": error / largest,
         f"quasistatic_placement_map_{map_side}x{map_side}_s": map_time,
         "quasistatic_placement_point_ms": 1e3 * map_time / map_side**2,
         "quasistatic_placement_map_errors": failed,

@@ -77,6 +77,7 @@ import time
 from collections.abc import Callable, Sequence
 
 import numpy as np
+from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
@@ -429,11 +430,11 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def _exp_so3(w: np.ndarray) -> np.ndarray:
+    """The rotation by the vector w (angle |w| about w / |w|)."""
     angle = float(np.linalg.norm(w))
-    W = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
-    if angle < 1e-12:
-        return np.eye(3) + W
-    return np.eye(3) + math.sin(angle) / angle * W + (1 - math.cos(angle)) / angle ** 2 * W @ W
+    if angle < 1e-15:
+        return np.eye(3)
+    return RotationMatrix(AngleAxis(angle, w / angle)).matrix()
 
 
 def _tangent(normal: np.ndarray, direction: np.ndarray) -> np.ndarray:
@@ -560,7 +561,7 @@ class ContactSolver:
         J_rel, Jw_rel, J_hand = np.zeros((m, 3, nvar)), np.zeros((m, 3, nvar)), np.zeros((m, 3, nvar))
         poses = [plant.EvalBodyPoseInWorld(context, capsule.body) for capsule in mech.capsules]
         row = 0
-        for index, (obj, (p, R)) in enumerate(zip(self.objects, self._poses)):
+        for obj, (p, R) in zip(self.objects, self._poses):
             for capsule, X_WB in zip(mech.capsules, poses):
                 A = X_WB.translation()
                 axis = X_WB.rotation().matrix()[:, 0]
@@ -698,7 +699,7 @@ class ContactSolver:
 
     def _solve(self, q: np.ndarray, pairs: _Pairs, tensions: np.ndarray, excursions: np.ndarray | None,
                objects_free: bool, damping: float, label: str):
-        parameters, n, nj = self.parameters, self._nvar, self._nj
+        n, nj = self._nvar, self._nj
         Q = np.zeros((n, n))
         Q[:nj, :nj] = np.diag(self._K)
         if self._object_v:
@@ -981,7 +982,8 @@ class ContactSolver:
             step_rad = float(np.max(np.abs(dv[:self._nj]))) if self._nj else 0.0
             state["history"].append(ProgramRecord(used_tensions.copy(), self._excursions(q), q.copy(), step_rad,
                                                   tuple(contacts), corrected))
-            state.update(used=pairs, duals=duals, box_duals=box_duals, bounds=bounds, dv=dv, tensions_used=used_tensions)
+            state.update(used=pairs, duals=duals, box_duals=box_duals, bounds=bounds, dv=dv,
+                         tensions_used=used_tensions)
             pairs = self._pairs(q)
             state.update(q=q, pairs=pairs)
             lower, upper = bounds

@@ -30,6 +30,7 @@ import math
 from collections.abc import Mapping, Sequence
 
 import numpy as np
+from pydrake.math import RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable, SpatialInertia
 
@@ -376,7 +377,8 @@ class HandGraspSolver:
             distance = obj.capsule_distance(A, A + capsule.length_m * X_WB.rotation().matrix()[:, 0],
                                             capsule.radius_m, center, np.eye(3))
             if distance.distance_m < 0:
-                raise InputError(f"the cylinder overlaps the open hand ({capsule.chain} link {capsule.link}): place it clear of the open digits")
+                raise InputError(f"the cylinder overlaps the open hand ({capsule.chain} link {capsule.link}): "
+                                 "place it clear of the open digits")
 
     def reaches(self, tendon_N: float, samples: int = 40) -> bool:
         """Whether some active digit's link touches the cylinder on its free closing up to ``tendon_N``.
@@ -448,7 +450,7 @@ class HandGraspSolver:
             q_rad=q_rad, servo_rad=servo_rad, tendon_N=dict(targets), contacts=contacts, contact_links=contact_links,
             object_center_m=p.copy(), object_axis=axis, object_displacement_m=displacement,
             displacement_m=float(np.linalg.norm(displacement)),
-            rotation_rad=float(math.acos(max(-1.0, min(1.0, 0.5 * (np.trace(R) - 1.0))))), held=rest.held,
+            rotation_rad=float(RotationMatrix.ProjectToRotationMatrix(R).ToAngleAxis().angle()), held=rest.held,
             residual_Nm=rest.residual_Nm,
             object_residual_N=rest.object_residual_N[0] if self.free else None,
             object_residual_Nm=rest.object_residual_Nm[0] if self.free else None,
