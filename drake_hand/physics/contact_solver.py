@@ -84,7 +84,7 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver, SolverOptions
 
 from drake_hand.errors import InputError, SolverError
-from drake_hand.physics.distance import SurfaceDistance
+from drake_hand.physics.distance import SurfaceDistance, SurfaceDistances
 
 DRIVES = ("tension", "excursion")
 MODES = ("sticking", "sliding", "separated")
@@ -278,7 +278,8 @@ class SolverObject:
 
     Args:
         name: for messages.
-        capsule_distance: (p_A, p_B, capsule radius, p_WO, R_WO) -> `SurfaceDistance` (closed form).
+        capsule_distances: (p_A (k, 3), p_B (k, 3), capsule radii (k,), p_WO, R_WO) ->
+            `SurfaceDistances` of k capsules (closed form).
         face_distances: (palm face, p_WO, R_WO) -> the face's point contacts with the object.
         size_m: a length scale (the radius): the trust box and the rotation step's scale.
         position_m: its centre's position in the world when placed (3,).
@@ -289,7 +290,7 @@ class SolverObject:
     """
 
     name: str
-    capsule_distance: Callable[..., SurfaceDistance]
+    capsule_distances: Callable[..., SurfaceDistances]
     face_distances: Callable[..., tuple[SurfaceDistance, ...]]
     size_m: float
     position_m: np.ndarray
@@ -410,7 +411,6 @@ class RestState:
 class _Pairs:
     """Every pair's geometry at one state; Jacobians only for the near ones."""
 
-    distances: tuple[SurfaceDistance | None, ...]
     gap_m: np.ndarray
     near: np.ndarray
     normals: np.ndarray        # (m, 3)
@@ -421,6 +421,9 @@ class _Pairs:
     bitangents: np.ndarray     # n x t = -b (m, 3)
     force_directions: np.ndarray    # n + mu e per generator (m, g, 3)
     moment_directions: np.ndarray   # w eta b per generator (m, g, 3)
+    p_hand: np.ndarray         # the hand's witness points (m, 3)
+    p_object: np.ndarray       # the object's witness points (m, 3)
+    along: np.ndarray          # the hand's witness along its capsule's segment (m,)
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -437,11 +440,14 @@ def _exp_so3(w: np.ndarray) -> np.ndarray:
     return RotationMatrix(AngleAxis(angle, w / angle)).matrix()
 
 
-def _tangent(normal: np.ndarray, direction: np.ndarray) -> np.ndarray:
-    t = direction - (direction @ normal) * normal
-    if np.linalg.norm(t) < 1e-9:
-        t = np.cross(normal, [0.0, 0.0, 1.0] if abs(normal[2]) < 0.9 else [1.0, 0.0, 0.0])
-    return t / np.linalg.norm(t)
+def _tangents(normals: np.ndarray, directions: np.ndarray) -> np.ndarray:
+    """Unit t per row: ``directions`` projected on the plane normal to n (another tangent where it is n)."""
+    t = directions - np.einsum("ij,ij->i", directions, normals)[:, None] * normals
+    norm = np.sqrt(np.einsum("ij,ij->i", t, t))
+    for i in np.flatnonzero(norm < 1e-9):
+        t[i] = np.cross(normals[i], [0.0, 0.0, 1.0] if abs(normals[i, 2]) < 0.9 else [1.0, 0.0, 0.0])
+        norm[i] = np.linalg.norm(t[i])
+    return t / norm[:, None]
 
 
 class ContactSolver:
@@ -460,6 +466,8 @@ class ContactSolver:
         self._context = self.plant.CreateDefaultContext()
         self._positions = mechanism.open_positions.copy()
         self._nj = mechanism.num_joints
+        self._capsule_lengths = np.array([c.length_m for c in mechanism.capsules], dtype=float)
+        self._capsule_radii = np.array([c.radius_m for c in mechanism.capsules], dtype=float)
         self._K = np.asarray(mechanism.stiffness_Nm_per_rad, dtype=float)
         self._q0 = np.asarray(mechanism.reference_rad, dtype=float)
         edges = parameters.cone_edges or (2 if mechanism.planar else 8)
@@ -552,61 +560,70 @@ class ContactSolver:
         self._set_state(q)
         plant, context, mech = self.plant, self._context, self.mechanism
         world = plant.world_frame()
-        m, nvar = self._num_pairs, self._nvar
+        m, nvar, k = self._num_pairs, self._nvar, len(mech.capsules)
         near_m = self._near_m()
-        distances: list[SurfaceDistance | None] = [None] * m
         gaps = np.full(m, np.inf)
         near = np.zeros(m, dtype=bool)
         normals, tangents = np.zeros((m, 3)), np.zeros((m, 3))
+        p_hand, p_object, along = np.zeros((m, 3)), np.zeros((m, 3)), np.zeros(m)
         J_rel, Jw_rel, J_hand = np.zeros((m, 3, nvar)), np.zeros((m, 3, nvar)), np.zeros((m, 3, nvar))
         poses = [plant.EvalBodyPoseInWorld(context, capsule.body) for capsule in mech.capsules]
+        origins = np.array([X_WB.translation() for X_WB in poses]).reshape(k, 3)
+        rotations = np.array([X_WB.rotation().matrix() for X_WB in poses]).reshape(k, 3, 3)
+        axes = rotations[:, :, 0]
+        ends = origins + self._capsule_lengths[:, None] * axes
         row = 0
         for obj, (p, R) in zip(self.objects, self._poses):
-            for capsule, X_WB in zip(mech.capsules, poses):
-                A = X_WB.translation()
-                axis = X_WB.rotation().matrix()[:, 0]
-                distance = obj.capsule_distance(A, A + capsule.length_m * axis, capsule.radius_m, p, R)
-                distances[row] = distance
-                gaps[row] = distance.distance_m
-                if distance.distance_m < near_m:
-                    if not distance.on_side:
+            if k:
+                batch = obj.capsule_distances(origins, ends, self._capsule_radii, p, R)
+                rows = slice(row, row + k)
+                gaps[rows] = batch.distance_m
+                p_hand[rows], p_object[rows], normals[rows] = batch.p_hand_m, batch.p_object_m, batch.normal
+                along[rows] = batch.along_m
+                close = batch.distance_m < near_m
+                for i in np.flatnonzero(close):
+                    capsule = mech.capsules[i]
+                    if not batch.on_side[i]:
                         raise InputError(f"the hand touches the end of {obj.name} ({capsule.chain} link "
                                          f"{capsule.link}): the solver models its side only; use a longer "
                                          "object or another pose")
-                    near[row] = True
-                    p_BoC_B = X_WB.rotation().matrix().T @ (distance.p_hand_m - A)
+                    p_BoC_B = rotations[i].T @ (batch.p_hand_m[i] - origins[i])
                     J_V = plant.CalcJacobianSpatialVelocity(context, JacobianWrtVariable.kV, capsule.body.body_frame(),
                                                             p_BoC_B, world, world)[:, self._columns]
-                    J_hand[row] = J_V[3:]
-                    Jw_rel[row] = -J_V[:3]
-                    tangents[row] = _tangent(distance.normal, axis)
-                row += 1
+                    J_hand[row + i] = J_V[3:]
+                    Jw_rel[row + i] = -J_V[:3]
+                if np.any(close):
+                    tangents[row:row + k][close] = _tangents(batch.normal[close], axes[close])
+                near[rows] = close
+                row += k
             if mech.palm is not None:
                 face = obj.face_distances(mech.palm, p, R)
-                for k in range(self._palm_rows):
-                    distance = face[k] if k < len(face) else None
-                    distances[row] = distance
-                    if distance is not None:
+                for j in range(self._palm_rows):
+                    if j < len(face):
+                        distance = face[j]
                         gaps[row] = distance.distance_m
+                        p_hand[row], p_object[row] = distance.p_hand_m, distance.p_object_m
+                        normals[row] = distance.normal
                         if distance.distance_m < near_m:
                             near[row] = True
-                            tangents[row] = _tangent(distance.normal, np.array([1.0, 0.0, 0.0]))
+                            tangents[row] = _tangents(distance.normal[None, :], np.array([[1.0, 0.0, 0.0]]))[0]
                     row += 1
             if obj.free:
                 X_WO = plant.EvalBodyPoseInWorld(context, obj.body)
-                for r in range(row - len(mech.capsules) - self._palm_rows, row):
+                R_OW, p_WO = X_WO.rotation().matrix().T, X_WO.translation()
+                for r in range(row - k - self._palm_rows, row):
                     if near[r]:
                         J_V = plant.CalcJacobianSpatialVelocity(
-                            context, JacobianWrtVariable.kV, obj.body.body_frame(),
-                            X_WO.inverse() @ distances[r].p_object_m, world, world)[:, self._columns]
+                            context, JacobianWrtVariable.kV, obj.body.body_frame(), R_OW @ (p_object[r] - p_WO),
+                            world, world)[:, self._columns]
                         J_rel[r] += J_V[3:]
                         Jw_rel[r] += J_V[:3]
-        for r in np.flatnonzero(near):
-            normals[r] = distances[r].normal
-            J_rel[r] -= J_hand[r]
+        normals[~near] = 0.0
+        J_rel[near] -= J_hand[near]
         bitangents = _cross(normals, tangents)
         force, moment = self._generator_directions(normals, tangents, bitangents)
-        return _Pairs(tuple(distances), gaps, near, normals, tangents, J_rel, Jw_rel, J_hand, bitangents, force, moment)
+        return _Pairs(gaps, near, normals, tangents, J_rel, Jw_rel, J_hand, bitangents, force, moment,
+                      p_hand, p_object, along)
 
     def _generator_directions(self, normals: np.ndarray, tangents: np.ndarray,
                               bitangents: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -749,9 +766,8 @@ class ContactSolver:
         contacts = []
         edges_count = len(self._edge_cos)
         for row in np.flatnonzero(pairs.near):
-            distance = pairs.distances[row]
             f_n = float(duals[row].sum())
-            if f_n <= FORCE_TOLERANCE_N and distance.distance_m > 1e-9:
+            if f_n <= FORCE_TOLERANCE_N and pairs.gap_m[row] > 1e-9:
                 continue
             F = duals[row] @ force[row]
             friction = F - f_n * pairs.normals[row]
@@ -778,9 +794,9 @@ class ContactSolver:
             slip = slip - (slip @ pairs.normals[row]) * pairs.normals[row]
             contacts.append(PairContact(
                 pair=int(row), chain=chain, link=link, object=obj, normal_force_N=f_n, friction_N=friction,
-                rolling_moment_Nm=rolling, point_m=np.asarray(distance.p_hand_m, dtype=float),
-                object_point_m=np.asarray(distance.p_object_m, dtype=float), normal=pairs.normals[row].copy(),
-                tangent=pairs.tangents[row].copy(), along_m=float(distance.along_m), gap_m=float(distance.distance_m),
+                rolling_moment_Nm=rolling, point_m=pairs.p_hand[row].copy(),
+                object_point_m=pairs.p_object[row].copy(), normal=pairs.normals[row].copy(),
+                tangent=pairs.tangents[row].copy(), along_m=float(pairs.along[row]), gap_m=float(pairs.gap_m[row]),
                 slip_m=slip, mode=mode))
         return contacts
 
@@ -790,7 +806,7 @@ class ContactSolver:
                         bounds: tuple[np.ndarray, np.ndarray], box_duals: np.ndarray) -> np.ndarray | None:
         """The exact Coulomb step in the modes of the program's solution, or None when they are inconsistent."""
         mu, eta = self.parameters.mu, self.parameters.eta_m
-        n = self._nvar
+        n, planar = self._nvar, self.mechanism.planar and not self._object_v
         force, moment, bitangents = pairs.force_directions, pairs.moment_directions, pairs.bitangents
         lower, upper = bounds
         tight = 1e-12 + 1e-9 * np.abs(dv)
@@ -798,7 +814,11 @@ class ContactSolver:
         blocks_eq, blocks_rhs = [], []      # constraint rows on dv
         columns = []                        # generalised-force columns of the unknown forces
         kinds = []                          # per contact: (row, mode, column slice, direction)
-        for row in np.flatnonzero(pairs.near):
+        # Only a sliding (or rolling) contact lifts off in the program: with none, its step is exact.
+        loaded = [row for row in np.flatnonzero(pairs.near) if duals[row].sum() > FORCE_TOLERANCE_N]
+        if not any(self._on_edge(pairs, duals, row) for row in loaded):
+            return None
+        for row in loaded:
             f_n = float(duals[row].sum())
             if f_n <= FORCE_TOLERANCE_N:
                 continue
@@ -809,11 +829,13 @@ class ContactSolver:
             rolling = float((duals[row] @ moment[row]) @ b)
             start = len(columns)
             if mu > 0 and np.linalg.norm(friction) < (1 - 1e-4) * self._cone_boundary(pairs, row, friction, f_n):
-                # Sticking: the points do not move relative to each other; the force is free.
-                blocks_eq.append(pairs.J_rel[row])
-                blocks_rhs.append(-pairs.gap_m[row] * normal)
-                columns += [pairs.J_rel[row].T[:, k] for k in range(3)]
-                kinds.append((row, "sticking", slice(start, start + 3), None))
+                # Sticking: the points do not move relative to each other; the force (in the basis
+                # n, t and, off the plane, b) is free.
+                basis = np.array([normal, pairs.tangents[row]] + ([] if planar else [bitangents[row]]))
+                blocks_eq.append(basis @ pairs.J_rel[row])
+                blocks_rhs.append(np.concatenate([[-pairs.gap_m[row]], np.zeros(len(basis) - 1)]))
+                columns += list(basis @ pairs.J_rel[row])
+                kinds.append((row, "sticking", slice(start, start + len(basis)), basis))
             else:
                 direction = friction / np.linalg.norm(friction) if mu > 0 and np.linalg.norm(friction) > 0 \
                     else np.zeros(3)
@@ -857,9 +879,10 @@ class ContactSolver:
         S[n:n + k, :n] = C
         rhs[n:n + k] = c_rhs
         try:
-            solution, _, rank, _ = np.linalg.lstsq(S, rhs, rcond=1e-12)
+            solution = np.linalg.solve(S, rhs)
         except np.linalg.LinAlgError:
-            return None
+            # Singular: forces the statics does not decide (e.g. out-of-plane components in the plane).
+            solution = np.linalg.lstsq(S, rhs, rcond=1e-12)[0]
         if not np.all(np.isfinite(solution)) or np.max(np.abs(S @ solution - rhs)) > 1e-9 * (1 + np.max(np.abs(rhs))):
             return None
         step, forces, reactions = solution[:n], solution[n:n + k], solution[n + k:]
@@ -867,7 +890,7 @@ class ContactSolver:
         for row, mode, where, direction in kinds:
             normal = pairs.normals[row]
             if mode == "sticking":
-                F = forces[where]
+                F = forces[where] @ direction          # the basis: the force's components
                 f_n = float(F @ normal)
                 if f_n < -FORCE_TOLERANCE_N or np.linalg.norm(F - f_n * normal) > mu * max(f_n, 0.0) * (1 + 1e-6) \
                         + FORCE_TOLERANCE_N:
@@ -899,6 +922,18 @@ class ContactSolver:
             if (at_lower and reactions[j] < -1e-9) or (not at_lower and reactions[j] > 1e-9):
                 return None
         return step
+
+    def _on_edge(self, pairs: _Pairs, duals: np.ndarray, row: int) -> bool:
+        """Whether a loaded pair's friction (or rolling moment) is on its cone's boundary."""
+        f_n = float(duals[row].sum())
+        F = duals[row] @ pairs.force_directions[row]
+        friction = F - f_n * pairs.normals[row]
+        if np.linalg.norm(friction) >= (1 - 1e-4) * self._cone_boundary(pairs, row, friction, f_n):
+            return True
+        if self.parameters.eta_m > 0:
+            rolling = float((duals[row] @ pairs.moment_directions[row]) @ -pairs.bitangents[row])
+            return abs(rolling) >= (1 - 1e-4) * self.parameters.eta_m * f_n
+        return False
 
     def _cone_boundary(self, pairs: _Pairs, row: int, friction: np.ndarray, f_n: float) -> float:
         mu, edges_count = self.parameters.mu, len(self._edge_cos)

@@ -47,7 +47,7 @@ from drake_hand.physics.contact_solver import (
     SolverObject,
     joint_limits,
 )
-from drake_hand.physics.distance import capsule_cylinder, palm_face_cylinder
+from drake_hand.physics.distance import capsules_cylinder, palm_face_cylinder
 from drake_hand.physics.hand_model import (
     HAND_MODEL,
     GLASS_GRAVITY_P_m_per_s2,
@@ -220,14 +220,14 @@ def _cylinder_object(cylinder: GraspCylinder, body=None) -> SolverObject:
     """The grasped cylinder for the solver (its side: closed-form distances; ``body`` when free)."""
     axis_O = np.asarray(cylinder.axis, dtype=float)
 
-    def distance(p_A, p_B, capsule_radius_m, p_WO, R_WO):
-        return capsule_cylinder(p_A, p_B, capsule_radius_m, p_WO, R_WO @ axis_O, cylinder.radius_m, cylinder.length_m)
+    def distances(p_A, p_B, capsule_radii_m, p_WO, R_WO):
+        return capsules_cylinder(p_A, p_B, capsule_radii_m, p_WO, R_WO @ axis_O, cylinder.radius_m, cylinder.length_m)
 
     def face(palm: PalmFace, p_WO, R_WO):
         return palm_face_cylinder(palm.x_m, palm.y_m, p_WO, R_WO @ axis_O, cylinder.radius_m, cylinder.length_m)
 
     inertia = SpatialInertia.SolidCylinderWithMass(cylinder.mass_kg, cylinder.radius_m, cylinder.length_m, axis_O)
-    return SolverObject(name="the cylinder", capsule_distance=distance, face_distances=face, size_m=cylinder.radius_m,
+    return SolverObject(name="the cylinder", capsule_distances=distances, face_distances=face, size_m=cylinder.radius_m,
                         position_m=np.asarray(cylinder.center_m, dtype=float), rotation=np.eye(3),
                         mass_kg=cylinder.mass_kg, inertia_kg_m2=inertia.CalcRotationalInertia().CopyToFullMatrix3(),
                         body=body)
@@ -371,12 +371,13 @@ class HandGraspSolver:
                                  "palm: move it out along the palm's normal (z > D/2)")
         context = self.plant.CreateDefaultContext()
         self.plant.SetPositions(context, self.mechanism.open_positions)
-        for capsule in self._open_capsules:
-            X_WB = self.plant.EvalBodyPoseInWorld(context, capsule.body)
-            A = X_WB.translation()
-            distance = obj.capsule_distance(A, A + capsule.length_m * X_WB.rotation().matrix()[:, 0],
-                                            capsule.radius_m, center, np.eye(3))
-            if distance.distance_m < 0:
+        poses = [self.plant.EvalBodyPoseInWorld(context, capsule.body) for capsule in self._open_capsules]
+        A = np.array([X_WB.translation() for X_WB in poses])
+        B = A + np.array([c.length_m * X_WB.rotation().matrix()[:, 0] for c, X_WB in zip(self._open_capsules, poses)])
+        gaps = obj.capsule_distances(A, B, np.array([c.radius_m for c in self._open_capsules]), center,
+                                     np.eye(3)).distance_m
+        for capsule, gap in zip(self._open_capsules, gaps):
+            if gap < 0:
                 raise InputError(f"the cylinder overlaps the open hand ({capsule.chain} link {capsule.link}): "
                                  "place it clear of the open digits")
 
@@ -392,9 +393,11 @@ class HandGraspSolver:
         for T in np.linspace(tendon_N / samples, tendon_N, samples):
             q = np.clip(mech.reference_rad + T * mech.moment_arms_m / mech.stiffness_Nm_per_rad,
                         mech.lower_rad, mech.upper_rad)
-            for capsule, (A, B) in zip(mech.capsules, self._core.capsule_segments(q)):
-                if obj.capsule_distance(A, B, capsule.radius_m, obj.position_m, obj.rotation).distance_m <= 0:
-                    return True
+            segments = self._core.capsule_segments(q)
+            A, B = np.array([a for a, _ in segments]), np.array([b for _, b in segments])
+            radii = np.array([capsule.radius_m for capsule in mech.capsules])
+            if np.any(obj.capsule_distances(A, B, radii, obj.position_m, obj.rotation).distance_m <= 0):
+                return True
         return False
 
     def grasp(self, tendon_N: float | Mapping[str, float]) -> HandGraspResult:

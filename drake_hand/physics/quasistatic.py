@@ -51,7 +51,7 @@ from drake_hand.physics.contact_solver import (
     joint_limits,
 )
 from drake_hand.physics.coulomb import CoulombCheck, check_coulomb
-from drake_hand.physics.distance import capsule_cylinder
+from drake_hand.physics.distance import capsules_cylinder
 from drake_hand.physics.model import DEFAULT_MODEL, Finger, check_tendon_N, load_plant
 from drake_hand.physics.objects import Cylinder, validate_cylinders
 
@@ -177,10 +177,10 @@ def planar_cylinder(cylinder: Cylinder, index: int = 0) -> SolverObject:
     """A fixed cylinder of the finger plane for the solver (axis along z of the finger base)."""
     radius = cylinder.radius_m
 
-    def distance(p_A, p_B, capsule_radius_m, p_WO, R_WO):
-        return capsule_cylinder(p_A, p_B, capsule_radius_m, p_WO, R_WO[:, 2], radius, PLANAR_CYLINDER_LENGTH_m)
+    def distances(p_A, p_B, capsule_radii_m, p_WO, R_WO):
+        return capsules_cylinder(p_A, p_B, capsule_radii_m, p_WO, R_WO[:, 2], radius, PLANAR_CYLINDER_LENGTH_m)
 
-    return SolverObject(name=f"cylinder {index + 1}", capsule_distance=distance, face_distances=lambda *_: (),
+    return SolverObject(name=f"cylinder {index + 1}", capsule_distances=distances, face_distances=lambda *_: (),
                         size_m=radius, position_m=np.array([*cylinder.center_m, 0.0]), rotation=np.eye(3))
 
 
