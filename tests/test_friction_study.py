@@ -9,9 +9,9 @@ from drake_hand.cli import main
 from drake_hand.errors import InputError
 from drake_hand.physics.equilibrium import solve_equilibrium
 from drake_hand.physics.objects import Cylinder
-from drake_hand.physics.quasistatic import QuasistaticParameters, quasistatic_closing
+from drake_hand.physics.quasistatic import quasistatic_closing
 from drake_hand.studies.executor import clear_worker_cache
-from drake_hand.studies.friction import FrictionSettings, friction_study
+from drake_hand.studies.friction import FrictionSettings, coulomb_parameters, friction_study
 from drake_hand.studies.reduction_check import true_verdict
 from drake_hand.studies.sweep import summary_rows, sweep_link
 
@@ -87,7 +87,7 @@ def test_placements_match_direct_solves(finger, study):
         for k, mu in enumerate(study["settings"]["mus"]):
             coulomb = point["coulomb"][k]
             if not coulomb["error"]:
-                direct = quasistatic_closing([cylinder], 5.0, QuasistaticParameters(mu=mu), model=finger.model)
+                direct = quasistatic_closing([cylinder], 5.0, coulomb_parameters("cone", mu), model=finger.model)
                 assert coulomb["contacts"] == list(direct.contact_links)
                 # 1e-6 N: the closing's rest tolerance (1e-8 N m) over centimetre lever arms.
                 np.testing.assert_allclose(coulomb["normal_N"], list(direct.forces_by_link().values()), atol=1e-6)
@@ -157,7 +157,7 @@ def test_planning_closing_with_coulomb_friction(finger):
     assert dut.contacts == frictionless.contacts and dut.contacts
     np.testing.assert_allclose(dut.forces_N, frictionless.forces_N, atol=1e-4)  # two solvers, each ~1e-6 N
     mu = 0.8
-    direct = quasistatic_closing([Cylinder(0.06, center)], 5.0, QuasistaticParameters(mu=mu), model=finger.model)
+    direct = quasistatic_closing([Cylinder(0.06, center)], 5.0, coulomb_parameters("cone", mu), model=finger.model)
     coulomb = _closing(finger, 0.06, center, 5.0, friction="cone", mu=mu)
     assert coulomb.contacts == direct.contact_links
     np.testing.assert_allclose(coulomb.forces_N, list(direct.forces_by_link().values()), atol=1e-6)
@@ -170,7 +170,7 @@ def test_recorded_closing_with_coulomb_friction(finger):
     cylinder = Cylinder(0.06, (0.045, 0.0045 + np.max(finger.contact_surface_offset_m) + 0.03))
     frames = closing_frames(finger, [cylinder], 5.0, frames=5, friction="cone", mu=mu)
     assert len(frames) == 5 and not frames[0].arrows
-    direct = quasistatic_closing([cylinder], 5.0, QuasistaticParameters(mu=mu), model=finger.model)
+    direct = quasistatic_closing([cylinder], 5.0, coulomb_parameters("cone", mu), model=finger.model)
     np.testing.assert_allclose(frames[-1].q_rad, direct.q_rad, atol=1e-6)  # the same rest state
     expected = sorted(float(np.hypot(c.normal_force_N, c.tangential_force_N)) for c in direct.contacts)
     # The arrow is the whole contact force (normal and friction): 1e-6 N as above.

@@ -15,7 +15,8 @@ from drake_hand.physics.kinematics import chain_pose
 from drake_hand.physics.objects import Cylinder, cylinder_on_face, face_gaps
 from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSolver, check_rest_state
 from drake_hand.physics.simulation import simulate
-from drake_hand.studies.placement import SWEEP_STEPS, PlacementGrid, placement_map
+from drake_hand.studies.friction import SWEEP_STEPS
+from drake_hand.studies.placement import PlacementGrid, placement_map
 
 TENDON_N = 5.0
 

@@ -760,19 +760,28 @@ class ContactSolver:
 
     # -- contacts of a program -------------------------------------------------------------------------
 
-    def _contacts(self, pairs: _Pairs, duals: np.ndarray, dv: np.ndarray | None) -> list[PairContact]:
+    def _contacts(self, pairs: _Pairs, duals: np.ndarray, dv: np.ndarray | None,
+                  corrected: dict | None = None) -> list[PairContact]:
+        """The contacts of a program: from its duals, or from the exact step's forces (``corrected``)."""
         mu = self.parameters.mu
         force, moment, bitangents = pairs.force_directions, pairs.moment_directions, pairs.bitangents
         contacts = []
         edges_count = len(self._edge_cos)
         for row in np.flatnonzero(pairs.near):
-            f_n = float(duals[row].sum())
+            if corrected is not None:
+                F, rolling, mode = corrected.get(row, (np.zeros(3), 0.0, "separated"))
+                f_n = float(F @ pairs.normals[row])
+            else:
+                f_n = float(duals[row].sum())
+                F = duals[row] @ force[row]
+                rolling = float((duals[row] @ moment[row]) @ -bitangents[row])
+                mode = None
             if f_n <= FORCE_TOLERANCE_N and pairs.gap_m[row] > 1e-9:
                 continue
-            F = duals[row] @ force[row]
             friction = F - f_n * pairs.normals[row]
-            rolling = float((duals[row] @ moment[row]) @ -bitangents[row])
-            if f_n <= FORCE_TOLERANCE_N:
+            if mode is not None and f_n > FORCE_TOLERANCE_N:
+                pass
+            elif f_n <= FORCE_TOLERANCE_N:
                 mode = "separated"
             elif mu == 0:
                 mode = "sliding"
@@ -803,8 +812,10 @@ class ContactSolver:
     # -- the exact Coulomb step in the program's modes (7) ---------------------------------------------
 
     def _corrected_step(self, pairs: _Pairs, duals: np.ndarray, dv: np.ndarray, Q: np.ndarray, tau: np.ndarray,
-                        bounds: tuple[np.ndarray, np.ndarray], box_duals: np.ndarray) -> np.ndarray | None:
-        """The exact Coulomb step in the modes of the program's solution, or None when they are inconsistent."""
+                        bounds: tuple[np.ndarray, np.ndarray], box_duals: np.ndarray, modes: dict | None = None):
+        """The exact Coulomb step in the modes of the program's solution (or in ``modes``, row -> (mode,
+        friction direction), kept from an earlier step): (step, per loaded pair (F, rolling moment, mode),
+        the bounds' duals, the modes), or None when the modes are inconsistent."""
         mu, eta = self.parameters.mu, self.parameters.eta_m
         n, planar = self._nvar, self.mechanism.planar and not self._object_v
         force, moment, bitangents = pairs.force_directions, pairs.moment_directions, pairs.bitangents
@@ -814,21 +825,31 @@ class ContactSolver:
         blocks_eq, blocks_rhs = [], []      # constraint rows on dv
         columns = []                        # generalised-force columns of the unknown forces
         kinds = []                          # per contact: (row, mode, column slice, direction)
+        rolling_kinds = {}                  # per contact with eta: ("locked", column) or ("riding", sign)
         # Only a sliding (or rolling) contact lifts off in the program: with none, its step is exact.
-        loaded = [row for row in np.flatnonzero(pairs.near) if duals[row].sum() > FORCE_TOLERANCE_N]
-        if not any(self._on_edge(pairs, duals, row) for row in loaded):
-            return None
+        if modes is None:
+            loaded = [row for row in np.flatnonzero(pairs.near) if duals[row].sum() > FORCE_TOLERANCE_N]
+            if not any(self._on_edge(pairs, duals, row) for row in loaded):
+                return None
+        else:
+            loaded = [row for row in modes if pairs.near[row]]
+            if len(loaded) != len(modes) or eta > 0:
+                return None
+        used_modes = {}
         for row in loaded:
             f_n = float(duals[row].sum())
-            if f_n <= FORCE_TOLERANCE_N:
-                continue
             normal = pairs.normals[row]
             F = duals[row] @ force[row]
             friction = F - f_n * normal
             b = -bitangents[row]
             rolling = float((duals[row] @ moment[row]) @ b)
             start = len(columns)
-            if mu > 0 and np.linalg.norm(friction) < (1 - 1e-4) * self._cone_boundary(pairs, row, friction, f_n):
+            if modes is not None:
+                sticking = modes[row][0] == "sticking"
+            else:
+                sticking = mu > 0 and np.linalg.norm(friction) < (1 - 1e-4) * self._cone_boundary(
+                    pairs, row, friction, f_n)
+            if sticking:
                 # Sticking: the points do not move relative to each other; the force (in the basis
                 # n, t and, off the plane, b) is free.
                 basis = np.array([normal, pairs.tangents[row]] + ([] if planar else [bitangents[row]]))
@@ -836,9 +857,16 @@ class ContactSolver:
                 blocks_rhs.append(np.concatenate([[-pairs.gap_m[row]], np.zeros(len(basis) - 1)]))
                 columns += list(basis @ pairs.J_rel[row])
                 kinds.append((row, "sticking", slice(start, start + len(basis)), basis))
+                used_modes[row] = ("sticking", None, np.zeros(3))
             else:
-                direction = friction / np.linalg.norm(friction) if mu > 0 and np.linalg.norm(friction) > 0 \
-                    else np.zeros(3)
+                if modes is not None:
+                    # The kept direction, moved into the current tangent plane.
+                    direction = modes[row][1] - (modes[row][1] @ normal) * normal
+                    direction = direction / np.linalg.norm(direction) if np.linalg.norm(direction) > 0 else direction
+                else:
+                    direction = friction / np.linalg.norm(friction) if mu > 0 and np.linalg.norm(friction) > 0 \
+                        else np.zeros(3)
+                used_modes[row] = ("sliding", direction, np.zeros(3))
                 blocks_eq.append(normal[None, :] @ pairs.J_rel[row])
                 blocks_rhs.append(np.array([-pairs.gap_m[row]]))
                 columns.append(pairs.J_rel[row].T @ (normal + mu * direction))
@@ -849,7 +877,7 @@ class ContactSolver:
                     blocks_eq.append(b[None, :] @ pairs.Jw_rel[row])
                     blocks_rhs.append(np.zeros(1))
                     columns.append(pairs.Jw_rel[row].T @ b)
-                    kinds.append((row, "rolling-locked", slice(len(columns) - 1, len(columns)), None))
+                    rolling_kinds[row] = ("locked", len(columns) - 1)
                 else:
                     # The rolling moment rides on the normal force: add it to that contact's column(s).
                     sign = math.copysign(1.0, rolling)
@@ -857,6 +885,7 @@ class ContactSolver:
                     kind = kinds[-1]
                     if kind[1] == "sliding":
                         columns[kind[2].start] = columns[kind[2].start] + extra
+                        rolling_kinds[row] = ("riding", sign)
                     else:
                         return None
         k = len(columns)
@@ -886,7 +915,8 @@ class ContactSolver:
         if not np.all(np.isfinite(solution)) or np.max(np.abs(S @ solution - rhs)) > 1e-9 * (1 + np.max(np.abs(rhs))):
             return None
         step, forces, reactions = solution[:n], solution[n:n + k], solution[n + k:]
-        # Consistency of the modes.
+        # Consistency of the modes, and the forces they give.
+        result = {}
         for row, mode, where, direction in kinds:
             normal = pairs.normals[row]
             if mode == "sticking":
@@ -895,15 +925,27 @@ class ContactSolver:
                 if f_n < -FORCE_TOLERANCE_N or np.linalg.norm(F - f_n * normal) > mu * max(f_n, 0.0) * (1 + 1e-6) \
                         + FORCE_TOLERANCE_N:
                     return None
-            elif mode == "sliding":
+            else:
                 f_n = float(forces[where][0])
                 slip = pairs.J_rel[row] @ step
                 slip = slip - (slip @ normal) * normal
+                # The slip opposes the friction. With kept modes (the Newton iteration at rest) the slip
+                # that counts is the whole one since the drive's last increment: the iteration may undo
+                # part of that increment's slip (its linearisation error), not reverse it.
+                if modes is not None:
+                    slip = slip + modes[row][2]
+                used_modes[row] = ("sliding", direction, slip)
                 if f_n < -FORCE_TOLERANCE_N or (mu > 0 and float(direction @ slip) > 1e-9 * (1 + np.linalg.norm(slip))
                                                 and np.linalg.norm(slip) > 1e-12):
                     return None
-            elif mode == "rolling-locked":
-                pass
+                F = f_n * (normal + mu * direction)
+            rolling = 0.0
+            if row in rolling_kinds:
+                kind, value = rolling_kinds[row]
+                rolling = float(forces[value]) if kind == "locked" else value * eta * f_n
+                if kind == "locked" and abs(rolling) > eta * max(f_n, 0.0) * (1 + 1e-6) + 1e-12:
+                    return None
+            result[row] = (F, rolling, mode)
         # Pairs not in the system must not penetrate.
         free_pairs = np.flatnonzero(pairs.near)
         loaded = {row for row, *_ in kinds}
@@ -921,7 +963,9 @@ class ContactSolver:
                 continue
             if (at_lower and reactions[j] < -1e-9) or (not at_lower and reactions[j] > 1e-9):
                 return None
-        return step
+        bound_duals = np.zeros(n)
+        bound_duals[fixed] = reactions
+        return step, result, bound_duals, used_modes
 
     def _on_edge(self, pairs: _Pairs, duals: np.ndarray, row: int) -> bool:
         """Whether a loaded pair's friction (or rolling moment) is on its cone's boundary."""
@@ -978,17 +1022,24 @@ class ContactSolver:
         q, pairs, tensions, excursions = state["q"], state["pairs"], state["tensions"], state["excursions"]
         previous = previous_rho = None
         damping = 0.0
-        for program in range(budget):
+        kept_modes = None
+        for _ in range(budget):
             dv, duals, box_duals, used_tensions, Q, tau, bounds = self._solve(
                 q, pairs, tensions, excursions, objects_free, damping, label)
             state["programs"] += 1
-            corrected = False
-            # The ramp's programs take the exact Coulomb step; at rest only the first (the last
-            # increment of the drive): the rest iteration's own fixed point is exact Coulomb.
-            if parameters.correct and excursions is None and parameters.mu > 0 and (not at_rest or program == 0):
-                step = self._corrected_step(pairs, duals, dv, Q, tau, bounds, box_duals)
-                if step is not None:
-                    dv, corrected = step, True
+            corrected = None
+            # Every program takes the exact Coulomb step in its modes when they are consistent; at
+            # rest in the modes of the drive's last increment first (a Newton iteration of the exact
+            # equilibrium: the program's own modes there would let a sliding contact stick on the
+            # linearisation's small imbalance).
+            if parameters.correct and excursions is None and parameters.mu > 0:
+                exact = None
+                if at_rest and kept_modes:
+                    exact = self._corrected_step(pairs, duals, dv, Q, tau, bounds, box_duals, modes=kept_modes)
+                if exact is None:
+                    exact = self._corrected_step(pairs, duals, dv, Q, tau, bounds, box_duals)
+                if exact is not None:
+                    dv, corrected, box_duals, kept_modes = exact
                     state["corrected"] += 1
             torque_Nm, force_N = self._unbalanced(dv, damping)
             if previous is not None and float(dv @ previous) < -0.5 * float(previous @ previous):
@@ -1012,12 +1063,12 @@ class ContactSolver:
                     dv = dv * min(scale, float(np.min(room, initial=scale)))
                 previous_rho = rho
             previous = dv
-            contacts = self._contacts(pairs, duals, dv)
+            contacts = self._contacts(pairs, duals, dv, corrected)
             q = self._move(q, dv)
             step_rad = float(np.max(np.abs(dv[:self._nj]))) if self._nj else 0.0
             state["history"].append(ProgramRecord(used_tensions.copy(), self._excursions(q), q.copy(), step_rad,
-                                                  tuple(contacts), corrected))
-            state.update(used=pairs, duals=duals, box_duals=box_duals, bounds=bounds, dv=dv,
+                                                  tuple(contacts), corrected is not None))
+            state.update(used=pairs, duals=duals, corrected_forces=corrected, box_duals=box_duals, bounds=bounds, dv=dv,
                          tensions_used=used_tensions)
             pairs = self._pairs(q)
             state.update(q=q, pairs=pairs)
@@ -1124,9 +1175,11 @@ class ContactSolver:
         """Forces of the last program, geometry at the rest state (a pair the last step lifted out of
         range, only after a release, keeps the geometry it was solved at)."""
         pairs, used, duals, dv = state["pairs"], state["used"], state["duals"], state["dv"]
-        final = self._contacts(pairs, duals, dv)
+        corrected = state["corrected_forces"]
+        final = self._contacts(pairs, duals, dv, corrected)
         rows = {c.pair for c in final}
-        final += [c for c in self._contacts(used, duals, dv) if c.pair not in rows and not pairs.near[c.pair]]
+        final += [c for c in self._contacts(used, duals, dv, corrected)
+                  if c.pair not in rows and not pairs.near[c.pair]]
         return tuple(c for c in sorted(final, key=lambda c: c.pair) if c.mode != "separated")
 
     def _rest_state(self, run: dict, programs: int, steps: int, converged: bool, error_estimate: float | None,

@@ -68,6 +68,8 @@ DISPLACEMENT_TOL_m = 1e-12
 ROTATION_TOL_rad = 1e-10
 # Exact solutions whose steps differ by less than this (rad) are equally at rest.
 REST_STEP_rad = 1e-8
+# Two exact rest states with forces this close are one (N).
+SAME_FORCES_N = 1e-7
 # A given contact slid in its last step when it moved more than this along t (m).
 SLIP_TOL_m = 1e-9
 
@@ -279,8 +281,11 @@ def check_coulomb(
         return exact
 
     step, assignment, z, indeterminate = min(resting, key=lambda item: np.max(np.abs(given - exact_forces(item[2]))))
-    indeterminate = indeterminate or len(resting) > 1
     exact = exact_forces(z)
+    # Rest states with other forces: statics does not decide. (A contact at impending slip is both
+    # sticking on its cone's edge and sliding, with the same forces: one rest state.)
+    indeterminate = indeterminate or any(np.max(np.abs(exact_forces(other[2]) - exact)) > SAME_FORCES_N
+                                         for other in resting)
     difference = np.abs(given - exact)
     return CoulombCheck(
         pairs=tuple(gaps.pairs[r] for r in candidates),

@@ -111,9 +111,16 @@ class FrictionSettings:
         check_tendon_N(self.tendon_N)
 
 
-def coulomb_parameters(friction: str, mu: float = 0.0, eta_m: float = 0.0, *, steps: int = 40):
-    """The studies' friction option: `QuasistaticParameters` of the Coulomb closing for ``cone``; None for
-    ``fixed`` (the equilibrium solver, ``mu`` its fixed ratio; mu = 0 is the frictionless closing)."""
+# The sweeps' Coulomb closings (maps, studies, plans): 40 ramp steps, each the exact Coulomb step in
+# its modes, not refined per point; against an independent converged closing 0-1.5 % of the largest
+# force on four finger closings (7 % on one at mu 0.8), where the refined default is within 1 %.
+SWEEP_STEPS = 40
+
+
+def coulomb_parameters(friction: str, mu: float = 0.0, eta_m: float = 0.0, *, steps: int = SWEEP_STEPS):
+    """The studies' friction option: `QuasistaticParameters` of the Coulomb closing for ``cone`` (``steps``
+    corrected ramp steps, not refined); None for ``fixed`` (the equilibrium solver, ``mu`` its fixed
+    ratio; mu = 0 is the frictionless closing)."""
     from drake_hand.physics.contact import FRICTION_MODES
     from drake_hand.physics.quasistatic import QuasistaticParameters
 
@@ -168,7 +175,7 @@ def _coulomb(finger: Finger, cylinder: Cylinder, tendon_N: float, mu: float, eta
 
     # One solver per worker process and (model, D, mu, eta, steps), moved from point to point.
     solver = worker_cache(("friction closing", finger.model, cylinder.diameter_m, mu, eta_m, steps),
-                          lambda: QuasistaticSolver([cylinder], QuasistaticParameters(mu=mu, eta_m=eta_m, steps=steps, tolerance=None),
+                          lambda: QuasistaticSolver([cylinder], coulomb_parameters("cone", mu, eta_m, steps=steps),
                                                     model=finger.model))
     solver.move_objects([cylinder])
     loaded = [c for c in solver.close(tendon_N).contacts if c.mode != "separated"]

@@ -47,11 +47,6 @@ from drake_hand.studies.executor import (
     worker_cache,
 )
 
-# A map's Coulomb closings: 40 ramp steps, each with the exact Coulomb correction (1-2 % of the
-# largest force from a converged closing in the measured cases), not refined per point.
-SWEEP_STEPS = 40
-
-
 @dataclasses.dataclass(frozen=True)
 class PlacementGrid:
     """Centre x values and lowest-point heights h above the palmar surface (m)."""
@@ -125,11 +120,12 @@ class PlacementPoint:
 def _coulomb_closing(finger: Finger, cylinder: Cylinder, tendon_N: float, mu: float):
     """The quasi-static Coulomb closing (`drake_hand.physics.quasistatic`) on one placement: one solver
     per worker process and (model, mu), its cylinder moved from point to point."""
-    from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSolver
+    from drake_hand.physics.quasistatic import QuasistaticSolver
+    from drake_hand.studies.friction import coulomb_parameters
 
     if finger.model is None:
         raise InputError("the Coulomb closing needs a finger loaded from its SDF (finger.model)")
-    parameters = QuasistaticParameters(mu=mu, steps=SWEEP_STEPS, tolerance=None)
+    parameters = coulomb_parameters("cone", mu)
     solver = worker_cache(("quasistatic", finger.model, parameters),
                           lambda: QuasistaticSolver([cylinder], parameters, model=finger.model))
     solver.move_objects([cylinder])
