@@ -40,7 +40,7 @@ from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSol
 from drake_hand.physics.simulation import simulate  # noqa: E402
 from drake_hand.physics.statics import DrakeStatics  # noqa: E402
 from drake_hand.studies.executor import DaskExecutor, FingerRecord, LocalPool, Task  # noqa: E402
-from drake_hand.studies.friction import SWEEP_STEPS
+from drake_hand.studies.friction import SWEEP_STEPS  # noqa: E402
 from drake_hand.studies.placement import box_grid, placement_map  # noqa: E402
 from drake_hand.studies.regions import all_regions  # noqa: E402
 

@@ -171,7 +171,7 @@ def friction_grid(diameter_m: float, settings: FrictionSettings) -> PlacementGri
 
 
 def _coulomb(finger: Finger, cylinder: Cylinder, tendon_N: float, mu: float, eta_m: float, steps: int) -> dict:
-    from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSolver
+    from drake_hand.physics.quasistatic import QuasistaticSolver
 
     # One solver per worker process and (model, D, mu, eta, steps), moved from point to point.
     solver = worker_cache(("friction closing", finger.model, cylinder.diameter_m, mu, eta_m, steps),

@@ -47,6 +47,7 @@ from drake_hand.studies.executor import (
     worker_cache,
 )
 
+
 @dataclasses.dataclass(frozen=True)
 class PlacementGrid:
     """Centre x values and lowest-point heights h above the palmar surface (m)."""
