@@ -36,6 +36,7 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+from pydrake.multibody.tree import SpatialInertia
 
 from drake_hand.errors import InputError, ModelError
 from drake_hand.output import write_text_atomic
@@ -265,13 +266,9 @@ def _proximity(contact: ContactProperties, indent: str) -> str:
     return f"{indent}<drake:proximity_properties>\n{inner}{indent}</drake:proximity_properties>\n"
 
 
-def _box_inertia(mass: float, size: tuple[float, float, float]) -> tuple[float, float, float]:
-    x, y, z = size
-    return mass * (y**2 + z**2) / 12, mass * (x**2 + z**2) / 12, mass * (x**2 + y**2) / 12
-
-
 def _inertial(mass: float, center: tuple[float, float], size, indent: str) -> str:
-    ixx, iyy, izz = _box_inertia(mass, size)
+    """The SDF inertial of a solid box of ``size`` and ``mass`` centred at ``center`` (x, y)."""
+    ixx, iyy, izz = SpatialInertia.SolidBoxWithMass(mass, *size).CalcRotationalInertia().get_moments()
     return (f"{indent}<inertial>\n"
             f"{indent}  <pose>{_g(center[0])} {_g(center[1])} 0 0 0 0</pose>\n"
             f"{indent}  <mass>{mass:.5e}</mass>\n"
