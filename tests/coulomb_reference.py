@@ -1,0 +1,380 @@
+r"""An independent quasi-static Coulomb closing of the planar finger, for the tests to compare with.
+
+It imports nothing from drake_hand: the finger's numbers are read here from the model files
+(`read_finger`: the SDF with xml.etree, the companion tendon YAML with yaml), the kinematics and
+the contact geometry are written here, and friction is modelled in a different way from the
+library's (penalties and a return mapping instead of a convex program per step), so that
+agreement means something.
+
+Model. A serial chain of n links in the plane; joint O_j at the proximal end of link j, q_j the
+angle of link j relative to link j-1 (flexion positive), absolute angle and axis
+
+    theta_j = q_1 + ... + q_j,   x_j = (cos theta_j, sin theta_j),   O_{j+1} = O_j + l_j x_j      (1)
+
+Link j is a capsule of radius d_j (its palmar contact-surface offset) around the segment
+[O_j, O_{j+1}]. A fixed cylinder normal to the plane is a circle of centre c and radius R. The
+closest point of the segment to c, the unit normal from the finger toward the object, the gap,
+the contact point on the finger's surface and the tangent are
+
+    s = clip((c - O_j) . x_j, 0, l_j),  p = O_j + s x_j,  n = (c - p)/|c - p|,
+    phi = |c - p| - R - d_j,  P = p + d_j n,  t = -E n = (n_y, -n_x)                             (2)
+
+(E = [[0, -1], [1, 0]]; on the palmar face n = E x_j and t = x_j, the link's distal axis).
+
+Contact law (penalty, elasto-plastic friction). Normal force, trial tangential force and
+its return mapping onto the Coulomb cone:
+
+    f_n = k_n max(0, -phi)                                                                      (3)
+    u_trial = u_e,old + t . (X_j(q) P_j - X_j(q_old) P_j),   f_trial = -k_t u_trial             (4)
+    f_t = f_trial if |f_trial| <= mu f_n, else mu f_n sign(f_trial) (slip);  u_e = -f_t / k_t    (5)
+
+P_j in (4) is the contact point expressed in link j's frame at the current q: X_j(q) P_j -
+X_j(q_old) P_j is the displacement of that material point of the link over the step (the object
+is fixed), so rolling adds nothing and sliding adds its slip; u_e is the elastic tangential
+displacement carried from step to step (reset to 0 when the contact opens). A sticking contact
+holds its material point to within mu f_n / k_t; it cannot creep at rest, because a step that
+does not move the finger adds nothing to u_e. The force on the link is F = -f_n n + f_t t at P,
+so f_t is the friction the object exerts on the link along t.
+
+Statics. Joint torques of the tendon and the springs (gravity off), the contacts and a stiff
+penalty at the joint limits:
+
+    tau = T r - K (q - q0) + sum_contacts sum_{k <= j} (P - O_k) x F + tau_limit(q)              (6)
+    tau_limit,k = k_lim (max(0, lower_k - q_k) - max(0, q_k - upper_k))                           (7)
+
+Closing. T ramps from 0 (straight finger, q = 0) to its final value in equal steps; each step
+solves tau(q) = 0 (6) by Newton's method from the previous q, with a central finite-difference
+Jacobian (all 2n perturbed configurations in one vectorised evaluation) and a backtracking line
+search on |tau|; a step whose Newton iteration does not converge is split in halves. u_e is
+updated by (5) only when a step has converged. The last step's solution is the rest state (at
+constant T another step leaves it unchanged: no creep).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import xml.etree.ElementTree as ET
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
+
+
+@dataclasses.dataclass(frozen=True)
+class PlanarFinger:
+    """The finger's numbers, read from its model files (SI units).
+
+    Args:
+        link_lengths_m: l_j, joint O_j to O_{j+1} (the last: to the fingertip frame).
+        pulley_radii_m: r_j, tendon moment arm at O_j.
+        stiffness_Nm_per_rad: k_j of the joint springs.
+        spring_reference_rad: q0_j.
+        lower_rad, upper_rad: joint limits.
+        surface_offset_m: d_j, the capsule radius (link axis to palmar face).
+    """
+
+    link_lengths_m: np.ndarray
+    pulley_radii_m: np.ndarray
+    stiffness_Nm_per_rad: np.ndarray
+    spring_reference_rad: np.ndarray
+    lower_rad: np.ndarray
+    upper_rad: np.ndarray
+    surface_offset_m: np.ndarray
+
+    @property
+    def num_links(self) -> int:
+        return len(self.link_lengths_m)
+
+
+def _pose(element: ET.Element | None) -> np.ndarray:
+    if element is None or element.text is None:
+        return np.zeros(6)
+    return np.array([float(value) for value in element.text.split()])
+
+
+def read_finger(sdf_path: Path = MODELS_DIR / "finger.sdf",
+                tendons_path: Path = MODELS_DIR / "finger.tendons.yaml") -> PlanarFinger:
+    """Reads the planar finger from its SDF (links, joints, springs, limits, tip) and tendon YAML."""
+    model = ET.parse(sdf_path).getroot().find("model")
+    link_origin = {}
+    for link in model.findall("link"):
+        pose = _pose(link.find("pose"))
+        # The planar reading assumes links placed along the straight finger, unrotated, in z = 0.
+        assert np.allclose(pose[1:], 0.0), f"{link.get('name')}: pose {pose} is not on the straight finger's x axis"
+        link_origin[link.get("name")] = pose[0]
+    tendons = yaml.safe_load(Path(tendons_path).read_text())
+    names = [joint["name"] for joint in tendons["joints"]]
+    joints = {joint.get("name"): joint for joint in model.findall("joint")}
+    children, stiffness, reference, lower, upper = [], [], [], [], []
+    for name in names:
+        joint = joints[name]
+        assert joint.get("type") == "revolute" and joint.find("pose") is None, f"{name}: not a plain revolute joint"
+        assert np.allclose([float(v) for v in joint.find("axis/xyz").text.split()], [0, 0, 1]), f"{name}: axis not z"
+        children.append(joint.find("child").text.strip())
+        stiffness.append(float(joint.find("axis/dynamics/spring_stiffness").text))
+        reference.append(float(joint.find("axis/dynamics/spring_reference").text))
+        lower.append(float(joint.find("axis/limit/lower").text))
+        upper.append(float(joint.find("axis/limit/upper").text))
+    origins = [link_origin[child] for child in children]
+    tip_name = tendons["tip_frame"]
+    tip = next(frame for frame in model.findall("frame") if frame.get("name") == tip_name)
+    tip_pose = tip.find("pose")
+    assert tip_pose.get("relative_to") == children[-1] and np.allclose(_pose(tip_pose)[1:], 0.0)
+    lengths = np.diff(np.array([*origins, origins[-1] + _pose(tip_pose)[0]]))
+    offsets = {link["name"]: link["contact_surface_offset_m"] for link in tendons["links"]}
+    return PlanarFinger(
+        link_lengths_m=lengths,
+        pulley_radii_m=np.array([joint["pulley_radius_m"] for joint in tendons["joints"]], dtype=float),
+        stiffness_Nm_per_rad=np.array(stiffness),
+        spring_reference_rad=np.array(reference),
+        lower_rad=np.array(lower),
+        upper_rad=np.array(upper),
+        surface_offset_m=np.array([offsets[child] for child in children], dtype=float),
+    )
+
+
+@dataclasses.dataclass(frozen=True)
+class ReferenceContact:
+    """One loaded contact at rest.
+
+    Args:
+        link: 1-based link; object: 0-based cylinder.
+        normal_force_N: f_n of (3); tangential_force_N: f_t of (5), along t on the link.
+        gap_m: phi (negative: the penalty's penetration).
+        slipping: the last step's return mapping projected onto the cone (the contact slid).
+        point_m: the contact point P of (2) in the base frame; along_link_m: s of (2).
+    """
+
+    link: int
+    object: int
+    normal_force_N: float
+    tangential_force_N: float
+    gap_m: float
+    slipping: bool
+    point_m: tuple[float, float]
+    along_link_m: float
+
+    @property
+    def cone_ratio(self) -> float:
+        """|f_t| / (mu f_n) is 1 on the cone's edge (needs mu > 0)."""
+        return abs(self.tangential_force_N) / self.normal_force_N
+
+
+@dataclasses.dataclass(frozen=True)
+class ReferenceResult:
+    """The rest state of the reference closing.
+
+    Args:
+        q_rad: joint angles at rest.
+        contacts: the loaded contacts, by (link, object).
+        residual_Nm: max |tau| of (6) at rest.
+        steps: converged tendon steps (including split ones); newton_iterations: in all.
+        at_limit: 1-based joints beyond a limit (the penalty (7) loaded).
+    """
+
+    q_rad: np.ndarray
+    contacts: tuple[ReferenceContact, ...]
+    residual_Nm: float
+    steps: int
+    newton_iterations: int
+    at_limit: tuple[int, ...]
+
+    def forces(self) -> dict[int, tuple[float, float]]:
+        """(f_n, f_t) by link (one object)."""
+        return {c.link: (c.normal_force_N, c.tangential_force_N) for c in self.contacts}
+
+
+class ReferenceClosing:
+    """The penalty/return-mapping closing of (1)-(7) on fixed cylinders.
+
+    Args:
+        finger: from `read_finger`.
+        cylinders: (diameter_m, (x_m, y_m)) per fixed cylinder, centre in the finger base frame.
+        mu: Coulomb friction coefficient.
+        normal_stiffness_N_per_m, tangential_stiffness_N_per_m: k_n, k_t of (3)-(5).
+        limit_stiffness_Nm_per_rad: k_lim of (7).
+    """
+
+    def __init__(self, finger: PlanarFinger, cylinders: Sequence[tuple[float, tuple[float, float]]], mu: float,
+                 *, normal_stiffness_N_per_m: float = 1e7, tangential_stiffness_N_per_m: float = 1e7,
+                 limit_stiffness_Nm_per_rad: float = 1e3) -> None:
+        self.finger = finger
+        self.mu = float(mu)
+        self.k_n = float(normal_stiffness_N_per_m)
+        self.k_t = float(tangential_stiffness_N_per_m)
+        self.k_lim = float(limit_stiffness_Nm_per_rad)
+        self.centers_m = np.array([center for _, center in cylinders], dtype=float).reshape(-1, 2)
+        self.radii_m = np.array([diameter / 2.0 for diameter, _ in cylinders], dtype=float)
+        n = finger.num_links
+        # below[k, j]: joint k turns link j (k <= j).
+        self._below = np.triu(np.ones((n, n), dtype=bool))
+
+    # -- (1)-(2) for a batch of configurations -------------------------------------------------------
+
+    def _chain(self, q: np.ndarray):
+        """Absolute angles, axes and joint origins of (1) for q of shape (B, n)."""
+        theta = np.cumsum(q, axis=-1)
+        axes = np.stack([np.cos(theta), np.sin(theta)], axis=-1)  # (B, n, 2)
+        steps = self.finger.link_lengths_m[None, :, None] * axes
+        origins = np.concatenate([np.zeros((q.shape[0], 1, 2)), np.cumsum(steps, axis=1)], axis=1)[:, :-1]
+        return theta, axes, origins
+
+    def _geometry(self, q: np.ndarray):
+        """(2) for every (link, cylinder) pair: gap (B, n, m), normal, point P, along s, P in the link frame."""
+        _, axes, origins = self._chain(q)
+        a = self.centers_m[None, None, :, :] - origins[:, :, None, :]  # (B, n, m, 2)
+        along = np.clip(np.einsum("bjmk,bjk->bjm", a, axes), 0.0, self.finger.link_lengths_m[None, :, None])
+        closest = origins[:, :, None, :] + along[..., None] * axes[:, :, None, :]
+        offset = self.centers_m[None, None, :, :] - closest
+        distance = np.linalg.norm(offset, axis=-1)
+        normal = offset / distance[..., None]
+        d = self.finger.surface_offset_m[None, :, None]
+        gap = distance - self.radii_m[None, None, :] - d
+        point = closest + d[..., None] * normal
+        # P in link j's frame: (x_j . (P - O_j), y_j . (P - O_j)), y_j = E x_j.
+        relative = point - origins[:, :, None, :]
+        normals_j = np.stack([-axes[..., 1], axes[..., 0]], axis=-1)
+        p_local = np.stack([np.einsum("bjmk,bjk->bjm", relative, axes),
+                            np.einsum("bjmk,bjk->bjm", relative, normals_j)], axis=-1)
+        return gap, normal, point, along, p_local, origins
+
+    def _material_point(self, q_old: np.ndarray, p_local: np.ndarray) -> np.ndarray:
+        """X_j(q_old) P_j: where the material points p_local (B, n, m, 2) of each link were at q_old (n,)."""
+        _, axes, origins = self._chain(q_old[None, :])
+        x, y = axes[0], np.stack([-axes[0, :, 1], axes[0, :, 0]], axis=-1)
+        return (origins[0][None, :, None, :] + p_local[..., :1] * x[None, :, None, :]
+                + p_local[..., 1:] * y[None, :, None, :])
+
+    # -- (3)-(7) ---------------------------------------------------------------------------------
+
+    def _torques(self, q: np.ndarray, tendon_N: float, q_old: np.ndarray, u_old: np.ndarray,
+                 branch: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None):
+        """tau of (6) for q (B, n), with the contact forces of (3)-(5) given the last step's state.
+
+        ``branch`` (active, slipping, sign of f_trial), each (n, m), freezes the piecewise choices of
+        (3) and (5) at those of another q: the smooth branch whose derivative Newton uses.
+        """
+        finger = self.finger
+        gap, normal, point, along, p_local, origins = self._geometry(q)
+        tangent = np.stack([normal[..., 1], -normal[..., 0]], axis=-1)
+        du = np.einsum("bjmk,bjmk->bjm", tangent, point - self._material_point(q_old, p_local))
+        f_trial = -self.k_t * (u_old[None] + du)  # (4)
+        if branch is None:
+            active = gap < 0
+            f_n = self.k_n * np.maximum(0.0, -gap)  # (3)
+            slipping = np.abs(f_trial) > self.mu * f_n
+            sign = np.sign(f_trial)
+        else:
+            active, slipping, sign = (np.broadcast_to(b[None], gap.shape) for b in branch)
+            f_n = np.where(active, -self.k_n * gap, 0.0)
+        f_t = np.where(slipping, self.mu * f_n * sign, f_trial)  # (5)
+        f_t = np.where(active, f_t, 0.0)
+        force = -f_n[..., None] * normal + f_t[..., None] * tangent  # (B, n, m, 2) on link j at P
+        # (P - O_k) x F = P x F - O_k x F, summed over the links j >= k.
+        moment_P = (point[..., 0] * force[..., 1] - point[..., 1] * force[..., 0]).sum(axis=-1)  # (B, n)
+        force_j = force.sum(axis=2)  # (B, n, 2)
+        contact = np.einsum("kj,bj->bk", self._below, moment_P)
+        force_from_k = np.einsum("kj,bjc->bkc", self._below, force_j)
+        contact -= origins[..., 0] * force_from_k[..., 1] - origins[..., 1] * force_from_k[..., 0]
+        limit = self.k_lim * (np.maximum(0.0, finger.lower_rad - q) - np.maximum(0.0, q - finger.upper_rad))  # (7)
+        tau = (tendon_N * finger.pulley_radii_m - finger.stiffness_Nm_per_rad * (q - finger.spring_reference_rad)
+               + contact + limit)  # (6)
+        state = dict(gap=gap, f_n=f_n, f_t=f_t, active=active, slipping=slipping & active, sign=sign, point=point,
+                     along=along, u_e=np.where(active, -f_t / self.k_t, 0.0))
+        return tau, state
+
+    def _newton(self, q0: np.ndarray, tendon_N: float, q_old: np.ndarray, u_old: np.ndarray,
+                tolerance_Nm: float, max_iterations: int = 30):
+        """Solves tau(q) = 0 from q0; returns (q, iterations) or (None, iterations).
+
+        Semismooth Newton: full steps first (a step that crosses a stick/slip or contact switch is
+        not a descent step of the old branch, so a line search there stalls), then, if that did not
+        converge, the same iteration damped by a backtracking line search on |tau|.
+        """
+        used = 0
+        for damped in (False, True):
+            q, iterations = self._newton_pass(q0, tendon_N, q_old, u_old, tolerance_Nm, max_iterations, damped)
+            used += iterations
+            if q is not None:
+                return q, used
+        return None, used
+
+    def _newton_pass(self, q0, tendon_N, q_old, u_old, tolerance_Nm, max_iterations, damped):
+        n = self.finger.num_links
+        h = 1e-9  # rad: moves a point by < 1e-10 m
+        shifts = np.concatenate([h * np.eye(n), -h * np.eye(n)])
+        q = q0.copy()
+        tau, state = self._torques(q[None], tendon_N, q_old, u_old)
+        tau = tau[0]
+        for iteration in range(max_iterations + 1):
+            if np.max(np.abs(tau)) < tolerance_Nm:
+                return q, iteration
+            if iteration == max_iterations:
+                break
+            # The Jacobian of the branch (contact set, stick/slip) at q: central differences on it are
+            # exact to O(h^2) even where q sits next to a switch.
+            branch = (state["active"][0], state["slipping"][0], state["sign"][0])
+            perturbed = self._torques(q[None] + shifts, tendon_N, q_old, u_old, branch)[0]
+            jacobian = (perturbed[:n] - perturbed[n:]).T / (2 * h)  # d tau / d q
+            try:
+                dq = np.linalg.solve(jacobian, -tau)
+            except np.linalg.LinAlgError:
+                return None, iteration
+            if not np.all(np.isfinite(dq)) or np.max(np.abs(dq)) > 0.5:
+                return None, iteration
+            norm, alpha = np.linalg.norm(tau), 1.0
+            while True:
+                trial = q + alpha * dq
+                tau_trial, state_trial = self._torques(trial[None], tendon_N, q_old, u_old)
+                if not damped or np.linalg.norm(tau_trial[0]) < (1 - 1e-4 * alpha) * norm:
+                    break
+                alpha *= 0.5
+                if alpha < 1e-6:
+                    # No decrease left: converged if that is round-off near the tolerance.
+                    return (q, iteration) if np.max(np.abs(tau)) < 100 * tolerance_Nm else (None, iteration)
+            q, tau, state = trial, tau_trial[0], state_trial
+        return None, max_iterations
+
+    def close(self, tendon_N: float, *, steps: int = 2000, tolerance_Nm: float = 1e-11,
+              hold_steps: int = 0) -> ReferenceResult:
+        """Ramps T from 0 to ``tendon_N`` in ``steps`` equal steps from the straight finger, then holds
+        it for ``hold_steps`` more steps; returns the rest state."""
+        n, m = self.finger.num_links, len(self.radii_m)
+        q = np.zeros(n)
+        u_e = np.zeros((n, m))
+        # A stack: the next target is popped from the end (the ramp, then the held steps).
+        pending = [tendon_N] * hold_steps + [tendon_N * k / steps for k in range(steps, 0, -1)]
+        tension = 0.0
+        done = iterations = splits = 0
+        slipping = np.zeros((n, m), dtype=bool)
+        while pending:
+            target = pending.pop()
+            solution, used = self._newton(q, target, q, u_e, tolerance_Nm)
+            iterations += used
+            if solution is None:
+                splits += 1
+                if splits > 10000 or abs(target - tension) < 1e-9 * max(1.0, tendon_N):
+                    raise RuntimeError(f"reference closing stuck at T = {target:.6g} N (q = {q})")
+                pending.extend([target, 0.5 * (tension + target)])  # two half steps
+                continue
+            _, state = self._torques(solution[None], target, q, u_e)
+            u_e, slipping = state["u_e"][0], state["slipping"][0]
+            q, tension = solution, target
+            done += 1
+        tau, state = self._torques(q[None], tension, q, u_e)
+        contacts = []
+        for j, c in zip(*np.nonzero(state["f_n"][0] > 0)):
+            contacts.append(ReferenceContact(
+                link=int(j) + 1, object=int(c), normal_force_N=float(state["f_n"][0, j, c]),
+                tangential_force_N=float(state["f_t"][0, j, c]), gap_m=float(state["gap"][0, j, c]),
+                slipping=bool(slipping[j, c]),
+                point_m=(float(state["point"][0, j, c, 0]), float(state["point"][0, j, c, 1])),
+                along_link_m=float(state["along"][0, j, c])))
+        beyond = (q < self.finger.lower_rad) | (q > self.finger.upper_rad)
+        return ReferenceResult(q_rad=q, contacts=tuple(contacts), residual_Nm=float(np.max(np.abs(tau[0]))),
+                               steps=done, newton_iterations=iterations,
+                               at_limit=tuple(int(k) + 1 for k in np.flatnonzero(beyond)))
