@@ -173,7 +173,9 @@ class ReferenceResult:
         contacts: the loaded contacts, by (link, object).
         residual_Nm: max |tau| of (6) at rest.
         steps: converged tendon steps (including split ones); newton_iterations: in all.
+        events: steps in which a contact closed or opened or switched between stick and slip.
         at_limit: 1-based joints beyond a limit (the penalty (7) loaded).
+        ramp_end_contacts: the contacts at the end of the ramp, before the held steps.
     """
 
     q_rad: np.ndarray
@@ -181,7 +183,9 @@ class ReferenceResult:
     residual_Nm: float
     steps: int
     newton_iterations: int
+    events: int
     at_limit: tuple[int, ...]
+    ramp_end_contacts: tuple[ReferenceContact, ...]
 
     def forces(self) -> dict[int, tuple[float, float]]:
         """(f_n, f_t) by link (one object)."""
@@ -200,7 +204,7 @@ class ReferenceClosing:
     """
 
     def __init__(self, finger: PlanarFinger, cylinders: Sequence[tuple[float, tuple[float, float]]], mu: float,
-                 *, normal_stiffness_N_per_m: float = 1e7, tangential_stiffness_N_per_m: float = 1e7,
+                 *, normal_stiffness_N_per_m: float = 1e8, tangential_stiffness_N_per_m: float = 1e8,
                  limit_stiffness_Nm_per_rad: float = 1e3) -> None:
         self.finger = finger
         self.mu = float(mu)
@@ -209,45 +213,41 @@ class ReferenceClosing:
         self.k_lim = float(limit_stiffness_Nm_per_rad)
         self.centers_m = np.array([center for _, center in cylinders], dtype=float).reshape(-1, 2)
         self.radii_m = np.array([diameter / 2.0 for diameter, _ in cylinders], dtype=float)
-        n = finger.num_links
-        # below[k, j]: joint k turns link j (k <= j).
-        self._below = np.triu(np.ones((n, n), dtype=bool))
+        # Broadcast shapes (1, n, m) of the pair arrays: link j, cylinder c.
+        self._centers = (self.centers_m[:, 0] + 1j * self.centers_m[:, 1])[None, None, :]
+        self._radii = self.radii_m[None, None, :]
+        self._lengths = finger.link_lengths_m[None, :, None]
+        self._offsets = finger.surface_offset_m[None, :, None]
 
     # -- (1)-(2) for a batch of configurations -------------------------------------------------------
+    # Plane vectors are complex numbers v = v_x + i v_y: E v = i v, a . b = Re(conj(a) b),
+    # a x b = Im(conj(a) b), and the link frame's rotation is exp(i theta).
 
     def _chain(self, q: np.ndarray):
-        """Absolute angles, axes and joint origins of (1) for q of shape (B, n)."""
-        theta = np.cumsum(q, axis=-1)
-        axes = np.stack([np.cos(theta), np.sin(theta)], axis=-1)  # (B, n, 2)
-        steps = self.finger.link_lengths_m[None, :, None] * axes
-        origins = np.concatenate([np.zeros((q.shape[0], 1, 2)), np.cumsum(steps, axis=1)], axis=1)[:, :-1]
-        return theta, axes, origins
+        """Axes x_j = exp(i theta_j) and joint origins O_j of (1) for q of shape (B, n)."""
+        axes = np.exp(1j * np.cumsum(q, axis=-1))
+        ends = np.cumsum(self.finger.link_lengths_m * axes, axis=-1)
+        origins = np.concatenate([np.zeros((q.shape[0], 1)), ends[:, :-1]], axis=-1)
+        return axes, origins
 
     def _geometry(self, q: np.ndarray):
-        """(2) for every (link, cylinder) pair: gap (B, n, m), normal, point P, along s, P in the link frame."""
-        _, axes, origins = self._chain(q)
-        a = self.centers_m[None, None, :, :] - origins[:, :, None, :]  # (B, n, m, 2)
-        along = np.clip(np.einsum("bjmk,bjk->bjm", a, axes), 0.0, self.finger.link_lengths_m[None, :, None])
-        closest = origins[:, :, None, :] + along[..., None] * axes[:, :, None, :]
-        offset = self.centers_m[None, None, :, :] - closest
-        distance = np.linalg.norm(offset, axis=-1)
-        normal = offset / distance[..., None]
-        d = self.finger.surface_offset_m[None, :, None]
-        gap = distance - self.radii_m[None, None, :] - d
-        point = closest + d[..., None] * normal
-        # P in link j's frame: (x_j . (P - O_j), y_j . (P - O_j)), y_j = E x_j.
-        relative = point - origins[:, :, None, :]
-        normals_j = np.stack([-axes[..., 1], axes[..., 0]], axis=-1)
-        p_local = np.stack([np.einsum("bjmk,bjk->bjm", relative, axes),
-                            np.einsum("bjmk,bjk->bjm", relative, normals_j)], axis=-1)
-        return gap, normal, point, along, p_local, origins
+        """(2) for every (link, cylinder) pair, each (B, n, m): gap, normal n, point P, along s,
+        P in the link frame (complex), and the joint origins (B, n)."""
+        axes, origins = self._chain(q)
+        x_j, o_j = axes[:, :, None], origins[:, :, None]
+        along = np.clip((np.conj(x_j) * (self._centers - o_j)).real, 0.0, self._lengths)
+        closest = o_j + along * x_j
+        offset = self._centers - closest
+        distance = np.abs(offset)
+        normal = offset / distance
+        gap = distance - self._radii - self._offsets
+        point = closest + self._offsets * normal
+        return gap, normal, point, along, (point - o_j) * np.conj(x_j), origins
 
     def _material_point(self, q_old: np.ndarray, p_local: np.ndarray) -> np.ndarray:
-        """X_j(q_old) P_j: where the material points p_local (B, n, m, 2) of each link were at q_old (n,)."""
-        _, axes, origins = self._chain(q_old[None, :])
-        x, y = axes[0], np.stack([-axes[0, :, 1], axes[0, :, 0]], axis=-1)
-        return (origins[0][None, :, None, :] + p_local[..., :1] * x[None, :, None, :]
-                + p_local[..., 1:] * y[None, :, None, :])
+        """X_j(q_old) P_j: where the material points p_local (B, n, m) of each link were at q_old (n,)."""
+        axes, origins = self._chain(q_old[None, :])
+        return origins[:, :, None] + p_local * axes[:, :, None]
 
     # -- (3)-(7) ---------------------------------------------------------------------------------
 
@@ -260,44 +260,43 @@ class ReferenceClosing:
         """
         finger = self.finger
         gap, normal, point, along, p_local, origins = self._geometry(q)
-        tangent = np.stack([normal[..., 1], -normal[..., 0]], axis=-1)
-        du = np.einsum("bjmk,bjmk->bjm", tangent, point - self._material_point(q_old, p_local))
-        f_trial = -self.k_t * (u_old[None] + du)  # (4)
+        tangent = -1j * normal  # t = -E n
+        du = (np.conj(tangent) * (point - self._material_point(q_old, p_local))).real
+        f_trial = -self.k_t * (u_old + du)  # (4)
         if branch is None:
             active = gap < 0
             f_n = self.k_n * np.maximum(0.0, -gap)  # (3)
             slipping = np.abs(f_trial) > self.mu * f_n
             sign = np.sign(f_trial)
         else:
-            active, slipping, sign = (np.broadcast_to(b[None], gap.shape) for b in branch)
+            active, slipping, sign = branch
             f_n = np.where(active, -self.k_n * gap, 0.0)
-        f_t = np.where(slipping, self.mu * f_n * sign, f_trial)  # (5)
-        f_t = np.where(active, f_t, 0.0)
-        force = -f_n[..., None] * normal + f_t[..., None] * tangent  # (B, n, m, 2) on link j at P
-        # (P - O_k) x F = P x F - O_k x F, summed over the links j >= k.
-        moment_P = (point[..., 0] * force[..., 1] - point[..., 1] * force[..., 0]).sum(axis=-1)  # (B, n)
-        force_j = force.sum(axis=2)  # (B, n, 2)
-        contact = np.einsum("kj,bj->bk", self._below, moment_P)
-        force_from_k = np.einsum("kj,bjc->bkc", self._below, force_j)
-        contact -= origins[..., 0] * force_from_k[..., 1] - origins[..., 1] * force_from_k[..., 0]
+        f_t = np.where(active, np.where(slipping, self.mu * f_n * sign, f_trial), 0.0)  # (5)
+        force = -f_n * normal + f_t * tangent  # on link j at P
+        # sum_{j >= k} (P - O_k) x F = sum_{j >= k} P x F - O_k x sum_{j >= k} F.
+        moment_P = (np.conj(point) * force).imag.sum(axis=-1)  # (B, n)
+        force_j = force.sum(axis=-1)
+        outboard_moment = np.cumsum(moment_P[:, ::-1], axis=-1)[:, ::-1]
+        outboard_force = np.cumsum(force_j[:, ::-1], axis=-1)[:, ::-1]
+        contact = outboard_moment - (np.conj(origins) * outboard_force).imag
         limit = self.k_lim * (np.maximum(0.0, finger.lower_rad - q) - np.maximum(0.0, q - finger.upper_rad))  # (7)
         tau = (tendon_N * finger.pulley_radii_m - finger.stiffness_Nm_per_rad * (q - finger.spring_reference_rad)
                + contact + limit)  # (6)
-        state = dict(gap=gap, f_n=f_n, f_t=f_t, active=active, slipping=slipping & active, sign=sign, point=point,
-                     along=along, u_e=np.where(active, -f_t / self.k_t, 0.0))
+        state = dict(gap=gap, f_n=f_n, f_t=f_t, f_trial=f_trial, active=active, slipping=slipping & active,
+                     sign=sign, point=point, along=along, u_e=np.where(active, -f_t / self.k_t, 0.0))
         return tau, state
 
     def _newton(self, q0: np.ndarray, tendon_N: float, q_old: np.ndarray, u_old: np.ndarray,
                 tolerance_Nm: float, max_iterations: int = 30):
-        """Solves tau(q) = 0 from q0; returns (q, iterations) or (None, iterations).
+        """Solves tau(q) = 0 from the guess q0; returns (q, iterations) or (None, iterations).
 
         Semismooth Newton: full steps first (a step that crosses a stick/slip or contact switch is
         not a descent step of the old branch, so a line search there stalls), then, if that did not
         converge, the same iteration damped by a backtracking line search on |tau|.
         """
         used = 0
-        for damped in (False, True):
-            q, iterations = self._newton_pass(q0, tendon_N, q_old, u_old, tolerance_Nm, max_iterations, damped)
+        for damped, budget in ((False, 12), (True, max_iterations)):
+            q, iterations = self._newton_pass(q0, tendon_N, q_old, u_old, tolerance_Nm, budget, damped)
             used += iterations
             if q is not None:
                 return q, used
@@ -317,7 +316,7 @@ class ReferenceClosing:
                 break
             # The Jacobian of the branch (contact set, stick/slip) at q: central differences on it are
             # exact to O(h^2) even where q sits next to a switch.
-            branch = (state["active"][0], state["slipping"][0], state["sign"][0])
+            branch = (state["active"][:1], state["slipping"][:1], state["sign"][:1])
             perturbed = self._torques(q[None] + shifts, tendon_N, q_old, u_old, branch)[0]
             jacobian = (perturbed[:n] - perturbed[n:]).T / (2 * h)  # d tau / d q
             try:
@@ -339,42 +338,83 @@ class ReferenceClosing:
             q, tau, state = trial, tau_trial[0], state_trial
         return None, max_iterations
 
-    def close(self, tendon_N: float, *, steps: int = 2000, tolerance_Nm: float = 1e-11,
-              hold_steps: int = 0) -> ReferenceResult:
+    def close(self, tendon_N: float, *, steps: int = 250, tolerance_Nm: float | None = None,
+              event_resolution: float = 1e-7, hold_steps: int = 0) -> ReferenceResult:
         """Ramps T from 0 to ``tendon_N`` in ``steps`` equal steps from the straight finger, then holds
-        it for ``hold_steps`` more steps; returns the rest state."""
+        it for ``hold_steps`` more steps; returns the rest state.
+
+        A step in which a contact closes or opens, or changes between sticking and slipping, is split
+        in halves until it is shorter than ``event_resolution * tendon_N``: the events are located to
+        that resolution, so the part of a step before a contact closes adds no tangential
+        displacement to (4), and stick/slip switches happen where they do, not at the step's end.
+        """
         n, m = self.finger.num_links, len(self.radii_m)
+        if tolerance_Nm is None:
+            # Round-off of k (phi) is ~1e-17 m * k, times a lever of ~0.05 m; 20 times that.
+            tolerance_Nm = 1e-18 * max(self.k_n, self.k_t, 1e7)
         q = np.zeros(n)
         u_e = np.zeros((n, m))
+        active = slipping = np.zeros((n, m), dtype=bool)
         # A stack: the next target is popped from the end (the ramp, then the held steps).
         pending = [tendon_N] * hold_steps + [tendon_N * k / steps for k in range(steps, 0, -1)]
-        tension = 0.0
-        done = iterations = splits = 0
-        slipping = np.zeros((n, m), dtype=bool)
+        tension = tension_previous = 0.0
+        q_previous, smooth = q, False
+        done = iterations = splits = events = 0
+        ramp_end = None
+        shortest_N = event_resolution * tendon_N
         while pending:
             target = pending.pop()
-            solution, used = self._newton(q, target, q, u_e, tolerance_Nm)
+            # Guess: the last step's motion, scaled to this step (the state itself after an event).
+            guess = q + (q - q_previous) * ((target - tension) / max(tension - tension_previous, 1e-300))
+            solution, used = self._newton(guess if smooth else q, target, q, u_e, tolerance_Nm)
+            if solution is None and smooth:
+                solution, more = self._newton(q, target, q, u_e, tolerance_Nm)
+                used += more
             iterations += used
             if solution is None:
                 splits += 1
-                if splits > 10000 or abs(target - tension) < 1e-9 * max(1.0, tendon_N):
+                if splits > 100000 or abs(target - tension) < 1e-3 * shortest_N:
                     raise RuntimeError(f"reference closing stuck at T = {target:.6g} N (q = {q})")
                 pending.extend([target, 0.5 * (tension + target)])  # two half steps
                 continue
             _, state = self._torques(solution[None], target, q, u_e)
-            u_e, slipping = state["u_e"][0], state["slipping"][0]
+            new_active = state["active"][0]
+            # Stick or slip, decided only off the cone's edge (on it both give the same force).
+            ratio = np.abs(state["f_trial"][0]) / np.maximum(self.mu * state["f_n"][0], 1e-300)
+            new_slipping = np.where(ratio > 1 + 1e-6, True, np.where(ratio < 1 - 1e-6, False, slipping))
+            changed = new_active != active
+            if self.mu > 0:
+                changed |= active & new_active & (new_slipping != slipping)
+            if changed.any() and target - tension > shortest_N:
+                splits += 1
+                pending.extend([target, 0.5 * (tension + target)])
+                continue
+            events += int(changed.any())
+            u_e, active, slipping = state["u_e"][0], new_active, new_slipping & new_active
+            smooth = not changed.any() and target > tension
+            q_previous, tension_previous = q, tension
             q, tension = solution, target
             done += 1
+            if hold_steps and len(pending) == hold_steps:
+                ramp_end = self._contacts(q, tension, u_e, slipping)[0]
+        return self._result(q, tension, u_e, slipping, done, iterations, events, ramp_end)
+
+    def _contacts(self, q: np.ndarray, tension: float, u_e: np.ndarray, slipping: np.ndarray):
         tau, state = self._torques(q[None], tension, q, u_e)
         contacts = []
-        for j, c in zip(*np.nonzero(state["f_n"][0] > 0)):
+        for j, c in zip(*np.nonzero(state["active"][0])):
             contacts.append(ReferenceContact(
                 link=int(j) + 1, object=int(c), normal_force_N=float(state["f_n"][0, j, c]),
                 tangential_force_N=float(state["f_t"][0, j, c]), gap_m=float(state["gap"][0, j, c]),
                 slipping=bool(slipping[j, c]),
-                point_m=(float(state["point"][0, j, c, 0]), float(state["point"][0, j, c, 1])),
+                point_m=(float(state["point"][0, j, c].real), float(state["point"][0, j, c].imag)),
                 along_link_m=float(state["along"][0, j, c])))
+        return tuple(contacts), float(np.max(np.abs(tau[0])))
+
+    def _result(self, q, tension, u_e, slipping, done, iterations, events, ramp_end) -> ReferenceResult:
+        contacts, residual = self._contacts(q, tension, u_e, slipping)
         beyond = (q < self.finger.lower_rad) | (q > self.finger.upper_rad)
-        return ReferenceResult(q_rad=q, contacts=tuple(contacts), residual_Nm=float(np.max(np.abs(tau[0]))),
-                               steps=done, newton_iterations=iterations,
-                               at_limit=tuple(int(k) + 1 for k in np.flatnonzero(beyond)))
+        return ReferenceResult(q_rad=q, contacts=contacts, residual_Nm=residual, steps=done,
+                               newton_iterations=iterations, events=events,
+                               at_limit=tuple(int(k) + 1 for k in np.flatnonzero(beyond)),
+                               ramp_end_contacts=ramp_end if ramp_end is not None else contacts)
