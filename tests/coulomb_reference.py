@@ -43,11 +43,21 @@ penalty at the joint limits:
     tau_limit,k = k_lim (max(0, lower_k - q_k) - max(0, q_k - upper_k))                           (7)
 
 Closing. T ramps from 0 (straight finger, q = 0) to its final value in equal steps; each step
-solves tau(q) = 0 (6) by Newton's method from the previous q, with a central finite-difference
-Jacobian (all 2n perturbed configurations in one vectorised evaluation) and a backtracking line
-search on |tau|; a step whose Newton iteration does not converge is split in halves. u_e is
-updated by (5) only when a step has converged. The last step's solution is the rest state (at
-constant T another step leaves it unchanged: no creep).
+solves tau(q) = 0 (6) by a semismooth Newton method from the previous step's motion, with the
+Jacobian of the current branch (contact set and stick/slip frozen) by central differences (all 2n
+perturbed configurations in one vectorised evaluation), full steps first and a backtracking line
+search on |tau| if they fail; a step whose Newton iteration does not converge is split in halves.
+A step in which a contact closes or opens or switches between stick and slip is split in halves
+until it is shorter than 1e-7 T: the events are located, so no tangential displacement is
+counted before a contact closes and a switch happens where it does (without this the error is
+first order in the step: a micrometre of misplaced slip at a sticking contact moves its force by
+millinewtons, the stiff PRB joints behind it). u_e is updated by (5) only when a step has
+converged. The last step's solution is the rest state: at constant T another step adds nothing
+to (4), so nothing creeps.
+
+Convergence (the default k_n = k_t = 1e8 N/m, 250 steps, measured on the test placements):
+halving the step changes no force by more than ~1e-7 of the largest; the penalty's compliance
+(1/k, first order) leaves up to ~8e-5 (doubling k).
 """
 
 from __future__ import annotations
@@ -145,7 +155,8 @@ class ReferenceContact:
         link: 1-based link; object: 0-based cylinder.
         normal_force_N: f_n of (3); tangential_force_N: f_t of (5), along t on the link.
         gap_m: phi (negative: the penalty's penetration).
-        slipping: the last step's return mapping projected onto the cone (the contact slid).
+        slipping: the contact slid in the last step that moved it (the return mapping projected it
+            onto the cone: it is on the cone's edge).
         point_m: the contact point P of (2) in the base frame; along_link_m: s of (2).
     """
 
@@ -174,6 +185,7 @@ class ReferenceResult:
         residual_Nm: max |tau| of (6) at rest.
         steps: converged tendon steps (including split ones); newton_iterations: in all.
         events: steps in which a contact closed or opened or switched between stick and slip.
+        loose_steps: event steps accepted at |tau| < 1e-6 N m instead of the tolerance (Newton cycled).
         at_limit: 1-based joints beyond a limit (the penalty (7) loaded).
         ramp_end_contacts: the contacts at the end of the ramp, before the held steps.
     """
@@ -184,6 +196,7 @@ class ReferenceResult:
     steps: int
     newton_iterations: int
     events: int
+    loose_steps: int
     at_limit: tuple[int, ...]
     ramp_end_contacts: tuple[ReferenceContact, ...]
 
@@ -294,29 +307,64 @@ class ReferenceClosing:
         not a descent step of the old branch, so a line search there stalls), then, if that did not
         converge, the same iteration damped by a backtracking line search on |tau|.
         """
-        used = 0
+        used, self._best = 0, (math.inf, None)
         for damped, budget in ((False, 12), (True, max_iterations)):
             q, iterations = self._newton_pass(q0, tendon_N, q_old, u_old, tolerance_Nm, budget, damped)
             used += iterations
             if q is not None:
                 return q, used
+        # Active set: Newton cycles between branches where a contact carries a micronewton (closing
+        # at a joint, where two links touch the object at one point). Solve on a fixed branch
+        # (smooth), then switch the pairs whose branch the solution contradicts, until consistent.
+        q = self._best[1] if self._best[1] is not None else q0
+        state = self._torques(q[None], tendon_N, q_old, u_old)[1]
+        branch = (state["active"][:1], state["slipping"][:1], state["sign"][:1])
+        for _ in range(8):
+            solution, iterations = self._newton_pass(q, tendon_N, q_old, u_old, tolerance_Nm, max_iterations,
+                                                     False, branch)
+            used += iterations
+            if solution is None:
+                return None, used
+            q = solution
+            branch, consistent = self._consistent_branch(q, tendon_N, q_old, u_old, branch)
+            if consistent:
+                return q, used
         return None, used
 
-    def _newton_pass(self, q0, tendon_N, q_old, u_old, tolerance_Nm, max_iterations, damped):
+    def _consistent_branch(self, q, tendon_N, q_old, u_old, branch):
+        """The branch the contact law (3), (5) gives at q, keeping ``branch`` where q is on a tie."""
+        active, slipping, sign = (b[0] for b in branch)
+        state = self._torques(q[None], tendon_N, q_old, u_old, branch)[1]
+        gap, f_trial = state["gap"][0], state["f_trial"][0]
+        bound = self.mu * self.k_n * np.maximum(-gap, 0.0)
+        slack = 1e-15  # m of gap, and that times k of force: round-off
+        new_active = np.where(gap < -slack, True, np.where(gap > slack, False, active))
+        new_slipping = np.where(np.abs(f_trial) > bound * (1 + 1e-9) + self.k_t * slack, True,
+                                np.where(np.abs(f_trial) < bound * (1 - 1e-9) - self.k_t * slack, False, slipping))
+        new_sign = np.where(np.abs(f_trial) > self.k_t * slack, np.sign(f_trial), sign)
+        consistent = (np.array_equal(new_active, active) and np.array_equal(new_slipping[active], slipping[active])
+                      and np.array_equal(new_sign[active & slipping], sign[active & slipping]))
+        return (new_active[None], new_slipping[None], new_sign[None]), consistent
+
+    def _newton_pass(self, q0, tendon_N, q_old, u_old, tolerance_Nm, max_iterations, damped, fixed=None):
+        """Newton on tau (on the branch ``fixed`` throughout if given)."""
         n = self.finger.num_links
         h = 1e-9  # rad: moves a point by < 1e-10 m
         shifts = np.concatenate([h * np.eye(n), -h * np.eye(n)])
         q = q0.copy()
-        tau, state = self._torques(q[None], tendon_N, q_old, u_old)
+        tau, state = self._torques(q[None], tendon_N, q_old, u_old, fixed)
         tau = tau[0]
         for iteration in range(max_iterations + 1):
-            if np.max(np.abs(tau)) < tolerance_Nm:
+            residual = np.max(np.abs(tau))
+            if residual < tolerance_Nm:
                 return q, iteration
+            if residual < self._best[0]:
+                self._best = (residual, q)
             if iteration == max_iterations:
                 break
             # The Jacobian of the branch (contact set, stick/slip) at q: central differences on it are
             # exact to O(h^2) even where q sits next to a switch.
-            branch = (state["active"][:1], state["slipping"][:1], state["sign"][:1])
+            branch = fixed or (state["active"][:1], state["slipping"][:1], state["sign"][:1])
             perturbed = self._torques(q[None] + shifts, tendon_N, q_old, u_old, branch)[0]
             jacobian = (perturbed[:n] - perturbed[n:]).T / (2 * h)  # d tau / d q
             try:
@@ -328,7 +376,7 @@ class ReferenceClosing:
             norm, alpha = np.linalg.norm(tau), 1.0
             while True:
                 trial = q + alpha * dq
-                tau_trial, state_trial = self._torques(trial[None], tendon_N, q_old, u_old)
+                tau_trial, state_trial = self._torques(trial[None], tendon_N, q_old, u_old, fixed)
                 if not damped or np.linalg.norm(tau_trial[0]) < (1 - 1e-4 * alpha) * norm:
                     break
                 alpha *= 0.5
@@ -359,7 +407,8 @@ class ReferenceClosing:
         pending = [tendon_N] * hold_steps + [tendon_N * k / steps for k in range(steps, 0, -1)]
         tension = tension_previous = 0.0
         q_previous, smooth = q, False
-        done = iterations = splits = events = 0
+        done = iterations = splits = events = loose = 0
+        loose_tolerance_Nm = 1e-6
         ramp_end = None
         shortest_N = event_resolution * tendon_N
         while pending:
@@ -371,6 +420,12 @@ class ReferenceClosing:
                 solution, more = self._newton(q, target, q, u_e, tolerance_Nm)
                 used += more
             iterations += used
+            if solution is None and target - tension <= shortest_N and self._best[0] < loose_tolerance_Nm:
+                # A step as short as the event resolution whose semismooth Newton cycles between
+                # branches (a contact closing with a micronewton at a joint, where both links touch):
+                # its best iterate, whose residual leaves < 1e-4 N at a 1 cm lever.
+                solution = self._best[1]
+                loose += 1
             if solution is None:
                 splits += 1
                 if splits > 100000 or abs(target - tension) < 1e-3 * shortest_N:
@@ -397,7 +452,7 @@ class ReferenceClosing:
             done += 1
             if hold_steps and len(pending) == hold_steps:
                 ramp_end = self._contacts(q, tension, u_e, slipping)[0]
-        return self._result(q, tension, u_e, slipping, done, iterations, events, ramp_end)
+        return self._result(q, tension, u_e, slipping, done, iterations, events, loose, ramp_end)
 
     def _contacts(self, q: np.ndarray, tension: float, u_e: np.ndarray, slipping: np.ndarray):
         tau, state = self._torques(q[None], tension, q, u_e)
@@ -411,10 +466,10 @@ class ReferenceClosing:
                 along_link_m=float(state["along"][0, j, c])))
         return tuple(contacts), float(np.max(np.abs(tau[0])))
 
-    def _result(self, q, tension, u_e, slipping, done, iterations, events, ramp_end) -> ReferenceResult:
+    def _result(self, q, tension, u_e, slipping, done, iterations, events, loose, ramp_end) -> ReferenceResult:
         contacts, residual = self._contacts(q, tension, u_e, slipping)
         beyond = (q < self.finger.lower_rad) | (q > self.finger.upper_rad)
         return ReferenceResult(q_rad=q, contacts=contacts, residual_Nm=residual, steps=done,
-                               newton_iterations=iterations, events=events,
+                               newton_iterations=iterations, events=events, loose_steps=loose,
                                at_limit=tuple(int(k) + 1 for k in np.flatnonzero(beyond)),
                                ramp_end_contacts=ramp_end if ramp_end is not None else contacts)

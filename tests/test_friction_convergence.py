@@ -219,9 +219,10 @@ def main() -> None:
         print(f"{name}: D {diameter * 1e3:g} mm at ({center[0] * 1e3:g}, {center[1] * 1e3:g}) mm, mu {mu}, "
               f"T {tendon} N; reference {expected.steps} steps, {expected.events} events, {seconds:.1f} s")
         for c in expected.contacts:
-            state = "slides" if c.slipping else f"sticks at {abs(c.tangential_force_N) / (mu * c.normal_force_N):.2f}"
-            print(f"  link {c.link}: f_n {c.normal_force_N:.4f} N, f_t {c.tangential_force_N:+.4f} N ({state} of its "
-                  f"cone), {c.along_link_m * 1e3:.2f} mm along the link")
+            cone = abs(c.tangential_force_N) / (mu * c.normal_force_N)
+            state = "slides on its cone's edge" if c.slipping else f"sticks at {cone:.2f} of its cone"
+            print(f"  link {c.link}: f_n {c.normal_force_N:.4f} N, f_t {c.tangential_force_N:+.4f} N ({state}), "
+                  f"{c.along_link_m * 1e3:.2f} mm along the link")
         for label, steps in (("default", None), ("400 steps", 400)):
             started = time.perf_counter()
             result = closing(name, steps)
