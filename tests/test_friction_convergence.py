@@ -35,6 +35,9 @@ CASES = {
     "one_distal_sliding": (0.050, (0.030, 0.055), 0.3, 5.0),
     # {6, 7}: 0.331, -0.066 slides and 0.275, 0.055 slides.
     "two_middle_distal_sliding": (0.065, (0.035, 0.040), 0.2, 5.0),
+    # {6, 7}: 0.239, -0.072 slides and 0.245, +0.073 slides: a small cylinder wedged between the
+    # middle and distal phalanges, the two contacts sliding apart (mid-link: 5.9 and 7.1 mm).
+    "two_wedged_sliding_apart": (0.030, (0.030, 0.045), 0.3, 5.0),
     # {3, 7}: 0.710, 0.172 sticks (at 0.81 of its cone) and 0.163, 0.049 slides.
     "two_proximal_sticks_distal_slides": (0.065, (0.010, 0.0425), 0.3, 5.0),
     # {3, 5, 7}: 0.148, -0.035 sticks (0.48 of its cone), 0.174, -0.087 slides, 0.351, 0.175 slides.
@@ -217,7 +220,8 @@ def main() -> None:
         seconds = time.perf_counter() - started
         largest = largest_force_N(expected)
         print(f"{name}: D {diameter * 1e3:g} mm at ({center[0] * 1e3:g}, {center[1] * 1e3:g}) mm, mu {mu}, "
-              f"T {tendon} N; reference {expected.steps} steps, {expected.events} events, {seconds:.1f} s")
+              f"T {tendon} N; reference {expected.steps} steps, {expected.events} events, "
+              f"{expected.loose_steps} loose, {seconds:.1f} s")
         for c in expected.contacts:
             cone = abs(c.tangential_force_N) / (mu * c.normal_force_N)
             state = "slides on its cone's edge" if c.slipping else f"sticks at {cone:.2f} of its cone"
