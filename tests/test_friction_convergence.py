@@ -13,7 +13,7 @@ force, the same loaded links. The reference's own error is below 1e-4 of the lar
 (`test_reference_is_converged`), so the 2 % is the closing's.
 
 `python tests/test_friction_convergence.py` prints the per-case table (reference forces, errors of
-the default closing and of a 400-step one).
+the default closing and of fixed 40- and 400-step ramps).
 """
 
 from __future__ import annotations
@@ -65,12 +65,13 @@ def reference(name: str, steps: int = REFERENCE_STEPS, stiffness_N_per_m: float 
 
 @functools.lru_cache(maxsize=None)
 def closing(name: str, steps: int | None = None):
-    """The library's closing, default parameters but mu (and ``steps`` when given)."""
+    """The library's closing: default parameters but mu, or a fixed ramp of ``steps`` (no refinement)."""
     from drake_hand.physics.objects import Cylinder
     from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSolver
 
     diameter, center, mu, tendon = CASES[name]
-    parameters = QuasistaticParameters(mu=mu) if steps is None else QuasistaticParameters(mu=mu, steps=steps)
+    parameters = (QuasistaticParameters(mu=mu) if steps is None else
+                  QuasistaticParameters(mu=mu, steps=steps, tolerance=None))
     return QuasistaticSolver([Cylinder(diameter, center)], parameters).close(tendon)
 
 
@@ -213,7 +214,7 @@ def test_default_closing_reports_sliding_contacts(name):
 
 
 def main() -> None:
-    """Prints, per case, the reference's forces and the errors of the default and a 400-step closing."""
+    """Prints, per case, the reference's forces and the errors of the default closing and fixed ramps."""
     for name, (diameter, center, mu, tendon) in CASES.items():
         started = time.perf_counter()
         expected = reference(name)
@@ -227,7 +228,7 @@ def main() -> None:
             state = "slides on its cone's edge" if c.slipping else f"sticks at {cone:.2f} of its cone"
             print(f"  link {c.link}: f_n {c.normal_force_N:.4f} N, f_t {c.tangential_force_N:+.4f} N ({state}), "
                   f"{c.along_link_m * 1e3:.2f} mm along the link")
-        for label, steps in (("default", None), ("400 steps", 400)):
+        for label, steps in (("default", None), ("40 steps", 40), ("400 steps", 400)):
             started = time.perf_counter()
             result = closing(name, steps)
             seconds = time.perf_counter() - started
