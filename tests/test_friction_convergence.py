@@ -40,14 +40,26 @@ CASES = {
     "two_wedged_sliding_apart": (0.030, (0.030, 0.045), 0.3, 5.0),
     # {3, 7}: 0.710, 0.172 sticks (at 0.81 of its cone) and 0.163, 0.049 slides.
     "two_proximal_sticks_distal_slides": (0.065, (0.010, 0.0425), 0.3, 5.0),
+    # {4, 5}: 0.411, -0.206 slides (2.0 mm along link 4) and 0.331, -0.001 sticks (0.01 of its cone).
+    "two_proximal_slides_middle_sticks": (0.030, (0.030, 0.025), 0.5, 5.0),
     # {3, 5, 7}: 0.148, -0.035 sticks (0.48 of its cone), 0.174, -0.087 slides, 0.351, 0.175 slides.
     "three_contacts": (0.080, (0.020, 0.050), 0.5, 5.0),
+    # {6, 7}: 0.044, -0.022 slides (a light middle contact, 1.9 mm past the joint) and 0.400,
+    # 0.200 slides. Slow: its reference takes ~4,000 Newton iterations (5-13 s).
+    "two_light_middle_sliding": (0.065, (0.000, 0.0525), 0.5, 5.0),
 }
+SLOW_CASES = {"two_light_middle_sliding"}
 # Reference steps: 250 equal tendon steps plus the halvings at events (measured: 125 steps, or
 # 500 steps with doubled stiffness, change no force by more than 1e-4 of the largest).
 REFERENCE_STEPS = 250
 CLOSING_TOLERANCE = 0.02  # of the largest force
 CONVERGED = 1e-4  # of the largest force: the reference's own error bound
+
+
+def cases(quick: set[str] | None = None) -> list:
+    """The case names for parametrize: those in SLOW_CASES (or, given ``quick``, all others) slow."""
+    slow = SLOW_CASES if quick is None else set(CASES) - quick
+    return [pytest.param(name, marks=pytest.mark.slow) if name in slow else name for name in CASES]
 
 
 @functools.lru_cache(maxsize=None)
@@ -147,7 +159,7 @@ def test_reference_torques_are_the_gradient_of_its_contact_potential():
         np.testing.assert_allclose(contact, -gradient, rtol=1e-6, atol=1e-12)
 
 
-@pytest.mark.parametrize("name", CASES)
+@pytest.mark.parametrize("name", cases())
 def test_reference_rest_state_is_coulomb_and_does_not_creep(name):
     """At rest: the torques balance, |f_t| <= mu f_n, a contact that slid is on its cone's edge,
     no joint at a limit; 50 more steps at the final tension move no force (an elasto-plastic
@@ -169,10 +181,7 @@ def test_reference_rest_state_is_coulomb_and_does_not_creep(name):
         np.testing.assert_allclose(held[link], ramp_end[link], rtol=0, atol=1e-12)
 
 
-@pytest.mark.parametrize("name", [
-    "two_middle_distal_sliding",
-    *(pytest.param(name, marks=pytest.mark.slow) for name in CASES if name != "two_middle_distal_sliding"),
-])
+@pytest.mark.parametrize("name", cases(quick={"two_middle_distal_sliding"}))
 def test_reference_is_converged(name):
     """Halving the tendon step and doubling k_n, k_t together change every force by less than
     1e-4 of the largest force, with the same contacts (measured: 1e-7 to 8e-5)."""
@@ -186,7 +195,7 @@ def test_reference_is_converged(name):
 
 # -- the library's default closing against it -------------------------------------------------------------
 
-@pytest.mark.parametrize("name", CASES)
+@pytest.mark.parametrize("name", cases())
 def test_default_closing_matches_the_reference(name):
     """Same loaded links; every normal and tangential force within 2 % of the largest force."""
     expected = reference(name)
@@ -199,7 +208,7 @@ def test_default_closing_matches_the_reference(name):
             f"link {link}: f_t off by {tangential:.4f} N of {largest:.4f} N"
 
 
-@pytest.mark.parametrize("name", CASES)
+@pytest.mark.parametrize("name", cases())
 def test_default_closing_reports_sliding_contacts(name):
     """A contact the reference has sliding at rest (on its cone's edge, slip in the last step) is
     ``sliding``; one inside its cone (|f_t| < 0.9 mu f_n there) is ``sticking``."""
