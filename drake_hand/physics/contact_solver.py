@@ -96,6 +96,8 @@ FORCE_TOLERANCE_N = 1e-6
 EDGE_TOLERANCE = 1e-5
 # Largest scaling of a step at rest (Aitken extrapolation of a creeping iteration).
 MAX_EXTRAPOLATION = 1000.0
+# Mode switches of the exact Coulomb step before it gives up (the program's step is taken then).
+MODE_SWITCHES = 6
 # A joint is reported at its limit when within this of it (rad) with a reaction.
 AT_LIMIT_rad = 1e-9
 PALM = "palm"
@@ -424,6 +426,7 @@ class _Pairs:
     p_hand: np.ndarray         # the hand's witness points (m, 3)
     p_object: np.ndarray       # the object's witness points (m, 3)
     along: np.ndarray          # the hand's witness along its capsule's segment (m,)
+    in_plane: np.ndarray       # the relative motion has no b component: friction along t only (m,)
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -621,9 +624,15 @@ class ContactSolver:
         normals[~near] = 0.0
         J_rel[near] -= J_hand[near]
         bitangents = _cross(normals, tangents)
-        force, moment = self._generator_directions(normals, tangents, bitangents)
+        # A pair whose relative motion has no component along b (a planar digit against a fixed
+        # object) cannot load friction along b: statics leaves it undecided, so its cone is the
+        # plane's, the edges' b components dropped (the program would spread its duals arbitrarily).
+        along_b = np.linalg.norm(np.einsum("mk,mkv->mv", bitangents, J_rel), axis=1)
+        along_t = np.linalg.norm(np.einsum("mk,mkv->mv", tangents, J_rel), axis=1)
+        in_plane = near & (along_b <= 1e-12 + 1e-9 * along_t)
+        force, moment = self._generator_directions(normals, tangents, np.where(in_plane[:, None], 0.0, bitangents))
         return _Pairs(gaps, near, normals, tangents, J_rel, Jw_rel, J_hand, bitangents, force, moment,
-                      p_hand, p_object, along)
+                      p_hand, p_object, along, in_plane)
 
     def _generator_directions(self, normals: np.ndarray, tangents: np.ndarray,
                               bitangents: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -632,7 +641,7 @@ class ContactSolver:
         edges = (self._edge_cos[None, :, None] * tangents[:, None, :]
                  + self._edge_sin[None, :, None] * bitangents[:, None, :])
         force = normals[:, None, :] + mu * edges                                  # (m, e, 3)
-        b = -bitangents                                                           # t x n
+        b = -_cross(normals, tangents)                                            # t x n
         w = np.asarray(self._rolling)
         force = np.repeat(force, len(w), axis=1)
         moment = np.tile(w, len(self._edge_cos))[None, :, None] * eta * b[:, None, :]
@@ -812,148 +821,162 @@ class ContactSolver:
     # -- the exact Coulomb step in the program's modes (7) ---------------------------------------------
 
     def _corrected_step(self, pairs: _Pairs, duals: np.ndarray, dv: np.ndarray, Q: np.ndarray, tau: np.ndarray,
-                        bounds: tuple[np.ndarray, np.ndarray], box_duals: np.ndarray, modes: dict | None = None):
-        """The exact Coulomb step in the modes of the program's solution (or in ``modes``, row -> (mode,
-        friction direction), kept from an earlier step): (step, per loaded pair (F, rolling moment, mode),
-        the bounds' duals, the modes), or None when the modes are inconsistent."""
+                        bounds: tuple[np.ndarray, np.ndarray], kept: dict | None = None):
+        """The exact Coulomb step (7) from the program's modes, or from ``kept`` (row -> (mode, friction
+        direction, slip so far), the modes of an earlier step): (step, per loaded pair (F, rolling moment,
+        mode), the bounds' duals, the modes), or None. An inconsistent mode is switched (sticking past its
+        cone -> sliding, sliding with the slip along its friction -> sticking, pulling -> separated, a
+        penetrating pair -> sticking) and the system solved again, up to MODE_SWITCHES times."""
+        mu = self.parameters.mu
+        if kept is None:
+            loaded = [row for row in np.flatnonzero(pairs.near) if duals[row].sum() > FORCE_TOLERANCE_N]
+            # Only a sliding (or rolling) contact lifts off in the program: with none, its step is exact.
+            if not any(self._on_edge(pairs, duals, row) for row in loaded):
+                return None
+            modes = {}
+            for row in loaded:
+                f_n = float(duals[row].sum())
+                friction = duals[row] @ pairs.force_directions[row] - f_n * pairs.normals[row]
+                if mu > 0 and np.linalg.norm(friction) < (1 - 1e-4) * self._cone_boundary(pairs, row, friction, f_n):
+                    modes[row] = ("sticking", None, np.zeros(3))
+                else:
+                    norm = float(np.linalg.norm(friction))
+                    modes[row] = ("sliding", friction / norm if norm > 0 else np.zeros(3), np.zeros(3))
+            rolling = {row: (float((duals[row] @ pairs.moment_directions[row]) @ -pairs.bitangents[row]),
+                             float(duals[row].sum())) for row in loaded}
+        else:
+            if any(not pairs.near[row] for row in kept) or self.parameters.eta_m > 0:
+                return None
+            modes, rolling = dict(kept), {}
+        for _ in range(MODE_SWITCHES):
+            outcome = self._exact_step(pairs, dv, Q, tau, bounds, modes, rolling)
+            if outcome is None or outcome[0] == "exact":
+                return None if outcome is None else outcome[1:]
+            modes = outcome[1]
+        return None
+
+    def _exact_step(self, pairs: _Pairs, dv: np.ndarray, Q: np.ndarray, tau: np.ndarray,
+                    bounds: tuple[np.ndarray, np.ndarray], modes: dict, rolling: dict):
+        """One solve of (7) in ``modes``: ("exact", step, forces, bound duals, modes), ("switch", modes) or None."""
         mu, eta = self.parameters.mu, self.parameters.eta_m
         n, planar = self._nvar, self.mechanism.planar and not self._object_v
-        force, moment, bitangents = pairs.force_directions, pairs.moment_directions, pairs.bitangents
+        bitangents = pairs.bitangents
         lower, upper = bounds
         tight = 1e-12 + 1e-9 * np.abs(dv)
         fixed = np.flatnonzero((np.abs(dv - lower) <= tight) | (np.abs(dv - upper) <= tight) | (lower == upper))
         blocks_eq, blocks_rhs = [], []      # constraint rows on dv
         columns = []                        # generalised-force columns of the unknown forces
-        kinds = []                          # per contact: (row, mode, column slice, direction)
+        kinds = []                          # per contact: (row, mode, column slice, basis or direction)
         rolling_kinds = {}                  # per contact with eta: ("locked", column) or ("riding", sign)
-        # Only a sliding (or rolling) contact lifts off in the program: with none, its step is exact.
-        if modes is None:
-            loaded = [row for row in np.flatnonzero(pairs.near) if duals[row].sum() > FORCE_TOLERANCE_N]
-            if not any(self._on_edge(pairs, duals, row) for row in loaded):
-                return None
-        else:
-            loaded = [row for row in modes if pairs.near[row]]
-            if len(loaded) != len(modes) or eta > 0:
-                return None
-        used_modes = {}
-        for row in loaded:
-            f_n = float(duals[row].sum())
+        for row, (mode, direction, _) in modes.items():
             normal = pairs.normals[row]
-            F = duals[row] @ force[row]
-            friction = F - f_n * normal
             b = -bitangents[row]
-            rolling = float((duals[row] @ moment[row]) @ b)
             start = len(columns)
-            if modes is not None:
-                sticking = modes[row][0] == "sticking"
-            else:
-                sticking = mu > 0 and np.linalg.norm(friction) < (1 - 1e-4) * self._cone_boundary(
-                    pairs, row, friction, f_n)
-            if sticking:
-                # Sticking: the points do not move relative to each other; the force (in the basis
-                # n, t and, off the plane, b) is free.
-                basis = np.array([normal, pairs.tangents[row]] + ([] if planar else [bitangents[row]]))
+            if mode == "sticking":
+                # The points do not move relative to each other; the force (in the basis n, t and,
+                # off the plane, b) is free.
+                basis = np.array([normal, pairs.tangents[row]] + ([] if planar or pairs.in_plane[row]
+                                                                  else [bitangents[row]]))
                 blocks_eq.append(basis @ pairs.J_rel[row])
                 blocks_rhs.append(np.concatenate([[-pairs.gap_m[row]], np.zeros(len(basis) - 1)]))
                 columns += list(basis @ pairs.J_rel[row])
                 kinds.append((row, "sticking", slice(start, start + len(basis)), basis))
-                used_modes[row] = ("sticking", None, np.zeros(3))
             else:
-                if modes is not None:
-                    # The kept direction, moved into the current tangent plane.
-                    direction = modes[row][1] - (modes[row][1] @ normal) * normal
-                    direction = direction / np.linalg.norm(direction) if np.linalg.norm(direction) > 0 else direction
-                else:
-                    direction = friction / np.linalg.norm(friction) if mu > 0 and np.linalg.norm(friction) > 0 \
-                        else np.zeros(3)
-                used_modes[row] = ("sliding", direction, np.zeros(3))
+                # Sliding: no lift-off; the friction on its cone's edge along the (kept) direction,
+                # moved into the current tangent plane.
+                direction = direction - (direction @ normal) * normal
+                norm = float(np.linalg.norm(direction))
+                direction = direction / norm if norm > 0 else direction
                 blocks_eq.append(normal[None, :] @ pairs.J_rel[row])
                 blocks_rhs.append(np.array([-pairs.gap_m[row]]))
                 columns.append(pairs.J_rel[row].T @ (normal + mu * direction))
                 kinds.append((row, "sliding", slice(start, start + 1), direction))
             if eta > 0:
-                cap = eta * f_n
-                if abs(rolling) < (1 - 1e-4) * cap:
+                # The program's rolling moment and normal force: inside its bound the rolling is locked.
+                moment, program_f_n = rolling.get(row, (0.0, 0.0))
+                if abs(moment) < (1 - 1e-4) * eta * program_f_n:
                     blocks_eq.append(b[None, :] @ pairs.Jw_rel[row])
                     blocks_rhs.append(np.zeros(1))
                     columns.append(pairs.Jw_rel[row].T @ b)
                     rolling_kinds[row] = ("locked", len(columns) - 1)
+                elif mode == "sliding":
+                    # The rolling moment rides on the normal force: add it to that contact's column.
+                    sign = math.copysign(1.0, moment)
+                    columns[start] = columns[start] + eta * sign * (pairs.Jw_rel[row].T @ b)
+                    rolling_kinds[row] = ("riding", sign)
                 else:
-                    # The rolling moment rides on the normal force: add it to that contact's column(s).
-                    sign = math.copysign(1.0, rolling)
-                    extra = eta * sign * (pairs.Jw_rel[row].T @ b)
-                    kind = kinds[-1]
-                    if kind[1] == "sliding":
-                        columns[kind[2].start] = columns[kind[2].start] + extra
-                        rolling_kinds[row] = ("riding", sign)
-                    else:
-                        return None
-        k = len(columns)
-        nf = len(fixed)
-        G = np.column_stack(columns) if columns else np.zeros((n, 0))
-        C = np.vstack(blocks_eq) if blocks_eq else np.zeros((0, n))
-        c_rhs = np.concatenate(blocks_rhs) if blocks_rhs else np.zeros(0)
-        size = n + k + nf
-        if C.shape[0] != k:
+                    return None
+        k, nf = len(columns), len(fixed)
+        if sum(block.shape[0] for block in blocks_eq) != k:
             return None
+        size = n + k + nf
         S = np.zeros((size, size))
         rhs = np.zeros(size)
         S[:n, :n] = Q
-        S[:n, n:n + k] = -G
+        if k:
+            S[:n, n:n + k] = -np.column_stack(columns)
+            S[n:n + k, :n] = np.vstack(blocks_eq)
+            rhs[n:n + k] = np.concatenate(blocks_rhs)
+        rhs[:n] = tau
         for j, var in enumerate(fixed):
             S[var, n + k + j] = -1.0
             S[n + k + j, var] = 1.0
             rhs[n + k + j] = lower[var] if abs(dv[var] - lower[var]) <= abs(dv[var] - upper[var]) else upper[var]
-        rhs[:n] = tau
-        S[n:n + k, :n] = C
-        rhs[n:n + k] = c_rhs
         try:
             solution = np.linalg.solve(S, rhs)
         except np.linalg.LinAlgError:
-            # Singular: forces the statics does not decide (e.g. out-of-plane components in the plane).
+            # Singular: forces the statics does not decide.
             solution = np.linalg.lstsq(S, rhs, rcond=1e-12)[0]
         if not np.all(np.isfinite(solution)) or np.max(np.abs(S @ solution - rhs)) > 1e-9 * (1 + np.max(np.abs(rhs))):
             return None
         step, forces, reactions = solution[:n], solution[n:n + k], solution[n + k:]
-        # Consistency of the modes, and the forces they give.
-        result = {}
-        for row, mode, where, direction in kinds:
+        # Consistency of the modes, and the forces they give; inconsistent modes are switched.
+        result, switched, changed = {}, dict(modes), False
+        for row, mode, where, basis in kinds:
             normal = pairs.normals[row]
+            slip = pairs.J_rel[row] @ step
+            slip = slip - (slip @ normal) * normal + modes[row][2]
             if mode == "sticking":
-                F = forces[where] @ direction          # the basis: the force's components
+                F = forces[where] @ basis
                 f_n = float(F @ normal)
-                if f_n < -FORCE_TOLERANCE_N or np.linalg.norm(F - f_n * normal) > mu * max(f_n, 0.0) * (1 + 1e-6) \
-                        + FORCE_TOLERANCE_N:
-                    return None
+                friction = F - f_n * normal
+                if f_n < -FORCE_TOLERANCE_N:
+                    del switched[row]
+                    changed = True
+                    continue
+                if mu == 0 or np.linalg.norm(friction) > mu * f_n * (1 + 1e-6) + FORCE_TOLERANCE_N:
+                    norm = float(np.linalg.norm(friction))
+                    switched[row] = ("sliding", friction / norm if norm > 0 else np.zeros(3), modes[row][2])
+                    changed = True
+                    continue
             else:
                 f_n = float(forces[where][0])
-                slip = pairs.J_rel[row] @ step
-                slip = slip - (slip @ normal) * normal
-                # The slip opposes the friction. With kept modes (the Newton iteration at rest) the slip
-                # that counts is the whole one since the drive's last increment: the iteration may undo
-                # part of that increment's slip (its linearisation error), not reverse it.
-                if modes is not None:
-                    slip = slip + modes[row][2]
-                used_modes[row] = ("sliding", direction, slip)
-                if f_n < -FORCE_TOLERANCE_N or (mu > 0 and float(direction @ slip) > 1e-9 * (1 + np.linalg.norm(slip))
-                                                and np.linalg.norm(slip) > 1e-12):
-                    return None
-                F = f_n * (normal + mu * direction)
-            rolling = 0.0
+                if f_n < -FORCE_TOLERANCE_N:
+                    del switched[row]
+                    changed = True
+                    continue
+                # The slip since the modes were set opposes the friction (a Newton iteration at rest
+                # may undo part of the drive's last increment: its linearisation error, not a reversal).
+                if mu > 0 and float(basis @ slip) > 1e-9 * (1 + np.linalg.norm(slip)) and np.linalg.norm(slip) > 1e-12:
+                    switched[row] = ("sticking", None, modes[row][2])
+                    changed = True
+                    continue
+                F = f_n * (normal + mu * basis)
+            moment = 0.0
             if row in rolling_kinds:
                 kind, value = rolling_kinds[row]
-                rolling = float(forces[value]) if kind == "locked" else value * eta * f_n
-                if kind == "locked" and abs(rolling) > eta * max(f_n, 0.0) * (1 + 1e-6) + 1e-12:
+                moment = float(forces[value]) if kind == "locked" else value * eta * f_n
+                if kind == "locked" and abs(moment) > eta * max(f_n, 0.0) * (1 + 1e-6) + 1e-12:
                     return None
-            result[row] = (F, rolling, mode)
-        # Pairs not in the system must not penetrate.
-        free_pairs = np.flatnonzero(pairs.near)
-        loaded = {row for row, *_ in kinds}
-        for row in free_pairs:
-            if row in loaded:
-                continue
-            if pairs.gap_m[row] + pairs.normals[row] @ (pairs.J_rel[row] @ step) < -1e-9:
-                return None
+            result[row] = (F, moment, mode)
+            switched[row] = (mode, basis if mode == "sliding" else None, slip)
+        # Pairs outside the system must not penetrate.
+        for row in np.flatnonzero(pairs.near):
+            if row not in modes and pairs.gap_m[row] + pairs.normals[row] @ (pairs.J_rel[row] @ step) < -1e-9:
+                switched[row] = ("sticking", None, np.zeros(3))
+                changed = True
+        if changed:
+            return "switch", switched
         # Bounds: the step stays inside, the reactions push inward.
         if np.any(step < lower - 1e-9) or np.any(step > upper + 1e-9):
             return None
@@ -965,7 +988,7 @@ class ContactSolver:
                 return None
         bound_duals = np.zeros(n)
         bound_duals[fixed] = reactions
-        return step, result, bound_duals, used_modes
+        return "exact", step, result, bound_duals, switched
 
     def _on_edge(self, pairs: _Pairs, duals: np.ndarray, row: int) -> bool:
         """Whether a loaded pair's friction (or rolling moment) is on its cone's boundary."""
@@ -1035,9 +1058,9 @@ class ContactSolver:
             if parameters.correct and excursions is None and parameters.mu > 0:
                 exact = None
                 if at_rest and kept_modes:
-                    exact = self._corrected_step(pairs, duals, dv, Q, tau, bounds, box_duals, modes=kept_modes)
+                    exact = self._corrected_step(pairs, duals, dv, Q, tau, bounds, kept=kept_modes)
                 if exact is None:
-                    exact = self._corrected_step(pairs, duals, dv, Q, tau, bounds, box_duals)
+                    exact = self._corrected_step(pairs, duals, dv, Q, tau, bounds)
                 if exact is not None:
                     dv, corrected, box_duals, kept_modes = exact
                     state["corrected"] += 1
@@ -1153,6 +1176,7 @@ class ContactSolver:
             state["excursions"] = None if tension_drive else value
             label = (f"step {step}/{steps}" + (f" (tendon {value.max():.4g} N)" if tension_drive else "")
                      + (" (at rest)" if final else ""))
+            state["last_increment"] = len(state["history"])
             self._iterate(state, parameters.max_rest_programs if final else parameters.max_programs_per_step,
                           at_rest=final, objects_free=False, label=label)
         if any(o.free for o in self.objects):
@@ -1180,6 +1204,14 @@ class ContactSolver:
         rows = {c.pair for c in final}
         final += [c for c in self._contacts(used, duals, dv, corrected)
                   if c.pair not in rows and not pairs.near[c.pair]]
+        # A contact that slid in the drive's last increment and rests within the solver's accuracy
+        # (the tolerance, at least 1 %) of its cone's edge is at impending slip: sliding.
+        increment = state["history"][state["last_increment"]].contacts if state["history"] else ()
+        slid = {c.pair for c in increment if c.mode == "sliding"}
+        accuracy = max(self.parameters.tolerance or 0.0, 0.01)
+        final = [dataclasses.replace(c, mode="sliding") if c.mode == "sticking" and c.pair in slid and
+                 np.linalg.norm(c.friction_N) >= (1 - accuracy) * self.parameters.mu * c.normal_force_N else c
+                 for c in final]
         return tuple(c for c in sorted(final, key=lambda c: c.pair) if c.mode != "separated")
 
     def _rest_state(self, run: dict, programs: int, steps: int, converged: bool, error_estimate: float | None,
