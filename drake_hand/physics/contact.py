@@ -5,6 +5,34 @@ contact point on the finger toward the object's centre (the direction in which t
 finger pushes the object); its tangent is t = -E n, which on the palmar face of a
 link is the link axis x_j (toward the link's distal end). The equilibrium solver,
 the quasi-static frictional closing and the simulation all report `Contact`.
+
+Contacts at joints. A link is a capsule around its axis segment [0, l_j], so at joint
+O_(j+1) the rounded end of link j and the start of link j+1 overlap, and an object
+pressing there touches both links: with the joint straight or extended (q <= 0) the two
+capsules share the contact point and its gap gradient, so rigid statics cannot split the
+force between them at all; flexed (q > 0), an object of radius R sits in the palmar
+corner and touches both faces (R + d) tan(q/2) from the joint, a fraction of a
+millimetre for the small deflections of a stiff joint, and which link carries it
+changes with the slightest change of pose (an equilibrium solver and a simulation pick
+different ones). A contact whose point lies within `JOINT_ZONE_m` of a joint, measured
+along the link from O_j (or from O_(j+1) at the distal end), is therefore reported at
+that joint with both links, ``links = (j - 1, j)`` or ``(j, j + 1)`` (`touched_links`);
+elsewhere ``links = (j,)``. The base joint O_1 (palm side) and the fingertip have one
+link. Why 1 mm: a contact is a patch, not a point. The Hertz half-width of a cylinder
+of radius R pressed with force F on a capsule of radius d made of the finger's soft
+material (E ~ 4.3 MPa, nu ~ 0.5, a cast Shore-60A polyurethane; width w = 16 mm) is
+
+    a = sqrt(4 F R* / (pi w E*)),  R* = R d / (R + d),  E* = E / (1 - nu^2)        (1)
+
+which for F = 1-5 N, R = 30 mm, d = 4-8.5 mm is 0.2-0.7 mm: within 1 mm of a joint the
+patch reaches across it and loads both links. A planned contact must therefore lie at
+least `JOINT_ZONE_m` inside its link (0.5 mm of face left either side of a joint zone on
+the 3 mm links of the calibrated finger, so every link keeps a face of its own).
+
+The contact set of a rest state (`forces_by_link`, `ContactsAtRest.contact_links`) counts
+a joint contact on both of its links: the link that carries it in the solver's answer
+with its force, the other with the force the solver put on it (0 when it put none), so
+that a contact at a joint never passes for a contact on one link.
 """
 
 from __future__ import annotations
@@ -21,6 +49,8 @@ from drake_hand.physics.kinematics import E
 FRICTION_MODES = ("fixed", "cone")
 # A pair is in contact when its gap is below this (m) and it carries force.
 CONTACT_GAP_m = 1e-7
+# A contact this close to a joint (m, along the link) touches both links there (module docstring, Eq. (1)).
+JOINT_ZONE_m = 1e-3
 
 
 @dataclasses.dataclass(frozen=True)
@@ -38,6 +68,8 @@ class Contact:
         on_face: False when the contact is at a rounded end of the link, None if unknown.
         rolling_moment_Nm: rolling-resistance moment on the link, about +z.
         mode: ``sticking``, ``sliding`` or ``separated`` for the frictional closing.
+        links: the links the contact touches: ``(link,)``, or the two links of the joint it
+            sits at (`touched_links`); default ``(link,)``.
     """
 
     link: int
@@ -49,10 +81,58 @@ class Contact:
     on_face: bool | None = None
     rolling_moment_Nm: float = 0.0
     mode: str | None = None
+    links: tuple[int, ...] = ()
+
+    def __post_init__(self) -> None:
+        links = tuple(int(link) for link in self.links) or (int(self.link),)
+        if self.link not in links or len(links) > 2 or (len(links) == 2 and links[1] != links[0] + 1):
+            raise ValueError(f"a contact on link {self.link} touches ({self.link},) or the two links of one of "
+                             f"its joints, got {links}")
+        object.__setattr__(self, "links", links)
+
+    @property
+    def joint(self) -> int | None:
+        """The joint O_k the contact sits at (k = the distal link of the two), None on a link's face."""
+        return self.links[1] if len(self.links) == 2 else None
 
     def as_dict(self) -> dict:
         return {key: (list(value) if isinstance(value, tuple) else value)
                 for key, value in dataclasses.asdict(self).items() if value is not None}
+
+
+@dataclasses.dataclass(frozen=True)
+class JointAtLimit:
+    """A joint resting on one of its position limits.
+
+    Args:
+        link: the 1-based joint (O_link, at the proximal end of that link).
+        limit: ``lower`` or ``upper``.
+        limit_rad: the limit's angle.
+        limit_torque_Nm: the reaction torque of the limit on the joint (flexion positive):
+            >= 0 at a lower limit, <= 0 at an upper one.
+    """
+
+    link: int
+    limit: str
+    limit_rad: float
+    limit_torque_Nm: float
+
+    def as_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+def touched_links(finger, link: int, along_link_m: float | None) -> tuple[int, ...]:
+    """The links a contact on ``link`` at ``along_link_m`` from its joint O_link touches (module docstring):
+    ``(link - 1, link)`` within `JOINT_ZONE_m` of O_link (not at the base joint O_1),
+    ``(link, link + 1)`` within it of O_(link+1) (not at the fingertip), else ``(link,)``.
+    ``along_link_m`` None (a solver that does not know it) gives ``(link,)``."""
+    if along_link_m is None:
+        return (link,)
+    if link > 1 and along_link_m < JOINT_ZONE_m:
+        return (link - 1, link)
+    if link < finger.num_links and along_link_m > finger.link_lengths_m[link - 1] - JOINT_ZONE_m:
+        return (link, link + 1)
+    return (link,)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -127,11 +207,11 @@ class ContactsAtRest:
 
     @property
     def contact_links(self) -> tuple[int, ...]:
-        """The touching links, sorted."""
-        return tuple(sorted({contact.link for contact in self.contacts}))
+        """The touching links, sorted: both links of a contact at a joint."""
+        return tuple(forces_by_link(self.contacts))
 
     def forces_by_link(self) -> dict[int, float]:
-        """Normal force on each touching link (summed over objects), by link."""
+        """Normal force on each touching link (summed over objects), by link (see `forces_by_link`)."""
         return forces_by_link(self.contacts)
 
 
@@ -147,8 +227,30 @@ def contact_tangent(normal: np.ndarray) -> np.ndarray:
 
 
 def forces_by_link(contacts: Iterable[Contact]) -> dict[int, float]:
-    """Normal force on each touching link (summed over objects), by link."""
+    """Normal force on each touching link (summed over objects), by link.
+
+    A contact at a joint touches both of its links: its force counts on the link that
+    carries it, and the other link is listed too (with the force of its own contacts, 0 if
+    none), so that the set of keys never calls a joint contact a contact on one link.
+    """
     forces: dict[int, float] = {}
     for contact in contacts:
         forces[contact.link] = forces.get(contact.link, 0.0) + contact.normal_force_N
+        for link in contact.links:
+            forces.setdefault(link, 0.0)
     return dict(sorted(forces.items()))
+
+
+def joint_contacts(contacts: Iterable[Contact]) -> list[dict]:
+    """The contacts at joints, one entry per (joint, object): the two links, the total normal force and
+    its split between the links (each link's share as the solver computed it)."""
+    entries: dict[tuple[int, int], dict] = {}
+    for contact in contacts:
+        if contact.joint is None:
+            continue
+        entry = entries.setdefault((contact.joint, contact.object), {
+            "joint": contact.joint, "links": list(contact.links), "object": contact.object,
+            "normal_force_N": 0.0, "split_N": {str(link): 0.0 for link in contact.links}})
+        entry["normal_force_N"] += contact.normal_force_N
+        entry["split_N"][str(contact.link)] += contact.normal_force_N
+    return [entries[key] for key in sorted(entries)]

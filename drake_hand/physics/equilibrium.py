@@ -17,17 +17,38 @@ Without friction these are exactly the KKT conditions of
     min_q  V(q) = 1/2 (q - q0)^T K (q - q0) - T r^T q + V_g(q)   s.t.  phi_c(q) >= 0,
 
 the lambda_c being the multipliers, so that `MathematicalProgram` (SNOPT, or
-IPOPT) is what we solve. Equilibria are not unique (a cylinder can be wrapped
+IPOPT) is what we solve.
+
+Joint limits. Every joint stays inside the model's position limits,
+q_lo,i <= q_i <= q_hi,i: bounds of every program. With them the equilibrium
+equations gain the limits' reaction torques rho_i,
+
+    tau(q) + sum_c lambda_c dphi_c/dq + rho = 0,                              (2)
+    rho_i >= 0 at q_i = q_lo,i,  rho_i <= 0 at q_i = q_hi,i,  rho_i = 0 inside,
+
+the bounds' multipliers of the energy minimisation: a joint at a limit is held
+there by rho_i = -(tau + sum_c lambda_c dphi_c/dq)_i, which the result reports
+(`EquilibriumResult.at_limit`). Equilibria are not unique (a cylinder can be wrapped
 in several ways), so the solve follows the closing finger: from the open
 finger T is ramped up in steps, and within a step every joint may move at
 most delta per program (a trust box), small enough that no link point moves
 more than the smallest cylinder's diameter: the finger cannot tunnel through
 an object between two solves, and it stops where a quasi-static closing would.
 
-The active set found (phi_c ~ 0, lambda_c > 0) is then polished by Newton's
-method on the square system [equilibrium; phi_C = 0], which also carries the
-fixed-ratio friction (ramped in from mu = 0), and every condition is checked
-explicitly: the residual is reported in N m.
+The active set found (phi_c ~ 0, lambda_c > 0, and the joints at a limit) is
+then polished by Newton's method on the square system [equilibrium rows of the
+free joints; phi_C = 0] with the limited joints held at their limits (their rows
+of Eq. (2) then give rho), which also carries the fixed-ratio friction (ramped
+in from mu = 0); the set is adjusted until every condition holds (a negative
+force or a limit torque of the wrong sign releases it, a penetration or a joint
+past its limit adds it), and every condition is checked explicitly: the
+residual of Eq. (2) is reported in N m.
+
+Contacts within `drake_hand.physics.contact.JOINT_ZONE_m` of a joint are
+reported at that joint with both links (`Contact.links`); their split between
+the two links is the force of each link's own (link, object) pair as solved
+(with both capsules' points at the joint the split is not determined by rigid
+statics, and the solver's is one of many).
 
 Friction. With ``friction="fixed"`` and mu > 0 the answer is the article's
 fixed-ratio model (f_t = mu f along +x_j, its direction assumed). With Coulomb
@@ -53,7 +74,8 @@ from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue, Ini
 from pydrake.solvers import IpoptSolver, MathematicalProgram, SnoptSolver, SolverOptions
 
 from drake_hand.errors import InputError, SolverError
-from drake_hand.physics.contact import FRICTION_MODES, Contact, CONTACT_GAP_m, ContactsAtRest
+from drake_hand.physics.contact import (FRICTION_MODES, Contact, CONTACT_GAP_m, ContactsAtRest, JointAtLimit,
+                                        touched_links)
 from drake_hand.physics.kinematics import applied_torques, chain_pose, gravity_potential_and_gradient
 from drake_hand.physics.model import Finger, check_tendon_N
 from drake_hand.physics.objects import Cylinder, FaceGaps, face_gaps, validate_cylinders
@@ -63,6 +85,16 @@ from drake_hand.physics.objects import Cylinder, FaceGaps, face_gaps, validate_c
 NEWTON_TOLERANCE_Nm = 1e-12
 NEWTON_ACCEPT_Nm = 1e-9
 MAX_PROGRAMS = 4000
+# A joint of the programs' answer this close to a limit (rad) starts the polish held at it.
+AT_LIMIT_rad = 1e-7
+
+
+def free_closing_within_limits(finger: Finger, tendon_N: float) -> np.ndarray:
+    """The contact-free closing inside the joint limits: q_i = clip(q0_i + T r_i / k_i, q_lo,i, q_hi,i).
+
+    Without contact and gravity the energy is a sum of one-joint parabolas, so the
+    bounded minimum clips each joint on its own."""
+    return np.clip(finger.free_closing_angles(tendon_N), finger.lower_limits_rad, finger.upper_limits_rad)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -82,6 +114,7 @@ class EquilibriumResult(ContactsAtRest):
         friction: ``none``, ``fixed`` or ``cone (frictionless equilibrium)``.
         gravity: whether gravity was included.
         solve_time_s: wall time.
+        at_limit: the joints resting on a position limit, with the limit's reaction torque.
     """
 
     q_rad: np.ndarray
@@ -96,8 +129,15 @@ class EquilibriumResult(ContactsAtRest):
     friction: str
     gravity: bool
     solve_time_s: float
+    at_limit: tuple[JointAtLimit, ...] = ()
 
-
+    @property
+    def limit_torques_Nm(self) -> np.ndarray:
+        """rho of Eq. (2) at every joint (0 off the limits)."""
+        rho = np.zeros(len(self.q_rad))
+        for joint in self.at_limit:
+            rho[joint.link - 1] = joint.limit_torque_Nm
+        return rho
 
 
 def equilibrium_residual(finger: Finger, q: np.ndarray, tendon_N: float, gaps: FaceGaps | None,
@@ -179,6 +219,7 @@ class EquilibriumSolver:
         reach = float(np.sum(np.cumsum(finger.link_lengths_m[::-1])))
         smallest = min((c.radius_m for c in self.cylinders), default=math.inf)
         self.trust_rad = min(0.3, 2.0 * smallest / reach)
+        self.lower_rad, self.upper_rad = finger.lower_limits_rad, finger.upper_limits_rad
 
     # -- the potential and the equations ---------------------------------------------------------
 
@@ -225,8 +266,10 @@ class EquilibriumSolver:
 
             rows = n * len(cylinders)
             binding = prog.AddConstraint(gap_constraint, np.zeros(rows), np.full(rows, np.inf), q)
-        if math.isfinite(trust):
-            prog.AddBoundingBoxConstraint(q_center - trust, q_center + trust, q)
+        # The trust box inside the joint limits (q_center is inside them).
+        lower, upper = np.maximum(q_center - trust, self.lower_rad), np.minimum(q_center + trust, self.upper_rad)
+        if np.any(np.isfinite(lower)) or np.any(np.isfinite(upper)):
+            prog.AddBoundingBoxConstraint(lower, upper, q)
         failures = []
         for solver, options in self._solvers:
             result = solver.Solve(prog, q_center, options)
@@ -242,18 +285,31 @@ class EquilibriumSolver:
 
     # -- Newton polish of the active set ---------------------------------------------------------
 
-    def _newton(self, q: np.ndarray, tendon_N: float, forces: np.ndarray, active: list[int], mu: float):
+    def _newton(self, q: np.ndarray, tendon_N: float, forces: np.ndarray, active: list[int], mu: float,
+                held: dict[int, float] | None = None):
+        """Newton on [Eq. (2) rows of the free joints; gaps of ``active``] with the joints of ``held``
+        (index -> limit angle) fixed there; returns q and the forces."""
         n = self.finger.num_links
+        held = held or {}
+        free = [i for i in range(n) if i not in held]
+        q = np.asarray(q, dtype=float).copy()
+        q[list(held)] = list(held.values())
+        m = len(free)
+
+        def configuration(z):
+            q_z = q.copy()
+            q_z[free] = z[:m]
+            return q_z
 
         def equations(z):
-            q_z = z[:n]
+            q_z = configuration(z)
             full = np.zeros_like(forces)
-            full[active] = z[n:]
+            full[active] = z[m:]
             gaps = face_gaps(self.finger, q_z, self.cylinders) if self.cylinders else None
             rest = gaps.gap_m[active] if gaps is not None else np.zeros(0)
-            return np.concatenate([self.residual(q_z, tendon_N, full, gaps, mu), rest])
+            return np.concatenate([self.residual(q_z, tendon_N, full, gaps, mu)[free], rest])
 
-        z = np.concatenate([q, forces[active]])
+        z = np.concatenate([q[free], forces[active]])
         for _ in range(30):
             F = equations(z)
             if np.max(np.abs(F)) < NEWTON_TOLERANCE_Nm:
@@ -280,31 +336,65 @@ class EquilibriumSolver:
                        if mu else "try a smaller tendon step or another placement")
                 )
         full = np.zeros_like(forces)
-        full[active] = z[n:]
-        return z[:n], full
+        full[active] = z[m:]
+        return configuration(z), full
 
-    def _polish(self, q: np.ndarray, tendon_N: float, duals: np.ndarray, mu: float):
-        """Newton on the active set, adjusted until every condition holds."""
-        if not self.cylinders:
-            return self._newton(q, tendon_N, np.zeros(0), [], mu)
-        gaps = face_gaps(self.finger, q, self.cylinders)
-        active = [i for i in range(len(duals)) if gaps.gap_m[i] < CONTACT_GAP_m and duals[i] > 0]
+    def _limit_torques(self, q: np.ndarray, tendon_N: float, forces: np.ndarray, held, mu: float) -> np.ndarray:
+        """rho of Eq. (2): minus the residual on the held joints, 0 elsewhere."""
+        rho = np.zeros(self.finger.num_links)
+        if held:
+            rows = list(held)
+            rho[rows] = -self.residual(q, tendon_N, forces, mu=mu)[rows]
+        return rho
+
+    def _held_at_start(self, q: np.ndarray) -> dict[int, float]:
+        held = {}
+        for i in range(self.finger.num_links):
+            for limit in (self.lower_rad[i], self.upper_rad[i]):
+                if math.isfinite(limit) and abs(q[i] - limit) < AT_LIMIT_rad:
+                    held[i] = float(limit)
+        return held
+
+    def _polish(self, q: np.ndarray, tendon_N: float, duals: np.ndarray, mu: float,
+                held: dict[int, float] | None = None):
+        """Newton on the active set (contacts and joints at a limit), adjusted until every condition holds.
+        Returns q, the forces and the held joints (index -> limit angle)."""
+        held = self._held_at_start(q) if held is None else dict(held)
+        if self.cylinders:
+            gaps = face_gaps(self.finger, q, self.cylinders)
+            active = [i for i in range(len(duals)) if gaps.gap_m[i] < CONTACT_GAP_m and duals[i] > 0]
+        else:
+            active = []
         forces = duals.copy()
-        for _ in range(2 * len(duals) + 2):
-            q_new, forces_new = self._newton(q, tendon_N, forces, active, mu)
-            gaps = face_gaps(self.finger, q_new, self.cylinders)
+        for _ in range(2 * (len(duals) + self.finger.num_links) + 2):
+            q_new, forces_new = self._newton(q, tendon_N, forces, active, mu, held)
+            rho = self._limit_torques(q_new, tendon_N, forces_new, held, mu)
+            gaps = face_gaps(self.finger, q_new, self.cylinders) if self.cylinders else None
             negative = [i for i in active if forces_new[i] < 0]
-            penetrating = [i for i in range(len(duals)) if i not in active and gaps.gap_m[i] < -1e-12]
-            if not negative and not penetrating:
-                return q_new, forces_new
+            penetrating = [] if gaps is None else \
+                [i for i in range(len(duals)) if i not in active and gaps.gap_m[i] < -1e-12]
+            # A limit pulls (rho on the wrong side): the joint leaves it.
+            pulling = [i for i, limit in held.items()
+                       if (rho[i] > 1e-12 if limit == self.upper_rad[i] else rho[i] < -1e-12)]
+            beyond = [i for i in range(self.finger.num_links) if i not in held and
+                      (q_new[i] > self.upper_rad[i] + 1e-12 or q_new[i] < self.lower_rad[i] - 1e-12)]
+            if not negative and not penetrating and not pulling and not beyond:
+                return q_new, forces_new, held
             if negative:
                 active.remove(min(negative, key=lambda i: forces_new[i]))
-            else:
+            elif pulling:
+                del held[max(pulling, key=lambda i: abs(rho[i]))]
+            elif penetrating:
                 active.append(min(penetrating, key=lambda i: gaps.gap_m[i]))
                 q_new = q
+            else:
+                worst = max(beyond, key=lambda i: max(q_new[i] - self.upper_rad[i], self.lower_rad[i] - q_new[i]))
+                held[worst] = float(self.upper_rad[worst] if q_new[worst] > self.upper_rad[worst]
+                                    else self.lower_rad[worst])
+                q_new = q
             q, forces = q_new, np.maximum(forces_new, 0.0)
-        raise SolverError("the equilibrium's contact set did not settle (contacts keep opening and closing); "
-                          "try a smaller tendon step")
+        raise SolverError("the equilibrium's contact set did not settle (contacts or joint limits keep opening "
+                          "and closing); try a smaller tendon step")
 
     # -- the continuation ------------------------------------------------------------------------
 
@@ -326,6 +416,12 @@ class EquilibriumSolver:
         q = np.zeros(finger.num_links) if q_start is None else np.asarray(q_start, dtype=float).copy()
         if q.shape != (finger.num_links,) or not np.all(np.isfinite(q)):
             raise InputError(f"q_start must hold {finger.num_links} finite joint angles")
+        outside = [i + 1 for i in range(finger.num_links)
+                   if not self.lower_rad[i] - 1e-9 <= q[i] <= self.upper_rad[i] + 1e-9]
+        if outside:
+            raise InputError(f"the start configuration puts joint(s) {outside} beyond the model's joint limits: "
+                             "start inside them")
+        q = np.clip(q, self.lower_rad, self.upper_rad)
         if self.cylinders and np.min(face_gaps(finger, q, self.cylinders).gap_m) < -1e-9:
             raise InputError("the start configuration penetrates an object: start from a configuration "
                              "where every link is outside the cylinders")
@@ -347,13 +443,13 @@ class EquilibriumSolver:
             path.append((float(tension), q.copy()))
 
         # Newton polish, with fixed-ratio friction ramped in from the frictionless answer.
-        q, forces = self._polish(q, tendon_N, duals, 0.0)
+        q, forces, held = self._polish(q, tendon_N, duals, 0.0)
         if self.mu and self.friction == "fixed":
             for fraction in np.linspace(0.125, 1.0, 8):
-                q, forces = self._polish(q, tendon_N, forces, self.mu * fraction)
-        return self._result(q, tendon_N, forces, programs, path, time.perf_counter() - started)
+                q, forces, held = self._polish(q, tendon_N, forces, self.mu * fraction, held)
+        return self._result(q, tendon_N, forces, held, programs, path, time.perf_counter() - started)
 
-    def _result(self, q, tendon_N, forces, programs, path, elapsed) -> EquilibriumResult:
+    def _result(self, q, tendon_N, forces, held, programs, path, elapsed) -> EquilibriumResult:
         friction_on = self.mu and self.friction == "fixed"
         contacts = []
         penetration = complementarity = 0.0
@@ -373,8 +469,14 @@ class EquilibriumSolver:
                     point_m=(float(gaps.points_m[row, 0]), float(gaps.points_m[row, 1])),
                     along_link_m=along,
                     on_face=bool(0.0 < along < self.finger.link_lengths_m[link - 1]),
+                    links=touched_links(self.finger, link, along),
                 ))
-        residual = float(np.max(np.abs(self.residual(q, tendon_N, forces))))
+        mu = self.mu if friction_on else 0.0
+        rho = self._limit_torques(q, tendon_N, forces, held, mu)
+        at_limit = tuple(JointAtLimit(link=i + 1, limit="upper" if limit == self.upper_rad[i] else "lower",
+                                      limit_rad=float(limit), limit_torque_Nm=float(rho[i]))
+                         for i, limit in sorted(held.items()))
+        residual = float(np.max(np.abs(self.residual(q, tendon_N, forces) + rho)))
         friction = "none" if not self.mu else self.friction if self.friction == "fixed" \
             else "cone (frictionless equilibrium, admissible in every cone)"
         return EquilibriumResult(
@@ -390,6 +492,7 @@ class EquilibriumSolver:
             friction=friction,
             gravity=self.gravity,
             solve_time_s=elapsed,
+            at_limit=at_limit,
         )
 
 

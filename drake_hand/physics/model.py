@@ -135,6 +135,8 @@ class Finger:
             (x along the link, y palmar), None if unknown.
         palm_box_m: ((x_min, x_max), (y_min, y_max)) of the palm in the finger
             base frame, None if the model has no palm.
+        joint_limits_rad: (lower, upper) position limit of each joint, (n, 2), +-inf where
+            the joint has none; None: no joint has limits (a synthetic chain).
     """
 
     link_lengths_m: np.ndarray
@@ -151,9 +153,16 @@ class Finger:
     link_masses_kg: np.ndarray | None = None
     link_com_m: np.ndarray | None = None
     palm_box_m: tuple[tuple[float, float], tuple[float, float]] | None = None
+    joint_limits_rad: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         n = len(self.link_lengths_m)
+        if self.joint_limits_rad is not None:
+            limits = np.array(self.joint_limits_rad, dtype=float)
+            if limits.shape != (n, 2) or np.any(np.isnan(limits)) or np.any(limits[:, 0] > limits[:, 1]):
+                raise ModelError(f"joint_limits_rad must be (n, 2) pairs lower <= upper, got {self.joint_limits_rad}")
+            limits.setflags(write=False)
+            object.__setattr__(self, "joint_limits_rad", limits)
         for field in ("link_lengths_m", "pulley_radii_m", "stiffness_Nm_per_rad",
                       "spring_reference_rad", "contact_surface_offset_m"):
             value = np.asarray(getattr(self, field), dtype=float)
@@ -209,6 +218,16 @@ class Finger:
     @property
     def num_links(self) -> int:
         return len(self.link_lengths_m)
+
+    @property
+    def lower_limits_rad(self) -> np.ndarray:
+        """Lower position limit of every joint (-inf where it has none)."""
+        return np.full(self.num_links, -np.inf) if self.joint_limits_rad is None else self.joint_limits_rad[:, 0]
+
+    @property
+    def upper_limits_rad(self) -> np.ndarray:
+        """Upper position limit of every joint (+inf where it has none)."""
+        return np.full(self.num_links, np.inf) if self.joint_limits_rad is None else self.joint_limits_rad[:, 1]
 
     def phalanx_of(self, link: int) -> str:
         """Name of the phalanx that holds the 1-based ``link``."""
@@ -445,7 +464,7 @@ def finger_from_plant(plant: MultibodyPlant, model: str, *, data: dict | None = 
             springs[element.joint().name()] = element
 
     context = plant.CreateDefaultContext()
-    lengths, stiffness, reference = [], [], []
+    lengths, stiffness, reference, limits = [], [], [], []
     tip_frame = data.get("tip_frame")
     if tip_frame is not None and not isinstance(tip_frame, str):
         raise ModelError(f"{companion}: tip_frame must be the name of a frame, got {tip_frame!r}")
@@ -472,6 +491,7 @@ def finger_from_plant(plant: MultibodyPlant, model: str, *, data: dict | None = 
             raise ModelError(f"{model}: joint '{name}' axis must be +z (flexion toward +y positive)")
         stiffness.append(springs[name].default_stiffness())
         reference.append(springs[name].default_nominal_angle())
+        limits.append((joint.position_lower_limits()[0], joint.position_upper_limits()[0]))
         # Length of link i: from O_i to O_(i+1), or to the tip frame for the last link.
         link_frame = plant.GetBodyByName(link_names[i], *scope).body_frame()
         if i + 1 < n:
@@ -531,6 +551,7 @@ def finger_from_plant(plant: MultibodyPlant, model: str, *, data: dict | None = 
         link_masses_kg=np.array(masses),
         link_com_m=np.array(coms),
         palm_box_m=palm_box,
+        joint_limits_rad=np.array(limits),
     )
 
 
