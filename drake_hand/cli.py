@@ -37,6 +37,7 @@ from drake_hand.cli_hand import HAND_COMMANDS
 from drake_hand.errors import DrakeHandError, InputError
 from drake_hand.output import contact_label, human_parameter, write_csv_atomic
 from drake_hand.physics.closed_form import REDUCTIONS, contact_forces, sort_contacts
+from drake_hand.physics.contact import joint_contacts
 from drake_hand.physics.equilibrium import FRICTION_MODES, solve_equilibrium
 from drake_hand.physics.model import Finger, load_finger, load_plant
 from drake_hand.physics.objects import Cylinder
@@ -361,6 +362,7 @@ def _rest_state(result, cylinders) -> dict:
         "cylinders": [c.as_dict() for c in cylinders],
         "contacts": [dataclasses.asdict(contact) for contact in result.contacts],
         "contact_links": list(result.contact_links),
+        "joint_contacts": joint_contacts(result.contacts),
         "residual_Nm": result.residual_Nm,
     }
 
@@ -377,6 +379,7 @@ def equilibrium(args: argparse.Namespace) -> dict:
                                gravity=args.gravity, solver=args.solver, tendon_steps=args.tendon_steps or 10)
     return {
         **_rest_state(result, cylinders),
+        "at_limit": [joint.as_dict() for joint in result.at_limit],
         "max_penetration_m": result.max_penetration_m,
         "complementarity_Nm": result.complementarity,
         "solver": result.solver,
@@ -444,8 +447,13 @@ def _show_rest(payload: dict, extra: str = "") -> None:
     for contact in payload["contacts"]:
         x, y = (1e3 * v for v in contact["point_m"])
         mode = f"  {contact['mode']}" if contact.get("mode") else ""
+        joint = f"  at the joint of links {contact['links'][0]}-{contact['links'][1]}" \
+            if len(contact.get("links", ())) == 2 else ""
         print(f"{contact['link']:>4} {contact['object']:>6} {contact['normal_force_N']:>9.4f} "
-              f"{contact['tangential_force_N']:>9.4f}  ({x:.2f}, {y:.2f}){mode}")
+              f"{contact['tangential_force_N']:>9.4f}  ({x:.2f}, {y:.2f}){mode}{joint}")
+    for joint in payload.get("at_limit", ()):
+        print(f"joint {joint['link']} at its {joint['limit']} limit {joint['limit_rad']:g} rad, "
+              f"limit torque {joint['limit_torque_Nm']:.4g} N m")
     print(f"residual {payload['residual_Nm']:.2e} N m, solver {payload['solver']}{extra}")
     if "largest_violation" in payload:
         print("exact Coulomb check, largest violation: "

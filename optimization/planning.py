@@ -9,7 +9,16 @@ finger's equilibrium. It is a `MathematicalProgram` solved by SNOPT:
     s.t. tau(q) + sum_{j in S} lambda_j dphi_j/dq (q, c) = 0       (equilibrium, every joint free)
          phi_j(q, c) = 0,  lambda_j >= s              for j in S   (touching and pressed)
          phi_k(q, c) >= 0                              for k not in S
+         delta <= s_j(q, c) <= l_j - delta             for j in S   (inside the link)
+         q_lo <= q <= q_hi                                          (joint limits)
          the cylinder clear of the palm, c in the search box.
+
+s_j is the contact's position along link j from its joint and delta
+`drake_hand.physics.contact.JOINT_ZONE_m`: a contact closer to a joint touches
+both links there, so a planned contact keeps that distance inside its link (the
+fingertip end of the last link is no joint: s_n <= l_n). The verification below
+counts a contact at a joint on both links (`drake_hand.physics.contact.forces_by_link`),
+so a placement whose contact slides into a joint zone does not pass for the target.
 
 The gaps phi are those of `drake_hand.physics.objects`; the gradients of these
 constraints are taken by central differences of the exact functions.
@@ -41,6 +50,7 @@ from pydrake.solvers import MathematicalProgram, SnoptSolver, SolverOptions
 
 from drake_hand.errors import DrakeHandError, InputError
 from drake_hand.physics.closed_form import one_contact_per_phalanx, validate_contacts
+from drake_hand.physics.contact import JOINT_ZONE_m
 from drake_hand.physics.equilibrium import equilibrium_residual, solve_equilibrium
 from drake_hand.physics.model import Finger, check_tendon_N
 from drake_hand.physics.objects import Cylinder, MAX_DIAMETER_m, face_gaps, palm_clearance_m
@@ -157,11 +167,19 @@ def _program(finger: Finger, diameter: float, target: tuple[int, ...], tendon: f
     def clear(values):
         return gaps(values).gap_m[np.asarray(others) - 1]
 
+    def along(values):
+        return gaps(values).along_m[np.asarray(target) - 1]
+
+    lengths = finger.link_lengths_m[np.asarray(target) - 1]
+    inner_lower = np.full(m, JOINT_ZONE_m)
+    inner_upper = np.where(np.asarray(target) == n, lengths, lengths - JOINT_ZONE_m)
+
     prog.AddConstraint(_with_fd_gradient(equilibrium), np.zeros(n), np.zeros(n), z[:n + 2 + m])
     prog.AddConstraint(_with_fd_gradient(touching), np.zeros(m), np.zeros(m), z[:n + 2 + m])
     if others:
         prog.AddConstraint(_with_fd_gradient(clear), np.zeros(len(others)), np.full(len(others), np.inf),
                            z[:n + 2 + m])
+    prog.AddConstraint(_with_fd_gradient(along), inner_lower, inner_upper, z[:n + 2 + m])
     if finger.palm_box_m is not None:
         def palm_clearance(values):
             return np.array([palm_clearance_m(finger, values[:2], 0.5 * diameter)])
@@ -170,9 +188,12 @@ def _program(finger: Finger, diameter: float, target: tuple[int, ...], tendon: f
     for j in range(m):
         prog.AddLinearConstraint(lam[j] - s >= 0)
     prog.AddBoundingBoxConstraint([box[0][0], box[1][0]], [box[0][1], box[1][1]], c)
-    prog.AddBoundingBoxConstraint(-0.5, 2.5, q)
+    # The joint limits, inside a loose [-0.5, 2.5] rad box for joints without any.
+    prog.AddBoundingBoxConstraint(np.maximum(-0.5, finger.lower_limits_rad), np.minimum(2.5, finger.upper_limits_rad),
+                                  q)
     prog.AddBoundingBoxConstraint(-MARGIN_BOUND_N, MARGIN_BOUND_N, s)
     prog.AddLinearCost(-s)
+    start_q = np.clip(start_q, finger.lower_limits_rad, finger.upper_limits_rad)
     guess = np.concatenate([start_q, start_c, start_forces, [min(start_forces)]])
     options = SolverOptions()
     options.SetOption(SnoptSolver.id(), "Major feasibility tolerance", 1e-9)

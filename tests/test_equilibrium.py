@@ -16,6 +16,7 @@ from conftest import (
 
 from drake_hand.errors import InputError
 from drake_hand.physics.closed_form import contact_forces
+from drake_hand.physics.contact import forces_by_link, locate_contacts
 from drake_hand.physics.equilibrium import EquilibriumSolver, solve_equilibrium
 from drake_hand.physics.objects import Cylinder
 from drake_hand.physics.simulation import simulate
@@ -96,12 +97,15 @@ def test_a_pin_in_the_path_of_one_link_is_touched_by_it_alone(finger, solved, li
 
 
 @pytest.mark.parametrize("key", WRAPS)
-def test_the_simulation_reaches_the_same_contacts(solved, key):
-    """Another method: the SAP simulation of the closing settles on the same links and objects."""
+def test_the_simulation_reaches_the_same_contacts(finger, solved, key):
+    """Another method: the SAP simulation of the closing settles on the same links and objects (its
+    contacts placed on their links from its own contact points, so that both count a contact near a
+    joint on both links)."""
     cylinder, result = solved[("wrap", key)]
     simulated = simulate([cylinder], TENDON_N)
     assert simulated.settled
-    assert simulated.contact_links == result.contact_links
+    assert tuple(forces_by_link(locate_contacts(finger, simulated.q_rad, simulated.contacts))) == \
+        result.contact_links
     assert len(result.contact_links) >= 1
 
 
@@ -115,7 +119,8 @@ def test_equilibrium_conditions_hold(finger, solved, case):
     # The test's own capsule geometry: the contact links touch (1e-9 m: the solver's gaps are exact to
     # ~1e-12; a contact on the wrong link is >= 1e-4 m off), every other link is clear.
     gaps = capsule_gaps(finger, result.q_rad, cylinder.center_m, cylinder.radius_m)
-    touching = [link - 1 for link in result.contact_links]
+    # The links whose capsules carry force (a contact at a joint lists the neighbour too, which need not touch).
+    touching = sorted({contact.link - 1 for contact in result.contacts})
     np.testing.assert_allclose(gaps[touching], 0.0, atol=1e-9)
     assert np.all(np.delete(gaps, touching) > 0)
 

@@ -42,7 +42,7 @@ from collections.abc import Iterable
 
 import numpy as np
 
-from drake_hand.physics.kinematics import E
+from drake_hand.physics.kinematics import E, chain_pose
 
 # The friction models of the statics and the closing: the article's fixed ratio
 # f_t = mu f (its direction assumed along +x_j), or Coulomb cones |f_t| <= mu f.
@@ -133,6 +133,24 @@ def touched_links(finger, link: int, along_link_m: float | None) -> tuple[int, .
     if link < finger.num_links and along_link_m > finger.link_lengths_m[link - 1] - JOINT_ZONE_m:
         return (link, link + 1)
     return (link,)
+
+
+def locate_contacts(finger, q_rad, contacts: Iterable[Contact]) -> tuple[Contact, ...]:
+    """``contacts`` with ``along_link_m``, ``on_face`` and ``links`` filled in where a solver gave only the
+    point (the simulation): s = (P - O_j)^T x_j at configuration ``q_rad``, clamped to [0, l_j] (P on the
+    palmar face lies d_j along y_j above the axis point at s; past an end it lies on the rounded cap)."""
+    pose = chain_pose(finger, np.asarray(q_rad, dtype=float))
+    located = []
+    for contact in contacts:
+        if contact.along_link_m is None:
+            j = contact.link - 1
+            along = float((np.asarray(contact.point_m) - pose.joints[j]) @ pose.x_axes[j])
+            length = float(finger.link_lengths_m[j])
+            clamped = min(max(along, 0.0), length)
+            contact = dataclasses.replace(contact, along_link_m=clamped, on_face=bool(0.0 < along < length),
+                                          links=touched_links(finger, contact.link, clamped))
+        located.append(contact)
+    return tuple(located)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -6,12 +6,19 @@ form (`drake_hand.physics.closed_form`) decides at every point whether all three
 contact forces are positive (stable contact, article Sec. 4.2). The article's
 axes were lost with its figures; our two default planes (DESIGN.md Sec. 4):
 
-* ``pip-dip``: the PIP and DIP angles q_5, q_7 over [0, 1.6] rad, MCP fixed at
+* ``pip-dip``: the PIP and DIP angles q_5, q_7 over [0, 1.6] rad cut to the
+  model's joint limits (q_i in [max(0, q_lo,i), min(1.6, q_hi,i)]), MCP fixed at
   0.2 rad, PRB joints straight, every contact at mid-link on the link axis;
 * ``positions``: the contact positions on b and on 7 along their links (mm) at
   a representative enveloping posture of each tension (`enveloping_posture`:
   MCP 0.2 rad, the PIP/DIP pair where mid-link contacts are most robustly
-  stable), contact a at mid-link.
+  stable), contact a at mid-link. The positions keep `JOINT_ZONE_m` clear of
+  the joints (a contact closer to a joint touches both links there,
+  `drake_hand.physics.contact`): b in [delta, l_b - delta], 7 in [delta, l_7]
+  (the fingertip is no joint).
+
+A configuration beyond a joint limit is never stable (`Region.stable`), whatever
+the closed form says: the finger cannot be there.
 
 The stable area is reported in the plane's own units (rad^2 or mm^2) beside
 its range: springs make tau_e = T r_e - k_e (q_e - q0_e) change sign past the
@@ -31,6 +38,7 @@ import numpy as np
 
 from drake_hand.errors import InputError
 from drake_hand.physics.closed_form import REDUCTIONS, contact_forces, one_contact_per_phalanx
+from drake_hand.physics.contact import JOINT_ZONE_m
 from drake_hand.physics.model import Finger, check_tendon_N
 
 DEFAULT_TENSIONS_N = (4.0, 5.0)
@@ -58,6 +66,11 @@ class RegionPlane:
     y: np.ndarray
     posture_rad: np.ndarray
     contact_at: tuple[float, float, float]
+
+    def within_limits(self, finger: Finger, contacts: tuple[int, int, int]) -> np.ndarray:
+        """(ny, nx): every joint of the grid point's configuration inside the model's limits."""
+        q, _ = self.grid(finger, contacts)
+        return np.all((q >= finger.lower_limits_rad) & (q <= finger.upper_limits_rad), axis=-1)
 
     @property
     def cell_area(self) -> float:
@@ -94,24 +107,39 @@ class RegionPlane:
 
 
 MCP_ANGLE_rad = 0.2
+PIP_DIP_RANGE_rad = (0.0, 1.6)
+
+
+def _joint_range(finger: Finger, joint: int) -> tuple[float, float]:
+    """`PIP_DIP_RANGE_rad` cut to the limits of the 1-based ``joint``."""
+    low = max(PIP_DIP_RANGE_rad[0], float(finger.lower_limits_rad[joint - 1]))
+    high = min(PIP_DIP_RANGE_rad[1], float(finger.upper_limits_rad[joint - 1]))
+    if not low < high:
+        raise InputError(f"joint {joint}'s limits leave nothing of the plane's range {PIP_DIP_RANGE_rad} rad")
+    return low, high
 
 
 def pip_dip_plane(finger: Finger, resolution: int = 201) -> RegionPlane:
-    """PIP and DIP angles over [0, 1.6] rad, MCP at 0.2 rad, PRB joints straight, mid-link contacts."""
+    """PIP and DIP angles over [0, 1.6] rad within the joint limits, MCP at 0.2 rad, PRB joints straight,
+    mid-link contacts."""
     _check_finger(finger, resolution)
     posture = np.zeros(7)
-    posture[0] = MCP_ANGLE_rad
-    angles = np.linspace(0.0, 1.6, resolution)
-    return RegionPlane("pip-dip", "PIP angle q5 [rad]", "DIP angle q7 [rad]", "rad^2", angles, angles,
-                       posture, (0.5, 0.5, 0.5))
+    posture[0] = np.clip(MCP_ANGLE_rad, finger.lower_limits_rad[0], finger.upper_limits_rad[0])
+    return RegionPlane("pip-dip", "PIP angle q5 [rad]", "DIP angle q7 [rad]", "rad^2",
+                       np.linspace(*_joint_range(finger, 5), resolution),
+                       np.linspace(*_joint_range(finger, 7), resolution), posture, (0.5, 0.5, 0.5))
 
 
 def positions_plane(finger: Finger, posture_rad: np.ndarray, resolution: int = 201) -> RegionPlane:
     """Contact positions on b and on 7 (mm from their joints) at a fixed posture, contact a at mid-link."""
     _check_finger(finger, resolution)
-    # Strictly inside the links (1 % margins); the fingertip itself is allowed.
-    along_b = np.linspace(0.01, 0.99, resolution) * 1e3 * finger.link_lengths_m[4]
-    along_7 = np.linspace(0.01, 1.0, resolution) * 1e3 * finger.link_lengths_m[6]
+    # Clear of the joint zones (a contact there touches two links); the fingertip itself is allowed.
+    length_b, length_7 = finger.link_lengths_m[4], finger.link_lengths_m[6]
+    if min(length_b, length_7) <= 2 * JOINT_ZONE_m:
+        raise InputError(f"links 5-7 must be longer than twice the joint zone ({2e3 * JOINT_ZONE_m:g} mm) "
+                         "for the positions plane")
+    along_b = np.linspace(1e3 * JOINT_ZONE_m, 1e3 * (length_b - JOINT_ZONE_m), resolution)
+    along_7 = np.linspace(1e3 * JOINT_ZONE_m, 1e3 * length_7, resolution)
     return RegionPlane("positions", "contact on b [mm from its joint]", "contact on 7 [mm from O7]", "mm^2",
                        along_b, along_7, np.asarray(posture_rad, float), (0.5, 0.5, 0.5))
 
@@ -149,10 +177,13 @@ class Region:
     plane: RegionPlane
     forces_N: np.ndarray  # (ny, nx, 3)
     singular: np.ndarray  # (ny, nx)
+    within_limits: np.ndarray | None = None  # (ny, nx); None: every point
 
     @property
     def stable(self) -> np.ndarray:
-        return np.all(self.forces_N > 0, axis=-1) & ~self.singular
+        """Every contact force > 0 at a configuration inside the joint limits."""
+        stable = np.all(self.forces_N > 0, axis=-1) & ~self.singular
+        return stable if self.within_limits is None else stable & self.within_limits
 
     @property
     def margin_N(self) -> np.ndarray:
@@ -183,6 +214,7 @@ class Region:
             "posture_rad": [float(v) for v in self.plane.posture_rad],
             "max_margin_N": float(np.max(stable_margin)) if stable_margin.size else None,
             "singular_points": int(np.sum(self.singular)),
+            "points_beyond_joint_limits": 0 if self.within_limits is None else int(np.sum(~self.within_limits)),
         }
 
 
@@ -196,7 +228,8 @@ def region(finger: Finger, contacts, tendon_N: float, reduction: str, plane: Reg
     tendon_N = check_tendon_N(tendon_N)
     q, at = plane.grid(finger, contacts)
     result = contact_forces(finger, q, contacts, tendon_N, contact_at=at, reduction=reduction, singular="nan")
-    return Region(contacts, float(tendon_N), reduction, plane, result.normal_N, result.singular)
+    return Region(contacts, float(tendon_N), reduction, plane, result.normal_N, result.singular,
+                  plane.within_limits(finger, contacts))
 
 
 def all_regions(finger: Finger, *, tensions=DEFAULT_TENSIONS_N, reductions=REDUCTIONS, planes=PLANE_NAMES,

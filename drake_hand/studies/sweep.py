@@ -16,6 +16,11 @@ history gives the force against the tendon directly (its ramp steps land on the
 sweep's tensions); ``friction="fixed"`` with mu > 0 is the article's fixed ratio in
 the equilibrium solver.
 
+Joint limits: the free closing stops each joint at its limit (q_i = clip(T r_i / k_i,
+q_lo,i, q_hi,i), `drake_hand.physics.equilibrium.free_closing_within_limits`), so the
+onset configuration, the placement check and the start of every closing lie inside the
+model's limits, and the equilibrium keeps them there (its bounds).
+
 Beside it stand two closed-form readings of the article's single-contact
 model at the locked onset configuration: the ``contact`` rule f_j = tau_j / l_j^x
 (Eq. (9) on row and column j; tau_j = (T - T_onset) r_j there, because the
@@ -37,7 +42,7 @@ from drake_hand.article import SEC41_FINAL_N, SEC41_FORCES_N, SEC41_ONSET_N
 from drake_hand.errors import InputError
 from drake_hand.output import write_csv_atomic, write_json_atomic, write_text_atomic
 from drake_hand.physics.closed_form import contact_forces
-from drake_hand.physics.equilibrium import EquilibriumResult, EquilibriumSolver
+from drake_hand.physics.equilibrium import EquilibriumResult, EquilibriumSolver, free_closing_within_limits
 from drake_hand.physics.model import Finger
 from drake_hand.physics.objects import Cylinder, MAX_DIAMETER_m, cylinder_on_face, face_gaps, validate_cylinders
 from drake_hand.studies.friction import coulomb_parameters, coulomb_ramp
@@ -86,7 +91,7 @@ def onset_cylinder(finger: Finger, link: int, tendon_onset_N: float, diameter_m:
     if not 1 <= link <= finger.num_links:
         raise InputError(f"unknown link {link}: this finger has links 1..{finger.num_links}")
     _check_diameter(diameter_m)
-    q_onset = finger.free_closing_angles(tendon_onset_N)
+    q_onset = free_closing_within_limits(finger, tendon_onset_N)
     diameter = diameter_m
     while diameter >= SMALLEST_DIAMETER_m:
         cylinder = cylinder_on_face(finger, q_onset, link, contact_at * finger.link_lengths_m[link - 1], diameter)
@@ -105,9 +110,9 @@ def _touches_first_at_onset(finger: Finger, cylinder: Cylinder, link: int, tendo
     except InputError:
         return False
     for tension in np.linspace(0.0, tendon_onset_N, 201)[:-1]:
-        if np.min(face_gaps(finger, finger.free_closing_angles(tension), [cylinder]).gap_m) <= 0.0:
+        if np.min(face_gaps(finger, free_closing_within_limits(finger, tension), [cylinder]).gap_m) <= 0.0:
             return False
-    at_onset = face_gaps(finger, finger.free_closing_angles(tendon_onset_N), [cylinder]).gap_m
+    at_onset = face_gaps(finger, free_closing_within_limits(finger, tendon_onset_N), [cylinder]).gap_m
     others = np.delete(at_onset, link - 1)
     return abs(at_onset[link - 1]) < 1e-12 and bool(np.all(others > 0.0))
 
@@ -126,7 +131,7 @@ def sweep_link(finger: Finger, link: int, *, tendon_onset_N: float = SEC41_ONSET
         forces, tangential, configurations, result = _equilibrium_sweep(finger, cylinder, tensions, mu)
 
     # The article's single-contact readings at the locked onset configuration.
-    q_onset = finger.free_closing_angles(tendon_onset_N)
+    q_onset = free_closing_within_limits(finger, tendon_onset_N)
     locked = {
         rule: contact_forces(finger, np.broadcast_to(q_onset, (points, finger.num_links)), (link,), tensions,
                              reduction=rule).normal_N[:, 0]
@@ -160,7 +165,7 @@ def sweep_link(finger: Finger, link: int, *, tendon_onset_N: float = SEC41_ONSET
 def _equilibrium_sweep(finger: Finger, cylinder: Cylinder, tensions: np.ndarray, mu: float):
     """The equilibrium continued from the free-closing onset configuration, one tendon step at a time."""
     solver = EquilibriumSolver(finger, [cylinder], mu=mu)
-    q = finger.free_closing_angles(tensions[0])
+    q = free_closing_within_limits(finger, tensions[0])
     forces, tangential, configurations = [], [], []
     result: EquilibriumResult | None = None
     for k, tension in enumerate(tensions):
@@ -180,7 +185,7 @@ def _coulomb_sweep(finger: Finger, cylinder: Cylinder, tensions: np.ndarray, par
     if finger.model is None:
         raise InputError("the Coulomb closing needs a finger loaded from its SDF (finger.model)")
     states, result = coulomb_ramp([cylinder], tensions, parameters, model=finger.model,
-                                  q_start=finger.free_closing_angles(tensions[0]))
+                                  q_start=free_closing_within_limits(finger, tensions[0]))
     rows = [_link_rows(finger, contacts) for _, contacts in states]
     return (np.array([normal for normal, _ in rows]), np.array([tangential for _, tangential in rows]),
             np.array([q for q, _ in states]), result)
