@@ -211,3 +211,26 @@ def test_a_contact_at_a_joint_is_reported_there_with_both_links(article_finger):
     simulated = simulate([cylinder], TENDON_N, model=ARTICLE_MODEL, mu=0.0, max_time_s=3.0)
     located = locate_contacts(finger, simulated.q_rad, simulated.contacts)
     assert {1, 2} <= set(forces_by_link(located))
+
+
+def test_a_planned_267_keeps_its_contacts_inside_their_links(article_finger):
+    """`plan --target 2,6,7` on the calibrated finger (60 mm cylinder): the verified closing at the planned
+    placement touches links 2, 6 and 7 each at least the joint zone away from both of the link's joints
+    (distances from the test's own kinematics), the fingertip end excepted."""
+    from drake_hand.optimization.planning import plan_placement
+
+    finger = article_finger
+    plan = plan_placement(finger, 0.06, (2, 6, 7), TENDON_N, box=((0.0, 0.012), (0.042, 0.048)), seed_grid=(3, 3),
+                          programs_per_target=1, find_min_tendon=False, progress=False)
+    assert plan.achievable and plan.placement.contacts == (2, 6, 7) and plan.placement.margin_N > 0
+    cylinder = Cylinder(0.06, plan.placement.center_m)
+    result = solve_equilibrium(finger, [cylinder], TENDON_N)
+    origins, axes = reference_pose(result.q_rad, finger.link_lengths_m)
+    assert sorted(c.link for c in result.contacts) == [2, 6, 7]
+    for contact in result.contacts:
+        j = contact.link - 1
+        along = float((np.asarray(contact.point_m) - origins[j]) @ axes[j])
+        distal_end = np.inf if contact.link == finger.num_links else finger.link_lengths_m[j] - along
+        # 1e-9 m: the solver's constraint tolerance on the program's inner bound.
+        assert min(along, distal_end) >= JOINT_ZONE_m - 1e-9, contact
+        assert contact.links == (contact.link,)

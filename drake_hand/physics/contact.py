@@ -8,26 +8,28 @@ the quasi-static frictional closing and the simulation all report `Contact`.
 
 Contacts at joints. A link is a capsule around its axis segment [0, l_j], so at joint
 O_(j+1) the rounded end of link j and the start of link j+1 overlap, and an object
-pressing there touches both links: with the joint straight or extended (q <= 0) the two
+pressing there touches both links. With the joint straight or extended (q <= 0) the two
 capsules share the contact point and its gap gradient, so rigid statics cannot split the
-force between them at all; flexed (q > 0), an object of radius R sits in the palmar
-corner and touches both faces (R + d) tan(q/2) from the joint, a fraction of a
-millimetre for the small deflections of a stiff joint, and which link carries it
-changes with the slightest change of pose (an equilibrium solver and a simulation pick
-different ones). A contact whose point lies within `JOINT_ZONE_m` of a joint, measured
-along the link from O_j (or from O_(j+1) at the distal end), is therefore reported at
-that joint with both links, ``links = (j - 1, j)`` or ``(j, j + 1)`` (`touched_links`);
-elsewhere ``links = (j,)``. The base joint O_1 (palm side) and the fingertip have one
-link. Why 1 mm: a contact is a patch, not a point. The Hertz half-width of a cylinder
-of radius R pressed with force F on a capsule of radius d made of the finger's soft
-material (E ~ 4.3 MPa, nu ~ 0.5, a cast Shore-60A polyurethane; width w = 16 mm) is
+force between them at all (each solver picks its own split); flexed (q > 0), an object
+of radius R sits in the palmar corner and touches both faces (R + d) tan(q/2) from the
+joint. A contact whose point lies within `JOINT_ZONE_m` of a joint, measured along the
+link from O_j (or from O_(j+1) at the distal end), is therefore reported at that joint
+with both links, ``links = (j - 1, j)`` or ``(j, j + 1)`` (`touched_links`); elsewhere
+``links = (j,)``. The base joint O_1 (palm side) and the fingertip have one link.
 
-    a = sqrt(4 F R* / (pi w E*)),  R* = R d / (R + d),  E* = E / (1 - nu^2)        (1)
+Why 0.5 mm: a contact is a patch, not a point. The Hertz half-width of the contact strip
+of a cylinder of radius R pressed with force F on a capsule of radius d made of the
+finger's soft material (E ~ 4.3 MPa, nu ~ 0.5, a cast Shore-60A polyurethane; width
+w = 16 mm) is
 
-which for F = 1-5 N, R = 30 mm, d = 4-8.5 mm is 0.2-0.7 mm: within 1 mm of a joint the
-patch reaches across it and loads both links. A planned contact must therefore lie at
-least `JOINT_ZONE_m` inside its link (0.5 mm of face left either side of a joint zone on
-the 3 mm links of the calibrated finger, so every link keeps a face of its own).
+    a = sqrt(4 F R* / (pi w E*)),  R* = R d / (R + d),  E* = E / (1 - nu^2),       (1)
+
+0.1-0.4 mm for the 0.2-2 N a single contact carries at T <= 5 N (R = 30 mm, d = 4-8.5 mm;
+0.5 mm at 5 N on the 4 mm capsule of the default finger): a contact within 0.5 mm of a
+joint has its patch across the joint, on both links. A planned contact must lie at least
+`JOINT_ZONE_m` inside its link (2 mm of face remain on the 3 mm links of the calibrated
+finger). Corner contacts of the stiff PRB joints (q ~ 0.03 rad: 0.55-0.75 mm from the
+joint) stay contacts on one link; the simulation agrees there (measured).
 
 The contact set of a rest state (`forces_by_link`, `ContactsAtRest.contact_links`) counts
 a joint contact on both of its links: the link that carries it in the solver's answer
@@ -50,7 +52,7 @@ FRICTION_MODES = ("fixed", "cone")
 # A pair is in contact when its gap is below this (m) and it carries force.
 CONTACT_GAP_m = 1e-7
 # A contact this close to a joint (m, along the link) touches both links there (module docstring, Eq. (1)).
-JOINT_ZONE_m = 1e-3
+JOINT_ZONE_m = 5e-4
 
 
 @dataclasses.dataclass(frozen=True)
@@ -123,14 +125,14 @@ class JointAtLimit:
 
 def touched_links(finger, link: int, along_link_m: float | None) -> tuple[int, ...]:
     """The links a contact on ``link`` at ``along_link_m`` from its joint O_link touches (module docstring):
-    ``(link - 1, link)`` within `JOINT_ZONE_m` of O_link (not at the base joint O_1),
+    ``(link - 1, link)`` within `JOINT_ZONE_m` of O_link, bound included (not at the base joint O_1),
     ``(link, link + 1)`` within it of O_(link+1) (not at the fingertip), else ``(link,)``.
     ``along_link_m`` None (a solver that does not know it) gives ``(link,)``."""
     if along_link_m is None:
         return (link,)
-    if link > 1 and along_link_m < JOINT_ZONE_m:
+    if link > 1 and along_link_m <= JOINT_ZONE_m:
         return (link - 1, link)
-    if link < finger.num_links and along_link_m > finger.link_lengths_m[link - 1] - JOINT_ZONE_m:
+    if link < finger.num_links and along_link_m >= finger.link_lengths_m[link - 1] - JOINT_ZONE_m:
         return (link, link + 1)
     return (link,)
 

@@ -109,7 +109,7 @@ from pydrake.systems.primitives import ConstantVectorSource, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
 from drake_hand.errors import InputError, ModelError
-from drake_hand.physics.contact import Contact, ContactsAtRest, contact_tangent
+from drake_hand.physics.contact import Contact, ContactsAtRest, contact_tangent, locate_contacts
 from drake_hand.physics.model import (
     DEFAULT_MODEL,
     Finger,
@@ -596,7 +596,7 @@ def simulate(
     return SimulationResult(
         q_rad=scene.positions(plant_context),
         tendon_N=float(tendon_N),
-        contacts=tuple(contacts),
+        contacts=locate_contacts(scene.finger, scene.positions(plant_context), contacts),
         settled=settled,
         sim_time_s=float(context.get_time()),
         wall_time_s=wall,
