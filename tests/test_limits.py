@@ -145,6 +145,7 @@ def test_the_tendon_sweep_respects_the_limits(soft_dip):
     assert np.all(sweep.q_rad >= finger.lower_limits_rad - 1e-12)
     # The DIP joint closes freely onto its limit (3.5 N x 4 mm / 0.010 N m/rad = 1.4 rad) and stays there.
     np.testing.assert_allclose(sweep.q_rad[:, 6], DIP_LIMIT_rad, atol=1e-12)
+    assert sweep.at_limit == (7,)
 
 
 def test_region_planes_follow_the_limits(soft_dip):
@@ -234,3 +235,27 @@ def test_a_planned_267_keeps_its_contacts_inside_their_links(article_finger):
         # 1e-9 m: the solver's constraint tolerance on the program's inner bound.
         assert min(along, distal_end) >= JOINT_ZONE_m - 1e-9, contact
         assert contact.links == (contact.link,)
+
+
+def test_equilibrium_json_lists_the_joints_at_a_limit_and_the_joint_contacts(capsys, soft_dip):
+    import json
+
+    from drake_hand.cli import main
+
+    model, _ = soft_dip
+    code = main(["equilibrium", "--model", model, "--diameter", "0.06", "--center", "0.070,0.0445", "--tendon", "5",
+                 "--json"])
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    data = json.loads(out)
+    (joint,) = data["at_limit"]
+    assert joint["link"] == 7 and joint["limit"] == "upper" and joint["limit_rad"] == DIP_LIMIT_rad
+    assert joint["limit_torque_Nm"] < 0
+    assert data["q_rad"][6] == DIP_LIMIT_rad and data["joint_contacts"] == []
+    assert [contact["links"] for contact in data["contacts"]] == [[7]]
+    code = main(["equilibrium", "--model", ARTICLE_MODEL, "--diameter", "0.06", "--center", "0.023,0.0386",
+                 "--json"])
+    data = json.loads(capsys.readouterr()[0])
+    assert code == 0 and data["at_limit"] == []
+    assert [entry["links"] for entry in data["joint_contacts"]] == [[1, 2]]
+    assert data["contact_links"][:2] == [1, 2]

@@ -246,15 +246,18 @@ def contact_tangent(normal: np.ndarray) -> np.ndarray:
     return -(E @ np.asarray(normal, dtype=float))
 
 
-def forces_by_link(contacts: Iterable[Contact]) -> dict[int, float]:
+def forces_by_link(contacts: Iterable[Contact], pressed_N: float | None = None) -> dict[int, float]:
     """Normal force on each touching link (summed over objects), by link.
 
     A contact at a joint touches both of its links: its force counts on the link that
     carries it, and the other link is listed too (with the force of its own contacts, 0 if
     none), so that the set of keys never calls a joint contact a contact on one link.
+    ``pressed_N``: only contacts pressing harder than that count (with their joint partners).
     """
     forces: dict[int, float] = {}
     for contact in contacts:
+        if pressed_N is not None and not contact.normal_force_N > pressed_N:
+            continue
         forces[contact.link] = forces.get(contact.link, 0.0) + contact.normal_force_N
         for link in contact.links:
             forces.setdefault(link, 0.0)

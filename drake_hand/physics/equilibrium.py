@@ -4,7 +4,7 @@ Unknowns: the joint angles q (PRB joints deflect too) and the normal force
 lambda_c of every (link, object) pair c. Conditions, with the gaps phi_c(q) of
 `drake_hand.physics.objects` (palmar faces against cylinders):
 
-    tau(q) + sum_c lambda_c dphi_c/dq - sum_c mu lambda_c J_Pc^T t_c = 0   (equilibrium)
+    tau(q) + sum_c lambda_c dphi_c/dq - sum_c mu lambda_c J_Pc^T t_c = 0   (1, equilibrium)
     phi_c(q) >= 0                                                        (no penetration)
     lambda_c >= 0,  lambda_c phi_c = 0                                   (complementarity)
 
@@ -21,7 +21,7 @@ IPOPT) is what we solve.
 
 Joint limits. Every joint stays inside the model's position limits,
 q_lo,i <= q_i <= q_hi,i: bounds of every program. With them the equilibrium
-equations gain the limits' reaction torques rho_i,
+equations (1) gain the limits' reaction torques rho_i (friction term as in (1)),
 
     tau(q) + sum_c lambda_c dphi_c/dq + rho = 0,                              (2)
     rho_i >= 0 at q_i = q_lo,i,  rho_i <= 0 at q_i = q_hi,i,  rho_i = 0 inside,

@@ -50,6 +50,7 @@ from drake_hand.article import (
 from drake_hand.errors import DrakeHandError, InputError
 from drake_hand.output import contact_label
 from drake_hand.physics.closed_form import contact_forces, validate_contacts
+from drake_hand.physics.contact import forces_by_link
 from drake_hand.physics.model import Finger, check_tendon_N
 from drake_hand.physics.objects import Cylinder, MAX_DIAMETER_m, face_gaps, palm_clearance_m
 from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSolver
@@ -500,7 +501,7 @@ def _close_outcome(finger: Finger, task: tuple) -> GraspOutcome:
         result = solver.close(tendon)
     except DrakeHandError as error:
         return GraspOutcome(center, (), (), str(error).splitlines()[0])
-    forces = {link: force for link, force in result.forces_by_link().items() if force > PRESSED_N}
+    forces = forces_by_link(result.contacts, pressed_N=PRESSED_N)  # a joint contact counts on both links
     return GraspOutcome(center, tuple(forces), tuple(forces.values()))
 
 

@@ -42,7 +42,8 @@ from drake_hand.article import SEC41_FINAL_N, SEC41_FORCES_N, SEC41_ONSET_N
 from drake_hand.errors import InputError
 from drake_hand.output import write_csv_atomic, write_json_atomic, write_text_atomic
 from drake_hand.physics.closed_form import contact_forces
-from drake_hand.physics.equilibrium import EquilibriumResult, EquilibriumSolver, free_closing_within_limits
+from drake_hand.physics.equilibrium import (AT_LIMIT_rad, EquilibriumResult, EquilibriumSolver,
+                                            free_closing_within_limits)
 from drake_hand.physics.model import Finger
 from drake_hand.physics.objects import Cylinder, MAX_DIAMETER_m, cylinder_on_face, face_gaps, validate_cylinders
 from drake_hand.studies.friction import coulomb_parameters, coulomb_ramp
@@ -68,6 +69,7 @@ class LinkSweep:
             None with it: the closed form has no Coulomb friction).
         tangential_N: friction force on every link at every step (K, n), along its tangent.
         friction: the friction model (``fixed`` or ``cone``), mu and eta of the sweep.
+        at_limit: the joints (1-based) resting on a position limit at T_final.
     """
 
     link: int
@@ -80,6 +82,7 @@ class LinkSweep:
     closed_form_check_rel: float | None
     tangential_N: np.ndarray | None = None
     friction: dict | None = None
+    at_limit: tuple[int, ...] = ()
 
 
 def onset_cylinder(finger: Finger, link: int, tendon_onset_N: float, diameter_m: float,
@@ -159,6 +162,8 @@ def sweep_link(finger: Finger, link: int, *, tendon_onset_N: float = SEC41_ONSET
         tangential_N=tangential,
         friction={"model": "coulomb" if coulomb is not None else "fixed ratio", "mu": float(mu),
                   "eta_m": float(eta_m)},
+        at_limit=tuple(i + 1 for i, q in enumerate(configurations[-1])
+                       if min(abs(q - finger.lower_limits_rad[i]), abs(q - finger.upper_limits_rad[i])) <= AT_LIMIT_rad),
     )
 
 
@@ -246,6 +251,7 @@ def summary_rows(sweeps: list[LinkSweep]) -> list[dict]:
             "closed_form_elastic_rule_N": float(sweep.closed_form_elastic_N[-1]),
             "article_N": SEC41_FORCES_N.get(sweep.link),
             "closed_form_check_rel": sweep.closed_form_check_rel,
+            "joints_at_limit": list(sweep.at_limit),
         })
         if sweep.friction is not None and (sweep.friction["mu"] > 0 or sweep.friction["model"] == "coulomb"):
             rows[-1] |= {"friction": sweep.friction,
