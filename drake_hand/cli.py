@@ -379,7 +379,8 @@ def equilibrium(args: argparse.Namespace) -> dict:
                                gravity=args.gravity, solver=args.solver, tendon_steps=args.tendon_steps or 10)
     return {
         **_rest_state(result, cylinders),
-        "at_limit": [joint.as_dict() for joint in result.at_limit],
+        "at_limit": list(result.at_limit),
+        "limit_torque_Nm": {str(joint): torque for joint, torque in sorted(result.limit_torque_Nm.items())},
         "max_penetration_m": result.max_penetration_m,
         "complementarity_Nm": result.complementarity,
         "solver": result.solver,
@@ -451,9 +452,8 @@ def _show_rest(payload: dict, extra: str = "") -> None:
             if len(contact.get("links", ())) == 2 else ""
         print(f"{contact['link']:>4} {contact['object']:>6} {contact['normal_force_N']:>9.4f} "
               f"{contact['tangential_force_N']:>9.4f}  ({x:.2f}, {y:.2f}){mode}{joint}")
-    for joint in payload.get("at_limit", ()):
-        print(f"joint {joint['link']} at its {joint['limit']} limit {joint['limit_rad']:g} rad, "
-              f"limit torque {joint['limit_torque_Nm']:.4g} N m")
+    for joint, torque in payload.get("limit_torque_Nm", {}).items():
+        print(f"joint {joint} at a limit, limit torque {torque:.4g} N m")
     print(f"residual {payload['residual_Nm']:.2e} N m, solver {payload['solver']}{extra}")
     if "largest_violation" in payload:
         print("exact Coulomb check, largest violation: "

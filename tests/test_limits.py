@@ -101,11 +101,10 @@ def test_the_equilibrium_stays_inside_the_limits(soft_dip, limited):
     _, finger = soft_dip
     assert np.all(limited.q_rad <= finger.upper_limits_rad + 1e-12)
     assert np.all(limited.q_rad >= finger.lower_limits_rad - 1e-12)
-    (joint,) = limited.at_limit
-    assert (joint.link, joint.limit, joint.limit_rad) == (7, "upper", DIP_LIMIT_rad)
+    assert limited.at_limit == (7,)
     assert limited.q_rad[6] == DIP_LIMIT_rad
     # An upper limit pushes back (toward extension).
-    assert joint.limit_torque_Nm < 0
+    assert limited.limit_torque_Nm[7] < 0
     assert limited.residual_Nm <= 1e-8
 
 
@@ -248,9 +247,7 @@ def test_equilibrium_json_lists_the_joints_at_a_limit_and_the_joint_contacts(cap
     out, err = capsys.readouterr()
     assert code == 0, err
     data = json.loads(out)
-    (joint,) = data["at_limit"]
-    assert joint["link"] == 7 and joint["limit"] == "upper" and joint["limit_rad"] == DIP_LIMIT_rad
-    assert joint["limit_torque_Nm"] < 0
+    assert data["at_limit"] == [7] and data["limit_torque_Nm"]["7"] < 0
     assert data["q_rad"][6] == DIP_LIMIT_rad and data["joint_contacts"] == []
     assert [contact["links"] for contact in data["contacts"]] == [[7]]
     code = main(["equilibrium", "--model", ARTICLE_MODEL, "--diameter", "0.06", "--center", "0.023,0.0386",

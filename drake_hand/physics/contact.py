@@ -102,27 +102,6 @@ class Contact:
                 for key, value in dataclasses.asdict(self).items() if value is not None}
 
 
-@dataclasses.dataclass(frozen=True)
-class JointAtLimit:
-    """A joint resting on one of its position limits.
-
-    Args:
-        link: the 1-based joint (O_link, at the proximal end of that link).
-        limit: ``lower`` or ``upper``.
-        limit_rad: the limit's angle.
-        limit_torque_Nm: the reaction torque of the limit on the joint (flexion positive):
-            >= 0 at a lower limit, <= 0 at an upper one.
-    """
-
-    link: int
-    limit: str
-    limit_rad: float
-    limit_torque_Nm: float
-
-    def as_dict(self) -> dict:
-        return dataclasses.asdict(self)
-
-
 def touched_links(finger, link: int, along_link_m: float | None) -> tuple[int, ...]:
     """The links a contact on ``link`` at ``along_link_m`` from its joint O_link touches (module docstring):
     ``(link - 1, link)`` within `JOINT_ZONE_m` of O_link, bound included (not at the base joint O_1),

@@ -28,7 +28,7 @@ equations (1) gain the limits' reaction torques rho_i (friction term as in (1)),
 
 the bounds' multipliers of the energy minimisation: a joint at a limit is held
 there by rho_i = -(tau + sum_c lambda_c dphi_c/dq)_i, which the result reports
-(`EquilibriumResult.at_limit`). Equilibria are not unique (a cylinder can be wrapped
+(`EquilibriumResult.at_limit`, `EquilibriumResult.limit_torque_Nm`). Equilibria are not unique (a cylinder can be wrapped
 in several ways), so the solve follows the closing finger: from the open
 finger T is ramped up in steps, and within a step every joint may move at
 most delta per program (a trust box), small enough that no link point moves
@@ -74,8 +74,7 @@ from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue, Ini
 from pydrake.solvers import IpoptSolver, MathematicalProgram, SnoptSolver, SolverOptions
 
 from drake_hand.errors import InputError, SolverError
-from drake_hand.physics.contact import (FRICTION_MODES, Contact, CONTACT_GAP_m, ContactsAtRest, JointAtLimit,
-                                        touched_links)
+from drake_hand.physics.contact import FRICTION_MODES, Contact, CONTACT_GAP_m, ContactsAtRest, touched_links
 from drake_hand.physics.kinematics import applied_torques, chain_pose, gravity_potential_and_gradient
 from drake_hand.physics.model import Finger, check_tendon_N
 from drake_hand.physics.objects import Cylinder, FaceGaps, face_gaps, validate_cylinders
@@ -114,7 +113,8 @@ class EquilibriumResult(ContactsAtRest):
         friction: ``none``, ``fixed`` or ``cone (frictionless equilibrium)``.
         gravity: whether gravity was included.
         solve_time_s: wall time.
-        at_limit: the joints resting on a position limit, with the limit's reaction torque.
+        limit_torque_Nm: rho_i of Eq. (2) of every joint resting on a position limit, by 1-based
+            joint (= its link): >= 0 at a lower limit, <= 0 at an upper one.
     """
 
     q_rad: np.ndarray
@@ -129,14 +129,19 @@ class EquilibriumResult(ContactsAtRest):
     friction: str
     gravity: bool
     solve_time_s: float
-    at_limit: tuple[JointAtLimit, ...] = ()
+    limit_torque_Nm: dict[int, float] = dataclasses.field(default_factory=dict)
+
+    @property
+    def at_limit(self) -> tuple[int, ...]:
+        """The joints (1-based, = their link) resting on a limit."""
+        return tuple(sorted(self.limit_torque_Nm))
 
     @property
     def limit_torques_Nm(self) -> np.ndarray:
         """rho of Eq. (2) at every joint (0 off the limits)."""
         rho = np.zeros(len(self.q_rad))
-        for joint in self.at_limit:
-            rho[joint.link - 1] = joint.limit_torque_Nm
+        for joint, torque in self.limit_torque_Nm.items():
+            rho[joint - 1] = torque
         return rho
 
 
@@ -473,9 +478,7 @@ class EquilibriumSolver:
                 ))
         mu = self.mu if friction_on else 0.0
         rho = self._limit_torques(q, tendon_N, forces, held, mu)
-        at_limit = tuple(JointAtLimit(link=i + 1, limit="upper" if limit == self.upper_rad[i] else "lower",
-                                      limit_rad=float(limit), limit_torque_Nm=float(rho[i]))
-                         for i, limit in sorted(held.items()))
+        limit_torque = {i + 1: float(rho[i]) for i in sorted(held)}
         residual = float(np.max(np.abs(self.residual(q, tendon_N, forces) + rho)))
         friction = "none" if not self.mu else self.friction if self.friction == "fixed" \
             else "cone (frictionless equilibrium, admissible in every cone)"
@@ -492,7 +495,7 @@ class EquilibriumSolver:
             friction=friction,
             gravity=self.gravity,
             solve_time_s=elapsed,
-            at_limit=at_limit,
+            limit_torque_Nm=limit_torque,
         )
 
 
