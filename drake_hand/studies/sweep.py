@@ -16,6 +16,11 @@ history gives the force against the tendon directly (its ramp steps land on the
 sweep's tensions); ``friction="fixed"`` with mu > 0 is the article's fixed ratio in
 the equilibrium solver.
 
+Joint limits: the free closing stops each joint at its limit (q_i = clip(T r_i / k_i,
+q_lo,i, q_hi,i), `drake_hand.physics.equilibrium.free_closing_within_limits`), so the
+onset configuration, the placement check and the start of every closing lie inside the
+model's limits, and the equilibrium keeps them there (its bounds).
+
 Beside it stand two closed-form readings of the article's single-contact
 model at the locked onset configuration: the ``contact`` rule f_j = tau_j / l_j^x
 (Eq. (9) on row and column j; tau_j = (T - T_onset) r_j there, because the
@@ -37,7 +42,8 @@ from drake_hand.article import SEC41_FINAL_N, SEC41_FORCES_N, SEC41_ONSET_N
 from drake_hand.errors import InputError
 from drake_hand.output import write_csv_atomic, write_json_atomic, write_text_atomic
 from drake_hand.physics.closed_form import contact_forces
-from drake_hand.physics.equilibrium import EquilibriumResult, EquilibriumSolver
+from drake_hand.physics.equilibrium import (AT_LIMIT_rad, EquilibriumResult, EquilibriumSolver,
+                                            free_closing_within_limits)
 from drake_hand.physics.model import Finger
 from drake_hand.physics.objects import Cylinder, MAX_DIAMETER_m, cylinder_on_face, face_gaps, validate_cylinders
 from drake_hand.studies.friction import coulomb_parameters, coulomb_ramp
@@ -63,6 +69,7 @@ class LinkSweep:
             None with it: the closed form has no Coulomb friction).
         tangential_N: friction force on every link at every step (K, n), along its tangent.
         friction: the friction model (``fixed`` or ``cone``), mu and eta of the sweep.
+        at_limit: the joints (1-based) resting on a position limit at T_final.
     """
 
     link: int
@@ -75,6 +82,7 @@ class LinkSweep:
     closed_form_check_rel: float | None
     tangential_N: np.ndarray | None = None
     friction: dict | None = None
+    at_limit: tuple[int, ...] = ()
 
 
 def onset_cylinder(finger: Finger, link: int, tendon_onset_N: float, diameter_m: float,
@@ -86,7 +94,7 @@ def onset_cylinder(finger: Finger, link: int, tendon_onset_N: float, diameter_m:
     if not 1 <= link <= finger.num_links:
         raise InputError(f"unknown link {link}: this finger has links 1..{finger.num_links}")
     _check_diameter(diameter_m)
-    q_onset = finger.free_closing_angles(tendon_onset_N)
+    q_onset = free_closing_within_limits(finger, tendon_onset_N)
     diameter = diameter_m
     while diameter >= SMALLEST_DIAMETER_m:
         cylinder = cylinder_on_face(finger, q_onset, link, contact_at * finger.link_lengths_m[link - 1], diameter)
@@ -105,9 +113,9 @@ def _touches_first_at_onset(finger: Finger, cylinder: Cylinder, link: int, tendo
     except InputError:
         return False
     for tension in np.linspace(0.0, tendon_onset_N, 201)[:-1]:
-        if np.min(face_gaps(finger, finger.free_closing_angles(tension), [cylinder]).gap_m) <= 0.0:
+        if np.min(face_gaps(finger, free_closing_within_limits(finger, tension), [cylinder]).gap_m) <= 0.0:
             return False
-    at_onset = face_gaps(finger, finger.free_closing_angles(tendon_onset_N), [cylinder]).gap_m
+    at_onset = face_gaps(finger, free_closing_within_limits(finger, tendon_onset_N), [cylinder]).gap_m
     others = np.delete(at_onset, link - 1)
     return abs(at_onset[link - 1]) < 1e-12 and bool(np.all(others > 0.0))
 
@@ -126,7 +134,7 @@ def sweep_link(finger: Finger, link: int, *, tendon_onset_N: float = SEC41_ONSET
         forces, tangential, configurations, result = _equilibrium_sweep(finger, cylinder, tensions, mu)
 
     # The article's single-contact readings at the locked onset configuration.
-    q_onset = finger.free_closing_angles(tendon_onset_N)
+    q_onset = free_closing_within_limits(finger, tendon_onset_N)
     locked = {
         rule: contact_forces(finger, np.broadcast_to(q_onset, (points, finger.num_links)), (link,), tensions,
                              reduction=rule).normal_N[:, 0]
@@ -154,13 +162,15 @@ def sweep_link(finger: Finger, link: int, *, tendon_onset_N: float = SEC41_ONSET
         tangential_N=tangential,
         friction={"model": "coulomb" if coulomb is not None else "fixed ratio", "mu": float(mu),
                   "eta_m": float(eta_m)},
+        at_limit=tuple(i + 1 for i, q in enumerate(configurations[-1])
+                       if min(abs(q - finger.lower_limits_rad[i]), abs(q - finger.upper_limits_rad[i])) <= AT_LIMIT_rad),
     )
 
 
 def _equilibrium_sweep(finger: Finger, cylinder: Cylinder, tensions: np.ndarray, mu: float):
     """The equilibrium continued from the free-closing onset configuration, one tendon step at a time."""
     solver = EquilibriumSolver(finger, [cylinder], mu=mu)
-    q = finger.free_closing_angles(tensions[0])
+    q = free_closing_within_limits(finger, tensions[0])
     forces, tangential, configurations = [], [], []
     result: EquilibriumResult | None = None
     for k, tension in enumerate(tensions):
@@ -180,7 +190,7 @@ def _coulomb_sweep(finger: Finger, cylinder: Cylinder, tensions: np.ndarray, par
     if finger.model is None:
         raise InputError("the Coulomb closing needs a finger loaded from its SDF (finger.model)")
     states, result = coulomb_ramp([cylinder], tensions, parameters, model=finger.model,
-                                  q_start=finger.free_closing_angles(tensions[0]))
+                                  q_start=free_closing_within_limits(finger, tensions[0]))
     rows = [_link_rows(finger, contacts) for _, contacts in states]
     return (np.array([normal for normal, _ in rows]), np.array([tangential for _, tangential in rows]),
             np.array([q for q, _ in states]), result)
@@ -241,6 +251,7 @@ def summary_rows(sweeps: list[LinkSweep]) -> list[dict]:
             "closed_form_elastic_rule_N": float(sweep.closed_form_elastic_N[-1]),
             "article_N": SEC41_FORCES_N.get(sweep.link),
             "closed_form_check_rel": sweep.closed_form_check_rel,
+            "joints_at_limit": list(sweep.at_limit),
         })
         if sweep.friction is not None and (sweep.friction["mu"] > 0 or sweep.friction["model"] == "coulomb"):
             rows[-1] |= {"friction": sweep.friction,
