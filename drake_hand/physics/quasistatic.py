@@ -34,7 +34,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from drake_hand.errors import InputError
-from drake_hand.physics.contact import Contact, ContactsAtRest, contact_tangent
+from drake_hand.physics.contact import Contact, ContactsAtRest, contact_tangent, touched_links
 from drake_hand.physics.contact_solver import (
     DRIVES,
     EDGE_TOLERANCE,
@@ -248,7 +248,8 @@ class QuasistaticSolver:
             tangential_force_N=-float(contact.friction_N[:2] @ tangent),
             point_m=(float(contact.point_m[0]), float(contact.point_m[1])), along_link_m=along,
             on_face=bool(1e-9 < along < length - 1e-9),
-            rolling_moment_Nm=-contact.rolling_moment_Nm * float(rolling_axis[2]), mode=contact.mode)
+            rolling_moment_Nm=-contact.rolling_moment_Nm * float(rolling_axis[2]), mode=contact.mode,
+            links=touched_links(self.finger, contact.link, along))
         return record, -float(contact.slip_m[:2] @ tangent)
 
     def _result(self, rest: RestState) -> QuasistaticResult:
