@@ -149,6 +149,7 @@ class HandContact:
         point_m: the contact point on the hand's surface (3,).
         normal: unit n (3,).
         mode: ``sticking``, ``sliding`` or ``separated`` (None if the solver does not say).
+        links: the digit's links the contact touches (`touched_links`; the palm: ``(0,)``); default ``(link,)``.
     """
 
     digit: str
@@ -158,6 +159,10 @@ class HandContact:
     point_m: tuple[float, float, float]
     normal: tuple[float, float, float]
     mode: str | None = None
+    links: tuple[int, ...] = ()
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "links", tuple(int(link) for link in self.links) or (int(self.link),))
 
     @property
     def force_N(self) -> np.ndarray:

@@ -35,7 +35,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable, SpatialInertia
 
 from drake_hand.errors import InputError
-from drake_hand.physics.contact import HandContact
+from drake_hand.physics.contact import HandContact, touched_links
 from drake_hand.physics.contact_solver import (
     PALM,
     ContactParameters,
@@ -102,7 +102,8 @@ class HandGraspResult:
         servo_rad: per active digit with servos, their joint angles (the thumb's abduction).
         tendon_N: per active digit, its final tension.
         contacts: loaded contacts (digit, 1-based link; ``palm`` link 0), by digit then link.
-        contact_links: per active digit (and ``palm`` if it touches), its loaded links.
+        contact_links: per active digit (and ``palm`` if it touches), the links its loaded contacts touch
+            (both links of a contact at a joint).
         object_center_m: the cylinder's centre at rest (3,).
         object_axis: its axis at rest (3,).
         object_displacement_m: centre at rest minus centre placed (3,).
@@ -174,11 +175,13 @@ class HandGraspResult:
         return np.array([c.normal for c in self.contacts]).reshape(-1, 3)
 
     def forces_by_link(self, digit: str) -> dict[int, float]:
-        """Normal force on each loaded link of ``digit`` (N)."""
+        """Normal force on each loaded link of ``digit`` (N); the other link of a contact at a joint with 0 N."""
         forces: dict[int, float] = {}
         for contact in self.contacts:
             if contact.digit == digit:
                 forces[contact.link] = forces.get(contact.link, 0.0) + contact.normal_force_N
+                for link in contact.links:
+                    forces.setdefault(link, 0.0)
         return dict(sorted(forces.items()))
 
     def as_dict(self) -> dict:
@@ -417,7 +420,10 @@ class HandGraspSolver:
         contacts = tuple(HandContact(digit=c.chain, link=c.link, normal_force_N=c.normal_force_N,
                                      friction_N=tuple(float(v) for v in c.friction_N),
                                      point_m=tuple(float(v) for v in c.point_m),
-                                     normal=tuple(float(v) for v in c.normal), mode=c.mode) for c in ordered)
+                                     normal=tuple(float(v) for v in c.normal), mode=c.mode,
+                                     links=(0,) if c.chain == PALM else
+                                     touched_links(self.hand.digit(c.chain).finger, c.link, c.along_m))
+                         for c in ordered)
         # The hand Jacobian at rest: the contact points' velocities w.r.t. the joints.
         self._core._set_state(rest.q_rad)
         world = self.plant.world_frame()
@@ -435,7 +441,7 @@ class HandGraspSolver:
         hand_jacobian = np.vstack(rows) if rows else np.zeros((0, nj))
         contact_links: dict[str, tuple[int, ...]] = {}
         for name in (*self.digits, PALM):
-            links = tuple(sorted({c.link for c in contacts if c.digit == name}))
+            links = tuple(sorted({link for c in contacts if c.digit == name for link in c.links}))
             if name != PALM or links:
                 contact_links[name] = links
         q_rad, servo_rad = {}, {}
