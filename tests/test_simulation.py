@@ -82,7 +82,7 @@ def test_tendon_system_is_the_gradient_of_the_tendon_length(finger):
     routing = yaml.safe_load((models_directory() / "finger.tendons.yaml").read_text())["joints"]
     radii = {entry["name"]: entry["pulley_radius_m"] for entry in routing}
     scene = build_scene([placed(finger, 0.06, 0.045, 0.011)], 5.0)
-    tendon = scene.diagram.GetSubsystemByName("tendon")
+    tendon = scene.diagram.GetSubsystemByName("finger_tendon")
     context = tendon.CreateDefaultContext()
     tendon.get_input_port(0).FixValue(context, [3.0])
     u = tendon.get_output_port(0).Eval(context)

@@ -1,44 +1,26 @@
-"""The hand grasping a cylinder in a discrete Drake simulation (SAP, point contact).
+"""The hand grasping an object in the SAP simulation: thin entry points over `drake_hand.physics.simulation`.
 
 The hand SDF (`drake_hand.physics.hand_model`, palm welded with the palm frame P at the
-world origin, so palm-frame and world vectors are the same numbers) and a cylinder
-(`GraspCylinder`: a Drake ``Cylinder`` of its diameter, length and pose, proximity
-properties copied from a finger link's, so a hand-object pair is two equal springs in
-series with the SDF's friction; visual too) in a discrete `MultibodyPlant`, as the single
-finger's simulation (`drake_hand.physics.simulation`) does it, with what it established:
-
-* one tendon per digit, each its own `TendonActuation` (the finger's system: tension ->
-  T dL/dq on the digit's joint actuators) fed by a ramp 0 -> T over ``ramp_time_s``, then
-  held; the thumb's abduction is not on its tendon (its gradient entry is 0) and is held
-  by its servo, the SDF spring of that joint;
-* every joint spring (hinges, pseudo-rigid-body joints, the abduction servo) is moved
-  into the solver as its actuator's PD law (Kp = k, Kd = 0 about the rest angle, the
-  `RevoluteSpring` zeroed in the context), which SAP integrates implicitly: the PRB
-  joints' modes (omega ~ 1e4 rad/s) are far beyond an explicit step's reach;
-* ``kLagged`` contact approximation with the finger's stiction tolerance; contact
-  forces, normals and points come from the plant's `ContactResults`.
-
-Fixed object: the cylinder is a collision body welded to the world; gravity is off by
-default (the kinetostatics' setting). Free object: a floating body of the cylinder's mass
-and inertia on a `QuaternionFloatingJoint`; gravity is a world vector, by default
-`GLASS_GRAVITY_P_m_per_s2` (along the cylinder's default axis, the thumb on top).
+world origin, so palm-frame and world vectors are the same numbers) goes through the
+project's one simulation builder and run loop (`build_simulation`, `SimulationRun`,
+`SettleRule`; their module docstring derives the tendon (1), the implicit springs (2), the
+friction creep (3), the creep rate (4), the settle rule (5) and the residual (6)): five
+digits, each its tendon (the thumb's abduction off it, held by its servo: the SDF spring
+of that joint), a palm, and the object (`GraspCylinder`, or any object `scene_object`
+takes: a pydrake shape, a pose and a mass) fixed (welded to the world) or free (a
+floating body). Gravity is off for a fixed object by default (the kinetostatics'
+setting); a free one falls along `GLASS_GRAVITY_P_m_per_s2` (its default axis, the thumb
+on top).
 
 Free-object protocol. The object must stay where it was placed while the hand closes (a
 robot arm holds it there), then be let go. Its floating joint is *locked* during the
-closing (`Joint.Lock`: SAP keeps the joint's velocities zero as a constraint, so the
-object is held exactly, with no arm spring to tune and no second plant to copy the hand's
-state into) and unlocked at the release time: once the hand has come to rest after the
-ramp (joint speeds below ``rest_speed_rad_per_s`` over `REST_WINDOW_s`) or at
-``ramp_time_s + max_closing_s``. From then on the object moves under gravity and the
+closing (`Joint.Lock`: SAP keeps the joint's velocities zero as a constraint) and
+unlocked at the release time: once the closing meets the settle rule (5) after the ramp,
+or at ``ramp_time_s + max_closing_s``. From then on the object moves under gravity and the
 contact forces for ``hold_time_s``; it is *held* when its displacement from the placed
-pose stays below ``held_displacement_m`` to the end. A dropped object stops the run.
-
-Settling, and friction's creep. SAP regularises friction (`drake_hand.physics.simulation`
-explains it): a sticking contact slips at ~sigma w f_t dt, so with friction the joints
-and the object creep slowly and may never fall below the rest speeds. A run that ends
-with them above the thresholds reports ``settled: False`` with the speeds in
-``unsettled_reason`` (the creep, honestly) rather than failing; only a run that blows up
-(non-finite state, or joint speeds above `UNSTABLE_SPEED_rad_per_s`) raises `SolverError`.
+pose stays below ``held_displacement_m`` to the end; *settled* when, in addition, rule (5)
+holds at the end. A dropped object stops the run. A run that blows up (non-finite state,
+or joint speeds above `UNSTABLE_SPEED_rad_per_s`) raises `SolverError`.
 
 Grasp quality in simulation: `resisted_force` holds the free object as above, then, for
 each of +-x, +-y, +-z of the palm frame, restores the held state and ramps an external
@@ -49,33 +31,18 @@ One ramp per direction (six runs from one closing); the answer is within
 rate x `sample_period_s` of the sampled onset, and a dynamic overshoot of about
 rate (6 m x / rate)^(1/3) can add to it (the object needs time to travel x once it slips).
 It is not the friction capacity alone: under a push the grasp also tilts and the digits
-yield (measured on the tests' 50 mm grasp: +y 3.3 N, -y 2.1 N, against mu sum f_n = 4.0 N).
+yield (~200 N/m across the axis): the answer is "the force that moves it 5 mm".
 
 The hand starts relaxed (every joint at its spring's rest angle); an object overlapping
 the relaxed hand by more than `OVERLAP_m` is refused with an `InputError`.
 
-Performance and contact model (measured on the shared 2-core machine at load ~2, one
-process; the tests' grasps: fixed 60 mm, free 50 mm of 50 g, fingers 5 N, thumb 20 N,
-mu 0.5). Building the diagram takes 0.2-0.4 s. Point contact: the SDF declares no
-hydroelastic properties, and point contact is what the quasi-static solvers model.
-
-* ``contact_approximation="lagged"`` (default; Hunt-Crossley with the SDF's stiffness,
-  as the finger's simulation), time step 1 ms: fixed 1.3 s simulated in 0.8-1.1 s of wall
-  time, free (closing, release, 1 s of hold) 1.6 s in 1.0-1.2 s; penetrations are F/k
-  (4 um at 2.6 N). Neither quite reaches the rest speed 1e-2 rad/s: the distal links and
-  the thumb stick-slip (spikes to 0.2 rad/s, 1.0-1.1e-2 rad/s at the end), reported in
-  ``unsettled_reason``. SAP's near-rigid threshold (0 or Drake's 1) changes nothing here.
-* time step: 2 ms is 1.3x faster but loses the free grasp (the object drops); 0.5 ms
-  settles the free grasp (4.7e-3 rad/s) at 2.4x the cost of 1 ms, the fixed one not.
-* ``"sap"`` settles both (fixed 0.5 s wall, free 1.3 s) but only because its near-rigid
-  regularisation softens the gram-scale links' contacts 100-1000x (penetrations 0.3-2.7 mm
-  at 0.1-2.4 N; 0.01-0.13 mm with the threshold at 0): not the SDF's contact.
-* ``"similar"``: joints at 0.2-0.5 rad/s at the end, no better.
-
-The push test of the free 50 mm grasp (5 N/s, 5 mm, 10 N cap): +x 0.95, -x 0.85, +y 3.7,
--y 2.5, +z 1.4, -z 6.1 N (mu sum f_n = 4.0 N), 3.3 s of wall time for the six ramps.
-Across the axis the 5 mm are reached by the digits yielding as much as by slipping (the
-grasp is ~200 N/m stiff there): the answer is "the force that moves it 5 mm".
+Contact model and step (the tests' grasps: fixed 60 mm, free 50 mm of 50 g, fingers 5 N,
+thumb 20 N, mu 0.5; measured numbers in docs/simulation.md). Point contact (the SDF
+declares no hydroelastic properties, and point contact is what the quasi-static solvers
+model), ``contact_approximation="lagged"`` with the SDF's stiffness, dt = 1 ms. ``"sap"``
+rests sooner only because its near-rigid regularisation softens the gram-scale links'
+contacts 100-1000x (penetrations 0.3-2.7 mm at 0.1-2.4 N): not the SDF's contact. A 2 ms
+step loses the free grasp (the object drops).
 """
 
 from __future__ import annotations
@@ -87,73 +54,45 @@ from collections.abc import Sequence
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.geometry import Cylinder as CylinderShape
-from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, ProximityProperties, Role, RoleAssign
-from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.math import RigidTransform
 from pydrake.multibody.math import SpatialForce
-from pydrake.multibody.plant import (
-    AddMultibodyPlantSceneGraph,
-    ContactModel,
-    CoulombFriction,
-    DiscreteContactApproximation,
-    ExternallyAppliedSpatialForce,
-    MultibodyPlant,
-)
-from pydrake.multibody.tree import (
-    ForceElementIndex,
-    JacobianWrtVariable,
-    MultibodyForces,
-    PdControllerGains,
-    QuaternionFloatingJoint,
-    RevoluteSpring,
-    SpatialInertia,
-)
-from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
-from pydrake.systems.primitives import ConstantVectorSource, TrajectorySource
-from pydrake.trajectories import PiecewisePolynomial
+from pydrake.multibody.plant import ExternallyAppliedSpatialForce
+from pydrake.systems.framework import BasicVector, LeafSystem
 
-from drake_hand.errors import InputError, ModelError, SolverError
+from drake_hand.errors import InputError
 from drake_hand.physics.contact import HandContact
 from drake_hand.physics.hand_model import (
     HAND_MODEL,
     PALM_BODY,
     GLASS_GRAVITY_P_m_per_s2,
-    Hand,
     add_hand,
     digit_tensions,
     load_hand,
 )
-from drake_hand.physics.objects import GraspCylinder, held_limit_m
+from drake_hand.physics.objects import Cylinder, GraspCylinder, held_limit_m
 from drake_hand.physics.simulation import (
+    AT_LIMIT_rad,  # noqa: F401  (re-exported: the hand's name for it)
+    CONTACT_APPROXIMATIONS,  # noqa: F401
+    DEFAULT_CONTACT_APPROXIMATION,
+    OVERLAP_m,  # noqa: F401
     REST_WINDOW_s,
-    STICTION_TOLERANCE_m_per_s,
-    TendonActuation,
+    SLIDING_CONE_FRACTION,  # noqa: F401
+    UNSTABLE_SPEED_rad_per_s,  # noqa: F401
+    Scene,
+    SettleRule,
+    SimulatedDigit,
+    SimulatedModel,
+    SimulationRun,
+    build_simulation,
+    cylinder_pose,  # noqa: F401
+    scene_object,
+    unsettled_reason,
 )
 
 HAND_TIME_STEP_s = 1e-3
-# SAP's discrete contact approximations by name (module docstring: why "lagged").
-CONTACT_APPROXIMATIONS = {"sap": DiscreteContactApproximation.kSap,
-                          "lagged": DiscreteContactApproximation.kLagged,
-                          "similar": DiscreteContactApproximation.kSimilar}
-DEFAULT_CONTACT_APPROXIMATION = "lagged"
-OBJECT_NAME = "grasp_cylinder"
-OBJECT_JOINT = "grasp_cylinder_free"
-# A joint faster than this is no creep or closing motion (a closing finger moves at
-# ~10 rad/s): the step has blown up.
-UNSTABLE_SPEED_rad_per_s = 1e4
 # Palm-frame axes of the push test, in this order.
 PUSH_DIRECTIONS = {"+x": (1.0, 0.0, 0.0), "-x": (-1.0, 0.0, 0.0), "+y": (0.0, 1.0, 0.0),
                    "-y": (0.0, -1.0, 0.0), "+z": (0.0, 0.0, 1.0), "-z": (0.0, 0.0, -1.0)}
-# An object placed deeper than this into the relaxed hand is refused (an initial overlap
-# would start the simulation with a large contact force).
-OVERLAP_m = 1e-3
-# A contact whose friction is at least this fraction of mu f_n is on the cone: "sliding"
-# (SAP's sticking contacts creep well inside it, at 0.8 mu f_n and less; see simulation.py).
-SLIDING_CONE_FRACTION = 0.99
-# A joint this close to a position limit is taken to rest on it.
-AT_LIMIT_rad = 1e-3
-_OBJECT_COLOR = np.array([0.8, 0.75, 0.6, 0.6])
 
 
 def _positive(name: str, value) -> float:
@@ -162,10 +101,16 @@ def _positive(name: str, value) -> float:
     return float(value)
 
 
-def cylinder_pose(cylinder: GraspCylinder) -> RigidTransform:
-    """X_PC: the cylinder's frame (z along its axis, origin at its centre) in the palm frame."""
-    return RigidTransform(RotationMatrix.MakeFromOneVector(np.asarray(cylinder.axis), 2),
-                          np.asarray(cylinder.center_m))
+def hand_model(model: str = HAND_MODEL) -> SimulatedModel:
+    """The hand for `build_simulation`: its five digits (the hand's order) and its palm."""
+    hand = load_hand(model)
+
+    def add(plant) -> list[SimulatedDigit]:
+        add_hand(plant, model)
+        return [SimulatedDigit(digit.name, plant.GetModelInstanceByName(digit.instance), digit.finger)
+                for digit in hand.digits]
+
+    return SimulatedModel(add, "drake_hand_hand_grasp", palm_body=PALM_BODY)
 
 
 class ObjectPush(LeafSystem):
@@ -200,200 +145,11 @@ class ObjectPush(LeafSystem):
         output.set_value([push])
 
 
-@dataclasses.dataclass
-class HandScene:
-    """The grasp diagram and what is needed to read it (see `build_hand_scene`)."""
-
-    diagram: object
-    plant: MultibodyPlant
-    scene_graph: object
-    hand: Hand
-    cylinder: GraspCylinder
-    free: bool
-    tendon_N: dict[str, float]
-    time_step_s: float
-    ramp_time_s: float
-    object_geometry: object
-    object_body: object = None
-    object_joint: object = None
-    push: ObjectPush | None = None
-    visualizer: MeshcatVisualizer | None = None
-    springs: tuple = ()
-    body_labels: dict = dataclasses.field(default_factory=dict)
-    joint_index: dict = dataclasses.field(default_factory=dict)
-    hand_velocity_index: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0, dtype=int))
-
-    def prepare(self, plant_context) -> None:
-        """The relaxed hand (every joint at its spring's rest angle, within its limits) and the
-        `RevoluteSpring`s zeroed whose law the actuators' PD gains carry (module docstring)."""
-        for spring in self.springs:
-            joint = spring.joint()
-            angle = float(np.clip(spring.default_nominal_angle(), joint.position_lower_limits()[0],
-                                  joint.position_upper_limits()[0]))
-            joint.set_angle(plant_context, angle)
-            spring.SetStiffness(plant_context, 0.0)
-
-    def check_no_overlap(self, plant_context) -> None:
-        """Raises InputError when the placed object overlaps the relaxed hand by more than `OVERLAP_m`."""
-        query = self.plant.get_geometry_query_input_port().Eval(plant_context)
-        inspector = query.inspector()
-        overlaps = []
-        for pair in query.ComputePointPairPenetration():
-            if self.object_geometry not in (pair.id_A, pair.id_B) or pair.depth <= OVERLAP_m:
-                continue
-            other = pair.id_B if pair.id_A == self.object_geometry else pair.id_A
-            body = self.plant.GetBodyFromFrameId(inspector.GetFrameId(other))
-            digit, link = self.body_labels.get(body.index(), ("palm", 0))
-            overlaps.append((pair.depth, "the palm" if digit == "palm" else f"{digit} link {link}"))
-        if self.object_body is None:
-            # A welded object and the palm are both fixed to the world: their pair is filtered
-            # out of contact, so measure the palm's overlap directly.
-            palm = self.plant.GetBodyByName(PALM_BODY)
-            for geometry in self.plant.GetCollisionGeometriesForBody(palm):
-                depth = -query.ComputeSignedDistancePairClosestPoints(self.object_geometry, geometry).distance
-                if depth > OVERLAP_m:
-                    overlaps.append((depth, "the palm"))
-        if overlaps:
-            listed = ", ".join(f"{where} by {depth * 1e3:.1f} mm" for depth, where in sorted(overlaps, reverse=True))
-            raise InputError(f"the cylinder overlaps the relaxed hand ({listed}): place it clear of the hand "
-                             "(centre at least R above the palmar face)")
-
-    def digit_positions(self, plant_context) -> dict[str, np.ndarray]:
-        """Per digit its tendon joints' angles in article order (the thumb's without abduction)."""
-        q = self.plant.GetPositions(plant_context)
-        return {name: q[index].copy() for name, index in self.joint_index.items()}
-
-    def joint_angles(self, plant_context) -> dict[str, dict[str, float]]:
-        """Per digit every joint's angle by joint name (the thumb's abduction too)."""
-        angles = {}
-        for digit in self.hand.digits:
-            instance = self.plant.GetModelInstanceByName(digit.instance)
-            angles[digit.name] = {self.plant.get_joint(index).name():
-                                  float(self.plant.get_joint(index).GetOnePosition(plant_context))
-                                  for index in self.plant.GetJointIndices(instance)
-                                  if self.plant.get_joint(index).num_positions() == 1}
-        return angles
-
-    def object_pose(self, plant_context) -> RigidTransform:
-        if self.object_body is None:
-            return cylinder_pose(self.cylinder)
-        return self.object_body.EvalPoseInWorld(plant_context)
-
-    def max_joint_speed(self, plant_context) -> float:
-        v = self.plant.GetVelocities(plant_context)[self.hand_velocity_index]
-        return float(np.max(np.abs(v))) if v.size else 0.0
-
-    def object_speed_m_per_s(self, plant_context) -> float:
-        """|v| of the object's centre plus |w| R (the fastest point of its side)."""
-        if self.object_body is None:
-            return 0.0
-        V = self.object_body.EvalSpatialVelocityInWorld(plant_context)
-        return float(np.linalg.norm(V.translational()) + np.linalg.norm(V.rotational()) * self.cylinder.radius_m)
-
-    def pair_mu(self, hand_geometry) -> float:
-        """The hand-object friction of a hand geometry's pair, combined as Drake does: 2 mu_a mu_b / (mu_a + mu_b)."""
-        inspector = self.scene_graph.model_inspector()
-
-        def mu_of(geometry) -> float:
-            properties = inspector.GetProximityProperties(geometry)
-            if properties is None or not properties.HasProperty("material", "coulomb_friction"):
-                return 0.0
-            return float(properties.GetProperty("material", "coulomb_friction").dynamic_friction())
-
-        a, b = mu_of(hand_geometry), mu_of(self.object_geometry)
-        return 0.0 if a + b == 0 else 2 * a * b / (a + b)
-
-    def _pairs(self, plant_context):
-        """(label, force on the object, normal hand -> object, point, hand body index, pair mu, slip speed)
-        per hand-object point pair."""
-        results = self.plant.get_contact_results_output_port().Eval(plant_context)
-        for i in range(results.num_point_pair_contacts()):
-            info = results.point_pair_contact_info(i)
-            pair = info.point_pair()
-            # contact_force() acts on body B; nhat_BA_W points from B into A.
-            if pair.id_A == self.object_geometry:
-                body, force, normal, other = info.bodyB_index(), -info.contact_force(), pair.nhat_BA_W, pair.id_B
-            elif pair.id_B == self.object_geometry:
-                body, force, normal, other = info.bodyA_index(), info.contact_force(), -pair.nhat_BA_W, pair.id_A
-            else:
-                continue  # digit-digit contact
-            yield (self.body_labels.get(body, ("palm", 0)), np.asarray(force), np.asarray(normal),
-                   np.asarray(info.contact_point()), body, self.pair_mu(other), info.slip_speed())
-
-    def contacts(self, plant_context) -> list[HandContact]:
-        """One `HandContact` per touching (digit, link), its point pairs summed (palm frame = world)."""
-        totals: dict[tuple[str, int], list] = {}
-        mu_of: dict[tuple[str, int], float] = {}
-        for label, force, normal, point, _, mu, _ in self._pairs(plant_context):
-            mu_of[label] = mu
-            entry = totals.setdefault(label, [np.zeros(3), np.zeros(3), np.zeros(3), 0])
-            entry[0] += force
-            # Normals weighted by their normal force (a unit weight keeps a force-free pair's normal).
-            entry[1] += normal * (1.0 + max(float(force @ normal), 0.0) * 1e6)
-            entry[2] += point
-            entry[3] += 1
-        order = {name: i for i, name in enumerate(self.hand.digit_names)}
-        contacts = []
-        for (digit, link), (force, normal_sum, point_sum, count) in sorted(
-                totals.items(), key=lambda item: (order.get(item[0][0], len(order)), item[0][1])):
-            normal = normal_sum / np.linalg.norm(normal_sum)
-            normal_force = float(force @ normal)
-            friction = force - normal_force * normal
-            mu = mu_of[(digit, link)]
-            mode = None  # frictionless: neither sticks nor slides in the Coulomb sense
-            if mu > 0:
-                saturated = np.linalg.norm(friction) >= SLIDING_CONE_FRACTION * mu * max(normal_force, 0.0)
-                mode = "sliding" if saturated else "sticking"
-            contacts.append(HandContact(digit=digit, link=link, normal_force_N=normal_force,
-                                        friction_N=tuple(float(v) for v in friction),
-                                        point_m=tuple(float(v) for v in point_sum / count),
-                                        normal=tuple(float(v) for v in normal), mode=mode))
-        return contacts
-
-    def max_slip_speed_m_per_s(self, plant_context) -> float:
-        return max((slip for *_, slip in self._pairs(plant_context)), default=0.0)
-
-    def joints_at_limit(self, plant_context) -> tuple[tuple[str, str], ...]:
-        """(digit, joint) of every hand joint within `AT_LIMIT_rad` of a position limit."""
-        at_limit = []
-        for digit in self.hand.digits:
-            instance = self.plant.GetModelInstanceByName(digit.instance)
-            for index in self.plant.GetJointIndices(instance):
-                joint = self.plant.get_joint(index)
-                if joint.num_positions() != 1:
-                    continue
-                q = joint.GetOnePosition(plant_context)
-                if (q > joint.position_upper_limits()[0] - AT_LIMIT_rad
-                        or q < joint.position_lower_limits()[0] + AT_LIMIT_rad):
-                    at_limit.append((digit.name, joint.name()))
-        return tuple(at_limit)
-
-    def residual_Nm(self, plant_context) -> float:
-        """max |B u + tau_elements + sum_c J_c^T F_c| over the hand's joints, all from the plant.
-
-        Joints at a limit (whose reaction SAP does not report) are left out, as are
-        contact between digits and joint damping (d v).
-        """
-        plant = self.plant
-        zero = np.zeros(plant.num_velocities())
-        forces = MultibodyForces(plant)
-        plant.CalcForceElementsContribution(plant_context, forces)
-        tau = (plant.CalcInverseDynamics(plant_context, zero, MultibodyForces(plant))
-               - plant.CalcInverseDynamics(plant_context, zero, forces))
-        tau = tau + plant.MakeActuationMatrix() @ plant.get_net_actuation_output_port().Eval(plant_context)
-        world = plant.world_frame()
-        for _, force, _, point, body_index, _, _ in self._pairs(plant_context):
-            frame = plant.get_body(body_index).body_frame()
-            p_BoC_B = frame.CalcPoseInWorld(plant_context).inverse() @ point
-            J = plant.CalcJacobianTranslationalVelocity(plant_context, JacobianWrtVariable.kV, frame, p_BoC_B,
-                                                        world, world)
-            tau = tau - J.T @ force
-        limited = set()
-        for digit, name in self.joints_at_limit(plant_context):
-            limited.add(plant.GetJointByName(name, plant.GetModelInstanceByName(
-                self.hand.digit(digit).instance)).velocity_start())
-        rows = [v for v in self.hand_velocity_index if v not in limited]
-        return float(np.max(np.abs(tau[rows]))) if rows else 0.0
+def _add_push(builder, plant, bodies) -> ObjectPush:
+    pusher = builder.AddSystem(ObjectPush(bodies[0].index()))
+    pusher.set_name("object_push")
+    builder.Connect(pusher.get_output_port(0), plant.get_applied_spatial_force_input_port())
+    return pusher
 
 
 def build_hand_scene(
@@ -409,156 +165,199 @@ def build_hand_scene(
     push: bool = False,
     contact_approximation: str = DEFAULT_CONTACT_APPROXIMATION,
     meshcat=None,
-) -> HandScene:
-    """The diagram: the hand (palm at the world origin) and the cylinder, one tendon per digit.
+    **options,
+) -> Scene:
+    """The hand's diagram (`build_simulation` of `hand_model`) with one object, one tendon per digit.
 
     Args:
-        cylinder: the object, in the palm frame.
+        cylinder: the object in the palm frame (a `GraspCylinder`, or what `scene_object` takes).
         tendon_N: one tension for every digit, or a dict digit name -> tension (others 0).
-        free: a floating object of the cylinder's mass, else welded to the world.
+        free: a floating object of its mass, else welded to the world.
         gravity_m_per_s2: the world's gravity; None: `GLASS_GRAVITY_P_m_per_s2` when free,
             none when fixed.
         mu: the hand-object friction (overrides the ``mu`` of every hand geometry, the
-            palm's too, and the object's); None: the SDF's (the object copies a finger
-            link's).
+            palm's too, and the object's); None: the SDF's (the object copies a finger link's).
         push: add an `ObjectPush` on the free object (for `resisted_force`).
-        contact_approximation: one of `CONTACT_APPROXIMATIONS` (module docstring).
+        contact_approximation: one of `CONTACT_APPROXIMATIONS`.
         meshcat: add a MeshcatVisualizer and a ContactVisualizer (force arrows) there.
+        options: to `build_simulation` (``stiction_tolerance_m_per_s``, ``near_rigid_threshold``, ...).
     """
-    if not isinstance(cylinder, GraspCylinder):
-        raise InputError(f"the object must be a GraspCylinder, got {type(cylinder).__name__}")
-    if mu is not None and (isinstance(mu, bool) or not isinstance(mu, (int, float)) or not math.isfinite(mu)
-                           or mu < 0):
-        raise InputError(f"mu must be a finite number >= 0, got {mu!r}")
-    time_step_s = _positive("time_step_s", time_step_s)
-    if time_step_s > 0.01:
-        raise InputError(f"time_step_s must be <= 0.01 s, got {time_step_s}")
-    if isinstance(ramp_time_s, bool) or not isinstance(ramp_time_s, (int, float)) or not 0 <= ramp_time_s < 60:
-        raise InputError(f"ramp_time_s must be in [0, 60) s, got {ramp_time_s!r}")
+    if isinstance(cylinder, Cylinder):
+        raise InputError("the hand's object is a GraspCylinder or a GraspObject (palm frame), not the finger's "
+                         "Cylinder")
     if push and not free:
         raise InputError("an external push needs a free object (free=True)")
-    if contact_approximation not in CONTACT_APPROXIMATIONS:
-        raise InputError(f"contact_approximation must be one of {list(CONTACT_APPROXIMATIONS)}, "
-                         f"got {contact_approximation!r}")
+    item = scene_object(cylinder, free=free)
     hand = load_hand(model)
     tensions = digit_tensions(tendon_N, hand.digit_names)
     if gravity_m_per_s2 is None:
         gravity_m_per_s2 = GLASS_GRAVITY_P_m_per_s2 if free else (0.0, 0.0, 0.0)
-    gravity = np.asarray(gravity_m_per_s2, dtype=float)
-    if gravity.shape != (3,) or not np.all(np.isfinite(gravity)):
-        raise InputError(f"gravity must be a finite 3-vector (m/s^2), got {gravity_m_per_s2!r}")
+    return build_simulation(hand_model(model), [item], tensions, gravity_m_per_s2=gravity_m_per_s2, mu=mu,
+                            time_step_s=time_step_s, ramp_time_s=ramp_time_s,
+                            contact_approximation=contact_approximation, push=_add_push if push else None,
+                            meshcat=meshcat, contact_arrows=True, **options)
 
-    builder = DiagramBuilder()
-    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step_s)
-    hand_instances = add_hand(plant, model)
-    plant.mutable_gravity_field().set_gravity_vector(gravity)
-    plant.set_contact_model(ContactModel.kPoint)
-    plant.set_discrete_contact_approximation(CONTACT_APPROXIMATIONS[contact_approximation])
-    plant.set_stiction_tolerance(STICTION_TOLERANCE_m_per_s)
 
-    inspector = scene_graph.model_inspector()
-    source = plant.get_source_id()
-    first = hand.digits[0]
-    link_geometries = plant.GetCollisionGeometriesForBody(
-        plant.GetBodyByName(first.finger.link_names[0], plant.GetModelInstanceByName(first.instance)))
-    if not link_geometries or inspector.GetProximityProperties(link_geometries[0]) is None:
-        raise ModelError(f"{model}: {first.instance} {first.finger.link_names[0]} has no collision geometry "
-                         "with proximity properties (the object copies them)")
+def hand_contacts(scene: Scene, plant_context) -> list[HandContact]:
+    """One `HandContact` per touching (digit, link), digits in the hand's order (palm frame = world)."""
+    return [HandContact(digit=c.digit, link=c.link, normal_force_N=c.normal_force_N,
+                        friction_N=tuple(float(v) for v in c.friction_N), point_m=tuple(float(v) for v in c.point_m),
+                        normal=tuple(float(v) for v in c.normal), mode=c.mode)
+            for c in scene.contacts(plant_context)]
 
-    def with_mu(properties) -> ProximityProperties:
-        properties = ProximityProperties(properties)
-        if mu is not None:
-            properties.UpdateProperty("material", "coulomb_friction", CoulombFriction(mu, mu))
-        return properties
 
-    if mu is not None:
-        for instance in hand_instances:
-            for index in plant.GetBodyIndices(instance):
-                for geometry in plant.GetCollisionGeometriesForBody(plant.get_body(index)):
-                    scene_graph.AssignRole(source, geometry, with_mu(inspector.GetProximityProperties(geometry)),
-                                           RoleAssign.kReplace)
-    properties = with_mu(inspector.GetProximityProperties(link_geometries[0]))
-    shape = CylinderShape(cylinder.radius_m, cylinder.length_m)
-    X_PC = cylinder_pose(cylinder)
-    body = joint = None
-    if free:
-        instance = plant.AddModelInstance(OBJECT_NAME)
-        inertia = SpatialInertia.SolidCylinderWithMass(cylinder.mass_kg, cylinder.radius_m, cylinder.length_m,
-                                                       np.array([0.0, 0.0, 1.0]))
-        body = plant.AddRigidBody(OBJECT_NAME, instance, inertia)
-        joint = plant.AddJoint(QuaternionFloatingJoint(OBJECT_JOINT, plant.world_frame(), body.body_frame()))
-        geometry = plant.RegisterCollisionGeometry(body, RigidTransform(), shape, OBJECT_NAME, properties)
-        plant.RegisterVisualGeometry(body, RigidTransform(), shape, f"{OBJECT_NAME}_visual", _OBJECT_COLOR)
-    else:
-        geometry = plant.RegisterCollisionGeometry(plant.world_body(), X_PC, shape, OBJECT_NAME, properties)
-        plant.RegisterVisualGeometry(plant.world_body(), X_PC, shape, f"{OBJECT_NAME}_visual", _OBJECT_COLOR)
-    plant.Finalize()
-    if free:
-        joint.SetDefaultPose(X_PC)
+def _hand_sampler(X_WO0: RigidTransform):
+    def sample(scene: Scene, plant_context, t: float) -> HandSample:
+        X = scene.object_pose(plant_context)
+        rotation = X.rotation() @ X_WO0.rotation().inverse()
+        return HandSample(time_s=t, q_by_digit=scene.digit_positions(plant_context),
+                          object_center_m=tuple(float(v) for v in X.translation()),
+                          object_rotation=rotation.matrix(), contacts=tuple(hand_contacts(scene, plant_context)))
+    return sample
 
-    springs_by_joint = {}
-    for index in range(plant.num_force_elements()):
-        element = plant.get_force_element(ForceElementIndex(index))
-        if isinstance(element, RevoluteSpring):
-            springs_by_joint[(element.joint().model_instance(), element.joint().name())] = element
-    springs, joint_index, body_labels, velocity_index = [], {}, {}, []
-    palm = plant.GetBodyByName(PALM_BODY)
-    body_labels[palm.index()] = ("palm", 0)
-    for digit in hand.digits:
-        instance = plant.GetModelInstanceByName(digit.instance)
-        desired = []
-        for index in plant.GetJointActuatorIndices(instance):
-            actuator = plant.get_joint_actuator(index)
-            spring = springs_by_joint.get((instance, actuator.joint().name()))
-            if spring is None:
-                raise ModelError(f"{model}: joint {digit.instance}/{actuator.joint().name()} has an actuator but no "
-                                 "spring (the simulation carries each spring in its actuator's PD law)")
-            actuator.set_controller_gains(PdControllerGains(p=spring.default_stiffness(), d=0.0))
-            desired.append(spring.default_nominal_angle())
-            springs.append(spring)
-        rest = builder.AddSystem(ConstantVectorSource(np.concatenate([desired, np.zeros(len(desired))])))
-        rest.set_name(f"{digit.name}_spring_rest_angles")
-        builder.Connect(rest.get_output_port(), plant.get_desired_state_input_port(instance))
-        tendon = builder.AddSystem(TendonActuation(plant, instance, digit.finger))
-        tendon.set_name(f"{digit.name}_tendon")
-        breaks = [0.0, max(float(ramp_time_s), 1e-9), max(float(ramp_time_s), 1e-9) + 1e6]
-        tension = tensions[digit.name]
-        source_system = builder.AddSystem(TrajectorySource(
-            PiecewisePolynomial.FirstOrderHold(breaks, np.array([[0.0, tension, tension]]))))
-        source_system.set_name(f"{digit.name}_tendon_source")
-        builder.Connect(source_system.get_output_port(), tendon.get_input_port(0))
-        builder.Connect(tendon.get_output_port(0), plant.get_actuation_input_port(instance))
-        joint_index[digit.name] = np.array([plant.GetJointByName(name, instance).position_start()
-                                            for name in digit.finger.joint_names])
-        for link, name in enumerate(digit.finger.link_names, start=1):
-            body_labels[plant.GetBodyByName(name, instance).index()] = (digit.name, link)
-        for joint_i in plant.GetJointIndices(instance):
-            hand_joint = plant.get_joint(joint_i)
-            velocity_index.extend(range(hand_joint.velocity_start(),
-                                        hand_joint.velocity_start() + hand_joint.num_velocities()))
-    pusher = None
-    if push:
-        pusher = builder.AddSystem(ObjectPush(body.index()))
-        pusher.set_name("object_push")
-        builder.Connect(pusher.get_output_port(0), plant.get_applied_spatial_force_input_port())
-    visualizer = None
-    if meshcat is not None:
-        from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams
 
-        parameters = MeshcatVisualizerParams()
-        parameters.role = Role.kIllustration
-        visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, parameters)
-        contact_parameters = ContactVisualizerParams()
-        contact_parameters.newtons_per_meter = 50.0  # 1 N drawn 20 mm long
-        contact_parameters.radius = 0.001
-        ContactVisualizer.AddToBuilder(builder, plant, meshcat, contact_parameters)
-    diagram = builder.Build()
-    diagram.set_name("drake_hand_hand_grasp")
-    return HandScene(diagram=diagram, plant=plant, scene_graph=scene_graph, hand=hand, cylinder=cylinder,
-                     free=bool(free), tendon_N=tensions, time_step_s=time_step_s, ramp_time_s=float(ramp_time_s),
-                     object_geometry=geometry, object_body=body, object_joint=joint, push=pusher,
-                     visualizer=visualizer, springs=tuple(springs), body_labels=body_labels,
-                     joint_index=joint_index, hand_velocity_index=np.array(sorted(velocity_index), dtype=int))
+def _grasp(scene: Scene, run: SimulationRun, *, max_closing_s: float, hold_time_s: float,
+           held_displacement_m: float, rule: SettleRule) -> dict:
+    """Closes the hand (object locked when free), releases a free object, holds; see the module docstring."""
+    closing_end = scene.ramp_time_s + max_closing_s
+    info = {"release_time_s": None, "held": None}
+    joint = scene.object_joints[0]
+    if joint is None:
+        info["settled"] = run.run_until_rest(closing_end, scene.ramp_time_s, rule)
+        return info
+    joint.Lock(run.plant_context)
+    run.run_until_rest(closing_end, scene.ramp_time_s, rule)
+    joint.Unlock(run.plant_context)
+    info["release_time_s"] = run.time_s
+
+    def dropped() -> bool:
+        return float(np.linalg.norm(run.displacement()[0])) > held_displacement_m
+
+    # Hold for the whole hold time (a slow slip shows only over time); stop once dropped.
+    end = run.time_s + hold_time_s
+    settled = False
+    run.quiet_since = None
+    while run.time_s < end - 1e-9:
+        run.step()
+        if dropped():
+            break
+        settled = run.quiet(rule, info["release_time_s"])
+    info["held"] = not dropped()
+    info["settled"] = settled and info["held"]
+    return info
+
+
+def _rule(rest_speed_rad_per_s, rest_object_speed_m_per_s, settle_rule) -> SettleRule:
+    if settle_rule is not None:
+        return settle_rule
+    if rest_object_speed_m_per_s is None:
+        return SettleRule(joint_speed_rad_per_s=rest_speed_rad_per_s)
+    return SettleRule(creep_rate_m_per_s=rest_object_speed_m_per_s, joint_speed_rad_per_s=rest_speed_rad_per_s)
+
+
+def simulate_hand_grasp(
+    cylinder: GraspCylinder,
+    tendon_N,
+    *,
+    model: str = HAND_MODEL,
+    free: bool = False,
+    gravity_m_per_s2=None,
+    mu: float | None = None,
+    time_step_s: float = HAND_TIME_STEP_s,
+    ramp_time_s: float = 0.3,
+    max_closing_s: float = 1.0,
+    hold_time_s: float = 0.5,
+    held_displacement_m: float | None = None,
+    rest_speed_rad_per_s: float | None = None,
+    rest_object_speed_m_per_s: float | None = None,
+    sample_period_s: float = 0.01,
+    contact_approximation: str = DEFAULT_CONTACT_APPROXIMATION,
+    record: bool = False,
+    meshcat=None,
+    settle_rule: SettleRule | None = None,
+    **options,
+) -> HandSimulationResult:
+    """Simulates the hand closing on ``cylinder`` (fixed, or free under gravity); see the module docstring.
+
+    Args:
+        tendon_N: one tension (N) for every digit, or a dict digit name -> tension.
+        free: a free object of its mass, locked while the hand closes, then released and
+            held for ``hold_time_s``.
+        gravity_m_per_s2: world gravity (None: `GLASS_GRAVITY_P_m_per_s2` free, none fixed).
+        mu: hand-object friction (None: the SDF's).
+        ramp_time_s: the tendons rise from 0 over this time, then stay.
+        max_closing_s: after the ramp, the longest wait for the settle rule (then a fixed
+            grasp ends, a free object is released anyway).
+        held_displacement_m: "held" threshold on the free object's displacement (None: its radius,
+            `drake_hand.physics.objects.held_limit_m`).
+        rest_speed_rad_per_s: an extra joint-speed bound of the settle rule (None: none).
+        rest_object_speed_m_per_s: the settle rule's creep-rate bound (None: the default,
+            `drake_hand.physics.simulation.CREEP_RATE_BOUND_m_per_s`).
+        settle_rule: the whole rule instead (`SettleRule`).
+        contact_approximation: one of `CONTACT_APPROXIMATIONS`.
+        record: keep a `HandSample` every sample period in ``trajectory`` (for
+            `drake_hand.viz.hand_recording`).
+        meshcat: publish there (MeshcatVisualizer and contact-force arrows); with
+            ``record`` the run is also recorded in Meshcat (``meshcat.StaticHtml()`` after).
+        options: to `build_simulation` (``stiction_tolerance_m_per_s``, ``near_rigid_threshold``, ...).
+    """
+    _, _, result, _ = _simulate(
+        cylinder, tendon_N, dict(max_closing_s=max_closing_s, hold_time_s=hold_time_s,
+                                 held_displacement_m=held_limit_m(cylinder, held_displacement_m),
+                                 sample_period_s=sample_period_s),
+        _rule(rest_speed_rad_per_s, rest_object_speed_m_per_s, settle_rule),
+        record=record, meshcat=meshcat, model=model, free=free, gravity_m_per_s2=gravity_m_per_s2, mu=mu,
+        time_step_s=time_step_s, ramp_time_s=ramp_time_s, contact_approximation=contact_approximation, **options)
+    return result
+
+
+def _simulate(cylinder, tendon_N, run_settings: dict, rule: SettleRule, *, record: bool = False, meshcat=None,
+              **scene_options) -> tuple[Scene, SimulationRun, HandSimulationResult, dict]:
+    """Builds the scene (``scene_options`` of `build_hand_scene`) and runs one grasp (`_grasp` with the checked
+    ``run_settings``); returns the scene, the run, its result and the checked settings."""
+    parameters = {name: _positive(name, value) for name, value in run_settings.items()}
+    started = time.perf_counter()
+    scene = build_hand_scene(cylinder, tendon_N, meshcat=meshcat, **scene_options)
+    built = time.perf_counter()
+    if meshcat is not None and record:
+        meshcat.StartRecording()
+    X_WO0 = scene.objects[0].X_WO
+    run = SimulationRun(scene, parameters["sample_period_s"], _hand_sampler(X_WO0) if record else None,
+                        check_overlap=True)
+    info = _grasp(scene, run, max_closing_s=parameters["max_closing_s"], hold_time_s=parameters["hold_time_s"],
+                  held_displacement_m=parameters["held_displacement_m"], rule=rule)
+    wall = time.perf_counter() - built
+    if meshcat is not None and record:
+        meshcat.StopRecording()
+        meshcat.PublishRecording()
+    result = _result(cylinder, scene, run, info, parameters["held_displacement_m"], rule, wall, built - started)
+    return scene, run, result, parameters
+
+
+def _result(cylinder, scene: Scene, run: SimulationRun, info: dict, held_displacement_m: float, rule: SettleRule,
+            wall_s: float, build_s: float) -> HandSimulationResult:
+    plant_context = run.plant_context
+    displacement, angle = run.displacement()
+    status = run.status(rule)
+    settled = bool(info["settled"])
+    reason = None
+    if info["held"] is False:
+        reason = (f"the object dropped: it moved {np.linalg.norm(displacement) * 1e3:.1f} mm, beyond "
+                  f"{held_displacement_m * 1e3:g} mm, {run.time_s - info['release_time_s']:.2f} s after release")
+    elif not settled:
+        reason = unsettled_reason(status, rule, run.time_s, scene.friction)
+    return HandSimulationResult(
+        cylinder=cylinder, free=scene.object_bodies[0] is not None, tendon_N=dict(scene.tendon_N),
+        contacts=tuple(hand_contacts(scene, plant_context)), q_rad=scene.digit_positions(plant_context),
+        joints_rad=scene.joint_angles(plant_context), joints_at_limit=scene.joints_at_limit(plant_context),
+        settled=settled, unsettled_reason=reason, max_joint_speed_rad_per_s=status["max_joint_speed_rad_per_s"],
+        object_speed_m_per_s=status["object_speed_m_per_s"], max_slip_speed_m_per_s=status["max_slip_speed_m_per_s"],
+        residual_Nm=scene.residual_Nm(plant_context), object_displacement_m=displacement,
+        object_rotation_rad=angle, held=info["held"], held_displacement_m=held_displacement_m,
+        release_time_s=info["release_time_s"], sim_time_s=run.time_s, wall_time_s=wall_s, build_time_s=build_s,
+        time_step_s=scene.time_step_s, trajectory=tuple(run.trajectory),
+        creep_rate_m_per_s=status["creep_rate_m_per_s"], settle_rule=status["settle_rule"],
+        contact_approximation=scene.approximation)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -587,7 +386,7 @@ class HandSimulationResult:
     """The end of a simulated grasp.
 
     Args:
-        cylinder: the object as placed (palm frame).
+        cylinder: the object as placed (palm frame), as given.
         free: whether it was a free object.
         tendon_N: tension per digit.
         contacts: every touching (digit, link) with the object, palm frame, digits in the
@@ -598,9 +397,8 @@ class HandSimulationResult:
             flexion, MCP, IP).
         joints_rad: per digit every joint's angle by joint name (with the abduction).
         joints_at_limit: (digit, joint) resting on a position limit at the end.
-        settled: the hand's joints (and a free object) stayed below the rest speeds over
-            `REST_WINDOW_s` at the end.
-        unsettled_reason: why not (the creep's speeds), None when settled.
+        settled: the settle rule (5) held at the end (``settle_rule``), and a free object was held.
+        unsettled_reason: why not (the creep's speeds, or the drop), None when settled.
         max_joint_speed_rad_per_s: the fastest hand joint at the end.
         object_speed_m_per_s: the free object's fastest surface point at the end (0 fixed).
         max_slip_speed_m_per_s: the fastest slip of a hand-object contact at the end.
@@ -616,6 +414,9 @@ class HandSimulationResult:
         build_time_s: wall-clock time of building the diagram.
         time_step_s: the plant's step.
         trajectory: `HandSample`s every sample period when asked (``record``), for recordings.
+        creep_rate_m_per_s: c of (4) at the end (every moving body's fastest point).
+        settle_rule: the rule (`SettleRule.as_dict`).
+        contact_approximation: Drake's discrete approximation used.
     """
 
     cylinder: GraspCylinder
@@ -641,6 +442,9 @@ class HandSimulationResult:
     build_time_s: float
     time_step_s: float
     trajectory: tuple[HandSample, ...] = ()
+    creep_rate_m_per_s: float = math.nan
+    settle_rule: dict = dataclasses.field(default_factory=dict)
+    contact_approximation: str = DEFAULT_CONTACT_APPROXIMATION
 
     @property
     def object_displacement_norm_m(self) -> float:
@@ -666,7 +470,10 @@ class HandSimulationResult:
             "q_rad": {name: [float(v) for v in q] for name, q in self.q_rad.items()},
             "joints_rad": {name: dict(angles) for name, angles in self.joints_rad.items()},
             "joints_at_limit": [list(pair) for pair in self.joints_at_limit],
+            "at_limit": [list(pair) for pair in self.joints_at_limit],
             "settled": self.settled, "unsettled_reason": self.unsettled_reason,
+            "creep_rate_m_per_s": self.creep_rate_m_per_s, "settle_rule": dict(self.settle_rule),
+            "contact_approximation": self.contact_approximation,
             "max_joint_speed_rad_per_s": self.max_joint_speed_rad_per_s,
             "object_speed_m_per_s": self.object_speed_m_per_s,
             "max_slip_speed_m_per_s": self.max_slip_speed_m_per_s, "residual_Nm": self.residual_Nm,
@@ -677,226 +484,6 @@ class HandSimulationResult:
             "sim_time_s": self.sim_time_s, "wall_time_s": self.wall_time_s, "build_time_s": self.build_time_s,
             "time_step_s": self.time_step_s,
         }
-
-
-class _Run:
-    """A simulator on a `HandScene`, advanced in samples with the checks every run shares."""
-
-    def __init__(self, scene: HandScene, sample_period_s: float, record: bool):
-        self.scene = scene
-        self.simulator = Simulator(scene.diagram)
-        self.context = self.simulator.get_mutable_context()
-        self.plant_context = scene.plant.GetMyContextFromRoot(self.context)
-        scene.prepare(self.plant_context)
-        scene.check_no_overlap(self.plant_context)
-        self.sample_period_s = sample_period_s
-        self.record = record
-        self.trajectory = []
-        self.X_WO0 = scene.object_pose(self.plant_context)
-        self.sample()
-
-    @property
-    def time_s(self) -> float:
-        return float(self.context.get_time())
-
-    def displacement(self, X_WO0: RigidTransform | None = None) -> tuple[np.ndarray, float]:
-        X0 = X_WO0 or self.X_WO0
-        X = self.scene.object_pose(self.plant_context)
-        angle = (X0.rotation().inverse() @ X.rotation()).ToAngleAxis().angle()
-        return X.translation() - X0.translation(), float(angle)
-
-    def step(self) -> None:
-        """Advances one sample; raises SolverError when the state blows up."""
-        scene, plant_context = self.scene, self.plant_context
-        t = self.time_s + self.sample_period_s
-        try:
-            self.simulator.AdvanceTo(t)
-        except RuntimeError as error:
-            first = str(error).strip().splitlines()[0] if str(error).strip() else repr(error)
-            raise SolverError(f"the hand simulation failed at t = {t:.3f} s (time step {scene.time_step_s:g} s): "
-                              f"{first}") from None
-        v = scene.plant.GetVelocities(plant_context)
-        speed = scene.max_joint_speed(plant_context)
-        if not np.all(np.isfinite(v)) or speed > UNSTABLE_SPEED_rad_per_s:
-            raise SolverError(f"the hand simulation is unstable at t = {t:.3f} s (joint speed {speed:.3g} rad/s, "
-                              f"time step {scene.time_step_s:g} s): lower time_step_s")
-        self.sample()
-
-    def sample(self) -> None:
-        """Records a `HandSample` when recording."""
-        scene, plant_context = self.scene, self.plant_context
-        if self.record:
-            X = scene.object_pose(plant_context)
-            rotation = X.rotation() @ self.X_WO0.rotation().inverse()
-            self.trajectory.append(HandSample(
-                time_s=self.time_s, q_by_digit=scene.digit_positions(plant_context),
-                object_center_m=tuple(float(v) for v in X.translation()), object_rotation=rotation.matrix(),
-                contacts=tuple(scene.contacts(plant_context))))
-
-    def at_rest(self, rest_speed_rad_per_s: float, rest_object_speed_m_per_s: float) -> bool:
-        return (self.scene.max_joint_speed(self.plant_context) < rest_speed_rad_per_s
-                and self.scene.object_speed_m_per_s(self.plant_context) < rest_object_speed_m_per_s)
-
-    def run_until_rest(self, end_s: float, earliest_s: float, rest_speed_rad_per_s: float,
-                       rest_object_speed_m_per_s: float, stop=None) -> bool:
-        """Advances to rest (after ``earliest_s``, over REST_WINDOW_s) or ``end_s``; True at rest.
-
-        ``stop()`` returning True ends the run early (not at rest).
-        """
-        quiet_since = None
-        while self.time_s < end_s - 1e-9:
-            self.step()
-            if stop is not None and stop():
-                return False
-            if self.time_s >= earliest_s - 1e-9 and self.at_rest(rest_speed_rad_per_s, rest_object_speed_m_per_s):
-                quiet_since = self.time_s if quiet_since is None else quiet_since
-                if self.time_s - quiet_since >= REST_WINDOW_s - 1e-9:
-                    return True
-            else:
-                quiet_since = None
-        return False
-
-
-def _check_run_parameters(**values) -> dict[str, float]:
-    return {name: _positive(name, value) for name, value in values.items()}
-
-
-def _grasp(scene: HandScene, *, max_closing_s: float, hold_time_s: float, held_displacement_m: float,
-           rest_speed_rad_per_s: float, rest_object_speed_m_per_s: float, sample_period_s: float,
-           record: bool) -> tuple[_Run, dict]:
-    """Closes the hand (object locked when free), releases a free object, holds; see the module docstring."""
-    run = _Run(scene, sample_period_s, record)
-    closing_end = scene.ramp_time_s + max_closing_s
-    info = {"release_time_s": None, "held": None}
-    if not scene.free:
-        settled = run.run_until_rest(closing_end, scene.ramp_time_s, rest_speed_rad_per_s, math.inf)
-        info["settled"] = settled
-        return run, info
-    scene.object_joint.Lock(run.plant_context)
-    run.run_until_rest(closing_end, scene.ramp_time_s, rest_speed_rad_per_s, math.inf)
-    scene.object_joint.Unlock(run.plant_context)
-    info["release_time_s"] = run.time_s
-
-    def dropped() -> bool:
-        return float(np.linalg.norm(run.displacement()[0])) > held_displacement_m
-
-    # Hold for the whole hold time (a slow slip shows only over time); stop once dropped.
-    end = run.time_s + hold_time_s
-    settled = False
-    quiet_since = None
-    while run.time_s < end - 1e-9:
-        run.step()
-        if dropped():
-            break
-        if run.at_rest(rest_speed_rad_per_s, rest_object_speed_m_per_s):
-            quiet_since = run.time_s if quiet_since is None else quiet_since
-            settled = run.time_s - quiet_since >= REST_WINDOW_s - 1e-9
-        else:
-            quiet_since, settled = None, False
-    info["held"] = not dropped()
-    info["settled"] = settled and info["held"]
-    return run, info
-
-
-def simulate_hand_grasp(
-    cylinder: GraspCylinder,
-    tendon_N,
-    *,
-    model: str = HAND_MODEL,
-    free: bool = False,
-    gravity_m_per_s2=None,
-    mu: float | None = None,
-    time_step_s: float = HAND_TIME_STEP_s,
-    ramp_time_s: float = 0.3,
-    max_closing_s: float = 1.0,
-    hold_time_s: float = 0.5,
-    held_displacement_m: float | None = None,
-    rest_speed_rad_per_s: float = 1e-2,
-    rest_object_speed_m_per_s: float = 1e-3,
-    sample_period_s: float = 0.01,
-    contact_approximation: str = DEFAULT_CONTACT_APPROXIMATION,
-    record: bool = False,
-    meshcat=None,
-) -> HandSimulationResult:
-    """Simulates the hand closing on ``cylinder`` (fixed, or free under gravity); see the module docstring.
-
-    Args:
-        tendon_N: one tension (N) for every digit, or a dict digit name -> tension.
-        free: a free object of the cylinder's mass, locked while the hand closes, then
-            released and held for ``hold_time_s``.
-        gravity_m_per_s2: world gravity (None: `GLASS_GRAVITY_P_m_per_s2` free, none fixed).
-        mu: hand-object friction (None: the SDF's).
-        ramp_time_s: the tendons rise from 0 over this time, then stay.
-        max_closing_s: after the ramp, the longest wait for the hand to come to rest (then a
-            fixed grasp ends, a free object is released anyway).
-        held_displacement_m: "held" threshold on the free object's displacement (None: its radius,
-            `drake_hand.physics.objects.held_limit_m`).
-        rest_speed_rad_per_s, rest_object_speed_m_per_s: the rest speeds.
-        contact_approximation: SAP's contact model, one of `CONTACT_APPROXIMATIONS`.
-        record: keep a `HandSample` every sample period in ``trajectory`` (for
-            `drake_hand.viz.hand_recording`).
-        meshcat: publish there (MeshcatVisualizer and contact-force arrows); with
-            ``record`` the run is also recorded in Meshcat (``meshcat.StaticHtml()`` after).
-    """
-    _, _, result, _ = _simulate(
-        cylinder, tendon_N, dict(max_closing_s=max_closing_s, hold_time_s=hold_time_s,
-                                 held_displacement_m=held_limit_m(cylinder, held_displacement_m),
-                                 rest_speed_rad_per_s=rest_speed_rad_per_s,
-                                 rest_object_speed_m_per_s=rest_object_speed_m_per_s, sample_period_s=sample_period_s),
-        record=record, meshcat=meshcat, model=model, free=free, gravity_m_per_s2=gravity_m_per_s2, mu=mu,
-        time_step_s=time_step_s, ramp_time_s=ramp_time_s, contact_approximation=contact_approximation)
-    return result
-
-
-def _simulate(cylinder: GraspCylinder, tendon_N, run_settings: dict, *, record: bool = False, meshcat=None,
-              **scene_options) -> tuple[HandScene, _Run, HandSimulationResult, dict]:
-    """Builds the scene (``scene_options`` of `build_hand_scene`) and runs one grasp (`_grasp` with the checked
-    ``run_settings``); returns the scene, the run, its result and the checked settings."""
-    parameters = _check_run_parameters(**run_settings)
-    started = time.perf_counter()
-    scene = build_hand_scene(cylinder, tendon_N, meshcat=meshcat, **scene_options)
-    built = time.perf_counter()
-    if meshcat is not None and record:
-        meshcat.StartRecording()
-    run, info = _grasp(scene, record=record, **parameters)
-    wall = time.perf_counter() - built
-    if meshcat is not None and record:
-        meshcat.StopRecording()
-        meshcat.PublishRecording()
-    result = _result(scene, run, info, parameters["held_displacement_m"], parameters["rest_speed_rad_per_s"],
-                     parameters["rest_object_speed_m_per_s"], wall, built - started)
-    return scene, run, result, parameters
-
-
-def _result(scene: HandScene, run: _Run, info: dict, held_displacement_m: float, rest_speed_rad_per_s: float,
-            rest_object_speed_m_per_s: float, wall_s: float, build_s: float) -> HandSimulationResult:
-    plant_context = run.plant_context
-    displacement, angle = run.displacement()
-    speed = scene.max_joint_speed(plant_context)
-    object_speed = scene.object_speed_m_per_s(plant_context)
-    slip = scene.max_slip_speed_m_per_s(plant_context)
-    settled = bool(info["settled"])
-    reason = None
-    if info["held"] is False:
-        reason = (f"the object dropped: it moved {np.linalg.norm(displacement) * 1e3:.1f} mm, beyond "
-                  f"{held_displacement_m * 1e3:g} mm, {run.time_s - info['release_time_s']:.2f} s after release")
-    elif not settled:
-        reason = (f"at {run.time_s:.2f} s the joints move at up to {speed:.1e} rad/s (rest {rest_speed_rad_per_s:g})"
-                  + (f", the object at {object_speed:.1e} m/s (rest {rest_object_speed_m_per_s:g})" if scene.free
-                     else "")
-                  + f", contacts slip at up to {slip:.1e} m/s: the creep and stick-slip of SAP's regularised friction"
-                  " (drake_hand.physics.simulation)")
-    return HandSimulationResult(
-        cylinder=scene.cylinder, free=scene.free, tendon_N=dict(scene.tendon_N),
-        contacts=tuple(scene.contacts(plant_context)), q_rad=scene.digit_positions(plant_context),
-        joints_rad=scene.joint_angles(plant_context),
-        joints_at_limit=scene.joints_at_limit(plant_context),
-        settled=settled, unsettled_reason=reason, max_joint_speed_rad_per_s=speed,
-        object_speed_m_per_s=object_speed, max_slip_speed_m_per_s=slip,
-        residual_Nm=scene.residual_Nm(plant_context), object_displacement_m=displacement,
-        object_rotation_rad=angle, held=info["held"], held_displacement_m=held_displacement_m,
-        release_time_s=info["release_time_s"], sim_time_s=run.time_s, wall_time_s=wall_s, build_time_s=build_s,
-        time_step_s=scene.time_step_s, trajectory=tuple(run.trajectory))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -947,10 +534,12 @@ def resisted_force(
     max_closing_s: float = 1.0,
     hold_time_s: float = 0.5,
     held_displacement_m: float | None = None,
-    rest_speed_rad_per_s: float = 1e-2,
-    rest_object_speed_m_per_s: float = 1e-3,
+    rest_speed_rad_per_s: float | None = None,
+    rest_object_speed_m_per_s: float | None = None,
     sample_period_s: float = 0.005,
     contact_approximation: str = DEFAULT_CONTACT_APPROXIMATION,
+    settle_rule: SettleRule | None = None,
+    **options,
 ) -> ResistedForces:
     """The largest external force along each palm axis the free grasp resists (module docstring).
 
@@ -962,15 +551,16 @@ def resisted_force(
     unknown = [d for d in directions if d not in PUSH_DIRECTIONS]
     if unknown or not directions:
         raise InputError(f"push directions must be among {list(PUSH_DIRECTIONS)}, got {list(directions)!r}")
-    limits = _check_run_parameters(max_force_N=max_force_N, rate_N_per_s=rate_N_per_s,
-                                   slip_displacement_m=slip_displacement_m)
+    limits = {name: _positive(name, value) for name, value in
+              (("max_force_N", max_force_N), ("rate_N_per_s", rate_N_per_s),
+               ("slip_displacement_m", slip_displacement_m))}
     scene, run, grasp, parameters = _simulate(
         cylinder, tendon_N, dict(max_closing_s=max_closing_s, hold_time_s=hold_time_s,
                                  held_displacement_m=held_limit_m(cylinder, held_displacement_m),
-                                 rest_speed_rad_per_s=rest_speed_rad_per_s,
-                                 rest_object_speed_m_per_s=rest_object_speed_m_per_s, sample_period_s=sample_period_s),
+                                 sample_period_s=sample_period_s),
+        _rule(rest_speed_rad_per_s, rest_object_speed_m_per_s, settle_rule),
         model=model, free=True, gravity_m_per_s2=gravity_m_per_s2, mu=mu, time_step_s=time_step_s,
-        ramp_time_s=ramp_time_s, push=True, contact_approximation=contact_approximation)
+        ramp_time_s=ramp_time_s, push=True, contact_approximation=contact_approximation, **options)
     pushes_started = time.perf_counter()
     resisted, capped = {}, {}
     if grasp.held:

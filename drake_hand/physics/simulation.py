@@ -1,73 +1,96 @@
-"""Dynamic verification: the finger closing on cylinders in a discrete Drake simulation.
+"""One SAP simulation of the project's plants: the finger (a hand with one digit) and the hand.
 
-The same SDF as everywhere, as a discrete `MultibodyPlant` (time step 1 ms by
-default, SAP solver, point contact), with each cylinder a collision body
-welded to the world. The simulation is the independent check of the
-equilibrium solver, so it takes nothing from it:
+The builder (`build_simulation`) takes any of the project's models through a small
+adapter, `SimulatedModel` (it adds the SDF to a plant and names the digits: one for the
+finger, five and a palm for the hand), and the objects as pydrake shapes with a pose and,
+when free, a mass (`SceneObject`, or anything `scene_object` converts: the finger's
+`Cylinder`, the hand's `GraspCylinder`, an object with ``shape.drake_shape()``,
+``shape.spatial_inertia(mass_kg)``, ``X_WO`` and ``mass_kg``). It makes a discrete
+`MultibodyPlant` (point contact), a SceneGraph and, per digit, the tendon as its own
+system; one run loop (`SimulationRun`) advances it, samples it and decides rest by one
+rule (`SettleRule`). `simulate` (finger) and `drake_hand.physics.hand_simulation`
+(hand) are thin entry points over it.
 
-* the tendon is its own system, `TendonActuation`: tension T(t) (a ramp from 0
-  to T over ``ramp_time_s``, then held) -> generalized force T dL/dq, the
-  gradient of the tendon length L(q) = sum_i r_i q_i over the plant's joint
-  positions, r_i from the companion file's routing; it drives the finger's
-  joint actuators (the SDF declares one per joint);
-* the joint springs are the plant's `RevoluteSpring`s (``<spring_stiffness>``);
-* contact forces, normals and points come from the plant's `ContactResults`;
-* the final ``residual_Nm`` is the plant's own generalized-force balance
-  |B u + tau_springs,gravity + sum_c J_c^T F_c| of the rest state.
+Tendon and springs
+------------------
+The tendon of a digit is `TendonActuation`: tension T(t) (a ramp 0 -> T over
+``ramp_time_s``, then held) to the generalized force
 
-The run stops once the finger is at rest (every joint speed below
-``rest_speed_rad_per_s`` over 0.1 s) or at ``max_time_s``.
+    tau_T = T dL/dq,   L(q) = sum_i r_i q_i                                       (1)
 
-Contact parameters are the SDF's ``drake:proximity_properties`` (one place):
-each cylinder copies the finger's, so a pair is two equal springs in series
-(half the SDF's point stiffness) with the SDF's friction. ``mu`` and
-``contact_stiffness_N_per_m`` (the pair's stiffness) override them.
+on the digit's joint actuators (one per joint; r_i from the companion file's routing, 0
+for joints off the tendon such as the thumb's abduction). The joint springs are the
+plant's `RevoluteSpring`s. Their stiffest modes (the pseudo-rigid-body joints, omega ~
+8e3-1e4 rad/s) are far beyond an explicit step (omega dt < 2 at dt = 1 ms), so by default
+(``spring_integration="implicit"``) each spring moves into its actuator's PD law
 
-Stability by construction. The pseudo-rigid-body joints are stiff: with the
-link inertias, the highest joint mode has omega ~ 8e3 rad/s, so omega dt ~ 8 at
-dt = 1 ms, far beyond the limit omega dt < 2 of the explicit (symplectic
-Euler) force-element update, for any physical joint damping. The default
-``spring_integration="implicit"`` therefore moves each joint spring into the
-solver: its actuator gets a PD law with Kp = k_i, Kd = 0 around the spring's
-rest angle (the `RevoluteSpring` itself is zeroed in the context), which SAP
-integrates implicitly, stable for any stiffness; the tendon torque is the
-actuator's feed-forward term, so u = T r_i - k_i (q_i - q0_i) exactly as the
-spring and the tendon give it. Modes with omega dt >> 1 are then damped by the
-implicit step, which leaves the rest state, the object of this check,
-unchanged. ``spring_integration="explicit"`` keeps Drake's `RevoluteSpring`s
-as force elements; then `stable_time_step` estimates the highest joint-mode
-frequency from the plant's mass matrix and the spring stiffnesses and lowers
-the time step to omega_max dt <= ``EXPLICIT_OMEGA_DT`` (or refuses, with the
-numbers, when that step would be below ``MIN_TIME_STEP_s``).
+    u_i = T r_i - k_i (q_i - q0_i)        (Kp = k_i, Kd = 0, desired q0_i)         (2)
 
-Friction (issue 10, item 4): what was set, and why the finger still creeps.
-Any regularised friction holds a tangential force only while slipping, so a
-"sticking" contact creeps, and its only true rest states are frictionless
-ones. Drake's default ``kSap`` approximation regularises friction with a fixed
-sigma = 1e-3 of the Delassus estimate w (Castro et al. 2022; not exposed, and
-the stiction tolerance is not used for it): a sticking contact slips at
-v ~ sigma w f_t dt, ~1e-4 m/s on these gram-scale links at dt = 1 ms, and the
-joints move at ~5e-3 rad/s. We use the ``kLagged`` approximation (SAP solver,
-Hunt-Crossley point contact, Castro et al. 2023), which honours the plant's
-stiction tolerance (``STICTION_TOLERANCE_m_per_s`` = 1e-5 m/s), but its
-regularisation is max(v_s, mu sigma w n0) with n0 = f_n dt the last step's
-normal impulse, and the second term dominates: only the time step reduces
-the creep. With friction the default step is therefore
-``FRICTION_TIME_STEP_s`` = 1e-4 s: the slip falls to 1.6-3e-5 m/s, the forces
-come within a few percent of a noslip MuJoCo run of the same finger (issue
-10), and the joints still move at 1.6-2.1e-3 rad/s on the issue's three
-cases, where |f_t| is 0.76-0.84 of mu f_n (creep grows as |f_t| nears mu f_n).
-So those runs end ``settled: false`` with ``unsettled_reason`` saying so; a
-step of 2.5e-5 s settles the D 60 mm case (9e-4 rad/s at 1.1 s) but not the
-other two, at ~30 s of wall time each. The relaxation time only damps the
-normal direction and does not change the creep. With Hunt-Crossley contact
-the normal dissipation is the SDF's ``drake:hunt_crossley_dissipation``;
-``drake:relaxation_time`` is what ``kSap`` would use instead.
+which SAP integrates implicitly, stable for any stiffness; the `RevoluteSpring` is zeroed
+in the context. ``"explicit"`` keeps the springs as force elements and lowers the step to
+omega_max dt <= `EXPLICIT_OMEGA_DT` (omega_max^2 = lambda_max(K, M), `stable_time_step`);
+TAMSI needs it (PD actuators are SAP's).
+
+Contact and friction
+--------------------
+Contact parameters are the SDF's ``drake:proximity_properties``: every object copies
+those of the first digit's first link, so a pair is two equal springs in series (half the
+SDF's point stiffness) with the SDF's friction; ``mu``, ``contact_stiffness_N_per_m`` (the
+pair's) and ``dissipation_s_per_m`` (Hunt-Crossley) override both sides.
+
+Every discrete approximation of Drake regularises friction, so a loaded "sticking" contact
+slips slowly (it creeps); its rate, for a tangential force f_t well inside the cone, is
+
+    kSap, kSimilar, kLagged:  v_creep ~ sigma w f_t dt   (sigma = 1e-3, w the Delassus
+                              estimate ~ 1/m_eff; kLagged: max(v_s, mu sigma w f_n dt))   (3)
+    kTamsi:                   v_creep = (|f_t| / mu f_n) v_s   (v_s the stiction tolerance)
+
+It does not vanish at rest: a frictional simulation has no exact rest state, only a creep
+rate. Measured on the finger's three frictional cases of the documentation (docs/simulation.md):
+with ``kLagged`` at dt = 1 ms the fastest point creeps at 0.3-1.2e-4 m/s, at dt = 0.1 ms at
+1.7-5e-5 m/s (8x the wall time); ``kSap``'s near-rigid threshold (beta = 1) softens the
+gram-scale links' contacts and changes the contact set; ``kTamsi`` fails to converge at
+dt = 0.1 ms with explicit springs. The default is ``kLagged`` at 1 ms (`DEFAULT_TIME_STEP_s`)
+for finger and hand.
+
+Rest: the settle rule
+---------------------
+The creep rate of the scene is the speed bound of its fastest material point,
+
+    c = max_B ( |v_WBo| + |w_WB| rho_B )                                            (4)
+
+over every moving body B (the digits' links, free objects), rho_B the radius about Bo of
+B's collision geometry (so c bounds the speed of every point of it). The run is *settled*
+when
+
+    c < `SettleRule.creep_rate_m_per_s` at every sample of the last `SettleRule.window_s`  (5)
+
+(after the ramp). The default bound, `CREEP_RATE_BOUND_m_per_s` = 2e-4 m/s over 0.2 s,
+lies above the measured frictional creep (3) at 1 ms and far below the motion of a closing
+(0.1-1 m/s) or of a settling contact (1e-3-1e-2 m/s): at that rate a contact point moves
+0.04 mm over the window. The rule, the final c, the joints' and the object's speeds are
+reported with every result (``settle_rule``, ``creep_rate_m_per_s``).
+
+What is reported
+----------------
+Contact forces, normals and points come from the plant's `ContactResults`, summed per
+(digit, link, object); a contact whose friction is at least `SLIDING_CONE_FRACTION` of
+mu f_n is ``sliding``, otherwise ``sticking`` (frictionless: no mode). Joints within
+`AT_LIMIT_rad` of a position limit (SAP enforces the SDF's limits as constraints) are
+``at_limit``. The residual is the plant's own generalized-force balance of the digits'
+joints at the end,
+
+    r = max_i | (B u + tau_elements + sum_c J_c^T F_c)_i |                          (6)
+
+(tau_elements the force elements by inverse dynamics at zero acceleration, F_c the
+contact forces on the links; joints at a limit, whose reaction SAP does not report, left
+out; joint damping d v left out).
 
 With mu = 0 the simulated rest state is the frictionless equilibrium of
-`drake_hand.physics.equilibrium` (the tests check it). With Coulomb friction
-the rest state depends on the history: a contact that sticks early holds the
-finger short of the frictionless equilibrium.
+`drake_hand.physics.equilibrium` (the tests check it). With friction the rest state
+depends on the history, and the creep (3) keeps moving a sticking contact toward its
+frictionless equilibrium; docs/simulation.md compares it with the quasi-static Coulomb
+closing, which sticks exactly.
 """
 
 from __future__ import annotations
@@ -75,10 +98,11 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import scipy.linalg
+from pydrake.geometry import Box, Capsule, Convex, Ellipsoid, Mesh, Sphere
 from pydrake.geometry import Cylinder as CylinderShape
 from pydrake.geometry import (
     MeshcatVisualizer,
@@ -87,8 +111,9 @@ from pydrake.geometry import (
     Role,
     RoleAssign,
     SceneGraph,
+    Shape,
 )
-from pydrake.math import RigidTransform
+from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import (
     AddMultibodyPlantSceneGraph,
     ContactModel,
@@ -97,18 +122,21 @@ from pydrake.multibody.plant import (
     MultibodyPlant,
 )
 from pydrake.multibody.tree import (
+    CalcSpatialInertia,
     ForceElementIndex,
     JacobianWrtVariable,
     MultibodyForces,
     PdControllerGains,
+    QuaternionFloatingJoint,
     RevoluteSpring,
+    SpatialInertia,
 )
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from drake_hand.errors import InputError, ModelError
+from drake_hand.errors import InputError, ModelError, SolverError
 from drake_hand.physics.contact import Contact, ContactsAtRest, contact_tangent
 from drake_hand.physics.model import (
     DEFAULT_MODEL,
@@ -120,69 +148,232 @@ from drake_hand.physics.model import (
 )
 from drake_hand.physics.objects import Cylinder, validate_cylinders
 
-CYLINDER_LENGTH_m = 0.05  # along z; longer than the finger is wide
+CYLINDER_LENGTH_m = 0.05  # the finger's cylinders, along z; longer than the finger is wide
 DEFAULT_TIME_STEP_s = 1e-3
-# With friction: SAP's friction regularisation lets a sticking contact creep at
-# v ~ sigma w f_t dt (module docstring); 1e-4 s cuts that ~6x at ~7x the cost.
-FRICTION_TIME_STEP_s = 1e-4
-# Friction regularisation of the Hunt-Crossley approximation (see the module docstring).
+# The finger's step with friction: kept at 1 ms (module docstring, (3)); 0.1 ms lowers the
+# creep 2-3x at 8x the wall time.
+FRICTION_TIME_STEP_s = 1e-3
+# Friction regularisation of kLagged and kTamsi (module docstring, (3)).
 STICTION_TOLERANCE_m_per_s = 1e-5
-CONTACT_APPROXIMATION = DiscreteContactApproximation.kLagged
+# Drake's discrete contact approximations by name.
+CONTACT_APPROXIMATIONS = {"sap": DiscreteContactApproximation.kSap,
+                          "lagged": DiscreteContactApproximation.kLagged,
+                          "similar": DiscreteContactApproximation.kSimilar,
+                          "tamsi": DiscreteContactApproximation.kTamsi}
+DEFAULT_CONTACT_APPROXIMATION = "lagged"
+CONTACT_APPROXIMATION = CONTACT_APPROXIMATIONS[DEFAULT_CONTACT_APPROXIMATION]
 SPRING_INTEGRATIONS = ("implicit", "explicit")
 # Explicit springs: symplectic Euler is stable for omega dt < 2 on an undamped mode;
 # 1 leaves a factor 2 for the configuration dependence of the mass matrix.
 EXPLICIT_OMEGA_DT = 1.0
 # Below this step a 5 s closing takes more than 2.5e5 steps (minutes): refuse instead.
 MIN_TIME_STEP_s = 2e-5
-REST_WINDOW_s = 0.1
+# The settle rule (5): creep-rate bound and window.
+CREEP_RATE_BOUND_m_per_s = 2e-4
+SETTLE_WINDOW_s = 0.2
+# Legacy name of the window (the hand's release waits for the same rule).
+REST_WINDOW_s = SETTLE_WINDOW_s
+# A joint faster than this is no creep or closing motion (a closing finger moves at
+# ~10 rad/s): the step has blown up.
+UNSTABLE_SPEED_rad_per_s = 1e4
+# A contact whose friction is at least this fraction of mu f_n is on the cone: "sliding".
+SLIDING_CONE_FRACTION = 0.99
+# A joint this close to a position limit is taken to rest on it (the limit constraint's compliance).
+AT_LIMIT_rad = 1e-3
+# An object placed deeper than this into the relaxed hand is refused (`Scene.check_no_overlap`).
+OVERLAP_m = 1e-3
+OBJECT_COLOR = np.array([0.8, 0.75, 0.6, 0.6])
+
+
+def _check_positive(name: str, value) -> float:
+    if isinstance(value, bool):
+        raise InputError(f"{name} must be a number, got {value!r}")
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be a number, got {value!r}") from None
+    if not math.isfinite(value) or value <= 0:
+        raise InputError(f"{name} must be a finite positive number, got {value}")
+    return value
+
+
+# -- the settle rule ---------------------------------------------------------------------------
 
 
 @dataclasses.dataclass(frozen=True)
-class SimulationResult(ContactsAtRest):
-    """Rest state of the simulation.
+class SettleRule:
+    """Rest by a creep-rate bound, (5): c of (4) below ``creep_rate_m_per_s`` over ``window_s``.
 
     Args:
-        q_rad: joint angles at the end.
-        contacts: per (link, cylinder) contact, by link.
-        settled: True when every joint speed stayed below the rest speed.
-        sim_time_s: simulated time.
-        wall_time_s: wall-clock time of the simulation.
-        max_speed_rad_per_s: largest joint speed at the end.
-        residual_Nm: max |B u + tau_elements + sum_c J_c^T F_c| of the rest state,
-            from the plant (how static it is).
-        trajectory: (time_s, q_rad, tendon_N, contacts) samples, for recordings.
-        time_step_s: the time step used.
-        highest_mode_rad_per_s: omega_max of the joint springs (see `highest_joint_mode_rad_per_s`).
-        spring_integration: "implicit" or "explicit" (module docstring).
-        max_slip_speed_m_per_s: largest contact slip speed at the end (`ContactResults`).
-        unsettled_reason: why the run did not come to rest (None when settled).
+        creep_rate_m_per_s: the bound on the fastest material point's speed (m/s, > 0).
+        window_s: how long it must hold, at every sample (s, > 0).
+        joint_speed_rad_per_s: optionally also every joint speed below this (rad/s).
     """
 
-    q_rad: np.ndarray
-    tendon_N: float
-    contacts: tuple[Contact, ...]
-    settled: bool
-    sim_time_s: float
-    wall_time_s: float
-    max_speed_rad_per_s: float
-    residual_Nm: float
-    trajectory: tuple[tuple[float, np.ndarray, float, tuple[Contact, ...]], ...]
-    time_step_s: float = DEFAULT_TIME_STEP_s
-    highest_mode_rad_per_s: float = math.nan
-    spring_integration: str = "implicit"
-    max_slip_speed_m_per_s: float = 0.0
-    unsettled_reason: str | None = None
+    creep_rate_m_per_s: float = CREEP_RATE_BOUND_m_per_s
+    window_s: float = SETTLE_WINDOW_s
+    joint_speed_rad_per_s: float | None = None
 
+    def __post_init__(self) -> None:
+        _check_positive("the settle rule's creep rate (m/s)", self.creep_rate_m_per_s)
+        _check_positive("the settle rule's window (s)", self.window_s)
+        if self.joint_speed_rad_per_s is not None:
+            _check_positive("the rest joint speed (rad/s)", self.joint_speed_rad_per_s)
+
+    def quiet(self, creep_rate_m_per_s: float, joint_speed_rad_per_s: float) -> bool:
+        return creep_rate_m_per_s < self.creep_rate_m_per_s and (
+            self.joint_speed_rad_per_s is None or joint_speed_rad_per_s < self.joint_speed_rad_per_s)
+
+    def as_dict(self) -> dict:
+        rule = {"creep_rate_m_per_s": self.creep_rate_m_per_s, "window_s": self.window_s,
+                "rule": f"max over moving bodies B of |v_Bo| + |w_B| rho_B < {self.creep_rate_m_per_s:g} m/s "
+                        f"at every sample of the last {self.window_s:g} s after the ramp"}
+        if self.joint_speed_rad_per_s is not None:
+            rule["joint_speed_rad_per_s"] = self.joint_speed_rad_per_s
+        return rule
+
+
+# -- objects -----------------------------------------------------------------------------------
+
+
+@dataclasses.dataclass(frozen=True)
+class SceneObject:
+    """An object of the scene: a pydrake shape at a pose, welded to the world or free.
+
+    Args:
+        shape: its collision and visual geometry (``pydrake.geometry.Shape``), in its frame O.
+        X_WO: its pose in the world (the finger base frame, or the palm frame).
+        mass_kg: its mass when free (then a floating body); None: welded to the world.
+        spatial_inertia: M_OOo_O of a free object; None: uniform density from the shape.
+        radius_m: the radius of its curved side where it has one (reports), else None.
+    """
+
+    shape: Shape
+    X_WO: RigidTransform
+    mass_kg: float | None = None
+    spatial_inertia: SpatialInertia | None = None
+    radius_m: float | None = None
+
+    @property
+    def free(self) -> bool:
+        return self.mass_kg is not None
+
+    def inertia(self) -> SpatialInertia:
+        if self.spatial_inertia is not None:
+            return self.spatial_inertia
+        from pydrake.geometry import CalcVolume
+
+        return CalcSpatialInertia(self.shape, self.mass_kg / CalcVolume(self.shape))
+
+
+def scene_object(item, *, free: bool = False) -> SceneObject:
+    """A `SceneObject` of ``item`` (fixed unless ``free``):
+
+    * a `SceneObject` as it is (``free`` needs its mass);
+    * the finger's `Cylinder` (axis along z of the finger base, `CYLINDER_LENGTH_m` long);
+    * the hand's `GraspCylinder` (its length, axis and mass);
+    * an object with ``shape.drake_shape()``, ``shape.spatial_inertia(mass_kg)``, ``X_WO``
+      and ``mass_kg`` (`drake_hand.physics.shapes.GraspObject`).
+    """
+    from drake_hand.physics.objects import GraspCylinder
+
+    if isinstance(item, SceneObject):
+        if free and item.mass_kg is None:
+            raise InputError("a free object needs a mass (mass_kg)")
+        return item if free else dataclasses.replace(item, mass_kg=None)
+    if isinstance(item, Cylinder):
+        if free:
+            raise InputError("the finger's cylinders are fixed: use a GraspCylinder or a GraspObject for a free one")
+        return SceneObject(CylinderShape(item.radius_m, CYLINDER_LENGTH_m),
+                           RigidTransform([item.center_m[0], item.center_m[1], 0.0]), radius_m=item.radius_m)
+    if isinstance(item, GraspCylinder):
+        inertia = SpatialInertia.SolidCylinderWithMass(item.mass_kg, item.radius_m, item.length_m,
+                                                       np.array([0.0, 0.0, 1.0]))
+        return SceneObject(CylinderShape(item.radius_m, item.length_m), cylinder_pose(item),
+                           mass_kg=item.mass_kg if free else None, spatial_inertia=inertia, radius_m=item.radius_m)
+    shape = getattr(item, "shape", None)
+    if shape is not None and hasattr(shape, "drake_shape") and hasattr(item, "X_WO"):
+        mass = getattr(item, "mass_kg", None)
+        if free and mass is None:
+            raise InputError("a free object needs a mass (mass_kg)")
+        return SceneObject(shape.drake_shape(), item.X_WO, mass_kg=mass if free else None,
+                           spatial_inertia=shape.spatial_inertia(mass) if free else None,
+                           radius_m=getattr(shape, "radius_m", None))
+    raise InputError(f"the object must be a Cylinder, GraspCylinder, GraspObject or SceneObject, "
+                     f"got {type(item).__name__}")
+
+
+def cylinder_pose(cylinder) -> RigidTransform:
+    """X_PC of a `GraspCylinder`: its frame (z along its axis, origin at its centre) in the palm frame."""
+    return RigidTransform(RotationMatrix.MakeFromOneVector(np.asarray(cylinder.axis), 2),
+                          np.asarray(cylinder.center_m))
+
+
+def shape_radius_m(shape: Shape) -> float:
+    """The radius of the smallest sphere about the shape's frame origin that holds it (for (4))."""
+    if isinstance(shape, Sphere):
+        return shape.radius()
+    if isinstance(shape, Box):
+        return 0.5 * float(np.linalg.norm(shape.size()))
+    if isinstance(shape, CylinderShape):
+        return math.hypot(shape.radius(), 0.5 * shape.length())
+    if isinstance(shape, Capsule):
+        return shape.radius() + 0.5 * shape.length()
+    if isinstance(shape, Ellipsoid):
+        return max(shape.a(), shape.b(), shape.c())
+    if isinstance(shape, (Convex, Mesh)):
+        vertices = shape.GetConvexHull().vertices()
+        return max(float(np.linalg.norm(v)) for v in vertices)
+    raise ModelError(f"no bounding radius for a {type(shape).__name__} on a moving body")
+
+
+# -- the model adapter -------------------------------------------------------------------------
+
+
+@dataclasses.dataclass(frozen=True)
+class SimulatedDigit:
+    """One tendon-driven digit in the plant: its name, model instance and chain (`Finger`)."""
+
+    name: str
+    instance: object
+    finger: Finger
+
+
+@dataclasses.dataclass(frozen=True)
+class SimulatedModel:
+    """How a model enters the plant: ``add(plant)`` adds its SDF to an unfinalized plant (base or
+    palm welded) and returns its digits; ``palm_body`` names its palm body, if any; ``name``
+    names the diagram."""
+
+    add: Callable[[MultibodyPlant], list[SimulatedDigit]]
+    name: str
+    palm_body: str | None = None
+
+
+def finger_model(model: str = DEFAULT_MODEL) -> SimulatedModel:
+    """The finger as a hand with one digit, ``finger``."""
+    finger = load_finger(model)
+
+    def add(plant: MultibodyPlant) -> list[SimulatedDigit]:
+        instances = add_finger(plant, model)
+        if len(instances) != 1:
+            raise ModelError(f"{model} must hold one finger model, has {len(instances)}")
+        return [SimulatedDigit("finger", instances[0], finger)]
+
+    return SimulatedModel(add, "drake_hand_finger_closing")
+
+
+# -- the tendon ----------------------------------------------------------------------------------
 
 
 class TendonActuation(LeafSystem):
-    """The tendon as a system: tension T -> actuation u = T dL/dq of the finger's joint actuators.
+    """The tendon as a system: tension T -> actuation u = T dL/dq of a digit's joint actuators, (1).
 
-    L(q) = sum_i r_i q_i is the tendon length taken up over the pulleys
-    (r_i from the companion file); its gradient over the plant's joint
-    positions, mapped onto the actuators of ``instance``, is the generalized
-    force per newton of tension. Input ``tendon_tension_N`` (1), output
-    ``actuation`` (one entry per actuator, in JointActuatorIndex order).
+    L(q) = sum_i r_i q_i is the tendon length taken up over the pulleys (r_i from the
+    companion file); its gradient over the plant's joint positions, mapped onto the
+    actuators of ``instance``, is the generalized force per newton of tension. Input
+    ``tendon_tension_N`` (1), output ``actuation`` (one entry per actuator, in
+    JointActuatorIndex order).
     """
 
     def __init__(self, plant: MultibodyPlant, instance, finger: Finger):
@@ -196,20 +387,17 @@ class TendonActuation(LeafSystem):
 
 
 def tendon_length_gradient(plant: MultibodyPlant, instance, finger: Finger) -> np.ndarray:
-    """dL/dq of L = sum_i r_i q_i per actuator of ``instance`` (m per rad).
+    """dL/dq of L = sum_i r_i q_i per actuator of ``instance`` (m per rad), (1).
 
-    Each finger joint must carry an actuator (the SDF's ``<effort>`` not 0),
-    since the tendon acts through them.
+    Each tendon joint must carry an actuator (the SDF's ``<effort>`` not 0), since the
+    tendon acts through them; actuated joints off the tendon get 0.
     """
     radius_by_joint = dict(zip(finger.joint_names, finger.pulley_radii_m, strict=True))
-    gradient_q = np.zeros(plant.num_positions())
-    for name in finger.joint_names:
-        gradient_q[plant.GetJointByName(name, instance).position_start()] = radius_by_joint[name]
     actuated = {}
     for index in plant.GetJointActuatorIndices(instance):
-        joint = plant.get_joint_actuator(index).joint()
-        # A revolute joint's velocity is its angle's rate: dL/dv = dL/dq at its index.
-        actuated[joint.name()] = gradient_q[joint.position_start()]
+        # A revolute joint's velocity is its angle's rate: dL/dv = dL/dq = r_i.
+        name = plant.get_joint_actuator(index).joint().name()
+        actuated[name] = radius_by_joint.get(name, 0.0)
     missing = [name for name in finger.joint_names if name not in actuated]
     if missing:
         raise ModelError(f"{finger.model}: joints {missing} have no actuator (<effort>0</effort> in the SDF?): "
@@ -218,29 +406,32 @@ def tendon_length_gradient(plant: MultibodyPlant, instance, finger: Finger) -> n
                      for index in plant.GetJointActuatorIndices(instance)])
 
 
-def joint_springs(plant: MultibodyPlant, finger: Finger, instance) -> list[RevoluteSpring]:
-    """The plant's `RevoluteSpring` of each finger joint, in article order."""
+def joint_springs(plant: MultibodyPlant, instance) -> dict[str, RevoluteSpring]:
+    """The plant's `RevoluteSpring`s of ``instance``, by joint name."""
     by_joint = {}
     for index in range(plant.num_force_elements()):
         element = plant.get_force_element(ForceElementIndex(index))
-        if isinstance(element, RevoluteSpring) and element.model_instance() == instance:
+        if isinstance(element, RevoluteSpring) and element.joint().model_instance() == instance:
             by_joint[element.joint().name()] = element
-    return [by_joint[name] for name in finger.joint_names]
+    return by_joint
 
 
 def highest_joint_mode_rad_per_s(plant: MultibodyPlant, plant_context, springs: Sequence[RevoluteSpring]) -> float:
     """omega_max = sqrt(lambda_max(K, M)): the fastest joint mode of the springs about the context's q.
 
-    K is diagonal (each spring's default stiffness on its joint's velocity),
-    M the plant's mass matrix at the context's configuration.
+    K is diagonal (each spring's default stiffness on its joint's velocity), M the plant's
+    mass matrix at the context's configuration (a free object's rows left out: no spring).
     """
-    mass = plant.CalcMassMatrix(plant_context)
     stiffness = np.zeros(plant.num_velocities())
     for spring in springs:
         stiffness[spring.joint().velocity_start()] += spring.default_stiffness()
-    if not np.any(stiffness > 0):
+    rows = np.flatnonzero(stiffness > 0)
+    if not rows.size:
         return 0.0
-    eigenvalues = scipy.linalg.eigh(np.diag(stiffness), mass, eigvals_only=True)
+    mass = plant.CalcMassMatrix(plant_context)
+    # Eliminating the unsprung coordinates (Schur complement) would raise omega only for coupled
+    # rows; the joints' own block is what the step must resolve.
+    eigenvalues = scipy.linalg.eigh(np.diag(stiffness[rows]), mass[np.ix_(rows, rows)], eigvals_only=True)
     return float(np.sqrt(max(float(np.max(eigenvalues)), 0.0)))
 
 
@@ -260,116 +451,664 @@ def stable_time_step(requested_s: float, highest_mode_rad_per_s: float) -> float
     return step
 
 
+# -- the scene ---------------------------------------------------------------------------------
+
+
+@dataclasses.dataclass(frozen=True)
+class SimulatedContact:
+    """One touching (digit, link, object), its point pairs summed; world-frame vectors.
+
+    ``force_N`` is the force the digit (or the palm: digit ``palm``, link 0) applies on the
+    object, ``normal`` the unit normal from the hand into the object.
+    """
+
+    digit: str
+    link: int
+    object: int
+    force_N: np.ndarray
+    normal: np.ndarray
+    point_m: np.ndarray
+    mu: float
+
+    @property
+    def normal_force_N(self) -> float:
+        return float(self.force_N @ self.normal)
+
+    @property
+    def friction_N(self) -> np.ndarray:
+        return self.force_N - self.normal_force_N * self.normal
+
+    @property
+    def mode(self) -> str | None:
+        """``sliding`` on the cone (>= SLIDING_CONE_FRACTION mu f_n), else ``sticking``; None frictionless."""
+        if self.mu <= 0:
+            return None
+        on_cone = np.linalg.norm(self.friction_N) >= SLIDING_CONE_FRACTION * self.mu * max(self.normal_force_N, 0.0)
+        return "sliding" if on_cone else "sticking"
+
+
 @dataclasses.dataclass
 class Scene:
-    """The simulation diagram and what is needed to read it (see `build_scene`)."""
+    """The simulation diagram and what is needed to read it (see `build_simulation`)."""
 
     diagram: object
     plant: MultibodyPlant
     scene_graph: SceneGraph
-    finger: Finger
-    cylinders: tuple[Cylinder, ...]
-    cylinder_geometries: dict
-    q_index: np.ndarray
-    tendon: PiecewisePolynomial
-    tendon_N: float
-    instance: object = None
-    springs: tuple = ()
-    spring_integration: str = "implicit"
-    time_step_s: float = DEFAULT_TIME_STEP_s
-    highest_mode_rad_per_s: float = math.nan
+    digits: tuple[SimulatedDigit, ...]
+    objects: tuple[SceneObject, ...]
+    object_geometries: dict  # GeometryId -> object index
+    object_bodies: tuple  # per object its body (None when welded)
+    object_joints: tuple  # per object its floating joint (None when welded)
+    tendon_N: dict[str, float]
+    tendons: dict[str, PiecewisePolynomial]
+    ramp_time_s: float
+    time_step_s: float
+    approximation: str
+    spring_integration: str
+    springs: tuple[RevoluteSpring, ...]
+    highest_mode_rad_per_s: float
+    body_labels: dict  # BodyIndex -> (digit, link); the palm ("palm", 0)
+    moving_bodies: tuple  # (body, rho_B) per body of (4)
+    joint_index: dict[str, np.ndarray]  # digit -> tendon joints' position indices, article order
+    velocity_index: np.ndarray  # the digits' joint velocities
     friction: float = 0.0
     visualizer: MeshcatVisualizer | None = None
+    push: object = None
+    palm_body: str | None = None
+
+    # -- the finger's names
+    @property
+    def finger(self) -> Finger:
+        return self.digits[0].finger
+
+    @property
+    def instance(self):
+        return self.digits[0].instance
+
+    @property
+    def q_index(self) -> np.ndarray:
+        """The first digit's tendon joints' position indices (the finger's q, article order)."""
+        return self.joint_index[self.digits[0].name]
 
     def positions(self, plant_context) -> np.ndarray:
-        """Joint angles in article order."""
+        """The first digit's joint angles in article order (the finger's q)."""
         return self.plant.GetPositions(plant_context)[self.q_index].copy()
 
-    def tendon_at(self, t: float) -> float:
-        return float(self.tendon.value(t)[0, 0])
+    def tendon_at(self, t: float, digit: str | None = None) -> float:
+        return float(self.tendons[digit or self.digits[0].name].value(t)[0, 0])
 
+    # -- state
     def prepare(self, plant_context) -> None:
-        """Zeroes the force-element springs where the actuators' implicit PD law replaces them."""
-        if self.spring_integration == "implicit":
-            for spring in self.springs:
+        """The relaxed model (every sprung joint at its spring's rest angle, within its limits) and,
+        when implicit, the `RevoluteSpring`s zeroed whose law the actuators' PD gains carry, (2)."""
+        for spring in self.springs:
+            joint = spring.joint()
+            joint.set_angle(plant_context, float(np.clip(spring.default_nominal_angle(),
+                                                         joint.position_lower_limits()[0],
+                                                         joint.position_upper_limits()[0])))
+            if self.spring_integration == "implicit":
                 spring.SetStiffness(plant_context, 0.0)
 
-    def _pairs(self, plant_context):
-        """(link, cylinder, force on the cylinder, normal finger -> cylinder, point, finger body) per point pair."""
+    def digit_positions(self, plant_context) -> dict[str, np.ndarray]:
+        """Per digit its tendon joints' angles in article order."""
+        q = self.plant.GetPositions(plant_context)
+        return {name: q[index].copy() for name, index in self.joint_index.items()}
+
+    def joint_angles(self, plant_context) -> dict[str, dict[str, float]]:
+        """Per digit every one-dof joint's angle by joint name."""
+        return {digit.name: {self.plant.get_joint(index).name(): float(self.plant.get_joint(index).GetOnePosition(
+            plant_context)) for index in self.plant.GetJointIndices(digit.instance)
+            if self.plant.get_joint(index).num_positions() == 1} for digit in self.digits}
+
+    def object_pose(self, plant_context, index: int = 0) -> RigidTransform:
+        body = self.object_bodies[index]
+        return self.objects[index].X_WO if body is None else body.EvalPoseInWorld(plant_context)
+
+    def max_joint_speed(self, plant_context) -> float:
+        v = self.plant.GetVelocities(plant_context)[self.velocity_index]
+        return float(np.max(np.abs(v))) if v.size else 0.0
+
+    def object_speed_m_per_s(self, plant_context) -> float:
+        """The fastest point of the free objects, |v_Bo| + |w| rho_B (4); 0 when all are welded."""
+        return max((_body_speed(body, rho, plant_context) for body, rho in self.moving_bodies
+                    if body in self.object_bodies), default=0.0)
+
+    def creep_rate_m_per_s(self, plant_context) -> float:
+        """c of (4): the speed bound of the fastest material point of every moving body."""
+        return max((_body_speed(body, rho, plant_context) for body, rho in self.moving_bodies), default=0.0)
+
+    def joints_at_limit(self, plant_context) -> tuple[tuple[str, str], ...]:
+        """(digit, joint) of every digit joint within `AT_LIMIT_rad` of a position limit."""
+        at_limit = []
+        for digit in self.digits:
+            for index in self.plant.GetJointIndices(digit.instance):
+                joint = self.plant.get_joint(index)
+                if joint.num_positions() != 1:
+                    continue
+                q = joint.GetOnePosition(plant_context)
+                if (q > joint.position_upper_limits()[0] - AT_LIMIT_rad
+                        or q < joint.position_lower_limits()[0] + AT_LIMIT_rad):
+                    at_limit.append((digit.name, joint.name()))
+        return tuple(at_limit)
+
+    # -- contact
+    def pair_mu(self, hand_geometry, object_geometry) -> float:
+        """A pair's friction as Drake combines it: 2 mu_a mu_b / (mu_a + mu_b)."""
+        inspector = self.scene_graph.model_inspector()
+
+        def mu_of(geometry) -> float:
+            properties = inspector.GetProximityProperties(geometry)
+            if properties is None or not properties.HasProperty("material", "coulomb_friction"):
+                return 0.0
+            return float(properties.GetProperty("material", "coulomb_friction").dynamic_friction())
+
+        a, b = mu_of(hand_geometry), mu_of(object_geometry)
+        return 0.0 if a + b == 0 else 2 * a * b / (a + b)
+
+    def point_pairs(self, plant_context):
+        """(label, object, force on the object, normal hand -> object, point, hand body, pair mu, slip speed)
+        per hand-object point pair of `ContactResults` (digit-digit pairs left out)."""
         results = self.plant.get_contact_results_output_port().Eval(plant_context)
-        link_of_body = {self.plant.GetBodyByName(name, self.instance).index(): i + 1
-                        for i, name in enumerate(self.finger.link_names)}
         for i in range(results.num_point_pair_contacts()):
             info = results.point_pair_contact_info(i)
             pair = info.point_pair()
             # contact_force() acts on body B; nhat_BA_W points from B into A.
-            if pair.id_A in self.cylinder_geometries:
-                index, body, force, normal = (self.cylinder_geometries[pair.id_A], info.bodyB_index(),
-                                              -info.contact_force(), pair.nhat_BA_W)
-            elif pair.id_B in self.cylinder_geometries:
-                index, body, force, normal = (self.cylinder_geometries[pair.id_B], info.bodyA_index(),
-                                              info.contact_force(), -pair.nhat_BA_W)
+            if pair.id_A in self.object_geometries:
+                mine, other, body = pair.id_A, pair.id_B, info.bodyB_index()
+                force, normal = -info.contact_force(), pair.nhat_BA_W
+            elif pair.id_B in self.object_geometries:
+                mine, other, body = pair.id_B, pair.id_A, info.bodyA_index()
+                force, normal = info.contact_force(), -pair.nhat_BA_W
             else:
                 continue
-            if body in link_of_body:  # not the palm
-                yield link_of_body[body], index, np.asarray(force), np.asarray(normal), info.contact_point(), body
+            if body not in self.body_labels:
+                continue  # object-object
+            yield (self.body_labels[body], self.object_geometries[mine], np.asarray(force), np.asarray(normal),
+                   np.asarray(info.contact_point()), body, self.pair_mu(other, mine), info.slip_speed())
 
-    def max_slip_speed_m_per_s(self, plant_context) -> float:
-        """The largest tangential (slip) speed of a finger-cylinder point pair, from `ContactResults`."""
-        results = self.plant.get_contact_results_output_port().Eval(plant_context)
-        return max((results.point_pair_contact_info(i).slip_speed() for i in range(results.num_point_pair_contacts())),
-                   default=0.0)
-
-    def contacts(self, plant_context) -> list[Contact]:
-        """Contact forces of every (link, cylinder) pair from `ContactResults`, summed over its point pairs."""
-        totals: dict[tuple[int, int], list] = {}
-        for link, index, force, normal, point, _ in self._pairs(plant_context):
-            entry = totals.setdefault((link, index), [np.zeros(3), np.zeros(3), np.zeros(3), 0])
+    def contacts(self, plant_context) -> list[SimulatedContact]:
+        """One `SimulatedContact` per touching (digit, link, object), digits in the model's order."""
+        totals: dict[tuple[str, int, int], list] = {}
+        for (digit, link), index, force, normal, point, _, mu, _ in self.point_pairs(plant_context):
+            entry = totals.setdefault((digit, link, index), [np.zeros(3), np.zeros(3), np.zeros(3), 0, mu])
             entry[0] += force
-            # Pair normals weighted by their normal force (a unit weight keeps a force-free pair's normal).
+            # Normals weighted by their normal force (a unit weight keeps a force-free pair's normal).
             entry[1] += normal * (1.0 + max(float(force @ normal), 0.0) * 1e6)
             entry[2] += point
             entry[3] += 1
-        contacts = []
-        for (link, index), (force, normal_sum, point_sum, count) in sorted(totals.items()):
-            normal = normal_sum[:2] / np.linalg.norm(normal_sum[:2])
-            tangent = contact_tangent(normal)  # t = -E n: along the link for a face contact
-            point = point_sum / count
-            contacts.append(Contact(
-                link=link,
-                object=index,
-                normal_force_N=float(force[:2] @ normal),
-                # Contact's convention: the friction force of the object on the link, along t.
-                tangential_force_N=float(-force[:2] @ tangent),
-                point_m=(float(point[0]), float(point[1])),
-            ))
-        return contacts
+        order = {digit.name: i for i, digit in enumerate(self.digits)}
+        return [SimulatedContact(digit, link, index, force, normal_sum / np.linalg.norm(normal_sum),
+                                 point_sum / count, mu)
+                for (digit, link, index), (force, normal_sum, point_sum, count, mu)
+                in sorted(totals.items(), key=lambda item: (order.get(item[0][0], len(order)), item[0][1:]))]
+
+    def max_slip_speed_m_per_s(self, plant_context) -> float:
+        return max((slip for *_, slip in self.point_pairs(plant_context)), default=0.0)
 
     def residual_Nm(self, plant_context) -> float:
-        """max |B u + tau_elements + sum_c J_c^T F_c| over the finger's joints, all from the plant.
-
-        u is the net actuation (tendon and, when implicit, the springs' PD law),
-        tau_elements the force elements (springs, gravity) by inverse dynamics
-        at zero acceleration, F_c the `ContactResults` forces on the links.
-        Joint damping (d v, below 1e-6 N m at rest) is left out.
-        """
+        """r of (6): the digits' joints' generalized-force balance, all from the plant."""
         plant = self.plant
         zero = np.zeros(plant.num_velocities())
         forces = MultibodyForces(plant)
         plant.CalcForceElementsContribution(plant_context, forces)
-        tau_elements = (plant.CalcInverseDynamics(plant_context, zero, MultibodyForces(plant))
-                        - plant.CalcInverseDynamics(plant_context, zero, forces))
-        actuation = plant.get_net_actuation_output_port().Eval(plant_context)
-        tau = tau_elements + plant.MakeActuationMatrix() @ actuation
+        tau = (plant.CalcInverseDynamics(plant_context, zero, MultibodyForces(plant))
+               - plant.CalcInverseDynamics(plant_context, zero, forces))
+        tau = tau + plant.MakeActuationMatrix() @ plant.get_net_actuation_output_port().Eval(plant_context)
         world = plant.world_frame()
-        for _, _, force_on_cylinder, _, point, body_index in self._pairs(plant_context):
+        for _, _, force, _, point, body_index, _, _ in self.point_pairs(plant_context):
             frame = plant.get_body(body_index).body_frame()
             p_BoC_B = frame.CalcPoseInWorld(plant_context).inverse() @ point
             J_WC = plant.CalcJacobianTranslationalVelocity(plant_context, JacobianWrtVariable.kV, frame, p_BoC_B,
                                                            world, world)
-            tau = tau + J_WC.T @ -force_on_cylinder
-        v_index = [plant.GetJointByName(name, self.instance).velocity_start() for name in self.finger.joint_names]
-        return float(np.max(np.abs(tau[v_index])))
+            tau = tau - J_WC.T @ force
+        limited = {self.plant.GetJointByName(name, self._instance(digit)).velocity_start()
+                   for digit, name in self.joints_at_limit(plant_context)}
+        rows = [v for v in self.velocity_index if v not in limited]
+        return float(np.max(np.abs(tau[rows]))) if rows else 0.0
+
+    def _instance(self, digit_name: str):
+        return next(digit.instance for digit in self.digits if digit.name == digit_name)
+
+    def check_no_overlap(self, plant_context) -> None:
+        """Raises InputError when a placed object overlaps the relaxed model by more than `OVERLAP_m`."""
+        query = self.plant.get_geometry_query_input_port().Eval(plant_context)
+        inspector = query.inspector()
+        overlaps = []
+        for pair in query.ComputePointPairPenetration():
+            mine = [g for g in (pair.id_A, pair.id_B) if g in self.object_geometries]
+            if len(mine) != 1 or pair.depth <= OVERLAP_m:
+                continue
+            other = pair.id_B if pair.id_A == mine[0] else pair.id_A
+            body = self.plant.GetBodyFromFrameId(inspector.GetFrameId(other))
+            digit, link = self.body_labels.get(body.index(), ("palm", 0))
+            overlaps.append((pair.depth, "the palm" if digit == "palm" else f"{digit} link {link}"))
+        if self.palm_body is not None:
+            # A welded object and the palm are both fixed to the world: their pair is filtered out
+            # of contact, so measure the palm's overlap directly.
+            palm = self.plant.GetBodyByName(self.palm_body)
+            for geometry, index in self.object_geometries.items():
+                if self.object_bodies[index] is not None:
+                    continue
+                for palm_geometry in self.plant.GetCollisionGeometriesForBody(palm):
+                    depth = -query.ComputeSignedDistancePairClosestPoints(geometry, palm_geometry).distance
+                    if depth > OVERLAP_m:
+                        overlaps.append((depth, "the palm"))
+        if overlaps:
+            listed = ", ".join(f"{where} by {depth * 1e3:.1f} mm" for depth, where in sorted(overlaps, reverse=True))
+            raise InputError(f"the object overlaps the relaxed hand ({listed}): place it clear of the hand")
+
+
+def _body_speed(body, rho_m: float, plant_context) -> float:
+    V = body.EvalSpatialVelocityInWorld(plant_context)
+    return float(np.linalg.norm(V.translational()) + np.linalg.norm(V.rotational()) * rho_m)
+
+
+def _body_radius_m(plant: MultibodyPlant, inspector, body) -> float:
+    """rho_B of (4): the largest |p_BoGo| + shape radius over the body's collision geometries."""
+    radius = 0.0
+    for geometry in plant.GetCollisionGeometriesForBody(body):
+        X_BG = inspector.GetPoseInFrame(geometry)
+        radius = max(radius, float(np.linalg.norm(X_BG.translation())) + shape_radius_m(inspector.GetShape(geometry)))
+    return radius
+
+
+def _check_options(*, mu, contact_stiffness_N_per_m, dissipation_s_per_m, time_step_s, ramp_time_s,
+                   approximation, spring_integration, stiction_tolerance_m_per_s, near_rigid_threshold):
+    if mu is not None and (isinstance(mu, bool) or not isinstance(mu, (int, float)) or not math.isfinite(mu)
+                           or mu < 0):
+        raise InputError(f"mu must be a finite number >= 0, got {mu!r}")
+    for name, value in (("contact_stiffness_N_per_m", contact_stiffness_N_per_m),
+                        ("dissipation_s_per_m", dissipation_s_per_m),
+                        ("stiction_tolerance_m_per_s", stiction_tolerance_m_per_s)):
+        if value is not None:
+            _check_positive(name, value)
+    if near_rigid_threshold is not None and not (0 <= near_rigid_threshold <= 1):
+        raise InputError(f"near_rigid_threshold must be in [0, 1], got {near_rigid_threshold!r}")
+    time_step_s = _check_positive("time_step_s", time_step_s)
+    if time_step_s > 0.01:
+        raise InputError(f"time_step_s must be <= 0.01 s, got {time_step_s}")
+    if isinstance(ramp_time_s, bool) or not isinstance(ramp_time_s, (int, float)) or not 0 <= ramp_time_s < 60:
+        raise InputError(f"ramp_time_s must be in [0, 60) s, got {ramp_time_s!r}")
+    if approximation not in CONTACT_APPROXIMATIONS:
+        raise InputError(f"contact_approximation must be one of {list(CONTACT_APPROXIMATIONS)}, "
+                         f"got {approximation!r}")
+    if spring_integration not in SPRING_INTEGRATIONS:
+        raise InputError(f"spring_integration must be one of {SPRING_INTEGRATIONS}, got {spring_integration!r}")
+    if approximation == "tamsi" and spring_integration == "implicit":
+        raise InputError("the tamsi approximation has no implicit PD actuators: use spring_integration='explicit'")
+    return time_step_s
+
+
+def build_simulation(
+    model: SimulatedModel,
+    objects: Sequence[SceneObject],
+    tendon_N: dict[str, float],
+    *,
+    gravity_m_per_s2=(0.0, 0.0, 0.0),
+    mu: float | None = None,
+    contact_stiffness_N_per_m: float | None = None,
+    dissipation_s_per_m: float | None = None,
+    time_step_s: float = DEFAULT_TIME_STEP_s,
+    ramp_time_s: float = 0.5,
+    contact_approximation: str = DEFAULT_CONTACT_APPROXIMATION,
+    spring_integration: str | None = None,
+    stiction_tolerance_m_per_s: float = STICTION_TOLERANCE_m_per_s,
+    near_rigid_threshold: float | None = None,
+    push: Callable | None = None,
+    meshcat=None,
+    contact_arrows: bool = False,
+) -> Scene:
+    """The diagram of ``model`` with ``objects``: discrete plant (point contact), scene graph, per digit
+    a tension ramp (``<digit>_tendon_source``) into `TendonActuation` (``<digit>_tendon``) into its
+    actuation input (and, implicit springs, ``<digit>_spring_rest_angles`` into its desired state);
+    with ``meshcat`` a MeshcatVisualizer (and, ``contact_arrows``, a ContactVisualizer).
+
+    Args:
+        tendon_N: tension per digit name (N).
+        gravity_m_per_s2: the world's gravity vector.
+        mu, contact_stiffness_N_per_m, dissipation_s_per_m: overrides of the SDF's friction,
+            the pair's point stiffness and the Hunt-Crossley dissipation, on both sides.
+        contact_approximation: one of `CONTACT_APPROXIMATIONS` (module docstring, (3)).
+        spring_integration: ``implicit`` (2) or ``explicit``; None: explicit for tamsi, else implicit.
+        stiction_tolerance_m_per_s: v_s of kLagged and kTamsi.
+        near_rigid_threshold: SAP's near-rigid threshold beta (None: Drake's default).
+        push: ``push(builder, plant, scene_objects_bodies) -> system`` adds a system on the plant's
+            applied spatial force input (the hand's `ObjectPush`), or None.
+    """
+    if spring_integration is None:
+        spring_integration = "explicit" if contact_approximation == "tamsi" else "implicit"
+    time_step_s = _check_options(mu=mu, contact_stiffness_N_per_m=contact_stiffness_N_per_m,
+                                 dissipation_s_per_m=dissipation_s_per_m, time_step_s=time_step_s,
+                                 ramp_time_s=ramp_time_s, approximation=contact_approximation,
+                                 spring_integration=spring_integration,
+                                 stiction_tolerance_m_per_s=stiction_tolerance_m_per_s,
+                                 near_rigid_threshold=near_rigid_threshold)
+    gravity = np.asarray(gravity_m_per_s2, dtype=float)
+    if gravity.shape != (3,) or not np.all(np.isfinite(gravity)):
+        raise InputError(f"gravity must be a finite 3-vector (m/s^2), got {gravity_m_per_s2!r}")
+    objects = tuple(objects)
+    if spring_integration == "explicit":
+        # The step depends on the plant's modes: measure them on a plant of our own first.
+        probe = MultibodyPlant(time_step_s)
+        probe_digits = model.add(probe)
+        probe.Finalize()
+        probe_springs = [s for d in probe_digits for s in joint_springs(probe, d.instance).values()]
+        time_step_s = stable_time_step(time_step_s, highest_joint_mode_rad_per_s(
+            probe, probe.CreateDefaultContext(), probe_springs))
+
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step_s)
+    digits = tuple(model.add(plant))
+    unknown = sorted(set(tendon_N) - {digit.name for digit in digits})
+    if unknown:
+        raise InputError(f"tendon tensions name digits {unknown} that are not among {[d.name for d in digits]}")
+    tensions = {digit.name: check_tendon_N(tendon_N.get(digit.name, 0.0), f"the {digit.name} tendon")
+                for digit in digits}
+    plant.mutable_gravity_field().set_gravity_vector(gravity)
+    plant.set_contact_model(ContactModel.kPoint)
+    plant.set_discrete_contact_approximation(CONTACT_APPROXIMATIONS[contact_approximation])
+    plant.set_stiction_tolerance(stiction_tolerance_m_per_s)
+    if near_rigid_threshold is not None:
+        plant.set_sap_near_rigid_threshold(near_rigid_threshold)
+
+    # Contact properties: the SDF's, copied onto every object; overrides on both sides.
+    inspector = scene_graph.model_inspector()
+    source = plant.get_source_id()
+    first = digits[0]
+    link_geometries = plant.GetCollisionGeometriesForBody(plant.GetBodyByName(first.finger.link_names[0],
+                                                                               first.instance))
+    if not link_geometries or inspector.GetProximityProperties(link_geometries[0]) is None:
+        raise ModelError(f"{first.finger.model}: {first.finger.link_names[0]} has no collision geometry with "
+                         "proximity properties (the objects copy them)")
+
+    def with_overrides(properties) -> ProximityProperties:
+        properties = ProximityProperties(properties)
+        if mu is not None:
+            properties.UpdateProperty("material", "coulomb_friction", CoulombFriction(mu, mu))
+        if contact_stiffness_N_per_m is not None:
+            # Two equal sides in series make the pair's stiffness.
+            properties.UpdateProperty("material", "point_contact_stiffness", 2.0 * contact_stiffness_N_per_m)
+        if dissipation_s_per_m is not None:
+            properties.UpdateProperty("material", "hunt_crossley_dissipation", dissipation_s_per_m)
+        return properties
+
+    model_bodies = [plant.get_body(index) for digit in digits for index in plant.GetBodyIndices(digit.instance)]
+    if model.palm_body is not None:
+        model_bodies.append(plant.GetBodyByName(model.palm_body))
+    if mu is not None or contact_stiffness_N_per_m is not None or dissipation_s_per_m is not None:
+        for body in {body.index(): body for body in model_bodies}.values():
+            for geometry in plant.GetCollisionGeometriesForBody(body):
+                scene_graph.AssignRole(source, geometry, with_overrides(inspector.GetProximityProperties(geometry)),
+                                       RoleAssign.kReplace)
+    template = with_overrides(inspector.GetProximityProperties(link_geometries[0]))
+    object_geometries, object_bodies, object_joints = {}, [], []
+    for index, item in enumerate(objects):
+        name = f"object_{index}"
+        if item.free:
+            instance = plant.AddModelInstance(name)
+            body = plant.AddRigidBody(name, instance, item.inertia())
+            joint = plant.AddJoint(QuaternionFloatingJoint(f"{name}_free", plant.world_frame(), body.body_frame()))
+            frame_body, X_BO = body, RigidTransform()
+        else:
+            body = joint = None
+            frame_body, X_BO = plant.world_body(), item.X_WO
+        geometry = plant.RegisterCollisionGeometry(frame_body, X_BO, item.shape, name, template)
+        plant.RegisterVisualGeometry(frame_body, X_BO, item.shape, f"{name}_visual", OBJECT_COLOR)
+        object_geometries[geometry] = index
+        object_bodies.append(body)
+        object_joints.append(joint)
+    # Self-contact inside a digit is excluded by the SDF's collision filter groups.
+    plant.Finalize()
+    for item, joint in zip(objects, object_joints):
+        if joint is not None:
+            joint.SetDefaultPose(item.X_WO)
+
+    springs, joint_index, tendons, velocity_index = [], {}, {}, []
+    body_labels = {}
+    if model.palm_body is not None:
+        body_labels[plant.GetBodyByName(model.palm_body).index()] = ("palm", 0)
+    moving = []
+    for digit in digits:
+        by_joint = joint_springs(plant, digit.instance)
+        desired = []
+        for index in plant.GetJointActuatorIndices(digit.instance):
+            actuator = plant.get_joint_actuator(index)
+            spring = by_joint.get(actuator.joint().name())
+            if spring is None:
+                raise ModelError(f"{digit.finger.model}: joint {actuator.joint().name()} has an actuator but no "
+                                 "spring (the simulation carries each spring in its actuator's PD law)")
+            if spring_integration == "implicit":
+                actuator.set_controller_gains(PdControllerGains(p=spring.default_stiffness(), d=0.0))  # (2)
+            desired.append(spring.default_nominal_angle())
+            springs.append(spring)
+        if spring_integration == "implicit":
+            rest = builder.AddSystem(ConstantVectorSource(np.concatenate([desired, np.zeros(len(desired))])))
+            rest.set_name(f"{digit.name}_spring_rest_angles")
+            builder.Connect(rest.get_output_port(), plant.get_desired_state_input_port(digit.instance))
+        tendon = builder.AddSystem(TendonActuation(plant, digit.instance, digit.finger))
+        tendon.set_name(f"{digit.name}_tendon")
+        end = max(float(ramp_time_s), 1e-9)
+        tension = PiecewisePolynomial.FirstOrderHold([0.0, end, end + 1e6],
+                                                     np.array([[0.0, tensions[digit.name], tensions[digit.name]]]))
+        source_system = builder.AddSystem(TrajectorySource(tension))
+        source_system.set_name(f"{digit.name}_tendon_source")
+        builder.Connect(source_system.get_output_port(), tendon.get_input_port(0))
+        builder.Connect(tendon.get_output_port(0), plant.get_actuation_input_port(digit.instance))
+        tendons[digit.name] = tension
+        joint_index[digit.name] = np.array([plant.GetJointByName(name, digit.instance).position_start()
+                                            for name in digit.finger.joint_names])
+        for link, name in enumerate(digit.finger.link_names, start=1):
+            body_labels[plant.GetBodyByName(name, digit.instance).index()] = (digit.name, link)
+        for index in plant.GetJointIndices(digit.instance):
+            joint = plant.get_joint(index)
+            velocity_index.extend(range(joint.velocity_start(), joint.velocity_start() + joint.num_velocities()))
+        for index in plant.GetBodyIndices(digit.instance):
+            body = plant.get_body(index)
+            if not plant.IsAnchored(body):
+                moving.append((body, _body_radius_m(plant, inspector, body)))
+    for item, body in zip(objects, object_bodies):
+        if body is not None:
+            moving.append((body, shape_radius_m(item.shape)))
+    pusher = push(builder, plant, object_bodies) if push is not None else None
+    visualizer = None
+    if meshcat is not None:
+        parameters = MeshcatVisualizerParams()
+        parameters.role = Role.kIllustration
+        visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, parameters)
+        if contact_arrows:
+            from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams
+
+            contact_parameters = ContactVisualizerParams()
+            contact_parameters.newtons_per_meter = 50.0  # 1 N drawn 20 mm long
+            contact_parameters.radius = 0.001
+            ContactVisualizer.AddToBuilder(builder, plant, meshcat, contact_parameters)
+    diagram = builder.Build()
+    diagram.set_name(model.name)
+    highest = highest_joint_mode_rad_per_s(plant, plant.CreateDefaultContext(), springs)
+    friction = mu if mu is not None else _dynamic_friction(inspector, link_geometries[0])
+    return Scene(
+        diagram=diagram, plant=plant, scene_graph=scene_graph, digits=digits, objects=objects,
+        object_geometries=object_geometries, object_bodies=tuple(object_bodies), object_joints=tuple(object_joints),
+        tendon_N=tensions, tendons=tendons,
+        ramp_time_s=float(ramp_time_s), time_step_s=float(time_step_s), approximation=contact_approximation,
+        spring_integration=spring_integration, springs=tuple(springs), highest_mode_rad_per_s=highest,
+        body_labels=body_labels, moving_bodies=tuple(moving),
+        joint_index=joint_index,
+        velocity_index=np.array(sorted(velocity_index), dtype=int), friction=float(friction),
+        visualizer=visualizer, push=pusher, palm_body=model.palm_body)
+
+
+def _dynamic_friction(inspector, geometry) -> float:
+    properties = inspector.GetProximityProperties(geometry)
+    if properties is None or not properties.HasProperty("material", "coulomb_friction"):
+        return 0.0
+    return float(properties.GetProperty("material", "coulomb_friction").dynamic_friction())
+
+
+# -- the run loop --------------------------------------------------------------------------------
+
+
+class SimulationRun:
+    """A simulator on a `Scene`, advanced one sample at a time with the checks every run shares.
+
+    ``sampler(scene, plant_context, t)``, when given, returns what to record at each sample
+    (in ``trajectory``, from t = 0). Every sample's creep rate (4) and joint speed are kept
+    for the settle rule (5).
+    """
+
+    def __init__(self, scene: Scene, sample_period_s: float, sampler=None, *, check_overlap: bool = False):
+        self.scene = scene
+        self.simulator = Simulator(scene.diagram)
+        self.context = self.simulator.get_mutable_context()
+        self.plant_context = scene.plant.GetMyContextFromRoot(self.context)
+        scene.prepare(self.plant_context)
+        if check_overlap:
+            scene.check_no_overlap(self.plant_context)
+        self.sample_period_s = _check_positive("sample_period_s", sample_period_s)
+        self.sampler = sampler
+        self.trajectory: list = []
+        self.X_WO0 = scene.object_pose(self.plant_context) if scene.objects else RigidTransform()
+        self.quiet_since: float | None = None
+        self.sample()
+
+    @property
+    def time_s(self) -> float:
+        return float(self.context.get_time())
+
+    def displacement(self, X_WO0: RigidTransform | None = None, index: int = 0) -> tuple[np.ndarray, float]:
+        """The object's centre, now minus ``X_WO0`` (default: as placed), and its rotation angle."""
+        X0 = X_WO0 or self.X_WO0
+        X = self.scene.object_pose(self.plant_context, index)
+        angle = (X0.rotation().inverse() @ X.rotation()).ToAngleAxis().angle()
+        return X.translation() - X0.translation(), float(angle)
+
+    def step(self) -> None:
+        """Advances one sample; raises SolverError when the state blows up or the solver fails."""
+        scene = self.scene
+        t = self.time_s + self.sample_period_s
+        try:
+            self.simulator.AdvanceTo(t)
+        except RuntimeError as error:
+            first = str(error).strip().splitlines()[0] if str(error).strip() else repr(error)
+            raise SolverError(f"the simulation failed at t = {t:.3f} s (time step {scene.time_step_s:g} s, "
+                              f"{scene.approximation}): {first}") from None
+        v = scene.plant.GetVelocities(self.plant_context)
+        speed = scene.max_joint_speed(self.plant_context)
+        if not np.all(np.isfinite(v)) or speed > UNSTABLE_SPEED_rad_per_s:
+            raise SolverError(f"the simulation diverged at t = {t:.3f} s (joint speed {speed:.3g} rad/s, time step "
+                              f"{scene.time_step_s:g} s, stiffest joint mode {scene.highest_mode_rad_per_s:.3g} "
+                              "rad/s): lower time_step_s")
+        self.sample()
+
+    def sample(self) -> None:
+        if self.sampler is not None:
+            self.trajectory.append(self.sampler(self.scene, self.plant_context, self.time_s))
+
+    def quiet(self, rule: SettleRule, earliest_s: float) -> bool:
+        """Updates and returns whether rule (5) holds now: quiet since at least ``rule.window_s``."""
+        scene, plant_context = self.scene, self.plant_context
+        if self.time_s >= earliest_s - 1e-9 and rule.quiet(scene.creep_rate_m_per_s(plant_context),
+                                                         scene.max_joint_speed(plant_context)):
+            self.quiet_since = self.time_s if self.quiet_since is None else self.quiet_since
+            return self.time_s - self.quiet_since >= rule.window_s - 1e-9
+        self.quiet_since = None
+        return False
+
+    def run_until_rest(self, end_s: float, earliest_s: float, rule: SettleRule, stop=None) -> bool:
+        """Advances until rule (5) holds (counted from ``earliest_s``) or to ``end_s``; True at rest.
+
+        ``stop()`` returning True ends the run early (not at rest).
+        """
+        self.quiet_since = None
+        while self.time_s < end_s - 1e-9:
+            self.step()
+            if stop is not None and stop():
+                return False
+            if self.quiet(rule, earliest_s):
+                return True
+        return False
+
+    def status(self, rule: SettleRule) -> dict:
+        """The end state's speeds and the rule, for results."""
+        scene, plant_context = self.scene, self.plant_context
+        return {"creep_rate_m_per_s": scene.creep_rate_m_per_s(plant_context),
+                "max_joint_speed_rad_per_s": scene.max_joint_speed(plant_context),
+                "object_speed_m_per_s": scene.object_speed_m_per_s(plant_context),
+                "max_slip_speed_m_per_s": scene.max_slip_speed_m_per_s(plant_context),
+                "settle_rule": rule.as_dict()}
+
+
+def unsettled_reason(status: dict, rule: SettleRule, time_s: float, friction: float) -> str:
+    """Why a run did not meet rule (5), with its speeds."""
+    reason = (f"at {time_s:.2f} s the creep rate is {status['creep_rate_m_per_s']:.1e} m/s (bound "
+              f"{rule.creep_rate_m_per_s:g} m/s over {rule.window_s:g} s), joints at up to "
+              f"{status['max_joint_speed_rad_per_s']:.1e} rad/s")
+    if status["object_speed_m_per_s"]:
+        reason += f", the object at {status['object_speed_m_per_s']:.1e} m/s"
+    if friction > 0:
+        reason += (f", contacts slip at up to {status['max_slip_speed_m_per_s']:.1e} m/s: the creep of the "
+                   "regularised friction (drake_hand.physics.simulation)")
+    return reason
+
+
+# -- the finger ----------------------------------------------------------------------------------
+
+
+@dataclasses.dataclass(frozen=True)
+class SimulationResult(ContactsAtRest):
+    """Rest state of the finger's simulation.
+
+    Args:
+        q_rad: joint angles at the end.
+        tendon_N: the final tension.
+        contacts: per (link, cylinder) contact, by link, with its mode.
+        settled: rule (5) held at the end (``settle_rule``).
+        sim_time_s: simulated time.
+        wall_time_s: wall-clock time of the simulation.
+        max_speed_rad_per_s: largest joint speed at the end.
+        residual_Nm: r of (6) at the end (how static it is).
+        trajectory: (time_s, q_rad, tendon_N, contacts) samples, for recordings.
+        time_step_s: the time step used.
+        highest_mode_rad_per_s: omega_max of the joint springs (see `highest_joint_mode_rad_per_s`).
+        spring_integration: "implicit" or "explicit" (module docstring).
+        max_slip_speed_m_per_s: largest contact slip speed at the end (`ContactResults`).
+        unsettled_reason: why the run did not come to rest (None when settled).
+        creep_rate_m_per_s: c of (4) at the end.
+        settle_rule: the rule (`SettleRule.as_dict`).
+        at_limit: links (1..n) whose joint ends within `AT_LIMIT_rad` of a position limit.
+        contact_approximation: Drake's discrete approximation used.
+    """
+
+    q_rad: np.ndarray
+    tendon_N: float
+    contacts: tuple[Contact, ...]
+    settled: bool
+    sim_time_s: float
+    wall_time_s: float
+    max_speed_rad_per_s: float
+    residual_Nm: float
+    trajectory: tuple[tuple[float, np.ndarray, float, tuple[Contact, ...]], ...]
+    time_step_s: float = DEFAULT_TIME_STEP_s
+    highest_mode_rad_per_s: float = math.nan
+    spring_integration: str = "implicit"
+    max_slip_speed_m_per_s: float = 0.0
+    unsettled_reason: str | None = None
+    creep_rate_m_per_s: float = math.nan
+    settle_rule: dict = dataclasses.field(default_factory=dict)
+    at_limit: tuple[int, ...] = ()
+    contact_approximation: str = DEFAULT_CONTACT_APPROXIMATION
+
+    def as_dict(self) -> dict:
+        return {
+            "q_rad": [float(v) for v in self.q_rad], "tendon_N": self.tendon_N,
+            "contacts": [c.as_dict() for c in self.contacts], "contact_links": list(self.contact_links),
+            "residual_Nm": self.residual_Nm, "settled": self.settled, "unsettled_reason": self.unsettled_reason,
+            "creep_rate_m_per_s": self.creep_rate_m_per_s, "settle_rule": dict(self.settle_rule),
+            "sim_time_s": self.sim_time_s, "wall_time_s": self.wall_time_s,
+            "max_speed_rad_per_s": self.max_speed_rad_per_s, "max_slip_speed_m_per_s": self.max_slip_speed_m_per_s,
+            "at_limit": list(self.at_limit), "time_step_s": self.time_step_s,
+            "contact_approximation": self.contact_approximation, "spring_integration": self.spring_integration,
+        }
 
 
 def sdf_friction(model: str = DEFAULT_MODEL) -> float:
@@ -385,16 +1124,6 @@ def sdf_friction(model: str = DEFAULT_MODEL) -> float:
     return float(properties.GetProperty("material", "coulomb_friction").dynamic_friction())
 
 
-def _check_positive(name: str, value) -> float:
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise InputError(f"{name} must be a number, got {value!r}") from None
-    if not math.isfinite(value) or value <= 0:
-        raise InputError(f"{name} must be a finite positive number, got {value}")
-    return value
-
-
 def build_scene(
     cylinders: Sequence[Cylinder],
     tendon_N: float,
@@ -406,123 +1135,44 @@ def build_scene(
     ramp_time_s: float = 0.5,
     max_time_s: float = 5.0,
     contact_stiffness_N_per_m: float | None = None,
-    spring_integration: str = "implicit",
+    spring_integration: str | None = None,
     meshcat=None,
+    **options,
 ) -> Scene:
-    """The diagram: discrete plant (finger + cylinders), scene graph, the tendon ramp
-    (``tendon_source``) into `TendonActuation` (``tendon``) into the finger's actuation
-    input and, when ``meshcat`` is given, a MeshcatVisualizer.
+    """The finger's diagram (`build_simulation` of `finger_model` with its fixed ``cylinders``).
 
-    ``mu`` and ``contact_stiffness_N_per_m`` (the finger-object pair's stiffness)
-    override the SDF's contact properties when given. ``time_step_s=None``
-    picks DEFAULT_TIME_STEP_s without friction and FRICTION_TIME_STEP_s with it.
+    ``time_step_s=None`` picks DEFAULT_TIME_STEP_s without friction and FRICTION_TIME_STEP_s
+    with it; ``options`` go to `build_simulation` (``contact_approximation``, ...).
     """
     finger = load_finger(model)
     cylinders = validate_cylinders(finger, cylinders)
-    tendon_N = check_tendon_N(tendon_N)
-    if mu is not None and (not math.isfinite(mu) or mu < 0):
-        raise InputError(f"mu must be finite and >= 0, got {mu}")
-    if contact_stiffness_N_per_m is not None:
-        _check_positive("contact_stiffness_N_per_m", contact_stiffness_N_per_m)
-    if spring_integration not in SPRING_INTEGRATIONS:
-        raise InputError(f"spring_integration must be one of {SPRING_INTEGRATIONS}, got {spring_integration!r}")
-    friction = mu if mu is not None else sdf_friction(model)
+    if not (isinstance(max_time_s, (int, float)) and 0 <= ramp_time_s < max_time_s < math.inf):
+        raise InputError("need ramp time >= 0 and a finite max time > ramp time")
     if time_step_s is None:
-        time_step_s = FRICTION_TIME_STEP_s if friction > 0 else DEFAULT_TIME_STEP_s
-    if not (math.isfinite(time_step_s) and 0 < time_step_s <= 0.01 and 0 <= ramp_time_s < max_time_s < math.inf):
-        raise InputError("need 0 < time step <= 0.01 s, ramp time >= 0 and a finite max time > ramp time")
+        friction = mu if mu is not None else sdf_friction(model)
+        time_step_s = FRICTION_TIME_STEP_s if friction and friction > 0 else DEFAULT_TIME_STEP_s
+    return build_simulation(
+        finger_model(model), [scene_object(c) for c in cylinders], {"finger": tendon_N},
+        gravity_m_per_s2=GRAVITY_IN_PLANE_m_per_s2 if gravity else (0.0, 0.0, 0.0), mu=mu,
+        contact_stiffness_N_per_m=contact_stiffness_N_per_m, time_step_s=time_step_s, ramp_time_s=ramp_time_s,
+        spring_integration=spring_integration, meshcat=meshcat, **options)
 
-    if spring_integration == "explicit":
-        # The step depends on the plant's modes: measure them on a plant of our own first.
-        probe = MultibodyPlant(time_step_s)
-        (probe_instance,) = add_finger(probe, model)
-        probe.Finalize()
-        highest = highest_joint_mode_rad_per_s(probe, probe.CreateDefaultContext(),
-                                               joint_springs(probe, finger, probe_instance))
-        time_step_s = stable_time_step(time_step_s, highest)
 
-    builder = DiagramBuilder()
-    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step_s)
-    instances = add_finger(plant, model)
-    if len(instances) != 1:
-        raise ModelError(f"{model} must hold one finger model, has {len(instances)}")
-    instance = instances[0]
-    plant.mutable_gravity_field().set_gravity_vector(GRAVITY_IN_PLANE_m_per_s2 if gravity else [0.0, 0.0, 0.0])
-    plant.set_contact_model(ContactModel.kPoint)
-    plant.set_discrete_contact_approximation(CONTACT_APPROXIMATION)
-    plant.set_stiction_tolerance(STICTION_TOLERANCE_m_per_s)
-
-    # Contact properties: the SDF's, copied onto every cylinder; overrides on both sides.
-    inspector = scene_graph.model_inspector()
-    source = plant.get_source_id()
-    finger_geometries = [geometry for index in plant.GetBodyIndices(instance)
-                         for geometry in plant.GetCollisionGeometriesForBody(plant.get_body(index))]
-    link_geometries = plant.GetCollisionGeometriesForBody(plant.GetBodyByName(finger.link_names[0], instance))
-    if not link_geometries or inspector.GetProximityProperties(link_geometries[0]) is None:
-        raise ModelError(f"{model}: {finger.link_names[0]} has no collision geometry with proximity properties")
-    template = inspector.GetProximityProperties(link_geometries[0])
-
-    def with_overrides(properties) -> ProximityProperties:
-        properties = ProximityProperties(properties)
-        if mu is not None:
-            properties.UpdateProperty("material", "coulomb_friction", CoulombFriction(mu, mu))
-        if contact_stiffness_N_per_m is not None:
-            # Two equal sides in series make the pair's stiffness.
-            properties.UpdateProperty("material", "point_contact_stiffness", 2.0 * contact_stiffness_N_per_m)
-        return properties
-
-    if mu is not None or contact_stiffness_N_per_m is not None:
-        for geometry in finger_geometries:
-            scene_graph.AssignRole(source, geometry, with_overrides(inspector.GetProximityProperties(geometry)),
-                                   RoleAssign.kReplace)
-    cylinder_geometries = {}
-    for index, cylinder in enumerate(cylinders):
-        X_WC = RigidTransform([cylinder.center_m[0], cylinder.center_m[1], 0.0])
-        shape = CylinderShape(cylinder.radius_m, CYLINDER_LENGTH_m)
-        geometry = plant.RegisterCollisionGeometry(plant.world_body(), X_WC, shape, f"cylinder_{index}",
-                                                   with_overrides(template))
-        plant.RegisterVisualGeometry(plant.world_body(), X_WC, shape, f"cylinder_{index}_visual",
-                                     np.array([0.8, 0.75, 0.6, 0.6]))
-        cylinder_geometries[geometry] = index
-    # The finger's self-contact is excluded by the SDF's collision filter group.
-    plant.Finalize()
-
-    springs = joint_springs(plant, finger, instance)
-    highest = highest_joint_mode_rad_per_s(plant, plant.CreateDefaultContext(), springs)
-    actuator_of_joint = {plant.get_joint_actuator(index).joint().name(): plant.get_joint_actuator(index)
-                         for index in plant.GetJointActuatorIndices(instance)}
-    tendon = builder.AddSystem(TendonActuation(plant, instance, finger))
-    tendon.set_name("tendon")
-    if spring_integration == "implicit":
-        desired = np.zeros(2 * plant.num_actuators(instance))
-        for a, index in enumerate(plant.GetJointActuatorIndices(instance)):
-            joint_name = plant.get_joint_actuator(index).joint().name()
-            spring = springs[finger.joint_names.index(joint_name)]
-            actuator_of_joint[joint_name].set_controller_gains(PdControllerGains(p=spring.default_stiffness(), d=0.0))
-            desired[a] = spring.default_nominal_angle()
-        rest = builder.AddSystem(ConstantVectorSource(desired))
-        rest.set_name("spring_rest_angles")
-        builder.Connect(rest.get_output_port(), plant.get_desired_state_input_port(instance))
-
-    breaks = [0.0, max(ramp_time_s, 1e-9), max_time_s + 1.0]
-    tension = PiecewisePolynomial.FirstOrderHold(breaks, np.array([[0.0, tendon_N, tendon_N]]))
-    source_system = builder.AddSystem(TrajectorySource(tension))
-    source_system.set_name("tendon_source")
-    builder.Connect(source_system.get_output_port(), tendon.get_input_port(0))
-    builder.Connect(tendon.get_output_port(0), plant.get_actuation_input_port(instance))
-    visualizer = None
-    if meshcat is not None:
-        parameters = MeshcatVisualizerParams()
-        parameters.role = Role.kIllustration
-        visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, parameters)
-    diagram = builder.Build()
-    diagram.set_name("drake_hand_finger_closing")
-    joints = [plant.GetJointByName(name, instance) for name in finger.joint_names]
-    return Scene(diagram, plant, scene_graph, finger, cylinders, cylinder_geometries,
-                 np.array([joint.position_start() for joint in joints]), tension, float(tendon_N),
-                 instance=instance, springs=tuple(springs), spring_integration=spring_integration,
-                 time_step_s=float(time_step_s), highest_mode_rad_per_s=highest, friction=float(friction),
-                 visualizer=visualizer)
+def finger_contacts(scene: Scene, plant_context) -> list[Contact]:
+    """The finger's contacts in its plane (`Contact`: normal and tangential force, 2D point), by link."""
+    contacts = []
+    for contact in scene.contacts(plant_context):
+        if contact.digit == "palm":
+            continue
+        normal = contact.normal[:2] / np.linalg.norm(contact.normal[:2])
+        tangent = contact_tangent(normal)  # t = -E n: along the link for a face contact
+        force = contact.force_N[:2]
+        contacts.append(Contact(
+            link=contact.link, object=contact.object, normal_force_N=float(force @ normal),
+            # Contact's convention: the friction force of the object on the link, along t.
+            tangential_force_N=float(-force @ tangent),
+            point_m=(float(contact.point_m[0]), float(contact.point_m[1])), mode=contact.mode))
+    return sorted(contacts, key=lambda c: (c.link, c.object))
 
 
 def simulate(
@@ -535,77 +1185,49 @@ def simulate(
     time_step_s: float | None = None,
     ramp_time_s: float = 0.5,
     max_time_s: float = 5.0,
-    rest_speed_rad_per_s: float = 1e-3,
+    rest_speed_rad_per_s: float | None = None,
     contact_stiffness_N_per_m: float | None = None,
-    spring_integration: str = "implicit",
+    spring_integration: str | None = None,
     sample_period_s: float = 0.02,
     meshcat=None,
+    settle_rule: SettleRule | None = None,
+    **options,
 ) -> SimulationResult:
-    """Simulates the finger closing on ``cylinders`` until at rest (see module docstring).
+    """Simulates the finger closing on ``cylinders`` until rule (5) holds or ``max_time_s`` (module docstring).
 
-    ``mu=None`` and ``contact_stiffness_N_per_m=None`` use the SDF's contact
-    properties. With ``meshcat``, a MeshcatVisualizer publishes the run there
-    (`drake_hand.viz.recording`).
+    ``mu=None`` and ``contact_stiffness_N_per_m=None`` use the SDF's contact properties.
+    ``rest_speed_rad_per_s`` adds a joint-speed bound to the default rule. With ``meshcat``,
+    a MeshcatVisualizer publishes the run there. ``options`` go to `build_simulation`
+    (``contact_approximation``, ``stiction_tolerance_m_per_s``, ``near_rigid_threshold``,
+    ``dissipation_s_per_m``).
     """
-    for name, value in (("max_time_s", max_time_s), ("rest_speed_rad_per_s", rest_speed_rad_per_s),
-                        ("sample_period_s", sample_period_s)):
+    for name, value in (("max_time_s", max_time_s), ("sample_period_s", sample_period_s)):
         _check_positive(name, value)
+    rule = settle_rule or SettleRule(joint_speed_rad_per_s=rest_speed_rad_per_s)
     scene = build_scene(cylinders, tendon_N, model=model, mu=mu, gravity=gravity, time_step_s=time_step_s,
                         ramp_time_s=ramp_time_s, max_time_s=max_time_s,
                         contact_stiffness_N_per_m=contact_stiffness_N_per_m,
-                        spring_integration=spring_integration, meshcat=meshcat)
-    plant = scene.plant
-    simulator = Simulator(scene.diagram)
-    context = simulator.get_mutable_context()
-    plant_context = plant.GetMyContextFromRoot(context)
-    scene.prepare(plant_context)
+                        spring_integration=spring_integration, meshcat=meshcat, **options)
+
+    def sampler(scene, plant_context, t):
+        return (t, scene.positions(plant_context), scene.tendon_at(t), tuple(finger_contacts(scene, plant_context)))
+
     started = time.perf_counter()
-    trajectory = []
-    settled = False
-    quiet_since = None
-    t = 0.0
-    while t < max_time_s - 1e-12:
-        t = min(max_time_s, t + sample_period_s)
-        simulator.AdvanceTo(t)
-        velocities = plant.GetVelocities(plant_context)
-        if not np.all(np.isfinite(velocities)):
-            raise ModelError(f"the simulation diverged at t = {t:.3f} s (time step {scene.time_step_s:g} s, "
-                             f"stiffest joint mode {scene.highest_mode_rad_per_s:.3g} rad/s)")
-        speed = float(np.max(np.abs(velocities)))
-        trajectory.append((t, scene.positions(plant_context), scene.tendon_at(t),
-                           tuple(scene.contacts(plant_context))))
-        if t >= ramp_time_s and speed < rest_speed_rad_per_s:
-            quiet_since = t if quiet_since is None else quiet_since
-            if t - quiet_since >= REST_WINDOW_s - 1e-12:
-                settled = True
-                break
-        else:
-            quiet_since = None
+    run = SimulationRun(scene, sample_period_s, sampler)
+    settled = run.run_until_rest(max_time_s, ramp_time_s, rule)
     wall = time.perf_counter() - started
-    contacts = scene.contacts(plant_context)
-    slip = scene.max_slip_speed_m_per_s(plant_context)
-    speed = float(np.max(np.abs(plant.GetVelocities(plant_context))))
-    reason = None
-    if not settled:
-        reason = f"joint speed {speed:.1e} rad/s is above the rest speed {rest_speed_rad_per_s:g} at {t:.2f} s"
-        if scene.friction > 0 and contacts:
-            usage = max(abs(c.tangential_force_N) / (scene.friction * c.normal_force_N) for c in contacts
-                        if c.normal_force_N > 0)
-            reason += (f": contacts slip at up to {slip:.1e} m/s with |f_t| up to {usage:.2f} mu f_n, the creep of "
-                       "SAP's regularised friction (grows as |f_t| nears mu f_n; see drake_hand.physics.simulation)")
+    plant_context = run.plant_context
+    status = run.status(rule)
+    link_of_joint = {name: i + 1 for i, name in enumerate(scene.finger.joint_names)}
     return SimulationResult(
-        q_rad=scene.positions(plant_context),
-        tendon_N=float(tendon_N),
-        contacts=tuple(contacts),
-        settled=settled,
-        sim_time_s=float(context.get_time()),
-        wall_time_s=wall,
-        max_speed_rad_per_s=speed,
-        residual_Nm=scene.residual_Nm(plant_context),
-        trajectory=tuple(trajectory),
-        time_step_s=scene.time_step_s,
-        highest_mode_rad_per_s=scene.highest_mode_rad_per_s,
-        spring_integration=scene.spring_integration,
-        max_slip_speed_m_per_s=slip,
-        unsettled_reason=reason,
-    )
+        q_rad=scene.positions(plant_context), tendon_N=scene.tendon_N["finger"],
+        contacts=tuple(finger_contacts(scene, plant_context)), settled=settled, sim_time_s=run.time_s,
+        wall_time_s=wall, max_speed_rad_per_s=status["max_joint_speed_rad_per_s"],
+        residual_Nm=scene.residual_Nm(plant_context), trajectory=tuple(run.trajectory[1:]),
+        time_step_s=scene.time_step_s, highest_mode_rad_per_s=scene.highest_mode_rad_per_s,
+        spring_integration=scene.spring_integration, max_slip_speed_m_per_s=status["max_slip_speed_m_per_s"],
+        unsettled_reason=None if settled else unsettled_reason(status, rule, run.time_s, scene.friction),
+        creep_rate_m_per_s=status["creep_rate_m_per_s"], settle_rule=status["settle_rule"],
+        at_limit=tuple(sorted(link_of_joint[name] for _, name in scene.joints_at_limit(plant_context)
+                              if name in link_of_joint)),
+        contact_approximation=scene.approximation)
