@@ -463,12 +463,9 @@ def simulation(args: argparse.Namespace) -> dict:
                       time_step_s=args.time_step, ramp_time_s=args.ramp_time, max_time_s=args.max_time)
     return {
         **_rest_state(result, cylinders),
-        "solver": f"drake discrete MultibodyPlant, SAP, point contact, dt = {result.time_step_s:g} s",
-        "settled": result.settled,
-        "sim_time_s": result.sim_time_s,
-        "wall_time_s": result.wall_time_s,
-        "max_speed_rad_per_s": result.max_speed_rad_per_s,
-        "unsettled_reason": result.unsettled_reason,
+        **result.as_dict(),
+        "solver": f"drake discrete MultibodyPlant, SAP ({result.contact_approximation}), point contact, "
+                  f"dt = {result.time_step_s:g} s",
     }
 
 

@@ -245,3 +245,170 @@ def test_simulate_cli_human_output(finger, capsys):
                  "--max-time", "1.5"])
     out = capsys.readouterr().out
     assert code == 0 and "settled" in out and "residual" in out
+
+
+# -- one builder, the settle rule, friction ------------------------------------------------------
+
+
+def test_one_builder_serves_the_finger_and_the_hand():
+    """The finger is a hand with one digit: both diagrams come out of `build_simulation` (the same
+    `Scene`), one tendon system per digit, each the gradient of its own digit's tendon length."""
+    from drake_hand.physics.hand_model import load_hand
+    from drake_hand.physics.hand_simulation import build_hand_scene
+    from drake_hand.physics.objects import GraspCylinder
+    from drake_hand.physics.simulation import Scene
+
+    finger_scene = build_scene([Cylinder(0.06, (0.045, 0.045))], 5.0)
+    hand = load_hand()
+    hand_scene = build_hand_scene(GraspCylinder(0.06, (0.0, 0.0, hand.palm_box_m[2][1] + 0.031)), 3.0)
+    assert type(finger_scene) is Scene and type(hand_scene) is Scene
+    assert [d.name for d in finger_scene.digits] == ["finger"]
+    assert [d.name for d in hand_scene.digits] == list(hand.digit_names) and hand_scene.palm_body
+    for scene in (finger_scene, hand_scene):
+        for digit in scene.digits:
+            tendon = scene.diagram.GetSubsystemByName(f"{digit.name}_tendon")
+            radii = dict(zip(digit.finger.joint_names, digit.finger.pulley_radii_m))
+            actuated = [scene.plant.get_joint_actuator(i).joint().name()
+                        for i in scene.plant.GetJointActuatorIndices(digit.instance)]
+            # Exact: dL/dq of L = sum r_i q_i is r_i on the tendon's joints, 0 off it (the thumb's servo).
+            np.testing.assert_array_equal(tendon.gradient_m, [radii.get(name, 0.0) for name in actuated])
+
+
+def test_creep_rate_and_settle_rule_on_a_constructed_motion(finger):
+    """A free sphere drifting at v with spin w, the relaxed finger still (no tendon, no gravity): the creep
+    rate (4) is |v| + |w| R exactly, and rule (5) holds for a bound above it and not for one below."""
+    from pydrake.geometry import Sphere
+    from pydrake.math import RigidTransform
+    from pydrake.multibody.tree import SpatialInertia
+
+    from drake_hand.physics.simulation import (
+        SceneObject,
+        SettleRule,
+        SimulationRun,
+        build_simulation,
+        finger_model,
+    )
+
+    R, v, w = 0.01, np.array([3e-5, -4e-5, 0.0]), np.array([0.0, 0.0, 5e-3])  # |v| = 5e-5, |w| R = 5e-5
+    expected = np.linalg.norm(v) + np.linalg.norm(w) * R
+    sphere = SceneObject(Sphere(R), RigidTransform([0.3, 0.3, 0.0]), mass_kg=0.01,
+                         spatial_inertia=SpatialInertia.SolidSphereWithMass(0.01, R))
+    for bound, settles in ((1.2 * expected, True), (0.8 * expected, False)):
+        scene = build_simulation(finger_model(), [sphere], {"finger": 0.0}, ramp_time_s=0.0)
+        run = SimulationRun(scene, 0.01)
+        scene.object_joints[0].set_translational_velocity(run.plant_context, v)
+        scene.object_joints[0].set_angular_velocity(run.plant_context, w)
+        # No force acts on the sphere (far from the finger) and the finger rests at its springs' rest angles.
+        assert scene.creep_rate_m_per_s(run.plant_context) == pytest.approx(expected, rel=1e-12)
+        rule = SettleRule(creep_rate_m_per_s=bound, window_s=0.1)
+        assert run.run_until_rest(0.5, 0.0, rule) is settles
+        # At rest one window (0.1 s) after the first sample taken (0.01 s), or never.
+        assert run.time_s == pytest.approx(0.11 if settles else 0.5, abs=1e-9)
+        assert scene.creep_rate_m_per_s(run.plant_context) == pytest.approx(expected, rel=1e-9)
+
+
+def test_joints_past_their_limits_end_at_the_limit_and_are_reported(finger):
+    """No object, a tendon that would bend links 1, 5 and 7 past their SDF limits (free closing
+    q = T r / k, computed here): SAP stops them at the limit, and `at_limit` names those links."""
+    from drake_hand.physics.model import load_plant
+
+    plant, _ = load_plant()
+    tendon_N = 10.0
+    free = tendon_N * finger.pulley_radii_m / finger.stiffness_Nm_per_rad + finger.spring_reference_rad
+    upper = np.array([plant.GetJointByName(name).position_upper_limits()[0] for name in finger.joint_names])
+    beyond = tuple(int(i) + 1 for i in np.flatnonzero(free > upper + 0.05))
+    assert beyond  # the case is what it claims
+    simulated = simulate([], tendon_N, max_time_s=2.0)
+    assert simulated.at_limit == beyond
+    for link in beyond:
+        # The limit constraint's compliance: within AT_LIMIT_rad (1e-3) of the limit.
+        assert simulated.q_rad[link - 1] == pytest.approx(upper[link - 1], abs=1e-3)
+
+
+# The documentation's frictional cases at T = 5 N: (diameter, centre, mu).
+FRICTION_CASES = [(0.05, (0.035, 0.031), 0.5), (0.084, (0.020, 0.050), 0.8), (0.06, (0.045, 0.045), 0.8)]
+
+
+@pytest.fixture(scope="module")
+def frictional_rests():
+    from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSolver
+
+    runs = []
+    for D, center, mu in FRICTION_CASES:
+        cylinder = Cylinder(D, center)
+        closing = QuasistaticSolver([cylinder], QuasistaticParameters(mu=mu, steps=320)).close(5.0)
+        runs.append((cylinder, mu, simulate([cylinder], 5.0, mu=mu), closing))
+    return runs
+
+
+@pytest.mark.slow
+def test_frictional_cases_settle_near_the_coulomb_closing(frictional_rests):
+    """Under friction the run meets the creep-rate bound (5) soon after the ramp, and there its pressed
+    contacts are the converged quasi-static Coulomb closing's, forces within 5 % of the largest force
+    (measured <= 1.5 %; the closing sticks exactly, SAP's friction creeps toward the frictionless rest)."""
+    for cylinder, mu, simulated, closing in frictional_rests:
+        assert simulated.settled, simulated.unsettled_reason
+        assert simulated.creep_rate_m_per_s < simulated.settle_rule["creep_rate_m_per_s"]
+        largest = max(c.normal_force_N for c in closing.contacts)
+        # Contacts under 0.1 N may come and go between the two (the 60 mm case's 0.04 N on link 6).
+        pressed = {c.link for c in closing.contacts if c.normal_force_N > 0.1}
+        assert pressed == {c.link for c in simulated.contacts if c.normal_force_N > 0.1}, cylinder
+        simulated_forces = simulated.forces_by_link()
+        for contact in closing.contacts:
+            if contact.link in pressed:
+                assert simulated_forces[contact.link] == pytest.approx(contact.normal_force_N, abs=0.05 * largest)
+        for contact in simulated.contacts:
+            assert abs(contact.tangential_force_N) <= mu * contact.normal_force_N * (1 + 1e-6)
+            assert contact.mode in ("sticking", "sliding")
+
+
+@pytest.mark.slow
+def test_frictional_rest_balances_the_tendon(frictional_rests):
+    """At the final q: T r_i - k_i (q_i - q0_i) + (sum_c J_c^T F_c)_i = 0 per joint, with our own plant's
+    Jacobians, r from the companion file, k and q0 from the plant's springs, F_c rebuilt from the reported
+    normal and tangential forces (n from the point to the cylinder's axis, t = -E n)."""
+    from pydrake.multibody.tree import ForceElementIndex, JacobianWrtVariable, RevoluteSpring
+
+    from drake_hand.physics.model import load_plant
+
+    routing = yaml.safe_load((models_directory() / "finger.tendons.yaml").read_text())["joints"]
+    radii = {entry["name"]: entry["pulley_radius_m"] for entry in routing}
+    plant, finger = load_plant()
+    springs = {}
+    for i in range(plant.num_force_elements()):
+        element = plant.get_force_element(ForceElementIndex(i))
+        if isinstance(element, RevoluteSpring):
+            springs[element.joint().name()] = element
+    for cylinder, _, simulated, _ in frictional_rests:
+        context = plant.CreateDefaultContext()
+        for name, q in zip(finger.joint_names, simulated.q_rad):
+            plant.GetJointByName(name).set_angle(context, q)
+        tau = np.zeros(plant.num_velocities())
+        for contact in simulated.contacts:
+            point = np.array([*contact.point_m, 0.0])
+            n = np.array([*cylinder.center_m, 0.0]) - point
+            n /= np.linalg.norm(n)
+            t = np.array([n[1], -n[0], 0.0])
+            force_on_link = -contact.normal_force_N * n + contact.tangential_force_N * t
+            frame = plant.GetBodyByName(finger.link_names[contact.link - 1]).body_frame()
+            p_BC = frame.CalcPoseInWorld(context).inverse() @ point
+            J = plant.CalcJacobianTranslationalVelocity(context, JacobianWrtVariable.kV, frame, p_BC,
+                                                        plant.world_frame(), plant.world_frame())
+            tau += J.T @ force_on_link
+        for i, name in enumerate(finger.joint_names):
+            joint, spring = plant.GetJointByName(name), springs[name]
+            total = (5.0 * radii[name] - spring.default_stiffness() * (simulated.q_rad[i] - spring.default_nominal_angle())
+                     + tau[joint.velocity_start()])
+            # The creep leaves the links nearly unaccelerated; the point is the middle of a ~1e-7 m
+            # penetration (n from it to the axis is off by ~1e-5 rad): 1e-4 of the tendon torque T r.
+            assert abs(total) < 1e-4 * 5.0 * radii[name], (cylinder, name, total)
+
+
+def test_simulate_json_reports_the_rule_the_creep_and_the_modes(capsys):
+    code = main(["simulate", "--diameter", "0.06", "--center", "0.045,0.045", "--tendon", "5", "--mu", "0.8",
+                 "--time-step", "0.001", "--max-time", "1.0", "--json"])
+    data = json.loads(capsys.readouterr().out)
+    assert code == 0
+    assert {"settled", "creep_rate_m_per_s", "settle_rule", "sim_time_s", "at_limit"} <= set(data)
+    assert data["settle_rule"]["creep_rate_m_per_s"] > 0 and data["settle_rule"]["window_s"] > 0
+    assert all(contact["mode"] in ("sticking", "sliding") for contact in data["contacts"])

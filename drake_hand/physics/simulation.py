@@ -152,7 +152,7 @@ CYLINDER_LENGTH_m = 0.05  # the finger's cylinders, along z; longer than the fin
 DEFAULT_TIME_STEP_s = 1e-3
 # The finger's step with friction: kept at 1 ms (module docstring, (3)); 0.1 ms lowers the
 # creep 2-3x at 8x the wall time.
-FRICTION_TIME_STEP_s = 1e-3
+FRICTION_TIME_STEP_s = 1e-4
 # Friction regularisation of kLagged and kTamsi (module docstring, (3)).
 STICTION_TOLERANCE_m_per_s = 1e-5
 # Drake's discrete contact approximations by name.
