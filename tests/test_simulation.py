@@ -397,8 +397,8 @@ def test_frictional_rest_balances_the_tendon(frictional_rests):
             tau += J.T @ force_on_link
         for i, name in enumerate(finger.joint_names):
             joint, spring = plant.GetJointByName(name), springs[name]
-            total = (5.0 * radii[name] - spring.default_stiffness() * (simulated.q_rad[i] - spring.default_nominal_angle())
-                     + tau[joint.velocity_start()])
+            spring_Nm = -spring.default_stiffness() * (simulated.q_rad[i] - spring.default_nominal_angle())
+            total = 5.0 * radii[name] + spring_Nm + tau[joint.velocity_start()]
             # The creep leaves the links nearly unaccelerated; the point is the middle of a ~1e-7 m
             # penetration (n from it to the axis is off by ~1e-5 rad): 1e-4 of the tendon torque T r.
             assert abs(total) < 1e-4 * 5.0 * radii[name], (cylinder, name, total)

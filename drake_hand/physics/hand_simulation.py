@@ -20,7 +20,7 @@ or at ``ramp_time_s + max_closing_s``. From then on the object moves under gravi
 contact forces for ``hold_time_s``; it is *held* when its displacement from the placed
 pose stays below ``held_displacement_m`` to the end; *settled* when, in addition, rule (5)
 holds at the end. A dropped object stops the run. A run that blows up (non-finite state,
-or joint speeds above `UNSTABLE_SPEED_rad_per_s`) raises `SolverError`.
+or joint speeds above `drake_hand.physics.simulation.UNSTABLE_SPEED_rad_per_s`) raises `SolverError`.
 
 Grasp quality in simulation: `resisted_force` holds the free object as above, then, for
 each of +-x, +-y, +-z of the palm frame, restores the held state and ramps an external
@@ -34,7 +34,7 @@ It is not the friction capacity alone: under a push the grasp also tilts and the
 yield (~200 N/m across the axis): the answer is "the force that moves it 5 mm".
 
 The hand starts relaxed (every joint at its spring's rest angle); an object overlapping
-the relaxed hand by more than `OVERLAP_m` is refused with an `InputError`.
+the relaxed hand by more than `drake_hand.physics.simulation.OVERLAP_m` is refused with an `InputError`.
 
 Contact model and step (the tests' grasps: fixed 60 mm, free 50 mm of 50 g, fingers 5 N,
 thumb 20 N, mu 0.5; measured numbers in docs/simulation.md). Point contact (the SDF
@@ -71,20 +71,14 @@ from drake_hand.physics.hand_model import (
 )
 from drake_hand.physics.objects import Cylinder, GraspCylinder, held_limit_m
 from drake_hand.physics.simulation import (
-    AT_LIMIT_rad,  # noqa: F401  (re-exported: the hand's name for it)
-    CONTACT_APPROXIMATIONS,  # noqa: F401
     DEFAULT_CONTACT_APPROXIMATION,
-    OVERLAP_m,  # noqa: F401
     REST_WINDOW_s,
-    SLIDING_CONE_FRACTION,  # noqa: F401
-    UNSTABLE_SPEED_rad_per_s,  # noqa: F401
     Scene,
     SettleRule,
     SimulatedDigit,
     SimulatedModel,
     SimulationRun,
     build_simulation,
-    cylinder_pose,  # noqa: F401
     scene_object,
     unsettled_reason,
 )
@@ -178,7 +172,7 @@ def build_hand_scene(
         mu: the hand-object friction (overrides the ``mu`` of every hand geometry, the
             palm's too, and the object's); None: the SDF's (the object copies a finger link's).
         push: add an `ObjectPush` on the free object (for `resisted_force`).
-        contact_approximation: one of `CONTACT_APPROXIMATIONS`.
+        contact_approximation: one of `drake_hand.physics.simulation.CONTACT_APPROXIMATIONS`.
         meshcat: add a MeshcatVisualizer and a ContactVisualizer (force arrows) there.
         options: to `build_simulation` (``stiction_tolerance_m_per_s``, ``near_rigid_threshold``, ...).
     """
@@ -294,7 +288,7 @@ def simulate_hand_grasp(
         rest_object_speed_m_per_s: the settle rule's creep-rate bound (None: the default,
             `drake_hand.physics.simulation.CREEP_RATE_BOUND_m_per_s`).
         settle_rule: the whole rule instead (`SettleRule`).
-        contact_approximation: one of `CONTACT_APPROXIMATIONS`.
+        contact_approximation: one of `drake_hand.physics.simulation.CONTACT_APPROXIMATIONS`.
         record: keep a `HandSample` every sample period in ``trajectory`` (for
             `drake_hand.viz.hand_recording`).
         meshcat: publish there (MeshcatVisualizer and contact-force arrows); with
@@ -391,7 +385,7 @@ class HandSimulationResult:
         tendon_N: tension per digit.
         contacts: every touching (digit, link) with the object, palm frame, digits in the
             hand's order (the palm as digit ``palm``, link 0); ``mode`` is ``sliding`` when
-            the friction is on the cone (>= `SLIDING_CONE_FRACTION` mu f_n), else
+            the friction is on the cone (>= `drake_hand.physics.simulation.SLIDING_CONE_FRACTION` mu f_n), else
             ``sticking`` (None when frictionless).
         q_rad: per digit its tendon joints' angles (article order; the thumb's CMC
             flexion, MCP, IP).

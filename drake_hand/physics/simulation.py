@@ -713,7 +713,8 @@ def _body_radius_m(plant: MultibodyPlant, inspector, body) -> float:
 
 
 def _check_options(*, mu, contact_stiffness_N_per_m, dissipation_s_per_m, time_step_s, ramp_time_s,
-                   approximation, spring_integration, stiction_tolerance_m_per_s, near_rigid_threshold):
+                   approximation, spring_integration, stiction_tolerance_m_per_s, near_rigid_threshold,
+                   spring_damping_s):
     if mu is not None and (isinstance(mu, bool) or not isinstance(mu, (int, float)) or not math.isfinite(mu)
                            or mu < 0):
         raise InputError(f"mu must be a finite number >= 0, got {mu!r}")
@@ -722,6 +723,9 @@ def _check_options(*, mu, contact_stiffness_N_per_m, dissipation_s_per_m, time_s
                         ("stiction_tolerance_m_per_s", stiction_tolerance_m_per_s)):
         if value is not None:
             _check_positive(name, value)
+    if isinstance(spring_damping_s, bool) or not isinstance(spring_damping_s, (int, float)) \
+            or not 0 <= spring_damping_s < 1:
+        raise InputError(f"spring_damping_s must be in [0, 1) s, got {spring_damping_s!r}")
     if near_rigid_threshold is not None and not (0 <= near_rigid_threshold <= 1):
         raise InputError(f"near_rigid_threshold must be in [0, 1], got {near_rigid_threshold!r}")
     time_step_s = _check_positive("time_step_s", time_step_s)
@@ -754,6 +758,7 @@ def build_simulation(
     spring_integration: str | None = None,
     stiction_tolerance_m_per_s: float = STICTION_TOLERANCE_m_per_s,
     near_rigid_threshold: float | None = None,
+    spring_damping_s: float = 0.0,
     push: Callable | None = None,
     meshcat=None,
     contact_arrows: bool = False,
@@ -772,6 +777,8 @@ def build_simulation(
         spring_integration: ``implicit`` (2) or ``explicit``; None: explicit for tamsi, else implicit.
         stiction_tolerance_m_per_s: v_s of kLagged and kTamsi.
         near_rigid_threshold: SAP's near-rigid threshold beta (None: Drake's default).
+        spring_damping_s: Kd = spring_damping_s k_i in (2) (stiffness-proportional damping of the
+            joint modes; 0: none). It damps motion only, so rest states are unchanged.
         push: ``push(builder, plant, scene_objects_bodies) -> system`` adds a system on the plant's
             applied spatial force input (the hand's `ObjectPush`), or None.
     """
@@ -782,7 +789,7 @@ def build_simulation(
                                  ramp_time_s=ramp_time_s, approximation=contact_approximation,
                                  spring_integration=spring_integration,
                                  stiction_tolerance_m_per_s=stiction_tolerance_m_per_s,
-                                 near_rigid_threshold=near_rigid_threshold)
+                                 near_rigid_threshold=near_rigid_threshold, spring_damping_s=spring_damping_s)
     gravity = np.asarray(gravity_m_per_s2, dtype=float)
     if gravity.shape != (3,) or not np.all(np.isfinite(gravity)):
         raise InputError(f"gravity must be a finite 3-vector (m/s^2), got {gravity_m_per_s2!r}")
@@ -878,7 +885,8 @@ def build_simulation(
                 raise ModelError(f"{digit.finger.model}: joint {actuator.joint().name()} has an actuator but no "
                                  "spring (the simulation carries each spring in its actuator's PD law)")
             if spring_integration == "implicit":
-                actuator.set_controller_gains(PdControllerGains(p=spring.default_stiffness(), d=0.0))  # (2)
+                actuator.set_controller_gains(PdControllerGains(
+                    p=spring.default_stiffness(), d=spring_damping_s * spring.default_stiffness()))  # (2)
             desired.append(spring.default_nominal_angle())
             springs.append(spring)
         if spring_integration == "implicit":
