@@ -45,13 +45,20 @@ slips slowly (it creeps); its rate, for a tangential force f_t well inside the c
                               estimate ~ 1/m_eff; kLagged: max(v_s, mu sigma w f_n dt))   (3)
     kTamsi:                   v_creep = (|f_t| / mu f_n) v_s   (v_s the stiction tolerance)
 
-It does not vanish at rest: a frictional simulation has no exact rest state, only a creep
-rate. Measured on the finger's three frictional cases of the documentation (docs/simulation.md):
-with ``kLagged`` at dt = 1 ms the fastest point creeps at 0.3-1.2e-4 m/s, at dt = 0.1 ms at
-1.7-5e-5 m/s (8x the wall time); ``kSap``'s near-rigid threshold (beta = 1) softens the
-gram-scale links' contacts and changes the contact set; ``kTamsi`` fails to converge at
-dt = 0.1 ms with explicit springs. The default is ``kLagged`` at 1 ms (`DEFAULT_TIME_STEP_s`)
-for finger and hand.
+It does not vanish at rest, and it moves a sticking contact toward its frictionless rest,
+so the longer a frictional run goes on, the more friction it loses. Measured on the
+finger's three frictional cases of docs/simulation.md (T = 5 N): at dt = 0.1 ms
+(``kLagged``, `FRICTION_TIME_STEP_s`) the fastest point creeps at 5-7e-5 m/s after 5 s and
+the normal forces fall by 3-10 % from 1 s to 5 s; at dt = 1 ms it creeps at 1.1-2.6e-4 m/s
+and at 5 s they are up to 35 % below the Coulomb closing's. ``kSimilar`` gives ``kLagged``'s numbers to 3 digits; ``kSap``
+at 0.1 ms creeps 1.5-4x slower but its near-rigid regularisation (beta = 1) softens the
+gram-scale links' contacts (at 1 ms it changes the contact set); the pair's point
+stiffness (1e5-1e7 N/m) changes neither forces nor creep; ``kTamsi`` (explicit springs)
+fails to converge at 0.1 ms and diverges at 20 us. Frictional finger runs therefore take
+0.1 ms steps and stop at the settle rule (5), about 0.3-0.5 s after the ramp, where their
+forces are within 1.5 % of the converged quasi-static Coulomb closing's; the hand keeps
+1 ms (docs/simulation.md: its contacts stick-slip, the fixed grasp at 0.3-3e-3 m/s at the
+end of its closing, whatever the step or approximation).
 
 Rest: the settle rule
 ---------------------
@@ -65,11 +72,12 @@ when
 
     c < `SettleRule.creep_rate_m_per_s` at every sample of the last `SettleRule.window_s`  (5)
 
-(after the ramp). The default bound, `CREEP_RATE_BOUND_m_per_s` = 2e-4 m/s over 0.2 s,
-lies above the measured frictional creep (3) at 1 ms and far below the motion of a closing
-(0.1-1 m/s) or of a settling contact (1e-3-1e-2 m/s): at that rate a contact point moves
-0.04 mm over the window. The rule, the final c, the joints' and the object's speeds are
-reported with every result (``settle_rule``, ``creep_rate_m_per_s``).
+(after the ramp). The default bound, `CREEP_RATE_BOUND_m_per_s` = 2e-4 m/s over
+`SETTLE_WINDOW_s` = 0.2 s, lies above the finger's frictional creep at 0.1 ms (3) and far
+below the motion of a closing (0.1-1 m/s) or of a contact settling in (1e-3-1e-2 m/s): at
+that rate a point moves 0.04 mm over the window. ``settle_rule`` (the bound) and
+``creep_rate_m_per_s`` (c at the end) are reported with every result; a run that never meets
+the rule ends at its time limit with ``settled: false`` and the speeds in ``unsettled_reason``.
 
 What is reported
 ----------------
@@ -150,8 +158,8 @@ from drake_hand.physics.objects import Cylinder, validate_cylinders
 
 CYLINDER_LENGTH_m = 0.05  # the finger's cylinders, along z; longer than the finger is wide
 DEFAULT_TIME_STEP_s = 1e-3
-# The finger's step with friction: kept at 1 ms (module docstring, (3)); 0.1 ms lowers the
-# creep 2-3x at 8x the wall time.
+# The finger's step with friction (module docstring, (3)): 1 ms creeps 2-4x faster and loses
+# up to 35 % of a force by 5 s; 0.1 ms costs ~8x the wall time per simulated second.
 FRICTION_TIME_STEP_s = 1e-4
 # Friction regularisation of kLagged and kTamsi (module docstring, (3)).
 STICTION_TOLERANCE_m_per_s = 1e-5
@@ -834,9 +842,9 @@ def build_simulation(
             properties.UpdateProperty("material", "coulomb_friction", CoulombFriction(mu, mu))
         if contact_stiffness_N_per_m is not None:
             # Two equal sides in series make the pair's stiffness.
-            properties.UpdateProperty("material", "point_contact_stiffness", 2.0 * contact_stiffness_N_per_m)
+            properties.UpdateProperty("material", "point_contact_stiffness", 2.0 * float(contact_stiffness_N_per_m))
         if dissipation_s_per_m is not None:
-            properties.UpdateProperty("material", "hunt_crossley_dissipation", dissipation_s_per_m)
+            properties.UpdateProperty("material", "hunt_crossley_dissipation", float(dissipation_s_per_m))
         return properties
 
     model_bodies = [plant.get_body(index) for digit in digits for index in plant.GetBodyIndices(digit.instance)]
