@@ -268,3 +268,18 @@ def test_meshcat_recording_animates_the_hand_and_its_contact_forces(hand):
         assert any(f"{digit}.link_{link}" in path for path in arrows), (digit, link)
     # The samples a recording of our own would use: one per sample period from t = 0.
     assert result.trajectory[0].time_s == 0.0 and len(result.trajectory) == round(result.sim_time_s / 0.01) + 1
+
+
+def test_results_state_the_settle_rule_and_the_creep(fixed_grasp, free_grasp):
+    """Both grasps report the rule (5) they were judged by and the creep rate (4) at the end; a run that is
+    not settled says why, with that rate; the free object's speed is one of the speeds the rate bounds."""
+    for _, result in (fixed_grasp, free_grasp):
+        data = result.as_dict()
+        assert {"settled", "creep_rate_m_per_s", "settle_rule", "sim_time_s", "at_limit"} <= set(data)
+        bound = data["settle_rule"]["creep_rate_m_per_s"]
+        assert bound > 0 and data["settle_rule"]["window_s"] > 0
+        assert data["creep_rate_m_per_s"] >= data["object_speed_m_per_s"]
+        if not result.settled and result.held is not False:
+            assert f"{data['creep_rate_m_per_s']:.1e} m/s" in result.unsettled_reason
+        assert data["at_limit"] == [list(pair) for pair in result.joints_at_limit]
+        assert all(contact["mode"] in ("sticking", "sliding") for contact in data["contacts"])

@@ -181,7 +181,7 @@ def build_hand_scene(
                          "Cylinder")
     if push and not free:
         raise InputError("an external push needs a free object (free=True)")
-    item = scene_object(cylinder, free=free)
+    item = dataclasses.replace(scene_object(cylinder, free=free), name="grasp_cylinder")
     hand = load_hand(model)
     tensions = digit_tensions(tendon_N, hand.digit_names)
     if gravity_m_per_s2 is None:

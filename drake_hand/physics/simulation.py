@@ -50,10 +50,10 @@ so the longer a frictional run goes on, the more friction it loses. Measured on 
 finger's three frictional cases of docs/simulation.md (T = 5 N): at dt = 0.1 ms
 (``kLagged``, `FRICTION_TIME_STEP_s`) the fastest point creeps at 5-7e-5 m/s after 5 s and
 the normal forces fall by 3-10 % from 1 s to 5 s; at dt = 1 ms it creeps at 1.1-2.6e-4 m/s
-and at 5 s they are up to 35 % below the Coulomb closing's. ``kSimilar`` gives ``kLagged``'s numbers to 3 digits; ``kSap``
-at 0.1 ms creeps 1.5-4x slower but its near-rigid regularisation (beta = 1) softens the
-gram-scale links' contacts (at 1 ms it changes the contact set); the pair's point
-stiffness (1e5-1e7 N/m) changes neither forces nor creep; ``kTamsi`` (explicit springs)
+and at 5 s they are up to 35 % below the Coulomb closing's. ``kSimilar`` gives ``kLagged``'s
+numbers to 3 digits; ``kSap`` at 0.1 ms creeps 1.5-4x slower but its near-rigid
+regularisation (beta = 1) softens the gram-scale links' contacts (at 1 ms it changes the
+contact set); the pair's point stiffness (1e5-1e7 N/m) changes neither forces nor creep; ``kTamsi`` (explicit springs)
 fails to converge at 0.1 ms and diverges at 20 us. Frictional finger runs therefore take
 0.1 ms steps and stop at the settle rule (5), about 0.3-0.5 s after the ramp, where their
 forces are within 1.5 % of the converged quasi-static Coulomb closing's; the hand keeps
@@ -254,6 +254,7 @@ class SceneObject:
         mass_kg: its mass when free (then a floating body); None: welded to the world.
         spatial_inertia: M_OOo_O of a free object; None: uniform density from the shape.
         radius_m: the radius of its curved side where it has one (reports), else None.
+        name: its geometry's name (None: ``object_<index>``).
     """
 
     shape: Shape
@@ -261,6 +262,7 @@ class SceneObject:
     mass_kg: float | None = None
     spatial_inertia: SpatialInertia | None = None
     radius_m: float | None = None
+    name: str | None = None
 
     @property
     def free(self) -> bool:
@@ -858,7 +860,7 @@ def build_simulation(
     template = with_overrides(inspector.GetProximityProperties(link_geometries[0]))
     object_geometries, object_bodies, object_joints = {}, [], []
     for index, item in enumerate(objects):
-        name = f"object_{index}"
+        name = item.name or f"object_{index}"
         if item.free:
             instance = plant.AddModelInstance(name)
             body = plant.AddRigidBody(name, instance, item.inertia())
@@ -1167,8 +1169,9 @@ def build_scene(
     if time_step_s is None:
         friction = mu if mu is not None else sdf_friction(model)
         time_step_s = FRICTION_TIME_STEP_s if friction and friction > 0 else DEFAULT_TIME_STEP_s
+    objects = [dataclasses.replace(scene_object(c), name=f"cylinder_{i}") for i, c in enumerate(cylinders)]
     return build_simulation(
-        finger_model(model), [scene_object(c) for c in cylinders], {"finger": tendon_N},
+        finger_model(model), objects, {"finger": tendon_N},
         gravity_m_per_s2=GRAVITY_IN_PLANE_m_per_s2 if gravity else (0.0, 0.0, 0.0), mu=mu,
         contact_stiffness_N_per_m=contact_stiffness_N_per_m, time_step_s=time_step_s, ramp_time_s=ramp_time_s,
         spring_integration=spring_integration, meshcat=meshcat, **options)
