@@ -79,6 +79,7 @@ from drake_hand.physics.simulation import (
     SimulatedModel,
     SimulationRun,
     build_simulation,
+    check_positive,
     scene_object,
     unsettled_reason,
 )
@@ -87,12 +88,6 @@ HAND_TIME_STEP_s = 1e-3
 # Palm-frame axes of the push test, in this order.
 PUSH_DIRECTIONS = {"+x": (1.0, 0.0, 0.0), "-x": (-1.0, 0.0, 0.0), "+y": (0.0, 1.0, 0.0),
                    "-y": (0.0, -1.0, 0.0), "+z": (0.0, 0.0, 1.0), "-z": (0.0, 0.0, -1.0)}
-
-
-def _positive(name: str, value) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
-        raise InputError(f"{name} must be a finite number > 0, got {value!r}")
-    return float(value)
 
 
 def hand_model(model: str = HAND_MODEL) -> SimulatedModel:
@@ -309,7 +304,7 @@ def _simulate(cylinder, tendon_N, run_settings: dict, rule: SettleRule, *, recor
               **scene_options) -> tuple[Scene, SimulationRun, HandSimulationResult, dict]:
     """Builds the scene (``scene_options`` of `build_hand_scene`) and runs one grasp (`_grasp` with the checked
     ``run_settings``); returns the scene, the run, its result and the checked settings."""
-    parameters = {name: _positive(name, value) for name, value in run_settings.items()}
+    parameters = {name: check_positive(name, value) for name, value in run_settings.items()}
     started = time.perf_counter()
     scene = build_hand_scene(cylinder, tendon_N, meshcat=meshcat, **scene_options)
     built = time.perf_counter()
@@ -545,7 +540,7 @@ def resisted_force(
     unknown = [d for d in directions if d not in PUSH_DIRECTIONS]
     if unknown or not directions:
         raise InputError(f"push directions must be among {list(PUSH_DIRECTIONS)}, got {list(directions)!r}")
-    limits = {name: _positive(name, value) for name, value in
+    limits = {name: check_positive(name, value) for name, value in
               (("max_force_N", max_force_N), ("rate_N_per_s", rate_N_per_s),
                ("slip_displacement_m", slip_displacement_m))}
     scene, run, grasp, parameters = _simulate(

@@ -193,7 +193,8 @@ OVERLAP_m = 1e-3
 OBJECT_COLOR = np.array([0.8, 0.75, 0.6, 0.6])
 
 
-def _check_positive(name: str, value) -> float:
+def check_positive(name: str, value) -> float:
+    """``value`` as a float when it is a finite number > 0, else an `InputError` naming ``name``."""
     if isinstance(value, bool):
         raise InputError(f"{name} must be a number, got {value!r}")
     try:
@@ -223,10 +224,10 @@ class SettleRule:
     joint_speed_rad_per_s: float | None = None
 
     def __post_init__(self) -> None:
-        _check_positive("the settle rule's creep rate (m/s)", self.creep_rate_m_per_s)
-        _check_positive("the settle rule's window (s)", self.window_s)
+        check_positive("the settle rule's creep rate (m/s)", self.creep_rate_m_per_s)
+        check_positive("the settle rule's window (s)", self.window_s)
         if self.joint_speed_rad_per_s is not None:
-            _check_positive("the rest joint speed (rad/s)", self.joint_speed_rad_per_s)
+            check_positive("the rest joint speed (rad/s)", self.joint_speed_rad_per_s)
 
     def quiet(self, creep_rate_m_per_s: float, joint_speed_rad_per_s: float) -> bool:
         return creep_rate_m_per_s < self.creep_rate_m_per_s and (
@@ -605,14 +606,7 @@ class Scene:
     def pair_mu(self, hand_geometry, object_geometry) -> float:
         """A pair's friction as Drake combines it: 2 mu_a mu_b / (mu_a + mu_b)."""
         inspector = self.scene_graph.model_inspector()
-
-        def mu_of(geometry) -> float:
-            properties = inspector.GetProximityProperties(geometry)
-            if properties is None or not properties.HasProperty("material", "coulomb_friction"):
-                return 0.0
-            return float(properties.GetProperty("material", "coulomb_friction").dynamic_friction())
-
-        a, b = mu_of(hand_geometry), mu_of(object_geometry)
+        a, b = (_dynamic_friction(inspector, g) or 0.0 for g in (hand_geometry, object_geometry))
         return 0.0 if a + b == 0 else 2 * a * b / (a + b)
 
     def point_pairs(self, plant_context):
@@ -732,13 +726,13 @@ def _check_options(*, mu, contact_stiffness_N_per_m, dissipation_s_per_m, time_s
                         ("dissipation_s_per_m", dissipation_s_per_m),
                         ("stiction_tolerance_m_per_s", stiction_tolerance_m_per_s)):
         if value is not None:
-            _check_positive(name, value)
+            check_positive(name, value)
     if isinstance(spring_damping_s, bool) or not isinstance(spring_damping_s, (int, float)) \
             or not 0 <= spring_damping_s < 1:
         raise InputError(f"spring_damping_s must be in [0, 1) s, got {spring_damping_s!r}")
     if near_rigid_threshold is not None and not (0 <= near_rigid_threshold <= 1):
         raise InputError(f"near_rigid_threshold must be in [0, 1], got {near_rigid_threshold!r}")
-    time_step_s = _check_positive("time_step_s", time_step_s)
+    time_step_s = check_positive("time_step_s", time_step_s)
     if time_step_s > 0.01:
         raise InputError(f"time_step_s must be <= 0.01 s, got {time_step_s}")
     if isinstance(ramp_time_s, bool) or not isinstance(ramp_time_s, (int, float)) or not 0 <= ramp_time_s < 60:
@@ -943,7 +937,7 @@ def build_simulation(
     diagram = builder.Build()
     diagram.set_name(model.name)
     highest = highest_joint_mode_rad_per_s(plant, plant.CreateDefaultContext(), springs)
-    friction = mu if mu is not None else _dynamic_friction(inspector, link_geometries[0])
+    friction = mu if mu is not None else (_dynamic_friction(inspector, link_geometries[0]) or 0.0)
     return Scene(
         diagram=diagram, plant=plant, scene_graph=scene_graph, digits=digits, objects=objects,
         object_geometries=object_geometries, object_bodies=tuple(object_bodies), object_joints=tuple(object_joints),
@@ -956,10 +950,11 @@ def build_simulation(
         visualizer=visualizer, push=pusher, palm_body=model.palm_body)
 
 
-def _dynamic_friction(inspector, geometry) -> float:
+def _dynamic_friction(inspector, geometry) -> float | None:
+    """A geometry's ``drake:mu_dynamic`` (None when it has none)."""
     properties = inspector.GetProximityProperties(geometry)
     if properties is None or not properties.HasProperty("material", "coulomb_friction"):
-        return 0.0
+        return None
     return float(properties.GetProperty("material", "coulomb_friction").dynamic_friction())
 
 
@@ -982,7 +977,7 @@ class SimulationRun:
         scene.prepare(self.plant_context)
         if check_overlap:
             scene.check_no_overlap(self.plant_context)
-        self.sample_period_s = _check_positive("sample_period_s", sample_period_s)
+        self.sample_period_s = check_positive("sample_period_s", sample_period_s)
         self.sampler = sampler
         self.trajectory: list = []
         self.X_WO0 = scene.object_pose(self.plant_context) if scene.objects else RigidTransform()
@@ -1136,10 +1131,10 @@ def sdf_friction(model: str = DEFAULT_MODEL) -> float:
     (instance,) = add_finger(plant, model)
     finger = load_finger(model)
     geometries = plant.GetCollisionGeometriesForBody(plant.GetBodyByName(finger.link_names[0], instance))
-    properties = scene_graph.model_inspector().GetProximityProperties(geometries[0]) if geometries else None
-    if properties is None or not properties.HasProperty("material", "coulomb_friction"):
+    friction = _dynamic_friction(scene_graph.model_inspector(), geometries[0]) if geometries else None
+    if friction is None:
         raise ModelError(f"{model}: {finger.link_names[0]} has no collision geometry with drake:mu_dynamic")
-    return float(properties.GetProperty("material", "coulomb_friction").dynamic_friction())
+    return friction
 
 
 def build_scene(
@@ -1221,7 +1216,7 @@ def simulate(
     ``dissipation_s_per_m``).
     """
     for name, value in (("max_time_s", max_time_s), ("sample_period_s", sample_period_s)):
-        _check_positive(name, value)
+        check_positive(name, value)
     rule = settle_rule or SettleRule(joint_speed_rad_per_s=rest_speed_rad_per_s)
     scene = build_scene(cylinders, tendon_N, model=model, mu=mu, gravity=gravity, time_step_s=time_step_s,
                         ramp_time_s=ramp_time_s, max_time_s=max_time_s,
