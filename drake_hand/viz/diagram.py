@@ -2,9 +2,9 @@
 
 The diagram is the one `drake_hand.physics.simulation.build_scene` builds with a
 Meshcat visualizer attached: the MultibodyPlant ``plant`` (finger and
-cylinders), the ``scene_graph``, the ``tendon_source`` (the tension ramp) into the
-``tendon`` (`TendonActuation`, tension to joint actuation), the
-``spring_rest_angles`` of the implicit joint springs and the MeshcatVisualizer. Without graphviz's
+cylinders), the ``scene_graph``, the ``finger_tendon_source`` (the tension ramp) into the
+``finger_tendon`` (`TendonActuation`, tension to joint actuation), the
+``finger_spring_rest_angles`` of the implicit joint springs and the MeshcatVisualizer. Without graphviz's
 ``dot`` program the Graphviz source is written instead, with a message saying
 how to get the SVG.
 """
