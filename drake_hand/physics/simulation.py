@@ -56,9 +56,10 @@ regularisation (beta = 1) softens the gram-scale links' contacts (at 1 ms it cha
 contact set); the pair's point stiffness (1e5-1e7 N/m) changes neither forces nor creep; ``kTamsi`` (explicit springs)
 fails to converge at 0.1 ms and diverges at 20 us. Frictional finger runs therefore take
 0.1 ms steps and stop at the settle rule (5), about 0.3-0.5 s after the ramp, where their
-forces are within 1.5 % of the converged quasi-static Coulomb closing's; the hand keeps
-1 ms (docs/simulation.md: its contacts stick-slip, the fixed grasp at 0.3-3e-3 m/s at the
-end of its closing, whatever the step or approximation).
+forces are within 1.5 % of the converged quasi-static Coulomb closing's. The hand keeps
+1 ms: its thumb, whose contact carries 10x a fingertip's friction, creeps at ~1e-3 m/s,
+and at 0.1 ms (4-5x the wall time) short slip events still lift c above the bound
+(docs/simulation.md).
 
 Rest: the settle rule
 ---------------------
