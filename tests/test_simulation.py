@@ -336,7 +336,7 @@ def frictional_rests():
     runs = []
     for D, center, mu in FRICTION_CASES:
         cylinder = Cylinder(D, center)
-        closing = QuasistaticSolver([cylinder], QuasistaticParameters(mu=mu, steps=320)).close(5.0)
+        closing = QuasistaticSolver([cylinder], QuasistaticParameters(mu=mu)).close(5.0)
         runs.append((cylinder, mu, simulate([cylinder], 5.0, mu=mu), closing))
     return runs
 
@@ -344,13 +344,14 @@ def frictional_rests():
 @pytest.mark.slow
 def test_frictional_cases_settle_near_the_coulomb_closing(frictional_rests):
     """Under friction the run meets the creep-rate bound (5) soon after the ramp, and there its pressed
-    contacts are the converged quasi-static Coulomb closing's, forces within 5 % of the largest force
-    (measured <= 1.5 %; the closing sticks exactly, SAP's friction creeps toward the frictionless rest)."""
+    contacts are the converged quasi-static Coulomb closing's (its default: refined to 1 % of the largest
+    force), normal forces within 5 % of the largest force (measured <= 0.9 %; the closing sticks exactly,
+    SAP's friction creeps toward the frictionless rest, so its friction forces are not compared)."""
     for cylinder, mu, simulated, closing in frictional_rests:
         assert simulated.settled, simulated.unsettled_reason
         assert simulated.creep_rate_m_per_s < simulated.settle_rule["creep_rate_m_per_s"]
         largest = max(c.normal_force_N for c in closing.contacts)
-        # Contacts under 0.1 N may come and go between the two (the 60 mm case's 0.04 N on link 6).
+        # Contacts under 0.1 N may come and go between the two (the 60 mm case's 0.05 N on link 6).
         pressed = {c.link for c in closing.contacts if c.normal_force_N > 0.1}
         assert pressed == {c.link for c in simulated.contacts if c.normal_force_N > 0.1}, cylinder
         simulated_forces = simulated.forces_by_link()

@@ -45,21 +45,21 @@ slips slowly (it creeps); its rate, for a tangential force f_t well inside the c
                               estimate ~ 1/m_eff; kLagged: max(v_s, mu sigma w f_n dt))   (3)
     kTamsi:                   v_creep = (|f_t| / mu f_n) v_s   (v_s the stiction tolerance)
 
-It does not vanish at rest, and it moves a sticking contact toward its frictionless rest,
-so the longer a frictional run goes on, the more friction it loses. Measured on the
-finger's three frictional cases of docs/simulation.md (T = 5 N): at dt = 0.1 ms
-(``kLagged``, `FRICTION_TIME_STEP_s`) the fastest point creeps at 5-7e-5 m/s after 5 s and
-the normal forces fall by 3-10 % from 1 s to 5 s; at dt = 1 ms it creeps at 1.1-2.6e-4 m/s
-and at 5 s they are up to 35 % below the Coulomb closing's. ``kSimilar`` gives ``kLagged``'s
-numbers to 3 digits; ``kSap`` at 0.1 ms creeps 1.5-4x slower but its near-rigid
-regularisation (beta = 1) softens the gram-scale links' contacts (at 1 ms it changes the
-contact set); the pair's point stiffness (1e5-1e7 N/m) changes neither forces nor creep; ``kTamsi`` (explicit springs)
-fails to converge at 0.1 ms and diverges at 20 us. Frictional finger runs therefore take
-0.1 ms steps and stop at the settle rule (5), about 0.3-0.5 s after the ramp, where their
-forces are within 1.5 % of the converged quasi-static Coulomb closing's. The hand keeps
-1 ms: its thumb, whose contact carries 10x a fingertip's friction, creeps at ~1e-3 m/s,
-and at 0.1 ms (4-5x the wall time) short slip events still lift c above the bound
-(docs/simulation.md).
+It does not vanish at rest, and it moves a sticking contact toward its frictionless rest, so
+the longer a frictional run goes on, the more friction it loses. Measured on the finger's
+three frictional cases of docs/simulation.md (T = 5 N): at dt = 0.1 ms (``kLagged``,
+`FRICTION_TIME_STEP_s`) the fastest point creeps at 5-7e-5 m/s after 5 s and the normal
+forces fall by 3-10 % from 1 s to 5 s; at dt = 1 ms it creeps at 1.1-2.6e-4 m/s and at 5 s
+they are up to 35 % below the Coulomb closing's. ``kSimilar`` gives ``kLagged``'s numbers to
+3 digits; ``kSap`` at 0.1 ms creeps 1.5-4x slower but its near-rigid regularisation (beta =
+1) softens the gram-scale links' contacts (at 1 ms it changes the contact set); the pair's
+point stiffness (1e5-1e7 N/m) changes neither forces nor creep; ``kTamsi`` (explicit
+springs) fails to converge at 0.1 ms and diverges at 20 us. Frictional finger runs therefore
+take 0.1 ms steps and stop at the settle rule (5), about 0.3-0.5 s after the ramp, where
+their normal forces are within 1 % of the converged quasi-static Coulomb closing's (their
+friction forces are not: docs/simulation.md says why). The hand keeps 1 ms: its thumb, whose
+contact carries 10x a fingertip's friction, creeps at ~1e-3 m/s, and at 0.1 ms (4-5x the
+wall time) short slip events still lift c above the bound (docs/simulation.md).
 
 Rest: the settle rule
 ---------------------
