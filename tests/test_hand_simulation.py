@@ -283,3 +283,48 @@ def test_results_state_the_settle_rule_and_the_creep(fixed_grasp, free_grasp):
             assert f"{data['creep_rate_m_per_s']:.1e} m/s" in result.unsettled_reason
         assert data["at_limit"] == [list(pair) for pair in result.joints_at_limit]
         assert all(contact["mode"] in ("sticking", "sliding") for contact in data["contacts"])
+
+
+def test_any_shape_with_a_pose_and_a_mass_plugs_in(hand):
+    """The object seam: anything with ``shape.drake_shape()``, ``shape.spatial_inertia(m)``, ``X_WO`` and
+    ``mass_kg`` becomes the scene's object, its geometry that shape at that pose, free with that inertia."""
+    import dataclasses
+
+    from pydrake.geometry import Box
+    from pydrake.math import RigidTransform, RollPitchYaw
+    from pydrake.multibody.tree import SpatialInertia
+
+    @dataclasses.dataclass(frozen=True)
+    class BoxShape:
+        size_m: tuple
+
+        def drake_shape(self):
+            return Box(*self.size_m)
+
+        def spatial_inertia(self, mass_kg):
+            return SpatialInertia.SolidBoxWithMass(mass_kg, *self.size_m)
+
+    @dataclasses.dataclass(frozen=True)
+    class Placed:
+        shape: BoxShape
+        X_WO: RigidTransform
+        mass_kg: float
+
+    X_WO = RigidTransform(RollPitchYaw(0.1, 0.2, 0.3), [0.02, 0.0, hand.palm_box_m[2][1] + 0.05])
+    item = Placed(BoxShape((0.04, 0.06, 0.08)), X_WO, 0.12)
+    for free in (False, True):
+        scene = build_hand_scene(item, 1.0, free=free)
+        (geometry,) = scene.object_geometries
+        inspector = scene.scene_graph.model_inspector()
+        assert isinstance(inspector.GetShape(geometry), Box)
+        np.testing.assert_allclose(inspector.GetShape(geometry).size(), (0.04, 0.06, 0.08), rtol=1e-15)
+        context = scene.plant.CreateDefaultContext()
+        X = scene.object_pose(context)
+        np.testing.assert_allclose(X.GetAsMatrix4(), X_WO.GetAsMatrix4(), atol=1e-12)
+        body = scene.object_bodies[0]
+        assert (body is not None) == free
+        if free:
+            assert body.default_mass() == pytest.approx(0.12, rel=1e-15)
+            # The box's rotational inertia about its centre, m (b^2 + c^2) / 12 about x: computed here.
+            I = body.default_rotational_inertia().CopyToFullMatrix3()
+            assert I[0, 0] == pytest.approx(0.12 * (0.06**2 + 0.08**2) / 12, rel=1e-12)
