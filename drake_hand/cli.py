@@ -30,6 +30,7 @@ from drake_hand.cli_base import (
     _floats,
     _Parser,
     _write_folder,
+    check_arguments,
     describe_finger,
     register,
 )
@@ -40,7 +41,7 @@ from drake_hand.physics.closed_form import REDUCTIONS, contact_forces, sort_cont
 from drake_hand.physics.contact import joint_contacts
 from drake_hand.physics.equilibrium import FRICTION_MODES, solve_equilibrium
 from drake_hand.physics.model import Finger, load_finger, load_plant
-from drake_hand.physics.objects import Cylinder
+from drake_hand.physics.objects import Cylinder, validate_cylinders
 from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSolver, check_rest_state
 from drake_hand.physics.simulation import simulate
 from drake_hand.physics.statics import DrakeStatics
@@ -98,7 +99,9 @@ def _add_objects(parser: argparse.ArgumentParser, physics: bool = True) -> None:
                             help="gravity along -y (palm up), in the finger plane")
 
 
-def _cylinders(args: argparse.Namespace) -> list[Cylinder]:
+def _cylinders(args: argparse.Namespace, required: str | None = None) -> list[Cylinder]:
+    """The cylinders of --diameter/--center and --cylinder; ``required`` names the command that
+    needs at least one (it refuses none, instead of closing on nothing)."""
     cylinders = []
     if args.diameter is not None or args.center is not None:
         if args.diameter is None or args.center is None or len(args.center) != 2:
@@ -108,7 +111,20 @@ def _cylinders(args: argparse.Namespace) -> list[Cylinder]:
         if len(values) != 3:
             raise InputError(f"--cylinder takes D,x,y in m, got {values}")
         cylinders.append(Cylinder(values[0], (values[1], values[2])))
+    if required and not cylinders:
+        raise InputError(f"{required} needs an object: --diameter D --center x,y or --cylinder D,x,y (m)")
     return cylinders
+
+
+def _check_reach(finger: Finger, cylinders: Sequence[Cylinder]) -> None:
+    """Refuses objects no pose of the finger can touch: every point of the finger lies within
+    its reach sum(l_j) + max(d_j) of joint 1 (the base frame's origin)."""
+    reach_m = float(np.sum(finger.link_lengths_m) + np.max(finger.contact_surface_offset_m))
+    for index, cylinder in enumerate(cylinders):
+        distance_m = float(np.hypot(*cylinder.center_m)) - cylinder.radius_m
+        if distance_m > reach_m:
+            raise InputError(f"cylinder {index + 1} is out of reach: its surface is {1e3 * distance_m:.0f} mm from "
+                             f"the finger's base, the finger reaches {1e3 * reach_m:.0f} mm (positions are in m)")
 
 
 def _add_friction(parser: argparse.ArgumentParser) -> None:
@@ -372,7 +388,8 @@ def equilibrium(args: argparse.Namespace) -> dict:
     if args.friction == "cone":
         return _coulomb_closing(args)
     finger = load_finger(args.model)
-    cylinders = _cylinders(args)
+    cylinders = _cylinders(args, required="equilibrium")
+    _check_reach(finger, cylinders)
     if args.eta:
         raise InputError("--eta (rolling resistance) needs --friction cone, the quasi-static Coulomb closing")
     result = solve_equilibrium(finger, cylinders, args.tendon, mu=args.mu, friction=args.friction,
@@ -399,7 +416,9 @@ def _coulomb_closing(args: argparse.Namespace) -> dict:
     tolerance = args.tolerance if args.tolerance is not None else (None if args.tendon_steps else 0.01)
     parameters = QuasistaticParameters(mu=args.mu, eta_m=args.eta, gravity=args.gravity, tolerance=tolerance,
                                        **({"steps": args.tendon_steps} if args.tendon_steps else {}))
-    solver = QuasistaticSolver(_cylinders(args), parameters, model=args.model)
+    cylinders = _cylinders(args, required="equilibrium")
+    _check_reach(load_finger(args.model), cylinders)
+    solver = QuasistaticSolver(cylinders, parameters, model=args.model)
     result = solver.close(args.tendon)
     check = check_rest_state(result, solver.cylinders, solver.finger)
     return {
@@ -466,7 +485,8 @@ register(Command("equilibrium", "equilibrium of the finger closing on fixed cyli
 
 def simulation(args: argparse.Namespace) -> dict:
     """Simulates the finger closing on fixed cylinders (Drake, SAP point contact) until at rest."""
-    cylinders = _cylinders(args)
+    cylinders = _cylinders(args, required="simulate")
+    _check_reach(load_finger(args.model), cylinders)
     result = simulate(cylinders, args.tendon, model=args.model, mu=args.mu, gravity=args.gravity,
                       time_step_s=args.time_step, ramp_time_s=args.ramp_time, max_time_s=args.max_time)
     return {
@@ -506,9 +526,8 @@ def record_command(args: argparse.Namespace) -> dict:
         raise InputError(f"--out must name an .html file, got {args.out}")
     cylinders: list[Cylinder] = []
     if args.kind == "closing":
-        cylinders = _cylinders(args)
-        if not cylinders:
-            raise InputError("record closing needs an object: --diameter D --center x,y or --cylinder D,x,y")
+        cylinders = _cylinders(args, required="record closing")
+        _check_reach(finger, cylinders)
         with timed_part(f"record closing: {args.frames} frames from the {args.source}"):
             frames = recording.closing_frames(finger, cylinders, args.tendon, frames=args.frames,
                                               source=args.source, friction=args.friction, mu=args.mu,
@@ -725,6 +744,7 @@ def placement_command(args: argparse.Namespace) -> dict:
     else:
         box = None if args.box is None else ((args.box[0], args.box[1]), (args.box[2], args.box[3]))
         grid = box_grid(finger, args.diameter, box, PLACEMENT_GRID_POINTS if args.grid is None else args.grid)
+    _check_some_placement_valid(finger, grid)
     with _executor(args) as executor:
         points = placement_map(finger, grid, args.tendon, args.out, mu=args.mu, friction=args.friction,
                                executor=executor)
@@ -735,6 +755,21 @@ def placement_command(args: argparse.Namespace) -> dict:
                "csv": str(Path(args.out) / f"{stem}.csv")}
     return _write_folder(args.out, stem, payload,
                          lambda path: plot_placement(grid, points, args.tendon, path))
+
+
+def _check_some_placement_valid(finger: Finger, grid) -> None:
+    """Refuses a map none of whose cells is a valid placement within reach (each would only repeat
+    why), before any work."""
+    first_error = None
+    for height in grid.height_m:
+        for x in grid.x_m:
+            try:
+                cylinders = validate_cylinders(finger, [Cylinder(grid.diameter_m, grid.center(finger, x, height))])
+                _check_reach(finger, cylinders)
+                return
+            except InputError as error:
+                first_error = first_error or error
+    raise InputError(f"no cell of the map is a valid placement; the first: {first_error}")
 
 
 def _placement_arguments(parser: argparse.ArgumentParser) -> None:
@@ -941,6 +976,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     command: Command = args.command_spec
     try:
+        check_arguments(args)
         for option, kind in command.outputs:
             if getattr(args, option) is not None:
                 _check_destination(f"--{option}", getattr(args, option), kind)

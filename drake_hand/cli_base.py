@@ -5,11 +5,13 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 import re
 import sys
 from collections.abc import Callable
 from pathlib import Path
 
+from drake_hand.errors import InputError
 from drake_hand.output import write_json_atomic
 from drake_hand.physics.model import DEFAULT_MODEL, Finger
 from drake_hand.studies.executor import Executor, open_executor
@@ -118,6 +120,71 @@ def describe_finger(finger: Finger) -> dict:
         "joints": joints,
         "phalanges": {name: list(links) for name, links in finger.phalanges.items()},
     }
+
+
+# -- the checks every command's arguments pass before it runs -----------------------------------
+
+# Options that hold lengths in m, and the largest value that is not a unit mistake: a diameter of
+# more than 2 m, or a position, pulley radius or threshold of more than 1 m, for a finger 0.12 m long
+# and a hand 0.2 m wide, is a length given in mm (or cm).
+LENGTH_OPTIONS_m = {"diameter": 2.0, "diameters": 2.0, "cylinder": 2.0, "center": 1.0, "box": 1.0, "axis": math.inf,
+                    "length": 2.0, "held_displacement": 1.0, "eta": 1.0, "radius_bounds": 1.0}
+# Sizes, masses and times that must be > 0 (a zero-size object or a zero time step is no problem to solve).
+POSITIVE_OPTIONS = ("diameter", "diameters", "length", "mass", "held_displacement", "time_step", "max_time")
+# Objects smaller than this are no grasp problem (and make the closings creep in steps of their size).
+MIN_DIAMETER_m = 1e-3
+# Counts and their smallest meaningful value.
+COUNT_OPTIONS = {"grid": 1, "frames": 2, "samples": 1, "points": 2, "starts": 1, "random": 0, "tendon_steps": 1,
+                 "workers": 1, "seed": 0}
+
+
+def _option(dest: str) -> str:
+    return "--" + dest.replace("_", "-")
+
+
+def _numbers(value) -> list:
+    """The numbers an argument holds: a number, a list of them (``--center``), a list of lists
+    (``--cylinder`` repeated) or a per-name table (``--tendon index=10``)."""
+    if isinstance(value, bool) or value is None or isinstance(value, str):
+        return []
+    if isinstance(value, (int, float)):
+        return [value]
+    if isinstance(value, dict):
+        return [number for item in value.values() for number in _numbers(item)]
+    if isinstance(value, (list, tuple)):
+        return [number for item in value for number in _numbers(item)]
+    return []
+
+
+def check_arguments(args: argparse.Namespace) -> None:
+    """Refuses, in one line and before any work, the mistakes a number can carry: NaN or infinity
+    anywhere, a length given in mm where m is expected (the hint converts it), a size, mass or time
+    <= 0, a count below its smallest meaningful value."""
+    for dest, value in vars(args).items():
+        if dest == "q":  # the joint angles: checked joint by joint, against the model's limits
+            continue
+        numbers = _numbers(value)
+        for number in numbers:
+            if isinstance(number, float) and not math.isfinite(number):
+                raise InputError(f"{_option(dest)}: {number} is not a finite number (NaN or infinity); give a number"
+                                 + (" in SI units" if dest in LENGTH_OPTIONS_m else ""))
+        if dest in LENGTH_OPTIONS_m:
+            for number in numbers:
+                if abs(number) > LENGTH_OPTIONS_m[dest]:
+                    raise InputError(f"{_option(dest)} {number:g}: lengths are in m (SI units) and "
+                                     f"{abs(number):g} m is not a plausible one here; "
+                                     f"{abs(number):g} mm is {abs(number) / 1000:g}")
+        if dest in POSITIVE_OPTIONS:
+            for number in numbers:
+                if number <= 0:
+                    unit = {"mass": "kg", "time_step": "s", "max_time": "s"}.get(dest, "m")
+                    raise InputError(f"{_option(dest)} must be > 0 {unit}, got {number:g}")
+                if dest in ("diameter", "diameters") and number < MIN_DIAMETER_m:
+                    raise InputError(f"{_option(dest)} {number:g} m is below {1e3 * MIN_DIAMETER_m:g} mm, too small "
+                                     f"an object (lengths are in m: 6 mm is 0.006)")
+        if dest in COUNT_OPTIONS and isinstance(value, int) and not isinstance(value, bool):
+            if value < COUNT_OPTIONS[dest]:
+                raise InputError(f"{_option(dest)} must be >= {COUNT_OPTIONS[dest]}, got {value}")
 
 
 # -- argument types and shared option groups ------------------------------------------------------

@@ -7,6 +7,8 @@ import sys
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from conftest import (
     THREE_CONTACT_SETS,
     closing_gaps,
@@ -366,3 +368,94 @@ def test_every_destination_option_is_checked_before_the_work():
         for label, (sub, leaf) in parsers.items():
             destinations = {action.dest for action in sub._actions if action.dest in ("out", "csv")}
             assert destinations == {option for option, _ in leaf.outputs}, label
+
+
+# -- the mistake table: every command refuses bad input in one line, status 2 ---------------------
+
+MISTAKES = [
+    # missing objects
+    (["equilibrium", "--friction", "cone", "--mu", "0.5"], "needs an object"),
+    (["equilibrium"], "needs an object"),
+    (["simulate"], "needs an object"),
+    (["record", "closing", "--out", "{tmp}/c.html"], "needs an object"),
+    (["diagram", "--out", "{tmp}/d.svg", "--diameter", "0.06"], "give both --diameter"),
+    # lengths given in mm where m are expected
+    (["placement", "--diameter", "60", "--grid", "5", "--out", "{tmp}/p"], "60 mm is 0.06"),
+    (["hand", "grasp", "--diameter", "60"], "60 mm is 0.06"),
+    (["hand", "plan", "--diameter", "60", "--out", "{tmp}/hp"], "60 mm is 0.06"),
+    (["hand", "record", "--diameter", "60", "--out", "{tmp}/h.html"], "60 mm is 0.06"),
+    (["equilibrium", "--diameter", "0.06", "--center", "50,40"], "50 mm is 0.05"),
+    (["equilibrium", "--cylinder", "60,50,40"], "60 mm is 0.06"),
+    (["simulate", "--diameter", "60", "--center", "0.05,0.05"], "60 mm is 0.06"),
+    (["plan", "--diameter", "60", "--out", "{tmp}/pl"], "60 mm is 0.06"),
+    (["sweep-tendon", "--diameter", "20", "--out", "{tmp}/s"], "20 mm is 0.02"),
+    (["experiments", "--quick", "--diameters", "60,84", "--out", "{tmp}/e"], "60 mm is 0.06"),
+    (["design", "--radius-bounds", "2,9", "--out", "{tmp}/d"], "2 mm is 0.002"),
+    (["hand", "grasp", "--length", "150"], "150 mm is 0.15"),
+    (["hand", "grasp", "--center", "70,0,40"], "70 mm is 0.07"),
+    # degenerate sizes and counts
+    (["hand", "grasp", "--diameter", "0"], "must be > 0"),
+    (["hand", "grasp", "--diameter", "0.0001"], "below 1 mm"),
+    (["hand", "grasp", "--mass", "0", "--free"], "must be > 0 kg"),
+    (["hand", "grasp", "--axis", "0,0,0"], "non-zero"),
+    (["equilibrium", "--diameter", "-0.06", "--center", "0.05,0.05"], "must be > 0"),
+    (["sweep-tendon", "--diameter", "0", "--out", "{tmp}/s"], "must be > 0"),
+    (["placement", "--diameter", "0.06", "--grid", "0", "--out", "{tmp}/p"], "--grid must be >= 1"),
+    (["record", "tour", "--frames", "0", "--out", "{tmp}/t.html"], "--frames must be >= 2"),
+    (["hand", "plan", "--grid", "0x3", "--out", "{tmp}/hp"], "at least 1 x 1"),
+    (["simulate", "--diameter", "0.06", "--center", "0.05,0.05", "--time-step", "0"], "must be > 0 s"),
+    # out-of-reach and overlapping placements
+    (["equilibrium", "--diameter", "0.02", "--center", "0.3,0.1"], "out of reach"),
+    (["simulate", "--diameter", "0.02", "--center", "0.3,0.1"], "out of reach"),
+    (["placement", "--diameter", "0.06", "--box", "-0.2,-0.15,0.04,0.05", "--grid", "2", "--out", "{tmp}/p"],
+     "out of reach"),
+    (["hand", "grasp", "--center", "0.5,0,0.5"], "out of reach"),
+    (["hand", "grasp", "--center", "0,0,0"], "overlaps the palm"),
+    (["equilibrium", "--diameter", "0.06", "--center", "0,0"], "overlaps"),
+    # NaN and infinity
+    (["equilibrium", "--diameter", "nan", "--center", "0.05,0.05"], "NaN"),
+    (["equilibrium", "--diameter", "0.06", "--center", "0.05,inf"], "NaN or infinity"),
+    (["equilibrium", "--diameter", "0.06", "--center", "0.05,0.05", "--mu", "nan"], "--mu"),
+    (["hand", "grasp", "--tendon", "index=nan"], "--tendon"),
+    (["hand", "grasp", "--mu", "nan"], "--mu"),
+    (["forces", "--q", Q, "--contacts", "2", "--tendon", "5", "--contact-at", "nan"], "--contact-at"),
+    (["identify", "--article", "--onset", "nan", "--out", "{tmp}/i"], "--onset"),
+    (["crosscheck", "--tendon", "inf"], "--tendon"),
+]
+
+
+@pytest.mark.parametrize("argv, message", MISTAKES, ids=[" ".join(argv[:3]) for argv, _ in MISTAKES])
+def test_the_mistake_table(capsys, tmp_path, argv, message):
+    """Each mistake: status 2, nothing on stdout, one line on stderr naming the mistake, no file written."""
+    argv = [item.replace("{tmp}", str(tmp_path)) for item in argv]
+    try:
+        code = main([*argv, "--json"])
+    except SystemExit as usage_error:  # argparse's own checks
+        code = usage_error.code
+    out, err = capsys.readouterr()
+    assert code == 2 and out == "", err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], err
+    assert "Traceback" not in err
+    assert not any(path.is_file() for path in tmp_path.rglob("*")), list(tmp_path.rglob("*"))
+
+
+_BAD_NUMBERS = st.sampled_from(["nan", "inf", "-inf", "1e300", "60", "-1e9"])
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(command=st.sampled_from([["equilibrium"], ["simulate"], ["hand", "grasp"], ["hand", "record"]]),
+       slot=st.sampled_from(["diameter", "center x", "center y"]), bad=_BAD_NUMBERS)
+def test_any_bad_length_is_refused_in_one_line(capsys, tmp_path, command, slot, bad):
+    """A NaN, an infinity or a length in mm in any slot of an object's size or place: one line, status 2."""
+    hand = command[0] == "hand"
+    values = {"diameter": "0.06", "center x": "0.05", "center y": "0.05"}
+    values[slot] = bad
+    center = [values["center x"], values["center y"]] + (["0.05"] if hand else [])
+    argv = [*command, "--diameter", values["diameter"], "--center", ",".join(center), "--json"]
+    if command[-1] == "record":
+        argv += ["--out", str(tmp_path / "h.html")]
+    code = main(argv)
+    out, err = capsys.readouterr()
+    assert code == 2 and out == "" and len(err.strip().splitlines()) == 1, err
+    assert "Traceback" not in err

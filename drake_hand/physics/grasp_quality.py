@@ -307,8 +307,14 @@ def ferrari_canny_epsilon(wrenches) -> float:
         return 0.0
     try:
         hull = ConvexHull(points)
-    except QhullError as error:  # pragma: no cover - the rank test catches the cases we know
-        raise SolverError(f"Qhull failed on a full-rank wrench set ({str(error).splitlines()[0]})") from None
+    except QhullError:
+        # Badly scaled sets (torques over a small rho: a 6 mm cylinder held 70 mm from its centre)
+        # make Qhull stop on a "wide merge" of nearly duplicate ridges; 'Q12' lets it merge them
+        # (the facets then move by at most Qhull's merge distance, printed in its error, ~1e-5 here).
+        try:
+            hull = ConvexHull(points, qhull_options="Q12")
+        except QhullError as error:
+            raise SolverError(f"Qhull failed on a full-rank wrench set ({str(error).splitlines()[0]})") from None
     normals = hull.equations[:, :-1]
     offsets = hull.equations[:, -1]
     norms = np.linalg.norm(normals, axis=1)
