@@ -519,6 +519,7 @@ register(Command("simulate", "simulate the finger closing on fixed cylinders unt
 
 def record_command(args: argparse.Namespace) -> dict:
     """A standalone HTML animation: the finger closing, the 8-set tour, or one configuration."""
+    from drake_hand.studies import frames as sources
     from drake_hand.viz import recording
 
     finger = load_finger(args.model)
@@ -529,7 +530,7 @@ def record_command(args: argparse.Namespace) -> dict:
         cylinders = _cylinders(args, required="record closing")
         _check_reach(finger, cylinders)
         with timed_part(f"record closing: {args.frames} frames from the {args.source}"):
-            frames = recording.closing_frames(finger, cylinders, args.tendon, frames=args.frames,
+            frames = sources.closing_frames(finger, cylinders, args.tendon, frames=args.frames,
                                               source=args.source, friction=args.friction, mu=args.mu,
                                               eta_m=args.eta)
         friction = f", Coulomb friction mu = {args.mu:g}" if args.friction == "cone" else (
@@ -540,13 +541,13 @@ def record_command(args: argparse.Namespace) -> dict:
                   f"{1e3 * c.center_m[1]:.1f}) mm" for c in cylinders]
     elif args.kind == "tour":
         with timed_part("record tour: the 8 three-contact sets"):
-            frames, legend = recording.tour_frames(finger, args.tendon)
+            frames, legend = sources.tour_frames(finger, args.tendon)
         title = f"The 8 three-contact sets at their most robust stable configuration, T = {args.tendon:g} N"
     else:
         if args.q is None or args.contacts is None:
             raise InputError("record configuration needs --q and --contacts")
         finger, q = _joint_angles(args)
-        frames = recording.configuration_frames(finger, q, args.contacts, args.tendon,
+        frames = sources.configuration_frames(finger, q, args.contacts, args.tendon,
                                                 contact_at=_one_or_many(args.contact_at),
                                                 reduction=args.reduction)
         legend = [f"{a.label}: {a.force_N:.3f} N" for a in frames[0].arrows]
@@ -602,6 +603,7 @@ register(Command("diagram", "the Drake system diagram as SVG (graphviz)", diagra
 def plan(args: argparse.Namespace) -> dict:
     """Where to place a cylinder so that the target contact set holds with the largest margin."""
     from drake_hand.optimization.planning import plan_placement
+    from drake_hand.studies.figure_data import plan_rest_state
     from drake_hand.viz.plots import plot_plan
 
     finger = load_finger(args.model)
@@ -612,7 +614,7 @@ def plan(args: argparse.Namespace) -> dict:
         box = ((args.box[0], args.box[1]), (args.box[2], args.box[3]))
     result = plan_placement(finger, args.diameter, args.target, args.tendon, box=box, friction=args.friction,
                             mu=args.mu, eta_m=args.eta)  # progress lines per part
-    return _write_folder(args.out, "plan", result.as_dict(), lambda path: plot_plan(finger, result, path))
+    return _write_folder(args.out, "plan", result.as_dict(), lambda path: plot_plan(finger, result, plan_rest_state(finger, result), path))
 
 
 def _plan_arguments(parser: argparse.ArgumentParser) -> None:
@@ -646,6 +648,7 @@ register(Command("plan", "where to place a cylinder so that a contact set holds 
 def design(args: argparse.Namespace) -> dict:
     """Pulley radii and hinge stiffnesses that maximise the stable area of the chosen sets."""
     from drake_hand.optimization.design import Bounds, design_finger
+    from drake_hand.studies.figure_data import design_regions
     from drake_hand.viz.plots import plot_design
 
     finger = load_finger(args.model)
@@ -657,7 +660,7 @@ def design(args: argparse.Namespace) -> dict:
     with _executor(args) as executor:  # a progress line per start
         result = design_finger(finger, sets=sets, weights=args.weights, tendon_N=args.tendon, bounds=bounds,
                                starts=args.starts, reduction=args.reduction, executor=executor)
-    return _write_folder(args.out, "design", result.as_dict(), lambda path: plot_design(result, path))
+    return _write_folder(args.out, "design", result.as_dict(), lambda path: plot_design(result, design_regions(result), path))
 
 
 def _design_arguments(parser: argparse.ArgumentParser) -> None:

@@ -164,7 +164,7 @@ def test_planning_closing_with_coulomb_friction(finger):
 
 
 def test_recorded_closing_with_coulomb_friction(finger):
-    from drake_hand.viz.recording import closing_frames
+    from drake_hand.studies.frames import closing_frames
 
     mu = 0.8
     cylinder = Cylinder(0.06, (0.045, 0.0045 + np.max(finger.contact_surface_offset_m) + 0.03))

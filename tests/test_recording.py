@@ -11,15 +11,9 @@ import pytest
 from drake_hand.cli import main
 from drake_hand.physics.equilibrium import solve_equilibrium
 from drake_hand.physics.objects import Cylinder
+from drake_hand.studies.frames import closing_frames, tour_frames
 from drake_hand.viz.diagram import write_diagram
-from drake_hand.viz.recording import (
-    FORCE_SCALE_m_per_N,
-    HEAD_LENGTH_m,
-    closing_frames,
-    record,
-    start_meshcat,
-    tour_frames,
-)
+from drake_hand.viz.recording import FORCE_SCALE_m_per_N, HEAD_LENGTH_m, record, start_meshcat
 
 
 def commands(page: str) -> list[dict]:

@@ -65,6 +65,7 @@ from drake_hand.studies.executor import Executor, open_executor
 from drake_hand.studies.placement import default_grid, placement_map, placement_stem
 from drake_hand.studies.progress import PartTimes
 from drake_hand.studies.reduction_check import NEAR_rad, PIN_DIAMETER_m, reduction_check, summarize
+from drake_hand.studies.figure_data import design_regions, plan_rest_state
 from drake_hand.studies.regions import PLANE_NAMES, all_regions, ranking
 from drake_hand.studies.simplifications import MU, ETA_m, simplification_errors
 from drake_hand.studies.sweep import summary_rows, tendon_sweep, write_sweep
@@ -878,14 +879,14 @@ def _optimization(finger: Finger, out: Path, settings: StudySettings, executor: 
         plan = plan_placement(finger, settings.plan_diameter_m, target, settings.tendon_N,
                               seed_grid=(5, 4) if quick else (9, 6), programs_per_target=1 if quick else 3)
         name = "plan_best" if target == "best" else "plan_" + "".join(map(str, target))
-        plot_plan(finger, plan, out / f"{name}.png")
+        plot_plan(finger, plan, plan_rest_state(finger, plan), out / f"{name}.png")
         write_json_atomic(out / f"{name}.json", plan.as_dict())
         plans.append((name, target, plan))
         files.append(f"{name}.json")
     design = design_finger(finger, sets=[recommended], tendon_N=settings.tendon_N, starts=2 if quick else 4,
                            resolution=21 if quick else 41, final_resolution=61 if quick else 201,
                            max_evaluations=60 if quick else 400, executor=executor, progress=False)
-    plot_design(design, out / "design.png", resolution=61 if quick else 201)
+    plot_design(design, design_regions(design, resolution=61 if quick else 201), out / "design.png")
     write_json_atomic(out / "design.json", design.as_dict())
     data = [Measurement(*row) for row in ARTICLE_DATA]
     fit = identify(finger, data)
@@ -1024,7 +1025,8 @@ def _optimization_section(report: Report, facts: Facts, results: dict, figures_o
 def _recordings(finger: Finger, placements, out: Path, settings: StudySettings) -> dict:
     """The tour and the closing on the placement of the maps with a pressed contact on every phalanx and
     the largest smallest force; without one, the placement with the most contacts (then the largest force)."""
-    from drake_hand.viz.recording import closing_frames, record, tour_frames, write_recording
+    from drake_hand.studies.frames import closing_frames, tour_frames
+    from drake_hand.viz.recording import record, write_recording
 
     frames, legend = tour_frames(finger, settings.tendon_N)
     tour = write_recording(out / "recording_tour.html", record(

@@ -4,8 +4,10 @@ The computation modules (`drake_hand.physics`, `drake_hand.studies`,
 `drake_hand.optimization`) import no matplotlib: they return result objects,
 and the functions here draw them. Each function takes a result (or plain
 arrays), a target path, and returns the path of the PNG it wrote atomically
-(`drake_hand.output.save_figure_atomic`). Nothing here imports the
-optimization programs: their results are read by attribute.
+(`drake_hand.output.save_figure_atomic`). Nothing here solves nor imports a
+solver, a study or an optimization program: results are read by attribute, and
+what a figure needs beyond its result is computed by the caller
+(`drake_hand.studies.figure_data`).
 
 Figures:
 
@@ -35,11 +37,9 @@ from matplotlib.patches import Circle, Patch, Rectangle  # noqa: E402
 
 from drake_hand.article import RECOMMENDED_SET, SEC41_FORCES_N, SEC42_RANKING  # noqa: E402
 from drake_hand.output import contact_label, save_figure_atomic  # noqa: E402
-from drake_hand.physics.equilibrium import solve_equilibrium  # noqa: E402
 from drake_hand.physics.kinematics import chain_pose  # noqa: E402
 from drake_hand.physics.model import Finger  # noqa: E402
-from drake_hand.physics.objects import Cylinder  # noqa: E402
-from drake_hand.studies.regions import PLANE_NAMES, pip_dip_plane, region  # noqa: E402
+from drake_hand.viz.palette import AXIS_LABELS, CONTACT_SETS, FIGURE_DPI, FULL_WIDTH_in  # noqa: E402
 
 # The one style of every figure; applied per figure so that it never leaks into a caller's plots.
 STYLE = {
@@ -116,7 +116,7 @@ def _article_ranking_text() -> str:
 @_styled
 def plot_ranking(regions, path: Path) -> Path:
     """Stable area of every set, per plane, tension and reduction."""
-    planes = sorted({r.plane.name for r in regions}, key=PLANE_NAMES.index)
+    planes = list(dict.fromkeys(r.plane.name for r in regions))  # in the order of the study
     figure, axes = plt.subplots(1, len(planes), figsize=(7 * len(planes), 4.2), squeeze=False)
     for axis, plane in zip(axes.flat, planes):
         chosen = [r for r in regions if r.plane.name == plane]
@@ -152,30 +152,28 @@ def plot_placement(grid, points, tendon_N: float, path: Path) -> Path:
     codes = np.array([index[p.label] for p in points]).reshape(shape)
     every = np.array([p.every_phalanx for p in points]).reshape(shape)
     recommended = np.array([p.contacts == RECOMMENDED_SET for p in points]).reshape(shape)
-    centers_y = np.array([p.center_m[1] for p in points]).reshape(shape)[:, 0]
-    colors = plt.get_cmap("tab20", max(len(labels), 2))
-    figure, axis = plt.subplots(figsize=(9, 5.5))
-    dx = (grid.x_m[1] - grid.x_m[0]) if len(grid.x_m) > 1 else 0.001
-    dy = (centers_y[1] - centers_y[0]) if len(centers_y) > 1 else 0.001
-    extent = [1e3 * (grid.x_m[0] - dx / 2), 1e3 * (grid.x_m[-1] + dx / 2),
-              1e3 * (centers_y[0] - dy / 2), 1e3 * (centers_y[-1] + dy / 2)]
-    axis.imshow(codes, extent=extent, cmap=colors, vmin=-0.5, vmax=len(labels) - 0.5,
+    x_mm, h_mm = 1e3 * np.asarray(grid.x_m), 1e3 * np.asarray(grid.height_m)
+    figure, axis = plt.subplots(figsize=(FULL_WIDTH_in, 5.0))
+    dx = (x_mm[1] - x_mm[0]) if len(x_mm) > 1 else 1.0
+    dh = (h_mm[1] - h_mm[0]) if len(h_mm) > 1 else 1.0
+    extent = [x_mm[0] - dx / 2, x_mm[-1] + dx / 2, h_mm[0] - dh / 2, h_mm[-1] + dh / 2]
+    axis.imshow(codes, extent=extent, cmap=CONTACT_SETS.colormap(labels), vmin=-0.5, vmax=len(labels) - 0.5,
                 aspect="auto", interpolation="nearest")
-    X, Y = np.meshgrid(1e3 * grid.x_m, 1e3 * centers_y)
-    axis.scatter(X[every], Y[every], marker="o", s=14, facecolors="none", edgecolors="k", linewidths=0.8,
+    X, H = np.meshgrid(x_mm, h_mm)
+    axis.scatter(X[every], H[every], marker="o", s=14, facecolors="none", edgecolors="k", linewidths=0.8,
                  label="a pressed contact on every phalanx")
-    axis.scatter(X[recommended], Y[recommended], marker="*", s=70, c="gold", edgecolors="k", linewidths=0.6,
+    axis.scatter(X[recommended], H[recommended], marker="*", s=70, c="gold", edgecolors="k", linewidths=0.6,
                  label=f"{contact_label(RECOMMENDED_SET)} reached")
-    handles = [Patch(color=colors(index[label]), label=label) for label in labels]
+    handles = [Patch(color=CONTACT_SETS.color(label), label=label) for label in labels]
     legend = axis.legend(handles=handles, title="contact set", loc="upper left", bbox_to_anchor=(1.01, 1.0))
     axis.add_artist(legend)
     axis.legend(loc="lower left", bbox_to_anchor=(1.01, 0.0))
-    axis.set_xlabel("cylinder centre x [mm] (along the straight finger)")
-    axis.set_ylabel("cylinder centre y [mm] (toward the palm)")
+    axis.set_xlabel(AXIS_LABELS["center_x"])
+    axis.set_ylabel(AXIS_LABELS["height"])
     axis.set_title(f"Where the closing finger grips a D = {1e3 * grid.diameter_m:.0f} mm cylinder "
                    f"(T = {tendon_N:g} N, from the open finger)", fontsize=10)
     figure.tight_layout()
-    return save_figure_atomic(figure, path)
+    return save_figure_atomic(figure, path, dpi=FIGURE_DPI)
 
 
 # -- friction study (drake_hand.studies.friction) --------------------------------------------------------
@@ -190,9 +188,10 @@ def plot_friction(data: dict, path: Path) -> Path:
     labels = sorted({"+".join(map(str, r["contacts"])) or "none" for d in data["diameters"] for p in d["points"]
                      for r in p["coulomb"] if not r["error"]}, key=lambda s: (s.count("+"), s))
     index = {label: i for i, label in enumerate(labels)}
-    colors = plt.get_cmap("tab20", max(len(labels), 2))
+    colors = CONTACT_SETS.colormap(labels)
     rows, columns = len(data["diameters"]), len(mus)
-    figure, axes = plt.subplots(rows, columns, figsize=(3.6 * columns + 1.6, 2.9 * rows), squeeze=False)
+    width_in = max(FULL_WIDTH_in, 2.6 * columns + 1.8)
+    figure, axes = plt.subplots(rows, columns, figsize=(width_in, 2.5 * rows + 0.6), squeeze=False)
     for row, diameter in enumerate(data["diameters"]):
         x_mm, h_mm = 1e3 * np.array(diameter["x_m"]), 1e3 * np.array(diameter["height_m"])
         shape = (len(h_mm), len(x_mm))
@@ -219,9 +218,10 @@ def plot_friction(data: dict, path: Path) -> Path:
             axis.scatter(X[fixed_failed], H[fixed_failed], marker="o", s=18, facecolors="none", edgecolors="k",
                          linewidths=0.8)
             axis.set_title(f"D = {1e3 * diameter['diameter_m']:.0f} mm, μ = {mu:g}")
-            axis.set_xlabel("centre x [mm]")
-            axis.set_ylabel("height above the palm surface [mm]")
-    handles = [Patch(color=colors(index[label]), label="{" + label.replace("+", ",") + "}") for label in labels]
+            axis.set_xlabel(AXIS_LABELS["center_x"] if row == rows - 1 else "")
+            axis.set_ylabel(AXIS_LABELS["height"] if column == 0 else "")
+    handles = [Patch(color=CONTACT_SETS.color(label),
+                     label=label if label == "none" else "{" + label.replace("+", ",") + "}") for label in labels]
     handles.append(plt.Line2D([], [], marker="x", color="k", linestyle="", label="fixed ratio: another set"))
     handles.append(plt.Line2D([], [], marker="o", color="k", markerfacecolor="none", linestyle="",
                               label="fixed ratio failed"))
@@ -229,8 +229,8 @@ def plot_friction(data: dict, path: Path) -> Path:
     figure.legend(handles=handles, loc="center right", title="Coulomb contact set")
     figure.suptitle(f"Friction study: contact sets of the quasi-static Coulomb closing to T = "
                     f"{data['settings']['tendon_N']:g} N (η = {1e3 * data['settings']['eta_m']:g} mm)", fontsize=10)
-    figure.tight_layout(rect=(0, 0, 1 - 1.5 / (3.6 * columns + 1.6), 0.95))
-    return save_figure_atomic(figure, path)
+    figure.tight_layout(rect=(0, 0, 1 - 1.7 / width_in, 0.95))
+    return save_figure_atomic(figure, path, dpi=FIGURE_DPI)
 
 
 # -- tendon sweep (drake_hand.studies.sweep) -------------------------------------------------------------
@@ -285,33 +285,28 @@ def plot_sweep(sweeps, path: Path) -> Path:
 
 
 @_styled
-def plot_plan(finger: Finger, result, path) -> Path:
-    """The finger at its equilibrium on the planned placement (a `PlanResult`), with the contact forces."""
+def plot_plan(finger: Finger, result, rest, path) -> Path:
+    """The finger at rest on the planned placement (a `PlanResult`), with the contact forces.
+
+    ``rest``: the closing's rest state on that placement (``q_rad``, ``contacts``;
+    `drake_hand.studies.figure_data.plan_rest_state`), None when the plan found no placement."""
     arrow_mm_per_N = 20.0
     figure, axis = plt.subplots(figsize=(6.5, 5.5))
     shown = result.placement or result.best_found
     if finger.palm_box_m is not None:
         (x0, x1), (y0, y1) = finger.palm_box_m
         axis.add_patch(Rectangle((1e3 * x0, 1e3 * y0), 1e3 * (x1 - x0), 1e3 * (y1 - y0), color="0.6"))
-    if shown is not None:
-        cylinder = Cylinder(result.diameter_m, shown.center_m)
-        friction = getattr(result, "friction", None) or {}
-        if friction.get("friction") == "cone":  # a plan verified with Coulomb friction: drawn as it closes
-            from drake_hand.physics.quasistatic import QuasistaticParameters, quasistatic_closing
-
-            equilibrium = quasistatic_closing([cylinder], result.tendon_N, QuasistaticParameters(
-                mu=friction["mu"], eta_m=friction["eta_m"]), model=finger.model)
-        else:
-            equilibrium = solve_equilibrium(finger, [cylinder], result.tendon_N, mu=friction.get("mu", 0.0))
-        pose = chain_pose(finger, equilibrium.q_rad)
+    if shown is not None and rest is not None:
+        center = np.asarray(shown.center_m)
+        pose = chain_pose(finger, rest.q_rad)
         tip = pose.point(finger.num_links, finger.link_lengths_m[-1], 0.0)
         points = 1e3 * np.vstack([pose.joints, tip])
         axis.plot(points[:, 0], points[:, 1], "-o", color="C1", lw=6, ms=4, solid_capstyle="round")
-        axis.add_patch(Circle((1e3 * shown.center_m[0], 1e3 * shown.center_m[1]), 500 * result.diameter_m,
+        axis.add_patch(Circle((1e3 * center[0], 1e3 * center[1]), 500 * result.diameter_m,
                               fill=False, lw=2, color="0.3"))
-        for contact in equilibrium.contacts:
+        for contact in rest.contacts:
             start = 1e3 * np.asarray(contact.point_m)
-            direction = np.asarray(cylinder.center_m) - np.asarray(contact.point_m)
+            direction = center - np.asarray(contact.point_m)
             direction = arrow_mm_per_N * contact.normal_force_N * direction / np.linalg.norm(direction)
             axis.arrow(*start, *direction, width=0.4, color="C3", length_includes_head=True)
             axis.annotate(f"{contact.link}: {contact.normal_force_N:.2f} N", start, fontsize=8)
@@ -321,29 +316,29 @@ def plot_plan(finger: Finger, result, path) -> Path:
     axis.set_title(f"Plan for {contact_label(result.target)}, D = {1e3 * result.diameter_m:.0f} mm, "
                    f"T = {result.tendon_N:g} N: {verdict}\n(arrows: {arrow_mm_per_N:g} mm per N)")
     axis.set_aspect("equal")
-    axis.set_xlabel("x [mm]")
-    axis.set_ylabel("y [mm]")
+    axis.set_xlabel(AXIS_LABELS["x"])
+    axis.set_ylabel(AXIS_LABELS["y"])
     axis.grid()
     return save_figure_atomic(figure, path)
 
 
 @_styled
-def plot_design(result, path: str | Path, resolution: int = 201) -> Path:
-    """Before/after stable regions of the first set of a `DesignResult`, and the sensitivity bars."""
-    figure, axes = plt.subplots(1, 3, figsize=(15, 4.2))
+def plot_design(result, regions, path: str | Path) -> Path:
+    """Before/after stable regions of the first set of a `DesignResult` (``regions``: its
+    `drake_hand.studies.figure_data.design_regions`), and the sensitivity bars."""
+    figure, axes = plt.subplots(1, 3, figsize=(FULL_WIDTH_in, 3.6))
     contacts = result.sets[0]
-    for axis, finger, label in ((axes[0], result.finger_before, "before"), (axes[1], result.finger_after, "after")):
-        plane = pip_dip_plane(finger, resolution)
-        item = region(finger, contacts, result.tendon_N, result.reduction, plane)
+    for axis, entry in zip(axes[:2], regions):
+        item, plane = entry.region, entry.region.plane
         _margin_image(axis, item.margin_N, plane.x, plane.y)
         if np.any(item.stable) and not np.all(item.stable):
             axis.contour(plane.x, plane.y, item.stable.astype(float), levels=[0.5], colors="k")
-        axis.set_title(f"{label}: {contact_label(contacts)} stable area {item.stable_area:.4g} {plane.units}")
+        axis.set_title(f"{entry.label}: {contact_label(contacts)}\nstable area {item.stable_area:.4g} {plane.units}")
         axis.set_xlabel(plane.x_label)
         axis.set_ylabel(plane.y_label)
     names = list(result.sensitivity)
     axes[2].barh(names, [result.sensitivity[n] for n in names])
-    axes[2].set_xlabel(f"change of the stable area per +5 % of the parameter [{result.units}]")
+    axes[2].set_xlabel(f"stable-area change per +5 % [{result.units}]")
     axes[2].set_title("sensitivity at the optimum")
     figure.suptitle(f"Finger design, T = {result.tendon_N:g} N, '{result.reduction}' reduction "
                     f"(weighted area {result.area_before:.4g} -> {result.area_after:.4g} {result.units})",
