@@ -552,7 +552,8 @@ def record_command(args: argparse.Namespace) -> dict:
                                                 reduction=args.reduction)
         legend = [f"{a.label}: {a.force_N:.3f} N" for a in frames[0].arrows]
         title = f"Configuration with contacts {args.contacts}, T = {args.tendon:g} N ({args.reduction})"
-    page = recording.record(frames, cylinders, title=title, legend=legend, model=args.model)
+    page = recording.record(frames, cylinders, title=title, legend=legend, model=args.model,
+                            pins=args.kind == "tour")
     return {"kind": args.kind, "out": recording.write_recording(args.out, page), "frames": len(frames),
             "title": title}
 
@@ -699,7 +700,8 @@ def identify_command(args: argparse.Namespace) -> dict:
         raise InputError("give --data FILE.csv (columns link, tendon_N, force_N[, tendon_onset_N]) or --article")
     data = [Measurement(*row) for row in ARTICLE_DATA] if args.article else read_measurements(args.data, args.onset)
     fit = identify(finger, data, fit=tuple(args.fit.split(",")), reduction=args.reduction)
-    return _write_folder(args.out, "identify", fit.as_dict(), lambda path: plot_fit(fit, data, path))
+    return _write_folder(args.out, "identify", fit.as_dict(), lambda path: plot_fit(
+        fit, data, path, data_label="the article's Sec. 4.1 force [N]" if args.article else "measured force [N]"))
 
 
 def _identify_arguments(parser: argparse.ArgumentParser) -> None:

@@ -27,8 +27,8 @@ palm_mass_kg: 0.01
 contact: {point_stiffness_N_per_m: 2000000.0, hunt_crossley_dissipation_s_per_m: 50.0, relaxation_time_s: 0.1,
   mu: 0.0}
 sources:
-  link_lengths_m: 'adult index finger, DESIGN.md §7: proximal 40 mm (index 40), middle 26 mm (middle
-    finger 26; index 22), distal 16 mm (index 16). Split by the tangent geometry of DESIGN.md §8:
+  link_lengths_m: 'adult index finger, published anthropometry: proximal 40 mm (index 40), middle 26 mm (middle
+    finger 26; index 22), distal 16 mm (index 16). Split by the tangent geometry of models/README.md:
     l2+l3+l4 = 16.5 mm < L_mid = 26 mm, so a cylinder tangent to both phalanges can touch link 1 (b
     > 16.5 mm) or link 2 (13.5 < b < 16.5 mm) with link 6 (b > l5 = 13 mm); l5 = l6 = 13 mm (the Sec.
     4.2 positions plane takes the middle links equal); l4 = 10.5 mm so that a pin at mid-link 4 is

@@ -1,4 +1,4 @@
-# Description of the drake-hand anthropomorphic hand (DESIGN.md §7): palm, four
+# Description of the drake-hand anthropomorphic hand (docs/hand.md): palm, four
 # rigid-soft fingers built from one template, a 4-DOF thumb. tools/make_hand_model.py
 # generates models/hand.sdf and models/hand.tendons.yaml from it
 # (drake_hand.physics.hand_spec); tests/test_hand_model.py checks they are up to date.
@@ -45,9 +45,9 @@ thumb:
   surface_offset_m: 0.009
   link_width_m: 0.018
 sources:
-  palm: 'adult palm about 85 mm wide and 95 mm long (DESIGN.md §7); 25 mm thick to hold the motors'
+  palm: 'adult palm about 85 mm wide and 95 mm long (published anthropometry); 25 mm thick to hold the motors'
   total_mass_kg: 'the article''s hand weighs about 600 g with the motors in the palm'
-  phalanx_lengths_m: 'adult phalanx lengths (DESIGN.md §7, published anthropometry): index 40/22/16,
+  phalanx_lengths_m: 'adult phalanx lengths (published anthropometry): index 40/22/16,
     middle 45/26/17, ring 41/26/17, little 33/18/16 mm; thumb metacarpal 46, proximal 32, distal 22 mm'
   finger_template: 'the default finger (models/finger.sdf): pulley radii, hinge and PRB stiffness,
     limits; 15 mm thick (surface offset 7.5 mm) and 16 mm wide, adult finger size'

@@ -1,6 +1,6 @@
 r"""Calibration of a finger to the article: the §4.1 forces and the reachability of {1,6,7}, {2,6,7}.
 
-Three steps, each with its own program (DESIGN.md §8 "Calibration"):
+Three steps, each with its own program (models/README.md, "How it was calibrated"):
 
 1. Geometry first, analytically. Two straight phalanges touching one circle are tangent to
    it, so the proximal contact's distance a before the PIP equals the middle contact's

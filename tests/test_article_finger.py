@@ -57,7 +57,7 @@ def test_within_physical_bounds(article_finger):
     # Moment arms inside the finger's thickness; an adult finger is 15-18 mm thick.
     assert np.all(f.pulley_radii_m < offset)
     assert np.all((2 * offset >= 0.015) & (2 * offset <= 0.018))
-    # Adult phalanx lengths (DESIGN.md §7: proximal 33-45, middle 18-26, distal 16-17 mm; a
+    # Adult phalanx lengths (published adult anthropometry: proximal 33-45, middle 18-26, distal 16-17 mm; a
     # millimetre of slack on each side for the anthropometric spread).
     lengths = {name: float(np.sum(f.link_lengths_m[[m - 1 for m in members]]))
                for name, members in f.phalanges.items()}

@@ -18,7 +18,7 @@ from drake_hand.physics.model import (
 
 
 def test_default_model_loads_with_the_documented_numbers(finger):
-    # DESIGN.md Sec. 1 defaults, as adopted in models/README.md.
+    # The defaults of models/README.md.
     np.testing.assert_allclose(finger.link_lengths_m, [0.011] * 4 + [0.013] * 2 + [0.020], rtol=1e-12)
     np.testing.assert_allclose(finger.pulley_radii_m, [0.006, 0.005, 0.005, 0.005, 0.005, 0.004, 0.004])
     np.testing.assert_array_equal(finger.elastic, [True, False, False, False, True, False, True])

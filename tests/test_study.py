@@ -6,6 +6,7 @@ import math
 import re
 import shutil
 import string
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -110,13 +111,111 @@ def modified_finger(finger, tmp_path_factory):
     return dut
 
 
+def _drawn_text_boxes(figure) -> list[tuple[str, tuple[float, float, float, float]]]:
+    """(text, (x0, y0, x1, y1) in pixels) of every non-empty text the figure draws (recorded while it draws)."""
+    import matplotlib.text
+
+    boxes = []
+    original = matplotlib.text.Text.draw
+
+    def draw(self, renderer):
+        original(self, renderer)
+        if self.get_visible() and self.get_text().strip():
+            box = self.get_window_extent(renderer)
+            boxes.append((self.get_text(), (box.x0, box.y0, box.x1, box.y1)))
+
+    matplotlib.text.Text.draw = draw
+    try:
+        figure.canvas.draw()
+    finally:
+        matplotlib.text.Text.draw = original
+    return boxes
+
+
+def text_overlaps(figure, tolerance_px: float = 1.0) -> list[str]:
+    """Pairs of drawn texts whose boxes overlap by more than ``tolerance_px`` both ways, and texts
+    that leave the figure (a label cut off at its edge)."""
+    boxes = _drawn_text_boxes(figure)
+    width, height = figure.canvas.get_width_height()
+    problems = [f"{text!r} leaves the figure" for text, (x0, y0, x1, y1) in boxes
+                if x0 < -tolerance_px or y0 < -tolerance_px or x1 > width + tolerance_px or y1 > height + tolerance_px]
+    for i, (a, (ax0, ay0, ax1, ay1)) in enumerate(boxes):
+        for b, (bx0, by0, bx1, by1) in boxes[i + 1:]:
+            if min(ax1, bx1) - max(ax0, bx0) > tolerance_px and min(ay1, by1) - max(ay0, by0) > tolerance_px:
+                problems.append(f"{a!r} overlaps {b!r}")
+    return problems
+
+
 @pytest.fixture(scope="module")
 def report_folder(modified_finger, tmp_path_factory):
+    """The study on a small grid; every figure it draws is checked for overlapping labels as it is saved."""
+    import drake_hand.viz.plots as plots
+
     out = tmp_path_factory.mktemp("report")
     settings = StudySettings(resolution=21, samples_per_region=1, crosscheck_samples=2, sweep_points=3,
                              quick_placement=True, simulations=1)
-    summary = run_study(modified_finger, out, settings, progress=False)
-    return out, summary
+    overlaps: dict[str, list[str]] = {}
+    save = plots.save_figure_atomic
+
+    def checked_save(figure, path, **kwargs):
+        overlaps[Path(path).name] = text_overlaps(figure)
+        return save(figure, path, **kwargs)
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(plots, "save_figure_atomic", checked_save)
+        summary = run_study(modified_finger, out, settings, progress=False)
+    return out, {**summary, "text_overlaps": overlaps}
+
+
+def test_no_figure_of_the_study_has_overlapping_labels(report_folder):
+    _, summary = report_folder
+    overlaps = summary["text_overlaps"]
+    assert len(overlaps) >= 20  # every figure passed the check (the study draws over twenty)
+    assert {name: problems for name, problems in overlaps.items() if problems} == {}
+
+
+def test_the_overlap_check_sees_overlapping_labels():
+    import matplotlib.pyplot as plt
+
+    figure, axis = plt.subplots(figsize=(3, 2))
+    axis.text(0.5, 0.5, "a label")
+    axis.text(0.52, 0.5, "another label")
+    try:
+        assert any("overlaps" in problem for problem in text_overlaps(figure))
+    finally:
+        plt.close(figure)
+
+
+def test_the_summary_recomputed_from_the_data(report_folder):
+    """The summary's sentences, recomputed from the data files with this test's own reading of them."""
+    out, _ = report_folder
+    markdown = (out / "report.md").read_text()
+    summary = markdown.split("## Summary")[1].split("## Contents")[0]
+    claims = json.loads((out / "experiments_claims.json").read_text())
+    counts = {verdict: sum(c["verdict"] == verdict for c in claims) for verdict in ("supported", "contradicted",
+                                                                                   "untestable")}
+    assert (f"Of the article's {len(claims)} claims tested on our finger, {counts['supported']} are supported, "
+            f"{counts['contradicted']} contradicted and {counts['untestable']} untestable") in summary
+    cells = json.loads((out / "placement_D60mm.json").read_text())["cells"]
+    touched = sum(1 for cell in cells if cell["contacts"])
+    every = sum(1 for cell in cells if cell["every_phalanx"])
+    assert f"at {len(cells)} placements, the finger touches it at {touched}; a pressed contact on every " \
+           f"phalanx holds at {every}" in summary
+    rates = json.loads((out / "reduction_check.json").read_text())["summary"]
+    assert (f"the 'elastic' reduction predicts stability right at {rates['elastic']['agreement_rate']:.0%} of the "
+            f"samples and the article's 'contact' reduction at {rates['contact']['agreement_rate']:.0%}") in summary
+    timings = json.loads((out / "timings.json").read_text())
+    parts = sum(value for key, value in timings.items() if key.endswith("_s") and key != "total_s")
+    assert timings["total_s"] == pytest.approx(parts, rel=1e-12)
+    assert f"This run took {timings['total_s'] / 60:.1f} min" in summary
+    # Every finding links to a section of the report, and the contents list every section.
+    links = re.findall(r"\(\[more\]\(#([\w-]+)\)\)", summary)
+    headings = re.findall(r"^## (.+)$", markdown, flags=re.MULTILINE)
+    slugs = {re.sub(r"[^\w\- ]", "", h.strip().lower()).replace(" ", "-") for h in headings}
+    assert len(links) >= 5 and set(links) <= slugs
+    html = (out / "report.html").read_text()
+    assert all(f'id="{link}"' in html for link in links)
+    assert "<details>" in html and 'class="badge badge-' in html
 
 
 def test_report_folder_is_complete(report_folder):
@@ -230,6 +329,11 @@ def _evaluate(expression, folder, cache):
 def _formatted(value, fmt):
     if fmt == "label":
         return "{" + ",".join(str(v) for v in value) + "}"
+    if fmt == "pct":  # a fraction as a percentage: whole percents from 10 %, two digits, then e-notation
+        value = 100 * value
+        if value == 0 or abs(value) >= 10:
+            return "{:,}\N{NO-BREAK SPACE}%".format(round(value))
+        return ("%.2g\N{NO-BREAK SPACE}%%" if abs(value) >= 0.1 else "%.1e\N{NO-BREAK SPACE}%%") % value
     return format(value, fmt)
 
 
@@ -254,7 +358,11 @@ def _prose_blocks(markdown: str) -> list[str]:
             after_figure = False
             continue
         after_figure = False
-        blocks += [line[2:] for line in block.splitlines()] if block.startswith("- ") else [block]
+        if block.startswith("- "):  # bullets; the summary's end with a link to their section
+            lines = [re.sub(r" \(\[more\]\(#[\w-]+\)\)$", "", line[2:]) for line in block.splitlines()]
+            blocks += [line for line in lines if not re.fullmatch(r"\[[^\]]+\]\(#[\w-]+\)", line)]  # contents
+        else:
+            blocks.append(block)
     return blocks
 
 

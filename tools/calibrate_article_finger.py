@@ -1,6 +1,6 @@
 """Calibrate the article's finger: refit models/finger_article.spec.yaml and regenerate the model.
 
-Reads the spec (lengths, section, beam, limits: chosen by hand from DESIGN.md §8's tangent
+Reads the spec (lengths, section, beam, limits: chosen by hand from the tangent
 geometry within adult ranges, see models/README.md), fits the pulley radii to the article's
 §4.1 forces with `identify` (``contact`` reading), searches the PIP and DIP hinge stiffnesses on
 a small grid for the reachability of {1,6,7} and {2,6,7} (frictional closing, mu of rubber),

@@ -38,7 +38,7 @@ E = [[0, -1], [1, 0]]; theta_j = q_1 + ... + q_j the absolute angle of link j):
 Contact subsets. With contacts on a set S of links only, J^T f = tau has n
 equations and |S| unknowns. The closed form keeps |S| joint equations A and
 treats the other joints as locked (their torque taken by a constraint):
-f_S = (J[S, A]^T)^-1 tau_A. `active_joints` names the rules (DESIGN.md Sec. 2):
+f_S = (J[S, A]^T)^-1 tau_A. `active_joints` names the rules:
 ``elastic`` keeps the elastic joint of each contacted phalanx, ``contact``
 keeps A = S, or an explicit A. A contact on every link is Eq. (9) under all
 rules. Nothing non-square is ever solved by least squares.

@@ -1,7 +1,7 @@
 """Finger models generated from a typed spec: the SDF and its companion YAML.
 
 A `FingerSpec` holds the numbers that define a planar tendon-driven finger of the
-kind `models/finger.sdf` describes (DESIGN.md §1): link lengths grouped into
+kind `models/finger.sdf` describes: link lengths grouped into
 phalanges, pulley radii, the stiffness of the elastic hinges, the
 pseudo-rigid-body (PRB) beam of the flexible segments, damping, link section,
 density, palm box, joint limits and contact properties. `write_finger_model`

@@ -1,5 +1,5 @@
 """Grasp quality of k point contacts on one object: grasp matrix, force closure, the
-Ferrari–Canny ε (L1) and the grasp stiffness (DESIGN.md §7).
+Ferrari–Canny ε (L1) and the grasp stiffness.
 
 Pure numpy/scipy: no hand model, no Drake. The caller gives contact points, normals and
 the object's reference point; the hand side gives its Jacobian and joint stiffness.
@@ -14,7 +14,7 @@ Frames and conventions (one frame W for everything):
   (hard finger: a point contact with friction transmits a force, no moment).
 - A wrench is w = (force; torque about c) = (f; (p - c) × f), expressed in W.
 - Torque scale ρ (``torque_scale_m``): quality measures compare forces (N) with torques
-  (N m) after dividing the torques by ρ, w_ρ = (f; τ/ρ). DESIGN.md §7: ρ = the object's
+  (N m) after dividing the torques by ρ, w_ρ = (f; τ/ρ). ρ = the object's
   radius. It is a required argument everywhere it matters: ε changes with ρ.
 
 Planar variants (the finger's plane x–y, wrench (f_x, f_y, τ_z)) sit next to the spatial ones.
@@ -215,7 +215,7 @@ def primitive_wrenches(points_m, normals, center_m, mu: float, *, torque_scale_m
     wrench in conv({0} ∪ {w_ij}) — the L1 grasp wrench space of Ferrari & Canny.
 
     Args:
-        torque_scale_m: ρ (m), required: torques are divided by it (DESIGN.md §7: the object
+        torque_scale_m: ρ (m), required: torques are divided by it (the object
             radius). Changing ρ scales the torque rows by ρ_old/ρ_new.
         edges: sides m of each linearised cone (ignored when mu == 0).
         tangents: optional (k, 3) first tangents fixing the pyramids' orientation about n.

@@ -1,6 +1,6 @@
 """The hand description (``models/hand.yaml``) and the hand model generated from it.
 
-A `HandSpec` describes the anthropomorphic hand of DESIGN.md §7: a palm box, four
+A `HandSpec` describes the anthropomorphic hand (docs/hand.md): a palm box, four
 rigid-soft fingers built from one finger template (`FingerSpec` fields shared by all
 fingers) with each finger's own phalanx lengths and base position on the palm, and a
 thumb with four degrees of freedom: CMC abduction/adduction (held by the abduction

@@ -23,8 +23,9 @@ exactly what a reader finds there), evaluates expressions, and makes the parts;
 the study writes as ``claims.json``. A test re-evaluates every record against
 the files with an evaluator of its own.
 
-Formats: a Python format spec (``".3g"``, ``".0%"``, ``"d"``) or ``"label"``
-for a contact set (``[2, 6, 7]`` -> ``{2,6,7}``).
+Formats: a Python format spec (``".3g"``, ``".0%"``, ``"d"``), ``"label"``
+for a contact set (``[2, 6, 7]`` -> ``{2,6,7}``) or ``"pct"`` for a relative
+error as a percentage (`percent`: 0.101 -> "10 %", 43.85 -> "4,385 %").
 """
 
 from __future__ import annotations
@@ -125,9 +126,22 @@ OPERATIONS = {
 }
 
 
+def percent(fraction: float) -> str:
+    """A fraction as a percentage people read: 0.101 -> "10 %", 43.85 -> "4,385 %", 1.1e-14 -> "1.1e-12 %"
+    (a no-break space before the sign, so that a line never starts with it)."""
+    value = 100.0 * fraction
+    if abs(value) >= 10 or value == 0:
+        return f"{value:,.0f}\u00a0%"
+    if abs(value) >= 0.1:
+        return f"{value:.2g}\u00a0%"
+    return f"{value:.1e}\u00a0%"
+
+
 def format_value(value, fmt: str) -> str:
     if fmt == "label":
         return contact_label(value)
+    if fmt == "pct":
+        return percent(value)
     if isinstance(value, float) and not math.isfinite(value):
         raise DrakeHandError(f"internal error: a claim quotes {value}")
     return format(value, fmt)

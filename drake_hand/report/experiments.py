@@ -30,7 +30,7 @@ from drake_hand.article import SEC41_FORCES_N, SEC41_ONSET_N, SEC52_DIAMETER_m
 from drake_hand.output import contact_label, write_csv_atomic, write_json_atomic, write_text_atomic
 from drake_hand.physics.model import Finger
 from drake_hand.report.claims import Facts, Text, const, op, ref
-from drake_hand.report.document import Report
+from drake_hand.report.document import Badge, Folded, Report
 from drake_hand.studies.executor import Executor, open_executor
 from drake_hand.studies.experiments import (
     FIG7_SETS,
@@ -136,7 +136,10 @@ def run_experiments(finger: Finger, out_dir: str | os.PathLike, settings: Experi
     planner = planner or article_planner(settings.plan_seed_grid, settings.plan_programs)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    timings = PartTimes("experiments", enabled=progress)
+    # The run's own name in its lines: the calibrated finger's experiments do not read as the default's.
+    name = prefix.strip("_").replace("_", " ") or "experiments"
+    timings = PartTimes(f"{name} ({Path(finger.model).stem if finger.model else 'synthetic finger'})",
+                        enabled=progress)
     files: dict[str, Path] = {}
     files["settings_json"] = write_json_atomic(out / f"{prefix}settings.json", {
         "model": finger.model or "synthetic", "settings": _settings_dict(settings), "pin_diameter_m": PIN_DIAMETER_m,
@@ -237,9 +240,8 @@ def experiments_section(report: Report, results: dict, *, level: int = 2, title:
     report.heading(title or "The article's experiments (§5) and its claims", level)
     _method_paragraph(report, results, facts)
     report.heading("Claims", level + 1)
-    report.table(["id", "section", "claim (our words)", "verdict", "evidence"],
-                 [[c["id"], c["section"], c["claim"], f"**{c['verdict']}**", c["evidence"]]
-                  for c in results["claims"]])
+    report.table(["§", "claim (our words)", "verdict", "evidence (click for all of it)", "id"],
+                 claims_rows(results["claims"]))
     files = {key: Path(value) for key, value in results["files"].items()}
     report.heading("Fig. 5: a stiff sensor under one link", level + 1)
     pins = results["pins"]
@@ -296,6 +298,24 @@ def experiments_section(report: Report, results: dict, *, level: int = 2, title:
                       "planned one.")
     report.table(["part", "wall time [s]"], [[key.removesuffix("_s"), value]
                                               for key, value in results["timings_s"].items()])
+
+
+def _section_key(section: str) -> tuple:
+    """"4.2" -> (4, 2): the article's sections in reading order (text after the numbers sorts last)."""
+    numbers = [int(part) for part in section.split(".") if part.isdigit()]
+    return (*numbers, section)
+
+
+def claims_rows(claims: list[dict]) -> list[list]:
+    """The claims table grouped by the article's section (its number shown once per group), the
+    verdict as a coloured badge and the evidence folded after its first sentence."""
+    rows, previous = [], None
+    for claim in sorted(claims, key=lambda c: _section_key(str(c["section"]))):
+        section = str(claim["section"])
+        rows.append([section if section != previous else "", claim["claim"], Badge(claim["verdict"]),
+                     Folded(claim["evidence"]), f"`{claim['id']}`"])
+        previous = section
+    return rows
 
 
 def _method_paragraph(report: Report, results: dict, facts: Facts | None) -> None:

@@ -176,8 +176,8 @@ def hand_section(report: Report, facts: Facts, figures: dict) -> None:
     report.figure(figures["plan"], "Left: held (white) or dropped per placement, colour = digits with a stable "
                                    "multi-contact set, star = planned. Right: random placements against the planned "
                                    "one")
-    report.paragraph("Recording: {file} (the simulated free grasp: closing with the object held, release, hold).",
-                     file=q(at("recording"), ""))
+    report.paragraph("Recording: [{file}]({link}) (the simulated free grasp: closing with the object held, release, "
+                     "hold; open it in a browser).", file=q(at("recording"), ""), link=q(at("recording"), ""))
 
 
 def _plan_paragraph(report: Report, facts: Facts, data: dict, q, mm, at) -> None:

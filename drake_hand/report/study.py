@@ -39,6 +39,7 @@ under a minute (CI); the full run takes a few minutes on 2 cores.
 from __future__ import annotations
 
 import dataclasses
+import json
 import os
 import time
 from pathlib import Path
@@ -58,7 +59,7 @@ from drake_hand.errors import InputError
 from drake_hand.output import contact_label, write_csv_atomic, write_json_atomic, write_text_atomic
 from drake_hand.physics.model import ARTICLE_MODEL, DEFAULT_MODEL, Finger, load_finger
 from drake_hand.physics.objects import Cylinder
-from drake_hand.report.claims import Facts, const, op, ref
+from drake_hand.report.claims import Facts, const, op, percent, ref
 from drake_hand.report.document import Report
 from drake_hand.studies.crosscheck import cross_check, placement_crosscheck, placements_to_check
 from drake_hand.studies.executor import Executor, open_executor
@@ -135,6 +136,22 @@ def run_study(finger: Finger, out_dir: str | os.PathLike, settings: StudySetting
         return _run_study(finger, out_dir, settings, executor, progress)
 
 
+def study_parts(finger: Finger) -> list[str]:
+    """The timed parts of the study, in order (the keys of ``timings.json``)."""
+    return ["regions_s", "reduction_check_s", "placement_s", "sweep_s", "crosscheck_s", "optimization_s",
+            "recordings_s", "experiments_s"] + (["experiments_article_s"] if finger.model == DEFAULT_MODEL else []) \
+        + ["friction_s", "hand_s"]
+
+
+def _previous_timings(out: Path) -> dict:
+    """The part times of an earlier run in the same folder (the weights of the time-left estimate)."""
+    try:
+        previous = json.loads((out / TIMINGS_FILE).read_text())
+    except (OSError, ValueError):
+        return {}
+    return previous if isinstance(previous, dict) else {}
+
+
 def _run_study(finger: Finger, out_dir: str | os.PathLike, settings: StudySettings, executor: Executor,
                progress: bool) -> dict:
     out = Path(out_dir)
@@ -143,7 +160,16 @@ def _run_study(finger: Finger, out_dir: str | os.PathLike, settings: StudySettin
     if len(settings.tensions_N) < 2:
         raise InputError(f"the study compares two tendon tensions at least, got {list(settings.tensions_N)}")
     out.mkdir(parents=True, exist_ok=True)
-    timings: dict[str, float] = PartTimes("study", enabled=progress)  # a line per finished part
+    # A line per finished part (part k/N, elapsed, time left) and one at least every 10 s of work.
+    timings = PartTimes("study", enabled=progress, parts=study_parts(finger), previous=_previous_timings(out))
+    try:
+        return _study_parts(finger, out, settings, executor, progress, timings)
+    finally:
+        timings.close()
+
+
+def _study_parts(finger: Finger, out: Path, settings: StudySettings, executor: Executor, progress: bool,
+                 timings: PartTimes) -> dict:
     facts = Facts(out)
     report = Report("drake-hand study: stable contact of the rigid–soft finger")
     write_json_atomic(out / "settings.json", _settings_record(finger, settings))
@@ -277,6 +303,9 @@ def _run_study(finger: Finger, out_dir: str | os.PathLike, settings: StudySettin
     hand_part(out, settings.quick_placement, report, facts, timings, executor=executor, progress=progress)
 
     _files_section(report, timings)
+    write_json_atomic(out / TIMINGS_FILE, {**timings, "total_s": sum(timings.values()), "cores": os.cpu_count()})
+    facts.load(TIMINGS_FILE)
+    _findings(report, facts)
     write_text_atomic(out / "report.md", report.markdown())
     write_text_atomic(out / "report.html", report.html())
     write_json_atomic(out / "claims.json", report.claims)
@@ -293,6 +322,111 @@ def _run_study(finger: Finger, out_dir: str | os.PathLike, settings: StudySettin
     }
     write_json_atomic(out / "summary.json", summary)
     return summary
+
+
+TIMINGS_FILE = "timings.json"
+
+
+def _section(report: Report, number: str) -> str:
+    """The heading of the report's section ``number`` ("3", "9b", or a title such as "Files and timings")."""
+    for title in report.sections():
+        if title == number or title.startswith(number + ". "):
+            return title
+    raise InputError(f"internal error: the report has no section {number!r}")
+
+
+def _findings(report: Report, facts: Facts) -> None:
+    """The summary at the top: each key result a sentence computed from the data files, with a link
+    to its section (the sentences are claims like the rest; a part whose data is missing is left out)."""
+    data = facts.data
+    diameter_file = f"{placement_stem(0.06)}.json"
+    if diameter_file in data:
+        cells = ref(diameter_file, "cells")
+        contacts = op("field", cells, const("contacts"))
+        recommended = ref(SETTINGS, "article", "recommended_set")
+        reached = op("count_eq", contacts, recommended)
+        report.finding(
+            "Closing from open on a {d} mm cylinder at {positions} placements, the finger touches it at {touched}; "
+            "a pressed contact on every phalanx holds at {every}, and the article's recommended set {rec} {verdict} "
+            "({reached} placements).", _section(report, "3"),
+            d=facts.quote(op("mul", ref(diameter_file, "diameter_m"), const(1e3)), "g"),
+            positions=facts.quote(op("len", cells), "d"),
+            touched=facts.quote(op("sub", op("len", cells), op("count_eq", op("lengths", contacts), const(0))), "d"),
+            every=facts.quote(op("count", op("field", cells, const("every_phalanx"))), "d"),
+            rec=facts.quote(recommended, "label"), reached=facts.quote(reached, "d"),
+            verdict=facts.verdict(reached, ">", const(0), "is reached", "is never reached"))
+    if "reduction_check.json" in data and None not in (
+            data["reduction_check.json"]["summary"][r]["agreement_rate"] for r in ("elastic", "contact")):
+        at = ("reduction_check.json", "summary")
+        report.finding(
+            "Which joint equations to keep: against the full equilibrium with pins, the 'elastic' reduction "
+            "predicts stability right at {elastic} of the samples and the article's 'contact' reduction at "
+            "{contact}: the {better} one is the better reading.", _section(report, "2"),
+            elastic=facts.quote(ref(*at, "elastic", "agreement_rate"), ".0%"),
+            contact=facts.quote(ref(*at, "contact", "agreement_rate"), ".0%"),
+            better=facts.verdict(ref(*at, "elastic", "agreement_rate"), ">=", ref(*at, "contact", "agreement_rate"),
+                                 "'elastic'", "'contact'"))
+    claims_file = "experiments_claims.json"
+    if claims_file in data:
+        claims = data[claims_file]
+        verdicts = op("field", ref(claims_file), const("verdict"))
+        parts = {"total": facts.quote(op("len", ref(claims_file)), "d")}
+        parts |= {name: facts.quote(op("count_eq", verdicts, const(name)), "d")
+                  for name in ("supported", "contradicted", "untestable")}
+        text = ("Of the article's {total} claims tested on our finger, {supported} are supported, {contradicted} "
+                "contradicted and {untestable} untestable")
+        for name in ("supported", "contradicted"):
+            index = next((k for k, c in enumerate(claims) if c["verdict"] == name), None)
+            if index is not None:
+                parts[f"{name}_claim"] = facts.quote(ref(claims_file, index, "claim"), "s")
+                parts[f"{name}_section"] = facts.quote(ref(claims_file, index, "section"), "s")
+                text += f"; {name}, e.g. (§{{{name}_section}}): {{{name}_claim}}"
+        report.finding(text + ".", _section(report, "9"), **parts)
+    simplifications = data.get("simplifications.json", {})
+    named = [key for key in ("mu_eta_zero", "zero_thickness", "locked_prb")
+             if simplifications.get(key, {}).get("median_rel") is not None]
+    if named:
+        words = {"mu_eta_zero": "dropping friction and rolling resistance {mu_eta_zero}",
+                 "zero_thickness": "links of zero thickness {zero_thickness}",
+                 "locked_prb": "locked rigid-link joints {locked_prb}"}
+        report.finding(
+            "The article's simplifications change the contact forces by a median of: " + ", ".join(
+                words[key] for key in named) + " (relative to the largest force).", _section(report, "6"),
+            **{key: facts.quote(ref("simplifications.json", key, "median_rel"), "pct") for key in named})
+    friction = next((name for name in data if name.startswith("friction") and name.endswith(".json")), None)
+    if friction is not None:
+        rows = data[friction]["summary"]["by_mu"]
+        last = len(rows) - 1
+        change = rows[last]["coulomb_vs_mu0"]
+        if change["compared"] and change["median_force_rel"] is not None:
+            row = ("summary", "by_mu", last)
+            report.finding(
+                "Friction: at μ = {mu} the Coulomb closing reaches another contact set than without friction at "
+                "{differs} of {compared} placements and changes the forces by a median of {median}; the article's "
+                "fixed ratio f_t = μ f misses the Coulomb forces by a median of {fixed}.", _section(report, "10"),
+                mu=facts.quote(ref(friction, *row, "mu"), "g"),
+                differs=facts.quote(ref(friction, *row, "coulomb_vs_mu0", "set_differs"), "d"),
+                compared=facts.quote(ref(friction, *row, "coulomb_vs_mu0", "compared"), "d"),
+                median=facts.quote(ref(friction, *row, "coulomb_vs_mu0", "median_force_rel"), "pct"),
+                fixed=facts.quote(op("nz", ref(friction, *row, "fixed_vs_coulomb", "median_force_rel")), "pct"))
+    if "hand.json" in data:
+        hand = "hand.json"
+        report.finding(
+            "The whole hand, released with a free {d} mm cylinder: {touching} digits touch it, {stable} in a stable "
+            "contact state; the cylinder is {held} (moved {moved} mm), the grasp {closure} force closure "
+            "(ε = {eps}), and the SAP simulation {held_sim} it.", _section(report, "11"),
+            d=facts.quote(op("mul", ref(hand, "settings", "diameter_m"), const(1e3)), "g"),
+            touching=facts.quote(ref(hand, "free", "touching"), "d"),
+            stable=facts.quote(ref(hand, "free", "stable_count"), "d"),
+            held=facts.verdict(ref(hand, "free", "held"), "==", const(True), "held", "dropped"),
+            moved=facts.quote(op("mul", ref(hand, "free", "object_displacement_m"), const(1e3)), ".1f"),
+            closure=facts.verdict(ref(hand, "free", "force_closure"), "==", const(True), "is in", "is not in"),
+            eps=facts.quote(ref(hand, "free", "epsilon"), ".3g"),
+            held_sim=facts.verdict(ref(hand, "free_simulation", "held"), "==", const(True), "holds", "drops"))
+    report.finding("This run took {minutes} min on {cores} cores; the table of timings gives each part.",
+                   _section(report, "Files and timings"),
+                   minutes=facts.quote(op("div", ref(TIMINGS_FILE, "total_s"), const(60.0)), ".1f"),
+                   cores=facts.quote(op("nz", ref(TIMINGS_FILE, "cores")), "d"))
 
 
 def _settings_record(finger: Finger, settings: StudySettings) -> dict:
@@ -550,7 +684,7 @@ def _reduction_section(report: Report, facts: Facts) -> None:
     stiff = facts.data["reduction_check.json"]["stiff_prb_summary"]
     rows = [[reduction, summary[reduction]["samples"], summary[reduction]["agreement_rate"],
              summary[reduction]["false_stable"], summary[reduction]["false_unstable"],
-             summary[reduction]["median_force_error_rel"], summary[reduction]["max_force_error_rel"]]
+             _pct(summary[reduction]["median_force_error_rel"]), _pct(summary[reduction]["max_force_error_rel"])]
             for reduction in REDUCTION_NAMES]
     report.table(["reduction", "samples", "agreement with the full model", "predicted stable, truly not",
                   "predicted unstable, truly stable", "median force error (truly stable)", "max force error"],
@@ -569,7 +703,7 @@ def _reduction_section(report: Report, facts: Facts) -> None:
     rates = [summary[r]["agreement_rate"] for r in REDUCTION_NAMES] + [stiff[r]["agreement_rate"]
                                                                        for r in REDUCTION_NAMES]
     rows = [[reduction, stiff[reduction]["samples"], stiff[reduction]["agreement_rate"],
-             stiff[reduction]["median_force_error_rel"]] for reduction in REDUCTION_NAMES]
+             _pct(stiff[reduction]["median_force_error_rel"])] for reduction in REDUCTION_NAMES]
     factor = _setting(facts, "prb_stiffening", "g")
     if any(rate is None for rate in rates):
         report.paragraph("Too few samples could be set up to compare the reductions; the same check was run in "
@@ -596,8 +730,8 @@ def _reduction_section(report: Report, facts: Facts) -> None:
             "reduction, which locks the PRB joints, is {closer} the full model when they are stiffer, and "
             "`contact` agrees there {versus} `elastic`.")
     if None not in (stiff["elastic"]["median_force_error_rel"], summary["elastic"]["median_force_error_rel"]):
-        parts |= {"me": facts.quote(at("stiff_prb_summary", "elastic", "median_force_error_rel"), ".2g"),
-                  "me0": facts.quote(at("summary", "elastic", "median_force_error_rel"), ".2g")}
+        parts |= {"me": facts.quote(at("stiff_prb_summary", "elastic", "median_force_error_rel"), "pct"),
+                  "me0": facts.quote(at("summary", "elastic", "median_force_error_rel"), "pct")}
         text += " The median force error of `elastic` is {me} there (against {me0})."
     prb = [i for i, elastic_joint in enumerate(facts.value(ref(SETTINGS, "finger", "elastic"))) if not elastic_joint]
     if prb:
@@ -805,7 +939,7 @@ def _crosscheck_section(report: Report, facts: Facts) -> None:
               contact_label(r["contacts"]), " / ".join(f"{v:.4f}" for v in r["equilibrium_N"]),
               r["closed_vs_equilibrium_rel"], r["drake_vs_equilibrium_rel"],
               contact_label(r["simulation_contacts"]) if "simulation_N" in r else "—",
-              r.get("simulation_vs_equilibrium_rel"), r.get("simulation_q_error_rad")] for r in checks]
+              _pct(r.get("simulation_vs_equilibrium_rel")), r.get("simulation_q_error_rad")] for r in checks]
     if not checks:
         report.paragraph("No placement of the maps reaches a contact pressed enough to compare the methods at.")
         return
@@ -824,7 +958,7 @@ def _crosscheck_section(report: Report, facts: Facts) -> None:
                                                ref("crosscheck_placements.json", i, "contacts")) for i in simulated]))
         parts |= {"simulated": facts.quote(const(len(simulated)), "d"), "same": facts.quote(same, "d"),
                   "force": facts.quote(op("max", *[ref("crosscheck_placements.json", i, "simulation_vs_equilibrium_rel")
-                                                   for i in simulated]), ".2g")}
+                                                   for i in simulated]), "pct")}
         text += (", and the simulation: at {same} of the {simulated} simulated placements it reaches the same "
                  "contacts, its forces within {force} of the largest equilibrium force")
     report.paragraph(text + ":", **parts)
@@ -842,7 +976,7 @@ def _simplification_section(report: Report, facts: Facts) -> None:
     report.heading("6. Error of the article's simplifications on our model")
     data = facts.data["simplifications.json"]
     report.table(["simplification", "samples", "median force error (rel.)", "max force error (rel.)", "compared"],
-                 [[SIMPLIFICATION_NAMES[key], value["samples"], value["median_rel"], value["max_rel"],
+                 [[SIMPLIFICATION_NAMES[key], value["samples"], _pct(value["median_rel"]), _pct(value["max_rel"]),
                    value["note"]] for key, value in data.items()])
     keys = [key for key in data if key != "zero_thickness_frictionless"]
     largest = op("pick", op("argmax", *[op("nz", ref("simplifications.json", key, "median_rel")) for key in keys]),
@@ -856,7 +990,7 @@ def _simplification_section(report: Report, facts: Facts) -> None:
     text += ". The largest, by median force error, is {largest}."
     if data["zero_thickness_frictionless"]["max_rel"] is not None:
         frictionless = ref("simplifications.json", "zero_thickness_frictionless", "max_rel")
-        parts |= {"frictionless": facts.quote(frictionless, ".1e"),
+        parts |= {"frictionless": facts.quote(frictionless, "pct"),
                   "drops": facts.verdict(frictionless, "<=", const(EQUAL_REL), "changes no force",
                                          "changes forces")}
         drops = parts["drops"]
@@ -890,7 +1024,7 @@ def _optimization(finger: Finger, out: Path, settings: StudySettings, executor: 
     write_json_atomic(out / "design.json", design.as_dict())
     data = [Measurement(*row) for row in ARTICLE_DATA]
     fit = identify(finger, data)
-    plot_fit(fit, data, out / "identify.png")
+    plot_fit(fit, data, out / "identify.png", data_label="the article's Sec. 4.1 force [N] (its data, not ours)")
     write_json_atomic(out / "identify.json", {**fit.as_dict(), "data": [dataclasses.asdict(m) for m in data]})
     return {"plans": plans, "design": design, "fit": fit, "files": files + ["design.json", "identify.json"]}
 
@@ -1031,7 +1165,7 @@ def _recordings(finger: Finger, placements, out: Path, settings: StudySettings) 
     frames, legend = tour_frames(finger, settings.tendon_N)
     tour = write_recording(out / "recording_tour.html", record(
         frames, [], title=f"The three-contact sets at their most robust stable configuration, "
-        f"T = {settings.tendon_N:g} N", legend=legend, model=finger.model))
+        f"T = {settings.tendon_N:g} N", legend=legend, model=finger.model, pins=True))
     candidates = [(d, p) for d, points in placements.items() for p in points]
     every = [(d, p) for d, p in candidates if p.every_phalanx]
     touching = [(d, p) for d, p in candidates if p.contacts]
@@ -1147,7 +1281,7 @@ def _friction_section(report: Report, facts: Facts, name: str, figure: Path) -> 
         text = ("At μ = {mu0} the Coulomb closing and the frictionless equilibrium, two solvers, reach the same "
                 "contact set at {same0} of the {n0} placements where both come to rest")
         if zero["max_force_rel"] is not None:
-            parts["err0"] = facts.quote(row(0, "fixed_vs_coulomb", "max_force_rel"), ".1e")
+            parts["err0"] = facts.quote(row(0, "fixed_vs_coulomb", "max_force_rel"), "pct")
             text += ", their forces within {err0} of the largest"
         sentences.append(text + ".")
     for k, r in enumerate(rows[1:], start=1):
@@ -1159,8 +1293,8 @@ def _friction_section(report: Report, facts: Facts, name: str, figure: Path) -> 
                       f"cn{k}": facts.quote(row(k, "coulomb_vs_mu0", "compared"), "d")}
             text += f" Coulomb friction changes the contact set at {{changed{k}}} of {{cn{k}}} placements"
             if change["median_force_rel"] is not None:
-                parts |= {f"cmed{k}": facts.quote(row(k, "coulomb_vs_mu0", "median_force_rel"), ".2g"),
-                          f"cmax{k}": facts.quote(row(k, "coulomb_vs_mu0", "max_force_rel"), ".2g")}
+                parts |= {f"cmed{k}": facts.quote(row(k, "coulomb_vs_mu0", "median_force_rel"), "pct"),
+                          f"cmax{k}": facts.quote(row(k, "coulomb_vs_mu0", "max_force_rel"), "pct")}
                 text += (f" and the forces by {{cmed{k}}} (median; at most {{cmax{k}}}) of the largest frictionless "
                          "force")
             parts |= {f"edge{k}": facts.quote(row(k, "at_cone_edge"), "d"),
@@ -1176,8 +1310,8 @@ def _friction_section(report: Report, facts: Facts, name: str, figure: Path) -> 
             text += (". The article's fixed ratio at the same μ reaches another contact set than Coulomb friction "
                      f"at {{differs{k}}} of {{fn{k}}} placements ({{rate{k}}})")
             if fixed["median_force_rel"] is not None:
-                parts |= {f"fmed{k}": facts.quote(row(k, "fixed_vs_coulomb", "median_force_rel"), ".2g"),
-                          f"fmax{k}": facts.quote(row(k, "fixed_vs_coulomb", "max_force_rel"), ".2g")}
+                parts |= {f"fmed{k}": facts.quote(row(k, "fixed_vs_coulomb", "median_force_rel"), "pct"),
+                          f"fmax{k}": facts.quote(row(k, "fixed_vs_coulomb", "max_force_rel"), "pct")}
                 text += (f", and its forces err by {{fmed{k}}} (median), up to {{fmax{k}}}, of the largest Coulomb "
                          "force")
         failed = r["coulomb_failed"] + r["fixed_failed"]
@@ -1203,7 +1337,12 @@ CONE_SLACK = 1e-6
 
 def _pair(comparison: dict) -> str:
     values = (comparison["median_force_rel"], comparison["max_force_rel"])
-    return "—" if values[0] is None else f"{values[0]:.3g} / {values[1]:.3g}"
+    return "—" if values[0] is None else f"{percent(values[0])} / {percent(values[1])}"
+
+
+def _pct(fraction) -> str:
+    """A relative error for a table: a percentage, or — where there is none."""
+    return "—" if fraction is None else percent(fraction)
 
 
 def _files_section(report: Report, timings: dict) -> None:
@@ -1229,4 +1368,5 @@ def _files_section(report: Report, timings: dict) -> None:
                                                                              "test, plan and random placements, and "
                                                                              "the recording"],
         ["`summary.json`", "paths, timings, the reduction check and every ranking"],
+        ["`timings.json`", "the wall time of every part, their total and the machine's cores"],
     ])

@@ -1,4 +1,4 @@
-r"""The article's experiments (its Sec. 5, DESIGN.md Sec. 8) in simulation, and its claims as predicates.
+r"""The article's experiments (its Sec. 5) in simulation, and its claims as predicates.
 
 One function per figure of the article computes that figure's data on a finger
 model and returns a typed result (``as_dict()`` gives the JSON written beside the

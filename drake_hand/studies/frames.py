@@ -68,10 +68,11 @@ def closing_frames(finger: Finger, cylinders: Sequence[Cylinder], tendon_N: floa
     if source == "equilibrium" and coulomb is not None:
         if finger.model is None:
             raise InputError("the Coulomb closing needs a finger loaded from its SDF (finger.model)")
-        states, _ = coulomb_ramp(cylinders, np.linspace(0.0, check_tendon_N(tendon_N), frames), coulomb,
-                                 model=finger.model)
-        return [Frame(float(time_s), q, _equilibrium_arrows(cylinders, contacts, with_friction=True))
-                for time_s, (q, contacts) in zip(times, states)]
+        tensions = np.linspace(0.0, check_tendon_N(tendon_N), frames)
+        states, _ = coulomb_ramp(cylinders, tensions, coulomb, model=finger.model)
+        return [Frame(float(time_s), q, _equilibrium_arrows(cylinders, contacts, with_friction=True),
+                      caption=f"T = {tension:.2f} N")
+                for time_s, tension, (q, contacts) in zip(times, tensions, states)]
     if source == "equilibrium":
         solver = EquilibriumSolver(finger, cylinders, mu=mu)
         tensions = np.linspace(0.0, tendon_N, frames)
@@ -83,7 +84,8 @@ def closing_frames(finger: Finger, cylinders: Sequence[Cylinder], tendon_N: floa
                 solved = solver.solve(float(tension), q_start=q, tendon_start_N=float(tensions[k - 1]),
                                       tendon_steps=1)
                 q, contacts = solved.q_rad, solved.contacts
-            result.append(Frame(float(times[k]), q.copy(), _equilibrium_arrows(solver.cylinders, contacts)))
+            result.append(Frame(float(times[k]), q.copy(), _equilibrium_arrows(solver.cylinders, contacts),
+                                caption=f"T = {tension:.2f} N"))
         return result
     if source == "simulation":
         if finger.model is None:
@@ -137,6 +139,8 @@ def tour_frames(finger: Finger, tendon_N: float = 5.0, *, hold_s: float = 1.5,
         q, at = plane.grid(finger, contacts)
         frame = configuration_frames(finger, q[i, j], contacts, tendon_N, contact_at=at[i, j],
                                      time_s=k * hold_s)[0]
+        caption = f"{contact_label(contacts)}" + ("" if np.any(item.stable) else " (no stable configuration)")
+        frame = dataclasses.replace(frame, caption=caption)
         frames.append(frame)
         frames.append(dataclasses.replace(frame, time_s=(k + 1) * hold_s - 1e-3))
         forces = ", ".join(f"f{a.label.split()[-1]} = {a.force_N:.2f} N" for a in frame.arrows)

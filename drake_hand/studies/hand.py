@@ -3,7 +3,7 @@
 Built on the hand's quasi-static frictional grasp (`drake_hand.physics.hand_quasistatic`,
 the reference here: it comes to rest exactly, on a linearised cone) and, as a check, its
 SAP simulation (`drake_hand.physics.hand_simulation`); the quality measures are
-`drake_hand.physics.grasp_quality`'s (DESIGN.md §7).
+`drake_hand.physics.grasp_quality`'s.
 
 * `grasp_answer`: what ``drake-hand hand grasp`` prints: per digit its contacts (link,
   normal force, mode) and whether its contact state is stable; the object's displacement

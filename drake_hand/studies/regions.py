@@ -4,7 +4,7 @@ For a three-contact set {a, b, 7} (one contact per phalanx), two variables of
 the grasp state are swept over a plane, the rest held fixed, and the closed
 form (`drake_hand.physics.closed_form`) decides at every point whether all three
 contact forces are positive (stable contact, article Sec. 4.2). The article's
-axes were lost with its figures; our two default planes (DESIGN.md Sec. 4):
+axes were lost with its figures; our two default planes:
 
 * ``pip-dip``: the PIP and DIP angles q_5, q_7 over [0, 1.6] rad cut to the
   model's joint limits (q_i in [max(0, q_lo,i), min(1.6, q_hi,i)]), MCP fixed at

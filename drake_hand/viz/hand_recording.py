@@ -23,9 +23,10 @@ from pydrake.systems.framework import DiagramBuilder
 
 from drake_hand.errors import InputError
 from drake_hand.physics.contact import HandContact
-from drake_hand.physics.hand_model import HAND_MODEL, load_hand_plant, set_digit_positions
+from drake_hand.physics.hand_model import HAND_MODEL, digit_polylines, load_hand_plant, set_digit_positions
 from drake_hand.physics.objects import GraspCylinder
-from drake_hand.viz.recording import Arrow, animate_arrows, start_meshcat, with_overlay
+from drake_hand.viz.frames import Arrow
+from drake_hand.viz.recording import animate_arrows, frame_camera, start_meshcat, with_overlay
 
 OBJECT_COLOR = np.array([0.9, 0.75, 0.3, 0.6])  # RGBA
 
@@ -75,6 +76,7 @@ def record_hand(frames: Sequence[HandFrame], cylinder: GraspCylinder, *, title: 
     axis_rotation = RotationMatrix.MakeFromOneVector(np.asarray(cylinder.axis), 2)
 
     visualizer.StartRecording(set_transforms_while_recording=False)
+    points = []  # what the camera frames: the digits, the cylinder's ends and the palm's corners
     for frame in frames:
         context.SetTime(frame.time_s)
         set_digit_positions(plant, plant_context, hand, frame.q_by_digit)
@@ -82,10 +84,14 @@ def record_hand(frames: Sequence[HandFrame], cylinder: GraspCylinder, *, title: 
             RotationMatrix(np.asarray(frame.object_rotation)) @ axis_rotation
         plant.SetFreeBodyPose(plant_context, body, RigidTransform(rotation, np.asarray(frame.object_center_m)))
         diagram.ForcedPublish(context)
+        points += [p for polyline in digit_polylines(plant, plant_context, hand).values() for p in polyline]
+        axis = rotation.col(2)
+        points += [np.asarray(frame.object_center_m) + side * 0.5 * cylinder.length_m * axis for side in (-1, 1)]
     visualizer.StopRecording()
     animation = visualizer.get_mutable_recording()
     animate_arrows(meshcat, animation, [(frame.time_s, frame.arrows) for frame in frames])
     visualizer.PublishRecording()
-    center = np.asarray(frames[-1].object_center_m)
-    meshcat.SetCameraPose(camera_in_world=center + np.array([0.05, -0.25, 0.12]), target_in_world=center)
+    points += [np.array([x, y, z]) for x in hand.palm_box_m[0] for y in hand.palm_box_m[1] for z in hand.palm_box_m[2]]
+    # From the side of the thumb and above the palm: the digits wrap the cylinder in view.
+    frame_camera(meshcat, np.asarray(points), view_from=(0.2, -1.0, 0.5))
     return with_overlay(meshcat.StaticHtml(), title, legend)

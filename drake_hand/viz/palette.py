@@ -32,7 +32,7 @@ AXIS_LABELS = {
     "x": "x [mm] (along the straight finger)",
     "y": "y [mm] (toward the palm)",
     "center_x": "cylinder centre x [mm] (along the straight finger)",
-    "height": "cylinder's lowest point above the palmar surface h [mm]",
+    "height": "height h above the finger [mm]",  # of the cylinder's lowest point above the palmar surface
     "tendon": "tendon force T [N]",
     "contact_force": "contact force [N]",
     "margin": "force margin (smallest contact force) [N]",

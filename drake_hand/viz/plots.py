@@ -34,6 +34,7 @@ matplotlib.use("Agg")  # files only, never a window: the one backend setup of th
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Circle, Patch, Rectangle  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 from drake_hand.article import RECOMMENDED_SET, SEC41_FORCES_N, SEC42_RANKING  # noqa: E402
 from drake_hand.output import contact_label, save_figure_atomic  # noqa: E402
@@ -81,7 +82,7 @@ def plot_regions(regions, plane: str, tendon_N: float, path: Path) -> Path:
     sets = sorted({contacts for contacts, _ in chosen}, key=lambda c: (c[1], c[0]))
     columns = 4
     rows = -(-len(sets) // columns)
-    figure, axes = plt.subplots(rows, columns, figsize=(4.2 * columns, 3.8 * rows), squeeze=False)
+    figure, axes = plt.subplots(rows, columns, figsize=(FULL_WIDTH_in, 2.9 * rows + 0.7), squeeze=False)
     image = None
     for axis, contacts in zip(axes.flat, sets):
         elastic, contact = chosen[(contacts, "elastic")], chosen[(contacts, "contact")]
@@ -90,19 +91,19 @@ def plot_regions(regions, plane: str, tendon_N: float, path: Path) -> Path:
         for item, style, color in ((elastic, "-", "k"), (contact, "--", "m")):
             if np.any(item.stable) and not np.all(item.stable):
                 axis.contour(x, y, item.stable.astype(float), levels=[0.5], colors=color, linestyles=style)
-        axis.set_title(f"{contact_label(contacts)}: elastic {elastic.stable_area:.3g}, "
+        axis.set_title(f"{contact_label(contacts)}: stable area\nelastic {elastic.stable_area:.3g}, "
                        f"contact {contact.stable_area:.3g} {elastic.plane.units}", fontsize=8)
         axis.set_xlabel(elastic.plane.x_label, fontsize=8)
         axis.set_ylabel(elastic.plane.y_label, fontsize=8)
     for axis in list(axes.flat)[len(sets):]:
         axis.axis("off")
-    figure.subplots_adjust(hspace=0.38, wspace=0.3, right=0.86)
+    figure.subplots_adjust(hspace=0.75, wspace=0.45, left=0.07, right=0.88, top=0.86, bottom=0.1)
     if image is not None:
         figure.colorbar(image, cax=figure.add_axes([0.89, 0.2, 0.012, 0.6]),
                         label=f"margin min f [N] ('elastic', clipped to ±{MARGIN_CLIP_N:g})")
-    figure.suptitle(f"Stable contact regions, plane '{plane}', T = {tendon_N:g} N — black: 'elastic' boundary, "
+    figure.suptitle(f"Stable contact regions, plane '{plane}', T = {tendon_N:g} N\nblack: 'elastic' boundary, "
                     "magenta dashed: 'contact' boundary (stable side: margin > 0)", fontsize=10)
-    return save_figure_atomic(figure, path, dpi=100)
+    return save_figure_atomic(figure, path, dpi=FIGURE_DPI)
 
 
 def _article_ranking_text() -> str:
@@ -117,7 +118,7 @@ def _article_ranking_text() -> str:
 def plot_ranking(regions, path: Path) -> Path:
     """Stable area of every set, per plane, tension and reduction."""
     planes = list(dict.fromkeys(r.plane.name for r in regions))  # in the order of the study
-    figure, axes = plt.subplots(1, len(planes), figsize=(7 * len(planes), 4.2), squeeze=False)
+    figure, axes = plt.subplots(1, len(planes), figsize=(FULL_WIDTH_in, 4.0), squeeze=False)
     for axis, plane in zip(axes.flat, planes):
         chosen = [r for r in regions if r.plane.name == plane]
         sets = sorted({r.contacts for r in chosen})
@@ -129,14 +130,16 @@ def plot_ranking(regions, path: Path) -> Path:
             axis.bar(np.arange(len(sets)) + (k - (len(variants) - 1) / 2) * width, areas, width=width,
                      label=f"{reduction}, T = {tendon:g} N")
         axis.set_xticks(np.arange(len(sets)))
-        axis.set_xticklabels([contact_label(c) for c in sets])
+        axis.set_xticklabels([contact_label(c) for c in sets], rotation=40, ha="right")
         axis.set_ylabel(f"stable area [{chosen[0].plane.units}]")
         axis.set_title(f"plane '{plane}'")
-        axis.legend()
         axis.grid(axis="y")
+    # One legend for both panels, below them: none covers a bar.
+    handles, labels = axes.flat[0].get_legend_handles_labels()
+    figure.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize=8, frameon=False)
     figure.suptitle(f"Stable area of the 8 three-contact sets ({_article_ranking_text()})", fontsize=10)
-    figure.tight_layout()
-    return save_figure_atomic(figure, path, dpi=100)
+    figure.tight_layout(rect=(0, 0.07, 1, 1))
+    return save_figure_atomic(figure, path, dpi=FIGURE_DPI)
 
 
 # -- placement map (drake_hand.studies.placement) --------------------------------------------------------
@@ -242,7 +245,7 @@ def plot_sweep(sweeps, path: Path) -> Path:
     columns = 4
     panels = len(sweeps) + 1
     rows = -(-panels // columns)
-    figure, axes = plt.subplots(rows, columns, figsize=(4.0 * columns, 3.2 * rows), squeeze=False)
+    figure, axes = plt.subplots(rows, columns, figsize=(FULL_WIDTH_in, 2.7 * rows + 0.5), squeeze=False)
     for axis, sweep in zip(axes.flat, sweeps):
         j = sweep.link - 1
         coulomb = (sweep.friction or {}).get("model") == "coulomb"
@@ -278,7 +281,7 @@ def plot_sweep(sweeps, path: Path) -> Path:
     figure.suptitle(f"Tendon sweep: single contact at mid-link from T = {sweeps[0].tendon_N[0]:g} N "
                     "(article Fig. 3 study; our model's parameters, not the article's)", fontsize=10)
     figure.tight_layout()
-    return save_figure_atomic(figure, path)
+    return save_figure_atomic(figure, path, dpi=FIGURE_DPI)
 
 
 # -- planning, design, identification (drake_hand.optimization) -----------------------------------------
@@ -319,7 +322,7 @@ def plot_plan(finger: Finger, result, rest, path) -> Path:
     axis.set_xlabel(AXIS_LABELS["x"])
     axis.set_ylabel(AXIS_LABELS["y"])
     axis.grid()
-    return save_figure_atomic(figure, path)
+    return save_figure_atomic(figure, path, dpi=FIGURE_DPI)
 
 
 @_styled
@@ -339,30 +342,36 @@ def plot_design(result, regions, path: str | Path) -> Path:
     names = list(result.sensitivity)
     axes[2].barh(names, [result.sensitivity[n] for n in names])
     axes[2].set_xlabel(f"stable-area change per +5 % [{result.units}]")
+    axes[2].xaxis.set_major_locator(MaxNLocator(4))
     axes[2].set_title("sensitivity at the optimum")
     figure.suptitle(f"Finger design, T = {result.tendon_N:g} N, '{result.reduction}' reduction "
                     f"(weighted area {result.area_before:.4g} -> {result.area_after:.4g} {result.units})",
                     fontsize=10)
     figure.tight_layout()
-    return save_figure_atomic(figure, path)
+    return save_figure_atomic(figure, path, dpi=FIGURE_DPI)
 
 
 @_styled
-def plot_fit(fit, data, path) -> Path:
-    """Measured against fitted forces, per row (a `Fit` and its measurements)."""
+def plot_fit(fit, data, path, data_label: str = "measured force [N]") -> Path:
+    """The data's forces against the fitted model's, one colour per link (a `Fit` and its data rows;
+    ``data_label`` names where the data come from, e.g. the article's numbers)."""
     measured = np.array([m.force_N for m in data])
     fitted = measured - fit.residuals_N
-    figure, axis = plt.subplots(figsize=(6, 5))
-    axis.plot(measured, fitted, "o")
-    for m, y in zip(data, fitted):
-        axis.annotate(f"link {m.link}, T = {m.tendon_N:g}", (m.force_N, y), fontsize=7)
+    figure, axis = plt.subplots(figsize=(6.5, 5))
+    links = sorted({m.link for m in data})
+    for index, link in enumerate(links):
+        rows = [k for k, m in enumerate(data) if m.link == link]
+        tensions = ", ".join(f"{data[k].tendon_N:g}" for k in rows)
+        axis.plot(measured[rows], fitted[rows], "os^vD<>"[index % 7], color=f"C{index}", ms=6,
+                  label=f"link {link} (T = {tensions} N)")
     top = 1.1 * max(float(np.max(measured)), float(np.max(fitted)), 1e-3)
-    axis.plot([0, top], [0, top], "k--", lw=1)
-    axis.set_xlabel("measured force [N]")
+    axis.plot([0, top], [0, top], "k--", lw=1, label="fit = data")
+    axis.set_xlabel(data_label)
     axis.set_ylabel("fitted model force [N]")
     axis.set_title(f"Identification ({fit.reduction} rule): RMS residual {fit.rms_N:.3g} N")
+    axis.legend(fontsize=7, loc="upper left")
     axis.grid()
-    return save_figure_atomic(figure, path)
+    return save_figure_atomic(figure, path, dpi=FIGURE_DPI)
 
 
 # -- the article's experiments (drake_hand.studies.experiments) ----------------------------------------
@@ -371,7 +380,7 @@ def plot_fit(fit, data, path) -> Path:
 @_styled
 def plot_sensor_pins(result, path) -> Path:
     """Fig. 5 style: one panel per pair of links, pin force against tendon force (a `SensorPinResult`)."""
-    figure, axes = plt.subplots(1, len(result.pairs), figsize=(4.2 * len(result.pairs), 3.4), squeeze=False)
+    figure, axes = plt.subplots(1, len(result.pairs), figsize=(FULL_WIDTH_in, 3.6), squeeze=False)
     for axis, pair in zip(axes.flat, result.pairs):
         for colour, link in zip(("C0", "C3"), pair):
             curve = result.curve(link)
@@ -384,7 +393,7 @@ def plot_sensor_pins(result, path) -> Path:
             if article is not None:
                 axis.plot([result.tendon_final_N], [article], "*", color=colour, ms=9, mec="k",
                           label=f"link {link}: article Sec. 4.1")
-        axis.set_title(f"sensor pin under link {pair[0]}, then link {pair[1]} (mu = {result.mu:g})")
+        axis.set_title(f"sensor pin under link {pair[0]},\nthen link {pair[1]} (μ = {result.mu:g})")
         axis.set_xlabel("tendon force T [N]")
         axis.set_ylabel("pin force [N]")
         axis.grid()
@@ -392,7 +401,7 @@ def plot_sensor_pins(result, path) -> Path:
     figure.suptitle(f"Fig. 5 in simulation: a stiff pin at mid-link, first touched at T = {result.tendon_onset_N:g} N",
                     fontsize=10)
     figure.tight_layout()
-    return save_figure_atomic(figure, path)
+    return save_figure_atomic(figure, path, dpi=FIGURE_DPI)
 
 
 def _history_panel(axis, history, x_label: str) -> None:
@@ -414,7 +423,7 @@ def plot_grasp_histories(result, path, source: str = "quasistatic-tension") -> P
     kind of closing (``source``: ``quasistatic-tension``, ``quasistatic-motor`` or ``simulation``)."""
     diameters = sorted({run.planned.diameter_m for run in result.runs})
     targets = sorted({run.planned.target for run in result.runs})
-    figure, axes = plt.subplots(len(diameters), len(targets), figsize=(4.2 * len(targets), 2.6 * len(diameters)),
+    figure, axes = plt.subplots(len(diameters), len(targets), figsize=(FULL_WIDTH_in, 2.5 * len(diameters) + 0.5),
                                 squeeze=False)
     x_label = {"quasistatic-tension": "tendon T / T_final", "quasistatic-motor": "excursion / final excursion",
                "simulation": "time [s]"}[source]
@@ -427,14 +436,14 @@ def plot_grasp_histories(result, path, source: str = "quasistatic-tension") -> P
         axis.set_ylabel("contact force [N]")
     figure.suptitle(f"Fig. 7 in simulation ({source}, mu = {result.mu:g}, T = {result.tendon_N:g} N)", fontsize=10)
     figure.tight_layout()
-    return save_figure_atomic(figure, path)
+    return save_figure_atomic(figure, path, dpi=FIGURE_DPI)
 
 
 @_styled
 def plot_random_vs_planned(results, path) -> Path:
     """Fig. 8 style: per diameter, the number of contacts and the force margin of random placements
     (a list of `RandomVsPlanned`), the planned placement marked."""
-    figure, (counts, margins) = plt.subplots(1, 2, figsize=(10, 3.6))
+    figure, (counts, margins) = plt.subplots(1, 2, figsize=(FULL_WIDTH_in, 3.6))
     width = 0.8 / max(1, len(results))
     for index, entry in enumerate(results):
         numbers = [len(o.contacts) for o in entry.random if not o.error]
@@ -445,8 +454,9 @@ def plot_random_vs_planned(results, path) -> Path:
         margins.scatter(np.full(len(entry.random), position) + 0.08 * np.random.default_rng(index).standard_normal(
             len(entry.random)), [o.margin_N for o in entry.random], s=10, color=f"C{index}", alpha=0.6)
         if entry.planned_outcome is not None:
-            counts.axvline(len(entry.planned_outcome.contacts) + (index - (len(results) - 1) / 2) * width,
-                           color=f"C{index}", ls="--", lw=1.5)
+            planned = len(entry.planned_outcome.contacts)  # drawn at its value, not at its bar's offset
+            counts.axvline(planned, color=f"C{index}", ls=("--", ":", "-.", (0, (5, 1)))[index % 4], lw=1.5,
+                           label=f"D = {1e3 * entry.diameter_m:.0f} mm, planned: {planned} contacts")
             margins.plot([position], [entry.planned_outcome.margin_N], "*", ms=12, color=f"C{index}", mec="k")
     counts.set_xlabel("number of contacts")
     counts.set_ylabel("fraction of random placements")
@@ -459,7 +469,7 @@ def plot_random_vs_planned(results, path) -> Path:
     margins.grid()
     figure.suptitle("Fig. 8 in simulation: random against planned placements", fontsize=10)
     figure.tight_layout()
-    return save_figure_atomic(figure, path)
+    return save_figure_atomic(figure, path, dpi=FIGURE_DPI)
 
 
 _DIGIT_COLORS = {"index": "C0", "middle": "C1", "ring": "C2", "little": "C4", "thumb": "C3", "palm": "0.3"}
@@ -475,7 +485,7 @@ def plot_hand_grasp(polylines: dict, cylinder, contacts, palm_box_m, path, title
         contacts: `HandContact` records; each drawn as the force the hand applies on the object.
         palm_box_m: ((x0, x1), (y0, y1), (z0, z1)).
     """
-    figure, (side, top) = plt.subplots(1, 2, figsize=(10, 4.4))
+    figure, (side, top) = plt.subplots(1, 2, figsize=(FULL_WIDTH_in, 4.4))
     (x0, x1), (y0, y1), (z0, z1) = palm_box_m
     side.add_patch(Rectangle((x0, z0), x1 - x0, z1 - z0, color="0.85", zorder=0))
     top.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, color="0.9", zorder=0))
@@ -515,14 +525,14 @@ def plot_hand_grasp(polylines: dict, cylinder, contacts, palm_box_m, path, title
     figure.suptitle((title + "; " if title else "") + f"arrows: contact forces on the object (largest {largest:.2f} N "
                     "= 30 mm)", fontsize=9)
     figure.tight_layout()
-    return save_figure_atomic(figure, path)
+    return save_figure_atomic(figure, path, dpi=FIGURE_DPI)
 
 
 @_styled
 def plot_hand_plan(plan, comparison: dict, path) -> Path:
     """The hand's placement grid (`drake_hand.studies.hand.HandPlan.as_dict`) and random against planned placements
     (`random_vs_planned`)."""
-    figure, (grid, spread) = plt.subplots(1, 2, figsize=(10, 4))
+    figure, (grid, spread) = plt.subplots(1, 2, figsize=(FULL_WIDTH_in, 4))
     offsets, gaps = np.array(plan["offsets_m"]), np.array(plan["gaps_m"])
     values = np.full((len(gaps), len(offsets)), np.nan)
     for cell in plan["cells"]:
@@ -543,7 +553,9 @@ def plot_hand_plan(plan, comparison: dict, path) -> Path:
     figure.colorbar(image, ax=grid, label="digits with a stable multi-contact set")
     if plan["best"] is not None:
         best = plan["cells"][plan["best"]]
-        grid.plot(1e3 * best["offset_m"], 1e3 * best["gap_m"], "*", ms=16, color="C3", mec="k", label="planned")
+        # A frame around the planned cell, not a marker on it: its held/drop label stays readable.
+        grid.add_patch(Rectangle((1e3 * best["offset_m"] - 0.45 * step_x, 1e3 * best["gap_m"] - 0.45 * step_y),
+                                 0.9 * step_x, 0.9 * step_y, fill=False, edgecolor="C3", lw=2.5, label="planned"))
         grid.legend(loc="upper right", fontsize=7)
     grid.set_xlabel("cylinder's distal side beyond the palm's edge [mm]")
     grid.set_ylabel("gap above the palm [mm]")
@@ -564,4 +576,4 @@ def plot_hand_plan(plan, comparison: dict, path) -> Path:
     spread.legend(fontsize=7)
     spread.grid()
     figure.tight_layout()
-    return save_figure_atomic(figure, path)
+    return save_figure_atomic(figure, path, dpi=FIGURE_DPI)
