@@ -933,6 +933,30 @@ register(Command("sweep-tendon", "contact force on each link against the tendon 
                  arguments=_sweep_arguments, show=_show_sweep, outputs=(("out", "folder"),)))
 
 
+# -- explore ------------------------------------------------------------------------------------
+
+
+def explore_command(args: argparse.Namespace) -> dict:
+    """A live Meshcat viewer on localhost with sliders for the tendon force, μ and the cylinder's size
+    and placement; each change re-solves the quasi-static closing and shows the finger, the object
+    and the contact forces. Runs until Ctrl-C (or --duration)."""
+    from drake_hand.explore import explore
+
+    return explore(args.model, port=args.port, duration_s=args.duration)
+
+
+def _explore_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--port", type=int, default=None,
+                        help="the viewer's port on localhost (default: Drake's, 7000 or the next free one)")
+    parser.add_argument("--duration", type=float, default=None, metavar="S",
+                        help="stop after S seconds (default: run until Ctrl-C)")
+
+
+register(Command("explore", "a live Meshcat viewer with sliders (tendon, mu, object size and place)",
+                 explore_command, arguments=_explore_arguments,
+                 show=lambda payload: print(f"explore: {payload['solves']} solves at {payload['url']}")))
+
+
 # -- the hand -----------------------------------------------------------------------------------
 
 register(Command("hand", "the whole hand: describe, grasp a cylinder, plan its placement, record",

@@ -35,7 +35,7 @@ from drake_hand.studies.regions import pip_dip_plane, region
 from drake_hand.viz.frames import Arrow, Frame
 
 
-def _equilibrium_arrows(cylinders: Sequence[Cylinder], contacts, with_friction: bool = False) -> tuple[Arrow, ...]:
+def rest_arrows(cylinders: Sequence[Cylinder], contacts, with_friction: bool = False) -> tuple[Arrow, ...]:
     """One arrow per contact: its normal force, or (``with_friction``) the whole force the finger presses
     the object with, f_n n - f_t t (the friction force on the link is f_t t)."""
     arrows = []
@@ -70,7 +70,7 @@ def closing_frames(finger: Finger, cylinders: Sequence[Cylinder], tendon_N: floa
             raise InputError("the Coulomb closing needs a finger loaded from its SDF (finger.model)")
         tensions = np.linspace(0.0, check_tendon_N(tendon_N), frames)
         states, _ = coulomb_ramp(cylinders, tensions, coulomb, model=finger.model)
-        return [Frame(float(time_s), q, _equilibrium_arrows(cylinders, contacts, with_friction=True),
+        return [Frame(float(time_s), q, rest_arrows(cylinders, contacts, with_friction=True),
                       caption=f"T = {tension:.2f} N")
                 for time_s, tension, (q, contacts) in zip(times, tensions, states)]
     if source == "equilibrium":
@@ -84,7 +84,7 @@ def closing_frames(finger: Finger, cylinders: Sequence[Cylinder], tendon_N: floa
                 solved = solver.solve(float(tension), q_start=q, tendon_start_N=float(tensions[k - 1]),
                                       tendon_steps=1)
                 q, contacts = solved.q_rad, solved.contacts
-            result.append(Frame(float(times[k]), q.copy(), _equilibrium_arrows(solver.cylinders, contacts),
+            result.append(Frame(float(times[k]), q.copy(), rest_arrows(solver.cylinders, contacts),
                                 caption=f"T = {tension:.2f} N"))
         return result
     if source == "simulation":
@@ -99,7 +99,7 @@ def closing_frames(finger: Finger, cylinders: Sequence[Cylinder], tendon_N: floa
         chosen = np.unique(np.linspace(0, len(samples) - 1, min(frames, len(samples))).round().astype(int))
         end = samples[-1][0]
         return [Frame(duration_s * samples[i][0] / end, samples[i][1],
-                      _equilibrium_arrows(cylinders, samples[i][3])) for i in chosen]
+                      rest_arrows(cylinders, samples[i][3])) for i in chosen]
     raise InputError(f"unknown source {source!r}: use equilibrium or simulation")
 
 

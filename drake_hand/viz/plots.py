@@ -221,8 +221,6 @@ def plot_friction(data: dict, path: Path) -> Path:
             axis.scatter(X[fixed_failed], H[fixed_failed], marker="o", s=18, facecolors="none", edgecolors="k",
                          linewidths=0.8)
             axis.set_title(f"D = {1e3 * diameter['diameter_m']:.0f} mm, μ = {mu:g}")
-            axis.set_xlabel(AXIS_LABELS["center_x"] if row == rows - 1 else "")
-            axis.set_ylabel(AXIS_LABELS["height"] if column == 0 else "")
     handles = [Patch(color=CONTACT_SETS.color(label),
                      label=label if label == "none" else "{" + label.replace("+", ",") + "}") for label in labels]
     handles.append(plt.Line2D([], [], marker="x", color="k", linestyle="", label="fixed ratio: another set"))
@@ -230,6 +228,8 @@ def plot_friction(data: dict, path: Path) -> Path:
                               label="fixed ratio failed"))
     handles.append(Patch(facecolor="white", edgecolor="k", label="Coulomb closing failed"))
     figure.legend(handles=handles, loc="center right", title="Coulomb contact set")
+    figure.supxlabel(AXIS_LABELS["center_x"], fontsize=9)  # one label per axis for every panel
+    figure.supylabel(AXIS_LABELS["height"], fontsize=9)
     figure.suptitle(f"Friction study: contact sets of the quasi-static Coulomb closing to T = "
                     f"{data['settings']['tendon_N']:g} N (η = {1e3 * data['settings']['eta_m']:g} mm)", fontsize=10)
     figure.tight_layout(rect=(0, 0, 1 - 1.7 / width_in, 0.95))
@@ -274,7 +274,7 @@ def plot_sweep(sweeps, path: Path) -> Path:
     bars.set_xticks(links)
     bars.set_xlabel("link")
     bars.set_ylabel(f"force at T = {sweeps[0].tendon_N[-1]:g} N [N]")
-    bars.set_title("force per link at the final tendon force")
+    bars.set_title("force per link\nat the final tendon force")
     bars.legend()
     for axis in list(axes.flat)[panels:]:
         axis.axis("off")

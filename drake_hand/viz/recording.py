@@ -160,6 +160,34 @@ def animate_arrows(meshcat: Meshcat, animation, frames: Sequence[tuple[float, Se
             _animate_arrow(animation, index, f"{FORCES_PATH}/{slot}", arrows[slot] if slot < len(arrows) else None)
 
 
+def show_arrows(meshcat: Meshcat, arrows: Sequence[Arrow], *, path: str = FORCES_PATH, slots: int | None = None) -> None:
+    """Draws ``arrows`` now (a live viewer; a recording animates them with `animate_arrows`): slot k
+    shows arrow k, the other of ``slots`` slots are hidden. Same scale and colours as the recordings."""
+    slots = max(len(arrows), slots or 0)
+    for slot in range(slots):
+        arrow = arrows[slot] if slot < len(arrows) else None
+        shown = arrow is not None and arrow.force_N != 0.0
+        meshcat.SetProperty(f"{path}/{slot}", "visible", bool(shown))
+        if not shown:
+            continue
+        pressing = arrow.force_N > 0
+        kind = "press" if pressing else "pull"
+        for other, color in (("press", PRESS_COLOR), ("pull", PULL_COLOR)):
+            meshcat.SetProperty(f"{path}/{slot}/{other}", "visible", other == kind)
+        color = PRESS_COLOR if pressing else PULL_COLOR
+        direction = np.array([*arrow.direction, 0.0][:3]) * (1.0 if pressing else -1.0)
+        length = max(abs(arrow.force_N) * FORCE_SCALE_m_per_N, 1e-6)
+        head = min(HEAD_LENGTH_m, 0.5 * length)
+        meshcat.SetObject(f"{path}/{slot}/{kind}/shaft", CylinderShape(ARROW_RADIUS_m, length - head), color)
+        meshcat.SetObject(f"{path}/{slot}/{kind}/head", MeshcatCone(head, 2.5 * ARROW_RADIUS_m, 2.5 * ARROW_RADIUS_m),
+                          color)
+        meshcat.SetTransform(f"{path}/{slot}", RigidTransform(RotationMatrix.MakeFromOneVector(direction, 2),
+                                                             [*arrow.point_m, 0.0][:3]))
+        meshcat.SetTransform(f"{path}/{slot}/{kind}/shaft", RigidTransform([0.0, 0.0, 0.5 * (length - head)]))
+        meshcat.SetTransform(f"{path}/{slot}/{kind}/head",
+                             RigidTransform(RotationMatrix.MakeXRotation(np.pi), [0.0, 0.0, length]))
+
+
 def _animate_arrow(animation, index: int, path: str, arrow: Arrow | None) -> None:
     shown = arrow is not None and arrow.force_N != 0.0
     pressing = shown and arrow.force_N > 0
