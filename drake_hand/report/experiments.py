@@ -293,11 +293,35 @@ def experiments_section(report: Report, results: dict, *, level: int = 2, title:
                      sum(1 for o in entry.random if o.error)])
     report.table(["D [mm]", "plan for", "achievable", "planned: contacts", "planned: margin [N]",
                   "random: mean contacts", "random: best margin [N]", "random: failed closings"], rows)
+    if "fig8_json" in files:
+        _fig8_paragraph(report, facts or Facts(results["folder"]), Path(files["fig8_json"]).name)
     if "fig8_png" in files:
         report.figure(files["fig8_png"], "Number of contacts and force margin of random placements against the "
                       "planned one.")
     report.table(["part", "wall time [s]"], [[key.removesuffix("_s"), value]
                                               for key, value in results["timings_s"].items()])
+
+
+def _fig8_paragraph(report: Report, facts: Facts, name: str) -> None:
+    """Per diameter: how the planned placement's force margin compares with the random ones' (the
+    plan maximises the contact set it targets, not the margin, so it may well hold less hard)."""
+    data = facts.load(name)
+    for index, entry in enumerate(data):
+        planned = entry["planned_outcome"]
+        valid = [k for k, outcome in enumerate(entry["random"]) if not outcome["error"]]
+        if planned is None or planned["error"] or not valid:
+            continue
+        margin = ref(name, index, "planned_outcome", "margin_N")
+        below = op("count", op("list", *[op("lt", ref(name, index, "random", k, "margin_N"), margin) for k in valid]))
+        report.paragraph(
+            "At D = {d} mm the planned placement holds with a force margin (smallest contact force) of {margin} N, "
+            "more than {below} of the {valid} random placements that came to rest: it {verdict}. The plan "
+            "maximises reaching its contact set, not the margin.",
+            d=facts.quote(op("mul", ref(name, index, "diameter_m"), const(1e3)), ".0f"),
+            margin=facts.quote(margin, ".3f"), below=facts.quote(below, "d"), valid=facts.quote(const(len(valid)), "d"),
+            verdict=facts.verdict(op("mul", below, const(2)), ">=", const(len(valid)),
+                                  "holds harder than most random placements",
+                                  "holds less hard than most random placements"))
 
 
 def _section_key(section: str) -> tuple:
