@@ -59,8 +59,10 @@ class Folded:
 
     @property
     def short(self) -> str:
-        head = re.split(r"(?<=[.;:])\s", self.text, maxsplit=1)[0]
-        return head if len(head) <= 160 else head[:157].rsplit(" ", 1)[0] + " …"
+        """The text up to its first "; " or ". " after 40 characters, at most about 120 characters."""
+        match = re.search(r"[.;](\s)", self.text[40:])
+        head = self.text if match is None else self.text[:40 + match.start() + 1]
+        return head if len(head) <= 120 else self.text[:117].rsplit(" ", 1)[0] + " …"
 
     def __str__(self) -> str:
         return self.text

@@ -136,10 +136,10 @@ def run_experiments(finger: Finger, out_dir: str | os.PathLike, settings: Experi
     planner = planner or article_planner(settings.plan_seed_grid, settings.plan_programs)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    # The run's own name in its lines: the calibrated finger's experiments do not read as the default's.
-    name = prefix.strip("_").replace("_", " ") or "experiments"
-    timings = PartTimes(f"{name} ({Path(finger.model).stem if finger.model else 'synthetic finger'})",
-                        enabled=progress)
+    # The run's own name in its lines: a second run (the study's calibrated finger, prefix
+    # experiments_article_) does not print the same lines as the first.
+    variant = prefix.strip("_").removeprefix("experiments").strip("_").replace("_", " ")
+    timings = PartTimes(f"experiments ({variant} finger)" if variant else "experiments", enabled=progress)
     files: dict[str, Path] = {}
     files["settings_json"] = write_json_atomic(out / f"{prefix}settings.json", {
         "model": finger.model or "synthetic", "settings": _settings_dict(settings), "pin_diameter_m": PIN_DIAMETER_m,

@@ -682,7 +682,7 @@ def _reduction_section(report: Report, facts: Facts) -> None:
         pin=_setting(facts, "pin_diameter_m", "g", 1e3), near=_setting(facts, "near_rad", "g"))
     summary = facts.data["reduction_check.json"]["summary"]
     stiff = facts.data["reduction_check.json"]["stiff_prb_summary"]
-    rows = [[reduction, summary[reduction]["samples"], summary[reduction]["agreement_rate"],
+    rows = [[reduction, summary[reduction]["samples"], _pct(summary[reduction]["agreement_rate"]),
              summary[reduction]["false_stable"], summary[reduction]["false_unstable"],
              _pct(summary[reduction]["median_force_error_rel"]), _pct(summary[reduction]["max_force_error_rel"])]
             for reduction in REDUCTION_NAMES]
@@ -702,7 +702,7 @@ def _reduction_section(report: Report, facts: Facts) -> None:
         failed=facts.quote(at("summary", "setup_failures", "count"), "d"))
     rates = [summary[r]["agreement_rate"] for r in REDUCTION_NAMES] + [stiff[r]["agreement_rate"]
                                                                        for r in REDUCTION_NAMES]
-    rows = [[reduction, stiff[reduction]["samples"], stiff[reduction]["agreement_rate"],
+    rows = [[reduction, stiff[reduction]["samples"], _pct(stiff[reduction]["agreement_rate"]),
              _pct(stiff[reduction]["median_force_error_rel"])] for reduction in REDUCTION_NAMES]
     factor = _setting(facts, "prb_stiffening", "g")
     if any(rate is None for rate in rates):
