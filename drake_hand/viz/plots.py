@@ -423,8 +423,9 @@ def plot_grasp_histories(result, path, source: str = "quasistatic-tension") -> P
     kind of closing (``source``: ``quasistatic-tension``, ``quasistatic-motor`` or ``simulation``)."""
     diameters = sorted({run.planned.diameter_m for run in result.runs})
     targets = sorted({run.planned.target for run in result.runs})
+    # One time axis for every panel: a closing that ends early shows where it ended, not a shorter axis.
     figure, axes = plt.subplots(len(diameters), len(targets), figsize=(FULL_WIDTH_in, 2.5 * len(diameters) + 0.5),
-                                squeeze=False)
+                                squeeze=False, sharex=True)
     x_label = {"quasistatic-tension": "tendon T / T_final", "quasistatic-motor": "excursion / final excursion",
                "simulation": "time [s]"}[source]
     for run in result.runs:
