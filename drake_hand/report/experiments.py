@@ -30,7 +30,7 @@ from drake_hand.article import SEC41_FORCES_N, SEC41_ONSET_N, SEC52_DIAMETER_m
 from drake_hand.output import contact_label, write_csv_atomic, write_json_atomic, write_text_atomic
 from drake_hand.physics.model import Finger
 from drake_hand.report.claims import Facts, Text, const, op, ref
-from drake_hand.report.document import Report
+from drake_hand.report.document import Badge, Folded, Report
 from drake_hand.studies.executor import Executor, open_executor
 from drake_hand.studies.experiments import (
     FIG7_SETS,
@@ -136,7 +136,10 @@ def run_experiments(finger: Finger, out_dir: str | os.PathLike, settings: Experi
     planner = planner or article_planner(settings.plan_seed_grid, settings.plan_programs)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    timings = PartTimes("experiments", enabled=progress)
+    # The run's own name in its lines: a second run (the study's calibrated finger, prefix
+    # experiments_article_) does not print the same lines as the first.
+    variant = prefix.strip("_").removeprefix("experiments").strip("_").replace("_", " ")
+    timings = PartTimes(f"experiments ({variant} finger)" if variant else "experiments", enabled=progress)
     files: dict[str, Path] = {}
     files["settings_json"] = write_json_atomic(out / f"{prefix}settings.json", {
         "model": finger.model or "synthetic", "settings": _settings_dict(settings), "pin_diameter_m": PIN_DIAMETER_m,
@@ -237,9 +240,8 @@ def experiments_section(report: Report, results: dict, *, level: int = 2, title:
     report.heading(title or "The article's experiments (§5) and its claims", level)
     _method_paragraph(report, results, facts)
     report.heading("Claims", level + 1)
-    report.table(["id", "section", "claim (our words)", "verdict", "evidence"],
-                 [[c["id"], c["section"], c["claim"], f"**{c['verdict']}**", c["evidence"]]
-                  for c in results["claims"]])
+    report.table(["§", "claim (our words)", "verdict", "evidence (click for all of it)", "id"],
+                 claims_rows(results["claims"]))
     files = {key: Path(value) for key, value in results["files"].items()}
     report.heading("Fig. 5: a stiff sensor under one link", level + 1)
     pins = results["pins"]
@@ -291,11 +293,53 @@ def experiments_section(report: Report, results: dict, *, level: int = 2, title:
                      sum(1 for o in entry.random if o.error)])
     report.table(["D [mm]", "plan for", "achievable", "planned: contacts", "planned: margin [N]",
                   "random: mean contacts", "random: best margin [N]", "random: failed closings"], rows)
+    if "fig8_json" in files:
+        _fig8_paragraph(report, facts or Facts(results["folder"]), Path(files["fig8_json"]).name)
     if "fig8_png" in files:
         report.figure(files["fig8_png"], "Number of contacts and force margin of random placements against the "
                       "planned one.")
     report.table(["part", "wall time [s]"], [[key.removesuffix("_s"), value]
                                               for key, value in results["timings_s"].items()])
+
+
+def _fig8_paragraph(report: Report, facts: Facts, name: str) -> None:
+    """Per diameter: how the planned placement's force margin compares with the random ones' (the
+    plan maximises the contact set it targets, not the margin, so it may well hold less hard)."""
+    data = facts.load(name)
+    for index, entry in enumerate(data):
+        planned = entry["planned_outcome"]
+        valid = [k for k, outcome in enumerate(entry["random"]) if not outcome["error"]]
+        if planned is None or planned["error"] or not valid:
+            continue
+        margin = ref(name, index, "planned_outcome", "margin_N")
+        below = op("count", op("list", *[op("lt", ref(name, index, "random", k, "margin_N"), margin) for k in valid]))
+        report.paragraph(
+            "At D = {d} mm the planned placement holds with a force margin (smallest contact force) of {margin} N, "
+            "more than {below} of the {valid} random placements that came to rest: it {verdict}. The plan "
+            "maximises reaching its contact set, not the margin.",
+            d=facts.quote(op("mul", ref(name, index, "diameter_m"), const(1e3)), ".0f"),
+            margin=facts.quote(margin, ".3f"), below=facts.quote(below, "d"), valid=facts.quote(const(len(valid)), "d"),
+            verdict=facts.verdict(op("mul", below, const(2)), ">=", const(len(valid)),
+                                  "holds harder than most random placements",
+                                  "holds less hard than most random placements"))
+
+
+def _section_key(section: str) -> tuple:
+    """"4.2" -> (4, 2): the article's sections in reading order (text after the numbers sorts last)."""
+    numbers = [int(part) for part in section.split(".") if part.isdigit()]
+    return (*numbers, section)
+
+
+def claims_rows(claims: list[dict]) -> list[list]:
+    """The claims table grouped by the article's section (its number shown once per group), the
+    verdict as a coloured badge and the evidence folded after its first sentence."""
+    rows, previous = [], None
+    for claim in sorted(claims, key=lambda c: _section_key(str(c["section"]))):
+        section = str(claim["section"])
+        rows.append([section if section != previous else "", claim["claim"], Badge(claim["verdict"]),
+                     Folded(claim["evidence"]), f"`{claim['id']}`"])
+        previous = section
+    return rows
 
 
 def _method_paragraph(report: Report, results: dict, facts: Facts | None) -> None:

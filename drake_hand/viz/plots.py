@@ -4,8 +4,10 @@ The computation modules (`drake_hand.physics`, `drake_hand.studies`,
 `drake_hand.optimization`) import no matplotlib: they return result objects,
 and the functions here draw them. Each function takes a result (or plain
 arrays), a target path, and returns the path of the PNG it wrote atomically
-(`drake_hand.output.save_figure_atomic`). Nothing here imports the
-optimization programs: their results are read by attribute.
+(`drake_hand.output.save_figure_atomic`). Nothing here solves nor imports a
+solver, a study or an optimization program: results are read by attribute, and
+what a figure needs beyond its result is computed by the caller
+(`drake_hand.studies.figure_data`).
 
 Figures:
 
@@ -32,14 +34,13 @@ matplotlib.use("Agg")  # files only, never a window: the one backend setup of th
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Circle, Patch, Rectangle  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 from drake_hand.article import RECOMMENDED_SET, SEC41_FORCES_N, SEC42_RANKING  # noqa: E402
 from drake_hand.output import contact_label, save_figure_atomic  # noqa: E402
-from drake_hand.physics.equilibrium import solve_equilibrium  # noqa: E402
 from drake_hand.physics.kinematics import chain_pose  # noqa: E402
 from drake_hand.physics.model import Finger  # noqa: E402
-from drake_hand.physics.objects import Cylinder  # noqa: E402
-from drake_hand.studies.regions import PLANE_NAMES, pip_dip_plane, region  # noqa: E402
+from drake_hand.viz.palette import AXIS_LABELS, CONTACT_SETS, FIGURE_DPI, FULL_WIDTH_in  # noqa: E402
 
 # The one style of every figure; applied per figure so that it never leaks into a caller's plots.
 STYLE = {
@@ -81,7 +82,7 @@ def plot_regions(regions, plane: str, tendon_N: float, path: Path) -> Path:
     sets = sorted({contacts for contacts, _ in chosen}, key=lambda c: (c[1], c[0]))
     columns = 4
     rows = -(-len(sets) // columns)
-    figure, axes = plt.subplots(rows, columns, figsize=(4.2 * columns, 3.8 * rows), squeeze=False)
+    figure, axes = plt.subplots(rows, columns, figsize=(FULL_WIDTH_in, 2.9 * rows + 0.7), squeeze=False)
     image = None
     for axis, contacts in zip(axes.flat, sets):
         elastic, contact = chosen[(contacts, "elastic")], chosen[(contacts, "contact")]
@@ -90,19 +91,19 @@ def plot_regions(regions, plane: str, tendon_N: float, path: Path) -> Path:
         for item, style, color in ((elastic, "-", "k"), (contact, "--", "m")):
             if np.any(item.stable) and not np.all(item.stable):
                 axis.contour(x, y, item.stable.astype(float), levels=[0.5], colors=color, linestyles=style)
-        axis.set_title(f"{contact_label(contacts)}: elastic {elastic.stable_area:.3g}, "
+        axis.set_title(f"{contact_label(contacts)}: stable area\nelastic {elastic.stable_area:.3g}, "
                        f"contact {contact.stable_area:.3g} {elastic.plane.units}", fontsize=8)
         axis.set_xlabel(elastic.plane.x_label, fontsize=8)
         axis.set_ylabel(elastic.plane.y_label, fontsize=8)
     for axis in list(axes.flat)[len(sets):]:
         axis.axis("off")
-    figure.subplots_adjust(hspace=0.38, wspace=0.3, right=0.86)
+    figure.subplots_adjust(hspace=0.75, wspace=0.45, left=0.07, right=0.88, top=0.86, bottom=0.1)
     if image is not None:
         figure.colorbar(image, cax=figure.add_axes([0.89, 0.2, 0.012, 0.6]),
                         label=f"margin min f [N] ('elastic', clipped to ±{MARGIN_CLIP_N:g})")
-    figure.suptitle(f"Stable contact regions, plane '{plane}', T = {tendon_N:g} N — black: 'elastic' boundary, "
+    figure.suptitle(f"Stable contact regions, plane '{plane}', T = {tendon_N:g} N\nblack: 'elastic' boundary, "
                     "magenta dashed: 'contact' boundary (stable side: margin > 0)", fontsize=10)
-    return save_figure_atomic(figure, path, dpi=100)
+    return save_figure_atomic(figure, path, dpi=FIGURE_DPI)
 
 
 def _article_ranking_text() -> str:
@@ -116,8 +117,8 @@ def _article_ranking_text() -> str:
 @_styled
 def plot_ranking(regions, path: Path) -> Path:
     """Stable area of every set, per plane, tension and reduction."""
-    planes = sorted({r.plane.name for r in regions}, key=PLANE_NAMES.index)
-    figure, axes = plt.subplots(1, len(planes), figsize=(7 * len(planes), 4.2), squeeze=False)
+    planes = list(dict.fromkeys(r.plane.name for r in regions))  # in the order of the study
+    figure, axes = plt.subplots(1, len(planes), figsize=(FULL_WIDTH_in, 4.0), squeeze=False)
     for axis, plane in zip(axes.flat, planes):
         chosen = [r for r in regions if r.plane.name == plane]
         sets = sorted({r.contacts for r in chosen})
@@ -129,14 +130,16 @@ def plot_ranking(regions, path: Path) -> Path:
             axis.bar(np.arange(len(sets)) + (k - (len(variants) - 1) / 2) * width, areas, width=width,
                      label=f"{reduction}, T = {tendon:g} N")
         axis.set_xticks(np.arange(len(sets)))
-        axis.set_xticklabels([contact_label(c) for c in sets])
+        axis.set_xticklabels([contact_label(c) for c in sets], rotation=40, ha="right")
         axis.set_ylabel(f"stable area [{chosen[0].plane.units}]")
         axis.set_title(f"plane '{plane}'")
-        axis.legend()
         axis.grid(axis="y")
+    # One legend for both panels, below them: none covers a bar.
+    handles, labels = axes.flat[0].get_legend_handles_labels()
+    figure.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize=8, frameon=False)
     figure.suptitle(f"Stable area of the 8 three-contact sets ({_article_ranking_text()})", fontsize=10)
-    figure.tight_layout()
-    return save_figure_atomic(figure, path, dpi=100)
+    figure.tight_layout(rect=(0, 0.07, 1, 1))
+    return save_figure_atomic(figure, path, dpi=FIGURE_DPI)
 
 
 # -- placement map (drake_hand.studies.placement) --------------------------------------------------------
@@ -152,30 +155,28 @@ def plot_placement(grid, points, tendon_N: float, path: Path) -> Path:
     codes = np.array([index[p.label] for p in points]).reshape(shape)
     every = np.array([p.every_phalanx for p in points]).reshape(shape)
     recommended = np.array([p.contacts == RECOMMENDED_SET for p in points]).reshape(shape)
-    centers_y = np.array([p.center_m[1] for p in points]).reshape(shape)[:, 0]
-    colors = plt.get_cmap("tab20", max(len(labels), 2))
-    figure, axis = plt.subplots(figsize=(9, 5.5))
-    dx = (grid.x_m[1] - grid.x_m[0]) if len(grid.x_m) > 1 else 0.001
-    dy = (centers_y[1] - centers_y[0]) if len(centers_y) > 1 else 0.001
-    extent = [1e3 * (grid.x_m[0] - dx / 2), 1e3 * (grid.x_m[-1] + dx / 2),
-              1e3 * (centers_y[0] - dy / 2), 1e3 * (centers_y[-1] + dy / 2)]
-    axis.imshow(codes, extent=extent, cmap=colors, vmin=-0.5, vmax=len(labels) - 0.5,
+    x_mm, h_mm = 1e3 * np.asarray(grid.x_m), 1e3 * np.asarray(grid.height_m)
+    figure, axis = plt.subplots(figsize=(FULL_WIDTH_in, 5.0))
+    dx = (x_mm[1] - x_mm[0]) if len(x_mm) > 1 else 1.0
+    dh = (h_mm[1] - h_mm[0]) if len(h_mm) > 1 else 1.0
+    extent = [x_mm[0] - dx / 2, x_mm[-1] + dx / 2, h_mm[0] - dh / 2, h_mm[-1] + dh / 2]
+    axis.imshow(codes, extent=extent, cmap=CONTACT_SETS.colormap(labels), vmin=-0.5, vmax=len(labels) - 0.5,
                 aspect="auto", interpolation="nearest")
-    X, Y = np.meshgrid(1e3 * grid.x_m, 1e3 * centers_y)
-    axis.scatter(X[every], Y[every], marker="o", s=14, facecolors="none", edgecolors="k", linewidths=0.8,
+    X, H = np.meshgrid(x_mm, h_mm)
+    axis.scatter(X[every], H[every], marker="o", s=14, facecolors="none", edgecolors="k", linewidths=0.8,
                  label="a pressed contact on every phalanx")
-    axis.scatter(X[recommended], Y[recommended], marker="*", s=70, c="gold", edgecolors="k", linewidths=0.6,
+    axis.scatter(X[recommended], H[recommended], marker="*", s=70, c="gold", edgecolors="k", linewidths=0.6,
                  label=f"{contact_label(RECOMMENDED_SET)} reached")
-    handles = [Patch(color=colors(index[label]), label=label) for label in labels]
+    handles = [Patch(color=CONTACT_SETS.color(label), label=label) for label in labels]
     legend = axis.legend(handles=handles, title="contact set", loc="upper left", bbox_to_anchor=(1.01, 1.0))
     axis.add_artist(legend)
     axis.legend(loc="lower left", bbox_to_anchor=(1.01, 0.0))
-    axis.set_xlabel("cylinder centre x [mm] (along the straight finger)")
-    axis.set_ylabel("cylinder centre y [mm] (toward the palm)")
+    axis.set_xlabel(AXIS_LABELS["center_x"])
+    axis.set_ylabel(AXIS_LABELS["height"])
     axis.set_title(f"Where the closing finger grips a D = {1e3 * grid.diameter_m:.0f} mm cylinder "
                    f"(T = {tendon_N:g} N, from the open finger)", fontsize=10)
     figure.tight_layout()
-    return save_figure_atomic(figure, path)
+    return save_figure_atomic(figure, path, dpi=FIGURE_DPI)
 
 
 # -- friction study (drake_hand.studies.friction) --------------------------------------------------------
@@ -190,9 +191,10 @@ def plot_friction(data: dict, path: Path) -> Path:
     labels = sorted({"+".join(map(str, r["contacts"])) or "none" for d in data["diameters"] for p in d["points"]
                      for r in p["coulomb"] if not r["error"]}, key=lambda s: (s.count("+"), s))
     index = {label: i for i, label in enumerate(labels)}
-    colors = plt.get_cmap("tab20", max(len(labels), 2))
+    colors = CONTACT_SETS.colormap(labels)
     rows, columns = len(data["diameters"]), len(mus)
-    figure, axes = plt.subplots(rows, columns, figsize=(3.6 * columns + 1.6, 2.9 * rows), squeeze=False)
+    width_in = max(FULL_WIDTH_in, 2.6 * columns + 1.8)
+    figure, axes = plt.subplots(rows, columns, figsize=(width_in, 2.5 * rows + 0.6), squeeze=False)
     for row, diameter in enumerate(data["diameters"]):
         x_mm, h_mm = 1e3 * np.array(diameter["x_m"]), 1e3 * np.array(diameter["height_m"])
         shape = (len(h_mm), len(x_mm))
@@ -219,18 +221,19 @@ def plot_friction(data: dict, path: Path) -> Path:
             axis.scatter(X[fixed_failed], H[fixed_failed], marker="o", s=18, facecolors="none", edgecolors="k",
                          linewidths=0.8)
             axis.set_title(f"D = {1e3 * diameter['diameter_m']:.0f} mm, μ = {mu:g}")
-            axis.set_xlabel("centre x [mm]")
-            axis.set_ylabel("height above the palm surface [mm]")
-    handles = [Patch(color=colors(index[label]), label="{" + label.replace("+", ",") + "}") for label in labels]
+    handles = [Patch(color=CONTACT_SETS.color(label),
+                     label=label if label == "none" else "{" + label.replace("+", ",") + "}") for label in labels]
     handles.append(plt.Line2D([], [], marker="x", color="k", linestyle="", label="fixed ratio: another set"))
     handles.append(plt.Line2D([], [], marker="o", color="k", markerfacecolor="none", linestyle="",
                               label="fixed ratio failed"))
     handles.append(Patch(facecolor="white", edgecolor="k", label="Coulomb closing failed"))
     figure.legend(handles=handles, loc="center right", title="Coulomb contact set")
+    figure.supxlabel(AXIS_LABELS["center_x"], fontsize=9)  # one label per axis for every panel
+    figure.supylabel(AXIS_LABELS["height"], fontsize=9)
     figure.suptitle(f"Friction study: contact sets of the quasi-static Coulomb closing to T = "
                     f"{data['settings']['tendon_N']:g} N (η = {1e3 * data['settings']['eta_m']:g} mm)", fontsize=10)
-    figure.tight_layout(rect=(0, 0, 1 - 1.5 / (3.6 * columns + 1.6), 0.95))
-    return save_figure_atomic(figure, path)
+    figure.tight_layout(rect=(0, 0, 1 - 1.7 / width_in, 0.95))
+    return save_figure_atomic(figure, path, dpi=FIGURE_DPI)
 
 
 # -- tendon sweep (drake_hand.studies.sweep) -------------------------------------------------------------
@@ -242,7 +245,7 @@ def plot_sweep(sweeps, path: Path) -> Path:
     columns = 4
     panels = len(sweeps) + 1
     rows = -(-panels // columns)
-    figure, axes = plt.subplots(rows, columns, figsize=(4.0 * columns, 3.2 * rows), squeeze=False)
+    figure, axes = plt.subplots(rows, columns, figsize=(FULL_WIDTH_in, 2.7 * rows + 0.5), squeeze=False)
     for axis, sweep in zip(axes.flat, sweeps):
         j = sweep.link - 1
         coulomb = (sweep.friction or {}).get("model") == "coulomb"
@@ -271,47 +274,42 @@ def plot_sweep(sweeps, path: Path) -> Path:
     bars.set_xticks(links)
     bars.set_xlabel("link")
     bars.set_ylabel(f"force at T = {sweeps[0].tendon_N[-1]:g} N [N]")
-    bars.set_title("force per link at the final tendon force")
+    bars.set_title("force per link\nat the final tendon force")
     bars.legend()
     for axis in list(axes.flat)[panels:]:
         axis.axis("off")
     figure.suptitle(f"Tendon sweep: single contact at mid-link from T = {sweeps[0].tendon_N[0]:g} N "
                     "(article Fig. 3 study; our model's parameters, not the article's)", fontsize=10)
     figure.tight_layout()
-    return save_figure_atomic(figure, path)
+    return save_figure_atomic(figure, path, dpi=FIGURE_DPI)
 
 
 # -- planning, design, identification (drake_hand.optimization) -----------------------------------------
 
 
 @_styled
-def plot_plan(finger: Finger, result, path) -> Path:
-    """The finger at its equilibrium on the planned placement (a `PlanResult`), with the contact forces."""
+def plot_plan(finger: Finger, result, rest, path) -> Path:
+    """The finger at rest on the planned placement (a `PlanResult`), with the contact forces.
+
+    ``rest``: the closing's rest state on that placement (``q_rad``, ``contacts``;
+    `drake_hand.studies.figure_data.plan_rest_state`), None when the plan found no placement."""
     arrow_mm_per_N = 20.0
     figure, axis = plt.subplots(figsize=(6.5, 5.5))
     shown = result.placement or result.best_found
     if finger.palm_box_m is not None:
         (x0, x1), (y0, y1) = finger.palm_box_m
         axis.add_patch(Rectangle((1e3 * x0, 1e3 * y0), 1e3 * (x1 - x0), 1e3 * (y1 - y0), color="0.6"))
-    if shown is not None:
-        cylinder = Cylinder(result.diameter_m, shown.center_m)
-        friction = getattr(result, "friction", None) or {}
-        if friction.get("friction") == "cone":  # a plan verified with Coulomb friction: drawn as it closes
-            from drake_hand.physics.quasistatic import QuasistaticParameters, quasistatic_closing
-
-            equilibrium = quasistatic_closing([cylinder], result.tendon_N, QuasistaticParameters(
-                mu=friction["mu"], eta_m=friction["eta_m"]), model=finger.model)
-        else:
-            equilibrium = solve_equilibrium(finger, [cylinder], result.tendon_N, mu=friction.get("mu", 0.0))
-        pose = chain_pose(finger, equilibrium.q_rad)
+    if shown is not None and rest is not None:
+        center = np.asarray(shown.center_m)
+        pose = chain_pose(finger, rest.q_rad)
         tip = pose.point(finger.num_links, finger.link_lengths_m[-1], 0.0)
         points = 1e3 * np.vstack([pose.joints, tip])
         axis.plot(points[:, 0], points[:, 1], "-o", color="C1", lw=6, ms=4, solid_capstyle="round")
-        axis.add_patch(Circle((1e3 * shown.center_m[0], 1e3 * shown.center_m[1]), 500 * result.diameter_m,
+        axis.add_patch(Circle((1e3 * center[0], 1e3 * center[1]), 500 * result.diameter_m,
                               fill=False, lw=2, color="0.3"))
-        for contact in equilibrium.contacts:
+        for contact in rest.contacts:
             start = 1e3 * np.asarray(contact.point_m)
-            direction = np.asarray(cylinder.center_m) - np.asarray(contact.point_m)
+            direction = center - np.asarray(contact.point_m)
             direction = arrow_mm_per_N * contact.normal_force_N * direction / np.linalg.norm(direction)
             axis.arrow(*start, *direction, width=0.4, color="C3", length_includes_head=True)
             axis.annotate(f"{contact.link}: {contact.normal_force_N:.2f} N", start, fontsize=8)
@@ -321,53 +319,59 @@ def plot_plan(finger: Finger, result, path) -> Path:
     axis.set_title(f"Plan for {contact_label(result.target)}, D = {1e3 * result.diameter_m:.0f} mm, "
                    f"T = {result.tendon_N:g} N: {verdict}\n(arrows: {arrow_mm_per_N:g} mm per N)")
     axis.set_aspect("equal")
-    axis.set_xlabel("x [mm]")
-    axis.set_ylabel("y [mm]")
+    axis.set_xlabel(AXIS_LABELS["x"])
+    axis.set_ylabel(AXIS_LABELS["y"])
     axis.grid()
-    return save_figure_atomic(figure, path)
+    return save_figure_atomic(figure, path, dpi=FIGURE_DPI)
 
 
 @_styled
-def plot_design(result, path: str | Path, resolution: int = 201) -> Path:
-    """Before/after stable regions of the first set of a `DesignResult`, and the sensitivity bars."""
-    figure, axes = plt.subplots(1, 3, figsize=(15, 4.2))
+def plot_design(result, regions, path: str | Path) -> Path:
+    """Before/after stable regions of the first set of a `DesignResult` (``regions``: its
+    `drake_hand.studies.figure_data.design_regions`), and the sensitivity bars."""
+    figure, axes = plt.subplots(1, 3, figsize=(FULL_WIDTH_in, 3.6))
     contacts = result.sets[0]
-    for axis, finger, label in ((axes[0], result.finger_before, "before"), (axes[1], result.finger_after, "after")):
-        plane = pip_dip_plane(finger, resolution)
-        item = region(finger, contacts, result.tendon_N, result.reduction, plane)
+    for axis, entry in zip(axes[:2], regions):
+        item, plane = entry.region, entry.region.plane
         _margin_image(axis, item.margin_N, plane.x, plane.y)
         if np.any(item.stable) and not np.all(item.stable):
             axis.contour(plane.x, plane.y, item.stable.astype(float), levels=[0.5], colors="k")
-        axis.set_title(f"{label}: {contact_label(contacts)} stable area {item.stable_area:.4g} {plane.units}")
+        axis.set_title(f"{entry.label}: {contact_label(contacts)}\nstable area {item.stable_area:.4g} {plane.units}")
         axis.set_xlabel(plane.x_label)
         axis.set_ylabel(plane.y_label)
     names = list(result.sensitivity)
     axes[2].barh(names, [result.sensitivity[n] for n in names])
-    axes[2].set_xlabel(f"change of the stable area per +5 % of the parameter [{result.units}]")
+    axes[2].set_xlabel(f"stable-area change per +5 % [{result.units}]")
+    axes[2].xaxis.set_major_locator(MaxNLocator(4))
     axes[2].set_title("sensitivity at the optimum")
     figure.suptitle(f"Finger design, T = {result.tendon_N:g} N, '{result.reduction}' reduction "
                     f"(weighted area {result.area_before:.4g} -> {result.area_after:.4g} {result.units})",
                     fontsize=10)
     figure.tight_layout()
-    return save_figure_atomic(figure, path)
+    return save_figure_atomic(figure, path, dpi=FIGURE_DPI)
 
 
 @_styled
-def plot_fit(fit, data, path) -> Path:
-    """Measured against fitted forces, per row (a `Fit` and its measurements)."""
+def plot_fit(fit, data, path, data_label: str = "measured force [N]") -> Path:
+    """The data's forces against the fitted model's, one colour per link (a `Fit` and its data rows;
+    ``data_label`` names where the data come from, e.g. the article's numbers)."""
     measured = np.array([m.force_N for m in data])
     fitted = measured - fit.residuals_N
-    figure, axis = plt.subplots(figsize=(6, 5))
-    axis.plot(measured, fitted, "o")
-    for m, y in zip(data, fitted):
-        axis.annotate(f"link {m.link}, T = {m.tendon_N:g}", (m.force_N, y), fontsize=7)
+    figure, axis = plt.subplots(figsize=(6.5, 5))
+    links = sorted({m.link for m in data})
+    for index, link in enumerate(links):
+        rows = [k for k, m in enumerate(data) if m.link == link]
+        tensions = ", ".join(f"{data[k].tendon_N:g}" for k in rows)
+        axis.plot(measured[rows], fitted[rows], "os^vD<>"[index % 7], color=f"C{index}", ms=6,
+                  label=f"link {link} (T = {tensions} N)")
     top = 1.1 * max(float(np.max(measured)), float(np.max(fitted)), 1e-3)
-    axis.plot([0, top], [0, top], "k--", lw=1)
-    axis.set_xlabel("measured force [N]")
+    axis.plot([0, top], [0, top], "k--", lw=1, label="fit = data")
+    axis.set_xlabel(data_label)
     axis.set_ylabel("fitted model force [N]")
     axis.set_title(f"Identification ({fit.reduction} rule): RMS residual {fit.rms_N:.3g} N")
+    axis.legend(fontsize=7, loc="upper left")
     axis.grid()
-    return save_figure_atomic(figure, path)
+    return save_figure_atomic(figure, path, dpi=FIGURE_DPI)
 
 
 # -- the article's experiments (drake_hand.studies.experiments) ----------------------------------------
@@ -376,7 +380,7 @@ def plot_fit(fit, data, path) -> Path:
 @_styled
 def plot_sensor_pins(result, path) -> Path:
     """Fig. 5 style: one panel per pair of links, pin force against tendon force (a `SensorPinResult`)."""
-    figure, axes = plt.subplots(1, len(result.pairs), figsize=(4.2 * len(result.pairs), 3.4), squeeze=False)
+    figure, axes = plt.subplots(1, len(result.pairs), figsize=(FULL_WIDTH_in, 3.6), squeeze=False)
     for axis, pair in zip(axes.flat, result.pairs):
         for colour, link in zip(("C0", "C3"), pair):
             curve = result.curve(link)
@@ -389,7 +393,7 @@ def plot_sensor_pins(result, path) -> Path:
             if article is not None:
                 axis.plot([result.tendon_final_N], [article], "*", color=colour, ms=9, mec="k",
                           label=f"link {link}: article Sec. 4.1")
-        axis.set_title(f"sensor pin under link {pair[0]}, then link {pair[1]} (mu = {result.mu:g})")
+        axis.set_title(f"sensor pin under link {pair[0]},\nthen link {pair[1]} (μ = {result.mu:g})")
         axis.set_xlabel("tendon force T [N]")
         axis.set_ylabel("pin force [N]")
         axis.grid()
@@ -397,7 +401,7 @@ def plot_sensor_pins(result, path) -> Path:
     figure.suptitle(f"Fig. 5 in simulation: a stiff pin at mid-link, first touched at T = {result.tendon_onset_N:g} N",
                     fontsize=10)
     figure.tight_layout()
-    return save_figure_atomic(figure, path)
+    return save_figure_atomic(figure, path, dpi=FIGURE_DPI)
 
 
 def _history_panel(axis, history, x_label: str) -> None:
@@ -419,8 +423,9 @@ def plot_grasp_histories(result, path, source: str = "quasistatic-tension") -> P
     kind of closing (``source``: ``quasistatic-tension``, ``quasistatic-motor`` or ``simulation``)."""
     diameters = sorted({run.planned.diameter_m for run in result.runs})
     targets = sorted({run.planned.target for run in result.runs})
-    figure, axes = plt.subplots(len(diameters), len(targets), figsize=(4.2 * len(targets), 2.6 * len(diameters)),
-                                squeeze=False)
+    # One time axis for every panel: a closing that ends early shows where it ended, not a shorter axis.
+    figure, axes = plt.subplots(len(diameters), len(targets), figsize=(FULL_WIDTH_in, 2.5 * len(diameters) + 0.5),
+                                squeeze=False, sharex=True)
     x_label = {"quasistatic-tension": "tendon T / T_final", "quasistatic-motor": "excursion / final excursion",
                "simulation": "time [s]"}[source]
     for run in result.runs:
@@ -432,14 +437,14 @@ def plot_grasp_histories(result, path, source: str = "quasistatic-tension") -> P
         axis.set_ylabel("contact force [N]")
     figure.suptitle(f"Fig. 7 in simulation ({source}, mu = {result.mu:g}, T = {result.tendon_N:g} N)", fontsize=10)
     figure.tight_layout()
-    return save_figure_atomic(figure, path)
+    return save_figure_atomic(figure, path, dpi=FIGURE_DPI)
 
 
 @_styled
 def plot_random_vs_planned(results, path) -> Path:
     """Fig. 8 style: per diameter, the number of contacts and the force margin of random placements
     (a list of `RandomVsPlanned`), the planned placement marked."""
-    figure, (counts, margins) = plt.subplots(1, 2, figsize=(10, 3.6))
+    figure, (counts, margins) = plt.subplots(1, 2, figsize=(FULL_WIDTH_in, 3.6))
     width = 0.8 / max(1, len(results))
     for index, entry in enumerate(results):
         numbers = [len(o.contacts) for o in entry.random if not o.error]
@@ -450,8 +455,9 @@ def plot_random_vs_planned(results, path) -> Path:
         margins.scatter(np.full(len(entry.random), position) + 0.08 * np.random.default_rng(index).standard_normal(
             len(entry.random)), [o.margin_N for o in entry.random], s=10, color=f"C{index}", alpha=0.6)
         if entry.planned_outcome is not None:
-            counts.axvline(len(entry.planned_outcome.contacts) + (index - (len(results) - 1) / 2) * width,
-                           color=f"C{index}", ls="--", lw=1.5)
+            planned = len(entry.planned_outcome.contacts)  # drawn at its value, not at its bar's offset
+            counts.axvline(planned, color=f"C{index}", ls=("--", ":", "-.", (0, (5, 1)))[index % 4], lw=1.5,
+                           label=f"D = {1e3 * entry.diameter_m:.0f} mm, planned: {planned} contacts")
             margins.plot([position], [entry.planned_outcome.margin_N], "*", ms=12, color=f"C{index}", mec="k")
     counts.set_xlabel("number of contacts")
     counts.set_ylabel("fraction of random placements")
@@ -464,7 +470,7 @@ def plot_random_vs_planned(results, path) -> Path:
     margins.grid()
     figure.suptitle("Fig. 8 in simulation: random against planned placements", fontsize=10)
     figure.tight_layout()
-    return save_figure_atomic(figure, path)
+    return save_figure_atomic(figure, path, dpi=FIGURE_DPI)
 
 
 _DIGIT_COLORS = {"index": "C0", "middle": "C1", "ring": "C2", "little": "C4", "thumb": "C3", "palm": "0.3"}
@@ -480,7 +486,7 @@ def plot_hand_grasp(polylines: dict, cylinder, contacts, palm_box_m, path, title
         contacts: `HandContact` records; each drawn as the force the hand applies on the object.
         palm_box_m: ((x0, x1), (y0, y1), (z0, z1)).
     """
-    figure, (side, top) = plt.subplots(1, 2, figsize=(10, 4.4))
+    figure, (side, top) = plt.subplots(1, 2, figsize=(FULL_WIDTH_in, 4.4))
     (x0, x1), (y0, y1), (z0, z1) = palm_box_m
     side.add_patch(Rectangle((x0, z0), x1 - x0, z1 - z0, color="0.85", zorder=0))
     top.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, color="0.9", zorder=0))
@@ -520,14 +526,14 @@ def plot_hand_grasp(polylines: dict, cylinder, contacts, palm_box_m, path, title
     figure.suptitle((title + "; " if title else "") + f"arrows: contact forces on the object (largest {largest:.2f} N "
                     "= 30 mm)", fontsize=9)
     figure.tight_layout()
-    return save_figure_atomic(figure, path)
+    return save_figure_atomic(figure, path, dpi=FIGURE_DPI)
 
 
 @_styled
 def plot_hand_plan(plan, comparison: dict, path) -> Path:
     """The hand's placement grid (`drake_hand.studies.hand.HandPlan.as_dict`) and random against planned placements
     (`random_vs_planned`)."""
-    figure, (grid, spread) = plt.subplots(1, 2, figsize=(10, 4))
+    figure, (grid, spread) = plt.subplots(1, 2, figsize=(FULL_WIDTH_in, 4))
     offsets, gaps = np.array(plan["offsets_m"]), np.array(plan["gaps_m"])
     values = np.full((len(gaps), len(offsets)), np.nan)
     for cell in plan["cells"]:
@@ -548,7 +554,9 @@ def plot_hand_plan(plan, comparison: dict, path) -> Path:
     figure.colorbar(image, ax=grid, label="digits with a stable multi-contact set")
     if plan["best"] is not None:
         best = plan["cells"][plan["best"]]
-        grid.plot(1e3 * best["offset_m"], 1e3 * best["gap_m"], "*", ms=16, color="C3", mec="k", label="planned")
+        # A frame around the planned cell, not a marker on it: its held/drop label stays readable.
+        grid.add_patch(Rectangle((1e3 * best["offset_m"] - 0.45 * step_x, 1e3 * best["gap_m"] - 0.45 * step_y),
+                                 0.9 * step_x, 0.9 * step_y, fill=False, edgecolor="C3", lw=2.5, label="planned"))
         grid.legend(loc="upper right", fontsize=7)
     grid.set_xlabel("cylinder's distal side beyond the palm's edge [mm]")
     grid.set_ylabel("gap above the palm [mm]")
@@ -569,4 +577,4 @@ def plot_hand_plan(plan, comparison: dict, path) -> Path:
     spread.legend(fontsize=7)
     spread.grid()
     figure.tight_layout()
-    return save_figure_atomic(figure, path)
+    return save_figure_atomic(figure, path, dpi=FIGURE_DPI)

@@ -15,35 +15,31 @@ contact would separate).
 are overlaid on it. The Meshcat server binds to localhost only, on an
 ephemeral port the OS picks, so runs at the same time never collide.
 
-Sources of frames: `closing_frames` (the equilibrium closing quasi-statically
-as the tendon ramps, or the dynamic simulation), `tour_frames` (the 8
-three-contact sets at their most robust stable configuration of the region
-study) and `configuration_frames` (one configuration and contact set).
+Nothing here solves: the frames (`drake_hand.viz.frames`) come from the
+results of the solvers, built by `drake_hand.studies.frames` (the closing, the
+tour of the 8 three-contact sets, one configuration) or by the caller.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import html
+import json
+import logging
 import os
 from collections.abc import Sequence
 
 import numpy as np
 from pydrake.geometry import Cylinder as CylinderShape
-from pydrake.geometry import Meshcat, MeshcatCone, MeshcatParams, Rgba
+from pydrake.geometry import Meshcat, MeshcatCone, MeshcatParams, Rgba, Sphere
 from pydrake.math import RigidTransform, RotationMatrix
 
 from drake_hand.errors import InputError
-from drake_hand.output import contact_label, write_text_atomic
-from drake_hand.physics.closed_form import contact_forces, one_contact_per_phalanx, sort_contacts
-from drake_hand.physics.contact import contact_normal, contact_tangent
-from drake_hand.physics.equilibrium import EquilibriumSolver
+from drake_hand.output import write_text_atomic
 from drake_hand.physics.kinematics import chain_pose
-from drake_hand.physics.model import DEFAULT_MODEL, Finger, check_tendon_N
+from drake_hand.physics.model import DEFAULT_MODEL, load_finger
 from drake_hand.physics.objects import Cylinder
-from drake_hand.physics.simulation import build_scene, simulate
-from drake_hand.studies.friction import coulomb_parameters, coulomb_ramp
-from drake_hand.studies.regions import pip_dip_plane, region
+from drake_hand.physics.simulation import build_scene
+from drake_hand.viz.frames import Arrow, Frame
 
 FORCE_SCALE_m_per_N = 0.02  # 1 N is drawn 20 mm long
 ARROW_RADIUS_m = 0.0009
@@ -51,38 +47,36 @@ HEAD_LENGTH_m = 0.003
 PRESS_COLOR = Rgba(0.85, 0.1, 0.1, 1.0)
 PULL_COLOR = Rgba(0.1, 0.3, 0.9, 1.0)
 FORCES_PATH = "/forces"
+PIN_RADIUS_m = 0.003
+PIN_COLOR = Rgba(0.55, 0.55, 0.6, 0.55)
+CAMERA_FOV_deg = 75.0  # Meshcat's default perspective camera
+LEGEND_OPEN_LINES = 3
 
 
-@dataclasses.dataclass(frozen=True)
-class Arrow:
-    """A contact force: point on the finger (m), unit direction of the push, force (N), label.
+def start_meshcat(*, quiet: bool = True) -> Meshcat:
+    """A Meshcat server on localhost only, on an ephemeral port chosen by the OS.
 
-    Point and direction are (x, y) in the finger plane, or (x, y, z) for the hand."""
-
-    point_m: tuple[float, ...]
-    direction: tuple[float, ...]
-    force_N: float
-    label: str = ""
-
-
-@dataclasses.dataclass(frozen=True)
-class Frame:
-    time_s: float
-    q_rad: np.ndarray
-    arrows: tuple[Arrow, ...]
-
-
-def start_meshcat() -> Meshcat:
-    """A Meshcat server on localhost only, on an ephemeral port chosen by the OS."""
+    ``quiet``: Drake's "Meshcat listening for connections at URL" log line is dropped: a
+    recording's server lives only while the file is written, so its URL is dead once the run
+    ends (a live viewer, `drake_hand.explore`, prints its own)."""
     parameters = MeshcatParams()
     parameters.host = "localhost"
     parameters.port = 0
-    return Meshcat(parameters)
+    if not quiet:
+        return Meshcat(parameters)
+    logger = logging.getLogger("drake")
+    level = logger.level
+    logger.setLevel(logging.WARNING)
+    try:
+        return Meshcat(parameters)
+    finally:
+        logger.setLevel(level)
 
 
 def record(frames: Sequence[Frame], cylinders: Sequence[Cylinder], *, title: str, legend: Sequence[str] = (),
-           model: str = DEFAULT_MODEL, meshcat: Meshcat | None = None) -> str:
-    """The standalone HTML of ``frames`` (see module docstring)."""
+           model: str = DEFAULT_MODEL, meshcat: Meshcat | None = None, pins: bool = False) -> str:
+    """The standalone HTML of ``frames`` (see module docstring); ``pins``: a small sphere, the
+    object, touches each contact (the tour's configurations have no one cylinder)."""
     if not frames:
         raise InputError("a recording needs at least one frame")
     times = [frame.time_s for frame in frames]
@@ -104,16 +98,58 @@ def record(frames: Sequence[Frame], cylinders: Sequence[Cylinder], *, title: str
     visualizer.StopRecording()
     animation = visualizer.get_mutable_recording()
 
-    animate_arrows(meshcat, animation, [(frame.time_s, frame.arrows) for frame in frames])
+    animate_arrows(meshcat, animation, [(frame.time_s, frame.arrows) for frame in frames], pins=pins)
     visualizer.PublishRecording()
-    meshcat.SetCameraPose(camera_in_world=[0.04, 0.035, 0.16], target_in_world=[0.04, 0.035, 0.0])
-    return with_overlay(meshcat.StaticHtml(), title, legend)
+    frame_camera(meshcat, _scene_points(load_finger(model), frames, cylinders))
+    return with_overlay(meshcat.StaticHtml(), title, legend, captions=_captions(frames))
 
 
-def animate_arrows(meshcat: Meshcat, animation, frames: Sequence[tuple[float, Sequence[Arrow]]]) -> None:
-    """Adds the force arrows of ``(time, arrows)`` frames to a visualizer's recording ``animation``."""
+def _scene_points(finger, frames: Sequence[Frame], cylinders: Sequence[Cylinder]) -> np.ndarray:
+    """Points (x, y, 0) that bound the scene: the finger's joints and tip at every frame, the
+    cylinders' outlines and the arrows' ends."""
+    points = []
+    for frame in frames:
+        pose = chain_pose(finger, np.asarray(frame.q_rad, dtype=float))
+        points += list(pose.joints) + [pose.point(finger.num_links, finger.link_lengths_m[-1], 0.0)]
+        for arrow in frame.arrows:
+            start = np.asarray(arrow.point_m[:2])
+            points += [start, start + FORCE_SCALE_m_per_N * abs(arrow.force_N) * np.asarray(arrow.direction[:2])]
+    for cylinder in cylinders:
+        center = np.asarray(cylinder.center_m)
+        points += [center - cylinder.radius_m, center + cylinder.radius_m]
+    return np.hstack([np.asarray(points, dtype=float), np.zeros((len(points), 1))])
+
+
+def frame_camera(meshcat: Meshcat, points_m: np.ndarray, view_from=(0.0, 0.0, 1.0), *, margin: float = 1.15) -> None:
+    """Points Meshcat's camera at the centre of the points' bounding box, from ``view_from`` (a
+    direction), far enough that the box's bounding sphere fills the view: distance = margin * r /
+    tan(fov / 2), with Meshcat's default vertical field of view `CAMERA_FOV_deg`."""
+    points = np.asarray(points_m, dtype=float).reshape(-1, 3)
+    low, high = points.min(axis=0), points.max(axis=0)
+    center, radius = 0.5 * (low + high), max(0.5 * float(np.linalg.norm(high - low)), 0.01)
+    direction = np.asarray(view_from, dtype=float) / np.linalg.norm(view_from)
+    distance = margin * radius / np.tan(np.radians(CAMERA_FOV_deg) / 2)
+    meshcat.SetCameraPose(camera_in_world=center + distance * direction, target_in_world=center)
+
+
+def _captions(frames: Sequence[Frame]) -> list[tuple[float, str]]:
+    """(start time, caption) where the caption changes."""
+    captions: list[tuple[float, str]] = []
+    for frame in frames:
+        if not captions or captions[-1][1] != frame.caption:
+            captions.append((float(frame.time_s), frame.caption))
+    return captions if any(text for _, text in captions) else []
+
+
+def animate_arrows(meshcat: Meshcat, animation, frames: Sequence[tuple[float, Sequence[Arrow]]], *,
+                   pins: bool = False) -> None:
+    """Adds the force arrows of ``(time, arrows)`` frames to a visualizer's recording ``animation``
+    (``pins``: with a sphere of radius `PIN_RADIUS_m` on the object's side of each contact)."""
     slots = max((len(arrows) for _, arrows in frames), default=0)
     for slot in range(slots):
+        if pins:
+            meshcat.SetObject(f"{FORCES_PATH}/{slot}/pin", Sphere(PIN_RADIUS_m), PIN_COLOR)
+            meshcat.SetTransform(f"{FORCES_PATH}/{slot}/pin", RigidTransform([0.0, 0.0, PIN_RADIUS_m]))
         for kind, color in (("press", PRESS_COLOR), ("pull", PULL_COLOR)):
             meshcat.SetObject(f"{FORCES_PATH}/{slot}/{kind}/shaft", CylinderShape(ARROW_RADIUS_m, 1.0), color)
             meshcat.SetObject(f"{FORCES_PATH}/{slot}/{kind}/head",
@@ -122,6 +158,34 @@ def animate_arrows(meshcat: Meshcat, animation, frames: Sequence[tuple[float, Se
         index = animation.frame(time_s)  # the frame the visualizer used for the links
         for slot in range(slots):
             _animate_arrow(animation, index, f"{FORCES_PATH}/{slot}", arrows[slot] if slot < len(arrows) else None)
+
+
+def show_arrows(meshcat: Meshcat, arrows: Sequence[Arrow], *, path: str = FORCES_PATH, slots: int | None = None) -> None:
+    """Draws ``arrows`` now (a live viewer; a recording animates them with `animate_arrows`): slot k
+    shows arrow k, the other of ``slots`` slots are hidden. Same scale and colours as the recordings."""
+    slots = max(len(arrows), slots or 0)
+    for slot in range(slots):
+        arrow = arrows[slot] if slot < len(arrows) else None
+        shown = arrow is not None and arrow.force_N != 0.0
+        meshcat.SetProperty(f"{path}/{slot}", "visible", bool(shown))
+        if not shown:
+            continue
+        pressing = arrow.force_N > 0
+        kind = "press" if pressing else "pull"
+        for other, color in (("press", PRESS_COLOR), ("pull", PULL_COLOR)):
+            meshcat.SetProperty(f"{path}/{slot}/{other}", "visible", other == kind)
+        color = PRESS_COLOR if pressing else PULL_COLOR
+        direction = np.array([*arrow.direction, 0.0][:3]) * (1.0 if pressing else -1.0)
+        length = max(abs(arrow.force_N) * FORCE_SCALE_m_per_N, 1e-6)
+        head = min(HEAD_LENGTH_m, 0.5 * length)
+        meshcat.SetObject(f"{path}/{slot}/{kind}/shaft", CylinderShape(ARROW_RADIUS_m, length - head), color)
+        meshcat.SetObject(f"{path}/{slot}/{kind}/head", MeshcatCone(head, 2.5 * ARROW_RADIUS_m, 2.5 * ARROW_RADIUS_m),
+                          color)
+        meshcat.SetTransform(f"{path}/{slot}", RigidTransform(RotationMatrix.MakeFromOneVector(direction, 2),
+                                                             [*arrow.point_m, 0.0][:3]))
+        meshcat.SetTransform(f"{path}/{slot}/{kind}/shaft", RigidTransform([0.0, 0.0, 0.5 * (length - head)]))
+        meshcat.SetTransform(f"{path}/{slot}/{kind}/head",
+                             RigidTransform(RotationMatrix.MakeXRotation(np.pi), [0.0, 0.0, length]))
 
 
 def _animate_arrow(animation, index: int, path: str, arrow: Arrow | None) -> None:
@@ -148,16 +212,35 @@ def _animate_arrow(animation, index: int, path: str, arrow: Arrow | None) -> Non
         animation.SetProperty(index, f"{path}/{kind}/head", "scale", [1.0, 1.0, head / HEAD_LENGTH_m])
 
 
-def with_overlay(page: str, title: str, legend: Sequence[str]) -> str:
+def with_overlay(page: str, title: str, legend: Sequence[str], captions: Sequence[tuple[float, str]] = ()) -> str:
+    """The page with its title and legend in a folding box at the bottom left (the scene stays in
+    view; Meshcat's controls are at the top right) and, with ``captions`` ((start time, text) in s),
+    a line at the top centre that follows the animation's time (what the scene shows now). A legend
+    of more than `LEGEND_OPEN_LINES` lines starts folded (its title shows; a click opens it)."""
     items = "".join(f"<li>{html.escape(line)}</li>" for line in legend)
     overlay = (
-        '<div id="drake-hand-legend" style="position:absolute;top:8px;left:8px;z-index:10;max-width:40em;'
-        'background:rgba(255,255,255,0.85);padding:6px 10px;font:13px system-ui,sans-serif;border-radius:4px">'
-        f"<b>{html.escape(title)}</b><ul style='margin:4px 0;padding-left:18px'>{items}</ul>"
+        f'<details id="drake-hand-legend"{" open" if len(legend) <= LEGEND_OPEN_LINES else ""} '
+        'style="position:absolute;bottom:8px;left:8px;z-index:10;'
+        "max-width:min(34em,45vw);max-height:40vh;overflow:auto;background:rgba(255,255,255,0.85);"
+        'padding:4px 10px;font:12px system-ui,sans-serif;border-radius:4px">'
+        f"<summary style='cursor:pointer'><b>{html.escape(title)}</b></summary>"
+        f"<ul style='margin:4px 0;padding-left:18px'>{items}</ul>"
         f"Arrows: contact force the finger presses on the object, {1e3 * FORCE_SCALE_m_per_N:g} mm per N "
         "(red: pressing; blue: negative, the contact would separate). Open the Animation panel to replay."
-        "</div>"
+        "</details>"
     )
+    if captions:
+        overlay += (
+            '<div id="drake-hand-caption" style="position:absolute;top:10px;left:50%;transform:translateX(-50%);'
+            "z-index:10;background:rgba(20,20,20,0.75);color:#fff;padding:4px 14px;border-radius:4px;"
+            'font:600 15px system-ui,sans-serif"></div>'
+            "<script>(function(){var captions=" + json.dumps([[t, c] for t, c in captions]) + ";"
+            "function show(){var a=window.viewer&&viewer.animator;var t=0;"
+            "if(a&&a.actions.length){t=a.actions.reduce(function(m,x){return Math.max(m,x.time)},0)}"
+            "var text='';for(var i=0;i<captions.length;i++){if(captions[i][0]<=t+1e-6){text=captions[i][1]}}"
+            "document.getElementById('drake-hand-caption').textContent=text}"
+            "setInterval(show,100)})();</script>"
+        )
     position = page.find("<body>")
     if position < 0:
         return page + overlay
@@ -168,117 +251,3 @@ def with_overlay(page: str, title: str, legend: Sequence[str]) -> str:
 def write_recording(path: str | os.PathLike, page: str) -> str:
     write_text_atomic(path, page)
     return str(path)
-
-
-# -- frame sources ------------------------------------------------------------------------------------
-
-
-def _equilibrium_arrows(cylinders: Sequence[Cylinder], contacts, with_friction: bool = False) -> tuple[Arrow, ...]:
-    """One arrow per contact: its normal force, or (``with_friction``) the whole force the finger presses
-    the object with, f_n n - f_t t (the friction force on the link is f_t t)."""
-    arrows = []
-    for contact in contacts:
-        direction = contact_normal(contact.point_m, cylinders[contact.object].center_m)
-        force = float(contact.normal_force_N)
-        if with_friction and contact.tangential_force_N:
-            push = contact.normal_force_N * direction - contact.tangential_force_N * contact_tangent(direction)
-            force = float(np.hypot(*push))
-            direction = push / force
-        arrows.append(Arrow(tuple(contact.point_m), (float(direction[0]), float(direction[1])), force,
-                            f"link {contact.link}"))
-    return tuple(arrows)
-
-
-def closing_frames(finger: Finger, cylinders: Sequence[Cylinder], tendon_N: float, *, frames: int = 40,
-                   duration_s: float = 4.0, source: str = "equilibrium", friction: str = "fixed", mu: float = 0.0,
-                   eta_m: float = 0.0) -> list[Frame]:
-    """The finger closing on ``cylinders`` while T ramps from 0 to ``tendon_N``.
-
-    ``equilibrium``: the quasi-static closing (one equilibrium per frame, continued from the previous;
-    with ``friction="cone"`` one Coulomb closing, `drake_hand.physics.quasistatic`, read at every frame,
-    whose arrows then include the friction force; ``fixed`` with mu > 0: the article's fixed ratio).
-    ``simulation``: the dynamic simulation, sampled at ``frames`` instants (``mu`` its friction).
-    """
-    if frames < 2:
-        raise InputError(f"a closing animation needs at least 2 frames, got {frames}")
-    times = np.linspace(0.0, duration_s, frames)
-    coulomb = coulomb_parameters(friction, mu, eta_m)
-    if source == "equilibrium" and coulomb is not None:
-        if finger.model is None:
-            raise InputError("the Coulomb closing needs a finger loaded from its SDF (finger.model)")
-        states, _ = coulomb_ramp(cylinders, np.linspace(0.0, check_tendon_N(tendon_N), frames), coulomb,
-                                 model=finger.model)
-        return [Frame(float(time_s), q, _equilibrium_arrows(cylinders, contacts, with_friction=True))
-                for time_s, (q, contacts) in zip(times, states)]
-    if source == "equilibrium":
-        solver = EquilibriumSolver(finger, cylinders, mu=mu)
-        tensions = np.linspace(0.0, tendon_N, frames)
-        q = np.zeros(finger.num_links)
-        result = []
-        for k, tension in enumerate(tensions):
-            contacts = ()
-            if k > 0:
-                solved = solver.solve(float(tension), q_start=q, tendon_start_N=float(tensions[k - 1]),
-                                      tendon_steps=1)
-                q, contacts = solved.q_rad, solved.contacts
-            result.append(Frame(float(times[k]), q.copy(), _equilibrium_arrows(solver.cylinders, contacts)))
-        return result
-    if source == "simulation":
-        if finger.model is None:
-            raise InputError("the simulation source needs a finger loaded from an SDF")
-        if eta_m or (friction == "fixed" and mu):
-            raise InputError("the simulation's friction is Coulomb's without rolling resistance: use friction cone "
-                             "with eta 0 for source simulation")
-        simulated = simulate(cylinders, tendon_N, model=finger.model, mu=mu if friction == "cone" else None,
-                             sample_period_s=0.01)
-        samples = simulated.trajectory
-        chosen = np.unique(np.linspace(0, len(samples) - 1, min(frames, len(samples))).round().astype(int))
-        end = samples[-1][0]
-        return [Frame(duration_s * samples[i][0] / end, samples[i][1],
-                      _equilibrium_arrows(cylinders, samples[i][3])) for i in chosen]
-    raise InputError(f"unknown source {source!r}: use equilibrium or simulation")
-
-
-def configuration_frames(finger: Finger, q: np.ndarray, contacts: Sequence[int], tendon_N: float, *,
-                         contact_at=0.5, reduction="elastic", time_s: float = 0.0) -> list[Frame]:
-    """One frame: the closed-form forces of ``contacts`` at configuration ``q``, drawn on the palmar surface."""
-    contacts, contact_at = sort_contacts(finger, contacts, contact_at)
-    result = contact_forces(finger, q, contacts, tendon_N, contact_at=contact_at, reduction=reduction,
-                            on_surface=True)
-    return [Frame(time_s, np.asarray(q, float), _surface_arrows(finger, q, result.contacts, contact_at,
-                                                                result.normal_N))]
-
-
-def _surface_arrows(finger: Finger, q, contacts, contact_at, forces) -> tuple[Arrow, ...]:
-    pose = chain_pose(finger, np.asarray(q, float))
-    fractions = np.broadcast_to(np.asarray(contact_at, float), (len(contacts),))
-    arrows = []
-    for link, fraction, force in zip(contacts, fractions, forces):
-        j = link - 1
-        point = pose.point(link, fraction * finger.link_lengths_m[j], finger.contact_surface_offset_m[j])
-        arrows.append(Arrow((float(point[0]), float(point[1])), tuple(float(v) for v in pose.y_axes[j]),
-                            float(force), f"link {link}"))
-    return tuple(arrows)
-
-
-def tour_frames(finger: Finger, tendon_N: float = 5.0, *, hold_s: float = 1.5,
-                resolution: int = 81) -> tuple[list[Frame], list[str]]:
-    """The 8 three-contact sets, each held ``hold_s`` at the pip-dip configuration where its
-    'elastic' margin is largest, with its forces; and one legend line per set (which says so when a
-    set has no stable configuration in the plane at this tension)."""
-    plane = pip_dip_plane(finger, resolution)
-    frames, legend = [], []
-    for k, contacts in enumerate(one_contact_per_phalanx(finger)):
-        item = region(finger, contacts, tendon_N, "elastic", plane)
-        margin = np.nan_to_num(item.margin_N, nan=-np.inf)
-        i, j = np.unravel_index(np.argmax(margin), margin.shape)
-        q, at = plane.grid(finger, contacts)
-        frame = configuration_frames(finger, q[i, j], contacts, tendon_N, contact_at=at[i, j],
-                                     time_s=k * hold_s)[0]
-        frames.append(frame)
-        frames.append(dataclasses.replace(frame, time_s=(k + 1) * hold_s - 1e-3))
-        forces = ", ".join(f"f{a.label.split()[-1]} = {a.force_N:.2f} N" for a in frame.arrows)
-        verdict = "" if np.any(item.stable) else " (no stable configuration in the plane: largest margin shown)"
-        legend.append(f"{k * hold_s:.1f}–{(k + 1) * hold_s:.1f} s: {contact_label(contacts)} at "
-                      f"q5 = {q[i, j][4]:.2f}, q7 = {q[i, j][6]:.2f} rad: {forces}{verdict}")
-    return frames, legend
