@@ -27,10 +27,12 @@ def plan_rest_state(finger: Finger, result):
     cylinder = Cylinder(result.diameter_m, shown.center_m)
     friction = getattr(result, "friction", None) or {}
     if friction.get("friction") == "cone":  # a plan verified with Coulomb friction: as it closes
-        from drake_hand.physics.quasistatic import QuasistaticParameters, quasistatic_closing
+        from drake_hand.physics.quasistatic import quasistatic_closing
+        from drake_hand.studies.friction import coulomb_parameters
 
-        return quasistatic_closing([cylinder], result.tendon_N, QuasistaticParameters(
-            mu=friction["mu"], eta_m=friction["eta_m"]), model=finger.model)
+        # The plan's own verification closing (its parameters).
+        return quasistatic_closing([cylinder], result.tendon_N, coulomb_parameters(
+            "cone", friction["mu"], friction["eta_m"]), model=finger.model)
     return solve_equilibrium(finger, [cylinder], result.tendon_N, mu=friction.get("mu", 0.0))
 
 
