@@ -1,10 +1,11 @@
-r"""Closed-form signed distances between the hand's surfaces and a grasped cylinder (3D).
+r"""Closed-form signed distances between the hand's surfaces and a grasped object (3D).
 
-Why not SceneGraph: Drake's capsule-cylinder distance is iterative (FCL's GJK/EPA) and
-was measured up to 0.37 mm off near contact (`drake_hand.physics.quasistatic`), too
-coarse for the complementarity of the frictional closing at micrometres; the planar
-finger's trick (a sphere for the cylinder) does not hold in 3D. Both shapes here are
-swept spheres or their limits, so the distances are closed form.
+Why not SceneGraph: Drake's capsule-cylinder, capsule-box and capsule-convex distances are
+iterative (FCL's GJK/EPA) and were measured up to 0.37 mm off near contact (capsule-cylinder,
+`drake_hand.physics.quasistatic`), too coarse for the complementarity of the frictional
+closing at micrometres; the planar finger's trick (a sphere for the cylinder) does not hold
+in 3D. The hand's links are capsules (a segment A-B swept by a ball of radius d), so every
+distance here is the distance of a *segment* to the object's solid, less d, in closed form.
 
 Capsule (segment A + s u, s in [0, l], |u| = 1, radius d) and the cylinder's side
 (axis C + t a, |a| = 1, radius R, t in [-L/2, L/2]). With P = I - a a^T the projector
@@ -35,6 +36,53 @@ face (P z = 0) would put the cylinder's end on the palm, which the solvers do no
 Where a tilted cylinder reaches past the rectangle's edge, its closest point over the face
 may lie slightly off the lowest line (second order in the tilt: ~5e-7 m at 0.05 rad);
 the face model keeps the lowest line there.
+
+Any object (`drake_hand.physics.shapes.GraspObject`, shape in its frame O at pose X_WO).
+`capsule_object_distance` maps the segment into O (a = R_WO^T (A - p_WO), b likewise,
+u = b - a, x(s) = a + s u, s in [0, 1]) and finds the closest points S = x(s*) of the
+segment and Q of the solid K, g = |Q - S| > 0; then, for every shape,
+
+    n = (Q - S) / g,   phi = g - d,   hand witness S + d n,   object witness Q         (3)
+
+(n, S, Q mapped back to W). phi is the signed distance of the capsule's surface to the
+object's for -d < phi (the capsule's ball overlaps the object but its segment does not), and
+n is continuous there (the gradient of the distance to a convex set); a segment that
+touches or enters K (g <= `SEGMENT_CONTACT_TOLERANCE_m`) is refused with an `InputError`.
+dphi = n . (dp_object - dp_hand) at the witness points (envelope theorem, as for (2)).
+
+* Sphere (centre O, radius R): S = x(s*), s* = clamp(-a . u / |u|^2, 0, 1), Q = R S / |S|.  (4)
+* Capsule (segment z in [-h, h], h = L/2, radius R): the closest points S, C of two segments
+  (Ericson, *Real-Time Collision Detection* 5.1.9: the 2 x 2 normal equations of
+  |x(s) - c(t)|^2, clamped, t re-solved after clamping s); for parallel segments
+  (|u x e_z|^2 <= `PARALLEL_TOLERANCE` |u|^2) the midpoint of the overlap of their
+  projections. Q = C + R (S - C) / |S - C|.                                             (5)
+* Box (half sizes h): g(s)^2 = sum_k max(0, |x_k(s)| - h_k)^2 is convex and piecewise
+  quadratic in s, with pieces bounded by the s where some x_k(s) = +-h_k (at most six). On
+  each piece every coordinate is either above h_k, below -h_k or inside, so
+  g^2 = alpha s^2 + 2 beta s + gamma with alpha = sum' u_k^2, beta = sum' u_k (a_k - c_k)
+  (sum' over the outside coordinates, c_k = +-h_k the face they are beyond); its minimum on
+  the piece is at clamp(-beta / alpha) (6). s* is the best over the pieces, Q = clamp(x(s*), -h, h).
+* Cylinder: (1)-(2) in O (axis e_z, C = 0), ``on_side`` False where t* is beyond an end.
+* Convex mesh (hull planes n_i . p + c_i <= 0): the segment misses K when the interval of s
+  inside every plane is empty (Cyrus-Beck clipping) (7); then the distance of two disjoint
+  convex polytopes is attained at a pair of features, and every pair reduces to one of
+  (i) an endpoint of the segment and a hull triangle holding its projection (distance
+  n_i . p + c_i), (ii) the segment and a hull edge ((5) vectorised over the edges); a
+  segment interior point facing a face interior is parallel to it and is matched by an
+  endpoint or an edge crossing. phi is the minimum over the candidates (8), exact up to
+  round-off (no iteration).
+
+`face_object_distances` (the palm's rectangle z = 0 of a frame F, the palm below, the
+object above): the supporting points of the object's lowest feature over the rectangle,
+each a point contact of normal +z_F and distance z_F (9): a sphere's lowest point
+c - R z (if above the rectangle); a cylinder's lowest line as above; a capsule's lowest line
+(its segment lowered by R), clipped to the rectangle; a box's or a mesh's facet whose outward
+normal points most down, its polygon clipped to the rectangle (Sutherland-Hodgman; a clipped
+corner is the facet's point above the rectangle's edge). The lowest of them is the closest
+point of the object to the face's plane over the rectangle; the others (higher ends of a
+tilted face) carry a tilted object's pressure once it lies flat. Points that are vertices of
+the object are material points (dphi = n . (dp_object - dp_hand)); points on the clipped
+boundary slide along the facet as the object moves.
 """
 
 from __future__ import annotations
@@ -45,6 +93,7 @@ import math
 import numpy as np
 
 from drake_hand.errors import InputError
+from drake_hand.physics import shapes
 
 # Below this |P u| (sin of the angle between a capsule and the cylinder's axis) the capsule
 # is parallel to the axis: every s is closest, the midpoint is taken.
@@ -53,16 +102,19 @@ PARALLEL_TOLERANCE = 1e-12
 
 @dataclasses.dataclass(frozen=True)
 class SurfaceDistance:
-    """The signed distance between a hand surface and the cylinder, with witness points.
+    """The signed distance between a hand surface and an object, with witness points.
 
     Args:
         distance_m: phi (negative: penetration).
-        p_hand_m: witness point on the hand's surface (3,).
-        p_object_m: witness point on the cylinder's side (3,).
-        normal: unit n from the hand toward the object (3,).
-        axial_m: t*, the witness's position along the cylinder's axis from its centre.
-        on_side: the witness lies on the side surface, |t*| <= L/2 (the distance is exact).
-        along_m: s*, the witness's position along the capsule's segment (0 for the palm).
+        p_hand_m: witness point on the hand's surface (3,), in W.
+        p_object_m: witness point on the object's surface (3,), in W.
+        normal: unit n from the hand toward the object (3,), in W.
+        axial_m: t*, the object witness's z in the object frame O (for a cylinder or a capsule
+            its position along the axis from the centre).
+        on_side: the distance is exact (False only for a cylinder whose witness lies beyond
+            the side, |t*| > L/2, where the side formula (2) is not the distance).
+        along_m: s*, the witness's position along the capsule's segment from A (0 for the palm).
+        p_object_O_m: the object witness in O (3,) (None from the cylinder-only functions).
     """
 
     distance_m: float
@@ -72,6 +124,7 @@ class SurfaceDistance:
     axial_m: float
     on_side: bool
     along_m: float = 0.0
+    p_object_O_m: np.ndarray | None = None
 
 
 def _unit(vector, what: str) -> np.ndarray:
@@ -144,7 +197,6 @@ def palm_face_cylinder(face_x_m: tuple[float, float], face_y_m: tuple[float, flo
     return tuple(contacts)
 
 
-
 @dataclasses.dataclass(frozen=True)
 class SurfaceDistances:
     """`SurfaceDistance` of k capsules against one object, as arrays (rows = capsules)."""
@@ -188,3 +240,288 @@ def capsules_cylinder(p_A, p_B, capsule_radii_m, center_m, axis, radius_m: float
     return SurfaceDistances(distance_m=r - radius_m - d, p_hand_m=S + d[:, None] * n,
                             p_object_m=S + (r - radius_m)[:, None] * n, normal=n,
                             on_side=np.abs(t) <= 0.5 * length_m + 1e-12, along_m=along)
+
+
+# -- any object ------------------------------------------------------------------------------------------
+
+# A segment closer than this to an object's solid touches or enters it (no normal is defined).
+SEGMENT_CONTACT_TOLERANCE_m = 1e-9
+# A mesh triangle holds a point's projection within this (m) of its edges.
+_INSIDE_TOLERANCE_m = 1e-12
+
+
+def _segment_segment(p, u, q, v):
+    """Closest points x(s) = p + s u, y(t) = q + t v, s, t in [0, 1], of segments given row-wise (k, 3);
+    Eq. (5) (Ericson 5.1.9), vectorised; v != 0, u may be 0. Returns s, t (k,)."""
+    r = p - q
+    a = np.einsum("ij,ij->i", u, u)
+    e = np.einsum("ij,ij->i", v, v)
+    b = np.einsum("ij,ij->i", u, v)
+    c = np.einsum("ij,ij->i", u, r)
+    f = np.einsum("ij,ij->i", v, r)
+    denominator = a * e - b * b
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.where(denominator > PARALLEL_TOLERANCE * a * e, np.clip((b * f - c * e) / denominator, 0.0, 1.0), 0.0)
+        t = (b * s + f) / e
+        a_safe = np.where(a > 0, a, 1.0)
+        low, high = t < 0.0, t > 1.0
+        s = np.where(low, np.where(a > 0, np.clip(-c / a_safe, 0.0, 1.0), 0.0), s)
+        s = np.where(high, np.where(a > 0, np.clip((b - c) / a_safe, 0.0, 1.0), 0.0), s)
+        t = np.clip(t, 0.0, 1.0)
+    return s, t
+
+
+def _closest_to_point(a, u, point):
+    """s in [0, 1] of the point of a + s u nearest ``point`` (Eq. (4))."""
+    uu = float(u @ u)
+    return float(np.clip((point - a) @ u / uu, 0.0, 1.0)) if uu > 0 else 0.0
+
+
+def _sphere(shape, a, u):
+    s = _closest_to_point(a, u, np.zeros(3))
+    S = a + s * u
+    r = math.sqrt(float(S @ S))
+    if r - shape.radius_m <= SEGMENT_CONTACT_TOLERANCE_m:
+        return s, S, None
+    return s, S, shape.radius_m / r * S                                      # Eq. (4)
+
+
+def _capsule(shape, a, u):
+    h = 0.5 * shape.length_m
+    uu = float(u @ u)
+    cross_xy = u[0] * u[0] + u[1] * u[1]                                   # |u x e_z|^2
+    if uu > 0 and cross_xy <= PARALLEL_TOLERANCE * uu:
+        # Parallel: the midpoint of the overlap of the two segments' z ranges (or the nearer ends).
+        z0, z1 = sorted((a[2], a[2] + u[2]))
+        low, high = max(z0, -h), min(z1, h)
+        z = 0.5 * (low + high) if low <= high else (z0 if z0 > h else z1)
+        s = float(np.clip((z - a[2]) / u[2], 0.0, 1.0))
+        C = np.array([0.0, 0.0, float(np.clip(a[2] + s * u[2], -h, h))])
+    else:
+        s_, t_ = _segment_segment(a[None], u[None], np.array([[0.0, 0.0, -h]]), np.array([[0.0, 0.0, 2 * h]]))
+        s = float(s_[0])
+        C = np.array([0.0, 0.0, -h + 2 * h * float(t_[0])])
+    S = a + s * u
+    offset = S - C
+    r = math.sqrt(float(offset @ offset))
+    if r - shape.radius_m <= SEGMENT_CONTACT_TOLERANCE_m:
+        return s, S, None
+    return s, S, C + shape.radius_m / r * offset                           # Eq. (5)
+
+
+def _box(shape, a, u):
+    h = shape.half_size_m
+    with np.errstate(divide="ignore", invalid="ignore"):
+        crossings = np.concatenate([(h - a) / u, (-h - a) / u])
+    crossings = crossings[np.isfinite(crossings) & (crossings > 0.0) & (crossings < 1.0)]
+    knots = np.concatenate([[0.0], np.sort(crossings), [1.0]])
+    low, high = knots[:-1], knots[1:]
+    middle = a + (0.5 * (low + high))[:, None] * u                          # (pieces, 3)
+    face = np.where(middle > h, h, np.where(middle < -h, -h, np.nan))       # c_k, nan inside
+    outside = ~np.isnan(face)
+    w = np.where(outside, a - np.nan_to_num(face), 0.0)                     # a_k - c_k
+    uo = np.where(outside, u, 0.0)
+    alpha = np.sum(uo * uo, axis=1)
+    beta = np.sum(uo * w, axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.where(alpha > 0, np.clip(-beta / alpha, low, high), low)     # Eq. (6)
+    values = np.sum((w + s[:, None] * uo) ** 2, axis=1)
+    best = int(np.argmin(values))
+    s_best = float(s[best])
+    S = a + s_best * u
+    Q = np.clip(S, -h, h)
+    offset = Q - S
+    if math.sqrt(float(offset @ offset)) <= SEGMENT_CONTACT_TOLERANCE_m:
+        return s_best, S, None
+    return s_best, S, Q
+
+
+def _cylinder_side(shape, a, u):
+    """Eq. (1)-(2) in O (axis e_z through the origin); returns s, S, Q, t*, on_side."""
+    wu = u[0] * u[0] + u[1] * u[1]
+    uu = float(u @ u)
+    if wu > PARALLEL_TOLERANCE ** 2 * uu and uu > 0:
+        s = float(np.clip(-(a[0] * u[0] + a[1] * u[1]) / wu, 0.0, 1.0))     # Eq. (1)
+    else:
+        s = 0.5
+    S = a + s * u
+    r = math.hypot(S[0], S[1])
+    on_side = abs(S[2]) <= 0.5 * shape.length_m + 1e-12
+    if r < 1e-12 or (on_side and r - shape.radius_m <= SEGMENT_CONTACT_TOLERANCE_m):
+        return s, S, None, float(S[2]), on_side
+    Q = np.array([shape.radius_m * S[0] / r, shape.radius_m * S[1] / r, S[2]])   # Eq. (2)
+    return s, S, Q, float(S[2]), on_side
+
+
+def _mesh(shape, a, u):
+    hull = shape.hull
+    normals, offsets = hull.planes[:, :3], hull.planes[:, 3]
+    b = a + u
+    value_a, value_b = normals @ a + offsets, normals @ b + offsets
+    # Eq. (7): the segment's interval inside every plane.
+    if not np.any((value_a > 0) & (value_b > 0)):
+        entering, leaving = value_a > 0, value_b > 0
+        low = float(np.max(value_a[entering] / (value_a[entering] - value_b[entering]), initial=0.0))
+        high = float(np.min(value_a[leaving] / (value_a[leaving] - value_b[leaving]), initial=1.0))
+        if low <= high:
+            return 0.5 * (low + high), a + 0.5 * (low + high) * u, None
+    best = (math.inf, 0.0, a, a)
+    edge_planes = hull.triangle_edge_planes
+    for s, point, value in ((0.0, a, value_a), (1.0, b, value_b)):
+        inside = np.all(edge_planes[:, :, :3] @ point + edge_planes[:, :, 3] >= -_INSIDE_TOLERANCE_m, axis=1)
+        candidates = np.flatnonzero(inside & (value > 0))
+        if len(candidates):
+            i = candidates[np.argmin(value[candidates])]
+            if value[i] < best[0]:
+                best = (float(value[i]), s, point, point - value[i] * normals[i])       # Eq. (8) (i)
+    count = len(hull.edge_starts_m)
+    s_edges, t_edges = _segment_segment(np.broadcast_to(a, (count, 3)), np.broadcast_to(u, (count, 3)),
+                                        hull.edge_starts_m, hull.edge_vectors_m)
+    gaps = (a + s_edges[:, None] * u) - (hull.edge_starts_m + t_edges[:, None] * hull.edge_vectors_m)
+    lengths = np.einsum("ij,ij->i", gaps, gaps)
+    k = int(np.argmin(lengths))
+    if math.sqrt(float(lengths[k])) < best[0]:
+        s = float(s_edges[k])
+        best = (math.sqrt(float(lengths[k])), s, a + s * u,
+                hull.edge_starts_m[k] + float(t_edges[k]) * hull.edge_vectors_m[k])     # Eq. (8) (ii)
+    g, s, S, Q = best
+    if g <= SEGMENT_CONTACT_TOLERANCE_m:
+        return s, S, None
+    return s, S, Q
+
+
+def capsule_object_distance(p_A_W, p_B_W, capsule_radius_m: float, obj: shapes.GraspObject) -> SurfaceDistance:
+    """Signed distance of the capsule (segment A-B in W, radius d) to the object, Eq. (3)-(8).
+
+    InputError when the segment touches or enters the object (deeper than d).
+    """
+    R, p = obj.R_WO, obj.p_WO
+    a = (np.asarray(p_A_W, dtype=float) - p) @ R                           # R^T (A - p)
+    u = (np.asarray(p_B_W, dtype=float) - p) @ R - a
+    shape = obj.shape
+    on_side = True
+    if isinstance(shape, shapes.Sphere):
+        s, S, Q = _sphere(shape, a, u)
+    elif isinstance(shape, shapes.Capsule):
+        s, S, Q = _capsule(shape, a, u)
+    elif isinstance(shape, shapes.Box):
+        s, S, Q = _box(shape, a, u)
+    elif isinstance(shape, shapes.Cylinder):
+        s, S, Q, _, on_side = _cylinder_side(shape, a, u)
+    elif isinstance(shape, shapes.ConvexMesh):
+        s, S, Q = _mesh(shape, a, u)
+    else:
+        raise InputError(f"no distance to a {type(shape).__name__}: use a drake_hand.physics.shapes shape")
+    if Q is None:
+        raise InputError(f"a hand link's axis touches or enters the {shape.kind} (deeper than its capsule radius "
+                         f"{capsule_radius_m} m): place the object clear of the open hand")
+    offset = Q - S
+    g = math.sqrt(float(offset @ offset))
+    n_O = offset / g
+    n = R @ n_O
+    S_W = p + R @ S
+    return SurfaceDistance(distance_m=g - capsule_radius_m, p_hand_m=S_W + capsule_radius_m * n,
+                           p_object_m=p + R @ Q, normal=n, axial_m=float(Q[2]), on_side=on_side,
+                           along_m=s * math.sqrt(float(u @ u)), p_object_O_m=Q)
+
+
+# -- the palm's face -----------------------------------------------------------------------------------
+
+
+def _clip_polygon(points: np.ndarray, face_x_m, face_y_m) -> list[np.ndarray]:
+    """The polygon ``points`` (k, 3) in F clipped to the rectangle by its x, y (Sutherland-Hodgman);
+    points on a clipped edge are interpolated in 3D (the polygon is planar)."""
+    polygon = list(points)
+    for k, bound, sign in ((0, face_x_m[0], 1.0), (0, face_x_m[1], -1.0), (1, face_y_m[0], 1.0),
+                           (1, face_y_m[1], -1.0)):
+        if not polygon:
+            break
+        kept = []
+        for i, current in enumerate(polygon):
+            previous = polygon[i - 1]
+            inside_c, inside_p = sign * (current[k] - bound) >= 0, sign * (previous[k] - bound) >= 0
+            if inside_c != inside_p:
+                weight = (bound - previous[k]) / (current[k] - previous[k])
+                kept.append(previous + weight * (current - previous))
+            if inside_c:
+                kept.append(current)
+        polygon = kept
+    unique: list[np.ndarray] = []
+    for point in polygon:
+        if all(np.linalg.norm(point - other) > 1e-12 for other in unique):
+            unique.append(point)
+    return unique
+
+
+def _clip_segment(start: np.ndarray, end: np.ndarray, face_x_m, face_y_m) -> list[np.ndarray]:
+    """The part of the segment (in F) whose x, y lie on the rectangle: its ends (Liang-Barsky)."""
+    direction = end - start
+    low, high = 0.0, 1.0
+    for k, (lower, upper) in enumerate((face_x_m, face_y_m)):
+        if abs(direction[k]) < 1e-15:
+            if not lower <= start[k] <= upper:
+                return []
+            continue
+        ends = sorted(((lower - start[k]) / direction[k], (upper - start[k]) / direction[k]))
+        low, high = max(low, ends[0]), min(high, ends[1])
+    if low > high:
+        return []
+    if high - low <= 1e-12 or float(np.linalg.norm((high - low) * direction)) <= 1e-12:
+        return [start + low * direction]
+    return [start + low * direction, start + high * direction]
+
+
+
+def face_object_distances(X_WF, face_x_m: tuple[float, float], face_y_m: tuple[float, float],
+                          obj: shapes.GraspObject) -> tuple[SurfaceDistance, ...]:
+    """The point contacts of the rectangle z = 0 of frame F (x in face_x_m, y in face_y_m, the palm below)
+    with the object above it, Eq. (9); empty when none of its lowest feature lies above the rectangle.
+
+    InputError when the object's origin is not above the face.
+    """
+    R_WF, p_WF = X_WF.rotation().matrix(), X_WF.translation()
+    R_FO = R_WF.T @ obj.R_WO
+    p_FO = (obj.p_WO - p_WF) @ R_WF
+    if p_FO[2] <= 0:
+        raise InputError(f"the {obj.kind}'s centre is {p_FO[2]:.4g} m from the palm's face, on the palm's side: "
+                         "place it above the palm")
+    shape = obj.shape
+    down = np.array([0.0, 0.0, 1.0])
+    if isinstance(shape, shapes.Sphere):
+        lowest = p_FO - shape.radius_m * down
+        inside = face_x_m[0] <= lowest[0] <= face_x_m[1] and face_y_m[0] <= lowest[1] <= face_y_m[1]
+        points = [lowest] if inside else []
+    elif isinstance(shape, shapes.Cylinder):
+        points = [c.p_object_m for c in palm_face_cylinder(face_x_m, face_y_m, p_FO, R_FO[:, 2], shape.radius_m,
+                                                           shape.length_m)]
+    elif isinstance(shape, shapes.Capsule):
+        half = 0.5 * shape.length_m * R_FO[:, 2]
+        points = _clip_segment(p_FO - half - shape.radius_m * down, p_FO + half - shape.radius_m * down,
+                               face_x_m, face_y_m)
+    elif isinstance(shape, shapes.Box):
+        h = shape.half_size_m
+        k = int(np.argmax(np.abs(R_FO[2])))
+        sign = -1.0 if R_FO[2, k] > 0 else 1.0               # the face whose outward normal points most down
+        i, j = (k + 1) % 3, (k + 2) % 3
+        corners_O = []
+        for ci, cj in ((1, 1), (-1, 1), (-1, -1), (1, -1)):
+            corner = np.zeros(3)
+            corner[k], corner[i], corner[j] = sign * h[k], ci * h[i], cj * h[j]
+            corners_O.append(corner)
+        points = _clip_polygon(p_FO + np.asarray(corners_O) @ R_FO.T, face_x_m, face_y_m)
+    elif isinstance(shape, shapes.ConvexMesh):
+        facets = shape.hull.facets
+        normals_F = np.array([normal for normal, _ in facets]) @ R_FO.T
+        _, ids = facets[int(np.argmin(normals_F[:, 2]))]
+        points = _clip_polygon(p_FO + shape.hull.vertices_m[list(ids)] @ R_FO.T, face_x_m, face_y_m)
+    else:
+        raise InputError(f"no face contact with a {type(shape).__name__}: use a drake_hand.physics.shapes shape")
+    normal_W = R_WF[:, 2].copy()
+    contacts = []
+    for point in points:
+        p_object_W = p_WF + R_WF @ point
+        contacts.append(SurfaceDistance(
+            distance_m=float(point[2]), p_hand_m=p_WF + R_WF @ np.array([point[0], point[1], 0.0]),
+            p_object_m=p_object_W, normal=normal_W, axial_m=float(((p_object_W - obj.p_WO) @ obj.R_WO)[2]),
+            on_side=True, p_object_O_m=(p_object_W - obj.p_WO) @ obj.R_WO))
+    return tuple(contacts)
