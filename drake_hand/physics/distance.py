@@ -248,115 +248,142 @@ def capsules_cylinder(p_A, p_B, capsule_radii_m, center_m, axis, radius_m: float
 SEGMENT_CONTACT_TOLERANCE_m = 1e-9
 # A mesh triangle holds a point's projection within this (m) of its edges.
 _INSIDE_TOLERANCE_m = 1e-12
+# The shapes' closest-point functions below work in O on plain floats (3-tuples): a call costs a few
+# microseconds instead of the tens that numpy's per-operation overhead takes on 3-vectors.
 
 
-def _segment_segment(p, u, q, v):
-    """Closest points x(s) = p + s u, y(t) = q + t v, s, t in [0, 1], of segments given row-wise (k, 3);
-    Eq. (5) (Ericson 5.1.9), vectorised; v != 0, u may be 0. Returns s, t (k,)."""
-    r = p - q
-    a = np.einsum("ij,ij->i", u, u)
-    e = np.einsum("ij,ij->i", v, v)
-    b = np.einsum("ij,ij->i", u, v)
-    c = np.einsum("ij,ij->i", u, r)
-    f = np.einsum("ij,ij->i", v, r)
+def _clamp(value: float, low: float = 0.0, high: float = 1.0) -> float:
+    return low if value < low else high if value > high else value
+
+
+def _dot(x, y) -> float:
+    return x[0] * y[0] + x[1] * y[1] + x[2] * y[2]
+
+
+def _segments_closest(p, u, q, v) -> tuple[float, float]:
+    """s, t in [0, 1] of the closest points p + s u, q + t v of two segments, v != 0 (Eq. (5))."""
+    r = (p[0] - q[0], p[1] - q[1], p[2] - q[2])
+    a, e, b, c, f = _dot(u, u), _dot(v, v), _dot(u, v), _dot(u, r), _dot(v, r)
+    if a <= 0.0:
+        return 0.0, _clamp(f / e)
     denominator = a * e - b * b
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s = np.where(denominator > PARALLEL_TOLERANCE * a * e, np.clip((b * f - c * e) / denominator, 0.0, 1.0), 0.0)
-        t = (b * s + f) / e
-        a_safe = np.where(a > 0, a, 1.0)
-        low, high = t < 0.0, t > 1.0
-        s = np.where(low, np.where(a > 0, np.clip(-c / a_safe, 0.0, 1.0), 0.0), s)
-        s = np.where(high, np.where(a > 0, np.clip((b - c) / a_safe, 0.0, 1.0), 0.0), s)
-        t = np.clip(t, 0.0, 1.0)
+    s = _clamp((b * f - c * e) / denominator) if denominator > PARALLEL_TOLERANCE * a * e else 0.0
+    t = (b * s + f) / e
+    if t < 0.0:
+        return _clamp(-c / a), 0.0
+    if t > 1.0:
+        return _clamp((b - c) / a), 1.0
     return s, t
 
 
-def _closest_to_point(a, u, point):
-    """s in [0, 1] of the point of a + s u nearest ``point`` (Eq. (4))."""
-    uu = float(u @ u)
-    return float(np.clip((point - a) @ u / uu, 0.0, 1.0)) if uu > 0 else 0.0
+def _segments_closest_many(p, u, q, v) -> tuple[np.ndarray, np.ndarray]:
+    """`_segments_closest` of one segment (p, u: (3,)) against k segments (q, v: (k, 3)), vectorised."""
+    r = p - q
+    a = float(u @ u)
+    e = np.einsum("ij,ij->i", v, v)
+    b, f, c = v @ u, np.einsum("ij,ij->i", v, r), r @ u
+    if a <= 0.0:
+        return np.zeros(len(q)), np.clip(f / e, 0.0, 1.0)
+    denominator = a * e - b * b
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.where(denominator > PARALLEL_TOLERANCE * a * e, np.clip((b * f - c * e) / denominator, 0.0, 1.0), 0.0)
+    t = (b * s + f) / e
+    s = np.where(t < 0.0, np.clip(-c / a, 0.0, 1.0), np.where(t > 1.0, np.clip((b - c) / a, 0.0, 1.0), s))
+    return s, np.clip(t, 0.0, 1.0)
+
+
+def _point(a, u, s):
+    return (a[0] + s * u[0], a[1] + s * u[1], a[2] + s * u[2])
 
 
 def _sphere(shape, a, u):
-    s = _closest_to_point(a, u, np.zeros(3))
-    S = a + s * u
-    r = math.sqrt(float(S @ S))
+    uu = _dot(u, u)
+    s = _clamp(-_dot(a, u) / uu) if uu > 0.0 else 0.0
+    S = _point(a, u, s)
+    r = math.sqrt(_dot(S, S))
     if r - shape.radius_m <= SEGMENT_CONTACT_TOLERANCE_m:
         return s, S, None
-    return s, S, shape.radius_m / r * S                                      # Eq. (4)
+    k = shape.radius_m / r
+    return s, S, (k * S[0], k * S[1], k * S[2])                                # Eq. (4)
 
 
 def _capsule(shape, a, u):
     h = 0.5 * shape.length_m
-    uu = float(u @ u)
-    cross_xy = u[0] * u[0] + u[1] * u[1]                                   # |u x e_z|^2
-    if uu > 0 and cross_xy <= PARALLEL_TOLERANCE * uu:
-        # Parallel: the midpoint of the overlap of the two segments' z ranges (or the nearer ends).
+    uu = _dot(u, u)
+    if uu > 0.0 and u[0] * u[0] + u[1] * u[1] <= PARALLEL_TOLERANCE * uu:
+        # Parallel (|u x e_z|^2 small): the midpoint of the overlap of the z ranges, or the nearer ends.
         z0, z1 = sorted((a[2], a[2] + u[2]))
         low, high = max(z0, -h), min(z1, h)
         z = 0.5 * (low + high) if low <= high else (z0 if z0 > h else z1)
-        s = float(np.clip((z - a[2]) / u[2], 0.0, 1.0))
-        C = np.array([0.0, 0.0, float(np.clip(a[2] + s * u[2], -h, h))])
+        s = _clamp((z - a[2]) / u[2])
+        t = _clamp((a[2] + s * u[2] + h) / (2 * h))
     else:
-        s_, t_ = _segment_segment(a[None], u[None], np.array([[0.0, 0.0, -h]]), np.array([[0.0, 0.0, 2 * h]]))
-        s = float(s_[0])
-        C = np.array([0.0, 0.0, -h + 2 * h * float(t_[0])])
-    S = a + s * u
-    offset = S - C
-    r = math.sqrt(float(offset @ offset))
+        s, t = _segments_closest(a, u, (0.0, 0.0, -h), (0.0, 0.0, 2 * h))
+    S = _point(a, u, s)
+    C = (0.0, 0.0, -h + 2 * h * t)
+    offset = (S[0], S[1], S[2] - C[2])
+    r = math.sqrt(_dot(offset, offset))
     if r - shape.radius_m <= SEGMENT_CONTACT_TOLERANCE_m:
         return s, S, None
-    return s, S, C + shape.radius_m / r * offset                           # Eq. (5)
+    k = shape.radius_m / r
+    return s, S, (k * offset[0], k * offset[1], C[2] + k * offset[2])            # Eq. (5)
 
 
 def _box(shape, a, u):
-    h = shape.half_size_m
-    with np.errstate(divide="ignore", invalid="ignore"):
-        crossings = np.concatenate([(h - a) / u, (-h - a) / u])
-    crossings = crossings[np.isfinite(crossings) & (crossings > 0.0) & (crossings < 1.0)]
-    knots = np.concatenate([[0.0], np.sort(crossings), [1.0]])
-    low, high = knots[:-1], knots[1:]
-    middle = a + (0.5 * (low + high))[:, None] * u                          # (pieces, 3)
-    face = np.where(middle > h, h, np.where(middle < -h, -h, np.nan))       # c_k, nan inside
-    outside = ~np.isnan(face)
-    w = np.where(outside, a - np.nan_to_num(face), 0.0)                     # a_k - c_k
-    uo = np.where(outside, u, 0.0)
-    alpha = np.sum(uo * uo, axis=1)
-    beta = np.sum(uo * w, axis=1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s = np.where(alpha > 0, np.clip(-beta / alpha, low, high), low)     # Eq. (6)
-    values = np.sum((w + s[:, None] * uo) ** 2, axis=1)
-    best = int(np.argmin(values))
-    s_best = float(s[best])
-    S = a + s_best * u
-    Q = np.clip(S, -h, h)
-    offset = Q - S
-    if math.sqrt(float(offset @ offset)) <= SEGMENT_CONTACT_TOLERANCE_m:
+    h = shape.half_size
+    knots = [0.0, 1.0]
+    for k in range(3):
+        if u[k] != 0.0:
+            for face in (h[k], -h[k]):
+                crossing = (face - a[k]) / u[k]
+                if 0.0 < crossing < 1.0:
+                    knots.append(crossing)
+    knots.sort()
+    best, s_best = math.inf, 0.0
+    for low, high in zip(knots, knots[1:]):
+        middle = 0.5 * (low + high)
+        alpha = beta = gamma = 0.0
+        for k in range(3):
+            x = a[k] + middle * u[k]
+            if x > h[k]:
+                w = a[k] - h[k]
+            elif x < -h[k]:
+                w = a[k] + h[k]
+            else:
+                continue
+            alpha += u[k] * u[k]
+            beta += u[k] * w
+            gamma += w * w
+        s = _clamp(-beta / alpha, low, high) if alpha > 0.0 else low             # Eq. (6)
+        value = (alpha * s + 2 * beta) * s + gamma
+        if value < best:
+            best, s_best = value, s
+    S = _point(a, u, s_best)
+    Q = tuple(_clamp(S[k], -h[k], h[k]) for k in range(3))
+    if math.sqrt(max(best, 0.0)) <= SEGMENT_CONTACT_TOLERANCE_m:
         return s_best, S, None
     return s_best, S, Q
 
 
 def _cylinder_side(shape, a, u):
-    """Eq. (1)-(2) in O (axis e_z through the origin); returns s, S, Q, t*, on_side."""
+    """Eq. (1)-(2) in O (axis e_z through the origin); returns s, S, Q, on_side."""
     wu = u[0] * u[0] + u[1] * u[1]
-    uu = float(u @ u)
-    if wu > PARALLEL_TOLERANCE ** 2 * uu and uu > 0:
-        s = float(np.clip(-(a[0] * u[0] + a[1] * u[1]) / wu, 0.0, 1.0))     # Eq. (1)
-    else:
-        s = 0.5
-    S = a + s * u
+    uu = _dot(u, u)
+    s = _clamp(-(a[0] * u[0] + a[1] * u[1]) / wu) if wu > PARALLEL_TOLERANCE ** 2 * uu and uu > 0.0 else 0.5
+    S = _point(a, u, s)                                                         # Eq. (1)
     r = math.hypot(S[0], S[1])
     on_side = abs(S[2]) <= 0.5 * shape.length_m + 1e-12
     if r < 1e-12 or (on_side and r - shape.radius_m <= SEGMENT_CONTACT_TOLERANCE_m):
-        return s, S, None, float(S[2]), on_side
-    Q = np.array([shape.radius_m * S[0] / r, shape.radius_m * S[1] / r, S[2]])   # Eq. (2)
-    return s, S, Q, float(S[2]), on_side
+        return s, S, None, on_side
+    k = shape.radius_m / r
+    return s, S, (k * S[0], k * S[1], S[2]), on_side                             # Eq. (2)
 
 
 def _mesh(shape, a, u):
     hull = shape.hull
-    normals, offsets = hull.planes[:, :3], hull.planes[:, 3]
+    a, u = np.array(a), np.array(u)
     b = a + u
+    normals, offsets = hull.plane_normals, hull.plane_offsets
     value_a, value_b = normals @ a + offsets, normals @ b + offsets
     # Eq. (7): the segment's interval inside every plane.
     if not np.any((value_a > 0) & (value_b > 0)):
@@ -364,30 +391,27 @@ def _mesh(shape, a, u):
         low = float(np.max(value_a[entering] / (value_a[entering] - value_b[entering]), initial=0.0))
         high = float(np.min(value_a[leaving] / (value_a[leaving] - value_b[leaving]), initial=1.0))
         if low <= high:
-            return 0.5 * (low + high), a + 0.5 * (low + high) * u, None
-    best = (math.inf, 0.0, a, a)
-    edge_planes = hull.triangle_edge_planes
+            return 0.5 * (low + high), tuple(a + 0.5 * (low + high) * u), None
+    best, s_best, S, Q = math.inf, 0.0, a, a
     for s, point, value in ((0.0, a, value_a), (1.0, b, value_b)):
-        inside = np.all(edge_planes[:, :, :3] @ point + edge_planes[:, :, 3] >= -_INSIDE_TOLERANCE_m, axis=1)
-        candidates = np.flatnonzero(inside & (value > 0))
-        if len(candidates):
-            i = candidates[np.argmin(value[candidates])]
-            if value[i] < best[0]:
-                best = (float(value[i]), s, point, point - value[i] * normals[i])       # Eq. (8) (i)
-    count = len(hull.edge_starts_m)
-    s_edges, t_edges = _segment_segment(np.broadcast_to(a, (count, 3)), np.broadcast_to(u, (count, 3)),
-                                        hull.edge_starts_m, hull.edge_vectors_m)
+        facing = np.flatnonzero(value > 0)
+        inside = np.all(hull.triangle_edge_normals[facing] @ point + hull.triangle_edge_offsets[facing]
+                        >= -_INSIDE_TOLERANCE_m, axis=1)
+        if np.any(inside):
+            i = facing[inside][np.argmin(value[facing[inside]])]
+            if value[i] < best:
+                best, s_best, S, Q = float(value[i]), s, point, point - value[i] * normals[i]   # Eq. (8) (i)
+    s_edges, t_edges = _segments_closest_many(a, u, hull.edge_starts_m, hull.edge_vectors_m)
     gaps = (a + s_edges[:, None] * u) - (hull.edge_starts_m + t_edges[:, None] * hull.edge_vectors_m)
     lengths = np.einsum("ij,ij->i", gaps, gaps)
     k = int(np.argmin(lengths))
-    if math.sqrt(float(lengths[k])) < best[0]:
-        s = float(s_edges[k])
-        best = (math.sqrt(float(lengths[k])), s, a + s * u,
-                hull.edge_starts_m[k] + float(t_edges[k]) * hull.edge_vectors_m[k])     # Eq. (8) (ii)
-    g, s, S, Q = best
-    if g <= SEGMENT_CONTACT_TOLERANCE_m:
-        return s, S, None
-    return s, S, Q
+    if math.sqrt(float(lengths[k])) < best:
+        s_best = float(s_edges[k])
+        best, S, Q = (math.sqrt(float(lengths[k])), a + s_best * u,
+                      hull.edge_starts_m[k] + float(t_edges[k]) * hull.edge_vectors_m[k])    # Eq. (8) (ii)
+    if best <= SEGMENT_CONTACT_TOLERANCE_m:
+        return s_best, tuple(S), None
+    return s_best, tuple(S), tuple(Q)
 
 
 def capsule_object_distance(p_A_W, p_B_W, capsule_radius_m: float, obj: shapes.GraspObject) -> SurfaceDistance:
@@ -396,60 +420,63 @@ def capsule_object_distance(p_A_W, p_B_W, capsule_radius_m: float, obj: shapes.G
     InputError when the segment touches or enters the object (deeper than d).
     """
     R, p = obj.R_WO, obj.p_WO
-    a = (np.asarray(p_A_W, dtype=float) - p) @ R                           # R^T (A - p)
-    u = (np.asarray(p_B_W, dtype=float) - p) @ R - a
+    ends = ((np.array((p_A_W, p_B_W), dtype=float) - p) @ R).tolist()     # R^T (A - p), R^T (B - p)
+    a, b = ends
+    u = (b[0] - a[0], b[1] - a[1], b[2] - a[2])
     shape = obj.shape
     on_side = True
-    if isinstance(shape, shapes.Sphere):
+    kind = shape.kind
+    if kind == "sphere":
         s, S, Q = _sphere(shape, a, u)
-    elif isinstance(shape, shapes.Capsule):
+    elif kind == "capsule":
         s, S, Q = _capsule(shape, a, u)
-    elif isinstance(shape, shapes.Box):
+    elif kind == "box":
         s, S, Q = _box(shape, a, u)
-    elif isinstance(shape, shapes.Cylinder):
-        s, S, Q, _, on_side = _cylinder_side(shape, a, u)
-    elif isinstance(shape, shapes.ConvexMesh):
+    elif kind == "cylinder":
+        s, S, Q, on_side = _cylinder_side(shape, a, u)
+    elif kind == "mesh":
         s, S, Q = _mesh(shape, a, u)
     else:
         raise InputError(f"no distance to a {type(shape).__name__}: use a drake_hand.physics.shapes shape")
     if Q is None:
-        raise InputError(f"a hand link's axis touches or enters the {shape.kind} (deeper than its capsule radius "
+        raise InputError(f"a hand link's axis touches or enters the {kind} (deeper than its capsule radius "
                          f"{capsule_radius_m} m): place the object clear of the open hand")
-    offset = Q - S
-    g = math.sqrt(float(offset @ offset))
-    n_O = offset / g
-    n = R @ n_O
-    S_W = p + R @ S
-    return SurfaceDistance(distance_m=g - capsule_radius_m, p_hand_m=S_W + capsule_radius_m * n,
-                           p_object_m=p + R @ Q, normal=n, axial_m=float(Q[2]), on_side=on_side,
-                           along_m=s * math.sqrt(float(u @ u)), p_object_O_m=Q)
+    offset = (Q[0] - S[0], Q[1] - S[1], Q[2] - S[2])
+    g = math.sqrt(_dot(offset, offset))
+    # One product maps S, Q (points) and n (a direction) back to W, Eq. (3).
+    W = np.array((S, Q, (offset[0] / g, offset[1] / g, offset[2] / g))) @ R.T
+    n = W[2]
+    return SurfaceDistance(distance_m=g - capsule_radius_m, p_hand_m=W[0] + p + capsule_radius_m * n,
+                           p_object_m=W[1] + p, normal=n, axial_m=float(Q[2]), on_side=on_side,
+                           along_m=s * math.sqrt(_dot(u, u)), p_object_O_m=np.array(Q))
 
 
 # -- the palm's face -----------------------------------------------------------------------------------
 
 
-def _clip_polygon(points: np.ndarray, face_x_m, face_y_m) -> list[np.ndarray]:
-    """The polygon ``points`` (k, 3) in F clipped to the rectangle by its x, y (Sutherland-Hodgman);
+def _clip_polygon(points, face_x_m, face_y_m) -> list[tuple[float, float, float]]:
+    """The polygon ``points`` ((k, 3) in F) clipped to the rectangle by its x, y (Sutherland-Hodgman);
     points on a clipped edge are interpolated in 3D (the polygon is planar)."""
-    polygon = list(points)
+    polygon = [tuple(point) for point in np.asarray(points).tolist()]
     for k, bound, sign in ((0, face_x_m[0], 1.0), (0, face_x_m[1], -1.0), (1, face_y_m[0], 1.0),
                            (1, face_y_m[1], -1.0)):
         if not polygon:
-            break
+            return []
         kept = []
-        for i, current in enumerate(polygon):
-            previous = polygon[i - 1]
-            inside_c, inside_p = sign * (current[k] - bound) >= 0, sign * (previous[k] - bound) >= 0
+        previous = polygon[-1]
+        inside_p = sign * (previous[k] - bound) >= 0
+        for current in polygon:
+            inside_c = sign * (current[k] - bound) >= 0
             if inside_c != inside_p:
-                weight = (bound - previous[k]) / (current[k] - previous[k])
-                kept.append(previous + weight * (current - previous))
+                w = (bound - previous[k]) / (current[k] - previous[k])
+                kept.append(tuple(p0 + w * (p1 - p0) for p0, p1 in zip(previous, current)))
             if inside_c:
                 kept.append(current)
+            previous, inside_p = current, inside_c
         polygon = kept
-    unique: list[np.ndarray] = []
-    for point in polygon:
-        if all(np.linalg.norm(point - other) > 1e-12 for other in unique):
-            unique.append(point)
+    # A clipped corner can repeat a vertex (a polygon edge on the rectangle's edge): keep one.
+    unique = [point for i, point in enumerate(polygon)
+              if max(abs(x - y) for x, y in zip(point, polygon[i - 1])) > 1e-12 or len(polygon) == 1]
     return unique
 
 
@@ -510,18 +537,19 @@ def face_object_distances(X_WF, face_x_m: tuple[float, float], face_y_m: tuple[f
             corners_O.append(corner)
         points = _clip_polygon(p_FO + np.asarray(corners_O) @ R_FO.T, face_x_m, face_y_m)
     elif isinstance(shape, shapes.ConvexMesh):
-        facets = shape.hull.facets
-        normals_F = np.array([normal for normal, _ in facets]) @ R_FO.T
-        _, ids = facets[int(np.argmin(normals_F[:, 2]))]
-        points = _clip_polygon(p_FO + shape.hull.vertices_m[list(ids)] @ R_FO.T, face_x_m, face_y_m)
+        hull = shape.hull
+        lowest = int(np.argmin(hull.facet_normals @ R_FO[2]))      # z_F of each facet's normal
+        points = _clip_polygon(p_FO + hull.vertices_m[hull.facet_vertices[lowest]] @ R_FO.T, face_x_m, face_y_m)
     else:
         raise InputError(f"no face contact with a {type(shape).__name__}: use a drake_hand.physics.shapes shape")
+    if not points:
+        return ()
     normal_W = R_WF[:, 2].copy()
-    contacts = []
-    for point in points:
-        p_object_W = p_WF + R_WF @ point
-        contacts.append(SurfaceDistance(
-            distance_m=float(point[2]), p_hand_m=p_WF + R_WF @ np.array([point[0], point[1], 0.0]),
-            p_object_m=p_object_W, normal=normal_W, axial_m=float(((p_object_W - obj.p_WO) @ obj.R_WO)[2]),
-            on_side=True, p_object_O_m=(p_object_W - obj.p_WO) @ obj.R_WO))
-    return tuple(contacts)
+    points_F = np.array(points, dtype=float).reshape(-1, 3)
+    on_face_F = points_F * (1.0, 1.0, 0.0)
+    points_W = p_WF + points_F @ R_WF.T
+    hand_W = p_WF + on_face_F @ R_WF.T
+    points_O = (points_W - obj.p_WO) @ obj.R_WO
+    return tuple(SurfaceDistance(distance_m=float(points_F[i, 2]), p_hand_m=hand_W[i], p_object_m=points_W[i],
+                                 normal=normal_W, axial_m=float(points_O[i, 2]), on_side=True,
+                                 p_object_O_m=points_O[i]) for i in range(len(points_F)))

@@ -173,6 +173,12 @@ class Box(Shape):
     def half_size_m(self) -> np.ndarray:
         return 0.5 * np.asarray(self.size_m)
 
+    @property
+    def half_size(self) -> tuple[float, float, float]:
+        """The half edge lengths (m) as floats."""
+        x, y, z = self.size_m
+        return 0.5 * x, 0.5 * y, 0.5 * z
+
     def drake_shape(self) -> DrakeBox:
         return DrakeBox(*self.size_m)
 
@@ -216,21 +222,27 @@ class MeshHull:
 
     Args:
         vertices_m: (n, 3).
-        planes: (m, 4) rows (n_x, n_y, n_z, c), outward unit normal n; inside: n . p + c <= 0.
-        triangles: (m, 3) vertex indices of the hull's triangles (plane i holds triangle i).
-        triangle_edge_planes: (m, 3, 4) per triangle edge the inward in-plane normal e and
-            offset: a point of the plane lies in the triangle when e . p + c >= 0 for all 3.
+        plane_normals, plane_offsets: (m, 3), (m,) the hull's planes n . p + c <= 0 (inside),
+            n the outward unit normal; plane i holds triangle i.
+        triangles: (m, 3) vertex indices of the hull's triangles, counter-clockwise from outside.
+        triangle_edge_normals, triangle_edge_offsets: (m, 3, 3), (m, 3) per triangle edge the
+            inward in-plane unit normal e and offset: a point projects into the triangle when
+            e . p + c >= 0 for its 3 edges.
         edge_starts_m, edge_vectors_m: (k, 3) the hull's edges (not the diagonals inside a facet).
-        facets: tuple of (unit outward normal (3,), vertex indices counter-clockwise seen from outside).
+        facet_normals: (f, 3) the facets' outward unit normals (coplanar triangles merged).
+        facet_vertices: per facet its vertex indices, counter-clockwise from outside.
     """
 
     vertices_m: np.ndarray
-    planes: np.ndarray
+    plane_normals: np.ndarray
+    plane_offsets: np.ndarray
     triangles: np.ndarray
-    triangle_edge_planes: np.ndarray
+    triangle_edge_normals: np.ndarray
+    triangle_edge_offsets: np.ndarray
     edge_starts_m: np.ndarray
     edge_vectors_m: np.ndarray
-    facets: tuple
+    facet_normals: np.ndarray
+    facet_vertices: tuple
 
 
 def read_obj(path: Path) -> tuple[np.ndarray, list[list[int]]]:
@@ -315,7 +327,7 @@ def mesh_hull(vertices: np.ndarray, name: str) -> MeshHull:
     sides = np.roll(corners, -1, axis=1) - corners                # edge k: corner k -> k+1
     inward = np.cross(planes[:, None, :3], sides)                 # n x e points into the triangle
     inward /= np.linalg.norm(inward, axis=2, keepdims=True)
-    edge_planes = np.concatenate([inward, -np.einsum("mkj,mkj->mk", inward, corners)[..., None]], axis=2)
+    edge_offsets = -np.einsum("mkj,mkj->mk", inward, corners)
     # Facets: triangles of one plane (within the tolerance) merged.
     groups: list[list[int]] = []
     for i in range(len(planes)):
@@ -345,9 +357,11 @@ def mesh_hull(vertices: np.ndarray, name: str) -> MeshHull:
                 a, b = (v for m, v in enumerate(hull.simplices[i]) if m != k)
                 edges.append((a, b))
     edges = np.asarray(edges, dtype=int)
-    return MeshHull(vertices_m=vertices, planes=planes, triangles=triangles, triangle_edge_planes=edge_planes,
+    return MeshHull(vertices_m=vertices, plane_normals=planes[:, :3].copy(), plane_offsets=planes[:, 3].copy(),
+                    triangles=triangles, triangle_edge_normals=inward, triangle_edge_offsets=edge_offsets,
                     edge_starts_m=vertices[edges[:, 0]], edge_vectors_m=vertices[edges[:, 1]] - vertices[edges[:, 0]],
-                    facets=tuple(facets))
+                    facet_normals=np.array([normal for normal, _ in facets]),
+                    facet_vertices=tuple(np.array(ids) for _, ids in facets))
 
 
 def resolve_mesh_path(path: str) -> Path:
@@ -413,7 +427,10 @@ def _rigid_transform(X_WO) -> RigidTransform:
     if isinstance(X_WO, RigidTransform):
         X = X_WO
     else:
-        X = np.asarray(X_WO, dtype=float) if X_WO is not None else np.zeros(0)
+        try:
+            X = np.asarray(X_WO, dtype=float) if X_WO is not None else np.zeros(0)
+        except (TypeError, ValueError):
+            X = np.zeros(0)
         if X.shape == (3,):
             X = RigidTransform(X)
         elif X.shape == (4, 4):
