@@ -167,3 +167,382 @@ def test_palm_face_empty_and_end_on():
     assert palm_face_cylinder((-0.05, 0.05), (-0.04, 0.04), (0.2, 0.0, 0.03), (0, 1, 0), 0.02, 0.15) == ()
     with pytest.raises(InputError, match="end"):
         palm_face_cylinder((-0.05, 0.05), (-0.04, 0.04), (0.0, 0.0, 0.1), (0, 0, 1), 0.02, 0.15)
+
+
+# -- any object: capsule_object_distance and face_object_distances ---------------------------------------
+#
+# References written here: the distance of each sampled segment point to the solid (closed form per point:
+# sphere, capsule, box, cylinder; a convex mesh by the nearest point of each hull triangle, Ericson's
+# region tests), minimised over 20001 samples (4001 for meshes).
+
+from pydrake.common.eigen_geometry import AngleAxis, Quaternion  # noqa: E402
+from scipy.spatial import ConvexHull  # noqa: E402
+
+from drake_hand.physics import shapes  # noqa: E402
+from drake_hand.physics.distance import capsule_object_distance, face_object_distances  # noqa: E402
+
+MUG = "package://drake_hand/objects/mug.obj"
+BOTTLE = "package://drake_hand/objects/bottle.obj"
+
+
+def random_rotation(rng) -> RotationMatrix:
+    q = rng.normal(size=4)
+    return RotationMatrix(Quaternion(q / np.linalg.norm(q)))
+
+
+def point_segment_distance(P, c0, c1):
+    d = c1 - c0
+    t = np.clip((P - c0) @ d / (d @ d), 0, 1)
+    return np.linalg.norm(P - (c0 + t[:, None] * d), axis=1)
+
+
+def closest_point_on_triangle(P, a, b, c):
+    """Ericson, Real-Time Collision Detection 5.1.5, vectorised over the points P (n, 3)."""
+    ab, ac = b - a, c - a
+    d1, d2 = (P - a) @ ab, (P - a) @ ac
+    d3, d4 = (P - b) @ ab, (P - b) @ ac
+    d5, d6 = (P - c) @ ab, (P - c) @ ac
+    va, vb, vc = d3 * d6 - d5 * d4, d5 * d2 - d1 * d6, d1 * d4 - d3 * d2
+    with np.errstate(all="ignore"):
+        out = a + (vb / (va + vb + vc))[:, None] * ab + (vc / (va + vb + vc))[:, None] * ac
+        for mask, start, direction, t in (
+                ((vc <= 0) & (d1 >= 0) & (d3 <= 0), a, ab, d1 / (d1 - d3)),
+                ((vb <= 0) & (d2 >= 0) & (d6 <= 0), a, ac, d2 / (d2 - d6)),
+                ((va <= 0) & (d4 >= d3) & (d5 >= d6), b, c - b, (d4 - d3) / ((d4 - d3) + (d5 - d6)))):
+            out[mask] = start + t[mask, None] * direction
+    out[(d1 <= 0) & (d2 <= 0)] = a
+    out[(d3 >= 0) & (d4 <= d3)] = b
+    out[(d6 >= 0) & (d5 <= d6)] = c
+    return out
+
+
+def solid_distance_O(dut_shape, P_O):
+    """Distance of points P_O (n, 3) in O to the solid shape (0 inside)."""
+    if isinstance(dut_shape, shapes.Sphere):
+        return np.maximum(0, np.linalg.norm(P_O, axis=1) - dut_shape.radius_m)
+    if isinstance(dut_shape, shapes.Capsule):
+        h = 0.5 * dut_shape.length_m
+        return np.maximum(0, point_segment_distance(P_O, np.array([0, 0, -h]), np.array([0, 0, h])) - dut_shape.radius_m)
+    if isinstance(dut_shape, shapes.Box):
+        h = 0.5 * np.array(dut_shape.size_m)
+        return np.linalg.norm(P_O - np.clip(P_O, -h, h), axis=1)
+    if isinstance(dut_shape, shapes.Cylinder):
+        r = np.hypot(P_O[:, 0], P_O[:, 1])
+        return np.hypot(np.maximum(0, r - dut_shape.radius_m), np.maximum(0, np.abs(P_O[:, 2]) - 0.5 * dut_shape.length_m))
+    vertices = dut_shape.vertices_m
+    hull = ConvexHull(vertices)
+    best = np.full(len(P_O), np.inf)
+    for i, j, k in hull.simplices:
+        best = np.minimum(best, np.linalg.norm(P_O - closest_point_on_triangle(P_O, *vertices[[i, j, k]]), axis=1))
+    inside = np.all(P_O @ hull.equations[:, :3].T + hull.equations[:, 3] <= 0, axis=1)
+    return np.where(inside, 0.0, best)
+
+
+def on_surface_gap(dut_shape, Q_O):
+    """How far the point Q_O (3,) in O lies off the shape's surface (0 on it)."""
+    if isinstance(dut_shape, shapes.Sphere):
+        return abs(np.linalg.norm(Q_O) - dut_shape.radius_m)
+    if isinstance(dut_shape, shapes.Capsule):
+        h = 0.5 * dut_shape.length_m
+        return abs(point_segment_distance(Q_O[None], np.array([0, 0, -h]), np.array([0, 0, h]))[0] - dut_shape.radius_m)
+    if isinstance(dut_shape, shapes.Box):
+        h = 0.5 * np.array(dut_shape.size_m)
+        return max(float(np.max(np.abs(Q_O) - h)), -float(np.min(h - np.abs(Q_O)))) if np.all(np.abs(Q_O) <= h + 1e-12) \
+            else float(np.max(np.abs(Q_O) - h))
+    if isinstance(dut_shape, shapes.Cylinder):
+        return abs(math.hypot(Q_O[0], Q_O[1]) - dut_shape.radius_m)
+    hull = ConvexHull(dut_shape.vertices_m)
+    return abs(float(np.max(hull.equations[:, :3] @ Q_O + hull.equations[:, 3])))
+
+
+SHAPES = {
+    "sphere": lambda: shapes.Sphere(0.03),
+    "capsule": lambda: shapes.Capsule(0.02, 0.06),
+    "box": lambda: shapes.Box((0.04, 0.06, 0.1)),
+    "cylinder": lambda: shapes.Cylinder(0.03, 0.2),
+    "mug": lambda: shapes.ConvexMesh(MUG),
+}
+
+
+def random_capsule_near(rng, obj, capsule_radius):
+    """A 5-40 mm segment starting 0.8-1.3 bounding radii from the object's origin, random direction;
+    for the long cylinder, near the middle of its side."""
+    direction = random_unit(rng)
+    if obj.kind == "cylinder":
+        z = obj.R_WO[:, 2]
+        direction = direction - (direction @ z) * z
+        direction /= np.linalg.norm(direction)
+        A = obj.p_WO + rng.uniform(0.031, 0.05) * direction + rng.uniform(-0.05, 0.05) * z
+    else:
+        A = obj.p_WO + direction * (obj.shape.bounding_radius_m * rng.uniform(0.8, 1.3) + capsule_radius * 0.5)
+    return A, A + rng.uniform(0.005, 0.04) * random_unit(rng)
+
+
+@pytest.mark.parametrize("name", list(SHAPES))
+def test_capsule_object_distance_against_sampling(rng, name):
+    """phi (also negative, down to -d) is the sampled segment-to-solid distance less d; the witnesses lie on
+    both surfaces, phi apart along the unit n."""
+    shape = SHAPES[name]()
+    samples = 4001 if name == "mug" else 20001
+    checked = negative = 0
+    for _ in range(40 if name != "mug" else 15):
+        obj = shapes.GraspObject(shape, RigidTransform(random_rotation(rng), rng.normal(scale=0.01, size=3)), 0.1)
+        d = rng.uniform(0.005, 0.01)
+        A, B = random_capsule_near(rng, obj, d)
+        P = A + np.linspace(0, 1, samples)[:, None] * (B - A)
+        reference = solid_distance_O(shape, (P - obj.p_WO) @ obj.R_WO)
+        if np.min(reference) == 0:   # a sampled point inside: the segment enters the solid
+            with pytest.raises(InputError, match="enters"):
+                capsule_object_distance(A, B, d, obj)
+            continue
+        if np.min(reference) < 1e-4:
+            continue   # too close for the sampling bound below
+        dut = capsule_object_distance(A, B, d, obj)
+        if not dut.on_side:
+            assert name == "cylinder"
+            continue
+        checked += 1
+        negative += dut.distance_m < 0
+        # Sampling: the sampled minimum of g(s) (convex, C1, curvature <= 1/g, g >= 0.1 mm here) is above
+        # the true one by at most spacing^2 / (2 g): 2e-9 m (20001 samples of <= 40 mm), 4e-8 m (4001).
+        spacing = np.linalg.norm(B - A) / (samples - 1)
+        tolerance = spacing**2 / (2 * np.min(reference)) + 1e-12
+        assert dut.distance_m == pytest.approx(np.min(reference) - d, abs=tolerance)
+        assert dut.distance_m <= np.min(reference) - d + 1e-12
+        Q_O = (dut.p_object_m - obj.p_WO) @ obj.R_WO
+        np.testing.assert_allclose(dut.p_object_O_m, Q_O, atol=1e-15)
+        assert on_surface_gap(shape, Q_O) < 1e-12
+        assert point_segment_distance(dut.p_hand_m[None], A, B)[0] == pytest.approx(d, abs=1e-12)
+        np.testing.assert_allclose(dut.p_object_m - dut.p_hand_m, dut.distance_m * dut.normal, atol=1e-12)
+        assert np.linalg.norm(dut.normal) == pytest.approx(1.0, abs=1e-14)
+        assert dut.along_m == pytest.approx(np.linalg.norm(dut.p_hand_m - d * dut.normal - A), abs=1e-12)
+    assert checked >= (8 if name == "mug" else 20)
+    assert negative >= 1   # some penetrating cases (the capsule's ball overlaps the solid) were checked
+
+
+def test_bottle_against_sampling(rng):
+    """The 290-facet bottle (5 cases; its reference costs 636 triangles x 4001 samples each)."""
+    shape = shapes.ConvexMesh(BOTTLE)
+    checked = 0
+    while checked < 5:
+        obj = shapes.GraspObject(shape, RigidTransform(random_rotation(rng), np.zeros(3)), 0.5)
+        A, B = random_capsule_near(rng, obj, 0.008)
+        P = A + np.linspace(0, 1, 4001)[:, None] * (B - A)
+        reference = solid_distance_O(shape, (P - obj.p_WO) @ obj.R_WO)
+        if np.min(reference) < 1e-3:
+            continue
+        checked += 1
+        dut = capsule_object_distance(A, B, 0.008, obj)
+        spacing = np.linalg.norm(B - A) / 4000
+        assert dut.distance_m == pytest.approx(np.min(reference) - 0.008, abs=spacing**2 / 2e-3 + 1e-12)
+
+
+def scene_graph_pair(shape, capsule_radius, capsule_length):
+    """A plant with a free capsule body (its segment along the body's x over [0, l]) and a free object body."""
+    builder = DiagramBuilder()
+    plant, _ = AddMultibodyPlantSceneGraph(builder, 0.0)
+    X_BG = RigidTransform(RollPitchYaw(0, math.pi / 2, 0), [capsule_length / 2, 0, 0])
+    capsule = plant.AddRigidBody("capsule", SpatialInertia.SolidSphereWithMass(1.0, 0.01))
+    g_capsule = plant.RegisterCollisionGeometry(capsule, X_BG, Capsule(capsule_radius, capsule_length), "capsule",
+                                                ProximityProperties())
+    body = plant.AddRigidBody("object", SpatialInertia.SolidSphereWithMass(1.0, 0.01))
+    g_object = plant.RegisterCollisionGeometry(body, RigidTransform(), shape.drake_shape(), "object",
+                                               ProximityProperties())
+    plant.Finalize()
+    diagram = builder.Build()
+    context = plant.GetMyContextFromRoot(diagram.CreateDefaultContext())
+
+    def query(X_WC, X_WO):
+        plant.SetFreeBodyPose(context, capsule, X_WC)
+        plant.SetFreeBodyPose(context, body, X_WO)
+        result = plant.get_geometry_query_input_port().Eval(context).ComputeSignedDistancePairClosestPoints(
+            g_capsule, g_object)
+        return result.distance, X_WC @ X_BG @ result.p_ACa
+
+    return query
+
+
+# FCL's GJK (capsule-capsule, -box, -cylinder, -convex in Drake 1.51) was measured up to 1.4e-4 m off the
+# closed form (which agrees with sampling to 1e-10 m); its sphere-capsule is closed form (1e-16 m).
+SCENE_GRAPH_TOLERANCE_m = {"sphere": 1e-12, "capsule": 3e-4, "box": 3e-4, "cylinder": 3e-4, "mug": 3e-4}
+
+
+@pytest.mark.parametrize("name", list(SHAPES))
+def test_capsule_object_distance_against_scene_graph(rng, name):
+    """Drake's shape of each kind at the same pose: exact for the sphere, within FCL's GJK error otherwise
+    (this catches any mismatch of frames or sizes, which would be millimetres)."""
+    shape = SHAPES[name]()
+    d, l = 0.008, 0.03
+    query = scene_graph_pair(shape, d, l)
+    checked = 0
+    for _ in range(30):
+        X_WO = RigidTransform(random_rotation(rng), rng.normal(scale=0.01, size=3))
+        obj = shapes.GraspObject(shape, X_WO, 0.1)
+        A, _ = random_capsule_near(rng, obj, d)
+        R_WC = random_rotation(rng)
+        B = A + l * R_WC.matrix()[:, 0]
+        try:
+            dut = capsule_object_distance(A, B, d, obj)
+        except InputError:
+            continue
+        if not dut.on_side:
+            continue
+        checked += 1
+        distance, p_hand = query(RigidTransform(R_WC, A), X_WO)
+        assert dut.distance_m == pytest.approx(distance, abs=SCENE_GRAPH_TOLERANCE_m[name])
+        if name == "sphere":
+            np.testing.assert_allclose(dut.p_hand_m, p_hand, atol=1e-12)
+    assert checked >= 15
+
+
+def rotate(rotation_vector, epsilon):
+    """The rotation by epsilon |w| about w."""
+    norm = np.linalg.norm(rotation_vector)
+    return RotationMatrix(AngleAxis(epsilon * norm, rotation_vector / norm)).matrix()
+
+
+@pytest.mark.parametrize("name", list(SHAPES) + ["bottle"])
+def test_distance_gradient_is_n_dot_relative_velocity(rng, name):
+    """Envelope theorem: d phi / d epsilon = n . (v_object(Q) - v_hand(P)) for random rigid motions of the
+    object (about its origin) and of the capsule (about A), against central differences."""
+    shape = shapes.ConvexMesh(BOTTLE) if name == "bottle" else SHAPES[name]()
+    checked = 0
+    while checked < 10:
+        X_WO = RigidTransform(random_rotation(rng), rng.normal(scale=0.01, size=3))
+        obj = shapes.GraspObject(shape, X_WO, 0.1)
+        d = 0.008
+        A, B = random_capsule_near(rng, obj, d)
+        try:
+            dut = capsule_object_distance(A, B, d, obj)
+        except InputError:
+            continue
+        if not dut.on_side or dut.distance_m < -0.9 * d:
+            continue
+        checked += 1
+        w_o, v_o, w_h, v_h = (rng.normal(size=3) for _ in range(4))   # rad/s and m/s, unit scale
+
+        def phi(epsilon):
+            moved = obj.moved(RigidTransform(RotationMatrix(rotate(w_o, epsilon) @ obj.R_WO), obj.p_WO + epsilon * v_o))
+            A_e = A + epsilon * v_h
+            return capsule_object_distance(A_e, A_e + rotate(w_h, epsilon) @ (B - A), d, moved).distance_m
+
+        epsilon = 1e-6
+        numeric = (phi(epsilon) - phi(-epsilon)) / (2 * epsilon)
+        v_object = v_o + np.cross(w_o, dut.p_object_m - obj.p_WO)
+        v_hand = v_h + np.cross(w_h, dut.p_hand_m - A)
+        # Central differences: O(epsilon^2 |phi'''|) ~ 1e-12 (m, curvature ~1/g, g >= 1 mm), round-off 1e-10.
+        assert numeric == pytest.approx(dut.normal @ (v_object - v_hand), abs=1e-7)
+
+
+def test_penetration_is_continuous_and_deep_is_refused():
+    """A capsule lowered onto a box's top face: phi = height - d through 0 and below, n = -z throughout;
+    once its axis reaches the face, InputError."""
+    obj = shapes.GraspObject(shapes.Box((0.04, 0.06, 0.1)), RigidTransform(), 0.2)
+    d = 0.008
+    for height in np.linspace(0.012, 0.0005, 24):
+        A, B = np.array([-0.01, 0.0, 0.05 + height]), np.array([0.01, 0.01, 0.05 + height])
+        dut = capsule_object_distance(A, B, d, obj)
+        assert dut.distance_m == pytest.approx(height - d, abs=1e-15)
+        np.testing.assert_allclose(dut.normal, [0, 0, -1], atol=1e-15)
+    with pytest.raises(InputError, match="enters the box"):
+        capsule_object_distance([-0.01, 0, 0.05], [0.01, 0, 0.05], d, obj)
+    sphere = shapes.GraspObject(shapes.Sphere(0.02), RigidTransform(), 0.1)
+    with pytest.raises(InputError, match="enters the sphere"):
+        capsule_object_distance([-0.05, 0.0, 0.019], [0.05, 0.0, 0.019], d, sphere)
+
+
+def test_parallel_capsules():
+    """Parallel segments: distance = axis gap - R - d, witnesses at the middle of the overlap; a tilt of
+    1e-9 rad changes neither (continuity across the parallel branch)."""
+    obj = shapes.GraspObject(shapes.Capsule(0.01, 0.06), RigidTransform([0.0, 0.0, 0.0]), 0.1)
+    A, B = np.array([0.03, 0.0, 0.01]), np.array([0.03, 0.0, 0.05])  # overlap z in [0.01, 0.03]
+    dut = capsule_object_distance(A, B, 0.005, obj)
+    assert dut.distance_m == pytest.approx(0.03 - 0.01 - 0.005, abs=1e-15)
+    np.testing.assert_allclose(dut.p_object_m, [0.01, 0.0, 0.02], atol=1e-15)
+    np.testing.assert_allclose(dut.normal, [-1, 0, 0], atol=1e-15)
+    tilted = capsule_object_distance(A, B + np.array([1e-9 * 0.04, 0.0, 0.0]), 0.005, obj)
+    assert tilted.distance_m == pytest.approx(dut.distance_m, abs=1e-10)
+
+
+def test_cylinder_object_matches_capsule_cylinder(rng):
+    """The cylinder through GraspObject (axis = O's z) and the side formula on its centre and axis agree."""
+    for _ in range(10):
+        A, B, d, center, axis, radius, length = random_case(rng)
+        obj = shapes.GraspObject(shapes.Cylinder(radius, length),
+                                 RigidTransform(RotationMatrix.MakeFromOneVector(axis, 2), center), 0.1)
+        dut = capsule_object_distance(A, B, d, obj)
+        expected = capsule_cylinder(A, B, d, center, axis, radius, length)
+        assert dut.distance_m == pytest.approx(expected.distance_m, abs=1e-14)
+        np.testing.assert_allclose(dut.p_hand_m, expected.p_hand_m, atol=1e-14)
+        assert dut.axial_m == pytest.approx(expected.axial_m, abs=1e-14)
+        assert dut.on_side == expected.on_side
+
+
+# -- the palm's face: hand-worked cases -----------------------------------------------------------------
+
+FACE_X, FACE_Y = (-0.05, 0.05), (-0.04, 0.04)
+
+
+def face_points(X_WF, obj):
+    return sorted((tuple(np.round(c.p_object_m, 12)), round(c.distance_m, 12)) for c in
+                  face_object_distances(X_WF, FACE_X, FACE_Y, obj))
+
+
+def test_face_sphere_capsule_and_box():
+    identity = RigidTransform()
+    # Sphere: its lowest point, or nothing beyond the rectangle.
+    sphere = shapes.GraspObject(shapes.Sphere(0.03), RigidTransform([0.01, 0.02, 0.05]), 0.1)
+    assert face_points(identity, sphere) == [((0.01, 0.02, 0.02), 0.02)]
+    assert face_object_distances(identity, FACE_X, FACE_Y, sphere.moved(RigidTransform([0.06, 0, 0.05]))) == ()
+    # A capsule along y over the edge y = 0.04: its lowest line from y = -0.03 to the edge.
+    capsule = shapes.GraspObject(shapes.Capsule(0.01, 0.1), RigidTransform(RollPitchYaw(math.pi / 2, 0, 0),
+                                                                             [0.0, 0.02, 0.03]), 0.1)
+    assert face_points(identity, capsule) == [((0.0, -0.03, 0.02), 0.02), ((0.0, 0.04, 0.02), 0.02)]
+    # A flat box 40 x 60 x 20 mm at height 15 mm: its bottom's 4 corners at 5 mm.
+    box = shapes.GraspObject(shapes.Box((0.04, 0.06, 0.02)), RigidTransform([0.0, 0.0, 0.015]), 0.1)
+    assert face_points(identity, box) == sorted(((x, y, 0.005), 0.005) for x in (-0.02, 0.02) for y in (-0.03, 0.03))
+    # Moved to x = 0.04, it overhangs the edge x = 0.05: the bottom clipped there (2 corners + 2 on the edge).
+    shifted = box.moved(RigidTransform([0.04, 0.0, 0.015]))
+    assert face_points(identity, shifted) == sorted(((x, y, 0.005), 0.005) for x in (0.02, 0.05) for y in (-0.03, 0.03))
+    # Tilted by 0.1 rad about x: the bottom's corners at 15 mm - (+-30 mm sin 0.1) - 10 mm cos 0.1.
+    tilted = box.moved(RigidTransform(RollPitchYaw(0.1, 0, 0), [0.0, 0.0, 0.015]))
+    heights = sorted(c.distance_m for c in face_object_distances(identity, FACE_X, FACE_Y, tilted))
+    expected = sorted([0.015 - 0.03 * math.sin(0.1) - 0.01 * math.cos(0.1)] * 2
+                      + [0.015 + 0.03 * math.sin(0.1) - 0.01 * math.cos(0.1)] * 2)
+    np.testing.assert_allclose(heights, expected, atol=1e-15)
+    # A box upside down (rotated by pi about x) shows the same bottom.
+    flipped = box.moved(RigidTransform(RollPitchYaw(math.pi, 0, 0), [0.0, 0.0, 0.015]))
+    assert face_points(identity, flipped) == face_points(identity, box)
+
+
+def test_face_cylinder_and_mesh_and_a_moved_face():
+    identity = RigidTransform()
+    # A cylinder along y (as palm_face_cylinder's case): the ends of its lowest line at the rectangle's edges.
+    cylinder = shapes.GraspObject(shapes.Cylinder(0.025, 0.15), RigidTransform(RollPitchYaw(math.pi / 2, 0, 0),
+                                                                                [0.0, 0.0, 0.03]), 0.1)
+    assert face_points(identity, cylinder) == [((0.0, -0.04, 0.005), 0.005), ((0.0, 0.04, 0.005), 0.005)]
+    # The mug standing on its foot at 50 mm: its 36 mm foot's 32 corners, 2.5 mm above the face.
+    mug = shapes.GraspObject(shapes.ConvexMesh(MUG), RigidTransform([0.0, 0.0, 0.05]), 0.3)
+    contacts = face_object_distances(identity, FACE_X, FACE_Y, mug)
+    assert len(contacts) == 32
+    for contact in contacts:
+        assert contact.distance_m == pytest.approx(0.05 - 0.0475, abs=1e-9)
+        assert math.hypot(*contact.p_object_m[:2]) == pytest.approx(0.036, abs=1e-9)
+    # The mug on its side (axis along x): a side quad of the 32-gon, lowest; 4 corners at the rim and foot.
+    lying = mug.moved(RigidTransform(RollPitchYaw(0, math.pi / 2, math.pi / 32), [0.0, 0.0, 0.05]))
+    contacts = face_object_distances(identity, FACE_X, FACE_Y, lying)
+    assert len(contacts) == 4
+    # The palm frame moved and turned: the same contacts, mapped; the normal is F's z.
+    X_WF = RigidTransform(RollPitchYaw(0.3, -0.2, 1.0), [0.1, -0.05, 0.2])
+    moved = face_object_distances(X_WF, FACE_X, FACE_Y, sphere_above(X_WF))
+    assert len(moved) == 1
+    np.testing.assert_allclose(moved[0].normal, X_WF.rotation().matrix()[:, 2], atol=1e-15)
+    np.testing.assert_allclose(moved[0].p_object_m, X_WF @ np.array([0.01, 0.02, 0.02]), atol=1e-15)
+    np.testing.assert_allclose(moved[0].p_hand_m, X_WF @ np.array([0.01, 0.02, 0.0]), atol=1e-15)
+    assert moved[0].distance_m == pytest.approx(0.02, abs=1e-15)
+    with pytest.raises(InputError, match="place it above the palm"):
+        face_object_distances(identity, FACE_X, FACE_Y, mug.moved(RigidTransform([0.0, 0.0, -0.01])))
+
+
+def sphere_above(X_WF):
+    return shapes.GraspObject(shapes.Sphere(0.03), X_WF @ RigidTransform([0.01, 0.02, 0.05]), 0.1)
