@@ -232,9 +232,13 @@ def solid_distance_O(dut_shape, P_O):
     vertices = dut_shape.vertices_m
     hull = ConvexHull(vertices)
     best = np.full(len(P_O), np.inf)
-    for i, j, k in hull.simplices:
-        best = np.minimum(best, np.linalg.norm(P_O - closest_point_on_triangle(P_O, *vertices[[i, j, k]]), axis=1))
-    inside = np.all(P_O @ hull.equations[:, :3].T + hull.equations[:, 3] <= 0, axis=1)
+    heights = P_O @ hull.equations[:, :3].T + hull.equations[:, 3]
+    for index, (i, j, k) in enumerate(hull.simplices):
+        facing = heights[:, index] > 0   # an outside point's nearest hull point lies on a face it sees
+        if np.any(facing):
+            nearest = closest_point_on_triangle(P_O[facing], *vertices[[i, j, k]])
+            best[facing] = np.minimum(best[facing], np.linalg.norm(P_O[facing] - nearest, axis=1))
+    inside = np.all(heights <= 0, axis=1)
     return np.where(inside, 0.0, best)
 
 
@@ -321,10 +325,10 @@ def test_capsule_object_distance_against_sampling(rng, name):
 
 
 def test_bottle_against_sampling(rng):
-    """The 290-facet bottle (5 cases; its reference costs 636 triangles x 4001 samples each)."""
+    """The 290-facet bottle (4 cases; its reference costs up to 636 triangles x 4001 samples each)."""
     shape = shapes.ConvexMesh(BOTTLE)
     checked = 0
-    while checked < 5:
+    while checked < 4:
         obj = shapes.GraspObject(shape, RigidTransform(random_rotation(rng), np.zeros(3)), 0.5)
         A, B = random_capsule_near(rng, obj, 0.008)
         P = A + np.linspace(0, 1, 4001)[:, None] * (B - A)

@@ -66,11 +66,12 @@ dphi = n . (dp_object - dp_hand) at the witness points (envelope theorem, as for
 * Convex mesh (hull planes n_i . p + c_i <= 0): the segment misses K when the interval of s
   inside every plane is empty (Cyrus-Beck clipping) (7); then the distance of two disjoint
   convex polytopes is attained at a pair of features, and every pair reduces to one of
-  (i) an endpoint of the segment and a hull triangle holding its projection (distance
-  n_i . p + c_i), (ii) the segment and a hull edge ((5) vectorised over the edges); a
-  segment interior point facing a face interior is parallel to it and is matched by an
-  endpoint or an edge crossing. phi is the minimum over the candidates (8), exact up to
-  round-off (no iteration).
+  (i) an endpoint p of the segment and a hull triangle holding its projection (distance
+  n_i . p + c_i, then the largest plane value at p, which picks the triangle), (ii) the
+  segment and a hull edge ((5) vectorised over the edges that have a side plane positive
+  at an end of the segment: only those can be nearest); a segment interior point facing a
+  face interior is parallel to it and is matched by an endpoint or an edge crossing. phi is
+  the minimum over the candidates (8), exact up to round-off (no iteration).
 
 `face_object_distances` (the palm's rectangle z = 0 of a frame F, the palm below, the
 object above): the supporting points of the object's lowest feature over the rectangle,
@@ -393,22 +394,29 @@ def _mesh(shape, a, u):
         if low <= high:
             return 0.5 * (low + high), tuple(a + 0.5 * (low + high) * u), None
     best, s_best, S, Q = math.inf, 0.0, a, a
+    # Eq. (8) (i): an end p whose nearest hull point lies inside a face of plane i is value_i(p) away, and
+    # then value_i(p) is the largest plane value at p (value_j(p) = value_j(Q) + g n_j . n_i <= g); so only
+    # the plane of the largest value (or the other triangles of its facet) can hold p's projection.
     for s, point, value in ((0.0, a, value_a), (1.0, b, value_b)):
-        facing = np.flatnonzero(value > 0)
-        inside = np.all(hull.triangle_edge_normals[facing] @ point + hull.triangle_edge_offsets[facing]
-                        >= -_INSIDE_TOLERANCE_m, axis=1)
-        if np.any(inside):
-            i = facing[inside][np.argmin(value[facing[inside]])]
-            if value[i] < best:
-                best, s_best, S, Q = float(value[i]), s, point, point - value[i] * normals[i]   # Eq. (8) (i)
-    s_edges, t_edges = _segments_closest_many(a, u, hull.edge_starts_m, hull.edge_vectors_m)
-    gaps = (a + s_edges[:, None] * u) - (hull.edge_starts_m + t_edges[:, None] * hull.edge_vectors_m)
+        i = int(np.argmax(value))
+        if value[i] <= 0 or value[i] >= best:
+            continue
+        for j in hull.facet_triangles[hull.triangle_facets[i]]:
+            if np.all(hull.triangle_edge_normals[j] @ point + hull.triangle_edge_offsets[j] >= -_INSIDE_TOLERANCE_m):
+                best, s_best, S, Q = float(value[i]), s, point, point - value[i] * normals[i]
+                break
+    # Eq. (8) (ii): the segment against the edges with a side plane positive at an end (the nearest point of
+    # an edge, x - y in the cone of its two side normals, makes one of them positive at x, so at a or b).
+    facing = (value_a > 0) | (value_b > 0)
+    edges = np.flatnonzero(facing[hull.edge_triangles].any(axis=1))
+    starts, vectors = hull.edge_starts_m[edges], hull.edge_vectors_m[edges]
+    s_edges, t_edges = _segments_closest_many(a, u, starts, vectors)
+    gaps = (a + s_edges[:, None] * u) - (starts + t_edges[:, None] * vectors)
     lengths = np.einsum("ij,ij->i", gaps, gaps)
     k = int(np.argmin(lengths))
     if math.sqrt(float(lengths[k])) < best:
         s_best = float(s_edges[k])
-        best, S, Q = (math.sqrt(float(lengths[k])), a + s_best * u,
-                      hull.edge_starts_m[k] + float(t_edges[k]) * hull.edge_vectors_m[k])    # Eq. (8) (ii)
+        best, S, Q = math.sqrt(float(lengths[k])), a + s_best * u, starts[k] + float(t_edges[k]) * vectors[k]
     if best <= SEGMENT_CONTACT_TOLERANCE_m:
         return s_best, tuple(S), None
     return s_best, tuple(S), tuple(Q)
@@ -457,7 +465,11 @@ def capsule_object_distance(p_A_W, p_B_W, capsule_radius_m: float, obj: shapes.G
 def _clip_polygon(points, face_x_m, face_y_m) -> list[tuple[float, float, float]]:
     """The polygon ``points`` ((k, 3) in F) clipped to the rectangle by its x, y (Sutherland-Hodgman);
     points on a clipped edge are interpolated in 3D (the polygon is planar)."""
-    polygon = [tuple(point) for point in np.asarray(points).tolist()]
+    points = np.asarray(points)
+    x, y = points[:, 0], points[:, 1]
+    if x.min() >= face_x_m[0] and x.max() <= face_x_m[1] and y.min() >= face_y_m[0] and y.max() <= face_y_m[1]:
+        return [tuple(point) for point in points.tolist()]          # all above the rectangle: nothing to clip
+    polygon = [tuple(point) for point in points.tolist()]
     for k, bound, sign in ((0, face_x_m[0], 1.0), (0, face_x_m[1], -1.0), (1, face_y_m[0], 1.0),
                            (1, face_y_m[1], -1.0)):
         if not polygon:

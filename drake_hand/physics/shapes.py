@@ -229,6 +229,8 @@ class MeshHull:
             inward in-plane unit normal e and offset: a point projects into the triangle when
             e . p + c >= 0 for its 3 edges.
         edge_starts_m, edge_vectors_m: (k, 3) the hull's edges (not the diagonals inside a facet).
+        edge_triangles: (k, 2) the two triangles on either side of each edge.
+        triangle_facets: (m,) the facet of each triangle; facet_triangles: per facet its triangles.
         facet_normals: (f, 3) the facets' outward unit normals (coplanar triangles merged).
         facet_vertices: per facet its vertex indices, counter-clockwise from outside.
     """
@@ -241,6 +243,9 @@ class MeshHull:
     triangle_edge_offsets: np.ndarray
     edge_starts_m: np.ndarray
     edge_vectors_m: np.ndarray
+    edge_triangles: np.ndarray
+    triangle_facets: np.ndarray
+    facet_triangles: tuple
     facet_normals: np.ndarray
     facet_vertices: tuple
 
@@ -350,17 +355,19 @@ def mesh_hull(vertices: np.ndarray, name: str) -> MeshHull:
         angle = np.arctan2((points - centre) @ e2, (points - centre) @ e1)
         facets.append((normal.copy(), tuple(int(v) for v in ids[np.argsort(angle)])))
     # Hull edges: a triangle side whose neighbour across it lies in another facet.
-    edges = []
+    edges, sides = [], []
     for i, neighbours in enumerate(hull.neighbors):
         for k, j in enumerate(neighbours):   # neighbour j is opposite vertex k of simplex i
             if i < j and facet_of[i] != facet_of[j]:
                 a, b = (v for m, v in enumerate(hull.simplices[i]) if m != k)
                 edges.append((a, b))
+                sides.append((i, j))
     edges = np.asarray(edges, dtype=int)
     return MeshHull(vertices_m=vertices, plane_normals=planes[:, :3].copy(), plane_offsets=planes[:, 3].copy(),
                     triangles=triangles, triangle_edge_normals=inward, triangle_edge_offsets=edge_offsets,
                     edge_starts_m=vertices[edges[:, 0]], edge_vectors_m=vertices[edges[:, 1]] - vertices[edges[:, 0]],
-                    facet_normals=np.array([normal for normal, _ in facets]),
+                    edge_triangles=np.asarray(sides, dtype=int), triangle_facets=facet_of,
+                    facet_triangles=tuple(np.array(group) for group in groups), facet_normals=np.array([normal for normal, _ in facets]),
                     facet_vertices=tuple(np.array(ids) for _, ids in facets))
 
 
