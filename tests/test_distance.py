@@ -550,3 +550,32 @@ def test_face_cylinder_and_mesh_and_a_moved_face():
 
 def sphere_above(X_WF):
     return shapes.GraspObject(shapes.Sphere(0.03), X_WF @ RigidTransform([0.01, 0.02, 0.05]), 0.1)
+
+
+def test_face_gradient_at_object_corners(rng):
+    """Unclipped face contacts are object vertices: d phi = n . (v_object - v_palm) at them, against central
+    differences of the matching contact, for rigid motions of the object and of the palm frame."""
+    box = shapes.GraspObject(shapes.Box((0.04, 0.06, 0.02)),
+                             RigidTransform(RollPitchYaw(0.05, -0.03, 0.4), [0.005, -0.002, 0.02]), 0.1)
+    X_WF = RigidTransform(RollPitchYaw(0.2, 0.1, -0.3), [0.01, 0.02, -0.01])
+    box = box.moved(X_WF @ box.X_WO)
+    contacts = face_object_distances(X_WF, FACE_X, FACE_Y, box)
+    assert len(contacts) == 4
+    for _ in range(3):
+        w_o, v_o, w_f, v_f = (rng.normal(size=3) for _ in range(4))
+
+        def heights(epsilon):
+            moved = box.moved(RigidTransform(RotationMatrix(rotate(w_o, epsilon) @ box.R_WO), box.p_WO + epsilon * v_o))
+            X = RigidTransform(RotationMatrix(rotate(w_f, epsilon) @ X_WF.rotation().matrix()),
+                               X_WF.translation() + epsilon * v_f)
+            # The contacts in the order of the box corners they are (their O coordinates).
+            return {tuple(np.round(c.p_object_O_m, 9)): c.distance_m for c in face_object_distances(X, FACE_X, FACE_Y, moved)}
+
+        plus, minus = heights(1e-6), heights(-1e-6)
+        for contact in contacts:
+            key = tuple(np.round(contact.p_object_O_m, 9))
+            numeric = (plus[key] - minus[key]) / 2e-6
+            v_object = v_o + np.cross(w_o, contact.p_object_m - box.p_WO)
+            v_palm = v_f + np.cross(w_f, contact.p_hand_m - X_WF.translation())
+            # phi is smooth in the motion: central differences to O(epsilon^2) ~ 1e-12, round-off 1e-10.
+            assert numeric == pytest.approx(contact.normal @ (v_object - v_palm), abs=1e-8)

@@ -231,3 +231,11 @@ def test_shipped_meshes_are_up_to_date_and_load():
     bottle = shapes.ConvexMesh("package://drake_hand/objects/bottle.obj")
     # The hull holds the 500 ml of water its mass assumes.
     assert bottle.volume_m3 > 500e-6
+
+
+def test_shipped_object_by_name():
+    dut = shapes.shipped_object("mug", RigidTransform([0.0, 0.0, 0.05]))
+    table = yaml.safe_load((ROOT / "models" / "objects" / "objects.yaml").read_text())
+    assert dut.kind == "mesh" and dut.mass_kg == table["mug"]["mass_kg"]
+    with pytest.raises(InputError, match="bottle, mug"):
+        shapes.shipped_object("teapot", RigidTransform())

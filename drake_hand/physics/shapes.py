@@ -34,6 +34,7 @@ from pathlib import Path
 from typing import ClassVar
 
 import numpy as np
+import yaml
 from pydrake.geometry import Box as DrakeBox
 from pydrake.geometry import CalcVolume
 from pydrake.geometry import Capsule as DrakeCapsule
@@ -45,7 +46,7 @@ from pydrake.multibody.tree import CalcSpatialInertia, SpatialInertia
 from scipy.spatial import ConvexHull, QhullError
 
 from drake_hand.errors import DrakeHandError, InputError
-from drake_hand.physics.model import PACKAGE_NAME, resolve_model_path
+from drake_hand.physics.model import PACKAGE_NAME, models_directory, resolve_model_path
 from drake_hand.physics.objects import Cylinder as PlanarCylinder
 from drake_hand.physics.objects import GraspCylinder
 
@@ -517,6 +518,19 @@ def from_planar_cylinder(cylinder: PlanarCylinder, *, length_m: float = PLANAR_C
     """The planar finger's `objects.Cylinder` (axis along the finger base's z, W = the base frame)."""
     x, y = cylinder.center_m
     return GraspObject(Cylinder(cylinder.radius_m, length_m), RigidTransform([float(x), float(y), 0.0]), mass_kg)
+
+
+def shipped_objects() -> dict[str, dict]:
+    """The shipped objects (``models/objects/objects.yaml``): name -> {"mesh": package URL, "mass_kg", ...}."""
+    return yaml.safe_load((models_directory() / "objects" / "objects.yaml").read_text())
+
+
+def shipped_object(name: str, X_WO) -> GraspObject:
+    """The shipped object ``name`` (e.g. "bottle", "mug") at ``X_WO`` with its stated mass."""
+    table = shipped_objects()
+    if name not in table:
+        raise InputError(f"no shipped object {name!r}: choose one of {', '.join(sorted(table))}")
+    return GraspObject(ConvexMesh(table[name]["mesh"]), X_WO, table[name]["mass_kg"])
 
 
 def _number(text: str, what: str) -> float:
