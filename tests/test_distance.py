@@ -222,13 +222,15 @@ def solid_distance_O(dut_shape, P_O):
         return np.maximum(0, np.linalg.norm(P_O, axis=1) - dut_shape.radius_m)
     if isinstance(dut_shape, shapes.Capsule):
         h = 0.5 * dut_shape.length_m
-        return np.maximum(0, point_segment_distance(P_O, np.array([0, 0, -h]), np.array([0, 0, h])) - dut_shape.radius_m)
+        axis_distance = point_segment_distance(P_O, np.array([0, 0, -h]), np.array([0, 0, h]))
+        return np.maximum(0, axis_distance - dut_shape.radius_m)
     if isinstance(dut_shape, shapes.Box):
         h = 0.5 * np.array(dut_shape.size_m)
         return np.linalg.norm(P_O - np.clip(P_O, -h, h), axis=1)
     if isinstance(dut_shape, shapes.Cylinder):
         r = np.hypot(P_O[:, 0], P_O[:, 1])
-        return np.hypot(np.maximum(0, r - dut_shape.radius_m), np.maximum(0, np.abs(P_O[:, 2]) - 0.5 * dut_shape.length_m))
+        beyond_end = np.maximum(0, np.abs(P_O[:, 2]) - 0.5 * dut_shape.length_m)
+        return np.hypot(np.maximum(0, r - dut_shape.radius_m), beyond_end)
     vertices = dut_shape.vertices_m
     hull = ConvexHull(vertices)
     best = np.full(len(P_O), np.inf)
@@ -251,8 +253,8 @@ def on_surface_gap(dut_shape, Q_O):
         return abs(point_segment_distance(Q_O[None], np.array([0, 0, -h]), np.array([0, 0, h]))[0] - dut_shape.radius_m)
     if isinstance(dut_shape, shapes.Box):
         h = 0.5 * np.array(dut_shape.size_m)
-        return max(float(np.max(np.abs(Q_O) - h)), -float(np.min(h - np.abs(Q_O)))) if np.all(np.abs(Q_O) <= h + 1e-12) \
-            else float(np.max(np.abs(Q_O) - h))
+        # Outside: its distance to the box; inside: its depth below the nearest face.
+        return float(np.linalg.norm(Q_O - np.clip(Q_O, -h, h))) + max(0.0, float(np.min(h - np.abs(Q_O))))
     if isinstance(dut_shape, shapes.Cylinder):
         return abs(math.hypot(Q_O[0], Q_O[1]) - dut_shape.radius_m)
     hull = ConvexHull(dut_shape.vertices_m)
@@ -366,37 +368,40 @@ def scene_graph_pair(shape, capsule_radius, capsule_length):
     return query
 
 
-# FCL's GJK (capsule-capsule, -box, -cylinder, -convex in Drake 1.51) was measured up to 1.4e-4 m off the
-# closed form (which agrees with sampling to 1e-10 m); its sphere-capsule is closed form (1e-16 m).
-SCENE_GRAPH_TOLERANCE_m = {"sphere": 1e-12, "capsule": 3e-4, "box": 3e-4, "cylinder": 3e-4, "mug": 3e-4}
+# FCL's GJK (capsule-capsule, -box, -cylinder, -convex in Drake 1.51) was measured up to 3.2e-4 m off the
+# closed form (which agrees with sampling to 1e-10 m) when apart (1.2e-3 m for the 320-vertex bottle, not
+# tested here), 1e-6 m when overlapping, with a median below 1e-6 m; its sphere-capsule is closed form
+# (2e-17 m).
+SCENE_GRAPH_TOLERANCE_m = {"sphere": 1e-12, "capsule": 1e-3, "box": 1e-3, "cylinder": 1e-3, "mug": 1e-3}
 
 
 @pytest.mark.parametrize("name", list(SHAPES))
 def test_capsule_object_distance_against_scene_graph(rng, name):
-    """Drake's shape of each kind at the same pose: exact for the sphere, within FCL's GJK error otherwise
-    (this catches any mismatch of frames or sizes, which would be millimetres)."""
+    """Drake's shape of each kind at the same pose: exact for the sphere, within FCL's GJK error otherwise,
+    with a median error of a micrometre (a mismatch of frames or sizes would be millimetres everywhere)."""
     shape = SHAPES[name]()
-    d, l = 0.008, 0.03
-    query = scene_graph_pair(shape, d, l)
-    checked = 0
+    d, length = 0.008, 0.03
+    query = scene_graph_pair(shape, d, length)
+    errors = []
     for _ in range(30):
         X_WO = RigidTransform(random_rotation(rng), rng.normal(scale=0.01, size=3))
         obj = shapes.GraspObject(shape, X_WO, 0.1)
         A, _ = random_capsule_near(rng, obj, d)
         R_WC = random_rotation(rng)
-        B = A + l * R_WC.matrix()[:, 0]
+        B = A + length * R_WC.matrix()[:, 0]
         try:
             dut = capsule_object_distance(A, B, d, obj)
         except InputError:
             continue
         if not dut.on_side:
             continue
-        checked += 1
         distance, p_hand = query(RigidTransform(R_WC, A), X_WO)
-        assert dut.distance_m == pytest.approx(distance, abs=SCENE_GRAPH_TOLERANCE_m[name])
+        errors.append(abs(dut.distance_m - distance))
         if name == "sphere":
             np.testing.assert_allclose(dut.p_hand_m, p_hand, atol=1e-12)
-    assert checked >= 15
+    assert len(errors) >= 15
+    assert max(errors) <= SCENE_GRAPH_TOLERANCE_m[name]
+    assert np.median(errors) <= min(SCENE_GRAPH_TOLERANCE_m[name], 2e-6)
 
 
 def rotate(rotation_vector, epsilon):
@@ -425,7 +430,7 @@ def test_distance_gradient_is_n_dot_relative_velocity(rng, name):
         checked += 1
         w_o, v_o, w_h, v_h = (rng.normal(size=3) for _ in range(4))   # rad/s and m/s, unit scale
 
-        def phi(epsilon):
+        def phi(epsilon, obj=obj, A=A, B=B, d=d, w_o=w_o, v_o=v_o, w_h=w_h, v_h=v_h):
             moved = obj.moved(RigidTransform(RotationMatrix(rotate(w_o, epsilon) @ obj.R_WO), obj.p_WO + epsilon * v_o))
             A_e = A + epsilon * v_h
             return capsule_object_distance(A_e, A_e + rotate(w_h, epsilon) @ (B - A), d, moved).distance_m
@@ -564,12 +569,13 @@ def test_face_gradient_at_object_corners(rng):
     for _ in range(3):
         w_o, v_o, w_f, v_f = (rng.normal(size=3) for _ in range(4))
 
-        def heights(epsilon):
+        def heights(epsilon, w_o=w_o, v_o=v_o, w_f=w_f, v_f=v_f):
             moved = box.moved(RigidTransform(RotationMatrix(rotate(w_o, epsilon) @ box.R_WO), box.p_WO + epsilon * v_o))
             X = RigidTransform(RotationMatrix(rotate(w_f, epsilon) @ X_WF.rotation().matrix()),
                                X_WF.translation() + epsilon * v_f)
             # The contacts in the order of the box corners they are (their O coordinates).
-            return {tuple(np.round(c.p_object_O_m, 9)): c.distance_m for c in face_object_distances(X, FACE_X, FACE_Y, moved)}
+            return {tuple(np.round(c.p_object_O_m, 9)): c.distance_m
+                    for c in face_object_distances(X, FACE_X, FACE_Y, moved)}
 
         plus, minus = heights(1e-6), heights(-1e-6)
         for contact in contacts:

@@ -11,9 +11,10 @@ import pytest
 import yaml
 from pydrake.geometry import Box as DrakeBox
 from pydrake.geometry import Capsule as DrakeCapsule
-from pydrake.geometry import Convex, Sphere as DrakeSphere
+from pydrake.geometry import Convex
 from pydrake.geometry import Cylinder as DrakeCylinder
-from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+from pydrake.geometry import Sphere as DrakeSphere
+from pydrake.math import RigidTransform, RollPitchYaw
 
 from drake_hand.errors import InputError
 from drake_hand.physics import shapes
@@ -95,7 +96,8 @@ def test_inertias_match_the_textbook_formulas():
 
 
 def write_obj(path: Path, vertices, faces) -> Path:
-    lines = [f"v {float(x)!r} {float(y)!r} {float(z)!r}" for x, y, z in vertices] + ["f " + " ".join(str(i + 1) for i in f) for f in faces]
+    lines = [f"v {float(x)!r} {float(y)!r} {float(z)!r}" for x, y, z in vertices]
+    lines += ["f " + " ".join(str(i + 1) for i in face) for face in faces]
     path.write_text("\n".join(lines) + "\n")
     return path
 
@@ -221,7 +223,7 @@ def test_shipped_meshes_are_up_to_date_and_load():
     assert done.returncode == 0 and "up to date" in done.stdout, done.stdout + done.stderr
     table = yaml.safe_load((ROOT / "models" / "objects" / "objects.yaml").read_text())
     assert set(table) >= {"bottle", "mug"}
-    for name, entry in table.items():
+    for entry in table.values():
         dut = shapes.ConvexMesh(entry["mesh"])
         extent = dut.vertices_m.max(axis=0) - dut.vertices_m.min(axis=0)
         np.testing.assert_allclose(extent, entry["size_m"], atol=1e-9)

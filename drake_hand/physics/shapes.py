@@ -368,7 +368,8 @@ def mesh_hull(vertices: np.ndarray, name: str) -> MeshHull:
                     triangles=triangles, triangle_edge_normals=inward, triangle_edge_offsets=edge_offsets,
                     edge_starts_m=vertices[edges[:, 0]], edge_vectors_m=vertices[edges[:, 1]] - vertices[edges[:, 0]],
                     edge_triangles=np.asarray(sides, dtype=int), triangle_facets=facet_of,
-                    facet_triangles=tuple(np.array(group) for group in groups), facet_normals=np.array([normal for normal, _ in facets]),
+                    facet_triangles=tuple(np.array(group) for group in groups),
+                    facet_normals=np.array([normal for normal, _ in facets]),
                     facet_vertices=tuple(np.array(ids) for _, ids in facets))
 
 
