@@ -256,7 +256,8 @@ def on_surface_gap(dut_shape, Q_O):
         # Outside: its distance to the box; inside: its depth below the nearest face.
         return float(np.linalg.norm(Q_O - np.clip(Q_O, -h, h))) + max(0.0, float(np.min(h - np.abs(Q_O))))
     if isinstance(dut_shape, shapes.Cylinder):
-        return abs(math.hypot(Q_O[0], Q_O[1]) - dut_shape.radius_m)
+        radial, axial = math.hypot(Q_O[0], Q_O[1]) - dut_shape.radius_m, abs(Q_O[2]) - 0.5 * dut_shape.length_m
+        return math.hypot(max(0.0, radial), max(0.0, axial)) + max(0.0, min(-radial, -axial))
     hull = ConvexHull(dut_shape.vertices_m)
     return abs(float(np.max(hull.equations[:, :3] @ Q_O + hull.equations[:, 3])))
 
@@ -265,7 +266,8 @@ SHAPES = {
     "sphere": lambda: shapes.Sphere(0.03),
     "capsule": lambda: shapes.Capsule(0.02, 0.06),
     "box": lambda: shapes.Box((0.04, 0.06, 0.1)),
-    "cylinder": lambda: shapes.Cylinder(0.03, 0.2),
+    "cylinder": lambda: shapes.Cylinder(0.03, 0.2),      # long: the capsules are placed along its side
+    "short cylinder": lambda: shapes.Cylinder(0.03, 0.04),  # placed all around: ends and rims too
     "mug": lambda: shapes.ConvexMesh(MUG),
 }
 
@@ -274,7 +276,7 @@ def random_capsule_near(rng, obj, capsule_radius):
     """A 5-40 mm segment starting 0.8-1.3 bounding radii from the object's origin, random direction;
     for the long cylinder, near the middle of its side."""
     direction = random_unit(rng)
-    if obj.kind == "cylinder":
+    if obj.kind == "cylinder" and obj.shape.length_m > 0.1:
         z = obj.R_WO[:, 2]
         direction = direction - (direction @ z) * z
         direction /= np.linalg.norm(direction)
@@ -290,7 +292,7 @@ def test_capsule_object_distance_against_sampling(rng, name):
     both surfaces, phi apart along the unit n."""
     shape = SHAPES[name]()
     samples = 4001 if name == "mug" else 20001
-    checked = negative = 0
+    checked = negative = off_side = 0
     for _ in range(40 if name != "mug" else 15):
         obj = shapes.GraspObject(shape, RigidTransform(random_rotation(rng), rng.normal(scale=0.01, size=3)), 0.1)
         d = rng.uniform(0.005, 0.01)
@@ -304,9 +306,8 @@ def test_capsule_object_distance_against_sampling(rng, name):
         if np.min(reference) < 1e-4:
             continue   # too close for the sampling bound below
         dut = capsule_object_distance(A, B, d, obj)
-        if not dut.on_side:
-            assert name == "cylinder"
-            continue
+        assert dut.on_side or name == "short cylinder"   # off the side: an end's disc or rim
+        off_side += not dut.on_side
         checked += 1
         negative += dut.distance_m < 0
         # Sampling: the sampled minimum of g(s) (convex, C1, curvature <= 1/g, g >= 0.1 mm here) is above
@@ -324,6 +325,7 @@ def test_capsule_object_distance_against_sampling(rng, name):
         assert dut.along_m == pytest.approx(np.linalg.norm(dut.p_hand_m - d * dut.normal - A), abs=1e-12)
     assert checked >= (8 if name == "mug" else 20)
     assert negative >= 1   # some penetrating cases (the capsule's ball overlaps the solid) were checked
+    assert off_side >= 5 or name != "short cylinder"   # and ends of the short cylinder
 
 
 def test_bottle_against_sampling(rng):
@@ -372,7 +374,8 @@ def scene_graph_pair(shape, capsule_radius, capsule_length):
 # closed form (which agrees with sampling to 1e-10 m) when apart (1.2e-3 m for the 320-vertex bottle, not
 # tested here), 1e-6 m when overlapping, with a median below 1e-6 m; its sphere-capsule is closed form
 # (2e-17 m).
-SCENE_GRAPH_TOLERANCE_m = {"sphere": 1e-12, "capsule": 1e-3, "box": 1e-3, "cylinder": 1e-3, "mug": 1e-3}
+SCENE_GRAPH_TOLERANCE_m = {"sphere": 1e-12, "capsule": 1e-3, "box": 1e-3, "cylinder": 1e-3, "short cylinder": 1e-3,
+                           "mug": 1e-3}
 
 
 @pytest.mark.parametrize("name", list(SHAPES))
@@ -392,8 +395,6 @@ def test_capsule_object_distance_against_scene_graph(rng, name):
         try:
             dut = capsule_object_distance(A, B, d, obj)
         except InputError:
-            continue
-        if not dut.on_side:
             continue
         distance, p_hand = query(RigidTransform(R_WC, A), X_WO)
         errors.append(abs(dut.distance_m - distance))
@@ -425,7 +426,7 @@ def test_distance_gradient_is_n_dot_relative_velocity(rng, name):
             dut = capsule_object_distance(A, B, d, obj)
         except InputError:
             continue
-        if not dut.on_side or dut.distance_m < -0.9 * d:
+        if dut.distance_m < -0.9 * d:
             continue
         checked += 1
         w_o, v_o, w_h, v_h = (rng.normal(size=3) for _ in range(4))   # rad/s and m/s, unit scale

@@ -62,7 +62,12 @@ dphi = n . (dp_object - dp_hand) at the witness points (envelope theorem, as for
   g^2 = alpha s^2 + 2 beta s + gamma with alpha = sum' u_k^2, beta = sum' u_k (a_k - c_k)
   (sum' over the outside coordinates, c_k = +-h_k the face they are beyond); its minimum on
   the piece is at clamp(-beta / alpha) (6). s* is the best over the pieces, Q = clamp(x(s*), -h, h).
-* Cylinder: (1)-(2) in O (axis e_z, C = 0), ``on_side`` False where t* is beyond an end.
+* Cylinder: (1)-(2) in O (axis e_z, C = 0) while t* lies on the side. Beyond an end (``on_side``
+  False) the nearest point is on that end's disc or rim, where the distance along the segment
+  has no closed form (the rim gives a quartic): g(s) = |x(s) - N(x(s))|, N the nearest point of
+  the solid (the radius clamped to R, z to [-h, h]), is convex in s; a golden-section search
+  over [0, 1] brackets its minimum to 3e-13 and Newton steps on the rim's
+  (rho(s) - R)^2 + (z(s) - z_c)^2 polish it (6b); Q = N(S).
 * Convex mesh (hull planes n_i . p + c_i <= 0): the segment misses K when the interval of s
   inside every plane is empty (Cyrus-Beck clipping) (7); then the distance of two disjoint
   convex polytopes is attained at a pair of features, and every pair reduces to one of
@@ -112,8 +117,9 @@ class SurfaceDistance:
         normal: unit n from the hand toward the object (3,), in W.
         axial_m: t*, the object witness's z in the object frame O (for a cylinder or a capsule
             its position along the axis from the centre).
-        on_side: the distance is exact (False only for a cylinder whose witness lies beyond
-            the side, |t*| > L/2, where the side formula (2) is not the distance).
+        on_side: False for a cylinder whose witness lies beyond its side (|t*| > L/2, on an end):
+            `capsule_cylinder` then gives the side formula (2), which is not the distance, and
+            `capsule_object_distance` the exact distance to the end (6b). True otherwise.
         along_m: s*, the witness's position along the capsule's segment from A (0 for the palm).
         p_object_O_m: the object witness in O (3,) (None from the cylinder-only functions).
     """
@@ -367,17 +373,76 @@ def _box(shape, a, u):
 
 
 def _cylinder_side(shape, a, u):
-    """Eq. (1)-(2) in O (axis e_z through the origin); returns s, S, Q, on_side."""
+    """Eq. (1)-(2) in O (axis e_z through the origin); beyond an end, Eq. (6b). Returns s, S, Q, on_side."""
     wu = u[0] * u[0] + u[1] * u[1]
     uu = _dot(u, u)
     s = _clamp(-(a[0] * u[0] + a[1] * u[1]) / wu) if wu > PARALLEL_TOLERANCE ** 2 * uu and uu > 0.0 else 0.5
     S = _point(a, u, s)                                                         # Eq. (1)
     r = math.hypot(S[0], S[1])
-    on_side = abs(S[2]) <= 0.5 * shape.length_m + 1e-12
-    if r < 1e-12 or (on_side and r - shape.radius_m <= SEGMENT_CONTACT_TOLERANCE_m):
-        return s, S, None, on_side
+    if abs(S[2]) > 0.5 * shape.length_m + 1e-12:
+        return _cylinder_end(shape, a, u)
+    if r - shape.radius_m <= SEGMENT_CONTACT_TOLERANCE_m:
+        return s, S, None, True
     k = shape.radius_m / r
-    return s, S, (k * S[0], k * S[1], S[2]), on_side                             # Eq. (2)
+    return s, S, (k * S[0], k * S[1], S[2]), True                                # Eq. (2)
+
+
+def _nearest_on_cylinder(shape, x: float, y: float, z: float) -> tuple[float, float, float]:
+    """The point of the solid cylinder nearest (x, y, z), a point outside it."""
+    h, R = 0.5 * shape.length_m, shape.radius_m
+    r = math.hypot(x, y)
+    k = R / r if r > R else 1.0
+    return k * x, k * y, _clamp(z, -h, h)
+
+
+def _cylinder_end(shape, a, u):
+    """Eq. (6b): the segment nearest an end (a disc or its rim); g(s) = |x(s) - nearest(x(s))| is convex in s,
+    so a golden-section search brackets its minimum, then Newton on the rim's (rho - R)^2 + (z - z_c)^2
+    polishes it to round-off. Returns s, S, Q, on_side (False)."""
+    h, R = 0.5 * shape.length_m, shape.radius_m
+
+    def gap(s: float) -> float:
+        x, y, z = a[0] + s * u[0], a[1] + s * u[1], a[2] + s * u[2]
+        qx, qy, qz = _nearest_on_cylinder(shape, x, y, z)
+        return math.sqrt((x - qx) ** 2 + (y - qy) ** 2 + (z - qz) ** 2)
+
+    ratio = 0.5 * (math.sqrt(5.0) - 1.0)
+    low, high = 0.0, 1.0
+    left, right = high - ratio * (high - low), low + ratio * (high - low)
+    g_left, g_right = gap(left), gap(right)
+    for _ in range(60):                      # 0.618^60 = 3e-13 of the segment
+        if g_left <= g_right:
+            high, right, g_right = right, left, g_left
+            left = high - ratio * (high - low)
+            g_left = gap(left)
+        else:
+            low, left, g_left = left, right, g_right
+            right = low + ratio * (high - low)
+            g_right = gap(right)
+    s = min((gap(v), v) for v in (0.0, 0.5 * (low + high), 1.0))[1]
+    S = _point(a, u, s)
+    rho = math.hypot(S[0], S[1])
+    if 0.0 < s < 1.0 and rho > R:
+        # The rim: f(s) = (rho - R)^2 + (z - z_c)^2, f' = 2 (rho - R) rho' + 2 (z - z_c) u_z = 0.
+        z_c = h if S[2] > 0 else -h
+        uxy = u[0] * u[0] + u[1] * u[1]
+        for _ in range(3):
+            x, y, z = _point(a, u, s)
+            rho = math.hypot(x, y)
+            if rho <= R:
+                break
+            d_rho = (x * u[0] + y * u[1]) / rho
+            dd_rho = (uxy - d_rho * d_rho) / rho
+            slope = (rho - R) * d_rho + (z - z_c) * u[2]
+            curvature = d_rho * d_rho + (rho - R) * dd_rho + u[2] * u[2]
+            if curvature <= 0.0:
+                break
+            s = _clamp(s - slope / curvature)
+        S = _point(a, u, s)
+    Q = _nearest_on_cylinder(shape, *S)
+    if math.sqrt((S[0] - Q[0]) ** 2 + (S[1] - Q[1]) ** 2 + (S[2] - Q[2]) ** 2) <= SEGMENT_CONTACT_TOLERANCE_m:
+        return s, S, None, False
+    return s, S, Q, False
 
 
 def _mesh(shape, a, u):
