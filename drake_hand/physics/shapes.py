@@ -464,7 +464,7 @@ class GraspObject:
 
     shape: Shape
     X_WO: RigidTransform
-    mass_kg: float = DEFAULT_MASS_kg
+    mass_kg: float
     R_WO: np.ndarray = dataclasses.field(init=False, repr=False)
     p_WO: np.ndarray = dataclasses.field(init=False, repr=False)
 
