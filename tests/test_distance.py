@@ -179,7 +179,11 @@ from pydrake.common.eigen_geometry import AngleAxis, Quaternion  # noqa: E402
 from scipy.spatial import ConvexHull  # noqa: E402
 
 from drake_hand.physics import shapes  # noqa: E402
-from drake_hand.physics.distance import capsule_object_distance, face_object_distances  # noqa: E402
+from drake_hand.physics.distance import (  # noqa: E402
+    capsule_object_distance,
+    capsules_object_distances,
+    face_object_distances,
+)
 
 MUG = "package://drake_hand/objects/mug.obj"
 BOTTLE = "package://drake_hand/objects/bottle.obj"
@@ -586,3 +590,42 @@ def test_face_gradient_at_object_corners(rng):
             v_palm = v_f + np.cross(w_f, contact.p_hand_m - X_WF.translation())
             # phi is smooth in the motion: central differences to O(epsilon^2) ~ 1e-12, round-off 1e-10.
             assert numeric == pytest.approx(contact.normal @ (v_object - v_palm), abs=1e-8)
+
+
+@pytest.mark.parametrize("name", list(SHAPES) + ["bottle"])
+def test_capsules_batched_equal_one_at_a_time(rng, name):
+    """k capsules in one call (vectorised) equal k calls of capsule_object_distance (tested above against
+    the references), row by row, to round-off; parallel and zero-length capsules included."""
+    shape = shapes.ConvexMesh(BOTTLE) if name == "bottle" else SHAPES[name]()
+    obj = shapes.GraspObject(shape, RigidTransform(random_rotation(rng), rng.normal(scale=0.01, size=3)), 0.1)
+    starts, ends, radii, expected = [], [], [], []
+    z = obj.R_WO[:, 2]
+    while len(expected) < 12:
+        d = rng.uniform(0.005, 0.01)
+        A, B = random_capsule_near(rng, obj, d)
+        if len(expected) == 0:
+            B = A + 0.02 * z      # parallel to the object's axis
+        elif len(expected) == 1:
+            B = A.copy()          # a sphere
+        try:
+            expected.append(capsule_object_distance(A, B, d, obj))
+        except InputError:
+            continue
+        starts.append(A)
+        ends.append(B)
+        radii.append(d)
+    dut = capsules_object_distances(np.array(starts), np.array(ends), np.array(radii), obj)
+    for i, single in enumerate(expected):
+        row = dut.row(i)
+        # Same formulas in another arrangement: round-off (1e-15 m on 0.1 m coordinates), a little more
+        # where a parallel segment's branch is taken.
+        assert row.distance_m == pytest.approx(single.distance_m, abs=1e-13)
+        np.testing.assert_allclose(row.p_hand_m, single.p_hand_m, atol=1e-12)
+        np.testing.assert_allclose(row.p_object_m, single.p_object_m, atol=1e-12)
+        np.testing.assert_allclose(row.p_object_O_m, single.p_object_O_m, atol=1e-12)
+        np.testing.assert_allclose(row.normal, single.normal, atol=1e-9)
+        assert row.on_side == single.on_side
+        assert row.along_m == pytest.approx(single.along_m, abs=1e-12)
+    with pytest.raises(InputError, match="capsule 2 of 2"):
+        capsules_object_distances(np.array([starts[2], obj.p_WO]), np.array([ends[2], obj.p_WO + 1e-3]),
+                                  np.array([0.008, 0.008]), obj)

@@ -214,11 +214,15 @@ class SurfaceDistances:
     normal: np.ndarray         # (k, 3)
     on_side: np.ndarray        # (k,) bool
     along_m: np.ndarray        # (k,)
+    axial_m: np.ndarray | None = None        # (k,) the object witness's z in O (None from capsules_cylinder)
+    p_object_O_m: np.ndarray | None = None   # (k, 3) the object witness in O (None from capsules_cylinder)
 
     def row(self, i: int) -> SurfaceDistance:
         return SurfaceDistance(distance_m=float(self.distance_m[i]), p_hand_m=self.p_hand_m[i],
-                               p_object_m=self.p_object_m[i], normal=self.normal[i], axial_m=0.0,
-                               on_side=bool(self.on_side[i]), along_m=float(self.along_m[i]))
+                               p_object_m=self.p_object_m[i], normal=self.normal[i],
+                               axial_m=0.0 if self.axial_m is None else float(self.axial_m[i]),
+                               on_side=bool(self.on_side[i]), along_m=float(self.along_m[i]),
+                               p_object_O_m=None if self.p_object_O_m is None else self.p_object_O_m[i])
 
 
 def capsules_cylinder(p_A, p_B, capsule_radii_m, center_m, axis, radius_m: float, length_m: float) -> SurfaceDistances:
@@ -630,3 +634,119 @@ def face_object_distances(X_WF, face_x_m: tuple[float, float], face_y_m: tuple[f
     return tuple(SurfaceDistance(distance_m=float(points_F[i, 2]), p_hand_m=hand_W[i], p_object_m=points_W[i],
                                  normal=normal_W, axial_m=float(points_O[i, 2]), on_side=True,
                                  p_object_O_m=points_O[i]) for i in range(len(points_F)))
+
+
+# -- k capsules at once ----------------------------------------------------------------------------------
+
+
+def _rows_dot(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    return np.einsum("ij,ij->i", x, y)
+
+
+def capsules_shape_distances(shape, p_A_W, p_B_W, capsule_radii_m, p_WO, R_WO) -> SurfaceDistances:
+    """`capsule_object_distance` of k capsules (segments A_i-B_i, (k, 3) arrays, radii (k,)) against ``shape``
+    at the pose (p_WO, R_WO), Eq. (3)-(8): vectorised over the capsules for the sphere, the capsule, the box
+    and the cylinder's side; a cylinder's ends (6b) and meshes row by row.
+    ``functools.partial(capsules_shape_distances, shape)`` is the solver's (p_A, p_B, radii, p_WO, R_WO) call.
+
+    InputError when some segment touches or enters the object.
+    """
+    R, p = np.asarray(R_WO, dtype=float), np.asarray(p_WO, dtype=float)
+    a = (np.asarray(p_A_W, dtype=float).reshape(-1, 3) - p) @ R
+    u = (np.asarray(p_B_W, dtype=float).reshape(-1, 3) - p) @ R - a
+    k = len(a)
+    d = np.broadcast_to(np.asarray(capsule_radii_m, dtype=float), (k,))
+    uu = _rows_dot(u, u)
+    uu_safe = np.where(uu > 0, uu, 1.0)
+    on_side = np.ones(k, dtype=bool)
+    kind = shape.kind
+    if kind == "sphere":                                                         # Eq. (4)
+        s = np.where(uu > 0, np.clip(-_rows_dot(a, u) / uu_safe, 0.0, 1.0), 0.0)
+        S = a + s[:, None] * u
+        r = np.linalg.norm(S, axis=1)
+        touching = r - shape.radius_m <= SEGMENT_CONTACT_TOLERANCE_m
+        Q = S * (shape.radius_m / np.where(r > 0, r, 1.0))[:, None]
+    elif kind == "capsule":                                                      # Eq. (5)
+        h = 0.5 * shape.length_m
+        r0 = a + np.array([0.0, 0.0, h])                   # a - (0, 0, -h)
+        e, b = 4 * h * h, 2 * h * u[:, 2]
+        c, f = _rows_dot(u, r0), 2 * h * r0[:, 2]
+        denominator = uu * e - b * b
+        with np.errstate(divide="ignore", invalid="ignore"):
+            s = np.where(denominator > PARALLEL_TOLERANCE * uu * e, np.clip((b * f - c * e) / denominator, 0, 1), 0.0)
+            t = (b * s + f) / e
+            s = np.where(t < 0, np.clip(-c / uu_safe, 0, 1), np.where(t > 1, np.clip((b - c) / uu_safe, 0, 1), s))
+            s = np.where(uu > 0, s, 0.0)
+            t = np.where(uu > 0, np.clip(t, 0, 1), np.clip(f / e, 0, 1))
+            parallel = (uu > 0) & (u[:, 0] ** 2 + u[:, 1] ** 2 <= PARALLEL_TOLERANCE * uu)
+            if np.any(parallel):   # the midpoint of the overlap of the z ranges, or the nearer ends
+                z0, z1 = np.minimum(a[:, 2], a[:, 2] + u[:, 2]), np.maximum(a[:, 2], a[:, 2] + u[:, 2])
+                low, high = np.maximum(z0, -h), np.minimum(z1, h)
+                z = np.where(low <= high, 0.5 * (low + high), np.where(z0 > h, z0, z1))
+                s_parallel = np.clip((z - a[:, 2]) / np.where(parallel, u[:, 2], 1.0), 0, 1)
+                s = np.where(parallel, s_parallel, s)
+                t = np.where(parallel, np.clip((a[:, 2] + s * u[:, 2] + h) / (2 * h), 0, 1), t)
+        S = a + s[:, None] * u
+        offset = S - np.column_stack([np.zeros(k), np.zeros(k), -h + 2 * h * t])
+        r = np.linalg.norm(offset, axis=1)
+        touching = r - shape.radius_m <= SEGMENT_CONTACT_TOLERANCE_m
+        Q = S - offset + offset * (shape.radius_m / np.where(r > 0, r, 1.0))[:, None]
+    elif kind == "box":                                                          # Eq. (6)
+        h = shape.half_size_m
+        with np.errstate(divide="ignore", invalid="ignore"):
+            crossings = np.concatenate([(h - a) / u, (-h - a) / u], axis=1)
+        crossings = np.where(np.isfinite(crossings) & (crossings > 0) & (crossings < 1), crossings, 1.0)
+        knots = np.sort(np.concatenate([np.zeros((k, 1)), crossings, np.ones((k, 1))], axis=1), axis=1)
+        low, high = knots[:, :-1], knots[:, 1:]
+        middle = a[:, None, :] + (0.5 * (low + high))[..., None] * u[:, None, :]     # (k, 7, 3)
+        face = np.where(middle > h, h, np.where(middle < -h, -h, np.nan))
+        outside = ~np.isnan(face)
+        w = np.where(outside, a[:, None, :] - np.nan_to_num(face), 0.0)
+        uo = np.where(outside, u[:, None, :], 0.0)
+        alpha, beta = np.sum(uo * uo, axis=2), np.sum(uo * w, axis=2)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            s_pieces = np.where(alpha > 0, np.clip(-beta / np.where(alpha > 0, alpha, 1.0), low, high), low)
+        values = np.sum((w + s_pieces[..., None] * uo) ** 2, axis=2)
+        s = s_pieces[np.arange(k), np.argmin(values, axis=1)]
+        S = a + s[:, None] * u
+        Q = np.clip(S, -h, h)
+        touching = np.linalg.norm(Q - S, axis=1) <= SEGMENT_CONTACT_TOLERANCE_m
+    elif kind in ("cylinder", "mesh"):
+        s, S, Q, touching = np.zeros(k), np.zeros((k, 3)), np.zeros((k, 3)), np.zeros(k, dtype=bool)
+        if kind == "cylinder":                                                   # Eq. (1)-(2)
+            wu = u[:, 0] ** 2 + u[:, 1] ** 2
+            with np.errstate(divide="ignore", invalid="ignore"):
+                s = np.where((wu > PARALLEL_TOLERANCE ** 2 * uu) & (uu > 0),
+                             np.clip(-(a[:, 0] * u[:, 0] + a[:, 1] * u[:, 1]) / np.where(wu > 0, wu, 1.0), 0, 1), 0.5)
+            S = a + s[:, None] * u
+            r = np.hypot(S[:, 0], S[:, 1])
+            on_side = np.abs(S[:, 2]) <= 0.5 * shape.length_m + 1e-12
+            touching = on_side & (r - shape.radius_m <= SEGMENT_CONTACT_TOLERANCE_m)
+            Q = S.copy()
+            Q[:, :2] *= (shape.radius_m / np.where(r > 0, r, 1.0))[:, None]
+            rows = np.flatnonzero(~on_side)
+        else:
+            rows = range(k)
+        for i in rows:
+            single = _cylinder_end(shape, a[i], u[i])[:3] if kind == "cylinder" else _mesh(shape, a[i], u[i])
+            s[i], S[i] = single[0], single[1]
+            if single[2] is None:
+                touching[i] = True
+            else:
+                Q[i] = single[2]
+    else:
+        raise InputError(f"no distance to a {type(shape).__name__}: use a drake_hand.physics.shapes shape")
+    if np.any(touching):
+        raise InputError(f"a hand link's axis touches or enters the {kind} (capsule {int(np.argmax(touching)) + 1} "
+                         f"of {k}, deeper than its radius): place the object clear of the open hand")
+    offset = Q - S
+    g = np.linalg.norm(offset, axis=1)
+    n = (offset / g[:, None]) @ R.T
+    return SurfaceDistances(distance_m=g - d, p_hand_m=S @ R.T + p + d[:, None] * n, p_object_m=Q @ R.T + p,
+                            normal=n, on_side=on_side, along_m=s * np.sqrt(uu), axial_m=Q[:, 2].copy(),
+                            p_object_O_m=Q)
+
+
+def capsules_object_distances(p_A_W, p_B_W, capsule_radii_m, obj: shapes.GraspObject) -> SurfaceDistances:
+    """`capsules_shape_distances` at the object's own pose."""
+    return capsules_shape_distances(obj.shape, p_A_W, p_B_W, capsule_radii_m, obj.p_WO, obj.R_WO)
