@@ -587,16 +587,22 @@ def face_object_distances(X_WF, face_x_m: tuple[float, float], face_y_m: tuple[f
 
     InputError when the object's origin is not above the face.
     """
+    return face_shape_distances(obj.shape, X_WF, face_x_m, face_y_m, obj.p_WO, obj.R_WO)
+
+
+def face_shape_distances(shape, X_WF, face_x_m: tuple[float, float], face_y_m: tuple[float, float], p_WO,
+                         R_WO) -> tuple[SurfaceDistance, ...]:
+    """`face_object_distances` of ``shape`` at the pose (p_WO, R_WO) (the solver's moving object)."""
+    p_WO, R_WO = np.asarray(p_WO, dtype=float), np.asarray(R_WO, dtype=float)
     R_WF, p_WF = X_WF.rotation().matrix(), X_WF.translation()
-    R_FO = R_WF.T @ obj.R_WO
-    p_FO = (obj.p_WO - p_WF) @ R_WF
+    R_FO = R_WF.T @ R_WO
+    p_FO = (p_WO - p_WF) @ R_WF
     if p_FO[2] <= 0:
-        raise InputError(f"the {obj.kind}'s centre is {p_FO[2]:.4g} m from the palm's face, on the palm's side: "
+        raise InputError(f"the {shape.kind}'s centre is {p_FO[2]:.4g} m from the palm's face, on the palm's side: "
                          "place it above the palm")
-    shape = obj.shape
-    down = np.array([0.0, 0.0, 1.0])
+    z_F = np.array([0.0, 0.0, 1.0])
     if isinstance(shape, shapes.Sphere):
-        lowest = p_FO - shape.radius_m * down
+        lowest = p_FO - shape.radius_m * z_F
         inside = face_x_m[0] <= lowest[0] <= face_x_m[1] and face_y_m[0] <= lowest[1] <= face_y_m[1]
         points = [lowest] if inside else []
     elif isinstance(shape, shapes.Cylinder):
@@ -604,7 +610,7 @@ def face_object_distances(X_WF, face_x_m: tuple[float, float], face_y_m: tuple[f
                                                            shape.length_m)]
     elif isinstance(shape, shapes.Capsule):
         half = 0.5 * shape.length_m * R_FO[:, 2]
-        points = _clip_segment(p_FO - half - shape.radius_m * down, p_FO + half - shape.radius_m * down,
+        points = _clip_segment(p_FO - half - shape.radius_m * z_F, p_FO + half - shape.radius_m * z_F,
                                face_x_m, face_y_m)
     elif isinstance(shape, shapes.Box):
         h = shape.half_size_m
@@ -630,7 +636,7 @@ def face_object_distances(X_WF, face_x_m: tuple[float, float], face_y_m: tuple[f
     on_face_F = points_F * (1.0, 1.0, 0.0)
     points_W = p_WF + points_F @ R_WF.T
     hand_W = p_WF + on_face_F @ R_WF.T
-    points_O = (points_W - obj.p_WO) @ obj.R_WO
+    points_O = (points_W - p_WO) @ R_WO
     return tuple(SurfaceDistance(distance_m=float(points_F[i, 2]), p_hand_m=hand_W[i], p_object_m=points_W[i],
                                  normal=normal_W, axial_m=float(points_O[i, 2]), on_side=True,
                                  p_object_O_m=points_O[i]) for i in range(len(points_F)))
