@@ -649,10 +649,71 @@ def _rows_dot(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return np.einsum("ij,ij->i", x, y)
 
 
+def _mesh_many(shape, a: np.ndarray, u: np.ndarray):
+    """`_mesh` for k segments at once (a, u: (k, 3) in O): Eq. (7)-(8) on (k, planes) and (k, edges) arrays.
+    Returns s (k,), S (k, 3), Q (k, 3), touching (k,)."""
+    hull = shape.hull
+    k = len(a)
+    b = a + u
+    normals, offsets = hull.plane_normals, hull.plane_offsets
+    value_a, value_b = a @ normals.T + offsets, b @ normals.T + offsets                 # (k, m)
+    # Eq. (7): rows whose interval inside every plane is not empty touch or cross the mesh.
+    with np.errstate(divide="ignore", invalid="ignore"):
+        crossing = value_a / (value_a - value_b)
+    separated = np.any((value_a > 0) & (value_b > 0), axis=1)
+    low = np.max(np.where(value_a > 0, crossing, 0.0), axis=1, initial=0.0)
+    high = np.min(np.where(value_b > 0, crossing, 1.0), axis=1, initial=1.0)
+    touching = ~separated & (low <= high)
+    # Eq. (8) (i): an end whose projection a facing triangle holds is that plane's value away (any such
+    # triangle gives the distance: its foot is a point of the mesh, no nearer than the largest plane value).
+    m = len(offsets)
+    flat_normals = hull.triangle_edge_normals.reshape(3 * m, 3)
+    best = np.full(k, np.inf)
+    s_best, S, Q = np.zeros(k), a.copy(), a.copy()
+    for s_end, point, value in ((0.0, a, value_a), (1.0, b, value_b)):
+        holds = np.all((point @ flat_normals.T).reshape(k, m, 3) + hull.triangle_edge_offsets >= -_INSIDE_TOLERANCE_m,
+                       axis=2)
+        candidates = np.where(holds & (value > 0), value, -np.inf)
+        i = np.argmax(candidates, axis=1)
+        found = candidates[np.arange(k), i]
+        better = (found > 0) & (found < best)
+        best = np.where(better, found, best)
+        s_best = np.where(better, s_end, s_best)
+        S = np.where(better[:, None], point, S)
+        Q = np.where(better[:, None], point - found[:, None] * normals[i], Q)
+    # Eq. (8) (ii): every segment against every hull edge, Eq. (5) on (k, edges) arrays.
+    q, v = hull.edge_starts_m, hull.edge_vectors_m
+    aa, e = _rows_dot(u, u)[:, None], _rows_dot(v, v)[None, :]
+    bb = u @ v.T
+    c = _rows_dot(u, a)[:, None] - u @ q.T                                             # u . (a - q)
+    f = a @ v.T - _rows_dot(q, v)[None, :]                                             # v . (a - q)
+    denominator = aa * e - bb * bb
+    aa_safe = np.where(aa > 0, aa, 1.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.where(denominator > PARALLEL_TOLERANCE * aa * e, np.clip((bb * f - c * e) / denominator, 0, 1), 0.0)
+        t = (bb * s + f) / e
+        s = np.where(t < 0, np.clip(-c / aa_safe, 0, 1), np.where(t > 1, np.clip((bb - c) / aa_safe, 0, 1), s))
+        s = np.where(aa > 0, s, 0.0)
+        t = np.where(aa > 0, np.clip(t, 0, 1), np.clip(f / e, 0, 1))
+    r2 = _rows_dot(a, a)[:, None] - 2 * a @ q.T + _rows_dot(q, q)[None, :]            # |a - q|^2
+    squared = r2 + s * s * aa + t * t * e + 2 * s * c - 2 * t * f - 2 * s * t * bb
+    j = np.argmin(squared, axis=1)
+    rows = np.arange(k)
+    s_edge, t_edge = s[rows, j], t[rows, j]
+    S_edge = a + s_edge[:, None] * u
+    Q_edge = q[j] + t_edge[:, None] * v[j]
+    g_edge = np.linalg.norm(Q_edge - S_edge, axis=1)
+    better = g_edge < best
+    best = np.where(better, g_edge, best)
+    s_best = np.where(better, s_edge, s_best)
+    S = np.where(better[:, None], S_edge, S)
+    Q = np.where(better[:, None], Q_edge, Q)
+    return s_best, S, Q, touching | (best <= SEGMENT_CONTACT_TOLERANCE_m)
+
+
 def capsules_shape_distances(shape, p_A_W, p_B_W, capsule_radii_m, p_WO, R_WO) -> SurfaceDistances:
     """`capsule_object_distance` of k capsules (segments A_i-B_i, (k, 3) arrays, radii (k,)) against ``shape``
-    at the pose (p_WO, R_WO), Eq. (3)-(8): vectorised over the capsules for the sphere, the capsule, the box
-    and the cylinder's side; a cylinder's ends (6b) and meshes row by row.
+    at the pose (p_WO, R_WO), Eq. (3)-(8), vectorised over the capsules (a cylinder's ends (6b) row by row).
     ``functools.partial(capsules_shape_distances, shape)`` is the solver's (p_A, p_B, radii, p_WO, R_WO) call.
 
     InputError when some segment touches or enters the object.
@@ -717,29 +778,25 @@ def capsules_shape_distances(shape, p_A_W, p_B_W, capsule_radii_m, p_WO, R_WO) -
         S = a + s[:, None] * u
         Q = np.clip(S, -h, h)
         touching = np.linalg.norm(Q - S, axis=1) <= SEGMENT_CONTACT_TOLERANCE_m
-    elif kind in ("cylinder", "mesh"):
-        s, S, Q, touching = np.zeros(k), np.zeros((k, 3)), np.zeros((k, 3)), np.zeros(k, dtype=bool)
-        if kind == "cylinder":                                                   # Eq. (1)-(2)
-            wu = u[:, 0] ** 2 + u[:, 1] ** 2
-            with np.errstate(divide="ignore", invalid="ignore"):
-                s = np.where((wu > PARALLEL_TOLERANCE ** 2 * uu) & (uu > 0),
-                             np.clip(-(a[:, 0] * u[:, 0] + a[:, 1] * u[:, 1]) / np.where(wu > 0, wu, 1.0), 0, 1), 0.5)
-            S = a + s[:, None] * u
-            r = np.hypot(S[:, 0], S[:, 1])
-            on_side = np.abs(S[:, 2]) <= 0.5 * shape.length_m + 1e-12
-            touching = on_side & (r - shape.radius_m <= SEGMENT_CONTACT_TOLERANCE_m)
-            Q = S.copy()
-            Q[:, :2] *= (shape.radius_m / np.where(r > 0, r, 1.0))[:, None]
-            rows = np.flatnonzero(~on_side)
-        else:
-            rows = range(k)
-        for i in rows:
-            single = _cylinder_end(shape, a[i], u[i])[:3] if kind == "cylinder" else _mesh(shape, a[i], u[i])
-            s[i], S[i] = single[0], single[1]
-            if single[2] is None:
+    elif kind == "mesh":
+        s, S, Q, touching = _mesh_many(shape, a, u)
+    elif kind == "cylinder":                                                     # Eq. (1)-(2)
+        wu = u[:, 0] ** 2 + u[:, 1] ** 2
+        with np.errstate(divide="ignore", invalid="ignore"):
+            s = np.where((wu > PARALLEL_TOLERANCE ** 2 * uu) & (uu > 0),
+                         np.clip(-(a[:, 0] * u[:, 0] + a[:, 1] * u[:, 1]) / np.where(wu > 0, wu, 1.0), 0, 1), 0.5)
+        S = a + s[:, None] * u
+        r = np.hypot(S[:, 0], S[:, 1])
+        on_side = np.abs(S[:, 2]) <= 0.5 * shape.length_m + 1e-12
+        touching = on_side & (r - shape.radius_m <= SEGMENT_CONTACT_TOLERANCE_m)
+        Q = S.copy()
+        Q[:, :2] *= (shape.radius_m / np.where(r > 0, r, 1.0))[:, None]
+        for i in np.flatnonzero(~on_side):                                       # Eq. (6b), row by row
+            s[i], S[i], end, _ = _cylinder_end(shape, a[i], u[i])
+            if end is None:
                 touching[i] = True
             else:
-                Q[i] = single[2]
+                Q[i] = end
     else:
         raise InputError(f"no distance to a {type(shape).__name__}: use a drake_hand.physics.shapes shape")
     if np.any(touching):
