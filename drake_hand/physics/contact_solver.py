@@ -84,7 +84,13 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver, SolverOptions
 
 from drake_hand.errors import InputError, SolverError
-from drake_hand.physics.distance import SurfaceDistance, SurfaceDistances
+from drake_hand.physics import shapes
+from drake_hand.physics.distance import (
+    SurfaceDistance,
+    SurfaceDistances,
+    capsules_shape_distances,
+    face_shape_distances,
+)
 
 DRIVES = ("tension", "excursion")
 MODES = ("sticking", "sliding", "separated")
@@ -300,10 +306,58 @@ class SolverObject:
     mass_kg: float = 0.0
     inertia_kg_m2: np.ndarray | None = None
     body: object = None
+    face_rows: int = 4
 
     @property
     def free(self) -> bool:
         return self.body is not None
+
+
+def grasp_size_m(shape: shapes.Shape) -> float:
+    """An object's smallest half-size (m): the trust box's and the rotation step's scale, the default
+    "held" displacement (a radius for the round shapes, half the smallest side of a box or a mesh)."""
+    if isinstance(shape, (shapes.Cylinder, shapes.Sphere, shapes.Capsule)):
+        return float(shape.radius_m)
+    if isinstance(shape, shapes.Box):
+        return 0.5 * float(min(shape.size_m))
+    vertices = shape.vertices_m
+    return 0.5 * float(np.min(np.max(vertices, axis=0) - np.min(vertices, axis=0)))
+
+
+def _face_rows(shape: shapes.Shape) -> int:
+    """The most point contacts the palm's face can have with ``shape`` (`distance.face_shape_distances`)."""
+    if isinstance(shape, shapes.Sphere):
+        return 1
+    if isinstance(shape, (shapes.Cylinder, shapes.Capsule)):
+        return 2
+    if isinstance(shape, shapes.Box):
+        return 8
+    return max(len(facet) for facet in shape.hull.facet_vertices) + 4
+
+
+def solver_object(obj: shapes.GraspObject, body=None, name: str | None = None) -> SolverObject:
+    """A `shapes.GraspObject` for the solver: closed-form distances of its shape, its pose taken at its
+    centre of mass (where its weight acts), its inertia about that centre; ``body`` when free."""
+    shape = obj.shape
+    inertia = obj.spatial_inertia()                          # about O's origin, in O
+    p_OC = np.asarray(inertia.get_com(), dtype=float)
+    about_com = inertia.Shift(p_OC).CalcRotationalInertia().CopyToFullMatrix3()
+
+    def capsules(p_A, p_B, radii, p_WC, R_WO):
+        return capsules_shape_distances(shape, p_A, p_B, radii, p_WC - R_WO @ p_OC, R_WO)
+
+    def face(palm: PalmFace, p_WC, R_WO):
+        return face_shape_distances(shape, RigidTransform(), palm.x_m, palm.y_m, p_WC - R_WO @ p_OC, R_WO)
+
+    return SolverObject(name=name or f"the {shape.kind}", capsule_distances=capsules, face_distances=face,
+                        size_m=grasp_size_m(shape), position_m=obj.p_WO + obj.R_WO @ p_OC, rotation=obj.R_WO.copy(),
+                        mass_kg=float(obj.mass_kg), inertia_kg_m2=about_com, body=body, face_rows=_face_rows(shape))
+
+
+def object_pose(obj: shapes.GraspObject, p_WC: np.ndarray, R_WO: np.ndarray) -> shapes.GraspObject:
+    """``obj`` moved to the solver's pose (its centre of mass at p_WC, orientation R_WO)."""
+    p_OC = np.asarray(obj.spatial_inertia().get_com(), dtype=float)
+    return obj.moved(RigidTransform(RotationMatrix(R_WO), p_WC - R_WO @ p_OC))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -499,8 +553,8 @@ class ContactSolver:
     def set_objects(self, objects: Sequence[SolverObject]) -> None:
         """Places (other) objects; the program is rebuilt only when their number or freedom changes."""
         objects = tuple(objects)
-        layout = tuple(o.free for o in objects)
-        rebuild = layout != tuple(o.free for o in self.objects) or not hasattr(self, "_program")
+        layout = tuple((o.free, o.face_rows) for o in objects)
+        rebuild = layout != tuple((o.free, o.face_rows) for o in self.objects) or not hasattr(self, "_program")
         self.objects = objects
         self._object_v = []
         for obj in objects:
@@ -511,7 +565,7 @@ class ContactSolver:
             if self._object_v else np.asarray(self.mechanism.v_index, dtype=int)
         self._nvar = len(self._columns)
         mech = self.mechanism
-        palm_rows = 0 if mech.palm is None else 4
+        palm_rows = 0 if mech.palm is None else max((o.face_rows for o in objects), default=0)
         self._palm_rows = palm_rows
         self._num_pairs = (len(mech.capsules) + palm_rows) * len(objects)
         smallest = min((o.size_m for o in objects), default=math.inf)

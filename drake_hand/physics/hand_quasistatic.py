@@ -36,6 +36,7 @@ from pydrake.multibody.tree import JacobianWrtVariable, SpatialInertia
 
 from drake_hand.errors import InputError
 from drake_hand.physics.contact import HandContact, touched_links
+from drake_hand.physics import shapes
 from drake_hand.physics.contact_solver import (
     PALM,
     ContactParameters,
@@ -46,8 +47,9 @@ from drake_hand.physics.contact_solver import (
     RestState,
     SolverObject,
     joint_limits,
+    object_pose,
+    solver_object,
 )
-from drake_hand.physics.distance import capsules_cylinder, palm_face_cylinder
 from drake_hand.physics.hand_model import (
     HAND_MODEL,
     GLASS_GRAVITY_P_m_per_s2,
@@ -57,7 +59,7 @@ from drake_hand.physics.hand_model import (
     hand_from_plant,
 )
 from drake_hand.physics.model import check_tendon_N
-from drake_hand.physics.objects import GraspCylinder, MAX_DIAMETER_m, check_held_displacement_m, held_limit_m
+from drake_hand.physics.objects import GraspCylinder, MAX_DIAMETER_m, check_held_displacement_m
 
 
 @dataclasses.dataclass(frozen=True)
@@ -131,6 +133,7 @@ class HandGraspResult:
         converged: its rest forces agree with the run of half as many steps within the tolerance.
         error_estimate_N: the largest difference of a contact force between those runs (None: one run).
         limit_torque_Nm: "digit/joint" of every joint at a limit at rest -> the stop's reaction (N m).
+        object_at_rest: the object (shape, mass) at its rest pose.
     """
 
     q_rad: dict[str, np.ndarray]
@@ -163,6 +166,7 @@ class HandGraspResult:
     converged: bool = True
     error_estimate_N: float | None = None
     limit_torque_Nm: dict[str, float] = dataclasses.field(default_factory=dict)
+    object_at_rest: shapes.GraspObject | None = None
 
     @property
     def contact_points_m(self) -> np.ndarray:
@@ -209,6 +213,7 @@ class HandGraspResult:
             "programs": self.programs,
             "solve_time_s": self.solve_time_s,
             "cylinder": self.cylinder.as_dict(),
+            "object": self.object_at_rest.as_dict() if self.object_at_rest is not None else None,
             "mu": self.parameters.mu,
             "cone_edges": self.parameters.cone_edges,
             "converged": self.converged,
@@ -219,21 +224,13 @@ class HandGraspResult:
         }
 
 
-def _cylinder_object(cylinder: GraspCylinder, body=None) -> SolverObject:
-    """The grasped cylinder for the solver (its side: closed-form distances; ``body`` when free)."""
-    axis_O = np.asarray(cylinder.axis, dtype=float)
-
-    def distances(p_A, p_B, capsule_radii_m, p_WO, R_WO):
-        return capsules_cylinder(p_A, p_B, capsule_radii_m, p_WO, R_WO @ axis_O, cylinder.radius_m, cylinder.length_m)
-
-    def face(palm: PalmFace, p_WO, R_WO):
-        return palm_face_cylinder(palm.x_m, palm.y_m, p_WO, R_WO @ axis_O, cylinder.radius_m, cylinder.length_m)
-
-    inertia = SpatialInertia.SolidCylinderWithMass(cylinder.mass_kg, cylinder.radius_m, cylinder.length_m, axis_O)
-    return SolverObject(name="the cylinder", capsule_distances=distances, face_distances=face, size_m=cylinder.radius_m,
-                        position_m=np.asarray(cylinder.center_m, dtype=float), rotation=np.eye(3),
-                        mass_kg=cylinder.mass_kg, inertia_kg_m2=inertia.CalcRotationalInertia().CopyToFullMatrix3(),
-                        body=body)
+def grasped_object(obj: GraspCylinder | shapes.GraspObject) -> shapes.GraspObject:
+    """The hand's object as a `shapes.GraspObject` (a `GraspCylinder` converted)."""
+    if isinstance(obj, GraspCylinder):
+        return shapes.from_grasp_cylinder(obj)
+    if isinstance(obj, shapes.GraspObject):
+        return obj
+    raise InputError(f"the hand grasps a GraspCylinder or a shapes.GraspObject, got {type(obj).__name__}")
 
 
 def hand_mechanism(plant: MultibodyPlant, hand: Hand, digits: Sequence[str]) -> tuple[Mechanism, tuple]:
@@ -297,8 +294,7 @@ class HandGraspSolver:
 
     def __init__(self, cylinder: GraspCylinder, parameters: HandQuasistaticParameters | None = None, *,
                  model: str = HAND_MODEL, free: bool = False, digits: Sequence[str] | None = None) -> None:
-        if not isinstance(cylinder, GraspCylinder):
-            raise InputError(f"the hand grasps a GraspCylinder, got {type(cylinder).__name__}")
+        grasped_object(cylinder)
         self.parameters = parameters = parameters or HandQuasistaticParameters()
         self.free = bool(free)
         plant = MultibodyPlant(0.0)
@@ -326,9 +322,7 @@ class HandGraspSolver:
             raise InputError("the quasi-static grasp needs a positive spring stiffness at every joint")
         self.joint_labels = mechanism.labels
         self._owner = np.array([label[0] for label in mechanism.labels])
-        self._core_parameters = dataclasses.replace(
-            parameters, gravity=parameters.link_gravity,
-            held_displacement_m=held_limit_m(cylinder, parameters.held_displacement_m) if self.free else None)
+        self._core_parameters = dataclasses.replace(parameters, gravity=parameters.link_gravity)
         self._core = None
         self._place(cylinder)
 
@@ -336,53 +330,57 @@ class HandGraspSolver:
     def trust_rad(self) -> float:
         return self._core.trust_rad
 
-    def _place(self, cylinder: GraspCylinder) -> None:
-        if not isinstance(cylinder, GraspCylinder):
-            raise InputError(f"the hand grasps a GraspCylinder, got {type(cylinder).__name__}")
-        if cylinder.diameter_m > MAX_DIAMETER_m:
-            raise InputError(f"the cylinder's diameter {cylinder.diameter_m} m is above {MAX_DIAMETER_m} m "
-                             "(SI units: 60 mm is 0.06)")
-        obj = _cylinder_object(cylinder, self._object_body)
-        self._check_placement(cylinder, obj)
-        self.cylinder = cylinder
+    def _place(self, cylinder: GraspCylinder | shapes.GraspObject) -> None:
+        obj = grasped_object(cylinder)
+        if obj.shape.bounding_radius_m > 0.5 * MAX_DIAMETER_m:
+            raise InputError(f"the {obj.kind} ({obj.shape.bounding_radius_m:.3g} m from its centre to its farthest "
+                             f"point) is above {0.5 * MAX_DIAMETER_m} m: sizes are in m (60 mm is 0.06)")
+        solver_obj = solver_object(obj, self._object_body)
+        self._check_placement(obj, solver_obj)
+        self.cylinder, self.object = cylinder, obj
         parameters = dataclasses.replace(
             self._core_parameters,
-            held_displacement_m=held_limit_m(cylinder, self.parameters.held_displacement_m) if self.free else None)
+            held_displacement_m=(self.parameters.held_displacement_m or solver_obj.size_m) if self.free else None)
         if self._core is None or parameters != self._core.parameters:
-            self._core = ContactSolver(self.mechanism, [obj], parameters)
+            self._core = ContactSolver(self.mechanism, [solver_obj], parameters)
         else:
-            self._core.set_objects([obj])
+            self._core.set_objects([solver_obj])
 
-    def move_cylinder(self, cylinder: GraspCylinder) -> None:
-        """Grasps another cylinder (any size, pose or mass) without rebuilding the plant (placement sweeps).
+    def move_cylinder(self, cylinder: GraspCylinder | shapes.GraspObject) -> None:
+        """Grasps another object (any shape, size, pose or mass) without rebuilding the plant (placement sweeps).
 
-        A rejected placement (`InputError`) leaves the previous cylinder in place.
+        A rejected placement (`InputError`) leaves the previous object in place.
         """
         self._place(cylinder)
 
-    def _check_placement(self, cylinder: GraspCylinder, obj: SolverObject) -> None:
-        (x0, x1), (y0, y1), (z0, z1) = self.hand.palm_box_m
-        # The palm box against the cylinder (conservatively its swept sphere: points of the axis
-        # closer to the box than R).
-        a = np.asarray(cylinder.axis)
-        center = np.asarray(cylinder.center_m, dtype=float)
-        for t in np.linspace(-0.5, 0.5, 201) * cylinder.length_m:
-            point = center + t * a
-            nearest = np.clip(point, [x0, y0, z0], [x1, y1, z1])
-            if np.linalg.norm(point - nearest) < cylinder.radius_m - 1e-12:
-                raise InputError(f"the cylinder (D = {cylinder.diameter_m} m at {cylinder.center_m}) overlaps the "
-                                 "palm: move it out along the palm's normal (z > D/2)")
+    move_object = move_cylinder
+
+    def _check_placement(self, obj: shapes.GraspObject, solver_obj: SolverObject) -> None:
+        (x0, x1), (y0, y1), _ = self.hand.palm_box_m
+        name = f"the {obj.kind} at {tuple(round(float(v), 4) for v in obj.p_WO)}"
+        over = x0 <= obj.p_WO[0] <= x1 and y0 <= obj.p_WO[1] <= y1
+        try:
+            face = solver_obj.face_distances(self.mechanism.palm, solver_obj.position_m, solver_obj.rotation)
+        except InputError:
+            face = None   # its centre below the face: an overlap where it is over the palm
+        if (face is None and over) or any(d.distance_m < 0 for d in face or ()) or (over and obj.p_WO[2] <= 0):
+            raise InputError(f"{name} overlaps the palm: move it out along the palm's normal (z above its size)")
         context = self.plant.CreateDefaultContext()
         self.plant.SetPositions(context, self.mechanism.open_positions)
         poses = [self.plant.EvalBodyPoseInWorld(context, capsule.body) for capsule in self._open_capsules]
         A = np.array([X_WB.translation() for X_WB in poses])
         B = A + np.array([c.length_m * X_WB.rotation().matrix()[:, 0] for c, X_WB in zip(self._open_capsules, poses)])
-        gaps = obj.capsule_distances(A, B, np.array([c.radius_m for c in self._open_capsules]), center,
-                                     np.eye(3)).distance_m
+        try:
+            gaps = solver_obj.capsule_distances(A, B, np.array([c.radius_m for c in self._open_capsules]),
+                                                solver_obj.position_m, solver_obj.rotation).distance_m
+        except InputError:
+            gaps = np.array([-1.0])
         for capsule, gap in zip(self._open_capsules, gaps):
             if gap < 0:
-                raise InputError(f"the cylinder overlaps the open hand ({capsule.chain} link {capsule.link}): "
+                raise InputError(f"{name} overlaps the open hand ({capsule.chain} link {capsule.link}): "
                                  "place it clear of the open digits")
+        if gaps.size and np.min(gaps) < 0:
+            raise InputError(f"{name} overlaps the open hand: place it clear of the open digits")
 
     def reaches(self, tendon_N: float, samples: int = 40) -> bool:
         """Whether some active digit's link touches the cylinder on its free closing up to ``tendon_N``.
@@ -451,15 +449,18 @@ class HandGraspSolver:
             q_rad[name] = values[len(digit.servos):].copy()
             if digit.servos:
                 servo_rad[name] = values[:len(digit.servos)].copy()
-        p, R = rest.object_poses[0]
-        axis_placed = np.asarray(self.cylinder.axis)
-        axis = R @ axis_placed
-        displacement = p - np.asarray(self.cylinder.center_m, dtype=float)
+        p_C, R = rest.object_poses[0]
+        at_rest = object_pose(self.object, p_C, R)
+        R0 = self.object.R_WO
+        axis_placed = R0[:, 2]
+        axis = R[:, 2]
+        p = at_rest.p_WO
+        displacement = p - self.object.p_WO
         return HandGraspResult(
             q_rad=q_rad, servo_rad=servo_rad, tendon_N=dict(targets), contacts=contacts, contact_links=contact_links,
             object_center_m=p.copy(), object_axis=axis, object_displacement_m=displacement,
             displacement_m=float(np.linalg.norm(displacement)),
-            rotation_rad=float(RotationMatrix.ProjectToRotationMatrix(R).ToAngleAxis().angle()), held=rest.held,
+            rotation_rad=float(RotationMatrix.ProjectToRotationMatrix(R @ R0.T).ToAngleAxis().angle()), held=rest.held,
             residual_Nm=rest.residual_Nm,
             object_residual_N=rest.object_residual_N[0] if self.free else None,
             object_residual_Nm=rest.object_residual_Nm[0] if self.free else None,
@@ -468,7 +469,7 @@ class HandGraspSolver:
             release_programs=rest.release_programs, solve_time_s=rest.solve_time_s, cylinder=self.cylinder,
             parameters=self.parameters, free=self.free,
             axis_tilt_rad=float(math.acos(max(-1.0, min(1.0, float(axis @ axis_placed))))),
-            max_contact_gap_m=rest.max_contact_gap_m, steps=rest.steps, converged=rest.converged,
+            max_contact_gap_m=rest.max_contact_gap_m, steps=rest.steps, converged=rest.converged, object_at_rest=at_rest,
             error_estimate_N=rest.error_estimate_N,
             limit_torque_Nm={f"{self.joint_labels[j][0]}/{self.joint_labels[j][1]}": torque
                              for j, torque in rest.at_limit})
