@@ -21,6 +21,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+from pydrake.math import RigidTransform
 
 from drake_hand.cli_base import (
     COMMANDS,
@@ -37,6 +38,7 @@ from drake_hand.cli_base import (
 from drake_hand.cli_hand import HAND_COMMANDS
 from drake_hand.errors import DrakeHandError, InputError
 from drake_hand.output import contact_label, human_parameter, write_csv_atomic
+from drake_hand.physics import shapes
 from drake_hand.physics.closed_form import REDUCTIONS, contact_forces, sort_contacts
 from drake_hand.physics.contact import joint_contacts
 from drake_hand.physics.equilibrium import FRICTION_MODES, solve_equilibrium
@@ -92,6 +94,10 @@ def _add_objects(parser: argparse.ArgumentParser, physics: bool = True) -> None:
                         help="cylinder centre in m, finger base frame (x along the finger, y toward the palm)")
     parser.add_argument("--cylinder", type=_floats, action="append", metavar="D,X,Y",
                         help="another cylinder (repeatable)")
+    parser.add_argument("--object", default=None, metavar="KIND,SIZES",
+                        help="an object of another shape, centred at --center X,Y[,Z]: sphere,D | box,X,Y,Z | "
+                             "capsule,D,L | cylinder,D[,L] (axis along z) | mesh,PATH[,SCALE] (a convex OBJ, e.g. "
+                             "package://drake_hand/objects/mug.obj); sizes in m")
     parser.add_argument("--tendon", type=float, default=5.0, metavar="T", help="tendon tension in N (default 5)")
     if physics:
         parser.add_argument("--mu", type=float, default=0.0, help="friction coefficient (default 0)")
@@ -103,7 +109,15 @@ def _cylinders(args: argparse.Namespace, required: str | None = None) -> list[Cy
     """The cylinders of --diameter/--center and --cylinder; ``required`` names the command that
     needs at least one (it refuses none, instead of closing on nothing)."""
     cylinders = []
-    if args.diameter is not None or args.center is not None:
+    if getattr(args, "object", None) is not None:
+        if args.diameter is not None:
+            raise InputError("--object gives the object's size: drop --diameter")
+        if args.center is None or len(args.center) not in (2, 3):
+            raise InputError("--object needs --center x,y[,z] (m, finger base frame)")
+        center = [*args.center, 0.0][:3]
+        # A fixed object: its mass does not enter (the simulation's and the closing's objects are held).
+        cylinders.append(shapes.GraspObject(shapes.parse_object(args.object), RigidTransform(center), 0.2))
+    elif args.diameter is not None or args.center is not None:
         if args.diameter is None or args.center is None or len(args.center) != 2:
             raise InputError("give both --diameter D and --center x,y (m), or use --cylinder D,x,y")
         cylinders.append(Cylinder(args.diameter, (args.center[0], args.center[1])))
@@ -121,7 +135,10 @@ def _check_reach(finger: Finger, cylinders: Sequence[Cylinder]) -> None:
     its reach sum(l_j) + max(d_j) of joint 1 (the base frame's origin)."""
     reach_m = float(np.sum(finger.link_lengths_m) + np.max(finger.contact_surface_offset_m))
     for index, cylinder in enumerate(cylinders):
-        distance_m = float(np.hypot(*cylinder.center_m)) - cylinder.radius_m
+        if isinstance(cylinder, shapes.GraspObject):
+            distance_m = float(np.hypot(*cylinder.p_WO[:2])) - cylinder.shape.bounding_radius_m
+        else:
+            distance_m = float(np.hypot(*cylinder.center_m)) - cylinder.radius_m
         if distance_m > reach_m:
             raise InputError(f"cylinder {index + 1} is out of reach: its surface is {1e3 * distance_m:.0f} mm from "
                              f"the finger's base, the finger reaches {1e3 * reach_m:.0f} mm (positions are in m)")
@@ -375,7 +392,8 @@ def _rest_state(result, cylinders) -> dict:
     return {
         "q_rad": [float(v) for v in result.q_rad],
         "tendon_N": result.tendon_N,
-        "cylinders": [c.as_dict() for c in cylinders],
+        "cylinders": [c.as_dict() for c in cylinders if isinstance(c, Cylinder)],
+        "objects": [c.as_dict() for c in cylinders if not isinstance(c, Cylinder)],
         "contacts": [dataclasses.asdict(contact) for contact in result.contacts],
         "contact_links": list(result.contact_links),
         "joint_contacts": joint_contacts(result.contacts),
@@ -387,6 +405,11 @@ def equilibrium(args: argparse.Namespace) -> dict:
     """The equilibrium a finger closing on fixed cylinders reaches (tendon ramped from 0)."""
     if args.friction == "cone":
         return _coulomb_closing(args)
+    if args.object is not None:
+        if args.mu:
+            raise InputError("--object with friction needs --friction cone (the fixed ratio's equilibrium solver "
+                             "takes cylinders)")
+        return _coulomb_closing(args)   # frictionless: the contact solver's rest state is the equilibrium
     finger = load_finger(args.model)
     cylinders = _cylinders(args, required="equilibrium")
     _check_reach(finger, cylinders)
@@ -420,19 +443,21 @@ def _coulomb_closing(args: argparse.Namespace) -> dict:
     _check_reach(load_finger(args.model), cylinders)
     solver = QuasistaticSolver(cylinders, parameters, model=args.model)
     result = solver.close(args.tendon)
-    check = check_rest_state(result, solver.cylinders, solver.finger)
+    # The exact check's geometry is the finger plane's cylinders.
+    check = check_rest_state(result, solver.cylinders, solver.finger) \
+        if all(isinstance(c, Cylinder) for c in solver.cylinders) else None
     return {
         **_rest_state(result, solver.cylinders),
         "max_penetration_m": result.max_penetration_m,
         "max_contact_gap_m": result.max_contact_gap_m,
         "solver": f"quasi-static convex program per step ({parameters.solver}), {result.steps} ramp steps",
         **result.convergence_dict(),
-        "friction": "coulomb",
+        "friction": "coulomb" if parameters.mu > 0 else "none",
         "mu": parameters.mu,
         "eta_m": parameters.eta_m,
         "gravity": parameters.gravity,
-        "coulomb_check": check.as_dict(),
-        "largest_violation": check.largest_violation,
+        "coulomb_check": check.as_dict() if check else None,
+        "largest_violation": check.largest_violation if check else None,
         "history": [{"tendon_N": step.tendon_N, "step_rad": step.step_rad,
                      "contacts": [{key: c.as_dict()[key] for key in ("link", "object", "mode", "normal_force_N",
                                                                      "tangential_force_N")}

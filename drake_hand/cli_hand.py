@@ -9,6 +9,8 @@ from __future__ import annotations
 import argparse
 import dataclasses
 
+from pydrake.math import RigidTransform
+
 from drake_hand.cli_base import Command, _add_engine, _executor, _floats, _write_folder, describe_finger
 from drake_hand.errors import InputError
 from drake_hand.physics.hand_model import (
@@ -19,6 +21,7 @@ from drake_hand.physics.hand_model import (
     load_hand_plant,
     set_digit_positions,
 )
+from drake_hand.physics import shapes
 from drake_hand.physics.objects import GraspCylinder, held_limit_m
 
 
@@ -86,11 +89,18 @@ def _vector3(text: str) -> list[float]:
     return values
 
 
-def _cylinder(args: argparse.Namespace, hand: Hand) -> GraspCylinder:
+def _cylinder(args: argparse.Namespace, hand: Hand):
     """The cylinder of ``--diameter``, ``--center``, ``--axis``, ``--length``, ``--mass``; the
     default centre is `default_cylinder`'s (in front of the palm, the fingers and thumb wrap it)."""
+    from drake_hand.physics.contact_solver import grasp_size_m
     from drake_hand.physics.hand_quasistatic import default_cylinder
 
+    if getattr(args, "object", None) is not None:
+        # Another shape: its z along --axis, by default where a cylinder of its size would sit.
+        shape = shapes.parse_object(args.object)
+        center = tuple(args.center) if args.center is not None else default_cylinder(
+            hand, 2 * grasp_size_m(shape), length_m=args.length, mass_kg=args.mass).center_m
+        return shapes.GraspObject(shape, RigidTransform(shapes.axis_rotation(args.axis), list(center)), args.mass)
     if args.center is None:
         placed = default_cylinder(hand, args.diameter, length_m=args.length, mass_kg=args.mass)
         center = placed.center_m
@@ -110,6 +120,10 @@ def _grasp_arguments(parser: argparse.ArgumentParser, checks: bool = True) -> No
     parser.add_argument("--axis", type=_vector3, default=[0.0, 1.0, 0.0], metavar="AX,AY,AZ",
                         help="its axis in the palm frame (default 0,1,0: across the palm)")
     parser.add_argument("--length", type=float, default=0.15, help="cylinder length in m (default 0.15)")
+    parser.add_argument("--object", default=None, metavar="KIND,SIZES",
+                        help="grasp another shape instead of the cylinder (its z along --axis): sphere,D | "
+                             "box,X,Y,Z | capsule,D,L | cylinder,D[,L] | mesh,PATH[,SCALE] (e.g. "
+                             "package://drake_hand/objects/bottle.obj); sizes in m")
     parser.add_argument("--free", action="store_true",
                         help="a free object under gravity (placed, the hand closes, released); default: held fixed")
     parser.add_argument("--mass", type=float, default=0.2, help="the free object's mass in kg (default 0.2)")
@@ -139,7 +153,15 @@ def hand_grasp(args: argparse.Namespace) -> dict:
 
     hand = load_hand(args.model)
     cylinder = _cylinder(args, hand)
-    args.held_displacement = held_limit_m(cylinder, args.held_displacement)
+    if isinstance(cylinder, GraspCylinder):
+        args.held_displacement = held_limit_m(cylinder, args.held_displacement)
+    else:
+        from drake_hand.physics.contact_solver import grasp_size_m
+
+        args.held_displacement = args.held_displacement or grasp_size_m(cylinder.shape)
+        if args.simulate or args.resist or args.out:
+            raise InputError("--simulate, --resist and --out take the cylinder (--diameter) for now; "
+                             "--object runs the quasi-static grasp")
     parameters = HandQuasistaticParameters(mu=args.mu, held_displacement_m=args.held_displacement)
     if args.resist and not args.free:
         raise InputError("--resist pushes a free object: add --free")

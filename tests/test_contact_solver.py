@@ -12,8 +12,10 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 import yaml
+from pydrake.math import RigidTransform
 
 from drake_hand.cli import main
+from drake_hand.physics import shapes
 from drake_hand.physics.model import resolve_model_path
 from drake_hand.physics.objects import Cylinder
 from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSolver
@@ -87,3 +89,57 @@ def test_equilibrium_command_lists_the_joints_at_a_limit(soft_dip, capsys):
     assert payload["at_limit"] == [7]
     assert payload["limit_torque_Nm"]["7"] < 0  # the stop pushes the tip back (extension)
     assert payload["converged"] is True and payload["error_estimate_N"] is not None
+
+
+# -- objects of any shape ----------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("shape, center", [
+    (shapes.Sphere(0.03), (0.03, 0.0345)),            # three contacts, one per phalanx
+    (shapes.Box((0.05, 0.05, 0.05)), (0.035, 0.0295)),  # the middle phalanx on the box's corner
+    (shapes.Capsule(0.025, 0.05), (0.03, 0.03)),      # two contacts on the capsule's side
+])
+def test_closing_on_shapes_agrees_with_sap(shape, center):
+    """Frictionless (unique rest state): the contact solver's closed-form distances against SAP's own
+    geometry (its sphere-capsule distance is exact; box and capsule are GJK, ~1e-7 m near contact)."""
+    obj = shapes.GraspObject(shape, RigidTransform([*center, 0.0]), 0.2)
+    dut = QuasistaticSolver([obj], QuasistaticParameters(mu=0.0)).close(TENDON_N)
+    simulated = simulate([obj], TENDON_N, mu=0.0)
+    assert simulated.settled
+    assert simulated.contact_links == dut.contact_links
+    # SAP's compliance leaves ~1e-4 N and ~1e-5 rad (measured 4e-4 N, 2e-5 rad).
+    np.testing.assert_allclose(list(simulated.forces_by_link().values()), list(dut.forces_by_link().values()),
+                               atol=2e-3)
+    np.testing.assert_allclose(simulated.q_rad, dut.q_rad, atol=1e-3)
+    assert dut.residual_Nm < 1e-8
+
+
+def test_hand_holds_a_free_mesh_object():
+    """The shipped bottle's hull (convex OBJ) at 0.2 kg, released in the hand: held, its weight balanced
+    by the contact forces recomputed here from the reported contacts. (Full, 0.51 kg, it slips out at
+    10 N per digit from this placement.)"""
+    from drake_hand.physics.hand_model import GLASS_GRAVITY_P_m_per_s2, load_hand
+    from drake_hand.physics.hand_quasistatic import HandGraspSolver, default_cylinder
+
+    hand = load_hand()
+    shipped = shapes.shipped_object("bottle", RigidTransform())
+    bottle = shapes.GraspObject(shipped.shape, RigidTransform(shapes.axis_rotation((0.0, 1.0, 0.0)),
+                                                              list(default_cylinder(hand, 0.065).center_m)), 0.2)
+    dut = HandGraspSolver(bottle, free=True).grasp(10.0)
+    assert dut.held and dut.object_at_rest.shape == bottle.shape
+    total = sum(c.force_N for c in dut.contacts) + bottle.mass_kg * np.asarray(GLASS_GRAVITY_P_m_per_s2)
+    assert np.linalg.norm(total) < 1e-5
+    assert len([d for d, links in dut.contact_links.items() if d != "palm" and links]) >= 3
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--object", "blob,1", "--center", "0.03,0.03"], "unknown shape"),
+    (["--object", "sphere,60", "--center", "0.03,0.0345"], "60 mm is 0.06"),
+    (["--object", "sphere,0.06"], "needs --center"),
+    (["--object", "sphere,0.06", "--center", "0.03,0.01"], "overlaps the straight"),
+    (["--object", "mesh,/nonexistent.obj", "--center", "0.03,0.05"], "mesh"),
+])
+def test_object_mistakes_exit_2(capsys, argv, message):
+    assert main(["equilibrium", *argv]) == 2
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1

@@ -49,9 +49,11 @@ from drake_hand.physics.contact_solver import (
     RestState,
     SolverObject,
     joint_limits,
+    solver_object,
 )
 from drake_hand.physics.coulomb import CoulombCheck, check_coulomb
-from drake_hand.physics.distance import capsules_cylinder
+from drake_hand.physics import shapes
+from drake_hand.physics.distance import capsules_cylinder, capsules_object_distances
 from drake_hand.physics.model import DEFAULT_MODEL, Finger, check_tendon_N, load_plant
 from drake_hand.physics.objects import Cylinder, validate_cylinders
 
@@ -190,7 +192,8 @@ class QuasistaticSolver:
     Builds the finger's plant and the program once; `close` runs one closing.
 
     Args:
-        cylinders: the fixed objects; validated against the open finger and the palm.
+        cylinders: the fixed objects: cylinders of the finger plane (`objects.Cylinder`) or objects of
+            any shape (`shapes.GraspObject`, finger base frame); validated against the open finger.
         parameters: friction, ramp, drive and tolerances.
         model: the finger's SDF.
         from_open_finger: the objects must clear the straight finger (the closing starts open);
@@ -206,21 +209,48 @@ class QuasistaticSolver:
         self.finger: Finger = finger
         self.plant = mechanism.plant
         self._open_finger = from_open_finger
-        self.cylinders = validate_cylinders(finger, cylinders, open_finger=from_open_finger)
-        self._core = ContactSolver(mechanism, [planar_cylinder(c, i) for i, c in enumerate(self.cylinders)],
-                                   parameters)
+        self.cylinders = self._validated(cylinders)
+        self._core = ContactSolver(mechanism, self._solver_objects(self.cylinders), parameters)
 
     @property
     def trust_rad(self) -> float:
         return self._core.trust_rad
 
-    def move_objects(self, cylinders: Sequence[Cylinder]) -> None:
-        """Replaces the cylinders (as many as before) without rebuilding the plant (placement maps)."""
-        cylinders = validate_cylinders(self.finger, cylinders, open_finger=self._open_finger)
-        if len(cylinders) != len(self.cylinders):
-            raise InputError(f"move_objects needs {len(self.cylinders)} cylinders, got {len(cylinders)}")
-        self._core.set_objects([planar_cylinder(c, i) for i, c in enumerate(cylinders)])
-        self.cylinders = cylinders
+    def _validated(self, objects: Sequence[Cylinder | shapes.GraspObject]) -> tuple:
+        """Cylinders of the finger plane checked against the palm and (from open) the straight finger;
+        objects of any other shape (`shapes.GraspObject`, finger base frame) against the straight finger."""
+        cylinders = [o for o in objects if not isinstance(o, shapes.GraspObject)]
+        checked = iter(validate_cylinders(self.finger, cylinders, open_finger=self._open_finger))
+        objects = tuple(o if isinstance(o, shapes.GraspObject) else next(checked) for o in objects)
+        if self._open_finger:
+            plant, finger = self.plant, self.finger
+            context = plant.CreateDefaultContext()
+            poses = [plant.EvalBodyPoseInWorld(context, plant.GetBodyByName(name)) for name in finger.link_names]
+            A = np.array([X.translation() for X in poses])
+            B = A + np.array([length * X.rotation().matrix()[:, 0] for length, X in zip(finger.link_lengths_m, poses)])
+            for index, obj in enumerate(objects):
+                if isinstance(obj, shapes.GraspObject):
+                    try:
+                        gap = float(np.min(capsules_object_distances(A, B, finger.contact_surface_offset_m, obj).distance_m))
+                    except InputError:
+                        gap = -1.0
+                    if gap < 0:
+                        raise InputError(f"object {index + 1} ({obj.kind} at {tuple(float(v) for v in obj.p_WO)}) "
+                                         "overlaps the straight (open) finger: place it on the palm side (y > 0)")
+        return objects
+
+    @staticmethod
+    def _solver_objects(objects) -> list[SolverObject]:
+        return [solver_object(o, name=f"object {i + 1} ({o.kind})") if isinstance(o, shapes.GraspObject)
+                else planar_cylinder(o, i) for i, o in enumerate(objects)]
+
+    def move_objects(self, cylinders: Sequence[Cylinder | shapes.GraspObject]) -> None:
+        """Replaces the objects (as many as before) without rebuilding the plant (placement maps)."""
+        objects = self._validated(cylinders)
+        if len(objects) != len(self.cylinders):
+            raise InputError(f"move_objects needs {len(self.cylinders)} objects, got {len(objects)}")
+        self._core.set_objects(self._solver_objects(objects))
+        self.cylinders = objects
 
     def close(self, target: float, *, start: float = 0.0, q_start: np.ndarray | None = None) -> QuasistaticResult:
         """Drives the closing from ``start`` to ``target`` (tension in N, or excursion in m) until at rest."""

@@ -1159,13 +1159,17 @@ def build_scene(
     with it; ``options`` go to `build_simulation` (``contact_approximation``, ...).
     """
     finger = load_finger(model)
-    cylinders = validate_cylinders(finger, cylinders)
+    # Cylinders of the finger plane are checked against the palm and the open finger; other objects
+    # (`shapes.GraspObject`) as they are (the quasi-static solver checks them against the open finger).
+    planar = iter(validate_cylinders(finger, [c for c in cylinders if isinstance(c, Cylinder)]))
+    cylinders = [next(planar) if isinstance(c, Cylinder) else c for c in cylinders]
     if not (isinstance(max_time_s, (int, float)) and 0 <= ramp_time_s < max_time_s < math.inf):
         raise InputError("need ramp time >= 0 and a finite max time > ramp time")
     if time_step_s is None:
         friction = mu if mu is not None else sdf_friction(model)
         time_step_s = FRICTION_TIME_STEP_s if friction and friction > 0 else DEFAULT_TIME_STEP_s
-    objects = [dataclasses.replace(scene_object(c), name=f"cylinder_{i}") for i, c in enumerate(cylinders)]
+    objects = [dataclasses.replace(scene_object(c), name=f"cylinder_{i}" if isinstance(c, Cylinder) else f"object_{i}")
+               for i, c in enumerate(cylinders)]
     return build_simulation(
         finger_model(model), objects, {"finger": tendon_N},
         gravity_m_per_s2=GRAVITY_IN_PLANE_m_per_s2 if gravity else (0.0, 0.0, 0.0), mu=mu,

@@ -44,6 +44,7 @@ from drake_hand.physics.hand_quasistatic import (
     HandQuasistaticParameters,
 )
 from drake_hand.physics.model import check_tendon_N
+from drake_hand.physics.contact_solver import grasp_size_m
 from drake_hand.physics.objects import GraspCylinder, held_limit_m
 from drake_hand.studies.executor import Executor, LocalPool, run_all, worker_cache
 
@@ -112,7 +113,10 @@ def grasp_quality_of(result: HandGraspResult, *, contact_stiffness_N_per_m: floa
     """`quality_of` the loaded contacts of a quasi-static grasp, with its hand Jacobian and joint stiffness."""
     loaded = [index for index, c in enumerate(result.contacts) if c.normal_force_N > 0]
     rows = np.concatenate([np.arange(3 * i, 3 * i + 3) for i in loaded]) if loaded else np.zeros(0, dtype=int)
-    return quality_of(result.contacts, result.object_center_m, result.cylinder.radius_m, result.parameters.mu,
+    # Torques over the object's size (a cylinder's radius; `contact_solver.grasp_size_m` for other shapes).
+    cylinder = result.cylinder
+    size_m = cylinder.radius_m if isinstance(cylinder, GraspCylinder) else grasp_size_m(cylinder.shape)
+    return quality_of(result.contacts, result.object_center_m, size_m, result.parameters.mu,
                       hand_jacobian=result.hand_jacobian[rows], joint_stiffness=result.joint_stiffness,
                       edges=result.parameters.cone_edges, contact_stiffness_N_per_m=contact_stiffness_N_per_m)
 
@@ -134,6 +138,7 @@ def grasp_answer(result: HandGraspResult, quality: dict | None = None) -> dict:
         "grasp_stiffness": quality["grasp_stiffness"],
         "stiffness": quality["stiffness"],
         "cylinder": result.cylinder.as_dict(),
+        "object": result.object_at_rest.as_dict() if result.object_at_rest is not None else None,
         "free": result.free,
         "mu": result.parameters.mu,
         "cone_edges": result.parameters.cone_edges,
