@@ -231,7 +231,7 @@ def test_moved_objects_close_like_new_ones(cases):
     _, fresh = closing(cases[2], mu=0.5)
     assert moved.contact_links == fresh.contact_links
     np.testing.assert_allclose(moved.q_rad, fresh.q_rad, atol=1e-12)  # the same programs, to round-off
-    with pytest.raises(InputError, match="needs 1 cylinders"):
+    with pytest.raises(InputError, match="needs 1 objects"):
         dut.move_objects(cases[1] + cases[2])
 
 
