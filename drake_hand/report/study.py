@@ -208,7 +208,8 @@ def _study_parts(finger: Finger, out: Path, settings: StudySettings, executor: E
     stiff_regions = all_regions(stiff, tensions=settings.tensions_N, resolution=settings.resolution,
                                 planes=("pip-dip",))
     stiff_summary = summarize(reduction_check(stiff, stiff_regions, per_region=settings.samples_per_region,
-                                              executor=executor, progress=progress))
+                                              executor=executor, progress=progress,
+                                              label=f"reduction check, PRB joints x{settings.prb_stiffening:g}"))
     write_json_atomic(out / "reduction_check.json", {
         "summary": verdict_summary, "stiff_prb_summary": stiff_summary,
         "samples": [dataclasses.asdict(v) for v in verdicts]})

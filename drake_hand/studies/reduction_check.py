@@ -139,10 +139,11 @@ def _run_sample(finger: Finger, sample: tuple) -> Verdict:
 
 def reduction_check(finger: Finger, regions: list[Region], *, per_region: int = 6, seed: int = 0,
                     executor: Executor | None = None, workers: int | None = None, progress: bool = True,
-                    friction: str = "fixed", mu: float = 0.0, eta_m: float = 0.0) -> list[Verdict]:
+                    friction: str = "fixed", mu: float = 0.0, eta_m: float = 0.0,
+                    label: str = "reduction check") -> list[Verdict]:
     """Verdicts at sample points of every (set, tension, plane), in the order of the samples, on
     ``executor`` (`drake_hand.studies.executor`; default: the local pool of ``workers`` processes)
-    (the truth with ``friction``, ``mu`` and ``eta_m`` as `true_verdict`)."""
+    (the truth with ``friction``, ``mu`` and ``eta_m`` as `true_verdict`); ``label`` names its progress lines."""
     coulomb_parameters(friction, mu, eta_m)
     options = {"friction": friction, "mu": float(mu), "eta_m": float(eta_m)}
     by_key: dict = {}
@@ -152,7 +153,7 @@ def reduction_check(finger: Finger, regions: list[Region], *, per_region: int = 
               if {"elastic", "contact"} <= set(value)}
     payloads = [(tuple(contacts), float(tendon), plane, [float(v) for v in q], [float(v) for v in at], options)
                 for contacts, tendon, plane, q, at in sample_points(finger, paired, per_region, seed)]
-    return run_all(executor or LocalPool(workers), _run_sample, finger, payloads, description="reduction check",
+    return run_all(executor or LocalPool(workers), _run_sample, finger, payloads, description=label,
                    unit="sample", progress=progress)
 
 
