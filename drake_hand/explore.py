@@ -7,7 +7,9 @@ the contact forces as arrows (20 mm per N, red pressing), with sliders for
 * the friction coefficient μ (0: frictionless),
 * the cylinder's diameter D [mm], its centre x [mm] along the straight finger and its height
   h [mm] (of its lowest point above the straight finger's palmar surface, as in the placement
-  maps: y = d + h + D/2).
+  maps: y = d + h + D/2),
+* a target contact set: 0 none, 1..8 the article's three-contact sets {a, b, 7} (`TARGET_SETS`);
+  the object turns green when the closing presses exactly that set, and the log says so.
 
 On each change (`Explorer.update`) the quasi-static closing (`drake_hand.physics.quasistatic`:
 the tendon ramped from 0, one convex program per step, Coulomb friction |f_t| <= μ f) is solved
@@ -42,6 +44,9 @@ from drake_hand.viz.recording import FORCES_PATH, frame_camera, show_arrows
 OBJECT_PATH = "/explore/object"
 OBJECT_COLOR = Rgba(0.9, 0.75, 0.3, 0.6)
 INVALID_COLOR = Rgba(0.9, 0.2, 0.2, 0.6)
+REACHED_COLOR = Rgba(0.3, 0.8, 0.35, 0.6)
+# The target slider's sets: the article's {a, b, 7}, a in 1..4, b in 5..6.
+TARGET_SETS = tuple((a, b, 7) for a in range(1, 5) for b in (5, 6))
 OBJECT_LENGTH_m = 0.03  # drawn along z, the cylinder's axis (normal to the finger plane)
 ARROW_SLOTS = 7  # at most one contact per link
 
@@ -63,6 +68,7 @@ SLIDERS = {
     "diameter_mm": Slider("diameter D [mm]", 10.0, 100.0, 1.0, 60.0),
     "x_mm": Slider("centre x [mm]", -10.0, 90.0, 0.5, 30.0),
     "height_mm": Slider("height h [mm]", 0.0, 40.0, 0.5, 0.5),
+    "target": Slider("target set (0 none, 1-8)", 0, len(TARGET_SETS), 1, 0),
 }
 
 
@@ -74,6 +80,20 @@ class Shown:
     q_rad: np.ndarray
     contacts: tuple
     error: str = ""
+
+    @property
+    def target(self) -> tuple[int, ...] | None:
+        index = int(round(self.values["target"]))
+        return TARGET_SETS[index - 1] if index > 0 else None
+
+    @property
+    def pressed(self) -> tuple[int, ...]:
+        """The links pressed (a contact at a joint presses both)."""
+        return tuple(sorted({link for c in self.contacts if c.normal_force_N > 0 for link in c.links}))
+
+    @property
+    def target_reached(self) -> bool | None:
+        return None if self.target is None else self.pressed == self.target
 
 
 class Explorer:
@@ -107,7 +127,7 @@ class Explorer:
         """The sliders' values, in SI units (``tendon_N``, ``mu``, ``diameter_m``, ``x_m``, ``height_m``)."""
         raw = {key: float(self.meshcat.GetSliderValue(slider.name)) for key, slider in SLIDERS.items()}
         return {"tendon_N": raw["tendon_N"], "mu": raw["mu"], "diameter_m": 1e-3 * raw["diameter_mm"],
-                "x_m": 1e-3 * raw["x_mm"], "height_m": 1e-3 * raw["height_mm"]}
+                "x_m": 1e-3 * raw["x_mm"], "height_m": 1e-3 * raw["height_mm"], "target": raw["target"]}
 
     def cylinder(self, values: dict) -> Cylinder:
         lift = float(np.max(self.finger.contact_surface_offset_m))
@@ -148,7 +168,7 @@ class Explorer:
     def _publish(self, cylinder: Cylinder) -> None:
         shown = self.shown
         self._publish_finger(shown.q_rad)
-        color = INVALID_COLOR if shown.error else OBJECT_COLOR
+        color = INVALID_COLOR if shown.error else REACHED_COLOR if shown.target_reached else OBJECT_COLOR
         self.meshcat.SetObject(OBJECT_PATH, CylinderShape(cylinder.radius_m, OBJECT_LENGTH_m), color)
         self.meshcat.SetTransform(OBJECT_PATH, RigidTransform([*cylinder.center_m, 0.0]))
         arrows = rest_arrows([cylinder], shown.contacts, with_friction=shown.values["mu"] > 0)
@@ -161,7 +181,9 @@ class Explorer:
         else:
             forces = ", ".join(f"{c.link}: {c.normal_force_N:.3f} N" for c in shown.contacts) or "no contact"
             links = contact_label(sorted({c.link for c in shown.contacts}))
-            self.log(f"explore: {where}: contacts {links} ({forces})")
+            target = "" if shown.target is None else (
+                f"; target {contact_label(shown.target)} {'reached' if shown.target_reached else 'not reached'}")
+            self.log(f"explore: {where}: contacts {links} ({forces}){target}")
 
     def run(self, duration_s: float | None = None, period_s: float = 0.1) -> dict:
         """Serves until Ctrl-C (or ``duration_s``), re-solving on every slider change."""

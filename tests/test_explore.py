@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from drake_hand.cli import main
-from drake_hand.explore import OBJECT_PATH, SLIDERS, Explorer
+from drake_hand.explore import OBJECT_PATH, SLIDERS, TARGET_SETS, Explorer
 from drake_hand.physics.objects import Cylinder
 from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSolver
 from drake_hand.viz.recording import FORCES_PATH, start_meshcat
@@ -111,3 +111,17 @@ def test_the_live_page_renders_the_scene(explorer, tmp_path):
     # some pixels are clearly yellow (red and green well above blue).
     yellow = (pixels[..., 0] - pixels[..., 2] > 0.25) & (pixels[..., 1] - pixels[..., 2] > 0.15)
     assert yellow.mean() > 0.01
+
+
+def test_the_target_set_slider_says_whether_the_closing_presses_it(explorer):
+    """The default placement (D 60 mm at x 30 mm, h 0.5 mm, T 5 N) presses {3, 5, 7}, the sixth target."""
+    meshcat = explorer.meshcat
+    for name, value in (("tendon_N", 5.0), ("mu", 0.0), ("diameter_mm", 60.0), ("x_mm", 30.0), ("height_mm", 0.5)):
+        meshcat.SetSliderValue(SLIDERS[name].name, value)
+    meshcat.SetSliderValue(SLIDERS["target"].name, TARGET_SETS.index((3, 5, 7)) + 1)
+    explorer.update()
+    assert explorer.shown.pressed == (3, 5, 7) and explorer.shown.target_reached
+    assert explorer.lines[-1].endswith("target {3,5,7} reached")
+    meshcat.SetSliderValue(SLIDERS["target"].name, TARGET_SETS.index((2, 6, 7)) + 1)
+    explorer.update()
+    assert explorer.shown.target_reached is False and explorer.lines[-1].endswith("not reached")
