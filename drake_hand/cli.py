@@ -35,6 +35,7 @@ from drake_hand.cli_base import (
     describe_finger,
     register,
 )
+from drake_hand.cli_fem import FEM_COMMANDS
 from drake_hand.cli_hand import HAND_COMMANDS
 from drake_hand.errors import DrakeHandError, InputError
 from drake_hand.output import contact_label, human_parameter, write_csv_atomic
@@ -983,6 +984,8 @@ register(Command("explore", "a live Meshcat viewer with sliders (tendon, mu, obj
 
 register(Command("hand", "the whole hand: describe, grasp a cylinder, plan its placement, record",
                  run=None, subcommands=HAND_COMMANDS))
+register(Command("fem", "soft segments in FEM: the PRB fit of one segment, the finger closing", run=None,
+                 subcommands=FEM_COMMANDS))
 
 
 # -- main ---------------------------------------------------------------------------------------

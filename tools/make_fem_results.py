@@ -1,0 +1,91 @@
+"""Regenerate the cached FEM results the study reads (models/fem/*.json).
+
+FEM runs take minutes on two cores, so the study does not run them: this tool does, once,
+and the JSON files are committed. Each file holds its inputs (segment, loads, resolutions,
+time step) beside its results.
+
+    python tools/make_fem_results.py                 # rewrite every cached result (~10-20 min)
+    python tools/make_fem_results.py --only segment_force
+    python tools/make_fem_results.py --check         # recompute and compare; exit 1 if they differ
+
+``--check`` recomputes (the same minutes) and compares every number with the cached one to a
+relative 1e-6 (the runs are deterministic), wall times excepted.
+"""
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+from drake_hand.errors import DrakeHandError
+from drake_hand.fem.materials import FEM_POISSON_RATIO
+from drake_hand.fem.segment import Segment
+from drake_hand.fem.study import model_chain, segment_study
+from drake_hand.output import write_json_atomic
+from drake_hand.physics.model import DEFAULT_MODEL, models_directory
+
+FOLDER = models_directory() / "fem"
+SEGMENT_RESOLUTIONS = {"force": (2, 3, 4, 6), "moment": (2, 3, 4)}
+
+
+def proximal_segment_study(load: str) -> dict:
+    chain = model_chain(DEFAULT_MODEL, "proximal")
+    beam = chain["beam"]
+    segment = Segment(length_m=chain["length_m"], thickness_m=beam["thickness_m"], width_m=beam["width_m"],
+                      youngs_modulus_Pa=beam["youngs_modulus_Pa"], poisson_ratio=FEM_POISSON_RATIO)
+    return {"model": DEFAULT_MODEL,
+            **segment_study(segment, load=load, levels=6, resolutions=SEGMENT_RESOLUTIONS[load], chain=chain)}
+
+
+RESULTS = {
+    "segment_force": lambda: proximal_segment_study("force"),
+    "segment_moment": lambda: proximal_segment_study("moment"),
+}
+
+
+def differences(cached, fresh, path="") -> list[str]:
+    """Where two results differ (numbers to a relative 1e-6; wall times ignored)."""
+    if isinstance(cached, dict) and isinstance(fresh, dict):
+        if cached.keys() != fresh.keys():
+            return [f"{path}: keys {sorted(set(cached) ^ set(fresh))}"]
+        return [d for key in cached if key != "wall_time_s" for d in differences(cached[key], fresh[key], f"{path}.{key}")]
+    if isinstance(cached, list) and isinstance(fresh, list):
+        if len(cached) != len(fresh):
+            return [f"{path}: {len(cached)} items cached, {len(fresh)} now"]
+        return [d for i, (a, b) in enumerate(zip(cached, fresh)) for d in differences(a, b, f"{path}[{i}]")]
+    if isinstance(cached, float) or isinstance(fresh, float):
+        if not math.isclose(float(cached), float(fresh), rel_tol=1e-6, abs_tol=1e-12):
+            return [f"{path}: {cached} cached, {fresh} now"]
+        return []
+    return [] if cached == fresh else [f"{path}: {cached!r} cached, {fresh!r} now"]
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--only", choices=sorted(RESULTS), action="append", help="regenerate only this result")
+    parser.add_argument("--check", action="store_true", help="write nothing; exit 1 if a cached result differs")
+    args = parser.parse_args(argv)
+    stale = []
+    try:
+        for name in args.only or RESULTS:
+            fresh = json.loads(json.dumps(RESULTS[name]()))
+            path = FOLDER / f"{name}.json"
+            if args.check:
+                cached = json.loads(path.read_text()) if path.exists() else None
+                found = ["missing"] if cached is None else differences(cached, fresh)
+                if found:
+                    stale.append(f"{path.name}: " + "; ".join(found[:5]))
+            else:
+                write_json_atomic(path, fresh)
+                print(f"wrote {path}")
+    except DrakeHandError as error:
+        print(f"make_fem_results: error: {error}", file=sys.stderr)
+        return 2
+    for line in stale:
+        print(f"stale: {line}", file=sys.stderr)
+    return 1 if stale else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
