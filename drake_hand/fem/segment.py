@@ -11,7 +11,12 @@ is off.
 
 Statics from dynamics. Each load level is held until the tip stops moving,
 
-    |p_tip(t_k) - p_tip(t_{k-1})| <= STEADY_TOLERANCE * L   for STEADY_STEPS steps,           (1)
+    |mean_W(p_tip)_k - mean_W(p_tip)_{k-1}| <= 2e-6 L + 2e-4 |p_tip - (L, 0)|,                  (1)
+
+the means over successive windows of W = 10 steps (at a large deflection the linearised
+implicit step leaves the tip jittering by ~0.05 % of its deflection about its rest; the
+window mean is the rest state, the largest distance from it in the last window its
+``jitter_m``),
 
 with mass-proportional damping near critical for the first bending mode,
 alpha = 2 omega_1, omega_1 = 1.875^2 sqrt(E I / (rho A L^4)) (Euler-Bernoulli),          (2)
@@ -64,12 +69,13 @@ from drake_hand.fem.prb import LOADS
 # Large enough for few steps, small enough that the linearised implicit step of a large deflection
 # settles (at 10 ms a 20 deg tip rotation keeps jumping between states 2 % apart; at 2.5 ms it rests).
 TIME_STEP_s = 0.0025
-STEADY_TOLERANCE = 5e-6
-STEADY_STEPS = 3
+STEADY_WINDOW = 10
+STEADY_TOLERANCE = 2e-6
+STEADY_RELATIVE_TOLERANCE = 2e-4
 # Stiffness-proportional damping beta (Eq. (2b)): Drake's FEM time stepping does not damp the
 # stiff modes numerically, and without it the tip rings at the step frequency.
 STIFFNESS_DAMPING_s = 0.3 * TIME_STEP_s
-MAX_STEPS_PER_LEVEL = 400
+MAX_WINDOWS_PER_LEVEL = 150
 DEFAULT_RESOLUTION = 4
 # The cap: a fifth of the segment's mass, a thin plate on the distal face (its mass moves the rest
 # state by ~0.1 % through SAP's regularised fixed constraint: 0.05 -> 1 changes the tip by 0.14 %).
@@ -147,17 +153,18 @@ def deformable_config(segment: Segment, damping_per_s: float) -> DeformableBodyC
 @dataclasses.dataclass(frozen=True)
 class TipState:
     """The segment at rest under one load: ``load`` (N or N m), tip point ``tip_m`` = (a, b) in S,
-    ``tip_angle_rad`` theta_0 and the simulated time it took to settle."""
+    ``tip_angle_rad`` theta_0, the simulated time it took to settle and the tip's jitter about its rest."""
 
     load: float
     tip_m: tuple[float, float]
     tip_angle_rad: float
     settle_time_s: float
+    jitter_m: float = 0.0
 
     def as_dict(self, load: str) -> dict:
         return {"force_N" if load == "force" else "moment_Nm": self.load, "tip_x_m": self.tip_m[0],
                 "tip_y_m": self.tip_m[1], "tip_deflection_m": self.tip_m[1], "tip_angle_rad": self.tip_angle_rad,
-                "settle_time_s": self.settle_time_s}
+                "settle_time_s": self.settle_time_s, "jitter_m": self.jitter_m}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -252,22 +259,29 @@ class _Scene:
         return p_tip, math.atan2(-d[0], d[1])
 
     def settle(self, value: float, load: str) -> TipState:
-        """Eq. (1): hold the load until the tip rests."""
+        """Eq. (1): hold the load until the window means of the tip agree."""
         self._apply(value, load)
         start = self.simulator.get_context().get_time()
-        previous, _ = self.tip()
-        steady = 0
-        for _ in range(MAX_STEPS_PER_LEVEL):
-            self.simulator.AdvanceTo(self.simulator.get_context().get_time() + TIME_STEP_s)
-            p_tip, angle = self.tip()
-            if not np.all(np.isfinite(p_tip)):
-                raise SolverError(f"the FEM segment diverged under a tip {load} of {value:g}; use a smaller load "
-                                  "or a finer mesh")
-            steady = steady + 1 if np.linalg.norm(p_tip - previous) <= STEADY_TOLERANCE * self.segment.length_m \
-                else 0
-            previous = p_tip
-            if steady >= STEADY_STEPS:
-                return TipState(value, (float(p_tip[0]), float(p_tip[1])), float(angle),
-                                self.simulator.get_context().get_time() - start)
-        raise SolverError(f"the FEM segment did not come to rest within {MAX_STEPS_PER_LEVEL * TIME_STEP_s:g} s "
-                          f"under a tip {load} of {value:g}")
+        previous = None
+        L = self.segment.length_m
+        for _ in range(MAX_WINDOWS_PER_LEVEL):
+            window = []
+            for _ in range(STEADY_WINDOW):
+                self.simulator.AdvanceTo(self.simulator.get_context().get_time() + TIME_STEP_s)
+                p_tip, angle = self.tip()
+                if not np.all(np.isfinite(p_tip)):
+                    raise SolverError(f"the FEM segment diverged under a tip {load} of {value:g}; use a smaller "
+                                      "load or a finer mesh")
+                window.append((*p_tip, angle))
+            window = np.array(window)
+            mean = window.mean(axis=0)
+            deflection = math.hypot(mean[0] - L, mean[1])
+            if previous is not None and np.linalg.norm(mean[:2] - previous[:2]) <= (
+                    STEADY_TOLERANCE * L + STEADY_RELATIVE_TOLERANCE * deflection):
+                jitter = float(np.max(np.linalg.norm(window[:, :2] - mean[:2], axis=1)))
+                return TipState(value, (float(mean[0]), float(mean[1])), float(mean[2]),
+                                self.simulator.get_context().get_time() - start, jitter)
+            previous = mean
+        raise SolverError(f"the FEM segment did not come to rest within "
+                          f"{MAX_WINDOWS_PER_LEVEL * STEADY_WINDOW * TIME_STEP_s:g} s under a tip {load} of {value:g}; "
+                          "use a smaller load")
