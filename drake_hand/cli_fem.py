@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import argparse
 
-from drake_hand.cli_base import Command, _write_folder
+from drake_hand.cli_base import Command, _floats, _write_folder
 from drake_hand.errors import InputError
 from drake_hand.physics.model import DEFAULT_MODEL
 
@@ -98,5 +98,90 @@ def _show_segment(payload: dict) -> None:
 FEM_COMMANDS = (
     Command("segment", "one clamped soft segment bent in FEM; PRB gamma, K_Theta and the mesh convergence",
             fem_segment, arguments=_segment_arguments, show=_show_segment, outputs=(("out", "folder"),),
+            model_default=DEFAULT_MODEL),
+)
+
+
+def _closing_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--diameter", type=float, required=True, help="cylinder diameter in m")
+    parser.add_argument("--center", type=_floats, required=True, help="cylinder axis X,Y in the finger base frame, m")
+    parser.add_argument("--tendon", type=float, default=5.0, help="final tendon tension in N (default 5)")
+    parser.add_argument("--mu", type=float, default=0.0, help="friction coefficient (default 0)")
+    parser.add_argument("--tensions", type=_floats, default=[3.5, 4.0, 4.5],
+                        help="tensions below --tendon at which the state is reported too (default 3.5,4,4.5)")
+    parser.add_argument("--resolution", type=int, default=2,
+                        help="elements through the segments' thickness (default 2, coarse: see docs/fem.md)")
+    parser.add_argument("--out", default="out/fem_closing", help="output folder (default out/fem_closing)")
+    parser.add_argument("--record", default=None, metavar="HTML",
+                        help="also write a Meshcat recording (standalone HTML) of the closing to this file")
+
+
+def fem_closing(args: argparse.Namespace) -> dict:
+    """The finger with FEM proximal and middle segments closing on a fixed cylinder as the tendon ramps: per
+    phalanx the contact force, patch and segment deformation at first contact and at each tension, beside the PRB
+    finger's equilibrium at the same placement."""
+    from drake_hand.fem.mesh import box_divisions
+    from drake_hand.fem.study import closing_study, model_chain
+    from drake_hand.physics.objects import Cylinder
+    from drake_hand.viz.fem_plots import plot_closing
+
+    if len(args.center) != 2:
+        raise InputError(f"--center needs X,Y (two numbers in m), got {len(args.center)}")
+    for phalanx in ("proximal", "middle"):
+        chain = model_chain(args.model, phalanx)
+        box_divisions(chain["length_m"], chain["beam"]["thickness_m"], chain["beam"]["width_m"], args.resolution)
+    cylinder = Cylinder(args.diameter, (args.center[0], args.center[1]))
+    snapshots, scene = [], {}
+
+    def on_window(dut, tendon_N):
+        if args.record is not None:
+            scene.setdefault("dut", dut)
+            snapshots.append(dut.snapshot())
+
+    payload = closing_study(cylinder, args.tendon, model=args.model, mu=args.mu, resolution=args.resolution,
+                            tensions=args.tensions, on_window=on_window)
+    if args.record is not None:
+        payload["recording"] = write_closing_recording(args.record, payload, scene["dut"], snapshots)
+    return _write_folder(args.out, "fem_closing", payload, lambda path: plot_closing([payload], path))
+
+
+def write_closing_recording(path: str, payload: dict, dut, snapshots: list) -> str:
+    """The Meshcat recording of a closing run (`drake_hand.viz.fem_recording`)."""
+    from drake_hand.viz.fem_recording import record_fem_closing
+    from drake_hand.viz.recording import write_recording
+
+    cylinder = dut.cylinder
+    forces = "; ".join(f"{p['phalanx']} {p['normal_force_N']:.3f} N (PRB {p['prb_normal_force_N']:.3f})"
+                       for p in payload["phalanges"])
+    legend = [f"tendon ramped to {payload['tendon_N']:g} N in steps of 0.5 N, each held to rest; "
+              f"{len(snapshots)} snapshots", f"contact forces at {payload['tendon_N']:g} N: {forces}",
+              f"{payload['nodes']} FEM nodes, {payload['elements']} tetrahedra (coarse mesh, Drake SAP)"]
+    title = (f"drake-hand: the finger with FEM segments closing on a {1e3 * cylinder.diameter_m:g} mm cylinder")
+    page = record_fem_closing(snapshots, {name: d["mesh"] for name, d in dut.segments.items()}, dut.rigid_boxes,
+                              cylinder, title=title, legend=legend)
+    return write_recording(path, page)
+
+
+def _show_closing(payload: dict) -> None:
+    print(f"FEM finger ({payload['nodes']} nodes, {payload['elements']} tetrahedra) on a "
+          f"{1e3 * payload['cylinder']['diameter_m']:g} mm cylinder, T = {payload['tendon_N']:g} N, "
+          f"{payload['wall_time_s']:.0f} s")
+    onset = payload["onset"]
+    if onset is not None:
+        touching = ", ".join(p["phalanx"] for p in onset["phalanges"] if p["touching"])
+        print(f"first contact at T = {onset['tendon_N']:g} N on {touching}; bends "
+              + ", ".join(f"{k} {v['bend_rad']:.3f} rad" for k, v in onset["deformation"].items()))
+    print(f"{'phalanx':<9} {'FEM f [N]':>9} {'PRB f [N]':>9} {'diff [N]':>9} {'patch [mm]':>10}")
+    for entry in payload["phalanges"]:
+        patch = f"{1e3 * entry['patch_extent_m']:.1f}" if entry["touching"] else "-"
+        print(f"{entry['phalanx']:<9} {entry['normal_force_N']:>9.3f} {entry['prb_normal_force_N']:>9.3f} "
+              f"{entry['difference_N']:>9.3f} {patch:>10}")
+    files = [payload['plot']] + ([payload['recording']] if payload.get('recording') else [])
+    print(f"same phalanges touch: {payload['same_phalanges']}; files: {', '.join(files)}")
+
+
+FEM_COMMANDS = FEM_COMMANDS + (
+    Command("closing", "the finger with FEM segments closing on a cylinder, beside the PRB finger", fem_closing,
+            arguments=_closing_arguments, show=_show_closing, outputs=(("out", "folder"), ("record", "file")),
             model_default=DEFAULT_MODEL),
 )

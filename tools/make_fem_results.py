@@ -4,8 +4,8 @@ FEM runs take minutes on two cores, so the study does not run them: this tool do
 and the JSON files are committed. Each file holds its inputs (segment, loads, resolutions,
 time step) beside its results.
 
-    python tools/make_fem_results.py                 # rewrite every cached result (~10-20 min)
-    python tools/make_fem_results.py --only segment_force
+    python tools/make_fem_results.py                 # rewrite every cached result (~20-30 min)
+    python tools/make_fem_results.py --only segment_force --only closing
     python tools/make_fem_results.py --check         # recompute and compare; exit 1 if they differ
 
 ``--check`` recomputes (the same minutes) and compares every number with the cached one to a
@@ -21,7 +21,7 @@ from pathlib import Path
 from drake_hand.errors import DrakeHandError
 from drake_hand.fem.materials import FEM_POISSON_RATIO
 from drake_hand.fem.segment import Segment
-from drake_hand.fem.study import model_chain, segment_study
+from drake_hand.fem.study import closing_study, model_chain, segment_study
 from drake_hand.output import write_json_atomic
 from drake_hand.physics.model import DEFAULT_MODEL, models_directory
 
@@ -38,9 +38,23 @@ def proximal_segment_study(load: str) -> dict:
             **segment_study(segment, load=load, levels=6, resolutions=SEGMENT_RESOLUTIONS[load], chain=chain)}
 
 
+# Three cylinders close to the open finger (0.5 mm gap above its palmar face), proximal to distal.
+CLOSING_CYLINDERS = ((0.06, (0.03, 0.0345)), (0.04, (0.04, 0.0245)), (0.03, (0.05, 0.0195)))
+CLOSING_TENSIONS_N = (3.5, 4.0, 4.5)
+
+
+def closings() -> dict:
+    from drake_hand.physics.objects import Cylinder
+
+    return {"model": DEFAULT_MODEL, "tendon_N": 5.0, "tensions_N": list(CLOSING_TENSIONS_N),
+            "closings": [closing_study(Cylinder(d, c), 5.0, tensions=CLOSING_TENSIONS_N, resolution=2)
+                         for d, c in CLOSING_CYLINDERS]}
+
+
 RESULTS = {
     "segment_force": lambda: proximal_segment_study("force"),
     "segment_moment": lambda: proximal_segment_study("moment"),
+    "closing": closings,
 }
 
 

@@ -83,7 +83,7 @@ from drake_hand.fem.mesh import box_mesh, write_vtk
 from drake_hand.fem.segment import TIME_STEP_s, Segment, deformable_config
 from drake_hand.physics.model import DEFAULT_MODEL, Finger, check_tendon_N, companion_path, load_finger, \
     resolve_model_path
-from drake_hand.physics.objects import Cylinder
+from drake_hand.physics.objects import Cylinder, validate_cylinders
 
 HINGE_PART_m = 0.002
 # Hinge damping (N m s/rad): above critical for the lightest phalanx on its spring, so that
@@ -137,10 +137,13 @@ class FemFinger:
             M_BBcm = SpatialInertia.SolidBoxWithDensity(density, length, h, b)
             p_BoBcm = np.array([0.5 * (x_box[0] + x_box[1]), 0.0, 0.0])
             body = plant.AddRigidBody(name, M_BBcm.Shift(-p_BoBcm))
+            self.rigid_bodies.append(body)
+            self.rigid_boxes[name] = (RigidTransform(p_BoBcm), (length, h, b))
             plant.RegisterVisualGeometry(body, RigidTransform(p_BoBcm), Box(length, h, b), f"{name}_visual",
                                          np.array([0.35, 0.35, 0.4, 1.0]))
             return _Part(body, x_frame)
 
+        self.rigid_bodies, self.rigid_boxes = [], {}
         lengths = finger.link_lengths_m
         starts = np.concatenate([[0.0], np.cumsum(lengths)])
         phalanges = list(finger.phalanges.items())
@@ -235,6 +238,7 @@ class FemFinger:
         self.simulator = Simulator(self.diagram)
         self.root_context = self.simulator.get_mutable_context()
         self.context = self.plant.GetMyMutableContextFromRoot(self.root_context)
+        self.on_window = None  # called as on_window(self, tendon_N) after every window of a settle
 
     def set_tendon(self, tendon_N: float) -> None:
         self.plant.get_actuation_input_port().FixValue(self.context, tendon_N * np.array(self.hinge_radii_m))
@@ -266,6 +270,8 @@ class FemFinger:
             for _ in range(WINDOW):
                 self.simulator.AdvanceTo(self.root_context.get_time() + TIME_STEP_s)
                 window.append(self.angles())
+            if self.on_window is not None:
+                self.on_window(self, tendon_N)
             mean = np.mean(window, axis=0)
             if not np.all(np.isfinite(mean)):
                 raise SolverError(f"the FEM finger diverged at a tendon tension of {tendon_N:g} N")
@@ -289,6 +295,16 @@ class FemFinger:
             p1 = (X @ np.array([self.distal_x_m[1] - self.distal_x_m[0], 0.0, 0.0]))[:2]
         length = float(np.linalg.norm(p1 - p0))
         return p0, (p1 - p0) / length, length
+
+    def snapshot(self) -> dict:
+        """The finger now: every segment's node positions (3 x N) and every rigid part's pose X_FB."""
+        model = self.plant.deformable_model()
+        parts = {body.name(): self.plant.EvalBodyPoseInWorld(self.context, body)
+                 for body in self.rigid_bodies}
+        return {"time_s": self.root_context.get_time(),
+                "nodes_m": {name: model.GetPositions(self.context, d["body_id"]).copy()
+                            for name, d in self.segments.items()},
+                "parts": parts}
 
     def contacts(self) -> dict[str, dict]:
         """Per phalanx: normal force, Eq. (2), and the patch (centre, extent along the phalanx)."""
@@ -367,14 +383,16 @@ def model_beam(model: str) -> dict:
 
 def fem_closing(cylinder: Cylinder, tendon_N: float, *, model: str = DEFAULT_MODEL, mu: float = 0.0,
                 resolution: int = DEFAULT_RESOLUTION, tensions: Sequence[float] = (),
-                poisson_ratio: float = FEM_POISSON_RATIO, visualize=None, on_level=None) -> dict:
+                poisson_ratio: float = FEM_POISSON_RATIO, visualize=None, on_level=None, on_window=None) -> dict:
     """The FEM finger closing on ``cylinder`` as the tendon ramps to ``tendon_N``: per phalanx at
     the onset of contact and at each of ``tensions`` (and ``tendon_N``) the contact force, patch and
     the segments' deformation. ``on_level(fem_finger, tendon_N)`` is called after every level."""
     tendon_N = check_tendon_N(tendon_N)
     finger = load_finger(model)
+    (cylinder,) = validate_cylinders(finger, [cylinder])  # the PRB finger's checks: same placements
     dut = FemFinger(finger, model_beam(model), cylinder, mu=mu, resolution=resolution, poisson_ratio=poisson_ratio)
     dut.build(visualize)
+    dut.on_window = on_window
     wanted = sorted({round(float(t), 9) for t in tensions if 0 < t < tendon_N} | {tendon_N})
     levels = sorted(set(np.round(np.arange(TENSION_STEP_N, tendon_N, TENSION_STEP_N), 9)) | set(wanted))
     start = time.perf_counter()

@@ -138,3 +138,39 @@ def segment_study(segment: Segment, *, load: str = "force", max_load: float | No
     if chain is not None:
         result["model_prb"] = chain
     return result
+
+
+def prb_answer(cylinder, tendon_N: float, *, model: str = DEFAULT_MODEL, mu: float = 0.0) -> dict:
+    """The PRB finger's equilibrium at the same placement and tension: force per phalanx (summed over its links)."""
+    from drake_hand.physics.equilibrium import solve_equilibrium
+
+    finger = load_finger(model)
+    result = solve_equilibrium(finger, [cylinder], tendon_N, mu=mu)
+    forces = result.forces_by_link()
+    per_phalanx = {name: float(sum(forces.get(link, 0.0) for link in links)) for name, links in finger.phalanges.items()}
+    return {"tendon_N": tendon_N, "contact_links": list(result.contact_links),
+            "forces_by_link_N": {str(k): float(v) for k, v in forces.items()}, "phalanx_forces_N": per_phalanx,
+            "q_rad": [float(v) for v in result.q_rad]}
+
+
+def closing_study(cylinder, tendon_N: float, *, model: str = DEFAULT_MODEL, mu: float = 0.0, resolution: int = 2,
+                  tensions: Sequence[float] = (3.5, 4.0, 4.5), visualize=None, on_level=None,
+                  on_window=None) -> dict:
+    """`drake_hand.fem.finger.fem_closing` with the PRB finger's answer beside every recorded state:
+    per phalanx the FEM force, the PRB force, their difference; ``phalanges`` is the state at ``tendon_N``."""
+    from drake_hand.fem.finger import fem_closing
+
+    result = fem_closing(cylinder, tendon_N, model=model, mu=mu, resolution=resolution, tensions=tensions,
+                         visualize=visualize, on_level=on_level, on_window=on_window)
+    for state in result["states"]:
+        prb = prb_answer(cylinder, state["tendon_N"], model=model, mu=mu)
+        state["prb"] = prb
+        for entry in state["phalanges"]:
+            entry["prb_normal_force_N"] = prb["phalanx_forces_N"][entry["phalanx"]]
+            entry["prb_touching"] = entry["prb_normal_force_N"] > 0.0
+            entry["difference_N"] = entry["normal_force_N"] - entry["prb_normal_force_N"]
+        state["same_phalanges"] = all(e["touching"] == e["prb_touching"] for e in state["phalanges"])
+    final = result["states"][-1]
+    result["phalanges"] = final["phalanges"]
+    result["same_phalanges"] = final["same_phalanges"]
+    return result

@@ -58,3 +58,27 @@ def plot_segment_study(study: dict, path: Path) -> Path:
     convergence.set_title("mesh convergence (linear tetrahedra lock in bending)")
     figure.tight_layout()
     return save_figure_atomic(figure, path, dpi=100)
+
+
+@_styled
+def plot_closing(closings: list[dict], path: Path) -> Path:
+    """Per cylinder (one panel each): the contact force per phalanx against the tendon, FEM (solid) and PRB
+    (dashed)."""
+    figure, axes = plt.subplots(1, len(closings), figsize=(3.6 * len(closings) + 0.6, 3.4), squeeze=False)
+    colours = {"proximal": "tab:blue", "middle": "tab:orange", "distal": "tab:green"}
+    for axis, closing in zip(axes[0], closings):
+        tensions = [s["tendon_N"] for s in closing["states"]]
+        for name, colour in colours.items():
+            fem = [next(p["normal_force_N"] for p in s["phalanges"] if p["phalanx"] == name) for s in closing["states"]]
+            prb = [s["prb"]["phalanx_forces_N"][name] for s in closing["states"]]
+            axis.plot(tensions, fem, "o-", color=colour, label=f"{name}, FEM")
+            axis.plot(tensions, prb, "s--", color=colour, mfc="none", label=f"{name}, PRB")
+        cylinder = closing["cylinder"]
+        axis.set_title(f"D {1e3 * cylinder['diameter_m']:g} mm at ({1e3 * cylinder['center_m'][0]:g}, "
+                       f"{1e3 * cylinder['center_m'][1]:g}) mm; {closing['nodes']} FEM nodes")
+        axis.set_xlabel("tendon tension [N]")
+        axis.set_ylabel("normal force [N]")
+        axis.grid(True)
+    axes[0][0].legend(ncol=2)
+    figure.tight_layout()
+    return save_figure_atomic(figure, path, dpi=100)
