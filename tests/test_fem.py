@@ -167,3 +167,40 @@ def test_cached_segment_results_match_the_model():
         assert cached["segment"]["thickness_m"] == pytest.approx(chain["beam"]["thickness_m"], rel=1e-12)
         assert cached["segment"]["youngs_modulus_Pa"] == pytest.approx(chain["beam"]["youngs_modulus_Pa"], rel=1e-12)
         assert cached["model_prb"]["stiffness_Nm_per_rad"] == pytest.approx(chain["stiffness_Nm_per_rad"])
+
+
+# -- the finger closing ----------------------------------------------------------------------------------
+
+
+@pytest.mark.slow
+def test_coarse_fem_finger_touches_the_phalanges_the_prb_finger_touches():
+    # The 60 mm cylinder 0.5 mm above the open finger's proximal phalanx: the PRB finger's equilibrium at 5 N
+    # touches links 3, 5 and 7, one per phalanx (the README's example). Checked against the PRB solve itself.
+    from drake_hand.fem.finger import fem_closing
+    from drake_hand.physics.equilibrium import solve_equilibrium
+    from drake_hand.physics.model import load_finger
+    from drake_hand.physics.objects import Cylinder
+
+    cylinder = Cylinder(0.06, (0.03, 0.0345))
+    finger = load_finger()
+    prb = solve_equilibrium(finger, [cylinder], 5.0)
+    prb_phalanges = {finger.phalanx_of(link) for link in prb.contact_links}
+    dut = fem_closing(cylinder, 5.0, resolution=2)
+    touching = {entry["phalanx"] for entry in dut["states"][-1]["phalanges"] if entry["touching"]}
+    assert touching == prb_phalanges
+    # Every force is a push, below the tendon's (no phalanx can press harder than T r / l allows).
+    assert all(0 <= entry["normal_force_N"] < 5.0 for entry in dut["states"][-1]["phalanges"])
+
+
+def test_cached_closings_compare_fem_with_prb_on_three_cylinders():
+    cached = json.loads((models_directory() / "fem" / "closing.json").read_text())
+    assert len(cached["closings"]) >= 3
+    for closing in cached["closings"]:
+        final = closing["states"][-1]
+        assert final["tendon_N"] == pytest.approx(cached["tendon_N"])
+        for entry in final["phalanges"]:
+            # The difference is what its name says, and no touching phalanx has a patch of zero or negative size.
+            assert entry["difference_N"] == pytest.approx(entry["normal_force_N"] - entry["prb_normal_force_N"])
+            assert (entry["patch_extent_m"] is not None) == entry["touching"]
+            if entry["touching"]:
+                assert 0 <= entry["patch_extent_m"] <= entry["phalanx_length_m"] + 0.01

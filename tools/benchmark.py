@@ -16,6 +16,10 @@ clock starts): the speed-up with 2 workers, and the per-task overhead of each en
 tasks that do nothing (the pool's includes starting its processes). These use both cores.
 Issue 12: the wall time of one hand grasp (60 mm cylinder, fixed and free), quasi-static and
 simulated in SAP to rest, each with its set-up (aim: under 5 s each on one core).
+``--fem`` measures instead (only) the FEM runs at their default resolution: the wall time of one
+``fem segment`` bending (the proximal segment, a tip force in 6 levels, 4 elements through the
+thickness) and of one ``fem closing`` (60 mm cylinder, T = 5 N, 2 elements), with their
+nodes and tetrahedra counts (minutes).
 """
 
 import os
@@ -269,13 +273,37 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--quick", action="store_true", help="small sizes, for a smoke test")
+    parser.add_argument("--fem", action="store_true", help="only the FEM runs' wall times and mesh sizes (minutes)")
     args = parser.parse_args()
+    if args.fem:
+        return _print(fem_timings(), args.json)
     sizes = dict(batch=20_000, loop_count=500, drake_count=50, repeats=2, dynamics=1, map_side=2, executor_side=2,
                  empty_tasks=20) if args.quick \
         else dict(batch=200_000, loop_count=5_000, drake_count=300, repeats=5, dynamics=3, map_side=5, executor_side=6,
                   empty_tasks=200)
-    result = run(**sizes)
-    if args.json:
+    return _print(run(**sizes), args.json)
+
+
+def fem_timings() -> dict:
+    """``--fem``: the default FEM segment bending and FEM finger closing, wall time and mesh size."""
+    from drake_hand.fem.finger import fem_closing
+    from drake_hand.fem.segment import DEFAULT_RESOLUTION, Segment, bend_segment
+    from drake_hand.fem.study import model_chain
+
+    chain = model_chain()
+    beam = chain["beam"]
+    segment = Segment(chain["length_m"], beam["thickness_m"], beam["width_m"], beam["youngs_modulus_Pa"])
+    loads = np.linspace(5 / 6, 5, 6) * segment.bending_stiffness_Nm2 / segment.length_m**2
+    run = bend_segment(segment, loads, resolution=DEFAULT_RESOLUTION)
+    closing = fem_closing(Cylinder(0.06, (0.03, 0.0345)), 5.0)
+    return {"fem_segment_wall_s": run.wall_time_s, "fem_segment_nodes": run.num_nodes,
+            "fem_segment_elements": run.num_elements, "fem_closing_wall_s": closing["wall_time_s"],
+            "fem_closing_simulated_s": closing["simulated_time_s"], "fem_closing_nodes": closing["nodes"],
+            "fem_closing_elements": closing["elements"]}
+
+
+def _print(result: dict, as_json: bool) -> int:
+    if as_json:
         json.dump(result, sys.stdout, indent=2)
         sys.stdout.write("\n")
     else:

@@ -16,12 +16,11 @@ import argparse
 import json
 import math
 import sys
-from pathlib import Path
 
 from drake_hand.errors import DrakeHandError
 from drake_hand.fem.materials import FEM_POISSON_RATIO
 from drake_hand.fem.segment import Segment
-from drake_hand.fem.study import closing_study, model_chain, segment_study
+from drake_hand.fem.study import best_prb_stiffness, closing_study, model_chain, segment_study
 from drake_hand.output import write_json_atomic
 from drake_hand.physics.model import DEFAULT_MODEL, models_directory
 
@@ -51,10 +50,17 @@ def closings() -> dict:
                          for d, c in CLOSING_CYLINDERS]}
 
 
+def prb_stiffness() -> dict:
+    """From the cached closings (no FEM run): the PRB stiffness that agrees best with the FEM finger."""
+    cached = json.loads((FOLDER / "closing.json").read_text())
+    return best_prb_stiffness(cached["closings"])
+
+
 RESULTS = {
     "segment_force": lambda: proximal_segment_study("force"),
     "segment_moment": lambda: proximal_segment_study("moment"),
     "closing": closings,
+    "prb_stiffness": prb_stiffness,  # after closing: it reads closing.json
 }
 
 
@@ -63,7 +69,8 @@ def differences(cached, fresh, path="") -> list[str]:
     if isinstance(cached, dict) and isinstance(fresh, dict):
         if cached.keys() != fresh.keys():
             return [f"{path}: keys {sorted(set(cached) ^ set(fresh))}"]
-        return [d for key in cached if key != "wall_time_s" for d in differences(cached[key], fresh[key], f"{path}.{key}")]
+        return [d for key in cached if key != "wall_time_s"
+                for d in differences(cached[key], fresh[key], f"{path}.{key}")]
     if isinstance(cached, list) and isinstance(fresh, list):
         if len(cached) != len(fresh):
             return [f"{path}: {len(cached)} items cached, {len(fresh)} now"]

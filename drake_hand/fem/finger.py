@@ -102,14 +102,14 @@ DEFAULT_RESOLUTION = 2
 
 @dataclasses.dataclass(frozen=True)
 class _Part:
-    """A rigid part of the FEM finger: body, its frame's x in F, and its box's x range in its frame."""
+    """A rigid part of the FEM finger: its body and the x of its frame's origin in F (open finger)."""
 
     body: object
     x_m: float
 
 
 class FemFinger:
-    """The FEM finger on one cylinder, ready to close (`close`)."""
+    """The FEM finger on one cylinder: `build`, then `settle` at each tendon level and measure."""
 
     def __init__(self, finger: Finger, beam: dict, cylinder: Cylinder, *, mu: float = 0.0,
                  resolution: int = DEFAULT_RESOLUTION, poisson_ratio: float = FEM_POISSON_RATIO,
@@ -147,9 +147,10 @@ class FemFinger:
         lengths = finger.link_lengths_m
         starts = np.concatenate([[0.0], np.cumsum(lengths)])
         phalanges = list(finger.phalanges.items())
-        parent, parent_x = plant.world_body(), 0.0
+        parent = plant.world_body()
         self.segments: dict[str, dict] = {}
         self.hinges: list[RevoluteJoint] = []
+        self.hinge_radii_m: list[float] = []
         self.end_moments: list[tuple[object, float]] = []  # (body, N m per N of tendon), Eq. (1)
         self.distal_body = None
         g = HINGE_PART_m
@@ -187,7 +188,7 @@ class FemFinger:
                 self.segments[phalanx] = {"body_id": body_id, "mesh": mesh, "segment": segment,
                                           "proximal": proximal, "distal": distal, "x_m": (x0, x1),
                                           "links": tuple(links), "pulley_radius_m": r_seg}
-                child, next_parent, next_x = proximal, distal.body, x1
+                child, next_parent = proximal, distal.body
             else:  # a rigid phalanx: one box link
                 child = rigid_part(f"{phalanx}_link", x0, (0.0, x1 - x0))
                 properties = ProximityProperties()
@@ -197,21 +198,17 @@ class FemFinger:
                     f"{phalanx}_collision", properties)
                 self.distal_body, self.distal_phalanx = child.body, phalanx
                 self.distal_x_m = (x0, x1)
-                next_parent, next_x = None, x1
-            joint = plant.AddJoint(RevoluteJoint(
-                f"{phalanx}_hinge",
-                plant.world_frame() if parent is plant.world_body() else parent.body_frame(),
-                child.body.body_frame(), [0.0, 0.0, 1.0], HINGE_DAMPING_Nm_s_per_rad)) \
-                if parent is plant.world_body() else plant.AddJoint(RevoluteJoint(
-                    f"{phalanx}_hinge", parent.body_frame(), child.body.body_frame(), [0.0, 0.0, 1.0],
-                    HINGE_DAMPING_Nm_s_per_rad))
-            del parent_x
+                next_parent = None
+            # The hinge sits at the phalanx's proximal end: the parent's frame origin (the world's, or the
+            # previous phalanx's distal part, whose frame is at its distal end) and the child's.
+            joint = plant.AddJoint(RevoluteJoint(f"{phalanx}_hinge", parent.body_frame(), child.body.body_frame(),
+                                                 [0.0, 0.0, 1.0], HINGE_DAMPING_Nm_s_per_rad))
             plant.AddForceElement(RevoluteSpring(joint, float(finger.spring_reference_rad[hinge_index]),
                                                  float(finger.stiffness_Nm_per_rad[hinge_index])))
             plant.AddJointActuator(f"{phalanx}_tendon", joint)
             self.hinges.append(joint)
-            self.hinge_radii_m = getattr(self, "hinge_radii_m", []) + [float(finger.pulley_radii_m[hinge_index])]
-            parent, parent_x = next_parent, next_x
+            self.hinge_radii_m.append(float(finger.pulley_radii_m[hinge_index]))
+            parent = next_parent
         # The cylinder, fixed in F.
         properties = ProximityProperties()
         AddContactMaterial(DISSIPATION_s_per_m, POINT_STIFFNESS_N_per_m, friction, properties)

@@ -222,8 +222,8 @@ class _Scene:
         geometry.set_proximity_properties(ProximityProperties())
         geometry.set_illustration_properties(IllustrationProperties())
         model = plant.mutable_deformable_model()
-        self.body_id = model.RegisterDeformableBody(geometry, deformable_config(segment, 2 * segment.first_mode_rad_per_s()),
-                                                   1.0)
+        config = deformable_config(segment, 2 * segment.first_mode_rad_per_s())
+        self.body_id = model.RegisterDeformableBody(geometry, config, 1.0)
         size = h / mesh.divisions[1]
         model.SetWallBoundaryCondition(self.body_id, [1e-3 * size, 0.0, 0.0], [1.0, 0.0, 0.0])
         cap_mass = CAP_MASS_FRACTION * segment.mass_kg

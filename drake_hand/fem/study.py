@@ -125,7 +125,8 @@ def segment_study(segment: Segment, *, load: str = "force", max_load: float | No
     result = {
         "segment": segment.as_dict(), "load": load, "max_load": max_load,
         "loads": [float(v) for v in loads], "time_step_s": TIME_STEP_s,
-        "elastica": {"path": [{"tip_x_m": float(a), "tip_y_m": float(b), "tip_angle_rad": float(t)} for a, b, t in exact],
+        "elastica": {"path": [{"tip_x_m": float(a), "tip_y_m": float(b), "tip_angle_rad": float(t)}
+                              for a, b, t in exact],
                      "fit": reference.as_dict()},
         "howell": howell(load),
         "howell_stiffness_Nm_per_rad": howell(load)["gamma"] * howell(load)["K_theta"] * EI / L,
@@ -147,7 +148,8 @@ def prb_answer(cylinder, tendon_N: float, *, model: str = DEFAULT_MODEL, mu: flo
     finger = load_finger(model)
     result = solve_equilibrium(finger, [cylinder], tendon_N, mu=mu)
     forces = result.forces_by_link()
-    per_phalanx = {name: float(sum(forces.get(link, 0.0) for link in links)) for name, links in finger.phalanges.items()}
+    per_phalanx = {name: float(sum(forces.get(link, 0.0) for link in links))
+                   for name, links in finger.phalanges.items()}
     return {"tendon_N": tendon_N, "contact_links": list(result.contact_links),
             "forces_by_link_N": {str(k): float(v) for k, v in forces.items()}, "phalanx_forces_N": per_phalanx,
             "q_rad": [float(v) for v in result.q_rad]}
@@ -174,3 +176,45 @@ def closing_study(cylinder, tendon_N: float, *, model: str = DEFAULT_MODEL, mu: 
     result["phalanges"] = final["phalanges"]
     result["same_phalanges"] = final["same_phalanges"]
     return result
+
+
+DEFAULT_STIFFNESS_SCALES = tuple(float(v) for v in np.geomspace(0.1, 3.0, 13))
+
+
+def best_prb_stiffness(closings: Sequence[dict], *, model: str = DEFAULT_MODEL, mu: float = 0.0,
+                       scales: Sequence[float] = DEFAULT_STIFFNESS_SCALES) -> dict:
+    """The PRB joints' stiffness (the model's times a common scale s) that makes the PRB finger's phalanx forces
+    agree best with the FEM finger's at the final tension of each closing: the RMS over cylinders and phalanges of
+    f_PRB(s) - f_FEM, for each s of ``scales`` (and s = 1, the model)."""
+    import dataclasses
+
+    from drake_hand.errors import DrakeHandError
+    from drake_hand.physics.equilibrium import solve_equilibrium
+    from drake_hand.physics.objects import Cylinder
+
+    finger = load_finger(model)
+    prb = ~np.asarray(finger.elastic, bool)
+    rows = []
+    for scale in sorted(set(scales) | {1.0}):
+        stiffness = np.where(prb, scale * finger.stiffness_Nm_per_rad, finger.stiffness_Nm_per_rad)
+        scaled = dataclasses.replace(finger, stiffness_Nm_per_rad=stiffness)
+        errors, failed = [], 0
+        for closing in closings:
+            final = closing["states"][-1]
+            cylinder = Cylinder(closing["cylinder"]["diameter_m"], tuple(closing["cylinder"]["center_m"]))
+            try:
+                result = solve_equilibrium(scaled, [cylinder], final["tendon_N"], mu=mu)
+            except DrakeHandError:
+                failed += 1
+                continue
+            forces = result.forces_by_link()
+            for entry in final["phalanges"]:
+                f_prb = sum(forces.get(link, 0.0) for link in finger.phalanges[entry["phalanx"]])
+                errors.append(f_prb - entry["normal_force_N"])
+        rows.append({"scale": scale, "prb_stiffness_Nm_per_rad": [float(v) for v in stiffness[prb]],
+                     "rms_error_N": float(np.sqrt(np.mean(np.square(errors)))) if errors else None,
+                     "failed": failed})
+    valid = [row for row in rows if row["rms_error_N"] is not None and row["failed"] == 0]
+    best = min(valid, key=lambda row: row["rms_error_N"]) if valid else None
+    model_row = next(row for row in rows if row["scale"] == 1.0)
+    return {"model": model, "scan": rows, "best": best, "model_rms_error_N": model_row["rms_error_N"]}

@@ -302,6 +302,11 @@ def _study_parts(finger: Finger, out: Path, settings: StudySettings, executor: E
 
     hand_part(out, settings.quick_placement, report, facts, timings, executor=executor, progress=progress)
 
+    # 12. Soft segments in FEM (drake_hand/report/fem.py): read from the cached FEM results, never run here.
+    from drake_hand.report.fem import fem_part
+
+    fem_part(out, report, facts, timings)
+
     _files_section(report, timings)
     write_json_atomic(out / TIMINGS_FILE, {**timings, "total_s": sum(timings.values()), "cores": os.cpu_count()})
     facts.load(TIMINGS_FILE)
