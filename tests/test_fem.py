@@ -204,3 +204,22 @@ def test_cached_closings_compare_fem_with_prb_on_three_cylinders():
             assert (entry["patch_extent_m"] is not None) == entry["touching"]
             if entry["touching"]:
                 assert 0 <= entry["patch_extent_m"] <= entry["phalanx_length_m"] + 0.01
+
+
+def test_fem_segment_writes_its_json_and_figure(tmp_path, capsys):
+    # One element through the thickness (28 nodes): seconds. The JSON's numbers are checked against the
+    # model (its own PRB) and the beam formula, not against the FEM (the slow tests do that).
+    out = tmp_path / "segment"
+    assert main(["fem", "segment", "--resolution", "1", "--levels", "2", "--out", str(out), "--json"]) == 0
+    payload = json.loads(capsys.readouterr().out)
+    assert (out / "fem_segment.png").is_file() and json.loads((out / "fem_segment.json").read_text()) == payload
+    segment = payload["segment"]
+    EI = segment["youngs_modulus_Pa"] * segment["width_m"] * segment["thickness_m"] ** 3 / 12
+    assert payload["howell_stiffness_Nm_per_rad"] == pytest.approx(0.85 * 2.65 * EI / segment["length_m"])
+    chain = payload["model_prb"]
+    L = chain["length_m"]
+    compliance = sum((L - x) ** 2 / k for x, k in zip(chain["joint_positions_m"], chain["stiffness_Nm_per_rad"]))
+    assert chain["tip_compliance_m_per_N"] == pytest.approx(compliance)
+    run = payload["resolutions"][0]
+    assert run["nodes"] == 28 and len(run["path"]) == 2
+    assert 0 < run["deflection_ratio"] < 1  # one linear tetrahedron through the thickness locks badly

@@ -2,7 +2,7 @@
 
 FEM runs take minutes per segment on two cores, so the study does not run them: it reads the
 results `tools/make_fem_results.py` wrote to ``models/fem/`` (``segment_force.json``,
-``segment_moment.json``, ``closing.json``), copies them into one ``fem.json`` beside the
+``segment_moment.json``, ``closing.json``, ``prb_stiffness.json``), copies them into one ``fem.json`` beside the
 report, draws ``fem_segment_force.png``, ``fem_segment_moment.png`` and ``fem_closing.png``
 and writes the section; every sentence that states a result is a claim over ``fem.json``.
 Missing cache files are said so in the section (nothing is computed in their place).
@@ -20,7 +20,7 @@ from drake_hand.report.claims import Facts, const, op, ref
 from drake_hand.report.document import Report
 
 FEM_FILE = "fem.json"
-CACHED = ("segment_force", "segment_moment", "closing")
+CACHED = ("segment_force", "segment_moment", "closing", "prb_stiffness")
 
 
 def fem_part(out: Path, report: Report, facts: Facts, timings: dict, *, title: str = "12. Soft segments in FEM"
@@ -182,6 +182,18 @@ def _closing_paragraphs(report: Report, facts: Facts, data: dict, at, q, figures
                   "patch [mm]"], rows)
     report.figure(figures["closing"], "Contact force per phalanx against the tendon: FEM finger (solid) and PRB "
                                       "finger (dashed), per cylinder")
+    if data["prb_stiffness"]["best"] is not None:
+        report.paragraph(
+            "Scaling every PRB joint's stiffness by one factor s, the PRB finger's phalanx forces at {t} N miss the "
+            "FEM finger's by {e1} N RMS with the model's stiffness (s = 1) and by {eb} N at the best s = {s} "
+            "({k} N·m/rad per proximal PRB joint), over the {n} cylinders. The FEM finger is the coarse one above "
+            "(at {res} elements a segment bends {r} as much as the continuum under a small load), so this s bounds "
+            "the continuum's from above.", res=q(at("segment_force", "resolutions", 0, "resolution"), "d"),
+            r=q(at("segment_force", "resolutions", 0, "deflection_ratio"), ".0%"),
+            t=q(at("closing", "tendon_N"), "g"), e1=q(at("prb_stiffness", "model_rms_error_N"), ".3f"),
+            eb=q(at("prb_stiffness", "best", "rms_error_N"), ".3f"), s=q(at("prb_stiffness", "best", "scale"), ".2f"),
+            k=q(at("prb_stiffness", "best", "prb_stiffness_Nm_per_rad", 0), ".3g"),
+            n=q(op("len", at("closing", "closings")), "d"))
     report.paragraph("A Meshcat recording of a closing: `drake-hand fem closing --diameter {d} --center {x},{y} "
                      "--record fem_closing.html` (minutes).",
                      d=q(at("closing", "closings", 0, "cylinder", "diameter_m"), "g"),

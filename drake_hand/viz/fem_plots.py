@@ -37,7 +37,7 @@ def plot_segment_study(study: dict, path: Path) -> Path:
     paths.set_ylabel("tip y (deflection) [mm]")
     paths.set_aspect("equal", adjustable="datalim")
     paths.grid(True)
-    paths.legend(loc="upper left")
+    paths.legend(loc="lower left")
     paths.set_title(f"tip path under a tip {study['load']} up to {study['max_load']:.3g} "
                     f"{'N' if study['load'] == 'force' else 'N m'}")
     resolutions = [run["resolution"] for run in study["resolutions"]]
