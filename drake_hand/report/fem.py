@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from drake_hand.fem.finger import CONTACT_THRESHOLD_N
 from drake_hand.fem.materials import POLYMERS
 from drake_hand.output import write_json_atomic
 from drake_hand.physics.model import models_directory
@@ -83,8 +84,12 @@ def fem_section(report: Report, facts: Facts, figures: dict) -> None:
         "(coarsest mesh) to {r1} (finest) of the Timoshenko beam's: linear tetrahedra lock, so the identified "
         "stiffness is only as good as the mesh. Fitted to the tip path, the PRB characteristic radius is γ = {g} "
         "at the finest mesh (the exact elastica: {ge}; Howell: {gh}); K_Θ as fitted is {k} and {kc} once the "
-        "small-load locking ratio is divided out (elastica {ke}, Howell {kh}); the corrected value is the same at "
-        "every mesh ({kc0} at the coarsest).",
+        "small-load locking ratio is divided out (elastica {ke}, Howell {kh}); the corrected value {same} "
+        "({kc0} at the coarsest mesh).",
+        same=facts.verdict(op("abs", op("sub", op("div", at("segment_force", "resolutions", 0,
+                                                              "K_theta_locking_corrected"),
+                                                  at("segment_force", "K_theta_locking_corrected")), const(1.0))),
+                           "<", const(0.03), "is the same at every mesh to 3 %", "still changes with the mesh"),
         L=q(op("mul", at("segment_force", "segment", "length_m"), const(1e3)), "g"),
         r0=q(at("segment_force", "resolutions", 0, "deflection_ratio"), ".0%"),
         r1=q(at("segment_force", "resolutions", last, "deflection_ratio"), ".0%"),
@@ -107,7 +112,6 @@ def fem_section(report: Report, facts: Facts, figures: dict) -> None:
     report.figure(figures["force"], "Tip force: tip paths (FEM per mesh, exact elastica, fitted PRB circle) and the "
                                     "mesh convergence")
     report.figure(figures["moment"], "Tip moment: the same")
-    chain = force["model_prb"]
     report.paragraph(
         "The model's own PRB: its proximal phalanx carries {n} PRB joints of {k} N·m/rad, which under a tip force "
         "deflect like one Howell pin of {keq} N·m/rad; the FEM segment of the model's stated section and modulus "
@@ -126,20 +130,21 @@ def fem_section(report: Report, facts: Facts, figures: dict) -> None:
                    op("mul", at("segment_force", "prb_stiffness_Nm_per_rad"),
                       op("div", at("segment_force", "K_theta_locking_corrected"), at("segment_force", "K_theta")))),
                 ".2g"))
-    del chain
     _closing_paragraphs(report, facts, data, at, q, figures)
 
 
 def _closing_paragraphs(report: Report, facts: Facts, data: dict, at, q, figures: dict) -> None:
     closings = data["closing"]["closings"]
-    first = closings[0]
     report.paragraph(
         "The finger closing with FEM segments: proximal and middle phalanges as FEM segments between rigid hinge "
         "parts (the torsion-spring hinges and pulleys as in the PRB model; the tendon's moment over a segment as "
         "end moments on its parts), the distal link rigid, on {n} fixed cylinders, the tendon ramped to {t} N in "
-        "0.5 N steps each held to rest; {nodes} FEM nodes ({res} elements through the thickness: coarse, about "
-        "half the bending compliance of the continuum, so the FEM finger is stiffer than the real one). Beside "
-        "each, the PRB finger's equilibrium at the same placement and tension.",
+        "0.5 N steps each held to rest; {nodes} FEM nodes ({res} elements through the thickness: coarse, a segment "
+        "bends {ratio} as much as the continuum under a small load, so the FEM finger is stiffer than the real "
+        "one). Beside each, the PRB finger's equilibrium at the same placement and tension. A phalanx touches "
+        "when it presses by more than {threshold} N.",
+        ratio=q(at("segment_force", "resolutions", 0, "deflection_ratio"), ".0%"),
+        threshold=q(const(CONTACT_THRESHOLD_N), "g"),
         n=q(op("len", at("closing", "closings")), "d"), t=q(at("closing", "tendon_N"), "g"),
         nodes=q(at("closing", "closings", 0, "nodes"), "d"), res=q(at("closing", "closings", 0, "resolution"), "d"))
     rows = []
@@ -148,7 +153,10 @@ def _closing_paragraphs(report: Report, facts: Facts, data: dict, at, q, figures
                f"{1e3 * closing['cylinder']['center_m'][1]:g})"
         for state in closing["states"]:
             for entry in state["phalanges"]:
-                patch = f"{1e3 * entry['patch_extent_m']:.1f}" if entry["touching"] else "—"
+                if not entry["touching"] and entry["prb_normal_force_N"] <= 0.0:
+                    continue
+                patch = "—" if not entry["touching"] else ("point (rigid link)" if entry["phalanx"] == "distal"
+                                                           else f"{1e3 * entry['patch_extent_m']:.1f}")
                 rows.append([name, f"{state['tendon_N']:g}", entry["phalanx"], f"{entry['normal_force_N']:.3f}",
                              f"{entry['prb_normal_force_N']:.3f}", f"{entry['difference_N']:+.3f}", patch])
         onset = closing["onset"]
@@ -161,12 +169,13 @@ def _closing_paragraphs(report: Report, facts: Facts, data: dict, at, q, figures
         deviation = op("max", *(at(*where, name, "max_chord_deviation_m") for name in onset["deformation"]))
         final = ("closing", "closings", index, "phalanges")
         touching = [k for k, e in enumerate(closing["phalanges"]) if e["touching"]]
+        segments = [k for k in touching if closing["phalanges"][k]["phalanx"] != "distal"]
         patch = op("max", *(op("div", at(*final, k, "patch_extent_m"), at(*final, k, "phalanx_length_m"))
-                            for k in touching)) if touching else const(0.0)
+                            for k in segments)) if segments else const(0.0)
         report.paragraph(
             "Cylinder {i} ({d} mm): first contact at T = {t0} N, when the segments have bent by at most {bend} rad "
             "({dev} mm off their chords): {little} At {t} N the same phalanges touch as in the PRB finger: {same}; "
-            "the largest contact patch covers {patch} of its phalanx's length ({point}).",
+            "the largest contact patch on a segment covers {patch} of its phalanx's length ({point}).",
             little=facts.verdict(bend, "<", const(0.05), "they deform little before contact, as the article assumes "
                                  "(below 0.05 rad).", "they bend noticeably before contact (0.05 rad or more), "
                                  "against the article's assumption."),
@@ -180,6 +189,8 @@ def _closing_paragraphs(report: Report, facts: Facts, data: dict, at, q, figures
             same=facts.verdict(at("closing", "closings", index, "same_phalanges"), "==", const(True), "yes", "no"))
     report.table(["cylinder (mm)", "T [N]", "phalanx", "FEM f_n [N]", "PRB f_n [N]", "FEM − PRB [N]",
                   "patch [mm]"], rows)
+    report.paragraph("(Rows where neither finger touches are left out; the distal link is rigid, its contact a "
+                     "point.)")
     report.figure(figures["closing"], "Contact force per phalanx against the tendon: FEM finger (solid) and PRB "
                                       "finger (dashed), per cylinder")
     if data["prb_stiffness"]["best"] is not None:
@@ -199,4 +210,3 @@ def _closing_paragraphs(report: Report, facts: Facts, data: dict, at, q, figures
                      d=q(at("closing", "closings", 0, "cylinder", "diameter_m"), "g"),
                      x=q(at("closing", "closings", 0, "cylinder", "center_m", 0), "g"),
                      y=q(at("closing", "closings", 0, "cylinder", "center_m", 1), "g"))
-    del first
