@@ -16,7 +16,7 @@ from pathlib import Path
 from drake_hand.fem.finger import CONTACT_THRESHOLD_N
 from drake_hand.fem.materials import POLYMERS
 from drake_hand.output import write_json_atomic
-from drake_hand.physics.model import models_directory
+from drake_hand.physics.model import DEFAULT_MODEL, models_directory
 from drake_hand.report.claims import Facts, const, op, ref
 from drake_hand.report.document import Report
 
@@ -24,9 +24,10 @@ FEM_FILE = "fem.json"
 CACHED = ("segment_force", "segment_moment", "closing", "prb_stiffness")
 
 
-def fem_part(out: Path, report: Report, facts: Facts, timings: dict, *, title: str = "12. Soft segments in FEM"
-             ) -> None:
-    """Copies the cached FEM results into ``fem.json``, draws the figures and writes the section."""
+def fem_part(out: Path, report: Report, facts: Facts, timings: dict, *, model: str = DEFAULT_MODEL,
+             title: str = "12. Soft segments in FEM") -> None:
+    """Copies the cached FEM results into ``fem.json``, draws the figures and writes the section; for a model
+    other than the one the results were made for, or without them, the section says it is skipped."""
     import time
 
     started = time.perf_counter()
@@ -39,6 +40,12 @@ def fem_part(out: Path, report: Report, facts: Facts, timings: dict, *, title: s
                          files=", ".join(f"models/fem/{name}.json" for name in missing))
         return
     data = {name: json.loads((folder / f"{name}.json").read_text()) for name in CACHED}
+    if any(data[name]["model"] != model for name in CACHED):
+        report.paragraph("The cached FEM results (models/fem/, `tools/make_fem_results.py`) are of the model "
+                         "{cached}, not of {model}: this section is skipped (FEM runs take minutes; run "
+                         "`drake-hand fem segment` and `drake-hand fem closing --model ...` for this finger).",
+                         cached=data["segment_force"]["model"], model=str(model))
+        return
     data["polymers"] = {key: {"name": p.name, "product": p.product, "shore_a": p.shore_a,
                               "youngs_modulus_Pa": p.youngs_modulus_Pa} for key, p in POLYMERS.items()}
     write_json_atomic(out / FEM_FILE, data)

@@ -305,7 +305,7 @@ def _study_parts(finger: Finger, out: Path, settings: StudySettings, executor: E
     # 12. Soft segments in FEM (drake_hand/report/fem.py): read from the cached FEM results, never run here.
     from drake_hand.report.fem import fem_part
 
-    fem_part(out, report, facts, timings)
+    fem_part(out, report, facts, timings, model=finger.model)
 
     _files_section(report, timings)
     write_json_atomic(out / TIMINGS_FILE, {**timings, "total_s": sum(timings.values()), "cores": os.cpu_count()})
