@@ -122,19 +122,24 @@ def test_slender_cantilever_converges_to_timoshenko_from_below():
 
 
 @pytest.mark.slow
-def test_fem_prb_fit_approaches_howell_with_refinement():
-    # The finger's proximal segment (44 x 8 x 16 mm, 4.3 MPa) at 3 and 4 elements through the thickness.
-    segment = Segment(0.044, 0.008, 0.016, 4.3e6, 0.3)
-    EI, L = segment.bending_stiffness_Nm2, segment.length_m
+def test_fem_prb_fit_of_a_slender_beam_gives_howells_values():
+    # A slender cantilever (L/h = 20, the finger's modulus) at 2 elements through the thickness, tip force up to
+    # F L^2 / (E I) = 5 (Theta ~ 57 deg, inside the range of Howell's fit).
+    L, h, b, E, nu = 0.08, 0.004, 0.008, 4.3e6, 0.3
+    segment = Segment(L, h, b, E, nu)
+    EI = E * b * h**3 / 12
     loads = np.linspace(5 / 6, 5, 6) * EI / L**2
-    gammas = []
-    for n in (3, 4):
-        run = bend_segment(segment, loads, resolution=n)
-        gammas.append(fit_prb(run.tip_m, run.loads, "force", length_m=L, bending_stiffness_Nm2=EI).gamma)
-    # gamma is a shape of the tip path and barely feels the locking: within 0.06 of Howell's 0.85
-    # already at 3 elements, and closer at 4.
-    assert abs(gammas[1] - 0.85) < abs(gammas[0] - 0.85) + 1e-3
-    assert abs(gammas[1] - 0.85) < 0.06
+    small = 1e-3 * loads[-1]
+    run = bend_segment(segment, [small, *loads], resolution=2)
+    fit = fit_prb(run.tip_m[1:], run.loads[1:], "force", length_m=L, bending_stiffness_Nm2=EI)
+    # gamma is a shape of the tip path, which locking (a uniform over-stiffness) barely changes: Howell's 0.8517
+    # within 0.02 (the elastica's own fit over these loads gives 0.847).
+    assert fit.gamma == pytest.approx(0.8517, abs=0.02)
+    # K_Theta scales with the locked stiffness: divided by the small-load ratio to the Timoshenko beam it is
+    # Howell's 2.65 within 5 % (the elastica's fit: 2.68).
+    ratio = run.states[0].tip_m[1] / _timoshenko_m(small, L, h, b, E, nu)
+    assert 0.4 < ratio < 0.7  # locked, as linear tetrahedra at 2 elements are
+    assert fit.K_theta * ratio == pytest.approx(2.65, rel=0.05)
 
 
 # -- the command line -------------------------------------------------------------------------------
@@ -160,7 +165,7 @@ def test_cached_segment_results_match_the_model():
     from drake_hand.fem.study import model_chain
 
     chain = model_chain()
-    for load in ("force", "moment"):
+    for load in ("force", "moment"):  # (segment_slender.json is a beam of the model's modulus, not its segment)
         path = models_directory() / "fem" / f"segment_{load}.json"
         cached = json.loads(path.read_text())
         assert cached["segment"]["length_m"] == pytest.approx(chain["length_m"], rel=1e-12)

@@ -56,8 +56,19 @@ def prb_stiffness() -> dict:
     return best_prb_stiffness(cached["closings"])
 
 
+# Howell's gamma and K_Theta are those of a slender beam: the same material at L/h = 20.
+SLENDER_SEGMENT = {"length_m": 0.08, "thickness_m": 0.004, "width_m": 0.008}
+
+
+def slender_segment_study() -> dict:
+    beam = model_chain(DEFAULT_MODEL, "proximal")["beam"]
+    segment = Segment(youngs_modulus_Pa=beam["youngs_modulus_Pa"], poisson_ratio=FEM_POISSON_RATIO, **SLENDER_SEGMENT)
+    return {"model": DEFAULT_MODEL, **segment_study(segment, load="force", levels=6, resolutions=(2, 3))}
+
+
 RESULTS = {
     "segment_force": lambda: proximal_segment_study("force"),
+    "segment_slender": slender_segment_study,
     "segment_moment": lambda: proximal_segment_study("moment"),
     "closing": closings,
     "prb_stiffness": prb_stiffness,  # after closing: it reads closing.json

@@ -2,7 +2,7 @@
 
 FEM runs take minutes per segment on two cores, so the study does not run them: it reads the
 results `tools/make_fem_results.py` wrote to ``models/fem/`` (``segment_force.json``,
-``segment_moment.json``, ``closing.json``, ``prb_stiffness.json``), copies them into one ``fem.json`` beside the
+``segment_slender.json``, ``segment_moment.json``, ``closing.json``, ``prb_stiffness.json``), copies them into one ``fem.json`` beside the
 report, draws ``fem_segment_force.png``, ``fem_segment_moment.png`` and ``fem_closing.png``
 and writes the section; every sentence that states a result is a claim over ``fem.json``.
 Missing cache files are said so in the section (nothing is computed in their place).
@@ -21,7 +21,7 @@ from drake_hand.report.claims import Facts, const, op, ref
 from drake_hand.report.document import Report
 
 FEM_FILE = "fem.json"
-CACHED = ("segment_force", "segment_moment", "closing", "prb_stiffness")
+CACHED = ("segment_force", "segment_slender", "segment_moment", "closing", "prb_stiffness")
 
 
 def fem_part(out: Path, report: Report, facts: Facts, timings: dict, *, model: str = DEFAULT_MODEL,
@@ -106,8 +106,30 @@ def fem_section(report: Report, facts: Facts, figures: dict) -> None:
         ke=q(at("segment_force", "elastica", "fit", "K_theta"), ".3g"),
         kh=q(at("segment_force", "howell", "K_theta"), "g"),
         kc0=q(at("segment_force", "resolutions", 0, "K_theta_locking_corrected"), ".3g"))
+    slender = data["segment_slender"]
+    report.paragraph(
+        "Howell's values are those of a slender beam: a segment of the same material {L} × {h} × {b} mm (L/h = "
+        "{ratio}) fits γ = {g} and K_Θ = {kc} (locking-corrected; {k} as fitted) at {n} elements through the "
+        "thickness, against Howell's {gh} and {kh}. The finger's segment is short and thick (L/h = {rf}), and its "
+        "γ = {gf} {verdict} Howell's: its PRB pin sits {where}.",
+        L=q(op("mul", at("segment_slender", "segment", "length_m"), const(1e3)), "g"),
+        h=q(op("mul", at("segment_slender", "segment", "thickness_m"), const(1e3)), "g"),
+        b=q(op("mul", at("segment_slender", "segment", "width_m"), const(1e3)), "g"),
+        ratio=q(op("div", at("segment_slender", "segment", "length_m"), at("segment_slender", "segment",
+                                                                            "thickness_m")), ".3g"),
+        g=q(at("segment_slender", "gamma"), ".3f"), kc=q(at("segment_slender", "K_theta_locking_corrected"), ".3g"),
+        k=q(at("segment_slender", "K_theta"), ".3g"), n=q(at("segment_slender", "resolutions", -1, "resolution"), "d"),
+        gh=q(at("segment_slender", "howell", "gamma"), "g"), kh=q(at("segment_slender", "howell", "K_theta"), "g"),
+        rf=q(op("div", at("segment_force", "segment", "length_m"), at("segment_force", "segment", "thickness_m")),
+             ".2g"),
+        gf=q(at("segment_force", "gamma"), ".3f"),
+        verdict=facts.verdict(op("abs", op("sub", at("segment_force", "gamma"), at("segment_force", "howell",
+                                                                                    "gamma"))),
+                              ">", const(0.02), "departs from", "agrees with"),
+        where=facts.verdict(at("segment_force", "gamma"), ">", at("segment_force", "howell", "gamma"),
+                            "closer to the clamp than Howell's", "no closer to the clamp than Howell's"))
     rows = []
-    for load, study in (("force", force), ("moment", moment)):
+    for load, study in (("force", force), ("force, slender", slender), ("moment", moment)):
         for run in study["resolutions"]:
             rows.append([load, run["resolution"], run["nodes"], run["elements"], f"{run['deflection_ratio']:.3f}",
                          f"{run['fit']['gamma']:.3f}", f"{run['fit']['K_theta']:.3f}",

@@ -50,7 +50,9 @@ def record_fem_closing(snapshots: Sequence[dict], meshes: dict[str, TetMesh], bo
     meshcat = meshcat or start_meshcat()
     meshcat.Delete()
     meshcat.SetProperty("/Background", "visible", False)
-    meshcat.SetObject("/fem/cylinder", CylinderShape(cylinder.radius_m, 0.05), CYLINDER_COLOR)
+    # As long as the finger is wide, so that the perspective view does not show the finger inside it.
+    width_m = max(size[2] for _, size in boxes.values())
+    meshcat.SetObject("/fem/cylinder", CylinderShape(cylinder.radius_m, width_m), CYLINDER_COLOR)
     meshcat.SetTransform("/fem/cylinder", RigidTransform([cylinder.center_m[0], cylinder.center_m[1], 0.0]))
     for name, (X_BG, size) in boxes.items():
         meshcat.SetObject(f"/fem/parts/{name}/box", Box(*size), PART_COLOR)
