@@ -8,7 +8,7 @@ relation between indentation hardness and Young's modulus", Rubber Chem. Technol
     E [MPa] = 0.0981 (56 + 7.62336 S) / (0.137505 (254 - 2.54 S)),     S = Shore A in (0, 100)   (1)
 
 It is an estimate for rubbers (about +-30 % against measured moduli; it diverges as S -> 100),
-not a measured value: Eq. (1) gives 3.6 MPa for 60A and 20.9 MPa for 90A. The default
+not a measured value: Eq. (1) gives 3.6 MPa for 60A and 20.8 MPa for 90A. The default
 finger's PRB stiffness assumes E = 4.3 MPa, the 60A class.
 
 Poisson's ratio. Cast elastomers are nearly incompressible (nu ~ 0.49), but linear
