@@ -130,6 +130,10 @@ def fem_closing(args: argparse.Namespace) -> dict:
     for phalanx in ("proximal", "middle"):
         chain = model_chain(args.model, phalanx)
         box_divisions(chain["length_m"], chain["beam"]["thickness_m"], chain["beam"]["width_m"], args.resolution)
+    if args.record is not None:  # checked before the minutes of FEM, as `main` checks --out
+        from drake_hand.cli import _check_destination
+
+        _check_destination("--record", args.record, "file")
     cylinder = Cylinder(args.diameter, (args.center[0], args.center[1]))
     snapshots, scene = [], {}
 
@@ -182,6 +186,6 @@ def _show_closing(payload: dict) -> None:
 
 FEM_COMMANDS = FEM_COMMANDS + (
     Command("closing", "the finger with FEM segments closing on a cylinder, beside the PRB finger", fem_closing,
-            arguments=_closing_arguments, show=_show_closing, outputs=(("out", "folder"), ("record", "file")),
+            arguments=_closing_arguments, show=_show_closing, outputs=(("out", "folder"),),
             model_default=DEFAULT_MODEL),
 )
