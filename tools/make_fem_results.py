@@ -66,11 +66,26 @@ def slender_segment_study() -> dict:
     return {"model": DEFAULT_MODEL, **segment_study(segment, load="force", levels=6, resolutions=(2, 3))}
 
 
+def closing_convergence() -> dict:
+    """The first cylinder's closing at 2, 3 and 4 elements through the thickness: the final state of each."""
+    from drake_hand.physics.objects import Cylinder
+
+    diameter, center = CLOSING_CYLINDERS[0]
+    runs = []
+    for resolution in (2, 3, 4):
+        closing = closing_study(Cylinder(diameter, center), 5.0, tensions=(), resolution=resolution)
+        runs.append({key: closing[key] for key in ("resolution", "nodes", "elements", "wall_time_s",
+                                                   "simulated_time_s", "phalanges", "same_phalanges", "onset")})
+    return {"model": DEFAULT_MODEL, "tendon_N": 5.0, "cylinder": {"diameter_m": diameter, "center_m": list(center)},
+            "resolutions": runs}
+
+
 RESULTS = {
     "segment_force": lambda: proximal_segment_study("force"),
     "segment_slender": slender_segment_study,
     "segment_moment": lambda: proximal_segment_study("moment"),
     "closing": closings,
+    "closing_convergence": closing_convergence,
     "prb_stiffness": prb_stiffness,  # after closing: it reads closing.json
 }
 

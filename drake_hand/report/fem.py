@@ -22,6 +22,7 @@ from drake_hand.report.document import Report
 
 FEM_FILE = "fem.json"
 CACHED = ("segment_force", "segment_slender", "segment_moment", "closing", "prb_stiffness")
+OPTIONAL = ("closing_convergence",)  # the section says what it has
 
 
 def fem_part(out: Path, report: Report, facts: Facts, timings: dict, *, model: str = DEFAULT_MODEL,
@@ -39,7 +40,8 @@ def fem_part(out: Path, report: Report, facts: Facts, timings: dict, *, model: s
                          "`python tools/make_fem_results.py` (minutes) to make them; this section is skipped.",
                          files=", ".join(f"models/fem/{name}.json" for name in missing))
         return
-    data = {name: json.loads((folder / f"{name}.json").read_text()) for name in CACHED}
+    data = {name: json.loads((folder / f"{name}.json").read_text()) for name in CACHED + OPTIONAL
+            if (folder / f"{name}.json").is_file()}
     if any(data[name]["model"] != model for name in CACHED):
         report.paragraph("The cached FEM results (models/fem/, `tools/make_fem_results.py`) are of the model "
                          "{cached}, not of {model}: this section is skipped (FEM runs take minutes; run "
@@ -222,6 +224,38 @@ def _closing_paragraphs(report: Report, facts: Facts, data: dict, at, q, figures
                      "point.)")
     report.figure(figures["closing"], "Contact force per phalanx against the tendon: FEM finger (solid) and PRB "
                                       "finger (dashed), per cylinder")
+    if "closing_convergence" in data:
+        runs = data["closing_convergence"]["resolutions"]
+        parts = {}
+        for k, run in enumerate(runs):
+            for j, entry in enumerate(run["phalanges"]):
+                parts[f"f{k}{j}"] = q(at("closing_convergence", "resolutions", k, "phalanges", j, "normal_force_N"),
+                                      ".3f")
+            parts[f"n{k}"] = q(at("closing_convergence", "resolutions", k, "nodes"), "d")
+            parts[f"r{k}"] = q(at("closing_convergence", "resolutions", k, "resolution"), "d")
+            parts[f"w{k}"] = q(at("closing_convergence", "resolutions", k, "wall_time_s"), ".0f")
+        names = [entry["phalanx"] for entry in runs[0]["phalanges"]]
+        text = ("Mesh convergence of the closing on the first cylinder at {t} N, forces on the " + ", ".join(names)
+                + " phalanges: " + "; ".join(f"{{r{k}}} elements ({{n{k}}} nodes, {{w{k}}} s): "
+                                             + " / ".join(f"{{f{k}{j}}}" for j in range(len(names)))
+                                             for k in range(len(runs)))
+                + " N (PRB: " + " / ".join(f"{{p{j}}}" for j in range(len(names))) + " N). Refining moves the FEM "
+                "forces by up to {moved} N, {verdict} they differ from the PRB finger's at the finest mesh "
+                "(up to {gap} N).")
+
+        def force(k, j, key="normal_force_N"):
+            return at("closing_convergence", "resolutions", k, "phalanges", j, key)
+
+        last = len(runs) - 1
+        moved = op("max", *(op("abs", op("sub", force(last, j), force(0, j))) for j in range(len(names))))
+        gap = op("max", *(op("abs", op("sub", force(last, j), force(last, j, "prb_normal_force_N")))
+                          for j in range(len(names))))
+        parts |= {"moved": q(moved, ".3f"), "gap": q(gap, ".3f"),
+                  "verdict": facts.verdict(moved, "<", gap, "less than", "not less than")}
+        for j in range(len(names)):
+            parts[f"p{j}"] = q(at("closing_convergence", "resolutions", 0, "phalanges", j, "prb_normal_force_N"), ".3f")
+        parts["t"] = q(at("closing_convergence", "tendon_N"), "g")
+        report.paragraph(text, **parts)
     if data["prb_stiffness"]["best"] is not None:
         report.paragraph(
             "Scaling every PRB joint's stiffness by one factor s, the PRB finger's phalanx forces at {t} N miss the "
