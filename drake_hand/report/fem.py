@@ -44,9 +44,9 @@ def fem_part(out: Path, report: Report, facts: Facts, timings: dict, *, model: s
             if (folder / f"{name}.json").is_file()}
     if any(data[name]["model"] != model for name in CACHED):
         report.paragraph("The cached FEM results (models/fem/, `tools/make_fem_results.py`) are of the model "
-                         "{cached}, not of {model}: this section is skipped (FEM runs take minutes; run "
+                         "{cached}, not of this study's finger: this section is skipped (FEM runs take minutes; run "
                          "`drake-hand fem segment` and `drake-hand fem closing --model ...` for this finger).",
-                         cached=data["segment_force"]["model"], model=str(model))
+                         cached=data["segment_force"]["model"])
         return
     data["polymers"] = {key: {"name": p.name, "product": p.product, "shore_a": p.shore_a,
                               "youngs_modulus_Pa": p.youngs_modulus_Pa} for key, p in POLYMERS.items()}
