@@ -228,3 +228,21 @@ def test_fem_segment_writes_its_json_and_figure(tmp_path, capsys):
     run = payload["resolutions"][0]
     assert run["nodes"] == 28 and len(run["path"]) == 2
     assert 0 < run["deflection_ratio"] < 1  # one linear tetrahedron through the thickness locks badly
+
+
+def test_fem_report_section_states_only_what_the_cached_results_say(tmp_path):
+    # The study's FEM section for the default finger (the study tests run another finger, for which the
+    # section is skipped), checked by the study tests' own claim checker against fem.json.
+    from test_study import claim_problems
+
+    from drake_hand.report.claims import Facts
+    from drake_hand.report.document import Report
+    from drake_hand.report.fem import fem_part
+
+    report, timings = Report("FEM"), {}
+    fem_part(tmp_path, report, Facts(tmp_path), timings)
+    (tmp_path / "report.md").write_text(report.markdown())
+    (tmp_path / "claims.json").write_text(json.dumps(report.claims))
+    assert "fem_s" in timings  # the section was written, not skipped
+    assert all((tmp_path / name).is_file() for name in ("fem.json", "fem_segment_force.png", "fem_closing.png"))
+    assert claim_problems(tmp_path) == []

@@ -13,7 +13,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from drake_hand.fem.finger import CONTACT_THRESHOLD_N
+from drake_hand.fem.finger import CONTACT_THRESHOLD_N, TENSION_STEP_N
 from drake_hand.fem.materials import POLYMERS
 from drake_hand.output import write_json_atomic
 from drake_hand.physics.model import DEFAULT_MODEL, models_directory
@@ -73,13 +73,15 @@ def fem_section(report: Report, facts: Facts, figures: dict) -> None:
     force, moment = data["segment_force"], data["segment_moment"]
     last = len(force["resolutions"]) - 1
     report.paragraph(
-        "The article's flexible bodies are Polymer I (PMC-790, Shore {s1}A) and Polymer II (VytaFlex 60, Shore "
-        "{s2}A); Gent's relation estimates E = {e1} MPa and {e2} MPa from that hardness (an estimate, ±30 % for "
-        "rubbers). The model's PRB joints assume E = {em} MPa (the 60A class). Each flexible phalanx is meshed as a "
+        "The article's flexible bodies are Polymer I ({p1}, Shore {s1}A) and Polymer II ({p2}, Shore "
+        "{s2}A); Gent's relation estimates E = {e1} MPa and {e2} MPa from that hardness (an estimate, ±{gent} % for "
+        "rubbers). The model's PRB joints assume E = {em} MPa (the {s2}A class). Each flexible phalanx is meshed as a "
         "box of its length and the model's section ({h} × {b} mm), linear tetrahedra with corotated elasticity in "
         "Drake's SAP, Poisson's ratio {nu} (nearly incompressible rubber locks linear tetrahedra; the bending "
         "stiffness does not depend on it). These numbers come from the cached runs of `tools/make_fem_results.py` "
         "(models/fem/), not from this run.",
+        p1=q(at("polymers", "polymer-1", "product"), ""), p2=q(at("polymers", "polymer-2", "product"), ""),
+        gent=q(const(30), "d"),
         s1=q(at("polymers", "polymer-1", "shore_a"), "g"), s2=q(at("polymers", "polymer-2", "shore_a"), "g"),
         e1=q(op("mul", at("polymers", "polymer-1", "youngs_modulus_Pa"), const(1e-6)), ".3g"),
         e2=q(op("mul", at("polymers", "polymer-2", "youngs_modulus_Pa"), const(1e-6)), ".3g"),
@@ -89,7 +91,7 @@ def fem_section(report: Report, facts: Facts, figures: dict) -> None:
         nu=q(at("segment_force", "segment", "poisson_ratio"), "g"))
     report.paragraph(
         "The PRB simplification, measured: the proximal segment ({L} mm) clamped at its hinge and bent by a tip "
-        "force up to F L²/(E I) = 5 and, separately, a tip moment. Under a small load the FEM tip deflects {r0} "
+        "force up to F L²/(E I) = {alpha} and, separately, a tip moment. Under a small load the FEM tip deflects {r0} "
         "(coarsest mesh) to {r1} (finest) of the Timoshenko beam's: linear tetrahedra lock, so the identified "
         "stiffness is only as good as the mesh. Fitted to the tip path, the PRB characteristic radius is γ = {g} "
         "at the finest mesh (the exact elastica: {ge}; Howell: {gh}); K_Θ as fitted is {k} and {kc} once the "
@@ -100,6 +102,9 @@ def fem_section(report: Report, facts: Facts, figures: dict) -> None:
                                                   at("segment_force", "K_theta_locking_corrected")), const(1.0))),
                            "<", const(0.03), "is the same at every mesh to 3 %", "still changes with the mesh"),
         L=q(op("mul", at("segment_force", "segment", "length_m"), const(1e3)), "g"),
+        alpha=q(op("div", op("mul", at("segment_force", "max_load"), op("mul", at("segment_force", "segment", "length_m"),
+                                                                       at("segment_force", "segment", "length_m"))),
+                   at("segment_force", "segment", "bending_stiffness_Nm2")), ".3g"),
         r0=q(at("segment_force", "resolutions", 0, "deflection_ratio"), ".0%"),
         r1=q(at("segment_force", "resolutions", last, "deflection_ratio"), ".0%"),
         g=q(at("segment_force", "gamma"), ".3f"), ge=q(at("segment_force", "elastica", "fit", "gamma"), ".3f"),
@@ -170,11 +175,12 @@ def _closing_paragraphs(report: Report, facts: Facts, data: dict, at, q, figures
         "The finger closing with FEM segments: proximal and middle phalanges as FEM segments between rigid hinge "
         "parts (the torsion-spring hinges and pulleys as in the PRB model; the tendon's moment over a segment as "
         "end moments on its parts), the distal link rigid, on {n} fixed cylinders, the tendon ramped to {t} N in "
-        "0.5 N steps each held to rest; {nodes} FEM nodes ({res} elements through the thickness: coarse, a segment "
+        "{step} N steps each held to rest; {nodes} FEM nodes ({res} elements through the thickness: coarse, a segment "
         "bends {ratio} as much as the continuum under a small load, so the FEM finger is stiffer than the real "
         "one). Beside each, the PRB finger's equilibrium at the same placement and tension. A phalanx touches "
         "when it presses by more than {threshold} N.",
         ratio=q(at("segment_force", "resolutions", 0, "deflection_ratio"), ".0%"),
+        step=q(const(TENSION_STEP_N), "g"),
         threshold=q(const(CONTACT_THRESHOLD_N), "g"),
         n=q(op("len", at("closing", "closings")), "d"), t=q(at("closing", "tendon_N"), "g"),
         nodes=q(at("closing", "closings", 0, "nodes"), "d"), res=q(at("closing", "closings", 0, "resolution"), "d"))
@@ -259,11 +265,12 @@ def _closing_paragraphs(report: Report, facts: Facts, data: dict, at, q, figures
     if data["prb_stiffness"]["best"] is not None:
         report.paragraph(
             "Scaling every PRB joint's stiffness by one factor s, the PRB finger's phalanx forces at {t} N miss the "
-            "FEM finger's by {e1} N RMS with the model's stiffness (s = 1) and by {eb} N at the best s = {s} "
+            "FEM finger's by {e1} N RMS with the model's stiffness (s = {one}) and by {eb} N at the best s = {s} "
             "({k} N·m/rad per proximal PRB joint), over the {n} cylinders. The FEM finger is the coarse one above "
             "(at {res} elements a segment bends {r} as much as the continuum under a small load), so this s bounds "
             "the continuum's from above.", res=q(at("segment_force", "resolutions", 0, "resolution"), "d"),
             r=q(at("segment_force", "resolutions", 0, "deflection_ratio"), ".0%"),
+            one=q(const(1), "d"),
             t=q(at("closing", "tendon_N"), "g"), e1=q(at("prb_stiffness", "model_rms_error_N"), ".3f"),
             eb=q(at("prb_stiffness", "best", "rms_error_N"), ".3f"), s=q(at("prb_stiffness", "best", "scale"), ".2f"),
             k=q(at("prb_stiffness", "best", "prb_stiffness_Nm_per_rad", 0), ".3g"),
