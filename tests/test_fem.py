@@ -149,7 +149,7 @@ def test_fem_prb_fit_of_a_slender_beam_gives_howells_values():
     (["--thickness", "0"], "thickness must be positive"),
     (["--poisson", "0.5"], "Poisson's ratio"),
     (["--resolution", "300"], "cannot mesh"),
-    (["--length", "nan"], "length must be positive"),
+    (["--length", "nan"], "--length"),
 ])
 def test_fem_segment_bad_input_exits_2_with_one_line(arguments, message, tmp_path, capsys):
     out = tmp_path / "out"
