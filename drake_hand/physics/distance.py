@@ -287,6 +287,21 @@ def _segments_closest(p, u, q, v) -> tuple[float, float]:
     return s, t
 
 
+def _segment_parameters(aa, bb, c, e, f):
+    """The clamped closest parameters s, t in [0, 1] of segment pairs a + s u and q + t v (arrays), from
+    aa = u . u, bb = u . v, c = u . (a - q), e = v . v > 0, f = v . (a - q): the unclamped s, then t
+    for it, each clamped with the other re-solved (a point-like first segment, aa = 0: s = 0)."""
+    aa_safe = np.where(aa > 0, aa, 1.0)
+    denominator = aa * e - bb * bb
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.where(denominator > PARALLEL_TOLERANCE * aa * e, np.clip((bb * f - c * e) / denominator, 0, 1), 0.0)
+        t = (bb * s + f) / e
+        s = np.where(t < 0, np.clip(-c / aa_safe, 0, 1), np.where(t > 1, np.clip((bb - c) / aa_safe, 0, 1), s))
+        s = np.where(aa > 0, s, 0.0)
+        t = np.where(aa > 0, np.clip(t, 0, 1), np.clip(f / e, 0, 1))
+    return s, t
+
+
 def _segments_closest_many(p, u, q, v) -> tuple[np.ndarray, np.ndarray]:
     """`_segments_closest` of one segment (p, u: (3,)) against k segments (q, v: (k, 3)), vectorised."""
     r = p - q
@@ -687,14 +702,7 @@ def _mesh_many(shape, a: np.ndarray, u: np.ndarray):
     bb = u @ v.T
     c = _rows_dot(u, a)[:, None] - u @ q.T                                             # u . (a - q)
     f = a @ v.T - _rows_dot(q, v)[None, :]                                             # v . (a - q)
-    denominator = aa * e - bb * bb
-    aa_safe = np.where(aa > 0, aa, 1.0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s = np.where(denominator > PARALLEL_TOLERANCE * aa * e, np.clip((bb * f - c * e) / denominator, 0, 1), 0.0)
-        t = (bb * s + f) / e
-        s = np.where(t < 0, np.clip(-c / aa_safe, 0, 1), np.where(t > 1, np.clip((bb - c) / aa_safe, 0, 1), s))
-        s = np.where(aa > 0, s, 0.0)
-        t = np.where(aa > 0, np.clip(t, 0, 1), np.clip(f / e, 0, 1))
+    s, t = _segment_parameters(aa, bb, c, e, f)
     r2 = _rows_dot(a, a)[:, None] - 2 * a @ q.T + _rows_dot(q, q)[None, :]            # |a - q|^2
     squared = r2 + s * s * aa + t * t * e + 2 * s * c - 2 * t * f - 2 * s * t * bb
     j = np.argmin(squared, axis=1)
@@ -738,13 +746,8 @@ def capsules_shape_distances(shape, p_A_W, p_B_W, capsule_radii_m, p_WO, R_WO) -
         r0 = a + np.array([0.0, 0.0, h])                   # a - (0, 0, -h)
         e, b = 4 * h * h, 2 * h * u[:, 2]
         c, f = _rows_dot(u, r0), 2 * h * r0[:, 2]
-        denominator = uu * e - b * b
+        s, t = _segment_parameters(uu, b, c, e, f)
         with np.errstate(divide="ignore", invalid="ignore"):
-            s = np.where(denominator > PARALLEL_TOLERANCE * uu * e, np.clip((b * f - c * e) / denominator, 0, 1), 0.0)
-            t = (b * s + f) / e
-            s = np.where(t < 0, np.clip(-c / uu_safe, 0, 1), np.where(t > 1, np.clip((b - c) / uu_safe, 0, 1), s))
-            s = np.where(uu > 0, s, 0.0)
-            t = np.where(uu > 0, np.clip(t, 0, 1), np.clip(f / e, 0, 1))
             parallel = (uu > 0) & (u[:, 0] ** 2 + u[:, 1] ** 2 <= PARALLEL_TOLERANCE * uu)
             if np.any(parallel):   # the midpoint of the overlap of the z ranges, or the nearer ends
                 z0, z1 = np.minimum(a[:, 2], a[:, 2] + u[:, 2]), np.maximum(a[:, 2], a[:, 2] + u[:, 2])
