@@ -638,7 +638,8 @@ def plan(args: argparse.Namespace) -> dict:
         box = ((args.box[0], args.box[1]), (args.box[2], args.box[3]))
     result = plan_placement(finger, args.diameter, args.target, args.tendon, box=box, friction=args.friction,
                             mu=args.mu, eta_m=args.eta)  # progress lines per part
-    return _write_folder(args.out, "plan", result.as_dict(), lambda path: plot_plan(finger, result, plan_rest_state(finger, result), path))
+    return _write_folder(args.out, "plan", result.as_dict(),
+                         lambda path: plot_plan(finger, result, plan_rest_state(finger, result), path))
 
 
 def _plan_arguments(parser: argparse.ArgumentParser) -> None:
@@ -684,7 +685,8 @@ def design(args: argparse.Namespace) -> dict:
     with _executor(args) as executor:  # a progress line per start
         result = design_finger(finger, sets=sets, weights=args.weights, tendon_N=args.tendon, bounds=bounds,
                                starts=args.starts, reduction=args.reduction, executor=executor)
-    return _write_folder(args.out, "design", result.as_dict(), lambda path: plot_design(result, design_regions(result), path))
+    return _write_folder(args.out, "design", result.as_dict(),
+                         lambda path: plot_design(result, design_regions(result), path))
 
 
 def _design_arguments(parser: argparse.ArgumentParser) -> None:

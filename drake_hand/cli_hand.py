@@ -13,6 +13,7 @@ from pydrake.math import RigidTransform
 
 from drake_hand.cli_base import Command, _add_engine, _executor, _floats, _write_folder, describe_finger
 from drake_hand.errors import InputError
+from drake_hand.physics import shapes
 from drake_hand.physics.hand_model import (
     HAND_MODEL,
     Hand,
@@ -21,7 +22,6 @@ from drake_hand.physics.hand_model import (
     load_hand_plant,
     set_digit_positions,
 )
-from drake_hand.physics import shapes
 from drake_hand.physics.objects import GraspCylinder, held_limit_m
 
 
@@ -149,7 +149,7 @@ def hand_grasp(args: argparse.Namespace) -> dict:
     Ferrari-Canny epsilon (torques over the cylinder's radius) and the grasp stiffness (6 x 6).
     """
     from drake_hand.physics.hand_quasistatic import HandGraspSolver, HandQuasistaticParameters
-    from drake_hand.studies.hand import digit_answers, grasp_answer
+    from drake_hand.studies.hand import grasp_answer
 
     hand = load_hand(args.model)
     cylinder = _cylinder(args, hand)
@@ -177,9 +177,7 @@ def hand_grasp(args: argparse.Namespace) -> dict:
         else:
             simulated = simulate_hand_grasp(cylinder, args.tendon, model=args.model, free=args.free, mu=args.mu,
                                             held_displacement_m=args.held_displacement)
-        payload["simulation"] = {**simulated.as_dict(),
-                                 "fingers": digit_answers(simulated.contacts, list(simulated.tendon_N),
-                                                          frictionless=args.mu == 0)}
+        payload["simulation"] = simulated.as_dict()
     if args.out:
         plant, _ = load_hand_plant(args.model)
         context = plant.CreateDefaultContext()

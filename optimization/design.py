@@ -306,7 +306,8 @@ def reachability(model: str, targets=((1, 6, 7), (2, 6, 7)), diameters_m=(0.05, 
             try:
                 if mu > 0:
                     if solver is None:
-                        solver = QuasistaticSolver([cylinder], QuasistaticParameters(mu=mu, steps=steps, tolerance=None),
+                        solver = QuasistaticSolver([cylinder],
+                                                   QuasistaticParameters(mu=mu, steps=steps, tolerance=None),
                                                    model=model)
                     else:
                         solver.move_objects([cylinder])

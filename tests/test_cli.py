@@ -7,8 +7,6 @@ import sys
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
 from conftest import (
     THREE_CONTACT_SETS,
     closing_gaps,
@@ -17,6 +15,8 @@ from conftest import (
     kept_joints,
     reference_forces,
 )
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from drake_hand.cli import build_parser, main
 

@@ -326,5 +326,5 @@ def test_any_shape_with_a_pose_and_a_mass_plugs_in(hand):
         if free:
             assert body.default_mass() == pytest.approx(0.12, rel=1e-15)
             # The box's rotational inertia about its centre, m (b^2 + c^2) / 12 about x: computed here.
-            I = body.default_rotational_inertia().CopyToFullMatrix3()
-            assert I[0, 0] == pytest.approx(0.12 * (0.06**2 + 0.08**2) / 12, rel=1e-12)
+            inertia = body.default_rotational_inertia().CopyToFullMatrix3()
+            assert inertia[0, 0] == pytest.approx(0.12 * (0.06**2 + 0.08**2) / 12, rel=1e-12)

@@ -3,9 +3,9 @@ viz draws results and never solves (no viz module imports a solver)."""
 
 import ast
 import pkgutil
-from pathlib import Path
 import subprocess
 import sys
+from pathlib import Path
 
 import drake_hand.optimization
 

@@ -332,7 +332,7 @@ def _formatted(value, fmt):
     if fmt == "pct":  # a fraction as a percentage: whole percents from 10 %, two digits, then e-notation
         value = 100 * value
         if value == 0 or abs(value) >= 10:
-            return "{:,}\N{NO-BREAK SPACE}%".format(round(value))
+            return f"{round(value):,}\N{NO-BREAK SPACE}%"
         return ("%.2g\N{NO-BREAK SPACE}%%" if abs(value) >= 0.1 else "%.1e\N{NO-BREAK SPACE}%%") % value
     return format(value, fmt)
 

@@ -54,11 +54,11 @@ import numpy as np
 import yaml
 from pydrake.geometry import (
     AddContactMaterial,
-    CollisionFilterDeclaration,
-    GeometrySet,
     AddRigidHydroelasticProperties,
     Box,
+    CollisionFilterDeclaration,
     GeometryInstance,
+    GeometrySet,
     IllustrationProperties,
     Mesh,
     ProximityProperties,
@@ -78,11 +78,17 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_hand.errors import InputError, SolverError
-from drake_hand.fem.materials import ELASTOMER_DENSITY_kg_per_m3, FEM_POISSON_RATIO
+from drake_hand.fem.materials import FEM_POISSON_RATIO, ELASTOMER_DENSITY_kg_per_m3
 from drake_hand.fem.mesh import box_mesh, write_vtk
-from drake_hand.fem.segment import TIME_STEP_s, Segment, deformable_config
-from drake_hand.physics.model import DEFAULT_MODEL, Finger, check_tendon_N, companion_path, load_finger, \
-    resolve_model_path
+from drake_hand.fem.segment import Segment, TIME_STEP_s, deformable_config
+from drake_hand.physics.model import (
+    DEFAULT_MODEL,
+    Finger,
+    check_tendon_N,
+    companion_path,
+    load_finger,
+    resolve_model_path,
+)
 from drake_hand.physics.objects import Cylinder, validate_cylinders
 
 HINGE_PART_m = 0.002

@@ -58,8 +58,8 @@ from pydrake.systems.framework import DiagramBuilder
 
 from drake_hand.errors import InputError, SolverError
 from drake_hand.fem.materials import (
-    ELASTOMER_DENSITY_kg_per_m3,
     FEM_POISSON_RATIO,
+    ELASTOMER_DENSITY_kg_per_m3,
     check_poisson_ratio,
     check_youngs_modulus_Pa,
 )

@@ -36,7 +36,7 @@ import yaml
 
 from drake_hand.errors import InputError
 from drake_hand.fem.prb import HOWELL_GAMMA, HOWELL_K_THETA, arc_tip_moment, elastica_tip_force, fit_prb
-from drake_hand.fem.segment import DEFAULT_RESOLUTION, TIME_STEP_s, Segment, bend_segment
+from drake_hand.fem.segment import DEFAULT_RESOLUTION, Segment, TIME_STEP_s, bend_segment
 from drake_hand.physics.model import DEFAULT_MODEL, companion_path, load_finger, resolve_model_path
 
 # Howell's values for an end moment (Compliant Mechanisms, Table 5.1 / section 5.4).

@@ -40,7 +40,7 @@ that a contact at a joint never passes for a contact on one link.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 
 import numpy as np
 
@@ -261,3 +261,28 @@ def joint_contacts(contacts: Iterable[Contact]) -> list[dict]:
         entry["normal_force_N"] += contact.normal_force_N
         entry["split_N"][str(contact.link)] += contact.normal_force_N
     return [entries[key] for key in sorted(entries)]
+
+
+# A digit's contact carries at least this normal force to count as pressed (N).
+STABLE_FORCE_N = 0.01
+
+
+def digit_answers(contacts: Sequence[HandContact], digits: Sequence[str], *, frictionless: bool = False) -> list[dict]:
+    """Per digit (in ``digits``' order): its contacts (link, normal force, friction magnitude and vector, point,
+    normal, mode; palm frame), links, stable, multi-contact."""
+    answers = []
+    for name in digits:
+        own = sorted((c for c in contacts if c.digit == name), key=lambda c: c.link)
+        loaded = [c for c in own if c.normal_force_N >= STABLE_FORCE_N]
+        links = sorted({c.link for c in own})
+        answers.append({
+            "name": name,
+            "contacts": [{"link": c.link, "normal_force_N": c.normal_force_N,
+                          "friction_N": float(np.linalg.norm(c.friction_N)), "friction_vector_N": list(c.friction_N),
+                          "point_m": list(c.point_m), "normal": list(c.normal), "mode": c.mode} for c in own],
+            "links": links,
+            "multi_contact": len(links) >= 2,
+            # Without friction nothing sticks: every pressed contact is a stable one.
+            "stable": bool(own) and len(loaded) == len(own) and (frictionless or all(c.mode != "sliding" for c in own)),
+        })
+    return answers

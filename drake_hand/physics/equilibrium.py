@@ -28,8 +28,8 @@ equations (1) gain the limits' reaction torques rho_i (friction term as in (1)),
 
 the bounds' multipliers of the energy minimisation: a joint at a limit is held
 there by rho_i = -(tau + sum_c lambda_c dphi_c/dq)_i, which the result reports
-(`EquilibriumResult.at_limit`, `EquilibriumResult.limit_torque_Nm`). Equilibria are not unique (a cylinder can be wrapped
-in several ways), so the solve follows the closing finger: from the open
+(`EquilibriumResult.at_limit`, `EquilibriumResult.limit_torque_Nm`). Equilibria are not unique (a
+cylinder can be wrapped in several ways), so the solve follows the closing finger: from the open
 finger T is ramped up in steps, and within a step every joint may move at
 most delta per program (a trust box), small enough that no link point moves
 more than the smallest cylinder's diameter: the finger cannot tunnel through

@@ -35,8 +35,8 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable, SpatialInertia
 
 from drake_hand.errors import InputError
-from drake_hand.physics.contact import HandContact, touched_links
 from drake_hand.physics import shapes
+from drake_hand.physics.contact import HandContact, digit_answers, touched_links
 from drake_hand.physics.contact_solver import (
     PALM,
     ContactParameters,
@@ -189,15 +189,11 @@ class HandGraspResult:
         return dict(sorted(forces.items()))
 
     def as_dict(self) -> dict:
-        """A JSON-ready summary (per digit its contacts; the object's motion)."""
-        fingers = [{"name": name, "tendon_N": self.tendon_N.get(name), "q_rad": q.tolist(),
-                    "contacts": [{"link": link, "normal_force_N": force}
-                                 for link, force in self.forces_by_link(name).items()]}
-                   for name, q in self.q_rad.items()]
+        """The grasp's JSON (every command's): per digit its contacts and whether its state is stable
+        (`contact.digit_answers`), the palm's contacts, the object's motion and rest pose, the checks."""
         return {
-            "fingers": fingers,
-            "palm_contacts": [{"normal_force_N": c.normal_force_N, "point_m": list(c.point_m)}
-                              for c in self.contacts if c.digit == PALM],
+            "fingers": digit_answers(self.contacts, list(self.q_rad), frictionless=self.parameters.mu == 0),
+            "palm_contacts": [c.as_dict() for c in self.contacts if c.digit == PALM],
             "contacts": [c.as_dict() for c in self.contacts],
             "object_center_m": self.object_center_m.tolist(),
             "object_displacement_m": self.displacement_m,
@@ -216,6 +212,9 @@ class HandGraspResult:
             "object": self.object_at_rest.as_dict() if self.object_at_rest is not None else None,
             "mu": self.parameters.mu,
             "cone_edges": self.parameters.cone_edges,
+            "tendon_N": dict(self.tendon_N),
+            "q_rad": {name: q.tolist() for name, q in self.q_rad.items()},
+            "servo_rad": {name: np.atleast_1d(q).tolist() for name, q in self.servo_rad.items()},
             "converged": self.converged,
             "error_estimate_N": self.error_estimate_N,
             "steps": self.steps,
@@ -469,7 +468,8 @@ class HandGraspSolver:
             release_programs=rest.release_programs, solve_time_s=rest.solve_time_s, cylinder=self.cylinder,
             parameters=self.parameters, free=self.free,
             axis_tilt_rad=float(math.acos(max(-1.0, min(1.0, float(axis @ axis_placed))))),
-            max_contact_gap_m=rest.max_contact_gap_m, steps=rest.steps, converged=rest.converged, object_at_rest=at_rest,
+            max_contact_gap_m=rest.max_contact_gap_m, steps=rest.steps, converged=rest.converged,
+            object_at_rest=at_rest,
             error_estimate_N=rest.error_estimate_N,
             limit_torque_Nm={f"{self.joint_labels[j][0]}/{self.joint_labels[j][1]}": torque
                              for j, torque in rest.at_limit})

@@ -60,7 +60,7 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from drake_hand.errors import InputError
-from drake_hand.physics.contact import HandContact
+from drake_hand.physics.contact import HandContact, digit_answers
 from drake_hand.physics.hand_model import (
     HAND_MODEL,
     PALM_BODY,
@@ -447,10 +447,10 @@ class HandSimulationResult:
         return tuple(sorted({contact.link for contact in self.digit_contacts(digit)}))
 
     def fingers(self) -> list[dict]:
-        """Per digit (the hand's order): name and contacts (link, normal force), as the CLI's JSON."""
-        return [{"name": name, "contacts": [{"link": c.link, "normal_force_N": c.normal_force_N}
-                                            for c in self.digit_contacts(name)]}
-                for name in self.tendon_N]
+        """Per digit (the hand's order) its contacts and whether its state is stable, as the quasi-static
+        grasp's JSON (`contact.digit_answers`; frictionless when no contact carries friction)."""
+        frictionless = all(np.linalg.norm(c.friction_N) < 1e-12 for c in self.contacts)
+        return digit_answers(self.contacts, list(self.tendon_N), frictionless=frictionless)
 
     def as_dict(self) -> dict:
         return {

@@ -34,6 +34,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from drake_hand.errors import InputError
+from drake_hand.physics import shapes
 from drake_hand.physics.contact import Contact, ContactsAtRest, contact_tangent, touched_links
 from drake_hand.physics.contact_solver import (
     DRIVES,
@@ -52,7 +53,6 @@ from drake_hand.physics.contact_solver import (
     solver_object,
 )
 from drake_hand.physics.coulomb import CoulombCheck, check_coulomb
-from drake_hand.physics import shapes
 from drake_hand.physics.distance import capsules_cylinder, capsules_object_distances
 from drake_hand.physics.model import DEFAULT_MODEL, Finger, check_tendon_N, load_plant
 from drake_hand.physics.objects import Cylinder, validate_cylinders
@@ -231,7 +231,8 @@ class QuasistaticSolver:
             for index, obj in enumerate(objects):
                 if isinstance(obj, shapes.GraspObject):
                     try:
-                        gap = float(np.min(capsules_object_distances(A, B, finger.contact_surface_offset_m, obj).distance_m))
+                        radii = finger.contact_surface_offset_m
+                        gap = float(np.min(capsules_object_distances(A, B, radii, obj).distance_m))
                     except InputError:
                         gap = -1.0
                     if gap < 0:

@@ -111,9 +111,12 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 import scipy.linalg
-from pydrake.geometry import Box, Capsule, Convex, Ellipsoid, Mesh, Sphere
-from pydrake.geometry import Cylinder as CylinderShape
 from pydrake.geometry import (
+    Box,
+    Capsule,
+    Convex,
+    Ellipsoid,
+    Mesh,
     MeshcatVisualizer,
     MeshcatVisualizerParams,
     ProximityProperties,
@@ -121,7 +124,9 @@ from pydrake.geometry import (
     RoleAssign,
     SceneGraph,
     Shape,
+    Sphere,
 )
+from pydrake.geometry import Cylinder as CylinderShape
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import (
     AddMultibodyPlantSceneGraph,

@@ -160,7 +160,8 @@ class Report:
         sections = self.sections()
         if sections:
             items = "".join(f'<li><a href="#{anchor(title)}">{html.escape(title)}</a></li>' for title in sections)
-            body.append(f'<nav><h2 id="{anchor(CONTENTS_TITLE)}">{CONTENTS_TITLE}</h2><ul class="toc">{items}</ul></nav>')
+            heading = f'<h2 id="{anchor(CONTENTS_TITLE)}">{CONTENTS_TITLE}</h2>'
+            body.append(f'<nav>{heading}<ul class="toc">{items}</ul></nav>')
         for heading, content in _sections(self.blocks):
             if heading is not None:
                 level, text = heading[1], heading[2]
@@ -186,7 +187,8 @@ class Report:
                  "details{margin:0.5em 0 1em}details>summary{cursor:pointer;color:#1a4fa0;font-weight:600}"
                  ".badge{display:inline-block;color:#fff;border-radius:9px;padding:0 8px;font-size:0.85em;"
                  "font-weight:600;white-space:nowrap}" + badges
-                 + "td details>summary{font-weight:normal;color:inherit}ul.toc{columns:2;list-style:none;padding-left:0}h2{border-bottom:1px "
+                 + "td details>summary{font-weight:normal;color:inherit}"
+                 "ul.toc{columns:2;list-style:none;padding-left:0}h2{border-bottom:1px "
                  "solid #ddd;padding-bottom:0.2em;margin-top:1.6em}")
         return (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(self.title)}</title>"
                 f"<style>{style}</style></head><body>{''.join(body)}</body></html>\n")

@@ -2,8 +2,9 @@
 
 FEM runs take minutes per segment on two cores, so the study does not run them: it reads the
 results `tools/make_fem_results.py` wrote to ``models/fem/`` (``segment_force.json``,
-``segment_slender.json``, ``segment_moment.json``, ``closing.json``, ``prb_stiffness.json``), copies them into one ``fem.json`` beside the
-report, draws ``fem_segment_force.png``, ``fem_segment_moment.png`` and ``fem_closing.png``
+``segment_slender.json``, ``segment_moment.json``, ``closing.json``, ``prb_stiffness.json``), copies them
+into one ``fem.json`` beside the report, draws ``fem_segment_force.png``, ``fem_segment_moment.png`` and
+``fem_closing.png``
 and writes the section; every sentence that states a result is a claim over ``fem.json``.
 Missing cache files are said so in the section (nothing is computed in their place).
 """
@@ -102,8 +103,9 @@ def fem_section(report: Report, facts: Facts, figures: dict) -> None:
                                                   at("segment_force", "K_theta_locking_corrected")), const(1.0))),
                            "<", const(0.03), "is the same at every mesh to 3 %", "still changes with the mesh"),
         L=q(op("mul", at("segment_force", "segment", "length_m"), const(1e3)), "g"),
-        alpha=q(op("div", op("mul", at("segment_force", "max_load"), op("mul", at("segment_force", "segment", "length_m"),
-                                                                       at("segment_force", "segment", "length_m"))),
+        alpha=q(op("div", op("mul", at("segment_force", "max_load"),
+                             op("mul", at("segment_force", "segment", "length_m"),
+                                at("segment_force", "segment", "length_m"))),
                    at("segment_force", "segment", "bending_stiffness_Nm2")), ".3g"),
         r0=q(at("segment_force", "resolutions", 0, "deflection_ratio"), ".0%"),
         r1=q(at("segment_force", "resolutions", last, "deflection_ratio"), ".0%"),
@@ -234,7 +236,7 @@ def _closing_paragraphs(report: Report, facts: Facts, data: dict, at, q, figures
         runs = data["closing_convergence"]["resolutions"]
         parts = {}
         for k, run in enumerate(runs):
-            for j, entry in enumerate(run["phalanges"]):
+            for j in range(len(run["phalanges"])):
                 parts[f"f{k}{j}"] = q(at("closing_convergence", "resolutions", k, "phalanges", j, "normal_force_N"),
                                       ".3f")
             parts[f"n{k}"] = q(at("closing_convergence", "resolutions", k, "nodes"), "d")

@@ -63,10 +63,10 @@ from drake_hand.report.claims import Facts, const, op, percent, ref
 from drake_hand.report.document import Report
 from drake_hand.studies.crosscheck import cross_check, placement_crosscheck, placements_to_check
 from drake_hand.studies.executor import Executor, open_executor
+from drake_hand.studies.figure_data import design_regions, plan_rest_state
 from drake_hand.studies.placement import default_grid, placement_map, placement_stem
 from drake_hand.studies.progress import PartTimes
 from drake_hand.studies.reduction_check import NEAR_rad, PIN_DIAMETER_m, reduction_check, summarize
-from drake_hand.studies.figure_data import design_regions, plan_rest_state
 from drake_hand.studies.regions import PLANE_NAMES, all_regions, ranking
 from drake_hand.studies.simplifications import MU, ETA_m, simplification_errors
 from drake_hand.studies.sweep import summary_rows, tendon_sweep, write_sweep

@@ -28,7 +28,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from drake_hand.errors import DrakeHandError, InputError
-from drake_hand.physics.contact import HandContact
+from drake_hand.physics.contact import STABLE_FORCE_N, HandContact, digit_answers  # noqa: F401 (the studies' API)
+from drake_hand.physics.contact_solver import grasp_size_m
 from drake_hand.physics.grasp_quality import (
     contact_stiffness_matrix,
     grasp_matrix,
@@ -44,12 +45,9 @@ from drake_hand.physics.hand_quasistatic import (
     HandQuasistaticParameters,
 )
 from drake_hand.physics.model import check_tendon_N
-from drake_hand.physics.contact_solver import grasp_size_m
 from drake_hand.physics.objects import GraspCylinder, held_limit_m
 from drake_hand.studies.executor import Executor, LocalPool, run_all, worker_cache
 
-# A contact carrying less normal force (N) is not a stable contact (a grazing touch).
-STABLE_FORCE_N = 0.01
 # The hand-object contact stiffness of the grasp stiffness (N/m): the hand SDF's point
 # stiffness, 2e6 N/m on each side, in series.
 CONTACT_STIFFNESS_N_per_m = 1.0e6
@@ -63,27 +61,6 @@ PLAN_GAPS_m = (0.001, 0.02)
 
 
 # -- one grasp ------------------------------------------------------------------------------------
-
-
-def digit_answers(contacts: Sequence[HandContact], digits: Sequence[str], *, frictionless: bool = False) -> list[dict]:
-    """Per digit (in ``digits``' order): its contacts (link, normal force, friction magnitude and vector, point,
-    normal, mode; palm frame), links, stable, multi-contact."""
-    answers = []
-    for name in digits:
-        own = sorted((c for c in contacts if c.digit == name), key=lambda c: c.link)
-        loaded = [c for c in own if c.normal_force_N >= STABLE_FORCE_N]
-        links = sorted({c.link for c in own})
-        answers.append({
-            "name": name,
-            "contacts": [{"link": c.link, "normal_force_N": c.normal_force_N,
-                          "friction_N": float(np.linalg.norm(c.friction_N)), "friction_vector_N": list(c.friction_N),
-                          "point_m": list(c.point_m), "normal": list(c.normal), "mode": c.mode} for c in own],
-            "links": links,
-            "multi_contact": len(links) >= 2,
-            # Without friction nothing sticks: every pressed contact is a stable one.
-            "stable": bool(own) and len(loaded) == len(own) and (frictionless or all(c.mode != "sliding" for c in own)),
-        })
-    return answers
 
 
 def quality_of(contacts: Sequence[HandContact], center_m, radius_m: float, mu: float, *,
@@ -122,35 +99,11 @@ def grasp_quality_of(result: HandGraspResult, *, contact_stiffness_N_per_m: floa
 
 
 def grasp_answer(result: HandGraspResult, quality: dict | None = None) -> dict:
-    """The JSON answer of one grasp (the issue's keys first; `HandGraspResult.as_dict` for the rest)."""
+    """The JSON answer of one grasp: `HandGraspResult.as_dict` and the grasp's quality (force closure,
+    the Ferrari-Canny epsilon over the object's size, the grasp stiffness)."""
     quality = quality if quality is not None else grasp_quality_of(result)
-    digits = list(result.q_rad)
-    return {
-        "fingers": digit_answers(result.contacts, digits, frictionless=result.parameters.mu == 0),
-        "palm_contacts": [c.as_dict() for c in result.contacts if c.digit == "palm"],
-        "object_displacement_m": result.displacement_m,
-        "object_displacement_vector_m": result.object_displacement_m.tolist(),
-        "object_rotation_rad": result.rotation_rad,
-        "held": result.held,
-        "force_closure": quality["force_closure"],
-        "epsilon": quality["epsilon"],
-        "torque_scale_m": quality["torque_scale_m"],
-        "grasp_stiffness": quality["grasp_stiffness"],
-        "stiffness": quality["stiffness"],
-        "cylinder": result.cylinder.as_dict(),
-        "object": result.object_at_rest.as_dict() if result.object_at_rest is not None else None,
-        "free": result.free,
-        "mu": result.parameters.mu,
-        "cone_edges": result.parameters.cone_edges,
-        "tendon_N": dict(result.tendon_N),
-        "q_rad": {name: q.tolist() for name, q in result.q_rad.items()},
-        "servo_rad": {name: np.atleast_1d(q).tolist() for name, q in result.servo_rad.items()},
-        "residual_Nm": result.residual_Nm,
-        "object_residual_N": result.object_residual_N,
-        "max_penetration_m": result.max_penetration_m,
-        "programs": result.programs,
-        "solve_time_s": result.solve_time_s,
-    }
+    return {**result.as_dict(), **{key: quality[key] for key in
+                                   ("force_closure", "epsilon", "torque_scale_m", "grasp_stiffness", "stiffness")}}
 
 
 # -- placements -----------------------------------------------------------------------------------
@@ -384,8 +337,7 @@ def hand_study(hand: Hand, settings: HandStudySettings | None = None, *, executo
                                         held_displacement_m=settings.held_displacement_m, record=free)
         if free:
             trajectory = simulated.trajectory
-        sim = simulated.as_dict() | {"fingers": digit_answers(simulated.contacts, list(simulated.tendon_N),
-                                                              frictionless=settings.mu == 0)}
+        sim = simulated.as_dict()
         answer["touching"] = sum(1 for f in answer["fingers"] if f["links"])
         answer["stable_count"] = sum(1 for f in answer["fingers"] if f["stable"])
         answer["multi_count"] = sum(1 for f in answer["fingers"] if f["multi_contact"])

@@ -42,8 +42,12 @@ from drake_hand.article import SEC41_FINAL_N, SEC41_FORCES_N, SEC41_ONSET_N
 from drake_hand.errors import InputError
 from drake_hand.output import write_csv_atomic, write_json_atomic, write_text_atomic
 from drake_hand.physics.closed_form import contact_forces
-from drake_hand.physics.equilibrium import (AT_LIMIT_rad, EquilibriumResult, EquilibriumSolver,
-                                            free_closing_within_limits)
+from drake_hand.physics.equilibrium import (
+    AT_LIMIT_rad,
+    EquilibriumResult,
+    EquilibriumSolver,
+    free_closing_within_limits,
+)
 from drake_hand.physics.model import Finger
 from drake_hand.physics.objects import Cylinder, MAX_DIAMETER_m, cylinder_on_face, face_gaps, validate_cylinders
 from drake_hand.studies.friction import coulomb_parameters, coulomb_ramp
@@ -163,7 +167,8 @@ def sweep_link(finger: Finger, link: int, *, tendon_onset_N: float = SEC41_ONSET
         friction={"model": "coulomb" if coulomb is not None else "fixed ratio", "mu": float(mu),
                   "eta_m": float(eta_m)},
         at_limit=tuple(i + 1 for i, q in enumerate(configurations[-1])
-                       if min(abs(q - finger.lower_limits_rad[i]), abs(q - finger.upper_limits_rad[i])) <= AT_LIMIT_rad),
+                       if min(abs(q - finger.lower_limits_rad[i]),
+                              abs(q - finger.upper_limits_rad[i])) <= AT_LIMIT_rad),
     )
 
 

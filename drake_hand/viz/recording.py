@@ -160,7 +160,8 @@ def animate_arrows(meshcat: Meshcat, animation, frames: Sequence[tuple[float, Se
             _animate_arrow(animation, index, f"{FORCES_PATH}/{slot}", arrows[slot] if slot < len(arrows) else None)
 
 
-def show_arrows(meshcat: Meshcat, arrows: Sequence[Arrow], *, path: str = FORCES_PATH, slots: int | None = None) -> None:
+def show_arrows(meshcat: Meshcat, arrows: Sequence[Arrow], *, path: str = FORCES_PATH,
+                slots: int | None = None) -> None:
     """Draws ``arrows`` now (a live viewer; a recording animates them with `animate_arrows`): slot k
     shows arrow k, the other of ``slots`` slots are hidden. Same scale and colours as the recordings."""
     slots = max(len(arrows), slots or 0)
@@ -172,7 +173,7 @@ def show_arrows(meshcat: Meshcat, arrows: Sequence[Arrow], *, path: str = FORCES
             continue
         pressing = arrow.force_N > 0
         kind = "press" if pressing else "pull"
-        for other, color in (("press", PRESS_COLOR), ("pull", PULL_COLOR)):
+        for other in ("press", "pull"):
             meshcat.SetProperty(f"{path}/{slot}/{other}", "visible", other == kind)
         color = PRESS_COLOR if pressing else PULL_COLOR
         direction = np.array([*arrow.direction, 0.0][:3]) * (1.0 if pressing else -1.0)
