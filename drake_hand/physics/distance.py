@@ -214,8 +214,8 @@ class SurfaceDistances:
     normal: np.ndarray         # (k, 3)
     on_side: np.ndarray        # (k,) bool
     along_m: np.ndarray        # (k,)
-    axial_m: np.ndarray | None = None        # (k,) the object witness's z in O (None from capsules_cylinder)
-    p_object_O_m: np.ndarray | None = None   # (k, 3) the object witness in O (None from capsules_cylinder)
+    axial_m: np.ndarray | None = None        # (k,) the object witness's z in O
+    p_object_O_m: np.ndarray | None = None   # (k, 3) the object witness in O
 
     def row(self, i: int) -> SurfaceDistance:
         return SurfaceDistance(distance_m=float(self.distance_m[i]), p_hand_m=self.p_hand_m[i],
@@ -223,34 +223,6 @@ class SurfaceDistances:
                                axial_m=0.0 if self.axial_m is None else float(self.axial_m[i]),
                                on_side=bool(self.on_side[i]), along_m=float(self.along_m[i]),
                                p_object_O_m=None if self.p_object_O_m is None else self.p_object_O_m[i])
-
-
-def capsules_cylinder(p_A, p_B, capsule_radii_m, center_m, axis, radius_m: float, length_m: float) -> SurfaceDistances:
-    """`capsule_cylinder` of k capsules at once (segments A_i-B_i, (k, 3) arrays), Eq. (1)-(2)."""
-    A = np.asarray(p_A, dtype=float)
-    segment = np.asarray(p_B, dtype=float) - A
-    length = np.linalg.norm(segment, axis=1)
-    u = segment / np.where(length > 0, length, 1.0)[:, None]
-    C = np.asarray(center_m, dtype=float)
-    a = _unit(axis, "the cylinder's axis")
-    w0 = (A - C) - ((A - C) @ a)[:, None] * a              # P (A - C)
-    wu = u - (u @ a)[:, None] * a                          # P u
-    wu2 = np.einsum("ij,ij->i", wu, wu)
-    along = np.where((wu2 > PARALLEL_TOLERANCE ** 2) & (length > 0),
-                     np.clip(-np.einsum("ij,ij->i", w0, wu) / np.where(wu2 > 0, wu2, 1.0), 0.0, length),
-                     0.5 * length)                           # Eq. (1)
-    S = A + along[:, None] * u
-    radial = (S - C) - ((S - C) @ a)[:, None] * a
-    r = np.linalg.norm(radial, axis=1)
-    if np.any(r < 1e-12):
-        raise InputError("a hand link crosses the cylinder's axis (deep penetration): place the cylinder "
-                         "clear of the open hand")
-    n = -radial / r[:, None]
-    d = np.asarray(capsule_radii_m, dtype=float)
-    t = (S - C) @ a
-    return SurfaceDistances(distance_m=r - radius_m - d, p_hand_m=S + d[:, None] * n,
-                            p_object_m=S + (r - radius_m)[:, None] * n, normal=n,
-                            on_side=np.abs(t) <= 0.5 * length_m + 1e-12, along_m=along)
 
 
 # -- any object ------------------------------------------------------------------------------------------

@@ -53,17 +53,12 @@ from drake_hand.physics.contact_solver import (
     solver_object,
 )
 from drake_hand.physics.coulomb import CoulombCheck, check_coulomb
-from drake_hand.physics.distance import capsules_cylinder, capsules_object_distances
+from drake_hand.physics.distance import capsules_object_distances
 from drake_hand.physics.model import DEFAULT_MODEL, Finger, check_tendon_N, load_plant
 from drake_hand.physics.objects import Cylinder, validate_cylinders
 
 __all__ = ["DRIVES", "EDGE_TOLERANCE", "FORCE_TOLERANCE_N", "MAX_EXTRAPOLATION", "MODES", "QuasistaticParameters",
            "QuasistaticResult", "QuasistaticSolver", "QuasistaticStep", "check_rest_state", "quasistatic_closing"]
-
-# The planar finger's cylinders are infinitely long for the solver: their side is the circle
-# in the finger plane (m).
-PLANAR_CYLINDER_LENGTH_m = 10.0
-
 
 @dataclasses.dataclass(frozen=True)
 class QuasistaticParameters(ContactParameters):
@@ -177,13 +172,7 @@ def finger_mechanism(model: str = DEFAULT_MODEL, *, gravity: bool = False) -> tu
 
 def planar_cylinder(cylinder: Cylinder, index: int = 0) -> SolverObject:
     """A fixed cylinder of the finger plane for the solver (axis along z of the finger base)."""
-    radius = cylinder.radius_m
-
-    def distances(p_A, p_B, capsule_radii_m, p_WO, R_WO):
-        return capsules_cylinder(p_A, p_B, capsule_radii_m, p_WO, R_WO[:, 2], radius, PLANAR_CYLINDER_LENGTH_m)
-
-    return SolverObject(name=f"cylinder {index + 1}", capsule_distances=distances, face_distances=lambda *_: (),
-                        size_m=radius, position_m=np.array([*cylinder.center_m, 0.0]), rotation=np.eye(3))
+    return solver_object(shapes.from_planar_cylinder(cylinder), name=f"cylinder {index + 1}")
 
 
 class QuasistaticSolver:
