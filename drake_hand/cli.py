@@ -106,10 +106,14 @@ def _add_objects(parser: argparse.ArgumentParser, physics: bool = True) -> None:
                             help="gravity along -y (palm up), in the finger plane")
 
 
-def _cylinders(args: argparse.Namespace, required: str | None = None) -> list[Cylinder]:
-    """The cylinders of --diameter/--center and --cylinder; ``required`` names the command that
-    needs at least one (it refuses none, instead of closing on nothing)."""
+def _cylinders(args: argparse.Namespace, required: str | None = None, *, shapes_for: str | None = None) -> list:
+    """The cylinders of --diameter/--center and --cylinder, or the --object of another shape where the
+    command (``shapes_for`` names it) takes one; ``required`` names the command that needs at least one
+    object (it refuses none, instead of closing on nothing)."""
     cylinders = []
+    if getattr(args, "object", None) is not None and shapes_for is None:
+        raise InputError("--object is taken by equilibrium, simulate, diagram and hand grasp; this command "
+                         "takes cylinders: --diameter D --center x,y or --cylinder D,x,y (m)")
     if getattr(args, "object", None) is not None:
         if args.diameter is not None:
             raise InputError("--object gives the object's size: drop --diameter")
@@ -412,7 +416,7 @@ def equilibrium(args: argparse.Namespace) -> dict:
                              "takes cylinders)")
         return _coulomb_closing(args)   # frictionless: the contact solver's rest state is the equilibrium
     finger = load_finger(args.model)
-    cylinders = _cylinders(args, required="equilibrium")
+    cylinders = _cylinders(args, required="equilibrium", shapes_for="equilibrium")
     _check_reach(finger, cylinders)
     if args.eta:
         raise InputError("--eta (rolling resistance) needs --friction cone, the quasi-static Coulomb closing")
@@ -440,7 +444,7 @@ def _coulomb_closing(args: argparse.Namespace) -> dict:
     tolerance = args.tolerance if args.tolerance is not None else (None if args.tendon_steps else 0.01)
     parameters = QuasistaticParameters(mu=args.mu, eta_m=args.eta, gravity=args.gravity, tolerance=tolerance,
                                        **({"steps": args.tendon_steps} if args.tendon_steps else {}))
-    cylinders = _cylinders(args, required="equilibrium")
+    cylinders = _cylinders(args, required="equilibrium", shapes_for="equilibrium")
     _check_reach(load_finger(args.model), cylinders)
     solver = QuasistaticSolver(cylinders, parameters, model=args.model)
     result = solver.close(args.tendon)
@@ -500,7 +504,10 @@ def _show_rest(payload: dict, extra: str = "") -> None:
     for joint, torque in payload.get("limit_torque_Nm", {}).items():
         print(f"joint {joint} at a limit, limit torque {torque:.4g} N m")
     print(f"residual {payload['residual_Nm']:.2e} N m, solver {payload['solver']}{extra}")
-    if "largest_violation" in payload:
+    if payload.get("converged") is not None and payload.get("error_estimate_N") is not None:
+        print(f"{'converged' if payload['converged'] else 'NOT converged'}: {payload['steps']} ramp steps, "
+              f"the forces within {payload['error_estimate_N']:.1e} N of the run with half as many")
+    if payload.get("largest_violation"):
         print("exact Coulomb check, largest violation: "
               + ", ".join(f"{value:.1e} {unit}" for unit, value in payload["largest_violation"].items()))
 
@@ -511,7 +518,7 @@ register(Command("equilibrium", "equilibrium of the finger closing on fixed cyli
 
 def simulation(args: argparse.Namespace) -> dict:
     """Simulates the finger closing on fixed cylinders (Drake, SAP point contact) until at rest."""
-    cylinders = _cylinders(args, required="simulate")
+    cylinders = _cylinders(args, required="simulate", shapes_for="simulate")
     _check_reach(load_finger(args.model), cylinders)
     result = simulate(cylinders, args.tendon, model=args.model, mu=args.mu, gravity=args.gravity,
                       time_step_s=args.time_step, ramp_time_s=args.ramp_time, max_time_s=args.max_time)
@@ -606,7 +613,7 @@ def diagram_command(args: argparse.Namespace) -> dict:
     """The Drake system diagram (plant, scene graph, tendon source, visualizer) as SVG."""
     from drake_hand.viz.diagram import write_diagram
 
-    result = write_diagram(args.out, _cylinders(args), args.tendon, model=args.model)
+    result = write_diagram(args.out, _cylinders(args, shapes_for="diagram"), args.tendon, model=args.model)
     if result["message"]:
         sys.stderr.write(f"{PROGRAM}: {result['message']}\n")
     return result

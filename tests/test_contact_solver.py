@@ -143,3 +143,11 @@ def test_object_mistakes_exit_2(capsys, argv, message):
     assert main(["equilibrium", *argv]) == 2
     err = capsys.readouterr().err
     assert message in err and len(err.strip().splitlines()) == 1
+
+
+def test_commands_that_take_cylinders_refuse_an_object(capsys, tmp_path):
+    assert main(["record", "closing", "--object", "sphere,0.06", "--center", "0.03,0.0345",
+                 "--out", str(tmp_path / "closing.html")]) == 2
+    err = capsys.readouterr().err
+    assert "takes cylinders" in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "closing.html").exists()
