@@ -406,7 +406,7 @@ class HandGraspSolver:
         rest = self._core.close(np.array([targets[name] for name in self.digits]))
         if not any(c.chain != PALM for c in rest.contacts) and not any(
                 c.chain != PALM for program in rest.history for c in program.contacts if c.normal_force_N > 0):
-            raise InputError(f"the cylinder is out of reach of every digit at the tendon "
+            raise InputError(f"the {self.object.kind} is out of reach of every digit at the tendon "
                              f"{max(targets.values()):.4g} N: move it closer to the digits or pull harder")
         return self._result(rest, targets)
 
