@@ -273,6 +273,15 @@ class Mechanism:
         return len(self.labels)
 
 
+def capsule_frames(plant: MultibodyPlant, context, capsules: Sequence[LinkCapsule]):
+    """World end points A, B (k, 3) of the capsules' segments and their bodies' rotations R_WB (k, 3, 3)."""
+    poses = [plant.EvalBodyPoseInWorld(context, capsule.body) for capsule in capsules]
+    A = np.array([X_WB.translation() for X_WB in poses]).reshape(-1, 3)
+    R = np.array([X_WB.rotation().matrix() for X_WB in poses]).reshape(-1, 3, 3)
+    lengths = np.array([capsule.length_m for capsule in capsules], dtype=float)
+    return A, A + lengths[:, None] * R[:, :, 0], R
+
+
 def joint_limits(plant: MultibodyPlant, joints) -> tuple[np.ndarray, np.ndarray]:
     """Lower and upper position limits of single-DOF ``joints`` (rad; +-inf where there is none)."""
     lower = np.array([float(joint.position_lower_limits()[0]) for joint in joints])
@@ -523,7 +532,6 @@ class ContactSolver:
         self._context = self.plant.CreateDefaultContext()
         self._positions = mechanism.open_positions.copy()
         self._nj = mechanism.num_joints
-        self._capsule_lengths = np.array([c.length_m for c in mechanism.capsules], dtype=float)
         self._capsule_radii = np.array([c.radius_m for c in mechanism.capsules], dtype=float)
         self._K = np.asarray(mechanism.stiffness_Nm_per_rad, dtype=float)
         self._q0 = np.asarray(mechanism.reference_rad, dtype=float)
@@ -593,18 +601,10 @@ class ContactSolver:
             if obj.free:
                 self.plant.SetFreeBodyPose(self._context, obj.body, RigidTransform(RotationMatrix(R), p))
 
-    def capsule_segments(self, q: np.ndarray | None = None) -> list[tuple[np.ndarray, np.ndarray]]:
-        """(A, B) world end points of every capsule's segment at ``q`` (default: open)."""
-        if q is None:
-            self.plant.SetPositions(self._context, self.mechanism.open_positions)
-        else:
-            self._set_state(q)
-        segments = []
-        for capsule in self.mechanism.capsules:
-            X_WB = self.plant.EvalBodyPoseInWorld(self._context, capsule.body)
-            A = X_WB.translation()
-            segments.append((A, A + capsule.length_m * X_WB.rotation().matrix()[:, 0]))
-        return segments
+    def capsule_segments(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """World end points A, B (k, 3) of every capsule's segment at ``q``."""
+        self._set_state(q)
+        return capsule_frames(self.plant, self._context, self.mechanism.capsules)[:2]
 
     def _near_m(self) -> float:
         mu, eta = self.parameters.mu, self.parameters.eta_m
@@ -624,11 +624,8 @@ class ContactSolver:
         normals, tangents = np.zeros((m, 3)), np.zeros((m, 3))
         p_hand, p_object, along = np.zeros((m, 3)), np.zeros((m, 3)), np.zeros(m)
         J_rel, Jw_rel, J_hand = np.zeros((m, 3, nvar)), np.zeros((m, 3, nvar)), np.zeros((m, 3, nvar))
-        poses = [plant.EvalBodyPoseInWorld(context, capsule.body) for capsule in mech.capsules]
-        origins = np.array([X_WB.translation() for X_WB in poses]).reshape(k, 3)
-        rotations = np.array([X_WB.rotation().matrix() for X_WB in poses]).reshape(k, 3, 3)
+        origins, ends, rotations = capsule_frames(plant, context, mech.capsules)
         axes = rotations[:, :, 0]
-        ends = origins + self._capsule_lengths[:, None] * axes
         row = 0
         for obj, (p, R) in zip(self.objects, self._poses):
             if k:
@@ -829,7 +826,6 @@ class ContactSolver:
         mu = self.parameters.mu
         force, moment, bitangents = pairs.force_directions, pairs.moment_directions, pairs.bitangents
         contacts = []
-        edges_count = len(self._edge_cos)
         for row in np.flatnonzero(pairs.near):
             if corrected is not None:
                 F, rolling, mode = corrected.get(row, (np.zeros(3), 0.0, "separated"))
@@ -842,25 +838,11 @@ class ContactSolver:
             if f_n <= FORCE_TOLERANCE_N and pairs.gap_m[row] > 1e-9:
                 continue
             friction = F - f_n * pairs.normals[row]
-            if mode is not None and f_n > FORCE_TOLERANCE_N:
-                pass
-            elif f_n <= FORCE_TOLERANCE_N:
+            if f_n <= FORCE_TOLERANCE_N:
                 mode = "separated"
-            elif mu == 0:
-                mode = "sliding"
-            else:
-                along = float(friction @ pairs.tangents[row])
-                across = float(friction @ bitangents[row])
-                if edges_count == 2:
-                    boundary = mu * f_n
-                    reach = abs(along)
-                else:
-                    angle = math.atan2(across, along)
-                    sector = 2 * math.pi / edges_count
-                    middle = (math.floor(angle / sector) + 0.5) * sector
-                    boundary = mu * f_n * math.cos(sector / 2) / math.cos(angle - middle)
-                    reach = math.hypot(along, across)
-                mode = "sliding" if reach >= (1 - EDGE_TOLERANCE) * boundary else "sticking"
+            elif mode is None:   # from the duals: on the cone's boundary (within EDGE_TOLERANCE) or inside
+                mode = "sliding" if mu == 0 or np.linalg.norm(friction) >= (1 - EDGE_TOLERANCE) * self._cone_boundary(
+                    pairs, row, friction, f_n) else "sticking"
             chain, link, obj = self._pair_owner(row)
             slip = (pairs.J_rel[row] @ dv) if dv is not None else np.zeros(3)
             slip = slip - (slip @ pairs.normals[row]) * pairs.normals[row]

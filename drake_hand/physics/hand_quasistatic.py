@@ -46,6 +46,7 @@ from drake_hand.physics.contact_solver import (
     PalmFace,
     RestState,
     SolverObject,
+    capsule_frames,
     joint_limits,
     object_pose,
     solver_object,
@@ -366,9 +367,7 @@ class HandGraspSolver:
             raise InputError(f"{name} overlaps the palm: move it out along the palm's normal (z above its size)")
         context = self.plant.CreateDefaultContext()
         self.plant.SetPositions(context, self.mechanism.open_positions)
-        poses = [self.plant.EvalBodyPoseInWorld(context, capsule.body) for capsule in self._open_capsules]
-        A = np.array([X_WB.translation() for X_WB in poses])
-        B = A + np.array([c.length_m * X_WB.rotation().matrix()[:, 0] for c, X_WB in zip(self._open_capsules, poses)])
+        A, B, _ = capsule_frames(self.plant, context, self._open_capsules)
         try:
             gaps = solver_obj.capsule_distances(A, B, np.array([c.radius_m for c in self._open_capsules]),
                                                 solver_obj.position_m, solver_obj.rotation).distance_m
@@ -393,8 +392,7 @@ class HandGraspSolver:
         for T in np.linspace(tendon_N / samples, tendon_N, samples):
             q = np.clip(mech.reference_rad + T * mech.moment_arms_m / mech.stiffness_Nm_per_rad,
                         mech.lower_rad, mech.upper_rad)
-            segments = self._core.capsule_segments(q)
-            A, B = np.array([a for a, _ in segments]), np.array([b for _, b in segments])
+            A, B = self._core.capsule_segments(q)
             radii = np.array([capsule.radius_m for capsule in mech.capsules])
             if np.any(obj.capsule_distances(A, B, radii, obj.position_m, obj.rotation).distance_m <= 0):
                 return True

@@ -37,11 +37,6 @@ from drake_hand.errors import InputError
 from drake_hand.physics import shapes
 from drake_hand.physics.contact import Contact, ContactsAtRest, contact_tangent, touched_links
 from drake_hand.physics.contact_solver import (
-    DRIVES,
-    EDGE_TOLERANCE,
-    FORCE_TOLERANCE_N,
-    MAX_EXTRAPOLATION,
-    MODES,
     ContactParameters,
     ContactSolver,
     LinkCapsule,
@@ -49,6 +44,7 @@ from drake_hand.physics.contact_solver import (
     PairContact,
     RestState,
     SolverObject,
+    capsule_frames,
     joint_limits,
     solver_object,
 )
@@ -57,8 +53,8 @@ from drake_hand.physics.distance import capsules_object_distances
 from drake_hand.physics.model import DEFAULT_MODEL, Finger, check_tendon_N, load_plant
 from drake_hand.physics.objects import Cylinder, validate_cylinders
 
-__all__ = ["DRIVES", "EDGE_TOLERANCE", "FORCE_TOLERANCE_N", "MAX_EXTRAPOLATION", "MODES", "QuasistaticParameters",
-           "QuasistaticResult", "QuasistaticSolver", "QuasistaticStep", "check_rest_state", "quasistatic_closing"]
+__all__ = ["QuasistaticParameters", "QuasistaticResult", "QuasistaticSolver", "QuasistaticStep", "check_rest_state",
+           "quasistatic_closing"]
 
 @dataclasses.dataclass(frozen=True)
 class QuasistaticParameters(ContactParameters):
@@ -193,6 +189,7 @@ class QuasistaticSolver:
                  *, model: str = DEFAULT_MODEL, from_open_finger: bool = True) -> None:
         self.parameters = parameters = parameters or QuasistaticParameters()
         mechanism, finger = finger_mechanism(model, gravity=parameters.gravity)
+        self._mechanism = mechanism
         if np.any(finger.stiffness_Nm_per_rad <= 0):
             raise InputError("the quasi-static closing needs a positive spring stiffness at every joint")
         self.finger: Finger = finger
@@ -212,11 +209,9 @@ class QuasistaticSolver:
         checked = iter(validate_cylinders(self.finger, cylinders, open_finger=self._open_finger))
         objects = tuple(o if isinstance(o, shapes.GraspObject) else next(checked) for o in objects)
         if self._open_finger:
-            plant, finger = self.plant, self.finger
-            context = plant.CreateDefaultContext()
-            poses = [plant.EvalBodyPoseInWorld(context, plant.GetBodyByName(name)) for name in finger.link_names]
-            A = np.array([X.translation() for X in poses])
-            B = A + np.array([length * X.rotation().matrix()[:, 0] for length, X in zip(finger.link_lengths_m, poses)])
+            finger = self.finger
+            context = self.plant.CreateDefaultContext()
+            A, B, _ = capsule_frames(self.plant, context, self._mechanism.capsules)   # the straight finger
             for index, obj in enumerate(objects):
                 if isinstance(obj, shapes.GraspObject):
                     try:
