@@ -338,11 +338,9 @@ class HandGraspSolver:
         solver_obj = solver_object(obj, self._object_body)
         self._check_placement(obj, solver_obj)
         self.cylinder, self.object = cylinder, obj
-        parameters = dataclasses.replace(
-            self._core_parameters,
-            held_displacement_m=(self.parameters.held_displacement_m or solver_obj.size_m) if self.free else None)
-        if self._core is None or parameters != self._core.parameters:
-            self._core = ContactSolver(self.mechanism, [solver_obj], parameters)
+        # A released object is held within held_displacement_m, by default its size (the solver's rule).
+        if self._core is None:
+            self._core = ContactSolver(self.mechanism, [solver_obj], self._core_parameters)
         else:
             self._core.set_objects([solver_obj])
 
