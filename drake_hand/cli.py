@@ -392,18 +392,10 @@ register(Command("crosscheck", "agreement table: closed form vs Drake statics on
 # -- equilibrium and simulate -------------------------------------------------------------------
 
 
-def _rest_state(result, cylinders) -> dict:
-    """The JSON every closing command shares: where the finger rests and what it touches."""
-    return {
-        "q_rad": [float(v) for v in result.q_rad],
-        "tendon_N": result.tendon_N,
-        "cylinders": [c.as_dict() for c in cylinders if isinstance(c, Cylinder)],
-        "objects": [c.as_dict() for c in cylinders if not isinstance(c, Cylinder)],
-        "contacts": [dataclasses.asdict(contact) for contact in result.contacts],
-        "contact_links": list(result.contact_links),
-        "joint_contacts": joint_contacts(result.contacts),
-        "residual_Nm": result.residual_Nm,
-    }
+def _objects_dict(objects) -> dict:
+    """The objects of a closing command's JSON: the finger plane's cylinders, and objects of other shapes."""
+    return {"cylinders": [c.as_dict() for c in objects if isinstance(c, Cylinder)],
+            "objects": [c.as_dict() for c in objects if not isinstance(c, Cylinder)]}
 
 
 def equilibrium(args: argparse.Namespace) -> dict:
@@ -422,18 +414,7 @@ def equilibrium(args: argparse.Namespace) -> dict:
         raise InputError("--eta (rolling resistance) needs --friction cone, the quasi-static Coulomb closing")
     result = solve_equilibrium(finger, cylinders, args.tendon, mu=args.mu, friction=args.friction,
                                gravity=args.gravity, solver=args.solver, tendon_steps=args.tendon_steps or 10)
-    return {
-        **_rest_state(result, cylinders),
-        "at_limit": list(result.at_limit),
-        "limit_torque_Nm": {str(joint): torque for joint, torque in sorted(result.limit_torque_Nm.items())},
-        "max_penetration_m": result.max_penetration_m,
-        "complementarity_Nm": result.complementarity,
-        "solver": result.solver,
-        "programs": result.programs,
-        "friction": result.friction,
-        "gravity": result.gravity,
-        "solve_time_s": result.solve_time_s,
-    }
+    return {**result.as_dict(), **_objects_dict(cylinders)}
 
 
 def _coulomb_closing(args: argparse.Namespace) -> dict:
@@ -451,24 +432,8 @@ def _coulomb_closing(args: argparse.Namespace) -> dict:
     # The exact check's geometry is the finger plane's cylinders.
     check = check_rest_state(result, solver.cylinders, solver.finger) \
         if all(isinstance(c, Cylinder) for c in solver.cylinders) else None
-    return {
-        **_rest_state(result, solver.cylinders),
-        "max_penetration_m": result.max_penetration_m,
-        "max_contact_gap_m": result.max_contact_gap_m,
-        "solver": f"quasi-static convex program per step ({parameters.solver}), {result.steps} ramp steps",
-        **result.convergence_dict(),
-        "friction": "coulomb" if parameters.mu > 0 else "none",
-        "mu": parameters.mu,
-        "eta_m": parameters.eta_m,
-        "gravity": parameters.gravity,
-        "coulomb_check": check.as_dict() if check else None,
-        "largest_violation": check.largest_violation if check else None,
-        "history": [{"tendon_N": step.tendon_N, "step_rad": step.step_rad,
-                     "contacts": [{key: c.as_dict()[key] for key in ("link", "object", "mode", "normal_force_N",
-                                                                     "tangential_force_N")}
-                                  for c in step.contacts]} for step in result.history],
-        "solve_time_s": result.solve_time_s,
-    }
+    return {**result.as_dict(), **_objects_dict(solver.cylinders), "coulomb_check": check.as_dict() if check else None,
+            "largest_violation": check.largest_violation if check else None}
 
 
 def _equilibrium_arguments(parser: argparse.ArgumentParser) -> None:
@@ -523,8 +488,9 @@ def simulation(args: argparse.Namespace) -> dict:
     result = simulate(cylinders, args.tendon, model=args.model, mu=args.mu, gravity=args.gravity,
                       time_step_s=args.time_step, ramp_time_s=args.ramp_time, max_time_s=args.max_time)
     return {
-        **_rest_state(result, cylinders),
         **result.as_dict(),
+        **_objects_dict(cylinders),
+        "joint_contacts": joint_contacts(result.contacts),
         "solver": f"drake discrete MultibodyPlant, SAP ({result.contact_approximation}), point contact, "
                   f"dt = {result.time_step_s:g} s",
     }

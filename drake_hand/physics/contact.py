@@ -218,6 +218,18 @@ class ContactsAtRest:
         """Normal force on each touching link (summed over objects), by link (see `forces_by_link`)."""
         return forces_by_link(self.contacts)
 
+    def rest_state_dict(self) -> dict:
+        """The JSON every rest state shares: where the finger rests (``q_rad``, ``tendon_N``) and what it
+        touches (``contacts``, ``contact_links``, ``joint_contacts``), and how static it is (``residual_Nm``)."""
+        return {
+            "q_rad": [float(v) for v in self.q_rad],
+            "tendon_N": float(self.tendon_N),
+            "contacts": [contact.as_dict() for contact in self.contacts],
+            "contact_links": list(self.contact_links),
+            "joint_contacts": joint_contacts(self.contacts),
+            "residual_Nm": float(self.residual_Nm),
+        }
+
 
 def contact_normal(point_m, center_m) -> np.ndarray:
     """Unit normal n at a contact: from the contact point toward the object's centre."""

@@ -136,6 +136,21 @@ class EquilibriumResult(ContactsAtRest):
         """The joints (1-based, = their link) resting on a limit."""
         return tuple(sorted(self.limit_torque_Nm))
 
+    def as_dict(self) -> dict:
+        """The JSON of ``drake-hand equilibrium`` (without the objects, which the caller adds)."""
+        return {
+            **self.rest_state_dict(),
+            "at_limit": list(self.at_limit),
+            "limit_torque_Nm": {str(joint): torque for joint, torque in sorted(self.limit_torque_Nm.items())},
+            "max_penetration_m": self.max_penetration_m,
+            "complementarity_Nm": self.complementarity,
+            "solver": self.solver,
+            "programs": self.programs,
+            "friction": self.friction,
+            "gravity": self.gravity,
+            "solve_time_s": self.solve_time_s,
+        }
+
     @property
     def limit_torques_Nm(self) -> np.ndarray:
         """rho of Eq. (2) at every joint (0 off the limits)."""

@@ -136,6 +136,27 @@ class QuasistaticResult(ContactsAtRest):
         return {(c.link, c.object): (c.normal_force_N, c.tangential_force_N, c.rolling_moment_Nm)
                 for c in self.contacts}
 
+    def as_dict(self) -> dict:
+        """The JSON of ``drake-hand equilibrium --friction cone`` (without the objects and the exact check,
+        which the caller adds): the rest state, the ramp's convergence, the parameters and the history."""
+        parameters = self.parameters
+        return {
+            **self.rest_state_dict(),
+            "max_penetration_m": self.max_penetration_m,
+            "max_contact_gap_m": self.max_contact_gap_m,
+            "solver": f"quasi-static convex program per step ({parameters.solver}), {self.steps} ramp steps",
+            **self.convergence_dict(),
+            "friction": "coulomb" if parameters.mu > 0 else "none",
+            "mu": parameters.mu,
+            "eta_m": parameters.eta_m,
+            "gravity": parameters.gravity,
+            "history": [{"tendon_N": step.tendon_N, "step_rad": step.step_rad,
+                         "contacts": [{key: c.as_dict()[key] for key in ("link", "object", "mode", "normal_force_N",
+                                                                         "tangential_force_N")}
+                                      for c in step.contacts]} for step in self.history],
+            "solve_time_s": self.solve_time_s,
+        }
+
     def convergence_dict(self) -> dict:
         """The JSON of the ramp's refinement and the joints at a limit."""
         return {"converged": self.converged, "error_estimate_N": self.error_estimate_N, "steps": self.steps,
