@@ -20,8 +20,10 @@ fingertip end of the last link is no joint: s_n <= l_n). The verification below
 counts a contact at a joint on both links (`drake_hand.physics.contact.forces_by_link`),
 so a placement whose contact slides into a joint zone does not pass for the target.
 
-The gaps phi are those of `drake_hand.physics.objects`; the gradients of these
-constraints are taken by central differences of the exact functions.
+The gaps phi are those of `drake_hand.physics.objects`; the constraints' gradients are exact:
+SNOPT evaluates them on pydrake AutoDiffXd scalars, which `face_gaps`, the chain kinematics and
+`equilibrium_residual` carry through (the equilibrium's gradient needs d2phi/dq dz, which the
+AutoDiff pass of the analytic dphi/dq gives).
 Equilibria are not unique, so a program's answer is then *verified*: the
 closing finger (`drake_hand.physics.equilibrium`, from the open finger) must reach S
 at that placement, and the verified forces are what is reported. Starts come
@@ -45,7 +47,6 @@ import dataclasses
 import time
 
 import numpy as np
-from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
 from pydrake.solvers import MathematicalProgram, SnoptSolver, SolverOptions
 
 from drake_hand.errors import DrakeHandError, InputError
@@ -124,22 +125,6 @@ def _closing(finger: Finger, diameter: float, center, tendon: float, friction: s
     return Placement((float(center[0]), float(center[1])), tuple(forces), tuple(forces.values()))
 
 
-def _with_fd_gradient(function, step: float = 1e-7):
-    """Wraps a float function of z into one a MathematicalProgram can call with AutoDiff."""
-    def wrapped(z):
-        if z.dtype != object:
-            return function(z)
-        value = ExtractValue(z).ravel()
-        base = function(value)
-        jacobian = np.empty((len(base), len(value)))
-        for i in range(len(value)):
-            dz = np.zeros_like(value)
-            dz[i] = step * max(1.0, abs(value[i]))
-            jacobian[:, i] = (function(value + dz) - function(value - dz)) / (2 * dz[i])
-        return InitializeAutoDiff(base, jacobian @ ExtractGradient(z)).ravel()
-    return wrapped
-
-
 def _program(finger: Finger, diameter: float, target: tuple[int, ...], tendon: float, box, start_q, start_c,
              start_forces):
     n, m = finger.num_links, len(target)
@@ -157,7 +142,7 @@ def _program(finger: Finger, diameter: float, target: tuple[int, ...], tendon: f
 
     def equilibrium(values):
         q_v, _, lam_v = unpack(values)
-        forces = np.zeros(n)  # one pair per link (one cylinder); only the target links press
+        forces = np.zeros(n, dtype=values.dtype)  # one pair per link (one cylinder); only the target links press
         forces[np.asarray(target) - 1] = lam_v
         return equilibrium_residual(finger, q_v, tendon, gaps(values), forces)
 
@@ -174,17 +159,17 @@ def _program(finger: Finger, diameter: float, target: tuple[int, ...], tendon: f
     inner_lower = np.full(m, JOINT_ZONE_m)
     inner_upper = np.where(np.asarray(target) == n, lengths, lengths - JOINT_ZONE_m)
 
-    prog.AddConstraint(_with_fd_gradient(equilibrium), np.zeros(n), np.zeros(n), z[:n + 2 + m])
-    prog.AddConstraint(_with_fd_gradient(touching), np.zeros(m), np.zeros(m), z[:n + 2 + m])
+    prog.AddConstraint(equilibrium, np.zeros(n), np.zeros(n), z[:n + 2 + m])
+    prog.AddConstraint(touching, np.zeros(m), np.zeros(m), z[:n + 2 + m])
     if others:
-        prog.AddConstraint(_with_fd_gradient(clear), np.zeros(len(others)), np.full(len(others), np.inf),
+        prog.AddConstraint(clear, np.zeros(len(others)), np.full(len(others), np.inf),
                            z[:n + 2 + m])
-    prog.AddConstraint(_with_fd_gradient(along), inner_lower, inner_upper, z[:n + 2 + m])
+    prog.AddConstraint(along, inner_lower, inner_upper, z[:n + 2 + m])
     if finger.palm_box_m is not None:
         def palm_clearance(values):
             return np.array([palm_clearance_m(finger, values[:2], 0.5 * diameter)])
 
-        prog.AddConstraint(_with_fd_gradient(palm_clearance), [0.0], [np.inf], c)
+        prog.AddConstraint(palm_clearance, [0.0], [np.inf], c)
     for j in range(m):
         prog.AddLinearConstraint(lam[j] - s >= 0)
     prog.AddBoundingBoxConstraint([box[0][0], box[1][0]], [box[0][1], box[1][1]], c)

@@ -120,3 +120,43 @@ def test_link_gaps_equal_scenegraph_signed_distance(finger, rng):
             dq[k] = step
             slope = (distances(q + dq) - distances(q - dq)) / (2 * step)
             np.testing.assert_allclose(gaps.gradient[:, k], slope, atol=1e-7)
+
+
+def test_face_gaps_carry_autodiff_derivatives_that_match_central_differences():
+    """The planning programs differentiate the gaps, the contact positions s_j, the gaps' gradient and the
+    palm clearance with AutoDiffXd; here against central differences of the float functions (steps 1e-6:
+    truncation ~1e-12 relative, rounding ~1e-10; 1e-6 absolute covers both at these magnitudes)."""
+    from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
+
+    from drake_hand.physics.model import load_finger
+    from drake_hand.physics.objects import palm_clearance_m
+
+    finger = load_finger(DEFAULT_MODEL)
+    rng = np.random.default_rng(7)
+    checked = 0
+    for q in random_configurations(rng, 24):
+        center = np.array([rng.uniform(0.0, 0.08), rng.uniform(0.02, 0.07)])
+        z = np.concatenate([q, center])
+
+        def outputs(values):
+            gaps = face_gaps(finger, values[:7], [Cylinder(0.06, (values[7], values[8]))])
+            palm = palm_clearance_m(finger, values[7:], 0.03) if finger.palm_box_m is not None else 0.0 * values[7]
+            return np.concatenate([gaps.gap_m, gaps.along_m, gaps.gradient.ravel(), [palm]])
+
+        ad = outputs(InitializeAutoDiff(z).ravel())
+        assert ad.dtype == object and all(hasattr(v, "derivatives") for v in ad)
+        assert np.allclose(ExtractValue(ad).ravel(), outputs(z), atol=1e-15)
+        numeric = np.empty((len(ad), len(z)))
+        for i in range(len(z)):
+            dz = np.zeros_like(z)
+            dz[i] = 1e-6
+            numeric[:, i] = (outputs(z + dz) - outputs(z - dz)) / 2e-6
+        # Central differences straddling a clamp of s_j (contact at a link's end) see a kink: skip those rows.
+        along = ExtractValue(ad[7:14]).ravel()
+        inner = np.ones(len(ad), bool)
+        for j in np.flatnonzero((along < 1e-5) | (along > finger.link_lengths_m - 1e-5)):
+            inner[[j, 7 + j]] = False
+            inner[14 + 7 * j:14 + 7 * (j + 1)] = False
+        assert np.allclose(ExtractGradient(ad)[inner], numeric[inner], atol=1e-6)
+        checked += int(inner.sum())
+    assert checked > 120  # many rows away from a clamp were compared, so the check is not vacuous

@@ -28,6 +28,14 @@ E = np.array([[0.0, -1.0], [1.0, 0.0]])
 STANDARD_GRAVITY_m_per_s2 = 9.81
 
 
+def numeric(values) -> np.ndarray:
+    """``values`` as a float array, or unchanged when it holds pydrake AutoDiffXd scalars (dtype object):
+    the chain's functions below then carry derivatives (the planning programs differentiate them)."""
+    if isinstance(values, np.ndarray) and values.dtype == object:
+        return values
+    return np.asarray(values, dtype=float)
+
+
 def chain_frames(q: np.ndarray, link_lengths_m: np.ndarray, axis: int = -1):
     """cos theta_j, sin theta_j and the joint origins p_k = (p_x, p_y), batched.
 
@@ -35,7 +43,7 @@ def chain_frames(q: np.ndarray, link_lengths_m: np.ndarray, axis: int = -1):
     results have the shape of ``q``. The joint origins are exclusive prefix
     sums of l_m x_m: n sines and cosines per configuration, no loop.
     """
-    q = np.asarray(q, dtype=float)
+    q = numeric(q)
     theta = np.cumsum(q, axis=axis)
     cos_t, sin_t = np.cos(theta), np.sin(theta)
     shape = [1] * theta.ndim
@@ -63,7 +71,7 @@ class ChainPose:
     def point_jacobian(self, link: int, point: np.ndarray) -> np.ndarray:
         """J_P (2, n): velocity of the material point ``point`` of ``link`` per qdot."""
         n = len(self.joints)
-        J = np.zeros((2, n))
+        J = np.zeros((2, n), dtype=np.result_type(self.joints, point))
         J[:, :link] = E @ (point[:, None] - self.joints[:link].T)
         return J
 
@@ -78,8 +86,7 @@ def chain_pose(finger: Finger, q: np.ndarray) -> ChainPose:
 def tendon_spring_torques(finger: Finger, q: np.ndarray, tendon_N) -> np.ndarray:
     """T r - K (q - q0): tendon and joint springs, batched over q (..., n) and T (...)."""
     tendon = np.asarray(tendon_N, dtype=float)[..., None]
-    return tendon * finger.pulley_radii_m - finger.stiffness_Nm_per_rad * (
-        np.asarray(q, dtype=float) - finger.spring_reference_rad)
+    return tendon * finger.pulley_radii_m - finger.stiffness_Nm_per_rad * (numeric(q) - finger.spring_reference_rad)
 
 
 def gravity_potential_and_gradient(finger: Finger, q: np.ndarray) -> tuple[float, np.ndarray]:

@@ -28,7 +28,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from drake_hand.errors import InputError
-from drake_hand.physics.kinematics import ChainPose, E, chain_pose
+from drake_hand.physics.kinematics import ChainPose, E, chain_pose, numeric
 from drake_hand.physics.model import Finger
 
 # A cylinder larger than this is surely a unit mistake (mm given as m).
@@ -152,9 +152,12 @@ def palm_clearance_m(finger: Finger, center_m, radius_m: float) -> float:
     if finger.palm_box_m is None:
         return math.inf
     (x_min, x_max), (y_min, y_max) = finger.palm_box_m
-    center = np.asarray(center_m, dtype=float)
-    nearest = np.clip(center, [x_min, y_min], [x_max, y_max])
-    return float(np.hypot(*(center - nearest))) - radius_m
+    center = numeric(np.asarray(center_m))
+    nearest = [min(max(value, low), high) for value, low, high in zip(center, (x_min, y_min), (x_max, y_max))]
+    offset = center - np.array(nearest, dtype=center.dtype)
+    distance_sq = offset @ offset
+    # AutoDiffXd centres (planning) keep their derivatives; inside the box the distance is 0 (no gradient).
+    return (np.sqrt(distance_sq) if distance_sq > 0 else 0.0 * distance_sq) - radius_m
 
 
 def validate_cylinders(finger: Finger, cylinders: Sequence[Cylinder], *,
@@ -187,22 +190,28 @@ def validate_cylinders(finger: Finger, cylinders: Sequence[Cylinder], *,
 
 def face_gaps(finger: Finger, q: np.ndarray, cylinders: Sequence[Cylinder],
               pose: ChainPose | None = None) -> FaceGaps:
-    """Gap, gradient and contact geometry of every link against every cylinder."""
+    """Gap, gradient and contact geometry of every link against every cylinder.
+
+    ``q`` and the cylinders' centres may hold pydrake AutoDiffXd scalars (object arrays): every result
+    then carries their derivatives (the planning programs' constraint gradients); s is clamped to
+    [0, l_j] with zero derivative at the clamp."""
     pose = pose or chain_pose(finger, q)
     n = finger.num_links
     rows = n * len(cylinders)
-    gap, gradient = np.empty(rows), np.zeros((rows, n))
-    points, normals, along = np.empty((rows, 2)), np.empty((rows, 2)), np.empty(rows)
+    centers = [numeric(np.asarray(cylinder.center_m)) for cylinder in cylinders]
+    dtype = np.result_type(pose.joints, *centers)
+    gap, gradient = np.empty(rows, dtype), np.zeros((rows, n), dtype)
+    points, normals, along = np.empty((rows, 2), dtype), np.empty((rows, 2), dtype), np.empty(rows, dtype)
     pairs = []
     row = 0
     for j in range(n):
-        origin, radius_j = pose.joints[j], finger.contact_surface_offset_m[j]
-        for c, cylinder in enumerate(cylinders):
-            center = np.asarray(cylinder.center_m)
-            s = float(np.clip((center - origin) @ pose.x_axes[j], 0.0, finger.link_lengths_m[j]))
+        origin, radius_j, length_j = pose.joints[j], finger.contact_surface_offset_m[j], finger.link_lengths_m[j]
+        for c, (cylinder, center) in enumerate(zip(cylinders, centers)):
+            s = (center - origin) @ pose.x_axes[j]
+            s = 0.0 * s if s < 0.0 else length_j + 0.0 * s if s > length_j else s  # (0 * s: keeps the scalar type)
             axis_point = origin + s * pose.x_axes[j]
             offset = center - axis_point
-            distance = float(np.hypot(*offset))
+            distance = np.sqrt(offset @ offset)
             normal = offset / distance if distance > 0 else pose.y_axes[j]
             gap[row] = distance - radius_j - cylinder.radius_m
             gradient[row] = -normal @ pose.point_jacobian(j + 1, axis_point)
