@@ -170,8 +170,14 @@ class HandContact:
         return self.normal_force_N * np.asarray(self.normal) + np.asarray(self.friction_N)
 
     def as_dict(self) -> dict:
-        return {key: (list(value) if isinstance(value, tuple) else value)
-                for key, value in dataclasses.asdict(self).items() if value is not None}
+        """The one JSON record of a hand contact (palm and digits alike): ``friction_N`` the friction's
+        magnitude, ``friction_vector_N`` the vector (palm frame)."""
+        return {"digit": self.digit, "link": self.link, "links": list(self.links),
+                "normal_force_N": float(self.normal_force_N),
+                "friction_N": float(np.linalg.norm(self.friction_N)),
+                "friction_vector_N": [float(v) for v in self.friction_N],
+                "point_m": [float(v) for v in self.point_m], "normal": [float(v) for v in self.normal],
+                "mode": self.mode}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -289,9 +295,7 @@ def digit_answers(contacts: Sequence[HandContact], digits: Sequence[str], *, fri
         links = sorted({c.link for c in own})
         answers.append({
             "name": name,
-            "contacts": [{"link": c.link, "normal_force_N": c.normal_force_N,
-                          "friction_N": float(np.linalg.norm(c.friction_N)), "friction_vector_N": list(c.friction_N),
-                          "point_m": list(c.point_m), "normal": list(c.normal), "mode": c.mode} for c in own],
+            "contacts": [c.as_dict() for c in own],
             "links": links,
             "multi_contact": len(links) >= 2,
             # Without friction nothing sticks: every pressed contact is a stable one.

@@ -14,9 +14,29 @@ is kept (``eta_m``, about b = t x n).
 Fixed object (default): the cylinder is held at its pose. Free object (``free=True``): the
 hand closes with the object held (a robot arm placing it), then releases it under gravity
 (``gravity_m_per_s2``, palm frame) and iterates at the final tension until at rest, or gives
-it up once its centre moved more than ``held_displacement_m`` from where it was placed.
-"Held" means: the released object came to rest within that displacement of its placement.
-A grasp that never settles raises `SolverError`.
+it up (dropped) once its centre moved more than its size (or the held displacement, if larger)
+from where it was placed. "Held" is `drake_hand.physics.objects.HeldRule`, the simulation's
+rule too: the released object came to rest with its centre within ``held_displacement_m``
+(10 mm) and its frame turned by at most ``held_rotation_rad`` (10 deg) from its placement,
+relative to the palm. A grasp that never settles raises `SolverError`.
+
+The object's record (`HandGraspResult.object_record`, JSON ``object``): its shape and mass, its
+final pose (position, quaternion w x y z and rotation matrix of X_PO; the centre of mass), its
+displacement and rotation, and the wrench balance at rest about its centre of mass c,
+
+    F = sum_i (f_n,i n_i + f_t,i) + m g,    M = sum_i (p_i - c) x (f_n,i n_i + f_t,i),        (1)
+
+the contacts' forces on the object (hand's points p_i) and its weight (free objects; a fixed
+object's F, M is what its support takes). At a quasi-static rest of a free object F and M vanish
+to the solver's tolerance.
+
+Size. A power grasp needs the digits to reach around the object: a finger of length L_f wraps
+a quarter of the circumference of an object of diameter D when L_f = pi D / 4, beyond which the
+finger's tip cannot pass the object's equator to oppose the thumb and the palm. The largest
+object the hand holds is therefore D_max = 4 L_f / pi with L_f the longest finger
+(`hand_span_m`; 112 mm for the default hand's 88 mm middle finger); an object whose smallest
+width across (`contact_solver.grasp_size_m` x 2) exceeds it is refused with "larger than the
+hand can hold".
 
 Digits outside ``digits`` stay open (their spring references, zero tension) and have no
 contact rows; the open hand (every digit) must clear the cylinder. The cylinder's flat
@@ -47,6 +67,7 @@ from drake_hand.physics.contact_solver import (
     RestState,
     SolverObject,
     capsule_frames,
+    grasp_size_m,
     joint_limits,
     object_pose,
     solver_object,
@@ -60,7 +81,7 @@ from drake_hand.physics.hand_model import (
     hand_from_plant,
 )
 from drake_hand.physics.model import check_tendon_N
-from drake_hand.physics.objects import GraspCylinder, MAX_DIAMETER_m, check_held_displacement_m
+from drake_hand.physics.objects import GraspCylinder, HeldRule, check_held_displacement_m, held_rule
 
 
 @dataclasses.dataclass(frozen=True)
@@ -75,8 +96,9 @@ class HandQuasistaticParameters(ContactParameters):
         link_gravity: the links' weight (``gravity_m_per_s2``) in tau.
         gravity_m_per_s2: gravity in the palm frame, on the free object (and the links when
             ``link_gravity``); default the glass pose (along +y, the cylinder's axis vertical).
-        held_displacement_m: a released object that moves further is dropped (m); None: its radius
-            (`drake_hand.physics.objects.held_limit_m`).
+        held_displacement_m: the `HeldRule`'s bound on the released object's final displacement (m); None:
+            the rule's default (10 mm).
+        held_rotation_rad: its bound on the final rotation (rad); None: the rule's default (10 deg).
     """
 
     mu: float = 0.5
@@ -85,6 +107,7 @@ class HandQuasistaticParameters(ContactParameters):
     tolerance: float | None = None
     link_gravity: bool = False
     gravity_m_per_s2: tuple[float, float, float] = GLASS_GRAVITY_P_m_per_s2
+    held_rotation_rad: float | None = None
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -92,6 +115,12 @@ class HandQuasistaticParameters(ContactParameters):
             raise InputError(f"cone_edges must be an integer >= 3 for the hand, got {self.cone_edges!r}")
         if self.held_displacement_m is not None:
             check_held_displacement_m(self.held_displacement_m)
+        self.held_rule  # checks the rotation bound
+
+    @property
+    def held_rule(self) -> HeldRule:
+        """The rule a released object is held by (`drake_hand.physics.objects.HeldRule`)."""
+        return held_rule(self.held_displacement_m, self.held_rotation_rad)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -112,7 +141,8 @@ class HandGraspResult:
         object_displacement_m: centre at rest minus centre placed (3,).
         displacement_m: its norm.
         rotation_rad: the object's rotation angle from its placement.
-        held: free object: True when it came to rest within ``held_displacement_m``; None fixed.
+        held: free object: True when it came to rest within the `HeldRule` (displacement and rotation);
+            None fixed.
         residual_Nm: max |tau + sum J_H^T (-F)| over the active joints, plant Jacobians at rest.
         object_residual_N: free object: |m g + sum F| (N); fixed: None.
         object_residual_Nm: free object: |sum (p - c) x F| (N m); fixed: None.
@@ -135,6 +165,8 @@ class HandGraspResult:
         error_estimate_N: the largest difference of a contact force between those runs (None: one run).
         limit_torque_Nm: "digit/joint" of every joint at a limit at rest -> the stop's reaction (N m).
         object_at_rest: the object (shape, mass) at its rest pose.
+        object_placed: the object as placed.
+        not_held_reason: free object not held: why (the rule's broken bound, or dropped), else None.
     """
 
     q_rad: dict[str, np.ndarray]
@@ -168,6 +200,8 @@ class HandGraspResult:
     error_estimate_N: float | None = None
     limit_torque_Nm: dict[str, float] = dataclasses.field(default_factory=dict)
     object_at_rest: shapes.GraspObject | None = None
+    object_placed: shapes.GraspObject | None = None
+    not_held_reason: str | None = None
 
     @property
     def contact_points_m(self) -> np.ndarray:
@@ -188,6 +222,44 @@ class HandGraspResult:
                 for link in contact.links:
                     forces.setdefault(link, 0.0)
         return dict(sorted(forces.items()))
+
+    @property
+    def gravity_m_per_s2(self) -> np.ndarray:
+        """The gravity on the object (palm frame; zero for a fixed object)."""
+        return np.asarray(self.parameters.gravity_m_per_s2, dtype=float) if self.free else np.zeros(3)
+
+    def object_wrench(self) -> dict:
+        """The wrench balance (1) on the object at rest about its centre of mass (module docstring)."""
+        obj = self.object_at_rest
+        c = obj.p_WO + obj.R_WO @ np.asarray(obj.spatial_inertia().get_com(), dtype=float)
+        force, torque = np.zeros(3), np.zeros(3)
+        for contact in self.contacts:
+            F = contact.force_N
+            force += F
+            torque += np.cross(np.asarray(contact.point_m) - c, F)
+        weight = obj.mass_kg * self.gravity_m_per_s2
+        return {"about": "center_of_mass", "center_of_mass_m": c.tolist(), "contact_force_N": force.tolist(),
+                "contact_torque_Nm": torque.tolist(), "weight_N": weight.tolist(),
+                "residual_force_N": (force + weight).tolist(), "residual_torque_Nm": torque.tolist(),
+                "residual_force_norm_N": float(np.linalg.norm(force + weight)),
+                "residual_torque_norm_Nm": float(np.linalg.norm(torque))}
+
+    def object_record(self) -> dict | None:
+        """The object's JSON record: shape, size, mass, final pose (position, quaternion w x y z, rotation
+        matrix; palm frame), displacement and rotation from its placement, held and the rule, the wrench."""
+        if self.object_at_rest is None:
+            return None
+        record = self.object_at_rest.as_dict()
+        rule = self.parameters.held_rule
+        placed = self.object_placed.as_dict() if self.object_placed is not None else None
+        return {**record, "size_m": 2 * grasp_size_m(self.object_at_rest.shape),
+                "bounding_radius_m": self.object_at_rest.shape.bounding_radius_m,
+                "placed": {key: placed[key] for key in ("position_m", "quaternion_wxyz", "rotation_matrix")}
+                if placed else None,
+                "displacement_m": self.displacement_m, "displacement_vector_m": self.object_displacement_m.tolist(),
+                "rotation_rad": self.rotation_rad, "axis_tilt_rad": self.axis_tilt_rad,
+                "free": self.free, "held": self.held, "not_held_reason": self.not_held_reason,
+                "held_rule": rule.as_dict(), "wrench": self.object_wrench()}
 
     def as_dict(self) -> dict:
         """The grasp's JSON (every command's): per digit its contacts and whether its state is stable
@@ -210,7 +282,9 @@ class HandGraspResult:
             "programs": self.programs,
             "solve_time_s": self.solve_time_s,
             "cylinder": self.cylinder.as_dict(),
-            "object": self.object_at_rest.as_dict() if self.object_at_rest is not None else None,
+            "object": self.object_record(),
+            "held_rule": self.parameters.held_rule.as_dict(),
+            "not_held_reason": self.not_held_reason,
             "mu": self.parameters.mu,
             "cone_edges": self.parameters.cone_edges,
             "tendon_N": dict(self.tendon_N),
@@ -222,6 +296,21 @@ class HandGraspResult:
             "at_limit": sorted(self.limit_torque_Nm),
             "limit_torque_Nm": dict(sorted(self.limit_torque_Nm.items())),
         }
+
+
+def hand_span_m(hand: Hand) -> float:
+    """The largest object width the hand holds, D_max = 4 L_f / pi, L_f its longest finger (module docstring)."""
+    lengths = [float(np.sum(digit.finger.link_lengths_m)) for digit in hand.digits if not digit.is_thumb]
+    return 4.0 * max(lengths) / math.pi
+
+
+def check_object_size(hand: Hand, obj: shapes.GraspObject) -> float:
+    """``obj``'s width across (twice its smallest half-size, m); InputError when the hand cannot hold it."""
+    width, span = 2.0 * grasp_size_m(obj.shape), hand_span_m(hand)
+    if width > span:
+        raise InputError(f"the {obj.kind} is larger than the hand can hold: {width:.4g} m > {span:.4g} m "
+                         f"(its smallest width across against the largest its longest finger wraps a quarter of)")
+    return width
 
 
 def grasped_object(obj: GraspCylinder | shapes.GraspObject) -> shapes.GraspObject:
@@ -332,17 +421,19 @@ class HandGraspSolver:
 
     def _place(self, cylinder: GraspCylinder | shapes.GraspObject) -> None:
         obj = grasped_object(cylinder)
-        if obj.shape.bounding_radius_m > 0.5 * MAX_DIAMETER_m:
-            raise InputError(f"the {obj.kind} ({obj.shape.bounding_radius_m:.3g} m from its centre to its farthest "
-                             f"point) is above {0.5 * MAX_DIAMETER_m} m: sizes are in m (60 mm is 0.06)")
+        check_object_size(self.hand, obj)
         solver_obj = solver_object(obj, self._object_body)
         self._check_placement(obj, solver_obj)
         self.cylinder, self.object = cylinder, obj
-        # A released object is held within held_displacement_m, by default its size (the solver's rule).
+        # A released object is given up (dropped) once it moved more than its size, or the held bound if larger;
+        # held is decided on the rest pose by the HeldRule (`_result`).
+        give_up = max(self.parameters.held_rule.displacement_m, solver_obj.size_m)
+        parameters = dataclasses.replace(self._core_parameters, held_displacement_m=give_up)
         if self._core is None:
-            self._core = ContactSolver(self.mechanism, [solver_obj], self._core_parameters)
+            self._core = ContactSolver(self.mechanism, [solver_obj], parameters)
         else:
             self._core.set_objects([solver_obj])
+            self._core.parameters = parameters
 
     def move_cylinder(self, cylinder: GraspCylinder | shapes.GraspObject) -> None:
         """Grasps another object (any shape, size, pose or mass) without rebuilding the plant (placement sweeps).
@@ -451,11 +542,20 @@ class HandGraspSolver:
         axis = R[:, 2]
         p = at_rest.p_WO
         displacement = p - self.object.p_WO
+        distance = float(np.linalg.norm(displacement))
+        rotation = float(RotationMatrix.ProjectToRotationMatrix(R @ R0.T).ToAngleAxis().angle())
+        held, reason = rest.held, None
+        if self.free:
+            rule = self.parameters.held_rule
+            if not rest.held:
+                reason = f"dropped: it moved more than {1e3 * self._core.parameters.held_displacement_m:.3g} mm"
+            else:
+                reason = rule.why_not(distance, rotation)
+            held = bool(rest.held and reason is None)
         return HandGraspResult(
             q_rad=q_rad, servo_rad=servo_rad, tendon_N=dict(targets), contacts=contacts, contact_links=contact_links,
             object_center_m=p.copy(), object_axis=axis, object_displacement_m=displacement,
-            displacement_m=float(np.linalg.norm(displacement)),
-            rotation_rad=float(RotationMatrix.ProjectToRotationMatrix(R @ R0.T).ToAngleAxis().angle()), held=rest.held,
+            displacement_m=distance, rotation_rad=rotation, held=held,
             residual_Nm=rest.residual_Nm,
             object_residual_N=rest.object_residual_N[0] if self.free else None,
             object_residual_Nm=rest.object_residual_Nm[0] if self.free else None,
@@ -465,7 +565,7 @@ class HandGraspSolver:
             parameters=self.parameters, free=self.free,
             axis_tilt_rad=float(math.acos(max(-1.0, min(1.0, float(axis @ axis_placed))))),
             max_contact_gap_m=rest.max_contact_gap_m, steps=rest.steps, converged=rest.converged,
-            object_at_rest=at_rest,
+            object_at_rest=at_rest, object_placed=self.object, not_held_reason=reason,
             error_estimate_N=rest.error_estimate_N,
             limit_torque_Nm={f"{self.joint_labels[j][0]}/{self.joint_labels[j][1]}": torque
                              for j, torque in rest.at_limit})
@@ -498,8 +598,12 @@ def default_cylinder(hand: Hand, diameter_m: float, *, length_m: float = 0.15, m
     digit's link touches it on the free closing up to ``reach_tendon_N`` (out of reach).
     """
     if isinstance(diameter_m, bool) or not isinstance(diameter_m, (int, float)) or not math.isfinite(diameter_m) \
-            or not 0 < diameter_m <= MAX_DIAMETER_m:
-        raise InputError(f"the cylinder's diameter must be in (0, {MAX_DIAMETER_m}] m, got {diameter_m!r}")
+            or diameter_m <= 0:
+        raise InputError(f"the cylinder's diameter must be a finite number > 0 (m), got {diameter_m!r}")
+    span = hand_span_m(hand)
+    if diameter_m > span:
+        raise InputError(f"the cylinder is larger than the hand can hold: {diameter_m:.4g} m > {span:.4g} m "
+                         f"(the largest diameter its longest finger wraps a quarter of)")
     if not (math.isfinite(clearance_m) and clearance_m >= 0):
         raise InputError(f"clearance_m must be a finite number >= 0 (m), got {clearance_m!r}")
     (x0, x1), (y0, y1), _ = hand.palm_box_m

@@ -17,9 +17,13 @@ robot arm holds it there), then be let go. Its floating joint is *locked* during
 closing (`Joint.Lock`: SAP keeps the joint's velocities zero as a constraint) and
 unlocked at the release time: once the closing meets the settle rule (5) after the ramp,
 or at ``ramp_time_s + max_closing_s``. From then on the object moves under gravity and the
-contact forces for ``hold_time_s``; it is *held* when its displacement from the placed
-pose stays below ``held_displacement_m`` to the end; *settled* when, in addition, rule (5)
-holds at the end. A dropped object stops the run. A run that blows up (non-finite state,
+contact forces for ``hold_time_s``; it is *held* by the quasi-static grasp's rule
+(`drake_hand.physics.objects.HeldRule`): at the end its centre is within ``held_displacement_m``
+(10 mm) and its frame turned by at most ``held_rotation_rad`` (10 deg) from the placed pose;
+*settled* when, in addition, rule (5) holds at the end. An object that moved more than its
+radius (or the held displacement, if larger) is dropped and stops the run. With a push
+(`resisted_force`) a held grasp must also resist the rule's push (the object's weight) along
+each palm axis: ``held_under_push``. A run that blows up (non-finite state,
 or joint speeds above `drake_hand.physics.simulation.UNSTABLE_SPEED_rad_per_s`) raises `SolverError`.
 
 Grasp quality in simulation: `resisted_force` holds the free object as above, then, for
@@ -69,7 +73,7 @@ from drake_hand.physics.hand_model import (
     digit_tensions,
     load_hand,
 )
-from drake_hand.physics.objects import Cylinder, GraspCylinder, held_limit_m
+from drake_hand.physics.objects import Cylinder, GraspCylinder, held_limit_m, held_rule
 from drake_hand.physics.simulation import (
     DEFAULT_CONTACT_APPROXIMATION,
     REST_WINDOW_s,
@@ -206,7 +210,8 @@ def _hand_sampler(X_WO0: RigidTransform):
 
 
 def _grasp(scene: Scene, run: SimulationRun, *, max_closing_s: float, hold_time_s: float,
-           held_displacement_m: float, rule: SettleRule) -> dict:
+           held_displacement_m: float, rule: SettleRule, held_rotation_rad: float | None = None,
+           give_up_m: float | None = None) -> dict:
     """Closes the hand (object locked when free), releases a free object, holds; see the module docstring."""
     closing_end = scene.ramp_time_s + max_closing_s
     info = {"release_time_s": None, "held": None}
@@ -219,8 +224,10 @@ def _grasp(scene: Scene, run: SimulationRun, *, max_closing_s: float, hold_time_
     joint.Unlock(run.plant_context)
     info["release_time_s"] = run.time_s
 
+    give_up = max(held_displacement_m, give_up_m or 0.0)
+
     def dropped() -> bool:
-        return float(np.linalg.norm(run.displacement()[0])) > held_displacement_m
+        return float(np.linalg.norm(run.displacement()[0])) > give_up
 
     # Hold for the whole hold time (a slow slip shows only over time); stop once dropped.
     end = run.time_s + hold_time_s
@@ -231,8 +238,11 @@ def _grasp(scene: Scene, run: SimulationRun, *, max_closing_s: float, hold_time_
         if dropped():
             break
         settled = run.quiet(rule, info["release_time_s"])
-    info["held"] = not dropped()
-    info["settled"] = settled and info["held"]
+    displacement, angle = run.displacement()
+    info["dropped"] = dropped()
+    info["held"] = not info["dropped"] and held_rule(held_displacement_m, held_rotation_rad).holds(
+        float(np.linalg.norm(displacement)), float(angle))
+    info["settled"] = settled and not info["dropped"]
     return info
 
 
@@ -260,6 +270,7 @@ def simulate_hand_grasp(
     rest_speed_rad_per_s: float | None = None,
     rest_object_speed_m_per_s: float | None = None,
     sample_period_s: float = 0.01,
+    held_rotation_rad: float | None = None,
     contact_approximation: str = DEFAULT_CONTACT_APPROXIMATION,
     record: bool = False,
     meshcat=None,
@@ -277,8 +288,8 @@ def simulate_hand_grasp(
         ramp_time_s: the tendons rise from 0 over this time, then stay.
         max_closing_s: after the ramp, the longest wait for the settle rule (then a fixed
             grasp ends, a free object is released anyway).
-        held_displacement_m: "held" threshold on the free object's displacement (None: its radius,
-            `drake_hand.physics.objects.held_limit_m`).
+        held_displacement_m, held_rotation_rad: the `HeldRule`'s bounds on the free object's final
+            displacement and rotation (None: 10 mm, 10 deg).
         rest_speed_rad_per_s: an extra joint-speed bound of the settle rule (None: none).
         rest_object_speed_m_per_s: the settle rule's creep-rate bound (None: the default,
             `drake_hand.physics.simulation.CREEP_RATE_BOUND_m_per_s`).
@@ -295,13 +306,14 @@ def simulate_hand_grasp(
                                  held_displacement_m=held_limit_m(cylinder, held_displacement_m),
                                  sample_period_s=sample_period_s),
         _rule(rest_speed_rad_per_s, rest_object_speed_m_per_s, settle_rule),
-        record=record, meshcat=meshcat, model=model, free=free, gravity_m_per_s2=gravity_m_per_s2, mu=mu,
+        record=record, meshcat=meshcat, held_rotation_rad=held_rotation_rad,
+        model=model, free=free, gravity_m_per_s2=gravity_m_per_s2, mu=mu,
         time_step_s=time_step_s, ramp_time_s=ramp_time_s, contact_approximation=contact_approximation, **options)
     return result
 
 
 def _simulate(cylinder, tendon_N, run_settings: dict, rule: SettleRule, *, record: bool = False, meshcat=None,
-              **scene_options) -> tuple[Scene, SimulationRun, HandSimulationResult, dict]:
+              held_rotation_rad: float | None = None, **scene_options) -> tuple[Scene, SimulationRun, HandSimulationResult, dict]:
     """Builds the scene (``scene_options`` of `build_hand_scene`) and runs one grasp (`_grasp` with the checked
     ``run_settings``); returns the scene, the run, its result and the checked settings."""
     parameters = {name: check_positive(name, value) for name, value in run_settings.items()}
@@ -313,26 +325,32 @@ def _simulate(cylinder, tendon_N, run_settings: dict, rule: SettleRule, *, recor
     X_WO0 = scene.objects[0].X_WO
     run = SimulationRun(scene, parameters["sample_period_s"], _hand_sampler(X_WO0) if record else None,
                         check_overlap=True)
+    radius = getattr(cylinder, "radius_m", None)
     info = _grasp(scene, run, max_closing_s=parameters["max_closing_s"], hold_time_s=parameters["hold_time_s"],
-                  held_displacement_m=parameters["held_displacement_m"], rule=rule)
+                  held_displacement_m=parameters["held_displacement_m"], rule=rule,
+                  held_rotation_rad=held_rotation_rad, give_up_m=radius)
     wall = time.perf_counter() - built
     if meshcat is not None and record:
         meshcat.StopRecording()
         meshcat.PublishRecording()
-    result = _result(cylinder, scene, run, info, parameters["held_displacement_m"], rule, wall, built - started)
+    result = _result(cylinder, scene, run, info, parameters["held_displacement_m"], rule, wall, built - started,
+                     held_rotation_rad)
     return scene, run, result, parameters
 
 
 def _result(cylinder, scene: Scene, run: SimulationRun, info: dict, held_displacement_m: float, rule: SettleRule,
-            wall_s: float, build_s: float) -> HandSimulationResult:
+            wall_s: float, build_s: float, held_rotation_rad: float | None = None) -> HandSimulationResult:
     plant_context = run.plant_context
     displacement, angle = run.displacement()
     status = run.status(rule)
     settled = bool(info["settled"])
     reason = None
-    if info["held"] is False:
-        reason = (f"the object dropped: it moved {np.linalg.norm(displacement) * 1e3:.1f} mm, beyond "
-                  f"{held_displacement_m * 1e3:g} mm, {run.time_s - info['release_time_s']:.2f} s after release")
+    held_by = held_rule(held_displacement_m, held_rotation_rad)
+    if info.get("dropped"):
+        reason = (f"the object dropped: it moved {np.linalg.norm(displacement) * 1e3:.1f} mm, "
+                  f"{run.time_s - info['release_time_s']:.2f} s after release")
+    elif info["held"] is False:
+        reason = f"not held: {held_by.why_not(float(np.linalg.norm(displacement)), float(angle))}"
     elif not settled:
         reason = unsettled_reason(status, rule, run.time_s, scene.friction)
     return HandSimulationResult(
@@ -343,6 +361,7 @@ def _result(cylinder, scene: Scene, run: SimulationRun, info: dict, held_displac
         object_speed_m_per_s=status["object_speed_m_per_s"], max_slip_speed_m_per_s=status["max_slip_speed_m_per_s"],
         residual_Nm=scene.residual_Nm(plant_context), object_displacement_m=displacement,
         object_rotation_rad=angle, held=info["held"], held_displacement_m=held_displacement_m,
+        held_rotation_rad=held_by.rotation_rad,
         release_time_s=info["release_time_s"], sim_time_s=run.time_s, wall_time_s=wall_s, build_time_s=build_s,
         time_step_s=scene.time_step_s, trajectory=tuple(run.trajectory),
         creep_rate_m_per_s=status["creep_rate_m_per_s"], settle_rule=status["settle_rule"],
@@ -395,8 +414,8 @@ class HandSimulationResult:
             the end (actuation + springs + gravity + contact), how static it is.
         object_displacement_m: the free object's centre, end minus placed (3,), palm frame.
         object_rotation_rad: the angle of its rotation from the placed pose.
-        held: free object: displacement stayed within ``held_displacement_m`` (None fixed).
-        held_displacement_m: that threshold.
+        held: free object: its final displacement and rotation are within the `HeldRule` (None fixed).
+        held_displacement_m: the rule's displacement bound.
         release_time_s: when the free object was let go (None fixed).
         sim_time_s: simulated time at the end.
         wall_time_s: wall-clock time of the simulation (building the diagram excluded).
@@ -434,6 +453,7 @@ class HandSimulationResult:
     creep_rate_m_per_s: float = math.nan
     settle_rule: dict = dataclasses.field(default_factory=dict)
     contact_approximation: str = DEFAULT_CONTACT_APPROXIMATION
+    held_rotation_rad: float = math.radians(10.0)
 
     @property
     def object_displacement_norm_m(self) -> float:
@@ -469,7 +489,8 @@ class HandSimulationResult:
             "object_displacement_m": [float(v) for v in self.object_displacement_m],
             "object_displacement_norm_m": self.object_displacement_norm_m,
             "object_rotation_rad": self.object_rotation_rad, "held": self.held,
-            "held_displacement_m": self.held_displacement_m, "release_time_s": self.release_time_s,
+            "held_displacement_m": self.held_displacement_m, "held_rotation_rad": self.held_rotation_rad,
+            "release_time_s": self.release_time_s,
             "sim_time_s": self.sim_time_s, "wall_time_s": self.wall_time_s, "build_time_s": self.build_time_s,
             "time_step_s": self.time_step_s,
         }
@@ -489,6 +510,7 @@ class ResistedForces:
         slip_displacement_m, rate_N_per_s, max_force_N: the test's settings.
         resolution_N: rate x sample period, the sampling's resolution.
         wall_time_s: wall-clock time of all pushes (the grasp's own is in ``grasp``).
+        push_N: the `HeldRule`'s push (the object's weight times the rule's ``push_weights``).
     """
 
     grasp: HandSimulationResult
@@ -499,9 +521,18 @@ class ResistedForces:
     max_force_N: float
     resolution_N: float
     wall_time_s: float
+    push_N: float | None = None
+
+    @property
+    def held_under_push(self) -> bool | None:
+        """Held, and every pushed direction resisted at least the rule's push (None: no push asked)."""
+        if self.push_N is None:
+            return None
+        return bool(self.grasp.held) and all(value >= self.push_N for value in self.resisted_N.values())
 
     def as_dict(self) -> dict:
         return {"resisted_N": dict(self.resisted_N), "capped": dict(self.capped),
+                "push_N": self.push_N, "held_under_push": self.held_under_push,
                 "slip_displacement_m": self.slip_displacement_m, "rate_N_per_s": self.rate_N_per_s,
                 "max_force_N": self.max_force_N, "resolution_N": self.resolution_N,
                 "wall_time_s": self.wall_time_s, "held": self.grasp.held}
@@ -528,6 +559,7 @@ def resisted_force(
     sample_period_s: float = 0.005,
     contact_approximation: str = DEFAULT_CONTACT_APPROXIMATION,
     settle_rule: SettleRule | None = None,
+    held_rotation_rad: float | None = None,
     **options,
 ) -> ResistedForces:
     """The largest external force along each palm axis the free grasp resists (module docstring).
@@ -547,7 +579,7 @@ def resisted_force(
         cylinder, tendon_N, dict(max_closing_s=max_closing_s, hold_time_s=hold_time_s,
                                  held_displacement_m=held_limit_m(cylinder, held_displacement_m),
                                  sample_period_s=sample_period_s),
-        _rule(rest_speed_rad_per_s, rest_object_speed_m_per_s, settle_rule),
+        _rule(rest_speed_rad_per_s, rest_object_speed_m_per_s, settle_rule), held_rotation_rad=held_rotation_rad,
         model=model, free=True, gravity_m_per_s2=gravity_m_per_s2, mu=mu, time_step_s=time_step_s,
         ramp_time_s=ramp_time_s, push=True, contact_approximation=contact_approximation, **options)
     pushes_started = time.perf_counter()
@@ -581,4 +613,8 @@ def resisted_force(
                           slip_displacement_m=limits["slip_displacement_m"], rate_N_per_s=limits["rate_N_per_s"],
                           max_force_N=limits["max_force_N"],
                           resolution_N=limits["rate_N_per_s"] * parameters["sample_period_s"],
-                          wall_time_s=time.perf_counter() - pushes_started)
+                          wall_time_s=time.perf_counter() - pushes_started,
+                          push_N=held_rule(held_displacement_m, held_rotation_rad).push_N(
+                              getattr(cylinder, "mass_kg", 0.0),
+                              float(np.linalg.norm(gravity_m_per_s2 if gravity_m_per_s2 is not None
+                                                   else GLASS_GRAVITY_P_m_per_s2))))

@@ -99,13 +99,83 @@ class GraspCylinder:
                 "length_m": self.length_m, "mass_kg": self.mass_kg}
 
 
-def held_limit_m(cylinder: GraspCylinder, given_m: float | None = None) -> float:
-    """The "held" threshold of a released cylinder (m): ``given_m``, by default its radius (it has
-    not left the grip). Released, a cylinder first settles into the hand: the four fingers push it
-    toward the thumb, which yields, by 4-6 mm in the quasi-static grasp and 10-28 mm in SAP (60 mm
-    cylinder at the default placement, measured), with no gravity as with it; a dropped one keeps
-    sliding (quasi-static) or falls (SAP)."""
-    return cylinder.radius_m if given_m is None else check_held_displacement_m(given_m)
+# The "held" rule (`HeldRule`): a released object is held when, at rest, its centre moved at most
+# HELD_DISPLACEMENT_m and its frame turned at most HELD_ROTATION_rad from where it was placed,
+# relative to the hand (the palm frame), and, where the simulation checks it, it resists a push of
+# its own weight along each of the palm's six axis directions.
+# 10 mm: about one link of the hand's fingers (the proximal and middle links are 8-13 mm long):
+#   an object that moved further no longer sits on the links that closed on it.
+# 10 deg: the turn that moves the surface of a 60 mm object by 5 mm and of the largest the hand
+#   holds (90 mm) by 8 mm, the same order as the displacement bound.
+HELD_DISPLACEMENT_m = 0.010
+HELD_ROTATION_rad = math.radians(10.0)
+# The push (in units of the object's weight m g) a held object resists in the simulation: the hand
+# can be turned any way (gravity along any palm axis) without losing it.
+HELD_PUSH_WEIGHTS = 1.0
+
+
+@dataclasses.dataclass(frozen=True)
+class HeldRule:
+    """When a released object counts as held (the quasi-static grasp's and the simulation's one rule).
+
+    Args:
+        displacement_m: the largest final displacement of its centre from its placement (m, > 0).
+        rotation_rad: the largest final rotation angle of its frame from its placement (rad, in (0, pi]).
+        push_weights: the push, in units of the object's weight, it must resist along each of the
+            palm's +-x, +-y, +-z where the simulation pushes it (``--resist``; > 0).
+    """
+
+    displacement_m: float = HELD_DISPLACEMENT_m
+    rotation_rad: float = HELD_ROTATION_rad
+    push_weights: float = HELD_PUSH_WEIGHTS
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "displacement_m", check_held_displacement_m(self.displacement_m))
+        value = self.rotation_rad
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value <= math.pi:
+            raise InputError(f"the held rotation must be an angle in (0, pi] rad (10 deg is 0.1745), got {value!r}")
+        object.__setattr__(self, "rotation_rad", float(value))
+        value = self.push_weights
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+            raise InputError(f"the held push must be a finite number > 0 of object weights, got {value!r}")
+        object.__setattr__(self, "push_weights", float(value))
+
+    def holds(self, displacement_m: float, rotation_rad: float) -> bool:
+        """Whether a final displacement (m) and rotation angle (rad) from the placement are within the rule."""
+        return bool(abs(displacement_m) <= self.displacement_m and abs(rotation_rad) <= self.rotation_rad)
+
+    def push_N(self, mass_kg: float, gravity_m_per_s2: float = 9.81) -> float:
+        """The push (N) a held object of ``mass_kg`` resists in every palm axis direction."""
+        return self.push_weights * float(mass_kg) * float(gravity_m_per_s2)
+
+    def why_not(self, displacement_m: float, rotation_rad: float) -> str | None:
+        """None when `holds`, else what broke the rule, in one phrase."""
+        broken = []
+        if abs(displacement_m) > self.displacement_m:
+            broken.append(f"it moved {1e3 * displacement_m:.1f} mm > {1e3 * self.displacement_m:g} mm")
+        if abs(rotation_rad) > self.rotation_rad:
+            broken.append(f"it turned {math.degrees(rotation_rad):.1f} deg > {math.degrees(self.rotation_rad):g} deg")
+        return " and ".join(broken) or None
+
+    def as_dict(self) -> dict:
+        return {"displacement_m": self.displacement_m, "rotation_rad": self.rotation_rad,
+                "rotation_deg": math.degrees(self.rotation_rad), "push_weights": self.push_weights}
+
+
+def held_rule(displacement_m: float | None = None, rotation_rad: float | None = None) -> HeldRule:
+    """The default `HeldRule` with the bounds a user gave (None: the default's)."""
+    rule = HeldRule()
+    return HeldRule(displacement_m=rule.displacement_m if displacement_m is None else displacement_m,
+                    rotation_rad=rule.rotation_rad if rotation_rad is None else rotation_rad)
+
+
+def held_limit_m(cylinder: GraspCylinder | None = None, given_m: float | None = None) -> float:
+    """The "held" bound on a released object's displacement (m): ``given_m``, by default the
+    `HeldRule`'s (10 mm, whatever the object's size). Released, a cylinder first settles into the
+    hand: the four fingers push it toward the thumb, which yields, by 4-7 mm in the quasi-static
+    grasp (40-60 mm cylinders at the default placement, measured); a dropped one keeps sliding
+    (quasi-static) or falls (SAP). ``cylinder`` is accepted for the callers that pass it."""
+    return HeldRule().displacement_m if given_m is None else check_held_displacement_m(given_m)
 
 
 def check_held_displacement_m(value) -> float:

@@ -45,7 +45,7 @@ def _grasp_figure(hand, data: dict, name: str, out: Path) -> Path:
     for finger in answer["fingers"]:
         contacts += [HandContact(finger["name"], c["link"], c["normal_force_N"], tuple(c["friction_vector_N"]),
                                  tuple(c["point_m"]), tuple(c["normal"]), c["mode"]) for c in finger["contacts"]]
-    contacts += [HandContact("palm", 0, c["normal_force_N"], tuple(c["friction_N"]), tuple(c["point_m"]),
+    contacts += [HandContact("palm", 0, c["normal_force_N"], tuple(c["friction_vector_N"]), tuple(c["point_m"]),
                              tuple(c["normal"]), c.get("mode")) for c in answer["palm_contacts"]]
     title = f"quasi-static, {'free' if answer['free'] else 'fixed'} D = {1e3 * cylinder.diameter_m:g} mm"
     return plot_hand_grasp(digit_polylines(plant, context, hand), cylinder, contacts, hand.palm_box_m,
