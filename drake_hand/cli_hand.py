@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 
 from pydrake.math import RigidTransform
 
@@ -22,7 +23,7 @@ from drake_hand.physics.hand_model import (
     load_hand_plant,
     set_digit_positions,
 )
-from drake_hand.physics.objects import GraspCylinder, held_limit_m
+from drake_hand.physics.objects import GraspCylinder, held_limit_m, held_rule
 
 
 def hand_describe(args: argparse.Namespace) -> dict:
@@ -93,11 +94,12 @@ def _cylinder(args: argparse.Namespace, hand: Hand):
     """The cylinder of ``--diameter``, ``--center``, ``--axis``, ``--length``, ``--mass``; the
     default centre is `default_cylinder`'s (in front of the palm, the fingers and thumb wrap it)."""
     from drake_hand.physics.contact_solver import grasp_size_m
-    from drake_hand.physics.hand_quasistatic import default_cylinder
+    from drake_hand.physics.hand_quasistatic import check_object_size, default_cylinder
 
     if getattr(args, "object", None) is not None:
         # Another shape: its z along --axis, by default where a cylinder of its size would sit.
         shape = shapes.parse_object(args.object)
+        check_object_size(hand, shapes.GraspObject(shape, RigidTransform(), args.mass))
         center = tuple(args.center) if args.center is not None else default_cylinder(
             hand, 2 * grasp_size_m(shape), length_m=args.length, mass_kg=args.mass).center_m
         return shapes.GraspObject(shape, RigidTransform(shapes.axis_rotation(args.axis), list(center)), args.mass)
@@ -132,7 +134,9 @@ def _grasp_arguments(parser: argparse.ArgumentParser, checks: bool = True) -> No
                              f"default {DEFAULT_GRASP_TENDON_N:g}")
     parser.add_argument("--mu", type=float, default=HAND_MU, help=f"friction coefficient (default {HAND_MU:g})")
     parser.add_argument("--held-displacement", type=float, default=None,
-                        help="a released object that moves further (m) is dropped (default: its radius)")
+                        help="held: the released object's final displacement is at most this (m; default 0.01)")
+    parser.add_argument("--held-rotation", type=float, default=None, metavar="RAD",
+                        help="held: and its final rotation at most this (rad; default 0.1745, 10 deg)")
     if checks:
         parser.add_argument("--simulate", action="store_true", help="also simulate the grasp in SAP (a check)")
         parser.add_argument("--resist", action="store_true",
@@ -153,16 +157,13 @@ def hand_grasp(args: argparse.Namespace) -> dict:
 
     hand = load_hand(args.model)
     cylinder = _cylinder(args, hand)
-    if isinstance(cylinder, GraspCylinder):
-        args.held_displacement = held_limit_m(cylinder, args.held_displacement)
-    else:
-        from drake_hand.physics.contact_solver import grasp_size_m
-
-        args.held_displacement = args.held_displacement or grasp_size_m(cylinder.shape)
-        if args.simulate or args.resist or args.out:
-            raise InputError("--simulate, --resist and --out take the cylinder (--diameter) for now; "
-                             "--object runs the quasi-static grasp")
-    parameters = HandQuasistaticParameters(mu=args.mu, held_displacement_m=args.held_displacement)
+    args.held_displacement = held_limit_m(None, args.held_displacement)
+    rule = held_rule(args.held_displacement, args.held_rotation)
+    if not isinstance(cylinder, GraspCylinder) and (args.simulate or args.resist or args.out):
+        raise InputError("--simulate, --resist and --out take the cylinder (--diameter) for now; "
+                         "--object runs the quasi-static grasp")
+    parameters = HandQuasistaticParameters(mu=args.mu, held_displacement_m=rule.displacement_m,
+                                           held_rotation_rad=rule.rotation_rad)
     if args.resist and not args.free:
         raise InputError("--resist pushes a free object: add --free")
     result = HandGraspSolver(cylinder, parameters, model=args.model, free=args.free).grasp(args.tendon)
@@ -172,11 +173,12 @@ def hand_grasp(args: argparse.Namespace) -> dict:
 
         if args.resist:
             resisted = resisted_force(cylinder, args.tendon, model=args.model, mu=args.mu,
-                                      held_displacement_m=args.held_displacement)
+                                      held_displacement_m=rule.displacement_m, held_rotation_rad=rule.rotation_rad)
             simulated, payload["resisted_force"] = resisted.grasp, resisted.as_dict()
         else:
             simulated = simulate_hand_grasp(cylinder, args.tendon, model=args.model, free=args.free, mu=args.mu,
-                                            held_displacement_m=args.held_displacement)
+                                            held_displacement_m=rule.displacement_m,
+                                            held_rotation_rad=rule.rotation_rad)
         payload["simulation"] = simulated.as_dict()
     if args.out:
         plant, _ = load_hand_plant(args.model)
@@ -199,8 +201,11 @@ def _show_hand_grasp(payload: dict) -> None:
           f"mu = {payload['mu']:g}")
     _show_fingers("quasi-static", payload["fingers"], payload["palm_contacts"])
     if payload["free"]:
-        print(f"object moved {1e3 * payload['object_displacement_m']:.1f} mm: "
-              f"{'held' if payload['held'] else 'dropped'}")
+        rule = payload["held_rule"]
+        outcome = "held" if payload["held"] else f"not held ({payload['not_held_reason']})"
+        print(f"object moved {1e3 * payload['object_displacement_m']:.1f} mm and turned "
+              f"{math.degrees(payload['object_rotation_rad']):.1f} deg: {outcome}; rule <= "
+              f"{1e3 * rule['displacement_m']:g} mm and <= {rule['rotation_deg']:g} deg")
     print(f"force closure: {'yes' if payload['force_closure'] else 'no'}; epsilon = {payload['epsilon']:.4g} "
           f"(torques over {1e3 * payload['torque_scale_m']:g} mm)")
     if payload["stiffness"] is not None:
@@ -217,7 +222,9 @@ def _show_hand_grasp(payload: dict) -> None:
     resisted = payload.get("resisted_force")
     if resisted:
         print("resisted push (N): " + ", ".join(f"{d} {v:.2f}{'+' if resisted['capped'][d] else ''}"
-                                                  for d, v in resisted["resisted_N"].items()))
+                                                  for d, v in resisted["resisted_N"].items())
+              + f"; the rule's push {resisted['push_N']:.3g} N: "
+              + ("resisted" if resisted["held_under_push"] else "not resisted"))
     if payload.get("plot"):
         print(f"files: {payload['plot']}")
 
@@ -315,7 +322,7 @@ def hand_record(args: argparse.Namespace) -> dict:
     cylinder = _cylinder(args, hand)
     result = simulate_hand_grasp(cylinder, args.tendon, model=args.model, free=args.free, mu=args.mu,
                                  held_displacement_m=held_limit_m(cylinder, args.held_displacement),
-                                 record=True)
+                                 held_rotation_rad=args.held_rotation, record=True)
     frames = [HandFrame(sample.time_s, sample.q_by_digit, sample.object_center_m, contact_arrows(sample.contacts),
                         sample.object_rotation) for sample in result.trajectory]
     outcome = "" if not args.free else (", held" if result.held else ", dropped")

@@ -306,3 +306,141 @@ def test_result_records(hand, fixed_grasp):
     summary = result.as_dict()
     assert [f["name"] for f in summary["fingers"]] == list(hand.digit_names)
     assert math.isfinite(summary["solve_time_s"])
+
+
+# -- held means held: the rule, the object record, the size limit ----------------------------------------
+
+def _turned(axis, angle_rad: float) -> np.ndarray:
+    """Rodrigues' rotation about a unit ``axis`` (written here, not the library's)."""
+    k = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + math.sin(angle_rad) * K + (1 - math.cos(angle_rad)) * K @ K
+
+
+@pytest.mark.parametrize("drift_mm, turn_deg, held", [
+    (9.0, 5.0, True), (0.0, 9.9, True), (9.9, 0.0, True),
+    (12.0, 0.0, False), (12.0, 5.0, False), (0.0, 15.0, False), (9.0, 15.0, False), (12.0, 15.0, False)])
+def test_held_rule_on_constructed_drifts_and_turns(drift_mm, turn_deg, held):
+    """A placed pose moved by a drift along an oblique direction and turned about an oblique axis: held within
+    10 mm and 10 deg, not beyond either (the rule's default, applied to the poses as the solver applies it)."""
+    from pydrake.math import RigidTransform, RotationMatrix
+
+    from drake_hand.physics.objects import HeldRule, pose_change
+
+    R0 = _turned((0.3, -0.5, 0.8), 1.1)
+    p0 = np.array([0.02, -0.01, 0.035])
+    direction = np.array([1.0, 2.0, -2.0]) / 3.0
+    R1 = _turned((-0.6, 0.2, 0.7), math.radians(turn_deg)) @ R0
+    p1 = p0 + 1e-3 * drift_mm * direction
+    placed, final = RigidTransform(RotationMatrix(R0), p0), RigidTransform(RotationMatrix(R1), p1)
+    displacement, rotation = pose_change(placed, final)
+    assert displacement == pytest.approx(1e-3 * drift_mm, abs=1e-15)
+    assert rotation == pytest.approx(math.radians(turn_deg), abs=1e-9)
+    rule = HeldRule()
+    assert rule.holds_pose(placed, final) is held
+    assert (rule.why_not(displacement, rotation) is None) is held
+    with pytest.raises(InputError, match="held rotation"):
+        HeldRule(rotation_rad=4.0)
+
+
+def _quaternion_matrix(w, x, y, z) -> np.ndarray:
+    """The rotation matrix of a unit quaternion (w, x, y, z), the textbook formula."""
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+def test_object_record_rebuilds_the_pose_and_balances_from_the_json(free_grasp):
+    """The JSON alone: the quaternion reproduces the rotation matrix, the displacement and rotation follow from
+    the placed and final poses, and the contacts' forces (normal + friction vector, one record shape for palm and
+    digits) balance the weight about the centre (a uniform cylinder's centre of mass is its centre)."""
+    import json
+
+    answer = json.loads(json.dumps(free_grasp.as_dict()))
+    record = answer["object"]
+    assert record["shape"]["kind"] == "cylinder" and record["mass_kg"] == pytest.approx(0.2)
+    R = np.array(record["rotation_matrix"])
+    q = np.array(record["quaternion_wxyz"])
+    assert np.linalg.norm(q) == pytest.approx(1.0, abs=1e-12)
+    np.testing.assert_allclose(_quaternion_matrix(*q), R, atol=1e-12)
+    placed = record["placed"]
+    R0 = np.array(placed["rotation_matrix"])
+    np.testing.assert_allclose(_quaternion_matrix(*placed["quaternion_wxyz"]), R0, atol=1e-12)
+    turn = math.acos(max(-1.0, min(1.0, (np.trace(R @ R0.T) - 1) / 2)))
+    assert record["rotation_rad"] == pytest.approx(turn, abs=1e-6)
+    drift = np.array(record["position_m"]) - np.array(placed["position_m"])
+    assert record["displacement_m"] == pytest.approx(np.linalg.norm(drift), abs=1e-15)
+    assert record["held"] == (record["displacement_m"] <= 0.010 and record["rotation_rad"] <= math.radians(10))
+    # The wrench balance from the contacts.
+    contacts = answer["contacts"]
+    assert {c["digit"] for c in answer["palm_contacts"]} == {"palm"}
+    keys = {"digit", "link", "links", "normal_force_N", "friction_N", "friction_vector_N", "point_m", "normal", "mode"}
+    for c in contacts + answer["palm_contacts"] + [c for f in answer["fingers"] for c in f["contacts"]]:
+        assert set(c) == keys
+        assert isinstance(c["friction_N"], float)
+        assert c["friction_N"] == pytest.approx(np.linalg.norm(c["friction_vector_N"]), abs=1e-15)
+    gravity = np.array([0.0, 9.81, 0.0])      # the glass pose: along the palm's +y
+    center = np.array(record["position_m"])
+    forces = [c["normal_force_N"] * np.array(c["normal"]) + np.array(c["friction_vector_N"]) for c in contacts]
+    force = sum(forces) + record["mass_kg"] * gravity
+    torque = sum(np.cross(np.array(c["point_m"]) - center, F) for c, F in zip(contacts, forces))
+    wrench = record["wrench"]
+    np.testing.assert_allclose(wrench["center_of_mass_m"], center, atol=1e-12)
+    np.testing.assert_allclose(wrench["residual_force_N"], force, atol=1e-12)
+    np.testing.assert_allclose(wrench["residual_torque_Nm"], torque, atol=1e-12)
+    # At rest (rest tolerance 1e-6 N; hand points phi < 1e-6 m from the object's, forces of a few N).
+    assert np.linalg.norm(force) < 1e-5 and np.linalg.norm(torque) < 1e-5
+
+
+def test_larger_than_the_hand_can_hold(hand):
+    """The size limit comes from the longest finger (the middle: 45 + 26 + 17 mm): D_max = 4 L / pi."""
+    from drake_hand.physics import shapes
+    from drake_hand.physics.hand_quasistatic import hand_span_m
+
+    span = 4 * (0.045 + 0.026 + 0.017) / math.pi
+    assert hand_span_m(hand) == pytest.approx(span, rel=1e-5)
+    with pytest.raises(InputError, match=rf"larger than the hand can hold: 0.2 m > {span:.3g} m"):
+        default_cylinder(hand, 0.2)
+    big_box = shapes.GraspObject(shapes.Box((0.12, 0.3, 0.12)), [0.0, 0.0, 0.1], 0.2)
+    with pytest.raises(InputError, match="the box is larger than the hand can hold"):
+        HandGraspSolver(big_box)
+
+
+def _obj_text(vertices, faces) -> str:
+    return "".join(f"v {x} {y} {z}\n" for x, y, z in vertices) + "".join(
+        "f " + " ".join(str(i + 1) for i in face) + "\n" for face in faces)
+
+
+@pytest.mark.parametrize("case, message", [("dented", "not convex"), ("open", "not closed")])
+def test_cli_refuses_a_mesh_that_is_not_convex_or_not_closed(tmp_path, capsys, case, message):
+    """`hand grasp --object mesh,PATH` on a dented or an open 40 mm cube: exit 2, one line, no traceback."""
+    from drake_hand.cli import main
+
+    h = 0.02
+    vertices = [(x, y, z) for x in (-h, h) for y in (-h, h) for z in (-h, h)]
+    # Faces wound counter-clockwise seen from outside (vertex index = 4 x + 2 y + z over {0, 1}).
+    faces = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
+    if case == "open":
+        faces = faces[1:]
+    else:  # the +z face replaced by four triangles around its centre pushed 10 mm in
+        vertices = vertices + [(0.0, 0.0, h - 0.01)]
+        faces = [f for f in faces if f != (1, 5, 7, 3)] + [(1, 5, 8), (5, 7, 8), (7, 3, 8), (3, 1, 8)]
+    path = tmp_path / f"{case}.obj"
+    path.write_text(_obj_text(vertices, faces))
+    code = main(["hand", "grasp", "--object", f"mesh,{path}", "--json"])
+    out, err = capsys.readouterr()
+    assert code == 2 and out == ""
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0] and "Traceback" not in err, err
+
+
+def test_shipped_meshes_pass_the_checks():
+    """Every mesh in models/objects/ is closed and convex (it loads) and is one of the shipped objects."""
+    from drake_hand.physics import shapes
+    from drake_hand.physics.model import models_directory
+
+    meshes = sorted((models_directory() / "objects").glob("*.obj"))
+    assert meshes
+    for path in meshes:
+        assert shapes.ConvexMesh(str(path)).volume_m3 > 0
+    assert {path.stem for path in meshes} <= set(shapes.shipped_objects())

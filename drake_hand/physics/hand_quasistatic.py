@@ -81,7 +81,7 @@ from drake_hand.physics.hand_model import (
     hand_from_plant,
 )
 from drake_hand.physics.model import check_tendon_N
-from drake_hand.physics.objects import GraspCylinder, HeldRule, check_held_displacement_m, held_rule
+from drake_hand.physics.objects import GraspCylinder, HeldRule, check_held_displacement_m, held_rule, pose_change
 
 
 @dataclasses.dataclass(frozen=True)
@@ -542,8 +542,7 @@ class HandGraspSolver:
         axis = R[:, 2]
         p = at_rest.p_WO
         displacement = p - self.object.p_WO
-        distance = float(np.linalg.norm(displacement))
-        rotation = float(RotationMatrix.ProjectToRotationMatrix(R @ R0.T).ToAngleAxis().angle())
+        distance, rotation = pose_change(self.object.X_WO, at_rest.X_WO)
         held, reason = rest.held, None
         if self.free:
             rule = self.parameters.held_rule

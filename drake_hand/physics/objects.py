@@ -26,6 +26,7 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
+from pydrake.math import RotationMatrix
 
 from drake_hand.errors import InputError
 from drake_hand.physics.kinematics import ChainPose, E, chain_pose, numeric
@@ -144,6 +145,11 @@ class HeldRule:
         """Whether a final displacement (m) and rotation angle (rad) from the placement are within the rule."""
         return bool(abs(displacement_m) <= self.displacement_m and abs(rotation_rad) <= self.rotation_rad)
 
+    def holds_pose(self, X_PO_placed, X_PO_final) -> bool:
+        """Whether an object placed at ``X_PO_placed`` and at rest at ``X_PO_final`` (RigidTransforms, palm
+        frame) is held (`pose_change`)."""
+        return self.holds(*pose_change(X_PO_placed, X_PO_final))
+
     def push_N(self, mass_kg: float, gravity_m_per_s2: float = 9.81) -> float:
         """The push (N) a held object of ``mass_kg`` resists in every palm axis direction."""
         return self.push_weights * float(mass_kg) * float(gravity_m_per_s2)
@@ -160,6 +166,15 @@ class HeldRule:
     def as_dict(self) -> dict:
         return {"displacement_m": self.displacement_m, "rotation_rad": self.rotation_rad,
                 "rotation_deg": math.degrees(self.rotation_rad), "push_weights": self.push_weights}
+
+
+def pose_change(X_PO_placed, X_PO_final) -> tuple[float, float]:
+    """The displacement |p_final - p_placed| (m) and the rotation angle of R_final R_placed^T (rad, in
+    [0, pi]) between two poses of an object relative to the hand (pydrake RigidTransforms)."""
+    displacement = float(np.linalg.norm(X_PO_final.translation() - X_PO_placed.translation()))
+    turn = RotationMatrix.ProjectToRotationMatrix(
+        X_PO_final.rotation().matrix() @ X_PO_placed.rotation().matrix().T)
+    return displacement, float(turn.ToAngleAxis().angle())
 
 
 def held_rule(displacement_m: float | None = None, rotation_rad: float | None = None) -> HeldRule:
