@@ -158,7 +158,15 @@ def test_relaxed_thumb_stands_up_beside_the_palm(hand_plant):
     (lambda d: d["thumb"].update(pulley_radii_m=[0.02, 0.006, 0.005]), "reach the thumb's surface"),
     (lambda d: d["thumb"].update(abduction_rad=1.0), "outside its limits"),
     (lambda d: d["finger_template"].update(pulley_radii_m=[0.006] * 6), "index"),
-    (lambda d: d["palm"].update(contakt={}), "palm takes size_m and contact"),
+    (lambda d: d["palm"].update(contakt={}), "palm: unknown keys ['contakt']"),
+    # Wrong types, read by yaml_load_typed against the schema: the message names the key's path.
+    (lambda d: d["fingers"][2].update(y_m="left"), "fingers[2].y_m must be a number, got 'left'"),
+    (lambda d: d["thumb"].update(base_m="origin"), "thumb.base_m must be a list of numbers"),
+    (lambda d: d["finger_template"]["contact"].update(mu=[0.5]), "finger_template.contact.mu must be a number"),
+    (lambda d: d["finger_template"]["prb_beam"].update(modulus=1.0), "finger_template.prb_beam: unknown keys"),
+    (lambda d: d.update(total_mass_kg="heavy"), "total_mass_kg must be a number"),
+    (lambda d: d["finger_template"].update(phalanx_sizes=[4, 2.5, 1]), "phalanx_sizes must be a list of whole"),
+    (lambda d: d["fingers"][0].update(model="package://drake_hand/finger.sdf"), "drop phalanx_lengths_m"),
 ])
 def test_bad_descriptions_name_the_field(description, change, named):
     data = yaml.safe_load(yaml.safe_dump(description))

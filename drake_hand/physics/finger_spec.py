@@ -22,7 +22,9 @@ Derived numbers:
   density, about the box centre (mid-link, on the axis).
 
 Specs live in YAML (`load_spec`, keys = the field names); ``tools/make_finger_model.py``
-regenerates a model from its spec.
+regenerates a model from its spec. The YAML is read by pydrake's ``yaml_load_typed`` against a
+dataclass schema (`FingerSpecSchema`; `load_typed` turns its errors into one line that names
+the bad key), then checked by `FingerSpec`.
 """
 
 from __future__ import annotations
@@ -31,11 +33,13 @@ import dataclasses
 import math
 import os
 import tempfile
+import typing
 from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import yaml
+from pydrake.common.yaml import yaml_load_typed
 from pydrake.multibody.tree import SpatialInertia
 
 from drake_hand.errors import InputError, ModelError
@@ -205,37 +209,182 @@ class FingerSpec:
     def link_masses_kg(self) -> np.ndarray:
         return self.density_kg_per_m3 * np.asarray(self.link_lengths_m) * self.thickness_m * self.link_width_m
 
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        return tuple(f"joint_{i + 1}" for i in range(self.num_links))
+
+    @property
+    def link_names(self) -> tuple[str, ...]:
+        return tuple(f"link_{i + 1}" for i in range(self.num_links))
+
+    @property
+    def contact_surface_offsets_m(self) -> tuple[float, ...]:
+        return (float(self.surface_offset_m),) * self.num_links
+
+    tip_frame = "tip"
+
     def replace(self, **changes) -> FingerSpec:
         return dataclasses.replace(self, **changes)
 
 
 # -- YAML ------------------------------------------------------------------------------------------
 
-def spec_from_dict(data: dict, *, source: str = "spec") -> FingerSpec:
-    """A `FingerSpec` from a mapping with the field names as keys (nested beam and contact)."""
-    if not isinstance(data, dict):
-        raise InputError(f"{source} must hold a mapping of FingerSpec fields")
-    fields = {field.name for field in dataclasses.fields(FingerSpec)}
-    unknown = sorted(set(data) - fields)
-    if unknown:
-        raise InputError(f"{source}: unknown keys {unknown}; a finger spec takes {sorted(fields)}")
-    values = dict(data)
+def yaml_schema(cls):
+    """A dataclass schema for pydrake's ``yaml_load_typed``: ``cls`` as a (mutable) dataclass whose fields
+    carry their types as objects (this module's annotations are strings, which the loader cannot read)."""
+    cls = dataclasses.dataclass(cls)
+    hints = typing.get_type_hints(cls)
+    for field in dataclasses.fields(cls):
+        field.type = hints[field.name]
+    return cls
+
+
+def _type_text(kind) -> str:
+    """A schema type in words, for error messages."""
+    origin, args = typing.get_origin(kind), typing.get_args(kind)
+    if origin is typing.Union:
+        return " or ".join(_type_text(a) for a in args if a is not type(None))
+    if origin is list:
+        if not args:
+            return "a list"
+        inner = _type_text(args[0])
+        if inner.startswith("a list of "):
+            return "a list of lists of " + inner.removeprefix("a list of ")
+        return f"a list of {inner.removeprefix('a ')}s"
+    if origin is dict:
+        return "a mapping of names to texts"
+    if dataclasses.is_dataclass(kind):
+        return f"a mapping with keys {sorted(f.name for f in dataclasses.fields(kind))}"
+    return {float: "a number", int: "a whole number", str: "a text", bool: "true or false"}.get(kind, str(kind))
+
+
+def _dataclass_of(kind):
+    """The dataclass inside ``kind`` (itself, or Optional[it]), else None."""
+    if dataclasses.is_dataclass(kind):
+        return kind
+    for arg in typing.get_args(kind):
+        if dataclasses.is_dataclass(arg):
+            return arg
+    return None
+
+
+def _try_load(schema, data) -> Exception | None:
     try:
-        if "prb_beam" in values:
-            values["prb_beam"] = PrbBeam(**values["prb_beam"])
-        if "contact" in values:
-            values["contact"] = ContactProperties(**values["contact"])
-        for key in ("link_lengths_m", "pulley_radii_m", "hinge_stiffness_Nm_per_rad", "palm_size_m"):
-            if key in values:
-                values[key] = tuple(float(v) for v in values[key])
-        if "phalanx_sizes" in values:
-            values["phalanx_sizes"] = tuple(int(v) for v in values["phalanx_sizes"])
-        if "hinge_limits_rad" in values:
-            values["hinge_limits_rad"] = tuple((float(lo), float(hi)) for lo, hi in values["hinge_limits_rad"])
-        values["sources"] = {str(k): str(v) for k, v in (values.get("sources") or {}).items()}
-        return FingerSpec(**values)
-    except (TypeError, ValueError) as error:
-        raise InputError(f"{source}: {error}") from None
+        yaml_load_typed(schema=schema, data=yaml.safe_dump(data))
+    except (RuntimeError, TypeError, ValueError, AssertionError) as error:
+        return error
+    return None
+
+
+def _locate(schema, data, path: str) -> str:
+    """The one-line message of the first bad key of ``data`` under ``schema`` (``path`` names ``data``)."""
+    if not isinstance(data, dict):
+        return f"{path} must be {_type_text(schema)}, got {data!r}"
+    fields = {field.name: field.type for field in dataclasses.fields(schema)}
+    unknown = sorted(str(key) for key in set(data) - set(fields))
+    if unknown:
+        return f"{path}: unknown keys {unknown}; it takes {sorted(fields)}"
+    for key, value in data.items():
+        if _try_load(schema, {key: value}) is None:
+            continue
+        kind, where = fields[key], f"{path}.{key}"
+        if typing.get_origin(kind) is typing.Union:  # Optional[X]: X
+            kind = next(arg for arg in typing.get_args(kind) if arg is not type(None))
+        inner = _dataclass_of(kind)
+        if inner is not None and isinstance(value, dict):
+            return _locate(inner, value, where)
+        item = typing.get_args(kind)[0] if typing.get_origin(kind) is list else None
+        if item is not None and dataclasses.is_dataclass(item) and isinstance(value, list):
+            for index, entry in enumerate(value):
+                if _try_load(item, entry if isinstance(entry, dict) else {"": entry}) is not None:
+                    return _locate(item, entry, f"{where}[{index}]")
+        return f"{where} must be {_type_text(kind)}, got {value!r}"
+    return f"{path} could not be read"
+
+
+def load_typed(schema, data, where: str):
+    """``data`` (a mapping, as ``yaml.safe_load`` gives it) read into the dataclass ``schema`` by pydrake's
+    ``yaml_load_typed``; an `InputError` with one line naming the bad key when it does not fit."""
+    if not isinstance(data, dict):
+        raise InputError(f"{where} must hold a mapping with keys {sorted(f.name for f in dataclasses.fields(schema))}")
+    try:
+        return yaml_load_typed(schema=schema, data=yaml.safe_dump(data))
+    except (RuntimeError, TypeError, ValueError, AssertionError, yaml.YAMLError):
+        raise InputError(_locate(schema, data, where)) from None
+
+
+@yaml_schema
+class ContactSchema:
+    """``contact`` of a spec: `ContactProperties`' fields."""
+
+    point_stiffness_N_per_m: float = ContactProperties.point_stiffness_N_per_m
+    hunt_crossley_dissipation_s_per_m: float = ContactProperties.hunt_crossley_dissipation_s_per_m
+    relaxation_time_s: float = ContactProperties.relaxation_time_s
+    mu: float = ContactProperties.mu
+
+
+@yaml_schema
+class PrbBeamSchema:
+    """``prb_beam`` of a spec: `PrbBeam`'s fields."""
+
+    gamma: float = PrbBeam.gamma
+    K_theta: float = PrbBeam.K_theta
+    youngs_modulus_Pa: float = PrbBeam.youngs_modulus_Pa
+    width_m: float = PrbBeam.width_m
+    thickness_m: float = PrbBeam.thickness_m
+
+
+@yaml_schema
+class FingerSpecSchema:
+    """The YAML of a `FingerSpec` (its field names); None: not given (the spec's default, or missing)."""
+
+    model_name: typing.Optional[str] = None
+    title: typing.Optional[str] = None
+    link_lengths_m: typing.Optional[list[float]] = None
+    phalanx_sizes: typing.Optional[list[int]] = None
+    pulley_radii_m: typing.Optional[list[float]] = None
+    hinge_stiffness_Nm_per_rad: typing.Optional[list[float]] = None
+    hinge_limits_rad: typing.Optional[list[list[float]]] = None
+    prb_beam: typing.Optional[PrbBeamSchema] = None
+    prb_limit_rad: typing.Optional[float] = None
+    hinge_damping_Nms_per_rad: typing.Optional[float] = None
+    prb_damping_Nms_per_rad: typing.Optional[float] = None
+    surface_offset_m: typing.Optional[float] = None
+    link_width_m: typing.Optional[float] = None
+    density_kg_per_m3: typing.Optional[float] = None
+    palm_size_m: typing.Optional[list[float]] = None
+    palm_mass_kg: typing.Optional[float] = None
+    contact: typing.Optional[ContactSchema] = None
+    sources: dict[str, str] = dataclasses.field(default_factory=dict)
+
+
+def _pairs(values, what: str) -> tuple[tuple[float, float], ...]:
+    if any(len(pair) != 2 for pair in values):
+        raise InputError(f"{what} must be a list of [lower, upper] pairs, got {values!r}")
+    return tuple((float(lower), float(upper)) for lower, upper in values)
+
+
+def spec_from_dict(data: dict, *, source: str = "spec") -> FingerSpec:
+    """A `FingerSpec` from a mapping with the field names as keys (nested beam and contact), read against
+    `FingerSpecSchema`; one-line `InputError`s that name the bad or missing key."""
+    typed = load_typed(FingerSpecSchema, data, source)
+    values = {field.name: getattr(typed, field.name) for field in dataclasses.fields(FingerSpecSchema)
+              if getattr(typed, field.name) is not None}
+    required = [field.name for field in dataclasses.fields(FingerSpec) if field.default is dataclasses.MISSING
+                and field.default_factory is dataclasses.MISSING]
+    missing = [key for key in required if key not in values]
+    if missing:
+        raise InputError(f"{source}: missing '{missing[0]}' (a finger spec needs {required})")
+    if "prb_beam" in values:
+        values["prb_beam"] = PrbBeam(**dataclasses.asdict(values["prb_beam"]))
+    if "contact" in values:
+        values["contact"] = ContactProperties(**dataclasses.asdict(values["contact"]))
+    for key in ("link_lengths_m", "pulley_radii_m", "hinge_stiffness_Nm_per_rad", "palm_size_m", "phalanx_sizes"):
+        if key in values:
+            values[key] = tuple(values[key])
+    if "hinge_limits_rad" in values:
+        values["hinge_limits_rad"] = _pairs(values["hinge_limits_rad"], f"{source}.hinge_limits_rad")
+    return FingerSpec(**values)
 
 
 def load_spec(path: str | os.PathLike) -> FingerSpec:

@@ -37,9 +37,14 @@ the palm (motors included) takes the rest of ``total_mass_kg``.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
+import hashlib
 import math
 import os
+import tempfile
+import typing
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
@@ -48,21 +53,25 @@ import yaml
 from drake_hand.errors import InputError, ModelError
 from drake_hand.physics.finger_spec import (
     ContactProperties,
+    ContactSchema,
     FingerSpec,
+    FingerSpecSchema,
     _g,
     _inertial,
+    _pairs,
     _proximity,
     finger_model_xml,
+    load_typed,
     spec_from_dict,
     write_model,
+    yaml_schema,
 )
-from drake_hand.physics.model import models_directory
+from drake_hand.physics.model import Finger, load_finger, models_directory, resolve_model_path
 
 HAND_SPEC_FILE = "hand.yaml"
 FINGER_NAMES = ("index", "middle", "ring", "little")
 THUMB = "thumb"
-# Fields of a finger entry besides the template's.
-_FINGER_KEYS = {"name", "y_m", "phalanx_lengths_m", "sources"}
+DRAKE_NS = "http://drake.mit.edu"
 
 
 def hand_spec_path() -> Path:
@@ -70,13 +79,134 @@ def hand_spec_path() -> Path:
     return models_directory() / HAND_SPEC_FILE
 
 
+@dataclasses.dataclass(frozen=True, eq=False)
+class ModelFinger:
+    """A finger of the hand built from its own finger model (an SDF with its companion file, e.g. the
+    default ``package://drake_hand/finger.sdf``, the calibrated ``package://drake_hand/finger_article.sdf``
+    or a user's): its links, joints, springs, limits, damping, inertias and contact properties are the
+    model's, copied into the hand's SDF; its base link (the finger's palm) becomes the hand's knuckle
+    (no collision, `KNUCKLE_MASS_kg`), welded to the palm as the template's fingers are.
+
+    Args:
+        model: the finger's SDF (URL or path).
+        finger: its `Finger` record (`drake_hand.physics.model.load_finger`).
+        element: its ``<model>`` element, the base link renamed ``knuckle``.
+    """
+
+    model: str
+    finger: Finger
+    element: ET.Element
+
+    @property
+    def num_links(self) -> int:
+        return self.finger.num_links
+
+    @property
+    def link_lengths_m(self) -> tuple[float, ...]:
+        return tuple(float(v) for v in self.finger.link_lengths_m)
+
+    @property
+    def pulley_radii_m(self) -> tuple[float, ...]:
+        return tuple(float(v) for v in self.finger.pulley_radii_m)
+
+    @property
+    def elastic(self) -> tuple[bool, ...]:
+        return tuple(bool(v) for v in self.finger.elastic)
+
+    @property
+    def phalanges(self) -> dict[str, tuple[int, ...]]:
+        return dict(self.finger.phalanges)
+
+    @property
+    def contact_surface_offsets_m(self) -> tuple[float, ...]:
+        return tuple(float(v) for v in self.finger.contact_surface_offset_m)
+
+    @property
+    def surface_offset_m(self) -> float:
+        """The finger's largest half-thickness (its spacing on the palm)."""
+        return max(self.contact_surface_offsets_m)
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        return tuple(self.finger.joint_names)
+
+    @property
+    def link_names(self) -> tuple[str, ...]:
+        return tuple(self.finger.link_names)
+
+    @property
+    def tip_frame(self) -> str:
+        return self.finger.tip_frame or "tip"
+
+    @property
+    def palm_mass_kg(self) -> float:
+        """Its base link's mass: the knuckle's."""
+        return KNUCKLE_MASS_kg
+
+    def link_masses_kg(self) -> np.ndarray:
+        if self.finger.link_masses_kg is None:
+            raise ModelError(f"{self.model}: its links have no masses")
+        return np.asarray(self.finger.link_masses_kg, dtype=float)
+
+    def model_xml(self, name: str, pose: str, indent: str) -> str:
+        """The finger's ``<model>`` as digit ``name`` at ``pose`` (a ``<pose>`` text), indented by ``indent``."""
+        element = copy.deepcopy(self.element)
+        element.attrib = {"name": name}
+        element.insert(0, ET.fromstring(pose))
+        ET.indent(element, space="  ")
+        text = ET.tostring(element, encoding="unicode")
+        return "".join(indent + line + "\n" for line in text.splitlines())
+
+
+def model_finger(model: str) -> ModelFinger:
+    """The `ModelFinger` of a finger SDF (URL or path) with its companion file; `InputError` if unreadable."""
+    finger = load_finger(model)
+    path = resolve_model_path(model)
+    ET.register_namespace("drake", DRAKE_NS)
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as error:
+        raise InputError(f"the finger model {model} is not readable SDF: {error}") from None
+    models = root.findall("model")
+    if len(models) != 1:
+        raise InputError(f"the finger model {model} must hold one <model> (a finger), it has {len(models)}")
+    element = models[0]
+    first = next((joint for joint in element.findall("joint")
+                  if (joint.findtext("child") or "").strip() == finger.link_names[0]), None)
+    if first is None or not (first.findtext("parent") or "").strip():
+        raise InputError(f"the finger model {model}: no joint from a base link to {finger.link_names[0]}")
+    base = first.findtext("parent").strip()
+    member = f"{{{DRAKE_NS}}}member"
+    for node in element.iter():
+        if node.tag in ("parent", "child", member) and (node.text or "").strip() == base:
+            node.text = "knuckle"
+        for attribute in ("attached_to", "relative_to"):
+            if node.get(attribute) == base:
+                node.set(attribute, "knuckle")
+    link = next(node for node in element.findall("link") if node.get("name") == base)
+    link.set("name", "knuckle")
+    for child in list(link):
+        if child.tag in ("collision", "visual", "inertial"):
+            link.remove(child)
+    link.append(ET.fromstring(_inertial(KNUCKLE_MASS_kg, (0.0, 0.0), (0.01, 0.01, 0.01), "")))
+    for pose in element.findall("pose"):
+        element.remove(pose)
+    return ModelFinger(model=model, finger=finger, element=element)
+
+
 @dataclasses.dataclass(frozen=True)
 class FingerPlacement:
-    """One finger of the hand: its `FingerSpec` and where its base sits on the palm."""
+    """One finger of the hand: its design (a `FingerSpec` from the template, or a `ModelFinger` of its own
+    model) and where its base sits on the palm."""
 
     name: str
-    spec: FingerSpec
+    spec: FingerSpec | ModelFinger
     y_m: float
+
+    @property
+    def model(self) -> str | None:
+        """The finger model it was built from (None: the template)."""
+        return self.spec.model if isinstance(self.spec, ModelFinger) else None
 
     @property
     def phalanx_lengths_m(self) -> tuple[float, ...]:
@@ -211,7 +341,7 @@ class HandSpec:
 
     def finger_base_m(self, finger: FingerPlacement) -> tuple[float, float, float]:
         """The finger's base (joint O1) in the palm frame."""
-        return (self.palm_size_m[0] / 2, finger.y_m, -finger.spec.surface_offset_m)
+        return (self.palm_size_m[0] / 2, finger.y_m, -finger.spec.contact_surface_offsets_m[0])
 
 
 # The abduction body between the CMC's two joints (a small block inside the thenar).
@@ -232,26 +362,68 @@ def _check_vector(what: str, values, size: int, *, positive: bool) -> None:
 
 # -- YAML ------------------------------------------------------------------------------------------
 
-def _require(data: dict, key: str, where: str):
-    if not isinstance(data, dict):
-        raise InputError(f"{where} must be a mapping")
-    if key not in data:
-        raise InputError(f"{where}: missing '{key}'")
-    return data[key]
+@yaml_schema
+class PalmSchema:
+    """``palm`` of the hand description."""
+
+    size_m: typing.Optional[list[float]] = None
+    contact: typing.Optional[ContactSchema] = None
 
 
-def _floats(value, what: str) -> tuple[float, ...]:
-    try:
-        return tuple(float(v) for v in value)
-    except (TypeError, ValueError):
-        raise InputError(f"{what} must be a list of numbers, got {value!r}") from None
+@yaml_schema
+class FingerEntrySchema:
+    """One entry of ``fingers``: its name and base position; its phalanx lengths (with the template) or
+    its own finger ``model`` (an SDF URL or path; its lengths are the model's)."""
+
+    name: typing.Optional[str] = None
+    y_m: typing.Optional[float] = None
+    phalanx_lengths_m: typing.Optional[list[float]] = None
+    model: typing.Optional[str] = None
+    sources: dict[str, str] = dataclasses.field(default_factory=dict)
 
 
-def _pairs(value, what: str) -> tuple[tuple[float, float], ...]:
-    try:
-        return tuple((float(lo), float(hi)) for lo, hi in value)
-    except (TypeError, ValueError):
-        raise InputError(f"{what} must be a list of [lower, upper] pairs, got {value!r}") from None
+@yaml_schema
+class ThumbSchema:
+    """``thumb``: `ThumbSpec`'s fields (its placement ``base_m``/``base_rpy_rad``, its rest angles
+    ``spring_reference_rad`` and ``abduction_rad``)."""
+
+    base_m: typing.Optional[list[float]] = None
+    base_rpy_rad: typing.Optional[list[float]] = None
+    link_lengths_m: typing.Optional[list[float]] = None
+    pulley_radii_m: typing.Optional[list[float]] = None
+    stiffness_Nm_per_rad: typing.Optional[list[float]] = None
+    spring_reference_rad: typing.Optional[list[float]] = None
+    limits_rad: typing.Optional[list[list[float]]] = None
+    abduction_rad: typing.Optional[float] = None
+    abduction_limits_rad: typing.Optional[list[float]] = None
+    servo_stiffness_Nm_per_rad: typing.Optional[float] = None
+    surface_offset_m: typing.Optional[float] = None
+    link_width_m: typing.Optional[float] = None
+    damping_Nms_per_rad: typing.Optional[float] = None
+
+
+@yaml_schema
+class HandSchema:
+    """The hand description (``models/hand.yaml``)."""
+
+    model_name: typing.Optional[str] = None
+    title: typing.Optional[str] = None
+    palm: typing.Optional[PalmSchema] = None
+    total_mass_kg: typing.Optional[float] = None
+    finger_template: typing.Optional[FingerSpecSchema] = None
+    fingers: typing.Optional[list[FingerEntrySchema]] = None
+    thumb: typing.Optional[ThumbSchema] = None
+    sources: dict[str, str] = dataclasses.field(default_factory=dict)
+
+
+def _given(typed) -> dict:
+    """The fields of a loaded schema that the YAML gave (not None), nested schemas as plain mappings."""
+    values = {}
+    for field in dataclasses.fields(typed):
+        value = getattr(typed, field.name)
+        if value is not None:
+            values[field.name] = dataclasses.asdict(value) if dataclasses.is_dataclass(value) else value
+    return values
 
 
 def _split_lengths(lengths: tuple[float, ...], sizes: tuple[int, ...], name: str) -> tuple[float, ...]:
@@ -262,88 +434,79 @@ def _split_lengths(lengths: tuple[float, ...], sizes: tuple[int, ...], name: str
     return tuple(length / size for length, size in zip(lengths, sizes) for _ in range(size))
 
 
+def _missing(values: dict, keys, where: str) -> None:
+    for key in keys:
+        if key not in values:
+            raise InputError(f"{where}: missing '{key}'")
+
+
 def hand_spec_from_dict(data: dict, *, source: str = "hand description") -> HandSpec:
-    """A `HandSpec` from the mapping of ``models/hand.yaml`` (see that file for the keys)."""
-    known = {"model_name", "title", "palm", "total_mass_kg", "finger_template", "fingers", "thumb", "sources"}
-    if not isinstance(data, dict):
-        raise InputError(f"{source} must hold a mapping with keys {sorted(known)}")
-    unknown = sorted(set(data) - known)
-    if unknown:
-        raise InputError(f"{source}: unknown keys {unknown}; a hand description takes {sorted(known)}")
-    palm = _require(data, "palm", source)
-    if not isinstance(palm, dict) or sorted(set(palm) - {"size_m", "contact"}):
-        extra = sorted(set(palm) - {"size_m", "contact"}) if isinstance(palm, dict) else palm
-        raise InputError(f"{source}: palm takes size_m and contact, got {extra!r}")
-    template = dict(_require(data, "finger_template", source))
-    fingers_data = _require(data, "fingers", source)
-    thumb_data = _require(data, "thumb", source)
-    if not isinstance(fingers_data, list) or not fingers_data:
+    """A `HandSpec` from the mapping of ``models/hand.yaml`` (see that file for the keys), read against
+    `HandSchema` by pydrake's ``yaml_load_typed``; one-line `InputError`s naming the bad or missing key."""
+    typed = load_typed(HandSchema, data, source)
+    top = _given(typed)
+    _missing(top, ("model_name", "title", "palm", "total_mass_kg", "fingers", "thumb"), source)
+    palm = _given(typed.palm)
+    _missing(palm, ("size_m",), f"{source}: palm")
+    if not typed.fingers:
         raise InputError(f"{source}: 'fingers' must be a list of finger entries")
-    if "phalanx_sizes" not in template:
-        raise InputError(f"{source}: finger_template: missing 'phalanx_sizes'")
-    try:
-        sizes = tuple(int(v) for v in template["phalanx_sizes"])
-    except (TypeError, ValueError):
-        raise InputError(f"{source}: finger_template.phalanx_sizes must be whole numbers, "
-                         f"got {template['phalanx_sizes']!r}") from None
-    model_name = str(_require(data, "model_name", source))
+    model_name = typed.model_name
+    template = _given(typed.finger_template) if typed.finger_template is not None else None
+    if template is not None:
+        extra = sorted(set(template) & {"model_name", "title", "link_lengths_m"})
+        if extra:
+            raise InputError(f"{source}: finger_template.{extra[0]} comes from each finger entry: drop it")
+        if "phalanx_sizes" not in template:
+            raise InputError(f"{source}: finger_template: missing 'phalanx_sizes'")
     fingers = []
-    for index, entry in enumerate(fingers_data):
+    for index, entry_typed in enumerate(typed.fingers):
         where = f"{source}: fingers[{index}]"
-        name = str(_require(entry, "name", where))
-        unknown = sorted(set(entry) - _FINGER_KEYS)
-        if unknown:
-            raise InputError(f"{where} ({name}): unknown keys {unknown}; a finger takes {sorted(_FINGER_KEYS)}")
-        lengths = _split_lengths(_floats(_require(entry, "phalanx_lengths_m", where), f"{where}.phalanx_lengths_m"),
-                                 sizes, name)
-        values = {"palm_mass_kg": KNUCKLE_MASS_kg, **template, "model_name": f"{model_name}_{name}",
-                  "link_lengths_m": list(lengths),
-                  "title": f"{name} finger of the drake_hand hand", "sources": entry.get("sources") or {}}
-        try:
-            spec = spec_from_dict(values, source=f"{where} ({name}) with the finger template")
-        except ModelError as error:
-            raise ModelError(f"{where} ({name}): {error}") from None
-        y = _require(entry, "y_m", where)
-        if isinstance(y, bool) or not isinstance(y, (int, float)):
-            raise InputError(f"{where} ({name}).y_m must be a number (m), got {y!r}")
-        fingers.append(FingerPlacement(name=name, spec=spec, y_m=float(y)))
+        entry = _given(entry_typed)
+        _missing(entry, ("name", "y_m"), where)
+        name = entry["name"]
+        if entry.get("model"):
+            if "phalanx_lengths_m" in entry:
+                raise InputError(f"{where} ({name}): a finger with its own model takes its lengths from it: "
+                                 "drop phalanx_lengths_m")
+            design = model_finger(entry["model"])
+        else:
+            _missing(entry, ("phalanx_lengths_m",), f"{where} ({name})")
+            if template is None:
+                raise InputError(f"{where} ({name}): no 'model' and no finger_template to build it from")
+            sizes = tuple(template["phalanx_sizes"])
+            lengths = _split_lengths(tuple(entry["phalanx_lengths_m"]), sizes, name)
+            values = {"palm_mass_kg": KNUCKLE_MASS_kg, **template, "model_name": f"{model_name}_{name}",
+                      "link_lengths_m": list(lengths), "title": f"{name} finger of the drake_hand hand",
+                      "sources": entry.get("sources") or {}}
+            try:
+                design = spec_from_dict(values, source=f"{where} ({name}) with the finger template")
+            except ModelError as error:
+                raise ModelError(f"{where} ({name}): {error}") from None
+        fingers.append(FingerPlacement(name=name, spec=design, y_m=float(entry["y_m"])))
     where = f"{source}: thumb"
-    fields = {field.name for field in dataclasses.fields(ThumbSpec)}
-    unknown = sorted(set(thumb_data) - fields) if isinstance(thumb_data, dict) else []
-    if unknown:
-        raise InputError(f"{where}: unknown keys {unknown}; the thumb takes {sorted(fields)}")
-    required = {field.name for field in dataclasses.fields(ThumbSpec)
-                if field.default is dataclasses.MISSING}
-    for key in sorted(required):
-        _require(thumb_data, key, where)
-    thumb_values = dict(thumb_data)
+    thumb_values = _given(typed.thumb)
+    required = [field.name for field in dataclasses.fields(ThumbSpec) if field.default is dataclasses.MISSING]
+    _missing(thumb_values, required, where)
     for key in ("base_m", "base_rpy_rad", "link_lengths_m", "pulley_radii_m", "stiffness_Nm_per_rad",
                 "spring_reference_rad"):
-        thumb_values[key] = _floats(thumb_values[key], f"{where}.{key}")
+        thumb_values[key] = tuple(thumb_values[key])
     thumb_values["limits_rad"] = _pairs(thumb_values["limits_rad"], f"{where}.limits_rad")
     thumb_values["abduction_limits_rad"] = _pairs([thumb_values["abduction_limits_rad"]],
                                                   f"{where}.abduction_limits_rad")[0]
-    try:
-        thumb = ThumbSpec(**thumb_values)
-        # The palm and the thumb take the palm's contact properties if given, else the fingers' (one
-        # material: the rubber pads); the fingers take the template's.
-        if isinstance(palm, dict) and palm.get("contact"):
-            contact = ContactProperties(**palm["contact"])
-        else:
-            contact = ContactProperties(**template["contact"]) if template.get("contact") else None
-        return HandSpec(
-            model_name=model_name,
-            title=str(_require(data, "title", source)),
-            palm_size_m=_floats(_require(palm, "size_m", f"{source}: palm"), "palm.size_m"),
-            total_mass_kg=float(_require(data, "total_mass_kg", source)),
-            fingers=tuple(fingers),
-            thumb=thumb,
-            density_kg_per_m3=float(template.get("density_kg_per_m3", 1150.0)),
-            contact=contact or ContactProperties(),
-            sources={str(k): str(v) for k, v in (data.get("sources") or {}).items()},
-        )
-    except (TypeError, ValueError) as error:
-        raise InputError(f"{source}: {error}") from None
+    thumb = ThumbSpec(**thumb_values)
+    # The palm and the thumb take the palm's contact properties if given, else the fingers' (one
+    # material: the rubber pads); the fingers take the template's.
+    if palm.get("contact"):
+        contact = ContactProperties(**palm["contact"])
+    elif template is not None and template.get("contact"):
+        contact = ContactProperties(**template["contact"])
+    else:
+        contact = ContactProperties()
+    return HandSpec(
+        model_name=model_name, title=typed.title, palm_size_m=tuple(palm["size_m"]),
+        total_mass_kg=float(typed.total_mass_kg), fingers=tuple(fingers), thumb=thumb,
+        density_kg_per_m3=float((template or {}).get("density_kg_per_m3", 1150.0)), contact=contact,
+        sources=dict(typed.sources))
 
 
 def load_hand_spec(path: str | os.PathLike | None = None) -> HandSpec:
@@ -517,8 +680,11 @@ def hand_sdf(spec: HandSpec) -> str:
     ]
     for finger in spec.fingers:
         pose = f'<pose relative_to="palm">{_rpy_pose(spec.finger_base_m(finger), (math.pi / 2, 0, 0))}</pose>'
-        parts.append(finger_model_xml(finger.spec, name=finger.name, base_link="knuckle", base_collision=False,
-                                      pose=pose, indent="    "))
+        if isinstance(finger.spec, ModelFinger):
+            parts.append(finger.spec.model_xml(finger.name, pose, "    "))
+        else:
+            parts.append(finger_model_xml(finger.spec, name=finger.name, base_link="knuckle", base_collision=False,
+                                          pose=pose, indent="    "))
         parts += [f'    <joint name="{finger.name}_mount" type="fixed">\n',
                   '      <parent>palm</parent>\n',
                   f'      <child>{finger.name}::knuckle</child>\n',
@@ -532,8 +698,7 @@ def hand_sdf(spec: HandSpec) -> str:
     parts.append('    <drake:collision_filter_group name="palm_and_digits">\n')
     parts.append('      <drake:member>palm</drake:member>\n')
     for finger in spec.fingers:
-        parts += [f'      <drake:member>{finger.name}::link_{i}</drake:member>\n'
-                  for i in range(1, finger.spec.num_links + 1)]
+        parts += [f'      <drake:member>{finger.name}::{link}</drake:member>\n' for link in finger.spec.link_names]
     parts += [f'      <drake:member>{THUMB}::link_{i}</drake:member>\n' for i in (1, 2, 3)]
     parts += ['      <drake:ignored_collision_filter_group>palm_only</drake:ignored_collision_filter_group>\n',
               '    </drake:collision_filter_group>\n',
@@ -561,13 +726,16 @@ def hand_companion(spec: HandSpec, sdf_name: str) -> str:
     ]
     for finger in spec.fingers:
         s = finger.spec
-        lines += [f"  - name: {finger.name}", f"    tendon: {finger.name}_flexor", "    joints:"]
-        lines += [f"      - {{name: joint_{i + 1}, pulley_radius_m: {_g(r)}, elastic: {str(e).lower()}}}"
-                  for i, (r, e) in enumerate(zip(s.pulley_radii_m, s.elastic))]
+        lines += [f"  - name: {finger.name}", f"    tendon: {finger.name}_flexor"]
+        if finger.model:
+            lines += [f"    finger_model: '{finger.model}'"]
+        lines += ["    joints:"]
+        lines += [f"      - {{name: {j}, pulley_radius_m: {_g(r)}, elastic: {str(e).lower()}}}"
+                  for j, r, e in zip(s.joint_names, s.pulley_radii_m, s.elastic)]
         lines += ["    links:"]
-        lines += [f"      - {{name: link_{i + 1}, contact_surface_offset_m: {_g(s.surface_offset_m)}}}"
-                  for i in range(s.num_links)]
-        lines += ["    tip_frame: tip", "    phalanges:"]
+        lines += [f"      - {{name: {link}, contact_surface_offset_m: {_g(d)}}}"
+                  for link, d in zip(s.link_names, s.contact_surface_offsets_m)]
+        lines += [f"    tip_frame: {s.tip_frame}", "    phalanges:"]
         lines += [f"      {name}: [{', '.join(str(m) for m in members)}]" for name, members in s.phalanges.items()]
     t = spec.thumb
     lines += [f"  - name: {THUMB}", f"    tendon: {THUMB}_flexor", "    joints:"]
@@ -585,3 +753,24 @@ def hand_companion(spec: HandSpec, sdf_name: str) -> str:
 def write_hand_model(spec: HandSpec, sdf_path: str | os.PathLike) -> tuple[Path, Path]:
     """Writes ``<stem>.sdf`` and ``<stem>.tendons.yaml`` of the hand (atomically); returns both."""
     return write_model(sdf_path, hand_sdf(spec), lambda name: hand_companion(spec, name))
+
+
+def with_finger_model(spec: HandSpec, model: str) -> HandSpec:
+    """``spec`` with every finger (not the thumb) built from the finger model ``model`` (`ModelFinger`), each
+    at its own base position."""
+    design = model_finger(model)
+    return dataclasses.replace(spec, fingers=tuple(dataclasses.replace(finger, spec=design)
+                                                   for finger in spec.fingers))
+
+
+def built_hand_model(spec: HandSpec) -> str:
+    """The path of the hand SDF generated from ``spec``, written once into a folder named by its content under
+    the system's temporary folder (so that worker processes load the same file)."""
+    text = hand_sdf(spec)
+    digest = hashlib.sha256((text + hand_companion(spec, "hand.sdf")).encode()).hexdigest()[:16]
+    folder = Path(tempfile.gettempdir()) / "drake_hand_hands" / digest
+    path = folder / "hand.sdf"
+    if not path.is_file():
+        folder.mkdir(parents=True, exist_ok=True)
+        write_hand_model(spec, path)
+    return str(path)
