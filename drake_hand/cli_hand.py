@@ -26,20 +26,60 @@ from drake_hand.physics.hand_model import (
 from drake_hand.physics.objects import GraspCylinder, held_limit_m, held_rule
 
 
+def _hand_model_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--hand", default=None, metavar="YAML",
+                        help="build the hand from this description (the keys of models/hand.yaml) instead of --model")
+    parser.add_argument("--finger", default=None, metavar="MODEL",
+                        help="build the hand's four fingers from this finger SDF (e.g. "
+                             "package://drake_hand/finger_article.sdf, the calibrated finger, or a path)")
+
+
+def _hand_model(args: argparse.Namespace) -> str:
+    """``--model``, or the hand generated from ``--hand`` and/or ``--finger`` (set into ``args.model``)."""
+    from drake_hand.physics.hand_spec import built_hand_model, load_hand_spec, with_finger_model
+
+    if getattr(args, "hand", None) is None and getattr(args, "finger", None) is None:
+        return args.model
+    if args.model != HAND_MODEL:
+        raise InputError("give the hand as --model SDF or as --hand YAML / --finger MODEL, not both")
+    spec = load_hand_spec(args.hand)
+    if args.finger is not None:
+        spec = with_finger_model(spec, args.finger)
+    args.model = built_hand_model(spec)
+    return args.model
+
+
 def hand_describe(args: argparse.Namespace) -> dict:
-    """The hand's palm, digits (joints, tendon routing, springs, phalanges), servos and mass."""
-    hand = load_hand(args.model)
+    """The hand's palm, digits (joints, tendon routing, springs, phalanges, base pose, finger model), servos,
+    the thumb's placement and rest angles, the largest object it holds, and its mass."""
+    from pydrake.math import RollPitchYaw
+
+    from drake_hand.physics.hand_model import digit_base_poses
+    from drake_hand.physics.hand_quasistatic import hand_span_m
+
+    model = _hand_model(args)
+    plant, hand = load_hand_plant(model)
+    bases = digit_base_poses(plant, hand)
     digits = []
     for digit in hand.digits:
+        X = bases[digit.name]
         entry = {"name": digit.name, "instance": digit.instance, "tendon": digit.tendon,
+                 "finger_model": digit.finger_model,
+                 "base_m": X.translation().tolist(), "base_rpy_rad": RollPitchYaw(X.rotation()).vector().tolist(),
                  **describe_finger(digit.finger),
+                 "rest_rad": [float(v) for v in digit.finger.spring_reference_rad],
                  "servos": [{"joint": s.joint, "stiffness_Nm_per_rad": s.stiffness_Nm_per_rad,
                              "command_rad": s.command_rad} for s in digit.servos]}
         entry.pop("model")
         digits.append(entry)
+    thumb = next((d for d in digits if d["servos"]), None)
     return {"model": hand.model, "mass_kg": hand.mass_kg, "total_mass_kg": hand.total_mass_kg,
             "degrees_of_freedom": hand.num_joints,
             "palm_box_m": {axis: list(bounds) for axis, bounds in zip("xyz", hand.palm_box_m)},
+            "largest_object_m": hand_span_m(hand),
+            "thumb": None if thumb is None else {
+                "base_m": thumb["base_m"], "base_rpy_rad": thumb["base_rpy_rad"], "rest_rad": thumb["rest_rad"],
+                "abduction_rad": [s["command_rad"] for s in thumb["servos"]]},
             "digits": digits}
 
 
@@ -47,7 +87,7 @@ def _show_hand_describe(payload: dict) -> None:
     box = payload["palm_box_m"]
     size = " x ".join(f"{1e3 * (hi - lo):g}" for lo, hi in box.values())
     print(f"model: {payload['model']}: {payload['degrees_of_freedom']} joints, {1e3 * payload['mass_kg']:.0f} g, "
-          f"palm {size} mm")
+          f"palm {size} mm; holds objects up to {1e3 * payload['largest_object_m']:.0f} mm across")
     print(f"{'digit':<7} {'joints':>6} {'phalanges [mm]':<18} {'pulley radii [mm]':<34} tendon")
     for digit in payload["digits"]:
         lengths = {}
@@ -61,6 +101,12 @@ def _show_hand_describe(payload: dict) -> None:
                          for s in digit["servos"])
         count = len(digit["joints"]) + len(digit["servos"])
         print(f"{digit['name']:<7} {count:>6} {phalanges:<18} {radii:<34} {digit['tendon']}{servos}")
+    for digit in payload["digits"]:
+        base = ", ".join(f"{1e3 * v:.2f}" for v in digit["base_m"])
+        rpy = ", ".join(f"{v:.4g}" for v in digit["base_rpy_rad"])
+        rest = ", ".join(f"{v:.3g}" for v in digit["rest_rad"])
+        source = digit["finger_model"] or ("the description's thumb" if digit["servos"] else "the description's finger template")
+        print(f"  {digit['name']:<7} base ({base}) mm, rpy ({rpy}) rad; rest angles ({rest}) rad; from {source}")
 
 
 # -- grasp ----------------------------------------------------------------------------------------
@@ -115,6 +161,7 @@ def _grasp_arguments(parser: argparse.ArgumentParser, checks: bool = True) -> No
     from drake_hand.physics.hand_quasistatic import DEFAULT_GRASP_TENDON_N
     from drake_hand.studies.hand import HAND_MU
 
+    _hand_model_arguments(parser)
     parser.add_argument("--diameter", type=float, default=0.06, help="cylinder diameter in m (default 0.06)")
     parser.add_argument("--center", type=_vector3, default=None, metavar="X,Y,Z",
                         help="the cylinder's centre in the palm frame, m (x toward the fingers, z out of the palm; "
@@ -155,7 +202,7 @@ def hand_grasp(args: argparse.Namespace) -> dict:
     from drake_hand.physics.hand_quasistatic import HandGraspSolver, HandQuasistaticParameters
     from drake_hand.studies.hand import grasp_answer
 
-    hand = load_hand(args.model)
+    hand = load_hand(_hand_model(args))
     cylinder = _cylinder(args, hand)
     args.held_displacement = held_limit_m(None, args.held_displacement)
     rule = held_rule(args.held_displacement, args.held_rotation)
@@ -318,7 +365,7 @@ def hand_record(args: argparse.Namespace) -> dict:
     from drake_hand.viz.hand_recording import HandFrame, contact_arrows, record_hand
     from drake_hand.viz.recording import write_recording
 
-    hand = load_hand(args.model)
+    hand = load_hand(_hand_model(args))
     cylinder = _cylinder(args, hand)
     result = simulate_hand_grasp(cylinder, args.tendon, model=args.model, free=args.free, mu=args.mu,
                                  held_displacement_m=held_limit_m(cylinder, args.held_displacement),
@@ -337,7 +384,7 @@ def hand_record(args: argparse.Namespace) -> dict:
 
 HAND_COMMANDS = (
     Command("describe", "palm, digits, tendons, springs and mass of the hand model", hand_describe,
-            show=_show_hand_describe, model_default=HAND_MODEL),
+            arguments=_hand_model_arguments, show=_show_hand_describe, model_default=HAND_MODEL),
     Command("grasp", "the hand closing on a fixed or free cylinder: contacts, held, quality", hand_grasp,
             arguments=_grasp_arguments, show=_show_hand_grasp, outputs=(("out", "folder"),), model_default=HAND_MODEL),
     Command("plan", "where to place a cylinder in the hand; random against planned placements", hand_plan,

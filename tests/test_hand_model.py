@@ -194,3 +194,105 @@ def test_every_collision_has_the_described_friction(description, plain_inspector
                  for g in geometries if inspector.GetProximityProperties(g) is not None]
     assert len(frictions) == 1 + 4 * 7 + 3  # the palm and every link
     assert all(f.static_friction() == mu and f.dynamic_friction() == mu for f in frictions)
+
+
+# -- the hand from any finger ----------------------------------------------------------------------------
+
+ARTICLE_FINGER = "package://drake_hand/finger_article.sdf"
+
+
+@pytest.fixture(scope="module")
+def article_hand(tmp_path_factory):
+    """The hand's four fingers built from the calibrated finger, written and loaded like any hand model."""
+    from drake_hand.physics.hand_spec import with_finger_model
+
+    sdf, _ = write_hand_model(with_finger_model(load_hand_spec(), ARTICLE_FINGER),
+                              tmp_path_factory.mktemp("article_hand") / "hand.sdf")
+    return str(sdf), load_hand_plant(str(sdf))
+
+
+def test_hand_from_the_calibrated_finger_is_that_finger(article_hand, description):
+    """Each finger of the built hand has the calibrated finger's own links, springs, moment arms, surfaces and
+    link masses (its standalone SDF in a plain pydrake plant), its base at the description's position; the
+    thumb and the palm are the description's; the whole hand weighs the description's total."""
+    model, (plant, hand) = article_hand
+    standalone = MultibodyPlant(0.0)
+    parser = Parser(standalone)
+    parser.package_map().AddPackageXml(str(models_directory() / "package.xml"))
+    parser.AddModels(url=ARTICLE_FINGER)
+    standalone.Finalize()
+    masses = [standalone.GetBodyByName(f"link_{i}").default_mass() for i in range(1, 8)]
+    companion = yaml.safe_load(companion_path(models_directory() / "finger_article.sdf").read_text())
+    radii = [joint["pulley_radius_m"] for joint in companion["joints"]]
+    offsets = [link["contact_surface_offset_m"] for link in companion["links"]]
+    import xml.etree.ElementTree as ET
+
+    sdf = ET.parse(models_directory() / "finger_article.sdf").getroot()
+    stiffness = [float(j.find("axis/dynamics/spring_stiffness").text) for j in sdf.iter("joint")
+                 if j.get("type") == "revolute"]
+    assert len(stiffness) == 7
+    context = plant.CreateDefaultContext()
+    for name, entry in zip(("index", "middle", "ring", "little"), description["fingers"]):
+        digit = hand.digit(name)
+        assert digit.finger_model == ARTICLE_FINGER
+        instance = plant.GetModelInstanceByName(digit.instance)
+        for i, joint_name in enumerate(digit.finger.joint_names):
+            mine = plant.GetJointByName(joint_name, instance)
+            theirs = standalone.GetJointByName(joint_name)
+            np.testing.assert_array_equal(mine.position_lower_limits(), theirs.position_lower_limits())
+            assert mine.default_damping() == theirs.default_damping()
+        np.testing.assert_allclose(digit.finger.pulley_radii_m, radii, rtol=1e-5)
+        np.testing.assert_allclose(digit.finger.contact_surface_offset_m, offsets, rtol=1e-5)
+        np.testing.assert_allclose([plant.GetBodyByName(f"link_{i}", instance).default_mass() for i in range(1, 8)],
+                                   masses, rtol=1e-12)
+        base = plant.GetJointByName("joint_1", instance).frame_on_parent().CalcPoseInWorld(context).translation()
+        np.testing.assert_allclose(base, [0.095 / 2, entry["y_m"], -offsets[0]], atol=1e-9)
+        # The calibrated finger's springs, as its SDF text states them.
+        np.testing.assert_allclose(digit.finger.stiffness_Nm_per_rad, stiffness, rtol=1e-12)
+    thumb = hand.digit("thumb")
+    assert thumb.finger.link_lengths_m.tolist() == pytest.approx(description["thumb"]["link_lengths_m"])
+    assert hand.mass_kg == pytest.approx(description["total_mass_kg"], rel=1e-5)  # masses written to 5 digits
+
+
+def test_hand_from_the_calibrated_finger_grasps(article_hand):
+    """It loads into the grasp solver and closes on a 60 mm cylinder with every digit; released, it holds it."""
+    from drake_hand.physics.hand_quasistatic import HandGraspSolver, HandQuasistaticParameters, default_cylinder
+
+    model, (_, hand) = article_hand
+    cylinder = default_cylinder(hand, 0.06)
+    fixed = HandGraspSolver(cylinder, HandQuasistaticParameters(), model=model).grasp(10.0)
+    assert all(fixed.contact_links[name] for name in hand.digit_names)
+    free = HandGraspSolver(cylinder, HandQuasistaticParameters(), model=model, free=True).grasp(10.0)
+    assert free.held is True and free.object_residual_N < 1e-5
+
+
+def test_a_users_finger_sdf_by_path_and_the_cli(tmp_path, capsys, description):
+    """A digit of hand.yaml may name a finger SDF by path (a copy of the default finger); `hand describe --hand`
+    shows it and the thumb's placement and rest angles; `--finger` builds every finger from a model."""
+    import json
+    import shutil
+
+    from drake_hand.cli import main
+
+    shutil.copy(models_directory() / "finger.sdf", tmp_path / "my_finger.sdf")
+    shutil.copy(companion_path(models_directory() / "finger.sdf"), companion_path(tmp_path / "my_finger.sdf"))
+    data = yaml.safe_load(yaml.safe_dump(description))
+    data["fingers"][1] = {"name": "middle", "y_m": data["fingers"][1]["y_m"], "model": str(tmp_path / "my_finger.sdf")}
+    (tmp_path / "hand.yaml").write_text(yaml.safe_dump(data))
+    assert main(["hand", "describe", "--hand", str(tmp_path / "hand.yaml"), "--json"]) == 0
+    payload = json.loads(capsys.readouterr().out)
+    digits = {d["name"]: d for d in payload["digits"]}
+    assert digits["middle"]["finger_model"] == str(tmp_path / "my_finger.sdf")
+    assert digits["index"]["finger_model"] is None
+    default = load_finger()
+    assert [j["link_length_m"] for j in digits["middle"]["joints"]] == pytest.approx(default.link_lengths_m.tolist())
+    assert payload["thumb"]["base_m"] == pytest.approx(description["thumb"]["base_m"], abs=1e-9)
+    assert payload["thumb"]["base_rpy_rad"] == pytest.approx(description["thumb"]["base_rpy_rad"], abs=1e-9)
+    assert payload["thumb"]["rest_rad"] == pytest.approx(description["thumb"]["spring_reference_rad"])
+    assert payload["thumb"]["abduction_rad"] == [description["thumb"]["abduction_rad"]]
+    assert main(["hand", "describe", "--finger", ARTICLE_FINGER, "--json"]) == 0
+    payload = json.loads(capsys.readouterr().out)
+    assert {d["finger_model"] for d in payload["digits"][:4]} == {ARTICLE_FINGER}
+    # Both a model and a description: one line, status 2.
+    assert main(["hand", "describe", "--model", "x.sdf", "--finger", ARTICLE_FINGER, "--json"]) == 2
+    assert "not both" in capsys.readouterr().err

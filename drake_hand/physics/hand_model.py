@@ -65,6 +65,7 @@ class Digit:
             local to ``instance``).
         tendon: the tendon's name.
         servos: joints held by servos (the thumb's abduction), not on the tendon.
+        finger_model: the finger model the digit was built from (None: the description's template).
     """
 
     name: str
@@ -72,6 +73,7 @@ class Digit:
     finger: Finger
     tendon: str
     servos: tuple[Servo, ...] = ()
+    finger_model: str | None = None
 
     @property
     def is_thumb(self) -> bool:
@@ -172,7 +174,7 @@ def hand_from_plant(plant: MultibodyPlant, model: str, instances) -> Hand:
             spring = springs[(instance, joint_name)]
             servos.append(Servo(joint_name, spring.default_stiffness(), spring.default_nominal_angle()))
         digits.append(Digit(name=name, instance=instance_name, finger=finger, tendon=str(entry["tendon"]),
-                            servos=tuple(servos)))
+                            servos=tuple(servos), finger_model=entry.get("finger_model")))
     context = plant.CreateDefaultContext()
     mass = float(plant.CalcTotalMass(context, list(instances)))
     total = data.get("total_mass_kg")
@@ -229,6 +231,18 @@ def set_digit_positions(plant: MultibodyPlant, context, hand: Hand, q_by_digit: 
         instance = plant.GetModelInstanceByName(digit.instance)
         for joint_name, angle in zip(digit.finger.joint_names, q):
             plant.GetJointByName(joint_name, instance).set_angle(context, float(angle))
+
+
+def digit_base_poses(plant: MultibodyPlant, hand: Hand) -> dict[str, RigidTransform]:
+    """Each digit's base frame in the world (the palm frame when the palm is welded at the origin): the frame
+    its first joint (the thumb's: its abduction) turns about, at every joint angle zero."""
+    context = plant.CreateDefaultContext()
+    poses = {}
+    for digit in hand.digits:
+        instance = plant.GetModelInstanceByName(digit.instance)
+        first = digit.servos[0].joint if digit.servos else digit.finger.joint_names[0]
+        poses[digit.name] = plant.GetJointByName(first, instance).frame_on_parent().CalcPoseInWorld(context)
+    return poses
 
 
 def digit_polylines(plant: MultibodyPlant, context, hand: Hand) -> dict[str, np.ndarray]:
