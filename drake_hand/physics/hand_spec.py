@@ -49,6 +49,7 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+from pydrake.multibody.tree import SpatialInertia
 
 from drake_hand.errors import InputError, ModelError
 from drake_hand.physics.finger_spec import (
@@ -652,6 +653,8 @@ def _opening_comment(spec: HandSpec) -> str:
 def hand_sdf(spec: HandSpec) -> str:
     """The SDF text of the hand."""
     L, W, H = spec.palm_size_m
+    # The palm: a solid box (motors included) about its centre, Drake's formula.
+    palm_I = SpatialInertia.SolidBoxWithMass(spec.palm_mass_kg, L, W, H).CalcRotationalInertia().get_moments()
     proximity = _proximity(spec.contact, "        ")
     box = f"<geometry><box><size>{_g(L)} {_g(W)} {_g(H)}</size></box></geometry>"
     parts = [
@@ -662,9 +665,8 @@ def hand_sdf(spec: HandSpec) -> str:
         '    <link name="palm">\n',
         f"      <inertial>\n        <pose>0 0 {_g(-H / 2)} 0 0 0</pose>\n"
         f"        <mass>{spec.palm_mass_kg:.5e}</mass>\n"
-        f"        <inertia><ixx>{spec.palm_mass_kg * (W**2 + H**2) / 12:.5e}</ixx>"
-        f"<iyy>{spec.palm_mass_kg * (L**2 + H**2) / 12:.5e}</iyy>"
-        f"<izz>{spec.palm_mass_kg * (L**2 + W**2) / 12:.5e}</izz><ixy>0</ixy><ixz>0</ixz><iyz>0</iyz></inertia>\n"
+        f"        <inertia><ixx>{palm_I[0]:.5e}</ixx><iyy>{palm_I[1]:.5e}</iyy>"
+        f"<izz>{palm_I[2]:.5e}</izz><ixy>0</ixy><ixz>0</ixz><iyz>0</iyz></inertia>\n"
         "      </inertial>\n",
         '      <collision name="palm_collision">\n',
         f'        <pose>0 0 {_g(-H / 2)} 0 0 0</pose>\n',

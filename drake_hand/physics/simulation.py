@@ -130,6 +130,7 @@ from pydrake.geometry import Cylinder as CylinderShape
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import (
     AddMultibodyPlantSceneGraph,
+    CalcContactFrictionFromSurfaceProperties,
     ContactModel,
     CoulombFriction,
     DiscreteContactApproximation,
@@ -610,10 +611,12 @@ class Scene:
 
     # -- contact
     def pair_mu(self, hand_geometry, object_geometry) -> float:
-        """A pair's friction as Drake combines it: 2 mu_a mu_b / (mu_a + mu_b)."""
+        """A pair's dynamic friction as Drake combines it (``CalcContactFrictionFromSurfaceProperties``:
+        2 mu_a mu_b / (mu_a + mu_b)); a geometry without friction counts as mu = 0."""
         inspector = self.scene_graph.model_inspector()
         a, b = (_dynamic_friction(inspector, g) or 0.0 for g in (hand_geometry, object_geometry))
-        return 0.0 if a + b == 0 else 2 * a * b / (a + b)
+        return float(CalcContactFrictionFromSurfaceProperties(CoulombFriction(a, a), CoulombFriction(b, b))
+                     .dynamic_friction())
 
     def point_pairs(self, plant_context):
         """(label, object, force on the object, normal hand -> object, point, hand body, pair mu, slip speed)
