@@ -24,6 +24,9 @@ finger_template:
   density_kg_per_m3: 1150.0
   contact: {point_stiffness_N_per_m: 2.0e+6, hunt_crossley_dissipation_s_per_m: 50.0, relaxation_time_s: 0.1,
             mu: 0.5}
+# Each finger: its name, its base's y on the palm and its phalanx lengths (split into the
+# template's links); or, instead of the lengths, `model: <finger SDF URL or path>` (e.g.
+# 'package://drake_hand/finger_article.sdf'): that finger model as it is (docs/hand.md).
 fingers:
   - {name: index, y_m: -0.031875, phalanx_lengths_m: [0.040, 0.022, 0.016]}
   - {name: middle, y_m: -0.010625, phalanx_lengths_m: [0.045, 0.026, 0.017]}

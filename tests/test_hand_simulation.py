@@ -242,6 +242,9 @@ def test_pushes_are_bounded_by_friction_and_the_palm_holds(hand, free_grasp):
     along_gravity = pushes.resisted_N["+y"]
     assert not pushes.capped["+y"]
     assert 0.0 < along_gravity <= 1.1 * (capacity - LIGHT_kg * G_m_per_s2) + 0.2
+    # The held rule's push: the object's weight, resisted in both directions pushed.
+    assert pushes.push_N == pytest.approx(LIGHT_kg * G_m_per_s2)
+    assert pushes.held_under_push is (min(pushes.resisted_N.values()) >= pushes.push_N)
 
 
 def test_meshcat_recording_animates_the_hand_and_its_contact_forces(hand):

@@ -361,7 +361,7 @@ def _result(cylinder, scene: Scene, run: SimulationRun, info: dict, held_displac
         object_speed_m_per_s=status["object_speed_m_per_s"], max_slip_speed_m_per_s=status["max_slip_speed_m_per_s"],
         residual_Nm=scene.residual_Nm(plant_context), object_displacement_m=displacement,
         object_rotation_rad=angle, held=info["held"], held_displacement_m=held_displacement_m,
-        held_rotation_rad=held_by.rotation_rad,
+        held_rotation_rad=held_by.rotation_rad, dropped=info.get("dropped"),
         release_time_s=info["release_time_s"], sim_time_s=run.time_s, wall_time_s=wall_s, build_time_s=build_s,
         time_step_s=scene.time_step_s, trajectory=tuple(run.trajectory),
         creep_rate_m_per_s=status["creep_rate_m_per_s"], settle_rule=status["settle_rule"],
@@ -415,6 +415,8 @@ class HandSimulationResult:
         object_displacement_m: the free object's centre, end minus placed (3,), palm frame.
         object_rotation_rad: the angle of its rotation from the placed pose.
         held: free object: its final displacement and rotation are within the `HeldRule` (None fixed).
+        dropped: free object: it left the hand (moved more than its radius, or the held displacement if larger)
+            and the run stopped (None fixed).
         held_displacement_m: the rule's displacement bound.
         release_time_s: when the free object was let go (None fixed).
         sim_time_s: simulated time at the end.
@@ -454,6 +456,7 @@ class HandSimulationResult:
     settle_rule: dict = dataclasses.field(default_factory=dict)
     contact_approximation: str = DEFAULT_CONTACT_APPROXIMATION
     held_rotation_rad: float = math.radians(10.0)
+    dropped: bool | None = None
 
     @property
     def object_displacement_norm_m(self) -> float:
@@ -490,6 +493,7 @@ class HandSimulationResult:
             "object_displacement_norm_m": self.object_displacement_norm_m,
             "object_rotation_rad": self.object_rotation_rad, "held": self.held,
             "held_displacement_m": self.held_displacement_m, "held_rotation_rad": self.held_rotation_rad,
+            "dropped": self.dropped,
             "release_time_s": self.release_time_s,
             "sim_time_s": self.sim_time_s, "wall_time_s": self.wall_time_s, "build_time_s": self.build_time_s,
             "time_step_s": self.time_step_s,
@@ -504,7 +508,7 @@ class ResistedForces:
         grasp: the free grasp the pushes start from (after release and hold).
         resisted_N: per direction (``+x`` ... ``-z``) the largest applied force at which
             the object was still within ``slip_displacement_m`` of where the push began;
-            0 for every direction when the grasp did not hold the object.
+            0 for every direction when the object dropped.
         capped: per direction, True when the object never slipped up to ``max_force_N``
             (the grasp resists at least that much, e.g. pushing into the palm).
         slip_displacement_m, rate_N_per_s, max_force_N: the test's settings.
@@ -584,7 +588,7 @@ def resisted_force(
         ramp_time_s=ramp_time_s, push=True, contact_approximation=contact_approximation, **options)
     pushes_started = time.perf_counter()
     resisted, capped = {}, {}
-    if grasp.held:
+    if grasp.dropped is False:  # still in the hand (held, or beyond the rule's bounds): push it
         held_state = run.context.Clone()
         X_WO0 = scene.object_pose(run.plant_context)
         for name in directions:
