@@ -105,7 +105,8 @@ def _show_hand_describe(payload: dict) -> None:
         base = ", ".join(f"{1e3 * v:.2f}" for v in digit["base_m"])
         rpy = ", ".join(f"{v:.4g}" for v in digit["base_rpy_rad"])
         rest = ", ".join(f"{v:.3g}" for v in digit["rest_rad"])
-        source = digit["finger_model"] or ("the description's thumb" if digit["servos"] else "the description's finger template")
+        template = "the description's thumb" if digit["servos"] else "the description's finger template"
+        source = digit["finger_model"] or template
         print(f"  {digit['name']:<7} base ({base}) mm, rpy ({rpy}) rad; rest angles ({rest}) rad; from {source}")
 
 

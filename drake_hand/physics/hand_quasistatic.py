@@ -50,7 +50,6 @@ import math
 from collections.abc import Mapping, Sequence
 
 import numpy as np
-from pydrake.math import RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable, SpatialInertia
 

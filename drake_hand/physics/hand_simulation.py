@@ -313,7 +313,8 @@ def simulate_hand_grasp(
 
 
 def _simulate(cylinder, tendon_N, run_settings: dict, rule: SettleRule, *, record: bool = False, meshcat=None,
-              held_rotation_rad: float | None = None, **scene_options) -> tuple[Scene, SimulationRun, HandSimulationResult, dict]:
+              held_rotation_rad: float | None = None,
+              **scene_options) -> tuple[Scene, SimulationRun, HandSimulationResult, dict]:
     """Builds the scene (``scene_options`` of `build_hand_scene`) and runs one grasp (`_grasp` with the checked
     ``run_settings``); returns the scene, the run, its result and the checked settings."""
     parameters = {name: check_positive(name, value) for name, value in run_settings.items()}
