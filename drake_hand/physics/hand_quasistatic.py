@@ -80,7 +80,15 @@ from drake_hand.physics.hand_model import (
     hand_from_plant,
 )
 from drake_hand.physics.model import check_tendon_N
-from drake_hand.physics.objects import GraspCylinder, HeldRule, check_held_displacement_m, held_rule, pose_change
+from drake_hand.physics.objects import (
+    GraspCylinder,
+    HeldRule,
+    check_held_displacement_m,
+    held_rule,
+    object_record,
+    object_wrench,
+    pose_change,
+)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -229,36 +237,17 @@ class HandGraspResult:
 
     def object_wrench(self) -> dict:
         """The wrench balance (1) on the object at rest about its centre of mass (module docstring)."""
-        obj = self.object_at_rest
-        c = obj.p_WO + obj.R_WO @ np.asarray(obj.spatial_inertia().get_com(), dtype=float)
-        force, torque = np.zeros(3), np.zeros(3)
-        for contact in self.contacts:
-            F = contact.force_N
-            force += F
-            torque += np.cross(np.asarray(contact.point_m) - c, F)
-        weight = obj.mass_kg * self.gravity_m_per_s2
-        return {"about": "center_of_mass", "center_of_mass_m": c.tolist(), "contact_force_N": force.tolist(),
-                "contact_torque_Nm": torque.tolist(), "weight_N": weight.tolist(),
-                "residual_force_N": (force + weight).tolist(), "residual_torque_Nm": torque.tolist(),
-                "residual_force_norm_N": float(np.linalg.norm(force + weight)),
-                "residual_torque_norm_Nm": float(np.linalg.norm(torque))}
+        return object_wrench(self.object_at_rest, self.contacts, self.gravity_m_per_s2)
 
     def object_record(self) -> dict | None:
-        """The object's JSON record: shape, size, mass, final pose (position, quaternion w x y z, rotation
-        matrix; palm frame), displacement and rotation from its placement, held and the rule, the wrench."""
+        """The object's JSON record (`drake_hand.physics.objects.object_record`): shape, size, mass, final pose
+        (position, quaternion w x y z, rotation matrix; palm frame), displacement and rotation from its placement,
+        held and the rule, the wrench."""
         if self.object_at_rest is None:
             return None
-        record = self.object_at_rest.as_dict()
-        rule = self.parameters.held_rule
-        placed = self.object_placed.as_dict() if self.object_placed is not None else None
-        return {**record, "size_m": 2 * grasp_size_m(self.object_at_rest.shape),
-                "bounding_radius_m": self.object_at_rest.shape.bounding_radius_m,
-                "placed": {key: placed[key] for key in ("position_m", "quaternion_wxyz", "rotation_matrix")}
-                if placed else None,
-                "displacement_m": self.displacement_m, "displacement_vector_m": self.object_displacement_m.tolist(),
-                "rotation_rad": self.rotation_rad, "axis_tilt_rad": self.axis_tilt_rad,
-                "free": self.free, "held": self.held, "not_held_reason": self.not_held_reason,
-                "held_rule": rule.as_dict(), "wrench": self.object_wrench()}
+        placed = self.object_placed if self.object_placed is not None else self.object_at_rest
+        return object_record(placed, self.object_at_rest, self.contacts, self.gravity_m_per_s2, free=self.free,
+                             held=self.held, not_held_reason=self.not_held_reason, rule=self.parameters.held_rule)
 
     def as_dict(self) -> dict:
         """The grasp's JSON (every command's): per digit its contacts and whether its state is stable

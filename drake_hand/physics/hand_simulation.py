@@ -73,7 +73,7 @@ from drake_hand.physics.hand_model import (
     digit_tensions,
     load_hand,
 )
-from drake_hand.physics.objects import Cylinder, GraspCylinder, held_limit_m, held_rule
+from drake_hand.physics.objects import Cylinder, GraspCylinder, held_limit_m, held_rule, object_record
 from drake_hand.physics.simulation import (
     DEFAULT_CONTACT_APPROXIMATION,
     REST_WINDOW_s,
@@ -339,6 +339,15 @@ def _simulate(cylinder, tendon_N, run_settings: dict, rule: SettleRule, *, recor
     return scene, run, result, parameters
 
 
+def _grasp_object(item):
+    """The simulated object as a `shapes.GraspObject` (a `GraspCylinder` converted), None for other inputs."""
+    from drake_hand.physics import shapes
+
+    if isinstance(item, GraspCylinder):
+        return shapes.from_grasp_cylinder(item)
+    return item if isinstance(item, shapes.GraspObject) else None
+
+
 def _result(cylinder, scene: Scene, run: SimulationRun, info: dict, held_displacement_m: float, rule: SettleRule,
             wall_s: float, build_s: float, held_rotation_rad: float | None = None) -> HandSimulationResult:
     plant_context = run.plant_context
@@ -347,6 +356,12 @@ def _result(cylinder, scene: Scene, run: SimulationRun, info: dict, held_displac
     settled = bool(info["settled"])
     reason = None
     held_by = held_rule(held_displacement_m, held_rotation_rad)
+    placed = _grasp_object(cylinder)
+    at_end = None
+    if placed is not None:
+        # The scene's motion of the object applied to the object's own frame (whatever frame the scene uses).
+        motion = scene.object_pose(plant_context) @ scene.objects[0].X_WO.inverse()
+        at_end = placed.moved(motion @ placed.X_WO)
     if info.get("dropped"):
         reason = (f"the object dropped: it moved {np.linalg.norm(displacement) * 1e3:.1f} mm, "
                   f"{run.time_s - info['release_time_s']:.2f} s after release")
@@ -363,6 +378,8 @@ def _result(cylinder, scene: Scene, run: SimulationRun, info: dict, held_displac
         residual_Nm=scene.residual_Nm(plant_context), object_displacement_m=displacement,
         object_rotation_rad=angle, held=info["held"], held_displacement_m=held_displacement_m,
         held_rotation_rad=held_by.rotation_rad, dropped=info.get("dropped"),
+        object_placed=placed, object_at_end=at_end,
+        gravity_m_per_s2=tuple(float(v) for v in scene.plant.gravity_field().gravity_vector()),
         release_time_s=info["release_time_s"], sim_time_s=run.time_s, wall_time_s=wall_s, build_time_s=build_s,
         time_step_s=scene.time_step_s, trajectory=tuple(run.trajectory),
         creep_rate_m_per_s=status["creep_rate_m_per_s"], settle_rule=status["settle_rule"],
@@ -416,6 +433,9 @@ class HandSimulationResult:
         object_displacement_m: the free object's centre, end minus placed (3,), palm frame.
         object_rotation_rad: the angle of its rotation from the placed pose.
         held: free object: its final displacement and rotation are within the `HeldRule` (None fixed).
+        object_placed, object_at_end: the object (`shapes.GraspObject`) as placed and at the end (None when the
+            input was not a GraspCylinder or a GraspObject).
+        gravity_m_per_s2: the world's gravity in the run.
         dropped: free object: it left the hand (moved more than its radius, or the held displacement if larger)
             and the run stopped (None fixed).
         held_displacement_m: the rule's displacement bound.
@@ -458,6 +478,19 @@ class HandSimulationResult:
     contact_approximation: str = DEFAULT_CONTACT_APPROXIMATION
     held_rotation_rad: float = math.radians(10.0)
     dropped: bool | None = None
+    object_placed: object = None
+    object_at_end: object = None
+    gravity_m_per_s2: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def object_record(self) -> dict | None:
+        """The object's record as the quasi-static grasp's (`drake_hand.physics.objects.object_record`), at the
+        end of the run; its wrench uses the simulation's contact forces (not balanced while it still moves)."""
+        if self.object_at_end is None:
+            return None
+        reason = None if not self.free or self.held else self.unsettled_reason
+        return object_record(self.object_placed, self.object_at_end, self.contacts, self.gravity_m_per_s2,
+                             free=self.free, held=self.held, not_held_reason=reason,
+                             rule=held_rule(self.held_displacement_m, self.held_rotation_rad))
 
     @property
     def object_displacement_norm_m(self) -> float:
@@ -494,7 +527,7 @@ class HandSimulationResult:
             "object_displacement_norm_m": self.object_displacement_norm_m,
             "object_rotation_rad": self.object_rotation_rad, "held": self.held,
             "held_displacement_m": self.held_displacement_m, "held_rotation_rad": self.held_rotation_rad,
-            "dropped": self.dropped,
+            "dropped": self.dropped, "object": self.object_record(),
             "release_time_s": self.release_time_s,
             "sim_time_s": self.sim_time_s, "wall_time_s": self.wall_time_s, "build_time_s": self.build_time_s,
             "time_step_s": self.time_step_s,

@@ -177,6 +177,44 @@ def pose_change(X_PO_placed, X_PO_final) -> tuple[float, float]:
     return displacement, float(turn.ToAngleAxis().angle())
 
 
+def object_wrench(obj, contacts, gravity_m_per_s2) -> dict:
+    """The wrench balance on a grasped object about its centre of mass c: F = sum_i F_i + m g and
+    M = sum_i (p_i - c) x F_i over ``contacts`` (each with ``force_N``, the force on the object, and
+    ``point_m``), ``obj`` a `drake_hand.physics.shapes.GraspObject` at its final pose; zero ``gravity_m_per_s2``
+    for a fixed object (its F, M is then what its support carries)."""
+    c = obj.p_WO + obj.R_WO @ np.asarray(obj.spatial_inertia().get_com(), dtype=float)
+    force, torque = np.zeros(3), np.zeros(3)
+    for contact in contacts:
+        F = np.asarray(contact.force_N, dtype=float)
+        force += F
+        torque += np.cross(np.asarray(contact.point_m, dtype=float) - c, F)
+    weight = obj.mass_kg * np.asarray(gravity_m_per_s2, dtype=float)
+    return {"about": "center_of_mass", "center_of_mass_m": c.tolist(), "contact_force_N": force.tolist(),
+            "contact_torque_Nm": torque.tolist(), "weight_N": weight.tolist(),
+            "residual_force_N": (force + weight).tolist(), "residual_torque_Nm": torque.tolist(),
+            "residual_force_norm_N": float(np.linalg.norm(force + weight)),
+            "residual_torque_norm_Nm": float(np.linalg.norm(torque))}
+
+
+def object_record(placed, final, contacts, gravity_m_per_s2, *, free: bool, held: bool | None,
+                  not_held_reason: str | None, rule: HeldRule) -> dict:
+    """The JSON record of a grasped object (the quasi-static grasp's and the simulation's): shape, size, mass,
+    the final pose (position, quaternion w x y z, rotation matrix; palm frame) and the placed one, the
+    displacement and rotation between them (`pose_change`), held and the rule, the wrench (`object_wrench`).
+    ``placed`` and ``final`` are `drake_hand.physics.shapes.GraspObject`s."""
+    from drake_hand.physics.contact_solver import grasp_size_m
+
+    record, before = final.as_dict(), placed.as_dict()
+    displacement, rotation = pose_change(placed.X_WO, final.X_WO)
+    axis = float(np.clip(final.R_WO[:, 2] @ placed.R_WO[:, 2], -1.0, 1.0))
+    return {**record, "size_m": 2 * grasp_size_m(final.shape), "bounding_radius_m": final.shape.bounding_radius_m,
+            "placed": {key: before[key] for key in ("position_m", "quaternion_wxyz", "rotation_matrix")},
+            "displacement_m": displacement, "displacement_vector_m": (final.p_WO - placed.p_WO).tolist(),
+            "rotation_rad": rotation, "axis_tilt_rad": math.acos(axis), "free": free, "held": held,
+            "not_held_reason": not_held_reason, "held_rule": rule.as_dict(),
+            "wrench": object_wrench(final, contacts, gravity_m_per_s2 if free else np.zeros(3))}
+
+
 def held_rule(displacement_m: float | None = None, rotation_rad: float | None = None) -> HeldRule:
     """The default `HeldRule` with the bounds a user gave (None: the default's)."""
     rule = HeldRule()
