@@ -296,3 +296,24 @@ def test_a_users_finger_sdf_by_path_and_the_cli(tmp_path, capsys, description):
     # Both a model and a description: one line, status 2.
     assert main(["hand", "describe", "--model", "x.sdf", "--finger", ARTICLE_FINGER, "--json"]) == 2
     assert "not both" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("change, named", [
+    (lambda d: d["prb_beam"].update(gamma="high"), "prb_beam.gamma must be a number, got 'high'"),
+    (lambda d: d.update(hinge_limits_rad=[[-0.3, 1.5], [0.1], [-0.1, 1.4]]), "hinge_limits_rad must be a list of"),
+    (lambda d: d.update(link_lengths_m="long"), "link_lengths_m must be a list of numbers"),
+    (lambda d: d.pop("pulley_radii_m"), "missing 'pulley_radii_m'"),
+    (lambda d: d.update(colour="red"), "unknown keys ['colour']"),
+    (lambda d: d["contact"].update(mu=True), "contact.mu must be a number, got True"),
+])
+def test_bad_finger_specs_name_the_key(change, named):
+    """A finger spec (the calibrated finger's, as plain YAML) with one bad key: one line that names it."""
+    from drake_hand.physics.finger_spec import spec_from_dict
+
+    data = yaml.safe_load((models_directory() / "finger_article.spec.yaml").read_text())
+    spec_from_dict(data)  # as shipped it reads
+    change(data)
+    with pytest.raises(DrakeHandError) as error:
+        spec_from_dict(data, source="finger_article.spec.yaml")
+    message = str(error.value)
+    assert named in message and "\n" not in message and message.startswith("finger_article.spec.yaml"), message

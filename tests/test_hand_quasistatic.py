@@ -444,3 +444,14 @@ def test_shipped_meshes_pass_the_checks():
     for path in meshes:
         assert shapes.ConvexMesh(str(path)).volume_m3 > 0
     assert {path.stem for path in meshes} <= set(shapes.shipped_objects())
+
+
+@pytest.mark.parametrize("argv", [["--diameter", "0.2"], ["--object", "sphere,0.15"]])
+def test_cli_says_larger_than_the_hand_can_hold(capsys, argv):
+    """Too large for the hand: exit 2 and one line naming both sizes, not an overlap."""
+    from drake_hand.cli import main
+
+    assert main(["hand", "grasp", *argv, "--json"]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and len(err.strip().splitlines()) == 1
+    assert "larger than the hand can hold" in err and "> 0.112 m" in err and "overlap" not in err, err
