@@ -122,7 +122,7 @@ class HandQuasistaticParameters(ContactParameters):
             raise InputError(f"cone_edges must be an integer >= 3 for the hand, got {self.cone_edges!r}")
         if self.held_displacement_m is not None:
             check_held_displacement_m(self.held_displacement_m)
-        self.held_rule  # checks the rotation bound
+        held_rule(self.held_displacement_m, self.held_rotation_rad)  # checks the rotation bound
 
     @property
     def held_rule(self) -> HeldRule:

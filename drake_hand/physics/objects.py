@@ -17,6 +17,25 @@ P = A + d_j n the contact point on the finger's surface, and by the envelope
 theorem dphi/dq = -n^T J_A with J_A the Jacobian of the material point A (a
 rotation moves P and A alike along n). A contact with 0 < s = (A - O_j)^T x_j
 < l_j lies on the flat palmar side (n = y_j), where the article's model applies.
+
+Held (`HeldRule`, the one rule of the hand's quasi-static grasp and of its simulation). A
+released object placed at X_PO0 = (R0, p0) and at rest at X_PO1 = (R1, p1), relative to the
+hand's palm frame P, has moved and turned by
+
+    d = |p1 - p0|,    theta = angle of R1 R0^T = arccos((tr(R1 R0^T) - 1) / 2)          (1)
+
+(`pose_change`; pydrake's AngleAxis of the projected rotation). It is held when d <= 10 mm and
+theta <= 10 deg; where the simulation pushes it, it must also resist its own weight along each
+of the palm's six axis directions. 10 mm is about one link of the fingers (8-13 mm): an object
+that moved further no longer sits on the links that closed on it; 10 deg moves the surface of
+a 60 mm object by 5 mm and of the largest the hand holds (112 mm) by 10 mm.
+
+The wrench on a grasped object (`object_wrench`) about its centre of mass c, from contacts that
+press it with F_i at p_i and its weight m g:
+
+    F = sum_i F_i + m g,    M = sum_i (p_i - c) x F_i,                                      (2)
+
+zero at a quasi-static rest of a free object (to the solver's tolerance).
 """
 
 from __future__ import annotations
@@ -107,7 +126,7 @@ class GraspCylinder:
 # 10 mm: about one link of the hand's fingers (the proximal and middle links are 8-13 mm long):
 #   an object that moved further no longer sits on the links that closed on it.
 # 10 deg: the turn that moves the surface of a 60 mm object by 5 mm and of the largest the hand
-#   holds (90 mm) by 8 mm, the same order as the displacement bound.
+#   holds (112 mm) by 10 mm, the same order as the displacement bound.
 HELD_DISPLACEMENT_m = 0.010
 HELD_ROTATION_rad = math.radians(10.0)
 # The push (in units of the object's weight m g) a held object resists in the simulation: the hand
