@@ -253,7 +253,7 @@ def _show_hand_grasp(payload: dict) -> None:
         outcome = "held" if payload["held"] else f"not held ({payload['not_held_reason']})"
         print(f"object moved {1e3 * payload['object_displacement_m']:.1f} mm and turned "
               f"{math.degrees(payload['object_rotation_rad']):.1f} deg: {outcome}; rule <= "
-              f"{1e3 * rule['displacement_m']:g} mm and <= {rule['rotation_deg']:g} deg")
+              f"{1e3 * rule['displacement_m']:g} mm and <= {rule['rotation_deg']:.3g} deg")
     print(f"force closure: {'yes' if payload['force_closure'] else 'no'}; epsilon = {payload['epsilon']:.4g} "
           f"(torques over {1e3 * payload['torque_scale_m']:g} mm)")
     if payload["stiffness"] is not None:
