@@ -2,14 +2,17 @@
 
 `run_experiments` computes, in order (one line per finished part when not on a terminal):
 
-1. Fig. 5, the stiff sensor pin under links 1 and 5, 2 and 3, 4 and 6
+1. Fig. 5, the stiff sensor pin under links 1 and 5, 2 and 3, 4 and 6, and 7
    (`drake_hand.studies.experiments.sensor_pin_curves`);
-2. the Sec. 4.2 stable regions the claims need (`drake_hand.studies.regions`);
-3. Fig. 7, the planned placements for {1, 6, 7} and {2, 6, 7} and the closings on them
+2. the Sec. 4.2 stable regions the claims need, at two grid resolutions
+   (`drake_hand.studies.experiments.claim_regions`);
+3. Fig. 7, the article's set-up for the sensor layouts {1, 6, 7} and {2, 6, 7} and, for
+   {2, 6, 7}, a placement planned with the closing's friction, and the closings on them
    (`grasp_histories`, with `plan_placement` of drake_hand.optimization as the planner: the
    report layer may import the optimization package, the studies below it may not);
 4. Fig. 8, random against planned placements (`random_vs_planned`);
-5. the claims table (`evaluate_claims`), computed from the data files just written, read back;
+5. the claims (`drake_hand.studies.article_claims.evaluate_claims`), one verdict per sentence of
+   the article with its variants, computed from the data files just written, read back;
 
 and writes into one folder: ``claims.json`` (and ``claims.csv``), ``fig5_pins.json/.csv/.png``,
 ``regions.json``, ``fig7_grasps.json`` with ``fig7_quasistatic.png``, ``fig7_motor.png`` and
@@ -26,12 +29,13 @@ import os
 import time
 from pathlib import Path
 
-from drake_hand.article import SEC41_FORCES_N, SEC41_ONSET_N, SEC52_DIAMETER_m
+from drake_hand.article import SEC41_MODEL_FORCES_N, SEC41_ONSET_N, SEC52_DIAMETER_m
 from drake_hand.output import contact_label, write_csv_atomic, write_json_atomic, write_text_atomic
 from drake_hand.physics.model import Finger
 from drake_hand.report.claims import Facts, Text, const, op, ref
 from drake_hand.report.document import Badge, Folded, Report
 from drake_hand.studies.executor import Executor, open_executor
+from drake_hand.studies.article_claims import SENTENCE_RULE, VERDICTS
 from drake_hand.studies.experiments import (
     FIG7_SETS,
     GRASP_TENDON_N,
@@ -42,15 +46,17 @@ from drake_hand.studies.experiments import (
     PIN_DIAMETER_m,
     PlannedPlacement,
     Planner,
+    GraspHistories,
     check_diameters,
+    claim_regions,
     evaluate_claims,
+    finger_facts,
     grasp_histories,
     planned_for_fig8,
     random_vs_planned,
     sensor_pin_curves,
 )
 from drake_hand.studies.progress import PartTimes
-from drake_hand.studies.regions import all_regions
 from drake_hand.viz.plots import plot_grasp_histories, plot_random_vs_planned, plot_sensor_pins
 
 
@@ -65,7 +71,8 @@ class ExperimentSettings:
         seed: the random placements' seed.
         mu: friction of the rubber pads (Fig. 7, 8).
         steps: ramp steps of every quasi-static closing.
-        regions_resolution: grid points per axis of the Sec. 4.2 planes.
+        regions_resolution: grid points per axis of the Sec. 4.2 planes (the claims' convergence check
+            adds the grid of every other node).
         plan_seed_grid, plan_programs: the planner's start grid and programs per target.
         workers: processes for Fig. 8 (default: every core).
         scheduler: a Dask scheduler address, or ``local:N``, to run Fig. 8 on instead
@@ -91,28 +98,33 @@ class ExperimentSettings:
     @classmethod
     def quick(cls, **overrides) -> ExperimentSettings:
         """Small sizes for CI: two diameters, coarse grids and plans, 6 random placements."""
-        values = {"diameters_m": (0.06, 0.084), "random_count": 6, "steps": 25, "regions_resolution": 41,
+        values = {"diameters_m": (0.06, 0.084), "random_count": 6, "steps": 25, "regions_resolution": 81,
                   "plan_seed_grid": (3, 2), "plan_programs": 1,
                   "sim_time_step_s": 1e-3, "sim_hold_s": 0.5}
         return cls(**{**values, **overrides})
 
 
-def study_settings(quick: bool, workers: int | None = None) -> ExperimentSettings:
+def study_settings(quick: bool, workers: int | None = None, regions_resolution: int | None = None) -> ExperimentSettings:
     """The experiments' sizes inside `drake-hand study`: the full set, or (quick) the article's
-    84 mm cylinder alone with 4 random placements, so that the quick study stays short."""
+    84 mm cylinder alone with 4 random placements, so that the quick study stays short; the region grid
+    is the study's own (``regions_resolution``) when given, so that the claims read the areas the
+    study's other sections quote."""
+    grid = {} if regions_resolution is None else {"regions_resolution": int(regions_resolution)}
     if quick:
-        return ExperimentSettings.quick(diameters_m=(SEC52_DIAMETER_m,), random_count=4, workers=workers)
-    return ExperimentSettings(workers=workers)
+        return ExperimentSettings.quick(diameters_m=(SEC52_DIAMETER_m,), random_count=4, workers=workers, **grid)
+    return ExperimentSettings(workers=workers, **grid)
 
 
-def article_planner(seed_grid: tuple[int, int] = (9, 6), programs: int = 2) -> Planner:
-    """`plan_placement` (drake_hand.optimization.planning) as the experiments' planner (its own progress
-    lines off: the experiments report one line per planned grasp)."""
+def article_planner(seed_grid: tuple[int, int] = (9, 6), programs: int = 2, mu: float = RUBBER_PAD_MU) -> Planner:
+    """`plan_placement` (drake_hand.optimization.planning) as the experiments' planner, its closings with
+    Coulomb friction ``mu`` (the closings it plans for have it too); its own progress lines off (the
+    experiments report one line per planned grasp)."""
     from drake_hand.optimization.planning import plan_placement
 
     def planner(finger: Finger, diameter_m: float, target: tuple, tendon_N: float) -> PlannedPlacement:
         result = plan_placement(finger, diameter_m, target, tendon_N, seed_grid=seed_grid,
-                                programs_per_target=programs, find_min_tendon=False, progress=False)
+                                programs_per_target=programs, find_min_tendon=False, progress=False,
+                                friction="cone" if mu > 0 else "fixed", mu=mu)
         shown = result.placement if result.achievable else result.best_found
         return PlannedPlacement(
             diameter_m=float(diameter_m), target=tuple(target), achievable=bool(result.achievable),
@@ -133,7 +145,7 @@ def run_experiments(finger: Finger, out_dir: str | os.PathLike, settings: Experi
     """
     settings = settings or ExperimentSettings()
     check_diameters(finger, settings.diameters_m)  # refused before any long work
-    planner = planner or article_planner(settings.plan_seed_grid, settings.plan_programs)
+    planner = planner or article_planner(settings.plan_seed_grid, settings.plan_programs, settings.mu)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     # The run's own name in its lines: a second run (the study's calibrated finger, prefix
@@ -143,22 +155,24 @@ def run_experiments(finger: Finger, out_dir: str | os.PathLike, settings: Experi
     files: dict[str, Path] = {}
     files["settings_json"] = write_json_atomic(out / f"{prefix}settings.json", {
         "model": finger.model or "synthetic", "settings": _settings_dict(settings), "pin_diameter_m": PIN_DIAMETER_m,
-        "sensor_mu": SENSOR_MU, "tendon_onset_N": SEC41_ONSET_N, "tendon_N": GRASP_TENDON_N, "pressed_N": PRESSED_N})
+        "sensor_mu": SENSOR_MU, "tendon_onset_N": SEC41_ONSET_N, "tendon_N": GRASP_TENDON_N, "pressed_N": PRESSED_N,
+        "finger": finger_facts(finger), "rule": SENTENCE_RULE})
 
     started = time.perf_counter()
     pins = sensor_pin_curves(finger, steps=max(settings.steps, 30), progress=False)
     files["fig5_json"] = write_json_atomic(out / f"{prefix}fig5_pins.json", pins.as_dict())
     files["fig5_csv"] = write_csv_atomic(out / f"{prefix}fig5_pins.csv", [
         {"link": curve.link, "tendon_N": t, "force_N": f, "other_links_N": o, "closed_form_contact_N": c,
-         "closed_form_elastic_N": e}
-        for curve in pins.curves for t, f, o, c, e in zip(curve.tendon_N, curve.force_N, curve.other_links_N,
-                                                          curve.closed_form_contact_N, curve.closed_form_elastic_N)])
+         "closed_form_elastic_N": e, "sliding": slid}
+        for curve in pins.curves for t, f, o, c, e, slid in zip(curve.tendon_N, curve.force_N, curve.other_links_N,
+                                                                curve.closed_form_contact_N, curve.closed_form_elastic_N,
+                                                                curve.sliding)])
     files["fig5_png"] = plot_sensor_pins(pins, out / f"{prefix}fig5_pins.png")
     timings["fig5_s"] = time.perf_counter() - started
 
     started = time.perf_counter()
-    regions = all_regions(finger, resolution=settings.regions_resolution)
-    files["regions_json"] = write_json_atomic(out / f"{prefix}regions.json", [r.as_dict() for r in regions])
+    regions = claim_regions(finger, settings.regions_resolution)
+    files["regions_json"] = write_json_atomic(out / f"{prefix}regions.json", regions)
     timings["regions_s"] = time.perf_counter() - started
 
     started = time.perf_counter()
@@ -166,9 +180,12 @@ def run_experiments(finger: Finger, out_dir: str | os.PathLike, settings: Experi
                              steps=settings.steps, time_step_s=settings.sim_time_step_s,
                              hold_s=settings.sim_hold_s, progress=progress)
     files["fig7_json"] = write_json_atomic(out / f"{prefix}fig7_grasps.json", grasps.as_dict())
+    # The figures show the article's set-up (one panel per diameter and layout).
+    shown = GraspHistories(tuple(run for run in grasps.runs if run.placement == "geometric"), grasps.mu,
+                           grasps.tendon_N)
     for source, stem in (("quasistatic-tension", "fig7_quasistatic"), ("quasistatic-motor", "fig7_motor"),
                          ("simulation", "fig7_simulation")):
-        files[f"{stem}_png"] = plot_grasp_histories(grasps, out / f"{prefix}{stem}.png", source)
+        files[f"{stem}_png"] = plot_grasp_histories(shown, out / f"{prefix}{stem}.png", source)
     timings["fig7_s"] = time.perf_counter() - started
 
     started = time.perf_counter()
@@ -192,7 +209,8 @@ def run_experiments(finger: Finger, out_dir: str | os.PathLike, settings: Experi
 
     # The verdicts come from the files as written, read back: what the table says is what the data say.
     data = {"fig5": _read(files["fig5_json"]), "regions": _read(files["regions_json"]),
-            "fig7": _read(files["fig7_json"]), "fig8": _read(files["fig8_json"])}
+            "fig7": _read(files["fig7_json"]), "fig8": _read(files["fig8_json"]),
+            "finger": _read(files["settings_json"])["finger"]}
     claims = [claim.as_dict() for claim in evaluate_claims(data, finger.model or "synthetic")]
     files["claims_json"] = write_json_atomic(out / f"{prefix}claims.json", claims)
     files["claims_csv"] = write_csv_atomic(out / f"{prefix}claims.csv", claims)
@@ -221,8 +239,7 @@ def _settings_dict(settings: ExperimentSettings) -> dict:
 
 def summary(results: dict) -> dict:
     """The JSON-able part of `run_experiments`' answer (what ``--json`` prints)."""
-    counts = {verdict: sum(c["verdict"] == verdict for c in results["claims"])
-              for verdict in ("supported", "contradicted", "untestable")}
+    counts = {verdict: sum(c["verdict"] == verdict for c in results["claims"]) for verdict in VERDICTS}
     return {"model": results["model"], "settings": results["settings"], "verdicts": counts,
             "claims": results["claims"], "plans": results["plans"], "files": results["files"],
             "timings_s": results["timings_s"]}
@@ -239,17 +256,21 @@ def experiments_section(report: Report, results: dict, *, level: int = 2, title:
     settings = results["settings"]
     report.heading(title or "The article's experiments (§5) and its claims", level)
     _method_paragraph(report, results, facts)
-    report.heading("Claims", level + 1)
-    report.table(["§", "claim (our words)", "verdict", "evidence (click for all of it)", "id"],
-                 claims_rows(results["claims"]))
+    for kind, heading in (("model", "Claims of the article's analysis (§4): the model"),
+                          ("experiment", "Claims of the article's experiments (§5)")):
+        chosen = [claim for claim in results["claims"] if claim.get("kind") == kind]
+        if chosen:
+            report.heading(heading, level + 1)
+            report.table(["§", "claim (our words)", "verdict", "variants", "evidence (click for all of it)", "id"],
+                         claims_rows(chosen))
     files = {key: Path(value) for key, value in results["files"].items()}
     report.heading("Fig. 5: a stiff sensor under one link", level + 1)
     pins = results["pins"]
-    report.table(["link", "pin force at 5 N [N]", "article [N]", "mean abs. error, contact rule [N]",
-                  "mean abs. error, elastic rule [N]"],
-                 [[c.link, float(c.force_N[-1]), SEC41_FORCES_N.get(c.link),
-                   c.mean_abs_error_N("contact", pins.tendon_onset_N),
-                   c.mean_abs_error_N("elastic", pins.tendon_onset_N)] for c in pins.curves])
+    report.table(["link", "pin force at 5 N, every joint free [N]", "article's model [N]",
+                  "closed form, proximal joints locked [N]", "pin slid", "MCP balance (T r1 - k1 q1)/lever [N]"],
+                 [[c.link, float(c.force_N[-1]), SEC41_MODEL_FORCES_N.get(c.link), float(c.closed_form_contact_N[-1]),
+                   "yes" if bool(c.sliding.any()) else "no",
+                   c.mcp_torque_Nm / c.mcp_lever_m if c.mcp_lever_m > 0 else None] for c in pins.curves])
     if "fig5_png" in files:
         report.figure(files["fig5_png"], "Pin force against tendon force, per pair of links, with the article's "
                       "single-contact model (closed form at the locked onset configuration) and its Sec. 4.1 values.")
@@ -258,19 +279,18 @@ def experiments_section(report: Report, results: dict, *, level: int = 2, title:
     for run in results["grasps"].runs:
         finals = {h.source: h for h in run.histories}
 
-        def pressed(source, finals=finals):
+        def pressed(source, finals=finals, sensors=run.sensors):
             history = finals.get(source)
             if history is None or history.error or not len(history.forces_N):
                 return "failed" if history is not None else "—"
-            return contact_label([j + 1 for j, f in enumerate(history.final_N) if f > PRESSED_N])
-        center = run.planned.center_m
-        rows.append([f"{1e3 * run.planned.diameter_m:.0f}", contact_label(run.planned.target),
-                     "yes" if run.planned.achievable else "no",
+            return contact_label([j for j in sensors if history.final_N[j - 1] > PRESSED_N])
+        center = run.center_m
+        rows.append([f"{1e3 * run.diameter_m:.0f}", contact_label(run.sensors), run.placement,
                      "—" if center is None else f"({1e3 * center[0]:.1f}, {1e3 * center[1]:.1f})",
                      pressed("quasistatic-tension"), pressed("quasistatic-motor"), pressed("simulation"),
-                     run.first_contact_link, run.impact_excess_N])
-    report.table(["D [mm]", "target", "plan achievable", "centre [mm]", "quasi-static, tension", "quasi-static, motor",
-                  "simulation", "first link touched (sim.)", "impact excess [N]"], rows)
+                     run.setup_message or ""])
+    report.table(["D [mm]", "sensors", "placement", "centre [mm]", "sensors pressed at the end: quasi-static, tension",
+                  "quasi-static, motor", "simulation", "note"], rows)
     for stem, caption in (("fig7_quasistatic", "force-driven quasi-static closing"),
                           ("fig7_motor", "motor-driven quasi-static closing"),
                           ("fig7_simulation", "SAP simulation, tendon ramped over 0.5 s, time step "
@@ -278,7 +298,8 @@ def experiments_section(report: Report, results: dict, *, level: int = 2, title:
                               else f"{1e3 * settings['sim_time_step_s']:g} ms"))):
         if f"{stem}_png" in files:
             report.figure(files[f"{stem}_png"], f"Contact force on every link along the {caption}, per diameter "
-                          "and planned set (a set the planner cannot reach is closed at its best placement found).")
+                          "and sensor layout, the cylinder placed where the finger's geometry touches the three "
+                          "sensor links (the article's set-up).")
     report.heading("Fig. 8: random against planned placements", level + 1)
     rows = []
     for entry in results["comparison"]:
@@ -332,11 +353,12 @@ def _section_key(section: str) -> tuple:
 
 def claims_rows(claims: list[dict]) -> list[list]:
     """The claims table grouped by the article's section (its number shown once per group), the
-    verdict as a coloured badge and the evidence folded after its first sentence."""
+    verdict as a coloured badge, each variant's verdict, and the evidence folded after its first sentence."""
     rows, previous = [], None
     for claim in sorted(claims, key=lambda c: _section_key(str(c["section"]))):
         section = str(claim["section"])
-        rows.append([section if section != previous else "", claim["claim"], Badge(claim["verdict"]),
+        variants = "; ".join(f"{v['variant']}: {v['verdict']}" for v in claim.get("variants", [])) or "—"
+        rows.append([section if section != previous else "", claim["claim"], Badge(claim["verdict"]), variants,
                      Folded(claim["evidence"]), f"`{claim['id']}`"])
         previous = section
     return rows
@@ -358,20 +380,27 @@ def _method_paragraph(report: Report, results: dict, facts: Facts | None) -> Non
     sets = {f"set{index}": setting("settings", "sets", index, fmt="label")
             for index in range(len(settings["settings"]["sets"]))}
     report.paragraph(
-        "Model `{model}`. Fig. 5: a stiff pin of {pin} m (friction {sensor_mu}) under one link at a time, where the "
-        "freely closing finger reaches mid-link at {onset} N; the tendon ramps from zero to {final} N in the "
-        "frictional quasi-static closing. Fig. 7: cylinders of {diameters} m placed by `plan` for "
+        "Model `{model}`. Fig. 5: a stiff pin of {pin} m under one link at a time, where the freely closing finger "
+        "reaches mid-link at {onset} N, its probe seated in a notch (friction {sensor_mu}, so that it does not slide); "
+        "the tendon ramps from zero to {final} N, read twice: in the frictional quasi-static closing with every joint "
+        "free, and in the article's model, the closed form with the proximal joints locked at the onset posture. "
+        "Fig. 7: sensors on "
         + ", ".join("{" + name + "}" for name in sets)
-        + "; the finger closes with rubber-pad friction μ = {mu} (an assumption: the article gives none), "
-        "force-driven, motor-driven (stall at {final} N) and in the SAP simulation. Fig. 8: {random} random "
-        "placements per diameter (seed {seed}) against the planned one, all closed alike. A contact is pressed "
-        "above {pressed} N. Of the {total} claims, {supported} are supported, {contradicted} contradicted and "
-        "{untestable} untestable, each computed from the data files beside this report ({claims_file}).",
+        + "; cylinders of {diameters} m placed where the finger's geometry (proximal joints straight) is tangent to "
+        "the three sensor links, as the article placed its sensors, and for {{2,6,7}} also where `plan` finds the "
+        "closing reaches it with the same friction; the finger closes with rubber-pad friction μ = {mu} (an "
+        "assumption: the article gives none), force-driven, motor-driven (stall at {final} N) and in the SAP "
+        "simulation, and the sensors read the forces on their own links. Fig. 8: {random} random placements per "
+        "diameter (seed {seed}) against the planned one, all closed alike. A sensor reads force above {pressed} N, "
+        "the resolution we assume of the article's 0-10 N film sensors. Each sentence of the article has one "
+        "verdict, from its variants by one rule ({rule}): of the {total} sentences, {supported} are supported, "
+        "{contradicted} contradicted and {untestable} untestable, each computed from the data files beside this "
+        "report ({claims_file}).",
         model=setting("model", fmt="s"), pin=setting("pin_diameter_m"), sensor_mu=setting("sensor_mu"),
         onset=setting("tendon_onset_N"), final=setting("tendon_N"),
         diameters=facts.quote(op("join", ref(names["settings"], "settings", "diameters_m"), const(", ")), "s"),
         mu=setting("settings", "mu"), random=setting("settings", "random_count", fmt="d"),
-        seed=setting("settings", "seed", fmt="d"), pressed=setting("pressed_N"),
+        seed=setting("settings", "seed", fmt="d"), pressed=setting("pressed_N"), rule=setting("rule", fmt="s"),
         total=facts.quote(op("len", ref(names["claims"])), "d"), supported=verdicts("supported"),
         contradicted=verdicts("contradicted"), untestable=verdicts("untestable"),
         claims_file=Text(f"`{names['claims']}`"), **sets)

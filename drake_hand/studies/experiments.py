@@ -1,32 +1,49 @@
-r"""The article's experiments (its Sec. 5) in simulation, and its claims as predicates.
+r"""The article's experiments (its Sec. 5) in simulation; its claims are in `drake_hand.studies.article_claims`.
 
 One function per figure of the article computes that figure's data on a finger
 model and returns a typed result (``as_dict()`` gives the JSON written beside the
-figure); `evaluate_claims` turns the written data into the claims table.
+figure); `evaluate_claims` turns the written data into one verdict per sentence.
 
 * Fig. 5 (Sec. 5.1), `sensor_pin_curves`: a stiff sensor, a small fixed pin on the
   palmar face at mid-link, under one link at a time (links 1 and 5, 2 and 3, 4
-  and 6, the article's pairs), placed where the freely closing finger reaches it
-  at T_onset = 3.5 N; the tendon is ramped from 0 to 5 N in the frictional
-  quasi-static closing (`drake_hand.physics.quasistatic`), whose history gives
-  the pin force against the tendon. Beside it the article's single-contact model
-  (the closed form at the locked onset configuration, ``contact`` rule, and the
-  ``elastic`` rule), and their mean absolute difference from the closing, to
-  compare with the article's model-experiment errors
-  (`drake_hand.article.SEC51_MEAN_ABS_ERROR_N`).
-* Fig. 7 (Sec. 5.2), `grasp_histories`: cylinders of several diameters placed by a
-  planner (passed in as a function: this module sits below the optimization
-  package and never imports it) to engage {1, 6, 7} and {2, 6, 7}; the finger
-  closes from open with rubber-pad friction, force-driven (tension ramp) and
-  motor-driven (excursion ramp, stall at the final tension), quasi-statically, and
-  in the SAP simulation (`drake_hand.physics.simulation`), whose first contact
-  shows any impact. A set the planner cannot reach is recorded as such, and the
-  closings run at its best placement found.
+  and 6, the article's pairs, and link 7 for Sec. 4.1's f7), placed where the freely
+  closing finger reaches it at T_onset = 3.5 N; the tendon is ramped from 0 to 5 N.
+  Two readings: *free*, the frictional quasi-static closing with every joint free
+  (`drake_hand.physics.quasistatic`), the probe seated in a notch of the pad so that it
+  sticks (`SENSOR_MU`); and *locked*, the article's model, the closed form at the onset
+  configuration with the proximal joints locked (``contact`` rule: the contact balanced
+  by the joint at the base of its own link; the ``elastic`` rule beside it). With every
+  joint free the soft MCP hinge balances the pin as well:
+
+      f_j J1[j, 1] = T r_1 - k_1 (q_1 - q0_1)                                   (1)
+
+  (J1[j, 1] the normal force's lever about the MCP, the article's Eq. (8)); each curve
+  records both sides of (1) at the final tension, and whether the pin slid.
+* Fig. 7 (Sec. 5.2), `grasp_histories`: the article's set-up. Its sensors sat on links
+  {1, 6, 7} or {2, 6, 7} and the cylinder where the finger's contact points fall on
+  them; `sensor_setup` places the cylinder where the finger's geometry (proximal
+  pseudo-rigid-body joints straight) is tangent to the three sensor links:
+
+      a = (R + d) tan(q_PIP / 2),  b = a,  c = L_mid - b = (R + d) tan(q_DIP / 2)   (2)
+
+  (a the proximal contact's distance before the PIP, b the middle one's after it, c the
+  distal one's after the DIP, R the radius, d the palmar offset), with the PIP angle that
+  puts the three contacts most centrally on their links. The finger then closes from open
+  with rubber-pad friction, force-driven (tension ramp) and motor-driven (excursion
+  ramp, stall at the final tension), quasi-statically, and in the SAP simulation
+  (`drake_hand.physics.simulation`); the sensors read the forces on their links. Beside
+  it, {2, 6, 7} placed by a planner with the same friction (passed in as a function:
+  this module sits below the optimization package and never imports it), and the
+  closed form's forces at the set-up posture (its prediction).
 * Fig. 8 (Sec. 5.3), `random_vs_planned`: for each diameter, N random placements
   (seeded) against the planned one, all closed the same way: the number of
   contacts and the force margin (smallest contact force).
+* The Sec. 4.2 regions of the claims, `claim_regions`: every set, tension, reduction and
+  plane at two grid resolutions (the fine one and every other node of it), the positions
+  plane at one posture for both tensions.
 
-Units are SI; a contact is *pressed* when its normal force exceeds `PRESSED_N`.
+Units are SI; a contact is *pressed* when its normal force exceeds `PRESSED_N`, the
+resolution we assume of the article's film sensors.
 """
 
 from __future__ import annotations
@@ -40,53 +57,68 @@ import numpy as np
 from drake_hand.article import (
     RECOMMENDED_SET,
     SEC41_FINAL_N,
-    SEC41_FORCES_N,
     SEC41_ONSET_N,
     SEC41_PAIRS,
-    SEC42_RANKING,
-    SEC51_MEAN_ABS_ERROR_N,
+    SEC42_TENSIONS_N,
     SEC52_DIAMETER_m,
+    SEC52_SENSOR_SETS,
 )
 from drake_hand.errors import DrakeHandError, InputError
 from drake_hand.output import contact_label
-from drake_hand.physics.closed_form import contact_forces, validate_contacts
+from drake_hand.physics.closed_form import REDUCTIONS, contact_forces, one_contact_per_phalanx, validate_contacts
+from drake_hand.physics.contact import JOINT_ZONE_m
 from drake_hand.physics.contact import forces_by_link
 from drake_hand.physics.model import Finger, check_tendon_N
-from drake_hand.physics.objects import Cylinder, MAX_DIAMETER_m, face_gaps, palm_clearance_m
+from drake_hand.physics.objects import (
+    Cylinder,
+    MAX_DIAMETER_m,
+    cylinder_on_face,
+    face_gaps,
+    palm_clearance_m,
+    validate_cylinders,
+)
 from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSolver
 from drake_hand.physics.simulation import simulate
 from drake_hand.studies.executor import Executor, LocalPool, run_all, worker_cache
 from drake_hand.studies.placement import PLACEMENT_HEIGHT_m, placement_box
 from drake_hand.studies.progress import track
+from drake_hand.studies.article_claims import (  # noqa: F401  (the claims' names, re-exported)
+    SENSOR_RESOLUTION_N,
+    VERDICTS,
+    Claim,
+    evaluate_claims,
+    link1_spike,
+)
+from drake_hand.studies.regions import enveloping_posture, pip_dip_plane, positions_plane, region
 from drake_hand.studies.sweep import onset_cylinder
 
 # Friction of the article's rubber pads (Sec. 5.2). The article gives no value; dry rubber on
 # rigid surfaces (plastics, metals) has a coefficient of about 0.5-1.0 in engineering friction
 # tables, and we take 0.8 from that range. An assumption, not a measurement: --mu changes it.
 RUBBER_PAD_MU = 0.8
-# The Sec. 5.1 six-axis sensor presses the link with a hard probe: dry plastic on metal, ~0.2-0.4.
-SENSOR_MU = 0.3
+# The Sec. 5.1 six-axis sensor presses the link with a probe seated in a notch of the pad: it does
+# not slide along the link (a free probe, dry plastic on metal at ~0.3, slides off a short link to
+# its neighbour). Modelled as friction 2: the tangential force may reach twice the normal force,
+# the lock a notch of ~60 deg half-angle gives; each curve records whether the pin slid anyway.
+SENSOR_MU = 2.0
 # Diameter of the stiff sensor pin (m): small against the links (11-20 mm), as the pins of the
 # reduction check; reduced by `onset_cylinder` where it would touch another link first.
 PIN_DIAMETER_m = 0.006
+# A pin "slid" when its contact moved along the link by more than this in total (m): 1 mm moves
+# the lever of a 10-20 mm link by 5-10 %.
+PIN_SLIP_m = 1e-3
+# Fig. 5's links: the article's pairs, and link 7 (Sec. 4.1 gives f7).
+PIN_LINKS = tuple(link for pair in SEC41_PAIRS for link in pair) + (7,)
 # Diameters of Fig. 7/8 (m): the issue's minimum set, the article's named 84 mm among them.
 FIG7_DIAMETERS_m = (0.05, 0.06, 0.07, SEC52_DIAMETER_m)
 # The two sensor layouts of Sec. 5.2.
-FIG7_SETS = ((1, 6, 7), RECOMMENDED_SET)
+FIG7_SETS = SEC52_SENSOR_SETS
 GRASP_TENDON_N = SEC41_FINAL_N
-# A contact carries force (is "pressed") above this normal force (N). The closing's own
-# tolerance is 1e-6 N; 1 mN stays far below what the article's 0-10 N thin-film sensors resolve,
-# so "no force" here is no force to any sensor, and a pressed contact is one a sensor could see.
-PRESSED_N = 1e-3
-# Fig. 7: a first contact "comes with an impact" when, within IMPACT_WINDOW_s after it, the
-# simulated force exceeds the quasi-static force at the same tension by this fraction of the
-# link's final quasi-static force.
-IMPACT_WINDOW_s = 0.1
-IMPACT_EXCESS_FRACTION = 0.1
-# Sec. 4.2 ranking: supported when at least this fraction of the pairs of sets the article
-# orders strictly are ordered alike by our stable areas (3/4: most of its ordering holds).
-RANKING_CONCORDANCE = 0.75
-VERDICTS = ("supported", "contradicted", "untestable")
+# A contact carries force (is "pressed") above the resolution we assume of the article's film
+# sensors (`drake_hand.studies.article_claims.SENSOR_RESOLUTION_N`, 0.05 N: 0.5 % of 0-10 N).
+PRESSED_N = SENSOR_RESOLUTION_N
+# The set-up posture's MCP angles tried in order (rad): 0.2 first, the Sec. 4.2 planes' MCP angle.
+SETUP_MCP_rad = (0.2, 0.3, 0.1, 0.4, 0.0, 0.5, 0.6, 0.8)
 
 
 # -- shared checks ---------------------------------------------------------------------------------
@@ -158,10 +190,16 @@ class PinCurve:
         link: the link pressed on the pin.
         pin: the pin (a small fixed cylinder) at mid-link of ``link`` at the onset configuration.
         tendon_N: the tendon at each recorded step (K,), increasing.
-        force_N: the pin's force on ``link`` (K,).
+        force_N: the pin's force on ``link``, every joint free (the frictional closing) (K,).
         other_links_N: the largest force on any other link (K,): zero when only the pin is touched.
         closed_form_contact_N, closed_form_elastic_N: the article's single-contact model at the
-            locked onset configuration, ``contact`` and ``elastic`` rules, 0 before the onset (K,).
+            locked onset configuration, ``contact`` rule (proximal joints locked) and ``elastic``
+            rule, 0 before the onset (K,).
+        sliding: whether the pin has slid, by then, more than `PIN_SLIP_m` along the link in
+            total (K,).
+        mcp_torque_Nm, mcp_lever_m: the two sides of Eq. (1) at the final tension: the MCP
+            hinge's net torque T r_1 - k_1 (q_1 - q0_1) and the normal force's lever about it.
+        error: why the closing failed ("" when it did not; the arrays are then empty).
     """
 
     link: int
@@ -171,23 +209,29 @@ class PinCurve:
     other_links_N: np.ndarray
     closed_form_contact_N: np.ndarray
     closed_form_elastic_N: np.ndarray
+    sliding: np.ndarray
+    mcp_torque_Nm: float
+    mcp_lever_m: float
+    error: str = ""
 
-    def mean_abs_error_N(self, rule: str, tendon_onset_N: float) -> float:
-        """Mean |closing - closed form| over the steps from the onset on (the article's error measure)."""
+    def mean_abs_difference_N(self, rule: str, tendon_onset_N: float) -> float:
+        """Mean |closing - closed form| over the steps from the onset on."""
         model = self.closed_form_contact_N if rule == "contact" else self.closed_form_elastic_N
         after = self.tendon_N >= tendon_onset_N - 1e-12
-        return float(np.mean(np.abs(self.force_N[after] - model[after])))
+        return float(np.mean(np.abs(self.force_N[after] - model[after]))) if np.any(after) else math.nan
 
     def as_dict(self) -> dict:
         return {"link": self.link, "pin": self.pin.as_dict(), "tendon_N": self.tendon_N.tolist(),
                 "force_N": self.force_N.tolist(), "other_links_N": self.other_links_N.tolist(),
                 "closed_form_contact_N": self.closed_form_contact_N.tolist(),
-                "closed_form_elastic_N": self.closed_form_elastic_N.tolist()}
+                "closed_form_elastic_N": self.closed_form_elastic_N.tolist(),
+                "sliding": [bool(v) for v in self.sliding], "mcp_torque_Nm": self.mcp_torque_Nm,
+                "mcp_lever_m": self.mcp_lever_m, "error": self.error}
 
 
 @dataclasses.dataclass(frozen=True)
 class SensorPinResult:
-    """Fig. 5: one `PinCurve` per link of the article's pairs."""
+    """Fig. 5: one `PinCurve` per pinned link."""
 
     curves: tuple[PinCurve, ...]
     pairs: tuple[tuple[int, int], ...]
@@ -199,43 +243,88 @@ class SensorPinResult:
         return next(curve for curve in self.curves if curve.link == link)
 
     def as_dict(self) -> dict:
-        errors = {f"{a},{b}": {rule: {str(link): self.curve(link).mean_abs_error_N(rule, self.tendon_onset_N)
-                                      for link in (a, b)} for rule in ("contact", "elastic")}
-                  for a, b in self.pairs}
+        differences = {str(c.link): {rule: c.mean_abs_difference_N(rule, self.tendon_onset_N)
+                                     for rule in ("contact", "elastic")} for c in self.curves if not c.error}
         return {"tendon_onset_N": self.tendon_onset_N, "tendon_final_N": self.tendon_final_N, "mu": self.mu,
                 "pairs": [list(pair) for pair in self.pairs], "curves": [c.as_dict() for c in self.curves],
-                "mean_abs_error_N": errors}
+                "closing_minus_closed_form_N": differences}
+
+
+def mcp_lever_m(finger: Finger, q: np.ndarray, link: int, along_m: float) -> float:
+    """J1[link, 1] of Eq. (8): the lever about the MCP of a normal force on ``link`` at ``along_m``."""
+    q = np.asarray(q, float)
+    lever = float(along_m)
+    for m in range(1, link):  # links 1 .. link-1, angles summed from m+1 to link (1-based)
+        lever += float(finger.link_lengths_m[m - 1]) * math.cos(float(np.sum(q[m:link])))
+    return lever
+
+
+def _pin_closed_forms(finger: Finger, q_onset: np.ndarray, link: int, tendon: np.ndarray,
+                      tendon_onset_N: float) -> dict[str, np.ndarray]:
+    """The article's single-contact model on ``link`` at the locked onset posture, per rule, 0 before the onset."""
+    model = {}
+    for rule in ("contact", "elastic"):
+        values = contact_forces(finger, np.broadcast_to(q_onset, (len(tendon), finger.num_links)), (link,),
+                                tendon, reduction=rule).normal_N[:, 0]
+        model[rule] = np.where(tendon >= tendon_onset_N, np.maximum(values, 0.0), 0.0)
+    return model
 
 
 def sensor_pin_curves(finger: Finger, *, tendon_onset_N: float = SEC41_ONSET_N,
                       tendon_final_N: float = SEC41_FINAL_N, steps: int = 50, mu: float = SENSOR_MU,
-                      pin_diameter_m: float = PIN_DIAMETER_m, pairs=SEC41_PAIRS,
+                      pin_diameter_m: float = PIN_DIAMETER_m, pairs=SEC41_PAIRS, links=None,
                       progress: bool = True) -> SensorPinResult:
-    """Fig. 5: the force on each link of ``pairs`` pressed on a pin, tendon 0 -> ``tendon_final_N``."""
+    """Fig. 5: the force on each link of ``links`` (default: the pairs' and link 7) pressed on a pin,
+    tendon 0 -> ``tendon_final_N``, in both readings (see the module docstring)."""
     _check_article_links(finger)
     tendon_final_N = check_tendon_N(tendon_final_N)
     if not 0 < tendon_onset_N < tendon_final_N:
         raise InputError(f"need 0 < T_onset < T_final, got {tendon_onset_N} and {tendon_final_N}")
-    links = [link for pair in pairs for link in pair]
+    links = tuple(dict.fromkeys([link for pair in pairs for link in pair] + [finger.num_links])) \
+        if links is None else tuple(links)
     parameters = QuasistaticParameters(mu=mu, steps=steps, tolerance=None)
     q_onset = finger.free_closing_angles(tendon_onset_N)
     curves = []
     for link in track(links, total=len(links), description="Fig. 5 sensor pins", unit="link", enabled=progress):
         pin = onset_cylinder(finger, link, tendon_onset_N, pin_diameter_m)
-        result = QuasistaticSolver([pin], parameters, model=finger.model).close(tendon_final_N)
+        result, error = None, ""
+        # A sticking pin is a stiff problem for the closing's programs: a ramp that fails is retried
+        # with finer steps before the curve is given up (and its claims made untestable).
+        for attempt in (steps, 2 * steps, steps + steps // 2, 3 * steps):
+            try:
+                result = QuasistaticSolver([pin], dataclasses.replace(parameters, steps=attempt),
+                                           model=finger.model).close(tendon_final_N)
+                break
+            except DrakeHandError as failure:
+                error = str(failure).splitlines()[0]
+        if result is None:
+            # The closing failed; the article's model (closed form) is read on the ramp's tensions all the same.
+            tendon = np.linspace(0.0, tendon_final_N, steps + 1)
+            model = _pin_closed_forms(finger, q_onset, link, tendon, tendon_onset_N)
+            empty = np.zeros(0)
+            curves.append(PinCurve(link, pin, tendon, empty, empty, model["contact"], model["elastic"],
+                                   np.zeros(0, bool), math.nan, math.nan, error))
+            continue
         # The last program of each ramp value is its quasi-static state.
-        history = [step for index, step in enumerate(result.history)
-                   if index + 1 == len(result.history) or result.history[index + 1].tendon_N != step.tendon_N]
+        last = [index + 1 == len(result.history) or result.history[index + 1].tendon_N != step.tendon_N
+                for index, step in enumerate(result.history)]
+        history = [step for step, keep in zip(result.history, last) if keep]
         tendon = np.array([0.0] + [step.tendon_N for step in history])
         forces = np.vstack([np.zeros(finger.num_links)] + [_force_rows(step.contacts, finger.num_links)
                                                            for step in history])
+        slip = np.cumsum([sum(abs(float(v)) for c, v in zip(step.contacts, step.slip_m)
+                              if c.link == link and c.normal_force_N > PRESSED_N) for step in result.history])
+        sliding = np.array([False] + [bool(total > PIN_SLIP_m) for total, keep in zip(slip, last) if keep])
         others = np.max(np.delete(forces, link - 1, axis=1), axis=1)
-        model = {}
-        for rule in ("contact", "elastic"):
-            values = contact_forces(finger, np.broadcast_to(q_onset, (len(tendon), finger.num_links)), (link,),
-                                    tendon, reduction=rule).normal_N[:, 0]
-            model[rule] = np.where(tendon >= tendon_onset_N, np.maximum(values, 0.0), 0.0)
-        curves.append(PinCurve(link, pin, tendon, forces[:, link - 1], others, model["contact"], model["elastic"]))
+        model = _pin_closed_forms(finger, q_onset, link, tendon, tendon_onset_N)
+        # Eq. (1) at the final tension: the MCP's net torque and the pin force's lever about it.
+        q_final = np.asarray(result.q_rad, float)
+        on_link = [c for c in result.contacts if c.link == link and c.along_link_m is not None]
+        along = on_link[0].along_link_m if on_link else 0.5 * float(finger.link_lengths_m[link - 1])
+        torque = float(tendon_final_N * finger.pulley_radii_m[0]
+                       - finger.stiffness_Nm_per_rad[0] * (q_final[0] - finger.spring_reference_rad[0]))
+        curves.append(PinCurve(link, pin, tendon, forces[:, link - 1], others, model["contact"], model["elastic"],
+                               sliding, torque, mcp_lever_m(finger, q_final, link, along)))
     return SensorPinResult(tuple(curves), tuple(tuple(pair) for pair in pairs), float(tendon_onset_N),
                            float(tendon_final_N), float(mu))
 
@@ -305,25 +394,172 @@ class ContactHistory:
 
 
 @dataclasses.dataclass(frozen=True)
-class GraspRun:
-    """One cylinder and target set of Fig. 7: the plan and the three closings at its placement."""
+class SensorSetup:
+    """Where the article's set-up puts the cylinder for one sensor layout (Eq. (2)).
 
-    planned: PlannedPlacement
+    Args:
+        diameter_m, sensors: the question (one sensor link per phalanx).
+        found: a placement was found.
+        center_m: the cylinder's centre (finger base frame), None when not found.
+        posture_rad: the set-up posture (proximal PRB joints straight), None when not found.
+        along_m: each sensor contact's distance from its link's joint at that posture.
+        message: why no placement was found ("" when found).
+    """
+
+    diameter_m: float
+    sensors: tuple[int, ...]
+    found: bool
+    center_m: tuple[float, float] | None = None
+    posture_rad: tuple[float, ...] | None = None
+    along_m: tuple[float, ...] = ()
+    message: str = ""
+
+    def as_dict(self) -> dict:
+        return {"diameter_m": self.diameter_m, "sensors": list(self.sensors), "found": self.found,
+                "center_m": None if self.center_m is None else list(self.center_m),
+                "posture_rad": None if self.posture_rad is None else list(self.posture_rad),
+                "along_m": list(self.along_m), "message": self.message}
+
+
+def _link_at(lengths: Sequence[float], links: Sequence[int], distance_m: float) -> tuple[int, float, float]:
+    """(link, distance from its joint, margin to its nearer end) of a point ``distance_m`` along a phalanx
+    made of ``links`` (lengths in order); the last link's far end (the fingertip) counts as no end."""
+    start = 0.0
+    for index, (link, length) in enumerate(zip(links, lengths)):
+        if distance_m <= start + length or index == len(links) - 1:
+            along = distance_m - start
+            far = length - along if index < len(links) - 1 else math.inf
+            return link, along, min(along, far)
+        start += length
+    raise AssertionError("unreachable")
+
+
+def sensor_setup(finger: Finger, diameter_m: float, sensors: Sequence[int], *, pip_points: int = 400) -> SensorSetup:
+    """The cylinder tangent to the palmar faces of the three ``sensors`` links (Eq. (2)), the PIP angle
+    putting the three contacts most centrally on their links, the first MCP angle of `SETUP_MCP_rad`
+    at which the cylinder clears the palm, the open finger and every other link."""
+    sensors = validate_contacts(finger, sensors)
+    phalanges = finger.phalanges
+    if len(sensors) != 3 or sensors not in one_contact_per_phalanx(finger):
+        raise InputError(f"a sensor layout needs one link per phalanx, got {list(sensors)}")
+    proximal, middle, distal = (phalanges[name] for name in ("proximal", "middle", "distal"))
+    lengths = finger.link_lengths_m
+    l_prox = [float(lengths[k - 1]) for k in proximal]
+    l_mid = [float(lengths[k - 1]) for k in middle]
+    l_dist = [float(lengths[k - 1]) for k in distal]
+    radius = 0.5 * float(diameter_m)
+    rho = radius + float(np.max(finger.contact_surface_offset_m[[k - 1 for k in sensors]]))
+    pip, dip = middle[0], distal[0]
+    lo5, hi5 = max(0.0, finger.lower_limits_rad[pip - 1]), min(math.pi - 1e-3, finger.upper_limits_rad[pip - 1])
+    best = None
+    for q5 in np.linspace(lo5, hi5, pip_points)[1:]:
+        a = rho * math.tan(0.5 * q5)                     # Eq. (2)
+        c = sum(l_mid) - a
+        if a >= sum(l_prox) or c <= 0:
+            continue
+        q7 = 2.0 * math.atan(c / rho)
+        if not finger.lower_limits_rad[dip - 1] <= q7 <= finger.upper_limits_rad[dip - 1]:
+            continue
+        hits = [_link_at(l_prox, proximal, sum(l_prox) - a), _link_at(l_mid, middle, a), _link_at(l_dist, distal, c)]
+        if tuple(hit[0] for hit in hits) != sensors:
+            continue
+        margin = min(hit[2] for hit in hits)
+        if margin > JOINT_ZONE_m and (best is None or margin > best[0]):
+            best = (margin, q5, q7, tuple(hit[1] for hit in hits))
+    if best is None:
+        return SensorSetup(float(diameter_m), sensors, False, message=(
+            f"no PIP angle makes a {1e3 * diameter_m:.0f} mm cylinder tangent to links {contact_label(sensors)} "
+            "with the proximal joints straight"))
+    _, q5, q7, along = best
+    for q1 in SETUP_MCP_rad:
+        q = np.zeros(finger.num_links)
+        q[0], q[pip - 1], q[dip - 1] = q1, q5, q7
+        if not (finger.lower_limits_rad[0] <= q1 <= finger.upper_limits_rad[0]):
+            continue
+        cylinder = cylinder_on_face(finger, q, sensors[0], along[0], diameter_m)
+        try:
+            validate_cylinders(finger, [cylinder])
+        except InputError:
+            continue
+        gaps = face_gaps(finger, q, [cylinder]).gap_m
+        touching = [k for k in sensors if abs(gaps[k - 1]) < 1e-4]
+        clear = all(gaps[k - 1] > -1e-6 for k in range(1, finger.num_links + 1) if k not in sensors)
+        if touching == list(sensors) and clear:
+            return SensorSetup(float(diameter_m), sensors, True, tuple(float(v) for v in cylinder.center_m),
+                               tuple(float(v) for v in q), tuple(float(v) for v in along))
+    return SensorSetup(float(diameter_m), sensors, False, message=(
+        f"the {1e3 * diameter_m:.0f} mm cylinder tangent to links {contact_label(sensors)} overlaps the palm, the open "
+        "finger or another link at every MCP angle tried"))
+
+
+def setup_prediction(finger: Finger, setup: SensorSetup, tendon_N: float) -> dict[str, list[float | None]]:
+    """The closed form's forces on the sensor links at the set-up posture, per reduction (the article's
+    model: contacts on the link axes, no friction); None at a singular configuration."""
+    if not setup.found:
+        return {}
+    fractions = [along / float(finger.link_lengths_m[k - 1]) for k, along in zip(setup.sensors, setup.along_m)]
+    out = {}
+    for reduction in REDUCTIONS:
+        result = contact_forces(finger, np.asarray(setup.posture_rad), setup.sensors, tendon_N,
+                                contact_at=np.asarray(fractions), reduction=reduction, singular="nan")
+        out[reduction] = [None if not math.isfinite(f) else float(f) for f in np.asarray(result.normal_N).ravel()]
+    return out
+
+
+@dataclasses.dataclass(frozen=True)
+class GraspRun:
+    """One cylinder and sensor layout of Fig. 7: where it was placed and the three closings there.
+
+    Args:
+        diameter_m, sensors: the cylinder and the links carrying a sensor.
+        placement: ``geometric`` (`sensor_setup`, the article's set-up) or ``planned`` (the planner).
+        center_m: the placement (None: none found).
+        setup: the geometric set-up (None for a planned run).
+        plan: the planner's answer (None for a geometric run).
+        model_prediction: `setup_prediction` (empty for a planned run).
+        histories: the closings.
+    """
+
+    diameter_m: float
+    sensors: tuple[int, ...]
+    placement: str
+    center_m: tuple[float, float] | None
+    setup: SensorSetup | None
+    plan: PlannedPlacement | None
+    model_prediction: dict
     histories: tuple[ContactHistory, ...]
-    first_contact_link: int | None
-    impact_excess_N: float | None
 
     def history(self, source: str) -> ContactHistory | None:
         return next((h for h in self.histories if h.source == source), None)
 
+    @property
+    def planned(self) -> PlannedPlacement:
+        """The placement as a planner's answer: the plan, or the set-up (achievable when found)."""
+        if self.plan is not None:
+            return self.plan
+        return PlannedPlacement(self.diameter_m, self.sensors, bool(self.setup and self.setup.found), self.center_m,
+                                message=self.setup_message)
+
+    @property
+    def setup_message(self) -> str:
+        if self.setup is not None:
+            return self.setup.message
+        if self.plan is not None and not self.plan.achievable:
+            return self.plan.message or "the plan is not achievable"
+        return ""
+
     def as_dict(self) -> dict:
-        return {"planned": self.planned.as_dict(), "histories": [h.as_dict() for h in self.histories],
-                "first_contact_link": self.first_contact_link, "impact_excess_N": self.impact_excess_N}
+        return {"diameter_m": self.diameter_m, "sensors": list(self.sensors), "placement": self.placement,
+                "center_m": None if self.center_m is None else list(self.center_m),
+                "setup": None if self.setup is None else self.setup.as_dict(),
+                "planned": None if self.plan is None else self.plan.as_dict(),
+                "setup_message": self.setup_message, "model_prediction": self.model_prediction,
+                "histories": [h.as_dict() for h in self.histories]}
 
 
 @dataclasses.dataclass(frozen=True)
 class GraspHistories:
-    """Fig. 7: one `GraspRun` per (diameter, set)."""
+    """Fig. 7: one `GraspRun` per (diameter, layout, placement)."""
 
     runs: tuple[GraspRun, ...]
     mu: float
@@ -369,29 +605,26 @@ def _simulated_history(finger: Finger, cylinder: Cylinder, mu: float, tendon_N: 
     return ContactHistory("simulation", np.array(times), np.array(tendon), np.array(forces))
 
 
-def impact(simulation: ContactHistory, quasistatic: ContactHistory) -> tuple[int | None, float | None]:
-    """(first link the simulation touches, its largest force excess over the quasi-static force at the
-    same tension within `IMPACT_WINDOW_s` after the touch); (None, None) when nothing is touched."""
-    if not len(simulation.forces_N) or not len(quasistatic.forces_N):
-        return None, None
-    pressed = np.argwhere(simulation.forces_N > PRESSED_N)
-    if not len(pressed):
-        return None, None
-    first_sample = int(pressed[0, 0])
-    link = int(np.argmax(simulation.forces_N[first_sample])) + 1
-    window = (simulation.axis >= simulation.axis[first_sample]) & \
-        (simulation.axis <= simulation.axis[first_sample] + IMPACT_WINDOW_s)
-    order = np.argsort(quasistatic.tendon_N, kind="stable")
-    static = np.interp(simulation.tendon_N[window], quasistatic.tendon_N[order],
-                       quasistatic.forces_N[order, link - 1])
-    return link, float(np.max(simulation.forces_N[window, link - 1] - static))
+def _closings(finger: Finger, cylinder: Cylinder, tension: QuasistaticParameters, motor: QuasistaticParameters,
+              mu: float, tendon_N: float, simulation: dict) -> tuple[ContactHistory, ...]:
+    force_driven, excursion_m = _quasistatic_history(finger, cylinder, tension, tendon_N, "quasistatic-tension")
+    histories = [force_driven]
+    if not force_driven.error:
+        # The motor reels the tendon in 5 % beyond the force-driven closing's excursion and stalls
+        # at the same final tension: the rest state of a tension ramp, reached excursion-controlled.
+        histories.append(_quasistatic_history(finger, cylinder, motor, 1.05 * excursion_m, "quasistatic-motor")[0])
+    histories.append(_simulated_history(finger, cylinder, mu, tendon_N, **simulation))
+    return tuple(histories)
 
 
-def grasp_histories(finger: Finger, planner: Planner, *, diameters_m: Sequence[float] = FIG7_DIAMETERS_m,
-                    sets=FIG7_SETS, mu: float = RUBBER_PAD_MU, tendon_N: float = GRASP_TENDON_N,
-                    steps: int = 40, ramp_time_s: float = 0.5, hold_s: float = 1.0, time_step_s: float | None = None,
-                    sample_period_s: float = 0.005, progress: bool = True) -> GraspHistories:
-    """Fig. 7: for each diameter and set, the planned placement and the finger closing on it.
+def grasp_histories(finger: Finger, planner: Planner | None, *, diameters_m: Sequence[float] = FIG7_DIAMETERS_m,
+                    sets=FIG7_SETS, planned_sets=(RECOMMENDED_SET,), mu: float = RUBBER_PAD_MU,
+                    tendon_N: float = GRASP_TENDON_N, steps: int = 40, ramp_time_s: float = 0.5, hold_s: float = 1.0,
+                    time_step_s: float | None = None, sample_period_s: float = 0.005,
+                    progress: bool = True) -> GraspHistories:
+    """Fig. 7: for each diameter and sensor layout, the article's set-up (`sensor_setup`) and, for the
+    layouts of ``planned_sets``, the ``planner``'s placement (None: no planned runs); the finger closing
+    on each.
 
     The simulation ramps the tendon over ``ramp_time_s`` and holds it ``hold_s`` (with friction it
     creeps and never settles exactly: see `drake_hand.physics.simulation`), at ``time_step_s``
@@ -399,32 +632,61 @@ def grasp_histories(finger: Finger, planner: Planner, *, diameters_m: Sequence[f
     """
     _check_article_links(finger)
     diameters = check_diameters(finger, diameters_m, tendon_N)
-    targets = [validate_contacts(finger, target) for target in sets]
+    layouts = [validate_contacts(finger, target) for target in sets]
     tension = QuasistaticParameters(mu=mu, steps=steps, tolerance=None)
-    motor = QuasistaticParameters(mu=mu, steps=steps, tolerance=None, drive="excursion",
-                                  stall_N=tendon_N)
-    tasks = [(diameter, target) for diameter in diameters for target in targets]
+    motor = QuasistaticParameters(mu=mu, steps=steps, tolerance=None, drive="excursion", stall_N=tendon_N)
+    simulation = {"ramp_time_s": ramp_time_s, "hold_s": hold_s, "time_step_s": time_step_s,
+                  "sample_period_s": sample_period_s}
+    tasks = [(diameter, layout, "geometric") for diameter in diameters for layout in layouts]
+    if planner is not None:
+        tasks += [(diameter, layout, "planned") for diameter in diameters for layout in layouts
+                  if tuple(layout) in {tuple(s) for s in planned_sets}]
     runs = []
-    for diameter, target in track(tasks, total=len(tasks), description="Fig. 7 grasps", unit="grasp",
-                                  enabled=progress):
-        planned = planner(finger, diameter, tuple(target), tendon_N)
-        if planned.center_m is None:
-            runs.append(GraspRun(planned, (), None, None))
-            continue
-        cylinder = Cylinder(diameter, planned.center_m)
-        force_driven, excursion_m = _quasistatic_history(finger, cylinder, tension, tendon_N, "quasistatic-tension")
-        histories = [force_driven]
-        if not force_driven.error:
-            # The motor reels the tendon in 5 % beyond the force-driven closing's excursion and stalls
-            # at the same final tension: the rest state of a tension ramp, reached excursion-controlled.
-            histories.append(_quasistatic_history(finger, cylinder, motor, 1.05 * excursion_m,
-                                                  "quasistatic-motor")[0])
-        simulated = _simulated_history(finger, cylinder, mu, tendon_N, ramp_time_s=ramp_time_s, hold_s=hold_s,
-                                       time_step_s=time_step_s, sample_period_s=sample_period_s)
-        histories.append(simulated)
-        link, excess = impact(simulated, force_driven)
-        runs.append(GraspRun(planned, tuple(histories), link, excess))
+    for diameter, layout, placement in track(tasks, total=len(tasks), description="Fig. 7 grasps", unit="grasp",
+                                             enabled=progress):
+        setup, plan, prediction = None, None, {}
+        if placement == "geometric":
+            setup = sensor_setup(finger, diameter, layout)
+            center = setup.center_m
+            prediction = setup_prediction(finger, setup, tendon_N)
+        else:
+            plan = planner(finger, diameter, tuple(layout), tendon_N)
+            center = plan.center_m if plan.achievable else None
+        histories = () if center is None else _closings(finger, Cylinder(diameter, center), tension, motor, mu,
+                                                        tendon_N, simulation)
+        runs.append(GraspRun(float(diameter), tuple(layout), placement, center, setup, plan, prediction, histories))
     return GraspHistories(tuple(runs), float(mu), float(tendon_N))
+
+
+# -- Sec. 4.2: the regions of the claims ---------------------------------------------------------------
+
+
+def claim_regions(finger: Finger, resolution: int = 201, *, tensions=SEC42_TENSIONS_N) -> list[dict]:
+    """Every (plane, tension, reduction, set) region at ``resolution`` and at ``(resolution + 1) // 2``
+    (every other node: the grid-convergence check of the claims), as `Region.as_dict` rows with their
+    ``resolution`` and ``cell_area``. The positions plane sits at one posture for both tensions, the
+    `enveloping_posture` of the largest tension (where the ranking is read)."""
+    if isinstance(resolution, bool) or not isinstance(resolution, int) or resolution < 5:
+        raise InputError(f"the claims' region grid needs at least 5 points per axis, got {resolution!r}")
+    posture = enveloping_posture(finger, max(tensions))
+    rows = []
+    for points in (resolution, (resolution + 1) // 2):
+        for plane in (pip_dip_plane(finger, points), positions_plane(finger, posture, points)):
+            for tendon in tensions:
+                for reduction in REDUCTIONS:
+                    for contacts in one_contact_per_phalanx(finger):
+                        row = region(finger, contacts, tendon, reduction, plane).as_dict()
+                        rows.append({**row, "resolution": points, "cell_area": plane.cell_area})
+    return rows
+
+
+def finger_facts(finger: Finger) -> dict:
+    """The finger's parameters the claims read (JSON)."""
+    return {"link_lengths_m": finger.link_lengths_m.tolist(), "pulley_radii_m": finger.pulley_radii_m.tolist(),
+            "stiffness_Nm_per_rad": finger.stiffness_Nm_per_rad.tolist(),
+            "spring_reference_rad": finger.spring_reference_rad.tolist(), "elastic": [bool(e) for e in finger.elastic],
+            "contact_surface_offset_m": finger.contact_surface_offset_m.tolist(),
+            "phalanges": {name: list(links) for name, links in finger.phalanges.items()}}
 
 
 # -- Fig. 8: random against planned placements ----------------------------------------------------------
@@ -534,299 +796,14 @@ def random_vs_planned(finger: Finger, planned: Sequence[PlannedPlacement], *, co
 
 
 def planned_for_fig8(runs: Sequence[GraspRun]) -> list[PlannedPlacement]:
-    """Per diameter, the plan Fig. 8 compares with: the recommended set's when achievable, else the first
-    achievable set's, else the recommended set's best placement found."""
+    """Per diameter, the plan Fig. 8 compares with: the planned run of the recommended set, else the first
+    planned run (achievable or not: its best placement found)."""
     by_diameter: dict[float, list[PlannedPlacement]] = {}
     for run in runs:
-        by_diameter.setdefault(run.planned.diameter_m, []).append(run.planned)
+        if run.plan is not None:
+            by_diameter.setdefault(run.diameter_m, []).append(run.plan)
     chosen = []
     for plans in by_diameter.values():
         recommended = [p for p in plans if p.target == RECOMMENDED_SET]
-        achievable = [p for p in plans if p.achievable]
-        chosen.append((recommended if recommended and recommended[0].achievable else achievable or recommended
-                       or plans)[0])
+        chosen.append((recommended or plans)[0])
     return chosen
-
-
-# -- the claims table -------------------------------------------------------------------------------------
-
-
-@dataclasses.dataclass(frozen=True)
-class Claim:
-    """One claim of the article, in our words, with the verdict our data gives and the number that decided it."""
-
-    id: str
-    section: str
-    claim: str
-    model: str
-    verdict: str
-    evidence: str
-
-    def __post_init__(self) -> None:
-        if self.verdict not in VERDICTS:
-            raise ValueError(f"verdict must be one of {VERDICTS}, got {self.verdict!r}")
-
-    def as_dict(self) -> dict:
-        return dataclasses.asdict(self)
-
-
-def _verdict(holds: bool) -> str:
-    return "supported" if holds else "contradicted"
-
-
-def _pin_forces_at_final(fig5: dict) -> dict[int, float]:
-    return {curve["link"]: curve["force_N"][-1] for curve in fig5["curves"]}
-
-
-def _pair_scale_N(link: int) -> float:
-    """The article's mean model-experiment error of the pair holding ``link`` (the largest for others)."""
-    for pair, error in SEC51_MEAN_ABS_ERROR_N.items():
-        if link in pair:
-            return error
-    return max(SEC51_MEAN_ABS_ERROR_N.values())
-
-
-def _sec41_claims(fig5: dict) -> list[tuple[str, str, str, str, str]]:
-    claims = []
-    final = _pin_forces_at_final(fig5)
-    given = {link: force for link, force in SEC41_FORCES_N.items() if force is not None and link in final}
-    deviations = {link: final[link] - force for link, force in given.items()}
-    worst = max(deviations, key=lambda link: abs(deviations[link]) / _pair_scale_N(link))
-    within = all(abs(d) <= _pair_scale_N(link) for link, d in deviations.items())
-    claims.append(("sec41-force-values", "4.1",
-                   "single-contact forces at 5 N after contact at 3.5 N equal the article's values within its "
-                   "Sec. 5.1 model-experiment error of the link's pair",
-                   _verdict(within),
-                   f"worst: link {worst} {final[worst]:.3f} N vs {given[worst]:.2f} N (|diff| "
-                   f"{abs(deviations[worst]):.3f} N, scale {_pair_scale_N(worst):.2f} N); "
-                   + ", ".join(f"f{link} = {final[link]:.3f}" for link in sorted(given))))
-    curves = {curve["link"]: curve for curve in fig5["curves"]}
-    differences = {}
-    for a, b in (tuple(pair) for pair in fig5["pairs"]):
-        tendon = np.array(curves[a]["tendon_N"])
-        grid = np.linspace(fig5["tendon_onset_N"], fig5["tendon_final_N"], 21)
-        fa = np.interp(grid, tendon, curves[a]["force_N"])
-        fb = np.interp(grid, np.array(curves[b]["tendon_N"]), curves[b]["force_N"])
-        differences[(a, b)] = float(np.mean(np.abs(fa - fb)))
-    alike = all(differences[pair] <= SEC51_MEAN_ABS_ERROR_N.get(pair, _pair_scale_N(pair[0])) for pair in differences)
-    claims.append(("sec41-pairs-alike", "4.1",
-                   "the force on links 1 and 5, on 2 and 3, and on 4 and 6 changes alike with the tendon "
-                   "(mean difference within the article's error of that pair)",
-                   _verdict(alike),
-                   "; ".join(f"links {a},{b}: mean |f{a} - f{b}| = {d:.3f} N (scale "
-                             f"{SEC51_MEAN_ABS_ERROR_N.get((a, b), 0.0):.2f} N)" for (a, b), d in differences.items())))
-    others = {link: force for link, force in final.items() if link not in (2, 3)}
-    if 2 in final and 3 in final and others:
-        best_other = max(others, key=others.get)
-        claims.append(("sec41-links23-best", "4.1",
-                       "a single contact on link 2 or 3 receives more force per tendon force than one on any "
-                       "other link",
-                       _verdict(min(final[2], final[3]) > others[best_other]),
-                       f"f2 = {final[2]:.3f} N, f3 = {final[3]:.3f} N; largest other: f{best_other} = "
-                       f"{others[best_other]:.3f} N at {fig5['tendon_final_N']:g} N"))
-    errors = fig5["mean_abs_error_N"]
-    rows = {tuple(int(v) for v in key.split(",")): values["contact"] for key, values in errors.items()}
-    worst_pair = max(rows, key=lambda pair: max(rows[pair].values()) / SEC51_MEAN_ABS_ERROR_N.get(pair, 1.0))
-    agree = all(max(values.values()) <= SEC51_MEAN_ABS_ERROR_N.get(pair, 0.0) for pair, values in rows.items())
-    claims.append(("sec51-model-error", "5.1",
-                   "the article's single-contact model (locked onset configuration, contact rule) predicts the "
-                   "pin force along the ramp within the article's mean model-experiment error of each pair",
-                   _verdict(agree),
-                   "; ".join(f"links {a},{b}: " + ", ".join(f"{float(v):.3f}" for v in rows[(a, b)].values())
-                             + f" N (article {SEC51_MEAN_ABS_ERROR_N.get((a, b), 0.0):.2f} N)" for a, b in rows)
-                   + f"; worst pair {contact_label(worst_pair)}"))
-    return claims
-
-
-def _areas(regions: list[dict], plane: str, reduction: str, tendon_N: float) -> dict[tuple, float]:
-    return {tuple(r["contacts"]): r["stable_area"] for r in regions
-            if r["plane"] == plane and r["reduction"] == reduction and math.isclose(r["tendon_N"], tendon_N)}
-
-
-def _sec42_claims(regions: list[dict]) -> list[tuple[str, str, str, str, str]]:
-    claims = []
-    low, high = 4.0, 5.0
-    combos = sorted({(r["plane"], r["reduction"]) for r in regions})
-    article_rank = {tuple(s): rank for s, rank in SEC42_RANKING}
-    for plane, reduction in combos:
-        tag = f"{reduction}, {plane} plane"
-        a_low, a_high = _areas(regions, plane, reduction, low), _areas(regions, plane, reduction, high)
-        if not a_high:
-            continue
-        units = next(r["area_units"] for r in regions if r["plane"] == plane)
-        if a_low:
-            smaller = [s for s in a_high if s in a_low and a_high[s] < a_low[s]]
-            claims.append((f"sec42-larger-tension/{reduction}/{plane}", "4.2",
-                           f"every three-contact set has a stable region at 5 N at least as large as at 4 N ({tag})",
-                           _verdict(not smaller),
-                           f"{len(a_high) - len(smaller)}/{len(a_high)} sets not smaller at 5 N"
-                           + (f"; smaller: {', '.join(contact_label(s) for s in smaller)}" if smaller else "")))
-        pairs = [(s, t) for s in article_rank for t in article_rank if article_rank[s] < article_rank[t]
-                 and s in a_high and t in a_high]
-        concordant = sum(a_high[s] > a_high[t] for s, t in pairs)
-        order = " > ".join(f"{contact_label(s)} {a_high[s]:.3g}" for s in sorted(a_high, key=lambda s: -a_high[s]))
-        claims.append((f"sec42-ranking/{reduction}/{plane}", "4.2",
-                       f"the 8 sets rank by stable area as the article orders them, at least "
-                       f"{RANKING_CONCORDANCE:.0%} of its strictly ordered pairs alike ({tag}, 5 N)",
-                       _verdict(bool(pairs) and concordant >= RANKING_CONCORDANCE * len(pairs)),
-                       f"{concordant}/{len(pairs)} pairs alike; ours ({units}): {order}"))
-        with_one = [s for s in a_high if 1 in s]
-        without = [s for s in a_high if 1 not in s]
-        if with_one and without:
-            mean_one = float(np.mean([a_high[s] for s in with_one]))
-            mean_other = float(np.mean([a_high[s] for s in without]))
-            claims.append((f"sec42-avoid-link1/{reduction}/{plane}", "4.2",
-                           f"sets with a contact on link 1 have smaller stable regions than the others ({tag}, 5 N)",
-                           _verdict(mean_one < mean_other),
-                           f"mean area with link 1 {mean_one:.3g} {units}, without {mean_other:.3g} {units}"))
-        if RECOMMENDED_SET in a_high:
-            best = max(a_high.values())
-            tied = [s for s in a_high if s != RECOMMENDED_SET and math.isclose(a_high[s], best, rel_tol=1e-9)]
-            first = math.isclose(a_high[RECOMMENDED_SET], best, rel_tol=1e-9)
-            leader = max(a_high, key=a_high.get)
-            claims.append((f"sec42-best-set/{reduction}/{plane}", "4.2",
-                           f"{{2,6,7}} has the largest stable region of the 8 sets ({tag}, 5 N)",
-                           _verdict(first),
-                           f"{{2,6,7}} {a_high[RECOMMENDED_SET]:.3g} {units}, largest "
-                           f"{contact_label(leader)} {best:.3g} {units}"
-                           + (f"; tied with {', '.join(contact_label(s) for s in tied)}" if first and tied else "")))
-    return claims
-
-
-def _pressed_after_all(forces: np.ndarray, links: Sequence[int]) -> tuple[bool, float]:
-    """Whether, once every link of ``links`` is pressed, all stay pressed to the end; and the smallest force then."""
-    columns = forces[:, [link - 1 for link in links]]
-    together = np.flatnonzero(np.all(columns > PRESSED_N, axis=1))
-    if not len(together):
-        return False, float(np.max(np.min(columns, axis=1))) if len(columns) else 0.0
-    after = columns[together[0]:]
-    return bool(np.all(after > PRESSED_N)), float(np.min(after))
-
-
-def _sec52_claims(fig7: dict) -> list[tuple[str, str, str, str, str]]:
-    claims = []
-    runs = fig7["runs"]
-    sources = ("quasistatic-tension", "quasistatic-motor", "simulation")
-
-    def runs_for(target):
-        return [run for run in runs if tuple(run["planned"]["target"]) == tuple(target)]
-
-    def unreachable(chosen):
-        return "; ".join(f"{1e3 * run['planned']['diameter_m']:.0f} mm: {run['planned']['message'] or 'not achievable'}"
-                         for run in chosen if not run["planned"]["achievable"])
-
-    def history(run, source):
-        found = [h for h in run["histories"] if h["source"] == source and not h["error"] and h["forces_N"]]
-        return np.array(found[0]["forces_N"]) if found else None
-
-    for source in sources:
-        chosen = runs_for((1, 6, 7))
-        testable = [(run, history(run, source)) for run in chosen if run["planned"]["achievable"]]
-        testable = [(run, forces) for run, forces in testable if forces is not None]
-        text = f"with the placement planned for {{1,6,7}}, link 6 carries no force throughout the closing ({source})"
-        if not testable:
-            reason = unreachable(chosen) or "no closing finished"
-            claims.append((f"sec52-167-link6-unloaded/{source}", "5.2", text, "untestable",
-                           reason if chosen else "no {1,6,7} runs"))
-        else:
-            peaks = {run["planned"]["diameter_m"]: float(np.max(forces[:, 5])) for run, forces in testable}
-            claims.append((f"sec52-167-link6-unloaded/{source}", "5.2", text,
-                           _verdict(all(p <= PRESSED_N for p in peaks.values())),
-                           ", ".join(f"{1e3 * d:.0f} mm: max f6 {p:.3f} N" for d, p in peaks.items())))
-        at84 = [run for run in chosen if math.isclose(run["planned"]["diameter_m"], SEC52_DIAMETER_m)]
-        text = (f"with the placement planned for {{1,6,7}} on a {1e3 * SEC52_DIAMETER_m:.0f} mm cylinder, link 1 "
-                f"touches and then loses contact as the finger closes ({source})")
-        forces = history(at84[0], source) if at84 and at84[0]["planned"]["achievable"] else None
-        if forces is None:
-            reason = ("84 mm not among the diameters" if not at84 else
-                      unreachable(at84) or "the closing did not finish")
-            claims.append((f"sec52-167-84mm-link1-lost/{source}", "5.2", text, "untestable", reason))
-        else:
-            touched, final = float(np.max(forces[:, 0])), float(forces[-1, 0])
-            claims.append((f"sec52-167-84mm-link1-lost/{source}", "5.2", text,
-                           _verdict(touched > PRESSED_N and final <= PRESSED_N),
-                           f"max f1 {touched:.3f} N, final f1 {final:.3f} N"))
-        chosen = runs_for(RECOMMENDED_SET)
-        testable = [(run, history(run, source)) for run in chosen if run["planned"]["achievable"]]
-        testable = [(run, forces) for run, forces in testable if forces is not None]
-        text = (f"with the placement planned for {{2,6,7}}, links 2, 6 and 7 all stay pressed from the moment "
-                f"all three touch to the end ({source})")
-        if not testable:
-            reason = unreachable(chosen) or "no closing finished"
-            claims.append((f"sec52-267-all-pressed/{source}", "5.2", text, "untestable",
-                           reason if chosen else "no {2,6,7} runs"))
-        else:
-            checks = {run["planned"]["diameter_m"]: _pressed_after_all(forces, RECOMMENDED_SET)
-                      for run, forces in testable}
-            claims.append((f"sec52-267-all-pressed/{source}", "5.2", text,
-                           _verdict(all(held for held, _ in checks.values())),
-                           ", ".join(f"{1e3 * d:.0f} mm: {'held' if held else 'not held'}, smallest {m:.3f} N"
-                                     for d, (held, m) in checks.items())))
-    link1_first = [run for run in runs if run["first_contact_link"] == 1 and run["impact_excess_N"] is not None]
-    text = ("a first contact on link 1 comes with an impact: the simulated force overshoots the quasi-static one "
-            f"by more than {IMPACT_EXCESS_FRACTION:.0%} of its final value within {IMPACT_WINDOW_s:g} s")
-    if not link1_first:
-        claims.append(("sec52-link1-impact", "5.2", text, "untestable",
-                       "in no simulated closing is link 1 the first link touched"))
-    else:
-        ratios = []
-        for run in link1_first:
-            forces = history(run, "quasistatic-tension")
-            final = float(forces[-1, 0]) if forces is not None else 0.0
-            ratios.append((run, run["impact_excess_N"], final))
-        holds = all(final > 0 and excess > IMPACT_EXCESS_FRACTION * final for _, excess, final in ratios)
-        claims.append(("sec52-link1-impact", "5.2", text, _verdict(holds),
-                       ", ".join(f"{1e3 * run['planned']['diameter_m']:.0f} mm "
-                                 f"{contact_label(run['planned']['target'])}: excess {excess:.3f} N of {final:.3f} N"
-                                 for run, excess, final in ratios)))
-    return claims
-
-
-def _sec53_claims(fig8: list[dict]) -> list[tuple[str, str, str, str, str]]:
-    claims = []
-    rows = []
-    for entry in fig8:
-        random_counts = [len(o["contacts"]) for o in entry["random"] if not o["error"]]
-        planned = entry["planned_outcome"]
-        if planned is None or planned["error"] or not random_counts:
-            continue
-        rows.append((entry["diameter_m"], len(planned["contacts"]), float(np.mean(random_counts)),
-                     entry["planned"]["achievable"]))
-    text = "planned placements make more contacts than random ones (for every diameter, more than the random mean)"
-    if not rows:
-        claims.append(("sec53-planned-more-contacts", "5.3", text, "untestable",
-                       "no planned placement, or no random closing finished"))
-    else:
-        claims.append(("sec53-planned-more-contacts", "5.3", text,
-                       _verdict(all(planned > mean for _, planned, mean, _ in rows)),
-                       ", ".join(f"{1e3 * d:.0f} mm: planned {p} vs random mean {m:.2f}"
-                                 + ("" if ok else " (plan not achievable: best found)") for d, p, m, ok in rows)))
-    counts = [len(o["contacts"]) for entry in fig8 for o in entry["random"] if not o["error"]]
-    text = "random placements give a single contact (the median number of contacts is 1)"
-    if not counts:
-        claims.append(("sec53-random-one-contact", "5.3", text, "untestable", "no random closing finished"))
-    else:
-        median = float(np.median(counts))
-        claims.append(("sec53-random-one-contact", "5.3", text, _verdict(median == 1.0),
-                       f"median {median:g} of {len(counts)} random closings; "
-                       + ", ".join(f"{k} contacts: {counts.count(k)}" for k in sorted(set(counts)))))
-    return claims
-
-
-def evaluate_claims(data: dict, model: str) -> list[Claim]:
-    """The claims table from the experiments' data (the JSON of each part, as written).
-
-    ``data`` may hold ``fig5`` (`SensorPinResult.as_dict`), ``regions`` (a list of
-    `Region.as_dict`), ``fig7`` (`GraspHistories.as_dict`) and ``fig8`` (a list of
-    `RandomVsPlanned.as_dict`); a part that is missing makes its claims ``untestable``.
-    """
-    rows: list[tuple[str, str, str, str, str]] = []
-    parts = (("fig5", _sec41_claims, ("sec41-force-values", "4.1")), ("regions", _sec42_claims, ("sec42", "4.2")),
-             ("fig7", _sec52_claims, ("sec52", "5.2")), ("fig8", _sec53_claims, ("sec53", "5.3")))
-    for key, evaluate, (stem, section) in parts:
-        if data.get(key):
-            rows += evaluate(data[key])
-        else:
-            rows.append((f"{stem}-missing", section, f"the claims of Sec. {section}", "untestable",
-                         f"the {key} data was not computed"))
-    return [Claim(id=i, section=s, claim=c, model=model, verdict=v, evidence=e) for i, s, c, v, e in rows]
