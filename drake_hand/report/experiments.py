@@ -167,7 +167,8 @@ def run_experiments(finger: Finger, out_dir: str | os.PathLike, settings: Experi
         for curve in pins.curves for t, f, o, c, e, slid in zip(curve.tendon_N, curve.force_N, curve.other_links_N,
                                                                 curve.closed_form_contact_N, curve.closed_form_elastic_N,
                                                                 curve.sliding)])
-    files["fig5_png"] = plot_sensor_pins(pins, out / f"{prefix}fig5_pins.png")
+    files["fig5_png"] = plot_sensor_pins(dataclasses.replace(pins, curves=tuple(c.for_plot() for c in pins.curves)),
+                                         out / f"{prefix}fig5_pins.png")
     timings["fig5_s"] = time.perf_counter() - started
 
     started = time.perf_counter()
@@ -268,9 +269,9 @@ def experiments_section(report: Report, results: dict, *, level: int = 2, title:
     pins = results["pins"]
     report.table(["link", "pin force at 5 N, every joint free [N]", "article's model [N]",
                   "closed form, proximal joints locked [N]", "pin slid", "MCP balance (T r1 - k1 q1)/lever [N]"],
-                 [[c.link, float(c.force_N[-1]), SEC41_MODEL_FORCES_N.get(c.link), float(c.closed_form_contact_N[-1]),
-                   "yes" if bool(c.sliding.any()) else "no",
-                   c.mcp_torque_Nm / c.mcp_lever_m if c.mcp_lever_m > 0 else None] for c in pins.curves])
+                 [[c.link, f"failed: {c.error}" if c.error else float(c.force_N[-1]), SEC41_MODEL_FORCES_N.get(c.link),
+                   float(c.closed_form_contact_N[-1]), "—" if c.error else ("yes" if bool(c.sliding.any()) else "no"),
+                   c.mcp_balance_N] for c in pins.curves])
     if "fig5_png" in files:
         report.figure(files["fig5_png"], "Pin force against tendon force, per pair of links, with the article's "
                       "single-contact model (closed form at the locked onset configuration) and its Sec. 4.1 values.")

@@ -274,7 +274,7 @@ def _final_forces(fig5: dict, reading: str) -> tuple[dict[int, float], dict[int,
     """The force at the final tension per link in ``reading``, and the links that cannot be read (why)."""
     forces, trouble = {}, {}
     for link, curve in _curves(fig5).items():
-        why = pin_trouble(curve) if reading == "free" else ("the closing failed" if curve.get("error") else "")
+        why = pin_trouble(curve) if reading == "free" else ""
         if why:
             trouble[link] = why
         else:

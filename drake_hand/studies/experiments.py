@@ -210,15 +210,29 @@ class PinCurve:
     closed_form_contact_N: np.ndarray
     closed_form_elastic_N: np.ndarray
     sliding: np.ndarray
-    mcp_torque_Nm: float
-    mcp_lever_m: float
+    mcp_torque_Nm: float | None
+    mcp_lever_m: float | None
     error: str = ""
+
+    @property
+    def mcp_balance_N(self) -> float | None:
+        """Eq. (1)'s force: the MCP's net torque over the lever (None when the closing failed)."""
+        if self.mcp_torque_Nm is None or not self.mcp_lever_m or self.mcp_lever_m <= 0:
+            return None
+        return self.mcp_torque_Nm / self.mcp_lever_m
+
+    def for_plot(self) -> PinCurve:
+        """A copy a plot can draw: a failed closing's force as NaN on the ramp's tensions (never written)."""
+        if not self.error:
+            return self
+        nan = np.full(len(self.tendon_N), np.nan)
+        return dataclasses.replace(self, force_N=nan, other_links_N=nan, sliding=np.zeros(len(self.tendon_N), bool))
 
     def mean_abs_difference_N(self, rule: str, tendon_onset_N: float) -> float:
         """Mean |closing - closed form| over the steps from the onset on."""
         model = self.closed_form_contact_N if rule == "contact" else self.closed_form_elastic_N
         after = self.tendon_N >= tendon_onset_N - 1e-12
-        return float(np.mean(np.abs(self.force_N[after] - model[after]))) if np.any(after) else math.nan
+        return float(np.mean(np.abs(self.force_N[after] - model[after])))
 
     def as_dict(self) -> dict:
         return {"link": self.link, "pin": self.pin.as_dict(), "tendon_N": self.tendon_N.tolist(),
@@ -303,7 +317,7 @@ def sensor_pin_curves(finger: Finger, *, tendon_onset_N: float = SEC41_ONSET_N,
             model = _pin_closed_forms(finger, q_onset, link, tendon, tendon_onset_N)
             empty = np.zeros(0)
             curves.append(PinCurve(link, pin, tendon, empty, empty, model["contact"], model["elastic"],
-                                   np.zeros(0, bool), math.nan, math.nan, error))
+                                   np.zeros(0, bool), None, None, error))
             continue
         # The last program of each ramp value is its quasi-static state.
         last = [index + 1 == len(result.history) or result.history[index + 1].tendon_N != step.tendon_N
