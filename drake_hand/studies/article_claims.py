@@ -320,7 +320,8 @@ def sec41_claims(fig5: dict, model: str) -> list[Claim]:
             if why:
                 items.append(Item(f"link {link}", UNTESTABLE, why))
                 continue
-            ramp = _ramp(curve, reading, fig5)
+            tendon, values = np.asarray(curve["tendon_N"]), np.asarray(curve[READINGS[reading]])
+            ramp = values[tendon >= onset - 1e-9]   # the recorded samples from the onset on
             rise, drop = float(ramp[-1] - ramp[0]), float(np.max(-np.diff(ramp), initial=0.0))
             holds = rise > res and drop <= res
             items.append(Item(f"link {link}", SUPPORTED if holds else CONTRADICTED,
