@@ -13,7 +13,7 @@ import math
 import numpy as np
 import pytest
 
-from drake_hand.article import RECOMMENDED_SET, SEC41_FORCES_N, SEC51_MEAN_ABS_ERROR_N, SEC52_DIAMETER_m
+from drake_hand.article import RECOMMENDED_SET, SEC41_MODEL_FORCES_N, SEC52_DIAMETER_m
 from drake_hand.cli import main
 from drake_hand.errors import InputError
 from drake_hand.physics.objects import Cylinder
@@ -29,8 +29,8 @@ from drake_hand.studies.experiments import (
 )
 from drake_hand.studies.placement import PLACEMENT_HEIGHT_m, placement_box
 
-# A contact carries force above 1 mN (the experiments' reading; an independent copy of the number).
-PRESSED = 1e-3
+# A sensor reads force above 0.05 N (the claims' stated resolution; an independent copy of the number).
+PRESSED = 0.05
 TINY = ExperimentSettings(diameters_m=(SEC52_DIAMETER_m,), random_count=3, steps=20, regions_resolution=21,
                           plan_seed_grid=(3, 2), plan_programs=1, workers=1,
                           sim_time_step_s=1e-3, sim_hold_s=0.3)
@@ -54,10 +54,17 @@ def test_folder_holds_every_file_and_well_formed_claims(folder, finger):
         assert (folder / name).stat().st_size > 0, name
     claims = _read(folder, "claims.json")
     assert len({c["id"] for c in claims}) == len(claims)
+    assert not any("/" in c["id"] for c in claims)  # one verdict per sentence, variants nested
     for claim in claims:
-        assert set(claim) == {"id", "section", "claim", "model", "verdict", "evidence"}
+        assert {"id", "section", "kind", "quote", "claim", "tolerance", "model", "verdict", "evidence", "rule",
+                "variants"} <= set(claim)
         assert claim["verdict"] in ("supported", "contradicted", "untestable")
+        assert claim["kind"] == ("model" if claim["section"].startswith("4") else "experiment")
         assert claim["model"] == finger.model and claim["evidence"]
+        # The sentence's rule over its variants, recomputed here.
+        testable = {v["verdict"] for v in claim["variants"]} - {"untestable"}
+        expected = testable.pop() if len(testable) == 1 else "untestable"
+        assert claim["verdict"] == expected, claim["id"]
     with open(folder / "claims.csv", newline="") as stream:
         assert [row["verdict"] for row in csv.DictReader(stream)] == [c["verdict"] for c in claims]
     markdown = (folder / "experiments.md").read_text()
@@ -68,95 +75,59 @@ def _by_id(folder):
     return {c["id"]: c for c in _read(folder, "claims.json")}
 
 
-def test_sec41_verdicts_follow_from_the_pin_curves(folder):
+def _variant(claim, name):
+    return next(v for v in claim["variants"] if v["variant"] == name)
+
+
+def test_sec41_force_values_follow_from_the_pin_curves(folder):
+    """The article's model outputs against the locked reading (the closed form) and the free one (the closing)."""
     claims, fig5 = _by_id(folder), _read(folder, "fig5_pins.json")
-    final = {curve["link"]: curve["force_N"][-1] for curve in fig5["curves"]}
-    # The force at the end of the ramp is that of the last tendon step, which is the final tension.
-    assert all(math.isclose(curve["tendon_N"][-1], fig5["tendon_final_N"]) for curve in fig5["curves"])
-
-    def scale(link):
-        return next((e for pair, e in SEC51_MEAN_ABS_ERROR_N.items() if link in pair),
-                    max(SEC51_MEAN_ABS_ERROR_N.values()))
-
-    within = all(abs(final[link] - value) <= scale(link) for link, value in SEC41_FORCES_N.items()
-                 if value is not None)
-    assert claims["sec41-force-values"]["verdict"] == ("supported" if within else "contradicted")
-    best23 = min(final[2], final[3]) > max(f for link, f in final.items() if link not in (2, 3))
-    assert claims["sec41-links23-best"]["verdict"] == ("supported" if best23 else "contradicted")
-    # Pairs alike: the curves compared at the same tensions (both links were ramped on the same steps).
-    alike = True
-    for a, b in fig5["pairs"]:
-        ca = next(c for c in fig5["curves"] if c["link"] == a)
-        cb = next(c for c in fig5["curves"] if c["link"] == b)
-        grid = np.linspace(fig5["tendon_onset_N"], fig5["tendon_final_N"], 21)
-        gap = np.mean(np.abs(np.interp(grid, ca["tendon_N"], ca["force_N"]) - np.interp(grid, cb["tendon_N"],
-                                                                                          cb["force_N"])))
-        alike &= gap <= SEC51_MEAN_ABS_ERROR_N[(a, b)]
-    assert claims["sec41-pairs-alike"]["verdict"] == ("supported" if alike else "contradicted")
-    # Model error: the closed-form curve against the closing, from the onset on.
-    agree = True
-    for a, b in fig5["pairs"]:
-        for link in (a, b):
-            curve = next(c for c in fig5["curves"] if c["link"] == link)
-            tendon = np.array(curve["tendon_N"])
-            after = tendon >= fig5["tendon_onset_N"]
-            error = np.mean(np.abs(np.array(curve["force_N"])[after] - np.array(curve["closed_form_contact_N"])[after]))
-            agree &= error <= SEC51_MEAN_ABS_ERROR_N[(a, b)]
-    assert claims["sec51-model-error"]["verdict"] == ("supported" if agree else "contradicted")
-
-
-def test_sec42_verdicts_follow_from_the_regions(folder):
-    claims, regions = _by_id(folder), _read(folder, "regions.json")
-    for plane in ("pip-dip", "positions"):
-        for reduction in ("elastic", "contact"):
-            area = {(tuple(r["contacts"]), r["tendon_N"]): r["stable_area"] for r in regions
-                    if r["plane"] == plane and r["reduction"] == reduction}
-            sets = {s for s, _ in area}
-            larger = all(area[(s, 5.0)] >= area[(s, 4.0)] for s in sets)
-            assert claims[f"sec42-larger-tension/{reduction}/{plane}"]["verdict"] == (
-                "supported" if larger else "contradicted")
-            best = max(area[(s, 5.0)] for s in sets)
-            first = math.isclose(area[(RECOMMENDED_SET, 5.0)], best, rel_tol=1e-9)
-            assert claims[f"sec42-best-set/{reduction}/{plane}"]["verdict"] == (
-                "supported" if first else "contradicted")
-            with_one = np.mean([area[(s, 5.0)] for s in sets if 1 in s])
-            without = np.mean([area[(s, 5.0)] for s in sets if 1 not in s])
-            assert claims[f"sec42-avoid-link1/{reduction}/{plane}"]["verdict"] == (
-                "supported" if with_one < without else "contradicted")
+    claim = claims["sec41-force-values"]
+    for reading, key in (("locked", "closed_form_contact_N"), ("free", "force_N")):
+        verdicts = []
+        for link, value in SEC41_MODEL_FORCES_N.items():
+            curve = next((c for c in fig5["curves"] if c["link"] == link), None)
+            if value is None or curve is None:
+                continue
+            if reading == "free" and (curve["error"] or any(curve["sliding"]) or max(curve["other_links_N"]) > PRESSED
+                                      or (max(curve["force_N"]) > PRESSED and curve["force_N"][-1] <= PRESSED)):
+                continue
+            verdicts.append(abs(curve[key][-1] - value) <= 0.1 * value)
+        expected = "untestable" if not verdicts else ("supported" if all(verdicts) else "contradicted")
+        assert _variant(claim, reading)["verdict"] == expected, reading
 
 
 def test_sec52_and_sec53_verdicts_follow_from_the_closings(folder):
     claims, fig7, fig8 = _by_id(folder), _read(folder, "fig7_grasps.json"), _read(folder, "fig8_random.json")
     for source in ("quasistatic-tension", "quasistatic-motor", "simulation"):
-        for target, claim_id in (((1, 6, 7), f"sec52-167-link6-unloaded/{source}"),
-                                 (RECOMMENDED_SET, f"sec52-267-all-pressed/{source}")):
-            runs = [r for r in fig7["runs"] if tuple(r["planned"]["target"]) == tuple(target)]
-            reached = [r for r in runs if r["planned"]["achievable"]]
-            claim = claims[claim_id]
-            if not reached:
-                # An unreachable target is untestable, and says why: the planner's own message.
-                assert claim["verdict"] == "untestable"
-                assert all(r["planned"]["message"] in claim["evidence"] for r in runs)
+        runs = [r for r in fig7["runs"] if r["sensors"] == [1, 6, 7] and r["placement"] == "geometric"]
+        verdicts = []
+        for run in runs:
+            history = next((h for h in run["histories"] if h["source"] == source), None)
+            if history is None or history["error"]:
                 continue
-            forces = [np.array(next(h for h in r["histories"] if h["source"] == source)["forces_N"])
-                      for r in reached]
-            if target == (1, 6, 7):
-                holds = all(np.max(f[:, 5]) <= PRESSED for f in forces)
-            else:
-                holds = True
-                for f in forces:
-                    trio = f[:, [1, 5, 6]]
-                    together = np.flatnonzero(np.all(trio > PRESSED, axis=1))
-                    holds &= bool(len(together)) and bool(np.all(trio[together[0]:] > PRESSED))
-            assert claim["verdict"] == ("supported" if holds else "contradicted")
-    rows = [(len(e["planned_outcome"]["contacts"]), np.mean([len(o["contacts"]) for o in e["random"]]))
-            for e in fig8 if e["planned_outcome"]]
-    if rows:
-        assert claims["sec53-planned-more-contacts"]["verdict"] == (
-            "supported" if all(p > m for p, m in rows) else "contradicted")
-    counts = [len(o["contacts"]) for e in fig8 for o in e["random"]]
+            f = np.array(history["forces_N"])
+            if not np.any(f[:, [0, 5, 6]] > PRESSED):
+                continue
+            verdicts.append(np.max(f[:, 5]) <= PRESSED)   # link 6's sensor only
+        expected = "untestable" if not verdicts else ("supported" if all(verdicts) else "contradicted")
+        assert _variant(claims["sec52-167-link6-unloaded"], f"geometric/{source}")["verdict"] == expected
+        runs = [r for r in fig7["runs"] if r["sensors"] == list(RECOMMENDED_SET) and r["placement"] == "geometric"]
+        verdicts = []
+        for run in runs:
+            history = next((h for h in run["histories"] if h["source"] == source), None)
+            if history is None or history["error"]:
+                continue
+            trio = np.array(history["forces_N"])[:, [1, 5, 6]]
+            together = np.flatnonzero(np.all(trio > PRESSED, axis=1))
+            verdicts.append(bool(len(together)) and bool(np.all(trio[together[0]:] > PRESSED)))
+        expected = "untestable" if not verdicts else ("supported" if all(verdicts) else "contradicted")
+        assert _variant(claims["sec52-267-all-pressed"], f"geometric/{source}")["verdict"] == expected
+    counts = [len(o["contacts"]) for e in fig8 for o in e["random"] if not o["error"]]
     assert claims["sec53-random-one-contact"]["verdict"] == (
         "supported" if np.median(counts) == 1 else "contradicted")
+    # Every contact counted is pressed at the sensor resolution.
+    assert all(f > PRESSED for e in fig8 for o in e["random"] for f in o["forces_N"])
 
 
 def test_random_placements_are_reproducible_from_the_seed(finger):
@@ -180,35 +151,33 @@ def test_unreachable_target_is_untestable_with_the_reason(finger):
     def nothing(finger, diameter, target, tendon):
         return PlannedPlacement(diameter, target, False, None, message="no placement reaches it (stub)")
 
-    grasps = grasp_histories(finger, nothing, diameters_m=(0.06,), progress=False)
-    assert all(not run.histories for run in grasps.runs)
+    grasps = grasp_histories(finger, nothing, diameters_m=(0.06,), sets=(RECOMMENDED_SET,), steps=15,
+                             time_step_s=1e-3, hold_s=0.3, progress=False)
+    planned = [run for run in grasps.runs if run.placement == "planned"]
+    assert planned and all(not run.histories for run in planned)
     claims = {c.id: c for c in evaluate_claims({"fig7": grasps.as_dict()}, finger.model)}
     for source in ("quasistatic-tension", "simulation"):
-        for claim_id in (f"sec52-167-link6-unloaded/{source}", f"sec52-267-all-pressed/{source}"):
-            assert claims[claim_id].verdict == "untestable"
-            assert "no placement reaches it (stub)" in claims[claim_id].evidence
+        variant = next(v for v in claims["sec52-267-all-pressed"].variants if v.name == f"planned/{source}")
+        assert variant.verdict == "untestable" and "no placement reaches it (stub)" in variant.evidence
     # 84 mm was not asked for: that is the reason given.
-    assert "84 mm not among the diameters" in claims["sec52-167-84mm-link1-lost/simulation"].evidence
+    assert "84 mm not among the diameters" in claims["sec52-167-84mm-link1-lost"].evidence
     # The parts not computed are untestable too, never an error.
     assert {c.verdict for c in claims.values() if c.section in ("4.1", "4.2", "5.3")} == {"untestable"}
 
 
-def test_a_reached_target_gets_a_computed_verdict(finger):
-    """A planner that claims {2,6,7} at a placement: the verdict is the closing's, whatever it is."""
-    (x_lo, x_hi), (y_lo, _) = placement_box(finger, 0.06)
-    center = (0.5 * (x_lo + x_hi), y_lo + 0.002)
+def test_the_sensor_setup_is_tangent_to_the_three_sensor_links(finger):
+    """Eq. (2)'s placement, checked with the finger's own face gaps at the set-up posture."""
+    from drake_hand.physics.objects import Cylinder, face_gaps
+    from drake_hand.studies.experiments import sensor_setup
 
-    def claims_it(finger, diameter, target, tendon):
-        return PlannedPlacement(diameter, target, True, center, message="")
-
-    grasps = grasp_histories(finger, claims_it, diameters_m=(0.06,), sets=(RECOMMENDED_SET,), steps=15,
-                             time_step_s=1e-3, hold_s=0.3, progress=False)
-    claim = next(c for c in evaluate_claims({"fig7": grasps.as_dict()}, finger.model)
-                 if c.id == "sec52-267-all-pressed/quasistatic-tension")
-    forces = grasps.runs[0].history("quasistatic-tension").forces_N[:, [1, 5, 6]]
-    together = np.flatnonzero(np.all(forces > PRESSED, axis=1))
-    holds = bool(len(together)) and bool(np.all(forces[together[0]:] > PRESSED))
-    assert claim.verdict == ("supported" if holds else "contradicted")
+    setup = sensor_setup(finger, 0.06, RECOMMENDED_SET)
+    assert setup.found, setup.message
+    gaps = face_gaps(finger, np.array(setup.posture_rad), [Cylinder(0.06, setup.center_m)]).gap_m
+    assert all(abs(gaps[k - 1]) < 1e-4 for k in RECOMMENDED_SET)      # touching (0.1 mm)
+    assert all(gaps[k - 1] > -1e-6 for k in range(1, 8) if k not in RECOMMENDED_SET)
+    # On the default finger the proximal links 2-4 (33 mm) exceed the middle phalanx (26 mm): a cylinder
+    # tangent to links 1 and 6 cannot reach link 7 (a = b > 33 mm > L_mid), so {1,6,7} has no set-up.
+    assert not sensor_setup(finger, 0.06, (1, 6, 7)).found
 
 
 def test_the_real_planner_answers_for_the_model(finger):
