@@ -117,7 +117,9 @@ def _optimization_section(report: Report, facts: Facts, results: dict, figures_o
         sensitive.append(f"{{sn{k}}} ({{sv{k}}})")
     moved = []
     for k, parameter in enumerate(design["parameters"]):
-        if sensitivity.get(parameter["name"], 0.0) != 0.0:
+        # Listed only when it moved (by more than 0.5 %: the ratio is shown to two decimals).
+        if sensitivity.get(parameter["name"], 0.0) != 0.0 and parameter["before"] > 0 and \
+                abs(parameter["after"] / parameter["before"] - 1.0) > 0.005:
             parts |= {f"pn{k}": facts.quote(at("parameters", k, "name"), ""),
                       f"pr{k}": facts.quote(op("div", at("parameters", k, "after"), at("parameters", k, "before")),
                                             ".2f")}
@@ -126,13 +128,12 @@ def _optimization_section(report: Report, facts: Facts, results: dict, figures_o
             "maximise the stable area of {set} in the pip-dip plane at T = {tendon} N: {before} → {after} {units} "
             "(multi-start: " + ", ".join(starts) + ").")
     if sensitive:
-        text += " Most sensitive at the optimum (area change per +{step} of the parameter): " + ", ".join(
+        text += " Most sensitive at the design found (area change per +{step} of the parameter): " + ", ".join(
             sensitive) + "."
-    text += (" The parameters the area responds to moved: " + ", ".join(moved) + "." if moved else
-             " No parameter changes the area locally.")
-    report.paragraph(text + " Only the ratio r/k of a hinge matters (scaling r and k together changes no sign of "
-                     "T r − k q), and the free-closing angle T r/k moves with it; the optimum depends on the "
-                     "bounds it ran with.", **parts)
+    text += (" Moved, of the parameters the area responds to: " + ", ".join(moved) + "." if moved else
+             " None of the parameters the area responds to moved.")
+    report.paragraph(text + " The design found is where the multi-start local search stopped within the bounds "
+                     "it ran with: where the area still changes with a parameter, it is no optimum.", **parts)
     report.figure(figures_of / "design.png", "Stable region before and after, and the sensitivity")
 
     fit = facts.data["identify.json"]

@@ -148,7 +148,9 @@ def _study_parts(finger: Finger, out: Path, settings: StudySettings, executor: E
     from drake_hand.report.experiments import experiments_section, run_experiments, study_settings
 
     started = time.perf_counter()
-    experiments = run_experiments(finger, out, study_settings(settings.quick_placement, settings.workers),
+    # The claims read the regions on the study's own grid (section 1's areas), and that grid's every other node.
+    grid = settings.resolution
+    experiments = run_experiments(finger, out, study_settings(settings.quick_placement, settings.workers, grid),
                                   progress=progress, prefix="experiments_", standalone_report=False,
                                   executor=executor)
     timings["experiments_s"] = time.perf_counter() - started
@@ -158,7 +160,7 @@ def _study_parts(finger: Finger, out: Path, settings: StudySettings, executor: E
         # verdict for both fingers (files experiments_article_*).
         started = time.perf_counter()
         article = run_experiments(load_finger(ARTICLE_MODEL), out,
-                                  study_settings(settings.quick_placement, settings.workers), progress=progress,
+                                  study_settings(settings.quick_placement, settings.workers, grid), progress=progress,
                                   prefix="experiments_article_", standalone_report=False, executor=executor)
         timings["experiments_article_s"] = time.perf_counter() - started
         experiments_section(report, article, facts=facts,
