@@ -104,6 +104,8 @@ SENSOR_MU = 2.0
 # Diameter of the stiff sensor pin (m): small against the links (11-20 mm), as the pins of the
 # reduction check; reduced by `onset_cylinder` where it would touch another link first.
 PIN_DIAMETER_m = 0.006
+# The blunter pin a failed closing is retried with (m): still under the shortest links of a phalanx.
+PIN_RETRY_DIAMETER_m = 0.01
 # A pin "slid" when its contact moved along the link by more than this in total (m): 1 mm moves
 # the lever of a 10-20 mm link by 5-10 %.
 PIN_SLIP_m = 1e-3
@@ -300,17 +302,34 @@ def sensor_pin_curves(finger: Finger, *, tendon_onset_N: float = SEC41_ONSET_N,
     q_onset = finger.free_closing_angles(tendon_onset_N)
     curves = []
     for link in track(links, total=len(links), description="Fig. 5 sensor pins", unit="link", enabled=progress):
-        pin = onset_cylinder(finger, link, tendon_onset_N, pin_diameter_m)
         result, error = None, ""
-        # A sticking pin is a stiff problem for the closing's programs: a ramp that fails is retried
-        # with finer steps before the curve is given up (and its claims made untestable).
-        for attempt in (steps, 2 * steps, steps + steps // 2, 3 * steps):
+        # A sticking pin is a stiff problem for the closing's programs: a ramp that fails is retried with
+        # finer steps, then with a blunter pin (`PIN_RETRY_DIAMETER_m`), before the curve is given up (and
+        # its free-reading claims made untestable); the pin used is recorded with the curve.
+        # A pin the link leaves before the final tension (it rolled off a short link) is retried blunter too,
+        # and the first closing kept if the blunter pin does no better.
+        kept = None
+        for diameter, attempt in [(d, n) for d in (pin_diameter_m, PIN_RETRY_DIAMETER_m)
+                                  for n in (steps, 2 * steps, steps + steps // 2)]:
+            if kept is not None and diameter == pin_diameter_m:
+                continue
+            pin = onset_cylinder(finger, link, tendon_onset_N, diameter)
             try:
                 result = QuasistaticSolver([pin], dataclasses.replace(parameters, steps=attempt),
                                            model=finger.model).close(tendon_final_N)
-                break
             except DrakeHandError as failure:
                 error = str(failure).splitlines()[0]
+                continue
+            pressed = sum(c.normal_force_N for c in result.contacts if c.link == link) > PRESSED_N
+            if pressed or diameter != pin_diameter_m:
+                if not pressed and kept is not None:
+                    pin, result = kept
+                break
+            kept, result = (pin, result), None
+        if result is None and kept is not None:
+            pin, result = kept
+        if result is None:
+            pin = onset_cylinder(finger, link, tendon_onset_N, pin_diameter_m)
         if result is None:
             # The closing failed; the article's model (closed form) is read on the ramp's tensions all the same.
             tendon = np.linspace(0.0, tendon_final_N, steps + 1)
