@@ -29,6 +29,8 @@ from drake_hand.studies.experiments import (
 )
 from drake_hand.studies.placement import PLACEMENT_HEIGHT_m, placement_box
 
+from claims_reference import sentence, variant_verdicts
+
 # A sensor reads force above 0.05 N (the claims' stated resolution; an independent copy of the number).
 PRESSED = 0.05
 TINY = ExperimentSettings(diameters_m=(SEC52_DIAMETER_m,), random_count=3, steps=20, regions_resolution=21,
@@ -73,6 +75,33 @@ def test_folder_holds_every_file_and_well_formed_claims(folder, finger):
 
 def _by_id(folder):
     return {c["id"]: c for c in _read(folder, "claims.json")}
+
+
+def _every_verdict_follows_from_the_files(folder):
+    """Every variant's verdict and every sentence's, recomputed by tests/claims_reference.py (its own
+    reading of the thresholds and rules, not the predicates) from the files the run wrote."""
+    claims = _by_id(folder)
+    data = {"fig5": _read(folder, "fig5_pins.json"), "regions": _read(folder, "regions.json"),
+            "fig7": _read(folder, "fig7_grasps.json"), "fig8": _read(folder, "fig8_random.json"),
+            "finger": _read(folder, "settings.json")["finger"]}
+    expected = variant_verdicts(data)
+    assert set(expected) == set(claims)
+    for claim_id, variants in expected.items():
+        ours = {v["variant"]: v["verdict"] for v in claims[claim_id]["variants"]}
+        assert ours == variants, claim_id
+        assert claims[claim_id]["verdict"] == sentence(list(variants.values())), claim_id
+
+
+def test_every_verdict_follows_from_the_files(folder):
+    _every_verdict_follows_from_the_files(folder)
+
+
+@pytest.mark.slow
+def test_every_verdict_follows_from_the_files_on_the_article_finger(tmp_path):
+    from drake_hand.physics.model import load_finger
+
+    run_experiments(load_finger("package://drake_hand/finger_article.sdf"), tmp_path, TINY, progress=False)
+    _every_verdict_follows_from_the_files(tmp_path)
 
 
 def _variant(claim, name):
