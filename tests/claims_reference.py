@@ -37,7 +37,8 @@ def _strict(a, b, tol):
 
 def _unreadable(curve):
     f = curve["force_N"]
-    return bool(curve["error"] or any(curve["sliding"]) or (curve["other_links_N"] and max(curve["other_links_N"]) > RES)
+    others = curve["other_links_N"]
+    return bool(curve["error"] or any(curve["sliding"]) or (others and max(others) > RES)
                 or (f and max(f) > RES and f[-1] <= RES))
 
 
@@ -61,7 +62,7 @@ def fig5_verdicts(fig5):
         out["sec41-force-values"][reading] = every([S if abs(end[k] - v) <= VALUE_TOL * v else C
                                                     for k, v in ARTICLE_N.items() if k in end])
 
-        def ramp(link):
+        def ramp(link, key=key):
             return np.interp(grid, curves[link]["tendon_N"], curves[link][key])
 
         alike, measured, gaps = [], [], {}
@@ -96,13 +97,13 @@ def region_verdicts(regions, finger):
         fine, coarse = max(grids), min(grids)
         cell = max(c for _, c in grids[coarse].values())
 
-        def area(s, t, g):
+        def area(s, t, g, grids=grids):
             return grids[g][(s, t)][0]
 
-        def err(s, t):
+        def err(s, t, fine=fine, coarse=coarse):
             return abs(area(s, t, fine) - area(s, t, coarse))
 
-        def rel(s, ts, t, tt, g):
+        def rel(s, ts, t, tt, g, fine=fine, cell=cell):
             tol = err(s, ts) + err(t, tt) + cell + 0.01 * max(area(s, ts, fine), area(t, tt, fine))
             return _strict(area(s, ts, g), area(t, tt, g), tol)
 

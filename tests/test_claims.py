@@ -264,7 +264,8 @@ def _outcome(contacts, forces):
 
 
 def test_sec53_counts_and_margins():
-    fig8 = [{"diameter_m": 0.06, "planned": {"achievable": True}, "planned_outcome": _outcome((2, 6, 7), (0.5, 0.4, 0.6)),
+    fig8 = [{"diameter_m": 0.06, "planned": {"achievable": True},
+             "planned_outcome": _outcome((2, 6, 7), (0.5, 0.4, 0.6)),
              "random": [_outcome((2,), (0.2,)), _outcome((7,), (0.3,)), _outcome((2, 7), (0.6, 0.7))]}]
     claims = _by_id({"fig8": fig8})
     assert claims["sec53-planned-more-contacts"].verdict == "supported"

@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 import pytest
+from claims_reference import sentence, variant_verdicts
 
 from drake_hand.article import RECOMMENDED_SET, SEC41_MODEL_FORCES_N, SEC52_DIAMETER_m
 from drake_hand.cli import main
@@ -28,8 +29,6 @@ from drake_hand.studies.experiments import (
     random_vs_planned,
 )
 from drake_hand.studies.placement import PLACEMENT_HEIGHT_m, placement_box
-
-from claims_reference import sentence, variant_verdicts
 
 # A sensor reads force above 0.05 N (the claims' stated resolution; an independent copy of the number).
 PRESSED = 0.05

@@ -29,13 +29,19 @@ import os
 import time
 from pathlib import Path
 
-from drake_hand.article import SEC41_MODEL_FORCES_N, SEC41_ONSET_N, SEC52_DIAMETER_m
+from drake_hand.article import (
+    RECOMMENDED_SET,
+    SEC41_MODEL_FORCES_N,
+    SEC41_ONSET_N,
+    SEC52_SENSOR_RANGE_N,
+    SEC52_DIAMETER_m,
+)
 from drake_hand.output import contact_label, write_csv_atomic, write_json_atomic, write_text_atomic
 from drake_hand.physics.model import Finger
 from drake_hand.report.claims import Facts, Text, const, op, ref
 from drake_hand.report.document import Badge, Folded, Report
-from drake_hand.studies.executor import Executor, open_executor
 from drake_hand.studies.article_claims import SENTENCE_RULE, VERDICTS
+from drake_hand.studies.executor import Executor, open_executor
 from drake_hand.studies.experiments import (
     FIG7_SETS,
     GRASP_TENDON_N,
@@ -43,10 +49,10 @@ from drake_hand.studies.experiments import (
     RUBBER_PAD_MU,
     SENSOR_MU,
     FIG7_DIAMETERS_m,
+    GraspHistories,
     PIN_DIAMETER_m,
     PlannedPlacement,
     Planner,
-    GraspHistories,
     check_diameters,
     claim_regions,
     evaluate_claims,
@@ -104,7 +110,8 @@ class ExperimentSettings:
         return cls(**{**values, **overrides})
 
 
-def study_settings(quick: bool, workers: int | None = None, regions_resolution: int | None = None) -> ExperimentSettings:
+def study_settings(quick: bool, workers: int | None = None,
+                   regions_resolution: int | None = None) -> ExperimentSettings:
     """The experiments' sizes inside `drake-hand study`: the full set, or (quick) the article's
     84 mm cylinder alone with 4 random placements, so that the quick study stays short; the region grid
     is the study's own (``regions_resolution``) when given, so that the claims read the areas the
@@ -156,7 +163,8 @@ def run_experiments(finger: Finger, out_dir: str | os.PathLike, settings: Experi
     files["settings_json"] = write_json_atomic(out / f"{prefix}settings.json", {
         "model": finger.model or "synthetic", "settings": _settings_dict(settings), "pin_diameter_m": PIN_DIAMETER_m,
         "sensor_mu": SENSOR_MU, "tendon_onset_N": SEC41_ONSET_N, "tendon_N": GRASP_TENDON_N, "pressed_N": PRESSED_N,
-        "finger": finger_facts(finger), "rule": SENTENCE_RULE})
+        "finger": finger_facts(finger), "rule": SENTENCE_RULE, "sensor_range_N": list(SEC52_SENSOR_RANGE_N),
+        "planned_sets": [list(RECOMMENDED_SET)]})
 
     started = time.perf_counter()
     pins = sensor_pin_curves(finger, steps=max(settings.steps, 30), progress=False)
@@ -164,9 +172,9 @@ def run_experiments(finger: Finger, out_dir: str | os.PathLike, settings: Experi
     files["fig5_csv"] = write_csv_atomic(out / f"{prefix}fig5_pins.csv", [
         {"link": curve.link, "tendon_N": t, "force_N": f, "other_links_N": o, "closed_form_contact_N": c,
          "closed_form_elastic_N": e, "sliding": slid}
-        for curve in pins.curves for t, f, o, c, e, slid in zip(curve.tendon_N, curve.force_N, curve.other_links_N,
-                                                                curve.closed_form_contact_N, curve.closed_form_elastic_N,
-                                                                curve.sliding)])
+        for curve in pins.curves
+        for t, f, o, c, e, slid in zip(curve.tendon_N, curve.force_N, curve.other_links_N, curve.closed_form_contact_N,
+                                       curve.closed_form_elastic_N, curve.sliding)])
     files["fig5_png"] = plot_sensor_pins(dataclasses.replace(pins, curves=tuple(c.for_plot() for c in pins.curves)),
                                          out / f"{prefix}fig5_pins.png")
     timings["fig5_s"] = time.perf_counter() - started
@@ -388,12 +396,13 @@ def _method_paragraph(report: Report, results: dict, facts: Facts | None) -> Non
         "Fig. 7: sensors on "
         + ", ".join("{" + name + "}" for name in sets)
         + "; cylinders of {diameters} m placed where the finger's geometry (proximal joints straight) is tangent to "
-        "the three sensor links, as the article placed its sensors, and for {{2,6,7}} also where `plan` finds the "
+        "the three sensor links, as the article placed its sensors, and for {planned} also where `plan` finds the "
         "closing reaches it with the same friction; the finger closes with rubber-pad friction μ = {mu} (an "
         "assumption: the article gives none), force-driven, motor-driven (stall at {final} N) and in the SAP "
         "simulation, and the sensors read the forces on their own links. Fig. 8: {random} random placements per "
         "diameter (seed {seed}) against the planned one, all closed alike. A sensor reads force above {pressed} N, "
-        "the resolution we assume of the article's 0-10 N film sensors. Each sentence of the article has one "
+        "the resolution we assume of the article's film sensors ({range_low}-{range_high} N). Each sentence of the "
+        "article has one "
         "verdict, from its variants by one rule ({rule}): of the {total} sentences, {supported} are supported, "
         "{contradicted} contradicted and {untestable} untestable, each computed from the data files beside this "
         "report ({claims_file}).",
@@ -402,6 +411,8 @@ def _method_paragraph(report: Report, results: dict, facts: Facts | None) -> Non
         diameters=facts.quote(op("join", ref(names["settings"], "settings", "diameters_m"), const(", ")), "s"),
         mu=setting("settings", "mu"), random=setting("settings", "random_count", fmt="d"),
         seed=setting("settings", "seed", fmt="d"), pressed=setting("pressed_N"), rule=setting("rule", fmt="s"),
+        planned=setting("planned_sets", 0, fmt="label"), range_low=setting("sensor_range_N", 0, fmt="g"),
+        range_high=setting("sensor_range_N", 1, fmt="g"),
         total=facts.quote(op("len", ref(names["claims"])), "d"), supported=verdicts("supported"),
         contradicted=verdicts("contradicted"), untestable=verdicts("untestable"),
         claims_file=Text(f"`{names['claims']}`"), **sets)

@@ -56,13 +56,12 @@ from drake_hand.article import (
     SEC41_MODEL_FORCES_N,
     SEC41_ONSET_N,
     SEC41_ORDER,
-    SEC41_PAIRS,
     SEC42_AVOID_SETS,
     SEC42_RANKING,
     SEC42_TENSIONS_N,
     SEC51_PAIR_DISCREPANCY_N,
-    SEC52_DIAMETER_m,
     SEC52_SENSOR_RANGE_N,
+    SEC52_DIAMETER_m,
 )
 from drake_hand.output import contact_label
 
@@ -351,7 +350,8 @@ def sec41_claims(fig5: dict, model: str) -> list[Claim]:
         variants.append(every_item(reading, items))
     claims.append(_claim(
         "sec41-force-values", "4.1", "model",
-        f"when T increases to {SEC41_FINAL_N:g} N (contact at {SEC41_ONSET_N:g} N), f1 = f5 = 0.94 N, f4 = f6 = 1.78 N, "
+        f"when T increases to {SEC41_FINAL_N:g} N (contact at {SEC41_ONSET_N:g} N), f1 = f5 = 0.94 N, "
+        "f4 = f6 = 1.78 N, "
         "f7 = 0.68 N",
         "the single-contact forces at 5 N equal the article's model outputs (its closed form, not measurements)",
         f"within {FORCE_VALUE_REL_TOL:.0%} of each value", model, variants))
@@ -361,7 +361,8 @@ def sec41_claims(fig5: dict, model: str) -> list[Claim]:
     for reading in READINGS:
         items = []
         for a, b in (tuple(pair) for pair in fig5["pairs"]):
-            why = "; ".join(pin_trouble(curves[link]) for link in (a, b) if reading == "free" and pin_trouble(curves[link]))
+            why = "; ".join(pin_trouble(curves[link]) for link in (a, b)
+                            if reading == "free" and pin_trouble(curves[link]))
             if why:
                 items.append(Item(f"{a},{b}", UNTESTABLE, why))
                 continue
@@ -412,7 +413,8 @@ def sec41_claims(fig5: dict, model: str) -> list[Claim]:
     for reading in READINGS:
         items, differences[reading] = [], {}
         for a, b in (tuple(pair) for pair in fig5["pairs"]):
-            why = "; ".join(pin_trouble(curves[link]) for link in (a, b) if reading == "free" and pin_trouble(curves[link]))
+            why = "; ".join(pin_trouble(curves[link]) for link in (a, b)
+                            if reading == "free" and pin_trouble(curves[link]))
             if why:
                 items.append(Item(f"{a},{b}", UNTESTABLE, why))
                 continue
@@ -520,7 +522,8 @@ def sec42_claims(regions: list[dict], finger: dict | None, model: str) -> list[C
         out = []
         for plane, reduction in combos:
             if len(table[(plane, reduction)]) < 2:
-                out.append(Variant(f"{reduction}/{plane}", UNTESTABLE, "computed on one grid only: no convergence check"))
+                out.append(Variant(f"{reduction}/{plane}", UNTESTABLE,
+                                   "computed on one grid only: no convergence check"))
                 continue
             areas = _Areas(table[(plane, reduction)])
             name = f"{reduction}/{plane}"
@@ -575,7 +578,8 @@ def sec42_claims(regions: list[dict], finger: dict | None, model: str) -> list[C
         alike = sum(item.verdict == SUPPORTED for item in testable)
         order = " > ".join(f"{contact_label(s)} {areas.area(s, high, grid):.3g}"
                            for s in sorted(sets_of(areas, high), key=lambda s: -areas.area(s, high, grid)))
-        summary = f"{alike}/{len(testable)} testable pairs alike, {len(items) - len(testable)} ties; ours ({unit}): {order}"
+        summary = (f"{alike}/{len(testable)} testable pairs alike, {len(items) - len(testable)} ties; "
+                   f"ours ({unit}): {order}")
         if len(testable) < RANKING_MIN_TESTABLE * len(items) or not testable:
             return Variant("", UNTESTABLE, f"too few testable pairs: {summary}", tuple(items), RANKING_RULE)
         verdict = SUPPORTED if alike >= RANKING_CONCORDANCE * len(testable) else CONTRADICTED
@@ -608,7 +612,8 @@ def sec42_claims(regions: list[dict], finger: dict | None, model: str) -> list[C
             return Variant("", UNTESTABLE, "sets with and without link 1 needed")
         mean = {key: float(np.mean([areas.area(s, high, grid) for s in group]))
                 for key, group in (("with", with_one), ("without", without))}
-        errors = float(np.mean([areas.error(s, high) for s in with_one]) + np.mean([areas.error(s, high) for s in without]))
+        errors = float(np.mean([areas.error(s, high) for s in with_one])
+                       + np.mean([areas.error(s, high) for s in without]))
         tolerance = errors + areas.cell + AREA_REL_TOL * max(mean.values())
         relation = compare(mean["without"], mean["with"], tolerance)
         return Variant("", _relation_verdict(relation, ">"),
@@ -618,7 +623,8 @@ def sec42_claims(regions: list[dict], finger: dict | None, model: str) -> list[C
 
     claims.append(_claim(
         "sec42-avoid-link1", "4.2", "model",
-        "it is advisable to refrain from initiating contact with link 1 when the finger comes into contact with an object",
+        "it is advisable to refrain from initiating contact with link 1 when the finger comes into contact with an "
+        "object",
         f"sets with a contact on link 1 have smaller stable regions, on average, than the others at {high:g} N",
         tol_text, model, by_variant(link1)))
 
@@ -812,7 +818,8 @@ def sec52_claims(fig7: dict, model: str) -> list[Claim]:
     claims.append(_claim(
         "sec52-267-all-pressed", "5.2", "experiment",
         "in cases where contact points were located on links 2, 6, and 7, effective contact points were distributed "
-        "across all three links throughout the process of enveloping various cylindrical objects (f2 > 0, f6 > 0, f7 > 0)",
+        "across all three links throughout the process of enveloping various cylindrical objects "
+        "(f2 > 0, f6 > 0, f7 > 0)",
         "with the {2,6,7} layout (the cylinder where the geometry touches links 2, 6, 7, or planned with friction), "
         "the three sensors all read force from the moment all three do to the end", sensor_words, model,
         by_run(RECOMMENDED_SET, placements, all_pressed)))
@@ -861,7 +868,8 @@ def sec52_claims(fig7: dict, model: str) -> list[Claim]:
         "sec52-model-validated", "5.2", "experiment",
         "the aforementioned experiments convincingly validate the accuracy of the stable contact state analysis",
         "at the set-up posture, the closed form predicts which of the three sensor links carry positive force, and the "
-        "sensors at the end of the closing read force on exactly those", sensor_words + "; the model's sign as computed",
+        "sensors at the end of the closing read force on exactly those",
+        sensor_words + "; the model's sign as computed",
         model, variants))
     return claims
 
@@ -882,7 +890,8 @@ def sec53_claims(fig8: list[dict], model: str) -> list[Claim]:
         else:
             count = len(planned["contacts"])
             items.append(Item(name, SUPPORTED if count >= 2 else CONTRADICTED,
-                              f"planned closing ends with {count} pressed contacts {contact_label(planned['contacts'])}"))
+                              f"planned closing ends with {count} pressed contacts "
+                              f"{contact_label(planned['contacts'])}"))
     claims.append(_claim(
         "sec53-planned-more-contacts", "5.3", "experiment",
         "for the proposed method, the finger has multiple contact points with the object",

@@ -60,14 +60,13 @@ from drake_hand.article import (
     SEC41_ONSET_N,
     SEC41_PAIRS,
     SEC42_TENSIONS_N,
-    SEC52_DIAMETER_m,
     SEC52_SENSOR_SETS,
+    SEC52_DIAMETER_m,
 )
 from drake_hand.errors import DrakeHandError, InputError
 from drake_hand.output import contact_label
 from drake_hand.physics.closed_form import REDUCTIONS, contact_forces, one_contact_per_phalanx, validate_contacts
-from drake_hand.physics.contact import JOINT_ZONE_m
-from drake_hand.physics.contact import forces_by_link
+from drake_hand.physics.contact import JOINT_ZONE_m, forces_by_link
 from drake_hand.physics.model import Finger, check_tendon_N
 from drake_hand.physics.objects import (
     Cylinder,
@@ -79,9 +78,6 @@ from drake_hand.physics.objects import (
 )
 from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSolver
 from drake_hand.physics.simulation import simulate
-from drake_hand.studies.executor import Executor, LocalPool, run_all, worker_cache
-from drake_hand.studies.placement import PLACEMENT_HEIGHT_m, placement_box
-from drake_hand.studies.progress import track
 from drake_hand.studies.article_claims import (  # noqa: F401  (the claims' names, re-exported)
     SENSOR_RESOLUTION_N,
     VERDICTS,
@@ -89,6 +85,9 @@ from drake_hand.studies.article_claims import (  # noqa: F401  (the claims' name
     evaluate_claims,
     link1_spike,
 )
+from drake_hand.studies.executor import Executor, LocalPool, run_all, worker_cache
+from drake_hand.studies.placement import PLACEMENT_HEIGHT_m, placement_box
+from drake_hand.studies.progress import track
 from drake_hand.studies.regions import enveloping_posture, pip_dip_plane, positions_plane, region
 from drake_hand.studies.sweep import onset_cylinder
 
