@@ -287,15 +287,19 @@ def _ramp(curve: dict, reading: str, fig5: dict, points: int = 21) -> np.ndarray
     return np.interp(grid, np.asarray(curve["tendon_N"]), np.asarray(curve[READINGS[reading]]))
 
 
-def _mcp_note(curve: dict, article_N: float, fig5: dict) -> str:
-    """Why the every-joint-free reading cannot reach ``article_N``: the soft MCP hinge balances the pin."""
-    lever, torque = curve.get("mcp_lever_m"), curve.get("mcp_torque_Nm")
+def _mcp_note(curve: dict, article_N: float, fig5: dict, *, at_onset: bool = False) -> str:
+    """Why the every-joint-free reading cannot reach ``article_N``: the soft MCP hinge balances the pin
+    (at the closing's final state, or ``at_onset``: the finger held at the onset posture)."""
+    prefix = "mcp_onset_" if at_onset else "mcp_"
+    lever, torque = curve.get(prefix + "lever_m"), curve.get(prefix + "torque_Nm")
     if not lever or torque is None or lever <= 0:
         return ""
     bound = torque / lever
     rise = fig5["tendon_final_N"] - fig5["tendon_onset_N"]
     needed = article_N * lever / rise
-    text = (f" (with every joint free the MCP hinge balances the pin: (T r1 - k1 q1)/lever = {torque * 1e3:.2f} N·mm / "
+    where = " at the onset posture" if at_onset else ""
+    text = (f" (with every joint free the MCP hinge balances the pin{where}: (T r1 - k1 q1)/lever = "
+            f"{torque * 1e3:.2f} N·mm / "
             f"{lever * 1e3:.1f} mm = {bound:.2f} N; {article_N:.2f} N would need r1 >= {needed * 1e3:.1f} mm, the "
             f"tension rise {rise:g} N over the lever")
     if needed > PLAUSIBLE_PULLEY_RADIUS_m:
@@ -340,7 +344,8 @@ def sec41_claims(fig5: dict, model: str) -> list[Claim]:
         items = []
         for link, article in given.items():
             if link in trouble or link not in forces:
-                items.append(Item(f"f{link}", UNTESTABLE, trouble.get(link, "link not pinned")))
+                note = _mcp_note(curves[link], article, fig5, at_onset=True) if link in curves else ""
+                items.append(Item(f"f{link}", UNTESTABLE, trouble.get(link, "link not pinned") + note))
                 continue
             ours = forces[link]
             holds = abs(ours - article) <= FORCE_VALUE_REL_TOL * article

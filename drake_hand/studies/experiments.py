@@ -200,6 +200,9 @@ class PinCurve:
             total (K,).
         mcp_torque_Nm, mcp_lever_m: the two sides of Eq. (1) at the final tension: the MCP
             hinge's net torque T r_1 - k_1 (q_1 - q0_1) and the normal force's lever about it.
+        mcp_onset_torque_Nm, mcp_onset_lever_m: the same at the final tension with the finger
+            held at the onset posture and the contact at mid-link (what Eq. (1) allows whatever
+            the closing does).
         error: why the closing failed ("" when it did not; the arrays are then empty).
     """
 
@@ -213,6 +216,8 @@ class PinCurve:
     sliding: np.ndarray
     mcp_torque_Nm: float | None
     mcp_lever_m: float | None
+    mcp_onset_torque_Nm: float | None = None
+    mcp_onset_lever_m: float | None = None
     error: str = ""
 
     @property
@@ -241,7 +246,8 @@ class PinCurve:
                 "closed_form_contact_N": self.closed_form_contact_N.tolist(),
                 "closed_form_elastic_N": self.closed_form_elastic_N.tolist(),
                 "sliding": [bool(v) for v in self.sliding], "mcp_torque_Nm": self.mcp_torque_Nm,
-                "mcp_lever_m": self.mcp_lever_m, "error": self.error}
+                "mcp_lever_m": self.mcp_lever_m, "mcp_onset_torque_Nm": self.mcp_onset_torque_Nm,
+                "mcp_onset_lever_m": self.mcp_onset_lever_m, "error": self.error}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -301,6 +307,9 @@ def sensor_pin_curves(finger: Finger, *, tendon_onset_N: float = SEC41_ONSET_N,
     q_onset = finger.free_closing_angles(tendon_onset_N)
     curves = []
     for link in track(links, total=len(links), description="Fig. 5 sensor pins", unit="link", enabled=progress):
+        onset = {"mcp_onset_torque_Nm": float(tendon_final_N * finger.pulley_radii_m[0] - finger.stiffness_Nm_per_rad[0]
+                                              * (q_onset[0] - finger.spring_reference_rad[0])),
+                 "mcp_onset_lever_m": mcp_lever_m(finger, q_onset, link, 0.5 * float(finger.link_lengths_m[link - 1]))}
         result, error = None, ""
         # A sticking pin is a stiff problem for the closing's programs: a ramp that fails is retried with
         # finer steps, then with a blunter pin (`PIN_RETRY_DIAMETER_m`), before the curve is given up (and
@@ -335,7 +344,7 @@ def sensor_pin_curves(finger: Finger, *, tendon_onset_N: float = SEC41_ONSET_N,
             model = _pin_closed_forms(finger, q_onset, link, tendon, tendon_onset_N)
             empty = np.zeros(0)
             curves.append(PinCurve(link, pin, tendon, empty, empty, model["contact"], model["elastic"],
-                                   np.zeros(0, bool), None, None, error))
+                                   np.zeros(0, bool), None, None, error=error, **onset))
             continue
         # The last program of each ramp value is its quasi-static state.
         last = [index + 1 == len(result.history) or result.history[index + 1].tendon_N != step.tendon_N
@@ -356,7 +365,7 @@ def sensor_pin_curves(finger: Finger, *, tendon_onset_N: float = SEC41_ONSET_N,
         torque = float(tendon_final_N * finger.pulley_radii_m[0]
                        - finger.stiffness_Nm_per_rad[0] * (q_final[0] - finger.spring_reference_rad[0]))
         curves.append(PinCurve(link, pin, tendon, forces[:, link - 1], others, model["contact"], model["elastic"],
-                               sliding, torque, mcp_lever_m(finger, q_final, link, along)))
+                               sliding, torque, mcp_lever_m(finger, q_final, link, along), **onset))
     return SensorPinResult(tuple(curves), tuple(tuple(pair) for pair in pairs), float(tendon_onset_N),
                            float(tendon_final_N), float(mu))
 
