@@ -236,7 +236,7 @@ def test_hand_from_the_calibrated_finger_is_that_finger(article_hand, descriptio
         digit = hand.digit(name)
         assert digit.finger_model == ARTICLE_FINGER
         instance = plant.GetModelInstanceByName(digit.instance)
-        for i, joint_name in enumerate(digit.finger.joint_names):
+        for joint_name in digit.finger.joint_names:
             mine = plant.GetJointByName(joint_name, instance)
             theirs = standalone.GetJointByName(joint_name)
             np.testing.assert_array_equal(mine.position_lower_limits(), theirs.position_lower_limits())
