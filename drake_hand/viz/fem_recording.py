@@ -10,23 +10,23 @@ taken while the tendon ramps, at most ``MAX_FRAMES`` of them, evenly spaced.
 
 from __future__ import annotations
 
-import html
 from collections.abc import Sequence
 
 import numpy as np
 from pydrake.geometry import Box, Meshcat, MeshcatAnimation, Rgba
-from pydrake.geometry import Cylinder as CylinderShape
 from pydrake.math import RigidTransform
 
-from drake_hand.errors import InputError
 from drake_hand.fem.mesh import TetMesh
-from drake_hand.viz.recording import start_meshcat
+from drake_hand.physics import shapes
+from drake_hand.viz.meshcat_scene import check_frame_times, draw_shape, start_meshcat, with_overlay
 
 MAX_FRAMES = 120
 FRAMES_PER_SECOND = 8
 SEGMENT_COLOR = Rgba(0.85, 0.55, 0.3, 1.0)
 PART_COLOR = Rgba(0.35, 0.35, 0.4, 1.0)
-CYLINDER_COLOR = Rgba(0.5, 0.7, 0.9, 0.6)
+CYLINDER_COLOR = (0.5, 0.7, 0.9, 0.6)
+FEM_NOTE = ("Orange: the FEM segments (deformed surface); grey: rigid hinge parts and the distal link. "
+            "Open the Animation panel to replay.")
 
 
 def boundary_triangles(mesh: TetMesh) -> np.ndarray:
@@ -42,8 +42,7 @@ def boundary_triangles(mesh: TetMesh) -> np.ndarray:
 def record_fem_closing(snapshots: Sequence[dict], meshes: dict[str, TetMesh], boxes: dict, cylinder, *,
                        title: str, legend: Sequence[str] = (), meshcat: Meshcat | None = None) -> str:
     """The standalone HTML page of ``snapshots`` (see the module docstring)."""
-    if not snapshots:
-        raise InputError("a recording needs at least one frame")
+    check_frame_times(range(len(snapshots)))
     if len(snapshots) > MAX_FRAMES:
         keep = np.unique(np.linspace(0, len(snapshots) - 1, MAX_FRAMES).round().astype(int))
         snapshots = [snapshots[i] for i in keep]
@@ -52,8 +51,7 @@ def record_fem_closing(snapshots: Sequence[dict], meshes: dict[str, TetMesh], bo
     meshcat.SetProperty("/Background", "visible", False)
     # As long as the finger is wide, so that the perspective view does not show the finger inside it.
     width_m = max(size[2] for _, size in boxes.values())
-    meshcat.SetObject("/fem/cylinder", CylinderShape(cylinder.radius_m, width_m), CYLINDER_COLOR)
-    meshcat.SetTransform("/fem/cylinder", RigidTransform([cylinder.center_m[0], cylinder.center_m[1], 0.0]))
+    draw_shape(meshcat, "/fem/cylinder", shapes.from_planar_cylinder(cylinder, length_m=width_m), CYLINDER_COLOR)
     for name, (X_BG, size) in boxes.items():
         meshcat.SetObject(f"/fem/parts/{name}/box", Box(*size), PART_COLOR)
         meshcat.SetTransform(f"/fem/parts/{name}/box", X_BG)
@@ -75,18 +73,4 @@ def record_fem_closing(snapshots: Sequence[dict], meshes: dict[str, TetMesh], bo
                 meshcat.SetTransform(f"/fem/parts/{name}", X_FB)
     meshcat.SetAnimation(animation)
     meshcat.SetCameraPose(camera_in_world=[0.04, 0.035, 0.16], target_in_world=[0.04, 0.035, 0.0])
-    return _with_overlay(meshcat.StaticHtml(), title, legend)
-
-
-def _with_overlay(page: str, title: str, legend: Sequence[str]) -> str:
-    items = "".join(f"<li>{html.escape(line)}</li>" for line in legend)
-    overlay = ('<div id="drake-hand-legend" style="position:absolute;top:8px;left:8px;z-index:10;max-width:40em;'
-               'background:rgba(255,255,255,0.85);padding:6px 10px;font:13px system-ui,sans-serif;border-radius:4px">'
-               f"<b>{html.escape(title)}</b><ul style='margin:4px 0;padding-left:18px'>{items}</ul>"
-               "Orange: the FEM segments (deformed surface); grey: rigid hinge parts and the distal link. "
-               "Open the Animation panel to replay.</div>")
-    position = page.find("<body>")
-    if position < 0:
-        return page + overlay
-    position += len("<body>")
-    return page[:position] + overlay + page[position:]
+    return with_overlay(meshcat.StaticHtml(), title, legend, note=FEM_NOTE)
