@@ -82,13 +82,19 @@ from drake_hand.physics.simulation import (
     SimulatedDigit,
     SimulatedModel,
     SimulationRun,
+    SimulationSettings,
     build_simulation,
     check_positive,
+    resolve_settings,
     scene_object,
     unsettled_reason,
 )
 
 HAND_TIME_STEP_s = 1e-3
+# The hand's defaults (docs/simulation.md): 1 ms, the tendons ramped over 0.3 s, sampled every 10 ms.
+HAND_SETTINGS = SimulationSettings(time_step_s=HAND_TIME_STEP_s, ramp_time_s=0.3, sample_period_s=0.01)
+# The push test samples every 5 ms (its resolution is rate x sample period).
+PUSH_SETTINGS = dataclasses.replace(HAND_SETTINGS, sample_period_s=0.005)
 # Palm-frame axes of the push test, in this order.
 PUSH_DIRECTIONS = {"+x": (1.0, 0.0, 0.0), "-x": (-1.0, 0.0, 0.0), "+y": (0.0, 1.0, 0.0),
                    "-y": (0.0, -1.0, 0.0), "+z": (0.0, 0.0, 1.0), "-z": (0.0, 0.0, -1.0)}
@@ -145,36 +151,23 @@ def _add_push(builder, plant, bodies) -> ObjectPush:
     return pusher
 
 
-def build_hand_scene(
-    cylinder: GraspCylinder,
-    tendon_N,
-    *,
-    model: str = HAND_MODEL,
-    free: bool = False,
-    gravity_m_per_s2=None,
-    mu: float | None = None,
-    time_step_s: float = HAND_TIME_STEP_s,
-    ramp_time_s: float = 0.3,
-    push: bool = False,
-    contact_approximation: str = DEFAULT_CONTACT_APPROXIMATION,
-    meshcat=None,
-    **options,
-) -> Scene:
+def build_hand_scene(cylinder: GraspCylinder, tendon_N, settings: SimulationSettings | None = None, *,
+                     model: str = HAND_MODEL, free: bool = False, push: bool = False, meshcat=None,
+                     **overrides) -> Scene:
     """The hand's diagram (`build_simulation` of `hand_model`) with one object, one tendon per digit.
 
     Args:
         cylinder: the object in the palm frame (a `GraspCylinder`, or what `scene_object` takes).
         tendon_N: one tension for every digit, or a dict digit name -> tension (others 0).
+        settings: the run's `SimulationSettings` (None: `HAND_SETTINGS`), ``overrides`` change its
+            fields. Its ``mu`` overrides the friction of every hand geometry, the palm's too, and
+            the object's (None: the SDF's; the object copies a finger link's); its gravity
+            (``gravity`` None) is `GLASS_GRAVITY_P_m_per_s2` for a free object, none for a fixed one.
         free: a floating object of its mass, else welded to the world.
-        gravity_m_per_s2: the world's gravity; None: `GLASS_GRAVITY_P_m_per_s2` when free,
-            none when fixed.
-        mu: the hand-object friction (overrides the ``mu`` of every hand geometry, the
-            palm's too, and the object's); None: the SDF's (the object copies a finger link's).
         push: add an `ObjectPush` on the free object (for `resisted_force`).
-        contact_approximation: one of `drake_hand.physics.simulation.CONTACT_APPROXIMATIONS`.
         meshcat: add a MeshcatVisualizer and a ContactVisualizer (force arrows) there.
-        options: to `build_simulation` (``stiction_tolerance_m_per_s``, ``near_rigid_threshold``, ...).
     """
+    settings = resolve_settings(settings, HAND_SETTINGS, overrides)
     if isinstance(cylinder, Cylinder):
         raise InputError("the hand's object is a GraspCylinder or a GraspObject (palm frame), not the finger's "
                          "Cylinder")
@@ -183,12 +176,9 @@ def build_hand_scene(
     item = dataclasses.replace(scene_object(cylinder, free=free), name="grasp_cylinder")
     hand = load_hand(model)
     tensions = digit_tensions(tendon_N, hand.digit_names)
-    if gravity_m_per_s2 is None:
-        gravity_m_per_s2 = GLASS_GRAVITY_P_m_per_s2 if free else (0.0, 0.0, 0.0)
-    return build_simulation(hand_model(model), [item], tensions, gravity_m_per_s2=gravity_m_per_s2, mu=mu,
-                            time_step_s=time_step_s, ramp_time_s=ramp_time_s,
-                            contact_approximation=contact_approximation, push=_add_push if push else None,
-                            meshcat=meshcat, contact_arrows=True, **options)
+    return build_simulation(hand_model(model), [item], tensions,
+                            settings.replace(gravity_m_per_s2=settings.gravity_vector(free, GLASS_GRAVITY_P_m_per_s2)),
+                            push=_add_push if push else None, meshcat=meshcat, contact_arrows=True)
 
 
 def hand_contacts(scene: Scene, plant_context) -> list[HandContact]:
@@ -246,97 +236,53 @@ def _grasp(scene: Scene, run: SimulationRun, *, max_closing_s: float, hold_time_
     return info
 
 
-def _rule(rest_speed_rad_per_s, rest_object_speed_m_per_s, settle_rule) -> SettleRule:
-    if settle_rule is not None:
-        return settle_rule
-    if rest_object_speed_m_per_s is None:
-        return SettleRule(joint_speed_rad_per_s=rest_speed_rad_per_s)
-    return SettleRule(creep_rate_m_per_s=rest_object_speed_m_per_s, joint_speed_rad_per_s=rest_speed_rad_per_s)
-
-
-def simulate_hand_grasp(
-    cylinder: GraspCylinder,
-    tendon_N,
-    *,
-    model: str = HAND_MODEL,
-    free: bool = False,
-    gravity_m_per_s2=None,
-    mu: float | None = None,
-    time_step_s: float = HAND_TIME_STEP_s,
-    ramp_time_s: float = 0.3,
-    max_closing_s: float = 1.0,
-    hold_time_s: float = 0.5,
-    held_displacement_m: float | None = None,
-    rest_speed_rad_per_s: float | None = None,
-    rest_object_speed_m_per_s: float | None = None,
-    sample_period_s: float = 0.01,
-    held_rotation_rad: float | None = None,
-    contact_approximation: str = DEFAULT_CONTACT_APPROXIMATION,
-    record: bool = False,
-    meshcat=None,
-    settle_rule: SettleRule | None = None,
-    **options,
-) -> HandSimulationResult:
+def simulate_hand_grasp(cylinder: GraspCylinder, tendon_N, settings: SimulationSettings | None = None, *,
+                        model: str = HAND_MODEL, free: bool = False, record: bool = False, meshcat=None,
+                        **overrides) -> HandSimulationResult:
     """Simulates the hand closing on ``cylinder`` (fixed, or free under gravity); see the module docstring.
 
     Args:
         tendon_N: one tension (N) for every digit, or a dict digit name -> tension.
+        settings: the run's `SimulationSettings` (None: `HAND_SETTINGS`); ``overrides`` change its
+            fields (`SimulationSettings.replace`: ``mu``, ``max_closing_s``, ``hold_time_s``, the
+            `HeldRule`'s ``held_displacement_m`` and ``held_rotation_rad`` (None: 10 mm, 10 deg),
+            ``rest_speed_rad_per_s``, ``rest_object_speed_m_per_s``, ...).
         free: a free object of its mass, locked while the hand closes, then released and
             held for ``hold_time_s``.
-        gravity_m_per_s2: world gravity (None: `GLASS_GRAVITY_P_m_per_s2` free, none fixed).
-        mu: hand-object friction (None: the SDF's).
-        ramp_time_s: the tendons rise from 0 over this time, then stay.
-        max_closing_s: after the ramp, the longest wait for the settle rule (then a fixed
-            grasp ends, a free object is released anyway).
-        held_displacement_m, held_rotation_rad: the `HeldRule`'s bounds on the free object's final
-            displacement and rotation (None: 10 mm, 10 deg).
-        rest_speed_rad_per_s: an extra joint-speed bound of the settle rule (None: none).
-        rest_object_speed_m_per_s: the settle rule's creep-rate bound (None: the default,
-            `drake_hand.physics.simulation.CREEP_RATE_BOUND_m_per_s`).
-        settle_rule: the whole rule instead (`SettleRule`).
-        contact_approximation: one of `drake_hand.physics.simulation.CONTACT_APPROXIMATIONS`.
         record: keep a `HandSample` every sample period in ``trajectory`` (for
             `drake_hand.viz.hand_recording`).
         meshcat: publish there (MeshcatVisualizer and contact-force arrows); with
             ``record`` the run is also recorded in Meshcat (``meshcat.StaticHtml()`` after).
-        options: to `build_simulation` (``stiction_tolerance_m_per_s``, ``near_rigid_threshold``, ...).
     """
-    _, _, result, _ = _simulate(
-        cylinder, tendon_N, dict(max_closing_s=max_closing_s, hold_time_s=hold_time_s,
-                                 held_displacement_m=held_limit_m(cylinder, held_displacement_m),
-                                 sample_period_s=sample_period_s),
-        _rule(rest_speed_rad_per_s, rest_object_speed_m_per_s, settle_rule),
-        record=record, meshcat=meshcat, held_rotation_rad=held_rotation_rad,
-        model=model, free=free, gravity_m_per_s2=gravity_m_per_s2, mu=mu,
-        time_step_s=time_step_s, ramp_time_s=ramp_time_s, contact_approximation=contact_approximation, **options)
-    return result
+    settings = resolve_settings(settings, HAND_SETTINGS, overrides)
+    return _simulate(cylinder, tendon_N, settings, model=model, free=free, record=record, meshcat=meshcat)[2]
 
 
-def _simulate(cylinder, tendon_N, run_settings: dict, rule: SettleRule, *, record: bool = False, meshcat=None,
-              held_rotation_rad: float | None = None,
-              **scene_options) -> tuple[Scene, SimulationRun, HandSimulationResult, dict]:
-    """Builds the scene (``scene_options`` of `build_hand_scene`) and runs one grasp (`_grasp` with the checked
-    ``run_settings``); returns the scene, the run, its result and the checked settings."""
-    parameters = {name: check_positive(name, value) for name, value in run_settings.items()}
+def _simulate(cylinder, tendon_N, settings: SimulationSettings, *, model: str, free: bool, push: bool = False,
+              record: bool = False, meshcat=None) -> tuple[Scene, SimulationRun, HandSimulationResult, float]:
+    """Builds the scene (`build_hand_scene`) and runs one grasp (`_grasp`); returns the scene, the run,
+    its result and the held threshold in effect."""
+    held_displacement_m = held_limit_m(cylinder, settings.held_displacement_m)
+    rule = settings.settle_rule
     started = time.perf_counter()
-    scene = build_hand_scene(cylinder, tendon_N, meshcat=meshcat, **scene_options)
+    scene = build_hand_scene(cylinder, tendon_N, settings, model=model, free=free, push=push, meshcat=meshcat)
     built = time.perf_counter()
     if meshcat is not None and record:
         meshcat.StartRecording()
     X_WO0 = scene.objects[0].X_WO
-    run = SimulationRun(scene, parameters["sample_period_s"], _hand_sampler(X_WO0) if record else None,
+    run = SimulationRun(scene, settings.sample_period_s, _hand_sampler(X_WO0) if record else None,
                         check_overlap=True)
     radius = getattr(cylinder, "radius_m", None)
-    info = _grasp(scene, run, max_closing_s=parameters["max_closing_s"], hold_time_s=parameters["hold_time_s"],
-                  held_displacement_m=parameters["held_displacement_m"], rule=rule,
-                  held_rotation_rad=held_rotation_rad, give_up_m=radius)
+    info = _grasp(scene, run, max_closing_s=settings.max_closing_s, hold_time_s=settings.hold_time_s,
+                  held_displacement_m=held_displacement_m, rule=rule, held_rotation_rad=settings.held_rotation_rad,
+                  give_up_m=radius)
     wall = time.perf_counter() - built
     if meshcat is not None and record:
         meshcat.StopRecording()
         meshcat.PublishRecording()
-    result = _result(cylinder, scene, run, info, parameters["held_displacement_m"], rule, wall, built - started,
-                     held_rotation_rad)
-    return scene, run, result, parameters
+    result = _result(cylinder, scene, run, info, held_displacement_m, rule, wall, built - started,
+                     settings.held_rotation_rad)
+    return scene, run, result, held_displacement_m
 
 
 def _grasp_object(item):
@@ -576,50 +522,27 @@ class ResistedForces:
                 "wall_time_s": self.wall_time_s, "held": self.grasp.held}
 
 
-def resisted_force(
-    cylinder: GraspCylinder,
-    tendon_N,
-    *,
-    directions: Sequence[str] = tuple(PUSH_DIRECTIONS),
-    max_force_N: float = 10.0,
-    rate_N_per_s: float = 5.0,
-    slip_displacement_m: float = 0.005,
-    model: str = HAND_MODEL,
-    gravity_m_per_s2=None,
-    mu: float | None = None,
-    time_step_s: float = HAND_TIME_STEP_s,
-    ramp_time_s: float = 0.3,
-    max_closing_s: float = 1.0,
-    hold_time_s: float = 0.5,
-    held_displacement_m: float | None = None,
-    rest_speed_rad_per_s: float | None = None,
-    rest_object_speed_m_per_s: float | None = None,
-    sample_period_s: float = 0.005,
-    contact_approximation: str = DEFAULT_CONTACT_APPROXIMATION,
-    settle_rule: SettleRule | None = None,
-    held_rotation_rad: float | None = None,
-    **options,
-) -> ResistedForces:
+def resisted_force(cylinder: GraspCylinder, tendon_N, settings: SimulationSettings | None = None, *,
+                   directions: Sequence[str] = tuple(PUSH_DIRECTIONS), max_force_N: float = 10.0,
+                   rate_N_per_s: float = 5.0, slip_displacement_m: float = 0.005, model: str = HAND_MODEL,
+                   **overrides) -> ResistedForces:
     """The largest external force along each palm axis the free grasp resists (module docstring).
 
-    One closing, release and hold as `simulate_hand_grasp` (free); then per direction the
-    held state is restored and a force on the object's centre ramps from 0 at
-    ``rate_N_per_s`` up to ``max_force_N`` (then held for `REST_WINDOW_s`); the object has
-    slipped out once it is more than ``slip_displacement_m`` from where the push began.
+    One closing, release and hold as `simulate_hand_grasp` (free; ``settings`` None: `PUSH_SETTINGS`,
+    ``overrides`` change its fields); then per direction the held state is restored and a force on
+    the object's centre ramps from 0 at ``rate_N_per_s`` up to ``max_force_N`` (then held for
+    `REST_WINDOW_s`); the object has slipped out once it is more than ``slip_displacement_m`` from
+    where the push began.
     """
+    settings = resolve_settings(settings, PUSH_SETTINGS, overrides)
     unknown = [d for d in directions if d not in PUSH_DIRECTIONS]
     if unknown or not directions:
         raise InputError(f"push directions must be among {list(PUSH_DIRECTIONS)}, got {list(directions)!r}")
     limits = {name: check_positive(name, value) for name, value in
               (("max_force_N", max_force_N), ("rate_N_per_s", rate_N_per_s),
                ("slip_displacement_m", slip_displacement_m))}
-    scene, run, grasp, parameters = _simulate(
-        cylinder, tendon_N, dict(max_closing_s=max_closing_s, hold_time_s=hold_time_s,
-                                 held_displacement_m=held_limit_m(cylinder, held_displacement_m),
-                                 sample_period_s=sample_period_s),
-        _rule(rest_speed_rad_per_s, rest_object_speed_m_per_s, settle_rule), held_rotation_rad=held_rotation_rad,
-        model=model, free=True, gravity_m_per_s2=gravity_m_per_s2, mu=mu, time_step_s=time_step_s,
-        ramp_time_s=ramp_time_s, push=True, contact_approximation=contact_approximation, **options)
+    scene, run, grasp, held_displacement_m = _simulate(cylinder, tendon_N, settings, model=model, free=True,
+                                                       push=True)
     pushes_started = time.perf_counter()
     resisted, capped = {}, {}
     if grasp.dropped is False:  # still in the hand (held, or beyond the rule's bounds): push it
@@ -650,9 +573,8 @@ def resisted_force(
     return ResistedForces(grasp=grasp, resisted_N=resisted, capped=capped,
                           slip_displacement_m=limits["slip_displacement_m"], rate_N_per_s=limits["rate_N_per_s"],
                           max_force_N=limits["max_force_N"],
-                          resolution_N=limits["rate_N_per_s"] * parameters["sample_period_s"],
+                          resolution_N=limits["rate_N_per_s"] * settings.sample_period_s,
                           wall_time_s=time.perf_counter() - pushes_started,
-                          push_N=held_rule(held_displacement_m, held_rotation_rad).push_N(
+                          push_N=held_rule(held_displacement_m, settings.held_rotation_rad).push_N(
                               getattr(cylinder, "mass_kg", 0.0),
-                              float(np.linalg.norm(gravity_m_per_s2 if gravity_m_per_s2 is not None
-                                                   else GLASS_GRAVITY_P_m_per_s2))))
+                              float(np.linalg.norm(settings.gravity_vector(True, GLASS_GRAVITY_P_m_per_s2)))))

@@ -249,6 +249,171 @@ class SettleRule:
         return rule
 
 
+# -- the settings of a run -----------------------------------------------------------------------
+
+
+def _finite_number(name: str, value, *, low: float | None = None, high: float | None = None,
+                   low_open: bool = False, high_open: bool = False) -> float:
+    """``value`` as a float when it is a finite number within the bounds, else an `InputError` naming ``name``."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise InputError(f"{name} must be a number, got {value!r}")
+    value = float(value)
+    inside = math.isfinite(value) and (low is None or (value > low if low_open else value >= low)) and (
+        high is None or (value < high if high_open else value <= high))
+    if not inside:
+        bounds = f"{'(' if low_open else '['}{low if low is not None else '-inf'}, " \
+                 f"{high if high is not None else 'inf'}{')' if high_open or high is None else ']'}"
+        raise InputError(f"{name} must be a finite number in {bounds}, got {value!r}")
+    return value
+
+
+@dataclasses.dataclass(frozen=True)
+class SimulationSettings:
+    """The settings of a simulation run, one record for every entry point (`build_simulation`,
+    `build_scene`, `simulate`, and the hand's `build_hand_scene`, `simulate_hand_grasp`,
+    `resisted_force`); the constructor checks every field (an `InputError` of one line names it).
+
+    Args:
+        time_step_s: the plant's step (s, <= 0.01); None: the finger's 1 ms frictionless and
+            `FRICTION_TIME_STEP_s` with friction (module docstring, (3)).
+        ramp_time_s: the tendons rise from 0 over this time, then stay (s, [0, 60)).
+        max_time_s: the finger's run ends here at the latest (s, finite, > ramp_time_s).
+        sample_period_s: the run loop's sample period (s): the settle rule's samples, the trajectory.
+        mu: friction coefficient of every hand and object geometry (None: the SDF's).
+        gravity: the model's gravity on (the finger: -y of its base, in its plane; the hand:
+            `GLASS_GRAVITY_P_m_per_s2`); None: the entry point's default (the finger and a fixed
+            object off, a free object on).
+        gravity_m_per_s2: the world's gravity vector instead (wins over ``gravity``).
+        contact_approximation: one of `CONTACT_APPROXIMATIONS` (module docstring, (3)).
+        spring_integration: ``implicit`` (2) or ``explicit``; None: explicit for tamsi, else implicit.
+        contact_stiffness_N_per_m: the pair's point stiffness (None: the SDF's).
+        dissipation_s_per_m: Hunt-Crossley dissipation (None: the SDF's).
+        stiction_tolerance_m_per_s: v_s of kLagged and kTamsi.
+        near_rigid_threshold: SAP's near-rigid threshold beta in [0, 1] (None: Drake's default).
+        spring_damping_s: Kd = spring_damping_s k_i in (2), [0, 1) s (0: none; rest states unchanged).
+        settle_rule: the rule (5) (`SettleRule`).
+        max_closing_s: the hand: after the ramp, the longest wait for rule (5) before a fixed grasp
+            ends or a free object is released anyway (s).
+        hold_time_s: the hand: how long a released object is held (s).
+        held_displacement_m, held_rotation_rad: the hand: the `HeldRule`'s bounds on a released
+            object's final displacement (m) and rotation (rad, (0, pi]) from its placement (None: the
+            rule's, `drake_hand.physics.objects.held_limit_m`: 10 mm, 10 deg).
+    """
+
+    time_step_s: float | None = None
+    ramp_time_s: float = 0.5
+    max_time_s: float = 5.0
+    sample_period_s: float = 0.02
+    mu: float | None = None
+    gravity: bool | None = None
+    gravity_m_per_s2: tuple[float, float, float] | None = None
+    contact_approximation: str = DEFAULT_CONTACT_APPROXIMATION
+    spring_integration: str | None = None
+    contact_stiffness_N_per_m: float | None = None
+    dissipation_s_per_m: float | None = None
+    stiction_tolerance_m_per_s: float = STICTION_TOLERANCE_m_per_s
+    near_rigid_threshold: float | None = None
+    spring_damping_s: float = 0.0
+    settle_rule: SettleRule = SettleRule()
+    max_closing_s: float = 1.0
+    hold_time_s: float = 0.5
+    held_displacement_m: float | None = None
+    held_rotation_rad: float | None = None
+
+    def __post_init__(self) -> None:
+        def put(name, value):
+            object.__setattr__(self, name, value)
+
+        if self.time_step_s is not None:
+            put("time_step_s", _finite_number("time_step_s", self.time_step_s, low=0.0, high=0.01, low_open=True))
+        put("ramp_time_s", _finite_number("ramp_time_s", self.ramp_time_s, low=0.0, high=60.0, high_open=True))
+        put("max_time_s", _finite_number("max_time_s", self.max_time_s, low=self.ramp_time_s, low_open=True))
+        for name in ("sample_period_s", "max_closing_s", "hold_time_s"):
+            put(name, _finite_number(name, getattr(self, name), low=0.0, low_open=True))
+        for name in ("contact_stiffness_N_per_m", "dissipation_s_per_m", "held_displacement_m"):
+            if getattr(self, name) is not None:
+                put(name, _finite_number(name, getattr(self, name), low=0.0, low_open=True))
+        put("stiction_tolerance_m_per_s", _finite_number("stiction_tolerance_m_per_s",
+                                                         self.stiction_tolerance_m_per_s, low=0.0, low_open=True))
+        if self.mu is not None:
+            put("mu", _finite_number("mu", self.mu, low=0.0))
+        if self.held_rotation_rad is not None:
+            put("held_rotation_rad", _finite_number("held_rotation_rad", self.held_rotation_rad, low=0.0,
+                                                    high=math.pi, low_open=True))
+        if self.near_rigid_threshold is not None:
+            put("near_rigid_threshold", _finite_number("near_rigid_threshold", self.near_rigid_threshold,
+                                                       low=0.0, high=1.0))
+        put("spring_damping_s", _finite_number("spring_damping_s", self.spring_damping_s, low=0.0, high=1.0,
+                                               high_open=True))
+        if self.gravity is not None and not isinstance(self.gravity, (bool, np.bool_)):
+            raise InputError(f"gravity must be True, False or None (the entry point's default), got {self.gravity!r}")
+        if self.gravity_m_per_s2 is not None:
+            try:
+                gravity = np.asarray(self.gravity_m_per_s2, dtype=float)
+            except (TypeError, ValueError):
+                gravity = np.zeros(0)
+            if gravity.shape != (3,) or not np.all(np.isfinite(gravity)):
+                raise InputError(f"gravity_m_per_s2 must be a finite 3-vector (m/s^2), got {self.gravity_m_per_s2!r}")
+            put("gravity_m_per_s2", tuple(float(v) for v in gravity))
+        if self.contact_approximation not in CONTACT_APPROXIMATIONS:
+            raise InputError(f"contact_approximation must be one of {list(CONTACT_APPROXIMATIONS)}, "
+                             f"got {self.contact_approximation!r}")
+        if self.spring_integration is not None and self.spring_integration not in SPRING_INTEGRATIONS:
+            raise InputError(f"spring_integration must be one of {SPRING_INTEGRATIONS}, "
+                             f"got {self.spring_integration!r}")
+        if self.contact_approximation == "tamsi" and self.spring_integration == "implicit":
+            raise InputError("the tamsi approximation has no implicit PD actuators: use spring_integration='explicit'")
+        if not isinstance(self.settle_rule, SettleRule):
+            raise InputError(f"settle_rule must be a SettleRule, got {self.settle_rule!r}")
+
+    @property
+    def springs(self) -> str:
+        """The spring integration in effect: explicit for tamsi unless given, else implicit."""
+        return self.spring_integration or ("explicit" if self.contact_approximation == "tamsi" else "implicit")
+
+    def gravity_vector(self, default_on: bool, on_m_per_s2) -> tuple[float, float, float]:
+        """The world's gravity: ``gravity_m_per_s2`` when given, else ``on_m_per_s2`` when ``gravity`` (None:
+        ``default_on``) holds, else none."""
+        if self.gravity_m_per_s2 is not None:
+            return self.gravity_m_per_s2
+        on = default_on if self.gravity is None else bool(self.gravity)
+        return tuple(float(v) for v in on_m_per_s2) if on else (0.0, 0.0, 0.0)
+
+    def replace(self, **changes) -> SimulationSettings:
+        """A copy with ``changes`` (field names), checked. Two names of the settle rule are taken too:
+        ``rest_speed_rad_per_s`` (its joint-speed bound) and ``rest_object_speed_m_per_s`` (its creep-rate
+        bound); None for either, or ``settle_rule=None``, leaves the rule as it is."""
+        rule = changes.pop("settle_rule", None) or self.settle_rule
+        joint_speed = changes.pop("rest_speed_rad_per_s", None)
+        creep_rate = changes.pop("rest_object_speed_m_per_s", None)
+        unknown = sorted(set(changes) - {field.name for field in dataclasses.fields(self)})
+        if unknown:
+            raise InputError(f"unknown simulation setting(s) {', '.join(unknown)}: the settings are "
+                             f"{', '.join(f.name for f in dataclasses.fields(self))}")
+        if joint_speed is not None:
+            rule = dataclasses.replace(rule, joint_speed_rad_per_s=joint_speed)
+        if creep_rate is not None:
+            rule = dataclasses.replace(rule, creep_rate_m_per_s=creep_rate)
+        return dataclasses.replace(self, settle_rule=rule, **changes)
+
+    def as_dict(self) -> dict:
+        return {**{f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "settle_rule"},
+                "gravity_m_per_s2": None if self.gravity_m_per_s2 is None else list(self.gravity_m_per_s2),
+                "settle_rule": self.settle_rule.as_dict()}
+
+
+FINGER_SETTINGS = SimulationSettings()
+
+
+def resolve_settings(settings: SimulationSettings | None, default: SimulationSettings,
+                     overrides: dict) -> SimulationSettings:
+    """``settings`` (None: ``default``) with an entry point's keyword ``overrides`` (field names, checked)."""
+    if settings is not None and not isinstance(settings, SimulationSettings):
+        raise InputError(f"settings must be a SimulationSettings, got {type(settings).__name__}")
+    base = settings or default
+    return base.replace(**overrides) if overrides else base
+
+
 # -- objects -----------------------------------------------------------------------------------
 
 
@@ -725,56 +890,16 @@ def _body_radius_m(plant: MultibodyPlant, inspector, body) -> float:
     return radius
 
 
-def _check_options(*, mu, contact_stiffness_N_per_m, dissipation_s_per_m, time_step_s, ramp_time_s,
-                   approximation, spring_integration, stiction_tolerance_m_per_s, near_rigid_threshold,
-                   spring_damping_s):
-    if mu is not None and (isinstance(mu, bool) or not isinstance(mu, (int, float)) or not math.isfinite(mu)
-                           or mu < 0):
-        raise InputError(f"mu must be a finite number >= 0, got {mu!r}")
-    for name, value in (("contact_stiffness_N_per_m", contact_stiffness_N_per_m),
-                        ("dissipation_s_per_m", dissipation_s_per_m),
-                        ("stiction_tolerance_m_per_s", stiction_tolerance_m_per_s)):
-        if value is not None:
-            check_positive(name, value)
-    if isinstance(spring_damping_s, bool) or not isinstance(spring_damping_s, (int, float)) \
-            or not 0 <= spring_damping_s < 1:
-        raise InputError(f"spring_damping_s must be in [0, 1) s, got {spring_damping_s!r}")
-    if near_rigid_threshold is not None and not (0 <= near_rigid_threshold <= 1):
-        raise InputError(f"near_rigid_threshold must be in [0, 1], got {near_rigid_threshold!r}")
-    time_step_s = check_positive("time_step_s", time_step_s)
-    if time_step_s > 0.01:
-        raise InputError(f"time_step_s must be <= 0.01 s, got {time_step_s}")
-    if isinstance(ramp_time_s, bool) or not isinstance(ramp_time_s, (int, float)) or not 0 <= ramp_time_s < 60:
-        raise InputError(f"ramp_time_s must be in [0, 60) s, got {ramp_time_s!r}")
-    if approximation not in CONTACT_APPROXIMATIONS:
-        raise InputError(f"contact_approximation must be one of {list(CONTACT_APPROXIMATIONS)}, "
-                         f"got {approximation!r}")
-    if spring_integration not in SPRING_INTEGRATIONS:
-        raise InputError(f"spring_integration must be one of {SPRING_INTEGRATIONS}, got {spring_integration!r}")
-    if approximation == "tamsi" and spring_integration == "implicit":
-        raise InputError("the tamsi approximation has no implicit PD actuators: use spring_integration='explicit'")
-    return time_step_s
-
-
 def build_simulation(
     model: SimulatedModel,
     objects: Sequence[SceneObject],
     tendon_N: dict[str, float],
+    settings: SimulationSettings | None = None,
     *,
-    gravity_m_per_s2=(0.0, 0.0, 0.0),
-    mu: float | None = None,
-    contact_stiffness_N_per_m: float | None = None,
-    dissipation_s_per_m: float | None = None,
-    time_step_s: float = DEFAULT_TIME_STEP_s,
-    ramp_time_s: float = 0.5,
-    contact_approximation: str = DEFAULT_CONTACT_APPROXIMATION,
-    spring_integration: str | None = None,
-    stiction_tolerance_m_per_s: float = STICTION_TOLERANCE_m_per_s,
-    near_rigid_threshold: float | None = None,
-    spring_damping_s: float = 0.0,
     push: Callable | None = None,
     meshcat=None,
     contact_arrows: bool = False,
+    **overrides,
 ) -> Scene:
     """The diagram of ``model`` with ``objects``: discrete plant (point contact), scene graph, per digit
     a tension ramp (``<digit>_tendon_source``) into `TendonActuation` (``<digit>_tendon``) into its
@@ -783,29 +908,20 @@ def build_simulation(
 
     Args:
         tendon_N: tension per digit name (N).
-        gravity_m_per_s2: the world's gravity vector.
-        mu, contact_stiffness_N_per_m, dissipation_s_per_m: overrides of the SDF's friction,
-            the pair's point stiffness and the Hunt-Crossley dissipation, on both sides.
-        contact_approximation: one of `CONTACT_APPROXIMATIONS` (module docstring, (3)).
-        spring_integration: ``implicit`` (2) or ``explicit``; None: explicit for tamsi, else implicit.
-        stiction_tolerance_m_per_s: v_s of kLagged and kTamsi.
-        near_rigid_threshold: SAP's near-rigid threshold beta (None: Drake's default).
-        spring_damping_s: Kd = spring_damping_s k_i in (2) (stiffness-proportional damping of the
-            joint modes; 0: none). It damps motion only, so rest states are unchanged.
+        settings: the run's `SimulationSettings` (None: the defaults); ``overrides`` change its fields
+            (`SimulationSettings.replace`). The gravity is ``gravity_m_per_s2`` (none when None: the
+            entry points resolve ``gravity``); a ``time_step_s`` of None is `DEFAULT_TIME_STEP_s`.
         push: ``push(builder, plant, scene_objects_bodies) -> system`` adds a system on the plant's
             applied spatial force input (the hand's `ObjectPush`), or None.
     """
-    if spring_integration is None:
-        spring_integration = "explicit" if contact_approximation == "tamsi" else "implicit"
-    time_step_s = _check_options(mu=mu, contact_stiffness_N_per_m=contact_stiffness_N_per_m,
-                                 dissipation_s_per_m=dissipation_s_per_m, time_step_s=time_step_s,
-                                 ramp_time_s=ramp_time_s, approximation=contact_approximation,
-                                 spring_integration=spring_integration,
-                                 stiction_tolerance_m_per_s=stiction_tolerance_m_per_s,
-                                 near_rigid_threshold=near_rigid_threshold, spring_damping_s=spring_damping_s)
+    settings = resolve_settings(settings, FINGER_SETTINGS, overrides)
+    gravity_m_per_s2 = settings.gravity_m_per_s2 or (0.0, 0.0, 0.0)
+    mu, contact_stiffness_N_per_m = settings.mu, settings.contact_stiffness_N_per_m
+    dissipation_s_per_m, ramp_time_s = settings.dissipation_s_per_m, settings.ramp_time_s
+    contact_approximation, spring_integration = settings.contact_approximation, settings.springs
+    spring_damping_s = settings.spring_damping_s
+    time_step_s = settings.time_step_s or DEFAULT_TIME_STEP_s
     gravity = np.asarray(gravity_m_per_s2, dtype=float)
-    if gravity.shape != (3,) or not np.all(np.isfinite(gravity)):
-        raise InputError(f"gravity must be a finite 3-vector (m/s^2), got {gravity_m_per_s2!r}")
     objects = tuple(objects)
     if spring_integration == "explicit":
         # The step depends on the plant's modes: measure them on a plant of our own first.
@@ -827,9 +943,9 @@ def build_simulation(
     plant.mutable_gravity_field().set_gravity_vector(gravity)
     plant.set_contact_model(ContactModel.kPoint)
     plant.set_discrete_contact_approximation(CONTACT_APPROXIMATIONS[contact_approximation])
-    plant.set_stiction_tolerance(stiction_tolerance_m_per_s)
-    if near_rigid_threshold is not None:
-        plant.set_sap_near_rigid_threshold(near_rigid_threshold)
+    plant.set_stiction_tolerance(settings.stiction_tolerance_m_per_s)
+    if settings.near_rigid_threshold is not None:
+        plant.set_sap_near_rigid_threshold(settings.near_rigid_threshold)
 
     # Contact properties: the SDF's, copied onto every object; overrides on both sides.
     inspector = scene_graph.model_inspector()
@@ -1146,43 +1262,32 @@ def sdf_friction(model: str = DEFAULT_MODEL) -> float:
     return friction
 
 
-def build_scene(
-    cylinders: Sequence[Cylinder],
-    tendon_N: float,
-    *,
-    model: str = DEFAULT_MODEL,
-    mu: float | None = None,
-    gravity: bool = False,
-    time_step_s: float | None = None,
-    ramp_time_s: float = 0.5,
-    max_time_s: float = 5.0,
-    contact_stiffness_N_per_m: float | None = None,
-    spring_integration: str | None = None,
-    meshcat=None,
-    **options,
-) -> Scene:
-    """The finger's diagram (`build_simulation` of `finger_model` with its fixed ``cylinders``).
+def build_scene(cylinders: Sequence[Cylinder], tendon_N: float, settings: SimulationSettings | None = None, *,
+                model: str = DEFAULT_MODEL, meshcat=None, **overrides) -> Scene:
+    """The finger's diagram (`build_simulation` of `finger_model` with its fixed ``cylinders``: the planar
+    `Cylinder`s or any `shapes.GraspObject`, finger base frame).
 
-    ``time_step_s=None`` picks DEFAULT_TIME_STEP_s without friction and FRICTION_TIME_STEP_s
-    with it; ``options`` go to `build_simulation` (``contact_approximation``, ...).
+    ``settings`` (None: `FINGER_SETTINGS`) with ``overrides`` of its fields; its ``time_step_s`` None
+    picks DEFAULT_TIME_STEP_s without friction and FRICTION_TIME_STEP_s with it, its ``gravity`` is
+    the finger plane's (-y of the base, `GRAVITY_IN_PLANE_m_per_s2`), off by default.
     """
+    settings = resolve_settings(settings, FINGER_SETTINGS, overrides)
     finger = load_finger(model)
     # Cylinders of the finger plane are checked against the palm and the open finger; other objects
     # (`shapes.GraspObject`) as they are (the quasi-static solver checks them against the open finger).
     planar = iter(validate_cylinders(finger, [c for c in cylinders if isinstance(c, Cylinder)]))
     cylinders = [next(planar) if isinstance(c, Cylinder) else c for c in cylinders]
-    if not (isinstance(max_time_s, (int, float)) and 0 <= ramp_time_s < max_time_s < math.inf):
-        raise InputError("need ramp time >= 0 and a finite max time > ramp time")
+    time_step_s = settings.time_step_s
     if time_step_s is None:
-        friction = mu if mu is not None else sdf_friction(model)
+        friction = settings.mu if settings.mu is not None else sdf_friction(model)
         time_step_s = FRICTION_TIME_STEP_s if friction and friction > 0 else DEFAULT_TIME_STEP_s
     objects = [dataclasses.replace(scene_object(c), name=f"cylinder_{i}" if isinstance(c, Cylinder) else f"object_{i}")
                for i, c in enumerate(cylinders)]
     return build_simulation(
         finger_model(model), objects, {"finger": tendon_N},
-        gravity_m_per_s2=GRAVITY_IN_PLANE_m_per_s2 if gravity else (0.0, 0.0, 0.0), mu=mu,
-        contact_stiffness_N_per_m=contact_stiffness_N_per_m, time_step_s=time_step_s, ramp_time_s=ramp_time_s,
-        spring_integration=spring_integration, meshcat=meshcat, **options)
+        settings.replace(time_step_s=time_step_s,
+                         gravity_m_per_s2=settings.gravity_vector(False, GRAVITY_IN_PLANE_m_per_s2)),
+        meshcat=meshcat)
 
 
 def finger_contacts(scene: Scene, plant_context) -> list[Contact]:
@@ -1202,45 +1307,24 @@ def finger_contacts(scene: Scene, plant_context) -> list[Contact]:
     return sorted(contacts, key=lambda c: (c.link, c.object))
 
 
-def simulate(
-    cylinders: Sequence[Cylinder],
-    tendon_N: float,
-    *,
-    model: str = DEFAULT_MODEL,
-    mu: float | None = None,
-    gravity: bool = False,
-    time_step_s: float | None = None,
-    ramp_time_s: float = 0.5,
-    max_time_s: float = 5.0,
-    rest_speed_rad_per_s: float | None = None,
-    contact_stiffness_N_per_m: float | None = None,
-    spring_integration: str | None = None,
-    sample_period_s: float = 0.02,
-    meshcat=None,
-    settle_rule: SettleRule | None = None,
-    **options,
-) -> SimulationResult:
+def simulate(cylinders: Sequence[Cylinder], tendon_N: float, settings: SimulationSettings | None = None, *,
+             model: str = DEFAULT_MODEL, meshcat=None, **overrides) -> SimulationResult:
     """Simulates the finger closing on ``cylinders`` until rule (5) holds or ``max_time_s`` (module docstring).
 
-    ``mu=None`` and ``contact_stiffness_N_per_m=None`` use the SDF's contact properties.
-    ``rest_speed_rad_per_s`` adds a joint-speed bound to the default rule. With ``meshcat``,
-    a MeshcatVisualizer publishes the run there. ``options`` go to `build_simulation`
-    (``contact_approximation``, ``stiction_tolerance_m_per_s``, ``near_rigid_threshold``,
-    ``dissipation_s_per_m``).
+    ``settings`` (None: `FINGER_SETTINGS`) with ``overrides`` of its fields (`SimulationSettings.replace`,
+    e.g. ``mu=0.5, time_step_s=1e-3``; ``rest_speed_rad_per_s`` adds a joint-speed bound to the settle
+    rule); ``mu=None`` and ``contact_stiffness_N_per_m=None`` use the SDF's contact properties. With
+    ``meshcat``, a MeshcatVisualizer publishes the run there.
     """
-    for name, value in (("max_time_s", max_time_s), ("sample_period_s", sample_period_s)):
-        check_positive(name, value)
-    rule = settle_rule or SettleRule(joint_speed_rad_per_s=rest_speed_rad_per_s)
-    scene = build_scene(cylinders, tendon_N, model=model, mu=mu, gravity=gravity, time_step_s=time_step_s,
-                        ramp_time_s=ramp_time_s, max_time_s=max_time_s,
-                        contact_stiffness_N_per_m=contact_stiffness_N_per_m,
-                        spring_integration=spring_integration, meshcat=meshcat, **options)
+    settings = resolve_settings(settings, FINGER_SETTINGS, overrides)
+    rule, max_time_s, ramp_time_s = settings.settle_rule, settings.max_time_s, settings.ramp_time_s
+    scene = build_scene(cylinders, tendon_N, settings, model=model, meshcat=meshcat)
 
     def sampler(scene, plant_context, t):
         return (t, scene.positions(plant_context), scene.tendon_at(t), tuple(finger_contacts(scene, plant_context)))
 
     started = time.perf_counter()
-    run = SimulationRun(scene, sample_period_s, sampler)
+    run = SimulationRun(scene, settings.sample_period_s, sampler)
     settled = run.run_until_rest(max_time_s, ramp_time_s, rule)
     wall = time.perf_counter() - started
     plant_context = run.plant_context

@@ -14,7 +14,6 @@ from collections.abc import Sequence
 
 import numpy as np
 from pydrake.geometry import Box, Meshcat, MeshcatAnimation, Rgba
-from pydrake.math import RigidTransform
 
 from drake_hand.fem.mesh import TetMesh
 from drake_hand.physics import shapes

@@ -20,7 +20,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 from drake_hand.physics.contact import HandContact
 from drake_hand.physics.hand_model import HAND_MODEL
 from drake_hand.viz.frames import Arrow
-from drake_hand.viz.meshcat_scene import FORCE_SCALE_m_per_N, OBJECT_COLOR, SceneFrame, grasp_object, record_scene  # noqa: F401
+from drake_hand.viz.meshcat_scene import OBJECT_COLOR, FORCE_SCALE_m_per_N, SceneFrame, grasp_object, record_scene  # noqa: F401
 
 HAND_NOTE = (f"Arrows: contact force the hand presses on the object, {1e3 * FORCE_SCALE_m_per_N:g} mm per N. "
              "Open the Animation panel to replay.")

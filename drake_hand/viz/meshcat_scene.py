@@ -42,8 +42,21 @@ import os
 from collections.abc import Sequence
 
 import numpy as np
-from pydrake.geometry import Box, Capsule, Convex, Ellipsoid, Mesh, Meshcat, MeshcatCone, MeshcatParams
-from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Rgba, Role, Sphere
+from pydrake.geometry import (
+    Box,
+    Capsule,
+    Convex,
+    Ellipsoid,
+    Mesh,
+    Meshcat,
+    MeshcatCone,
+    MeshcatParams,
+    MeshcatVisualizer,
+    MeshcatVisualizerParams,
+    Rgba,
+    Role,
+    Sphere,
+)
 from pydrake.geometry import Cylinder as CylinderShape
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph

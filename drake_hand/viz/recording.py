@@ -21,16 +21,16 @@ from pydrake.geometry import Meshcat
 from drake_hand.physics.model import DEFAULT_MODEL
 from drake_hand.viz.frames import Frame
 from drake_hand.viz.meshcat_scene import (  # noqa: F401  (the recording API, re-exported)
+    FORCES_PATH,
+    LEGEND_OPEN_LINES,
+    PIN_COLOR,
+    PRESS_COLOR,
+    PULL_COLOR,
     ARROW_RADIUS_m,
     CAMERA_FOV_deg,
     FORCE_SCALE_m_per_N,
-    FORCES_PATH,
     HEAD_LENGTH_m,
-    LEGEND_OPEN_LINES,
-    PIN_COLOR,
     PIN_RADIUS_m,
-    PRESS_COLOR,
-    PULL_COLOR,
     SceneFrame,
     animate_arrows,
     frame_camera,
