@@ -46,7 +46,7 @@ from drake_hand.physics.equilibrium import FRICTION_MODES, solve_equilibrium
 from drake_hand.physics.model import Finger, load_finger, load_plant
 from drake_hand.physics.objects import Cylinder, validate_cylinders
 from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSolver, check_rest_state
-from drake_hand.physics.simulation import simulate
+from drake_hand.physics.simulation import SimulationSettings, simulate
 from drake_hand.physics.statics import DrakeStatics
 from drake_hand.studies.crosscheck import cross_check
 from drake_hand.studies.progress import timed_part
@@ -112,8 +112,8 @@ def _cylinders(args: argparse.Namespace, required: str | None = None, *, shapes_
     object (it refuses none, instead of closing on nothing)."""
     cylinders = []
     if getattr(args, "object", None) is not None and shapes_for is None:
-        raise InputError("--object is taken by equilibrium, simulate, diagram and hand grasp; this command "
-                         "takes cylinders: --diameter D --center x,y or --cylinder D,x,y (m)")
+        raise InputError("--object is taken by equilibrium, simulate, diagram, record closing, placement and hand "
+                         "grasp; this command takes cylinders: --diameter D --center x,y or --cylinder D,x,y (m)")
     if getattr(args, "object", None) is not None:
         if args.diameter is not None:
             raise InputError("--object gives the object's size: drop --diameter")
@@ -485,12 +485,14 @@ def simulation(args: argparse.Namespace) -> dict:
     """Simulates the finger closing on fixed cylinders (Drake, SAP point contact) until at rest."""
     cylinders = _cylinders(args, required="simulate", shapes_for="simulate")
     _check_reach(load_finger(args.model), cylinders)
-    result = simulate(cylinders, args.tendon, model=args.model, mu=args.mu, gravity=args.gravity,
-                      time_step_s=args.time_step, ramp_time_s=args.ramp_time, max_time_s=args.max_time)
+    settings = SimulationSettings(mu=args.mu, gravity=args.gravity, time_step_s=args.time_step,
+                                  ramp_time_s=args.ramp_time, max_time_s=args.max_time)
+    result = simulate(cylinders, args.tendon, settings, model=args.model)
     return {
         **result.as_dict(),
         **_objects_dict(cylinders),
         "joint_contacts": joint_contacts(result.contacts),
+        "settings": settings.as_dict(),
         "solver": f"drake discrete MultibodyPlant, SAP ({result.contact_approximation}), point contact, "
                   f"dt = {result.time_step_s:g} s",
     }
@@ -521,9 +523,12 @@ def record_command(args: argparse.Namespace) -> dict:
     finger = load_finger(args.model)
     if not str(args.out).endswith(".html"):
         raise InputError(f"--out must name an .html file, got {args.out}")
-    cylinders: list[Cylinder] = []
+    cylinders: list = []
+    if args.kind != "closing" and args.object is not None:
+        raise InputError(f"record {args.kind} draws no object (its contacts come from the closed form on the "
+                         "finger's links): --object is for record closing")
     if args.kind == "closing":
-        cylinders = _cylinders(args, required="record closing")
+        cylinders = _cylinders(args, required="record closing", shapes_for="record closing")
         _check_reach(finger, cylinders)
         with timed_part(f"record closing: {args.frames} frames from the {args.source}"):
             frames = sources.closing_frames(finger, cylinders, args.tendon, frames=args.frames,
@@ -531,10 +536,10 @@ def record_command(args: argparse.Namespace) -> dict:
                                               eta_m=args.eta)
         friction = f", Coulomb friction mu = {args.mu:g}" if args.friction == "cone" else (
             f", fixed friction ratio {args.mu:g}" if args.mu else "")
-        title = (f"Finger closing on {len(cylinders)} cylinder(s) as the tendon ramps to {args.tendon:g} N "
+        kinds = sorted({"cylinder" if isinstance(c, Cylinder) else c.kind for c in cylinders})
+        title = (f"Finger closing on {len(cylinders)} {'/'.join(kinds)}(s) as the tendon ramps to {args.tendon:g} N "
                  f"({args.source}{friction})")
-        legend = [f"cylinder D = {1e3 * c.diameter_m:.0f} mm at ({1e3 * c.center_m[0]:.1f}, "
-                  f"{1e3 * c.center_m[1]:.1f}) mm" for c in cylinders]
+        legend = [_object_line(c) for c in cylinders]
     elif args.kind == "tour":
         with timed_part("record tour: the 8 three-contact sets"):
             frames, legend = sources.tour_frames(finger, args.tendon)
@@ -552,6 +557,17 @@ def record_command(args: argparse.Namespace) -> dict:
                             pins=args.kind == "tour")
     return {"kind": args.kind, "out": recording.write_recording(args.out, page), "frames": len(frames),
             "title": title}
+
+
+def _object_line(item) -> str:
+    """One legend line of a placed object: its shape, sizes and centre (mm)."""
+    if isinstance(item, Cylinder):
+        return (f"cylinder D = {1e3 * item.diameter_m:.0f} mm at ({1e3 * item.center_m[0]:.1f}, "
+                f"{1e3 * item.center_m[1]:.1f}) mm")
+    sizes = ", ".join(f"{key[:-2]} {1e3 * value:.1f} mm" for key, value in item.shape.sizes().items()
+                      if key.endswith("_m") and isinstance(value, float))
+    where = ", ".join(f"{1e3 * v:.1f}" for v in item.p_WO)
+    return f"{item.kind} ({sizes or item.shape.sizes().get('path', '')}) centred at ({where}) mm"
 
 
 def _record_arguments(parser: argparse.ArgumentParser) -> None:
@@ -740,19 +756,25 @@ def placement_command(args: argparse.Namespace) -> dict:
     from drake_hand.viz.plots import plot_placement
 
     finger = load_finger(args.model)
+    if (args.diameter is None) == (args.object is None):
+        raise InputError("placement needs one object: --diameter D (a cylinder) or --object KIND,SIZES (m)")
+    if args.object is not None and args.mu is not None and args.friction != "cone":
+        raise InputError("--object with --mu needs --friction cone (the fixed ratio's equilibrium solver takes "
+                         "cylinders)")
     if args.box is not None and len(args.box) != 4:
-        raise InputError("--box takes x_min,x_max,y_min,y_max (m) of the cylinder centre")
+        raise InputError("--box takes x_min,x_max,y_min,y_max (m) of the object's centre")
     if args.grid is None and args.box is None:
-        grid = default_grid(args.diameter)
+        grid = default_grid(args.diameter, object_text=args.object)
     else:
         box = None if args.box is None else ((args.box[0], args.box[1]), (args.box[2], args.box[3]))
-        grid = box_grid(finger, args.diameter, box, PLACEMENT_GRID_POINTS if args.grid is None else args.grid)
+        grid = box_grid(finger, args.diameter, box, PLACEMENT_GRID_POINTS if args.grid is None else args.grid,
+                        object_text=args.object)
     _check_some_placement_valid(finger, grid)
     with _executor(args) as executor:
         points = placement_map(finger, grid, args.tendon, args.out, mu=args.mu, friction=args.friction,
                                executor=executor)
         engine = executor.name
-    stem = placement_stem(args.diameter, args.mu, args.friction)
+    stem = placement_stem(grid.diameter_m, args.mu, args.friction, grid.object_text)
     payload = {"model": finger.model, "engine": engine,
                **placement_summary(grid, points, args.tendon, args.mu, args.friction),
                "csv": str(Path(args.out) / f"{stem}.csv")}
@@ -767,7 +789,9 @@ def _check_some_placement_valid(finger: Finger, grid) -> None:
     for height in grid.height_m:
         for x in grid.x_m:
             try:
-                cylinders = validate_cylinders(finger, [Cylinder(grid.diameter_m, grid.center(finger, x, height))])
+                placed = grid.placed(grid.center(finger, x, height))
+                # Another shape is checked against the open finger by the closing itself, cell by cell.
+                cylinders = validate_cylinders(finger, [placed]) if isinstance(placed, Cylinder) else [placed]
                 _check_reach(finger, cylinders)
                 return
             except InputError as error:
@@ -776,11 +800,15 @@ def _check_some_placement_valid(finger: Finger, grid) -> None:
 
 
 def _placement_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--diameter", type=float, required=True, metavar="D", help="cylinder diameter in m")
+    parser.add_argument("--diameter", type=float, default=None, metavar="D", help="cylinder diameter in m")
+    parser.add_argument("--object", default=None, metavar="KIND,SIZES",
+                        help="an object of another shape instead of the cylinder, its centre moved over the grid: "
+                             "sphere,D | box,X,Y,Z | capsule,D,L | cylinder,D[,L] (axis along z) | "
+                             "mesh,PATH[,SCALE] (a convex OBJ); sizes in m")
     parser.add_argument("--grid", type=int, default=None, metavar="N",
                         help=f"N x N centres over the box (default {PLACEMENT_GRID_POINTS} with --box)")
     parser.add_argument("--box", type=_floats, default=None, metavar="X0,X1,Y0,Y1",
-                        help="range of the cylinder centre in m, finger base frame (default: the placement range)")
+                        help="range of the object's centre in m, finger base frame (default: the placement range)")
     parser.add_argument("--tendon", type=float, default=5.0, metavar="T", help="tendon tension in N (default 5)")
     parser.add_argument("--mu", type=float, default=None,
                         help="friction coefficient (default: none, the frictionless equilibrium)")
@@ -798,15 +826,15 @@ def _show_placement(payload: dict) -> None:
         counts[cell["label"]] = counts.get(cell["label"], 0) + 1
     friction = payload.get("friction")
     friction = f"{friction['model']} friction, mu = {friction['mu']:g}" if friction else "no friction"
-    print(f"D = {1e3 * payload['diameter_m']:g} mm, T = {payload['tendon_N']:g} N, {friction}, {len(cells)} cells "
-          f"on {payload['engine']}")
+    placed = payload["object"]["text"] if payload.get("object") else f"D = {1e3 * payload['diameter_m']:g} mm"
+    print(f"{placed}, T = {payload['tendon_N']:g} N, {friction}, {len(cells)} cells on {payload['engine']}")
     print("contact sets: " + ", ".join(f"{label} {count}" for label, count in
                                       sorted(counts.items(), key=lambda item: -item[1])))
     print(f"stable (a pressed contact on every phalanx): {sum(c['stable'] for c in cells)} cells")
     print(f"files: {payload['csv']}, {payload['plot']}")
 
 
-register(Command("placement", "object-placement map of one cylinder (JSON, CSV, PNG)", placement_command,
+register(Command("placement", "object-placement map of one cylinder or object (JSON, CSV, PNG)", placement_command,
                  arguments=_placement_arguments, show=_show_placement, outputs=(("out", "folder"),)))
 
 

@@ -53,7 +53,8 @@ SOLVER_MODULES = (
     "optimization",
 )
 # From the simulation modules viz takes the scene builders only, never the runs.
-SCENE_BUILDERS = {"drake_hand.physics.simulation": {"build_scene"}, "drake_hand.physics.hand_simulation": set()}
+SCENE_BUILDERS = {"drake_hand.physics.simulation": {"build_scene", "shape_radius_m", "SimulationSettings"},
+                  "drake_hand.physics.hand_simulation": set()}
 
 
 def _imports(path: Path) -> list[tuple[str, str | None]]:
@@ -76,7 +77,8 @@ def _viz_files() -> list[Path]:
 
 def test_no_viz_module_imports_a_solver():
     files = _viz_files()
-    assert {"plots.py", "recording.py", "hand_recording.py", "diagram.py"} <= {f.name for f in files}
+    assert {"plots.py", "recording.py", "hand_recording.py", "diagram.py", "meshcat_scene.py",
+            "fem_recording.py"} <= {f.name for f in files}
     offending = []
     for path in files:
         for module, name in _imports(path):

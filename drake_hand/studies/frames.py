@@ -3,7 +3,7 @@
 `drake_hand.viz.recording` draws `Frame` records and solves nothing; the frames
 are computed here from the solvers' results:
 
-* `closing_frames`: the finger closing on cylinders as the tendon ramps from 0 -
+* `closing_frames`: the finger closing on its objects (any shape) as the tendon ramps from 0 -
   the quasi-static equilibrium closing (one equilibrium per frame, continued from
   the previous), the quasi-static Coulomb closing, or the SAP simulation sampled;
 * `tour_frames`: the 8 three-contact sets, each at the pip-dip configuration of
@@ -23,8 +23,9 @@ import numpy as np
 
 from drake_hand.errors import InputError
 from drake_hand.output import contact_label
+from drake_hand.physics import shapes
 from drake_hand.physics.closed_form import contact_forces, one_contact_per_phalanx, sort_contacts
-from drake_hand.physics.contact import contact_normal, contact_tangent
+from drake_hand.physics.contact import contact_tangent
 from drake_hand.physics.equilibrium import EquilibriumSolver
 from drake_hand.physics.kinematics import chain_pose
 from drake_hand.physics.model import Finger, check_tendon_N
@@ -33,14 +34,18 @@ from drake_hand.physics.simulation import simulate
 from drake_hand.studies.friction import coulomb_parameters, coulomb_ramp
 from drake_hand.studies.regions import pip_dip_plane, region
 from drake_hand.viz.frames import Arrow, Frame
+from drake_hand.viz.outlines import contact_direction
 
 
-def rest_arrows(cylinders: Sequence[Cylinder], contacts, with_friction: bool = False) -> tuple[Arrow, ...]:
+def rest_arrows(cylinders: Sequence, contacts, with_friction: bool = False, *, finger: Finger | None = None,
+                q_rad=None) -> tuple[Arrow, ...]:
     """One arrow per contact: its normal force, or (``with_friction``) the whole force the finger presses
-    the object with, f_n n - f_t t (the friction force on the link is f_t t)."""
+    the object with, f_n n - f_t t (the friction force on the link is f_t t); n from
+    `drake_hand.viz.outlines.contact_direction` (a box's or mesh's: the link's normal, given ``finger``
+    and ``q_rad``)."""
     arrows = []
     for contact in contacts:
-        direction = contact_normal(contact.point_m, cylinders[contact.object].center_m)
+        direction = contact_direction(cylinders[contact.object], contact.point_m, finger, q_rad, contact.link)
         force = float(contact.normal_force_N)
         if with_friction and contact.tangential_force_N:
             push = contact.normal_force_N * direction - contact.tangential_force_N * contact_tangent(direction)
@@ -54,7 +59,8 @@ def rest_arrows(cylinders: Sequence[Cylinder], contacts, with_friction: bool = F
 def closing_frames(finger: Finger, cylinders: Sequence[Cylinder], tendon_N: float, *, frames: int = 40,
                    duration_s: float = 4.0, source: str = "equilibrium", friction: str = "fixed", mu: float = 0.0,
                    eta_m: float = 0.0) -> list[Frame]:
-    """The finger closing on ``cylinders`` while T ramps from 0 to ``tendon_N``.
+    """The finger closing on ``cylinders`` (planar `Cylinder`s, or `shapes.GraspObject`s of any shape in the
+    finger base frame) while T ramps from 0 to ``tendon_N``.
 
     ``equilibrium``: the quasi-static closing (one equilibrium per frame, continued from the previous;
     with ``friction="cone"`` one Coulomb closing, `drake_hand.physics.quasistatic`, read at every frame,
@@ -65,12 +71,18 @@ def closing_frames(finger: Finger, cylinders: Sequence[Cylinder], tendon_N: floa
         raise InputError(f"a closing animation needs at least 2 frames, got {frames}")
     times = np.linspace(0.0, duration_s, frames)
     coulomb = coulomb_parameters(friction, mu, eta_m)
+    if source == "equilibrium" and coulomb is None and any(isinstance(c, shapes.GraspObject) for c in cylinders):
+        if mu:
+            raise InputError("an object of another shape than the cylinder takes friction 'cone' (the fixed ratio's "
+                             "equilibrium solver takes cylinders)")
+        coulomb = coulomb_parameters("cone", 0.0)  # frictionless: the contact solver's rest is the equilibrium
     if source == "equilibrium" and coulomb is not None:
         if finger.model is None:
             raise InputError("the Coulomb closing needs a finger loaded from its SDF (finger.model)")
         tensions = np.linspace(0.0, check_tendon_N(tendon_N), frames)
         states, _ = coulomb_ramp(cylinders, tensions, coulomb, model=finger.model)
-        return [Frame(float(time_s), q, rest_arrows(cylinders, contacts, with_friction=True),
+        return [Frame(float(time_s), q, rest_arrows(cylinders, contacts, with_friction=coulomb.mu > 0, finger=finger,
+                                                    q_rad=q),
                       caption=f"T = {tension:.2f} N")
                 for time_s, tension, (q, contacts) in zip(times, tensions, states)]
     if source == "equilibrium":
@@ -99,7 +111,7 @@ def closing_frames(finger: Finger, cylinders: Sequence[Cylinder], tendon_N: floa
         chosen = np.unique(np.linspace(0, len(samples) - 1, min(frames, len(samples))).round().astype(int))
         end = samples[-1][0]
         return [Frame(duration_s * samples[i][0] / end, samples[i][1],
-                      rest_arrows(cylinders, samples[i][3])) for i in chosen]
+                      rest_arrows(cylinders, samples[i][3], finger=finger, q_rad=samples[i][1])) for i in chosen]
     raise InputError(f"unknown source {source!r}: use equilibrium or simulation")
 
 

@@ -9,6 +9,12 @@ where every phalanx holds a pressed contact (the article's "stable contact"
 on one link per phalanx), and where the set {2, 6, 7} the article recommends
 is reached: the planning answer "put the object here".
 
+The object may have another shape (`PlacementGrid.object_text`: a sphere, a box, a capsule or a
+cylinder along z, a convex mesh; its frame's axes along the finger base's): its centre moves
+over the grid, h is the height of its lowest point (`half_height_m` below the centre), and
+the closing is the contact solver's (`drake_hand.physics.quasistatic`, frictionless or
+Coulomb; the equilibrium solver takes cylinders only).
+
 Without friction (``mu=None``) the closing is the equilibrium solver's; with
 a friction coefficient ``mu`` it is the quasi-static Coulomb closing
 (``friction="cone"``, `drake_hand.physics.quasistatic`: |f_t| <= mu f_n, one
@@ -25,6 +31,7 @@ interrupted resumes from them, and the final JSON/CSV are written whole
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import os
 from pathlib import Path
@@ -33,6 +40,7 @@ import numpy as np
 
 from drake_hand.errors import DrakeHandError, InputError
 from drake_hand.output import contact_label, write_csv_atomic, write_json_atomic
+from drake_hand.physics import shapes
 from drake_hand.physics.contact import FRICTION_MODES
 from drake_hand.physics.equilibrium import solve_equilibrium
 from drake_hand.physics.model import Finger, check_tendon_N, load_finger
@@ -50,14 +58,60 @@ from drake_hand.studies.executor import (
 
 @dataclasses.dataclass(frozen=True)
 class PlacementGrid:
-    """Centre x values and lowest-point heights h above the palmar surface (m)."""
+    """Centre x values and lowest-point heights h above the palmar surface (m).
+
+    Args:
+        diameter_m: the cylinder's diameter; for another shape its extent along y (twice
+            ``half_height_m``).
+        object_text: the object of another shape than the planar cylinder, as the CLI's ``--object``
+            text (`shapes.parse_object`; its frame's axes along the finger base's), None for a cylinder.
+        half_height_m: how far the object reaches below its centre along -y (None: D / 2).
+    """
 
     diameter_m: float
     x_m: np.ndarray
     height_m: np.ndarray
+    object_text: str | None = None
+    half_height_m: float | None = None
 
     def center(self, finger: Finger, x: float, height: float) -> tuple[float, float]:
-        return (float(x), float(np.max(finger.contact_surface_offset_m) + height + 0.5 * self.diameter_m))
+        half = 0.5 * self.diameter_m if self.half_height_m is None else self.half_height_m
+        return (float(x), float(np.max(finger.contact_surface_offset_m) + height + half))
+
+    def placed(self, center_m) -> Cylinder | shapes.GraspObject:
+        """The object with its centre at ``center_m`` (x, y) in the finger plane."""
+        if self.object_text is None:
+            return Cylinder(self.diameter_m, tuple(center_m))
+        return shapes.GraspObject(placement_shape(self.object_text), [center_m[0], center_m[1], 0.0], OBJECT_MASS_kg)
+
+
+# A placed object is fixed: its mass does not enter the closing.
+OBJECT_MASS_kg = 0.2
+
+
+@functools.lru_cache(maxsize=8)
+def placement_shape(text: str) -> shapes.Shape:
+    """The shape of an ``--object`` text, read once per process (a mesh's file is parsed once)."""
+    return shapes.parse_object(text)
+
+
+def half_height_m(shape: shapes.Shape) -> float:
+    """How far ``shape`` (its frame's axes along the finger base's) reaches below its origin along -y:
+    max over its points of -y (the radius of a cylinder or capsule along z and of a sphere, Y/2 of a box,
+    the lowest vertex of a mesh)."""
+    if isinstance(shape, shapes.ConvexMesh):
+        return float(np.max(-shape.vertices_m[:, 1]))
+    if isinstance(shape, shapes.Box):
+        return float(shape.half_size_m[1])
+    return float(shape.radius_m)
+
+
+def object_grid(text: str, x_m, height_m) -> PlacementGrid:
+    """A grid of the ``--object`` text's shape: its centres at ``x_m`` and lowest points ``height_m`` above
+    the palmar surface."""
+    shape = placement_shape(text)
+    half = half_height_m(shape)
+    return PlacementGrid(2 * half, np.asarray(x_m, dtype=float), np.asarray(height_m, dtype=float), text, half)
 
 
 # Where a cylinder is placed in maps and planning: centre x along the finger, and the
@@ -72,20 +126,29 @@ def placement_box(finger: Finger, diameter_m: float) -> tuple[tuple[float, float
     return PLACEMENT_X_m, (PLACEMENT_HEIGHT_m[0] + lift, PLACEMENT_HEIGHT_m[1] + lift)
 
 
-def default_grid(diameter_m: float, *, quick: bool = False) -> PlacementGrid:
-    """The placement ranges on a grid of 2.5 mm in x and 1 mm in h (9 x 5 points when quick)."""
-    if not np.isfinite(diameter_m) or diameter_m <= 0:
-        raise InputError(f"diameter must be a positive number of m, got {diameter_m}")
+def default_grid(diameter_m: float | None, *, quick: bool = False, object_text: str | None = None) -> PlacementGrid:
+    """The placement ranges on a grid of 2.5 mm in x and 1 mm in h (9 x 5 points when quick), of a
+    cylinder of ``diameter_m`` or of the ``object_text``'s shape."""
     if quick:
-        return PlacementGrid(diameter_m, np.linspace(*PLACEMENT_X_m, 9), np.linspace(*PLACEMENT_HEIGHT_m, 5))
-    return PlacementGrid(diameter_m, np.arange(PLACEMENT_X_m[0], PLACEMENT_X_m[1] + 1e-4, 0.0025),
-                         np.arange(PLACEMENT_HEIGHT_m[0], PLACEMENT_HEIGHT_m[1] + 1e-4, 0.001))
+        x_m, height_m = np.linspace(*PLACEMENT_X_m, 9), np.linspace(*PLACEMENT_HEIGHT_m, 5)
+    else:
+        x_m = np.arange(PLACEMENT_X_m[0], PLACEMENT_X_m[1] + 1e-4, 0.0025)
+        height_m = np.arange(PLACEMENT_HEIGHT_m[0], PLACEMENT_HEIGHT_m[1] + 1e-4, 0.001)
+    if object_text is not None:
+        return object_grid(object_text, x_m, height_m)
+    if diameter_m is None or not np.isfinite(diameter_m) or diameter_m <= 0:
+        raise InputError(f"diameter must be a positive number of m, got {diameter_m}")
+    return PlacementGrid(diameter_m, x_m, height_m)
 
 
-def box_grid(finger: Finger, diameter_m: float, box=None, points: int = 21) -> PlacementGrid:
-    """``points`` x ``points`` cylinder centres over ``box`` = ((x_min, x_max), (y_min, y_max)) in m
-    (default: `placement_box`), as a grid of x and heights above the palmar surface."""
-    if not np.isfinite(diameter_m) or diameter_m <= 0:
+def box_grid(finger: Finger, diameter_m: float | None, box=None, points: int = 21, *,
+             object_text: str | None = None) -> PlacementGrid:
+    """``points`` x ``points`` object centres over ``box`` = ((x_min, x_max), (y_min, y_max)) in m
+    (default: `placement_box`), as a grid of x and heights above the palmar surface; the object is a
+    cylinder of ``diameter_m`` or the ``object_text``'s shape."""
+    if object_text is not None:
+        diameter_m = 2 * half_height_m(placement_shape(object_text))
+    if diameter_m is None or not np.isfinite(diameter_m) or diameter_m <= 0:
         raise InputError(f"diameter must be a positive number of m, got {diameter_m}")
     if isinstance(points, bool) or not isinstance(points, int) or points < 1:
         raise InputError(f"the grid needs at least 1 point per axis, got {points!r}")
@@ -95,10 +158,12 @@ def box_grid(finger: Finger, diameter_m: float, box=None, points: int = 21) -> P
                          f"{x_min},{x_max},{y_min},{y_max}")
     lift = float(np.max(finger.contact_surface_offset_m)) + 0.5 * diameter_m
     if y_min < lift:
-        raise InputError(f"the box's y_min = {y_min:.6g} m puts the cylinder into the finger: its centre needs "
-                         f"y >= {lift:.6g} m (palmar surface + D/2)")
-    return PlacementGrid(diameter_m, np.linspace(x_min, x_max, points),
-                         np.linspace(y_min - lift, y_max - lift, points))
+        raise InputError(f"the box's y_min = {y_min:.6g} m puts the object into the finger: its centre needs "
+                         f"y >= {lift:.6g} m (palmar surface + {'D/2' if object_text is None else 'its half height'})")
+    x_m, height_m = np.linspace(x_min, x_max, points), np.linspace(y_min - lift, y_max - lift, points)
+    if object_text is not None:
+        return object_grid(object_text, x_m, height_m)
+    return PlacementGrid(diameter_m, x_m, height_m)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -118,16 +183,16 @@ class PlacementPoint:
         return contact_label(self.contacts) if self.contacts else "none"
 
 
-def _coulomb_closing(finger: Finger, cylinder: Cylinder, tendon_N: float, mu: float):
+def _coulomb_closing(finger: Finger, cylinder, tendon_N: float, mu: float, object_text: str | None = None):
     """The quasi-static Coulomb closing (`drake_hand.physics.quasistatic`) on one placement: one solver
-    per worker process and (model, mu), its cylinder moved from point to point."""
+    per worker process and (model, mu, object), its object moved from point to point."""
     from drake_hand.physics.quasistatic import QuasistaticSolver
     from drake_hand.studies.friction import coulomb_parameters
 
     if finger.model is None:
         raise InputError("the Coulomb closing needs a finger loaded from its SDF (finger.model)")
     parameters = coulomb_parameters("cone", mu)
-    solver = worker_cache(("quasistatic", finger.model, parameters),
+    solver = worker_cache(("quasistatic", finger.model, parameters, object_text),
                           lambda: QuasistaticSolver([cylinder], parameters, model=finger.model))
     solver.move_objects([cylinder])
     return solver.close(tendon_N)
@@ -136,9 +201,14 @@ def _coulomb_closing(finger: Finger, cylinder: Cylinder, tendon_N: float, mu: fl
 def _solve_point(finger: Finger, task: dict) -> PlacementPoint:
     """One grid point: the closing from the open finger on the cylinder at ``task["center_m"]``."""
     center = tuple(task["center_m"])
-    cylinder = Cylinder(task["diameter_m"], center)
+    text = task.get("object")
     try:
-        if task["mu"] is None:
+        grid = PlacementGrid(task["diameter_m"], np.zeros(0), np.zeros(0), text)
+        cylinder = grid.placed(center)
+        if text is not None and (task["mu"] is None or task["friction"] == "cone"):
+            # The equilibrium solver takes cylinders; the contact solver without friction is its rest state.
+            result = _coulomb_closing(finger, cylinder, task["tendon_N"], task["mu"] or 0.0, text)
+        elif task["mu"] is None:
             result = solve_equilibrium(finger, [cylinder], task["tendon_N"])
         elif task["friction"] == "cone":
             result = _coulomb_closing(finger, cylinder, task["tendon_N"], task["mu"])
@@ -157,11 +227,14 @@ def _point_of(record: dict) -> PlacementPoint:
                              "forces_N": tuple(record["forces_N"])})
 
 
-def placement_stem(diameter_m: float, mu: float | None = None, friction: str = "cone") -> str:
+def placement_stem(diameter_m: float, mu: float | None = None, friction: str = "cone",
+                   object_text: str | None = None) -> str:
     """File stem of a map: placement_D60mm, placement_D59.6mm (placement_D60mm_mu0.5 with Coulomb
-    friction, placement_D60mm_mu0.5_fixed with the fixed ratio)."""
+    friction, placement_D60mm_mu0.5_fixed with the fixed ratio); another shape is named by its kind and
+    its extent along y: placement_box30mm, placement_sphere60mm."""
     suffix = "" if mu is None else f"_mu{mu:g}" + ("" if friction == "cone" else f"_{friction}")
-    return f"placement_D{1e3 * diameter_m:.6g}mm" + suffix
+    name = "D" if object_text is None else placement_shape(object_text).kind
+    return f"placement_{name}{1e3 * diameter_m:.6g}mm" + suffix
 
 
 def _check_friction(finger: Finger, friction: str, mu: float | None) -> None:
@@ -196,6 +269,9 @@ def placement_summary(grid: PlacementGrid, points: list[PlacementPoint], tendon_
     }
     if mu is not None:
         summary["friction"] = _friction_record(mu, friction)
+    if grid.object_text is not None:
+        summary["object"] = {"text": grid.object_text, "shape": placement_shape(grid.object_text).as_dict(),
+                             "half_height_m": grid.half_height_m}
     return summary
 
 
@@ -211,13 +287,17 @@ def placement_map(finger: Finger, grid: PlacementGrid, tendon_N: float, out_dir:
     """
     tendon_N = check_tendon_N(tendon_N)
     _check_friction(finger, friction, mu)
+    if grid.object_text is not None and mu is not None and friction != "cone":
+        raise InputError("an object of another shape than the cylinder needs friction 'cone' with mu (the fixed "
+                         "ratio's equilibrium solver takes cylinders)")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    stem = placement_stem(grid.diameter_m, mu, friction)
+    stem = placement_stem(grid.diameter_m, mu, friction, grid.object_text)
     record = FingerRecord.of(finger)
     # The partial file starts with what its points depend on; a file of another run is discarded.
     header = {"diameter_m": grid.diameter_m, "tendon_N": float(tendon_N),
               "friction": _friction_record(mu, friction), "model": finger.model, "model_digest": record.digest,
+              "object": grid.object_text,
               "x_m": [float(v) for v in grid.x_m], "height_m": [float(v) for v in grid.height_m],
               "finger": {key: record.parameters[key] for key in
                          ("link_lengths_m", "pulley_radii_m", "stiffness_Nm_per_rad", "spring_reference_rad",
@@ -225,12 +305,13 @@ def placement_map(finger: Finger, grid: PlacementGrid, tendon_N: float, out_dir:
     tasks = [Task((float(x), float(h)), record,
                   {"x_m": float(x), "height_m": float(h), "center_m": grid.center(finger, x, h),
                    "diameter_m": grid.diameter_m, "tendon_N": float(tendon_N), "friction": friction,
-                   "mu": None if mu is None else float(mu)})
+                   "mu": None if mu is None else float(mu), "object": grid.object_text})
              for h in grid.height_m for x in grid.x_m]
     partial = PartialFile(out / f"{stem}.partial.jsonl", header)
     done, _ = resumable_run(executor or LocalPool(workers), _solve_point, tasks, partial,
                             encode=dataclasses.asdict, decode=_point_of,
-                            description=f"placement D = {1e3 * grid.diameter_m:g} mm", unit="point",
+                            description=f"placement {grid.object_text or f'D = {1e3 * grid.diameter_m:g} mm'}",
+                            unit="point",
                             progress=progress)
     points = [done[(float(x), float(h))] for h in grid.height_m for x in grid.x_m]
     write_json_atomic(out / f"{stem}.json", placement_summary(grid, points, tendon_N, mu, friction))

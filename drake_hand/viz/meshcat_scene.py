@@ -37,17 +37,12 @@ import dataclasses
 import html
 import json
 import logging
-import math
 import os
 from collections.abc import Sequence
 
 import numpy as np
+from pydrake.geometry import Cylinder as CylinderShape
 from pydrake.geometry import (
-    Box,
-    Capsule,
-    Convex,
-    Ellipsoid,
-    Mesh,
     Meshcat,
     MeshcatCone,
     MeshcatParams,
@@ -57,7 +52,6 @@ from pydrake.geometry import (
     Role,
     Sphere,
 )
-from pydrake.geometry import Cylinder as CylinderShape
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.multibody.tree import ForceElementIndex, RevoluteSpring, SpatialInertia
@@ -66,8 +60,9 @@ from pydrake.systems.framework import DiagramBuilder
 from drake_hand.errors import InputError
 from drake_hand.output import write_text_atomic
 from drake_hand.physics import shapes
-from drake_hand.physics.objects import Cylinder, GraspCylinder
+from drake_hand.physics.simulation import shape_radius_m
 from drake_hand.viz.frames import Arrow
+from drake_hand.viz.outlines import grasp_object
 
 FORCE_SCALE_m_per_N = 0.02  # 1 N is drawn 20 mm long
 ARROW_RADIUS_m = 0.0009
@@ -104,18 +99,6 @@ class SceneFrame:
     caption: str = ""
 
 
-def grasp_object(item) -> shapes.GraspObject:
-    """``item`` as a `shapes.GraspObject`: itself, or the planar finger's `Cylinder` (axis along the base's z)
-    or the hand's `GraspCylinder` converted."""
-    if isinstance(item, shapes.GraspObject):
-        return item
-    if isinstance(item, Cylinder):
-        return shapes.from_planar_cylinder(item)
-    if isinstance(item, GraspCylinder):
-        return shapes.from_grasp_cylinder(item)
-    raise InputError(f"a recording draws Cylinder, GraspCylinder or GraspObject objects, got {type(item).__name__}")
-
-
 def start_meshcat(*, quiet: bool = True) -> Meshcat:
     """A Meshcat server on localhost only, on an ephemeral port chosen by the OS.
 
@@ -142,23 +125,6 @@ def check_frame_times(times: Sequence[float]) -> None:
         raise InputError("a recording needs at least one frame")
     if any(b <= a for a, b in zip(times, times[1:])) or times[0] < 0:
         raise InputError("frame times must start at >= 0 s and increase")
-
-
-def shape_radius_m(shape) -> float:
-    """The radius about its frame's origin of a Drake shape (for the camera's bounds)."""
-    if isinstance(shape, Sphere):
-        return shape.radius()
-    if isinstance(shape, Box):
-        return 0.5 * float(np.linalg.norm(shape.size()))
-    if isinstance(shape, CylinderShape):
-        return math.hypot(shape.radius(), 0.5 * shape.length())
-    if isinstance(shape, Capsule):
-        return shape.radius() + 0.5 * shape.length()
-    if isinstance(shape, Ellipsoid):
-        return max(shape.a(), shape.b(), shape.c())
-    if isinstance(shape, (Convex, Mesh)):
-        return max(float(np.linalg.norm(v)) for v in shape.GetConvexHull().vertices())
-    return 0.0
 
 
 def _add_model(plant, kind: str, model: str) -> list[tuple[str, object, object]]:

@@ -15,11 +15,16 @@ Figures:
 * `plot_placement`: the object-placement map;
 * `plot_sweep`: the tendon sweep (article Fig. 3);
 * `plot_friction`: the friction study (Coulomb maps at every mu, where the fixed ratio differs);
+* `plot_finger_rest`: the finger at rest on its objects (any shape: their sections in its plane);
 * `plot_plan`, `plot_design`, `plot_fit`: planning, design and identification;
 * `plot_sensor_pins`, `plot_grasp_histories`, `plot_random_vs_planned`: the article's
   experiments (Fig. 5, 7, 8; `drake_hand.studies.experiments`);
-* `plot_hand_grasp`, `plot_hand_plan`: the hand on its cylinder with the contact forces, its
-  placement grid and random against planned placements.
+* `plot_hand_grasp`, `plot_hand_plan`: the hand on its object (any shape: its outlines) with the
+  contact forces, its placement grid and random against planned placements.
+
+Objects are drawn as `drake_hand.viz.outlines` gives them: the finger's figures draw an object's
+section by the finger's plane (a cylinder's or a sphere's circle, a box's polygon, a mesh's convex
+section), the hand's its outline seen along the palm's axes.
 """
 
 from __future__ import annotations
@@ -33,13 +38,15 @@ matplotlib.use("Agg")  # files only, never a window: the one backend setup of th
 
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from matplotlib.patches import Circle, Patch, Rectangle  # noqa: E402
+from matplotlib.patches import Patch, Polygon, Rectangle  # noqa: E402
 from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 from drake_hand.article import RECOMMENDED_SET, SEC41_FORCES_N, SEC42_RANKING  # noqa: E402
 from drake_hand.output import contact_label, save_figure_atomic  # noqa: E402
 from drake_hand.physics.kinematics import chain_pose  # noqa: E402
 from drake_hand.physics.model import Finger  # noqa: E402
+from drake_hand.physics.objects import Cylinder  # noqa: E402
+from drake_hand.viz.outlines import contact_direction, grasp_object, outline, section  # noqa: E402
 from drake_hand.viz.palette import AXIS_LABELS, CONTACT_SETS, FIGURE_DPI, FULL_WIDTH_in  # noqa: E402
 
 # The one style of every figure; applied per figure so that it never leaks into a caller's plots.
@@ -65,6 +72,15 @@ def _styled(draw):
         with matplotlib.rc_context(STYLE):
             return draw(*args, **kwargs)
     return wrapped
+
+
+def _draw_section(axis, item, *, scale: float = 1e3, **style) -> bool:
+    """The object's section by the finger plane (z = 0), in mm by default; False when the plane misses it."""
+    polygon = section(item)
+    if polygon is None:
+        return False
+    axis.add_patch(Polygon(scale * polygon, closed=True, **({"fill": False, "lw": 2, "color": "0.3"} | style)))
+    return True
 
 
 def _margin_image(axis, margin_N: np.ndarray, x: np.ndarray, y: np.ndarray):
@@ -173,8 +189,9 @@ def plot_placement(grid, points, tendon_N: float, path: Path) -> Path:
     axis.legend(loc="lower left", bbox_to_anchor=(1.01, 0.0))
     axis.set_xlabel(AXIS_LABELS["center_x"])
     axis.set_ylabel(AXIS_LABELS["height"])
-    axis.set_title(f"Where the closing finger grips a D = {1e3 * grid.diameter_m:.0f} mm cylinder "
-                   f"(T = {tendon_N:g} N, from the open finger)", fontsize=10)
+    placed = f"a D = {1e3 * grid.diameter_m:.0f} mm cylinder" if getattr(grid, "object_text", None) is None else \
+        f"the object {grid.object_text} (centre moved; h: its lowest point)"
+    axis.set_title(f"Where the closing finger grips {placed} (T = {tendon_N:g} N, from the open finger)", fontsize=10)
     figure.tight_layout()
     return save_figure_atomic(figure, path, dpi=FIGURE_DPI)
 
@@ -287,6 +304,45 @@ def plot_sweep(sweeps, path: Path) -> Path:
 # -- planning, design, identification (drake_hand.optimization) -----------------------------------------
 
 
+def _finger_at_rest(axis, finger: Finger, q_rad, contacts, objects, arrow_mm_per_N: float) -> None:
+    """The finger's joints and tip at ``q_rad``, the objects' sections, and each contact's normal force as an
+    arrow from its point along the push direction (`outlines.contact_direction`), in mm."""
+    pose = chain_pose(finger, np.asarray(q_rad, dtype=float))
+    tip = pose.point(finger.num_links, finger.link_lengths_m[-1], 0.0)
+    points = 1e3 * np.vstack([pose.joints, tip])
+    axis.plot(points[:, 0], points[:, 1], "-o", color="C1", lw=6, ms=4, solid_capstyle="round")
+    for item in objects:
+        _draw_section(axis, item)
+    for contact in contacts:
+        start = 1e3 * np.asarray(contact.point_m)
+        direction = arrow_mm_per_N * contact.normal_force_N * contact_direction(
+            objects[contact.object], contact.point_m, finger, q_rad, contact.link)
+        axis.arrow(*start, *direction, width=0.4, color="C3", length_includes_head=True)
+        axis.annotate(f"{contact.link}: {contact.normal_force_N:.2f} N", start, fontsize=8)
+
+
+@_styled
+def plot_finger_rest(finger: Finger, q_rad, contacts, objects, path, title: str = "") -> Path:
+    """The finger at rest (joint angles ``q_rad``) on ``objects`` (planar `Cylinder`s or `shapes.GraspObject`s
+    of any shape, finger base frame; each drawn as its section by the finger's plane) with the contacts'
+    normal forces (`Contact` records; ``object`` indexes ``objects``)."""
+    arrow_mm_per_N = 20.0
+    figure, axis = plt.subplots(figsize=(6.5, 5.5))
+    if finger.palm_box_m is not None:
+        (x0, x1), (y0, y1) = finger.palm_box_m
+        axis.add_patch(Rectangle((1e3 * x0, 1e3 * y0), 1e3 * (x1 - x0), 1e3 * (y1 - y0), color="0.6"))
+    _finger_at_rest(axis, finger, q_rad, contacts, list(objects), arrow_mm_per_N)
+    kinds = ", ".join(grasp_object(item).kind for item in objects) or "no object"
+    axis.set_title((title + "\n" if title else "") + f"{kinds}: section in the finger plane; arrows "
+                   f"{arrow_mm_per_N:g} mm per N")
+    axis.set_aspect("equal")
+    axis.autoscale_view()
+    axis.set_xlabel(AXIS_LABELS["x"])
+    axis.set_ylabel(AXIS_LABELS["y"])
+    axis.grid()
+    return save_figure_atomic(figure, path, dpi=FIGURE_DPI)
+
+
 @_styled
 def plot_plan(finger: Finger, result, rest, path) -> Path:
     """The finger at rest on the planned placement (a `PlanResult`), with the contact forces.
@@ -300,19 +356,8 @@ def plot_plan(finger: Finger, result, rest, path) -> Path:
         (x0, x1), (y0, y1) = finger.palm_box_m
         axis.add_patch(Rectangle((1e3 * x0, 1e3 * y0), 1e3 * (x1 - x0), 1e3 * (y1 - y0), color="0.6"))
     if shown is not None and rest is not None:
-        center = np.asarray(shown.center_m)
-        pose = chain_pose(finger, rest.q_rad)
-        tip = pose.point(finger.num_links, finger.link_lengths_m[-1], 0.0)
-        points = 1e3 * np.vstack([pose.joints, tip])
-        axis.plot(points[:, 0], points[:, 1], "-o", color="C1", lw=6, ms=4, solid_capstyle="round")
-        axis.add_patch(Circle((1e3 * center[0], 1e3 * center[1]), 500 * result.diameter_m,
-                              fill=False, lw=2, color="0.3"))
-        for contact in rest.contacts:
-            start = 1e3 * np.asarray(contact.point_m)
-            direction = center - np.asarray(contact.point_m)
-            direction = arrow_mm_per_N * contact.normal_force_N * direction / np.linalg.norm(direction)
-            axis.arrow(*start, *direction, width=0.4, color="C3", length_includes_head=True)
-            axis.annotate(f"{contact.link}: {contact.normal_force_N:.2f} N", start, fontsize=8)
+        _finger_at_rest(axis, finger, rest.q_rad, rest.contacts, [Cylinder(result.diameter_m, tuple(shown.center_m))],
+                        arrow_mm_per_N)
     verdict = (f"margin {result.placement.margin_N:.3f} N, stays pressed down to T = {result.min_tendon_N:.2f} N"
                if result.achievable and result.min_tendon_N is not None else
                f"margin {result.placement.margin_N:.3f} N" if result.achievable else "NOT achievable")
@@ -478,11 +523,12 @@ _DIGIT_COLORS = {"index": "C0", "middle": "C1", "ring": "C2", "little": "C4", "t
 
 @_styled
 def plot_hand_grasp(polylines: dict, cylinder, contacts, palm_box_m, path, title: str = "") -> Path:
-    """The hand on its cylinder, side view (along the cylinder's default axis, palm y) and top view.
+    """The hand on its object, side view (along the palm's y) and top view (along its z).
 
     Args:
         polylines: digit -> (n + 1, 3) joints and tip in the palm frame (`hand_model.digit_polylines`).
-        cylinder: the `GraspCylinder`.
+        cylinder: the object: a `GraspCylinder` or a `shapes.GraspObject` of any shape (palm frame), drawn
+            as its outline seen along each view's axis.
         contacts: `HandContact` records; each drawn as the force the hand applies on the object.
         palm_box_m: ((x0, x1), (y0, y1), (z0, z1)).
     """
@@ -490,15 +536,8 @@ def plot_hand_grasp(polylines: dict, cylinder, contacts, palm_box_m, path, title
     (x0, x1), (y0, y1), (z0, z1) = palm_box_m
     side.add_patch(Rectangle((x0, z0), x1 - x0, z1 - z0, color="0.85", zorder=0))
     top.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, color="0.9", zorder=0))
-    c, a, r = np.asarray(cylinder.center_m), np.asarray(cylinder.axis), cylinder.radius_m
-    side.add_patch(Circle((c[0], c[2]), r, fill=False, color="k", lw=1.2))
-    ends = np.array([c - 0.5 * cylinder.length_m * a, c + 0.5 * cylinder.length_m * a])[:, :2]
-    if np.linalg.norm(a[:2]) < 1e-9:  # axis normal to the palm: its outline is a circle
-        top.add_patch(Circle((c[0], c[1]), r, fill=False, color="k", lw=1.2))
-    else:  # its outline: the rectangle of the axis' projection widened by r
-        across = r * np.array([-a[1], a[0]]) / np.linalg.norm(a[:2])
-        corners = np.array([ends[0] + across, ends[1] + across, ends[1] - across, ends[0] - across, ends[0] + across])
-        top.plot(corners[:, 0], corners[:, 1], color="k", lw=1.2)
+    for axis, axes in ((side, (0, 2)), (top, (0, 1))):
+        axis.add_patch(Polygon(outline(cylinder, axes), closed=True, fill=False, color="k", lw=1.2))
     for name, points in polylines.items():
         color = _DIGIT_COLORS.get(name, "C5")
         side.plot(points[:, 0], points[:, 2], "-o", color=color, ms=2.5, lw=2, label=name)
