@@ -12,6 +12,7 @@ from drake_hand.cli import main
 from drake_hand.physics.equilibrium import solve_equilibrium
 from drake_hand.physics.objects import Cylinder
 from drake_hand.studies.frames import closing_frames, tour_frames
+from drake_hand.viz.frames import Arrow, Frame
 from drake_hand.viz.diagram import write_diagram
 from drake_hand.viz.recording import FORCE_SCALE_m_per_N, HEAD_LENGTH_m, record, start_meshcat
 
@@ -156,3 +157,124 @@ def test_record_cli(capsys, tmp_path):
                           [["diagram", "--out", str(tmp_path / "d.png")], ".svg"]):
         assert main(argv) == 2
         assert message in capsys.readouterr().err
+
+
+# -- shapes: every object is drawn as its shape, at its pose ------------------------------------------
+
+
+def _obj_vertices(path) -> np.ndarray:
+    """The vertices of an OBJ file, read here (not by the project's reader)."""
+    return np.array([[float(v) for v in line.split()[1:4]] for line in open(path) if line.startswith("v ")])
+
+
+def _object_commands(page: str, kind: str) -> list[dict]:
+    return [c for c in commands(page) if c.get("type") == "set_object" and c["path"].endswith(f"/{kind}_0")]
+
+
+@pytest.fixture(scope="module")
+def shaped_objects():
+    from pydrake.math import RigidTransform, RollPitchYaw
+
+    from drake_hand.physics import shapes
+
+    return {
+        "sphere": shapes.GraspObject(shapes.Sphere(0.025), [0.045, 0.04, 0.0], 0.1),
+        "box": shapes.GraspObject(shapes.Box((0.04, 0.03, 0.05)), RigidTransform(RollPitchYaw(0.0, 0.0, 0.3),
+                                                                                  [0.045, 0.045, 0.0]), 0.1),
+        "mesh": shapes.GraspObject(shapes.ConvexMesh("package://drake_hand/objects/mug.obj"),
+                                   RigidTransform(RollPitchYaw(np.pi / 2, 0.0, 0.0), [0.04, 0.07, 0.0]), 0.3),
+    }
+
+
+def _quaternion_wxyz(rotation: np.ndarray) -> np.ndarray:
+    """w, x, y, z of a rotation matrix (Shepperd's formula for w > 0), computed here."""
+    w = 0.5 * np.sqrt(1.0 + np.trace(rotation))
+    return np.array([w, (rotation[2, 1] - rotation[1, 2]) / (4 * w), (rotation[0, 2] - rotation[2, 0]) / (4 * w),
+                     (rotation[1, 0] - rotation[0, 1]) / (4 * w)])
+
+
+@pytest.mark.parametrize("kind", ["sphere", "box", "mesh"])
+def test_recording_draws_the_shape_at_its_pose(finger, shaped_objects, kind):
+    """The page holds the object's own geometry (a sphere of its radius, a box of its edges, the mesh's
+    vertices as the OBJ file has them) and animates it at its pose."""
+    obj = shaped_objects[kind]
+    frames = [Frame(0.0, np.zeros(7), ()), Frame(0.5, np.full(7, 0.1), (Arrow((0.03, 0.012), (0.0, 1.0), 0.4),))]
+    page = record(frames, [obj], title=f"a {kind}")
+    (command,) = _object_commands(page, kind)
+    (geometry,) = command["object"]["geometries"]
+    if kind == "sphere":
+        assert geometry["type"] == "SphereGeometry" and geometry["radius"] == pytest.approx(0.025, rel=1e-12)
+    elif kind == "box":
+        assert geometry["type"] == "BoxGeometry"
+        assert [geometry[k] for k in ("width", "height", "depth")] == pytest.approx([0.04, 0.03, 0.05], rel=1e-12)
+    else:
+        positions = geometry["data"]["attributes"]["position"]
+        drawn = np.frombuffer(positions["array"].data, dtype=np.float32).reshape(-1, 3)
+        expected = _obj_vertices("models/objects/mug.obj")
+        # Every vertex of the file is drawn (float32: 1e-7 m on a 0.1 m mug), and nothing else.
+        gaps = np.linalg.norm(drawn[:, None, :] - expected[None, :, :], axis=2)
+        assert gaps.min(axis=1).max() < 1e-6 and gaps.min(axis=0).max() < 1e-6
+    # The object's body is animated at X_WO (its geometry sits at the body's origin).
+    clips = animation_of(page)
+    body = next(path for path in clips if path.endswith(f"/{kind}_0") and "visualizer" in path)
+    position = track(clips[body], ".position")[-1]["value"]
+    np.testing.assert_allclose(position, obj.p_WO, atol=1e-12)
+    quaternion = track(clips[body], ".quaternion")[-1]["value"]  # three.js order: x, y, z, w
+    wxyz = _quaternion_wxyz(np.asarray(obj.R_WO))
+    np.testing.assert_allclose(np.sign(quaternion[3]) * np.array([quaternion[3], *quaternion[:3]]), wxyz, atol=1e-9)
+
+
+def test_hand_recording_draws_a_box_and_follows_its_rotation(shaped_objects):
+    """A box in the hand: its geometry, and each frame's pose R_now = object_rotation @ R_placed."""
+    from pydrake.math import RigidTransform, RotationMatrix
+
+    from drake_hand.physics import shapes
+    from drake_hand.physics.hand_model import load_hand
+    from drake_hand.viz.hand_recording import HandFrame, record_hand
+
+    hand = load_hand()
+    box = shapes.GraspObject(shapes.Box((0.03, 0.04, 0.08)), RigidTransform([0.02, 0.0, hand.palm_box_m[2][1] + 0.03]),
+                             0.1)
+    turn = np.array([[np.cos(0.2), -np.sin(0.2), 0.0], [np.sin(0.2), np.cos(0.2), 0.0], [0.0, 0.0, 1.0]])
+    q = {digit.name: np.zeros(digit.finger.num_links) for digit in hand.digits}
+    frames = [HandFrame(0.0, q, tuple(box.p_WO), ()), HandFrame(0.1, q, (0.02, 0.001, float(box.p_WO[2])), (), turn)]
+    page = record_hand(frames, box, title="box in hand")
+    (command,) = _object_commands(page, "box")
+    assert [command["object"]["geometries"][0][k] for k in ("width", "height", "depth")] == \
+        pytest.approx([0.03, 0.04, 0.08], rel=1e-12)
+    clips = animation_of(page)
+    body = next(path for path in clips if path.endswith("/box_0") and "visualizer" in path)
+    quaternion = track(clips[body], ".quaternion")[-1]["value"]
+    np.testing.assert_allclose(np.sign(quaternion[3]) * np.array([quaternion[3], *quaternion[:3]]),
+                               _quaternion_wxyz(turn), atol=1e-9)  # R_placed is the identity here
+    np.testing.assert_allclose(track(clips[body], ".position")[-1]["value"], [0.02, 0.001, box.p_WO[2]], atol=1e-12)
+    assert RotationMatrix(turn).IsValid()
+
+
+def test_record_closing_on_a_sphere_cli(capsys, tmp_path):
+    """record closing --object: the page draws the sphere, and every arrow of the closing points from its
+    contact point at the sphere's centre (the normal of a sphere; the arrow's start lies on the finger)."""
+    out = tmp_path / "sphere.html"
+    code = main(["record", "closing", "--object", "sphere,0.05", "--center", "0.045,0.04", "--frames", "6",
+                 "--out", str(out), "--json"])
+    assert code == 0, capsys.readouterr().err
+    capsys.readouterr()
+    page = out.read_text()
+    (command,) = _object_commands(page, "sphere")
+    assert command["object"]["geometries"][0]["radius"] == pytest.approx(0.025, rel=1e-12)
+    clips = animation_of(page)
+    assert "/forces/0" in clips  # the closing touches the sphere
+    for key in track(clips["/forces/0"], ".position")[-1:]:
+        start = np.asarray(key["value"])
+        toward = np.array([0.045, 0.04, 0.0]) - start
+        quaternion = track(clips["/forces/0"], ".quaternion")[-1]["value"]
+        x, y, z, w = quaternion
+        drawn_z = np.array([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)])  # R e_z
+        np.testing.assert_allclose(drawn_z, toward / np.linalg.norm(toward), atol=1e-9)
+    for argv, message in ([["record", "tour", "--object", "sphere,0.05", "--out", str(out)], "draws no object"],
+                          [["record", "closing", "--object", "box,0.04,0.03,0.05", "--center", "0.045,0.045",
+                            "--mu", "0.3", "--out", str(tmp_path / "b.html")], "friction 'cone'"]):
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert len(err.strip().splitlines()) == 1 and message in err, err
+    assert not (tmp_path / "b.html").exists()

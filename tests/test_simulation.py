@@ -413,3 +413,66 @@ def test_simulate_json_reports_the_rule_the_creep_and_the_modes(capsys):
     assert {"settled", "creep_rate_m_per_s", "settle_rule", "sim_time_s", "at_limit"} <= set(data)
     assert data["settle_rule"]["creep_rate_m_per_s"] > 0 and data["settle_rule"]["window_s"] > 0
     assert all(contact["mode"] in ("sticking", "sliding") for contact in data["contacts"])
+
+
+# -- one settings record ---------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("fields, names", [
+    ({"time_step_s": 0.0}, "time_step_s"), ({"time_step_s": 0.02}, "time_step_s"),
+    ({"ramp_time_s": -1.0}, "ramp_time_s"), ({"max_time_s": 0.2, "ramp_time_s": 0.5}, "max_time_s"),
+    ({"max_time_s": float("inf")}, "max_time_s"), ({"sample_period_s": 0.0}, "sample_period_s"),
+    ({"mu": -0.1}, "mu"), ({"mu": float("nan")}, "mu"), ({"mu": True}, "mu"),
+    ({"contact_stiffness_N_per_m": 0.0}, "contact_stiffness_N_per_m"),
+    ({"near_rigid_threshold": 2.0}, "near_rigid_threshold"), ({"spring_damping_s": 1.0}, "spring_damping_s"),
+    ({"contact_approximation": "hydro"}, "contact_approximation"), ({"spring_integration": "magic"},
+                                                                   "spring_integration"),
+    ({"contact_approximation": "tamsi", "spring_integration": "implicit"}, "spring_integration='explicit'"),
+    ({"gravity_m_per_s2": (0.0, 9.81)}, "gravity_m_per_s2"), ({"gravity": "yes"}, "gravity"),
+    ({"hold_time_s": -1.0}, "hold_time_s"), ({"held_displacement_m": 0.0}, "held_displacement_m"),
+    ({"settle_rule": 2e-4}, "settle_rule"),
+])
+def test_settings_refuse_bad_fields_in_one_line(fields, names):
+    from drake_hand.physics.simulation import SimulationSettings
+
+    with pytest.raises(InputError) as refused:
+        SimulationSettings(**fields)
+    assert len(str(refused.value).splitlines()) == 1 and names in str(refused.value)
+
+
+def test_settings_replace_names_the_fields_and_takes_the_rule():
+    from drake_hand.physics.simulation import SettleRule, SimulationSettings
+
+    with pytest.raises(InputError, match="unknown simulation setting.*time_step:.*time_step_s"):
+        SimulationSettings().replace(time_step=1e-3)
+    changed = SimulationSettings().replace(rest_speed_rad_per_s=0.1, rest_object_speed_m_per_s=1e-4, mu=0.5)
+    assert changed.settle_rule == SettleRule(creep_rate_m_per_s=1e-4, joint_speed_rad_per_s=0.1) and changed.mu == 0.5
+    assert SimulationSettings(gravity=True).gravity_vector(False, (0.0, -9.81, 0.0)) == (0.0, -9.81, 0.0)
+    assert SimulationSettings().gravity_vector(True, (1.0, 2.0, 3.0)) == (1.0, 2.0, 3.0)  # the entry's default
+    assert SimulationSettings(gravity=True, gravity_m_per_s2=(0, 0, -1)).gravity_vector(True, (1, 2, 3)) == \
+        (0.0, 0.0, -1.0)  # an explicit vector wins
+    assert json.loads(json.dumps(changed.as_dict()))["settle_rule"]["joint_speed_rad_per_s"] == 0.1
+
+
+def test_a_settings_record_builds_what_the_keywords_build(finger):
+    """build_scene with a record and with the same fields as keywords: the same step, friction, ramp and
+    approximation; the hand's default record is its 1 ms and 0.3 s ramp."""
+    from drake_hand.physics.hand_model import load_hand
+    from drake_hand.physics.hand_simulation import HAND_SETTINGS, build_hand_scene
+    from drake_hand.physics.objects import GraspCylinder
+    from drake_hand.physics.simulation import SimulationSettings
+
+    cylinder = placed(finger, 0.06, 0.045, 0.011)
+    settings = SimulationSettings(time_step_s=5e-4, mu=0.3, ramp_time_s=0.2, contact_approximation="sap")
+    by_record = build_scene([cylinder], 5.0, settings)
+    by_keywords = build_scene([cylinder], 5.0, time_step_s=5e-4, mu=0.3, ramp_time_s=0.2, contact_approximation="sap")
+    for scene in (by_record, by_keywords):
+        assert (scene.time_step_s, scene.friction, scene.ramp_time_s, scene.approximation) == (5e-4, 0.3, 0.2, "sap")
+        assert scene.plant.time_step() == 5e-4
+    assert build_scene([cylinder], 5.0, mu=0.5).time_step_s == 1e-4  # friction: the finer default step
+    hand = load_hand()
+    scene = build_hand_scene(GraspCylinder(0.06, (0.0, 0.0, hand.palm_box_m[2][1] + 0.031)), 3.0)
+    assert (scene.time_step_s, scene.ramp_time_s) == (HAND_SETTINGS.time_step_s, HAND_SETTINGS.ramp_time_s) == \
+        (1e-3, 0.3)
+    with pytest.raises(InputError, match="unknown simulation setting"):
+        build_scene([cylinder], 5.0, settle_time=1.0)

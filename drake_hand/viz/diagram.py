@@ -1,6 +1,7 @@
 """The Drake system diagram of the closing simulation, as SVG (graphviz through pydot).
 
-The diagram is the one `drake_hand.physics.simulation.build_scene` builds with a
+The diagram is the one `drake_hand.physics.simulation.build_scene` builds from the scene's
+description (the objects, the tension and the `SimulationSettings`; nothing is simulated) with a
 Meshcat visualizer attached: the MultibodyPlant ``plant`` (finger and
 cylinders), the ``scene_graph``, the ``finger_tendon_source`` (the tension ramp) into the
 ``finger_tendon`` (`TendonActuation`, tension to joint actuation), the
@@ -22,23 +23,25 @@ from drake_hand.errors import InputError
 from drake_hand.output import write_text_atomic
 from drake_hand.physics.model import DEFAULT_MODEL
 from drake_hand.physics.objects import Cylinder
-from drake_hand.physics.simulation import build_scene
-from drake_hand.viz.recording import start_meshcat
+from drake_hand.physics.simulation import SimulationSettings, build_scene
+from drake_hand.viz.meshcat_scene import start_meshcat
 
 
-def diagram_dot(cylinders: Sequence[Cylinder] = (), tendon_N: float = 5.0, *, model: str = DEFAULT_MODEL) -> str:
-    """Graphviz source of the simulation diagram (systems and their ports)."""
-    scene = build_scene(cylinders, tendon_N, model=model, meshcat=start_meshcat())
+def diagram_dot(cylinders: Sequence[Cylinder] = (), tendon_N: float = 5.0, settings: SimulationSettings | None = None,
+                *, model: str = DEFAULT_MODEL) -> str:
+    """Graphviz source of the simulation diagram (systems and their ports) of the objects ``cylinders``
+    (planar `Cylinder`s or `shapes.GraspObject`s), the tension and the run's ``settings``."""
+    scene = build_scene(cylinders, tendon_N, settings, model=model, meshcat=start_meshcat())
     return scene.diagram.GetGraphvizString(max_depth=1)
 
 
-def write_diagram(path: str | os.PathLike, cylinders: Sequence[Cylinder] = (), tendon_N: float = 5.0, *,
-                  model: str = DEFAULT_MODEL) -> dict:
+def write_diagram(path: str | os.PathLike, cylinders: Sequence[Cylinder] = (), tendon_N: float = 5.0,
+                  settings: SimulationSettings | None = None, *, model: str = DEFAULT_MODEL) -> dict:
     """Writes ``path`` (.svg) or, without graphviz, ``path`` with suffix .dot; says which."""
     target = Path(path)
     if target.suffix.lower() != ".svg":
         raise InputError(f"--out must name an .svg file, got {target}")
-    dot = diagram_dot(cylinders, tendon_N, model=model)
+    dot = diagram_dot(cylinders, tendon_N, settings, model=model)
     if shutil.which("dot") is None:
         fallback = write_text_atomic(target.with_suffix(".dot"), dot)
         return {"svg": None, "dot": str(fallback),
