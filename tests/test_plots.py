@@ -7,10 +7,9 @@ import subprocess
 import sys
 from pathlib import Path
 
+import drake_hand.optimization
 import numpy as np
 import pytest
-
-import drake_hand.optimization
 
 import drake_hand.physics
 import drake_hand.studies

@@ -12,8 +12,8 @@ from drake_hand.cli import main
 from drake_hand.physics.equilibrium import solve_equilibrium
 from drake_hand.physics.objects import Cylinder
 from drake_hand.studies.frames import closing_frames, tour_frames
-from drake_hand.viz.frames import Arrow, Frame
 from drake_hand.viz.diagram import write_diagram
+from drake_hand.viz.frames import Arrow, Frame
 from drake_hand.viz.recording import FORCE_SCALE_m_per_N, HEAD_LENGTH_m, record, start_meshcat
 
 
