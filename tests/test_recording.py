@@ -278,3 +278,31 @@ def test_record_closing_on_a_sphere_cli(capsys, tmp_path):
         err = capsys.readouterr().err
         assert len(err.strip().splitlines()) == 1 and message in err, err
     assert not (tmp_path / "b.html").exists()
+
+
+def test_fem_recording_draws_its_cylinder_and_one_surface_per_frame():
+    """The FEM recording on the one Meshcat path: the cylinder as a shape of its radius (as long as the
+    finger is wide), one triangle mesh per frame and segment (the tetrahedron's 4 faces), each visible in
+    its own frame only."""
+    from pydrake.math import RigidTransform
+
+    from drake_hand.fem.mesh import TetMesh
+    from drake_hand.viz.fem_recording import record_fem_closing
+
+    nodes = np.array([[0.0, 0.0, 0.0], [0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.01]])
+    mesh = TetMesh(nodes, np.array([[0, 1, 2, 3]]), (1, 1, 1))
+    boxes = {"distal": (RigidTransform([0.005, 0.0, 0.0]), (0.01, 0.004, 0.012))}
+    snapshots = [{"nodes_m": {"proximal": (nodes + [0.001 * k, 0.0, 0.0]).T}, "parts": {"distal": RigidTransform()}}
+                 for k in range(3)]
+    page = record_fem_closing(snapshots, {"proximal": mesh}, boxes, Cylinder(0.06, (0.04, 0.045)), title="fem")
+    (cylinder,) = [c for c in commands(page) if c.get("type") == "set_object" and c["path"] == "/fem/cylinder"]
+    geometry = cylinder["object"]["geometries"][0]
+    assert geometry["type"] == "CylinderGeometry" and geometry["radiusTop"] == pytest.approx(0.03, rel=1e-12)
+    assert geometry["height"] == pytest.approx(0.012, rel=1e-12)
+    surfaces = [c for c in commands(page) if c.get("type") == "set_object" and "/fem/segments/proximal/" in c["path"]]
+    assert len(surfaces) == 3
+    clips = animation_of(page)
+    for k in range(3):
+        visible = {key["time"]: key["value"] for key in track(clips[f"/fem/segments/proximal/frame_{k}"], ".visible")}
+        assert [t for t, shown in visible.items() if shown] == [k]  # key times are frame numbers
+    assert "fem" in page and "FEM segments" in page
