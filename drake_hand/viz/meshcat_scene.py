@@ -17,8 +17,9 @@ length is the force times `FORCE_SCALE_m_per_N` (red: pressing; blue, reversed: 
 force, the contact would separate).
 
 The camera looks at the centre of the box that bounds every geometry at every frame (each
-geometry's bounding sphere, the objects' and the arrows' ends), from ``view_from``, far
-enough that the box's bounding sphere fills Meshcat's field of view:
+link geometry's bounding sphere, the objects' surface points of `drake_hand.viz.outlines`, the
+arrows' ends), from ``view_from``, far enough that the box's bounding sphere fills Meshcat's
+field of view:
 
     distance = margin r / tan(fov / 2)                                                  (1)
 
@@ -62,7 +63,7 @@ from drake_hand.output import write_text_atomic
 from drake_hand.physics import shapes
 from drake_hand.physics.simulation import shape_radius_m
 from drake_hand.viz.frames import Arrow
-from drake_hand.viz.outlines import grasp_object
+from drake_hand.viz.outlines import grasp_object, surface_points_O
 
 FORCE_SCALE_m_per_N = 0.02  # 1 N is drawn 20 mm long
 ARROW_RADIUS_m = 0.0009
@@ -190,6 +191,7 @@ def record_scene(kind: str, model: str, objects: Sequence, frames: Sequence[Scen
                    for g in plant.GetVisualGeometriesForBody(plant.world_body())]
 
     points = []  # what the camera frames, (1)
+    surfaces = [surface_points_O(obj.shape) for obj in objects]
     visualizer.StartRecording(set_transforms_while_recording=False)
     for frame in frames:
         context.SetTime(frame.time_s)
@@ -204,10 +206,9 @@ def record_scene(kind: str, model: str, objects: Sequence, frames: Sequence[Scen
         poses = frame.object_poses or tuple(obj.X_WO for obj in objects)
         if len(poses) != len(objects):
             raise InputError(f"a frame gives {len(poses)} object poses for {len(objects)} objects")
-        for body, obj, X_WO in zip(bodies, objects, poses):
+        for body, surface, X_WO in zip(bodies, surfaces, poses):
             plant.SetFreeBodyPose(plant_context, body, X_WO)
-            points += [X_WO.translation() + sign * obj.shape.bounding_radius_m * axis
-                       for axis in np.eye(3) for sign in (-1.0, 1.0)]
+            points += list(surface @ X_WO.rotation().matrix().T + X_WO.translation())
         diagram.ForcedPublish(context)
         for body, X_BG, radius in geometries:
             center = (body.EvalPoseInWorld(plant_context) @ X_BG).translation()
