@@ -146,8 +146,8 @@ def test_object_mistakes_exit_2(capsys, argv, message):
 
 
 def test_commands_that_take_cylinders_refuse_an_object(capsys, tmp_path):
-    assert main(["record", "closing", "--object", "sphere,0.06", "--center", "0.03,0.0345",
-                 "--out", str(tmp_path / "closing.html")]) == 2
+    """record closing takes any shape (tests/test_recording.py); record tour draws no object: refused."""
+    assert main(["record", "tour", "--object", "sphere,0.06", "--out", str(tmp_path / "tour.html")]) == 2
     err = capsys.readouterr().err
-    assert "takes cylinders" in err and len(err.strip().splitlines()) == 1
-    assert not (tmp_path / "closing.html").exists()
+    assert "draws no object" in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "tour.html").exists()
