@@ -556,7 +556,7 @@ def record_command(args: argparse.Namespace) -> dict:
     page = recording.record(frames, cylinders, title=title, legend=legend, model=args.model,
                             pins=args.kind == "tour")
     return {"kind": args.kind, "out": recording.write_recording(args.out, page), "frames": len(frames),
-            "title": title}
+            "title": title, **_objects_dict(cylinders)}
 
 
 def _object_line(item) -> str:

@@ -1,6 +1,7 @@
 """Meshcat recordings and the system diagram, checked by decoding what the files embed."""
 
 import base64
+import json
 import re
 import shutil
 
@@ -257,8 +258,9 @@ def test_record_closing_on_a_sphere_cli(capsys, tmp_path):
     out = tmp_path / "sphere.html"
     code = main(["record", "closing", "--object", "sphere,0.05", "--center", "0.045,0.04", "--frames", "6",
                  "--out", str(out), "--json"])
-    assert code == 0, capsys.readouterr().err
-    capsys.readouterr()
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    assert json.loads(captured.out)["objects"][0]["shape"] == {"kind": "sphere", "radius_m": 0.025, "diameter_m": 0.05}
     page = out.read_text()
     (command,) = _object_commands(page, "sphere")
     assert command["object"]["geometries"][0]["radius"] == pytest.approx(0.025, rel=1e-12)

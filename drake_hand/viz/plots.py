@@ -187,11 +187,13 @@ def plot_placement(grid, points, tendon_N: float, path: Path) -> Path:
     legend = axis.legend(handles=handles, title="contact set", loc="upper left", bbox_to_anchor=(1.01, 1.0))
     axis.add_artist(legend)
     axis.legend(loc="lower left", bbox_to_anchor=(1.01, 0.0))
-    axis.set_xlabel(AXIS_LABELS["center_x"])
+    axis.set_xlabel(AXIS_LABELS["center_x"] if getattr(grid, "object_text", None) is None else
+                    "object centre x [mm] (along the straight finger)")
     axis.set_ylabel(AXIS_LABELS["height"])
-    placed = f"a D = {1e3 * grid.diameter_m:.0f} mm cylinder" if getattr(grid, "object_text", None) is None else \
-        f"the object {grid.object_text} (centre moved; h: its lowest point)"
-    axis.set_title(f"Where the closing finger grips {placed} (T = {tendon_N:g} N, from the open finger)", fontsize=10)
+    text = getattr(grid, "object_text", None)
+    placed = f"a D = {1e3 * grid.diameter_m:.0f} mm cylinder" if text is None else \
+        "the object " + ",".join(Path(item).name for item in text.split(",")) + " (its centre moved, h its lowest point)"
+    axis.set_title(f"Where the closing finger grips {placed}\n(T = {tendon_N:g} N, from the open finger)", fontsize=10)
     figure.tight_layout()
     return save_figure_atomic(figure, path, dpi=FIGURE_DPI)
 
