@@ -192,7 +192,7 @@ def plot_placement(grid, points, tendon_N: float, path: Path) -> Path:
     axis.set_ylabel(AXIS_LABELS["height"])
     text = getattr(grid, "object_text", None)
     placed = f"a D = {1e3 * grid.diameter_m:.0f} mm cylinder" if text is None else \
-        "the object " + ",".join(Path(item).name for item in text.split(",")) + " (its centre moved, h its lowest point)"
+        "the object " + ",".join(Path(item).name for item in text.split(",")) + " (centre moved, h its lowest point)"
     axis.set_title(f"Where the closing finger grips {placed}\n(T = {tendon_N:g} N, from the open finger)", fontsize=10)
     figure.tight_layout()
     return save_figure_atomic(figure, path, dpi=FIGURE_DPI)
