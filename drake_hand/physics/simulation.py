@@ -9,7 +9,10 @@ when free, a mass (`SceneObject`, or anything `scene_object` converts: the finge
 `MultibodyPlant` (point contact), a SceneGraph and, per digit, the tendon as its own
 system; one run loop (`SimulationRun`) advances it, samples it and decides rest by one
 rule (`SettleRule`). `simulate` (finger) and `drake_hand.physics.hand_simulation`
-(hand) are thin entry points over it.
+(hand) are thin entry points over it. Every entry point takes one `SimulationSettings`
+record (the step, the ramp, the run's limits, the contact options below, the settle rule,
+the hand's grasp protocol), checked once where it is made; keyword arguments of its field
+names change the entry point's default record.
 
 Tendon and springs
 ------------------
