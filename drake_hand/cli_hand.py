@@ -374,7 +374,8 @@ def hand_record(args: argparse.Namespace) -> dict:
     frames = [HandFrame(sample.time_s, sample.q_by_digit, sample.object_center_m, contact_arrows(sample.contacts),
                         sample.object_rotation) for sample in result.trajectory]
     outcome = "" if not args.free else (", held" if result.held else ", dropped")
-    title = (f"drake-hand: the hand closing on a {1e3 * cylinder.diameter_m:g} mm cylinder "
+    what = f"{1e3 * cylinder.diameter_m:g} mm cylinder" if isinstance(cylinder, GraspCylinder) else cylinder.kind
+    title = (f"drake-hand: the hand closing on a {what} "
              f"({'free' if args.free else 'fixed'}{outcome}), SAP simulation")
     tensions = ", ".join(f"{name} {value:g}" for name, value in result.tendon_N.items())
     legend = [f"tendons (N): {tensions}; mu = {args.mu:g}; {len(frames)} frames over {result.sim_time_s:.2f} s",

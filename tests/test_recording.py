@@ -308,3 +308,24 @@ def test_fem_recording_draws_its_cylinder_and_one_surface_per_frame():
         visible = {key["time"]: key["value"] for key in track(clips[f"/fem/segments/proximal/frame_{k}"], ".visible")}
         assert [t for t, shown in visible.items() if shown] == [k]  # key times are frame numbers
     assert "fem" in page and "FEM segments" in page
+
+
+def test_hand_record_of_a_box_cli(capsys, tmp_path):
+    """hand record --object: the SAP grasp of a box, replayed with the box drawn (its edge lengths) and moved
+    as the samples say (fixed: where it was placed, the record's own position)."""
+    out = tmp_path / "box.html"
+    code = main(["hand", "record", "--object", "box,0.04,0.06,0.1", "--out", str(out), "--json"])
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    data = json.loads(captured.out)
+    page = out.read_text()
+    (command,) = _object_commands(page, "box")
+    assert [command["object"]["geometries"][0][k] for k in ("width", "height", "depth")] == \
+        pytest.approx([0.04, 0.06, 0.1], rel=1e-12)
+    clips = animation_of(page)
+    body = next(path for path in clips if path.endswith("/box_0") and "visualizer" in path)
+    positions = track(clips[body], ".position")
+    # Meshcat's recording keeps one key per 1/64 s: the 10 ms samples share some.
+    assert 1 < len(positions) <= data["frames"]
+    placed = data["simulation"]["object"]["position_m"]
+    assert all(np.allclose(key["value"], placed, atol=1e-12) for key in positions)
