@@ -104,6 +104,8 @@ EDGE_TOLERANCE = 1e-5
 MAX_EXTRAPOLATION = 1000.0
 # Mode switches of the exact Coulomb step before it gives up (the program's step is taken then).
 MODE_SWITCHES = 6
+# At an event the old modes are iterated to equilibrium until a step moves no joint by more than this (rad).
+EVENT_STEP_rad = 1e-7
 # A joint is reported at its limit when within this of it (rad) with a reaction.
 AT_LIMIT_rad = 1e-9
 PALM = "palm"
@@ -893,13 +895,26 @@ class ContactSolver:
 
     def _exact_step(self, pairs: _Pairs, dv: np.ndarray, Q: np.ndarray, tau: np.ndarray,
                     bounds: tuple[np.ndarray, np.ndarray], modes: dict, rolling: dict):
-        """One solve of (7) in ``modes``: ("exact", step, forces, bound duals, modes), ("switch", modes) or None."""
+        """One solve of (7) in ``modes``: ("exact", step, forces, bound duals, modes), ("switch", modes) or None.
+        The variables the program's step ``dv`` left at a bound are held there."""
+        lower, upper = bounds
+        tight = 1e-12 + 1e-9 * np.abs(dv)
+        fixed = np.flatnonzero((np.abs(dv - lower) <= tight) | (np.abs(dv - upper) <= tight) | (lower == upper))
+        at_lower = np.abs(dv - lower) <= np.abs(dv - upper)
+        system = self._mode_system(pairs, Q, bounds, modes, rolling, fixed, at_lower[fixed])
+        if system is None:
+            return None
+        solution = self._mode_solve(system, tau[:, None])
+        return None if solution is None else self._mode_outcome(pairs, system, solution[:, 0], modes)
+
+    def _mode_system(self, pairs: _Pairs, Q: np.ndarray, bounds: tuple[np.ndarray, np.ndarray], modes: dict,
+                     rolling: dict, fixed: np.ndarray, at_lower: np.ndarray) -> dict | None:
+        """The square system (7) in ``modes``, the variables ``fixed`` held at their lower (``at_lower``) or
+        upper bound; None where the modes do not give one (a rolling contact neither locked nor riding)."""
         mu, eta = self.parameters.mu, self.parameters.eta_m
         n, planar = self._nvar, self.mechanism.planar and not self._object_v
         bitangents = pairs.bitangents
         lower, upper = bounds
-        tight = 1e-12 + 1e-9 * np.abs(dv)
-        fixed = np.flatnonzero((np.abs(dv - lower) <= tight) | (np.abs(dv - upper) <= tight) | (lower == upper))
         blocks_eq, blocks_rhs = [], []      # constraint rows on dv
         columns = []                        # generalised-force columns of the unknown forces
         kinds = []                          # per contact: (row, mode, column slice, basis or direction)
@@ -953,11 +968,18 @@ class ContactSolver:
             S[:n, n:n + k] = -np.column_stack(columns)
             S[n:n + k, :n] = np.vstack(blocks_eq)
             rhs[n:n + k] = np.concatenate(blocks_rhs)
+        S[fixed, n + k + np.arange(nf)] = -1.0
+        S[n + k + np.arange(nf), fixed] = 1.0
+        rhs[n + k:] = np.where(at_lower, lower[fixed], upper[fixed])
+        return {"S": S, "rhs": rhs, "n": n, "k": k, "fixed": fixed, "at_lower": at_lower, "kinds": kinds,
+                "rolling_kinds": rolling_kinds, "bounds": bounds}
+
+    @staticmethod
+    def _mode_solve(system: dict, tau: np.ndarray) -> np.ndarray | None:
+        """Solutions (size, c) of the system for c generalised forces ``tau`` (n, c); None if it has none."""
+        S, n = system["S"], system["n"]
+        rhs = np.repeat(system["rhs"][:, None], tau.shape[1], axis=1)
         rhs[:n] = tau
-        for j, var in enumerate(fixed):
-            S[var, n + k + j] = -1.0
-            S[n + k + j, var] = 1.0
-            rhs[n + k + j] = lower[var] if abs(dv[var] - lower[var]) <= abs(dv[var] - upper[var]) else upper[var]
         try:
             solution = np.linalg.solve(S, rhs)
         except np.linalg.LinAlgError:
@@ -965,39 +987,59 @@ class ContactSolver:
             solution = np.linalg.lstsq(S, rhs, rcond=1e-12)[0]
         if not np.all(np.isfinite(solution)) or np.max(np.abs(S @ solution - rhs)) > 1e-9 * (1 + np.max(np.abs(rhs))):
             return None
-        step, forces, reactions = solution[:n], solution[n:n + k], solution[n + k:]
-        # Consistency of the modes, and the forces they give; inconsistent modes are switched.
-        result, switched, changed = {}, dict(modes), False
-        for row, mode, where, basis in kinds:
+        return solution
+
+    def _mode_values(self, pairs: _Pairs, system: dict, solution: np.ndarray):
+        """Per contact of the system (row, mode, f_n, the force F (3,), its slip in the step (3,), the basis
+        or friction direction), and the step."""
+        n, k = system["n"], system["k"]
+        step, forces = solution[:n], solution[n:n + k]
+        mu = self.parameters.mu
+        values = []
+        for row, mode, where, basis in system["kinds"]:
             normal = pairs.normals[row]
             slip = pairs.J_rel[row] @ step
-            slip = slip - (slip @ normal) * normal + modes[row][2]
+            slip = slip - (slip @ normal) * normal
             if mode == "sticking":
                 F = forces[where] @ basis
                 f_n = float(F @ normal)
+            else:
+                f_n = float(forces[where][0])
+                F = f_n * (normal + mu * basis)
+            values.append((row, mode, f_n, F, slip, basis))
+        return values, step
+
+    def _mode_outcome(self, pairs: _Pairs, system: dict, solution: np.ndarray, modes: dict, reversal: bool = True):
+        """Consistency of a solution of (7) in ``modes``, and the forces they give: ("exact", step, forces,
+        bound duals, modes), ("switch", modes) with the inconsistent modes switched, or None. Without
+        ``reversal`` a sliding contact's slip is not checked (`_first_event` checks its rate)."""
+        mu, eta = self.parameters.mu, self.parameters.eta_m
+        n, k, fixed, at_lower = system["n"], system["k"], system["fixed"], system["at_lower"]
+        lower, upper = system["bounds"]
+        forces, reactions = solution[n:n + k], solution[n + k:]
+        values, step = self._mode_values(pairs, system, solution)
+        rolling_kinds = system["rolling_kinds"]
+        result, switched, changed = {}, dict(modes), False
+        for row, mode, f_n, F, slip, basis in values:
+            normal = pairs.normals[row]
+            slip = slip + modes[row][2]
+            if f_n < -FORCE_TOLERANCE_N:
+                del switched[row]
+                changed = True
+                continue
+            if mode == "sticking":
                 friction = F - f_n * normal
-                if f_n < -FORCE_TOLERANCE_N:
-                    del switched[row]
-                    changed = True
-                    continue
                 if mu == 0 or np.linalg.norm(friction) > mu * f_n * (1 + 1e-6) + FORCE_TOLERANCE_N:
                     norm = float(np.linalg.norm(friction))
                     switched[row] = ("sliding", friction / norm if norm > 0 else np.zeros(3), modes[row][2])
                     changed = True
                     continue
-            else:
-                f_n = float(forces[where][0])
-                if f_n < -FORCE_TOLERANCE_N:
-                    del switched[row]
-                    changed = True
-                    continue
-                # The slip since the modes were set opposes the friction (a Newton iteration at rest
-                # may undo part of the drive's last increment: its linearisation error, not a reversal).
-                if mu > 0 and float(basis @ slip) > 1e-9 * (1 + np.linalg.norm(slip)) and np.linalg.norm(slip) > 1e-12:
-                    switched[row] = ("sticking", None, modes[row][2])
-                    changed = True
-                    continue
-                F = f_n * (normal + mu * basis)
+            # The slip since the modes were set opposes the friction (a Newton iteration at rest
+            # may undo part of the drive's last increment: its linearisation error, not a reversal).
+            elif reversal and mu > 0 and float(basis @ slip) > 1e-9 * (1 + np.linalg.norm(slip)) and np.linalg.norm(slip) > 1e-12:
+                switched[row] = ("sticking", None, modes[row][2])
+                changed = True
+                continue
             moment = 0.0
             if row in rolling_kinds:
                 kind, value = rolling_kinds[row]
@@ -1017,10 +1059,9 @@ class ContactSolver:
         if np.any(step < lower - 1e-9) or np.any(step > upper + 1e-9):
             return None
         for j, var in enumerate(fixed):
-            at_lower = abs(dv[var] - lower[var]) <= abs(dv[var] - upper[var])
             if lower[var] == upper[var]:
                 continue
-            if (at_lower and reactions[j] < -1e-9) or (not at_lower and reactions[j] > 1e-9):
+            if (at_lower[j] and reactions[j] < -1e-9) or (not at_lower[j] and reactions[j] > 1e-9):
                 return None
         bound_duals = np.zeros(n)
         bound_duals[fixed] = reactions
@@ -1047,6 +1088,188 @@ class ContactSolver:
         sector = 2 * math.pi / edges_count
         middle = (math.floor(angle / sector) + 0.5) * sector
         return mu * f_n * math.cos(sector / 2) / math.cos(angle - middle)
+
+    # -- exact steps between events ----------------------------------------------------------------------
+
+    def _program_modes(self, pairs: _Pairs, duals: np.ndarray) -> dict:
+        """The modes of a program's loaded contacts (row -> (mode, friction direction, slip so far))."""
+        modes = {}
+        for row in np.flatnonzero(pairs.near):
+            f_n = float(duals[row].sum())
+            if f_n <= FORCE_TOLERANCE_N:
+                continue
+            friction = duals[row] @ pairs.force_directions[row] - f_n * pairs.normals[row]
+            norm = float(np.linalg.norm(friction))
+            if self.parameters.mu > 0 and norm < (1 - 1e-4) * self._cone_boundary(pairs, row, friction, f_n):
+                modes[row] = ("sticking", None, np.zeros(3))
+            else:
+                modes[row] = ("sliding", friction / norm if norm > 0 else np.zeros(3), np.zeros(3))
+        return modes
+
+    def _mode_step(self, state: dict, q: np.ndarray, pairs: _Pairs, target: np.ndarray):
+        """The exact Coulomb step (7) in the modes of the state's last step, from its drive towards
+        ``target`` and stopped at the first event (8); an event at the step's start switches its mode
+        (up to MODE_SWITCHES times). (step, forces, bound duals, modes for the next step, the drive
+        reached, bounds), or None where it does not apply (a program decides then)."""
+        modes = state.get("modes")
+        if modes is None or any(not pairs.near[row] for row in modes):
+            return None
+        mech, nj = self.mechanism, self._nj
+        drive = state["drive"]
+        n = self._nvar
+        Q = np.zeros((n, n))
+        Q[:nj, :nj] = np.diag(self._K)
+        if self._object_v:
+            Q[nj:, nj:] = self._object_matrices()[0]
+        bounds = self._bounds(q, objects_free=False)
+        lower, upper = bounds
+        # Held objects and the joints at a limit are held there (a pulling stop sends the step to a program).
+        at_lower = np.abs(lower) <= np.abs(upper)
+        fixed = np.flatnonzero((lower == upper) | (np.minimum(np.abs(lower), np.abs(upper)) <= 1e-15))
+        tau_a = self.applied(q, drive)
+        tau_b = tau_a.copy()
+        tau_b[:nj] += mech.moment_arms_m * (np.asarray(target) - drive)[mech.chain_index]
+        modes = dict(modes)
+        pending = state.get("event")
+        if pending is not None:
+            # Newton iterations at the event: the equilibrium in the old modes with the event's condition
+            # (its drive free), so that what the new modes keep (a sticking contact's point) is exact.
+            system = self._mode_system(pairs, Q, bounds, modes, {}, fixed, at_lower[fixed])
+            solutions = None if system is None else self._mode_solve(system, np.column_stack([tau_a, tau_b]))
+            if solutions is None:
+                return None
+            h_a, h_b = self._event_condition(pairs, system, solutions, pending)
+            theta = 0.0 if h_a == h_b else float(np.clip(h_a / (h_a - h_b), -1.0, 1.0))
+            solution = solutions[:, 0] + theta * (solutions[:, 1] - solutions[:, 0])
+            outcome = self._mode_outcome(pairs, system, solution, modes, reversal=False)
+            if outcome is None or outcome[0] != "exact":
+                return None
+            _, step, forces, bound_duals, switched = outcome
+            state["event_iterations"] += 1
+            if float(np.max(np.abs(step[:nj]), initial=0.0)) <= EVENT_STEP_rad or state["event_iterations"] >= 8:
+                state["event"] = None
+                switched = self._switch(switched, pending, pairs, system, solution)
+            return step, forces, bound_duals, switched, drive + theta * (np.asarray(target) - drive), bounds
+        for _ in range(MODE_SWITCHES):
+            system = self._mode_system(pairs, Q, bounds, modes, {}, fixed, at_lower[fixed])
+            if system is None:
+                return None
+            solutions = self._mode_solve(system, np.column_stack([tau_a, tau_b]))
+            if solutions is None:
+                return None
+            theta, event = self._first_event(pairs, system, solutions, modes)
+            if event is not None and theta <= 1e-9:
+                if event[0] in ("box", "limit"):
+                    return None
+                modes = self._switch(modes, event)
+                continue
+            solution = solutions[:, 0] + theta * (solutions[:, 1] - solutions[:, 0])
+            outcome = self._mode_outcome(pairs, system, solution, modes, reversal=False)
+            if outcome is None or outcome[0] != "exact":
+                return None
+            _, step, forces, bound_duals, switched = outcome
+            reached = target if event is None else drive + theta * (np.asarray(target) - drive)
+            if event is not None and event[0] != "box":
+                state["event"], state["event_iterations"] = event, 0
+            return step, forces, bound_duals, switched, reached, bounds
+        return None
+
+    def _event_condition(self, pairs: _Pairs, system: dict, solutions: np.ndarray, event: tuple) -> tuple[float, float]:
+        """The event's condition (zero at the event) at the two solutions of `_mode_step`."""
+        kind, index = event[0], event[1]
+        values = []
+        for column in range(2):
+            contacts, step = self._mode_values(pairs, system, solutions[:, column])
+            if kind == "new":
+                values.append(float(pairs.gap_m[index] + pairs.normals[index] @ (pairs.J_rel[index] @ step)))
+            elif kind == "limit":
+                lower, upper = system["bounds"]
+                bound = upper[index] if abs(upper[index] - step[index]) < abs(lower[index] - step[index]) else lower[index]
+                values.append(float(bound - step[index]))
+            else:
+                row, _, f_n, F, _, _ = next(c for c in contacts if c[0] == index)
+                friction = F - f_n * pairs.normals[row]
+                values.append(f_n if kind == "separate" else self.parameters.mu * f_n - float(np.linalg.norm(friction)))
+        return values[0], values[1]
+
+    def _switch(self, modes: dict, event: tuple, pairs: _Pairs | None = None, system: dict | None = None,
+                solution: np.ndarray | None = None) -> dict:
+        """``modes`` after ``event``: a new contact sticks, a separating one leaves, a sticking one at its
+        cone's edge slides along its friction (at ``solution`` when given), a sliding one whose slip would
+        reverse sticks."""
+        modes = dict(modes)
+        kind, row = event[0], event[1]
+        if kind == "new":
+            modes[row] = ("sticking", None, np.zeros(3))
+        elif kind == "separate":
+            modes.pop(row, None)
+        elif kind == "slide":
+            direction = event[2]
+            if solution is not None:
+                _, _, f_n, F, _, _ = next(c for c in self._mode_values(pairs, system, solution)[0] if c[0] == row)
+                friction = F - f_n * pairs.normals[row]
+                if np.linalg.norm(friction) > 0:
+                    direction = friction / np.linalg.norm(friction)
+            modes[row] = ("sliding", direction, modes[row][2])
+        elif kind == "stick":
+            modes[row] = ("sticking", None, modes[row][2])
+        return modes
+
+    def _first_event(self, pairs: _Pairs, system: dict, solutions: np.ndarray, modes: dict):
+        """The first event (8) of the step affine in the drive's fraction theta between the solutions at
+        the state's drive (theta = 0) and at the target (theta = 1): (theta, event) with event one of
+        ("new", row), ("separate", row), ("slide", row, direction), ("stick", row), ("limit" | "box",
+        variable), or (1, None) without one."""
+        mu = self.parameters.mu
+        values_a, step_a = self._mode_values(pairs, system, solutions[:, 0])
+        values_b, step_b = self._mode_values(pairs, system, solutions[:, 1])
+        best_theta, best = 1.0, None
+
+        def crossing(g_a: float, g_b: float) -> float:
+            """theta where the affine g (>= 0 allowed) turns negative, g_b < 0."""
+            return 0.0 if g_a <= 0 else g_a / (g_a - g_b)
+
+        events = []
+        for (row, mode, f_a, F_a, s_a, basis), (_, _, f_b, F_b, s_b, _) in zip(values_a, values_b):
+            normal = pairs.normals[row]
+            if f_b < -FORCE_TOLERANCE_N:
+                events.append((crossing(f_a, f_b), ("separate", row)))
+            if mode == "sticking":
+                r_a, r_b = F_a - f_a * normal, F_b - f_b * normal
+                if np.linalg.norm(r_b) > mu * f_b * (1 + 1e-6) + FORCE_TOLERANCE_N:
+                    theta = _cone_crossing(mu, f_a, r_a, f_b, r_b)
+                    # The friction it slides with: at the crossing, or at the target for an event at the start
+                    # (where the force is the residual's, not the drive's).
+                    friction = r_a + theta * (r_b - r_a) if theta > 1e-9 else r_b
+                    events.append((theta, ("slide", row, friction / max(float(np.linalg.norm(friction)), 1e-300))))
+            else:
+                # The drive's slip rate along the friction: the contact sticks from the step's start. (The
+                # slip at theta = 0, and at rest, is the Newton iteration's correction of the last step's
+                # linearisation, not a motion: it does not decide a mode.)
+                rate = s_b - s_a
+                if float(basis @ rate) > 1e-9 * (1 + np.linalg.norm(rate)) and np.linalg.norm(rate) > 1e-12:
+                    events.append((0.0, ("stick", row)))
+        for row in np.flatnonzero(pairs.near):
+            if row in modes:
+                continue
+            g_a = pairs.gap_m[row] + pairs.normals[row] @ (pairs.J_rel[row] @ step_a)
+            g_b = pairs.gap_m[row] + pairs.normals[row] @ (pairs.J_rel[row] @ step_b)
+            if g_b < -1e-9:
+                events.append((crossing(g_a, g_b), ("new", int(row))))
+        lower, upper = system["bounds"]
+        free = np.ones(len(lower), dtype=bool)
+        free[system["fixed"]] = False
+        for var in np.flatnonzero(free & ((step_b > upper + 1e-12) | (step_b < lower - 1e-12))):
+            high = step_b[var] > upper[var]
+            bound = upper[var] if high else lower[var]
+            g_a, g_b = (bound - step_a[var], bound - step_b[var]) if high else (step_a[var] - bound, step_b[var] - bound)
+            kind = "box" if var >= self._nj or abs(bound) >= self.trust_rad * (1 - 1e-12) else "limit"
+            events.append((crossing(g_a, g_b), (kind, int(var))))
+        for theta, event in events:
+            if theta < best_theta:
+                best_theta, best = theta, event
+        return min(max(best_theta, 0.0), 1.0), best
+
 
     # -- iterations ------------------------------------------------------------------------------------
 
@@ -1082,24 +1305,44 @@ class ContactSolver:
         previous = previous_rho = None
         damping = 0.0
         kept_modes = None
+        fast = (parameters.correct and excursions is None and parameters.mu > 0 and parameters.eta_m == 0
+                and not objects_free)
+        if fast and state.get("modes"):
+            # The slip a sliding contact may not reverse is counted from the increment's start.
+            state["modes"] = {row: (mode, direction, np.zeros(3)) for row, (mode, direction, _) in
+                              state["modes"].items()}
         for _ in range(budget):
-            dv, duals, box_duals, used_tensions, Q, tau, bounds = self._solve(
-                q, pairs, tensions, excursions, objects_free, damping, label)
-            state["programs"] += 1
-            corrected = None
-            # Every program takes the exact Coulomb step in its modes when they are consistent; at
-            # rest in the modes of the drive's last increment first (a Newton iteration of the exact
-            # equilibrium: the program's own modes there would let a sliding contact stick on the
-            # linearisation's small imbalance).
-            if parameters.correct and excursions is None and parameters.mu > 0:
-                exact = None
-                if at_rest and kept_modes:
-                    exact = self._corrected_step(pairs, duals, dv, Q, tau, bounds, kept=kept_modes)
-                if exact is None:
-                    exact = self._corrected_step(pairs, duals, dv, Q, tau, bounds)
-                if exact is not None:
-                    dv, corrected, box_duals, kept_modes = exact
-                    state["corrected"] += 1
+            step = self._mode_step(state, q, pairs, tensions) if fast and damping == 0 else None
+            if step is not None:
+                # The exact step in the modes of the last step, to the drive or to its first event.
+                dv, corrected, box_duals, modes, used_tensions, bounds = step
+                duals = np.zeros((self._num_pairs, self._generators))
+                state["exact_steps"] += 1
+            else:
+                dv, duals, box_duals, used_tensions, Q, tau, bounds = self._solve(
+                    q, pairs, tensions, excursions, objects_free, damping, label)
+                state["programs"] += 1
+                corrected = modes = None
+                # Every program takes the exact Coulomb step in its modes when they are consistent; at
+                # rest in the modes of the drive's last increment first (a Newton iteration of the exact
+                # equilibrium: the program's own modes there would let a sliding contact stick on the
+                # linearisation's small imbalance).
+                if parameters.correct and excursions is None and parameters.mu > 0:
+                    exact = None
+                    if at_rest and kept_modes:
+                        exact = self._corrected_step(pairs, duals, dv, Q, tau, bounds, kept=kept_modes)
+                    if exact is None:
+                        exact = self._corrected_step(pairs, duals, dv, Q, tau, bounds)
+                    if exact is not None:
+                        dv, corrected, box_duals, kept_modes = exact
+                        modes = kept_modes
+                        state["corrected"] += 1
+                if modes is None:
+                    modes = self._program_modes(pairs, duals)
+                state["event"] = None
+            state["modes"], state["drive"] = modes, np.asarray(used_tensions, dtype=float).copy()
+            if at_rest and corrected is not None:
+                kept_modes = modes
             torque_Nm, force_N = self._unbalanced(dv, damping)
             if previous is not None and float(dv @ previous) < -0.5 * float(previous @ previous):
                 # Steps bouncing back and forth: the surface's curvature, absent from (2), holds a
@@ -1138,9 +1381,10 @@ class ContactSolver:
             at_box = bool(np.any((np.abs(dv) >= trust * (1 - 1e-6))[movable]))
             if watch is not None and watch():
                 return "given up"
-            if at_rest and torque_Nm < parameters.rest_tolerance_Nm and force_N < parameters.rest_tolerance_N:
+            reached = excursions is not None or bool(np.all(state["drive"] == tensions))
+            if at_rest and reached and torque_Nm < parameters.rest_tolerance_Nm and force_N < parameters.rest_tolerance_N:
                 return "rest"
-            if not at_rest and not at_box:
+            if not at_rest and reached and not at_box:
                 return "step"
         if at_rest:
             raise SolverError(f"the closing never comes to rest: {budget} programs {label} still change a joint "
@@ -1203,8 +1447,9 @@ class ContactSolver:
         pairs = self._pairs(q)
         if len(pairs.gap_m) and np.min(pairs.gap_m) < -1e-9:
             raise InputError("the start configuration penetrates an object: start where every link is outside")
-        state = {"q": q, "pairs": pairs, "programs": 0, "corrected": 0, "history": [], "release_programs": 0,
-                 "held": None}
+        state = {"q": q, "pairs": pairs, "programs": 0, "corrected": 0, "exact_steps": 0, "history": [],
+                 "release_programs": 0, "held": None, "modes": {}, "drive": start.copy(), "event": None,
+                 "event_iterations": 0}
         for step in range(1, steps + 1):
             value = start + (target - start) * step / steps
             final = step == steps
@@ -1298,6 +1543,22 @@ class ContactSolver:
             max_contact_gap_m=max((abs(float(pairs.gap_m[c.pair])) for c in contacts if pairs.near[c.pair]),
                                   default=0.0),
             corrected_programs=run["corrected"], solve_time_s=solve_time_s)
+
+
+def _cone_crossing(mu: float, f_a: float, r_a: np.ndarray, f_b: float, r_b: np.ndarray) -> float:
+    """The first theta in [0, 1] where the affine friction r_a + theta (r_b - r_a) reaches the cone mu f
+    (f affine from f_a to f_b): the root of mu^2 f^2 - |r|^2, inside at 0, outside at 1."""
+    dr, df = r_b - r_a, f_b - f_a
+    c0 = mu * mu * f_a * f_a - float(r_a @ r_a)
+    if c0 <= 0 or f_a <= 0:
+        return 0.0
+    c1 = 2.0 * (mu * mu * f_a * df - float(r_a @ dr))
+    c2 = mu * mu * df * df - float(dr @ dr)
+    if abs(c2) <= 1e-14 * (abs(c1) + abs(c0)):
+        return min(1.0, -c0 / c1) if c1 < 0 else 1.0
+    root = math.sqrt(max(c1 * c1 - 4.0 * c2 * c0, 0.0))
+    candidates = [t for t in ((-c1 - root) / (2.0 * c2), (-c1 + root) / (2.0 * c2)) if 0.0 <= t <= 1.0]
+    return min(candidates, default=1.0)
 
 
 def _force_difference(first: Sequence[PairContact], second: Sequence[PairContact]) -> float:
