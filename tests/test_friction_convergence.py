@@ -208,16 +208,7 @@ def test_default_closing_matches_the_reference(name):
             f"link {link}: f_t off by {tangential:.4f} N of {largest:.4f} N"
 
 
-# Known shortfall: the lone distal contact slides through the ramp but rests at 0.985 of its cone
-# (the last step's linearisation leaves it an imbalance the rest resolves by sticking), beyond the
-# 1 % within which a contact that slid in the last increment is reported sliding.
-MODE_SHORTFALLS = {"one_distal_sliding": "rests at 0.985 of its cone after sliding: reported sticking"}
-
-
-@pytest.mark.parametrize("name", [
-    pytest.param(name, marks=[*([pytest.mark.slow] if name in SLOW_CASES else []),
-                              *([pytest.mark.xfail(strict=True, reason=MODE_SHORTFALLS[name])]
-                                if name in MODE_SHORTFALLS else [])]) for name in CASES])
+@pytest.mark.parametrize("name", cases())
 def test_default_closing_reports_sliding_contacts(name):
     """A contact the reference has sliding at rest (on its cone's edge, slip in the last step) is
     ``sliding``; one inside its cone (|f_t| < 0.9 mu f_n there) is ``sticking``."""

@@ -281,7 +281,9 @@ def test_bad_closings(cases):
         def solver_id(self):
             return QuasistaticSolver(cases[1])._core._solver.solver_id()
 
-    solver = QuasistaticSolver(cases[2], QuasistaticParameters(mu=0.5))
+    # Frictionless, so that every step is a program (a frictional closing solves programs only where
+    # the exact steps between events do not decide the modes).
+    solver = QuasistaticSolver(cases[2], QuasistaticParameters(mu=0.0))
     solver._core._solver = FailingSolver()
     with pytest.raises(SolverError, match=r"step 1/40 \(tendon 0.125 N\)"):
         solver.close(TENDON_N)
