@@ -104,6 +104,8 @@ EDGE_TOLERANCE = 1e-5
 MAX_EXTRAPOLATION = 1000.0
 # Mode switches of the exact Coulomb step before it gives up (the program's step is taken then).
 MODE_SWITCHES = 6
+# The exact steps' trust box, in units of the programs' (the pairs kept near cover twice the programs' box).
+EXACT_TRUST_SCALE = 1.0
 # At an event the old modes are iterated to equilibrium until a step moves no joint by more than this (rad).
 EVENT_STEP_rad = 1e-7
 # A joint is reported at its limit when within this of it (rad) with a reaction.
@@ -761,9 +763,9 @@ class ContactSolver:
             tau[self._nj:] = self._object_matrices()[1]
         return tau
 
-    def _bounds(self, q: np.ndarray, objects_free: bool) -> tuple[np.ndarray, np.ndarray]:
+    def _bounds(self, q: np.ndarray, objects_free: bool, scale: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
         mech, n, nj = self.mechanism, self._nvar, self._nj
-        lower, upper = np.full(n, -self.trust_rad), np.full(n, self.trust_rad)
+        lower, upper = np.full(n, -scale * self.trust_rad), np.full(n, scale * self.trust_rad)
         lower[:nj] = np.maximum(lower[:nj], np.minimum(mech.lower_rad - q, 0.0))
         upper[:nj] = np.minimum(upper[:nj], np.maximum(mech.upper_rad - q, 0.0))
         column = nj
@@ -1121,7 +1123,7 @@ class ContactSolver:
         Q[:nj, :nj] = np.diag(self._K)
         if self._object_v:
             Q[nj:, nj:] = self._object_matrices()[0]
-        bounds = self._bounds(q, objects_free=False)
+        bounds = self._bounds(q, objects_free=False, scale=EXACT_TRUST_SCALE)
         lower, upper = bounds
         # Held objects and the joints at a limit are held there (a pulling stop sends the step to a program).
         at_lower = np.abs(lower) <= np.abs(upper)
@@ -1341,6 +1343,9 @@ class ContactSolver:
                     modes = self._program_modes(pairs, duals)
                 state["event"] = None
             state["modes"], state["drive"] = modes, np.asarray(used_tensions, dtype=float).copy()
+            reached = excursions is not None or bool(np.all(state["drive"] == tensions))
+            if not reached:
+                previous = previous_rho = None    # on the way to the drive: no extrapolation of the steps
             if at_rest and corrected is not None:
                 kept_modes = modes
             torque_Nm, force_N = self._unbalanced(dv, damping)
@@ -1364,7 +1369,7 @@ class ContactSolver:
                     room = np.where(dv > 0, upper, -lower)[moving] / np.abs(dv[moving])
                     dv = dv * min(scale, float(np.min(room, initial=scale)))
                 previous_rho = rho
-            previous = dv
+            previous = dv if reached else None
             contacts = self._contacts(pairs, duals, dv, corrected)
             q = self._move(q, dv)
             step_rad = float(np.max(np.abs(dv[:self._nj]))) if self._nj else 0.0
@@ -1381,7 +1386,6 @@ class ContactSolver:
             at_box = bool(np.any((np.abs(dv) >= trust * (1 - 1e-6))[movable]))
             if watch is not None and watch():
                 return "given up"
-            reached = excursions is not None or bool(np.all(state["drive"] == tensions))
             if at_rest and reached and torque_Nm < parameters.rest_tolerance_Nm and force_N < parameters.rest_tolerance_N:
                 return "rest"
             if not at_rest and reached and not at_box:
@@ -1546,19 +1550,26 @@ class ContactSolver:
 
 
 def _cone_crossing(mu: float, f_a: float, r_a: np.ndarray, f_b: float, r_b: np.ndarray) -> float:
-    """The first theta in [0, 1] where the affine friction r_a + theta (r_b - r_a) reaches the cone mu f
-    (f affine from f_a to f_b): the root of mu^2 f^2 - |r|^2, inside at 0, outside at 1."""
+    """The first theta in [0, 1] where the affine friction r_a + theta (r_b - r_a) leaves the cone mu f
+    (f affine from f_a to f_b), outside at 1: the first root of g = mu^2 f^2 - |r|^2 where g decreases
+    (a contact on its cone's edge at 0 that moves inside first leaves it later, or not at all)."""
     dr, df = r_b - r_a, f_b - f_a
     c0 = mu * mu * f_a * f_a - float(r_a @ r_a)
-    if c0 <= 0 or f_a <= 0:
-        return 0.0
     c1 = 2.0 * (mu * mu * f_a * df - float(r_a @ dr))
     c2 = mu * mu * df * df - float(dr @ dr)
-    if abs(c2) <= 1e-14 * (abs(c1) + abs(c0)):
-        return min(1.0, -c0 / c1) if c1 < 0 else 1.0
-    root = math.sqrt(max(c1 * c1 - 4.0 * c2 * c0, 0.0))
-    candidates = [t for t in ((-c1 - root) / (2.0 * c2), (-c1 + root) / (2.0 * c2)) if 0.0 <= t <= 1.0]
-    return min(candidates, default=1.0)
+    # On the edge at 0 within 5e-5 of the cone (a contact that slid up to the step: the Newton residual's part).
+    tolerance = 1e-4 * mu * mu * f_a * f_a + 1e-30
+    if c0 < -tolerance or f_a <= 0:
+        return 0.0
+    if abs(c2) <= 1e-12 * (abs(c1) + abs(c0) + tolerance):
+        roots = [-c0 / c1] if c1 != 0 else []
+    else:
+        root = math.sqrt(max(c1 * c1 - 4.0 * c2 * c0, 0.0))
+        roots = [(-c1 - root) / (2.0 * c2), (-c1 + root) / (2.0 * c2)]
+    exits = [t for t in roots if 0.0 <= t <= 1.0 and 2.0 * c2 * t + c1 < 0]
+    if c0 <= tolerance and c1 < 0:
+        exits.append(0.0)
+    return min(exits, default=1.0)
 
 
 def _force_difference(first: Sequence[PairContact], second: Sequence[PairContact]) -> float:
