@@ -105,7 +105,7 @@ MAX_EXTRAPOLATION = 1000.0
 # Mode switches of the exact Coulomb step before it gives up (the program's step is taken then).
 MODE_SWITCHES = 6
 # The exact steps' trust box, in units of the programs' (the pairs kept near cover twice the programs' box).
-EXACT_TRUST_SCALE = 1.0
+EXACT_TRUST_SCALE = 2.0
 # At an event the old modes are iterated to equilibrium until a step moves no joint by more than this (rad).
 EVENT_STEP_rad = 1e-7
 # A joint is reported at its limit when within this of it (rad) with a reaction.
@@ -146,7 +146,7 @@ class ContactParameters:
     mu: float = 0.0
     eta_m: float = 0.0
     cone_edges: int | None = None
-    steps: int = 40
+    steps: int = 4
     tolerance: float | None = 0.01
     max_steps: int = 320
     drive: str = "tension"
@@ -1142,6 +1142,19 @@ class ContactSolver:
                 return None
             h_a, h_b = self._event_condition(pairs, system, solutions, pending)
             theta = 0.0 if h_a == h_b else float(np.clip(h_a / (h_a - h_b), -1.0, 1.0))
+            # Another pair that closes before it (two contacts closing together): the earlier is the event.
+            _, step_a = self._mode_values(pairs, system, solutions[:, 0])
+            _, step_b = self._mode_values(pairs, system, solutions[:, 1])
+            for row in np.flatnonzero(pairs.near):
+                if row in modes or (pending[0] == "new" and row == pending[1]):
+                    continue
+                g_a = pairs.gap_m[row] + pairs.normals[row] @ (pairs.J_rel[row] @ step_a)
+                g_b = pairs.gap_m[row] + pairs.normals[row] @ (pairs.J_rel[row] @ step_b)
+                if g_a != g_b and g_a + theta * (g_b - g_a) < -1e-9:
+                    earlier = float(np.clip(g_a / (g_a - g_b), -1.0, 1.0))
+                    if earlier < theta:
+                        theta, pending = earlier, ("new", int(row))
+                        state["event"] = pending
             solution = solutions[:, 0] + theta * (solutions[:, 1] - solutions[:, 0])
             outcome = self._mode_outcome(pairs, system, solution, modes, reversal=False)
             if outcome is None or outcome[0] != "exact":
