@@ -104,8 +104,16 @@ EDGE_TOLERANCE = 1e-5
 MAX_EXTRAPOLATION = 1000.0
 # Mode switches of the exact Coulomb step before it gives up (the program's step is taken then).
 MODE_SWITCHES = 6
+# At rest an exact step slides no loaded contact by more than this (m).
+REST_SLIP_m = 1e-10
+# Default ramp increments: of a closing by exact steps between events (its rest forces change by ~1e-4
+# of the largest from 1 to 40 increments, measured), and of one by programs (first order in the step).
+EVENT_STEPS = 4
+PROGRAM_STEPS = 40
 # The exact steps' trust box, in units of the programs' (the pairs kept near cover twice the programs' box).
 EXACT_TRUST_SCALE = 2.0
+# Modes switched by rule at a step's start (a new contact sticks, then slides) before a program decides.
+RULE_SWITCHES = 2
 # At an event the old modes are iterated to equilibrium until a step moves no joint by more than this (rad).
 EVENT_STEP_rad = 1e-7
 # A joint is reported at its limit when within this of it (rad) with a reaction.
@@ -122,7 +130,9 @@ class ContactParameters:
         eta_m: rolling-resistance length, |M . b| <= eta f_n (m, >= 0).
         cone_edges: m, edges of the inscribed polygonal cone; None: exact in the plane (2 edges
             along the link axis) for a planar mechanism, else 8.
-        steps: equal steps of the drive ramp (of the first run when refined; >= 1).
+        steps: equal increments of the drive ramp (of the first run when refined; >= 1), each divided
+            at its events and where the trust box binds; None: `EVENT_STEPS` for a closing by exact steps
+            between events (tension drive, friction, no rolling resistance), else `PROGRAM_STEPS`.
         tolerance: the rest forces are converged when doubling the steps changes none by more
             than this fraction of the largest (default 1 %); None: one run of ``steps``.
         max_steps: the ramp is refined up to this many steps; beyond, ``converged`` is False.
@@ -146,7 +156,7 @@ class ContactParameters:
     mu: float = 0.0
     eta_m: float = 0.0
     cone_edges: int | None = None
-    steps: int = 4
+    steps: int | None = None
     tolerance: float | None = 0.01
     max_steps: int = 320
     drive: str = "tension"
@@ -171,7 +181,9 @@ class ContactParameters:
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
                     or value < 0:
                 raise InputError(f"{label} must be a finite number >= 0, got {value!r}")
-        for name, lowest in (("steps", 1), ("max_steps", 1), ("max_rest_programs", 1),
+        if self.steps is not None and (isinstance(self.steps, bool) or not isinstance(self.steps, int) or self.steps < 1):
+            raise InputError(f"steps must be an integer >= 1 (or None), got {self.steps!r}")
+        for name, lowest in (("max_steps", 1), ("max_rest_programs", 1),
                              ("max_programs_per_step", 1), ("max_release_programs", 1)):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < lowest:
@@ -560,6 +572,20 @@ class ContactSolver:
             for name, value in (("eps_abs", 1e-10), ("eps_rel", 1e-10), ("max_iter", 20000), ("polish", 1)):
                 self._options.SetOption(OsqpSolver.id(), name, value)
 
+    @property
+    def event_driven(self) -> bool:
+        """Whether the ramp is taken by exact Coulomb steps between events (programs only where they do
+        not decide the modes): a tension drive with friction and without rolling resistance."""
+        p = self.parameters
+        return p.correct and p.drive == "tension" and p.mu > 0 and p.eta_m == 0
+
+    @property
+    def ramp_steps(self) -> int:
+        """The ramp's equal increments of the first run (``steps``, or its default for this closing)."""
+        if self.parameters.steps is not None:
+            return self.parameters.steps
+        return EVENT_STEPS if self.event_driven else PROGRAM_STEPS
+
     # -- objects ---------------------------------------------------------------------------------------
 
     def set_objects(self, objects: Sequence[SolverObject]) -> None:
@@ -810,9 +836,23 @@ class ContactSolver:
                     coefficients = np.concatenate([coefficients, [1.0]])
                 row.evaluator().UpdateCoefficients(coefficients[None, :], [needed], [np.inf])
         result = self._solver.Solve(self._program, None, self._options)
+        if not result.is_success() and self._rows is not None and np.any(pairs.near & (pairs.gap_m < 0)):
+            # A penetrating link that moves nearly along the object's surface (a finger along a box's
+            # side) cannot lift off by the relaxation's mu |slip|: the program without the penetrations
+            # (the step dv = 0 is then feasible; the exact steps push the link out).
+            self._rows.evaluator().UpdateLowerBound(np.where(far, -np.inf, np.maximum(lower, 0.0)))
+            result = self._solver.Solve(self._program, None, self._options)
+        if not result.is_success() and self.parameters.solver == "clarabel":
+            # Clarabel's tight gaps (1e-12) can stall on a nearly degenerate program: its defaults then.
+            result = self._solver.Solve(self._program, None, SolverOptions())
         if not result.is_success():
+            touching = [self._pair_owner(row) for row in np.flatnonzero(pairs.near & (pairs.gap_m < 1e-6))]
+            names = ", ".join(f"{chain} link {link}" if chain != PALM else PALM for chain, link, _ in touching)
+            where = (f" with {names} touching {self.objects[touching[0][2]].name} (a link pressing an edge of the "
+                     "object while it moves along the object's face has no well-posed step); move the object by a few "
+                     "mm or change its size" if touching else "; try more steps or a smaller trust region")
             raise SolverError(f"the quasi-static program of {label} failed: {self._solver.solver_id().name()} "
-                              f"returned {result.get_solution_result().name}; try more steps or a smaller trust region")
+                              f"returned {result.get_solution_result().name}{where}")
         dv = result.GetSolution(self._dv)
         duals = np.zeros((self._num_pairs, self._generators))
         if self._rows is not None:
@@ -910,9 +950,11 @@ class ContactSolver:
         return None if solution is None else self._mode_outcome(pairs, system, solution[:, 0], modes)
 
     def _mode_system(self, pairs: _Pairs, Q: np.ndarray, bounds: tuple[np.ndarray, np.ndarray], modes: dict,
-                     rolling: dict, fixed: np.ndarray, at_lower: np.ndarray) -> dict | None:
+                     rolling: dict, fixed: np.ndarray, at_lower: np.ndarray, slips: dict | None = None) -> dict | None:
         """The square system (7) in ``modes``, the variables ``fixed`` held at their lower (``at_lower``) or
-        upper bound; None where the modes do not give one (a rolling contact neither locked nor riding)."""
+        upper bound; None where the modes do not give one (a rolling contact neither locked nor riding).
+        ``slips``: per sticking row the slip its point accumulated, undone by the step (9)."""
+        slips = slips or {}
         mu, eta = self.parameters.mu, self.parameters.eta_m
         n, planar = self._nvar, self.mechanism.planar and not self._object_v
         bitangents = pairs.bitangents
@@ -931,7 +973,9 @@ class ContactSolver:
                 basis = np.array([normal, pairs.tangents[row]] + ([] if planar or pairs.in_plane[row]
                                                                   else [bitangents[row]]))
                 blocks_eq.append(basis @ pairs.J_rel[row])
-                blocks_rhs.append(np.concatenate([[-pairs.gap_m[row]], np.zeros(len(basis) - 1)]))
+                slip = slips.get(row)
+                blocks_rhs.append(np.concatenate([[-pairs.gap_m[row]], np.zeros(len(basis) - 1) if slip is None
+                                                  else basis[1:] @ slip]))   # J_rel: object minus hand
                 columns += list(basis @ pairs.J_rel[row])
                 kinds.append((row, "sticking", slice(start, start + len(basis)), basis))
             else:
@@ -975,6 +1019,32 @@ class ContactSolver:
         rhs[n + k:] = np.where(at_lower, lower[fixed], upper[fixed])
         return {"S": S, "rhs": rhs, "n": n, "k": k, "fixed": fixed, "at_lower": at_lower, "kinds": kinds,
                 "rolling_kinds": rolling_kinds, "bounds": bounds}
+
+    def _anchors(self, pairs: _Pairs, rows) -> dict:
+        """Per capsule row: (its body, the hand's contact point in the body frame, the object's point)."""
+        anchors = {}
+        per_object = len(self.mechanism.capsules) + self._palm_rows
+        for row in rows:
+            local = int(row) % per_object
+            if local >= len(self.mechanism.capsules) or self.objects[int(row) // per_object].free:
+                continue   # the palm does not move; a held object's own points are not tracked
+            body = self.mechanism.capsules[local].body
+            X_WB = self.plant.EvalBodyPoseInWorld(self._context, body)
+            anchors[int(row)] = (body, X_WB.inverse() @ pairs.p_hand[row], pairs.p_object[row].copy())
+        return anchors
+
+    def _measure_slips(self, state: dict, pairs: _Pairs) -> None:
+        """After an exact step: the slip of each sticking contact's material points (9), accumulated while
+        it sticks (second order in the step: the no-slip condition (7) is linearised)."""
+        anchors, slips, modes = state.get("anchors", {}), state.get("stick_slips", {}), state["modes"]
+        measured = {}
+        for row, (body, p_B, p_object) in anchors.items():
+            if modes.get(row, (None,))[0] != "sticking" or not pairs.near[row]:
+                continue
+            moved = self.plant.EvalBodyPoseInWorld(self._context, body) @ p_B - p_object
+            normal = pairs.normals[row]
+            measured[row] = slips.get(row, np.zeros(3)) + moved - (moved @ normal) * normal
+        state["stick_slips"] = measured
 
     @staticmethod
     def _mode_solve(system: dict, tau: np.ndarray) -> np.ndarray | None:
@@ -1123,7 +1193,11 @@ class ContactSolver:
         Q[:nj, :nj] = np.diag(self._K)
         if self._object_v:
             Q[nj:, nj:] = self._object_matrices()[0]
-        bounds = self._bounds(q, objects_free=False, scale=EXACT_TRUST_SCALE)
+        scale = EXACT_TRUST_SCALE
+        slips = state.setdefault("stick_slips", {})
+        # The sticking contacts' points on the hand (body frame) and the object, to measure their slip (9).
+        state["anchors"] = self._anchors(pairs, [row for row, (mode, _, _) in modes.items() if mode == "sticking"])
+        bounds = self._bounds(q, objects_free=False, scale=scale)
         lower, upper = bounds
         # Held objects and the joints at a limit are held there (a pulling stop sends the step to a program).
         at_lower = np.abs(lower) <= np.abs(upper)
@@ -1136,7 +1210,9 @@ class ContactSolver:
         if pending is not None:
             # Newton iterations at the event: the equilibrium in the old modes with the event's condition
             # (its drive free), so that what the new modes keep (a sticking contact's point) is exact.
-            system = self._mode_system(pairs, Q, bounds, modes, {}, fixed, at_lower[fixed])
+            system = self._mode_system(pairs, Q, bounds, modes, {}, fixed, at_lower[fixed], slips)
+            if system is not None:
+                system["box"] = scale * self.trust_rad
             solutions = None if system is None else self._mode_solve(system, np.column_stack([tau_a, tau_b]))
             if solutions is None:
                 return None
@@ -1165,8 +1241,11 @@ class ContactSolver:
                 state["event"] = None
                 switched = self._switch(switched, pending, pairs, system, solution)
             return step, forces, bound_duals, switched, drive + theta * (np.asarray(target) - drive), bounds
-        for _ in range(MODE_SWITCHES):
-            system = self._mode_system(pairs, Q, bounds, modes, {}, fixed, at_lower[fixed])
+        switches = 0
+        for _ in range(RULE_SWITCHES + 1):
+            system = self._mode_system(pairs, Q, bounds, modes, {}, fixed, at_lower[fixed], slips)
+            if system is not None:
+                system["box"] = scale * self.trust_rad
             if system is None:
                 return None
             solutions = self._mode_solve(system, np.column_stack([tau_a, tau_b]))
@@ -1174,9 +1253,10 @@ class ContactSolver:
                 return None
             theta, event = self._first_event(pairs, system, solutions, modes)
             if event is not None and theta <= 1e-9:
-                if event[0] in ("box", "limit"):
+                if event[0] in ("box", "limit") or switches == RULE_SWITCHES:
                     return None
                 modes = self._switch(modes, event)
+                switches += 1
                 continue
             solution = solutions[:, 0] + theta * (solutions[:, 1] - solutions[:, 0])
             outcome = self._mode_outcome(pairs, system, solution, modes, reversal=False)
@@ -1248,7 +1328,7 @@ class ContactSolver:
         for (row, mode, f_a, F_a, s_a, basis), (_, _, f_b, F_b, s_b, _) in zip(values_a, values_b):
             normal = pairs.normals[row]
             if f_b < -FORCE_TOLERANCE_N:
-                events.append((crossing(f_a, f_b), ("separate", row)))
+                events.append((crossing(f_a, f_b), ("separate", row), f_b))
             if mode == "sticking":
                 r_a, r_b = F_a - f_a * normal, F_b - f_b * normal
                 if np.linalg.norm(r_b) > mu * f_b * (1 + 1e-6) + FORCE_TOLERANCE_N:
@@ -1256,33 +1336,38 @@ class ContactSolver:
                     # The friction it slides with: at the crossing, or at the target for an event at the start
                     # (where the force is the residual's, not the drive's).
                     friction = r_a + theta * (r_b - r_a) if theta > 1e-9 else r_b
-                    events.append((theta, ("slide", row, friction / max(float(np.linalg.norm(friction)), 1e-300))))
+                    events.append((theta, ("slide", row, friction / max(float(np.linalg.norm(friction)), 1e-300)), 0.0))
             else:
                 # The drive's slip rate along the friction: the contact sticks from the step's start. (The
                 # slip at theta = 0, and at rest, is the Newton iteration's correction of the last step's
                 # linearisation, not a motion: it does not decide a mode.)
                 rate = s_b - s_a
                 if float(basis @ rate) > 1e-9 * (1 + np.linalg.norm(rate)) and np.linalg.norm(rate) > 1e-12:
-                    events.append((0.0, ("stick", row)))
+                    events.append((0.0, ("stick", row), 0.0))
         for row in np.flatnonzero(pairs.near):
             if row in modes:
                 continue
             g_a = pairs.gap_m[row] + pairs.normals[row] @ (pairs.J_rel[row] @ step_a)
             g_b = pairs.gap_m[row] + pairs.normals[row] @ (pairs.J_rel[row] @ step_b)
             if g_b < -1e-9:
-                events.append((crossing(g_a, g_b), ("new", int(row))))
+                events.append((crossing(g_a, g_b), ("new", int(row)), 0.0))
         lower, upper = system["bounds"]
+        box = system.get("box", self.trust_rad)
         free = np.ones(len(lower), dtype=bool)
         free[system["fixed"]] = False
         for var in np.flatnonzero(free & ((step_b > upper + 1e-12) | (step_b < lower - 1e-12))):
             high = step_b[var] > upper[var]
             bound = upper[var] if high else lower[var]
             g_a, g_b = (bound - step_a[var], bound - step_b[var]) if high else (step_a[var] - bound, step_b[var] - bound)
-            kind = "box" if var >= self._nj or abs(bound) >= self.trust_rad * (1 - 1e-12) else "limit"
-            events.append((crossing(g_a, g_b), (kind, int(var))))
-        for theta, event in events:
+            kind = "box" if var >= self._nj or abs(bound) >= box * (1 - 1e-12) else "limit"
+            events.append((crossing(g_a, g_b), (kind, int(var)), 0.0))
+        # The first; of events together (at the step's start) a separation first, the most pulling one
+        # (a contact just added that pulls leaves before it drags the others off), then the others.
+        order = {"separate": 0, "slide": 1, "stick": 2, "limit": 3, "new": 4, "box": 5}
+        for theta, event, pull in sorted(events, key=lambda e: (max(e[0], 0.0), order[e[1][0]], e[2])):
             if theta < best_theta:
                 best_theta, best = theta, event
+            break
         return min(max(best_theta, 0.0), 1.0), best
 
 
@@ -1320,8 +1405,7 @@ class ContactSolver:
         previous = previous_rho = None
         damping = 0.0
         kept_modes = None
-        fast = (parameters.correct and excursions is None and parameters.mu > 0 and parameters.eta_m == 0
-                and not objects_free)
+        fast = self.event_driven and excursions is None and not objects_free
         if fast and state.get("modes"):
             # The slip a sliding contact may not reverse is counted from the increment's start.
             state["modes"] = {row: (mode, direction, np.zeros(3)) for row, (mode, direction, _) in
@@ -1392,6 +1476,10 @@ class ContactSolver:
                          tensions_used=used_tensions)
             pairs = self._pairs(q)
             state.update(q=q, pairs=pairs)
+            if step is not None:
+                self._measure_slips(state, pairs)
+            else:
+                state["stick_slips"], state["anchors"] = {}, {}
             lower, upper = bounds
             movable = upper > lower
             trust = np.full(self._nvar, self.trust_rad)
@@ -1399,7 +1487,11 @@ class ContactSolver:
             at_box = bool(np.any((np.abs(dv) >= trust * (1 - 1e-6))[movable]))
             if watch is not None and watch():
                 return "given up"
-            if at_rest and reached and torque_Nm < parameters.rest_tolerance_Nm and force_N < parameters.rest_tolerance_N:
+            # An exact step at rest also slides no contact by more than REST_SLIP_m (the Newton iteration's
+            # correction may slip a sliding contact back: soft joints leave ~1e-8 m at the torque tolerance).
+            settled = step is None or all(float(np.linalg.norm(c.slip_m)) <= REST_SLIP_m for c in contacts)
+            if at_rest and reached and settled and torque_Nm < parameters.rest_tolerance_Nm \
+                    and force_N < parameters.rest_tolerance_N:
                 return "rest"
             if not at_rest and reached and not at_box:
                 return "step"
@@ -1430,7 +1522,7 @@ class ContactSolver:
         if not (np.all(np.isfinite(target)) and np.all(np.isfinite(start))):
             raise InputError(f"the drive must be finite, got {start} -> {target}")
         started = time.perf_counter()
-        steps, programs, previous, error = parameters.steps, 0, None, None
+        steps, programs, previous, error = self.ramp_steps, 0, None, None
         # Without friction the rest state does not depend on the ramp (a minimum of the potential energy).
         refine = parameters.tolerance is not None and (parameters.mu > 0 or parameters.eta_m > 0)
         while True:
@@ -1502,10 +1594,10 @@ class ContactSolver:
         rows = {c.pair for c in final}
         final += [c for c in self._contacts(used, duals, dv, corrected)
                   if c.pair not in rows and not pairs.near[c.pair]]
-        # A contact that slid in the drive's last increment and rests within the solver's accuracy
+        # A contact that slid in the drive's last increment (in any of its steps) and rests within the accuracy
         # (the tolerance, at least 1 %) of its cone's edge is at impending slip: sliding.
-        increment = state["history"][state["last_increment"]].contacts if state["history"] else ()
-        slid = {c.pair for c in increment if c.mode == "sliding"}
+        slid = {c.pair for record in state["history"][state["last_increment"]:] for c in record.contacts
+                if c.mode == "sliding"}
         accuracy = max(self.parameters.tolerance or 0.0, 0.01)
         final = [dataclasses.replace(c, mode="sliding") if c.mode == "sticking" and c.pair in slid and
                  np.linalg.norm(c.friction_N) >= (1 - accuracy) * self.parameters.mu * c.normal_force_N else c
