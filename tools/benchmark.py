@@ -9,7 +9,10 @@ regions (8 sets x 2 tensions x 2 reductions) of one 201 x 201 plane (aim: about
 a second) and of both default planes; issue 10 the median time of one quasi-static
 frictional closing to 5 N (mu = 0.5, the 84 mm cylinder reaching {3, 7}; aim <= 20 ms
 on one core), wall and CPU time (the CPU time is what the closing costs when other
-processes share the core), and of a small placement map with friction. Issue 13: the
+processes share the core), and of a small placement map with friction. Issue 17: the
+converged closing against a fixed ramp of 40 increments and the closing by 40 programs,
+with their errors against it; the hand's quasi-static grasp. ``--closing`` measures only
+these (seconds). Issue 13: the
 same placement map (D = 60 mm, fixed friction) serially, on the local pool of 2 processes,
 and on a Dask LocalCluster of 1 and of 2 workers (clusters started and warmed before the
 clock starts): the speed-up with 2 workers, and the per-task overhead of each engine from
@@ -67,6 +70,25 @@ def best_rate(function, count: int, repeats: int) -> float:
 def quasistatic_timings(finger, repeats: int, map_side: int) -> dict:
     """One frictional closing (solver built once): converged by default, and the 40-step ramp of
     the sweeps with its error against the converged one; a map_side^2 placement map with friction."""
+    timings = closing_timings(repeats)
+    return {**timings, **placement_map_timings(finger, map_side)}
+
+
+def _largest_difference(first, second) -> tuple[float, float]:
+    """Largest difference of a contact's (f_n, f_t) between two finger closings, and the first's largest force."""
+    reference = {c.link: np.array([c.normal_force_N, c.tangential_force_N]) for c in first.contacts}
+    other = {c.link: np.array([c.normal_force_N, c.tangential_force_N]) for c in second.contacts}
+    error = max(float(np.linalg.norm(reference.get(k, np.zeros(2)) - other.get(k, np.zeros(2))))
+                for k in {*reference, *other})
+    return error, max(float(np.linalg.norm(v)) for v in reference.values())
+
+
+def closing_timings(repeats: int) -> dict:
+    """The benchmark closing (mu 0.5, the 84 mm cylinder reaching {3, 7}, to 5 N; solver built once),
+    median wall and CPU time of ``repeats``: converged by default (exact steps between events, two
+    runs compared), a fixed ramp of the sweeps' 40 increments, and the programs' closing of 40 steps
+    (a convex program and its exact correction per step, ``events=False``), each 40-step closing's
+    error against the converged one."""
 
     def timed(parameters):
         solver = QuasistaticSolver([PLACEMENTS[1]], parameters)
@@ -81,11 +103,33 @@ def quasistatic_timings(finger, repeats: int, map_side: int) -> dict:
 
     converged, converged_ms, converged_cpu_ms = timed(QuasistaticParameters(mu=0.5))
     fixed, fixed_ms, fixed_cpu_ms = timed(QuasistaticParameters(mu=0.5, steps=SWEEP_STEPS, tolerance=None))
-    reference = {c.link: np.array([c.normal_force_N, c.tangential_force_N]) for c in converged.contacts}
-    swept = {c.link: np.array([c.normal_force_N, c.tangential_force_N]) for c in fixed.contacts}
-    error = max(float(np.linalg.norm(reference.get(k, np.zeros(2)) - swept.get(k, np.zeros(2))))
-                for k in {*reference, *swept})
-    largest = max(float(np.linalg.norm(v)) for v in reference.values())
+    programs, programs_ms, programs_cpu_ms = timed(QuasistaticParameters(mu=0.5, steps=SWEEP_STEPS, tolerance=None,
+                                                                         events=False))
+    error, largest = _largest_difference(converged, fixed)
+    programs_error, _ = _largest_difference(converged, programs)
+    return {
+        "quasistatic_closing_ms": converged_ms,
+        "quasistatic_closing_cpu_ms": converged_cpu_ms,
+        "quasistatic_closing_programs": converged.programs,
+        "quasistatic_closing_steps": converged.steps,
+        "quasistatic_closing_exact_steps": len(converged.history),
+        "quasistatic_closing_converged": converged.converged,
+        "quasistatic_closing_error_estimate_N": converged.error_estimate_N,
+        "quasistatic_closing_contacts": list(converged.contact_links),
+        "quasistatic_closing_40_steps_ms": fixed_ms,
+        "quasistatic_closing_40_steps_cpu_ms": fixed_cpu_ms,
+        "quasistatic_closing_40_steps_programs": fixed.programs,
+        "quasistatic_closing_40_steps_error_N": error,
+        "quasistatic_closing_40_steps_error_fraction": error / largest,
+        "quasistatic_closing_40_programs_ms": programs_ms,
+        "quasistatic_closing_40_programs_cpu_ms": programs_cpu_ms,
+        "quasistatic_closing_40_programs_programs": programs.programs,
+        "quasistatic_closing_40_programs_error_fraction": programs_error / largest,
+    }
+
+
+def placement_map_timings(finger, map_side: int) -> dict:
+    """A map_side^2 placement map with friction on one core (40 increments per closing, unrefined)."""
     # A small map on one core: one solver, the cylinder moved to each placement and closed on.
     diameter = 0.06
     lift = float(np.max(finger.contact_surface_offset_m)) + 0.5 * diameter
@@ -101,18 +145,6 @@ def quasistatic_timings(finger, repeats: int, map_side: int) -> dict:
                 failed += 1  # a placement the closing reports as an error still counts its time
     map_time = time.perf_counter() - start_map
     return {
-        "quasistatic_closing_ms": converged_ms,
-        "quasistatic_closing_cpu_ms": converged_cpu_ms,
-        "quasistatic_closing_programs": converged.programs,
-        "quasistatic_closing_steps": converged.steps,
-        "quasistatic_closing_converged": converged.converged,
-        "quasistatic_closing_error_estimate_N": converged.error_estimate_N,
-        "quasistatic_closing_contacts": list(converged.contact_links),
-        "quasistatic_closing_40_steps_ms": fixed_ms,
-        "quasistatic_closing_40_steps_cpu_ms": fixed_cpu_ms,
-        "quasistatic_closing_40_steps_programs": fixed.programs,
-        "quasistatic_closing_40_steps_error_N": error,
-        "quasistatic_closing_40_steps_error_fraction": error / largest,
         f"quasistatic_placement_map_{map_side}x{map_side}_s": map_time,
         "quasistatic_placement_point_ms": 1e3 * map_time / map_side**2,
         "quasistatic_placement_map_errors": failed,
@@ -207,6 +239,33 @@ def hand_timings(repeats: int) -> dict:
     return timings
 
 
+def hand_closing_timings(repeats: int) -> dict:
+    """The hand's quasi-static grasp of the default 60 mm cylinder at the default tension (solver
+    built each time, as `hand grasp` does), median wall time: fixed and free with the hand's default
+    (one ramp of 20 increments) and fixed converged to 1 % (two runs compared)."""
+    from drake_hand.physics.hand_model import load_hand
+    from drake_hand.physics.hand_quasistatic import (
+        DEFAULT_GRASP_TENDON_N,
+        HandGraspSolver,
+        HandQuasistaticParameters,
+        default_cylinder,
+    )
+
+    cylinder = default_cylinder(load_hand(), 0.06)
+    timings = {}
+    for label, free, parameters in (("fixed", False, None), ("free", True, None),
+                                    ("fixed_converged", False, HandQuasistaticParameters(tolerance=0.01))):
+        wall, result = [], None
+        for _ in range(repeats):
+            start = time.perf_counter()
+            result = HandGraspSolver(cylinder, parameters, free=free).grasp(DEFAULT_GRASP_TENDON_N)
+            wall.append(time.perf_counter() - start)
+        timings[f"hand_grasp_quasistatic_{label}_ms"] = 1e3 * float(np.median(wall))
+        timings[f"hand_grasp_quasistatic_{label}_programs"] = result.programs
+        timings[f"hand_grasp_quasistatic_{label}_converged"] = result.converged
+    return timings
+
+
 def run(batch: int, loop_count: int, drake_count: int, repeats: int, dynamics: int, map_side: int,
         executor_side: int, empty_tasks: int) -> dict:
     finger = load_finger()
@@ -274,9 +333,15 @@ def main() -> int:
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--quick", action="store_true", help="small sizes, for a smoke test")
     parser.add_argument("--fem", action="store_true", help="only the FEM runs' wall times and mesh sizes (minutes)")
+    parser.add_argument("--closing", action="store_true",
+                        help="only the quasi-static closings: the finger's (converged, 40 increments, 40 programs) "
+                             "and the hand's grasp (seconds)")
     args = parser.parse_args()
     if args.fem:
         return _print(fem_timings(), args.json)
+    if args.closing:
+        return _print({**closing_timings(3 if args.quick else 9), **hand_closing_timings(1 if args.quick else 3),
+                       "load_average_1min": os.getloadavg()[0]}, args.json)
     sizes = dict(batch=20_000, loop_count=500, drake_count=50, repeats=2, dynamics=1, map_side=2, executor_side=2,
                  empty_tasks=20) if args.quick \
         else dict(batch=200_000, loop_count=5_000, drake_count=300, repeats=5, dynamics=3, map_side=5, executor_side=6,

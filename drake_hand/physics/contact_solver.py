@@ -150,6 +150,8 @@ class ContactParameters:
         max_release_programs: programs after releasing a free object.
         held_displacement_m: a released object that moves further is given up (m); None: its size.
         correct: solve the exact Coulomb step in the program's modes after each ramp program.
+        events: take the ramp by exact Coulomb steps between events (8) where that applies (tension drive,
+            friction, no rolling resistance, ``correct``); False: a program per step.
         solver: ``clarabel`` (interior point, accurate duals) or ``osqp``.
     """
 
@@ -173,6 +175,7 @@ class ContactParameters:
     max_release_programs: int = 1500
     held_displacement_m: float | None = None
     correct: bool = True
+    events: bool = True
     solver: str = "clarabel"
 
     def __post_init__(self) -> None:
@@ -577,7 +580,7 @@ class ContactSolver:
         """Whether the ramp is taken by exact Coulomb steps between events (programs only where they do
         not decide the modes): a tension drive with friction and without rolling resistance."""
         p = self.parameters
-        return p.correct and p.drive == "tension" and p.mu > 0 and p.eta_m == 0
+        return p.events and p.correct and p.drive == "tension" and p.mu > 0 and p.eta_m == 0
 
     @property
     def ramp_steps(self) -> int:
