@@ -208,6 +208,27 @@ def test_default_closing_matches_the_reference(name):
             f"link {link}: f_t off by {tangential:.4f} N of {largest:.4f} N"
 
 
+# Every force of the exact steps between events within this fraction of the largest force of the
+# reference at 16 and at 40 increments (measured: at most 1.7e-4; a program per step is first order,
+# 2-14 % at 40 steps on the benchmark closing). Coarser ramps can take another branch where a
+# program decides the modes after an event (two_proximal_slides_middle_sticks: 3.6 % at 8
+# increments, 14 % at 1-6): the default refinement starts at 8 and doubles until two runs agree.
+EVENT_CLOSING_TOLERANCE = 1e-3
+
+
+@pytest.mark.parametrize("steps", [16, 40])
+@pytest.mark.parametrize("name", cases())
+def test_exact_steps_do_not_depend_on_the_increments(name, steps):
+    """Fixed ramps of 16 and of 40 increments (events located, the sticking slip undone) give the
+    reference's forces and links."""
+    expected = reference(name)
+    result = closing(name, steps)
+    assert sorted(c.link for c in result.contacts) == [c.link for c in expected.contacts]
+    largest = largest_force_N(expected)
+    for link, (normal, tangential) in force_errors_N(result, expected).items():
+        assert max(normal, tangential) <= EVENT_CLOSING_TOLERANCE * largest, (link, normal, tangential)
+
+
 @pytest.mark.parametrize("name", cases())
 def test_default_closing_reports_sliding_contacts(name):
     """A contact the reference has sliding at rest (on its cone's edge, slip in the last step) is

@@ -81,7 +81,7 @@ a program per step is off by 14 % (5 steps) to 1.8 % (160 steps); on the seven r
 of the tests every force is within 2e-4 of the largest.
 
 Converged by default. `ContactSolver.close` runs the ramp with ``steps`` equal increments (by
-default `EVENT_STEPS` = 4 for the exact steps between events, `PROGRAM_STEPS` = 40 for a program
+default `EVENT_STEPS` = 8 for the exact steps between events, `PROGRAM_STEPS` = 40 for a program
 per step), then with twice as many, until the rest forces of the last two runs differ by at most
 ``tolerance`` times the largest force (``converged``); that difference is the reported
 ``error_estimate_N``. ``tolerance=None`` runs ``steps`` once, and so does a frictionless closing
@@ -137,14 +137,19 @@ EDGE_TOLERANCE = 1e-5
 MAX_EXTRAPOLATION = 1000.0
 # Mode switches of the exact Coulomb step before it gives up (the program's step is taken then).
 MODE_SWITCHES = 6
+# An exact step after which a pair outside its modes penetrates by more than this (m) missed a new
+# contact: it is taken again in a box a quarter as large.
+MISSED_PENETRATION_m = 1e-7
 # At rest an exact step slides no loaded contact by more than this (m).
 REST_SLIP_m = 1e-10
 # Default ramp increments: of a closing by exact steps between events (its rest forces change by ~1e-4
 # of the largest from 1 to 40 increments, measured), and of one by programs (first order in the step).
-EVENT_STEPS = 4
+EVENT_STEPS = 8
 PROGRAM_STEPS = 40
 # The exact steps' trust box, in units of the programs' (the pairs kept near cover twice the programs' box).
 EXACT_TRUST_SCALE = 2.0
+# A program that decides the modes for the exact steps covers this fraction of the rest of the increment.
+PROBE_FRACTION = 1.0 / 32
 # Modes switched by rule at a step's start (a new contact sticks, then slides) before a program decides.
 RULE_SWITCHES = 2
 # At an event the old modes are iterated to equilibrium until a step moves no joint by more than this (rad).
@@ -1244,7 +1249,7 @@ class ContactSolver:
         Q[:nj, :nj] = np.diag(self._K)
         if self._object_v:
             Q[nj:, nj:] = self._object_matrices()[0]
-        scale = EXACT_TRUST_SCALE
+        scale = state.get("box_scale", EXACT_TRUST_SCALE)
         slips = state.setdefault("stick_slips", {})
         # The sticking contacts' points on the hand (body frame) and the object, to measure their slip (9).
         state["anchors"] = self._anchors(pairs, [row for row, (mode, _, _) in modes.items() if mode == "sticking"])
@@ -1462,6 +1467,7 @@ class ContactSolver:
             state["modes"] = {row: (mode, direction, np.zeros(3)) for row, (mode, direction, _) in
                               state["modes"].items()}
         for _ in range(budget):
+            saved = (q, pairs, state["modes"], state["drive"], state.get("event"), state.get("event_iterations"))
             step = self._mode_step(state, q, pairs, tensions) if fast and damping == 0 else None
             if step is not None:
                 # The exact step in the modes of the last step, to the drive or to its first event.
@@ -1469,8 +1475,13 @@ class ContactSolver:
                 duals = np.zeros((self._num_pairs, self._generators))
                 state["exact_steps"] += 1
             else:
+                drive = tensions
+                if fast and damping == 0:
+                    # The modes the exact steps could not decide, from a program over a small part of
+                    # the increment (over all of it the relaxation can pick another branch).
+                    drive = state["drive"] + PROBE_FRACTION * (np.asarray(tensions) - state["drive"])
                 dv, duals, box_duals, used_tensions, Q, tau, bounds = self._solve(
-                    q, pairs, tensions, excursions, objects_free, damping, label)
+                    q, pairs, drive, excursions, objects_free, damping, label)
                 state["programs"] += 1
                 corrected = modes = None
                 # Every program takes the exact Coulomb step in its modes when they are consistent; at
@@ -1527,7 +1538,19 @@ class ContactSolver:
                          tensions_used=used_tensions)
             pairs = self._pairs(q)
             state.update(q=q, pairs=pairs)
+            if step is not None and step_rad > 1e-6 and any(
+                    pairs.gap_m[row] < -MISSED_PENETRATION_m for row in np.flatnonzero(pairs.near)
+                    if row not in state["modes"]):
+                # A contact the step's linearisation did not see closing (a large step past a curved
+                # surface): the step is taken again in a smaller box.
+                q, pairs, state["modes"], state["drive"], state["event"], state["event_iterations"] = saved
+                state["history"].pop()
+                state.update(q=q, pairs=pairs)
+                state["box_scale"] = 0.25 * state.get("box_scale", EXACT_TRUST_SCALE)
+                previous = previous_rho = None
+                continue
             if step is not None:
+                state["box_scale"] = EXACT_TRUST_SCALE
                 self._measure_slips(state, pairs)
             else:
                 state["stick_slips"], state["anchors"] = {}, {}
