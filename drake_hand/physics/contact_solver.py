@@ -78,7 +78,9 @@ increments only through the events' positions, which (8) and its Newton iteratio
 measured on the benchmark closing (mu 0.5, D 84 mm), 1 to 40 increments change no rest force by
 more than 3e-4 of the largest and all are within 6e-4 of the tests' independent reference, where
 a program per step is off by 14 % (5 steps) to 1.8 % (160 steps); on the seven reference closings
-of the tests every force is within 2e-4 of the largest.
+of the tests every force is within 2e-4 of the largest at 16 and 40 increments. Coarser ramps
+(1-8 increments) can take another branch where a program has to decide the modes after an event
+(3.6-14 % on one of the seven), so the refinement starts at 8 and doubles.
 
 Converged by default. `ContactSolver.close` runs the ramp with ``steps`` equal increments (by
 default `EVENT_STEPS` = 8 for the exact steps between events, `PROGRAM_STEPS` = 40 for a program
@@ -137,13 +139,15 @@ EDGE_TOLERANCE = 1e-5
 MAX_EXTRAPOLATION = 1000.0
 # Mode switches of the exact Coulomb step before it gives up (the program's step is taken then).
 MODE_SWITCHES = 6
-# An exact step after which a pair outside its modes penetrates by more than this (m) missed a new
-# contact: it is taken again in a box a quarter as large.
+# An exact step after which a pair outside its modes, open before it, penetrates by more than this (m)
+# missed a new contact: it is taken again in a box a quarter as large.
 MISSED_PENETRATION_m = 1e-7
 # At rest an exact step slides no loaded contact by more than this (m).
 REST_SLIP_m = 1e-10
-# Default ramp increments: of a closing by exact steps between events (its rest forces change by ~1e-4
-# of the largest from 1 to 40 increments, measured), and of one by programs (first order in the step).
+# Default ramp increments: of a closing by exact steps between events (on the tests' reference
+# closings 16 and 40 increments are within 2e-4 of the largest force; from 8 down a program deciding
+# the modes after an event can take another branch, which the refinement's doubling catches), and of
+# one by programs (first order in the step).
 EVENT_STEPS = 8
 PROGRAM_STEPS = 40
 # The exact steps' trust box, in units of the programs' (the pairs kept near cover twice the programs' box).
@@ -1470,16 +1474,19 @@ class ContactSolver:
             saved = (q, pairs, state["modes"], state["drive"], state.get("event"), state.get("event_iterations"))
             step = self._mode_step(state, q, pairs, tensions) if fast and damping == 0 else None
             if step is not None:
+                state["probed"] = False
                 # The exact step in the modes of the last step, to the drive or to its first event.
                 dv, corrected, box_duals, modes, used_tensions, bounds = step
                 duals = np.zeros((self._num_pairs, self._generators))
                 state["exact_steps"] += 1
             else:
                 drive = tensions
-                if fast and damping == 0:
+                if fast and damping == 0 and not state.get("probed"):
                     # The modes the exact steps could not decide, from a program over a small part of
-                    # the increment (over all of it the relaxation can pick another branch).
+                    # the increment (over all of it the relaxation can pick another branch); once: if
+                    # the exact steps still cannot go on, the program takes the increment.
                     drive = state["drive"] + PROBE_FRACTION * (np.asarray(tensions) - state["drive"])
+                state["probed"] = drive is not tensions
                 dv, duals, box_duals, used_tensions, Q, tau, bounds = self._solve(
                     q, pairs, drive, excursions, objects_free, damping, label)
                 state["programs"] += 1
@@ -1539,7 +1546,7 @@ class ContactSolver:
             pairs = self._pairs(q)
             state.update(q=q, pairs=pairs)
             if step is not None and step_rad > 1e-6 and any(
-                    pairs.gap_m[row] < -MISSED_PENETRATION_m for row in np.flatnonzero(pairs.near)
+                    pairs.gap_m[row] < -MISSED_PENETRATION_m < saved[1].gap_m[row] for row in np.flatnonzero(pairs.near)
                     if row not in state["modes"]):
                 # A contact the step's linearisation did not see closing (a large step past a curved
                 # surface): the step is taken again in a smaller box.
