@@ -140,7 +140,7 @@ MAX_EXTRAPOLATION = 1000.0
 # Mode switches of the exact Coulomb step before it gives up (the program's step is taken then).
 MODE_SWITCHES = 6
 # An exact step after which a pair outside its modes, open before it, penetrates by more than this (m)
-# missed a new contact: it is taken again in a box a quarter as large.
+# missed a new contact: it is taken again in a box a quarter as large (which then doubles per step).
 MISSED_PENETRATION_m = 1e-7
 # At rest an exact step slides no loaded contact by more than this (m).
 REST_SLIP_m = 1e-10
@@ -157,7 +157,7 @@ PROBE_FRACTION = 1.0 / 32
 # Modes switched by rule at a step's start (a new contact sticks, then slides) before a program decides.
 RULE_SWITCHES = 2
 # At an event the old modes are iterated to equilibrium until a step moves no joint by more than this (rad).
-EVENT_STEP_rad = 1e-7
+EVENT_STEP_rad = 1e-6
 # A joint is reported at its limit when within this of it (rad) with a reaction.
 AT_LIMIT_rad = 1e-9
 PALM = "palm"
@@ -1557,7 +1557,7 @@ class ContactSolver:
                 previous = previous_rho = None
                 continue
             if step is not None:
-                state["box_scale"] = EXACT_TRUST_SCALE
+                state["box_scale"] = min(EXACT_TRUST_SCALE, 2.0 * state.get("box_scale", EXACT_TRUST_SCALE))
                 self._measure_slips(state, pairs)
             else:
                 state["stick_slips"], state["anchors"] = {}, {}
