@@ -65,7 +65,7 @@ def test_each_finger_closes_as_the_planar_finger(hand_spec, tmp_path, name, mu):
     y_f = d + 0.5 * 0.04 + 0.0005  # surface offset + D/2 + clearance
     # The same fixed ramp for both (20 steps at this trust box take the two solvers along different
     # paths at mu 0.5 that a finer ramp joins: measured 0.015 N apart at 20 steps, 1e-4 at 40).
-    settings = dict(mu=mu, steps=40, trust_region_rad=0.04, tolerance=None)
+    settings = dict(mu=mu, steps=40, trust_region_rad=0.04, tolerance=None, events=True)
     expected = QuasistaticSolver([Cylinder(0.04, (x_f, y_f))], QuasistaticParameters(**settings),
                                  model=str(sdf)).close(TENDON_N)
     cylinder = GraspCylinder(0.04, (0.5 * hand_spec.palm_size_m[0] + x_f, placement.y_m, y_f - d), length_m=0.05)

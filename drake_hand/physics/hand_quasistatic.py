@@ -106,6 +106,10 @@ class HandQuasistaticParameters(ContactParameters):
         held_displacement_m: the `HeldRule`'s bound on the released object's final displacement (m); None:
             the rule's default (10 mm).
         held_rotation_rad: its bound on the final rotation (rad); None: the rule's default (10 deg).
+        events: False (default): a program per ramp step, each corrected; True: exact Coulomb steps
+            between events (the finger's default; the fixed 60 mm grasp then agrees at 20 and 40
+            increments, where 20 programs are 0.02 N off, but the released cylinder of the default free
+            grasp then moves 22 mm and turns 17 deg, not held, as SAP finds: 28 mm, 23 deg).
     """
 
     mu: float = 0.5
@@ -115,6 +119,7 @@ class HandQuasistaticParameters(ContactParameters):
     link_gravity: bool = False
     gravity_m_per_s2: tuple[float, float, float] = GLASS_GRAVITY_P_m_per_s2
     held_rotation_rad: float | None = None
+    events: bool = False
 
     def __post_init__(self) -> None:
         super().__post_init__()
