@@ -242,7 +242,8 @@ def hand_timings(repeats: int) -> dict:
 def hand_closing_timings(repeats: int) -> dict:
     """The hand's quasi-static grasp of the default 60 mm cylinder at the default tension (solver
     built each time, as `hand grasp` does), median wall time: fixed and free with the hand's default
-    (one ramp of 20 increments) and fixed converged to 1 % (two runs compared)."""
+    (one ramp of 20 programs), and fixed by exact steps between events, one ramp of 20 increments and
+    converged to 1 % (two runs compared)."""
     from drake_hand.physics.hand_model import load_hand
     from drake_hand.physics.hand_quasistatic import (
         DEFAULT_GRASP_TENDON_N,
@@ -254,7 +255,9 @@ def hand_closing_timings(repeats: int) -> dict:
     cylinder = default_cylinder(load_hand(), 0.06)
     timings = {}
     for label, free, parameters in (("fixed", False, None), ("free", True, None),
-                                    ("fixed_converged", False, HandQuasistaticParameters(tolerance=0.01))):
+                                    ("fixed_events", False, HandQuasistaticParameters(events=True)),
+                                    ("fixed_events_converged", False,
+                                     HandQuasistaticParameters(events=True, tolerance=0.01))):
         wall, result = [], None
         for _ in range(repeats):
             start = time.perf_counter()
