@@ -152,11 +152,15 @@ def coulomb_ramp(cylinders, tensions: np.ndarray, parameters, *, model: str, q_s
     solver = QuasistaticSolver(cylinders, parameters, model=model)
     q0 = np.zeros(solver.finger.num_links) if q_start is None else np.asarray(q_start, dtype=float)
     result = solver.close(float(tensions[-1]), start=float(tensions[0]), q_start=q0)
-    # Programs of one ramp step share its tension: the last of each run of equal tensions ends the step.
+    # The last step at a ramp step's tension ends it (the solver's steps between events stop at
+    # tensions between the ramp's too; its ramp tensions are computed as here, to the last bit).
     history = result.history
-    ends = [k for k, step in enumerate(history) if k + 1 == len(history) or history[k + 1].tendon_N != step.tendon_N]
-    if len(ends) != parameters.steps:
-        raise SolverError(f"the Coulomb closing has {len(ends)} ramp steps, expected {parameters.steps}")
+    start, end = float(tensions[0]), float(tensions[-1])
+    last = {step.tendon_N: k for k, step in enumerate(history)}
+    ends = [last.get(start + (end - start) * k / parameters.steps) for k in range(1, parameters.steps + 1)]
+    if None in ends:
+        raise SolverError(f"the Coulomb closing reached {parameters.steps - ends.count(None)} of its "
+                          f"{parameters.steps} ramp tensions")
     states = [(q0.copy(), ())]
     for k in range(1, len(tensions)):
         step = history[ends[k * per_interval - 1]]
