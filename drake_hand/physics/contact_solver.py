@@ -226,7 +226,8 @@ class ContactParameters:
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
                     or value < 0:
                 raise InputError(f"{label} must be a finite number >= 0, got {value!r}")
-        if self.steps is not None and (isinstance(self.steps, bool) or not isinstance(self.steps, int) or self.steps < 1):
+        if self.steps is not None and (isinstance(self.steps, bool) or not isinstance(self.steps, int)
+                                       or self.steps < 1):
             raise InputError(f"steps must be an integer >= 1 (or None), got {self.steps!r}")
         for name, lowest in (("max_steps", 1), ("max_rest_programs", 1),
                              ("max_programs_per_step", 1), ("max_release_programs", 1)):
@@ -1168,7 +1169,8 @@ class ContactSolver:
                     continue
             # The slip since the modes were set opposes the friction (a Newton iteration at rest
             # may undo part of the drive's last increment: its linearisation error, not a reversal).
-            elif reversal and mu > 0 and float(basis @ slip) > 1e-9 * (1 + np.linalg.norm(slip)) and np.linalg.norm(slip) > 1e-12:
+            elif reversal and mu > 0 and float(basis @ slip) > 1e-9 * (1 + np.linalg.norm(slip)) \
+                    and np.linalg.norm(slip) > 1e-12:
                 switched[row] = ("sticking", None, modes[row][2])
                 changed = True
                 continue
@@ -1339,7 +1341,8 @@ class ContactSolver:
                 values.append(float(pairs.gap_m[index] + pairs.normals[index] @ (pairs.J_rel[index] @ step)))
             elif kind == "limit":
                 lower, upper = system["bounds"]
-                bound = upper[index] if abs(upper[index] - step[index]) < abs(lower[index] - step[index]) else lower[index]
+                high = abs(upper[index] - step[index]) < abs(lower[index] - step[index])
+                bound = upper[index] if high else lower[index]
                 values.append(float(bound - step[index]))
             else:
                 row, _, f_n, F, _, _ = next(c for c in contacts if c[0] == index)
@@ -1418,7 +1421,8 @@ class ContactSolver:
         for var in np.flatnonzero(free & ((step_b > upper + 1e-12) | (step_b < lower - 1e-12))):
             high = step_b[var] > upper[var]
             bound = upper[var] if high else lower[var]
-            g_a, g_b = (bound - step_a[var], bound - step_b[var]) if high else (step_a[var] - bound, step_b[var] - bound)
+            g_a, g_b = ((bound - step_a[var], bound - step_b[var]) if high
+                        else (step_a[var] - bound, step_b[var] - bound))
             kind = "box" if var >= self._nj or abs(bound) >= box * (1 - 1e-12) else "limit"
             events.append((crossing(g_a, g_b), (kind, int(var)), 0.0))
         # The first; of events together (at the step's start) a separation first, the most pulling one
