@@ -1428,10 +1428,10 @@ class ContactSolver:
         # The first; of events together (at the step's start) a separation first, the most pulling one
         # (a contact just added that pulls leaves before it drags the others off), then the others.
         order = {"separate": 0, "slide": 1, "stick": 2, "limit": 3, "new": 4, "box": 5}
-        for theta, event, pull in sorted(events, key=lambda e: (max(e[0], 0.0), order[e[1][0]], e[2])):
+        if events:
+            theta, event, _ = min(events, key=lambda e: (max(e[0], 0.0), order[e[1][0]], e[2]))
             if theta < best_theta:
                 best_theta, best = theta, event
-            break
         return min(max(best_theta, 0.0), 1.0), best
 
 
