@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
+from pathlib import Path
 
 from pydrake.math import RigidTransform
 
@@ -241,11 +242,31 @@ def hand_grasp(args: argparse.Namespace) -> dict:
     return payload
 
 
+def _shape_text(shape: dict) -> str:
+    """An object's shape record (`shapes` ``as_dict``) in words, sizes in mm."""
+    def mm(values) -> str:
+        return " x ".join(f"{1e3 * v:g}" for v in values)
+
+    kind = shape["kind"]
+    if "diameter_m" in shape:
+        return f"{kind} D = {1e3 * shape['diameter_m']:g} mm" + (
+            f", L = {1e3 * shape['length_m']:g} mm" if "length_m" in shape else "")
+    if "size_m" in shape:
+        return f"{kind} {mm(shape['size_m'])} mm"
+    if "extent_m" in shape:
+        return f"{kind} {Path(shape['path']).name} ({mm(shape['extent_m'])} mm)"
+    return kind
+
+
 def _show_hand_grasp(payload: dict) -> None:
-    cylinder = payload["cylinder"]
-    center = ", ".join(f"{1e3 * v:.1f}" for v in cylinder["center_m"])
-    print(f"cylinder D = {1e3 * cylinder['diameter_m']:g} mm at ({center}) mm, "
-          f"{'free, ' + format(cylinder['mass_kg'], 'g') + ' kg' if payload['free'] else 'fixed'}, "
+    placed = payload["cylinder"]
+    if "center_m" in placed:
+        what, center = f"cylinder D = {1e3 * placed['diameter_m']:g} mm", placed["center_m"]
+    else:  # an object of another shape, at its placed position
+        what, center = _shape_text(placed["shape"]), placed["position_m"]
+    where = ", ".join(f"{1e3 * v:.1f}" for v in center)
+    print(f"{what} at ({where}) mm, "
+          f"{'free, ' + format(placed['mass_kg'], 'g') + ' kg' if payload['free'] else 'fixed'}, "
           f"mu = {payload['mu']:g}")
     _show_fingers("quasi-static", payload["fingers"], payload["palm_contacts"])
     if payload["free"]:

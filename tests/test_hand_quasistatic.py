@@ -455,3 +455,15 @@ def test_cli_says_larger_than_the_hand_can_hold(capsys, argv):
     out, err = capsys.readouterr()
     assert out == "" and len(err.strip().splitlines()) == 1
     assert "larger than the hand can hold" in err and "> 0.112 m" in err and "overlap" not in err, err
+
+
+@pytest.mark.parametrize("text, words", [("box,0.05,0.05,0.15", "box 50 x 50 x 150 mm"),
+                                         ("sphere,0.06", "sphere D = 60 mm")])
+def test_hand_grasp_prints_an_object_of_any_shape(text, words, capsys):
+    """The human output of `hand grasp --object` names the shape and its sizes (it read a cylinder's
+    centre_m and failed with a KeyError for other shapes)."""
+    from drake_hand.cli import main
+
+    assert main(["hand", "grasp", "--object", text]) == 0
+    first = capsys.readouterr().out.splitlines()[0]
+    assert first.startswith(words) and "fixed" in first
