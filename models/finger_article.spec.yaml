@@ -1,16 +1,16 @@
 # Spec of the finger calibrated to the article (models/finger_article.sdf).
 # Regenerate the model with tools/make_finger_model.py; tools/calibrate_article_finger.py
-# rewrites pulley_radii_m (the §4.1 fit) and hinge_stiffness_Nm_per_rad (the reachability
-# search) and the calibration record beside it. Units SI; 'sources' says where each number
-# comes from (models/README.md, section "finger_article.sdf").
+# rewrites pulley_radii_m and hinge_stiffness_Nm_per_rad (the fit to the article's Sec. 5.1 and
+# Sec. 5.2 measurements in the full closing) and the calibration record beside it. Units SI;
+# 'sources' says where each number comes from (models/README.md, section "finger_article.sdf").
 model_name: drake_hand_finger_article
 title: 'drake_hand finger calibrated to the article (Li et al., Electronics 13(7) 1319, 2024): planar
   7-link pseudo-rigid-body model of a tendon-driven rigid-soft finger, adult index-finger size.'
 link_lengths_m: [0.0235, 0.003, 0.003, 0.0105, 0.013, 0.013, 0.016]
 phalanx_sizes: [4, 2, 1]
-pulley_radii_m: [0.007363333333333742, 0.006229999999999999, 0.006229999999999999, 0.006229999999999999,
-  0.004073333333333474, 0.007713333333333335, 0.0036266666666666643]
-hinge_stiffness_Nm_per_rad: [0.025, 0.016, 0.036]
+pulley_radii_m: [0.005781990283220968, 0.006698194260758339, 0.006698194260758339, 0.006698194260758339,
+  0.004042795534294423, 0.0073893585549092335, 0.003920512095084571]
+hinge_stiffness_Nm_per_rad: [0.02442131510503824, 0.014289633518422471, 0.034561221453917]
 hinge_limits_rad:
 - [-0.35, 1.57]
 - [-0.17, 1.92]
@@ -27,19 +27,19 @@ palm_mass_kg: 0.01
 contact: {point_stiffness_N_per_m: 2000000.0, hunt_crossley_dissipation_s_per_m: 50.0, relaxation_time_s: 0.1,
   mu: 0.0}
 sources:
-  link_lengths_m: 'adult index finger, published anthropometry: proximal 40 mm (index 40), middle 26 mm (middle
-    finger 26; index 22), distal 16 mm (index 16). Split by the tangent geometry of models/README.md:
-    l2+l3+l4 = 16.5 mm < L_mid = 26 mm, so a cylinder tangent to both phalanges can touch link 1 (b
-    > 16.5 mm) or link 2 (13.5 < b < 16.5 mm) with link 6 (b > l5 = 13 mm); l5 = l6 = 13 mm (the Sec.
-    4.2 positions plane takes the middle links equal); l4 = 10.5 mm so that a pin at mid-link 4 is
-    reachable at the 3.5 N onset (a shorter link 4 lies inside the PIP''s inner corner, d tan(q_PIP/2)
-    = 4.1 mm, of the 17 mm thick finger); l2 = l3 = 3 mm'
-  pulley_radii_m: 'fitted to the article''s Sec. 4.1 forces (T = 5 N after contact at 3.5 N, mid-link
-    contacts) by identify under the contact reading: r_j = f_j l_j / (2 (T - T_onset)) for links 1,
-    4, 5, 6, 7; r2 = r3 = r4 (one pulley size in the flexible segment: the shorter links 2, 3 then
-    transmit the most)'
-  hinge_stiffness_Nm_per_rad: MCP 0.025 N m/rad as the default finger; PIP and DIP from the reachability
-    grid search (tools/calibrate_article_finger.py, models/finger_article.calibration.json)
+  link_lengths_m: 'adult index finger, published anthropometry: proximal 40 mm (index 40), middle
+    26 mm (middle finger 26; index 22), distal 16 mm (index 16). Split by the tangent geometry of
+    models/README.md: l2+l3+l4 = 16.5 mm < L_mid = 26 mm, so a cylinder tangent to both phalanges
+    can touch link 1 (b > 16.5 mm) or link 2 (13.5 < b < 16.5 mm) with link 6 (b > l5 = 13 mm); l5
+    = l6 = 13 mm (the Sec. 4.2 positions plane takes the middle links equal); l4 = 10.5 mm so that
+    a pin at mid-link 4 is reachable at the 3.5 N onset (a shorter link 4 lies inside the PIP''s inner
+    corner, d tan(q_PIP/2) = 4.1 mm, of the 17 mm thick finger); l2 = l3 = 3 mm'
+  pulley_radii_m: fitted with the hinges (tools/calibrate_article_finger.py, optimization/calibration.py)
+    to the article's Sec. 5.1 pair agreement and its Sec. 5.2 sensor observations in the full closing
+    (every joint free); r2 = r3 = r4 (one pulley size along the flexible segment), each 2-8 mm, inside
+    the 8.5 mm palmar offset; residuals in models/finger_article.calibration.json
+  hinge_stiffness_Nm_per_rad: MCP, PIP, DIP fitted with the pulley radii (the same fit), each 0.0025-0.075
+    N m/rad (a tenth to three times the default finger's 0.025)
   hinge_limits_rad: 'adult active range of motion: MCP -20..90 deg, PIP -10..110 deg, DIP -10..80
     deg (as the default finger)'
   prb_beam: Howell's PRB model, gamma 0.85, K_theta 2.65; E = 4.3 MPa, a cast polyurethane of Shore

@@ -454,7 +454,8 @@ def joint_bounds(finger: Finger, block51: dict) -> dict:
         origins = chain_pose(finger, q).joints
         rows = {}
         for i in range(contact["link"]):
-            lever, tangent_lever = float(np.cross(p - origins[i], n)), float(np.cross(p - origins[i], t))
+            arm = p - origins[i]
+            lever, tangent_lever = float(arm[0] * n[1] - arm[1] * n[0]), float(arm[0] * t[1] - arm[1] * t[0])
             spring_Nm = finger.stiffness_Nm_per_rad[i] * (q[i] - finger.spring_reference_rad[i])
             moment = T * finger.pulley_radii_m[i] - spring_Nm
             effective = lever - mu * abs(tangent_lever)

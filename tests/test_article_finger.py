@@ -200,7 +200,8 @@ def test_the_mcp_bounds_a_contact_beyond_it_in_the_full_closing(article_finger, 
         origins, _ = reference_pose(result.q_rad, f.link_lengths_m)
         point = np.asarray(contact.point_m)
         normal = (np.asarray(pin.center_m) - point) / np.linalg.norm(np.asarray(pin.center_m) - point)
-        lever = float(np.cross(point - origins[0], normal))
+        arm = point - origins[0]
+        lever = float(arm[0] * normal[1] - arm[1] * normal[0])  # (p - O1) x n, about +z
         mcp = SEC41_FINAL_N * f.pulley_radii_m[0] - f.stiffness_Nm_per_rad[0] * (result.q_rad[0]
                                                                                   - f.spring_reference_rad[0])
         # 1e-9 N m: the solver's equilibrium residual (it reports it) over a lever of centimetres.

@@ -193,7 +193,7 @@ def test_a_contact_at_a_joint_is_reported_there_with_both_links(article_finger):
     the contact's point lies within the joint zone of O_2 (the test's own kinematics), so it is reported
     at joint 2 with links 1 and 2, and the contact set counts both."""
     finger = article_finger
-    cylinder = Cylinder(0.06, (0.023, 0.0386))
+    cylinder = Cylinder(0.06, (0.0229, 0.0386))
     result = solve_equilibrium(finger, [cylinder], TENDON_N)
     origins, axes = reference_pose(result.q_rad, finger.link_lengths_m)
     near = []
@@ -256,7 +256,7 @@ def test_equilibrium_json_lists_the_joints_at_a_limit_and_the_joint_contacts(cap
     assert data["at_limit"] == [7] and data["limit_torque_Nm"]["7"] < 0
     assert data["q_rad"][6] == DIP_LIMIT_rad and data["joint_contacts"] == []
     assert [contact["links"] for contact in data["contacts"]] == [[7]]
-    code = main(["equilibrium", "--model", ARTICLE_MODEL, "--diameter", "0.06", "--center", "0.023,0.0386",
+    code = main(["equilibrium", "--model", ARTICLE_MODEL, "--diameter", "0.06", "--center", "0.0229,0.0386",
                  "--json"])
     data = json.loads(capsys.readouterr()[0])
     assert code == 0 and data["at_limit"] == []
