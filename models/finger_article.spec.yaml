@@ -33,7 +33,7 @@ sources:
     can touch link 1 (b > 16.5 mm) or link 2 (13.5 < b < 16.5 mm) with link 6 (b > l5 = 13 mm); l5
     = l6 = 13 mm (the Sec. 4.2 positions plane takes the middle links equal); l4 = 10.5 mm so that
     a pin at mid-link 4 is reachable at the 3.5 N onset (a shorter link 4 lies inside the PIP''s inner
-    corner, d tan(q_PIP/2) = 4.1 mm, of the 17 mm thick finger); l2 = l3 = 3 mm'
+    corner, d tan(q_PIP/2) = 4.1-4.6 mm, of the 17 mm thick finger); l2 = l3 = 3 mm'
   pulley_radii_m: fitted with the hinges (tools/calibrate_article_finger.py, optimization/calibration.py)
     to the article's Sec. 5.1 pair agreement and its Sec. 5.2 sensor observations in the full closing
     (every joint free); r2 = r3 = r4 (one pulley size along the flexible segment), each 2-8 mm, inside
