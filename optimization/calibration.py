@@ -6,9 +6,10 @@ kept), never a locked-joint reading:
 
 1. §5.1 / Fig. 5, the pair agreement. A stiff sensor pin sits under one link at a time at
    mid-link, where the freely closing finger first reaches it at T_on = 3.5 N
-   (`drake_hand.studies.sweep.onset_cylinder`); the tendon then rises to T = 5 N. The
-   sensor reads the whole force on its pin, whichever link presses it (a six-axis sensor
-   does not know which link touches it),
+   (`drake_hand.studies.sweep.onset_cylinder`); the tendon then rises to T = 5 N with the
+   probe's friction `SENSOR_MU` (hard plastic on metal, the experiments' value). The sensor
+   reads the whole force on its pin, whichever link presses it (a six-axis sensor does not
+   know which link touches it),
 
        s_j(T) = sum over the contacts c on the pin of lambda_c(T).                   (1)
 
@@ -21,8 +22,9 @@ kept), never a locked-joint reading:
 2. §5.2 / Fig. 7, the observations: sensors on links {1, 6, 7} or {2, 6, 7} and cylinders of
    D = 50, 60, 70, 84 mm placed against them; which instrumented links read force. A
    placement (x, h) of the search box (centre x, lowest point h above the palmar face) is a
-   set-up of the sensors {a, 6, 7} when, at the closing's rest pose, the link of each
-   phalanx nearest the cylinder is a, 6 and 7 (the cylinder faces the sensors). Its margin
+   set-up of the sensors {a, 6, 7} when, closed from open with rubber-pad friction
+   `RUBBER_MU`, at the closing's rest pose the link of each phalanx nearest the cylinder is
+   a, 6 and 7 (the cylinder faces the sensors). Its margin
    (N; >= 0: the observation holds), with F the rest forces, P the largest force of the
    closing's history and p the sensor threshold `SENSOR_PRESSED_N`:
 
@@ -42,11 +44,9 @@ and PRB beam stay the spec's (chosen by the tangent geometry of models/README.md
 
     J = sum_pairs (e_ab / s)^2 + sum_(sensors, D) (max(min(0, m), -c) / s)^2,          (6)
 
-with s = 10 mN and a cap c = `MISS_CAP_N` = 0.5 N: an observation missed by more counts as much
-as one missed by 0.5 N (otherwise one far-off observation, a link pressed by several newtons,
-outweighs every other target).
-
-is minimised by Nelder-Mead in log-parameters (the margins are piecewise smooth: a grid
+with s = 10 mN and a cap c = `MISS_CAP_N` = 0.5 N (an observation missed by more counts as much
+as one missed by 0.5 N: otherwise one far-off observation, a link pressed by several newtons,
+outweighs every other target), is minimised by Nelder-Mead in log-parameters (the margins are piecewise smooth: a grid
 placement changes set-up where the contact set changes, so no gradient is used). A
 candidate on which some link has no Fig. 5 pin at the onset (`pins_reachable`) scores
 `INFEASIBLE_COST`.
@@ -55,13 +55,15 @@ The article's §4.1 values (f1 = f5 = 0.94, f4 = f6 = 1.78, f7 = 0.68 N) are out
 model with the proximal joints locked at the onset posture, f_j = (T - T_on) r_j / (l_j / 2)
 (the ``contact`` reading); `sec41_model_reading` evaluates them as a check of that reading,
 not a target. In the full closing a single contact on link j rests where every joint i <= j
-balances (the tendon moment T r_i against the spring and the contact's moment),
+balances (the tendon moment T r_i against the spring and the contact's normal force f_n and
+friction f_t, along the link's tangent t),
 
-    T r_i - k_i (q_i - q0_i) = lambda_j ell_ji(q),   ell_ji = |(p - O_i) x n|,       (7)
+    T r_i - k_i (q_i - q0_i) = f_n ell_ji - f_t m_ji,   ell_ji = (p - O_i) x n,  m_ji = (p - O_i) x t,   (7)
 
-so the soft MCP bounds every contact beyond it, lambda_j = (T r_1 - k_1 q_1) / ell_j1: with
-q_1 held near its onset value T_on r_1 / k_1 by the pin, lambda_j ~ (T - T_on) r_1 / ell_j1
-whatever the link's own pulley. `joint_bounds` evaluates (7) at the fit's rest states.
+so the soft MCP bounds every contact beyond it, f_n <= (T r_1 - k_1 q_1) / (ell_j1 - mu |m_j1|)
+(friction at its cone's edge; f_n = (T r_1 - k_1 q_1) / ell_j1 without friction): with q_1 held
+near its onset value T_on r_1 / k_1 by the pin, f_n ~ (T - T_on) r_1 / ell_j1 whatever the
+link's own pulley. `joint_bounds` evaluates (7) at the §5.1 pins' rest states.
 """
 
 from __future__ import annotations
@@ -228,7 +230,7 @@ def sensor_reading(finger: Finger, link: int, *, steps: int = SENSOR_STEPS) -> d
     touching = sorted({c.link for step in history for c in step.contacts if c.normal_force_N > 0})
     return {"link": link, "pin": pin.as_dict(),
             "tendon_N": [SEC41_ONSET_N] + [float(step.tendon_N) for step in history],
-            "force_N": [0.0] + [float(sum(c.normal_force_N for c in step.contacts)) for step in history],
+            "force_N": [0.0] + [float(sum(c.normal_force_N for c in step.contacts)) for step in history],  # Eq. (1)
             "pressed_by": touching, "q_rad": [float(v) for v in result.q_rad],
             "contacts": [{"link": c.link, "normal_force_N": c.normal_force_N,
                           "tangential_force_N": c.tangential_force_N, "point_m": list(c.point_m)}
@@ -242,7 +244,7 @@ def sec51_pairs(readings: dict[int, dict]) -> dict:
         tension_a, tension_b = np.array(readings[a]["tendon_N"]), np.array(readings[b]["tendon_N"])
         if tension_a.shape != tension_b.shape or not np.allclose(tension_a, tension_b, atol=1e-12):
             raise DrakeHandError(f"the pins of links {a} and {b} were read at different tensions")
-        d = float(np.mean(np.abs(np.array(readings[a]["force_N"]) - np.array(readings[b]["force_N"]))))
+        d = float(np.mean(np.abs(np.array(readings[a]["force_N"]) - np.array(readings[b]["force_N"]))))  # Eq. (2)
         article = SEC51_MEAN_ABS_ERROR_N[(a, b)]
         pairs[f"{a},{b}"] = {"model_N": d, "article_N": article, "residual_N": d - article}
     return pairs
@@ -349,7 +351,7 @@ def cost_of(sec51_block: dict, sec52_block: dict) -> tuple[float, dict[str, floa
     residuals = {f"sec51 {key}": entry["residual_N"] for key, entry in sec51_block["pairs"].items()}
     residuals |= {f"sec52 {key}": min(0.0, m) for key, m in observation_margins(sec52_block["observations"]).items()}
     capped = [max(r, -MISS_CAP_N) if key.startswith("sec52") else r for key, r in residuals.items()]
-    return float(sum((r / COST_SCALE_N) ** 2 for r in capped)), residuals
+    return float(sum((r / COST_SCALE_N) ** 2 for r in capped)), residuals  # Eq. (6)
 
 
 def evaluate(spec: FingerSpec, folder: Path, *, grid: tuple[int, int], pool: ProcessPoolExecutor | None,
@@ -458,7 +460,7 @@ def joint_bounds(finger: Finger, block51: dict) -> dict:
             lever, tangent_lever = float(arm[0] * n[1] - arm[1] * n[0]), float(arm[0] * t[1] - arm[1] * t[0])
             spring_Nm = finger.stiffness_Nm_per_rad[i] * (q[i] - finger.spring_reference_rad[i])
             moment = T * finger.pulley_radii_m[i] - spring_Nm
-            effective = lever - mu * abs(tangent_lever)
+            effective = lever - mu * abs(tangent_lever)  # Eq. (7), friction at its cone's edge
             rows[str(i + 1)] = {"tendon_minus_spring_Nm": float(moment), "lever_m": lever,
                                 "tangent_lever_m": tangent_lever,
                                 "contact_moment_Nm": contact["normal_force_N"] * lever
