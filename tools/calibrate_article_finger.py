@@ -92,6 +92,8 @@ def main(argv=None) -> int:
             return 0
         if args.evaluations < 1:
             raise DrakeHandError(f"--evaluations must be at least 1, got {args.evaluations}")
+        if not args.max_minutes > 0:
+            raise DrakeHandError(f"--max-minutes must be a positive number of minutes, got {args.max_minutes}")
         out = Path(args.out) if args.out else spec_path.parent
         spec = load_spec(spec_path)
         grids = {"fit_grid": QUICK_GRID, "report_grid": QUICK_GRID} if args.quick else {}
