@@ -7,7 +7,8 @@ kept), never a locked-joint reading:
 1. §5.1 / Fig. 5, the pair agreement. A stiff sensor pin sits under one link at a time at
    mid-link, where the freely closing finger first reaches it at T_on = 3.5 N
    (`drake_hand.studies.sweep.onset_cylinder`); the tendon then rises to T = 5 N with the
-   probe's friction `SENSOR_MU` (hard plastic on metal, the experiments' value). The sensor
+   probe's friction `FIT_SENSOR_MU` (a probe that slides; a sticking one leaves link 1's
+   force undetermined, see the constant). The sensor
    reads the whole force on its pin, whichever link presses it (a six-axis sensor does not
    know which link touches it),
 
@@ -81,10 +82,10 @@ from scipy.optimize import minimize
 
 from drake_hand.article import (
     SEC41_FINAL_N,
-    SEC41_FORCES_N,
+    SEC41_MODEL_FORCES_N,
     SEC41_ONSET_N,
     SEC41_PAIRS,
-    SEC51_MEAN_ABS_ERROR_N,
+    SEC51_PAIR_DISCREPANCY_N,
     SEC52_DIAMETER_m,
 )
 from drake_hand.errors import DrakeHandError, InputError
@@ -95,7 +96,7 @@ from drake_hand.physics.kinematics import chain_pose
 from drake_hand.physics.model import Finger, load_finger
 from drake_hand.physics.objects import Cylinder, face_gaps
 from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSolver
-from drake_hand.studies.experiments import PIN_DIAMETER_m, RUBBER_PAD_MU, SENSOR_MU
+from drake_hand.studies.experiments import PIN_DIAMETER_m, PRESSED_N, RUBBER_PAD_MU
 from drake_hand.studies.placement import PlacementGrid
 from drake_hand.studies.sweep import onset_cylinder
 
@@ -103,11 +104,18 @@ from drake_hand.studies.sweep import onset_cylinder
 ARTICLE_DIAMETERS_m = (0.05, 0.06, 0.07, SEC52_DIAMETER_m)
 # The two sensor layouts of §5.2.
 SENSOR_SETS = ((1, 6, 7), (2, 6, 7))
-# §5.2's sensors (IMS-C10A thin films, 0-10 N) "read force" above this: 0.5 % of their range,
-# the order of such films' resolution after a calibration; far above the closing's 1e-6 N.
-SENSOR_PRESSED_N = 0.05
-# Rubber pads on the §5.2 sensors (the experiments' value); the §5.1 probe's friction.
+# §5.2's sensors (IMS-C10A thin films, 0-10 N) "read force" above the experiments' threshold,
+# 0.05 N (0.5 % of their range); far above the closing's 1e-6 N.
+SENSOR_PRESSED_N = PRESSED_N
+# Rubber pads on the §5.2 sensors (the experiments' value).
 RUBBER_MU = RUBBER_PAD_MU
+# The §5.1 probe's friction in the fit: a probe that can slide (dry plastic on metal, ~0.3). With
+# a probe that sticks (the experiments' notch, `drake_hand.studies.experiments.SENSOR_MU` = 2) the
+# force on link 1's pin is not determined by rigid statics: link 1 hangs on one joint, so one
+# equation (the MCP's) holds two unknown force components, and the closing's answer follows its
+# regularisation (2.7 N, then 0.13 N, then 2.4 N at consecutive steps on this finger). A sliding
+# contact is determined: f_n (ell -+ mu m) = T r_1 - k_1 q_1. The record keeps the value used.
+FIT_SENSOR_MU = 0.3
 # Ramp steps: the §5.1 pins from the onset to the final tension, and each §5.2 closing from open.
 SENSOR_STEPS = 12
 CLOSING_STEPS = 20
@@ -194,8 +202,8 @@ def sec41_model_reading(spec: FingerSpec) -> dict:
                     "reading on this finger, not a fit target",
             "reading": "contact", "tendon_N": SEC41_FINAL_N, "tendon_onset_N": SEC41_ONSET_N,
             "model_N": {str(j): f for j, f in model.items()},
-            "article_N": {str(j): f for j, f in SEC41_FORCES_N.items() if f is not None},
-            "residual_N": {str(j): model[j] - f for j, f in SEC41_FORCES_N.items() if f is not None}}
+            "article_N": {str(j): f for j, f in SEC41_MODEL_FORCES_N.items() if f is not None},
+            "residual_N": {str(j): model[j] - f for j, f in SEC41_MODEL_FORCES_N.items() if f is not None}}
 
 
 # -- §5.1: the sensor pins ---------------------------------------------------------------------------
@@ -211,7 +219,7 @@ def pins_reachable(finger: Finger, pin_diameter_m: float = PIN_DIAMETER_m) -> bo
     return True
 
 
-def sensor_reading(finger: Finger, link: int, *, steps: int = SENSOR_STEPS) -> dict:
+def sensor_reading(finger: Finger, link: int, *, steps: int = SENSOR_STEPS, mu: float = FIT_SENSOR_MU) -> dict:
     """Eq. (1): the pin under ``link`` (Fig. 5), the tendon from T_on to T; the closing's rest states.
 
     The ramp starts at the onset posture (the free closing up to T_on touches nothing, by the
@@ -221,7 +229,7 @@ def sensor_reading(finger: Finger, link: int, *, steps: int = SENSOR_STEPS) -> d
     if finger.model is None:
         raise InputError("the sensor pins need a finger loaded from its SDF (finger.model)")
     pin = onset_cylinder(finger, link, SEC41_ONSET_N, PIN_DIAMETER_m)
-    parameters = QuasistaticParameters(mu=SENSOR_MU, steps=steps, tolerance=None)
+    parameters = QuasistaticParameters(mu=mu, steps=steps, tolerance=None)
     result = QuasistaticSolver([pin], parameters, model=finger.model).close(
         SEC41_FINAL_N, start=SEC41_ONSET_N, q_start=free_closing_within_limits(finger, SEC41_ONSET_N))
     # The last program of each ramp value is its quasi-static state.
@@ -245,17 +253,17 @@ def sec51_pairs(readings: dict[int, dict]) -> dict:
         if tension_a.shape != tension_b.shape or not np.allclose(tension_a, tension_b, atol=1e-12):
             raise DrakeHandError(f"the pins of links {a} and {b} were read at different tensions")
         d = float(np.mean(np.abs(np.array(readings[a]["force_N"]) - np.array(readings[b]["force_N"]))))  # Eq. (2)
-        article = SEC51_MEAN_ABS_ERROR_N[(a, b)]
+        article = SEC51_PAIR_DISCREPANCY_N[(a, b)]
         pairs[f"{a},{b}"] = {"model_N": d, "article_N": article, "residual_N": d - article}
     return pairs
 
 
-def sec51(finger: Finger) -> dict:
-    """The §5.1 block of the record: every pin's reading and the pairs' residuals."""
-    readings = {link: sensor_reading(finger, link) for pair in SEC41_PAIRS for link in pair}
+def sec51(finger: Finger, *, mu: float = FIT_SENSOR_MU) -> dict:
+    """The §5.1 block of the record: every pin's reading (probe friction ``mu``) and the pairs' residuals."""
+    readings = {link: sensor_reading(finger, link, mu=mu) for pair in SEC41_PAIRS for link in pair}
     return {"what": "Fig. 5 sensor pins in the full closing (every joint free, limits kept): the pin's force "
                     "whichever link presses it; per pair the mean |difference| of the two curves over the ramp",
-            "mu": SENSOR_MU, "pin_diameter_m": PIN_DIAMETER_m, "steps": SENSOR_STEPS,
+            "mu": mu, "pin_diameter_m": PIN_DIAMETER_m, "steps": SENSOR_STEPS,
             "readings": {str(link): reading for link, reading in readings.items()}, "pairs": sec51_pairs(readings)}
 
 
@@ -486,7 +494,7 @@ def unsatisfiable(finger: Finger, block51: dict, block52: dict, bounds: dict) ->
         if entry is None:
             continue
         mcp = entry["joints"]["1"]
-        article = SEC41_FORCES_N[int(key)]
+        article = SEC41_MODEL_FORCES_N[int(key)]
         findings.append({
             "statement": f"Sec. 4.1: f{key} = {article} N at T = 5 N after contact at 3.5 N",
             "kind": "no plausible finger",
@@ -664,7 +672,7 @@ def check(spec: FingerSpec, record: dict, model: str, *, tolerance_N: float = 1e
         if abs(value - record["sec41_model_reading_check"]["residual_N"][j]) > 1e-9:
             problems.append(f"Sec. 4.1 check f{j}: residual {value:+.6f} N, recorded "
                             f"{record['sec41_model_reading_check']['residual_N'][j]:+.6f} N")
-    for key, entry in sec51(finger)["pairs"].items():
+    for key, entry in sec51(finger, mu=record["sec51"]["mu"])["pairs"].items():
         recorded = record["sec51"]["pairs"][key]["model_N"]
         if abs(entry["model_N"] - recorded) > tolerance_N:
             problems.append(f"Sec. 5.1 pair {key}: {entry['model_N']:.6f} N now, {recorded:.6f} N recorded")

@@ -14,10 +14,10 @@ from drake_hand.optimization.design import PRESSED_N, reachability
 
 from drake_hand.article import (
     SEC41_FINAL_N,
-    SEC41_FORCES_N,
+    SEC41_MODEL_FORCES_N,
     SEC41_ONSET_N,
     SEC41_PAIRS,
-    SEC51_MEAN_ABS_ERROR_N,
+    SEC51_PAIR_DISCREPANCY_N,
     SEC52_DIAMETER_m,
 )
 from drake_hand.errors import DrakeHandError, ModelError
@@ -92,7 +92,7 @@ def test_sec41_is_kept_as_a_check_of_the_model_reading_not_fitted(calibration):
     r, lengths = spec["pulley_radii_m"], spec["link_lengths_m"]
     check = calibration["sec41_model_reading_check"]
     assert check["reading"] == "contact" and "not a fit target" in check["what"]
-    for link, article in SEC41_FORCES_N.items():
+    for link, article in SEC41_MODEL_FORCES_N.items():
         force = (SEC41_FINAL_N - SEC41_ONSET_N) * r[link - 1] / (0.5 * lengths[link - 1])
         assert check["model_N"][str(link)] == pytest.approx(force, rel=1e-12)
         if article is not None:
@@ -133,7 +133,7 @@ def test_sec51_pair_residuals_recomputed_by_the_closing(article_finger, calibrat
             np.testing.assert_allclose(curves[link], block["readings"][str(link)]["force_N"], atol=1e-9)
             # The force rises with the tendon (Fig. 5's curves): the sensor reads more at 5 N than midway.
             assert curves[link][-1] > curves[link][len(curves[link]) // 2] > 0
-    for (a, b), article in SEC51_MEAN_ABS_ERROR_N.items():
+    for (a, b), article in SEC51_PAIR_DISCREPANCY_N.items():
         d = float(np.mean(np.abs(curves[a] - curves[b])))
         entry = block["pairs"][f"{a},{b}"]
         assert entry["model_N"] == pytest.approx(d, abs=1e-9) and entry["article_N"] == article
@@ -206,8 +206,8 @@ def test_the_mcp_bounds_a_contact_beyond_it_in_the_full_closing(article_finger, 
                                                                                   - f.spring_reference_rad[0])
         # 1e-9 N m: the solver's equilibrium residual (it reports it) over a lever of centimetres.
         assert contact.normal_force_N * lever == pytest.approx(mcp, abs=max(1e-9, 10 * result.residual_Nm))
-        assert contact.normal_force_N < 0.5 * SEC41_FORCES_N[link]
-        assert (SEC41_FINAL_N - SEC41_ONSET_N) * d / lever < SEC41_FORCES_N[link]
+        assert contact.normal_force_N < 0.5 * SEC41_MODEL_FORCES_N[link]
+        assert (SEC41_FINAL_N - SEC41_ONSET_N) * d / lever < SEC41_MODEL_FORCES_N[link]
     # The record reports both as statements no plausible finger satisfies.
     statements = " ".join(item["statement"] for item in calibration["unsatisfiable"])
     assert "f4 = 1.78" in statements and "f6 = 1.78" in statements
