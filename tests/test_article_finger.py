@@ -102,10 +102,10 @@ def test_sec41_is_kept_as_a_check_of_the_model_reading_not_fitted(calibration):
     assert fitted and all(key.startswith(("sec51 ", "sec52 ")) for key in fitted)
 
 
-def _ramp_states(result):
-    """The last program of each ramp value: its quasi-static state."""
-    history = result.history
-    return [step for k, step in enumerate(history) if k + 1 == len(history) or history[k + 1].tendon_N != step.tendon_N]
+def _ramp_states(result, start_N, end_N, steps):
+    """The state at each of the ramp's ``steps`` equal tensions after ``start_N``: its last program there."""
+    return [[step for step in result.history if abs(step.tendon_N - tension) <= 1e-9][-1]
+            for tension in np.linspace(start_N, end_N, steps + 1)[1:]]
 
 
 def test_sec51_pair_residuals_recomputed_by_the_closing(article_finger, calibration):
@@ -125,10 +125,11 @@ def test_sec51_pair_residuals_recomputed_by_the_closing(article_finger, calibrat
             assert abs(gaps[link - 1]) < 1e-9 and np.all(np.delete(gaps, link - 1) > 0), link
             along = (np.asarray(pin.center_m) - origins[link - 1]) @ axes[link - 1]
             assert along == pytest.approx(0.5 * f.link_lengths_m[link - 1], abs=1e-9)
-            parameters = QuasistaticParameters(mu=block["mu"], steps=block["steps"], tolerance=None)
+            parameters = QuasistaticParameters(mu=block["mu"], steps=block["steps"], tolerance=None,
+                                               events=block["events"])
             result = QuasistaticSolver([pin], parameters, model=MODEL).close(SEC41_FINAL_N, start=SEC41_ONSET_N,
                                                                                q_start=q_onset)
-            states = _ramp_states(result)
+            states = _ramp_states(result, SEC41_ONSET_N, SEC41_FINAL_N, block["steps"])
             curves[link] = np.array([0.0] + [sum(c.normal_force_N for c in step.contacts) for step in states])
             np.testing.assert_allclose(curves[link], block["readings"][str(link)]["force_N"], atol=1e-9)
             # The force rises with the tendon (Fig. 5's curves): the sensor reads more at 5 N than midway.
@@ -161,7 +162,8 @@ def test_sec52_observations_recomputed_by_the_closing(article_finger, calibratio
             center = (best["x_m"], np.max(f.contact_surface_offset_m) + best["height_m"] + 0.5 * diameter)
             np.testing.assert_allclose(best["center_m"], center, atol=1e-12)
             result = quasistatic_closing([Cylinder(diameter, center)], SEC41_FINAL_N,
-                                         QuasistaticParameters(mu=block["mu"], steps=block["steps"], tolerance=None),
+                                         QuasistaticParameters(mu=block["mu"], steps=block["steps"], tolerance=None,
+                                                               events=block["events"]),
                                          model=MODEL)
             final = result.forces_by_link()
             peak = {}
