@@ -96,7 +96,7 @@ from drake_hand.physics.kinematics import chain_pose
 from drake_hand.physics.model import Finger, load_finger
 from drake_hand.physics.objects import Cylinder, face_gaps
 from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSolver
-from drake_hand.studies.experiments import PIN_DIAMETER_m, PRESSED_N, RUBBER_PAD_MU
+from drake_hand.studies.experiments import PRESSED_N, RUBBER_PAD_MU, PIN_DIAMETER_m
 from drake_hand.studies.placement import PlacementGrid
 from drake_hand.studies.sweep import onset_cylinder
 
