@@ -308,67 +308,109 @@ def _show_fingers(title: str, fingers: list, palm: list) -> None:
         print("  palm    " + ", ".join(f"{c['normal_force_N']:.3f} N" for c in palm))
 
 
-# -- plan -----------------------------------------------------------------------------------------
+# -- plan and perturb -----------------------------------------------------------------------------
 
 
-def _plan_arguments(parser: argparse.ArgumentParser) -> None:
+def _plan_arguments(parser: argparse.ArgumentParser, perturb: bool = False) -> None:
+    from drake_hand.optimization.envelope import DEFAULT_BUDGET, DEFAULT_DESIGN
     from drake_hand.physics.hand_quasistatic import DEFAULT_GRASP_TENDON_N
     from drake_hand.studies.hand import HAND_MU
 
-    parser.add_argument("--diameter", type=float, default=0.06, help="cylinder diameter in m (default 0.06)")
+    parser.add_argument("--object", default=None, metavar="KIND,SIZES|NAME",
+                        help="the object: cylinder,D[,L] | sphere,D | box,X,Y,Z | capsule,D,L | mesh,PATH[,SCALE] "
+                             "| bottle | mug (the shipped meshes); sizes in m (default: cylinder of --diameter)")
+    parser.add_argument("--diameter", type=float, default=0.06, help="the cylinder's diameter without --object "
+                                                                     "(m, default 0.06)")
     parser.add_argument("--tendon", type=float, default=DEFAULT_GRASP_TENDON_N,
-                        help=f"tendon tension of every digit in N, one number (default {DEFAULT_GRASP_TENDON_N:g})")
-    parser.add_argument("--mass", type=float, default=0.2, help="the object's mass in kg (default 0.2)")
+                        help=f"the fingers' tendon tension in N (the thumb's is searched as a multiple of it; "
+                             f"default {DEFAULT_GRASP_TENDON_N:g})")
+    parser.add_argument("--mass", type=float, default=None,
+                        help="the object's mass in kg (default 0.2; a shipped object's own)")
     parser.add_argument("--mu", type=float, default=HAND_MU, help=f"friction coefficient (default {HAND_MU:g})")
     parser.add_argument("--held-displacement", type=float, default=None,
-                        help="a released object that moves further (m) is dropped (default: its radius)")
-    parser.add_argument("--grid", default="5x4", metavar="NxM",
-                        help="placements along x and along the height above the palm (default 5x4)")
-    parser.add_argument("--random", type=int, default=12, help="random placements to compare with (default 12)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the random placements (default 0)")
-    parser.add_argument("--out", default="out/hand_plan", help="output folder (default out/hand_plan)")
+                        help="a released object that moves further (m) is dropped (default: its size)")
+    parser.add_argument("--design", type=int, default=DEFAULT_DESIGN,
+                        help=f"Sobol points of the search's first stage (default {DEFAULT_DESIGN})")
+    parser.add_argument("--budget", type=int, default=DEFAULT_BUDGET,
+                        help=f"grasps of the whole search, design included (default {DEFAULT_BUDGET})")
+    parser.add_argument("--pose-error", default="5mm,5deg", metavar="POSITION,ANGLE",
+                        help="the arm's placement error of the perturbed placements (default 5mm,5deg)")
+    parser.add_argument("--samples", type=int, default=20 if perturb else 0,
+                        help=f"perturbed placements of the plan (default {20 if perturb else 0})")
+    parser.add_argument("--random", type=int, default=12 if perturb else 0,
+                        help=f"random placements of the search box to compare with (default {12 if perturb else 0})")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the design and of the placements (default 0)")
+    parser.add_argument("--out", default="out/hand_perturb" if perturb else "out/hand_plan",
+                        help=f"output folder (default out/hand_{'perturb' if perturb else 'plan'})")
     _add_engine(parser)
 
 
 def hand_plan(args: argparse.Namespace) -> dict:
-    """Where to put a cylinder relative to the palm so that it is held with the most stable multi-contact
-    digits and the largest epsilon; random placements against the planned one (the article's Fig. 8)."""
-    from drake_hand.studies.hand import plan_placement, random_vs_planned
-    from drake_hand.viz.plots import plot_hand_plan
+    """An envelope grasp: the object's pose relative to the palm (position over the palm, gap, yaw) and the
+    thumb's tension, searched (a Sobol design, then a compass search) so that the released object is held
+    with the most fingers pressing on two or more phalanges (no link 1, links 2, 6, 7 preferred) and the
+    largest epsilon; with --samples, the plan placed with --pose-error against --random placements."""
+    from drake_hand.optimization.envelope import (
+        EnvelopeObject,
+        EnvelopeSettings,
+        PoseError,
+        evaluation_rows,
+        outcome_rows,
+        perturb_plan,
+        plan_envelope,
+    )
+    from drake_hand.output import write_csv_atomic
+    from drake_hand.viz.hand_figures import plot_envelope_plan
 
-    try:
-        offsets, gaps = (int(v) for v in args.grid.lower().split("x"))
-    except ValueError:
-        raise InputError(f"--grid must be NxM (placements along x and height, e.g. 5x4), got {args.grid!r}") from None
+    text = args.object if args.object is not None else f"cylinder,{args.diameter!r}"
+    obj = EnvelopeObject.parse(text, args.mass)
+    settings = EnvelopeSettings(tendon_N=args.tendon, mu=args.mu, held_displacement_m=args.held_displacement,
+                                design=args.design, budget=args.budget, seed=args.seed)
+    error = PoseError.parse(args.pose_error)
+    if args.samples < 0 or args.random < 0:
+        raise InputError(f"--samples and --random must be >= 0, got {args.samples} and {args.random}")
     hand = load_hand(args.model)
     with _executor(args) as executor:
-        plan = plan_placement(hand, args.diameter, tendon_N=args.tendon, mu=args.mu, mass_kg=args.mass,
-                              offsets=offsets, gaps=gaps, held_displacement_m=args.held_displacement,
-                              executor=executor)
-        comparison = random_vs_planned(hand, plan, count=args.random, seed=args.seed, executor=executor)
-    planned = plan.cylinder(hand) if plan.best is not None else None
-    payload = {"model": args.model, "plan": plan.as_dict(),
-               "planned_cylinder": planned.as_dict() if planned else None, "random_vs_planned": comparison}
-    return _write_folder(args.out, "hand_plan", payload, lambda path: plot_hand_plan(payload["plan"], comparison, path))
+        plan = plan_envelope(hand, obj, settings, executor=executor)
+        perturbation = None
+        if (args.samples or args.random) and plan.best is not None:
+            perturbation = perturb_plan(hand, plan, error=error, samples=args.samples, random_count=args.random,
+                                        seed=args.seed, executor=executor)
+    payload = {"model": args.model, "plan": plan.as_dict(), "perturbation": perturbation}
+    folder = Path(args.out)
+    payload["csv"] = str(write_csv_atomic(folder / "hand_plan_evaluations.csv", evaluation_rows(payload["plan"])))
+    if perturbation is not None:
+        payload["perturbation_csv"] = str(write_csv_atomic(folder / "hand_perturb.csv", outcome_rows(perturbation)))
+    return _write_folder(args.out, "hand_plan", payload,
+                         lambda path: plot_envelope_plan(hand, payload["plan"], perturbation, path))
 
 
 def _show_hand_plan(payload: dict) -> None:
-    plan, summary = payload["plan"], payload["random_vs_planned"]["summary"]
-    if plan["best"] is None:
-        print("no placement of the grid is valid")
+    plan = payload["plan"]
+    print(f"{plan['object']['text']}: {len(plan['evaluations'])} grasps ({plan['valid']} valid, {plan['invalid']} "
+          f"overlapping or out of reach, {plan['failed']} failed) in {plan['wall_time_s']:.1f} s")
+    planned = plan["planned"]
+    if planned is None:
+        print("no valid placement found")
     else:
-        cell = plan["cells"][plan["best"]]
-        center = ", ".join(f"{1e3 * v:.1f}" for v in cell["center_m"])
-        links = "; ".join(f"{name} {sorted(links)}" for name, links in cell["links"].items())
-        print(f"planned centre ({center}) mm: {'held' if cell['held'] else 'dropped'}, "
-              f"{cell['stable_multi']} digits with a stable multi-contact set, epsilon {cell['epsilon']:.3g}")
-        print(f"  links: {links}")
-    print(f"random placements: {summary['random_held']} held, {summary['random_dropped']} dropped of "
-          f"{summary['random_valid']} valid ({summary['random_invalid']} invalid, {summary['random_failed']} failed)")
-    if summary["random_contacts_per_digit"] is not None:
-        print(f"contacts per digit: random {summary['random_contacts_per_digit']:.2f}, planned "
-              f"{summary['planned_contacts_per_digit'] if summary['planned_contacts_per_digit'] is not None else '-'}")
-    print(f"files: {payload['plot']}")
+        v = planned["variables"]
+        print(f"planned: centre x {1e3 * v['x_m']:.1f} mm, y {1e3 * v['y_m']:.1f} mm, gap {1e3 * v['gap_m']:.1f} mm, "
+              f"yaw {v['yaw_rad']:.3f} rad, thumb {v['thumb_ratio']:.2f} x the fingers' tension")
+        print(f"  {'held' if planned['held'] else 'dropped'} (moved {1e3 * planned['displacement_m']:.1f} mm, turned "
+              f"{planned['rotation_rad']:.3f} rad); {planned['enveloping']} fingers stable on >= 2 phalanges; "
+              f"epsilon {planned['epsilon']:.3g}")
+        print("  pressed links: " + "; ".join(f"{name} {d['pressed_links']}" for name, d in planned["digits"].items()))
+    perturbation = payload.get("perturbation")
+    if perturbation:
+        for group in ("perturbed", "random"):
+            s = perturbation["summary"][group]
+            if s["count"]:
+                fraction = "-" if s["held_fraction"] is None else f"{100 * s['held_fraction']:.0f} %"
+                links = "-" if s["links_per_digit"] is None else f"{s['links_per_digit']['mean']:.2f}"
+                print(f"{group}: {s['held']} of {s['valid']} valid held ({fraction}; {s['invalid']} invalid, "
+                      f"{s['failed']} failed), links per digit {links}")
+    print(f"files: {payload['plot']}, {payload['csv']}" + (f", {payload['perturbation_csv']}"
+                                                           if payload.get("perturbation_csv") else ""))
 
 
 # -- record ---------------------------------------------------------------------------------------
@@ -410,8 +452,11 @@ HAND_COMMANDS = (
             arguments=_hand_model_arguments, show=_show_hand_describe, model_default=HAND_MODEL),
     Command("grasp", "the hand closing on a fixed or free cylinder: contacts, held, quality", hand_grasp,
             arguments=_grasp_arguments, show=_show_hand_grasp, outputs=(("out", "folder"),), model_default=HAND_MODEL),
-    Command("plan", "where to place a cylinder in the hand; random against planned placements", hand_plan,
+    Command("plan", "an envelope grasp: the object's pose in the hand and the thumb's tension, searched", hand_plan,
             arguments=_plan_arguments, show=_show_hand_plan, outputs=(("out", "folder"),), model_default=HAND_MODEL),
+    Command("perturb", "the planned envelope grasp placed with an arm's error, against random placements",
+            hand_plan, arguments=lambda parser: _plan_arguments(parser, perturb=True), show=_show_hand_plan,
+            outputs=(("out", "folder"),), model_default=HAND_MODEL),
     Command("record", "standalone HTML animation (Meshcat) of the simulated grasp with force arrows", hand_record,
             arguments=_record_arguments, outputs=(("out", "file"),), model_default=HAND_MODEL),
 )
