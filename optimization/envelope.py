@@ -473,7 +473,10 @@ def plan_envelope(hand: Hand, obj: EnvelopeObject | str, settings: EnvelopeSetti
         return [index for index in indices if index < len(evaluations)]
 
     # Stage 1: the default placement and a scrambled Sobol design of the free variables.
-    sobol = qmc.Sobol(d=len(free), scramble=True, seed=settings.seed).random(settings.design - 1)
+    # The first design - 1 points of a 2^k Sobol sequence (k the smallest that has them).
+    count = settings.design - 1
+    sobol = (qmc.Sobol(d=len(free), scramble=True, seed=settings.seed).random(2 ** math.ceil(math.log2(count)))[:count]
+             if count else np.zeros((0, len(free))))
     design = [box.unit(box.default(hand, obj).vector())]
     for row in sobol:
         unit = np.zeros(len(VARIABLES))

@@ -1,25 +1,36 @@
-"""The hand study (answers, quality, planning) and the ``drake-hand hand`` commands.
+"""The hand study (answers, quality, envelope plans, placement error) and the ``drake-hand hand`` commands.
 
 Quality numbers are checked against independent facts (finite differences of the plant's
-kinematics for the hand Jacobian, symmetry and definiteness of the stiffness, the plan's
-own ordering), not against the code's own output copied in.
+kinematics for the hand Jacobian, symmetry and definiteness of the stiffness, the planned
+grasp's wrench balance and friction cones recomputed from its JSON, the plan's own
+ordering), not against the code's own output copied in.
 """
 
 import json
+import math
 
 import numpy as np
 import pytest
+from pydrake.math import RollPitchYaw, RotationMatrix
 
 from drake_hand.cli import main
 from drake_hand.physics.contact import HandContact
 from drake_hand.physics.hand_model import load_hand, load_hand_plant, set_digit_positions
 from drake_hand.physics.hand_quasistatic import HandGraspSolver, default_cylinder
+from drake_hand.optimization.envelope import (
+    EnvelopeSettings,
+    PoseError,
+    depth_below_m,
+    perturb_plan,
+    plan_envelope,
+)
+from drake_hand.physics import shapes
+from drake_hand.physics.hand_model import GLASS_GRAVITY_P_m_per_s2
+from drake_hand.studies.executor import LocalPool
 from drake_hand.studies.hand import (
     STABLE_FORCE_N,
     digit_answers,
     grasp_answer,
-    plan_placement,
-    random_vs_planned,
 )
 
 
@@ -83,18 +94,78 @@ def test_grasp_answer_has_the_issue_keys_and_consistent_quality(fixed_grasp):
     assert np.linalg.eigvalsh(0.5 * (K + K.T)).min() >= -1e-6 * np.abs(K).max()  # positive semidefinite
 
 
-def test_plan_picks_the_best_valid_cell_by_its_stated_order(hand):
-    plan = plan_placement(hand, 0.06, offsets=2, gaps=2, progress=False)
-    valid = [c for c in plan.cells if c["error"] is None]
-    assert valid and plan.best is not None
-    best = plan.cells[plan.best]
-    key = lambda c: (bool(c["held"]), c["stable_multi"], c["touching"], c["epsilon"])  # noqa: E731
-    assert all(key(best) >= key(c) for c in valid)
-    comparison = random_vs_planned(hand, plan, count=2, seed=1, progress=False)
-    summary = comparison["summary"]
-    assert summary["random_held"] + summary["random_dropped"] == summary["random_valid"]
-    assert summary["random_valid"] + summary["random_invalid"] + summary["random_failed"] == 2
-    assert comparison["planned"]["center_m"] == best["center_m"]
+@pytest.mark.slow
+def test_planned_envelope_grasp_of_a_60mm_cylinder_presses_three_fingers_on_two_phalanges(hand):
+    # The plan of the docs (seed 0: its design and first poll); the check reads only the plan's JSON.
+    plan = json.loads(json.dumps(plan_envelope(hand, "cylinder,0.06", EnvelopeSettings(design=16, budget=28),
+                                               executor=LocalPool(1), progress=False).as_dict()))
+    scores = [e["score"] for e in plan["evaluations"]]
+    assert plan["best"] is not None and scores[plan["best"]] == max(scores)   # the plan is the best it saw
+    planned = plan["planned"]
+    assert planned["held"]
+    fingers = [d for d in planned["digits"].values() if not d["thumb"]]
+    # Phalanges from the finger's grouping (links 1-4, 5-6, 7), not from the plan's own count.
+    groups = [{1 if link <= 4 else 2 if link <= 6 else 3 for link in d["pressed_links"]} for d in fingers]
+    assert sum(1 for d, g in zip(fingers, groups) if d["stable"] and len(g) >= 2) >= 3
+    grasp = planned["grasp"]
+    # Wrench balance of the released object at rest, from the JSON: sum F + m g = 0, sum (p - c) x F = 0.
+    mass, centre = grasp["object"]["mass_kg"], np.asarray(grasp["object"]["position_m"])
+    contacts = [c for f in grasp["fingers"] for c in f["contacts"]]
+    forces = [c["normal_force_N"] * np.asarray(c["normal"]) + np.asarray(c["friction_vector_N"]) for c in contacts]
+    points = [np.asarray(c["point_m"]) for c in contacts]
+    for c in grasp["palm_contacts"]:
+        friction = c.get("friction_vector_N", c["friction_N"])
+        forces.append(c["normal_force_N"] * np.asarray(c["normal"]) + np.asarray(friction))
+        points.append(np.asarray(c["point_m"]))
+    weight = mass * np.asarray(GLASS_GRAVITY_P_m_per_s2)
+    total = np.sum(forces, axis=0) + weight
+    # The rest tolerance of the solver is 1e-6 N on the object; contact points sit on the hand's surface, up to the
+    # contact gap (max_contact_gap_m) off the object's: torques to that lever times the largest force.
+    assert np.linalg.norm(total) < 1e-4 * max(1.0, max(np.linalg.norm(f) for f in forces))
+    torque = np.sum([np.cross(p - centre, f) for p, f in zip(points, forces)], axis=0)
+    lever = max(grasp["max_contact_gap_m"], 1e-6)
+    assert np.linalg.norm(torque) < 1e-4 + 2 * lever * sum(np.linalg.norm(f) for f in forces)
+    # Each contact's friction inside the Coulomb cone (the inscribed 8-gon is inside it) and tangent to n.
+    for c in contacts + grasp["palm_contacts"]:
+        friction = np.asarray(c.get("friction_vector_N", c["friction_N"]))
+        assert np.linalg.norm(friction) <= grasp["mu"] * c["normal_force_N"] * (1 + 1e-6) + 1e-9
+        assert abs(friction @ np.asarray(c["normal"])) <= 1e-6 * max(1.0, c["normal_force_N"])
+
+
+def test_perturbed_placements_are_reproducible_from_the_seed(hand):
+    plan = plan_envelope(hand, "cylinder,0.06", EnvelopeSettings(design=2, budget=3), executor=LocalPool(1),
+                         progress=False)
+    runs = [perturb_plan(hand, plan, samples=2, random_count=1, seed=seed, executor=LocalPool(workers),
+                         progress=False) for seed, workers in ((7, 1), (7, 2), (8, 1))]
+    keys = ("group", "delta_p_m", "rotation_vector_rad", "variables", "error", "held", "displacement_m", "epsilon")
+    first, again, other = ([{k: o.get(k) for k in keys} for o in run["outcomes"]] for run in runs)
+    assert first == again   # same seed, another engine: the same draws and the same grasps
+    assert [o["delta_p_m"] for o in first] != [o["delta_p_m"] for o in other]
+    error = PoseError()
+    for outcome in runs[0]["outcomes"]:
+        if outcome["group"] == "perturbed":
+            assert np.linalg.norm(outcome["delta_p_m"]) <= error.position_m
+            assert np.linalg.norm(outcome["rotation_vector_rad"]) <= error.rotation_rad
+
+
+def test_depth_below_matches_sampled_surfaces():
+    # h(R) against the lowest of many surface points, computed here from the shape's definition.
+    R = RotationMatrix(RollPitchYaw(0.3, -0.7, 0.4)).matrix()
+    t = np.linspace(0, 2 * math.pi, 2000)
+    rim = np.column_stack([0.03 * np.cos(t), 0.03 * np.sin(t)])
+    cylinder = np.vstack([np.column_stack([rim, np.full(len(t), z)]) for z in (-0.075, 0.075)])
+    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * [0.025, 0.025, 0.075]
+    for shape, points in ((shapes.Cylinder(0.03, 0.15), cylinder), (shapes.Box((0.05, 0.05, 0.15)), corners)):
+        expected = float(np.max(-(points @ R.T)[:, 2]))
+        assert depth_below_m(shape, R) == pytest.approx(expected, abs=1e-6)   # the rim sampled at 2000 points
+    assert depth_below_m(shapes.Sphere(0.035), R) == pytest.approx(0.035)
+
+
+@pytest.mark.parametrize("text, expected", [("5mm,5deg", (0.005, math.radians(5))), ("0.01,0.1", (0.01, 0.1)),
+                                            ("1cm, 2deg", (0.01, math.radians(2)))])
+def test_pose_error_parses_units(text, expected):
+    error = PoseError.parse(text)
+    assert (error.position_m, error.rotation_rad) == pytest.approx(expected)
 
 
 def test_cli_hand_describe_and_grasp(capsys):
@@ -127,7 +198,10 @@ def test_cli_hand_grasp_bad_input_is_one_line(capsys, arguments, named):
 @pytest.mark.parametrize("arguments, named", [
     (["--tendon", "-1"], "tension"),
     (["--mass", "-1"], "mass"),
-    (["--grid", "5by4"], "--grid"),
+    (["--pose-error", "5mm"], "--pose-error"),
+    (["--budget", "4", "--design", "4"], "budget"),
+    (["--object", "pyramid,0.05"], "pyramid"),
+    (["--samples", "-1"], "--samples"),
 ])
 def test_cli_hand_plan_bad_settings_fail_before_the_sweep(capsys, tmp_path, arguments, named):
     # Not "no valid placement": the setting itself is named, in one line, before any grasp runs.
@@ -135,6 +209,17 @@ def test_cli_hand_plan_bad_settings_fail_before_the_sweep(capsys, tmp_path, argu
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and named in err[0], err
     assert not (tmp_path / "plan" / "hand_plan.json").exists()
+
+
+def test_cli_hand_perturb_writes_json_csv_and_figure(capsys, tmp_path):
+    out = tmp_path / "perturb"
+    assert main(["hand", "perturb", "--object", "cylinder,0.06", "--design", "2", "--budget", "3", "--samples", "1",
+                 "--random", "1", "--workers", "1", "--out", str(out), "--json"]) == 0
+    payload = json.loads(capsys.readouterr().out)
+    assert {"plan", "perturbation", "csv", "perturbation_csv", "plot"} <= set(payload)
+    rows = (out / "hand_perturb.csv").read_text().strip().splitlines()
+    assert len(rows) == 1 + 3   # header, planned, one perturbed, one random
+    assert (out / "hand_plan.png").stat().st_size > 0
 
 
 def test_frictionless_contacts_are_stable_when_pressed():

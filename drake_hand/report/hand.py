@@ -1,9 +1,12 @@
-"""The study's hand section: the whole hand grasping a cylinder (`drake_hand.studies.hand.hand_study`).
+"""The study's hand section: the whole hand grasping a cylinder, and its planned envelope grasps
+(`drake_hand.studies.hand.hand_study`).
 
 Runs the hand part, writes ``hand.json`` (every number the section quotes), the figures
-``hand_grasp_fixed.png``, ``hand_grasp_free.png``, ``hand_plan.png`` and the recording
-``hand_grasp.html``, and renders the section: every sentence that states a result is a
-claim over ``hand.json``.
+``hand_grasp_fixed.png``, ``hand_grasp_free.png``, ``hand_envelope_<object>.png`` (each planned
+envelope grasp from two views, a force arrow per phalanx), ``hand_placement_error.png`` and the
+recordings ``hand_grasp.html`` and ``hand_envelope_<object>.html`` (the planned grasp of each
+cylinder: open, then at rest), and renders the section: every sentence that states a result is
+a claim over ``hand.json``.
 """
 
 from __future__ import annotations
@@ -55,17 +58,25 @@ def _grasp_figure(hand, data: dict, name: str, out: Path) -> Path:
 def hand_part(out: Path, quick: bool, report: Report, facts: Facts, timings: dict, *, executor: Executor,
               progress: bool, log=None) -> None:
     """Runs the hand part, writes its files and its section (module docstring)."""
-    from drake_hand.viz.plots import plot_hand_plan
+    from drake_hand.viz.hand_figures import plot_envelope_grasp, plot_envelope_plan
 
     started = time.perf_counter()
     hand = load_hand(HAND_MODEL)
     settings = HandStudySettings.quick() if quick else HandStudySettings()
     data, trajectory = hand_study(hand, settings, executor=executor, progress=progress, log=log)
     data["recording"] = _recording(hand, data, trajectory, out)
+    data["envelope_recordings"] = {text: _envelope_recording(hand, plan, out)
+                                   for text, plan in data["envelope"]["plans"].items() if plan["planned"] is not None}
     write_json_atomic(out / HAND_FILE, data)
     facts.load(HAND_FILE)
     figures = {name: _grasp_figure(hand, data, name, out) for name in ("fixed", "free")}
-    figures["plan"] = plot_hand_plan(data["plan"], data["comparison"], out / "hand_plan.png")
+    for text, plan in data["envelope"]["plans"].items():
+        if plan["planned"] is not None:
+            figures[text] = plot_envelope_grasp(hand, plan, out / f"hand_envelope_{_stem(text)}.png")
+    perturbation = data["envelope"]["perturbation"]
+    if perturbation is not None:
+        plan = data["envelope"]["plans"][perturbation["object"]["text"]]
+        figures["placement_error"] = plot_envelope_plan(hand, plan, perturbation, out / "hand_placement_error.png")
     timings["hand_s"] = time.perf_counter() - started
     hand_section(report, facts, figures)
 
@@ -86,6 +97,45 @@ def _recording(hand, data: dict, trajectory, out: Path) -> str:
               f"released at {simulated['release_time_s']:.2f} s; moved "
               f"{1e3 * simulated['object_displacement_norm_m']:.1f} mm"]
     path = out / "hand_grasp.html"
+    write_recording(path, record_hand(frames, cylinder, title=title, legend=legend, model=hand.model))
+    return path.name
+
+
+def _stem(text: str) -> str:
+    return "".join(ch if ch.isalnum() else "_" for ch in text).strip("_")
+
+
+def _envelope_recording(hand, plan: dict, out: Path) -> str | None:
+    """The planned envelope grasp of a cylinder as a Meshcat recording: the open hand with the object placed,
+    then the grasp at rest with its contact-force arrows (None for the other shapes: the recording draws
+    cylinders)."""
+    from drake_hand.physics.contact import HandContact
+    from drake_hand.viz.hand_recording import HandFrame, contact_arrows, record_hand
+    from drake_hand.viz.recording import write_recording
+
+    grasp = plan["planned"]["grasp"]
+    shape = plan["object"]["shape"]
+    if shape["kind"] != "cylinder":
+        return None
+    placed, rest = plan["planned"]["pose"], grasp["object"]
+    axis_placed = np.asarray(placed["rotation_matrix"])[:, 2]
+    cylinder = GraspCylinder(shape["diameter_m"], tuple(placed["position_m"]), axis=tuple(axis_placed),
+                             length_m=shape["length_m"], mass_kg=plan["object"]["mass_kg"])
+    # The rest pose as a rotation of the placed axis (record_hand turns the placed axis by it).
+    R_rest = np.asarray(rest["rotation_matrix"]) @ np.asarray(placed["rotation_matrix"]).T
+    contacts = [HandContact(f["name"], c["link"], c["normal_force_N"], tuple(c["friction_vector_N"]),
+                            tuple(c["point_m"]), tuple(c["normal"]), c["mode"])
+                for f in grasp["fingers"] for c in f["contacts"]]
+    open_q = {digit.name: np.asarray(digit.finger.spring_reference_rad) for digit in hand.digits}
+    frames = [HandFrame(0.0, open_q, tuple(placed["position_m"]), ()),
+              HandFrame(1.0, {k: np.asarray(v) for k, v in grasp["q_rad"].items()}, tuple(rest["position_m"]),
+                        contact_arrows(contacts), R_rest)]
+    planned = plan["planned"]
+    title = (f"drake-hand: planned envelope grasp of a {plan['object']['text']} (quasi-static: open, then at rest; "
+             f"{'held' if planned['held'] else 'dropped'})")
+    legend = [f"tendons (N): " + ", ".join(f"{k} {v:.3g}" for k, v in planned["tendon_N"].items()),
+              "pressed links: " + "; ".join(f"{k} {d['pressed_links']}" for k, d in planned["digits"].items())]
+    path = out / f"hand_envelope_{_stem(plan['object']['text'])}.html"
     write_recording(path, record_hand(frames, cylinder, title=title, legend=legend, model=hand.model))
     return path.name
 
@@ -172,43 +222,71 @@ def hand_section(report: Report, facts: Facts, figures: dict) -> None:
             held=facts.verdict(at("resisted", "held"), "==", const(True), "held", "dropped"))
         report.table(["direction (palm frame)", "resisted force [N]"],
                      [[d, f"{v:.2f}{'+' if resisted['capped'][d] else ''}"] for d, v in resisted["resisted_N"].items()])
-    _plan_paragraph(report, facts, data, q, mm, at)
-    report.figure(figures["plan"], "Left: held (white) or dropped per placement, colour = digits with a stable "
-                                   "multi-contact set, star = planned. Right: random placements against the planned "
-                                   "one")
+    _envelope_paragraphs(report, facts, data, figures, q, mm, at)
     report.paragraph("Recording: [{file}]({link}) (the simulated free grasp: closing with the object held, release, "
                      "hold; open it in a browser).", file=q(at("recording"), ""), link=q(at("recording"), ""))
 
 
-def _plan_paragraph(report: Report, facts: Facts, data: dict, q, mm, at) -> None:
-    summary = data["comparison"]["summary"]
-    parts = {"cells": q(op("len", at("plan", "cells")), "d"), "valid": q(at("plan_valid"), "d"),
-             "count": q(at("comparison", "summary", "random_count"), "d"),
-             "rvalid": q(at("comparison", "summary", "random_valid"), "d"),
-             "rheld": q(at("comparison", "summary", "random_held"), "d"),
-             "rdropped": q(at("comparison", "summary", "random_dropped"), "d")}
-    parts |= {"invalid": q(at("plan_invalid"), "d"), "failed": q(at("plan_failed"), "d")}
-    text = ("Planning (the article's §5.3 question for the hand): the free cylinder placed at {cells} positions over "
-            "the palm's centre line (solved: {valid}; overlapping the open hand: {invalid}; failed: {failed}), the "
-            "hand closing and releasing it; the plan holds it with the most digits in a stable multi-contact set, "
-            "then the most touching digits, then the largest ε.")
-    if data["planned"] is not None:
-        parts |= {"px": mm("planned", "center_m", 0), "pz": mm("planned", "center_m", 2),
-                  "pheld": facts.verdict(at("planned", "held"), "==", const(True), "holds", "does not hold"),
-                  "psm": q(at("planned", "stable_multi"), "d"), "peps": q(at("planned", "epsilon"), ".3g")}
-        text += (" The planned centre, x = {px} mm and z = {pz} mm in the palm frame, {pheld} the cylinder; "
-                 "digits in a stable multi-contact set there: {psm}; ε = {peps}.")
-    text += (" Random placements: {count}, of which {rvalid} clear of the hand; held: {rheld}, "
-             "dropped: {rdropped}.")
-    if summary["random_contacts_per_digit"] is not None and summary["planned_contacts_per_digit"] is not None:
-        parts |= {"rcpd": q(at("comparison", "summary", "random_contacts_per_digit"), ".2f"),
-                  "pcpd": q(at("comparison", "summary", "planned_contacts_per_digit"), ".2f"),
-                  "more": facts.verdict(at("comparison", "summary", "planned_contacts_per_digit"), ">",
-                                        at("comparison", "summary", "random_contacts_per_digit"),
-                                        "more than at random, as the article's Fig. 8 reports for its hand",
-                                        "not more than at random, unlike the article's Fig. 8"),
-                  "single": q(at("comparison", "summary", "random_single_contact_digits"), ".1f")}
-        text += (" Random placements touch with {rcpd} links per digit on average ({single} digits of each grasp "
-                 "with a single contact), the planned one with {pcpd}: {more} (one contact per finger at random, "
-                 "several when planned).")
-    report.paragraph(text, **parts)
+def _envelope_paragraphs(report: Report, facts: Facts, data: dict, figures: dict, q, mm, at) -> None:
+    envelope = data["envelope"]
+    report.paragraph(
+        "Envelope grasps. At the default placement the fingers touch with their fingertips: the object's centre "
+        "lies behind the knuckles, and a finger closes all its joints at once (q = T r / k before any contact), so "
+        "its distal link reaches the object first and the contact stops the chain. The plan instead searches the "
+        "object's pose relative to the palm (its centre over the palm, its gap above it, its yaw about the palm's "
+        "normal) and the thumb's tension as a multiple of the fingers' {tendon} N: a Sobol design of {design} "
+        "placements, then a compass search, {budget} grasps in all per object, each a free object placed, grasped "
+        "and released; its score ranks held first, then the fingers in a stable contact state pressing on two or "
+        "more phalanges, then the pressed phalanges, the article's advice (no link 1; links 2, 6, 7), and ε "
+        "(docs/hand_planning.md).", tendon=q(at("settings", "tendon_N"), "g"),
+        design=q(at("settings", "plan_design"), "d"), budget=q(at("settings", "plan_budget"), "d"))
+    rows = []
+    for text, plan in envelope["plans"].items():
+        planned = plan["planned"]
+        if planned is None:
+            rows.append([text, "no valid placement", "", "", "", "", f"{plan['wall_time_s']:.0f}"])
+            continue
+        v = planned["variables"]
+        rows.append([text, "held" if planned["held"] else "dropped", str(planned["enveloping"]),
+                     "; ".join(f"{k} {'+'.join(map(str, d['pressed_links'])) or '-'}"
+                               for k, d in planned["digits"].items()),
+                     f"{planned['epsilon']:.3g}",
+                     f"x {1e3 * v['x_m']:.0f}, gap {1e3 * v['gap_m']:.0f} mm, yaw {v['yaw_rad']:.2f}, "
+                     f"thumb ×{v['thumb_ratio']:.2f}", f"{plan['wall_time_s']:.0f}"])
+    report.table(["object", "released", "fingers on ≥ 2 phalanges", "pressed links", "ε", "planned pose",
+                  "plan [s]"], rows)
+    for text, plan in envelope["plans"].items():
+        if text in figures:
+            report.figure(figures[text], f"Planned envelope grasp of the {text} at rest (side and top views; "
+                                         "arrows: the force each link or the palm applies on the object)")
+    perturbation = envelope["perturbation"]
+    if perturbation is not None:
+        base = ("envelope", "perturbation", "summary")
+        parts = {"obj": q(at("envelope", "perturbation", "object", "text"), ""),
+                 "ep": mm("envelope", "perturbation", "error", "position_m"),
+                 "et": q(at("envelope", "perturbation", "error", "rotation_deg"), ".3g"),
+                 "n": q(at(*base, "perturbed", "count"), "d"), "nv": q(at(*base, "perturbed", "valid"), "d"),
+                 "nh": q(at(*base, "perturbed", "held"), "d"), "r": q(at(*base, "random", "count"), "d"),
+                 "rv": q(at(*base, "random", "valid"), "d"), "rh": q(at(*base, "random", "held"), "d")}
+        report.paragraph(
+            "An arm places the object: the planned pose of the {obj} moved by up to {ep} mm and turned by up to "
+            "{et}° (uniform in those balls), at the planned tensions: {nh} of {nv} valid placements held (of {n}); "
+            "random placements of the search box: {rh} of {rv} held (of {r}).", **parts)
+        rows = []
+        for group in ("planned", "perturbed", "random"):
+            s = perturbation["summary"][group]
+            stat = lambda key, scale=1.0, fmt=".3g": ("—" if s[key] is None else  # noqa: E731
+                                                      format(scale * s[key]["median"], fmt))
+            rows.append([group, str(s["count"]), str(s["valid"]),
+                         "—" if s["held_fraction"] is None else f"{100 * s['held_fraction']:.0f} %",
+                         stat("links_per_digit", fmt=".2f"), stat("enveloping_fingers", fmt=".1f"),
+                         stat("epsilon"), stat("displacement_m", 1e3, ".1f")])
+        report.table(["placement", "grasps", "valid", "held", "links per digit (median)",
+                      "fingers on ≥ 2 phalanges (median)", "ε (median)", "moved [mm] (median)"], rows)
+        if "placement_error" in figures:
+            report.figure(figures["placement_error"], "The planned grasp, and the perturbed and random placements: "
+                                                      "contacts per digit against ε (filled: held)")
+    recordings = {k: v for k, v in data["envelope_recordings"].items() if v}
+    if recordings:
+        report.paragraph("Recordings of the planned envelope grasps (open, then at rest): " + ", ".join(
+            f"[{name}]({name})" for name in recordings.values()) + ".")
