@@ -335,10 +335,11 @@ def _plan_arguments(parser: argparse.ArgumentParser, perturb: bool = False) -> N
                         help=f"grasps of the whole search, design included (default {DEFAULT_BUDGET})")
     parser.add_argument("--pose-error", default="5mm,5deg", metavar="POSITION,ANGLE",
                         help="the arm's placement error of the perturbed placements (default 5mm,5deg)")
-    parser.add_argument("--samples", type=int, default=20 if perturb else 0,
-                        help=f"perturbed placements of the plan (default {20 if perturb else 0})")
-    parser.add_argument("--random", type=int, default=12 if perturb else 0,
-                        help=f"random placements of the search box to compare with (default {12 if perturb else 0})")
+    parser.add_argument("--samples", type=int, default=20 if perturb else None,
+                        help="perturbed placements of the plan (default " + ("20)" if perturb else "none)"))
+    parser.add_argument("--random", type=int, default=12 if perturb else None,
+                        help="random placements of the search box to compare with (default "
+                             + ("12)" if perturb else "none)"))
     parser.add_argument("--seed", type=int, default=0, help="seed of the design and of the placements (default 0)")
     parser.add_argument("--out", default="out/hand_perturb" if perturb else "out/hand_plan",
                         help=f"output folder (default out/hand_{'perturb' if perturb else 'plan'})")
@@ -367,14 +368,13 @@ def hand_plan(args: argparse.Namespace) -> dict:
     settings = EnvelopeSettings(tendon_N=args.tendon, mu=args.mu, held_displacement_m=args.held_displacement,
                                 design=args.design, budget=args.budget, seed=args.seed)
     error = PoseError.parse(args.pose_error)
-    if args.samples < 0 or args.random < 0:
-        raise InputError(f"--samples and --random must be >= 0, got {args.samples} and {args.random}")
+    samples, random_count = args.samples or 0, args.random or 0
     hand = load_hand(args.model)
     with _executor(args) as executor:
         plan = plan_envelope(hand, obj, settings, executor=executor)
         perturbation = None
-        if (args.samples or args.random) and plan.best is not None:
-            perturbation = perturb_plan(hand, plan, error=error, samples=args.samples, random_count=args.random,
+        if (samples or random_count) and plan.best is not None:
+            perturbation = perturb_plan(hand, plan, error=error, samples=samples, random_count=random_count,
                                         seed=args.seed, executor=executor)
     payload = {"model": args.model, "plan": plan.as_dict(), "perturbation": perturbation}
     folder = Path(args.out)

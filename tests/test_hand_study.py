@@ -201,7 +201,7 @@ def test_cli_hand_grasp_bad_input_is_one_line(capsys, arguments, named):
     (["--pose-error", "5mm"], "--pose-error"),
     (["--budget", "4", "--design", "4"], "budget"),
     (["--object", "pyramid,0.05"], "pyramid"),
-    (["--samples", "-1"], "--samples"),
+    (["--samples", "0"], "--samples"),
 ])
 def test_cli_hand_plan_bad_settings_fail_before_the_sweep(capsys, tmp_path, arguments, named):
     # Not "no valid placement": the setting itself is named, in one line, before any grasp runs.
