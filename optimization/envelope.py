@@ -331,7 +331,7 @@ def _grasp_task(hand: Hand, payload: dict) -> dict:
     out = {"key": payload.get("key"), "variables": payload.get("variables"), "pose": pose,
            "tendon_N": payload["tendon_N"]}
     parameters = HandQuasistaticParameters(mu=payload["mu"], held_displacement_m=payload["held_displacement_m"])
-    started = time.perf_counter()
+    started, cpu = time.perf_counter(), time.process_time()
     try:
         solver = worker_cache(("envelope solver", hand.model, parameters, obj.text, obj.mass_kg),
                               lambda: HandGraspSolver(obj.at(X_PO), parameters, model=hand.model, free=True))
@@ -339,11 +339,13 @@ def _grasp_task(hand: Hand, payload: dict) -> dict:
         result = solver.grasp(payload["tendon_N"])
         answer = grasp_answer(result)
     except InputError as error:   # overlaps the palm or the open hand, or out of reach: no placement
-        return out | {"error": f"invalid: {error}", "score": INVALID_SCORE, "wall_time_s": time.perf_counter() - started}
+        return out | {"error": f"invalid: {error}", "score": INVALID_SCORE, "wall_time_s": time.perf_counter() - started,
+                      "cpu_time_s": time.process_time() - cpu}
     except DrakeHandError as error:   # a grasp that never comes to rest
-        return out | {"error": f"failed: {error}", "score": INVALID_SCORE, "wall_time_s": time.perf_counter() - started}
+        return out | {"error": f"failed: {error}", "score": INVALID_SCORE, "wall_time_s": time.perf_counter() - started,
+                      "cpu_time_s": time.process_time() - cpu}
     summary = out | grasp_summary(hand, answer, payload["held_displacement_m"]) | {
-        "wall_time_s": time.perf_counter() - started}
+        "wall_time_s": time.perf_counter() - started, "cpu_time_s": time.process_time() - cpu}
     if payload.get("full"):
         summary["grasp"] = answer
     return summary
@@ -427,6 +429,7 @@ class EnvelopePlan:
                 "held_displacement_m": self.held_displacement_m, "box": self.box.as_dict(), "weights": WEIGHTS,
                 "evaluations": list(self.evaluations), "best": self.best, "planned": self.planned,
                 "stages": list(self.stages), "wall_time_s": self.wall_time_s,
+                "cpu_time_s": float(sum(e.get("cpu_time_s", 0.0) for e in self.evaluations)),
                 "valid": sum(1 for e in self.evaluations if not e.get("error")),
                 "invalid": sum(1 for e in self.evaluations if (e.get("error") or "").startswith("invalid")),
                 "failed": sum(1 for e in self.evaluations if (e.get("error") or "").startswith("failed"))}
@@ -604,6 +607,7 @@ def perturb_plan(hand: Hand, plan: EnvelopePlan, *, error: PoseError | None = No
     return {"object": obj.as_dict(), "error": error.as_dict(), "samples": samples, "random_count": random_count,
             "seed": seed, "tendon_N": plan.planned["tendon_N"], "held_displacement_m": plan.held_displacement_m,
             "planned": planned, "outcomes": outcomes, "wall_time_s": time.perf_counter() - started,
+            "cpu_time_s": float(sum(o.get("cpu_time_s", 0.0) for o in outcomes)),
             "summary": {"planned": summarize([planned], hand),
                         "perturbed": summarize([o for o in outcomes if o["group"] == "perturbed"], hand),
                         "random": summarize([o for o in outcomes if o["group"] == "random"], hand)}}
@@ -684,31 +688,35 @@ def evaluation_rows(plan: dict) -> list[dict]:
 # -- why one link: the free closing ---------------------------------------------------------------
 
 
-def free_closing_contacts(solver: HandGraspSolver, tendon_N: float, samples: int = 200) -> dict[str, dict]:
+def free_closing_contacts(solver: HandGraspSolver, tendon_N: float | dict[str, float],
+                          samples: int = 200) -> dict[str, dict | None]:
     """Per active digit, the first link that meets the object on its free closing q(T) = q0 + T r / k (clipped
-    to the limits) up to ``tendon_N``, the tension then and the joint angles; None where none touches.
+    to the limits) up to its tension ``tendon_N`` (one value, or by digit), the tension then and the joint
+    angles; None where none touches.
 
     Reads the solver's mechanism and its object's closed-form distances (the same as
     `HandGraspSolver.reaches`)."""
-    tendon_N = check_tendon_N(tendon_N)
+    targets = {name: check_tendon_N(tendon_N[name] if isinstance(tendon_N, dict) else tendon_N)
+               for name in solver.digits}
     mech = solver.mechanism
     core = solver._core            # noqa: SLF001 (the distances of reaches(); no public accessor)
     obj = core.objects[0]
     radii = np.array([capsule.radius_m for capsule in mech.capsules])
     owners = np.array([capsule.chain for capsule in mech.capsules])
+    joint_tension = np.array([targets[label[0]] for label in mech.labels])
     answer: dict[str, dict] = {}
-    for T in np.linspace(tendon_N / samples, tendon_N, samples):
-        q = np.clip(mech.reference_rad + T * mech.moment_arms_m / mech.stiffness_Nm_per_rad,
+    for fraction in np.linspace(1.0 / samples, 1.0, samples):
+        q = np.clip(mech.reference_rad + fraction * joint_tension * mech.moment_arms_m / mech.stiffness_Nm_per_rad,
                     mech.lower_rad, mech.upper_rad)
         A, B = core.capsule_segments(q)
-        gaps = obj.capsule_distances(A, B, radii, obj.position_m, obj.rotation).distance_m
         for name in solver.digits:
             if name in answer:
                 continue
-            mine = np.flatnonzero((owners == name) & (gaps <= 0))
-            if mine.size:
-                first = mine[np.argmin(gaps[mine])]
+            mine = np.flatnonzero(owners == name)   # a digit already inside the object is left out
+            gaps = obj.capsule_distances(A[mine], B[mine], radii[mine], obj.position_m, obj.rotation).distance_m
+            if np.any(gaps <= 0):
+                first = mine[int(np.argmin(gaps))]
                 joints = np.array([label[0] == name for label in mech.labels])
-                answer[name] = {"link": int(mech.capsules[first].link), "tendon_N": float(T),
+                answer[name] = {"link": int(mech.capsules[first].link), "tendon_N": float(fraction * targets[name]),
                                 "q_rad": q[joints].tolist()}
     return {name: answer.get(name) for name in solver.digits if name != PALM}

@@ -23,6 +23,10 @@ simulated in SAP to rest, each with its set-up (aim: under 5 s each on one core)
 ``fem segment`` bending (the proximal segment, a tip force in 6 levels, 4 elements through the
 thickness) and of one ``fem closing`` (60 mm cylinder, T = 5 N, 2 elements), with their
 nodes and tetrahedra counts (minutes).
+``--envelope`` measures instead (only) the hand's envelope plans: one plan per object (its default
+design and budget, on the local pool of 2 processes), and a batch of 50 perturbed placements
+(5 mm, 5 deg) of the 60 mm cylinder's plan on the local pool of 2 and on a Dask LocalCluster of 2
+workers (minutes).
 """
 
 import os
@@ -339,12 +343,16 @@ def main() -> int:
     parser.add_argument("--closing", action="store_true",
                         help="only the quasi-static closings: the finger's (converged, 40 increments, 40 programs) "
                              "and the hand's grasp (seconds)")
+    parser.add_argument("--envelope", action="store_true",
+                        help="only the hand's envelope plans per object and a perturbed batch of 50 (minutes)")
     args = parser.parse_args()
     if args.fem:
         return _print(fem_timings(), args.json)
     if args.closing:
         return _print({**closing_timings(3 if args.quick else 9), **hand_closing_timings(1 if args.quick else 3),
                        "load_average_1min": os.getloadavg()[0]}, args.json)
+    if args.envelope:
+        return _print(envelope_timings(quick=args.quick), args.json)
     sizes = dict(batch=20_000, loop_count=500, drake_count=50, repeats=2, dynamics=1, map_side=2, executor_side=2,
                  empty_tasks=20) if args.quick \
         else dict(batch=200_000, loop_count=5_000, drake_count=300, repeats=5, dynamics=3, map_side=5, executor_side=6,
@@ -368,6 +376,39 @@ def fem_timings() -> dict:
             "fem_segment_elements": run.num_elements, "fem_closing_wall_s": closing["wall_time_s"],
             "fem_closing_simulated_s": closing["simulated_time_s"], "fem_closing_nodes": closing["nodes"],
             "fem_closing_elements": closing["elements"]}
+
+
+ENVELOPE_OBJECTS = ("cylinder,0.06", "cylinder,0.05", "cylinder,0.09", "sphere,0.07", "box,0.05,0.05,0.15", "bottle",
+                    "mug")
+
+
+def envelope_timings(quick: bool = False) -> dict:
+    """``--envelope``: the wall time of one envelope plan per object (local pool of 2) and of 50 perturbed
+    placements of the 60 mm cylinder's plan, on the local pool of 2 and on a Dask LocalCluster of 2."""
+    from drake_hand.optimization.envelope import EnvelopeSettings, perturb_plan, plan_envelope
+    from drake_hand.physics.hand_model import load_hand
+
+    hand = load_hand()
+    settings = EnvelopeSettings(design=4, budget=6) if quick else EnvelopeSettings()
+    samples = 4 if quick else 50
+    timings, plans = {}, {}
+    with LocalPool(2) as pool:
+        for text in ENVELOPE_OBJECTS[:2] if quick else ENVELOPE_OBJECTS:
+            plan = plan_envelope(hand, text, settings, executor=pool, progress=False)
+            plans[text] = plan
+            timings[f"envelope_plan_{text}_s"] = plan.wall_time_s
+            timings[f"envelope_plan_{text}_grasps"] = len(plan.evaluations)
+        base = plans["cylinder,0.06"]
+        batch = perturb_plan(hand, base, samples=samples, random_count=0, seed=0, executor=pool, progress=False)
+        timings[f"perturbed_{samples}_local_pool_2_s"] = batch["wall_time_s"]
+        timings["perturbed_held_fraction"] = batch["summary"]["perturbed"]["held_fraction"]
+    try:
+        with DaskExecutor("local:2") as dask:
+            batch = perturb_plan(hand, base, samples=samples, random_count=0, seed=0, executor=dask, progress=False)
+            timings[f"perturbed_{samples}_dask_local_2_s"] = batch["wall_time_s"]
+    except DrakeHandError as error:   # Dask not installed
+        timings[f"perturbed_{samples}_dask_local_2_s"] = f"not run: {error}"
+    return timings
 
 
 def _print(result: dict, as_json: bool) -> int:

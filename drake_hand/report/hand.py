@@ -240,6 +240,23 @@ def _envelope_paragraphs(report: Report, facts: Facts, data: dict, figures: dict
         "more phalanges, then the pressed phalanges, the article's advice (no link 1; links 2, 6, 7), and ε "
         "(docs/hand_planning.md).", tendon=q(at("settings", "tendon_N"), "g"),
         design=q(at("settings", "plan_design"), "d"), budget=q(at("settings", "plan_budget"), "d"))
+    for text, contacts in envelope["first_contacts"].items():
+        if not contacts.get("default"):
+            continue
+        parts, pieces = {}, []
+        for where in ("default", "planned"):
+            named = []
+            for digit, first in (contacts.get(where) or {}).items():
+                if first is None or digit == "thumb":
+                    continue
+                key = f"{where}_{digit}"
+                parts[key] = q(at("envelope", "first_contacts", text, where, digit, "link"), "d")
+                parts[key + "_T"] = q(at("envelope", "first_contacts", text, where, digit, "tendon_N"), ".2g")
+                named.append(f"{digit} link {{{key}}} at {{{key}_T}} N")
+            if named:
+                pieces.append(f"at the {where} placement " + ", ".join(named))
+        report.paragraph(f"The {text} on that free closing (the first link of each finger to meet it, and the "
+                         "tension then): " + "; ".join(pieces) + ".", **parts)
     rows = []
     for text, plan in envelope["plans"].items():
         planned = plan["planned"]

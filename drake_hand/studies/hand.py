@@ -24,6 +24,7 @@ import dataclasses
 from collections.abc import Sequence
 
 import numpy as np
+from pydrake.math import RigidTransform, RotationMatrix
 
 from drake_hand.physics.contact import STABLE_FORCE_N, HandContact, digit_answers  # noqa: F401 (the studies' API)
 from drake_hand.physics.contact_solver import grasp_size_m
@@ -42,7 +43,13 @@ from drake_hand.physics.hand_quasistatic import (
     HandQuasistaticParameters,
 )
 from drake_hand.physics.objects import GraspCylinder, held_limit_m
-from drake_hand.optimization.envelope import EnvelopeSettings, PoseError, perturb_plan, plan_envelope
+from drake_hand.optimization.envelope import (
+    EnvelopeSettings,
+    PoseError,
+    free_closing_contacts,
+    perturb_plan,
+    plan_envelope,
+)
 from drake_hand.studies.executor import Executor
 
 # The hand-object contact stiffness of the grasp stiffness (N/m): the hand SDF's point
@@ -110,10 +117,20 @@ def envelope_study(hand: Hand, objects: Sequence[str], settings: EnvelopeSetting
     (`perturb_plan`), as plain data."""
     say = log or (lambda text: None)
     plans, perturbation = {}, None
+    first_contacts = {}
     for text in objects:
         plan = plan_envelope(hand, text, settings, executor=executor, progress=progress)
         plans[text] = plan.as_dict()
         planned = plan.planned
+        # Which link meets the object first on the free closing, at the default placement and at the plan's.
+        first_contacts[text] = {}
+        for name, evaluation in (("default", plan.evaluations[0]), ("planned", planned)):
+            if evaluation is None or evaluation.get("error"):
+                continue
+            X_PO = RigidTransform(RotationMatrix(np.asarray(evaluation["pose"]["rotation_matrix"])),
+                                  evaluation["pose"]["position_m"])
+            first_contacts[text][name] = free_closing_contacts(
+                HandGraspSolver(plan.obj.at(X_PO), model=hand.model), evaluation["tendon_N"])
         say(f"envelope plan {text}: {len(plan.evaluations)} grasps in {plan.wall_time_s:.1f} s; "
             + ("no valid placement" if planned is None else
                f"{'held' if planned['held'] else 'dropped'}, {planned['enveloping']} fingers enveloping, "
@@ -125,7 +142,7 @@ def envelope_study(hand: Hand, objects: Sequence[str], settings: EnvelopeSetting
             say(f"placement error {text}: {summary['perturbed']['held']} of {summary['perturbed']['valid']} held, "
                 f"random {summary['random']['held']} of {summary['random']['valid']}, "
                 f"{perturbation['wall_time_s']:.1f} s")
-    return {"plans": plans, "perturbation": perturbation}
+    return {"plans": plans, "perturbation": perturbation, "first_contacts": first_contacts}
 
 
 # -- the study's hand part ------------------------------------------------------------------------
