@@ -106,37 +106,47 @@ def _stem(text: str) -> str:
 
 
 def _envelope_recording(hand, plan: dict, out: Path) -> str | None:
-    """The planned envelope grasp of a cylinder as a Meshcat recording: the open hand with the object placed,
-    then the grasp at rest with its contact-force arrows (None for the other shapes: the recording draws
-    cylinders)."""
+    """The planned envelope grasp as a Meshcat recording: the open hand with the object placed, then the grasp
+    at rest with its contact-force arrows. None for a shape the recording cannot draw (the cylinder only, until
+    `record_hand` takes any `shapes.GraspObject`)."""
+    from drake_hand.physics import shapes
     from drake_hand.physics.contact import HandContact
-    from drake_hand.viz.hand_recording import HandFrame, contact_arrows, record_hand
+    from drake_hand.viz import hand_recording
     from drake_hand.viz.recording import write_recording
 
     grasp = plan["planned"]["grasp"]
     shape = plan["object"]["shape"]
-    if shape["kind"] != "cylinder":
-        return None
     placed, rest = plan["planned"]["pose"], grasp["object"]
-    axis_placed = np.asarray(placed["rotation_matrix"])[:, 2]
-    cylinder = GraspCylinder(shape["diameter_m"], tuple(placed["position_m"]), axis=tuple(axis_placed),
-                             length_m=shape["length_m"], mass_kg=plan["object"]["mass_kg"])
-    # The rest pose as a rotation of the placed axis (record_hand turns the placed axis by it).
-    R_rest = np.asarray(rest["rotation_matrix"]) @ np.asarray(placed["rotation_matrix"]).T
+    R_placed = np.asarray(placed["rotation_matrix"])
+    if shape["kind"] == "cylinder":
+        obj = GraspCylinder(shape["diameter_m"], tuple(placed["position_m"]), axis=tuple(R_placed[:, 2]),
+                            length_m=shape["length_m"], mass_kg=plan["object"]["mass_kg"])
+    elif hasattr(hand_recording, "grasp_object"):   # a record_hand that draws any shape
+        from pydrake.math import RigidTransform, RotationMatrix
+
+        from drake_hand.optimization.envelope import EnvelopeObject
+
+        described = EnvelopeObject.parse(plan["object"]["text"], plan["object"]["mass_kg"])
+        obj = shapes.GraspObject(described.shape, RigidTransform(RotationMatrix(R_placed), placed["position_m"]),
+                                 described.mass_kg)
+    else:
+        return None
+    # The rest pose as a rotation from the placed one (R_rest = R R_placed).
+    R_rest = np.asarray(rest["rotation_matrix"]) @ R_placed.T
     contacts = [HandContact(f["name"], c["link"], c["normal_force_N"], tuple(c["friction_vector_N"]),
                             tuple(c["point_m"]), tuple(c["normal"]), c["mode"])
                 for f in grasp["fingers"] for c in f["contacts"]]
     open_q = {digit.name: np.asarray(digit.finger.spring_reference_rad) for digit in hand.digits}
-    frames = [HandFrame(0.0, open_q, tuple(placed["position_m"]), ()),
-              HandFrame(1.0, {k: np.asarray(v) for k, v in grasp["q_rad"].items()}, tuple(rest["position_m"]),
-                        contact_arrows(contacts), R_rest)]
+    frames = [hand_recording.HandFrame(0.0, open_q, tuple(placed["position_m"]), ()),
+              hand_recording.HandFrame(1.0, {k: np.asarray(v) for k, v in grasp["q_rad"].items()},
+                                       tuple(rest["position_m"]), hand_recording.contact_arrows(contacts), R_rest)]
     planned = plan["planned"]
     title = (f"drake-hand: planned envelope grasp of a {plan['object']['text']} (quasi-static: open, then at rest; "
              f"{'held' if planned['held'] else 'dropped'})")
-    legend = [f"tendons (N): " + ", ".join(f"{k} {v:.3g}" for k, v in planned["tendon_N"].items()),
+    legend = ["tendons (N): " + ", ".join(f"{k} {v:.3g}" for k, v in planned["tendon_N"].items()),
               "pressed links: " + "; ".join(f"{k} {d['pressed_links']}" for k, d in planned["digits"].items())]
     path = out / f"hand_envelope_{_stem(plan['object']['text'])}.html"
-    write_recording(path, record_hand(frames, cylinder, title=title, legend=legend, model=hand.model))
+    write_recording(path, hand_recording.record_hand(frames, obj, title=title, legend=legend, model=hand.model))
     return path.name
 
 
