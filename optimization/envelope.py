@@ -339,11 +339,11 @@ def _grasp_task(hand: Hand, payload: dict) -> dict:
         result = solver.grasp(payload["tendon_N"])
         answer = grasp_answer(result)
     except InputError as error:   # overlaps the palm or the open hand, or out of reach: no placement
-        return out | {"error": f"invalid: {error}", "score": INVALID_SCORE, "wall_time_s": time.perf_counter() - started,
-                      "cpu_time_s": time.process_time() - cpu}
+        return out | {"error": f"invalid: {error}", "score": INVALID_SCORE,
+                      "wall_time_s": time.perf_counter() - started, "cpu_time_s": time.process_time() - cpu}
     except DrakeHandError as error:   # a grasp that never comes to rest
-        return out | {"error": f"failed: {error}", "score": INVALID_SCORE, "wall_time_s": time.perf_counter() - started,
-                      "cpu_time_s": time.process_time() - cpu}
+        return out | {"error": f"failed: {error}", "score": INVALID_SCORE,
+                      "wall_time_s": time.perf_counter() - started, "cpu_time_s": time.process_time() - cpu}
     summary = out | grasp_summary(hand, answer, payload["held_displacement_m"]) | {
         "wall_time_s": time.perf_counter() - started, "cpu_time_s": time.process_time() - cpu}
     if payload.get("full"):
@@ -592,8 +592,8 @@ def perturb_plan(hand: Hand, plan: EnvelopePlan, *, error: PoseError | None = No
         delta_p, rotation_vector = error.sample(rng)
         X, lift = perturbed_pose(obj, X_planned, delta_p, rotation_vector)
         payloads.append(_payload(hand, obj, z, settings, plan.held_displacement_m, f"perturbed {index}", X_PO=X))
-        draws.append({"group": "perturbed", "delta_p_m": delta_p.tolist(), "rotation_vector_rad": rotation_vector.tolist(),
-                      "lift_m": lift})
+        draws.append({"group": "perturbed", "delta_p_m": delta_p.tolist(),
+                      "rotation_vector_rad": rotation_vector.tolist(), "lift_m": lift})
     for index in range(random_count):
         unit = rng.uniform(size=len(VARIABLES)) * plan.box.free
         random_z = dataclasses.replace(plan.box.variables(unit), thumb_ratio=z.thumb_ratio)

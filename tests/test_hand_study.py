@@ -11,12 +11,6 @@ import math
 
 import numpy as np
 import pytest
-from pydrake.math import RollPitchYaw, RotationMatrix
-
-from drake_hand.cli import main
-from drake_hand.physics.contact import HandContact
-from drake_hand.physics.hand_model import load_hand, load_hand_plant, set_digit_positions
-from drake_hand.physics.hand_quasistatic import HandGraspSolver, default_cylinder
 from drake_hand.optimization.envelope import (
     EnvelopeSettings,
     PoseError,
@@ -24,8 +18,13 @@ from drake_hand.optimization.envelope import (
     perturb_plan,
     plan_envelope,
 )
+from pydrake.math import RollPitchYaw, RotationMatrix
+
+from drake_hand.cli import main
 from drake_hand.physics import shapes
-from drake_hand.physics.hand_model import GLASS_GRAVITY_P_m_per_s2
+from drake_hand.physics.contact import HandContact
+from drake_hand.physics.hand_model import GLASS_GRAVITY_P_m_per_s2, load_hand, load_hand_plant, set_digit_positions
+from drake_hand.physics.hand_quasistatic import HandGraspSolver, default_cylinder
 from drake_hand.studies.executor import LocalPool
 from drake_hand.studies.hand import (
     STABLE_FORCE_N,

@@ -386,6 +386,7 @@ def envelope_timings(quick: bool = False) -> dict:
     """``--envelope``: the wall time of one envelope plan per object (local pool of 2) and of 50 perturbed
     placements of the 60 mm cylinder's plan, on the local pool of 2 and on a Dask LocalCluster of 2."""
     from drake_hand.optimization.envelope import EnvelopeSettings, perturb_plan, plan_envelope
+
     from drake_hand.physics.hand_model import load_hand
 
     hand = load_hand()

@@ -282,7 +282,7 @@ def _envelope_paragraphs(report: Report, facts: Facts, data: dict, figures: dict
                      f"thumb ×{v['thumb_ratio']:.2f}", f"{plan['wall_time_s']:.0f}"])
     report.table(["object", "released", "fingers on ≥ 2 phalanges", "pressed links", "ε", "planned pose",
                   "plan [s]"], rows)
-    for text, plan in envelope["plans"].items():
+    for text in envelope["plans"]:
         if text in figures:
             report.figure(figures[text], f"Planned envelope grasp of the {text} at rest (side and top views; "
                                          "arrows: the force each link or the palm applies on the object)")
@@ -299,15 +299,16 @@ def _envelope_paragraphs(report: Report, facts: Facts, data: dict, figures: dict
             "An arm places the object: the planned pose of the {obj} moved by up to {ep} mm and turned by up to "
             "{et}° (uniform in those balls), at the planned tensions: {nh} of {nv} valid placements held (of {n}); "
             "random placements of the search box: {rh} of {rv} held (of {r}).", **parts)
+        def median(summary: dict, key: str, fmt: str, scale: float = 1.0) -> str:
+            return "—" if summary[key] is None else format(scale * summary[key]["median"], fmt)
+
         rows = []
         for group in ("planned", "perturbed", "random"):
             s = perturbation["summary"][group]
-            stat = lambda key, scale=1.0, fmt=".3g": ("—" if s[key] is None else  # noqa: E731
-                                                      format(scale * s[key]["median"], fmt))
             rows.append([group, str(s["count"]), str(s["valid"]),
                          "—" if s["held_fraction"] is None else f"{100 * s['held_fraction']:.0f} %",
-                         stat("links_per_digit", fmt=".2f"), stat("enveloping_fingers", fmt=".1f"),
-                         stat("epsilon"), stat("displacement_m", 1e3, ".1f")])
+                         median(s, "links_per_digit", ".2f"), median(s, "enveloping_fingers", ".1f"),
+                         median(s, "epsilon", ".3g"), median(s, "displacement_m", ".1f", 1e3)])
         report.table(["placement", "grasps", "valid", "held", "links per digit (median)",
                       "fingers on ≥ 2 phalanges (median)", "ε (median)", "moved [mm] (median)"], rows)
         if "placement_error" in figures:

@@ -26,6 +26,13 @@ from collections.abc import Sequence
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 
+from drake_hand.optimization.envelope import (
+    EnvelopeSettings,
+    PoseError,
+    free_closing_contacts,
+    perturb_plan,
+    plan_envelope,
+)
 from drake_hand.physics.contact import STABLE_FORCE_N, HandContact, digit_answers  # noqa: F401 (the studies' API)
 from drake_hand.physics.contact_solver import grasp_size_m
 from drake_hand.physics.grasp_quality import (
@@ -43,13 +50,6 @@ from drake_hand.physics.hand_quasistatic import (
     HandQuasistaticParameters,
 )
 from drake_hand.physics.objects import GraspCylinder, held_limit_m
-from drake_hand.optimization.envelope import (
-    EnvelopeSettings,
-    PoseError,
-    free_closing_contacts,
-    perturb_plan,
-    plan_envelope,
-)
 from drake_hand.studies.executor import Executor
 
 # The hand-object contact stiffness of the grasp stiffness (N/m): the hand SDF's point
@@ -173,9 +173,9 @@ class HandStudySettings:
     mu: float = HAND_MU
     mass_kg: float = 0.2
     held_displacement_m: float | None = None
-    envelope_objects: tuple[str, ...] = ("cylinder,0.06", "sphere,0.07", "box,0.05,0.05,0.15", "bottle", "mug")
+    envelope_objects: tuple[str, ...] = ("cylinder,0.06", "sphere,0.07", "box,0.05,0.05,0.15", "bottle")
     plan_design: int = 8
-    plan_budget: int = 24
+    plan_budget: int = 16
     perturb_object: str = "cylinder,0.06"
     pose_error: tuple[float, float] = (0.005, 0.08726646259971647)
     perturb_samples: int = 16
