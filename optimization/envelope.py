@@ -146,7 +146,7 @@ class EnvelopeObject:
 
     @property
     def label(self) -> str:
-        return self.text.split(",")[0] if "," not in self.text else self.text
+        return self.text
 
     @property
     def size_m(self) -> float:
@@ -458,22 +458,23 @@ def plan_envelope(hand: Hand, obj: EnvelopeObject | str, settings: EnvelopeSetti
     stages: list[dict] = []
 
     def evaluate(units: Sequence[np.ndarray], stage: str) -> list[int]:
-        fresh, indices = [], []
+        """Grasps the units not seen before (within the budget), in parallel; the indices of all that were."""
+        fresh: dict[tuple, np.ndarray] = {}
         for unit in units:
             key = tuple(np.round(unit, 6))
-            if key not in seen:
-                seen[key] = len(evaluations) + len(fresh)
-                fresh.append(unit)
-            indices.append(seen[key])
-        fresh = fresh[:max(0, settings.budget - len(evaluations))]
+            if key not in seen and key not in fresh:
+                fresh[key] = unit
+        chosen = list(fresh.items())[:max(0, settings.budget - len(evaluations))]
         payloads = [_payload(hand, obj, box.variables(unit), settings, held_m, len(evaluations) + i)
-                    for i, unit in enumerate(fresh)]
+                    for i, (_, unit) in enumerate(chosen)]
         results = run_all(executor, _grasp_task, hand, payloads, description=f"envelope plan {obj.label}: {stage}",
                           unit="grasp", progress=progress)
-        for unit, result in zip(fresh, results):
+        for (key, unit), result in zip(chosen, results):
+            seen[key] = len(evaluations)
             evaluations.append(result | {"unit": [float(v) for v in unit], "stage": stage})
         stages.append({"stage": stage, "evaluations": len(results)})
-        return [index for index in indices if index < len(evaluations)]
+        keys = (tuple(np.round(unit, 6)) for unit in units)
+        return [seen[key] for key in keys if key in seen]
 
     # Stage 1: the default placement and a scrambled Sobol design of the free variables.
     # The first design - 1 points of a 2^k Sobol sequence (k the smallest that has them).

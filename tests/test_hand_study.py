@@ -134,12 +134,12 @@ def test_planned_envelope_grasp_of_a_60mm_cylinder_presses_three_fingers_on_two_
 def test_perturbed_placements_are_reproducible_from_the_seed(hand):
     plan = plan_envelope(hand, "cylinder,0.06", EnvelopeSettings(design=2, budget=3), executor=LocalPool(1),
                          progress=False)
-    runs = [perturb_plan(hand, plan, samples=2, random_count=1, seed=seed, executor=LocalPool(workers),
-                         progress=False) for seed, workers in ((7, 1), (7, 2), (8, 1))]
+    runs = [perturb_plan(hand, plan, samples=samples, random_count=1, seed=seed, executor=LocalPool(workers),
+                         progress=False) for seed, workers, samples in ((7, 1, 2), (7, 2, 2), (8, 1, 1))]
     keys = ("group", "delta_p_m", "rotation_vector_rad", "variables", "error", "held", "displacement_m", "epsilon")
     first, again, other = ([{k: o.get(k) for k in keys} for o in run["outcomes"]] for run in runs)
     assert first == again   # same seed, another engine: the same draws and the same grasps
-    assert [o["delta_p_m"] for o in first] != [o["delta_p_m"] for o in other]
+    assert first[0]["delta_p_m"] != other[0]["delta_p_m"]   # another seed, other draws
     error = PoseError()
     for outcome in runs[0]["outcomes"]:
         if outcome["group"] == "perturbed":
