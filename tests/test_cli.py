@@ -402,7 +402,7 @@ MISTAKES = [
     (["sweep-tendon", "--diameter", "0", "--out", "{tmp}/s"], "must be > 0"),
     (["placement", "--diameter", "0.06", "--grid", "0", "--out", "{tmp}/p"], "--grid must be >= 1"),
     (["record", "tour", "--frames", "0", "--out", "{tmp}/t.html"], "--frames must be >= 2"),
-    (["hand", "plan", "--grid", "0x3", "--out", "{tmp}/hp"], "at least 1 x 1"),
+    (["hand", "plan", "--budget", "4", "--design", "4", "--out", "{tmp}/hp"], "must exceed its design"),
     (["simulate", "--diameter", "0.06", "--center", "0.05,0.05", "--time-step", "0"], "must be > 0 s"),
     # out-of-reach and overlapping placements
     (["equilibrium", "--diameter", "0.02", "--center", "0.3,0.1"], "out of reach"),
