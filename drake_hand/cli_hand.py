@@ -327,8 +327,10 @@ def _plan_arguments(parser: argparse.ArgumentParser, perturb: bool = False) -> N
     parser.add_argument("--mass", type=float, default=None,
                         help="the object's mass in kg (default 0.2; a shipped object's own)")
     parser.add_argument("--mu", type=float, default=HAND_MU, help=f"friction coefficient (default {HAND_MU:g})")
-    parser.add_argument("--held-displacement", type=float, default=None,
-                        help="a released object that moves further (m) is dropped (default: its size)")
+    parser.add_argument("--held-displacement", type=float, default=None, metavar="M",
+                        help="the held rule's bound on the released object's displacement (m; default the rule's)")
+    parser.add_argument("--held-rotation", type=float, default=None, metavar="RAD",
+                        help="the held rule's bound on its rotation (rad; default the rule's)")
     parser.add_argument("--design", type=int, default=DEFAULT_DESIGN,
                         help=f"Sobol points of the search's first stage (default {DEFAULT_DESIGN})")
     parser.add_argument("--budget", type=int, default=DEFAULT_BUDGET,
@@ -366,7 +368,8 @@ def hand_plan(args: argparse.Namespace) -> dict:
     text = args.object if args.object is not None else f"cylinder,{args.diameter!r}"
     obj = EnvelopeObject.parse(text, args.mass)
     settings = EnvelopeSettings(tendon_N=args.tendon, mu=args.mu, held_displacement_m=args.held_displacement,
-                                design=args.design, budget=args.budget, seed=args.seed)
+                                held_rotation_rad=args.held_rotation, design=args.design, budget=args.budget,
+                                seed=args.seed)
     error = PoseError.parse(args.pose_error)
     samples, random_count = args.samples or 0, args.random or 0
     hand = load_hand(args.model)

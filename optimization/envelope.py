@@ -25,13 +25,14 @@ quasi-static frictional grasp of the free object (`drake_hand.physics.hand_quasi
 closed with the object held, then released under gravity until at rest or given up) and its
 quality (`drake_hand.studies.hand.grasp_answer`). Its score, maximised:
 
-    S(z) = W_h held + W_e E + W_p P + W_a A + W_eps eps - W_d d / d_held                 (3)
+    S(z) = W_h held + W_e E + W_p P + W_a A + W_eps eps - W_d max(d / d_h, theta / theta_h)   (3)
 
 with E the fingers (not the thumb) whose contact state is stable and presses two or more
 phalanges, P the pressed phalanges over every digit, A = sum over the fingers of
 |pressed links in {2, n-1, n}| - 2 [link 1 pressed], eps the Ferrari-Canny epsilon (L1,
-torques over the object's size), d the object's displacement at rest and d_held the held
-threshold. The weights `WEIGHTS` (1000, 100, 20, 5, 2, 1) make (3) lexicographic in
+torques over the object's size), d and theta the object's displacement and rotation at rest and
+d_h, theta_h the held rule's bounds (`drake_hand.physics.objects.HeldRule`: 10 mm, 10 deg by
+default). The weights `WEIGHTS` (1000, 100, 20, 5, 2, 1) make (3) lexicographic in
 (held, E, P, A) as long as A stays within its range (|A| <= 3 per finger), with eps and the
 settling distance as the continuous tie-breakers that guide the local search. A placement
 that overlaps the palm or the open hand, that no digit reaches or whose grasp never comes to
@@ -287,7 +288,7 @@ def score_of(summary: dict) -> float:
                  + w["epsilon"] * summary["epsilon"] - w["settle"] * summary["settle"])
 
 
-def grasp_summary(hand: Hand, answer: dict, held_displacement_m: float) -> dict:
+def grasp_summary(hand: Hand, answer: dict, rule) -> dict:
     """Per digit its pressed links and phalanges, stable and enveloping flags; the terms of Eq. (3)."""
     digits, enveloping, phalanges, article = {}, 0, 0, 0
     for finger in answer["fingers"]:
@@ -312,7 +313,8 @@ def grasp_summary(hand: Hand, answer: dict, held_displacement_m: float) -> dict:
                "force_closure": bool(answer["force_closure"]),
                "displacement_m": float(answer["object_displacement_m"]),
                "rotation_rad": float(answer["object_rotation_rad"]),
-               "settle": float(answer["object_displacement_m"]) / held_displacement_m,
+               "settle": max(float(answer["object_displacement_m"]) / rule.displacement_m,
+                             float(answer["object_rotation_rad"]) / rule.rotation_rad),
                "palm_contacts": len(answer["palm_contacts"]),
                "links_per_digit": float(np.mean([len(d["links"]) for d in digits.values()])),
                "solve_time_s": float(answer["solve_time_s"])}
@@ -330,7 +332,8 @@ def _grasp_task(hand: Hand, payload: dict) -> dict:
     X_PO = RigidTransform(RotationMatrix(np.asarray(pose["rotation_matrix"], dtype=float)), pose["position_m"])
     out = {"key": payload.get("key"), "variables": payload.get("variables"), "pose": pose,
            "tendon_N": payload["tendon_N"]}
-    parameters = HandQuasistaticParameters(mu=payload["mu"], held_displacement_m=payload["held_displacement_m"])
+    parameters = HandQuasistaticParameters(mu=payload["mu"], held_displacement_m=payload["held_displacement_m"],
+                                           held_rotation_rad=payload["held_rotation_rad"])
     started, cpu = time.perf_counter(), time.process_time()
     try:
         solver = worker_cache(("envelope solver", hand.model, parameters, obj.text, obj.mass_kg),
@@ -344,7 +347,7 @@ def _grasp_task(hand: Hand, payload: dict) -> dict:
     except DrakeHandError as error:   # a grasp that never comes to rest
         return out | {"error": f"failed: {error}", "score": INVALID_SCORE,
                       "wall_time_s": time.perf_counter() - started, "cpu_time_s": time.process_time() - cpu}
-    summary = out | grasp_summary(hand, answer, payload["held_displacement_m"]) | {
+    summary = out | grasp_summary(hand, answer, parameters.held_rule) | {
         "wall_time_s": time.perf_counter() - started, "cpu_time_s": time.process_time() - cpu}
     if payload.get("full"):
         summary["grasp"] = answer
@@ -367,7 +370,8 @@ class EnvelopeSettings:
     Args:
         tendon_N: the fingers' tension T (the thumb's is rho T, Eq. 2).
         mu: hand-object friction.
-        held_displacement_m: a released object that moves further is dropped (None: the object's size).
+        held_displacement_m, held_rotation_rad: the held rule's bounds on the released object's final
+            displacement and rotation (None: the rule's defaults, `drake_hand.physics.objects.HeldRule`).
         design: Sobol points of the first stage (a power of 2 is balanced).
         budget: evaluations of the whole search, design included (>= design + 1).
         seed: the Sobol scrambling's seed.
@@ -376,13 +380,14 @@ class EnvelopeSettings:
     tendon_N: float = DEFAULT_GRASP_TENDON_N
     mu: float = 0.5
     held_displacement_m: float | None = None
+    held_rotation_rad: float | None = None
     design: int = DEFAULT_DESIGN
     budget: int = DEFAULT_BUDGET
     seed: int = 0
 
     def __post_init__(self) -> None:
         check_tendon_N(self.tendon_N)
-        HandQuasistaticParameters(mu=self.mu, held_displacement_m=self.held_displacement_m)
+        self.parameters()
         for name, lowest in (("design", 1), ("budget", 2)):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < lowest:
@@ -393,6 +398,11 @@ class EnvelopeSettings:
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise InputError(f"the seed must be an integer >= 0, got {self.seed!r}")
 
+    def parameters(self) -> HandQuasistaticParameters:
+        """The grasps' parameters (friction and the held rule; the hand's defaults otherwise)."""
+        return HandQuasistaticParameters(mu=self.mu, held_displacement_m=self.held_displacement_m,
+                                         held_rotation_rad=self.held_rotation_rad)
+
 
 @dataclasses.dataclass(frozen=True)
 class EnvelopePlan:
@@ -402,7 +412,7 @@ class EnvelopePlan:
         obj: the object.
         settings: what was solved.
         box: the search box.
-        held_displacement_m: the held threshold used.
+        held_rule: the held rule of the grasps (`HeldRule.as_dict`).
         evaluations: every evaluation in order (the design first), each a summary with its ``score``.
         best: index of the planned one in ``evaluations`` (None: no valid placement).
         planned: the planned grasp's summary with its full answer (``grasp``).
@@ -413,7 +423,7 @@ class EnvelopePlan:
     obj: EnvelopeObject
     settings: EnvelopeSettings
     box: SearchBox
-    held_displacement_m: float
+    held_rule: dict
     evaluations: tuple[dict, ...]
     best: int | None
     planned: dict | None
@@ -426,7 +436,7 @@ class EnvelopePlan:
 
     def as_dict(self) -> dict:
         return {"object": self.obj.as_dict(), "settings": dataclasses.asdict(self.settings),
-                "held_displacement_m": self.held_displacement_m, "box": self.box.as_dict(), "weights": WEIGHTS,
+                "held_rule": self.held_rule, "box": self.box.as_dict(), "weights": WEIGHTS,
                 "evaluations": list(self.evaluations), "best": self.best, "planned": self.planned,
                 "stages": list(self.stages), "wall_time_s": self.wall_time_s,
                 "cpu_time_s": float(sum(e.get("cpu_time_s", 0.0) for e in self.evaluations)),
@@ -435,12 +445,13 @@ class EnvelopePlan:
                 "failed": sum(1 for e in self.evaluations if (e.get("error") or "").startswith("failed"))}
 
 
-def _payload(hand: Hand, obj: EnvelopeObject, z: PoseVariables, settings: EnvelopeSettings, held_m: float,
-             key, *, full: bool = False, X_PO: RigidTransform | None = None) -> dict:
+def _payload(hand: Hand, obj: EnvelopeObject, z: PoseVariables, settings: EnvelopeSettings, key, *,
+             full: bool = False, X_PO: RigidTransform | None = None) -> dict:
     X_PO = placement(obj, z) if X_PO is None else X_PO
     return {"key": key, "object": obj.text, "mass_kg": obj.mass_kg, "variables": z.as_dict(),
             "pose": _pose_dict(X_PO), "tendon_N": tensions(hand, settings.tendon_N, z.thumb_ratio),
-            "mu": settings.mu, "held_displacement_m": held_m, "full": full}
+            "mu": settings.mu, "held_displacement_m": settings.held_displacement_m,
+            "held_rotation_rad": settings.held_rotation_rad, "full": full}
 
 
 def plan_envelope(hand: Hand, obj: EnvelopeObject | str, settings: EnvelopeSettings | None = None, *,
@@ -449,7 +460,7 @@ def plan_envelope(hand: Hand, obj: EnvelopeObject | str, settings: EnvelopeSetti
     started = time.perf_counter()
     obj = EnvelopeObject.parse(obj) if isinstance(obj, str) else obj
     settings = settings or EnvelopeSettings()
-    held_m = settings.held_displacement_m if settings.held_displacement_m is not None else obj.size_m
+    rule = settings.parameters().held_rule
     box = SearchBox.around(hand, obj)
     free = np.flatnonzero(box.free)
     executor = executor or LocalPool(1)
@@ -465,7 +476,7 @@ def plan_envelope(hand: Hand, obj: EnvelopeObject | str, settings: EnvelopeSetti
             if key not in seen and key not in fresh:
                 fresh[key] = unit
         chosen = list(fresh.items())[:max(0, settings.budget - len(evaluations))]
-        payloads = [_payload(hand, obj, box.variables(unit), settings, held_m, len(evaluations) + i)
+        payloads = [_payload(hand, obj, box.variables(unit), settings, len(evaluations) + i)
                     for i, (_, unit) in enumerate(chosen)]
         results = run_all(executor, _grasp_task, hand, payloads, description=f"envelope plan {obj.label}: {stage}",
                           unit="grasp", progress=progress)
@@ -508,12 +519,12 @@ def plan_envelope(hand: Hand, obj: EnvelopeObject | str, settings: EnvelopeSetti
         else:
             step *= 0.5
     if evaluations[best]["score"] <= INVALID_SCORE:
-        return EnvelopePlan(obj, settings, box, held_m, tuple(evaluations), None, None, tuple(stages),
+        return EnvelopePlan(obj, settings, box, rule.as_dict(), tuple(evaluations), None, None, tuple(stages),
                             time.perf_counter() - started)
     z = PoseVariables(**evaluations[best]["variables"])
-    (planned,) = run_all(executor, _grasp_task, hand, [_payload(hand, obj, z, settings, held_m, "planned", full=True)],
+    (planned,) = run_all(executor, _grasp_task, hand, [_payload(hand, obj, z, settings, "planned", full=True)],
                          progress=False)
-    return EnvelopePlan(obj, settings, box, held_m, tuple(evaluations), best, planned, tuple(stages),
+    return EnvelopePlan(obj, settings, box, rule.as_dict(), tuple(evaluations), best, planned, tuple(stages),
                         time.perf_counter() - started)
 
 
@@ -592,13 +603,13 @@ def perturb_plan(hand: Hand, plan: EnvelopePlan, *, error: PoseError | None = No
     for index in range(samples):
         delta_p, rotation_vector = error.sample(rng)
         X, lift = perturbed_pose(obj, X_planned, delta_p, rotation_vector)
-        payloads.append(_payload(hand, obj, z, settings, plan.held_displacement_m, f"perturbed {index}", X_PO=X))
+        payloads.append(_payload(hand, obj, z, settings, f"perturbed {index}", X_PO=X))
         draws.append({"group": "perturbed", "delta_p_m": delta_p.tolist(),
                       "rotation_vector_rad": rotation_vector.tolist(), "lift_m": lift})
     for index in range(random_count):
         unit = rng.uniform(size=len(VARIABLES)) * plan.box.free
         random_z = dataclasses.replace(plan.box.variables(unit), thumb_ratio=z.thumb_ratio)
-        payloads.append(_payload(hand, obj, random_z, settings, plan.held_displacement_m, f"random {index}"))
+        payloads.append(_payload(hand, obj, random_z, settings, f"random {index}"))
         draws.append({"group": "random", "variables": random_z.as_dict()})
     started = time.perf_counter()
     results = run_all(executor or LocalPool(1), _grasp_task, hand, payloads,
@@ -606,7 +617,7 @@ def perturb_plan(hand: Hand, plan: EnvelopePlan, *, error: PoseError | None = No
     outcomes = [draw | result for draw, result in zip(draws, results)]
     planned = {"group": "planned"} | {k: v for k, v in plan.planned.items() if k != "grasp"}
     return {"object": obj.as_dict(), "error": error.as_dict(), "samples": samples, "random_count": random_count,
-            "seed": seed, "tendon_N": plan.planned["tendon_N"], "held_displacement_m": plan.held_displacement_m,
+            "seed": seed, "tendon_N": plan.planned["tendon_N"], "held_rule": plan.held_rule,
             "planned": planned, "outcomes": outcomes, "wall_time_s": time.perf_counter() - started,
             "cpu_time_s": float(sum(o.get("cpu_time_s", 0.0) for o in outcomes)),
             "summary": {"planned": summarize([planned], hand),
