@@ -20,9 +20,9 @@ import numpy as np  # noqa: E402
 from matplotlib.patches import Polygon, Rectangle  # noqa: E402
 from scipy.spatial import ConvexHull  # noqa: E402
 
-from drake_hand.output import save_figure_atomic  # noqa: E402
 from drake_hand.physics import shapes  # noqa: E402
 from drake_hand.physics.hand_model import Hand, digit_polylines, load_hand_plant, set_digit_positions  # noqa: E402
+from drake_hand.viz import plots  # noqa: E402
 from drake_hand.viz.palette import FIGURE_DPI, FULL_WIDTH_in  # noqa: E402
 
 DIGIT_COLORS = {"index": "C0", "middle": "C1", "ring": "C2", "little": "C4", "thumb": "C3", "palm": "0.3"}
@@ -85,26 +85,27 @@ def hand_polylines(hand: Hand, grasp: dict) -> dict[str, np.ndarray]:
 
 def draw_grasp(side, top, hand: Hand, grasp: dict, *, title: str = "") -> None:
     """The grasp on two axes: side view (x-z, along the palm's y) and top view (x-y, onto the palm), the object
-    at rest, the digits, and per contact the force the hand applies on the object (its link in the label)."""
+    at rest, the digits (their touching links in the legend), and per contact the force the hand applies on
+    the object."""
     (x0, x1), (y0, y1), (z0, z1) = hand.palm_box_m
     side.add_patch(Rectangle((x0, z0), x1 - x0, z1 - z0, color="0.85", zorder=0))
     top.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, color="0.9", zorder=0))
     points = object_points_m(grasp["object"])
     _outline(side, points[:, [0, 2]])
     _outline(top, points[:, [0, 1]])
+    forces = contact_forces(grasp)
     for name, polyline in hand_polylines(hand, grasp).items():
         color = DIGIT_COLORS.get(name, "C5")
-        side.plot(polyline[:, 0], polyline[:, 2], "-o", color=color, ms=2.5, lw=2, label=name, zorder=2)
+        links = "+".join(str(link) for digit, link, *_ in forces if digit == name) or "-"
+        side.plot(polyline[:, 0], polyline[:, 2], "-o", color=color, ms=2.5, lw=2, label=f"{name} (links {links})",
+                  zorder=2)
         top.plot(polyline[:, 0], polyline[:, 1], "-o", color=color, ms=2.5, lw=2, zorder=2)
-    forces = contact_forces(grasp)
     scale = ARROW_m / max([float(np.linalg.norm(f)) for *_, f in forces] + [1e-9])
-    for digit, link, p, force in forces:
+    for digit, _, p, force in forces:
         color = DIGIT_COLORS.get(digit, "C5")
         for axis, (i, j) in ((side, (0, 2)), (top, (0, 1))):
             axis.annotate("", xy=(p[i] + scale * force[i], p[j] + scale * force[j]), xytext=(p[i], p[j]),
                           arrowprops={"arrowstyle": "->", "color": color, "lw": 1.4}, zorder=3)
-        if digit != "palm":
-            side.text(p[0], p[2], str(link), fontsize=6, color=color, ha="right", va="bottom", zorder=4)
     for axis, labels in ((side, ("x (toward the fingers) [m]", "z (out of the palm) [m]")),
                          (top, ("x [m]", "y (toward the little finger) [m]"))):
         axis.set_aspect("equal")
@@ -129,7 +130,7 @@ def plot_envelope_grasp(hand: Hand, plan: dict, path) -> Path:
     figure, (side, top) = plt.subplots(1, 2, figsize=(FULL_WIDTH_in, 4.2))
     draw_grasp(side, top, hand, plan["planned"]["grasp"], title=_grasp_title(plan))
     figure.tight_layout()
-    return save_figure_atomic(figure, path, dpi=FIGURE_DPI)
+    return plots.save_figure_atomic(figure, path, dpi=FIGURE_DPI)   # the project's one saving path
 
 
 def draw_placement_error(axis, perturbation: dict) -> None:
@@ -184,4 +185,4 @@ def plot_envelope_plan(hand: Hand, plan: dict, perturbation: dict | None, path) 
     else:
         draw_search(axes[2], plan)
     figure.tight_layout()
-    return save_figure_atomic(figure, path, dpi=FIGURE_DPI)
+    return plots.save_figure_atomic(figure, path, dpi=FIGURE_DPI)   # the project's one saving path
