@@ -247,9 +247,10 @@ def _envelope_paragraphs(report: Report, facts: Facts, data: dict, figures: dict
         "normal) and the thumb's tension as a multiple of the fingers' {tendon} N: a Sobol design of {design} "
         "placements, then a compass search, {budget} grasps in all per object, each a free object placed, grasped "
         "and released; its score ranks held first, then the fingers in a stable contact state pressing on two or "
-        "more phalanges, then the pressed phalanges, the article's advice (no link 1; links 2, 6, 7), and ε "
-        "(docs/hand_planning.md).", tendon=q(at("settings", "tendon_N"), "g"),
-        design=q(at("settings", "plan_design"), "d"), budget=q(at("settings", "plan_budget"), "d"))
+        "more phalanges, then the pressed phalanges, the article's advice (no contact on the first link; the "
+        "second, the last but one and the last preferred), and ε (docs/hand_planning.md).",
+        tendon=q(at("settings", "tendon_N"), "g"), design=q(at("settings", "plan_design"), "d"),
+        budget=q(at("settings", "plan_budget"), "d"))
     for text, contacts in envelope["first_contacts"].items():
         if not contacts.get("default"):
             continue
@@ -265,7 +266,8 @@ def _envelope_paragraphs(report: Report, facts: Facts, data: dict, figures: dict
                 named.append(f"{digit} link {{{key}}} at {{{key}_T}} N")
             if named:
                 pieces.append(f"at the {where} placement " + ", ".join(named))
-        report.paragraph(f"The {text} on that free closing (the first link of each finger to meet it, and the "
+        parts["object"] = q(at("envelope", "plans", text, "object", "text"), "")
+        report.paragraph("The {object} on that free closing (the first link of each finger to meet it, and the "
                          "tension then): " + "; ".join(pieces) + ".", **parts)
     rows = []
     for text, plan in envelope["plans"].items():
@@ -314,7 +316,8 @@ def _envelope_paragraphs(report: Report, facts: Facts, data: dict, figures: dict
         if "placement_error" in figures:
             report.figure(figures["placement_error"], "The planned grasp, and the perturbed and random placements: "
                                                       "contacts per digit against ε (filled: held)")
-    recordings = {k: v for k, v in data["envelope_recordings"].items() if v}
+    recordings = [text for text, name in data["envelope_recordings"].items() if name]
     if recordings:
+        parts = {f"file{i}": q(at("envelope_recordings", text), "") for i, text in enumerate(recordings)}
         report.paragraph("Recordings of the planned envelope grasps (open, then at rest): " + ", ".join(
-            f"[{name}]({name})" for name in recordings.values()) + ".")
+            f"[{{file{i}}}]({{file{i}}})" for i in range(len(recordings))) + ".", **parts)
