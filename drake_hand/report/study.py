@@ -360,10 +360,10 @@ def _files_section(report: Report, timings: dict) -> None:
         ["`recordings.json`, `recording_tour.html`, `recording_closing.html`", "standalone Meshcat animations"],
         ["`friction.json`, `friction.png`", "the friction study: every placement under every friction model, "
                                              "and its summary"],
-        ["`hand.json`, `hand_grasp_*.png`, `hand_plan.png`, `hand_grasp.html`", "the whole hand: its grasps "
-                                                                             "(quasi-static and SAP), quality, push "
-                                                                             "test, plan and random placements, and "
-                                                                             "the recording"],
+        ["`hand.json`, `hand_grasp_*.png`, `hand_envelope_*.png`, `hand_placement_error.png`, `hand_grasp.html`, "
+         "`hand_envelope_*.html`", "the whole hand: its grasps (quasi-static and SAP), quality, push test, the "
+                                   "envelope plans per object, placement error against random placements, and the "
+                                   "recordings"],
         ["`summary.json`", "paths, timings, the reduction check and every ranking"],
         ["`timings.json`", "the wall time of every part, their total and the machine's cores"],
     ])

@@ -19,8 +19,8 @@ Figures:
 * `plot_plan`, `plot_design`, `plot_fit`: planning, design and identification;
 * `plot_sensor_pins`, `plot_grasp_histories`, `plot_random_vs_planned`: the article's
   experiments (Fig. 5, 7, 8; `drake_hand.studies.experiments`);
-* `plot_hand_grasp`, `plot_hand_plan`: the hand on its object (any shape: its outlines) with the
-  contact forces, its placement grid and random against planned placements.
+* `plot_hand_grasp`: the hand on its object (any shape: its outlines) with the contact forces (the
+  envelope plans' figures: `drake_hand.viz.hand_figures`).
 
 Objects are drawn as `drake_hand.viz.outlines` gives them: the finger's figures draw an object's
 section by the finger's plane (a cylinder's or a sphere's circle, a box's polygon, a mesh's convex
@@ -566,56 +566,5 @@ def plot_hand_grasp(polylines: dict, cylinder, contacts, palm_box_m, path, title
     largest = max([float(np.linalg.norm(f)) for f in forces], default=0.0)
     figure.suptitle((title + "; " if title else "") + f"arrows: contact forces on the object (largest {largest:.2f} N "
                     "= 30 mm)", fontsize=9)
-    figure.tight_layout()
-    return save_figure_atomic(figure, path, dpi=FIGURE_DPI)
-
-
-@_styled
-def plot_hand_plan(plan, comparison: dict, path) -> Path:
-    """The hand's placement grid (`drake_hand.studies.hand.HandPlan.as_dict`) and random against planned placements
-    (`random_vs_planned`)."""
-    figure, (grid, spread) = plt.subplots(1, 2, figsize=(FULL_WIDTH_in, 4))
-    offsets, gaps = np.array(plan["offsets_m"]), np.array(plan["gaps_m"])
-    values = np.full((len(gaps), len(offsets)), np.nan)
-    for cell in plan["cells"]:
-        i, j = plan["gaps_m"].index(cell["gap_m"]), plan["offsets_m"].index(cell["offset_m"])
-        if cell["error"] is None:
-            values[i, j] = cell["stable_multi"]
-            grid.text(1e3 * cell["offset_m"], 1e3 * cell["gap_m"], "held" if cell["held"] else "drop",
-                      ha="center", va="center", fontsize=7, color="w" if cell["held"] else "0.75")
-        else:  # x: overlaps the open hand; f: the grasp failed (never came to rest)
-            grid.text(1e3 * cell["offset_m"], 1e3 * cell["gap_m"], "x" if cell["error"].startswith("invalid") else "f",
-                      ha="center", va="center", fontsize=9, color="0.5")
-    step_x = 1e3 * (offsets[1] - offsets[0]) if len(offsets) > 1 else 1.0
-    step_y = 1e3 * (gaps[1] - gaps[0]) if len(gaps) > 1 else 1.0
-    image = grid.imshow(values, extent=(1e3 * offsets[0] - step_x / 2, 1e3 * offsets[-1] + step_x / 2,
-                                        1e3 * gaps[0] - step_y / 2, 1e3 * gaps[-1] + step_y / 2),
-                        aspect="auto", cmap="viridis", vmin=0,
-                        vmax=max([len(c["links"]) for c in plan["cells"] if c["error"] is None], default=1))
-    figure.colorbar(image, ax=grid, label="digits with a stable multi-contact set")
-    if plan["best"] is not None:
-        best = plan["cells"][plan["best"]]
-        # A frame around the planned cell, not a marker on it: its held/drop label stays readable.
-        grid.add_patch(Rectangle((1e3 * best["offset_m"] - 0.45 * step_x, 1e3 * best["gap_m"] - 0.45 * step_y),
-                                 0.9 * step_x, 0.9 * step_y, fill=False, edgecolor="C3", lw=2.5, label="planned"))
-        grid.legend(loc="upper right", fontsize=7)
-    grid.set_xlabel("cylinder's distal side beyond the palm's edge [mm]")
-    grid.set_ylabel("gap above the palm [mm]")
-    grid.set_title(f"placements of D = {1e3 * plan['diameter_m']:g} mm (x: overlaps the open hand, f: failed)")
-    outcomes = [o for o in comparison["random"] if o["error"] is None]
-    per_digit = [float(np.mean([len(links) for links in o["links"].values()])) for o in outcomes]
-    spread.scatter(per_digit, [o["epsilon"] for o in outcomes], c=["C2" if o["held"] else "C7" for o in outcomes],
-                   s=22, label="random (green: held, grey: dropped)")
-    planned = comparison["planned"]
-    if planned is not None and planned["error"] is None:
-        spread.plot(np.mean([len(links) for links in planned["links"].values()]), planned["epsilon"], "*", ms=16,
-                    color="C3", mec="k", label=f"planned ({'held' if planned['held'] else 'dropped'})")
-    spread.set_xlabel("contacts per digit (mean over the digits)")
-    spread.set_ylabel("Ferrari-Canny epsilon (L1, torques / R)")
-    summary = comparison["summary"]
-    spread.set_title(f"free object released: random {summary['random_held']} held / {summary['random_dropped']} "
-                     "dropped")
-    spread.legend(fontsize=7)
-    spread.grid()
     figure.tight_layout()
     return save_figure_atomic(figure, path, dpi=FIGURE_DPI)
