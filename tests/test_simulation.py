@@ -126,7 +126,7 @@ def test_mu_overrides_the_sdf_friction(finger, tmp_path):
     from_sdf = simulate([cylinder], 5.0, **options)
     frictionless = simulate([cylinder], 5.0, mu=0.0, **options)
     largest = max(c.normal_force_N for c in frictionless.contacts)
-    # Friction from the SDF holds a tangential force of the order of the normal one (issue 10's
+    # Friction from the SDF holds a tangential force of the order of the normal one (an independent
     # MuJoCo run: |f_t| ~ 0.6 f_n here); the override removes it (1e-3: solver noise).
     assert max(abs(c.tangential_force_N) for c in from_sdf.contacts) > 0.1 * largest
     assert max(abs(c.tangential_force_N) for c in frictionless.contacts) < 1e-3 * largest

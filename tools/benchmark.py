@@ -1,24 +1,27 @@
-"""Benchmark of drake-hand: closed-form throughput against a per-configuration loop, Drake solve time.
+"""Benchmark of drake-hand: every speed figure of the project, measured in one run.
 
-Everything is measured in one run on one core (BLAS threads pinned to 1), so
-the printed ratios compare like with like. Aims (issue 2): >= 1e6
-configurations/s and >= 50x the loop; one Drake statics solve <= 2 ms.
-Issue 3 adds the median equilibrium solve (closing from the open finger, T = 5 N)
-and the simulation's wall time per simulated second; issue 4 the time of the 32
-regions (8 sets x 2 tensions x 2 reductions) of one 201 x 201 plane (aim: about
-a second) and of both default planes; issue 10 the median time of one quasi-static
-frictional closing to 5 N (mu = 0.5, the 84 mm cylinder reaching {3, 7}; aim <= 20 ms
-on one core), wall and CPU time (the CPU time is what the closing costs when other
-processes share the core), and of a small placement map with friction. Issue 17: the
-converged closing against a fixed ramp of 40 increments and the closing by 40 programs,
-with their errors against it; the hand's quasi-static grasp. ``--closing`` measures only
-these (seconds). Issue 13: the
-same placement map (D = 60 mm, fixed friction) serially, on the local pool of 2 processes,
-and on a Dask LocalCluster of 1 and of 2 workers (clusters started and warmed before the
-clock starts): the speed-up with 2 workers, and the per-task overhead of each engine from
-tasks that do nothing (the pool's includes starting its processes). These use both cores.
-Issue 12: the wall time of one hand grasp (60 mm cylinder, fixed and free), quasi-static and
-simulated in SAP to rest, each with its set-up (aim: under 5 s each on one core).
+Everything single-process is measured on one core (BLAS threads pinned to 1), so the printed
+ratios compare like with like. The default run measures:
+
+* the closed form's throughput against a per-configuration loop (aim: >= 1e6 configurations/s
+  and >= 50x the loop) and one Drake statics solve (aim: <= 2 ms);
+* the median equilibrium solve (closing from the open finger, T = 5 N) and the simulation's wall
+  time per simulated second;
+* the 32 regions (8 sets x 2 tensions x 2 reductions) of one 201 x 201 plane (aim: about a
+  second) and of both default planes;
+* one quasi-static frictional closing to 5 N (mu = 0.5, the 84 mm cylinder reaching {3, 7}),
+  wall and CPU time (the CPU time is what the closing costs when other processes share the
+  core), and a small placement map with friction;
+* the converged closing against a fixed ramp of 40 increments and the closing by 40 programs,
+  with their errors against it, and the hand's quasi-static grasp (``--closing`` measures only
+  these, in seconds);
+* the same placement map (D = 60 mm, fixed friction) serially, on the local pool of 2 processes
+  and on a Dask LocalCluster of 1 and of 2 workers (clusters started and warmed before the clock
+  starts): the speed-up with 2 workers, and the per-task overhead of each engine from tasks that
+  do nothing (the pool's includes starting its processes); these use both cores;
+* one hand grasp (60 mm cylinder, fixed and free), quasi-static and simulated in SAP to rest,
+  each with its set-up (aim: under 5 s each on one core).
+
 ``--fem`` measures instead (only) the FEM runs at their default resolution: the wall time of one
 ``fem segment`` bending (the proximal segment, a tip force in 6 levels, 4 elements through the
 thickness) and of one ``fem closing`` (60 mm cylinder, T = 5 N, 2 elements), with their
@@ -55,7 +58,7 @@ from drake_hand.studies.friction import SWEEP_STEPS  # noqa: E402
 from drake_hand.studies.placement import box_grid, placement_map  # noqa: E402
 from drake_hand.studies.regions import all_regions  # noqa: E402
 
-# Cylinders of issue 3's agreement tests: 1, 2 and 3 contacts.
+# Cylinders of the solvers' agreement tests: 1, 2 and 3 contacts.
 PLACEMENTS = [Cylinder(0.04, (0.02, 0.032)), Cylinder(0.084, (0.02, 0.05)), Cylinder(0.06, (0.03, 0.0345))]
 
 ALL_LINKS = tuple(range(1, 8))
@@ -161,7 +164,7 @@ def _nothing(finger, payload):
 
 
 def executor_timings(finger, side: int, empty_tasks: int, repeats: int) -> dict:
-    """Issue 13: one side x side placement map on every engine, and the engines' per-task overhead.
+    """One side x side placement map on every engine, and the engines' per-task overhead.
 
     The machine is shared, so each figure is the best of ``repeats`` runs, the engines taking
     turns (a burst of other work then slows one run of each, not every run of one engine)."""
@@ -216,7 +219,7 @@ def executor_timings(finger, side: int, empty_tasks: int, repeats: int) -> dict:
 
 
 def hand_timings(repeats: int) -> dict:
-    """Issue 12: one hand grasp of the default 60 mm cylinder at the default tension, fixed and free,
+    """One hand grasp of the default 60 mm cylinder at the default tension, fixed and free,
     quasi-static (building the solver included) and simulated in SAP to rest (building the diagram
     included; the free object closed on, released and held, "held" as in the study); the median of
     ``repeats`` (aim: under 5 s each on one core)."""
@@ -304,7 +307,7 @@ def run(batch: int, loop_count: int, drake_count: int, repeats: int, dynamics: i
         statics.solve(q_i, (2, 6, 7), tendon, mu=0.1, eta=1e-3, friction="cone")
         cone_times.append(time.perf_counter() - start)
 
-    # Issue 4: 8 sets x 2 tensions x 2 reductions on a 201 x 201 plane, and both planes.
+    # 8 sets x 2 tensions x 2 reductions on a 201 x 201 plane, and both planes.
     one_plane = 1.0 / best_rate(lambda: all_regions(finger, planes=("pip-dip",)), 1, repeats)
     both_planes = 1.0 / best_rate(lambda: all_regions(finger), 1, max(1, repeats // 2))
 

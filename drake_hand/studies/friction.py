@@ -65,7 +65,7 @@ from drake_hand.physics.objects import Cylinder
 from drake_hand.studies.executor import Executor, LocalPool, run_all, worker_cache
 from drake_hand.studies.placement import PLACEMENT_HEIGHT_m, PLACEMENT_X_m, PlacementGrid
 
-# The study's friction coefficients (issue 10): frictionless, and two of the range of rubber pads.
+# The study's friction coefficients: frictionless, and two of the range of rubber pads.
 MUS = (0.0, 0.3, 0.8)
 # Rolling resistance: the article gives no value (it neglects mu and eta), so none (m).
 ETA_m = 0.0
