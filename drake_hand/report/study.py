@@ -45,6 +45,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import os
 import time
 from pathlib import Path
@@ -279,16 +280,25 @@ def _findings(report: Report, facts: Facts) -> None:
         hand = "hand.json"
         report.finding(
             "The whole hand, released with a free {d} mm cylinder: {touching} digits touch it, {stable} in a stable "
-            "contact state; the cylinder is {held} (moved {moved} mm), the grasp {closure} force closure "
-            "(ε = {eps}), and the SAP simulation {held_sim} it.", section_title(report, "11"),
+            "contact state; the quasi-static grasp {held} it (it moved {moved} mm and turned {turned}°; held means "
+            "≤ {bound_mm} mm and ≤ {bound_deg}°), the grasp {closure} force closure (ε = {eps}), and the SAP "
+            "simulation {held_sim} it (moved {sim_moved} mm, turned {sim_turned}°).", section_title(report, "11"),
             d=facts.quote(op("mul", ref(hand, "settings", "diameter_m"), const(1e3)), "g"),
             touching=facts.quote(ref(hand, "free", "touching"), "d"),
             stable=facts.quote(ref(hand, "free", "stable_count"), "d"),
-            held=facts.verdict(ref(hand, "free", "held"), "==", const(True), "held", "dropped"),
+            held=facts.verdict(ref(hand, "free", "held"), "==", const(True), "holds", "does not hold"),
             moved=facts.quote(op("mul", ref(hand, "free", "object_displacement_m"), const(1e3)), ".1f"),
+            turned=facts.quote(op("mul", ref(hand, "free", "object_rotation_rad"), const(180 / math.pi)), ".1f"),
+            bound_mm=facts.quote(op("mul", ref(hand, "free_simulation", "held_displacement_m"), const(1e3)), "g"),
+            bound_deg=facts.quote(op("mul", ref(hand, "free_simulation", "held_rotation_rad"), const(180 / math.pi)),
+                                  ".3g"),
             closure=facts.verdict(ref(hand, "free", "force_closure"), "==", const(True), "is in", "is not in"),
             eps=facts.quote(ref(hand, "free", "epsilon"), ".3g"),
-            held_sim=facts.verdict(ref(hand, "free_simulation", "held"), "==", const(True), "holds", "drops"))
+            held_sim=facts.verdict(ref(hand, "free_simulation", "held"), "==", const(True), "holds", "does not hold"),
+            sim_moved=facts.quote(op("mul", ref(hand, "free_simulation", "object_displacement_norm_m"), const(1e3)),
+                                  ".1f"),
+            sim_turned=facts.quote(op("mul", ref(hand, "free_simulation", "object_rotation_rad"),
+                                      const(180 / math.pi)), ".1f"))
     report.finding("This run took {minutes} min on {cores} cores; the table of timings gives each part.",
                    section_title(report, "Files and timings"),
                    minutes=facts.quote(op("div", ref(TIMINGS_FILE, "total_s"), const(60.0)), ".1f"),
