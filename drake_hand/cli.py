@@ -39,15 +39,15 @@ from drake_hand.cli_fem import FEM_COMMANDS
 from drake_hand.cli_hand import HAND_COMMANDS
 from drake_hand.errors import DrakeHandError, InputError
 from drake_hand.output import contact_label, human_parameter, write_csv_atomic
-from drake_hand.physics import shapes
-from drake_hand.physics.closed_form import REDUCTIONS, contact_forces, sort_contacts
-from drake_hand.physics.contact import joint_contacts
-from drake_hand.physics.equilibrium import FRICTION_MODES, solve_equilibrium
-from drake_hand.physics.model import Finger, load_finger, load_plant
-from drake_hand.physics.objects import Cylinder, validate_cylinders
-from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSolver, check_rest_state
-from drake_hand.physics.simulation import SimulationSettings, simulate
-from drake_hand.physics.statics import DrakeStatics
+from drake_hand.physics.geometry import shapes
+from drake_hand.physics.geometry.contact import joint_contacts
+from drake_hand.physics.geometry.objects import Cylinder, validate_cylinders
+from drake_hand.physics.model.finger import Finger, load_finger, load_plant
+from drake_hand.physics.quasistatic.finger import QuasistaticParameters, QuasistaticSolver, check_rest_state
+from drake_hand.physics.simulation.sap import SimulationSettings, simulate
+from drake_hand.physics.statics.closed_form import REDUCTIONS, contact_forces, sort_contacts
+from drake_hand.physics.statics.drake_statics import DrakeStatics
+from drake_hand.physics.statics.equilibrium import FRICTION_MODES, solve_equilibrium
 from drake_hand.studies.crosscheck import cross_check
 from drake_hand.studies.progress import timed_part
 from drake_hand.studies.sweep import summary_rows, summary_table, tendon_sweep, write_sweep
@@ -418,7 +418,7 @@ def equilibrium(args: argparse.Namespace) -> dict:
 
 
 def _coulomb_closing(args: argparse.Namespace) -> dict:
-    """--friction cone: the quasi-static closing with Coulomb friction (drake_hand.physics.quasistatic)."""
+    """--friction cone: the quasi-static closing with Coulomb friction (drake_hand.physics.quasistatic.finger)."""
     if args.tendon_steps is not None and args.tendon_steps < 1:
         raise InputError(f"--tendon-steps must be >= 1, got {args.tendon_steps}")
     # Given steps: that ramp once (unless --tolerance asks for refinement); default: refined until converged.

@@ -13,7 +13,7 @@ from pathlib import Path
 
 from drake_hand.errors import InputError
 from drake_hand.output import write_json_atomic
-from drake_hand.physics.model import DEFAULT_MODEL, Finger
+from drake_hand.physics.model.finger import DEFAULT_MODEL, Finger
 from drake_hand.studies.executor import Executor, open_executor
 
 

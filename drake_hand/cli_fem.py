@@ -11,7 +11,7 @@ import argparse
 
 from drake_hand.cli_base import Command, _floats, _write_folder
 from drake_hand.errors import InputError
-from drake_hand.physics.model import DEFAULT_MODEL
+from drake_hand.physics.model.finger import DEFAULT_MODEL
 
 
 def _resolutions(text: str) -> list[int]:
@@ -122,7 +122,7 @@ def fem_closing(args: argparse.Namespace) -> dict:
     finger's equilibrium at the same placement."""
     from drake_hand.fem.mesh import box_divisions
     from drake_hand.fem.study import closing_study, model_chain
-    from drake_hand.physics.objects import Cylinder
+    from drake_hand.physics.geometry.objects import Cylinder
     from drake_hand.viz.fem_plots import plot_closing
 
     if len(args.center) != 2:

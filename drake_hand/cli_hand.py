@@ -15,8 +15,9 @@ from pydrake.math import RigidTransform
 
 from drake_hand.cli_base import Command, _add_engine, _executor, _floats, _write_folder, describe_finger
 from drake_hand.errors import InputError
-from drake_hand.physics import shapes
-from drake_hand.physics.hand_model import (
+from drake_hand.physics.geometry import shapes
+from drake_hand.physics.geometry.objects import GraspCylinder, held_limit_m, held_rule
+from drake_hand.physics.model.hand import (
     HAND_MODEL,
     Hand,
     digit_polylines,
@@ -24,7 +25,6 @@ from drake_hand.physics.hand_model import (
     load_hand_plant,
     set_digit_positions,
 )
-from drake_hand.physics.objects import GraspCylinder, held_limit_m, held_rule
 
 
 def _hand_model_arguments(parser: argparse.ArgumentParser) -> None:
@@ -37,7 +37,7 @@ def _hand_model_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _hand_model(args: argparse.Namespace) -> str:
     """``--model``, or the hand generated from ``--hand`` and/or ``--finger`` (set into ``args.model``)."""
-    from drake_hand.physics.hand_spec import built_hand_model, load_hand_spec, with_finger_model
+    from drake_hand.physics.model.hand_spec import built_hand_model, load_hand_spec, with_finger_model
 
     if getattr(args, "hand", None) is None and getattr(args, "finger", None) is None:
         return args.model
@@ -55,8 +55,8 @@ def hand_describe(args: argparse.Namespace) -> dict:
     the thumb's placement and rest angles, the largest object it holds, and its mass."""
     from pydrake.math import RollPitchYaw
 
-    from drake_hand.physics.hand_model import digit_base_poses
-    from drake_hand.physics.hand_quasistatic import hand_span_m
+    from drake_hand.physics.model.hand import digit_base_poses
+    from drake_hand.physics.quasistatic.hand import hand_span_m
 
     model = _hand_model(args)
     plant, hand = load_hand_plant(model)
@@ -141,8 +141,8 @@ def _vector3(text: str) -> list[float]:
 def _cylinder(args: argparse.Namespace, hand: Hand):
     """The cylinder of ``--diameter``, ``--center``, ``--axis``, ``--length``, ``--mass``; the
     default centre is `default_cylinder`'s (in front of the palm, the fingers and thumb wrap it)."""
-    from drake_hand.physics.contact_solver import grasp_size_m
-    from drake_hand.physics.hand_quasistatic import check_object_size, default_cylinder
+    from drake_hand.physics.quasistatic.hand import check_object_size, default_cylinder
+    from drake_hand.physics.quasistatic.solver import grasp_size_m
 
     if getattr(args, "object", None) is not None:
         # Another shape: its z along --axis, by default where a cylinder of its size would sit.
@@ -160,7 +160,7 @@ def _cylinder(args: argparse.Namespace, hand: Hand):
 
 
 def _grasp_arguments(parser: argparse.ArgumentParser, checks: bool = True) -> None:
-    from drake_hand.physics.hand_quasistatic import DEFAULT_GRASP_TENDON_N
+    from drake_hand.physics.quasistatic.hand import DEFAULT_GRASP_TENDON_N
     from drake_hand.studies.hand import HAND_MU
 
     _hand_model_arguments(parser)
@@ -201,7 +201,7 @@ def hand_grasp(args: argparse.Namespace) -> dict:
     stable; for a free object its displacement and whether it is held; force closure, the
     Ferrari-Canny epsilon (torques over the cylinder's radius) and the grasp stiffness (6 x 6).
     """
-    from drake_hand.physics.hand_quasistatic import HandGraspSolver, HandQuasistaticParameters
+    from drake_hand.physics.quasistatic.hand import HandGraspSolver, HandQuasistaticParameters
     from drake_hand.studies.hand import grasp_answer
 
     hand = load_hand(_hand_model(args))
@@ -218,7 +218,7 @@ def hand_grasp(args: argparse.Namespace) -> dict:
     result = HandGraspSolver(cylinder, parameters, model=args.model, free=args.free).grasp(args.tendon)
     payload = {"model": args.model, **grasp_answer(result)}
     if args.simulate or args.resist:
-        from drake_hand.physics.hand_simulation import resisted_force, simulate_hand_grasp
+        from drake_hand.physics.simulation.hand import resisted_force, simulate_hand_grasp
 
         if args.resist:
             resisted = resisted_force(cylinder, args.tendon, model=args.model, mu=args.mu,
@@ -313,7 +313,7 @@ def _show_fingers(title: str, fingers: list, palm: list) -> None:
 
 def _plan_arguments(parser: argparse.ArgumentParser, perturb: bool = False) -> None:
     from drake_hand.optimization.envelope import DEFAULT_BUDGET, DEFAULT_DESIGN
-    from drake_hand.physics.hand_quasistatic import DEFAULT_GRASP_TENDON_N
+    from drake_hand.physics.quasistatic.hand import DEFAULT_GRASP_TENDON_N
     from drake_hand.studies.hand import HAND_MU
 
     parser.add_argument("--object", default=None, metavar="KIND,SIZES|NAME",
@@ -428,7 +428,7 @@ def _record_arguments(parser: argparse.ArgumentParser) -> None:
 
 def hand_record(args: argparse.Namespace) -> dict:
     """A Meshcat recording (standalone HTML) of the simulated grasp, with contact-force arrows."""
-    from drake_hand.physics.hand_simulation import simulate_hand_grasp
+    from drake_hand.physics.simulation.hand import simulate_hand_grasp
     from drake_hand.viz.hand_recording import HandFrame, contact_arrows, record_hand
     from drake_hand.viz.recording import write_recording
 

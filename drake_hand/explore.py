@@ -11,7 +11,7 @@ the contact forces as arrows (20 mm per N, red pressing), with sliders for
 * a target contact set: 0 none, 1..8 the article's three-contact sets {a, b, 7} (`TARGET_SETS`);
   the object turns green when the closing presses exactly that set, and the log says so.
 
-On each change (`Explorer.update`) the quasi-static closing (`drake_hand.physics.quasistatic`:
+On each change (`Explorer.update`) the quasi-static closing (`drake_hand.physics.quasistatic.finger`:
 the tendon ramped from 0, one convex program per step, Coulomb friction |f_t| <= μ f) is solved
 again from the open finger, and the finger, the object and the arrows are published. A placement
 the closing cannot take (the cylinder overlapping the open finger or the palm, a closing that
@@ -34,10 +34,10 @@ from pydrake.math import RigidTransform
 
 from drake_hand.errors import DrakeHandError, InputError
 from drake_hand.output import contact_label
-from drake_hand.physics.model import DEFAULT_MODEL, load_finger
-from drake_hand.physics.objects import Cylinder, validate_cylinders
-from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSolver
-from drake_hand.physics.simulation import build_scene
+from drake_hand.physics.geometry.objects import Cylinder, validate_cylinders
+from drake_hand.physics.model.finger import DEFAULT_MODEL, load_finger
+from drake_hand.physics.quasistatic.finger import QuasistaticParameters, QuasistaticSolver
+from drake_hand.physics.simulation.sap import build_scene
 from drake_hand.studies.frames import rest_arrows
 from drake_hand.viz.recording import FORCES_PATH, frame_camera, show_arrows
 

@@ -1,5 +1,5 @@
 # Companion data of finger_article.sdf that SDF cannot hold: tendon routing, phalanx
-# grouping and the palmar contact surface. Read by drake_hand.physics.model.load_finger.
+# grouping and the palmar contact surface. Read by drake_hand.physics.model.finger.load_finger.
 # Generated with the SDF by tools/make_finger_model.py from its spec: do not edit by hand.
 # Units SI. Joints and links are numbered 1..n as in the article: joint i (O_i)
 # sits at the proximal end of link i. models/README.md gives the sources.

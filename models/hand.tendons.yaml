@@ -1,6 +1,6 @@
 # Companion data of hand.sdf that SDF cannot hold: per digit its tendon routing,
 # phalanges and contact surfaces; the palm box; the thumb's abduction servo.
-# Read by drake_hand.physics.hand_model.load_hand. Generated with the SDF by
+# Read by drake_hand.physics.model.hand.load_hand. Generated with the SDF by
 # tools/make_hand_model.py from models/hand.yaml: do not edit by hand. Units SI.
 palm:
   body: palm

@@ -1,7 +1,7 @@
 # Description of the drake-hand anthropomorphic hand (docs/hand.md): palm, four
 # rigid-soft fingers built from one template, a 4-DOF thumb. tools/make_hand_model.py
 # generates models/hand.sdf and models/hand.tendons.yaml from it
-# (drake_hand.physics.hand_spec); tests/test_hand_model.py checks they are up to date.
+# (drake_hand.physics.model.hand_spec); tests/test_hand_model.py checks they are up to date.
 # Units SI. Palm frame: origin at the centre of the palmar face, x toward the fingers,
 # z out of the palm, y toward the little finger (right hand, thumb at -y).
 # models/README.md ("hand.sdf") gives the sources of every number.
@@ -11,7 +11,7 @@ title: 'drake_hand anthropomorphic hand: four 7-link rigid-soft tendon-driven fi
 palm:
   size_m: [0.095, 0.085, 0.025]
 total_mass_kg: 0.6
-# FingerSpec fields (drake_hand.physics.finger_spec) shared by the four fingers; each
+# FingerSpec fields (drake_hand.physics.model.finger_spec) shared by the four fingers; each
 # finger's phalanx lengths are split into the template's links (4, 2, 1) equally.
 finger_template:
   phalanx_sizes: [4, 2, 1]

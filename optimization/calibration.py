@@ -1,7 +1,7 @@
 r"""Calibration of a finger to what the article measured, in the full closing (every joint free).
 
 The fit targets are the article's *measurements* (§5), each reproduced by the frictional
-quasi-static closing (`drake_hand.physics.quasistatic`: every joint free, the joint limits
+quasi-static closing (`drake_hand.physics.quasistatic.finger`: every joint free, the joint limits
 kept), never a locked-joint reading:
 
 1. §5.1 / Fig. 5, the pair agreement. A stiff sensor pin sits under one link at a time at
@@ -89,13 +89,13 @@ from drake_hand.article import (
     SEC52_DIAMETER_m,
 )
 from drake_hand.errors import DrakeHandError, InputError
-from drake_hand.physics.contact import contact_tangent, forces_by_link
-from drake_hand.physics.equilibrium import free_closing_within_limits
-from drake_hand.physics.finger_spec import FingerSpec, write_finger_model
-from drake_hand.physics.kinematics import chain_pose
-from drake_hand.physics.model import Finger, load_finger
-from drake_hand.physics.objects import Cylinder, face_gaps
-from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSolver
+from drake_hand.physics.geometry.contact import contact_tangent, forces_by_link
+from drake_hand.physics.geometry.objects import Cylinder, face_gaps
+from drake_hand.physics.model.finger import Finger, load_finger
+from drake_hand.physics.model.finger_spec import FingerSpec, write_finger_model
+from drake_hand.physics.model.kinematics import chain_pose
+from drake_hand.physics.quasistatic.finger import QuasistaticParameters, QuasistaticSolver
+from drake_hand.physics.statics.equilibrium import free_closing_within_limits
 from drake_hand.studies.experiments import PRESSED_N, RUBBER_PAD_MU, PIN_DIAMETER_m
 from drake_hand.studies.placement import PlacementGrid
 from drake_hand.studies.sweep import onset_cylinder
@@ -551,8 +551,8 @@ def plan_targets(model: str, targets=((2, 6, 7),), diameters_m=ARTICLE_DIAMETERS
     """
     from drake_hand.optimization.planning import plan_placement
 
-    from drake_hand.physics.equilibrium import solve_equilibrium
-    from drake_hand.physics.simulation import simulate
+    from drake_hand.physics.simulation.sap import simulate
+    from drake_hand.physics.statics.equilibrium import solve_equilibrium
 
     finger = load_finger(model)
     offset = float(np.max(finger.contact_surface_offset_m))

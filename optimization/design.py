@@ -32,8 +32,8 @@ from scipy.optimize import minimize
 from scipy.special import expit
 
 from drake_hand.errors import InputError
-from drake_hand.physics.closed_form import active_joints, one_contact_per_phalanx, validate_contacts
-from drake_hand.physics.model import Finger
+from drake_hand.physics.model.finger import Finger
+from drake_hand.physics.statics.closed_form import active_joints, one_contact_per_phalanx, validate_contacts
 from drake_hand.studies.executor import Executor, run_all
 from drake_hand.studies.regions import pip_dip_plane, region
 
@@ -271,13 +271,13 @@ def reachability(model: str, targets=((1, 6, 7), (2, 6, 7)), diameters_m=(0.05, 
     closing is the quasi-static Coulomb closing (`quasistatic_closing`, tension ramped in
     ``steps``), with ``mu = 0`` the frictionless equilibrium (`solve_equilibrium`). ``model``
     is a ``package://`` URL or a path (candidate fingers are written by
-    `drake_hand.physics.finger_spec.write_finger_model`).
+    `drake_hand.physics.model.finger_spec.write_finger_model`).
     """
     from drake_hand.errors import DrakeHandError
-    from drake_hand.physics.equilibrium import solve_equilibrium
-    from drake_hand.physics.model import check_tendon_N, load_finger
-    from drake_hand.physics.objects import Cylinder
-    from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSolver
+    from drake_hand.physics.geometry.objects import Cylinder
+    from drake_hand.physics.model.finger import check_tendon_N, load_finger
+    from drake_hand.physics.quasistatic.finger import QuasistaticParameters, QuasistaticSolver
+    from drake_hand.physics.statics.equilibrium import solve_equilibrium
     from drake_hand.studies.placement import PLACEMENT_HEIGHT_m, PLACEMENT_X_m, PlacementGrid
 
     tendon_N = check_tendon_N(tendon_N)

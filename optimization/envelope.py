@@ -21,7 +21,7 @@ and the palmar plane (the open fingers' palmar surfaces lie in it too), and rho 
 thumb's tension against the fingers' common T. A sphere has no psi.
 
 The evaluation of one z (`_grasp_task`, a task of `drake_hand.studies.executor`): the hand's
-quasi-static frictional grasp of the free object (`drake_hand.physics.hand_quasistatic`,
+quasi-static frictional grasp of the free object (`drake_hand.physics.quasistatic.hand`,
 closed with the object held, then released under gravity until at rest or given up) and its
 quality (`drake_hand.studies.hand.grasp_answer`). Its score, maximised:
 
@@ -31,7 +31,7 @@ with E the fingers (not the thumb) whose contact state is stable and presses two
 phalanges, P the pressed phalanges over every digit, A = sum over the fingers of
 |pressed links in {2, n-1, n}| - 2 [link 1 pressed], eps the Ferrari-Canny epsilon (L1,
 torques over the object's size), d and theta the object's displacement and rotation at rest and
-d_h, theta_h the held rule's bounds (`drake_hand.physics.objects.HeldRule`: 10 mm, 10 deg by
+d_h, theta_h the held rule's bounds (`drake_hand.physics.geometry.objects.HeldRule`: 10 mm, 10 deg by
 default). The weights `WEIGHTS` (1000, 100, 20, 5, 2, 1) make (3) lexicographic in
 (held, E, P, A) as long as A stays within its range (|A| <= 3 per finger), with eps and the
 settling distance as the continuous tie-breakers that guide the local search. A placement
@@ -75,12 +75,12 @@ from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from scipy.stats import qmc
 
 from drake_hand.errors import DrakeHandError, InputError
-from drake_hand.physics import shapes
-from drake_hand.physics.contact import STABLE_FORCE_N
-from drake_hand.physics.contact_solver import PALM, grasp_size_m
-from drake_hand.physics.hand_model import Hand
-from drake_hand.physics.hand_quasistatic import DEFAULT_GRASP_TENDON_N, HandGraspSolver, HandQuasistaticParameters
-from drake_hand.physics.model import check_tendon_N
+from drake_hand.physics.geometry import shapes
+from drake_hand.physics.geometry.contact import STABLE_FORCE_N
+from drake_hand.physics.model.finger import check_tendon_N
+from drake_hand.physics.model.hand import Hand
+from drake_hand.physics.quasistatic.hand import DEFAULT_GRASP_TENDON_N, HandGraspSolver, HandQuasistaticParameters
+from drake_hand.physics.quasistatic.solver import PALM, grasp_size_m
 from drake_hand.studies.executor import Executor, LocalPool, run_all, worker_cache
 
 # Eq. (3)'s weights.
@@ -371,7 +371,7 @@ class EnvelopeSettings:
         tendon_N: the fingers' tension T (the thumb's is rho T, Eq. 2).
         mu: hand-object friction.
         held_displacement_m, held_rotation_rad: the held rule's bounds on the released object's final
-            displacement and rotation (None: the rule's defaults, `drake_hand.physics.objects.HeldRule`).
+            displacement and rotation (None: the rule's defaults, `drake_hand.physics.geometry.objects.HeldRule`).
         design: Sobol points of the first stage (a power of 2 is balanced).
         budget: evaluations of the whole search, design included (>= design + 1).
         seed: the Sobol scrambling's seed.

@@ -36,8 +36,8 @@ from scipy.optimize import least_squares
 
 from drake_hand.article import sec41_measurements
 from drake_hand.errors import InputError
-from drake_hand.physics.closed_form import contact_forces
-from drake_hand.physics.model import Finger
+from drake_hand.physics.model.finger import Finger
+from drake_hand.physics.statics.closed_form import contact_forces
 
 FIT_GROUPS = ("radii", "stiffness", "positions")
 # Pulley radii the fit may choose (m): from a thin cable guide to a moment arm wider than any finger.

@@ -14,18 +14,18 @@ finger's equilibrium. It is a `MathematicalProgram` solved by SNOPT:
          the cylinder clear of the palm, c in the search box.
 
 s_j is the contact's position along link j from its joint and delta
-`drake_hand.physics.contact.JOINT_ZONE_m`: a contact closer to a joint touches
+`drake_hand.physics.geometry.contact.JOINT_ZONE_m`: a contact closer to a joint touches
 both links there, so a planned contact keeps that distance inside its link (the
 fingertip end of the last link is no joint: s_n <= l_n). The verification below
-counts a contact at a joint on both links (`drake_hand.physics.contact.forces_by_link`),
+counts a contact at a joint on both links (`drake_hand.physics.geometry.contact.forces_by_link`),
 so a placement whose contact slides into a joint zone does not pass for the target.
 
-The gaps phi are those of `drake_hand.physics.objects`; the constraints' gradients are exact:
+The gaps phi are those of `drake_hand.physics.geometry.objects`; the constraints' gradients are exact:
 SNOPT evaluates them on pydrake AutoDiffXd scalars, which `face_gaps`, the chain kinematics and
 `equilibrium_residual` carry through (the equilibrium's gradient needs d2phi/dq dz, which the
 AutoDiff pass of the analytic dphi/dq gives).
 Equilibria are not unique, so a program's answer is then *verified*: the
-closing finger (`drake_hand.physics.equilibrium`, from the open finger) must reach S
+closing finger (`drake_hand.physics.statics.equilibrium`, from the open finger) must reach S
 at that placement, and the verified forces are what is reported. Starts come
 from a coarse placement grid (the closing equilibria reaching S, or the ones
 touching most links of S); if no verified placement reaches S, the answer is
@@ -36,7 +36,7 @@ found by bisection on T with the closing solver.
 
 Friction: with ``friction="cone"`` and mu (eta) every closing above (the seeds,
 the verification and the bisection) is the quasi-static Coulomb closing
-(`drake_hand.physics.quasistatic`), so a plan is verified on the finger with
+(`drake_hand.physics.quasistatic.finger`), so a plan is verified on the finger with
 friction; the program itself stays frictionless (its answer is only a
 candidate). ``friction="fixed"`` with mu > 0 is the article's fixed ratio.
 """
@@ -50,12 +50,12 @@ import numpy as np
 from pydrake.solvers import MathematicalProgram, SnoptSolver, SolverOptions
 
 from drake_hand.errors import DrakeHandError, InputError
-from drake_hand.physics.closed_form import one_contact_per_phalanx, validate_contacts
-from drake_hand.physics.contact import JOINT_ZONE_m
-from drake_hand.physics.equilibrium import equilibrium_residual, solve_equilibrium
-from drake_hand.physics.model import Finger, check_tendon_N
-from drake_hand.physics.objects import Cylinder, MAX_DIAMETER_m, face_gaps, palm_clearance_m
-from drake_hand.physics.quasistatic import QuasistaticSolver
+from drake_hand.physics.geometry.contact import JOINT_ZONE_m
+from drake_hand.physics.geometry.objects import Cylinder, MAX_DIAMETER_m, face_gaps, palm_clearance_m
+from drake_hand.physics.model.finger import Finger, check_tendon_N
+from drake_hand.physics.quasistatic.finger import QuasistaticSolver
+from drake_hand.physics.statics.closed_form import one_contact_per_phalanx, validate_contacts
+from drake_hand.physics.statics.equilibrium import equilibrium_residual, solve_equilibrium
 from drake_hand.studies.executor import worker_cache
 from drake_hand.studies.friction import coulomb_parameters
 from drake_hand.studies.placement import placement_box

@@ -21,13 +21,13 @@ from drake_hand.article import (
     SEC52_DIAMETER_m,
 )
 from drake_hand.errors import DrakeHandError, ModelError
-from drake_hand.physics.contact import JOINT_ZONE_m, forces_by_link
-from drake_hand.physics.equilibrium import solve_equilibrium
-from drake_hand.physics.finger_spec import FingerSpec, load_spec, write_finger_model
-from drake_hand.physics.model import load_finger, models_directory
-from drake_hand.physics.objects import Cylinder
-from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSolver, quasistatic_closing
-from drake_hand.physics.simulation import simulate
+from drake_hand.physics.geometry.contact import JOINT_ZONE_m, forces_by_link
+from drake_hand.physics.geometry.objects import Cylinder
+from drake_hand.physics.model.finger import load_finger, models_directory
+from drake_hand.physics.model.finger_spec import FingerSpec, load_spec, write_finger_model
+from drake_hand.physics.quasistatic.finger import QuasistaticParameters, QuasistaticSolver, quasistatic_closing
+from drake_hand.physics.simulation.sap import simulate
+from drake_hand.physics.statics.equilibrium import solve_equilibrium
 from drake_hand.studies.placement import PlacementGrid
 
 MODEL = "package://drake_hand/finger_article.sdf"
@@ -346,7 +346,7 @@ def test_calibration_tool_quick_run_writes_a_consistent_record(tmp_path):
 
 def test_every_link_has_a_mid_link_pin_at_the_sec41_onset(article_finger):
     """Fig. 5 needs a sensor pin that link j alone touches at mid-link when T reaches 3.5 N."""
-    from drake_hand.physics.objects import face_gaps
+    from drake_hand.physics.geometry.objects import face_gaps
     from drake_hand.studies.sweep import onset_cylinder
 
     for link in range(1, 8):

@@ -316,7 +316,7 @@ def test_joint_angles_beyond_half_a_turn_are_refused(capsys, tmp_path, q, joint,
 
 def _model_with_limits(tmp_path, joint_name: str, lower: float | None, upper: float | None) -> str:
     """A copy of the default model whose ``joint_name`` has the limits [lower, upper] rad (None: none)."""
-    from drake_hand.physics.model import models_directory
+    from drake_hand.physics.model.finger import models_directory
 
     source = models_directory()
     for path in source.iterdir():

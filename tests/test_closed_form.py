@@ -14,7 +14,7 @@ from conftest import (
 )
 
 from drake_hand.errors import ContactSetError, InputError, SingularConfigurationError
-from drake_hand.physics.closed_form import (
+from drake_hand.physics.statics.closed_form import (
     active_joints,
     applied_torques,
     contact_forces,
@@ -207,7 +207,7 @@ def test_batch_equals_reference_at_every_index(finger, rng):
 def test_large_batch_blocks_equal_reference(finger, rng):
     """Batches beyond one cache block (closed_form.BLOCK): the forces at and around every block
     boundary equal the reference, so no block is shifted or left stale."""
-    from drake_hand.physics.closed_form import BLOCK
+    from drake_hand.physics.statics.closed_form import BLOCK
 
     q = rng.uniform(-0.2, 1.4, (2 * BLOCK + 100, 7))
     tendon = rng.uniform(1, 5, len(q))

@@ -15,11 +15,11 @@ import yaml
 from pydrake.math import RigidTransform
 
 from drake_hand.cli import main
-from drake_hand.physics import shapes
-from drake_hand.physics.model import resolve_model_path
-from drake_hand.physics.objects import Cylinder
-from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSolver
-from drake_hand.physics.simulation import simulate
+from drake_hand.physics.geometry import shapes
+from drake_hand.physics.geometry.objects import Cylinder
+from drake_hand.physics.model.finger import resolve_model_path
+from drake_hand.physics.quasistatic.finger import QuasistaticParameters, QuasistaticSolver
+from drake_hand.physics.simulation.sap import simulate
 
 TENDON_N = 5.0
 SOFT_DIP_Nm_per_rad = 0.010
@@ -118,8 +118,8 @@ def test_hand_holds_a_free_mesh_object():
     """The shipped bottle's hull (convex OBJ) at 0.2 kg, released in the hand: held, its weight balanced
     by the contact forces recomputed here from the reported contacts. (Full, 0.51 kg, it slips out at
     10 N per digit from this placement.)"""
-    from drake_hand.physics.hand_model import GLASS_GRAVITY_P_m_per_s2, load_hand
-    from drake_hand.physics.hand_quasistatic import HandGraspSolver, default_cylinder
+    from drake_hand.physics.model.hand import GLASS_GRAVITY_P_m_per_s2, load_hand
+    from drake_hand.physics.quasistatic.hand import HandGraspSolver, default_cylinder
 
     hand = load_hand()
     shipped = shapes.shipped_object("bottle", RigidTransform())

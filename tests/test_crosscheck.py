@@ -2,7 +2,7 @@
 
 import pytest
 
-from drake_hand.physics.objects import Cylinder
+from drake_hand.physics.geometry.objects import Cylinder
 from drake_hand.studies.crosscheck import placement_crosscheck, placements_to_check
 from drake_hand.studies.placement import PlacementGrid, PlacementPoint
 

@@ -11,7 +11,7 @@ from pydrake.multibody.tree import SpatialInertia
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_hand.errors import InputError
-from drake_hand.physics.distance import capsule_cylinder, palm_face_cylinder
+from drake_hand.physics.geometry.distance import capsule_cylinder, palm_face_cylinder
 
 
 def random_unit(rng):
@@ -140,7 +140,7 @@ def test_palm_face_against_sampling(rng, tilt, length):
     tilted axes whose lower end lies over the palm (the closest point is the end's rim). A
     tilted cylinder reaching past the rectangle's edge has its true closest point there
     slightly off the lowest line (second order, ~5e-7 m at 0.05 rad), which the face model
-    does not resolve (see `drake_hand.physics.distance`).
+    does not resolve (see `drake_hand.physics.geometry.distance`).
     """
     face_x, face_y = (-0.0475, 0.0475), (-0.0425, 0.0425)
     radius = 0.025
@@ -178,8 +178,8 @@ def test_palm_face_empty_and_end_on():
 from pydrake.common.eigen_geometry import AngleAxis, Quaternion  # noqa: E402
 from scipy.spatial import ConvexHull  # noqa: E402
 
-from drake_hand.physics import shapes  # noqa: E402
-from drake_hand.physics.distance import (  # noqa: E402
+from drake_hand.physics.geometry import shapes  # noqa: E402
+from drake_hand.physics.geometry.distance import (  # noqa: E402
     capsule_object_distance,
     capsules_object_distances,
     face_object_distances,

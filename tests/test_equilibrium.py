@@ -15,12 +15,12 @@ from conftest import (
 )
 
 from drake_hand.errors import InputError
-from drake_hand.physics.closed_form import contact_forces
-from drake_hand.physics.contact import forces_by_link, locate_contacts
-from drake_hand.physics.equilibrium import EquilibriumSolver, solve_equilibrium
-from drake_hand.physics.objects import Cylinder
-from drake_hand.physics.simulation import simulate
-from drake_hand.physics.statics import DrakeStatics
+from drake_hand.physics.geometry.contact import forces_by_link, locate_contacts
+from drake_hand.physics.geometry.objects import Cylinder
+from drake_hand.physics.simulation.sap import simulate
+from drake_hand.physics.statics.closed_form import contact_forces
+from drake_hand.physics.statics.drake_statics import DrakeStatics
+from drake_hand.physics.statics.equilibrium import EquilibriumSolver, solve_equilibrium
 
 TENDON_N = 5.0
 # Pins in the path of one link: the freely closing finger presses into them by this much at its

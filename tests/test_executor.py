@@ -15,9 +15,9 @@ import pytest
 
 from drake_hand.cli import main
 from drake_hand.errors import InputError, ModelError
-from drake_hand.physics.equilibrium import solve_equilibrium
-from drake_hand.physics.model import Finger
-from drake_hand.physics.objects import Cylinder
+from drake_hand.physics.geometry.objects import Cylinder
+from drake_hand.physics.model.finger import Finger
+from drake_hand.physics.statics.equilibrium import solve_equilibrium
 from drake_hand.studies.executor import DaskExecutor, FingerRecord, LocalPool, open_executor, run_all
 from drake_hand.studies.placement import box_grid, placement_map
 

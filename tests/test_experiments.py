@@ -17,8 +17,8 @@ from claims_reference import sentence, variant_verdicts
 from drake_hand.article import RECOMMENDED_SET, SEC41_MODEL_FORCES_N, SEC52_DIAMETER_m
 from drake_hand.cli import main
 from drake_hand.errors import InputError
-from drake_hand.physics.objects import Cylinder
-from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSolver
+from drake_hand.physics.geometry.objects import Cylinder
+from drake_hand.physics.quasistatic.finger import QuasistaticParameters, QuasistaticSolver
 from drake_hand.report.experiments import ExperimentSettings, article_planner, run_experiments
 from drake_hand.studies.experiments import (
     PlannedPlacement,
@@ -97,7 +97,7 @@ def test_every_verdict_follows_from_the_files(folder):
 
 @pytest.mark.slow
 def test_every_verdict_follows_from_the_files_on_the_article_finger(tmp_path):
-    from drake_hand.physics.model import load_finger
+    from drake_hand.physics.model.finger import load_finger
 
     run_experiments(load_finger("package://drake_hand/finger_article.sdf"), tmp_path, TINY, progress=False)
     _every_verdict_follows_from_the_files(tmp_path)
@@ -195,7 +195,7 @@ def test_unreachable_target_is_untestable_with_the_reason(finger):
 
 def test_the_sensor_setup_is_tangent_to_the_three_sensor_links(finger):
     """Eq. (2)'s placement, checked with the finger's own face gaps at the set-up posture."""
-    from drake_hand.physics.objects import Cylinder, face_gaps
+    from drake_hand.physics.geometry.objects import Cylinder, face_gaps
     from drake_hand.studies.experiments import sensor_setup
 
     setup = sensor_setup(finger, 0.06, RECOMMENDED_SET)

@@ -11,8 +11,8 @@ import pytest
 
 from drake_hand.cli import main
 from drake_hand.explore import OBJECT_PATH, SLIDERS, TARGET_SETS, Explorer
-from drake_hand.physics.objects import Cylinder
-from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSolver
+from drake_hand.physics.geometry.objects import Cylinder
+from drake_hand.physics.quasistatic.finger import QuasistaticParameters, QuasistaticSolver
 from drake_hand.viz.recording import FORCES_PATH, start_meshcat
 
 

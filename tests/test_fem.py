@@ -13,7 +13,7 @@ from drake_hand.fem.materials import POLYMERS, gent_youngs_modulus_Pa
 from drake_hand.fem.mesh import box_mesh
 from drake_hand.fem.prb import arc_tip_moment, elastica_tip_force, fit_prb
 from drake_hand.fem.segment import Segment, bend_segment
-from drake_hand.physics.model import models_directory
+from drake_hand.physics.model.finger import models_directory
 
 # -- meshes and materials -------------------------------------------------------------------------
 
@@ -182,9 +182,9 @@ def test_coarse_fem_finger_touches_the_phalanges_the_prb_finger_touches():
     # The 60 mm cylinder 0.5 mm above the open finger's proximal phalanx: the PRB finger's equilibrium at 5 N
     # touches links 3, 5 and 7, one per phalanx (the README's example). Checked against the PRB solve itself.
     from drake_hand.fem.finger import fem_closing
-    from drake_hand.physics.equilibrium import solve_equilibrium
-    from drake_hand.physics.model import load_finger
-    from drake_hand.physics.objects import Cylinder
+    from drake_hand.physics.geometry.objects import Cylinder
+    from drake_hand.physics.model.finger import load_finger
+    from drake_hand.physics.statics.equilibrium import solve_equilibrium
 
     cylinder = Cylinder(0.06, (0.03, 0.0345))
     finger = load_finger()

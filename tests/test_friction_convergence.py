@@ -78,8 +78,8 @@ def reference(name: str, steps: int = REFERENCE_STEPS, stiffness_N_per_m: float 
 @functools.cache
 def closing(name: str, steps: int | None = None):
     """The library's closing: default parameters but mu, or a fixed ramp of ``steps`` (no refinement)."""
-    from drake_hand.physics.objects import Cylinder
-    from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSolver
+    from drake_hand.physics.geometry.objects import Cylinder
+    from drake_hand.physics.quasistatic.finger import QuasistaticParameters, QuasistaticSolver
 
     diameter, center, mu, tendon = CASES[name]
     parameters = (QuasistaticParameters(mu=mu) if steps is None else

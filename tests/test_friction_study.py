@@ -7,9 +7,9 @@ import pytest
 
 from drake_hand.cli import main
 from drake_hand.errors import InputError
-from drake_hand.physics.equilibrium import solve_equilibrium
-from drake_hand.physics.objects import Cylinder
-from drake_hand.physics.quasistatic import quasistatic_closing
+from drake_hand.physics.geometry.objects import Cylinder
+from drake_hand.physics.quasistatic.finger import quasistatic_closing
+from drake_hand.physics.statics.equilibrium import solve_equilibrium
 from drake_hand.studies.executor import clear_worker_cache
 from drake_hand.studies.friction import FrictionSettings, coulomb_parameters, friction_study
 from drake_hand.studies.reduction_check import true_verdict

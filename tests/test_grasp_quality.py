@@ -6,7 +6,7 @@ import pytest
 from scipy.optimize import minimize
 
 from drake_hand.errors import InputError
-from drake_hand.physics.grasp_quality import (
+from drake_hand.physics.statics.grasp_quality import (
     contact_frames,
     contact_stiffness_matrix,
     ferrari_canny_epsilon,

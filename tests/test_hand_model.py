@@ -14,10 +14,10 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_hand.errors import DrakeHandError
-from drake_hand.physics.finger_spec import write_finger_model
-from drake_hand.physics.hand_model import HAND_MODEL, load_hand, load_hand_plant
-from drake_hand.physics.hand_spec import hand_spec_from_dict, hand_spec_path, load_hand_spec, write_hand_model
-from drake_hand.physics.model import companion_path, load_finger, models_directory
+from drake_hand.physics.model.finger import companion_path, load_finger, models_directory
+from drake_hand.physics.model.finger_spec import write_finger_model
+from drake_hand.physics.model.hand import HAND_MODEL, load_hand, load_hand_plant
+from drake_hand.physics.model.hand_spec import hand_spec_from_dict, hand_spec_path, load_hand_spec, write_hand_model
 
 
 @pytest.fixture(scope="module")
@@ -204,7 +204,7 @@ ARTICLE_FINGER = "package://drake_hand/finger_article.sdf"
 @pytest.fixture(scope="module")
 def article_hand(tmp_path_factory):
     """The hand's four fingers built from the calibrated finger, written and loaded like any hand model."""
-    from drake_hand.physics.hand_spec import with_finger_model
+    from drake_hand.physics.model.hand_spec import with_finger_model
 
     sdf, _ = write_hand_model(with_finger_model(load_hand_spec(), ARTICLE_FINGER),
                               tmp_path_factory.mktemp("article_hand") / "hand.sdf")
@@ -256,7 +256,7 @@ def test_hand_from_the_calibrated_finger_is_that_finger(article_hand, descriptio
 
 def test_hand_from_the_calibrated_finger_grasps(article_hand):
     """It loads into the grasp solver and closes on a 60 mm cylinder with every digit; released, it holds it."""
-    from drake_hand.physics.hand_quasistatic import HandGraspSolver, HandQuasistaticParameters, default_cylinder
+    from drake_hand.physics.quasistatic.hand import HandGraspSolver, HandQuasistaticParameters, default_cylinder
 
     model, (_, hand) = article_hand
     cylinder = default_cylinder(hand, 0.06)
@@ -309,7 +309,7 @@ def test_a_users_finger_sdf_by_path_and_the_cli(tmp_path, capsys, description):
 ])
 def test_bad_finger_specs_name_the_key(change, named):
     """A finger spec (the calibrated finger's, as plain YAML) with one bad key: one line that names it."""
-    from drake_hand.physics.finger_spec import spec_from_dict
+    from drake_hand.physics.model.finger_spec import spec_from_dict
 
     data = yaml.safe_load((models_directory() / "finger_article.spec.yaml").read_text())
     spec_from_dict(data)  # as shipped it reads

@@ -8,17 +8,17 @@ import pytest
 from pydrake.multibody.tree import JacobianWrtVariable
 
 from drake_hand.errors import InputError, SolverError
-from drake_hand.physics.finger_spec import write_finger_model
-from drake_hand.physics.hand_model import GLASS_GRAVITY_P_m_per_s2, load_hand, load_hand_plant
-from drake_hand.physics.hand_quasistatic import (
+from drake_hand.physics.geometry.objects import Cylinder, GraspCylinder, held_limit_m
+from drake_hand.physics.model.finger_spec import write_finger_model
+from drake_hand.physics.model.hand import GLASS_GRAVITY_P_m_per_s2, load_hand, load_hand_plant
+from drake_hand.physics.model.hand_spec import FINGER_NAMES, load_hand_spec
+from drake_hand.physics.quasistatic.finger import QuasistaticParameters, QuasistaticSolver
+from drake_hand.physics.quasistatic.hand import (
     DEFAULT_GRASP_TENDON_N,
     HandGraspSolver,
     HandQuasistaticParameters,
     default_cylinder,
 )
-from drake_hand.physics.hand_spec import FINGER_NAMES, load_hand_spec
-from drake_hand.physics.objects import Cylinder, GraspCylinder, held_limit_m
-from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSolver
 
 TENDON_N = 5.0
 DIAMETER_m = 0.05
@@ -325,7 +325,7 @@ def test_held_rule_on_constructed_drifts_and_turns(drift_mm, turn_deg, held):
     10 mm and 10 deg, not beyond either (the rule's default, applied to the poses as the solver applies it)."""
     from pydrake.math import RigidTransform, RotationMatrix
 
-    from drake_hand.physics.objects import HeldRule, pose_change
+    from drake_hand.physics.geometry.objects import HeldRule, pose_change
 
     R0 = _turned((0.3, -0.5, 0.8), 1.1)
     p0 = np.array([0.02, -0.01, 0.035])
@@ -394,8 +394,8 @@ def test_object_record_rebuilds_the_pose_and_balances_from_the_json(free_grasp):
 
 def test_larger_than_the_hand_can_hold(hand):
     """The size limit comes from the longest finger (the middle: 45 + 26 + 17 mm): D_max = 4 L / pi."""
-    from drake_hand.physics import shapes
-    from drake_hand.physics.hand_quasistatic import hand_span_m
+    from drake_hand.physics.geometry import shapes
+    from drake_hand.physics.quasistatic.hand import hand_span_m
 
     span = 4 * (0.045 + 0.026 + 0.017) / math.pi
     assert hand_span_m(hand) == pytest.approx(span, rel=1e-5)
@@ -436,8 +436,8 @@ def test_cli_refuses_a_mesh_that_is_not_convex_or_not_closed(tmp_path, capsys, c
 
 def test_shipped_meshes_pass_the_checks():
     """Every mesh in models/objects/ is closed and convex (it loads) and is one of the shipped objects."""
-    from drake_hand.physics import shapes
-    from drake_hand.physics.model import models_directory
+    from drake_hand.physics.geometry import shapes
+    from drake_hand.physics.model.finger import models_directory
 
     meshes = sorted((models_directory() / "objects").glob("*.obj"))
     assert meshes

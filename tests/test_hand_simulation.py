@@ -23,9 +23,9 @@ import pytest
 from pydrake.multibody.tree import JacobianWrtVariable
 
 from drake_hand.errors import InputError
-from drake_hand.physics.hand_model import load_hand, load_hand_plant
-from drake_hand.physics.hand_simulation import build_hand_scene, resisted_force, simulate_hand_grasp
-from drake_hand.physics.objects import GraspCylinder
+from drake_hand.physics.geometry.objects import GraspCylinder
+from drake_hand.physics.model.hand import load_hand, load_hand_plant
+from drake_hand.physics.simulation.hand import build_hand_scene, resisted_force, simulate_hand_grasp
 
 D_m = 0.06
 FREE_D_m = 0.05

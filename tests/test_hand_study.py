@@ -21,10 +21,10 @@ from drake_hand.optimization.envelope import (
 from pydrake.math import RollPitchYaw, RotationMatrix
 
 from drake_hand.cli import main
-from drake_hand.physics import shapes
-from drake_hand.physics.contact import HandContact
-from drake_hand.physics.hand_model import GLASS_GRAVITY_P_m_per_s2, load_hand, load_hand_plant, set_digit_positions
-from drake_hand.physics.hand_quasistatic import HandGraspSolver, default_cylinder
+from drake_hand.physics.geometry import shapes
+from drake_hand.physics.geometry.contact import HandContact
+from drake_hand.physics.model.hand import GLASS_GRAVITY_P_m_per_s2, load_hand, load_hand_plant, set_digit_positions
+from drake_hand.physics.quasistatic.hand import HandGraspSolver, default_cylinder
 from drake_hand.studies.executor import LocalPool
 from drake_hand.studies.hand import (
     STABLE_FORCE_N,

@@ -1,6 +1,6 @@
 """The solvers' planar kinematics and link-object gaps against the MultibodyPlant and SceneGraph.
 
-`drake_hand.physics.kinematics` and `drake_hand.physics.objects` are what the equilibrium
+`drake_hand.physics.model.kinematics` and `drake_hand.physics.geometry.objects` are what the equilibrium
 solver, planning and the studies use; here the plant built from the same SDF and
 SceneGraph's signed-distance query (capsule links against a cylinder) are the independent
 computation, at random configurations.
@@ -13,9 +13,9 @@ from pydrake.multibody.plant import CoulombFriction
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_hand.physics.kinematics import applied_torques, chain_pose
-from drake_hand.physics.model import DEFAULT_MODEL, load_plant
-from drake_hand.physics.objects import Cylinder, face_gaps
+from drake_hand.physics.geometry.objects import Cylinder, face_gaps
+from drake_hand.physics.model.finger import DEFAULT_MODEL, load_plant
+from drake_hand.physics.model.kinematics import applied_torques, chain_pose
 
 
 def random_configurations(rng, count):
@@ -54,7 +54,7 @@ def test_chain_pose_and_point_jacobian_equal_the_plant(finger, statics, rng):
 
 def test_applied_torques_with_gravity_equal_the_plant(finger, rng):
     """tau = T r - K (q - q0) - dV_g/dq against the plant's springs and gravity (1e-12 N m)."""
-    from drake_hand.physics.statics import DrakeStatics
+    from drake_hand.physics.statics.drake_statics import DrakeStatics
 
     plant_statics = DrakeStatics(finger, gravity=True)
     for q in random_configurations(rng, 5):
@@ -128,8 +128,8 @@ def test_face_gaps_carry_autodiff_derivatives_that_match_central_differences():
     truncation ~1e-12 relative, rounding ~1e-10; 1e-6 absolute covers both at these magnitudes)."""
     from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
 
-    from drake_hand.physics.model import load_finger
-    from drake_hand.physics.objects import palm_clearance_m
+    from drake_hand.physics.geometry.objects import palm_clearance_m
+    from drake_hand.physics.model.finger import load_finger
 
     finger = load_finger(DEFAULT_MODEL)
     rng = np.random.default_rng(7)

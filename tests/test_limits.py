@@ -13,7 +13,7 @@ import pytest
 import yaml
 from conftest import reference_pose
 
-from drake_hand.physics.contact import (
+from drake_hand.physics.geometry.contact import (
     Contact,
     JOINT_ZONE_m,
     forces_by_link,
@@ -21,11 +21,11 @@ from drake_hand.physics.contact import (
     locate_contacts,
     touched_links,
 )
-from drake_hand.physics.equilibrium import solve_equilibrium
-from drake_hand.physics.finger_spec import write_model
-from drake_hand.physics.model import ARTICLE_MODEL, companion_path, load_finger, load_plant, models_directory
-from drake_hand.physics.objects import Cylinder
-from drake_hand.physics.simulation import simulate
+from drake_hand.physics.geometry.objects import Cylinder
+from drake_hand.physics.model.finger import ARTICLE_MODEL, companion_path, load_finger, load_plant, models_directory
+from drake_hand.physics.model.finger_spec import write_model
+from drake_hand.physics.simulation.sap import simulate
+from drake_hand.physics.statics.equilibrium import solve_equilibrium
 from drake_hand.studies.regions import RegionPlane, pip_dip_plane, region
 from drake_hand.studies.sweep import sweep_link
 

@@ -8,7 +8,7 @@ import pytest
 import yaml
 
 from drake_hand.errors import ModelError
-from drake_hand.physics.model import (
+from drake_hand.physics.model.finger import (
     DEFAULT_MODEL,
     load_finger,
     load_plant,
@@ -165,8 +165,8 @@ def test_malformed_companion_is_a_model_error(model_copy, edit, message):
 
 def test_renamed_model_simulates_alike(finger, model_copy):
     """Nothing depends on the SDF's model name: the renamed copy rests where the original does."""
-    from drake_hand.physics.objects import Cylinder
-    from drake_hand.physics.simulation import simulate
+    from drake_hand.physics.geometry.objects import Cylinder
+    from drake_hand.physics.simulation.sap import simulate
 
     sdf = model_copy / "finger.sdf"
     sdf.write_text(sdf.read_text().replace('name="drake_hand_finger"', 'name="my_finger"'))
@@ -183,7 +183,7 @@ def _scene_graph_plant():
     from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
     from pydrake.systems.framework import DiagramBuilder
 
-    from drake_hand.physics.model import add_finger
+    from drake_hand.physics.model.finger import add_finger
 
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 1e-3)
@@ -244,7 +244,7 @@ def test_the_model_does_not_weld_itself_and_fingers_compose():
     from pydrake.multibody.parsing import Parser
     from pydrake.multibody.plant import MultibodyPlant
 
-    from drake_hand.physics.model import add_finger, configure_parser
+    from drake_hand.physics.model.finger import add_finger, configure_parser
 
     bare = MultibodyPlant(0.0)
     parser = Parser(bare)

@@ -28,8 +28,8 @@ def _modules() -> list[str]:
 
 def test_computation_modules_import_no_matplotlib():
     modules = _modules()
-    assert {"drake_hand.physics.equilibrium", "drake_hand.studies.regions", "drake_hand.optimization.design"} <= set(
-        modules)  # the walk found the packages' modules, so the check below is not vacuous
+    assert {"drake_hand.physics.statics.equilibrium", "drake_hand.studies.regions",
+            "drake_hand.optimization.design"} <= set(modules)  # the walk found the modules: the check is not vacuous
     # A fresh interpreter: this test process may already hold matplotlib from other tests.
     code = ("import importlib, sys\n"
             f"for name in {modules!r}:\n"
@@ -49,14 +49,12 @@ def test_plots_module_does_import_matplotlib():
 # What draws must not solve: viz may read the model, its geometry and results, and build the scene
 # it draws, but not import a solver, a study (studies run solvers) or an optimization program.
 SOLVER_MODULES = (
-    "drake_hand.physics.equilibrium", "drake_hand.physics.quasistatic", "drake_hand.physics.hand_quasistatic",
-    "drake_hand.physics.closed_form", "drake_hand.physics.statics", "drake_hand.physics.coulomb",
-    "drake_hand.physics.grasp_quality", "drake_hand.studies", "drake_hand.optimization", "drake_hand.report",
-    "optimization",
+    "drake_hand.physics.statics", "drake_hand.physics.quasistatic", "drake_hand.studies", "drake_hand.optimization",
+    "drake_hand.report", "optimization",
 )
 # From the simulation modules viz takes the scene builders only, never the runs.
-SCENE_BUILDERS = {"drake_hand.physics.simulation": {"build_scene", "shape_radius_m", "SimulationSettings"},
-                  "drake_hand.physics.hand_simulation": set()}
+SCENE_BUILDERS = {"drake_hand.physics.simulation.sap": {"build_scene", "shape_radius_m", "SimulationSettings"},
+                  "drake_hand.physics.simulation.hand": set()}
 
 
 def _imports(path: Path) -> list[tuple[str, str | None]]:
@@ -88,18 +86,20 @@ def test_no_viz_module_imports_a_solver():
                 offending.append(f"{path.name}: {module}")
             elif module in SCENE_BUILDERS and name not in SCENE_BUILDERS[module]:
                 offending.append(f"{path.name}: {module}.{name}")
-            elif module == "drake_hand.physics" and name in {"equilibrium", "quasistatic", "simulation"}:
-                offending.append(f"{path.name}: drake_hand.physics.{name}")
+            elif (module, name) in {("drake_hand.physics", "statics"), ("drake_hand.physics", "quasistatic"),
+                                    ("drake_hand.physics", "simulation"), ("drake_hand.physics.simulation", "sap"),
+                                    ("drake_hand.physics.simulation", "hand")}:
+                offending.append(f"{path.name}: {module}.{name}")
     assert offending == []
 
 
 def test_the_import_check_sees_a_solver_import(tmp_path):
     """The reader finds imports inside functions and relative ones: the check above can fail."""
     probe = tmp_path / "probe.py"
-    probe.write_text("def f():\n    from drake_hand.physics.equilibrium import solve_equilibrium\n"
-                     "    from drake_hand.physics.simulation import simulate\n")
-    assert _imports(probe) == [("drake_hand.physics.equilibrium", "solve_equilibrium"),
-                               ("drake_hand.physics.simulation", "simulate")]
+    probe.write_text("def f():\n    from drake_hand.physics.statics.equilibrium import solve_equilibrium\n"
+                     "    from drake_hand.physics.simulation.sap import simulate\n")
+    assert _imports(probe) == [("drake_hand.physics.statics.equilibrium", "solve_equilibrium"),
+                               ("drake_hand.physics.simulation.sap", "simulate")]
 
 
 # -- shapes in pictures: sections, outlines, the figures that draw them ---------------------------------
@@ -108,7 +108,7 @@ def test_the_import_check_sees_a_solver_import(tmp_path):
 def _box(angle_rad: float, center, size=(0.04, 0.03, 0.05)):
     from pydrake.math import RigidTransform, RollPitchYaw
 
-    from drake_hand.physics import shapes
+    from drake_hand.physics.geometry import shapes
 
     return shapes.GraspObject(shapes.Box(size), RigidTransform(RollPitchYaw(0.0, 0.0, angle_rad), list(center)), 0.1)
 
@@ -123,7 +123,7 @@ def test_sections_of_a_box_a_sphere_and_a_mesh():
     """A box turned about z is cut in its rectangle (corners c + R(theta) (+-X/2, +-Y/2), written here);
     a sphere 10 mm off the plane in the circle of radius sqrt(R^2 - 0.01^2); a mesh in a polygon whose
     vertices lie on its hull's faces (the file's planes, computed here) and no farther."""
-    from drake_hand.physics import shapes
+    from drake_hand.physics.geometry import shapes
     from drake_hand.viz.outlines import section
 
     theta, center = 0.3, np.array([0.045, 0.045, 0.0])
@@ -172,9 +172,9 @@ def test_finger_and_hand_figures_draw_boxes_and_spheres(finger, monkeypatch):
     outline in the top view (its rectangle) and the side view (along y: X by Z)."""
     from matplotlib.patches import Polygon
 
-    from drake_hand.physics import shapes
-    from drake_hand.physics.contact import Contact
-    from drake_hand.physics.hand_model import load_hand
+    from drake_hand.physics.geometry import shapes
+    from drake_hand.physics.geometry.contact import Contact
+    from drake_hand.physics.model.hand import load_hand
     from drake_hand.viz.plots import plot_finger_rest, plot_hand_grasp
 
     kept = _captured_figure(monkeypatch)

@@ -9,12 +9,12 @@ from pydrake.solvers import MathematicalProgramResult
 
 from drake_hand.cli import main
 from drake_hand.errors import InputError, SolverError
-from drake_hand.physics.coulomb import check_coulomb
-from drake_hand.physics.equilibrium import solve_equilibrium
-from drake_hand.physics.kinematics import chain_pose
-from drake_hand.physics.objects import Cylinder, cylinder_on_face, face_gaps
-from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSolver, check_rest_state
-from drake_hand.physics.simulation import simulate
+from drake_hand.physics.geometry.objects import Cylinder, cylinder_on_face, face_gaps
+from drake_hand.physics.model.kinematics import chain_pose
+from drake_hand.physics.quasistatic.finger import QuasistaticParameters, QuasistaticSolver, check_rest_state
+from drake_hand.physics.simulation.sap import simulate
+from drake_hand.physics.statics.coulomb import check_coulomb
+from drake_hand.physics.statics.equilibrium import solve_equilibrium
 from drake_hand.studies.friction import SWEEP_STEPS
 from drake_hand.studies.placement import PlacementGrid, placement_map
 

@@ -4,9 +4,9 @@ import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from drake_hand.physics.closed_form import applied_torques, contact_forces, contact_jacobian
-from drake_hand.physics.model import Finger
-from drake_hand.physics.statics import DrakeStatics
+from drake_hand.physics.model.finger import Finger
+from drake_hand.physics.statics.closed_form import applied_torques, contact_forces, contact_jacobian
+from drake_hand.physics.statics.drake_statics import DrakeStatics
 
 # Derandomized: CI sees the same 40 chains every run (a failure is reproducible, never a flake).
 SETTINGS = settings(max_examples=40, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from drake_hand.cli import main
-from drake_hand.physics.equilibrium import solve_equilibrium
-from drake_hand.physics.objects import Cylinder
+from drake_hand.physics.geometry.objects import Cylinder
+from drake_hand.physics.statics.equilibrium import solve_equilibrium
 from drake_hand.studies.frames import closing_frames, tour_frames
 from drake_hand.viz.diagram import write_diagram
 from drake_hand.viz.frames import Arrow, Frame
@@ -176,7 +176,7 @@ def _object_commands(page: str, kind: str) -> list[dict]:
 def shaped_objects():
     from pydrake.math import RigidTransform, RollPitchYaw
 
-    from drake_hand.physics import shapes
+    from drake_hand.physics.geometry import shapes
 
     return {
         "sphere": shapes.GraspObject(shapes.Sphere(0.025), [0.045, 0.04, 0.0], 0.1),
@@ -229,8 +229,8 @@ def test_hand_recording_draws_a_box_and_follows_its_rotation(shaped_objects):
     """A box in the hand: its geometry, and each frame's pose R_now = object_rotation @ R_placed."""
     from pydrake.math import RigidTransform, RotationMatrix
 
-    from drake_hand.physics import shapes
-    from drake_hand.physics.hand_model import load_hand
+    from drake_hand.physics.geometry import shapes
+    from drake_hand.physics.model.hand import load_hand
     from drake_hand.viz.hand_recording import HandFrame, record_hand
 
     hand = load_hand()

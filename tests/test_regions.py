@@ -7,7 +7,7 @@ import pytest
 from conftest import reference_forces
 
 from drake_hand.errors import InputError
-from drake_hand.physics.closed_form import one_contact_per_phalanx
+from drake_hand.physics.statics.closed_form import one_contact_per_phalanx
 from drake_hand.studies.regions import all_regions, enveloping_posture, pip_dip_plane, positions_plane, ranking, region
 
 

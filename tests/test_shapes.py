@@ -17,9 +17,9 @@ from pydrake.geometry import Sphere as DrakeSphere
 from pydrake.math import RigidTransform, RollPitchYaw
 
 from drake_hand.errors import InputError
-from drake_hand.physics import shapes
-from drake_hand.physics.objects import Cylinder as PlanarCylinder
-from drake_hand.physics.objects import GraspCylinder
+from drake_hand.physics.geometry import shapes
+from drake_hand.physics.geometry.objects import Cylinder as PlanarCylinder
+from drake_hand.physics.geometry.objects import GraspCylinder
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -197,7 +197,7 @@ def test_converters_keep_axis_centre_and_sizes():
     np.testing.assert_allclose(planar.R_WO, np.eye(3))
     np.testing.assert_allclose(planar.p_WO, [0.07, 0.044, 0.0])
     assert planar.shape.radius_m == 0.025
-    from drake_hand.physics.simulation import CYLINDER_LENGTH_m
+    from drake_hand.physics.simulation.sap import CYLINDER_LENGTH_m
     assert planar.shape.length_m == CYLINDER_LENGTH_m   # the planar simulation's cylinder
 
 

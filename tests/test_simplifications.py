@@ -5,7 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from drake_hand.physics.closed_form import contact_forces
+from drake_hand.physics.statics.closed_form import contact_forces
 from drake_hand.studies.regions import all_regions
 from drake_hand.studies.simplifications import simplification_errors, stable_samples
 

@@ -9,16 +9,16 @@ import yaml
 
 from drake_hand.cli import main
 from drake_hand.errors import InputError, ModelError
-from drake_hand.physics.equilibrium import solve_equilibrium
-from drake_hand.physics.model import load_finger, models_directory
-from drake_hand.physics.objects import Cylinder
-from drake_hand.physics.simulation import (
+from drake_hand.physics.geometry.objects import Cylinder
+from drake_hand.physics.model.finger import load_finger, models_directory
+from drake_hand.physics.simulation.sap import (
     EXPLICIT_OMEGA_DT,
     MIN_TIME_STEP_s,
     build_scene,
     highest_joint_mode_rad_per_s,
     simulate,
 )
+from drake_hand.physics.statics.equilibrium import solve_equilibrium
 
 # (diameter, centre x, clearance of the cylinder above the straight finger's palmar face):
 # y = surface offset + D/2 + clearance, so the cases follow the model's link thickness.
@@ -253,10 +253,10 @@ def test_simulate_cli_human_output(finger, capsys):
 def test_one_builder_serves_the_finger_and_the_hand():
     """The finger is a hand with one digit: both diagrams come out of `build_simulation` (the same
     `Scene`), one tendon system per digit, each the gradient of its own digit's tendon length."""
-    from drake_hand.physics.hand_model import load_hand
-    from drake_hand.physics.hand_simulation import build_hand_scene
-    from drake_hand.physics.objects import GraspCylinder
-    from drake_hand.physics.simulation import Scene
+    from drake_hand.physics.geometry.objects import GraspCylinder
+    from drake_hand.physics.model.hand import load_hand
+    from drake_hand.physics.simulation.hand import build_hand_scene
+    from drake_hand.physics.simulation.sap import Scene
 
     finger_scene = build_scene([Cylinder(0.06, (0.045, 0.045))], 5.0)
     hand = load_hand()
@@ -281,7 +281,7 @@ def test_creep_rate_and_settle_rule_on_a_constructed_motion(finger):
     from pydrake.math import RigidTransform
     from pydrake.multibody.tree import SpatialInertia
 
-    from drake_hand.physics.simulation import (
+    from drake_hand.physics.simulation.sap import (
         SceneObject,
         SettleRule,
         SimulationRun,
@@ -310,7 +310,7 @@ def test_creep_rate_and_settle_rule_on_a_constructed_motion(finger):
 def test_joints_past_their_limits_end_at_the_limit_and_are_reported(finger):
     """No object, a tendon that would bend links 1, 5 and 7 past their SDF limits (free closing
     q = T r / k, computed here): SAP stops them at the limit, and `at_limit` names those links."""
-    from drake_hand.physics.model import load_plant
+    from drake_hand.physics.model.finger import load_plant
 
     plant, _ = load_plant()
     tendon_N = 10.0
@@ -331,7 +331,7 @@ FRICTION_CASES = [(0.05, (0.035, 0.031), 0.5), (0.084, (0.020, 0.050), 0.8), (0.
 
 @pytest.fixture(scope="module")
 def frictional_rests():
-    from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSolver
+    from drake_hand.physics.quasistatic.finger import QuasistaticParameters, QuasistaticSolver
 
     runs = []
     for D, center, mu in FRICTION_CASES:
@@ -370,7 +370,7 @@ def test_frictional_rest_balances_the_tendon(frictional_rests):
     normal and tangential forces (n from the point to the cylinder's axis, t = -E n)."""
     from pydrake.multibody.tree import ForceElementIndex, JacobianWrtVariable, RevoluteSpring
 
-    from drake_hand.physics.model import load_plant
+    from drake_hand.physics.model.finger import load_plant
 
     routing = yaml.safe_load((models_directory() / "finger.tendons.yaml").read_text())["joints"]
     radii = {entry["name"]: entry["pulley_radius_m"] for entry in routing}
@@ -433,7 +433,7 @@ def test_simulate_json_reports_the_rule_the_creep_and_the_modes(capsys):
     ({"settle_rule": 2e-4}, "settle_rule"),
 ])
 def test_settings_refuse_bad_fields_in_one_line(fields, names):
-    from drake_hand.physics.simulation import SimulationSettings
+    from drake_hand.physics.simulation.sap import SimulationSettings
 
     with pytest.raises(InputError) as refused:
         SimulationSettings(**fields)
@@ -441,7 +441,7 @@ def test_settings_refuse_bad_fields_in_one_line(fields, names):
 
 
 def test_settings_replace_names_the_fields_and_takes_the_rule():
-    from drake_hand.physics.simulation import SettleRule, SimulationSettings
+    from drake_hand.physics.simulation.sap import SettleRule, SimulationSettings
 
     with pytest.raises(InputError, match="unknown simulation setting.*time_step:.*time_step_s"):
         SimulationSettings().replace(time_step=1e-3)
@@ -457,10 +457,10 @@ def test_settings_replace_names_the_fields_and_takes_the_rule():
 def test_a_settings_record_builds_what_the_keywords_build(finger):
     """build_scene with a record and with the same fields as keywords: the same step, friction, ramp and
     approximation; the hand's default record is its 1 ms and 0.3 s ramp."""
-    from drake_hand.physics.hand_model import load_hand
-    from drake_hand.physics.hand_simulation import HAND_SETTINGS, build_hand_scene
-    from drake_hand.physics.objects import GraspCylinder
-    from drake_hand.physics.simulation import SimulationSettings
+    from drake_hand.physics.geometry.objects import GraspCylinder
+    from drake_hand.physics.model.hand import load_hand
+    from drake_hand.physics.simulation.hand import HAND_SETTINGS, build_hand_scene
+    from drake_hand.physics.simulation.sap import SimulationSettings
 
     cylinder = placed(finger, 0.06, 0.045, 0.011)
     settings = SimulationSettings(time_step_s=5e-4, mu=0.3, ramp_time_s=0.2, contact_approximation="sap")

@@ -7,8 +7,8 @@ import pytest
 from conftest import THREE_CONTACT_SETS
 
 from drake_hand.errors import InputError, SingularConfigurationError
-from drake_hand.physics.closed_form import contact_forces, contact_jacobian
-from drake_hand.physics.statics import DrakeStatics
+from drake_hand.physics.statics.closed_form import contact_forces, contact_jacobian
+from drake_hand.physics.statics.drake_statics import DrakeStatics
 
 MU, ETA = 0.12, 0.0015
 

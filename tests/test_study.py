@@ -13,10 +13,10 @@ import pytest
 import yaml
 
 from drake_hand.cli import main
-from drake_hand.physics.closed_form import contact_forces
-from drake_hand.physics.equilibrium import solve_equilibrium
-from drake_hand.physics.model import load_finger, models_directory
-from drake_hand.physics.objects import Cylinder
+from drake_hand.physics.geometry.objects import Cylinder
+from drake_hand.physics.model.finger import load_finger, models_directory
+from drake_hand.physics.statics.closed_form import contact_forces
+from drake_hand.physics.statics.equilibrium import solve_equilibrium
 from drake_hand.report.study import StudySettings, run_study
 from drake_hand.studies.executor import LocalPool
 from drake_hand.studies.placement import PlacementGrid, placement_map

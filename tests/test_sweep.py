@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from drake_hand.errors import InputError
-from drake_hand.physics.objects import face_gaps
+from drake_hand.physics.geometry.objects import face_gaps
 from drake_hand.studies.sweep import onset_cylinder, sweep_link, tendon_sweep, write_sweep
 from drake_hand.viz.plots import plot_sweep
 

@@ -46,13 +46,13 @@ import time  # noqa: E402
 import numpy as np  # noqa: E402
 
 from drake_hand.errors import DrakeHandError  # noqa: E402
-from drake_hand.physics.closed_form import applied_torques, contact_forces, contact_jacobian  # noqa: E402
-from drake_hand.physics.equilibrium import solve_equilibrium  # noqa: E402
-from drake_hand.physics.model import load_finger  # noqa: E402
-from drake_hand.physics.objects import Cylinder  # noqa: E402
-from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSolver  # noqa: E402
-from drake_hand.physics.simulation import simulate  # noqa: E402
-from drake_hand.physics.statics import DrakeStatics  # noqa: E402
+from drake_hand.physics.geometry.objects import Cylinder  # noqa: E402
+from drake_hand.physics.model.finger import load_finger  # noqa: E402
+from drake_hand.physics.quasistatic.finger import QuasistaticParameters, QuasistaticSolver  # noqa: E402
+from drake_hand.physics.simulation.sap import simulate  # noqa: E402
+from drake_hand.physics.statics.closed_form import applied_torques, contact_forces, contact_jacobian  # noqa: E402
+from drake_hand.physics.statics.drake_statics import DrakeStatics  # noqa: E402
+from drake_hand.physics.statics.equilibrium import solve_equilibrium  # noqa: E402
 from drake_hand.studies.executor import DaskExecutor, FingerRecord, LocalPool, Task  # noqa: E402
 from drake_hand.studies.friction import SWEEP_STEPS  # noqa: E402
 from drake_hand.studies.placement import box_grid, placement_map  # noqa: E402
@@ -223,9 +223,9 @@ def hand_timings(repeats: int) -> dict:
     quasi-static (building the solver included) and simulated in SAP to rest (building the diagram
     included; the free object closed on, released and held, "held" as in the study); the median of
     ``repeats`` (aim: under 5 s each on one core)."""
-    from drake_hand.physics.hand_model import load_hand
-    from drake_hand.physics.hand_quasistatic import DEFAULT_GRASP_TENDON_N, HandGraspSolver, default_cylinder
-    from drake_hand.physics.hand_simulation import simulate_hand_grasp
+    from drake_hand.physics.model.hand import load_hand
+    from drake_hand.physics.quasistatic.hand import DEFAULT_GRASP_TENDON_N, HandGraspSolver, default_cylinder
+    from drake_hand.physics.simulation.hand import simulate_hand_grasp
 
     cylinder = default_cylinder(load_hand(), 0.06)
     timings = {}
@@ -251,8 +251,8 @@ def hand_closing_timings(repeats: int) -> dict:
     built each time, as `hand grasp` does), median wall time: fixed and free with the hand's default
     (one ramp of 20 programs), and fixed by exact steps between events, one ramp of 20 increments and
     converged to 1 % (two runs compared)."""
-    from drake_hand.physics.hand_model import load_hand
-    from drake_hand.physics.hand_quasistatic import (
+    from drake_hand.physics.model.hand import load_hand
+    from drake_hand.physics.quasistatic.hand import (
         DEFAULT_GRASP_TENDON_N,
         HandGraspSolver,
         HandQuasistaticParameters,
@@ -390,7 +390,7 @@ def envelope_timings(quick: bool = False) -> dict:
     placements of the 60 mm cylinder's plan, on the local pool of 2 and on a Dask LocalCluster of 2."""
     from drake_hand.optimization.envelope import EnvelopeSettings, perturb_plan, plan_envelope
 
-    from drake_hand.physics.hand_model import load_hand
+    from drake_hand.physics.model.hand import load_hand
 
     hand = load_hand()
     settings = EnvelopeSettings(design=4, budget=6) if quick else EnvelopeSettings()

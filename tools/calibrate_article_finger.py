@@ -31,8 +31,8 @@ from drake_hand.optimization import calibration
 
 from drake_hand.errors import DrakeHandError
 from drake_hand.output import write_json_atomic, write_text_atomic
-from drake_hand.physics.finger_spec import load_spec, spec_yaml, write_finger_model
-from drake_hand.physics.model import models_directory
+from drake_hand.physics.model.finger import models_directory
+from drake_hand.physics.model.finger_spec import load_spec, spec_yaml, write_finger_model
 
 SPEC_HEADER = """Spec of the finger calibrated to the article (models/finger_article.sdf).
 Regenerate the model with tools/make_finger_model.py; tools/calibrate_article_finger.py

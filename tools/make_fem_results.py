@@ -22,7 +22,7 @@ from drake_hand.fem.materials import FEM_POISSON_RATIO
 from drake_hand.fem.segment import Segment
 from drake_hand.fem.study import best_prb_stiffness, closing_study, model_chain, segment_study
 from drake_hand.output import write_json_atomic
-from drake_hand.physics.model import DEFAULT_MODEL, models_directory
+from drake_hand.physics.model.finger import DEFAULT_MODEL, models_directory
 
 FOLDER = models_directory() / "fem"
 SEGMENT_RESOLUTIONS = {"force": (2, 3, 4, 6), "moment": (2, 3, 4)}
@@ -43,7 +43,7 @@ CLOSING_TENSIONS_N = (3.5, 4.0, 4.5)
 
 
 def closings() -> dict:
-    from drake_hand.physics.objects import Cylinder
+    from drake_hand.physics.geometry.objects import Cylinder
 
     return {"model": DEFAULT_MODEL, "tendon_N": 5.0, "tensions_N": list(CLOSING_TENSIONS_N),
             "closings": [closing_study(Cylinder(d, c), 5.0, tensions=CLOSING_TENSIONS_N, resolution=2)
@@ -68,7 +68,7 @@ def slender_segment_study() -> dict:
 
 def closing_convergence() -> dict:
     """The first cylinder's closing at 2, 3 and 4 elements through the thickness: the final state of each."""
-    from drake_hand.physics.objects import Cylinder
+    from drake_hand.physics.geometry.objects import Cylinder
 
     diameter, center = CLOSING_CYLINDERS[0]
     runs = []

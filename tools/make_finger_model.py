@@ -1,6 +1,6 @@
 """Regenerate a finger model (SDF + companion .tendons.yaml) from its YAML spec.
 
-The spec holds the fields of `drake_hand.physics.finger_spec.FingerSpec` (link lengths,
+The spec holds the fields of `drake_hand.physics.model.finger_spec.FingerSpec` (link lengths,
 phalanx sizes, pulley radii, hinge stiffnesses and limits, the PRB beam, damping, section,
 density, palm, contact properties and the source of every number). By default this
 regenerates the calibrated finger of the article, models/finger_article.sdf, from
@@ -17,8 +17,8 @@ import sys
 from pathlib import Path
 
 from drake_hand.errors import DrakeHandError
-from drake_hand.physics.finger_spec import load_spec, stale_model_files, write_finger_model
-from drake_hand.physics.model import models_directory
+from drake_hand.physics.model.finger import models_directory
+from drake_hand.physics.model.finger_spec import load_spec, stale_model_files, write_finger_model
 
 
 def main(argv=None) -> int:

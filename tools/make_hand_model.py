@@ -1,6 +1,6 @@
 """Regenerate the hand model (models/hand.sdf + hand.tendons.yaml) from its description.
 
-The description (models/hand.yaml, `drake_hand.physics.hand_spec.HandSpec`) holds the
+The description (models/hand.yaml, `drake_hand.physics.model.hand_spec.HandSpec`) holds the
 palm, the finger template, each finger's phalanx lengths and base, the thumb and the
 hand's mass; ``--check`` only reports whether the shipped files are up to date (exit
 status 1 when they are not).
@@ -15,8 +15,8 @@ import sys
 from pathlib import Path
 
 from drake_hand.errors import DrakeHandError
-from drake_hand.physics.finger_spec import stale_model_files
-from drake_hand.physics.hand_spec import hand_spec_path, load_hand_spec, write_hand_model
+from drake_hand.physics.model.finger_spec import stale_model_files
+from drake_hand.physics.model.hand_spec import hand_spec_path, load_hand_spec, write_hand_model
 
 
 def main(argv=None) -> int:

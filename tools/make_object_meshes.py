@@ -1,7 +1,7 @@
 """Regenerate the shipped object meshes (models/objects/*.obj) and their masses (objects.yaml).
 
 Each object is a convex solid of revolution about its z axis, given by its outline (radius, z)
-and revolved as a 32-gon (`drake_hand.physics.shapes.revolved_obj_text`); its frame O has its
+and revolved as a 32-gon (`drake_hand.physics.geometry.shapes.revolved_obj_text`); its frame O has its
 origin at the centre of its bounding box. Where the numbers come from: models/objects/README.md
 and the ``source`` of each object below. ``--check`` only reports whether the shipped files are
 up to date (exit status 1 when they are not).
@@ -21,8 +21,8 @@ import yaml
 
 from drake_hand.errors import DrakeHandError
 from drake_hand.output import write_text_atomic
-from drake_hand.physics.model import models_directory
-from drake_hand.physics.shapes import SHIPPED_OBJECTS, revolved_obj_text
+from drake_hand.physics.geometry.shapes import SHIPPED_OBJECTS, revolved_obj_text
+from drake_hand.physics.model.finger import models_directory
 
 SEGMENTS = 32
 WATER_DENSITY_kg_per_m3 = 998.2        # at 20 degC

@@ -1,6 +1,6 @@
 """The finger closing on a fixed cylinder with its flexible segments as finite elements.
 
-Built from the finger model (`drake_hand.physics.model.Finger` and the companion file's
+Built from the finger model (`drake_hand.physics.model.finger.Finger` and the companion file's
 ``prb_beam``), in the finger base frame F (x along the open finger, y palmar, z the width;
 the finger moves in the x-y plane):
 
@@ -81,7 +81,8 @@ from drake_hand.errors import InputError, SolverError
 from drake_hand.fem.materials import FEM_POISSON_RATIO, ELASTOMER_DENSITY_kg_per_m3
 from drake_hand.fem.mesh import box_mesh, write_vtk
 from drake_hand.fem.segment import Segment, TIME_STEP_s, deformable_config
-from drake_hand.physics.model import (
+from drake_hand.physics.geometry.objects import Cylinder, validate_cylinders
+from drake_hand.physics.model.finger import (
     DEFAULT_MODEL,
     Finger,
     check_tendon_N,
@@ -89,7 +90,6 @@ from drake_hand.physics.model import (
     load_finger,
     resolve_model_path,
 )
-from drake_hand.physics.objects import Cylinder, validate_cylinders
 
 HINGE_PART_m = 0.002
 # Hinge damping (N m s/rad): above critical for the lightest phalanx on its spring, so that

@@ -37,7 +37,7 @@ import yaml
 from drake_hand.errors import InputError
 from drake_hand.fem.prb import HOWELL_GAMMA, HOWELL_K_THETA, arc_tip_moment, elastica_tip_force, fit_prb
 from drake_hand.fem.segment import DEFAULT_RESOLUTION, Segment, TIME_STEP_s, bend_segment
-from drake_hand.physics.model import DEFAULT_MODEL, companion_path, load_finger, resolve_model_path
+from drake_hand.physics.model.finger import DEFAULT_MODEL, companion_path, load_finger, resolve_model_path
 
 # Howell's values for an end moment (Compliant Mechanisms, Table 5.1 / section 5.4).
 HOWELL_MOMENT_GAMMA, HOWELL_MOMENT_K_THETA = 0.7346, 2.0643
@@ -143,7 +143,7 @@ def segment_study(segment: Segment, *, load: str = "force", max_load: float | No
 
 def prb_answer(cylinder, tendon_N: float, *, model: str = DEFAULT_MODEL, mu: float = 0.0) -> dict:
     """The PRB finger's equilibrium at the same placement and tension: force per phalanx (summed over its links)."""
-    from drake_hand.physics.equilibrium import solve_equilibrium
+    from drake_hand.physics.statics.equilibrium import solve_equilibrium
 
     finger = load_finger(model)
     result = solve_equilibrium(finger, [cylinder], tendon_N, mu=mu)
@@ -189,8 +189,8 @@ def best_prb_stiffness(closings: Sequence[dict], *, model: str = DEFAULT_MODEL, 
     import dataclasses
 
     from drake_hand.errors import DrakeHandError
-    from drake_hand.physics.equilibrium import solve_equilibrium
-    from drake_hand.physics.objects import Cylinder
+    from drake_hand.physics.geometry.objects import Cylinder
+    from drake_hand.physics.statics.equilibrium import solve_equilibrium
 
     finger = load_finger(model)
     prb = ~np.asarray(finger.elastic, bool)

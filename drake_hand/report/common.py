@@ -13,7 +13,7 @@ from drake_hand.article import (
     SEC52_DIAMETER_m,
 )
 from drake_hand.errors import InputError
-from drake_hand.physics.model import Finger
+from drake_hand.physics.model.finger import Finger
 from drake_hand.report.claims import Facts, const, op, percent, ref
 from drake_hand.report.document import Report
 from drake_hand.studies.executor import Executor

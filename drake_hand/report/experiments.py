@@ -37,7 +37,7 @@ from drake_hand.article import (
     SEC52_DIAMETER_m,
 )
 from drake_hand.output import contact_label, write_csv_atomic, write_json_atomic, write_text_atomic
-from drake_hand.physics.model import Finger
+from drake_hand.physics.model.finger import Finger
 from drake_hand.report.claims import Facts, Text, const, op, ref
 from drake_hand.report.document import Badge, Folded, Report
 from drake_hand.studies.article_claims import SENTENCE_RULE, VERDICTS

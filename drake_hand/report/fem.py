@@ -17,7 +17,7 @@ from pathlib import Path
 from drake_hand.fem.finger import CONTACT_THRESHOLD_N, TENSION_STEP_N
 from drake_hand.fem.materials import POLYMERS
 from drake_hand.output import write_json_atomic
-from drake_hand.physics.model import DEFAULT_MODEL, models_directory
+from drake_hand.physics.model.finger import DEFAULT_MODEL, models_directory
 from drake_hand.report.claims import Facts, const, op, ref
 from drake_hand.report.document import Report
 

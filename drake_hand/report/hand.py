@@ -18,8 +18,8 @@ from pathlib import Path
 import numpy as np
 
 from drake_hand.output import write_json_atomic
-from drake_hand.physics.hand_model import HAND_MODEL, digit_polylines, load_hand, load_hand_plant, set_digit_positions
-from drake_hand.physics.objects import GraspCylinder
+from drake_hand.physics.geometry.objects import GraspCylinder
+from drake_hand.physics.model.hand import HAND_MODEL, digit_polylines, load_hand, load_hand_plant, set_digit_positions
 from drake_hand.report.claims import Facts, const, op, ref
 from drake_hand.report.document import Report
 from drake_hand.studies.executor import Executor
@@ -33,7 +33,7 @@ def _contacts_text(finger: dict) -> str:
 
 
 def _grasp_figure(hand, data: dict, name: str, out: Path) -> Path:
-    from drake_hand.physics.contact import HandContact
+    from drake_hand.physics.geometry.contact import HandContact
     from drake_hand.viz.plots import plot_hand_grasp
 
     answer = data[name]
@@ -109,8 +109,8 @@ def _envelope_recording(hand, plan: dict, out: Path) -> str | None:
     """The planned envelope grasp as a Meshcat recording: the open hand with the object placed, then the grasp
     at rest with its contact-force arrows. None for a shape the recording cannot draw (the cylinder only, until
     `record_hand` takes any `shapes.GraspObject`)."""
-    from drake_hand.physics import shapes
-    from drake_hand.physics.contact import HandContact
+    from drake_hand.physics.geometry import shapes
+    from drake_hand.physics.geometry.contact import HandContact
     from drake_hand.viz import hand_recording
     from drake_hand.viz.recording import write_recording
 

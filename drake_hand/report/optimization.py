@@ -9,7 +9,7 @@ from drake_hand.article import (
     RECOMMENDED_SET,
 )
 from drake_hand.output import contact_label, write_json_atomic
-from drake_hand.physics.model import Finger
+from drake_hand.physics.model.finger import Finger
 from drake_hand.report.claims import Facts, const, op, ref
 from drake_hand.report.common import StudyRun, StudySettings
 from drake_hand.report.document import Report

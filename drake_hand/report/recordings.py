@@ -5,8 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from drake_hand.output import write_json_atomic
-from drake_hand.physics.model import Finger
-from drake_hand.physics.objects import Cylinder
+from drake_hand.physics.geometry.objects import Cylinder
+from drake_hand.physics.model.finger import Finger
 from drake_hand.report.claims import Facts, const, op, ref
 from drake_hand.report.common import StudyRun, StudySettings
 from drake_hand.report.document import Report

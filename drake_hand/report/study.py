@@ -58,7 +58,7 @@ from drake_hand.article import (
 )
 from drake_hand.errors import InputError
 from drake_hand.output import write_json_atomic, write_text_atomic
-from drake_hand.physics.model import ARTICLE_MODEL, DEFAULT_MODEL, Finger, load_finger
+from drake_hand.physics.model.finger import ARTICLE_MODEL, DEFAULT_MODEL, Finger, load_finger
 from drake_hand.report.claims import Facts, const, op, ref
 from drake_hand.report.common import (
     REDUCTION_NAMES,

@@ -22,12 +22,12 @@ import time
 import numpy as np
 
 from drake_hand.errors import InputError
-from drake_hand.physics.closed_form import REDUCTIONS, contact_forces, one_contact_per_phalanx
-from drake_hand.physics.equilibrium import solve_equilibrium
-from drake_hand.physics.model import Finger
-from drake_hand.physics.objects import Cylinder
-from drake_hand.physics.simulation import simulate
-from drake_hand.physics.statics import DrakeStatics
+from drake_hand.physics.geometry.objects import Cylinder
+from drake_hand.physics.model.finger import Finger
+from drake_hand.physics.simulation.sap import simulate
+from drake_hand.physics.statics.closed_form import REDUCTIONS, contact_forces, one_contact_per_phalanx
+from drake_hand.physics.statics.drake_statics import DrakeStatics
+from drake_hand.physics.statics.equilibrium import solve_equilibrium
 from drake_hand.studies.progress import track
 
 # A placement is compared only where its smallest force is at least this (N): a contact barely

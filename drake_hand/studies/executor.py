@@ -48,8 +48,8 @@ from typing import Any
 import numpy as np
 
 from drake_hand.errors import DrakeHandError, InputError, ModelError, SolverError
-from drake_hand.physics.hand_model import Hand, load_hand
-from drake_hand.physics.model import Finger, companion_path, resolve_model_path
+from drake_hand.physics.model.finger import Finger, companion_path, resolve_model_path
+from drake_hand.physics.model.hand import Hand, load_hand
 from drake_hand.studies.progress import log, track
 
 # Seconds to reach a Dask scheduler before giving up (a wrong address fails fast, not a hang).

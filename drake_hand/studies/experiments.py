@@ -9,7 +9,7 @@ figure); `evaluate_claims` turns the written data into one verdict per sentence.
   and 6, the article's pairs, and link 7 for Sec. 4.1's f7), placed where the freely
   closing finger reaches it at T_onset = 3.5 N; the tendon is ramped from 0 to 5 N.
   Two readings: *free*, the frictional quasi-static closing with every joint free
-  (`drake_hand.physics.quasistatic`), the probe seated in a notch of the pad so that it
+  (`drake_hand.physics.quasistatic.finger`), the probe seated in a notch of the pad so that it
   sticks (`SENSOR_MU`); and *locked*, the article's model, the closed form at the onset
   configuration with the proximal joints locked (``contact`` rule: the contact balanced
   by the joint at the base of its own link; the ``elastic`` rule beside it). With every
@@ -31,7 +31,7 @@ figure); `evaluate_claims` turns the written data into one verdict per sentence.
   puts the three contacts most centrally on their links. The finger then closes from open
   with rubber-pad friction, force-driven (tension ramp) and motor-driven (excursion
   ramp, stall at the final tension), quasi-statically, and in the SAP simulation
-  (`drake_hand.physics.simulation`); the sensors read the forces on their links. Beside
+  (`drake_hand.physics.simulation.sap`); the sensors read the forces on their links. Beside
   it, {2, 6, 7} placed by a planner with the same friction (passed in as a function:
   this module sits below the optimization package and never imports it), and the
   closed form's forces at the set-up posture (its prediction).
@@ -65,10 +65,8 @@ from drake_hand.article import (
 )
 from drake_hand.errors import DrakeHandError, InputError
 from drake_hand.output import contact_label
-from drake_hand.physics.closed_form import REDUCTIONS, contact_forces, one_contact_per_phalanx, validate_contacts
-from drake_hand.physics.contact import JOINT_ZONE_m, forces_by_link
-from drake_hand.physics.model import Finger, check_tendon_N
-from drake_hand.physics.objects import (
+from drake_hand.physics.geometry.contact import JOINT_ZONE_m, forces_by_link
+from drake_hand.physics.geometry.objects import (
     Cylinder,
     MAX_DIAMETER_m,
     cylinder_on_face,
@@ -76,8 +74,15 @@ from drake_hand.physics.objects import (
     palm_clearance_m,
     validate_cylinders,
 )
-from drake_hand.physics.quasistatic import QuasistaticParameters, QuasistaticSolver
-from drake_hand.physics.simulation import simulate
+from drake_hand.physics.model.finger import Finger, check_tendon_N
+from drake_hand.physics.quasistatic.finger import QuasistaticParameters, QuasistaticSolver
+from drake_hand.physics.simulation.sap import simulate
+from drake_hand.physics.statics.closed_form import (
+    REDUCTIONS,
+    contact_forces,
+    one_contact_per_phalanx,
+    validate_contacts,
+)
 from drake_hand.studies.article_claims import (  # noqa: F401  (the claims' names, re-exported)
     SENSOR_RESOLUTION_N,
     VERDICTS,
@@ -668,7 +673,7 @@ def grasp_histories(finger: Finger, planner: Planner | None, *, diameters_m: Seq
     on each.
 
     The simulation ramps the tendon over ``ramp_time_s`` and holds it ``hold_s`` (with friction it
-    creeps and never settles exactly: see `drake_hand.physics.simulation`), at ``time_step_s``
+    creeps and never settles exactly: see `drake_hand.physics.simulation.sap`), at ``time_step_s``
     (None: the simulation's default, 0.1 ms with friction), sampled every ``sample_period_s``.
     """
     _check_article_links(finger)

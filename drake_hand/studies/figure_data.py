@@ -12,9 +12,9 @@ from __future__ import annotations
 
 import dataclasses
 
-from drake_hand.physics.equilibrium import solve_equilibrium
-from drake_hand.physics.model import Finger
-from drake_hand.physics.objects import Cylinder
+from drake_hand.physics.geometry.objects import Cylinder
+from drake_hand.physics.model.finger import Finger
+from drake_hand.physics.statics.equilibrium import solve_equilibrium
 from drake_hand.studies.regions import Region, pip_dip_plane, region
 
 
@@ -27,7 +27,7 @@ def plan_rest_state(finger: Finger, result):
     cylinder = Cylinder(result.diameter_m, shown.center_m)
     friction = getattr(result, "friction", None) or {}
     if friction.get("friction") == "cone":  # a plan verified with Coulomb friction: as it closes
-        from drake_hand.physics.quasistatic import quasistatic_closing
+        from drake_hand.physics.quasistatic.finger import quasistatic_closing
         from drake_hand.studies.friction import coulomb_parameters
 
         # The plan's own verification closing (its parameters).

@@ -23,14 +23,14 @@ import numpy as np
 
 from drake_hand.errors import InputError
 from drake_hand.output import contact_label
-from drake_hand.physics import shapes
-from drake_hand.physics.closed_form import contact_forces, one_contact_per_phalanx, sort_contacts
-from drake_hand.physics.contact import contact_tangent
-from drake_hand.physics.equilibrium import EquilibriumSolver
-from drake_hand.physics.kinematics import chain_pose
-from drake_hand.physics.model import Finger, check_tendon_N
-from drake_hand.physics.objects import Cylinder
-from drake_hand.physics.simulation import simulate
+from drake_hand.physics.geometry import shapes
+from drake_hand.physics.geometry.contact import contact_tangent
+from drake_hand.physics.geometry.objects import Cylinder
+from drake_hand.physics.model.finger import Finger, check_tendon_N
+from drake_hand.physics.model.kinematics import chain_pose
+from drake_hand.physics.simulation.sap import simulate
+from drake_hand.physics.statics.closed_form import contact_forces, one_contact_per_phalanx, sort_contacts
+from drake_hand.physics.statics.equilibrium import EquilibriumSolver
 from drake_hand.studies.friction import coulomb_parameters, coulomb_ramp
 from drake_hand.studies.regions import pip_dip_plane, region
 from drake_hand.viz.frames import Arrow, Frame
@@ -63,7 +63,7 @@ def closing_frames(finger: Finger, cylinders: Sequence[Cylinder], tendon_N: floa
     finger base frame) while T ramps from 0 to ``tendon_N``.
 
     ``equilibrium``: the quasi-static closing (one equilibrium per frame, continued from the previous;
-    with ``friction="cone"`` one Coulomb closing, `drake_hand.physics.quasistatic`, read at every frame,
+    with ``friction="cone"`` one Coulomb closing, `drake_hand.physics.quasistatic.finger`, read at every frame,
     whose arrows then include the friction force; ``fixed`` with mu > 0: the article's fixed ratio).
     ``simulation``: the dynamic simulation, sampled at ``frames`` instants (``mu`` its friction).
     """

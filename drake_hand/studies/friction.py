@@ -6,17 +6,17 @@ T (5 N) under three friction models at each friction coefficient mu of the study
 (0, 0.3, 0.8):
 
 * Coulomb friction, |f_t| <= mu f_n, |tau_roll| <= eta f_n: the quasi-static
-  closing of `drake_hand.physics.quasistatic` (one solver per worker process and
+  closing of `drake_hand.physics.quasistatic.finger` (one solver per worker process and
   (D, mu), moved from placement to placement), the reference here;
 * the article's fixed ratio, f_t = mu f_n along +x_j (its direction assumed), in
-  the equilibrium solver (`drake_hand.physics.equilibrium`, ``friction="fixed"``);
+  the equilibrium solver (`drake_hand.physics.statics.equilibrium`, ``friction="fixed"``);
   at mu = 0 it is the frictionless equilibrium, which the Coulomb closing at mu = 0
   must reproduce (a check of the two solvers on the same placements).
 
 eta: the article gives no value (it neglects mu and eta, J = J1), so the study
 uses eta = 0 (`ETA_m`); the fixed-ratio equilibrium has no rolling term either.
 The dynamic simulation is not a reference here: with friction SAP creeps and
-does not come to rest (`drake_hand.physics.simulation`).
+does not come to rest (`drake_hand.physics.simulation.sap`).
 
 Per placement and model the data keep the links touched with their normal and
 tangential forces (and, for Coulomb, each contact's mode). `summarize_friction`
@@ -59,9 +59,9 @@ import numpy as np
 from drake_hand.article import RECOMMENDED_SET, SEC41_FINAL_N, SEC52_DIAMETER_m
 from drake_hand.errors import DrakeHandError, InputError, SolverError
 from drake_hand.output import contact_label, write_json_atomic
-from drake_hand.physics.equilibrium import solve_equilibrium
-from drake_hand.physics.model import Finger, check_tendon_N
-from drake_hand.physics.objects import Cylinder
+from drake_hand.physics.geometry.objects import Cylinder
+from drake_hand.physics.model.finger import Finger, check_tendon_N
+from drake_hand.physics.statics.equilibrium import solve_equilibrium
 from drake_hand.studies.executor import Executor, LocalPool, run_all, worker_cache
 from drake_hand.studies.placement import PLACEMENT_HEIGHT_m, PLACEMENT_X_m, PlacementGrid
 
@@ -121,8 +121,8 @@ def coulomb_parameters(friction: str, mu: float = 0.0, eta_m: float = 0.0, *, st
     """The studies' friction option: `QuasistaticParameters` of the Coulomb closing for ``cone`` (``steps``
     corrected ramp steps, not refined); None for ``fixed`` (the equilibrium solver, ``mu`` its fixed
     ratio; mu = 0 is the frictionless closing)."""
-    from drake_hand.physics.contact import FRICTION_MODES
-    from drake_hand.physics.quasistatic import QuasistaticParameters
+    from drake_hand.physics.geometry.contact import FRICTION_MODES
+    from drake_hand.physics.quasistatic.finger import QuasistaticParameters
 
     if friction not in FRICTION_MODES:
         raise InputError(f"unknown friction {friction!r}: use one of {', '.join(FRICTION_MODES)}")
@@ -142,7 +142,7 @@ def coulomb_ramp(cylinders, tensions: np.ndarray, parameters, *, model: str, q_s
     program of a ramp step is the state at its tension, the last of all the rest state. Returns the
     (q, loaded contacts) at every tension and the closing's result.
     """
-    from drake_hand.physics.quasistatic import QuasistaticSolver
+    from drake_hand.physics.quasistatic.finger import QuasistaticSolver
 
     tensions = np.asarray(tensions, dtype=float)
     if len(tensions) < 2 or np.any(np.diff(tensions) <= 0):
@@ -175,7 +175,7 @@ def friction_grid(diameter_m: float, settings: FrictionSettings) -> PlacementGri
 
 
 def _coulomb(finger: Finger, cylinder: Cylinder, tendon_N: float, mu: float, eta_m: float, steps: int) -> dict:
-    from drake_hand.physics.quasistatic import QuasistaticSolver
+    from drake_hand.physics.quasistatic.finger import QuasistaticSolver
 
     # One solver per worker process and (model, D, mu, eta, steps), moved from point to point.
     solver = worker_cache(("friction closing", finger.model, cylinder.diameter_m, mu, eta_m, steps),

@@ -1,9 +1,9 @@
 """The hand grasping an object: per-digit answers, grasp quality, envelope plans, the arm's placement error.
 
-Built on the hand's quasi-static frictional grasp (`drake_hand.physics.hand_quasistatic`,
+Built on the hand's quasi-static frictional grasp (`drake_hand.physics.quasistatic.hand`,
 the reference here: it comes to rest exactly, on a linearised cone) and, as a check, its
-SAP simulation (`drake_hand.physics.hand_simulation`); the quality measures are
-`drake_hand.physics.grasp_quality`'s.
+SAP simulation (`drake_hand.physics.simulation.hand`); the quality measures are
+`drake_hand.physics.statics.grasp_quality`'s.
 
 * `grasp_answer`: what ``drake-hand hand grasp`` prints: per digit its contacts (link,
   normal force, mode) and whether its contact state is stable; the object's displacement
@@ -33,23 +33,23 @@ from drake_hand.optimization.envelope import (
     perturb_plan,
     plan_envelope,
 )
-from drake_hand.physics.contact import STABLE_FORCE_N, HandContact, digit_answers  # noqa: F401 (the studies' API)
-from drake_hand.physics.contact_solver import grasp_size_m
-from drake_hand.physics.grasp_quality import (
+from drake_hand.physics.geometry.contact import STABLE_FORCE_N, HandContact, digit_answers  # noqa: F401 (the studies' API)
+from drake_hand.physics.geometry.objects import GraspCylinder, held_limit_m
+from drake_hand.physics.model.hand import Hand
+from drake_hand.physics.quasistatic.hand import (
+    DEFAULT_GRASP_TENDON_N,
+    HandGraspResult,
+    HandGraspSolver,
+    HandQuasistaticParameters,
+)
+from drake_hand.physics.quasistatic.solver import grasp_size_m
+from drake_hand.physics.statics.grasp_quality import (
     contact_stiffness_matrix,
     grasp_matrix,
     grasp_quality,
     grasp_stiffness,
     stiffness_summary,
 )
-from drake_hand.physics.hand_model import Hand
-from drake_hand.physics.hand_quasistatic import (
-    DEFAULT_GRASP_TENDON_N,
-    HandGraspResult,
-    HandGraspSolver,
-    HandQuasistaticParameters,
-)
-from drake_hand.physics.objects import GraspCylinder, held_limit_m
 from drake_hand.studies.executor import Executor
 
 # The hand-object contact stiffness of the grasp stiffness (N/m): the hand SDF's point
@@ -204,8 +204,8 @@ def hand_study(hand: Hand, settings: HandStudySettings | None = None, *, executo
     """The hand part of the study: the default grasp (fixed and free) quasi-static and simulated, the push
     test, the envelope plans and the placement error against random placements (`envelope_study`), as
     plain data; and the simulated free grasp's samples (`HandSample`s, for its recording)."""
-    from drake_hand.physics.hand_quasistatic import default_cylinder
-    from drake_hand.physics.hand_simulation import resisted_force, simulate_hand_grasp
+    from drake_hand.physics.quasistatic.hand import default_cylinder
+    from drake_hand.physics.simulation.hand import resisted_force, simulate_hand_grasp
 
     settings = settings or HandStudySettings()
     cylinder = default_cylinder(hand, settings.diameter_m, mass_kg=settings.mass_kg)

@@ -12,12 +12,12 @@ is reached: the planning answer "put the object here".
 The object may have another shape (`PlacementGrid.object_text`: a sphere, a box, a capsule or a
 cylinder along z, a convex mesh; its frame's axes along the finger base's): its centre moves
 over the grid, h is the height of its lowest point (`half_height_m` below the centre), and
-the closing is the contact solver's (`drake_hand.physics.quasistatic`, frictionless or
+the closing is the contact solver's (`drake_hand.physics.quasistatic.finger`, frictionless or
 Coulomb; the equilibrium solver takes cylinders only).
 
 Without friction (``mu=None``) the closing is the equilibrium solver's; with
 a friction coefficient ``mu`` it is the quasi-static Coulomb closing
-(``friction="cone"``, `drake_hand.physics.quasistatic`: |f_t| <= mu f_n, one
+(``friction="cone"``, `drake_hand.physics.quasistatic.finger`: |f_t| <= mu f_n, one
 solver per worker process, its cylinder moved from point to point) or the
 equilibrium solver with the article's fixed ratio f_t = mu f
 (``friction="fixed"``). The grid's points are
@@ -40,11 +40,11 @@ import numpy as np
 
 from drake_hand.errors import DrakeHandError, InputError
 from drake_hand.output import contact_label, write_csv_atomic, write_json_atomic
-from drake_hand.physics import shapes
-from drake_hand.physics.contact import FRICTION_MODES
-from drake_hand.physics.equilibrium import solve_equilibrium
-from drake_hand.physics.model import Finger, check_tendon_N, load_finger
-from drake_hand.physics.objects import Cylinder
+from drake_hand.physics.geometry import shapes
+from drake_hand.physics.geometry.contact import FRICTION_MODES
+from drake_hand.physics.geometry.objects import Cylinder
+from drake_hand.physics.model.finger import Finger, check_tendon_N, load_finger
+from drake_hand.physics.statics.equilibrium import solve_equilibrium
 from drake_hand.studies.executor import (
     Executor,
     FingerRecord,
@@ -184,9 +184,9 @@ class PlacementPoint:
 
 
 def _coulomb_closing(finger: Finger, cylinder, tendon_N: float, mu: float, object_text: str | None = None):
-    """The quasi-static Coulomb closing (`drake_hand.physics.quasistatic`) on one placement: one solver
+    """The quasi-static Coulomb closing (`drake_hand.physics.quasistatic.finger`) on one placement: one solver
     per worker process and (model, mu, object), its object moved from point to point."""
-    from drake_hand.physics.quasistatic import QuasistaticSolver
+    from drake_hand.physics.quasistatic.finger import QuasistaticSolver
     from drake_hand.studies.friction import coulomb_parameters
 
     if finger.model is None:

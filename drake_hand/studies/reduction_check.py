@@ -12,7 +12,7 @@ palmar surface, where the pins are); the check reports how often each agrees
 with the truth and, where the truth is stable, how far its forces are.
 
 Friction: ``friction="cone"`` with mu (and eta) decides the truth by the
-quasi-static Coulomb closing (`drake_hand.physics.quasistatic`) from q_s at
+quasi-static Coulomb closing (`drake_hand.physics.quasistatic.finger`) from q_s at
 tension T instead: the pins' friction holds links that would slide off them
 without it. ``friction="fixed"`` with mu > 0 is the article's fixed ratio in the
 equilibrium solver; the reductions' predictions stay frictionless.
@@ -29,10 +29,10 @@ import dataclasses
 import numpy as np
 
 from drake_hand.errors import DrakeHandError, InputError
-from drake_hand.physics.closed_form import REDUCTIONS, contact_forces
-from drake_hand.physics.equilibrium import EquilibriumSolver
-from drake_hand.physics.model import Finger
-from drake_hand.physics.objects import Cylinder, cylinder_on_face
+from drake_hand.physics.geometry.objects import Cylinder, cylinder_on_face
+from drake_hand.physics.model.finger import Finger
+from drake_hand.physics.statics.closed_form import REDUCTIONS, contact_forces
+from drake_hand.physics.statics.equilibrium import EquilibriumSolver
 from drake_hand.studies.executor import Executor, LocalPool, run_all, worker_cache
 from drake_hand.studies.friction import coulomb_parameters
 from drake_hand.studies.regions import Region
@@ -103,7 +103,7 @@ def true_verdict(finger: Finger, q: np.ndarray, contacts, contact_at, tendon_N: 
 
 def _coulomb_truth(finger: Finger, pins: list[Cylinder], q: np.ndarray, tendon_N: float, parameters):
     """The Coulomb closing from the sample at constant tension T (one ramp step, then to rest)."""
-    from drake_hand.physics.quasistatic import QuasistaticSolver
+    from drake_hand.physics.quasistatic.finger import QuasistaticSolver
 
     if finger.model is None:
         raise InputError("the Coulomb closing needs a finger loaded from its SDF (finger.model)")

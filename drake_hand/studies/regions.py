@@ -2,7 +2,7 @@
 
 For a three-contact set {a, b, 7} (one contact per phalanx), two variables of
 the grasp state are swept over a plane, the rest held fixed, and the closed
-form (`drake_hand.physics.closed_form`) decides at every point whether all three
+form (`drake_hand.physics.statics.closed_form`) decides at every point whether all three
 contact forces are positive (stable contact, article Sec. 4.2). The article's
 axes were lost with its figures; our two default planes:
 
@@ -14,7 +14,7 @@ axes were lost with its figures; our two default planes:
   MCP 0.2 rad, the PIP/DIP pair where mid-link contacts are most robustly
   stable), contact a at mid-link. The positions keep `JOINT_ZONE_m` clear of
   the joints (a contact closer to a joint touches both links there,
-  `drake_hand.physics.contact`): b in [delta, l_b - delta], 7 in [delta, l_7]
+  `drake_hand.physics.geometry.contact`): b in [delta, l_b - delta], 7 in [delta, l_7]
   (the fingertip is no joint).
 
 A configuration beyond a joint limit is never stable (`Region.stable`), whatever
@@ -37,9 +37,9 @@ import dataclasses
 import numpy as np
 
 from drake_hand.errors import InputError
-from drake_hand.physics.closed_form import REDUCTIONS, contact_forces, one_contact_per_phalanx
-from drake_hand.physics.contact import JOINT_ZONE_m
-from drake_hand.physics.model import Finger, check_tendon_N
+from drake_hand.physics.geometry.contact import JOINT_ZONE_m
+from drake_hand.physics.model.finger import Finger, check_tendon_N
+from drake_hand.physics.statics.closed_form import REDUCTIONS, contact_forces, one_contact_per_phalanx
 
 DEFAULT_TENSIONS_N = (4.0, 5.0)
 PLANE_NAMES = ("pip-dip", "positions")

@@ -22,8 +22,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from drake_hand.physics.closed_form import contact_forces
-from drake_hand.physics.model import Finger
+from drake_hand.physics.model.finger import Finger
+from drake_hand.physics.statics.closed_form import contact_forces
 
 # The friction of the comparison: a moderate coefficient and a 1 mm rolling-resistance arm.
 MU = 0.1

@@ -8,16 +8,16 @@ at P, and the cylinder's centre goes to P + R y_j. The placement is checked
 along the whole free closing (no other link, and not link j itself, touches
 before T_onset); when a cylinder that large would touch early, its diameter is
 reduced until it does not. Then T rises to T_final (5 N) and the equilibrium
-solver (`drake_hand.physics.equilibrium`, every joint free) gives the force on every
+solver (`drake_hand.physics.statics.equilibrium`, every joint free) gives the force on every
 link at each tendon step. With ``friction="cone"`` the finger closes instead with
 Coulomb friction (|f_t| <= mu f_n, rolling resistance eta): one quasi-static
-closing (`drake_hand.physics.quasistatic`) per link from T_onset to T_final, whose
+closing (`drake_hand.physics.quasistatic.finger`) per link from T_onset to T_final, whose
 history gives the force against the tendon directly (its ramp steps land on the
 sweep's tensions); ``friction="fixed"`` with mu > 0 is the article's fixed ratio in
 the equilibrium solver.
 
 Joint limits: the free closing stops each joint at its limit (q_i = clip(T r_i / k_i,
-q_lo,i, q_hi,i), `drake_hand.physics.equilibrium.free_closing_within_limits`), so the
+q_lo,i, q_hi,i), `drake_hand.physics.statics.equilibrium.free_closing_within_limits`), so the
 onset configuration, the placement check and the start of every closing lie inside the
 model's limits, and the equilibrium keeps them there (its bounds).
 
@@ -41,15 +41,21 @@ import numpy as np
 from drake_hand.article import SEC41_FINAL_N, SEC41_FORCES_N, SEC41_ONSET_N
 from drake_hand.errors import InputError
 from drake_hand.output import write_csv_atomic, write_json_atomic, write_text_atomic
-from drake_hand.physics.closed_form import contact_forces
-from drake_hand.physics.equilibrium import (
+from drake_hand.physics.geometry.objects import (
+    Cylinder,
+    MAX_DIAMETER_m,
+    cylinder_on_face,
+    face_gaps,
+    validate_cylinders,
+)
+from drake_hand.physics.model.finger import Finger
+from drake_hand.physics.statics.closed_form import contact_forces
+from drake_hand.physics.statics.equilibrium import (
     AT_LIMIT_rad,
     EquilibriumResult,
     EquilibriumSolver,
     free_closing_within_limits,
 )
-from drake_hand.physics.model import Finger
-from drake_hand.physics.objects import Cylinder, MAX_DIAMETER_m, cylinder_on_face, face_gaps, validate_cylinders
 from drake_hand.studies.friction import coulomb_parameters, coulomb_ramp
 from drake_hand.studies.progress import track
 

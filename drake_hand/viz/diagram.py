@@ -1,6 +1,6 @@
 """The Drake system diagram of the closing simulation, as SVG (graphviz through pydot).
 
-The diagram is the one `drake_hand.physics.simulation.build_scene` builds from the scene's
+The diagram is the one `drake_hand.physics.simulation.sap.build_scene` builds from the scene's
 description (the objects, the tension and the `SimulationSettings`; nothing is simulated) with a
 Meshcat visualizer attached: the MultibodyPlant ``plant`` (finger and
 cylinders), the ``scene_graph``, the ``finger_tendon_source`` (the tension ramp) into the
@@ -21,9 +21,9 @@ import pydot
 
 from drake_hand.errors import InputError
 from drake_hand.output import write_text_atomic
-from drake_hand.physics.model import DEFAULT_MODEL
-from drake_hand.physics.objects import Cylinder
-from drake_hand.physics.simulation import SimulationSettings, build_scene
+from drake_hand.physics.geometry.objects import Cylinder
+from drake_hand.physics.model.finger import DEFAULT_MODEL
+from drake_hand.physics.simulation.sap import SimulationSettings, build_scene
 from drake_hand.viz.meshcat_scene import start_meshcat
 
 

@@ -16,7 +16,7 @@ import numpy as np
 from pydrake.geometry import Box, Meshcat, MeshcatAnimation, Rgba
 
 from drake_hand.fem.mesh import TetMesh
-from drake_hand.physics import shapes
+from drake_hand.physics.geometry import shapes
 from drake_hand.viz.meshcat_scene import check_frame_times, draw_shape, start_meshcat, with_overlay
 
 MAX_FRAMES = 120

@@ -20,8 +20,8 @@ import numpy as np  # noqa: E402
 from matplotlib.patches import Polygon, Rectangle  # noqa: E402
 from scipy.spatial import ConvexHull  # noqa: E402
 
-from drake_hand.physics import shapes  # noqa: E402
-from drake_hand.physics.hand_model import Hand, digit_polylines, load_hand_plant, set_digit_positions  # noqa: E402
+from drake_hand.physics.geometry import shapes  # noqa: E402
+from drake_hand.physics.model.hand import Hand, digit_polylines, load_hand_plant, set_digit_positions  # noqa: E402
 from drake_hand.viz import plots  # noqa: E402
 from drake_hand.viz.palette import FIGURE_DPI, FULL_WIDTH_in  # noqa: E402
 

@@ -5,7 +5,7 @@ grasp's history (the quasi-static steps or the simulation's samples). They are d
 project's one Meshcat path, `drake_hand.viz.meshcat_scene` (the hand and the object as Drake
 geometry, the arrows at the recordings' scale and colours, the camera, the overlay); vectors
 are in the palm frame, which is the world frame of the recording. The object is the hand's
-`GraspCylinder` or any `drake_hand.physics.shapes.GraspObject` (sphere, box, capsule, convex
+`GraspCylinder` or any `drake_hand.physics.geometry.shapes.GraspObject` (sphere, box, capsule, convex
 mesh), drawn as its shape.
 """
 
@@ -17,8 +17,8 @@ from collections.abc import Sequence
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 
-from drake_hand.physics.contact import HandContact
-from drake_hand.physics.hand_model import HAND_MODEL
+from drake_hand.physics.geometry.contact import HandContact
+from drake_hand.physics.model.hand import HAND_MODEL
 from drake_hand.viz.frames import Arrow
 from drake_hand.viz.meshcat_scene import OBJECT_COLOR, FORCE_SCALE_m_per_N, SceneFrame, grasp_object, record_scene  # noqa: F401
 

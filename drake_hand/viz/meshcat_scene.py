@@ -1,7 +1,7 @@
 """The one Meshcat path of drake-hand: a model and its objects replayed from results, as a standalone HTML file.
 
 A recording is a model (the finger, or the hand: any SDF the project loads), the objects it
-touches (`drake_hand.physics.shapes.GraspObject`: cylinder, sphere, box, capsule or convex
+touches (`drake_hand.physics.geometry.shapes.GraspObject`: cylinder, sphere, box, capsule or convex
 mesh, each drawn as its Drake shape at its pose) and a list of `SceneFrame`s (time, each
 digit's joint angles, each object's pose, force arrows, a caption). The model and the
 objects are Drake geometry in a continuous `MultibodyPlant` of their own (nothing is
@@ -60,8 +60,8 @@ from pydrake.systems.framework import DiagramBuilder
 
 from drake_hand.errors import InputError
 from drake_hand.output import write_text_atomic
-from drake_hand.physics import shapes
-from drake_hand.physics.simulation import shape_radius_m
+from drake_hand.physics.geometry import shapes
+from drake_hand.physics.simulation.sap import shape_radius_m
 from drake_hand.viz.frames import Arrow
 from drake_hand.viz.outlines import grasp_object, surface_points_O
 
@@ -131,12 +131,12 @@ def check_frame_times(times: Sequence[float]) -> None:
 def _add_model(plant, kind: str, model: str) -> list[tuple[str, object, object]]:
     """Adds ``model`` (the finger's or the hand's SDF) to ``plant``: (digit name, instance, `Finger`) per digit."""
     if kind == "finger":
-        from drake_hand.physics.model import add_finger, load_finger
+        from drake_hand.physics.model.finger import add_finger, load_finger
 
         instances = add_finger(plant, model)
         return [("finger", instances[0], load_finger(model))]
     if kind == "hand":
-        from drake_hand.physics.hand_model import add_hand, load_hand
+        from drake_hand.physics.model.hand import add_hand, load_hand
 
         add_hand(plant, model)
         return [(digit.name, plant.GetModelInstanceByName(digit.instance), digit.finger)

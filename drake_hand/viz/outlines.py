@@ -2,7 +2,7 @@
 
 Numpy and scipy only (no matplotlib, no solver), so that the plots (`drake_hand.viz.plots`) and the
 frame sources (`drake_hand.studies.frames`) share them. Every object is a
-`drake_hand.physics.shapes.GraspObject` (the planar finger's `Cylinder` and the hand's `GraspCylinder`
+`drake_hand.physics.geometry.shapes.GraspObject` (the planar finger's `Cylinder` and the hand's `GraspCylinder`
 are converted): a convex shape S in its frame O at the pose X_WO.
 
 Section. The finger's plane is z = 0 of its base frame W. A sphere's section is exact: the circle
@@ -39,9 +39,9 @@ import numpy as np
 from scipy.spatial import ConvexHull
 
 from drake_hand.errors import InputError
-from drake_hand.physics import shapes
-from drake_hand.physics.kinematics import chain_pose
-from drake_hand.physics.objects import Cylinder, GraspCylinder
+from drake_hand.physics.geometry import shapes
+from drake_hand.physics.geometry.objects import Cylinder, GraspCylinder
+from drake_hand.physics.model.kinematics import chain_pose
 
 RING_POINTS = 96
 CIRCLE_POINTS = 192

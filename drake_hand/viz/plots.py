@@ -43,9 +43,9 @@ from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 from drake_hand.article import RECOMMENDED_SET, SEC41_FORCES_N, SEC42_RANKING  # noqa: E402
 from drake_hand.output import contact_label, save_figure_atomic  # noqa: E402
-from drake_hand.physics.kinematics import chain_pose  # noqa: E402
-from drake_hand.physics.model import Finger  # noqa: E402
-from drake_hand.physics.objects import Cylinder  # noqa: E402
+from drake_hand.physics.geometry.objects import Cylinder  # noqa: E402
+from drake_hand.physics.model.finger import Finger  # noqa: E402
+from drake_hand.physics.model.kinematics import chain_pose  # noqa: E402
 from drake_hand.viz.outlines import contact_direction, grasp_object, outline, section  # noqa: E402
 from drake_hand.viz.palette import AXIS_LABELS, CONTACT_SETS, FIGURE_DPI, FULL_WIDTH_in  # noqa: E402
 

@@ -1,7 +1,7 @@
 """Meshcat recordings of the finger: standalone HTML files that animate it and its contact forces.
 
 A recording is a list of `Frame`s (time, joint angles, force arrows, caption) of the finger
-and the objects it touches (the planar `Cylinder`, or any `drake_hand.physics.shapes.GraspObject`
+and the objects it touches (the planar `Cylinder`, or any `drake_hand.physics.geometry.shapes.GraspObject`
 in the finger base frame: sphere, box, capsule, convex mesh), seen from +z of the finger
 base. It is drawn by the project's one Meshcat path, `drake_hand.viz.meshcat_scene` (the
 scene, the arrows, the camera, the overlay and the atomic write; its docstring says how);
@@ -18,7 +18,7 @@ from collections.abc import Sequence
 
 from pydrake.geometry import Meshcat
 
-from drake_hand.physics.model import DEFAULT_MODEL
+from drake_hand.physics.model.finger import DEFAULT_MODEL
 from drake_hand.viz.frames import Frame
 from drake_hand.viz.meshcat_scene import (  # noqa: F401  (the recording API, re-exported)
     FORCES_PATH,

@@ -2,7 +2,7 @@ r"""Closed-form signed distances between the hand's surfaces and a grasped objec
 
 Why not SceneGraph: Drake's capsule-cylinder, capsule-box and capsule-convex distances are
 iterative (FCL's GJK/EPA) and were measured up to 0.37 mm off near contact (capsule-cylinder,
-`drake_hand.physics.quasistatic`), too coarse for the complementarity of the frictional
+`drake_hand.physics.quasistatic.finger`), too coarse for the complementarity of the frictional
 closing at micrometres; the planar finger's trick (a sphere for the cylinder) does not hold
 in 3D. The hand's links are capsules (a segment A-B swept by a ball of radius d), so every
 distance here is the distance of a *segment* to the object's solid, less d, in closed form.
@@ -37,7 +37,7 @@ Where a tilted cylinder reaches past the rectangle's edge, its closest point ove
 may lie slightly off the lowest line (second order in the tilt: ~5e-7 m at 0.05 rad);
 the face model keeps the lowest line there.
 
-Any object (`drake_hand.physics.shapes.GraspObject`, shape in its frame O at pose X_WO).
+Any object (`drake_hand.physics.geometry.shapes.GraspObject`, shape in its frame O at pose X_WO).
 `capsule_object_distance` maps the segment into O (a = R_WO^T (A - p_WO), b likewise,
 u = b - a, x(s) = a + s u, s in [0, 1]) and finds the closest points S = x(s*) of the
 segment and Q of the solid K, g = |Q - S| > 0; then, for every shape,
@@ -99,7 +99,7 @@ import math
 import numpy as np
 
 from drake_hand.errors import InputError
-from drake_hand.physics import shapes
+from drake_hand.physics.geometry import shapes
 
 # Below this |P u| (sin of the angle between a capsule and the cylinder's axis) the capsule
 # is parallel to the axis: every s is closest, the midpoint is taken.
@@ -501,7 +501,7 @@ def capsule_object_distance(p_A_W, p_B_W, capsule_radius_m: float, obj: shapes.G
     elif kind == "mesh":
         s, S, Q = _mesh(shape, a, u)
     else:
-        raise InputError(f"no distance to a {type(shape).__name__}: use a drake_hand.physics.shapes shape")
+        raise InputError(f"no distance to a {type(shape).__name__}: use a drake_hand.physics.geometry.shapes shape")
     if Q is None:
         raise InputError(f"a hand link's axis touches or enters the {kind} (deeper than its capsule radius "
                          f"{capsule_radius_m} m): place the object clear of the open hand")
@@ -615,7 +615,8 @@ def face_shape_distances(shape, X_WF, face_x_m: tuple[float, float], face_y_m: t
         lowest = int(np.argmin(hull.facet_normals @ R_FO[2]))      # z_F of each facet's normal
         points = _clip_polygon(p_FO + hull.vertices_m[hull.facet_vertices[lowest]] @ R_FO.T, face_x_m, face_y_m)
     else:
-        raise InputError(f"no face contact with a {type(shape).__name__}: use a drake_hand.physics.shapes shape")
+        raise InputError(f"no face contact with a {type(shape).__name__}: "
+                         "use a shape of drake_hand.physics.geometry.shapes")
     if not points:
         return ()
     normal_W = R_WF[:, 2].copy()
@@ -773,7 +774,7 @@ def capsules_shape_distances(shape, p_A_W, p_B_W, capsule_radii_m, p_WO, R_WO) -
             else:
                 Q[i] = end
     else:
-        raise InputError(f"no distance to a {type(shape).__name__}: use a drake_hand.physics.shapes shape")
+        raise InputError(f"no distance to a {type(shape).__name__}: use a drake_hand.physics.geometry.shapes shape")
     if np.any(touching):
         raise InputError(f"a hand link's axis touches or enters the {kind} (capsule {int(np.argmax(touching)) + 1} "
                          f"of {k}, deeper than its radius): place the object clear of the open hand")

@@ -2,7 +2,7 @@ r"""Equilibrium of the finger closing on fixed cylinders (all joints free).
 
 Unknowns: the joint angles q (PRB joints deflect too) and the normal force
 lambda_c of every (link, object) pair c. Conditions, with the gaps phi_c(q) of
-`drake_hand.physics.objects` (palmar faces against cylinders):
+`drake_hand.physics.geometry.objects` (palmar faces against cylinders):
 
     tau(q) + sum_c lambda_c dphi_c/dq - sum_c mu lambda_c J_Pc^T t_c = 0   (1, equilibrium)
     phi_c(q) >= 0                                                        (no penetration)
@@ -44,7 +44,7 @@ force or a limit torque of the wrong sign releases it, a penetration or a joint
 past its limit adds it), and every condition is checked explicitly: the
 residual of Eq. (2) is reported in N m.
 
-Contacts within `drake_hand.physics.contact.JOINT_ZONE_m` of a joint are
+Contacts within `drake_hand.physics.geometry.contact.JOINT_ZONE_m` of a joint are
 reported at that joint with both links (`Contact.links`); their split between
 the two links is the force of each link's own (link, object) pair as solved
 (with both capsules' points at the joint the split is not determined by rigid
@@ -54,9 +54,9 @@ Friction. With ``friction="fixed"`` and mu > 0 the answer is the article's
 fixed-ratio model (f_t = mu f along +x_j, its direction assumed). With Coulomb
 friction (|f_t| <= mu f) the equilibrium is not determined by statics: what a
 real finger reaches depends on its history (which contact stuck first, how it
-slid). That closing is `drake_hand.physics.quasistatic` (one convex program per
+slid). That closing is `drake_hand.physics.quasistatic.finger` (one convex program per
 step of the tendon ramp, rolling resistance too, checked exactly by
-`drake_hand.physics.coulomb`), which ``drake-hand equilibrium --friction cone``
+`drake_hand.physics.statics.coulomb`), which ``drake-hand equilibrium --friction cone``
 runs. Here ``friction="cone"`` still returns the frictionless equilibrium,
 admissible in every cone (f_t = 0) and flagged in ``EquilibriumResult.friction``:
 the mu = 0 case of that closing.
@@ -74,10 +74,10 @@ from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue, Ini
 from pydrake.solvers import IpoptSolver, MathematicalProgram, SnoptSolver, SolverOptions
 
 from drake_hand.errors import InputError, SolverError
-from drake_hand.physics.contact import FRICTION_MODES, Contact, CONTACT_GAP_m, ContactsAtRest, touched_links
-from drake_hand.physics.kinematics import applied_torques, chain_pose, gravity_potential_and_gradient
-from drake_hand.physics.model import Finger, check_tendon_N
-from drake_hand.physics.objects import Cylinder, FaceGaps, face_gaps, validate_cylinders
+from drake_hand.physics.geometry.contact import FRICTION_MODES, Contact, CONTACT_GAP_m, ContactsAtRest, touched_links
+from drake_hand.physics.geometry.objects import Cylinder, FaceGaps, face_gaps, validate_cylinders
+from drake_hand.physics.model.finger import Finger, check_tendon_N
+from drake_hand.physics.model.kinematics import applied_torques, chain_pose, gravity_potential_and_gradient
 
 # Newton stops at this residual (N m) of the equilibrium equations, and gives up
 # (an error) when 30 iterations leave more than NEWTON_ACCEPT_Nm.

@@ -1,7 +1,7 @@
 r"""The one quasi-static contact solver: any tendon-driven plant, fixed or free objects, Coulomb friction.
 
 A finger is a hand with one digit. This module holds the physics both use; the planar
-finger (`drake_hand.physics.quasistatic`) and the hand (`drake_hand.physics.hand_quasistatic`)
+finger (`drake_hand.physics.quasistatic.finger`) and the hand (`drake_hand.physics.quasistatic.hand`)
 are adapters that build a `Mechanism` from their model and turn the rest state into their
 records.
 
@@ -20,7 +20,7 @@ tau = sum_c T_c r_c - K (q - q0) + the links' gravity, per tendon c its moment a
 about its centre, f_g = (0, m g) its weight, h the regularisation's "time step" (the object
 moves by f h^2 / m per program under an unbalanced force f; at rest dv_O -> 0 and it drops
 out). Per pair i (a link's capsule, or the palm's face, against an object; closed-form
-distances of `drake_hand.physics.distance`): phi_i its signed distance, n_i the unit normal
+distances of `drake_hand.physics.geometry.distance`): phi_i its signed distance, n_i the unit normal
 from the hand into the object, J_rel,i = J_O,i - J_H,i and Jw_rel,i the plant's translational
 and angular Jacobians (w.r.t. v) of the object's and the hand's witness points, so
 n^T J_rel = dphi/dv (envelope theorem); e_ik the m = ``cone_edges`` unit directions of the
@@ -119,8 +119,8 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver, SolverOptions
 
 from drake_hand.errors import InputError, SolverError
-from drake_hand.physics import shapes
-from drake_hand.physics.distance import (
+from drake_hand.physics.geometry import shapes
+from drake_hand.physics.geometry.distance import (
     SurfaceDistance,
     SurfaceDistances,
     capsules_shape_distances,

@@ -46,9 +46,9 @@ from pydrake.multibody.tree import CalcSpatialInertia, SpatialInertia
 from scipy.spatial import ConvexHull, QhullError
 
 from drake_hand.errors import DrakeHandError, InputError
-from drake_hand.physics.model import PACKAGE_NAME, models_directory, resolve_model_path
-from drake_hand.physics.objects import Cylinder as PlanarCylinder
-from drake_hand.physics.objects import GraspCylinder
+from drake_hand.physics.geometry.objects import Cylinder as PlanarCylinder
+from drake_hand.physics.geometry.objects import GraspCylinder
+from drake_hand.physics.model.finger import PACKAGE_NAME, models_directory, resolve_model_path
 
 # A size above this is surely millimetres given as metres.
 MAX_SIZE_m = 1.0
@@ -56,7 +56,7 @@ SIZE_HINT = "sizes are in m: 60 mm is 0.06"
 # The cylinder length of ``cylinder,D`` without L: GraspCylinder's default length.
 DEFAULT_CYLINDER_LENGTH_m = 0.15
 # The planar finger's cylinder (axis along the finger base's z) in 3D: the planar simulation's
-# length (`drake_hand.physics.simulation.CYLINDER_LENGTH_m`); the mass of a fixed object plays no
+# length (`drake_hand.physics.simulation.sap.CYLINDER_LENGTH_m`); the mass of a fixed object plays no
 # role, GraspCylinder's default is taken.
 PLANAR_CYLINDER_LENGTH_m = 0.05
 DEFAULT_MASS_kg = 0.2

@@ -80,7 +80,7 @@ def models_directory() -> Path:
     this checkout.
     """
     override = os.environ.get("DRAKE_HAND_MODELS")
-    folder = Path(override) if override else Path(__file__).resolve().parents[2] / "models"
+    folder = Path(override) if override else Path(__file__).resolve().parents[3] / "models"
     if not (folder / "package.xml").is_file():
         raise ModelError(
             f"no package.xml in {folder}: set DRAKE_HAND_MODELS to the drake-hand "

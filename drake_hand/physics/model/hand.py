@@ -1,15 +1,15 @@
 """The hand loaded in Drake: its plant and the `Hand` record of its digits.
 
 ``package://drake_hand/hand.sdf`` (generated from ``models/hand.yaml`` by
-`drake_hand.physics.hand_spec`) holds the palm and one nested model per digit; its
+`drake_hand.physics.model.hand_spec`) holds the palm and one nested model per digit; its
 companion ``hand.tendons.yaml`` gives per digit the tendon's moment arms, phalanges and
 contact surfaces. Each digit is read into a `Finger` (the finger loader's own record,
-`drake_hand.physics.model.finger_from_plant`, on the digit's model instance), so every
+`drake_hand.physics.model.finger.finger_from_plant`, on the digit's model instance), so every
 solver of the single finger reads a hand's digit the same way. The thumb's flexion chain
 (CMC flexion, MCP, IP) is its `Finger`; its CMC abduction is a `Servo` (the abduction
 actuator: a position servo, the SDF spring of that joint, stiffness and commanded angle).
 
-Frames: see `drake_hand.physics.hand_spec` (palm frame P: x toward the fingers, z out of
+Frames: see `drake_hand.physics.model.hand_spec` (palm frame P: x toward the fingers, z out of
 the palm, y toward the little finger). `add_hand` welds the palm to the world at
 ``X_WP``; the grasp's gravity is a world vector.
 """
@@ -28,7 +28,7 @@ from pydrake.multibody.tree import ForceElementIndex, RevoluteJoint, RevoluteSpr
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_hand.errors import InputError, ModelError
-from drake_hand.physics.model import (
+from drake_hand.physics.model.finger import (
     Finger,
     _read_companion,
     check_tendon_N,

@@ -8,7 +8,7 @@ when free, a mass (`SceneObject`, or anything `scene_object` converts: the finge
 ``shape.spatial_inertia(mass_kg)``, ``X_WO`` and ``mass_kg``). It makes a discrete
 `MultibodyPlant` (point contact), a SceneGraph and, per digit, the tendon as its own
 system; one run loop (`SimulationRun`) advances it, samples it and decides rest by one
-rule (`SettleRule`). `simulate` (finger) and `drake_hand.physics.hand_simulation`
+rule (`SettleRule`). `simulate` (finger) and `drake_hand.physics.simulation.hand`
 (hand) are thin entry points over it. Every entry point takes one `SimulationSettings`
 record (the step, the ramp, the run's limits, the contact options below, the settle rule,
 the hand's grasp protocol), checked once where it is made; keyword arguments of its field
@@ -99,7 +99,7 @@ contact forces on the links; joints at a limit, whose reaction SAP does not repo
 out; joint damping d v left out).
 
 With mu = 0 the simulated rest state is the frictionless equilibrium of
-`drake_hand.physics.equilibrium` (the tests check it). With friction the rest state
+`drake_hand.physics.statics.equilibrium` (the tests check it). With friction the rest state
 depends on the history, and the creep (3) keeps moving a sticking contact toward its
 frictionless equilibrium; docs/simulation.md compares it with the quasi-static Coulomb
 closing, which sticks exactly.
@@ -155,8 +155,9 @@ from pydrake.systems.primitives import ConstantVectorSource, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
 from drake_hand.errors import InputError, ModelError, SolverError
-from drake_hand.physics.contact import Contact, ContactsAtRest, contact_tangent, locate_contacts
-from drake_hand.physics.model import (
+from drake_hand.physics.geometry.contact import Contact, ContactsAtRest, contact_tangent, locate_contacts
+from drake_hand.physics.geometry.objects import Cylinder, validate_cylinders
+from drake_hand.physics.model.finger import (
     DEFAULT_MODEL,
     Finger,
     GRAVITY_IN_PLANE_m_per_s2,
@@ -164,7 +165,6 @@ from drake_hand.physics.model import (
     check_tendon_N,
     load_finger,
 )
-from drake_hand.physics.objects import Cylinder, validate_cylinders
 
 CYLINDER_LENGTH_m = 0.05  # the finger's cylinders, along z; longer than the finger is wide
 DEFAULT_TIME_STEP_s = 1e-3
@@ -300,7 +300,7 @@ class SimulationSettings:
         hold_time_s: the hand: how long a released object is held (s).
         held_displacement_m, held_rotation_rad: the hand: the `HeldRule`'s bounds on a released
             object's final displacement (m) and rotation (rad, (0, pi]) from its placement (None: the
-            rule's, `drake_hand.physics.objects.held_limit_m`: 10 mm, 10 deg).
+            rule's, `drake_hand.physics.geometry.objects.held_limit_m`: 10 mm, 10 deg).
     """
 
     time_step_s: float | None = None
@@ -459,9 +459,9 @@ def scene_object(item, *, free: bool = False) -> SceneObject:
     * the finger's `Cylinder` (axis along z of the finger base, `CYLINDER_LENGTH_m` long);
     * the hand's `GraspCylinder` (its length, axis and mass);
     * an object with ``shape.drake_shape()``, ``shape.spatial_inertia(mass_kg)``, ``X_WO``
-      and ``mass_kg`` (`drake_hand.physics.shapes.GraspObject`).
+      and ``mass_kg`` (`drake_hand.physics.geometry.shapes.GraspObject`).
     """
-    from drake_hand.physics.objects import GraspCylinder
+    from drake_hand.physics.geometry.objects import GraspCylinder
 
     if isinstance(item, SceneObject):
         if free and item.mass_kg is None:
@@ -1188,7 +1188,7 @@ def unsettled_reason(status: dict, rule: SettleRule, time_s: float, friction: fl
         reason += f", the object at {status['object_speed_m_per_s']:.1e} m/s"
     if friction > 0:
         reason += (f", contacts slip at up to {status['max_slip_speed_m_per_s']:.1e} m/s: the creep of the "
-                   "regularised friction (drake_hand.physics.simulation)")
+                   "regularised friction (drake_hand.physics.simulation.sap)")
     return reason
 
 

@@ -5,7 +5,7 @@ history does (which contact stuck first, how it slid). The tendon and the joint
 springs act as an impedance, tau(q) = T r - K (q - q0) (+ gravity in the finger
 plane), and a slowly driven closing is a sequence of quasi-static steps, each one
 convex program whose duals are the contact forces. The solver is the one of every
-mechanism, `drake_hand.physics.contact_solver` (its docstring holds the program, the
+mechanism, `drake_hand.physics.quasistatic.solver` (its docstring holds the program, the
 exact Coulomb correction of each ramp step and the refinement of the ramp until the
 rest forces converge); this module is the finger's adapter: the finger as a mechanism
 with one tendon, its fixed cylinders (axis normal to the finger plane, so the cone of
@@ -15,7 +15,7 @@ finger base frame, friction and rolling moment on the link).
 Per contact the finger reports f_n, the friction the object exerts on the link along
 t = -E n (the link axis on a palmar face) and the rolling moment on the link about +z;
 by the program's KKT conditions |f_t| <= mu f_n and |tau_roll| <= eta f_n exactly, and
-the final state satisfies Coulomb's law, which `drake_hand.physics.coulomb` checks
+the final state satisfies Coulomb's law, which `drake_hand.physics.statics.coulomb` checks
 independently. Joint limits are bounds of every step; a joint at its limit is reported
 with the stop's reaction torque (`at_limit`, `limit_torque_Nm`).
 
@@ -34,9 +34,12 @@ from collections.abc import Sequence
 import numpy as np
 
 from drake_hand.errors import InputError
-from drake_hand.physics import shapes
-from drake_hand.physics.contact import Contact, ContactsAtRest, contact_tangent, touched_links
-from drake_hand.physics.contact_solver import (
+from drake_hand.physics.geometry import shapes
+from drake_hand.physics.geometry.contact import Contact, ContactsAtRest, contact_tangent, touched_links
+from drake_hand.physics.geometry.distance import capsules_object_distances
+from drake_hand.physics.geometry.objects import Cylinder, validate_cylinders
+from drake_hand.physics.model.finger import DEFAULT_MODEL, Finger, check_tendon_N, load_plant
+from drake_hand.physics.quasistatic.solver import (
     ContactParameters,
     ContactSolver,
     LinkCapsule,
@@ -48,10 +51,7 @@ from drake_hand.physics.contact_solver import (
     joint_limits,
     solver_object,
 )
-from drake_hand.physics.coulomb import CoulombCheck, check_coulomb
-from drake_hand.physics.distance import capsules_object_distances
-from drake_hand.physics.model import DEFAULT_MODEL, Finger, check_tendon_N, load_plant
-from drake_hand.physics.objects import Cylinder, validate_cylinders
+from drake_hand.physics.statics.coulomb import CoulombCheck, check_coulomb
 
 __all__ = ["QuasistaticParameters", "QuasistaticResult", "QuasistaticSolver", "QuasistaticStep", "check_rest_state",
            "quasistatic_closing"]
@@ -309,7 +309,7 @@ class QuasistaticSolver:
 
 
 def check_rest_state(result: QuasistaticResult, cylinders: Sequence[Cylinder], finger: Finger) -> CoulombCheck:
-    """The exact Coulomb check (`drake_hand.physics.coulomb`) of a closing's rest state."""
+    """The exact Coulomb check (`drake_hand.physics.statics.coulomb`) of a closing's rest state."""
     last = result.history[-1]
     slips = {(c.link, c.object): slip for c, slip in zip(last.contacts, last.slip_m)}
     return check_coulomb(finger, cylinders, result.q_rad, result.tendon_N, result.contact_forces(),

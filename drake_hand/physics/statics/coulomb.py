@@ -1,11 +1,11 @@
 r"""Exact check of a frictional rest state: Coulomb's law by mode enumeration.
 
-The quasi-static closing (`drake_hand.physics.quasistatic`) solves a convex
+The quasi-static closing (`drake_hand.physics.quasistatic.finger`) solves a convex
 relaxation of Coulomb friction: a sliding contact lifts off by mu |slip| and its
 forces come from a program's duals. This module checks a final state without
 that relaxation and without the closing's code: its geometry comes from the
-closed-form gaps of `drake_hand.physics.objects` (not from SceneGraph), its
-Jacobians from `drake_hand.physics.kinematics`, and its forces from an exact
+closed-form gaps of `drake_hand.physics.geometry.objects` (not from SceneGraph), its
+Jacobians from `drake_hand.physics.model.kinematics`, and its forces from an exact
 complementarity problem solved by enumerating the contact modes.
 
 The exact problem is one more quasi-static step from the state (q, T): unknowns
@@ -52,9 +52,9 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from drake_hand.errors import InputError
-from drake_hand.physics.kinematics import applied_torques, chain_pose
-from drake_hand.physics.model import Finger
-from drake_hand.physics.objects import Cylinder, face_gaps
+from drake_hand.physics.geometry.objects import Cylinder, face_gaps
+from drake_hand.physics.model.finger import Finger
+from drake_hand.physics.model.kinematics import applied_torques, chain_pose
 
 # Pairs closer than this (m) are candidate contacts of the enumeration.
 CANDIDATE_GAP_m = 1e-6

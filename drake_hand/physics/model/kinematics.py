@@ -11,7 +11,7 @@ tau(q) = T r - K (q - q0) - dV_g/dq, the tendon on its pulleys, the joint spring
 `applied_torques`; the closed form derives the same tau through its transmission matrix
 T* and the Drake statics from the plant, which the tests compare.
 
-`drake_hand.physics.model.load_plant` builds the same chain as a `MultibodyPlant`; the
+`drake_hand.physics.model.finger.load_plant` builds the same chain as a `MultibodyPlant`; the
 tests check `chain_pose` against the plant's body poses at random configurations.
 """
 
@@ -22,7 +22,7 @@ import dataclasses
 import numpy as np
 
 from drake_hand.errors import ModelError
-from drake_hand.physics.model import Finger
+from drake_hand.physics.model.finger import Finger
 
 E = np.array([[0.0, -1.0], [1.0, 0.0]])
 STANDARD_GRAVITY_m_per_s2 = 9.81

@@ -56,9 +56,9 @@ from collections.abc import Sequence
 import numpy as np
 
 from drake_hand.errors import ContactSetError, InputError, SingularConfigurationError
-from drake_hand.physics.contact import ContactSetForces
-from drake_hand.physics.kinematics import chain_frames
-from drake_hand.physics.model import Finger, check_tendon_N
+from drake_hand.physics.geometry.contact import ContactSetForces
+from drake_hand.physics.model.finger import Finger, check_tendon_N
+from drake_hand.physics.model.kinematics import chain_frames
 
 REDUCTIONS = ("elastic", "contact")
 # A kept-joint Jacobian whose smallest pivot (or 1/condition number) falls
@@ -178,7 +178,7 @@ def input_torques(finger: Finger, q: np.ndarray, tendon_N: np.ndarray | float) -
 def applied_torques(finger: Finger, q: np.ndarray, tendon_N: np.ndarray | float) -> np.ndarray:
     """tau = T*^T M (Eq. (9)-(11)): the applied torques derived through the transmission, (..., n).
 
-    The same concept as `drake_hand.physics.kinematics.applied_torques` (T r - K (q - q0)),
+    The same concept as `drake_hand.physics.model.kinematics.applied_torques` (T r - K (q - q0)),
     derived here from the article's Eq. (10)-(11) so that the two can be compared.
     """
     T_star = transmission_matrix(finger.pulley_radii_m)

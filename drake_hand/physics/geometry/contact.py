@@ -44,7 +44,7 @@ from collections.abc import Iterable, Sequence
 
 import numpy as np
 
-from drake_hand.physics.kinematics import E, chain_pose
+from drake_hand.physics.model.kinematics import E, chain_pose
 
 # The friction models of the statics and the closing: the article's fixed ratio
 # f_t = mu f (its direction assumed along +x_j), or Coulomb cones |f_t| <= mu f.

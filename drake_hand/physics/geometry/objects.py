@@ -48,8 +48,8 @@ import numpy as np
 from pydrake.math import RotationMatrix
 
 from drake_hand.errors import InputError
-from drake_hand.physics.kinematics import ChainPose, E, chain_pose, numeric
-from drake_hand.physics.model import Finger
+from drake_hand.physics.model.finger import Finger
+from drake_hand.physics.model.kinematics import ChainPose, E, chain_pose, numeric
 
 # A cylinder larger than this is surely a unit mistake (mm given as m).
 MAX_DIAMETER_m = 2.0
@@ -77,7 +77,7 @@ class Cylinder:
 
 @dataclasses.dataclass(frozen=True)
 class GraspCylinder:
-    """A cylinder the hand grasps, in the palm frame (`drake_hand.physics.hand_spec`).
+    """A cylinder the hand grasps, in the palm frame (`drake_hand.physics.model.hand_spec`).
 
     Args:
         diameter_m: D > 0.
@@ -199,7 +199,7 @@ def pose_change(X_PO_placed, X_PO_final) -> tuple[float, float]:
 def object_wrench(obj, contacts, gravity_m_per_s2) -> dict:
     """The wrench balance on a grasped object about its centre of mass c: F = sum_i F_i + m g and
     M = sum_i (p_i - c) x F_i over ``contacts`` (each with ``force_N``, the force on the object, and
-    ``point_m``), ``obj`` a `drake_hand.physics.shapes.GraspObject` at its final pose; zero ``gravity_m_per_s2``
+    ``point_m``), ``obj`` a `shapes.GraspObject` at its final pose; zero ``gravity_m_per_s2``
     for a fixed object (its F, M is then what its support carries)."""
     c = obj.p_WO + obj.R_WO @ np.asarray(obj.spatial_inertia().get_com(), dtype=float)
     force, torque = np.zeros(3), np.zeros(3)
@@ -220,8 +220,8 @@ def object_record(placed, final, contacts, gravity_m_per_s2, *, free: bool, held
     """The JSON record of a grasped object (the quasi-static grasp's and the simulation's): shape, size, mass,
     the final pose (position, quaternion w x y z, rotation matrix; palm frame) and the placed one, the
     displacement and rotation between them (`pose_change`), held and the rule, the wrench (`object_wrench`).
-    ``placed`` and ``final`` are `drake_hand.physics.shapes.GraspObject`s."""
-    from drake_hand.physics.contact_solver import grasp_size_m
+    ``placed`` and ``final`` are `drake_hand.physics.geometry.shapes.GraspObject`s."""
+    from drake_hand.physics.quasistatic.solver import grasp_size_m
 
     record, before = final.as_dict(), placed.as_dict()
     displacement, rotation = pose_change(placed.X_WO, final.X_WO)

@@ -1,6 +1,6 @@
-"""The hand grasping an object in the SAP simulation: thin entry points over `drake_hand.physics.simulation`.
+"""The hand grasping an object in the SAP simulation: thin entry points over `drake_hand.physics.simulation.sap`.
 
-The hand SDF (`drake_hand.physics.hand_model`, palm welded with the palm frame P at the
+The hand SDF (`drake_hand.physics.model.hand`, palm welded with the palm frame P at the
 world origin, so palm-frame and world vectors are the same numbers) goes through the
 project's one simulation builder and run loop (`build_simulation`, `SimulationRun`,
 `SettleRule`; their module docstring derives the tendon (1), the implicit springs (2), the
@@ -18,13 +18,13 @@ closing (`Joint.Lock`: SAP keeps the joint's velocities zero as a constraint) an
 unlocked at the release time: once the closing meets the settle rule (5) after the ramp,
 or at ``ramp_time_s + max_closing_s``. From then on the object moves under gravity and the
 contact forces for ``hold_time_s``; it is *held* by the quasi-static grasp's rule
-(`drake_hand.physics.objects.HeldRule`): at the end its centre is within ``held_displacement_m``
+(`drake_hand.physics.geometry.objects.HeldRule`): at the end its centre is within ``held_displacement_m``
 (10 mm) and its frame turned by at most ``held_rotation_rad`` (10 deg) from the placed pose;
 *settled* when, in addition, rule (5) holds at the end. An object that moved more than its
 radius (or the held displacement, if larger) is dropped and stops the run. With a push
 (`resisted_force`) a held grasp must also resist the rule's push (the object's weight) along
 each palm axis: ``held_under_push``. A run that blows up (non-finite state,
-or joint speeds above `drake_hand.physics.simulation.UNSTABLE_SPEED_rad_per_s`) raises `SolverError`.
+or joint speeds above `drake_hand.physics.simulation.sap.UNSTABLE_SPEED_rad_per_s`) raises `SolverError`.
 
 Grasp quality in simulation: `resisted_force` holds the free object as above, then, for
 each of +-x, +-y, +-z of the palm frame, restores the held state and ramps an external
@@ -38,7 +38,7 @@ It is not the friction capacity alone: under a push the grasp also tilts and the
 yield (~200 N/m across the axis): the answer is "the force that moves it 5 mm".
 
 The hand starts relaxed (every joint at its spring's rest angle); an object overlapping
-the relaxed hand by more than `drake_hand.physics.simulation.OVERLAP_m` is refused with an `InputError`.
+the relaxed hand by more than `drake_hand.physics.simulation.sap.OVERLAP_m` is refused with an `InputError`.
 
 Contact model and step (the tests' grasps: fixed 60 mm, free 50 mm of 50 g, fingers 5 N,
 thumb 20 N, mu 0.5; measured numbers in docs/simulation.md). Point contact (the SDF
@@ -64,8 +64,9 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from drake_hand.errors import InputError
-from drake_hand.physics.contact import HandContact, digit_answers
-from drake_hand.physics.hand_model import (
+from drake_hand.physics.geometry.contact import HandContact, digit_answers
+from drake_hand.physics.geometry.objects import Cylinder, GraspCylinder, held_limit_m, held_rule, object_record
+from drake_hand.physics.model.hand import (
     HAND_MODEL,
     PALM_BODY,
     GLASS_GRAVITY_P_m_per_s2,
@@ -73,8 +74,7 @@ from drake_hand.physics.hand_model import (
     digit_tensions,
     load_hand,
 )
-from drake_hand.physics.objects import Cylinder, GraspCylinder, held_limit_m, held_rule, object_record
-from drake_hand.physics.simulation import (
+from drake_hand.physics.simulation.sap import (
     DEFAULT_CONTACT_APPROXIMATION,
     REST_WINDOW_s,
     Scene,
@@ -154,7 +154,7 @@ def _add_push(builder, plant, bodies) -> ObjectPush:
 def build_hand_scene(cylinder: GraspCylinder, tendon_N, settings: SimulationSettings | None = None, *,
                      model: str = HAND_MODEL, free: bool = False, push: bool = False, meshcat=None,
                      **overrides) -> Scene:
-    """The hand's diagram (`build_simulation` of `hand_model`) with one object, one tendon per digit.
+    """The hand's diagram (`build_simulation` of `drake_hand.physics.model.hand`) with one object, one tendon per digit.
 
     Args:
         cylinder: the object in the palm frame (a `GraspCylinder`, or what `scene_object` takes).
@@ -287,7 +287,7 @@ def _simulate(cylinder, tendon_N, settings: SimulationSettings, *, model: str, f
 
 def _grasp_object(item):
     """The simulated object as a `shapes.GraspObject` (a `GraspCylinder` converted), None for other inputs."""
-    from drake_hand.physics import shapes
+    from drake_hand.physics.geometry import shapes
 
     if isinstance(item, GraspCylinder):
         return shapes.from_grasp_cylinder(item)
@@ -339,7 +339,7 @@ class HandSample:
     Args:
         time_s: simulated time.
         q_by_digit: per digit its tendon joints' angles (article order), as
-            `drake_hand.physics.hand_model.set_digit_positions` takes them.
+            `drake_hand.physics.model.hand.set_digit_positions` takes them.
         object_center_m: the object's centre (palm frame).
         object_rotation: its rotation from the placed pose, 3 x 3, palm frame
             (R_now = object_rotation @ R_placed; the identity for a fixed object).
@@ -363,7 +363,7 @@ class HandSimulationResult:
         tendon_N: tension per digit.
         contacts: every touching (digit, link) with the object, palm frame, digits in the
             hand's order (the palm as digit ``palm``, link 0); ``mode`` is ``sliding`` when
-            the friction is on the cone (>= `drake_hand.physics.simulation.SLIDING_CONE_FRACTION` mu f_n), else
+            the friction is on the cone (>= `drake_hand.physics.simulation.sap.SLIDING_CONE_FRACTION` mu f_n), else
             ``sticking`` (None when frictionless).
         q_rad: per digit its tendon joints' angles (article order; the thumb's CMC
             flexion, MCP, IP).
@@ -429,7 +429,7 @@ class HandSimulationResult:
     gravity_m_per_s2: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def object_record(self) -> dict | None:
-        """The object's record as the quasi-static grasp's (`drake_hand.physics.objects.object_record`), at the
+        """The object's record as the quasi-static grasp's (`drake_hand.physics.geometry.objects.object_record`), at the
         end of the run; its wrench uses the simulation's contact forces (not balanced while it still moves)."""
         if self.object_at_end is None:
             return None

@@ -1,6 +1,6 @@
 r"""Full multibody statics of the finger from its Drake `MultibodyPlant`.
 
-This is the independent check of the closed form (`drake_hand.physics.closed_form`):
+This is the independent check of the closed form (`drake_hand.physics.statics.closed_form`):
 nothing here uses Eq. (7)-(8). The plant gives, at the configuration q,
 
 * the contact Jacobians at each contact point C_j (on link j at l_j^x along
@@ -53,8 +53,8 @@ from pydrake.multibody.tree import ForceElementIndex, JacobianWrtVariable, Multi
 from pydrake.solvers import MathematicalProgram, SolutionResult, Solve
 
 from drake_hand.errors import ContactSetError, InputError, SingularConfigurationError, SolverError
-from drake_hand.physics.contact import FRICTION_MODES, ContactSetForces
-from drake_hand.physics.model import Finger, check_tendon_N, load_plant, make_chain_plant
+from drake_hand.physics.geometry.contact import FRICTION_MODES, ContactSetForces
+from drake_hand.physics.model.finger import Finger, check_tendon_N, load_plant, make_chain_plant
 
 # Cone margins this large (N) mean the contacts can squeeze the object without limit.
 CONE_MARGIN_CAP_N = 1e4

@@ -1,6 +1,6 @@
 r"""The hand's quasi-static frictional grasp of one cylinder, in 3D.
 
-The hand is a mechanism of the one contact solver (`drake_hand.physics.contact_solver`,
+The hand is a mechanism of the one contact solver (`drake_hand.physics.quasistatic.solver`,
 whose docstring holds the program, the exact Coulomb correction and the ramp's refinement
 until the rest forces converge): every digit's tendon and joint springs act as an
 impedance (the thumb's abduction held by its servo, a stiff spring at the commanded
@@ -15,7 +15,7 @@ Fixed object (default): the cylinder is held at its pose. Free object (``free=Tr
 hand closes with the object held (a robot arm placing it), then releases it under gravity
 (``gravity_m_per_s2``, palm frame) and iterates at the final tension until at rest, or gives
 it up (dropped) once its centre moved more than its size (or the held displacement, if larger)
-from where it was placed. "Held" is `drake_hand.physics.objects.HeldRule`, the simulation's
+from where it was placed. "Held" is `drake_hand.physics.geometry.objects.HeldRule`, the simulation's
 rule too: the released object came to rest with its centre within ``held_displacement_m``
 (10 mm) and its frame turned by at most ``held_rotation_rad`` (10 deg) from its placement,
 relative to the palm. A grasp that never settles raises `SolverError`.
@@ -54,9 +54,27 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable, SpatialInertia
 
 from drake_hand.errors import InputError
-from drake_hand.physics import shapes
-from drake_hand.physics.contact import HandContact, digit_answers, touched_links
-from drake_hand.physics.contact_solver import (
+from drake_hand.physics.geometry import shapes
+from drake_hand.physics.geometry.contact import HandContact, digit_answers, touched_links
+from drake_hand.physics.geometry.objects import (
+    GraspCylinder,
+    HeldRule,
+    check_held_displacement_m,
+    held_rule,
+    object_record,
+    object_wrench,
+    pose_change,
+)
+from drake_hand.physics.model.finger import check_tendon_N
+from drake_hand.physics.model.hand import (
+    HAND_MODEL,
+    GLASS_GRAVITY_P_m_per_s2,
+    Hand,
+    add_hand,
+    digit_tensions,
+    hand_from_plant,
+)
+from drake_hand.physics.quasistatic.solver import (
     PALM,
     ContactParameters,
     ContactSolver,
@@ -70,24 +88,6 @@ from drake_hand.physics.contact_solver import (
     joint_limits,
     object_pose,
     solver_object,
-)
-from drake_hand.physics.hand_model import (
-    HAND_MODEL,
-    GLASS_GRAVITY_P_m_per_s2,
-    Hand,
-    add_hand,
-    digit_tensions,
-    hand_from_plant,
-)
-from drake_hand.physics.model import check_tendon_N
-from drake_hand.physics.objects import (
-    GraspCylinder,
-    HeldRule,
-    check_held_displacement_m,
-    held_rule,
-    object_record,
-    object_wrench,
-    pose_change,
 )
 
 
@@ -131,7 +131,7 @@ class HandQuasistaticParameters(ContactParameters):
 
     @property
     def held_rule(self) -> HeldRule:
-        """The rule a released object is held by (`drake_hand.physics.objects.HeldRule`)."""
+        """The rule a released object is held by (`drake_hand.physics.geometry.objects.HeldRule`)."""
         return held_rule(self.held_displacement_m, self.held_rotation_rad)
 
 
@@ -245,7 +245,7 @@ class HandGraspResult:
         return object_wrench(self.object_at_rest, self.contacts, self.gravity_m_per_s2)
 
     def object_record(self) -> dict | None:
-        """The object's JSON record (`drake_hand.physics.objects.object_record`): shape, size, mass, final pose
+        """The object's JSON record (`drake_hand.physics.geometry.objects.object_record`): shape, size, mass, final pose
         (position, quaternion w x y z, rotation matrix; palm frame), displacement and rotation from its placement,
         held and the rule, the wrench."""
         if self.object_at_rest is None:
