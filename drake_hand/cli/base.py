@@ -1,5 +1,5 @@
 """The command table of ``drake-hand``: one `Command` per subcommand, shared by `drake_hand.cli`
-(the finger's commands, the parser, ``main``) and `drake_hand.cli_hand` (the hand's group)."""
+(the finger's commands, the parser, ``main``) and `drake_hand.cli.hand` (the hand's group)."""
 
 from __future__ import annotations
 

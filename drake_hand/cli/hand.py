@@ -13,7 +13,7 @@ from pathlib import Path
 
 from pydrake.math import RigidTransform
 
-from drake_hand.cli_base import Command, _add_engine, _executor, _floats, _write_folder, describe_finger
+from drake_hand.cli.base import Command, _add_engine, _executor, _floats, _write_folder, describe_finger
 from drake_hand.errors import InputError
 from drake_hand.physics.geometry import shapes
 from drake_hand.physics.geometry.objects import GraspCylinder, held_limit_m, held_rule

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import argparse
 
-from drake_hand.cli_base import Command, _floats, _write_folder
+from drake_hand.cli.base import Command, _floats, _write_folder
 from drake_hand.errors import InputError
 from drake_hand.physics.model.finger import DEFAULT_MODEL
 
