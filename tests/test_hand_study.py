@@ -225,3 +225,23 @@ def test_frictionless_contacts_are_stable_when_pressed():
     pressed = HandContact("index", 7, 1.0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 1.0), "sliding")
     (answer,) = digit_answers([pressed], ["index"], frictionless=True)
     assert answer["stable"]  # without friction nothing sticks: pressed is all a contact can be
+
+
+@pytest.mark.slow
+def test_the_study_hand_part_builds_the_hand_from_the_study_finger(tmp_path):
+    """A study on another finger model grasps with a hand whose four fingers are that model (their link
+    lengths read here from the finger's own SDF), and its hand.json says which."""
+    from drake_hand.physics.model.finger import ARTICLE_MODEL, load_finger
+    from drake_hand.report.claims import Facts
+    from drake_hand.report.document import Report
+    from drake_hand.report.hand import hand_part
+
+    report, timings = Report("probe"), {}
+    hand_part(tmp_path, True, report, Facts(tmp_path), timings, executor=LocalPool(workers=1), progress=False,
+              finger_model=ARTICLE_MODEL)
+    data = json.loads((tmp_path / "hand.json").read_text())
+    assert data["finger_model"] == ARTICLE_MODEL and data["model"] != "package://drake_hand/hand.sdf"
+    built = load_hand(data["model"])
+    lengths = load_finger(ARTICLE_MODEL).link_lengths_m
+    for name in ("index", "middle", "ring", "little"):
+        assert np.allclose(built.digit(name).finger.link_lengths_m, lengths)

@@ -19,7 +19,9 @@ import numpy as np
 
 from drake_hand.output import write_json_atomic
 from drake_hand.physics.geometry.objects import GraspCylinder
+from drake_hand.physics.model.finger import DEFAULT_MODEL
 from drake_hand.physics.model.hand import HAND_MODEL, digit_polylines, load_hand, load_hand_plant, set_digit_positions
+from drake_hand.physics.model.hand_spec import built_hand_model, load_hand_spec, with_finger_model
 from drake_hand.report.claims import Facts, const, op, ref
 from drake_hand.report.document import Report
 from drake_hand.studies.executor import Executor
@@ -56,14 +58,20 @@ def _grasp_figure(hand, data: dict, name: str, out: Path) -> Path:
 
 
 def hand_part(out: Path, quick: bool, report: Report, facts: Facts, timings: dict, *, executor: Executor,
-              progress: bool, log=None) -> None:
-    """Runs the hand part, writes its files and its section (module docstring)."""
+              progress: bool, log=None, finger_model: str = DEFAULT_MODEL) -> None:
+    """Runs the hand part, writes its files and its section (module docstring). ``finger_model``: the study's
+    finger; any other than the default builds the hand's four fingers from it (`with_finger_model`)."""
     from drake_hand.viz.hand_figures import plot_envelope_grasp, plot_envelope_plan
 
     started = time.perf_counter()
-    hand = load_hand(HAND_MODEL)
+    model = HAND_MODEL if finger_model == DEFAULT_MODEL else built_hand_model(
+        with_finger_model(load_hand_spec(), finger_model))
+    hand = load_hand(model)
     settings = HandStudySettings.quick() if quick else HandStudySettings()
     data, trajectory = hand_study(hand, settings, executor=executor, progress=progress, log=log)
+    data["finger_model"] = finger_model
+    data["hand_model"] = "the default hand" if model == HAND_MODEL else "the hand description with its four fingers " \
+        f"built from {finger_model}"
     data["recording"] = _recording(hand, data, trajectory, out)
     data["envelope_recordings"] = {text: _envelope_recording(hand, plan, out)
                                    for text, plan in data["envelope"]["plans"].items() if plan["planned"] is not None}
@@ -166,12 +174,14 @@ def hand_section(report: Report, facts: Facts, figures: dict) -> None:
 
     digits = len(data["hand"]["digits"])
     report.paragraph(
-        "The hand model {model} has {joints} joints in {digits} digits and weighs {mass} g. Each grasp below closes "
-        "every digit's tendon to T = {tendon} N on a cylinder of D = {d} mm (axis across the palm, the default "
-        "placement in front of it), with Coulomb friction μ = {mu} on an {edges}-edge cone, first quasi-statically "
-        "(the reference: one convex program per step; the fixed grasp's rest state balances in the plant to "
-        "{residual} N·m) and then in the SAP simulation (a check).", residual=q(at("fixed", "residual_Nm"), ".1e"),
-        model=q(at("model"), ""), joints=q(at("hand", "joints"), "d"), digits=q(op("len", at("hand", "digits")), "d"),
+        "The hand ({built}, model file {model}) has {joints} joints in {digits} digits and weighs {mass} g. "
+        "Each grasp below closes every digit's tendon to T = {tendon} N on a cylinder of D = {d} mm (axis "
+        "across the palm, the default placement in front of it), with Coulomb friction μ = {mu} on an "
+        "{edges}-edge cone, first quasi-statically (the reference: one convex program per step; the fixed "
+        "grasp's rest state balances in the plant to {residual} N·m) and then in the SAP simulation "
+        "(a check).", residual=q(at("fixed", "residual_Nm"), ".1e"),
+        built=q(at("hand_model"), ""), model=q(at("model"), ""), joints=q(at("hand", "joints"), "d"),
+        digits=q(op("len", at("hand", "digits")), "d"),
         mass=q(op("mul", at("hand", "mass_kg"), const(1e3)), ".0f"), tendon=q(at("settings", "tendon_N"), "g"),
         d=mm("settings", "diameter_m"), mu=q(at("settings", "mu"), "g"), edges=q(at("fixed", "cone_edges"), "d"))
     for name, label in (("fixed", "Fixed"), ("free", "Placed, then released")):

@@ -173,7 +173,8 @@ def _study_parts(finger: Finger, out: Path, settings: StudySettings, executor: E
     # 11. The whole hand (drake_hand/report/hand.py, files hand*): the grasp, its quality, planning.
     from drake_hand.report.hand import hand_part
 
-    hand_part(out, settings.quick_placement, report, facts, timings, executor=executor, progress=progress)
+    hand_part(out, settings.quick_placement, report, facts, timings, executor=executor, progress=progress,
+              finger_model=finger.model or DEFAULT_MODEL)
 
     # 12. Soft segments in FEM (drake_hand/report/fem.py): read from the cached FEM results, never run here.
     from drake_hand.report.fem import fem_part
