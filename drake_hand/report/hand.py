@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from drake_hand.errors import DrakeHandError
 from drake_hand.output import write_json_atomic
 from drake_hand.physics.geometry.objects import GraspCylinder
 from drake_hand.physics.model.finger import DEFAULT_MODEL
@@ -60,18 +61,25 @@ def _grasp_figure(hand, data: dict, name: str, out: Path) -> Path:
 def hand_part(out: Path, quick: bool, report: Report, facts: Facts, timings: dict, *, executor: Executor,
               progress: bool, log=None, finger_model: str = DEFAULT_MODEL) -> None:
     """Runs the hand part, writes its files and its section (module docstring). ``finger_model``: the study's
-    finger; any other than the default builds the hand's four fingers from it (`with_finger_model`)."""
+    finger; any other than the default builds the hand's four fingers from it (`with_finger_model`). Where that
+    hand cannot be built or grasped (its error, one line, goes into ``hand_model``), the default hand is used."""
     from drake_hand.viz.hand_figures import plot_envelope_grasp, plot_envelope_plan
 
     started = time.perf_counter()
-    model = HAND_MODEL if finger_model == DEFAULT_MODEL else built_hand_model(
-        with_finger_model(load_hand_spec(), finger_model))
-    hand = load_hand(model)
     settings = HandStudySettings.quick() if quick else HandStudySettings()
-    data, trajectory = hand_study(hand, settings, executor=executor, progress=progress, log=log)
+    built = "the default hand"
+    if finger_model != DEFAULT_MODEL:
+        try:
+            hand = load_hand(built_hand_model(with_finger_model(load_hand_spec(), finger_model)))
+            data, trajectory = hand_study(hand, settings, executor=executor, progress=progress, log=log)
+            built = f"the hand description with its four fingers built from {finger_model}"
+        except DrakeHandError as error:
+            built = f"the default hand: the hand built from {finger_model} failed ({error})"
+    if built.startswith("the default hand"):
+        hand = load_hand(HAND_MODEL)
+        data, trajectory = hand_study(hand, settings, executor=executor, progress=progress, log=log)
     data["finger_model"] = finger_model
-    data["hand_model"] = "the default hand" if model == HAND_MODEL else "the hand description with its four fingers " \
-        f"built from {finger_model}"
+    data["hand_model"] = built
     data["recording"] = _recording(hand, data, trajectory, out)
     data["envelope_recordings"] = {text: _envelope_recording(hand, plan, out)
                                    for text, plan in data["envelope"]["plans"].items() if plan["planned"] is not None}
