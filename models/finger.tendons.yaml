@@ -1,5 +1,5 @@
 # Companion data of finger.sdf that SDF cannot hold: tendon routing, phalanx
-# grouping and the palmar contact surface. Read by drake_hand.model.load_finger.
+# grouping and the palmar contact surface. Read by drake_hand.physics.model.finger.load_finger.
 # Units SI. Joints and links are numbered 1..7 as in the article: joint i (O_i)
 # sits at the proximal end of link i. models/README.md gives the sources.
 joints:

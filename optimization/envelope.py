@@ -32,9 +32,10 @@ phalanges, P the pressed phalanges over every digit, A = sum over the fingers of
 |pressed links in {2, n-1, n}| - 2 [link 1 pressed], eps the Ferrari-Canny epsilon (L1,
 torques over the object's size), d and theta the object's displacement and rotation at rest and
 d_h, theta_h the held rule's bounds (`drake_hand.physics.geometry.objects.HeldRule`: 10 mm, 10 deg by
-default). The weights `WEIGHTS` (1000, 100, 20, 5, 2, 1) make (3) lexicographic in
-(held, E, P, A) as long as A stays within its range (|A| <= 3 per finger), with eps and the
-settling distance as the continuous tie-breakers that guide the local search. A placement
+default). The weights `WEIGHTS` (1000, 100, 20, 5, 2, 1) put "held" above everything else; below it
+the terms trade: P spans 0..15 phalanges (x 20 = 300 > the weight of one more enveloping finger,
+100) and A spans -8..12 (x 5), so more pressed phalanges can outrank one more finger on two of them.
+eps and the settling distance are the continuous terms that guide the local search. A placement
 that overlaps the palm or the open hand, that no digit reaches or whose grasp never comes to
 rest scores `INVALID_SCORE`.
 
@@ -555,9 +556,10 @@ class PoseError:
         try:
             if match is None:
                 raise ValueError
-            return cls(float(match[1]) * scales[match[2]], float(match[3]) * scales[match[4]])
+            position, angle = float(match[1]) * scales[match[2]], float(match[3]) * scales[match[4]]
         except ValueError:
             raise InputError(f"--pose-error must be POSITION,ANGLE such as 5mm,5deg, got {text!r}") from None
+        return cls(position, angle)  # its own range check names the limit
 
     def sample(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
         """(delta p (3,), rotation vector (3,)): each uniform in its ball."""

@@ -1,5 +1,5 @@
-"""The command table of ``drake-hand``: one `Command` per subcommand, shared by `drake_hand.cli`
-(the finger's commands, the parser, ``main``) and `drake_hand.cli.hand` (the hand's group)."""
+"""The command table of ``drake-hand``: one `Command` per subcommand, shared by the command groups
+(`drake_hand.cli.finger`, `planning`, `studies`, `hand`, `fem`) and the parser and ``main`` (`drake_hand.cli`)."""
 
 from __future__ import annotations
 

@@ -103,7 +103,6 @@ PLAUSIBLE_PULLEY_RADIUS_m = 0.009
 # each contact balanced by the joint at the base of its link, the proximal joints locked) and the
 # frictional closing on a pin that sticks with every joint free.
 READINGS = {"locked": "closed_form_contact_N", "free": "force_N"}
-READING_WORDS = {"locked": "proximal joints locked (the article's model)", "free": "every joint free"}
 SOURCES = ("quasistatic-tension", "quasistatic-motor", "simulation")
 
 SENTENCE_RULE = ("R1: supported when every testable variant supports the sentence, contradicted when every "

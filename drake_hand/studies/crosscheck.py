@@ -2,8 +2,8 @@
 
 For each contact set with one contact per phalanx (the article's 8 sets) and
 for contacts on every link, under each reduction, random configurations and
-contact positions are drawn; the closed form (`kinetostatics.contact_forces`)
-and the Drake statics (`statics.DrakeStatics.solve`, fixed ratios) compute the
+contact positions are drawn; the closed form (`closed_form.contact_forces`)
+and the Drake statics (`drake_statics.DrakeStatics.solve`, fixed ratios) compute the
 forces, and the table reports their largest difference and whether both gave
 the same stability verdict. Joint angles: elastic joints uniform in
 [0, max_elastic_angle_rad], PRB joints uniform in [-0.05, 0.15] rad.

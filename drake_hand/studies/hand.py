@@ -90,7 +90,7 @@ def grasp_quality_of(result: HandGraspResult, *, contact_stiffness_N_per_m: floa
     """`quality_of` the loaded contacts of a quasi-static grasp, with its hand Jacobian and joint stiffness."""
     loaded = [index for index, c in enumerate(result.contacts) if c.normal_force_N > 0]
     rows = np.concatenate([np.arange(3 * i, 3 * i + 3) for i in loaded]) if loaded else np.zeros(0, dtype=int)
-    # Torques over the object's size (a cylinder's radius; `contact_solver.grasp_size_m` for other shapes).
+    # Torques over the object's size (a cylinder's radius; `solver.grasp_size_m` for other shapes).
     cylinder = result.cylinder
     size_m = cylinder.radius_m if isinstance(cylinder, GraspCylinder) else grasp_size_m(cylinder.shape)
     return quality_of(result.contacts, result.object_center_m, size_m, result.parameters.mu,
@@ -157,7 +157,8 @@ class HandStudySettings:
         tendon_N: every digit's tension of the default grasp, the fingers' of the plans.
         mu: hand-object friction.
         mass_kg: the free cylinder's mass.
-        held_displacement_m: "held" threshold of a released object (None: its radius, `held_limit_m`).
+        held_displacement_m: the held rule's bound on a released object's displacement (None: the rule's
+            10 mm, `held_limit_m`).
         envelope_objects: the objects planned (``--object`` texts or shipped names).
         plan_design, plan_budget: the plan's Sobol design and its evaluations in all, per object.
         perturb_object: the object whose plan is placed with ``pose_error`` (one of ``envelope_objects``).

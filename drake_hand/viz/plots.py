@@ -528,7 +528,7 @@ def plot_hand_grasp(polylines: dict, cylinder, contacts, palm_box_m, path, title
     """The hand on its object, side view (along the palm's y) and top view (along its z).
 
     Args:
-        polylines: digit -> (n + 1, 3) joints and tip in the palm frame (`hand_model.digit_polylines`).
+        polylines: digit -> (n + 1, 3) joints and tip in the palm frame (`model.hand.digit_polylines`).
         cylinder: the object: a `GraspCylinder` or a `shapes.GraspObject` of any shape (palm frame), drawn
             as its outline seen along each view's axis.
         contacts: `HandContact` records; each drawn as the force the hand applies on the object.

@@ -237,12 +237,6 @@ class ContactsAtRest:
         }
 
 
-def contact_normal(point_m, center_m) -> np.ndarray:
-    """Unit normal n at a contact: from the contact point toward the object's centre."""
-    offset = np.asarray(center_m, dtype=float) - np.asarray(point_m, dtype=float)
-    return offset / np.linalg.norm(offset)
-
-
 def contact_tangent(normal: np.ndarray) -> np.ndarray:
     """t = -E n: the link axis direction at a palmar-face contact."""
     return -(E @ np.asarray(normal, dtype=float))

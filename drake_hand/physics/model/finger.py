@@ -299,7 +299,7 @@ def _read_companion(sdf_path: Path) -> dict:
     try:
         data = yaml.safe_load(companion.read_text())
     except yaml.YAMLError as error:
-        raise ModelError(f"{companion} is not valid YAML: {error}") from None
+        raise ModelError(f"{companion} is not valid YAML: {' '.join(str(error).split())}") from None
     if not isinstance(data, dict):
         raise ModelError(f"{companion} must hold a mapping with keys joints, links, phalanges")
     data["_path"] = companion

@@ -395,7 +395,7 @@ def load_spec(path: str | os.PathLike) -> FingerSpec:
     try:
         data = yaml.safe_load(path.read_text())
     except yaml.YAMLError as error:
-        raise InputError(f"{path} is not valid YAML: {error}") from None
+        raise InputError(f"{path} is not valid YAML: {' '.join(str(error).split())}") from None
     return spec_from_dict(data, source=str(path))
 
 

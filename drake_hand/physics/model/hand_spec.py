@@ -518,7 +518,7 @@ def load_hand_spec(path: str | os.PathLike | None = None) -> HandSpec:
     try:
         data = yaml.safe_load(path.read_text())
     except yaml.YAMLError as error:
-        raise InputError(f"{path} is not valid YAML: {error}") from None
+        raise InputError(f"{path} is not valid YAML: {' '.join(str(error).split())}") from None
     return hand_spec_from_dict(data, source=str(path))
 
 

@@ -35,7 +35,7 @@ a quarter of the circumference of an object of diameter D when L_f = pi D / 4, b
 finger's tip cannot pass the object's equator to oppose the thumb and the palm. The largest
 object the hand holds is therefore D_max = 4 L_f / pi with L_f the longest finger
 (`hand_span_m`; 112 mm for the default hand's 88 mm middle finger); an object whose smallest
-width across (`contact_solver.grasp_size_m` x 2) exceeds it is refused with "larger than the
+width across (`solver.grasp_size_m` x 2) exceeds it is refused with "larger than the
 hand can hold".
 
 Digits outside ``digits`` stay open (their spring references, zero tension) and have no

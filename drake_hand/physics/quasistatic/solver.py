@@ -385,8 +385,9 @@ class SolverObject:
 
 
 def grasp_size_m(shape: shapes.Shape) -> float:
-    """An object's smallest half-size (m): the trust box's and the rotation step's scale, the default
-    "held" displacement (a radius for the round shapes, half the smallest side of a box or a mesh)."""
+    """An object's smallest half-size (m): the trust box's and the rotation step's scale, the distance
+    past which a released object counts as dropped (a radius for the round shapes, half the smallest side of a box
+    or a mesh)."""
     if isinstance(shape, (shapes.Cylinder, shapes.Sphere, shapes.Capsule)):
         return float(shape.radius_m)
     if isinstance(shape, shapes.Box):

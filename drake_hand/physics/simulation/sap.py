@@ -179,7 +179,6 @@ CONTACT_APPROXIMATIONS = {"sap": DiscreteContactApproximation.kSap,
                           "similar": DiscreteContactApproximation.kSimilar,
                           "tamsi": DiscreteContactApproximation.kTamsi}
 DEFAULT_CONTACT_APPROXIMATION = "lagged"
-CONTACT_APPROXIMATION = CONTACT_APPROXIMATIONS[DEFAULT_CONTACT_APPROXIMATION]
 SPRING_INTEGRATIONS = ("implicit", "explicit")
 # Explicit springs: symplectic Euler is stable for omega dt < 2 on an undamped mode;
 # 1 leaves a factor 2 for the configuration dependence of the mass matrix.
