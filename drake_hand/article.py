@@ -57,7 +57,3 @@ def sec41_model_outputs() -> list[tuple[int, float, float, float]]:
     """(link, tendon_N, force_N, tendon_onset_N) of every Sec. 4.1 force the article's model gives."""
     return [(link, SEC41_FINAL_N, force, SEC41_ONSET_N) for link, force in SEC41_MODEL_FORCES_N.items()
             if force is not None]
-
-
-# The name the identification uses: the same rows (model outputs, not measurements).
-sec41_measurements = sec41_model_outputs

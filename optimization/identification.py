@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import least_squares
 
-from drake_hand.article import sec41_measurements
+from drake_hand.article import sec41_model_outputs
 from drake_hand.errors import InputError
 from drake_hand.physics.model.finger import Finger
 from drake_hand.physics.statics.closed_form import contact_forces
@@ -43,7 +43,7 @@ FIT_GROUPS = ("radii", "stiffness", "positions")
 # Pulley radii the fit may choose (m): from a thin cable guide to a moment arm wider than any finger.
 RADIUS_BOUNDS_m = (0.0005, 0.03)
 # The article's Sec. 4.1 data: contact at T = 3.5 N, forces at T = 5 N.
-ARTICLE_DATA = sec41_measurements()
+ARTICLE_DATA = sec41_model_outputs()
 
 
 @dataclasses.dataclass(frozen=True)

@@ -5,7 +5,7 @@ Runs the hand part, writes ``hand.json`` (every number the section quotes), the 
 ``hand_grasp_fixed.png``, ``hand_grasp_free.png``, ``hand_envelope_<object>.png`` (each planned
 envelope grasp from two views, a force arrow per phalanx), ``hand_placement_error.png`` and the
 recordings ``hand_grasp.html`` and ``hand_envelope_<object>.html`` (the planned grasp of each
-cylinder: open, then at rest), and renders the section: every sentence that states a result is
+object: open, then at rest), and renders the section: every sentence that states a result is
 a claim over ``hand.json``.
 """
 
@@ -121,10 +121,9 @@ def _stem(text: str) -> str:
     return "".join(ch if ch.isalnum() else "_" for ch in text).strip("_")
 
 
-def _envelope_recording(hand, plan: dict, out: Path) -> str | None:
+def _envelope_recording(hand, plan: dict, out: Path) -> str:
     """The planned envelope grasp as a Meshcat recording: the open hand with the object placed, then the grasp
-    at rest with its contact-force arrows. None for a shape the recording cannot draw (the cylinder only, until
-    `record_hand` takes any `shapes.GraspObject`)."""
+    at rest with its contact-force arrows (any shape)."""
     from drake_hand.physics.geometry import shapes
     from drake_hand.physics.geometry.contact import HandContact
     from drake_hand.viz import hand_recording
@@ -137,7 +136,7 @@ def _envelope_recording(hand, plan: dict, out: Path) -> str | None:
     if shape["kind"] == "cylinder":
         obj = GraspCylinder(shape["diameter_m"], tuple(placed["position_m"]), axis=tuple(R_placed[:, 2]),
                             length_m=shape["length_m"], mass_kg=plan["object"]["mass_kg"])
-    elif hasattr(hand_recording, "grasp_object"):   # a record_hand that draws any shape
+    else:
         from pydrake.math import RigidTransform, RotationMatrix
 
         from drake_hand.optimization.envelope import EnvelopeObject
@@ -145,8 +144,6 @@ def _envelope_recording(hand, plan: dict, out: Path) -> str | None:
         described = EnvelopeObject.parse(plan["object"]["text"], plan["object"]["mass_kg"])
         obj = shapes.GraspObject(described.shape, RigidTransform(RotationMatrix(R_placed), placed["position_m"]),
                                  described.mass_kg)
-    else:
-        return None
     # The rest pose as a rotation from the placed one (R_rest = R R_placed).
     R_rest = np.asarray(rest["rotation_matrix"]) @ R_placed.T
     contacts = [HandContact(f["name"], c["link"], c["normal_force_N"], tuple(c["friction_vector_N"]),
