@@ -331,3 +331,18 @@ def test_any_shape_with_a_pose_and_a_mass_plugs_in(hand):
             # The box's rotational inertia about its centre, m (b^2 + c^2) / 12 about x: computed here.
             inertia = body.default_rotational_inertia().CopyToFullMatrix3()
             assert inertia[0, 0] == pytest.approx(0.12 * (0.06**2 + 0.08**2) / 12, rel=1e-12)
+
+
+def test_hand_grasp_simulates_and_draws_an_object_of_any_shape(tmp_path, capsys):
+    """`hand grasp --object --simulate --out` runs the SAP grasp of a box and draws it at rest (both were
+    refused for shapes); the simulated contacts touch the box's digits as the JSON lists them."""
+    import json
+
+    from drake_hand.cli import main
+
+    out = tmp_path / "grasp"
+    assert main(["hand", "grasp", "--object", "box,0.04,0.04,0.12", "--simulate", "--out", str(out), "--json"]) == 0
+    payload = json.loads(capsys.readouterr().out)
+    assert payload["simulation"]["fingers"] and (out / "grasp.png").stat().st_size > 10_000
+    touching = [f["name"] for f in payload["simulation"]["fingers"] if f["contacts"]]
+    assert touching, "the simulated hand touches the box"

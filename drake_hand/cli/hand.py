@@ -208,9 +208,6 @@ def hand_grasp(args: argparse.Namespace) -> dict:
     cylinder = _cylinder(args, hand)
     args.held_displacement = held_limit_m(None, args.held_displacement)
     rule = held_rule(args.held_displacement, args.held_rotation)
-    if not isinstance(cylinder, GraspCylinder) and (args.simulate or args.resist or args.out):
-        raise InputError("--simulate, --resist and --out take the cylinder (--diameter) for now; "
-                         "--object runs the quasi-static grasp")
     parameters = HandQuasistaticParameters(mu=args.mu, held_displacement_m=rule.displacement_m,
                                            held_rotation_rad=rule.rotation_rad)
     if args.resist and not args.free:
@@ -235,8 +232,11 @@ def hand_grasp(args: argparse.Namespace) -> dict:
         set_digit_positions(plant, context, hand, result.q_rad, result.servo_rad)
         from drake_hand.viz.plots import plot_hand_grasp
 
-        title = f"D = {1e3 * cylinder.diameter_m:g} mm, {'free' if args.free else 'fixed'}, mu = {args.mu:g}"
-        at_rest = dataclasses.replace(cylinder, center_m=tuple(result.object_center_m), axis=tuple(result.object_axis))
+        what = f"D = {1e3 * cylinder.diameter_m:g} mm" if isinstance(cylinder, GraspCylinder) else \
+            _shape_text(cylinder.shape.as_dict())
+        title = f"{what}, {'free' if args.free else 'fixed'}, mu = {args.mu:g}"
+        at_rest = dataclasses.replace(cylinder, center_m=tuple(result.object_center_m), axis=tuple(
+            result.object_axis)) if isinstance(cylinder, GraspCylinder) else result.object_at_rest
         _write_folder(args.out, "grasp", payload, lambda path: plot_hand_grasp(
             digit_polylines(plant, context, hand), at_rest, result.contacts, hand.palm_box_m, path, title))
     return payload

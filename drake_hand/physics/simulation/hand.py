@@ -74,6 +74,7 @@ from drake_hand.physics.model.hand import (
     digit_tensions,
     load_hand,
 )
+from drake_hand.physics.quasistatic.solver import grasp_size_m
 from drake_hand.physics.simulation.sap import (
     DEFAULT_CONTACT_APPROXIMATION,
     REST_WINDOW_s,
@@ -272,7 +273,10 @@ def _simulate(cylinder, tendon_N, settings: SimulationSettings, *, model: str, f
     X_WO0 = scene.objects[0].X_WO
     run = SimulationRun(scene, settings.sample_period_s, _hand_sampler(X_WO0) if record else None,
                         check_overlap=True)
-    radius = getattr(cylinder, "radius_m", None)
+    # Given up as dropped beyond its size (a cylinder's radius, another shape's smallest half-size), as the
+    # quasi-static grasp does.
+    obj = _grasp_object(cylinder)
+    radius = getattr(cylinder, "radius_m", None) or (grasp_size_m(obj.shape) if obj is not None else None)
     info = _grasp(scene, run, max_closing_s=settings.max_closing_s, hold_time_s=settings.hold_time_s,
                   held_displacement_m=held_displacement_m, rule=rule, held_rotation_rad=settings.held_rotation_rad,
                   give_up_m=radius)
