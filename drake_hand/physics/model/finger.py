@@ -292,14 +292,21 @@ def companion_path(sdf_path: str | os.PathLike) -> Path:
     return sdf_path.with_name(sdf_path.name.removesuffix(".sdf") + COMPANION_SUFFIX)
 
 
+def read_yaml(path: Path, missing: str, error: type[Exception] = InputError):
+    """The YAML document of the file ``path``; ``error`` with ``missing`` when there is no such file, or
+    with the parser's message on one line when it is not YAML."""
+    if not path.is_file():
+        raise error(missing)
+    try:
+        return yaml.safe_load(path.read_text())
+    except yaml.YAMLError as problem:
+        raise error(f"{path} is not valid YAML: {' '.join(str(problem).split())}") from None
+
+
 def _read_companion(sdf_path: Path) -> dict:
     companion = companion_path(sdf_path)
-    if not companion.is_file():
-        raise ModelError(f"missing companion file {companion} (pulley radii, phalanges) for {sdf_path}")
-    try:
-        data = yaml.safe_load(companion.read_text())
-    except yaml.YAMLError as error:
-        raise ModelError(f"{companion} is not valid YAML: {' '.join(str(error).split())}") from None
+    data = read_yaml(companion, f"missing companion file {companion} (pulley radii, phalanges) for {sdf_path}",
+                     ModelError)
     if not isinstance(data, dict):
         raise ModelError(f"{companion} must hold a mapping with keys joints, links, phalanges")
     data["_path"] = companion

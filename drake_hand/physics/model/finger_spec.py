@@ -44,7 +44,7 @@ from pydrake.multibody.tree import SpatialInertia
 
 from drake_hand.errors import InputError, ModelError
 from drake_hand.output import write_text_atomic
-from drake_hand.physics.model.finger import companion_path
+from drake_hand.physics.model.finger import companion_path, read_yaml
 
 PHALANX_ORDER = ("proximal", "middle", "distal")
 
@@ -390,13 +390,7 @@ def spec_from_dict(data: dict, *, source: str = "spec") -> FingerSpec:
 def load_spec(path: str | os.PathLike) -> FingerSpec:
     """The `FingerSpec` of a YAML file."""
     path = Path(path)
-    if not path.is_file():
-        raise InputError(f"spec file not found: {path}")
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as error:
-        raise InputError(f"{path} is not valid YAML: {' '.join(str(error).split())}") from None
-    return spec_from_dict(data, source=str(path))
+    return spec_from_dict(read_yaml(path, f"spec file not found: {path}"), source=str(path))
 
 
 # -- writing the model ------------------------------------------------------------------------------

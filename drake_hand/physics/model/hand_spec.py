@@ -48,11 +48,10 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
-import yaml
 from pydrake.multibody.tree import SpatialInertia
 
 from drake_hand.errors import InputError, ModelError
-from drake_hand.physics.model.finger import Finger, load_finger, models_directory, resolve_model_path
+from drake_hand.physics.model.finger import Finger, load_finger, models_directory, read_yaml, resolve_model_path
 from drake_hand.physics.model.finger_spec import (
     ContactProperties,
     ContactSchema,
@@ -513,13 +512,7 @@ def hand_spec_from_dict(data: dict, *, source: str = "hand description") -> Hand
 def load_hand_spec(path: str | os.PathLike | None = None) -> HandSpec:
     """The `HandSpec` of a YAML file (default: ``models/hand.yaml``)."""
     path = Path(path) if path is not None else hand_spec_path()
-    if not path.is_file():
-        raise InputError(f"hand description not found: {path}")
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as error:
-        raise InputError(f"{path} is not valid YAML: {' '.join(str(error).split())}") from None
-    return hand_spec_from_dict(data, source=str(path))
+    return hand_spec_from_dict(read_yaml(path, f"hand description not found: {path}"), source=str(path))
 
 
 # -- writing the model ------------------------------------------------------------------------------
