@@ -29,7 +29,6 @@ from drake_hand.cli.options import (
 )
 from drake_hand.errors import InputError
 from drake_hand.output import write_csv_atomic
-from drake_hand.physics.geometry.contact import joint_contacts
 from drake_hand.physics.geometry.objects import Cylinder
 from drake_hand.physics.model.finger import load_finger
 from drake_hand.physics.quasistatic.finger import QuasistaticParameters, QuasistaticSolver, check_rest_state
@@ -318,7 +317,6 @@ def simulation(args: argparse.Namespace) -> dict:
     return {
         **result.as_dict(),
         **_objects_dict(cylinders),
-        "joint_contacts": joint_contacts(result.contacts),
         "settings": settings.as_dict(),
         "solver": f"drake discrete MultibodyPlant, SAP ({result.contact_approximation}), point contact, "
                   f"dt = {result.time_step_s:g} s",

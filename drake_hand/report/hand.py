@@ -67,7 +67,7 @@ def hand_part(out: Path, quick: bool, report: Report, facts: Facts, timings: dic
 
     started = time.perf_counter()
     settings = HandStudySettings.quick() if quick else HandStudySettings()
-    built = "the default hand"
+    data, built = None, "the default hand"
     if finger_model != DEFAULT_MODEL:
         try:
             hand = load_hand(built_hand_model(with_finger_model(load_hand_spec(), finger_model)))
@@ -75,7 +75,7 @@ def hand_part(out: Path, quick: bool, report: Report, facts: Facts, timings: dic
             built = f"the hand description with its four fingers built from {finger_model}"
         except DrakeHandError as error:
             built = f"the default hand: the hand built from {finger_model} failed ({error})"
-    if built.startswith("the default hand"):
+    if data is None:
         hand = load_hand(HAND_MODEL)
         data, trajectory = hand_study(hand, settings, executor=executor, progress=progress, log=log)
     data["finger_model"] = finger_model

@@ -1240,9 +1240,7 @@ class SimulationResult(ContactsAtRest):
 
     def as_dict(self) -> dict:
         return {
-            "q_rad": [float(v) for v in self.q_rad], "tendon_N": self.tendon_N,
-            "contacts": [c.as_dict() for c in self.contacts], "contact_links": list(self.contact_links),
-            "residual_Nm": self.residual_Nm, "settled": self.settled, "unsettled_reason": self.unsettled_reason,
+            **self.rest_state_dict(), "settled": self.settled, "unsettled_reason": self.unsettled_reason,
             "creep_rate_m_per_s": self.creep_rate_m_per_s, "settle_rule": dict(self.settle_rule),
             "sim_time_s": self.sim_time_s, "wall_time_s": self.wall_time_s,
             "max_speed_rad_per_s": self.max_speed_rad_per_s, "max_slip_speed_m_per_s": self.max_slip_speed_m_per_s,
