@@ -193,7 +193,7 @@ def test_free_object_is_held_at_the_default_pose(hand, free_grasp):
     """Released under gravity along its axis, the cylinder comes to rest in the default grasp; its wrench balances."""
     result = free_grasp
     assert result.held is True
-    assert result.displacement_m < held_limit_m(result.cylinder, result.parameters.held_displacement_m)
+    assert result.displacement_m < held_limit_m(result.parameters.held_displacement_m)
     residual, _, _ = plant_residual(hand, result)
     assert residual < 1e-7  # as for the fixed grasp
     check_contacts(result)
@@ -232,7 +232,7 @@ def test_free_object_is_dropped(hand, case):
     dut = HandGraspSolver(cylinder, HandQuasistaticParameters(mu=mu), free=True, digits=digits)
     result = dut.grasp(DEFAULT_GRASP_TENDON_N)
     assert result.held is False
-    assert result.displacement_m > held_limit_m(result.cylinder, result.parameters.held_displacement_m)
+    assert result.displacement_m > held_limit_m(result.parameters.held_displacement_m)
 
 
 # -- bad input -------------------------------------------------------------------------------------------

@@ -206,7 +206,7 @@ def hand_grasp(args: argparse.Namespace) -> dict:
 
     hand = load_hand(_hand_model(args))
     cylinder = _cylinder(args, hand)
-    args.held_displacement = held_limit_m(None, args.held_displacement)
+    args.held_displacement = held_limit_m(args.held_displacement)
     rule = held_rule(args.held_displacement, args.held_rotation)
     parameters = HandQuasistaticParameters(mu=args.mu, held_displacement_m=rule.displacement_m,
                                            held_rotation_rad=rule.rotation_rad)
@@ -435,7 +435,7 @@ def hand_record(args: argparse.Namespace) -> dict:
     hand = load_hand(_hand_model(args))
     cylinder = _cylinder(args, hand)
     result = simulate_hand_grasp(cylinder, args.tendon, model=args.model, free=args.free, mu=args.mu,
-                                 held_displacement_m=held_limit_m(cylinder, args.held_displacement),
+                                 held_displacement_m=held_limit_m(args.held_displacement),
                                  held_rotation_rad=args.held_rotation, record=True)
     frames = [HandFrame(sample.time_s, sample.q_by_digit, sample.object_center_m, contact_arrows(sample.contacts),
                         sample.object_rotation) for sample in result.trajectory]

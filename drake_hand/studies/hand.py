@@ -210,7 +210,7 @@ def hand_study(hand: Hand, settings: HandStudySettings | None = None, *, executo
 
     settings = settings or HandStudySettings()
     cylinder = default_cylinder(hand, settings.diameter_m, mass_kg=settings.mass_kg)
-    settings = dataclasses.replace(settings, held_displacement_m=held_limit_m(cylinder, settings.held_displacement_m))
+    settings = dataclasses.replace(settings, held_displacement_m=held_limit_m(settings.held_displacement_m))
     say = log or (lambda text: None)
     parameters = HandQuasistaticParameters(mu=settings.mu, held_displacement_m=settings.held_displacement_m)
     data: dict = {"settings": dataclasses.asdict(settings) | {"stable_force_N": STABLE_FORCE_N}, "model": hand.model,

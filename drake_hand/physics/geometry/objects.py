@@ -241,12 +241,12 @@ def held_rule(displacement_m: float | None = None, rotation_rad: float | None = 
                     rotation_rad=rule.rotation_rad if rotation_rad is None else rotation_rad)
 
 
-def held_limit_m(cylinder: GraspCylinder | None = None, given_m: float | None = None) -> float:
+def held_limit_m(given_m: float | None = None) -> float:
     """The "held" bound on a released object's displacement (m): ``given_m``, by default the
     `HeldRule`'s (10 mm, whatever the object's size). Released, a cylinder first settles into the
     hand: the four fingers push it toward the thumb, which yields, by 4-7 mm in the quasi-static
     grasp (40-60 mm cylinders at the default placement, measured); a dropped one keeps sliding
-    (quasi-static) or falls (SAP). ``cylinder`` is accepted for the callers that pass it."""
+    (quasi-static) or falls (SAP)."""
     return HeldRule().displacement_m if given_m is None else check_held_displacement_m(given_m)
 
 

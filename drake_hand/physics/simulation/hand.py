@@ -263,7 +263,7 @@ def _simulate(cylinder, tendon_N, settings: SimulationSettings, *, model: str, f
               record: bool = False, meshcat=None) -> tuple[Scene, SimulationRun, HandSimulationResult, float]:
     """Builds the scene (`build_hand_scene`) and runs one grasp (`_grasp`); returns the scene, the run,
     its result and the held threshold in effect."""
-    held_displacement_m = held_limit_m(cylinder, settings.held_displacement_m)
+    held_displacement_m = held_limit_m(settings.held_displacement_m)
     rule = settings.settle_rule
     started = time.perf_counter()
     scene = build_hand_scene(cylinder, tendon_N, settings, model=model, free=free, push=push, meshcat=meshcat)
