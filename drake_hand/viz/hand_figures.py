@@ -23,9 +23,8 @@ from scipy.spatial import ConvexHull  # noqa: E402
 from drake_hand.physics.geometry import shapes  # noqa: E402
 from drake_hand.physics.model.hand import Hand, digit_polylines, load_hand_plant, set_digit_positions  # noqa: E402
 from drake_hand.viz import plots  # noqa: E402
-from drake_hand.viz.palette import FIGURE_DPI, FULL_WIDTH_in  # noqa: E402
+from drake_hand.viz.palette import DIGIT_COLORS, FIGURE_DPI, FULL_WIDTH_in  # noqa: E402
 
-DIGIT_COLORS = {"index": "C0", "middle": "C1", "ring": "C2", "little": "C4", "thumb": "C3", "palm": "0.3"}
 # The largest force arrow's length (m) in the figures.
 ARROW_m = 0.03
 

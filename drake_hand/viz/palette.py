@@ -25,6 +25,8 @@ from matplotlib.colors import ListedColormap, to_rgba
 
 PAGE_WIDTH_px = 1000
 FIGURE_DPI = 100
+# One colour per digit of the hand (and the palm) in every hand figure.
+DIGIT_COLORS = {"index": "C0", "middle": "C1", "ring": "C2", "little": "C4", "thumb": "C3", "palm": "0.3"}
 FULL_WIDTH_in = PAGE_WIDTH_px / FIGURE_DPI
 HALF_WIDTH_in = 0.62 * FULL_WIDTH_in
 

@@ -47,7 +47,7 @@ from drake_hand.physics.geometry.objects import Cylinder  # noqa: E402
 from drake_hand.physics.model.finger import Finger  # noqa: E402
 from drake_hand.physics.model.kinematics import chain_pose  # noqa: E402
 from drake_hand.viz.outlines import contact_direction, grasp_object, outline, section  # noqa: E402
-from drake_hand.viz.palette import AXIS_LABELS, CONTACT_SETS, FIGURE_DPI, FULL_WIDTH_in  # noqa: E402
+from drake_hand.viz.palette import AXIS_LABELS, CONTACT_SETS, DIGIT_COLORS, FIGURE_DPI, FULL_WIDTH_in  # noqa: E402
 
 # The one style of every figure; applied per figure so that it never leaks into a caller's plots.
 STYLE = {
@@ -520,7 +520,6 @@ def plot_random_vs_planned(results, path) -> Path:
     return save_figure_atomic(figure, path, dpi=FIGURE_DPI)
 
 
-_DIGIT_COLORS = {"index": "C0", "middle": "C1", "ring": "C2", "little": "C4", "thumb": "C3", "palm": "0.3"}
 
 
 @_styled
@@ -541,14 +540,14 @@ def plot_hand_grasp(polylines: dict, cylinder, contacts, palm_box_m, path, title
     for axis, axes in ((side, (0, 2)), (top, (0, 1))):
         axis.add_patch(Polygon(outline(cylinder, axes), closed=True, fill=False, color="k", lw=1.2))
     for name, points in polylines.items():
-        color = _DIGIT_COLORS.get(name, "C5")
+        color = DIGIT_COLORS.get(name, "C5")
         side.plot(points[:, 0], points[:, 2], "-o", color=color, ms=2.5, lw=2, label=name)
         top.plot(points[:, 0], points[:, 1], "-o", color=color, ms=2.5, lw=2)
     forces = [c_.force_N for c_ in contacts]
     scale = 0.03 / max([float(np.linalg.norm(f)) for f in forces] + [1e-9])  # the largest arrow 30 mm
     for contact, force in zip(contacts, forces):
         p = np.asarray(contact.point_m)
-        color = _DIGIT_COLORS.get(contact.digit, "C5")
+        color = DIGIT_COLORS.get(contact.digit, "C5")
         side.annotate("", xy=(p[0] + scale * force[0], p[2] + scale * force[2]), xytext=(p[0], p[2]),
                       arrowprops={"arrowstyle": "->", "color": color, "lw": 1.2})
         top.annotate("", xy=(p[0] + scale * force[0], p[1] + scale * force[1]), xytext=(p[0], p[1]),
