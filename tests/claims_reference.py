@@ -10,6 +10,7 @@ import math
 import numpy as np
 
 RES = 0.05                     # sensor resolution, N
+TENDON_TOL = 0.05              # tendon forces compared to, N
 VALUE_TOL = 0.10               # Sec. 4.1 values, relative
 ALIKE_TOL = 0.10               # Sec. 4.1 pairs, relative to the pair's mean force
 DISCREPANCY = {(1, 5): 0.09, (2, 3): 0.03, (4, 6): 0.12}
@@ -44,7 +45,7 @@ def _unreadable(curve):
 
 def fig5_verdicts(fig5):
     out = {k: {} for k in ("sec41-force-rises", "sec41-force-values", "sec41-pairs-alike", "sec41-links23-best",
-                           "sec41-order", "sec51-pairs-alike", "sec51-discrepancy-order")}
+                           "sec41-order", "sec42-link2-least-tendon", "sec51-pairs-alike", "sec51-discrepancy-order")}
     curves = {c["link"]: c for c in fig5["curves"]}
     onset, final = fig5["tendon_onset_N"], fig5["tendon_final_N"]
     grid = np.linspace(onset, final, 21)
@@ -83,7 +84,27 @@ def fig5_verdicts(fig5):
                 if all(k in end for k in upper + lower):
                     items.append(_strict(min(end[k] for k in upper), max(end[k] for k in lower), RES))
             out[claim][reading] = every(items)
+        out["sec42-link2-least-tendon"][reading] = _least_tendon(curves, end, key)
     return out
+
+
+def _least_tendon(curves, end, key):
+    """Tendon force at which each pin first reaches the smallest final force; link 2 lowest (3 not lower)."""
+    if 2 not in end or min(end.values()) <= 2 * RES:
+        return U
+    target = min(end.values())
+    need = {}
+    for link in end:
+        t, f = np.array(curves[link]["tendon_N"]), np.array(curves[link][key])
+        i = int(np.nonzero(f >= target)[0][0])
+        need[link] = t[i] if i == 0 else t[i - 1] + (target - f[i - 1]) * (t[i] - t[i - 1]) / (f[i] - f[i - 1])
+    items = []
+    for link in end:
+        if link == 3:
+            items.append(C if need[3] < need[2] - TENDON_TOL else S)
+        elif link != 2:
+            items.append(_strict(need[link], need[2], TENDON_TOL))
+    return every(items)
 
 
 def region_verdicts(regions, finger):

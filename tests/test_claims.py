@@ -74,6 +74,21 @@ def test_order_and_best_links_are_strict_beyond_the_resolution():
     assert item.verdict == "untestable"
 
 
+def test_link2_least_tendon_against_every_other_link():
+    # Ramps from 3.5 N: link j reaches the smallest final force (f7 = 0.68 N) at T = 3.5 + 1.5 * 0.68 / f_j.
+    claims = _by_id({"fig5": _fig5(ARTICLE_LIKE | {3: 2.4})})
+    assert claims["sec42-link2-least-tendon"].verdict == "supported"
+    assert claims["sec42-link2-least-tendon"].section == "4.2"
+    # Link 3 above link 2: T_3 = 3.5 + 1.02 / 3.0 = 3.84 N < T_2 = 3.5 + 1.02 / 2.5 = 3.91 N by more than 0.05 N.
+    assert _by_id({"fig5": _fig5(ARTICLE_LIKE | {3: 3.0})})["sec42-link2-least-tendon"].verdict == "contradicted"
+    # Link 4 at 2.45 N: T_4 - T_2 = 1.02 (1/2.45 - 1/2.5) = 0.008 N, a tie (untestable item); the rest support.
+    tied = _by_id({"fig5": _fig5(ARTICLE_LIKE | {4: 2.45})})["sec42-link2-least-tendon"]
+    item = next(i for i in _variant(tied, "free").items if i.name == "link 2 vs link 4")
+    assert item.verdict == "untestable" and tied.verdict == "supported"
+    # Link 5 above link 2: contradicted.
+    assert _by_id({"fig5": _fig5(ARTICLE_LIKE | {5: 3.2})})["sec42-link2-least-tendon"].verdict == "contradicted"
+
+
 def test_pairs_alike_against_the_article_discrepancy():
     claims = _by_id({"fig5": _fig5(ARTICLE_LIKE)})
     assert claims["sec51-pairs-alike"].verdict == "supported" and claims["sec51-pairs-alike"].kind == "experiment"

@@ -78,6 +78,9 @@ FORCE_VALUE_REL_TOL = 0.10
 # Sec. 4.1 pairs "change alike" in the article's model: its numbers are equal (f1 = f5, f4 = f6);
 # alike when the mean difference along the ramp is within 10 % of the pair's mean force.
 PAIR_ALIKE_REL_TOL = 0.10
+# Tendon forces compared to 0.05 N: the article sets them in steps of 0.5 N (3.5, 4, 4.5, 5 N), and a
+# tendon load cell of a 0-50 N range resolves about 0.1 % of it.
+TENDON_TOL_N = 0.05
 # Sec. 5.1 discrepancies are quoted to 0.01 N: one discrepancy "surpasses" another beyond that.
 DISCREPANCY_TOL_N = 0.01
 # Stable areas: Eq. (3)'s relative part.
@@ -307,6 +310,43 @@ def _mcp_note(curve: dict, article_N: float, fig5: dict, *, at_onset: bool = Fal
     return text + ")"
 
 
+def _tendon_to_reach(curve: dict, reading: str, force_N: float) -> float:
+    """The tendon force at which the reading's force first reaches ``force_N`` (linear between samples)."""
+    tendon, values = np.asarray(curve["tendon_N"]), np.asarray(curve[READINGS[reading]])
+    index = int(np.argmax(values >= force_N))
+    if index == 0:
+        return float(tendon[0])
+    t0, t1, f0, f1 = tendon[index - 1], tendon[index], values[index - 1], values[index]
+    return float(t0 + (force_N - f0) / (f1 - f0) * (t1 - t0))
+
+
+def _least_tendon_variant(reading: str, curves: dict, forces: dict[int, float], trouble: dict[int, str],
+                          fig5: dict) -> Variant:
+    """Link 2 against every other readable link: the tendon force each needs to press the common force."""
+    if 2 not in forces:
+        return every_item(reading, [Item("link 2", UNTESTABLE, trouble.get(2, "link 2 not pinned"))])
+    target = min(forces.values())
+    if target <= 2 * SENSOR_RESOLUTION_N:
+        return every_item(reading, [Item("force", UNTESTABLE, f"the smallest final force {target:.3f} N is within "
+                                         f"two sensor resolutions of zero")])
+    needed = {link: _tendon_to_reach(curves[link], reading, target) for link in forces}
+    items = []
+    for link in sorted(set(curves) - {2}):
+        name = f"link 2 vs link {link}"
+        if link not in needed:
+            items.append(Item(name, UNTESTABLE, trouble.get(link, "not pinned")))
+            continue
+        margin = needed[link] - needed[2]
+        evidence = f"T {needed[2]:.3f} N vs {needed[link]:.3f} N to press {target:.3f} N"
+        if link == 3:   # the pair of link 2 (Sec. 4.1): "peaks" asks only that link 3 needs no less
+            verdict = CONTRADICTED if margin < -TENDON_TOL_N else SUPPORTED
+        else:
+            verdict = SUPPORTED if margin > TENDON_TOL_N else CONTRADICTED if margin < -TENDON_TOL_N else UNTESTABLE
+            evidence += " (a tie within the tolerance)" if verdict == UNTESTABLE else ""
+        items.append(Item(name, verdict, evidence))
+    return every_item(reading, items)
+
+
 def sec41_claims(fig5: dict, model: str) -> list[Claim]:
     curves = _curves(fig5)
     claims = []
@@ -410,6 +450,21 @@ def sec41_claims(fig5: dict, model: str) -> list[Claim]:
             variants.append(every_item(reading, items))
         claims.append(_claim(claim_id, "4.1", "model", quote, text,
                              f"strict, beyond the sensor resolution {res:g} N, at {final:g} N", model, variants))
+
+    # 5. Sec. 4.2's reading of Fig. 3: a contact on link 2 presses with the least tendon force.
+    variants = []
+    for reading in READINGS:
+        forces, trouble = _final_forces(fig5, reading)
+        variants.append(_least_tendon_variant(reading, curves, forces, trouble, fig5))
+    claims.append(_claim(
+        "sec42-link2-least-tendon", "4.2", "model",
+        "when the contact point resides on link 2, the force transmission efficiency peaks, leading to minimized "
+        "energy dissipation",
+        "a single contact on link 2 reaches a given force at a lower tendon force than one on any other link "
+        "(link 3, its pair, at most as low)",
+        f"the force: the smallest of the links' final forces (every pin reaches it); strict beyond "
+        f"{TENDON_TOL_N:g} N of tendon force against links 1, 4-7, and link 3 not lower by more than that",
+        model, variants))
 
     # Sec. 5.1: the experiment's pairs alike within the measured discrepancy, and the discrepancies' order.
     variants = []
