@@ -34,6 +34,21 @@ touching most links of S); if no verified placement reaches S, the answer is
 The minimum tendon force that keeps S pressed at the chosen placement is
 found by bisection on T with the closing solver.
 
+Other shapes (``object_text``, the CLI's ``--object``: a sphere, a box, a capsule or a
+cylinder along z, a convex mesh; its frame's axes along the finger base's, its centre in the
+finger plane, the search box that of its extent along y): every closing is the contact
+solver's on that shape (frictionless or Coulomb). Where the shape's section touches the
+finger's links as a circle does (a sphere, and a cylinder or a capsule along z, centred in
+the plane: the closest point of each link lies in the plane), the program above runs on that
+circle and its answer is verified on the shape. A box or a mesh has no such section: the
+seeds' best placements are refined by Nelder-Mead on the verified margin itself (at most
+`SEARCH_CLOSINGS` closings per start; the margin is piecewise smooth, so no gradient),
+
+    minimise  -min_{j in S} f_j(c)             when the closing reaches S,
+              |S xor L(c)| - min_{j in S & L(c)} f_j(c) / (1 N)   otherwise (L(c) the links reached),
+
+so a search that starts off the target is drawn toward placements that reach more of S.
+
 Friction: with ``friction="cone"`` and mu (eta) every closing above (the seeds,
 the verification and the bisection) is the quasi-static Coulomb closing
 (`drake_hand.physics.quasistatic.finger`), so a plan is verified on the finger with
@@ -48,8 +63,10 @@ import time
 
 import numpy as np
 from pydrake.solvers import MathematicalProgram, SnoptSolver, SolverOptions
+from scipy.optimize import minimize
 
 from drake_hand.errors import DrakeHandError, InputError
+from drake_hand.physics.geometry import shapes
 from drake_hand.physics.geometry.contact import JOINT_ZONE_m
 from drake_hand.physics.geometry.objects import Cylinder, MAX_DIAMETER_m, face_gaps, palm_clearance_m
 from drake_hand.physics.model.finger import Finger, check_tendon_N
@@ -58,11 +75,14 @@ from drake_hand.physics.statics.closed_form import one_contact_per_phalanx, vali
 from drake_hand.physics.statics.equilibrium import equilibrium_residual, solve_equilibrium
 from drake_hand.studies.executor import worker_cache
 from drake_hand.studies.friction import coulomb_parameters
-from drake_hand.studies.placement import placement_box
+from drake_hand.studies.placement import half_height_m, placed_object, placement_box, placement_shape
 from drake_hand.studies.progress import track
 
 # The planning NLP bounds its margin variable (N) so that SNOPT never wanders off to infinity.
 MARGIN_BOUND_N = 100.0
+# Closings of one Nelder-Mead refinement (a box or a mesh), and its first simplex's size (m).
+SEARCH_CLOSINGS = 40
+SEARCH_STEP_m = 0.003
 
 
 @dataclasses.dataclass(frozen=True)
@@ -74,6 +94,11 @@ class Placement:
     @property
     def margin_N(self) -> float:
         return min(self.forces_N) if self.forces_N else 0.0
+
+    def presses(self, goal) -> bool:
+        """The closing touches exactly ``goal``, each link pressed (a link touched only at a joint by its
+        neighbour's contact carries 0 N: it does not press)."""
+        return self.contacts == tuple(goal) and self.margin_N > 0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -92,6 +117,15 @@ class PlanResult:
     wall_time_s: float
     message: str
     friction: dict | None = None
+    object_text: str | None = None
+
+    def placed(self, center_m):
+        """The planned object at ``center_m`` (the planar cylinder, or the ``object_text``'s shape)."""
+        return placed_object(self.diameter_m, self.object_text, center_m)
+
+    @property
+    def object_label(self) -> str:
+        return f"D = {1e3 * self.diameter_m:.0f} mm cylinder" if self.object_text is None else self.object_text
 
     def as_dict(self) -> dict:
         def placement(p):
@@ -102,22 +136,27 @@ class PlanResult:
                 "best_found": placement(self.best_found), "min_tendon_N": self.min_tendon_N,
                 "equilibrium_solves": self.equilibrium_solves, "programs": self.programs,
                 "wall_time_s": self.wall_time_s, "message": self.message} | (
-                    {} if self.friction is None else {"friction": self.friction})
+                    {} if self.friction is None else {"friction": self.friction}) | (
+                    {} if self.object_text is None else {"object": {
+                        "text": self.object_text, "shape": placement_shape(self.object_text).as_dict()}})
 
 
 def _closing(finger: Finger, diameter: float, center, tendon: float, friction: str = "fixed", mu: float = 0.0,
-             eta_m: float = 0.0) -> Placement | None:
-    """The closing from the open finger at ``center`` (Coulomb with ``friction="cone"``); None if it fails."""
-    cylinder = Cylinder(diameter, tuple(center))
+             eta_m: float = 0.0, object_text: str | None = None) -> Placement | None:
+    """The closing from the open finger at ``center`` (Coulomb with ``friction="cone"``; the contact solver
+    on an ``object_text`` shape, frictionless without); None if it fails."""
+    placed = placed_object(diameter, object_text, center)
     try:
         coulomb = coulomb_parameters(friction, mu, eta_m)
+        if coulomb is None and object_text is not None:
+            coulomb = coulomb_parameters("cone", 0.0)   # the contact solver's rest state is the equilibrium
         if coulomb is None:
-            result = solve_equilibrium(finger, [cylinder], tendon, mu=mu)
+            result = solve_equilibrium(finger, [placed], tendon, mu=mu)
         else:
-            # One solver per process and (model, D, parameters), moved from placement to placement.
-            solver = worker_cache(("planning closing", finger.model, float(diameter), coulomb),
-                                  lambda: QuasistaticSolver([cylinder], coulomb, model=finger.model))
-            solver.move_objects([cylinder])
+            # One solver per process and (model, object, parameters), moved from placement to placement.
+            solver = worker_cache(("planning closing", finger.model, float(diameter), object_text, coulomb),
+                                  lambda: QuasistaticSolver([placed], coulomb, model=finger.model))
+            solver.move_objects([placed])
             result = solver.close(tendon)
     except DrakeHandError:
         return None
@@ -190,20 +229,43 @@ def _program(finger: Finger, diameter: float, target: tuple[int, ...], tendon: f
     return result.GetSolution(c)
 
 
-def plan_placement(finger: Finger, diameter_m: float, target, tendon_N: float = 5.0, *, box=None,
+def circle_section_diameter_m(object_text: str | None, diameter_m: float | None) -> float | None:
+    """The diameter of the circle whose planar gaps are the object's (the planar cylinder; a sphere, or a
+    cylinder or capsule along z, centred in the finger plane); None for a box or a mesh."""
+    if object_text is None:
+        return diameter_m
+    shape = placement_shape(object_text)
+    if isinstance(shape, (shapes.Sphere, shapes.Cylinder, shapes.Capsule)):
+        return 2.0 * shape.radius_m   # a cylinder's and a capsule's axis lies along z, normal to the finger plane
+    return None
+
+
+def plan_placement(finger: Finger, diameter_m: float | None, target, tendon_N: float = 5.0, *, box=None,
                    seed_grid: tuple[int, int] = (9, 6), programs_per_target: int = 3,
                    find_min_tendon: bool = True, progress: bool = True, friction: str = "fixed", mu: float = 0.0,
-                   eta_m: float = 0.0) -> PlanResult:
-    """The best placement for ``target`` (a contact set, or "best": every three-contact set);
-    ``progress``: a line per finished row of the seed grid and per target set; closings with
-    ``friction`` (``cone``: Coulomb, mu and eta; ``fixed``: the fixed ratio mu, 0 frictionless)."""
+                   eta_m: float = 0.0, object_text: str | None = None) -> PlanResult:
+    """The best placement for ``target`` (a contact set, or "best": every three-contact set) of a cylinder of
+    ``diameter_m``, or of the ``object_text``'s shape (``diameter_m`` None); ``progress``: a line per finished
+    row of the seed grid and per target set; closings with ``friction`` (``cone``: Coulomb, mu and eta;
+    ``fixed``: the fixed ratio mu, 0 frictionless)."""
     started = time.perf_counter()
     tendon_N = check_tendon_N(tendon_N)
     if coulomb_parameters(friction, mu, eta_m) is not None and finger.model is None:
         raise InputError("the Coulomb closing needs a finger loaded from its SDF (finger.model)")
-    with_friction = {"friction": friction, "mu": float(mu), "eta_m": float(eta_m)}
-    if not np.isfinite(diameter_m) or not 0 < diameter_m <= MAX_DIAMETER_m:
-        raise InputError(f"cylinder diameter must be in (0, {MAX_DIAMETER_m}] m (60 mm is 0.06), got {diameter_m}")
+    if object_text is not None:
+        if diameter_m is not None:
+            raise InputError("give the object's size in its text (e.g. sphere,0.05), not a diameter as well")
+        if friction == "fixed" and mu:
+            raise InputError("an object of another shape closes with Coulomb friction (friction='cone') or none: "
+                             "the fixed ratio's equilibrium solver takes cylinders")
+        diameter_m = 2.0 * half_height_m(placement_shape(object_text))   # its extent along y
+        if finger.model is None:
+            raise InputError("the contact solver needs a finger loaded from its SDF (finger.model)")
+    with_friction = {"friction": friction, "mu": float(mu), "eta_m": float(eta_m), "object_text": object_text}
+    if diameter_m is None or not np.isfinite(diameter_m) or not 0 < diameter_m <= MAX_DIAMETER_m:
+        what = "cylinder diameter" if object_text is None else "the object's extent along y"
+        raise InputError(f"{what} must be in (0, {MAX_DIAMETER_m}] m (60 mm is 0.06), got {diameter_m}")
+    circle_m = circle_section_diameter_m(object_text, diameter_m)
     box = box or placement_box(finger, diameter_m)
     (x_lo, x_hi), (y_lo, y_hi) = box
     if not (np.all(np.isfinite([x_lo, x_hi, y_lo, y_hi])) and x_lo < x_hi and y_lo < y_hi):
@@ -226,7 +288,7 @@ def plan_placement(finger: Finger, diameter_m: float, target, tendon_N: float = 
     programs = 0
     for goal in track(targets, total=len(targets), description="plan: programs", unit="target set",
                       enabled=progress):
-        reaching = sorted((p for p in seeds if p.contacts == goal), key=lambda p: -p.margin_N)
+        reaching = sorted((p for p in seeds if p.presses(goal)), key=lambda p: -p.margin_N)
         closest = sorted(seeds, key=lambda p: (-len(set(p.contacts) & set(goal)), -p.margin_N))
         for p in reaching[:1] + closest[:1]:
             if best_any is None or _score(p, goal) > _score(best_any, best_target):
@@ -234,20 +296,17 @@ def plan_placement(finger: Finger, diameter_m: float, target, tendon_N: float = 
         if reaching and (best_verified is None or reaching[0].margin_N > best_verified.margin_N):
             best_verified, best_target = reaching[0], goal
         for start in (reaching or closest)[:programs_per_target]:
-            result = solve_equilibrium(finger, [Cylinder(diameter_m, start.center_m)], tendon_N)
-            solves += 1
-            forces = np.full(len(goal), 0.1)
-            for contact in result.contacts:
-                if contact.link in goal:
-                    forces[goal.index(contact.link)] = max(contact.normal_force_N, 1e-3)
-            programs += 1
-            center = _program(finger, diameter_m, goal, tendon_N, box, result.q_rad, np.array(start.center_m),
-                              forces)
-            if center is None:
-                continue
-            solves += 1
-            verified = _closing(finger, diameter_m, center, tendon_N, **with_friction)
-            if verified is not None and verified.contacts == goal and (
+            if circle_m is None:
+                verified, closings = _search(finger, diameter_m, goal, tendon_N, box, start, with_friction)
+                solves += closings
+            else:
+                center = _planned_center(finger, circle_m, goal, tendon_N, box, start)
+                solves, programs = solves + 1, programs + 1
+                if center is None:
+                    continue
+                solves += 1
+                verified = _closing(finger, diameter_m, center, tendon_N, **with_friction)
+            if verified is not None and verified.presses(goal) and (
                     best_verified is None or verified.margin_N > best_verified.margin_N):
                 best_verified, best_target = verified, goal
     achievable = best_verified is not None
@@ -260,9 +319,46 @@ def plan_placement(finger: Finger, diameter_m: float, target, tendon_N: float = 
     message = "" if achievable else (
         f"not achievable: no placement in the box makes the closing finger reach {wanted}; "
         f"the best found touches {touched}")
+    plain = {key: value for key, value in with_friction.items() if key != "object_text"}
     return PlanResult(float(diameter_m), float(tendon_N), best_target, achievable, best_verified,
                       best_verified or best_any, minimum, solves, programs, time.perf_counter() - started, message,
-                      friction=None if friction == "fixed" and mu == 0 else with_friction)
+                      friction=None if friction == "fixed" and mu == 0 else plain, object_text=object_text)
+
+
+def _planned_center(finger: Finger, circle_m: float, goal, tendon_N: float, box, start: Placement):
+    """The program's placement for ``goal`` from ``start`` (on the object's circular section), or None."""
+    result = solve_equilibrium(finger, [Cylinder(circle_m, start.center_m)], tendon_N)
+    forces = np.full(len(goal), 0.1)
+    for contact in result.contacts:
+        if contact.link in goal:
+            forces[goal.index(contact.link)] = max(contact.normal_force_N, 1e-3)
+    return _program(finger, circle_m, goal, tendon_N, box, result.q_rad, np.array(start.center_m), forces)
+
+
+def _search(finger: Finger, diameter_m: float, goal, tendon_N: float, box, start: Placement,
+            with_friction: dict) -> tuple[Placement | None, int]:
+    """Nelder-Mead from ``start`` on the verified closing (the module's cost); the best placement reaching
+    ``goal`` it met (None if none), and the closings it took."""
+    (x_lo, x_hi), (y_lo, y_hi) = box
+    found: list[Placement] = []
+
+    def cost(center) -> float:
+        if not (x_lo <= center[0] <= x_hi and y_lo <= center[1] <= y_hi):
+            return float(len(goal) + finger.num_links)   # outside the box: worse than any placement in it
+        placement = _closing(finger, diameter_m, center, tendon_N, **with_friction)
+        if placement is None:
+            return float(len(goal) + finger.num_links)
+        if placement.presses(goal):
+            found.append(placement)
+            return -placement.margin_N
+        shared = [f for link, f in zip(placement.contacts, placement.forces_N) if link in goal]
+        return float(len(set(goal) ^ set(placement.contacts))) - (min(shared) if shared else 0.0)
+
+    simplex = np.array(start.center_m) + np.array([[0.0, 0.0], [SEARCH_STEP_m, 0.0], [0.0, SEARCH_STEP_m]])
+    solution = minimize(cost, np.array(start.center_m), method="Nelder-Mead",
+                        options={"maxfev": SEARCH_CLOSINGS, "initial_simplex": simplex, "xatol": 1e-4,
+                                 "fatol": 1e-4})
+    return max(found, key=lambda p: p.margin_N, default=None), int(solution.nfev)
 
 
 def _score(placement: Placement, goal) -> tuple:
@@ -277,7 +373,7 @@ def _min_tendon(finger: Finger, diameter: float, placement: Placement, tendon: f
         middle = 0.5 * (low + high)
         solves += 1
         reached = _closing(finger, diameter, placement.center_m, middle, **with_friction)
-        if reached is not None and reached.contacts == placement.contacts and reached.margin_N > 0:
+        if reached is not None and reached.presses(placement.contacts):
             high = middle
         else:
             low = middle

@@ -53,6 +53,41 @@ def test_unreachable_target_is_not_achievable_with_best_found(finger):
     assert plan.best_found is not None and "not achievable" in plan.message
 
 
+def test_a_sphere_plans_as_the_cylinder_of_its_section(finger):
+    """A sphere centred in the finger plane touches the links as the cylinder of its diameter does: the
+    program is the same, and the plan's verification is the contact solver's closing on the 3D sphere
+    (closed-form capsule-sphere distances) instead of the planar equilibrium solver's. Both converge to
+    ~1e-8 N at rest, so their verified forces agree to 1e-6 N."""
+    cylinder = plan_placement(finger, 0.06, (3, 5, 7), 5.0, box=BOX, seed_grid=(5, 4), find_min_tendon=False,
+                              progress=False)
+    sphere = plan_placement(finger, None, (3, 5, 7), 5.0, box=BOX, seed_grid=(5, 4), find_min_tendon=False,
+                            progress=False, object_text="sphere,0.06")
+    assert sphere.achievable and sphere.placement.contacts == cylinder.placement.contacts == (3, 5, 7)
+    np.testing.assert_allclose(sphere.placement.center_m, cylinder.placement.center_m, atol=1e-9)
+    np.testing.assert_allclose(sphere.placement.forces_N, cylinder.placement.forces_N, atol=1e-6)
+    record = sphere.as_dict()
+    assert record["object"]["text"] == "sphere,0.06" and record["object"]["shape"]["kind"] == "sphere"
+
+
+def test_a_box_is_planned_by_search_on_its_closings(finger):
+    """A box has no circular section: the plan refines the seed grid's best placement by Nelder-Mead on
+    the verified closing. Around the one seed of a 3 x 3 grid that reaches {6, 7} (margin 0.19 N), no
+    placement of a 5 x 5 grid of +-1 mm about the plan presses both links harder than the plan (to 1 %:
+    the search stops within 0.1 mm)."""
+    box, text = ((0.045, 0.057), (0.029, 0.035)), "box,0.02,0.02,0.08"
+    seeds = [_closing(finger, 0.02, (x, y), 5.0, object_text=text)
+             for y in np.linspace(*box[1], 3) for x in np.linspace(*box[0], 3)]
+    seed_margin = max(p.margin_N for p in seeds if p is not None and p.presses((6, 7)))
+    plan = plan_placement(finger, None, (6, 7), 5.0, box=box, seed_grid=(3, 3), object_text=text, progress=False,
+                          find_min_tendon=False)
+    assert plan.achievable and plan.programs == 0 and plan.placement.margin_N > seed_margin + 0.05
+    center = np.asarray(plan.placement.center_m)
+    around = [_closing(finger, 0.02, center + (dx, dy), 5.0, object_text=text)
+              for dx in np.linspace(-1e-3, 1e-3, 5) for dy in np.linspace(-1e-3, 1e-3, 5)]
+    best = max(p.margin_N for p in around if p is not None and p.presses((6, 7)))
+    assert best <= 1.01 * plan.placement.margin_N
+
+
 def test_plan_errors(finger):
     with pytest.raises(InputError, match="infeasible search box"):
         plan_placement(finger, 0.06, (3, 5, 7), 5.0, box=((0.04, 0.02), (0.03, 0.04)))
@@ -60,6 +95,10 @@ def test_plan_errors(finger):
         plan_placement(finger, 0.06, (3, 5, 9), 5.0)
     with pytest.raises(InputError, match="diameter"):
         plan_placement(finger, -0.06, (3, 5, 7), 5.0)
+    with pytest.raises(InputError, match="not a diameter as well"):
+        plan_placement(finger, 0.06, (3, 5, 7), 5.0, object_text="sphere,0.06")
+    with pytest.raises(InputError, match="fixed ratio"):
+        plan_placement(finger, None, (3, 5, 7), 5.0, object_text="box,0.04,0.04,0.04", mu=0.3)
 
 
 def test_design_improves_the_area_and_reports_every_start(finger):
@@ -145,5 +184,9 @@ def test_optimization_cli(capsys, tmp_path):
     assert "infeasible radius bounds" in capsys.readouterr().err
     assert main(["plan", "--diameter", "0.06", "--box", "0.1,0.2", "--out", str(tmp_path)]) == 2
     assert "--box takes" in capsys.readouterr().err
+    assert main(["plan", "--out", str(tmp_path)]) == 2
+    assert "needs one object" in capsys.readouterr().err
+    assert main(["plan", "--object", "sphere,0.05", "--mu", "0.3", "--out", str(tmp_path)]) == 2
+    assert "--friction cone" in capsys.readouterr().err
     assert main(["identify", "--out", str(tmp_path)]) == 2
     assert "--data" in capsys.readouterr().err

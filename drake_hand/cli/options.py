@@ -82,8 +82,8 @@ def _cylinders(args: argparse.Namespace, required: str | None = None, *, shapes_
     object (it refuses none, instead of closing on nothing)."""
     cylinders = []
     if getattr(args, "object", None) is not None and shapes_for is None:
-        raise InputError("--object is taken by equilibrium, simulate, diagram, record closing, placement and hand "
-                         "grasp; this command takes cylinders: --diameter D --center x,y or --cylinder D,x,y (m)")
+        raise InputError("--object is taken by equilibrium, simulate, diagram, record closing, placement, plan and "
+                         "hand grasp; this command takes cylinders: --diameter D --center x,y or --cylinder D,x,y (m)")
     if getattr(args, "object", None) is not None:
         if args.diameter is not None:
             raise InputError("--object gives the object's size: drop --diameter")

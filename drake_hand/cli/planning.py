@@ -24,38 +24,49 @@ from drake_hand.physics.statics.equilibrium import FRICTION_MODES
 
 
 def plan(args: argparse.Namespace) -> dict:
-    """Where to place a cylinder so that the target contact set holds with the largest margin."""
+    """Where to place a cylinder (or an object of another shape) so that the target contact set holds with
+    the largest margin."""
     from drake_hand.optimization.planning import plan_placement
     from drake_hand.studies.figure_data import plan_rest_state
     from drake_hand.viz.plots import plot_plan
 
     finger = load_finger(args.model)
+    if (args.diameter is None) == (args.object is None):
+        raise InputError("plan needs one object: --diameter D (a cylinder) or --object KIND,SIZES (m)")
+    if args.object is not None and args.mu and args.friction != "cone":
+        raise InputError("--object with --mu needs --friction cone (the fixed ratio's equilibrium solver takes "
+                         "cylinders)")
     box = None
     if args.box is not None:
         if len(args.box) != 4:
-            raise InputError("--box takes x_min,x_max,y_min,y_max (m) of the cylinder centre")
+            raise InputError("--box takes x_min,x_max,y_min,y_max (m) of the object's centre")
         box = ((args.box[0], args.box[1]), (args.box[2], args.box[3]))
     result = plan_placement(finger, args.diameter, args.target, args.tendon, box=box, friction=args.friction,
-                            mu=args.mu, eta_m=args.eta)  # progress lines per part
+                            mu=args.mu, eta_m=args.eta, object_text=args.object)  # progress lines per part
     return _write_folder(args.out, "plan", result.as_dict(),
                          lambda path: plot_plan(finger, result, plan_rest_state(finger, result), path))
 
 
 def _plan_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--diameter", type=float, required=True, metavar="D", help="cylinder diameter in m")
+    parser.add_argument("--diameter", type=float, default=None, metavar="D", help="cylinder diameter in m")
+    parser.add_argument("--object", default=None, metavar="KIND,SIZES",
+                        help="an object of another shape instead of the cylinder, centred in the finger plane: "
+                             "sphere,D | box,X,Y,Z | capsule,D,L | cylinder,D[,L] (axis along z) | "
+                             "mesh,PATH[,SCALE] (a convex OBJ); sizes in m")
     parser.add_argument("--target", type=_target, default=[2, 6, 7],
                         help="contact set, e.g. 2,6,7, or 'best' (default 2,6,7)")
     parser.add_argument("--tendon", type=float, default=5.0, help="tendon tension in N (default 5)")
     parser.add_argument("--box", type=_floats, default=None, metavar="XMIN,XMAX,YMIN,YMAX",
-                        help="search box of the cylinder centre in m (default: the placement-map range)")
+                        help="search box of the object's centre in m (default: the placement-map range)")
     parser.add_argument("--out", default="out/plan", help="output folder (default out/plan)")
     _add_friction(parser)
 
 
 def _show_plan(payload: dict) -> None:
     best = payload["placement"] or payload["best_found"]
+    placed = payload["object"]["text"] if payload.get("object") else f"D = {1e3 * payload['diameter_m']:.0f} mm cylinder"
     if payload["achievable"]:
-        print(f"place the D = {1e3 * payload['diameter_m']:.0f} mm cylinder at "
+        print(f"place the {placed} at "
               f"({1e3 * best['center_m'][0]:.2f}, {1e3 * best['center_m'][1]:.2f}) mm: contacts "
               f"{best['contacts']}, forces " + ", ".join(f"{f:.3f}" for f in best["forces_N"])
               + f" N; stays pressed down to T = {payload['min_tendon_N']:.2f} N")
@@ -65,7 +76,7 @@ def _show_plan(payload: dict) -> None:
           f"{payload['wall_time_s']:.1f} s; plot {payload['plot']}")
 
 
-register(Command("plan", "where to place a cylinder so that a contact set holds best", plan,
+register(Command("plan", "where to place a cylinder or an object so that a contact set holds best", plan,
                  arguments=_plan_arguments, show=_show_plan, outputs=(("out", "folder"),)))
 
 

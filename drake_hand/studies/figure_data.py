@@ -24,16 +24,16 @@ def plan_rest_state(finger: Finger, result):
     shown = result.placement or result.best_found
     if shown is None:
         return None
-    cylinder = Cylinder(result.diameter_m, shown.center_m)
+    placed = result.placed(shown.center_m)
     friction = getattr(result, "friction", None) or {}
-    if friction.get("friction") == "cone":  # a plan verified with Coulomb friction: as it closes
+    if friction.get("friction") == "cone" or not isinstance(placed, Cylinder):
+        # A plan verified with Coulomb friction, or on another shape: the plan's own verification closing.
         from drake_hand.physics.quasistatic.finger import quasistatic_closing
         from drake_hand.studies.friction import coulomb_parameters
 
-        # The plan's own verification closing (its parameters).
-        return quasistatic_closing([cylinder], result.tendon_N, coulomb_parameters(
-            "cone", friction["mu"], friction["eta_m"]), model=finger.model)
-    return solve_equilibrium(finger, [cylinder], result.tendon_N, mu=friction.get("mu", 0.0))
+        return quasistatic_closing([placed], result.tendon_N, coulomb_parameters(
+            "cone", friction.get("mu", 0.0), friction.get("eta_m", 0.0)), model=finger.model)
+    return solve_equilibrium(finger, [placed], result.tendon_N, mu=friction.get("mu", 0.0))
 
 
 @dataclasses.dataclass(frozen=True)

@@ -80,9 +80,16 @@ class PlacementGrid:
 
     def placed(self, center_m) -> Cylinder | shapes.GraspObject:
         """The object with its centre at ``center_m`` (x, y) in the finger plane."""
-        if self.object_text is None:
-            return Cylinder(self.diameter_m, tuple(center_m))
-        return shapes.GraspObject(placement_shape(self.object_text), [center_m[0], center_m[1], 0.0], OBJECT_MASS_kg)
+        return placed_object(self.diameter_m, self.object_text, center_m)
+
+
+def placed_object(diameter_m: float | None, object_text: str | None, center_m) -> Cylinder | shapes.GraspObject:
+    """The planar cylinder of ``diameter_m``, or the ``object_text``'s shape (its frame's axes along the
+    finger base's), with its centre at ``center_m`` (x, y) in the finger plane."""
+    if object_text is None:
+        return Cylinder(diameter_m, (float(center_m[0]), float(center_m[1])))
+    return shapes.GraspObject(placement_shape(object_text), [float(center_m[0]), float(center_m[1]), 0.0],
+                              OBJECT_MASS_kg)
 
 
 # A placed object is fixed: its mass does not enter the closing.

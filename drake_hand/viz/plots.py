@@ -43,7 +43,6 @@ from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 from drake_hand.article import RECOMMENDED_SET, SEC41_FORCES_N, SEC42_RANKING  # noqa: E402
 from drake_hand.output import contact_label, save_figure_atomic  # noqa: E402
-from drake_hand.physics.geometry.objects import Cylinder  # noqa: E402
 from drake_hand.physics.model.finger import Finger  # noqa: E402
 from drake_hand.physics.model.kinematics import chain_pose  # noqa: E402
 from drake_hand.viz.outlines import contact_direction, grasp_object, outline, section  # noqa: E402
@@ -358,12 +357,11 @@ def plot_plan(finger: Finger, result, rest, path) -> Path:
         (x0, x1), (y0, y1) = finger.palm_box_m
         axis.add_patch(Rectangle((1e3 * x0, 1e3 * y0), 1e3 * (x1 - x0), 1e3 * (y1 - y0), color="0.6"))
     if shown is not None and rest is not None:
-        _finger_at_rest(axis, finger, rest.q_rad, rest.contacts, [Cylinder(result.diameter_m, tuple(shown.center_m))],
-                        arrow_mm_per_N)
+        _finger_at_rest(axis, finger, rest.q_rad, rest.contacts, [result.placed(shown.center_m)], arrow_mm_per_N)
     verdict = (f"margin {result.placement.margin_N:.3f} N, stays pressed down to T = {result.min_tendon_N:.2f} N"
                if result.achievable and result.min_tendon_N is not None else
                f"margin {result.placement.margin_N:.3f} N" if result.achievable else "NOT achievable")
-    axis.set_title(f"Plan for {contact_label(result.target)}, D = {1e3 * result.diameter_m:.0f} mm, "
+    axis.set_title(f"Plan for {contact_label(result.target)}, {result.object_label}, "
                    f"T = {result.tendon_N:g} N: {verdict}\n(arrows: {arrow_mm_per_N:g} mm per N)")
     axis.set_aspect("equal")
     axis.set_xlabel(AXIS_LABELS["x"])
