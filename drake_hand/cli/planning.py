@@ -64,7 +64,8 @@ def _plan_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _show_plan(payload: dict) -> None:
     best = payload["placement"] or payload["best_found"]
-    placed = payload["object"]["text"] if payload.get("object") else f"D = {1e3 * payload['diameter_m']:.0f} mm cylinder"
+    placed = (payload["object"]["text"] if payload.get("object")
+              else f"D = {1e3 * payload['diameter_m']:.0f} mm cylinder")
     if payload["achievable"]:
         print(f"place the {placed} at "
               f"({1e3 * best['center_m'][0]:.2f}, {1e3 * best['center_m'][1]:.2f}) mm: contacts "
