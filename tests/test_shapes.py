@@ -39,6 +39,8 @@ def test_parse_object_reads_each_kind(text, kind, sizes):
     assert dut.kind == kind
     for key, value in sizes.items():
         assert dut.as_dict()[key] == pytest.approx(value, rel=1e-15)
+    # Its JSON record gives the same shape back.
+    assert shapes.shape_from_dict(dut.as_dict()) == dut
 
 
 @pytest.mark.parametrize("text, words", [

@@ -23,34 +23,18 @@ from scipy.spatial import ConvexHull  # noqa: E402
 from drake_hand.physics.geometry import shapes  # noqa: E402
 from drake_hand.physics.model.hand import Hand, digit_polylines, load_hand_plant, set_digit_positions  # noqa: E402
 from drake_hand.viz import plots  # noqa: E402
+from drake_hand.viz.outlines import surface_points_O  # noqa: E402
 from drake_hand.viz.palette import DIGIT_COLORS, FIGURE_DPI, FULL_WIDTH_in  # noqa: E402
 
 # The largest force arrow's length (m) in the figures.
 ARROW_m = 0.03
 
 
-def object_points_m(record: dict, samples: int = 48) -> np.ndarray:
-    """Points of the object's surface in the palm frame from its JSON record (`GraspObject.as_dict`): a box's or a
-    mesh's vertices, a cylinder's rims, a sphere's or a capsule's sampled surface (enough for its outline)."""
-    shape, R, p = record["shape"], np.asarray(record["rotation_matrix"]), np.asarray(record["position_m"])
-    t = np.linspace(0.0, 2 * np.pi, samples, endpoint=False)
-    kind = shape["kind"]
-    if kind == "box":
-        h = 0.5 * np.asarray(shape["size_m"])
-        local = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * h
-    elif kind == "mesh":
-        local = shapes.ConvexMesh(shape["path"], shape["scale"]).vertices_m
-    elif kind == "cylinder":
-        ring = np.stack([shape["radius_m"] * np.cos(t), shape["radius_m"] * np.sin(t)], axis=1)
-        local = np.vstack([np.column_stack([ring, np.full(samples, side * 0.5 * shape["length_m"])])
-                           for side in (-1, 1)])
-    else:  # sphere or capsule: a sampled sphere, shifted along z by the capsule's half length
-        u = np.linspace(-1.0, 1.0, samples // 2)
-        sphere = np.array([[np.sqrt(1 - w * w) * np.cos(a), np.sqrt(1 - w * w) * np.sin(a), w] for w in u for a in t])
-        sphere *= shape["radius_m"]
-        half = 0.5 * shape.get("length_m", 0.0)
-        local = np.vstack([sphere + [0, 0, -half], sphere + [0, 0, half]]) if half else sphere
-    return local @ R.T + p
+def object_points_m(record: dict) -> np.ndarray:
+    """Points of the object's surface in the palm frame from its JSON record (`GraspObject.as_dict`): those of
+    `outlines.surface_points_O` (their hull is the shape's outline) at the record's pose."""
+    points_O = surface_points_O(shapes.shape_from_dict(record["shape"]))
+    return points_O @ np.asarray(record["rotation_matrix"]).T + np.asarray(record["position_m"])
 
 
 def _outline(axis, points_2d: np.ndarray) -> None:

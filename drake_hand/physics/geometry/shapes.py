@@ -573,6 +573,22 @@ def parse_object(text: str) -> Shape:
     return Capsule(0.5 * sizes[0], sizes[1])
 
 
+def shape_from_dict(record: dict) -> Shape:
+    """The shape of its JSON record (`Shape.as_dict`: ``kind`` and its sizes)."""
+    kind = record.get("kind")
+    if kind == "cylinder":
+        return Cylinder(record["radius_m"], record["length_m"])
+    if kind == "sphere":
+        return Sphere(record["radius_m"])
+    if kind == "box":
+        return Box(tuple(record["size_m"]))
+    if kind == "capsule":
+        return Capsule(record["radius_m"], record["length_m"])
+    if kind == "mesh":
+        return ConvexMesh(record["path"], record["scale"])
+    raise InputError(f"unknown shape kind {kind!r} in an object record: use cylinder, sphere, box, capsule or mesh")
+
+
 def revolved_obj_text(profile_m, segments: int, header: str = "") -> str:
     """OBJ text of a convex solid of revolution about z: ``profile_m`` is its outline as (radius, z) points
     from the bottom rim to the top rim (radius > 0, z increasing), revolved as a ``segments``-gon; the flat
