@@ -27,6 +27,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+from pydrake.math import RotationMatrix
 from scipy.optimize import linprog
 from scipy.spatial import ConvexHull, QhullError
 
@@ -104,10 +105,11 @@ def skew(vector) -> np.ndarray:
 def contact_frames(normals, tangents=None) -> np.ndarray:
     """Each contact's orthonormal right-handed frame, R_WCi = [n_i t1_i t2_i] (columns), in W.
 
-    (Q1) n_i is the unit normal. Without ``tangents``, t1_i = normalise(n_i × a) with a the
-    world axis least aligned with n_i (deterministic, well conditioned, but not equivariant
-    under a rotation of the whole grasp); with ``tangents`` (k, 3), t1_i is the given vector
-    made orthogonal to n_i (Gram–Schmidt). t2_i = n_i × t1_i.
+    (Q1) n_i is the unit normal. Without ``tangents``, the frame is pydrake's
+    `RotationMatrix.MakeFromOneVector(n_i, 0)` (t1_i has a zero component where n_i's is the
+    smallest: deterministic and well conditioned, but not equivariant under a rotation of the
+    whole grasp); with ``tangents`` (k, 3), t1_i is the given vector made orthogonal to n_i
+    (Gram–Schmidt). t2_i = n_i × t1_i.
 
     Returns:
         (k, 3, 3) array; ``frames[i] @ (f_n, f_t1, f_t2)`` is the contact force in W.
@@ -115,11 +117,9 @@ def contact_frames(normals, tangents=None) -> np.ndarray:
     unit_normals = _unit_normals(normals, None, 3)
     k = unit_normals.shape[0]
     if tangents is None:
-        axes = np.eye(3)[np.argmin(np.abs(unit_normals), axis=1)]
-        t1 = np.cross(unit_normals, axes)
-    else:
-        given = _finite_array(tangents, "tangents", (k, 3))
-        t1 = given - np.sum(given * unit_normals, axis=1)[:, None] * unit_normals
+        return np.stack([RotationMatrix.MakeFromOneVector(n, 0).matrix() for n in unit_normals])
+    given = _finite_array(tangents, "tangents", (k, 3))
+    t1 = given - np.sum(given * unit_normals, axis=1)[:, None] * unit_normals
     t1_norms = np.linalg.norm(t1, axis=1)
     if np.any(t1_norms < _MIN_NORMAL_NORM):
         raise InputError(f"tangent {int(np.argmin(t1_norms))} is parallel to its normal; pass one across it")
