@@ -191,7 +191,10 @@ def fig7_verdicts(fig7):
                     t0 = t[touched[0]]
                     base = f[(t > t0 + 0.02) & (t <= t0 + 0.1), 0]
                     if len(base):
-                        peak = f[(t >= t0) & (t <= t0 + 0.02), 0].max()
+                        # the largest force that every sample of a 1 ms window reads
+                        peak = max((f[k:np.nonzero(t >= t[k] + 0.001 - 1e-9)[0][0] + 1, 0].min()
+                                    for k in np.nonzero((t >= t0) & (t <= t0 + 0.02))[0]
+                                    if t[-1] >= t[k] + 0.001 - 1e-9), default=0.0)
                         spikes.append(peak >= 2 * base.mean() and peak - base.mean() > 2 * RES)
         out["sec52-167-link6-unloaded"][f"geometric/{source}"] = every(six)
         out["sec52-167-links1-7-pressed"][f"geometric/{source}"] = every(seventeen)

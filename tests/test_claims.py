@@ -257,6 +257,17 @@ def test_link1_impact_on_a_constructed_spike():
     # "often": one spike in two runs is half of them.
     both = {"runs": [_run((1, 6, 7), 0.06, spike, times), _run((1, 6, 7), 0.084, flat, times)]}
     assert _by_id({"fig7": both})["sec52-link1-impact"].verdict == "supported"
+    # One sample's impulse (a 1 ms-sampled run whose first contact step alone reads 5 N) is no spike: the
+    # peak is the force held for 1 ms.
+    fine = np.arange(0, 0.3, 0.001)
+    impulse = np.zeros((len(fine), 7))
+    impulse[50:, 0] = 0.3
+    impulse[50, 0] = 5.0
+    assert _by_id({"fig7": {"runs": [_run((1, 6, 7), 0.06, impulse, fine)]}})["sec52-link1-impact"].verdict == \
+        "contradicted"
+    impulse[51:53, 0] = 0.9   # held 1 ms at 0.9 N: 3 x the settled force
+    assert _by_id({"fig7": {"runs": [_run((1, 6, 7), 0.06, impulse, fine)]}})["sec52-link1-impact"].verdict == \
+        "supported"
     # {2,6,7} runs never count, whatever they show.
     other = {"runs": [_run((2, 6, 7), 0.06, flat, times)]}
     assert _by_id({"fig7": other})["sec52-link1-impact"].verdict == "untestable"

@@ -95,7 +95,13 @@ STIFFNESS_RATIO = 10.0
 # peak within IMPACT_PEAK_s of the touch is at least IMPACT_RATIO times its mean over the
 # following IMPACT_BASELINE_s window and exceeds it by 2 sensor resolutions; "often" is at least
 # half of the {1, 6, 7} closings in which link 1 is touched.
+# The peak is the largest force held for IMPACT_HOLD_s (every sample of a window that long reads
+# it): the simulation's first contact step carries the impact's impulse over one time step h, a
+# reading that grows as h shrinks (2.0 N at h = 0.1 ms, 6.3 N at 25 us on the article finger's
+# 60 mm {1,6,7} set-up), while the pulse after it (about 1.6 N for 2-3 ms, decaying over 8 ms)
+# is the same at both steps: that is what a sensor of ~1 kHz reads.
 IMPACT_PEAK_s = 0.02
+IMPACT_HOLD_s = 0.001
 IMPACT_BASELINE_s = (0.02, 0.1)
 IMPACT_RATIO = 2.0
 OFTEN_SHARE = 0.5
@@ -747,19 +753,23 @@ def history_forces(run: dict, source: str) -> tuple[np.ndarray | None, np.ndarra
 
 
 def link1_spike(forces: np.ndarray, times_s: np.ndarray) -> dict | None:
-    """Link 1's first touch in a simulated closing: time, peak within `IMPACT_PEAK_s`, and the mean force
-    over `IMPACT_BASELINE_s` after the touch (None when link 1 is never touched, or the closing ends
+    """Link 1's first touch in a simulated closing: time, peak within `IMPACT_PEAK_s` (held for
+    `IMPACT_HOLD_s`), and the mean force over `IMPACT_BASELINE_s` after the touch (None when link 1 is never touched, or the closing ends
     before the baseline window)."""
     column = forces[:, 0]
     touched = np.flatnonzero(column > SENSOR_RESOLUTION_N)
     if not len(touched):
         return None
     t0 = float(times_s[touched[0]])
-    peak = (times_s >= t0) & (times_s <= t0 + IMPACT_PEAK_s)
     base = (times_s > t0 + IMPACT_BASELINE_s[0]) & (times_s <= t0 + IMPACT_BASELINE_s[1])
     if not np.any(base):
         return None
-    return {"touch_s": t0, "peak_N": float(np.max(column[peak])), "baseline_N": float(np.mean(column[base]))}
+    held = []   # per sample in the peak window: the smallest force over the IMPACT_HOLD_s from it
+    for k in np.flatnonzero((times_s >= t0) & (times_s <= t0 + IMPACT_PEAK_s)):
+        end = np.flatnonzero(times_s >= times_s[k] + IMPACT_HOLD_s - 1e-9)
+        if len(end):
+            held.append(float(np.min(column[k:end[0] + 1])))
+    return {"touch_s": t0, "peak_N": max(held, default=0.0), "baseline_N": float(np.mean(column[base]))}
 
 
 def _runs(fig7: dict, sensors, placement: str) -> list[dict]:
@@ -899,7 +909,8 @@ def sec52_claims(fig7: dict, model: str) -> list[Claim]:
         "sec52-link1-impact", "5.2", "experiment",
         "initial contact between the finger and link 1 often resulted in significant impact",
         "in the {1,6,7} closings of the simulation, link 1's first touch is a force spike in at least half of them",
-        f"spike: peak >= {IMPACT_RATIO:g} x the mean force {1e3 * IMPACT_BASELINE_s[0]:g}-"
+        f"spike: peak (held {1e3 * IMPACT_HOLD_s:g} ms) >= {IMPACT_RATIO:g} x the mean force "
+        f"{1e3 * IMPACT_BASELINE_s[0]:g}-"
         f"{1e3 * IMPACT_BASELINE_s[1]:g} ms later, and above it by {2 * res:g} N; often: {OFTEN_SHARE:.0%} of the runs",
         model, by_run(s167, ["geometric"], spike, rule=often, sources=("simulation",))))
 

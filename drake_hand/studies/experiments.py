@@ -666,7 +666,7 @@ def _closings(finger: Finger, cylinder: Cylinder, tension: QuasistaticParameters
 def grasp_histories(finger: Finger, planner: Planner | None, *, diameters_m: Sequence[float] = FIG7_DIAMETERS_m,
                     sets=FIG7_SETS, planned_sets=(RECOMMENDED_SET,), mu: float = RUBBER_PAD_MU,
                     tendon_N: float = GRASP_TENDON_N, steps: int = 40, ramp_time_s: float = 0.5, hold_s: float = 1.0,
-                    time_step_s: float | None = None, sample_period_s: float = 0.005,
+                    time_step_s: float | None = None, sample_period_s: float = 0.001,
                     progress: bool = True) -> GraspHistories:
     """Fig. 7: for each diameter and sensor layout, the article's set-up (`sensor_setup`) and, for the
     layouts of ``planned_sets``, the ``planner``'s placement (None: no planned runs); the finger closing
@@ -674,7 +674,8 @@ def grasp_histories(finger: Finger, planner: Planner | None, *, diameters_m: Seq
 
     The simulation ramps the tendon over ``ramp_time_s`` and holds it ``hold_s`` (with friction it
     creeps and never settles exactly: see `drake_hand.physics.simulation.sap`), at ``time_step_s``
-    (None: the simulation's default, 0.1 ms with friction), sampled every ``sample_period_s``.
+    (None: the simulation's default, 0.1 ms with friction), sampled every ``sample_period_s`` (1 ms: a
+    sensor of 1 kHz, which resolves the 2-3 ms impact of a first touch).
     """
     _check_article_links(finger)
     diameters = check_diameters(finger, diameters_m, tendon_N)
