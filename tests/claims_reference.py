@@ -39,8 +39,9 @@ def _strict(a, b, tol):
 def _unreadable(curve):
     f = curve["force_N"]
     others = curve["other_links_N"]
+    # A pin on link 1 that does not slide: one joint equation, two force components (indeterminate).
     return bool(curve["error"] or any(curve["sliding"]) or (others and max(others) > RES)
-                or (f and max(f) > RES and f[-1] <= RES))
+                or (f and max(f) > RES and f[-1] <= RES) or curve["link"] == 1)
 
 
 def fig5_verdicts(fig5):

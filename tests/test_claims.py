@@ -67,11 +67,17 @@ def test_order_and_best_links_are_strict_beyond_the_resolution():
     assert claims["sec41-order"].verdict == "supported"
     assert claims["sec41-links23-best"].verdict == "supported"
     swapped = (ARTICLE_LIKE | {7: 1.0})  # f7 above f1 = f5
-    assert _by_id({"fig5": _fig5(swapped)})["sec41-order"].verdict == "contradicted"
+    claim = _by_id({"fig5": _fig5(swapped)})["sec41-order"]
+    assert _variant(claim, "locked").verdict == "contradicted"
+    # With every joint free, link 1's sticking pin is statically indeterminate: that item is untestable, and
+    # the two readings disagree.
+    item = next(i for i in _variant(claim, "free").items if i.name == "{1,5} > {7}")
+    assert item.verdict == "untestable" and "indeterminate" in item.evidence
+    assert claim.verdict == "untestable"
     tied = (ARTICLE_LIKE | {7: 0.94 - 0.5 * RESOLUTION_N})  # within the resolution of f1 = f5
-    item = next(i for i in _variant(_by_id({"fig5": _fig5(tied)})["sec41-order"], "free").items
+    item = next(i for i in _variant(_by_id({"fig5": _fig5(tied)})["sec41-order"], "locked").items
                 if i.name == "{1,5} > {7}")
-    assert item.verdict == "untestable"
+    assert item.verdict == "untestable" and "tie" in item.evidence
 
 
 def test_link2_least_tendon_against_every_other_link():
@@ -103,7 +109,7 @@ def test_force_rises_and_a_slid_pin_is_untestable():
     data = _fig5(ARTICLE_LIKE)
     assert _by_id({"fig5": data})["sec41-force-rises"].verdict == "supported"
     dropping = copy.deepcopy(data)
-    curve = dropping["curves"][0]
+    curve = dropping["curves"][1]   # link 5 (link 1's free reading is indeterminate)
     curve["force_N"][-1] = curve["force_N"][-2] - 2 * RESOLUTION_N
     assert _variant(_by_id({"fig5": dropping})["sec41-force-rises"], "free").verdict == "contradicted"
     slid = copy.deepcopy(data)

@@ -272,6 +272,12 @@ def pin_trouble(curve: dict) -> str:
         return f"the pin lost contact before the final tension (largest force {max(forces):.3f} N)"
     if any(curve.get("sliding", [])):
         return "the pin slid along the link"
+    if int(curve["link"]) == 1:
+        # Link 1 hangs on one joint: its torque balance is one equation for the sticking pin's two force
+        # components, so rigid statics leaves the force undetermined (the closing reports whatever its
+        # regularisation picks: 2.7, 0.13 and 2.4 N at consecutive steps on the article finger).
+        return ("a pin that sticks on link 1 is statically indeterminate: the MCP's balance is one equation for "
+                "the contact's two force components")
     if curve["other_links_N"] and max(curve["other_links_N"]) > SENSOR_RESOLUTION_N:
         return f"another link touched the pin ({max(curve['other_links_N']):.3f} N)"
     return ""
