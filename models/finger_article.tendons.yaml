@@ -6,13 +6,13 @@
 joints:
   # pulley_radius_m: tendon moment arm r_i at O_i (tendon torque T * r_i).
   # elastic: true for the soft hinges, false for the pseudo-rigid-body joints.
-  - {name: joint_1, pulley_radius_m: 0.00578199, elastic: true}
-  - {name: joint_2, pulley_radius_m: 0.00669819, elastic: false}
-  - {name: joint_3, pulley_radius_m: 0.00669819, elastic: false}
-  - {name: joint_4, pulley_radius_m: 0.00669819, elastic: false}
-  - {name: joint_5, pulley_radius_m: 0.0040428, elastic: true}
-  - {name: joint_6, pulley_radius_m: 0.00738936, elastic: false}
-  - {name: joint_7, pulley_radius_m: 0.00392051, elastic: true}
+  - {name: joint_1, pulley_radius_m: 0.00501743, elastic: true}
+  - {name: joint_2, pulley_radius_m: 0.00719809, elastic: false}
+  - {name: joint_3, pulley_radius_m: 0.00719809, elastic: false}
+  - {name: joint_4, pulley_radius_m: 0.00719809, elastic: false}
+  - {name: joint_5, pulley_radius_m: 0.004041, elastic: true}
+  - {name: joint_6, pulley_radius_m: 0.00690799, elastic: false}
+  - {name: joint_7, pulley_radius_m: 0.0037225, elastic: true}
 links:
   # contact_surface_offset_m: distance from the link axis to its palmar face.
   - {name: link_1, contact_surface_offset_m: 0.0085}

@@ -116,9 +116,10 @@ RUBBER_MU = RUBBER_PAD_MU
 # regularisation (2.7 N, then 0.13 N, then 2.4 N at consecutive steps on this finger). A sliding
 # contact is determined: f_n (ell -+ mu m) = T r_1 - k_1 q_1. The record keeps the value used.
 FIT_SENSOR_MU = 0.3
-# The closings of the fit take one program per ramp step (``events=False``), as when it was fitted;
-# the solver's default for a frictional tension ramp is now exact steps between events.
-PROGRAM_PER_STEP = {"events": False}
+# The closings of the fit take exact Coulomb steps between events over a fixed ramp (the solver's
+# default for a frictional tension ramp, without the doubling: 12 and 20 increments agree with the
+# converged closing); the record keeps the setting, and its check recomputes with it.
+RAMP_METHOD = {"events": True}
 # Ramp steps: the §5.1 pins from the onset to the final tension, and each §5.2 closing from open.
 SENSOR_STEPS = 12
 CLOSING_STEPS = 20
@@ -232,7 +233,7 @@ def sensor_reading(finger: Finger, link: int, *, steps: int = SENSOR_STEPS, mu: 
     if finger.model is None:
         raise InputError("the sensor pins need a finger loaded from its SDF (finger.model)")
     pin = onset_cylinder(finger, link, SEC41_ONSET_N, PIN_DIAMETER_m)
-    parameters = QuasistaticParameters(mu=mu, steps=steps, tolerance=None, **PROGRAM_PER_STEP)
+    parameters = QuasistaticParameters(mu=mu, steps=steps, tolerance=None, **RAMP_METHOD)
     result = QuasistaticSolver([pin], parameters, model=finger.model).close(
         SEC41_FINAL_N, start=SEC41_ONSET_N, q_start=free_closing_within_limits(finger, SEC41_ONSET_N))
     # The state at each ramp tension is the last program at it (steps between events stop in between too).
@@ -266,7 +267,7 @@ def sec51(finger: Finger, *, mu: float = FIT_SENSOR_MU) -> dict:
     readings = {link: sensor_reading(finger, link, mu=mu) for pair in SEC41_PAIRS for link in pair}
     return {"what": "Fig. 5 sensor pins in the full closing (every joint free, limits kept): the pin's force "
                     "whichever link presses it; per pair the mean |difference| of the two curves over the ramp",
-            "mu": mu, "pin_diameter_m": PIN_DIAMETER_m, "steps": SENSOR_STEPS, **PROGRAM_PER_STEP,
+            "mu": mu, "pin_diameter_m": PIN_DIAMETER_m, "steps": SENSOR_STEPS, **RAMP_METHOD,
             "readings": {str(link): reading for link, reading in readings.items()}, "pairs": sec51_pairs(readings)}
 
 
@@ -285,7 +286,7 @@ def close_placement(task: tuple[str, float, float, float]) -> dict:
     cylinder = Cylinder(diameter, PlacementGrid(diameter, np.array([x]), np.array([height])).center(finger, x, height))
     row = {"diameter_m": diameter, "x_m": x, "height_m": height, "center_m": list(cylinder.center_m)}
     try:
-        parameters = QuasistaticParameters(mu=RUBBER_MU, steps=CLOSING_STEPS, tolerance=None, **PROGRAM_PER_STEP)
+        parameters = QuasistaticParameters(mu=RUBBER_MU, steps=CLOSING_STEPS, tolerance=None, **RAMP_METHOD)
         result = QuasistaticSolver([cylinder], parameters, model=model).close(SEC41_FINAL_N)
     except DrakeHandError as error:
         return row | {"failed": str(error)}
@@ -349,7 +350,7 @@ def sec52(model: str, grid: tuple[int, int] = SEARCH_GRID, *, pool: ProcessPoolE
     return {"what": "Sec. 5.2 sensor layouts: cylinders on the search box closed from open (frictional closing, "
                     "every joint free, limits kept); a placement is a set-up of sensors {a,6,7} when the "
                     "links nearest the cylinder at rest are a, 6, 7; margins of Eqs. (3)-(5)",
-            "mu": RUBBER_MU, "tendon_N": SEC41_FINAL_N, "steps": CLOSING_STEPS, **PROGRAM_PER_STEP,
+            "mu": RUBBER_MU, "tendon_N": SEC41_FINAL_N, "steps": CLOSING_STEPS, **RAMP_METHOD,
             "pressed_N": SENSOR_PRESSED_N,
             "grid": list(grid), "box": [list(v) for v in SEARCH_BOX],
             "observations": sec52_observations(rows)}
