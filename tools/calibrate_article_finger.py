@@ -13,8 +13,8 @@ Writes the spec back, the model (models/finger_article.sdf and its companion
 finger_article.tendons.yaml) and the record models/finger_article.calibration.json (parameters
 before and after, every candidate, the residuals, the §4.1 check, the findings), then plans
 {2,6,7} at every article diameter (`drake-hand plan`, contacts kept inside their links), each
-plan checked by closing from open and by the simulation. The shipped fit scored 89 candidates
-in 42 min (``--max-minutes 42``; 10-50 s a candidate on this project's 2 cores shared with other
+plan checked by closing from open and by the simulation. The shipped fit scored 99 candidates
+in 50 min (``--max-minutes 50``; 10-60 s a candidate on this project's 2 cores shared with other
 jobs), the final scoring and the plans 3 min more; run it under ``nice``: one progress line per
 candidate. ``--quick`` fits 3 candidates on a coarse grid into ``--out`` (a smoke test, under
 a minute); ``--check`` recomputes the shipped record's residuals on the shipped model (seconds)
