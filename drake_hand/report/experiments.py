@@ -103,10 +103,12 @@ class ExperimentSettings:
 
     @classmethod
     def quick(cls, **overrides) -> ExperimentSettings:
-        """Small sizes for CI: two diameters, coarse grids and plans, 6 random placements."""
+        """Small sizes for CI: two diameters, coarse grids and plans, 6 random placements, a 0.25 ms
+        simulation step (link 1's impact, the force held 1 ms after its first touch, is 1.50, 1.55, 1.54
+        and 1.44 N at 0.5, 0.25, 0.1 and 0.05 ms on the article finger's 60 mm set-up, 5.0 N at 1 ms)."""
         values = {"diameters_m": (0.06, 0.084), "random_count": 6, "steps": 25, "regions_resolution": 81,
                   "plan_seed_grid": (3, 2), "plan_programs": 1,
-                  "sim_time_step_s": 1e-3, "sim_hold_s": 0.5}
+                  "sim_time_step_s": 2.5e-4, "sim_hold_s": 0.5}
         return cls(**{**values, **overrides})
 
 
