@@ -142,6 +142,9 @@ MODE_SWITCHES = 6
 # An exact step after which a pair outside its modes, open before it, penetrates by more than this (m)
 # missed a new contact: it is taken again in a box a quarter as large (which then doubles per step).
 MISSED_PENETRATION_m = 1e-7
+# The pair an exact step stopped at (a new contact) may penetrate by up to this after it (m): the linearisation's
+# second order, which the Newton iterations at the event undo.
+EVENT_PENETRATION_m = 1e-4
 # At rest an exact step slides no loaded contact by more than this (m).
 REST_SLIP_m = 1e-10
 # Default ramp increments: of a closing by exact steps between events (on the tests' reference
@@ -154,6 +157,9 @@ PROGRAM_STEPS = 40
 EXACT_TRUST_SCALE = 2.0
 # A program that decides the modes for the exact steps covers this fraction of the rest of the increment.
 PROBE_FRACTION = 1.0 / 32
+# Probes before the program takes the increment, each over a part this many times smaller than the last.
+PROBES = 3
+PROBE_SHRINK = 4.0
 # Modes switched by rule at a step's start (a new contact sticks, then slides) before a program decides.
 RULE_SWITCHES = 2
 # At an event the old modes are iterated to equilibrium until a step moves no joint by more than this (rad).
@@ -1477,21 +1483,37 @@ class ContactSolver:
                               state["modes"].items()}
         for _ in range(budget):
             saved = (q, pairs, state["modes"], state["drive"], state.get("event"), state.get("event_iterations"))
+            box_scale = state.get("box_scale", EXACT_TRUST_SCALE)
             step = self._mode_step(state, q, pairs, tensions) if fast and damping == 0 else None
+            if step is None and fast and damping == 0 and 0 < state.get("probes", 0) < PROBES:
+                # The exact steps cannot go on from the last probe's modes (it went past another event):
+                # the probe is undone and a smaller one taken.
+                probes = state["probes"]
+                self._restore(state, state["probe_start"])
+                state["probes"] = probes
+                q, pairs = state["q"], state["pairs"]
+                previous = previous_rho = None
+                saved = (q, pairs, state["modes"], state["drive"], state.get("event"), state.get("event_iterations"))
+                box_scale = state.get("box_scale", EXACT_TRUST_SCALE)
             if step is not None:
-                state["probed"] = False
+                state["probes"] = 0
                 # The exact step in the modes of the last step, to the drive or to its first event.
                 dv, corrected, box_duals, modes, used_tensions, bounds = step
                 duals = np.zeros((self._num_pairs, self._generators))
                 state["exact_steps"] += 1
             else:
                 drive = tensions
-                if fast and damping == 0 and not state.get("probed"):
+                probes = state.get("probes", 0)
+                if fast and damping == 0 and probes < PROBES:
                     # The modes the exact steps could not decide, from a program over a small part of
-                    # the increment (over all of it the relaxation can pick another branch); once: if
-                    # the exact steps still cannot go on, the program takes the increment.
-                    drive = state["drive"] + PROBE_FRACTION * (np.asarray(tensions) - state["drive"])
-                state["probed"] = drive is not tensions
+                    # the increment (over all of it the relaxation can pick another branch); if the exact
+                    # steps cannot go on from its modes, over a part PROBE_SHRINK times smaller, up to
+                    # PROBES times; then the program takes the increment.
+                    fraction = PROBE_FRACTION / PROBE_SHRINK ** probes
+                    drive = state["drive"] + fraction * (np.asarray(tensions) - state["drive"])
+                    if probes == 0:
+                        state["probe_start"] = self._snapshot(state)
+                state["probes"] = probes + 1 if drive is not tensions else 0
                 dv, duals, box_duals, used_tensions, Q, tau, bounds = self._solve(
                     q, pairs, drive, excursions, objects_free, damping, label)
                 state["programs"] += 1
@@ -1502,7 +1524,7 @@ class ContactSolver:
                 # linearisation's small imbalance).
                 if parameters.correct and excursions is None and parameters.mu > 0:
                     exact = None
-                    if at_rest and kept_modes:
+                    if at_rest and kept_modes and drive is tensions:   # (a probe decides its own modes)
                         exact = self._corrected_step(pairs, duals, dv, Q, tau, bounds, kept=kept_modes)
                     if exact is None:
                         exact = self._corrected_step(pairs, duals, dv, Q, tau, bounds)
@@ -1550,9 +1572,13 @@ class ContactSolver:
                          tensions_used=used_tensions)
             pairs = self._pairs(q)
             state.update(q=q, pairs=pairs)
+            # The new contact a step stopped at may penetrate by the linearisation's second order: the Newton
+            # iterations at the event take it back to the contact (up to EVENT_PENETRATION_m).
+            pending = state.get("event")
+            closing_row = pending[1] if step is not None and pending is not None and pending[0] == "new" else None
             if step is not None and step_rad > 1e-6 and any(
-                    pairs.gap_m[row] < -MISSED_PENETRATION_m < saved[1].gap_m[row] for row in np.flatnonzero(pairs.near)
-                    if row not in state["modes"]):
+                    pairs.gap_m[row] < -(EVENT_PENETRATION_m if row == closing_row else MISSED_PENETRATION_m)
+                    < saved[1].gap_m[row] for row in np.flatnonzero(pairs.near) if row not in state["modes"]):
                 # A contact the step's linearisation did not see closing (a large step past a curved
                 # surface): the step is taken again in a smaller box.
                 q, pairs, state["modes"], state["drive"], state["event"], state["event_iterations"] = saved
@@ -1568,7 +1594,8 @@ class ContactSolver:
                 state["stick_slips"], state["anchors"] = {}, {}
             lower, upper = bounds
             movable = upper > lower
-            trust = np.full(self._nvar, self.trust_rad)
+            # An exact step's box is box_scale times a program's.
+            trust = np.full(self._nvar, self.trust_rad * (1.0 if step is None else box_scale))
             trust[self._nj:] = np.inf
             at_box = bool(np.any((np.abs(dv) >= trust * (1 - 1e-6))[movable]))
             if watch is not None and watch():
@@ -1587,6 +1614,21 @@ class ContactSolver:
                               "rest tolerance or another placement")
         raise SolverError(f"{label} did not finish within {budget} programs of the trust box {self.trust_rad:.3g} rad; "
                           "try more steps")
+
+    def _snapshot(self, state: dict) -> dict:
+        """A copy of a closing's state (and the objects' poses) that `_restore` returns to."""
+        copy = {key: list(value) if isinstance(value, list) else dict(value) if isinstance(value, dict) else value
+                for key, value in state.items() if key != "probe_start"}
+        copy["poses"] = list(self._poses)
+        return copy
+
+    def _restore(self, state: dict, snapshot: dict) -> None:
+        """Returns a closing's state to a `_snapshot` of it."""
+        kept = {key: state[key] for key in ("programs", "probe_start") if key in state}
+        state.clear()
+        state.update(self._snapshot(snapshot))
+        self._poses = list(state.pop("poses"))
+        state.update(kept)
 
     def _excursions(self, q: np.ndarray) -> np.ndarray:
         mech = self.mechanism
