@@ -1489,7 +1489,8 @@ class ContactSolver:
                 # The exact steps cannot go on from the last probe's modes (it went past another event):
                 # the probe is undone and a smaller one taken.
                 probes = state["probes"]
-                self._restore(state, state["probe_start"])
+                snapshot, kept_modes = state["probe_start"]
+                self._restore(state, snapshot)
                 state["probes"] = probes
                 q, pairs = state["q"], state["pairs"]
                 previous = previous_rho = None
@@ -1502,6 +1503,7 @@ class ContactSolver:
                 duals = np.zeros((self._num_pairs, self._generators))
                 state["exact_steps"] += 1
             else:
+                state["took_program"] = True
                 drive = tensions
                 probes = state.get("probes", 0)
                 if fast and damping == 0 and probes < PROBES:
@@ -1512,7 +1514,7 @@ class ContactSolver:
                     fraction = PROBE_FRACTION / PROBE_SHRINK ** probes
                     drive = state["drive"] + fraction * (np.asarray(tensions) - state["drive"])
                     if probes == 0:
-                        state["probe_start"] = self._snapshot(state)
+                        state["probe_start"] = (self._snapshot(state), kept_modes)
                 state["probes"] = probes + 1 if drive is not tensions else 0
                 dv, duals, box_duals, used_tensions, Q, tau, bounds = self._solve(
                     q, pairs, drive, excursions, objects_free, damping, label)
@@ -1618,13 +1620,13 @@ class ContactSolver:
     def _snapshot(self, state: dict) -> dict:
         """A copy of a closing's state (and the objects' poses) that `_restore` returns to."""
         copy = {key: list(value) if isinstance(value, list) else dict(value) if isinstance(value, dict) else value
-                for key, value in state.items() if key != "probe_start"}
+                for key, value in state.items() if key not in ("probe_start", "first_program", "took_program")}
         copy["poses"] = list(self._poses)
         return copy
 
     def _restore(self, state: dict, snapshot: dict) -> None:
         """Returns a closing's state to a `_snapshot` of it."""
-        kept = {key: state[key] for key in ("programs", "probe_start") if key in state}
+        kept = {key: state[key] for key in ("programs", "probe_start", "first_program", "took_program") if key in state}
         state.clear()
         state.update(self._snapshot(snapshot))
         self._poses = list(state.pop("poses"))
@@ -1653,13 +1655,21 @@ class ContactSolver:
         steps, programs, previous, error = self.ramp_steps, 0, None, None
         # Without friction the rest state does not depend on the ramp (a minimum of the potential energy).
         refine = parameters.tolerance is not None and (parameters.mu > 0 or parameters.eta_m > 0)
+        resume = None
         while True:
-            run = self._run(target, start, q_start, steps)
+            run = self._run(target, start, q_start, steps, resume=resume, record=refine and previous is None)
             programs += run["programs"]
             if not refine:
                 break
             scale = max((float(np.linalg.norm(c.force_N)) for c in run["rest"]), default=0.0)
-            if previous is not None:
+            if previous is None:
+                # The refined runs take the first run's steps up to its first program (10); without one, it is
+                # the only run.
+                resume = run.get("first_program")
+                if resume is None:
+                    error = 0.0
+                    break
+            else:
                 error = _force_difference(previous["rest"], run["rest"])
                 if error <= parameters.tolerance * max(scale, FORCE_TOLERANCE_N):
                     break
@@ -1669,25 +1679,38 @@ class ContactSolver:
         converged = not refine or (error is not None and error <= parameters.tolerance * max(scale, FORCE_TOLERANCE_N))
         return self._rest_state(run, programs, steps, converged, error, time.perf_counter() - started)
 
-    def _run(self, target: np.ndarray, start: np.ndarray, q_start, steps: int) -> dict:
-        """One closing: ``steps`` equal ramp steps, the rest at the final drive, then the release."""
+    def _run(self, target: np.ndarray, start: np.ndarray, q_start, steps: int, *, resume: dict | None = None,
+             record: bool = False) -> dict:
+        """One closing: ``steps`` equal ramp steps, the rest at the final drive, then the release. ``record``: the
+        state at the start of the increment of the run's first program is kept as ``first_program`` (with the
+        increment); ``resume``: such a state of another run, the run starts there (at the same fraction of the ramp)."""
         parameters = self.parameters
         tension_drive = parameters.drive == "tension"
-        self._poses = [(np.asarray(o.position_m, dtype=float).copy(), np.asarray(o.rotation, dtype=float).copy())
-                       for o in self.objects]
-        q = self._q0.copy() if q_start is None else np.asarray(q_start, dtype=float).copy()
-        if q.shape != (self._nj,) or not np.all(np.isfinite(q)):
-            raise InputError(f"q_start must hold {self._nj} finite joint angles")
         mech = self.mechanism
-        if np.any(q < mech.lower_rad - 1e-12) or np.any(q > mech.upper_rad + 1e-12):
-            raise InputError("the start configuration is beyond a joint limit")
-        pairs = self._pairs(q)
-        if len(pairs.gap_m) and np.min(pairs.gap_m) < -1e-9:
-            raise InputError("the start configuration penetrates an object: start where every link is outside")
-        state = {"q": q, "pairs": pairs, "programs": 0, "corrected": 0, "exact_steps": 0, "history": [],
-                 "release_programs": 0, "held": None, "modes": {}, "drive": start.copy(), "event": None,
-                 "event_iterations": 0}
-        for step in range(1, steps + 1):
+        first = 1
+        if resume is None:
+            self._poses = [(np.asarray(o.position_m, dtype=float).copy(), np.asarray(o.rotation, dtype=float).copy())
+                           for o in self.objects]
+            q = self._q0.copy() if q_start is None else np.asarray(q_start, dtype=float).copy()
+            if q.shape != (self._nj,) or not np.all(np.isfinite(q)):
+                raise InputError(f"q_start must hold {self._nj} finite joint angles")
+            if np.any(q < mech.lower_rad - 1e-12) or np.any(q > mech.upper_rad + 1e-12):
+                raise InputError("the start configuration is beyond a joint limit")
+            pairs = self._pairs(q)
+            if len(pairs.gap_m) and np.min(pairs.gap_m) < -1e-9:
+                raise InputError("the start configuration penetrates an object: start where every link is outside")
+            state = {"q": q, "pairs": pairs, "programs": 0, "corrected": 0, "exact_steps": 0, "history": [],
+                     "release_programs": 0, "held": None, "modes": {}, "drive": start.copy(), "event": None,
+                     "event_iterations": 0}
+        else:
+            state = {}
+            self._restore(state, resume)
+            increment, increments = resume["increment"]
+            first = (increment - 1) * steps // increments + 1
+        for step in range(first, steps + 1):
+            if record and "first_program" not in state:
+                start_of_increment = self._snapshot(state)
+                start_of_increment["increment"] = (step, steps)
             value = start + (target - start) * step / steps
             final = step == steps
             state["tensions"] = value if tension_drive else np.zeros(len(mech.chains))
@@ -1697,6 +1720,8 @@ class ContactSolver:
             state["last_increment"] = len(state["history"])
             self._iterate(state, parameters.max_rest_programs if final else parameters.max_programs_per_step,
                           at_rest=final, objects_free=False, label=label)
+            if record and "first_program" not in state and state.pop("took_program", False):
+                state["first_program"] = start_of_increment
         if any(o.free for o in self.objects):
             placed = [np.asarray(o.position_m, dtype=float) for o in self.objects]
             limits = [parameters.held_displacement_m or o.size_m for o in self.objects]
