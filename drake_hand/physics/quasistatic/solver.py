@@ -157,9 +157,6 @@ PROGRAM_STEPS = 40
 EXACT_TRUST_SCALE = 2.0
 # A program that decides the modes for the exact steps covers this fraction of the rest of the increment.
 PROBE_FRACTION = 1.0 / 32
-# Probes before the program takes the increment, each over a part this many times smaller than the last.
-PROBES = 3
-PROBE_SHRINK = 4.0
 # Modes switched by rule at a step's start (a new contact sticks, then slides) before a program decides.
 RULE_SWITCHES = 2
 # At an event the old modes are iterated to equilibrium until a step moves no joint by more than this (rad).
@@ -1485,19 +1482,8 @@ class ContactSolver:
             saved = (q, pairs, state["modes"], state["drive"], state.get("event"), state.get("event_iterations"))
             box_scale = state.get("box_scale", EXACT_TRUST_SCALE)
             step = self._mode_step(state, q, pairs, tensions) if fast and damping == 0 else None
-            if step is None and fast and damping == 0 and 0 < state.get("probes", 0) < PROBES:
-                # The exact steps cannot go on from the last probe's modes (it went past another event):
-                # the probe is undone and a smaller one taken.
-                probes = state["probes"]
-                snapshot, kept_modes = state["probe_start"]
-                self._restore(state, snapshot)
-                state["probes"] = probes
-                q, pairs = state["q"], state["pairs"]
-                previous = previous_rho = None
-                saved = (q, pairs, state["modes"], state["drive"], state.get("event"), state.get("event_iterations"))
-                box_scale = state.get("box_scale", EXACT_TRUST_SCALE)
             if step is not None:
-                state["probes"] = 0
+                state["probed"] = False
                 # The exact step in the modes of the last step, to the drive or to its first event.
                 dv, corrected, box_duals, modes, used_tensions, bounds = step
                 duals = np.zeros((self._num_pairs, self._generators))
@@ -1505,17 +1491,12 @@ class ContactSolver:
             else:
                 state["took_program"] = True
                 drive = tensions
-                probes = state.get("probes", 0)
-                if fast and damping == 0 and probes < PROBES:
+                if fast and damping == 0 and not state.get("probed"):
                     # The modes the exact steps could not decide, from a program over a small part of
-                    # the increment (over all of it the relaxation can pick another branch); if the exact
-                    # steps cannot go on from its modes, over a part PROBE_SHRINK times smaller, up to
-                    # PROBES times; then the program takes the increment.
-                    fraction = PROBE_FRACTION / PROBE_SHRINK ** probes
-                    drive = state["drive"] + fraction * (np.asarray(tensions) - state["drive"])
-                    if probes == 0:
-                        state["probe_start"] = (self._snapshot(state), kept_modes)
-                state["probes"] = probes + 1 if drive is not tensions else 0
+                    # the increment (over all of it the relaxation can pick another branch); once: if
+                    # the exact steps still cannot go on, the program takes the increment.
+                    drive = state["drive"] + PROBE_FRACTION * (np.asarray(tensions) - state["drive"])
+                state["probed"] = drive is not tensions
                 dv, duals, box_duals, used_tensions, Q, tau, bounds = self._solve(
                     q, pairs, drive, excursions, objects_free, damping, label)
                 state["programs"] += 1
@@ -1620,13 +1601,13 @@ class ContactSolver:
     def _snapshot(self, state: dict) -> dict:
         """A copy of a closing's state (and the objects' poses) that `_restore` returns to."""
         copy = {key: list(value) if isinstance(value, list) else dict(value) if isinstance(value, dict) else value
-                for key, value in state.items() if key not in ("probe_start", "first_program", "took_program")}
+                for key, value in state.items() if key not in ("first_program", "took_program")}
         copy["poses"] = list(self._poses)
         return copy
 
     def _restore(self, state: dict, snapshot: dict) -> None:
         """Returns a closing's state to a `_snapshot` of it."""
-        kept = {key: state[key] for key in ("programs", "probe_start", "first_program", "took_program") if key in state}
+        kept = {key: state[key] for key in ("programs", "first_program", "took_program") if key in state}
         state.clear()
         state.update(self._snapshot(snapshot))
         self._poses = list(state.pop("poses"))
