@@ -1471,6 +1471,7 @@ class ContactSolver:
         parameters = self.parameters
         q, pairs, tensions, excursions = state["q"], state["pairs"], state["tensions"], state["excursions"]
         previous = previous_rho = None
+        previous_scale, previous_exact = 1.0, False
         damping = 0.0
         kept_modes = None
         fast = self.event_driven and excursions is None and not objects_free
@@ -1525,12 +1526,32 @@ class ContactSolver:
             if at_rest and corrected is not None:
                 kept_modes = modes
             torque_Nm, force_N = self._unbalanced(dv, damping)
-            if previous is not None and float(dv @ previous) < -0.5 * float(previous @ previous):
-                # Steps bouncing back and forth: the surface's curvature, absent from (2), holds a
+            exact_at_rest = at_rest and step is not None
+            if previous is not None and float(dv @ previous) < -0.5 * float(previous @ previous) and step is None \
+                    and not previous_exact:
+                # Programs bouncing back and forth: the surface's curvature, absent from (2), holds a
                 # sliding link that the linearised program sends past its rest and back. A proximal
-                # term c Q damps the iteration (its fixed points are unchanged).
+                # term c Q damps the iteration (its fixed points are unchanged; exact steps are scaled instead).
                 damping = max(2.0 * damping, 1.0)
-            if at_rest and previous is not None and float(previous @ previous) > 0:
+            scaled = 1.0
+            if at_rest and previous is not None and float(previous @ previous) > 0 and exact_at_rest:
+                # The exact steps at rest are Newton steps of the equilibrium without the contacts' curvature
+                # (the normals and points turning with q): along the iteration's slowest mode the step is the
+                # gain gamma times the error, gamma from the step against the last one (taken scaled by s_k):
+                # rho = dv . prev / |prev|^2 = (1 - s_k gamma) / s_k. The step is scaled by 1 / gamma (a
+                # secant step; one that creeps, gamma < 1, only when two gains agree).
+                rho = float(dv @ previous) / float(previous @ previous)
+                gain = (1.0 - rho * previous_scale) / previous_scale
+                if gain > 1.0:
+                    scaled = 1.0 / gain
+                elif 0.0 < gain < 1.0 and previous_rho is not None and abs(gain - previous_rho) < 0.02 * gain:
+                    lower, upper = bounds
+                    moving = np.abs(dv) > 0
+                    room = np.where(dv > 0, upper, -lower)[moving] / np.abs(dv[moving])
+                    scaled = min(MAX_EXTRAPOLATION, 1.0 / gain, float(np.min(room, initial=1.0 / gain)))
+                dv = dv * scaled
+                previous_rho = gain
+            elif at_rest and previous is not None and float(previous @ previous) > 0:
                 # At rest the iteration converges linearly: it can overshoot and alternate (rho < 0)
                 # or, where the contact's curvature nearly cancels the springs, creep (rho -> 1).
                 # Scaling the step by 1/(1 - rho) removes that mode (Aitken); a shorter step stays
@@ -1545,6 +1566,7 @@ class ContactSolver:
                     room = np.where(dv > 0, upper, -lower)[moving] / np.abs(dv[moving])
                     dv = dv * min(scale, float(np.min(room, initial=scale)))
                 previous_rho = rho
+            previous_scale, previous_exact = scaled, step is not None
             previous = dv if reached else None
             contacts = self._contacts(pairs, duals, dv, corrected)
             q = self._move(q, dv)
