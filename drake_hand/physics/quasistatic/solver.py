@@ -340,9 +340,9 @@ class Mechanism:
 
 def capsule_frames(plant: MultibodyPlant, context, capsules: Sequence[LinkCapsule]):
     """World end points A, B (k, 3) of the capsules' segments and their bodies' rotations R_WB (k, 3, 3)."""
-    poses = [plant.EvalBodyPoseInWorld(context, capsule.body) for capsule in capsules]
-    A = np.array([X_WB.translation() for X_WB in poses]).reshape(-1, 3)
-    R = np.array([X_WB.rotation().matrix() for X_WB in poses]).reshape(-1, 3, 3)
+    X = np.array([plant.EvalBodyPoseInWorld(context, capsule.body).GetAsMatrix34() for capsule in capsules]
+                 ).reshape(-1, 3, 4)
+    A, R = X[:, :, 3], X[:, :, :3]
     lengths = np.array([capsule.length_m for capsule in capsules], dtype=float)
     return A, A + lengths[:, None] * R[:, :, 0], R
 
@@ -609,6 +609,8 @@ class ContactSolver:
             raise InputError("the quasi-static closing needs a positive spring stiffness at every joint")
         self.plant = mechanism.plant
         self._context = self.plant.CreateDefaultContext()
+        self._world = self.plant.world_frame()
+        self._capsule_frames = [capsule.body.body_frame() for capsule in mechanism.capsules]
         self._positions = mechanism.open_positions.copy()
         self._nj = mechanism.num_joints
         self._capsule_radii = np.array([c.radius_m for c in mechanism.capsules], dtype=float)
@@ -709,7 +711,7 @@ class ContactSolver:
     def _pairs(self, q: np.ndarray) -> _Pairs:
         self._set_state(q)
         plant, context, mech = self.plant, self._context, self.mechanism
-        world = plant.world_frame()
+        world, frames, columns = self._world, self._capsule_frames, self._columns
         m, nvar, k = self._num_pairs, self._nvar, len(mech.capsules)
         near_m = self._near_m()
         gaps = np.full(m, np.inf)
@@ -728,17 +730,20 @@ class ContactSolver:
                 p_hand[rows], p_object[rows], normals[rows] = batch.p_hand_m, batch.p_object_m, batch.normal
                 along[rows] = batch.along_m
                 close = batch.distance_m < near_m
-                for i in np.flatnonzero(close):
-                    capsule = mech.capsules[i]
-                    if not batch.on_side[i]:
-                        raise InputError(f"the hand touches the end of {obj.name} ({capsule.chain} link "
-                                         f"{capsule.link}): the solver models its side only; use a longer "
-                                         "object or another pose")
-                    p_BoC_B = rotations[i].T @ (batch.p_hand_m[i] - origins[i])
-                    J_V = plant.CalcJacobianSpatialVelocity(context, JacobianWrtVariable.kV, capsule.body.body_frame(),
-                                                            p_BoC_B, world, world)[:, self._columns]
-                    J_hand[row + i] = J_V[3:]
-                    Jw_rel[row + i] = -J_V[:3]
+                indices = np.flatnonzero(close)
+                if not np.all(batch.on_side[indices]):
+                    capsule = mech.capsules[indices[~batch.on_side[indices]][0]]
+                    raise InputError(f"the hand touches the end of {obj.name} ({capsule.chain} link "
+                                     f"{capsule.link}): the solver models its side only; use a longer "
+                                     "object or another pose")
+                # The hand's witness points in their bodies' frames: p_BoC_B = R_WB^T (p_WC - p_WBo).
+                points = np.einsum("ikj,ik->ij", rotations[indices], batch.p_hand_m[indices] - origins[indices])
+                if len(indices):
+                    J_V = np.array([plant.CalcJacobianSpatialVelocity(context, JacobianWrtVariable.kV, frames[i],
+                                                                      p_BoC_B, world, world)
+                                    for i, p_BoC_B in zip(indices, points)])[:, :, columns]
+                    J_hand[row + indices] = J_V[:, 3:]
+                    Jw_rel[row + indices] = -J_V[:, :3]
                 if np.any(close):
                     tangents[row:row + k][close] = _tangents(batch.normal[close], axes[close])
                 near[rows] = close
