@@ -560,6 +560,11 @@ class _Pairs:
     def _directions(self) -> tuple[np.ndarray, np.ndarray]:
         return self.generators()
 
+    @functools.cached_property
+    def gap_rates(self) -> np.ndarray:
+        """n^T J_rel per pair (m, nvar): the gaps' first order in the step, phi + gap_rates @ dv."""
+        return np.einsum("mk,mkv->mv", self.normals, self.J_rel)
+
     @property
     def force_directions(self) -> np.ndarray:
         """n + mu e per generator (m, g, 3)."""
@@ -938,9 +943,15 @@ class ContactSolver:
                   corrected: dict | None = None) -> list[PairContact]:
         """The contacts of a program: from its duals, or from the exact step's forces (``corrected``)."""
         mu = self.parameters.mu
-        force, moment, bitangents = pairs.force_directions, pairs.moment_directions, pairs.bitangents
+        bitangents = pairs.bitangents
+        if corrected is None:   # (the generators only for a program's duals)
+            force, moment = pairs.force_directions, pairs.moment_directions
+            loaded = duals.sum(axis=1) > FORCE_TOLERANCE_N
+        else:
+            loaded = np.zeros(len(pairs.near), dtype=bool)
+            loaded[list(corrected)] = True
         contacts = []
-        for row in np.flatnonzero(pairs.near):
+        for row in np.flatnonzero(pairs.near & (loaded | (pairs.gap_m <= 1e-9))):
             if corrected is not None:
                 F, rolling, mode = corrected.get(row, (np.zeros(3), 0.0, "separated"))
                 f_n = float(F @ pairs.normals[row])
@@ -1192,8 +1203,9 @@ class ContactSolver:
             result[row] = (F, moment, mode)
             switched[row] = (mode, basis if mode == "sliding" else None, slip)
         # Pairs outside the system must not penetrate.
-        for row in np.flatnonzero(pairs.near):
-            if row not in modes and pairs.gap_m[row] + pairs.normals[row] @ (pairs.J_rel[row] @ step) < -1e-9:
+        gaps = pairs.gap_m + pairs.gap_rates @ step
+        for row in np.flatnonzero(pairs.near & (gaps < -1e-9)):
+            if row not in modes:
                 switched[row] = ("sticking", None, np.zeros(3))
                 changed = True
         if changed:
@@ -1292,12 +1304,12 @@ class ContactSolver:
             # Another pair that closes before it (two contacts closing together): the earlier is the event.
             _, step_a = self._mode_values(pairs, system, solutions[:, 0])
             _, step_b = self._mode_values(pairs, system, solutions[:, 1])
-            for row in np.flatnonzero(pairs.near):
+            gaps_a, gaps_b = pairs.gap_m + pairs.gap_rates @ step_a, pairs.gap_m + pairs.gap_rates @ step_b
+            for row in np.flatnonzero(pairs.near & (gaps_a + theta * (gaps_b - gaps_a) < -1e-9)):
                 if row in modes or (pending[0] == "new" and row == pending[1]):
                     continue
-                g_a = pairs.gap_m[row] + pairs.normals[row] @ (pairs.J_rel[row] @ step_a)
-                g_b = pairs.gap_m[row] + pairs.normals[row] @ (pairs.J_rel[row] @ step_b)
-                if g_a != g_b and g_a + theta * (g_b - g_a) < -1e-9:
+                g_a, g_b = gaps_a[row], gaps_b[row]
+                if g_a != g_b:
                     earlier = float(np.clip(g_a / (g_a - g_b), -1.0, 1.0))
                     if earlier < theta:
                         theta, pending = earlier, ("new", int(row))
@@ -1416,13 +1428,10 @@ class ContactSolver:
                 rate = s_b - s_a
                 if float(basis @ rate) > 1e-9 * (1 + np.linalg.norm(rate)) and np.linalg.norm(rate) > 1e-12:
                     events.append((0.0, ("stick", row), 0.0))
-        for row in np.flatnonzero(pairs.near):
-            if row in modes:
-                continue
-            g_a = pairs.gap_m[row] + pairs.normals[row] @ (pairs.J_rel[row] @ step_a)
-            g_b = pairs.gap_m[row] + pairs.normals[row] @ (pairs.J_rel[row] @ step_b)
-            if g_b < -1e-9:
-                events.append((crossing(g_a, g_b), ("new", int(row)), 0.0))
+        gaps_a, gaps_b = pairs.gap_m + pairs.gap_rates @ step_a, pairs.gap_m + pairs.gap_rates @ step_b
+        for row in np.flatnonzero(pairs.near & (gaps_b < -1e-9)):
+            if row not in modes:
+                events.append((crossing(float(gaps_a[row]), float(gaps_b[row])), ("new", int(row)), 0.0))
         lower, upper = system["bounds"]
         box = system.get("box", self.trust_rad)
         free = np.ones(len(lower), dtype=bool)
