@@ -565,6 +565,11 @@ class _Pairs:
         """n^T J_rel per pair (m, nvar): the gaps' first order in the step, phi + gap_rates @ dv."""
         return np.einsum("mk,mkv->mv", self.normals, self.J_rel)
 
+    @functools.cached_property
+    def near_gaps(self) -> np.ndarray:
+        """phi of the near pairs, 1 m for the others (finite: they take no part in the gaps' first order)."""
+        return np.where(self.near, self.gap_m, 1.0)
+
     @property
     def force_directions(self) -> np.ndarray:
         """n + mu e per generator (m, g, 3)."""
@@ -742,7 +747,7 @@ class ContactSolver:
                                      f"{capsule.link}): the solver models its side only; use a longer "
                                      "object or another pose")
                 # The hand's witness points in their bodies' frames: p_BoC_B = R_WB^T (p_WC - p_WBo).
-                points = np.einsum("ikj,ik->ij", rotations[indices], batch.p_hand_m[indices] - origins[indices])
+                points = [rotations[i].T @ (batch.p_hand_m[i] - origins[i]) for i in indices]
                 if len(indices):
                     J_V = np.array([plant.CalcJacobianSpatialVelocity(context, JacobianWrtVariable.kV, frames[i],
                                                                       p_BoC_B, world, world)
@@ -1203,7 +1208,7 @@ class ContactSolver:
             result[row] = (F, moment, mode)
             switched[row] = (mode, basis if mode == "sliding" else None, slip)
         # Pairs outside the system must not penetrate.
-        gaps = pairs.gap_m + pairs.gap_rates @ step
+        gaps = pairs.near_gaps + pairs.gap_rates @ step
         for row in np.flatnonzero(pairs.near & (gaps < -1e-9)):
             if row not in modes:
                 switched[row] = ("sticking", None, np.zeros(3))
@@ -1304,7 +1309,7 @@ class ContactSolver:
             # Another pair that closes before it (two contacts closing together): the earlier is the event.
             _, step_a = self._mode_values(pairs, system, solutions[:, 0])
             _, step_b = self._mode_values(pairs, system, solutions[:, 1])
-            gaps_a, gaps_b = pairs.gap_m + pairs.gap_rates @ step_a, pairs.gap_m + pairs.gap_rates @ step_b
+            gaps_a, gaps_b = pairs.near_gaps + pairs.gap_rates @ step_a, pairs.near_gaps + pairs.gap_rates @ step_b
             for row in np.flatnonzero(pairs.near & (gaps_a + theta * (gaps_b - gaps_a) < -1e-9)):
                 if row in modes or (pending[0] == "new" and row == pending[1]):
                     continue
@@ -1428,7 +1433,7 @@ class ContactSolver:
                 rate = s_b - s_a
                 if float(basis @ rate) > 1e-9 * (1 + np.linalg.norm(rate)) and np.linalg.norm(rate) > 1e-12:
                     events.append((0.0, ("stick", row), 0.0))
-        gaps_a, gaps_b = pairs.gap_m + pairs.gap_rates @ step_a, pairs.gap_m + pairs.gap_rates @ step_b
+        gaps_a, gaps_b = pairs.near_gaps + pairs.gap_rates @ step_a, pairs.near_gaps + pairs.gap_rates @ step_b
         for row in np.flatnonzero(pairs.near & (gaps_b < -1e-9)):
             if row not in modes:
                 events.append((crossing(float(gaps_a[row]), float(gaps_b[row])), ("new", int(row)), 0.0))
@@ -1486,6 +1491,7 @@ class ContactSolver:
         q, pairs, tensions, excursions = state["q"], state["pairs"], state["tensions"], state["excursions"]
         previous = previous_rho = None
         previous_scale, previous_exact = 1.0, False
+        event_previous, event_scale, event_gain, previous_gain = None, 1.0, None, None
         damping = 0.0
         kept_modes = None
         fast = self.event_driven and excursions is None and not objects_free
@@ -1496,7 +1502,9 @@ class ContactSolver:
         for _ in range(budget):
             saved = (q, pairs, state["modes"], state["drive"], state.get("event"), state.get("event_iterations"))
             box_scale = state.get("box_scale", EXACT_TRUST_SCALE)
+            pending = state.get("event")
             step = self._mode_step(state, q, pairs, tensions) if fast and damping == 0 else None
+            event_iteration = step is not None and pending is not None
             if step is not None:
                 state["probed"] = False
                 # The exact step in the modes of the last step, to the drive or to its first event.
@@ -1536,7 +1544,7 @@ class ContactSolver:
             state["modes"], state["drive"] = modes, np.asarray(used_tensions, dtype=float).copy()
             reached = excursions is not None or bool(np.all(state["drive"] == tensions))
             if not reached:
-                previous = previous_rho = None    # on the way to the drive: no extrapolation of the steps
+                previous = previous_rho = previous_gain = None    # on the way to the drive: no extrapolation of the steps
             if at_rest and corrected is not None:
                 kept_modes = modes
             torque_Nm, force_N = self._unbalanced(dv, damping)
@@ -1548,23 +1556,18 @@ class ContactSolver:
                 # term c Q damps the iteration (its fixed points are unchanged; exact steps are scaled instead).
                 damping = max(2.0 * damping, 1.0)
             scaled = 1.0
+            if event_iteration and event_previous is not None:
+                # The Newton iterations at an event converge like those at rest (below): the same secant scaling.
+                scaled, event_gain = _secant_scale(dv, event_previous, event_scale, event_gain, bounds)
+                dv = dv * scaled
+            if step is not None:
+                event_previous, event_scale = (dv, scaled) if event_iteration else (None, 1.0)
+                event_gain = event_gain if event_iteration else None
             if at_rest and previous is not None and float(previous @ previous) > 0 and exact_at_rest:
                 # The exact steps at rest are Newton steps of the equilibrium without the contacts' curvature
-                # (the normals and points turning with q): along the iteration's slowest mode the step is the
-                # gain gamma times the error, gamma from the step against the last one (taken scaled by s_k):
-                # rho = dv . prev / |prev|^2 = (1 - s_k gamma) / s_k. The step is scaled by 1 / gamma (a
-                # secant step; one that creeps, gamma < 1, only when two gains agree).
-                rho = float(dv @ previous) / float(previous @ previous)
-                gain = (1.0 - rho * previous_scale) / previous_scale
-                if gain > 1.0:
-                    scaled = 1.0 / gain
-                elif 0.0 < gain < 1.0 and previous_rho is not None and abs(gain - previous_rho) < 0.02 * gain:
-                    lower, upper = bounds
-                    moving = np.abs(dv) > 0
-                    room = np.where(dv > 0, upper, -lower)[moving] / np.abs(dv[moving])
-                    scaled = min(MAX_EXTRAPOLATION, 1.0 / gain, float(np.min(room, initial=1.0 / gain)))
+                # (the normals and points turning with q), scaled by the secant of their gain (`_secant_scale`).
+                scaled, previous_gain = _secant_scale(dv, previous, previous_scale, previous_gain, bounds)
                 dv = dv * scaled
-                previous_rho = gain
             elif at_rest and previous is not None and float(previous @ previous) > 0:
                 # At rest the iteration converges linearly: it can overshoot and alternate (rho < 0)
                 # or, where the contact's curvature nearly cancels the springs, creep (rho -> 1).
@@ -1604,7 +1607,7 @@ class ContactSolver:
                 state["history"].pop()
                 state.update(q=q, pairs=pairs)
                 state["box_scale"] = 0.25 * state.get("box_scale", EXACT_TRUST_SCALE)
-                previous = previous_rho = None
+                previous = previous_rho = previous_gain = None
                 continue
             if step is not None:
                 state["box_scale"] = min(EXACT_TRUST_SCALE, 2.0 * state.get("box_scale", EXACT_TRUST_SCALE))
@@ -1822,6 +1825,28 @@ class ContactSolver:
             max_contact_gap_m=max((abs(float(pairs.gap_m[c.pair])) for c in contacts if pairs.near[c.pair]),
                                   default=0.0),
             corrected_programs=run["corrected"], solve_time_s=solve_time_s)
+
+
+def _secant_scale(dv: np.ndarray, previous: np.ndarray, previous_scale: float, previous_gain: float | None,
+                  bounds: tuple[np.ndarray, np.ndarray]) -> tuple[float, float]:
+    """The scale of a step of a linearly converging Newton iteration (its Jacobian without the contacts'
+    curvature), and its gain. Along the iteration's slowest mode the step is the gain gamma times the error;
+    from the step against the last one, taken scaled by s_k, rho = dv . prev / |prev|^2 = (1 - s_k gamma) / s_k.
+    The step is scaled by 1 / gamma (a secant step): always when it overshoots (gamma > 1), when it falls short
+    (gamma < 1) only if two gains agree within 2 % (and up to the bounds)."""
+    norm = float(previous @ previous)
+    if norm <= 0:
+        return 1.0, None
+    rho = float(dv @ previous) / norm
+    gain = (1.0 - rho * previous_scale) / previous_scale
+    if gain > 1.0:
+        return 1.0 / gain, gain
+    if 0.0 < gain < 1.0 and previous_gain is not None and abs(gain - previous_gain) < 0.02 * gain:
+        lower, upper = bounds
+        moving = np.abs(dv) > 0
+        room = np.where(dv > 0, upper, -lower)[moving] / np.abs(dv[moving])
+        return min(MAX_EXTRAPOLATION, 1.0 / gain, float(np.min(room, initial=1.0 / gain))), gain
+    return 1.0, gain
 
 
 def _cone_crossing(mu: float, f_a: float, r_a: np.ndarray, f_b: float, r_b: np.ndarray) -> float:
