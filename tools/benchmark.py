@@ -95,7 +95,7 @@ def closing_timings(repeats: int) -> dict:
     median wall and CPU time of ``repeats``: converged by default (exact steps between events, two
     runs compared), a fixed ramp of the sweeps' 40 increments, and the programs' closing of 40 steps
     (a convex program and its exact correction per step, ``events=False``), each 40-step closing's
-    error against the converged one."""
+    error against the converged one, and the converged closing's wall time over each 40-step one's."""
 
     def timed(parameters):
         solver = QuasistaticSolver([PLACEMENTS[1]], parameters)
@@ -132,6 +132,8 @@ def closing_timings(repeats: int) -> dict:
         "quasistatic_closing_40_programs_cpu_ms": programs_cpu_ms,
         "quasistatic_closing_40_programs_programs": programs.programs,
         "quasistatic_closing_40_programs_error_fraction": programs_error / largest,
+        "quasistatic_closing_ratio_to_40_steps": converged_ms / fixed_ms,
+        "quasistatic_closing_ratio_to_40_programs": converged_ms / programs_ms,
     }
 
 
