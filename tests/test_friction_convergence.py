@@ -209,23 +209,35 @@ def test_default_closing_matches_the_reference(name):
 
 
 # Every force of the exact steps between events within this fraction of the largest force of the
-# reference at 16 and at 40 increments (measured: at most 1.7e-4; a program per step is first order,
-# 2-14 % at 40 steps on the benchmark closing). Coarser ramps can take another branch where a
-# program decides the modes after an event (two_proximal_slides_middle_sticks: 3.6 % at 8
-# increments, 14 % at 1-6): the default refinement starts at 8 and doubles until two runs agree.
+# reference at 1 to 40 increments (measured: at most 1.7e-4; a program per step is first order,
+# 2-14 % at 40 steps on the benchmark closing).
 EVENT_CLOSING_TOLERANCE = 1e-3
 
 
-@pytest.mark.parametrize("steps", [16, 40])
+@pytest.mark.parametrize("steps", [1, 4, 16, 40])
 @pytest.mark.parametrize("name", cases())
 def test_exact_steps_do_not_depend_on_the_increments(name, steps):
-    """Fixed ramps of 16 and of 40 increments (events located, the sticking slip undone) give the
-    reference's forces and links."""
+    """Fixed ramps of 1 to 40 increments (events located, the sticking slip undone, a program deciding
+    the modes after an event over a small part of its increment) give the reference's forces and links."""
     expected = reference(name)
     result = closing(name, steps)
     assert sorted(c.link for c in result.contacts) == [c.link for c in expected.contacts]
     largest = largest_force_N(expected)
     for link, (normal, tangential) in force_errors_N(result, expected).items():
+        assert max(normal, tangential) <= EVENT_CLOSING_TOLERANCE * largest, (link, normal, tangential)
+
+
+@pytest.mark.parametrize("name", ["two_proximal_slides_middle_sticks", "three_contacts"])
+def test_refined_runs_start_at_the_first_program(name):
+    """The default refinement repeats a closing only from the increment of its first program (the exact
+    steps before it do not depend on the increments): its rest forces are those of a whole fixed ramp of
+    as many increments, within EVENT_CLOSING_TOLERANCE of the largest force, the same links."""
+    result = closing(name)
+    assert result.programs > 0 and result.converged and result.error_estimate_N > 0
+    whole = closing(name, result.steps)
+    assert sorted(c.link for c in result.contacts) == sorted(c.link for c in whole.contacts)
+    largest = largest_force_N(whole)
+    for link, (normal, tangential) in force_errors_N(result, whole).items():
         assert max(normal, tangential) <= EVENT_CLOSING_TOLERANCE * largest, (link, normal, tangential)
 
 

@@ -64,43 +64,63 @@ increment, and the first event
 
 ends the step at theta*. At a mode event the old modes are then iterated at the event's drive
 (Newton iterations of (7) with theta free, so that the event's condition holds: the point where
-a contact starts to stick is where the equilibrium puts it, not where the linearised step did)
-until a step moves no joint by more than `EVENT_STEP_rad`, and the mode is switched by its rule
-(a new contact sticks, a sticking one past its cone slides along its friction, a separating one
-leaves, a sliding one whose slip would reverse sticks); an event at a step's start switches at
-once (up to `RULE_SWITCHES` times, then a program decides). The step (7) is linear in dv, so a
-sticking contact's point slips by the second order of the step; that slip is measured after each
-step on the contact's material points (the hand's in its body frame, the object's) and undone
-by the next one's no-slip condition (J_rel dv tangential = the slip so far)                (9)
-so that what a sticking contact keeps does not depend on the steps. Sliding contacts are
-history-free (their state at T is the equilibrium at T), so a closing's answer depends on its
-increments only through the events' positions, which (8) and its Newton iterations fix:
-measured on the benchmark closing (mu 0.5, D 84 mm), 1 to 40 increments change no rest force by
-more than 3e-4 of the largest and all are within 6e-4 of the tests' independent reference, where
-a program per step is off by 14 % (5 steps) to 1.8 % (160 steps); on the seven reference closings
-of the tests every force is within 2e-4 of the largest at 16 and 40 increments. Coarser ramps
-(1-8 increments) can take another branch where a program has to decide the modes after an event
-(3.6-14 % on one of the seven), so the refinement starts at 8 and doubles.
+a contact starts to stick is where the equilibrium puts it, not where the linearised step did;
+each scaled by (11) below) until a step moves no joint by more than `EVENT_STEP_rad`, and the mode
+is switched by its rule (a new contact sticks, a sticking one past its cone slides along its
+friction, a separating one leaves, a sliding one whose slip would reverse sticks); an event at a
+step's start switches at once (up to `RULE_SWITCHES` times, then a program decides). The step (7)
+is linear in dv, so a sticking contact's point slips by the second order of the step; that slip
+is measured after each step on the contact's material points (the hand's in its body frame, the
+object's) and undone by the next one's no-slip condition (J_rel dv tangential = the slip so far) (9)
+so that what a sticking contact keeps does not depend on the steps. Where the rules do not decide
+the modes a program does, over `PROBE_FRACTION` of the rest of its increment (over all of it the
+relaxation can pick another branch) and from its own modes (at the final drive too: the modes the
+exact steps kept there are for the rest iterations, not for a new event); once: if the exact
+steps still cannot go on, the program takes the increment. Sliding contacts are history-free
+(their state at T is the equilibrium at T), so a closing's answer depends on its increments only
+through the events' positions, which (8) and its Newton iterations fix, and through the programs'
+decisions: measured on the benchmark closing (mu 0.5, D 84 mm), 1 to 40 increments change no rest
+force by more than 3e-4 of the largest, where a program per step is off by 14 % (5 steps) to
+1.8 % (160 steps); on the seven reference closings of the tests every force is within 1.7e-4 of
+the largest of the independent reference at 1, 2, 4, 8, 16 and 40 increments.
 
 Converged by default. `ContactSolver.close` runs the ramp with ``steps`` equal increments (by
 default `EVENT_STEPS` = 8 for the exact steps between events, `PROGRAM_STEPS` = 40 for a program
 per step), then with twice as many, until the rest forces of the last two runs differ by at most
 ``tolerance`` times the largest force (``converged``); that difference is the reported
-``error_estimate_N``. ``tolerance=None`` runs ``steps`` once, and so does a frictionless closing
-(its rest state, a minimum of the potential energy, does not depend on the ramp). A program per
-step (``events=False``, a motor drive, rolling resistance) is first order in the step: 0.5-7 %
-of the largest force at 40 steps, 0.2-1.6 % at 80 on four finger closings at mu 0.2-0.8.
+``error_estimate_N``. The refined runs take the first run's steps up to the start of the
+increment in which it solved its first program, and their own increments from there           (10)
+(before it every step is an exact step between events, which the increments do not change; the
+programs' decisions are what the refinement checks). A closing without a program is therefore one
+run, its ``error_estimate_N`` 0: the benchmark closing is one run of 8 increments, 25 exact steps.
+``tolerance=None`` runs ``steps`` once, and so does a frictionless closing (its rest state, a
+minimum of the potential energy, does not depend on the ramp). A program per step
+(``events=False``, a motor drive, rolling resistance) is first order in the step: 0.5-7 % of the
+largest force at 40 steps, 0.2-1.6 % at 80 on four finger closings at mu 0.2-0.8.
 
 Steps, trust boxes and rest: within a ramp increment steps are repeated while the trust box
 binds (delta moves no point by more than a few mm, so nothing tunnels; an exact step's box is
-`EXACT_TRUST_SCALE` times a program's, the pairs kept near covering it); a program that
-reverses the previous one scales the cost's matrix by 1 + c, c doubling from 1 (a proximal
-term: the rest states are unchanged); at the final drive the steps are repeated until the step
-changes no spring torque by more than ``rest_tolerance_Nm`` (leaves no free object's force above
-``rest_tolerance_N``, and an exact step slides no contact by more than `REST_SLIP_m`), with an
-Aitken extrapolation of a creeping iteration. A free object is held while the hand closes (its
-box (4) is zero), then released at the final drive and iterated to rest by programs, or given up
-once it moved more than ``held_displacement_m``. ``programs`` counts the convex programs solved.
+`EXACT_TRUST_SCALE` times a program's, the pairs kept near covering it). The new contact an exact
+step stopped at may penetrate by the linearisation's second order (up to `EVENT_PENETRATION_m`;
+the Newton iterations at the event take it back); another pair that penetrates by more than
+`MISSED_PENETRATION_m` was missed, and the step is taken again in a box a quarter as large. A
+program that reverses the previous program scales the cost's matrix by 1 + c, c doubling from 1
+(a proximal term: the rest states are unchanged). At the final drive the steps are repeated until
+the step changes no spring torque by more than ``rest_tolerance_Nm`` (leaves no free object's force
+above ``rest_tolerance_N``, and an exact step slides no contact by more than `REST_SLIP_m`), with an
+Aitken extrapolation of a creeping iteration of programs. The exact steps there, like the Newton
+iterations at an event, converge linearly (the Jacobian of (7) lacks the contacts' curvature, the
+normals and points turning with q): along the slowest mode a step is gamma times the error, and a
+step dv against the previous one, taken scaled by s_k, gives gamma and the next scale
+
+    rho = dv . dv_prev / |dv_prev|^2 = (1 - s_k gamma) / s_k,    s_(k+1) = 1 / gamma          (11)
+
+(a secant step: always when gamma > 1, the steps overshooting and bouncing; when gamma < 1 only
+once two gains agree within 2 %, and within the bounds). The hand's rest, which bounced by -0.57
+per step into damped programs (7 per run), comes to rest in 8 exact steps; its events take 3
+iterations instead of 6-8. A free object is held while the hand closes (its box (4) is zero), then
+released at the final drive and iterated to rest by programs, or given up once it moved more than
+``held_displacement_m``. ``programs`` counts the convex programs solved.
 """
 
 from __future__ import annotations
@@ -1557,15 +1577,12 @@ class ContactSolver:
                 damping = max(2.0 * damping, 1.0)
             scaled = 1.0
             if event_iteration and event_previous is not None:
-                # The Newton iterations at an event converge like those at rest (below): the same secant scaling.
+                # The Newton iterations at an event converge like those at rest (below): the secant scaling (11).
                 scaled, event_gain = _secant_scale(dv, event_previous, event_scale, event_gain, bounds)
                 dv = dv * scaled
-            if step is not None:
-                event_previous, event_scale = (dv, scaled) if event_iteration else (None, 1.0)
-                event_gain = event_gain if event_iteration else None
-            if at_rest and previous is not None and float(previous @ previous) > 0 and exact_at_rest:
+            elif at_rest and previous is not None and float(previous @ previous) > 0 and exact_at_rest:
                 # The exact steps at rest are Newton steps of the equilibrium without the contacts' curvature
-                # (the normals and points turning with q), scaled by the secant of their gain (`_secant_scale`).
+                # (the normals and points turning with q), scaled by the secant of their gain (11).
                 scaled, previous_gain = _secant_scale(dv, previous, previous_scale, previous_gain, bounds)
                 dv = dv * scaled
             elif at_rest and previous is not None and float(previous @ previous) > 0:
@@ -1583,6 +1600,9 @@ class ContactSolver:
                     room = np.where(dv > 0, upper, -lower)[moving] / np.abs(dv[moving])
                     dv = dv * min(scale, float(np.min(room, initial=scale)))
                 previous_rho = rho
+            if step is not None:
+                event_previous, event_scale = (dv, scaled) if event_iteration else (None, 1.0)
+                event_gain = event_gain if event_iteration else None
             previous_scale, previous_exact = scaled, step is not None
             previous = dv if reached else None
             contacts = self._contacts(pairs, duals, dv, corrected)
@@ -1683,8 +1703,8 @@ class ContactSolver:
                 break
             scale = max((float(np.linalg.norm(c.force_N)) for c in run["rest"]), default=0.0)
             if previous is None:
-                # The refined runs take the first run's steps up to its first program (10); without one, it is
-                # the only run.
+                # The refined runs take the first run's steps up to the increment of its first program (10);
+                # without one, it is the only run.
                 resume = run.get("first_program")
                 if resume is None:
                     error = 0.0
@@ -1829,7 +1849,7 @@ class ContactSolver:
 
 def _secant_scale(dv: np.ndarray, previous: np.ndarray, previous_scale: float, previous_gain: float | None,
                   bounds: tuple[np.ndarray, np.ndarray]) -> tuple[float, float]:
-    """The scale of a step of a linearly converging Newton iteration (its Jacobian without the contacts'
+    """The scale (11) of a step of a linearly converging Newton iteration (its Jacobian without the contacts'
     curvature), and its gain. Along the iteration's slowest mode the step is the gain gamma times the error;
     from the step against the last one, taken scaled by s_k, rho = dv . prev / |prev|^2 = (1 - s_k gamma) / s_k.
     The step is scaled by 1 / gamma (a secant step): always when it overshoots (gamma > 1), when it falls short
