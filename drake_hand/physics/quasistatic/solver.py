@@ -645,6 +645,9 @@ class ContactSolver:
         self._nj = mechanism.num_joints
         self._capsule_radii = np.array([c.radius_m for c in mechanism.capsules], dtype=float)
         self._K = np.asarray(mechanism.stiffness_Nm_per_rad, dtype=float)
+        # Per chain its tendon's moment arms over the joints (s_c = r_c^T q).
+        self._chain_arms = np.array([np.where(mechanism.chain_index == c, mechanism.moment_arms_m, 0.0)
+                                     for c in range(len(mechanism.chains))], dtype=float).reshape(-1, self._nj)
         self._q0 = np.asarray(mechanism.reference_rad, dtype=float)
         edges = parameters.cone_edges or (2 if mechanism.planar else 8)
         edges = edges if parameters.mu > 0 else 1
@@ -1673,9 +1676,7 @@ class ContactSolver:
         state.update(kept)
 
     def _excursions(self, q: np.ndarray) -> np.ndarray:
-        mech = self.mechanism
-        return np.array([float(np.where(mech.chain_index == c, mech.moment_arms_m, 0.0) @ q)
-                         for c in range(len(mech.chains))])
+        return self._chain_arms @ q
 
     # -- the closing -----------------------------------------------------------------------------------
 
