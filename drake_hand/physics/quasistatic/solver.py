@@ -1081,11 +1081,12 @@ class ContactSolver:
                 # off the plane, b) is free.
                 basis = np.array([normal, pairs.tangents[row]] + ([] if planar or pairs.in_plane[row]
                                                                   else [bitangents[row]]))
-                blocks_eq.append(basis @ pairs.J_rel[row])
+                rows = basis @ pairs.J_rel[row]
+                blocks_eq.append(rows)
                 slip = slips.get(row)
                 blocks_rhs.append(np.concatenate([[-pairs.gap_m[row]], np.zeros(len(basis) - 1) if slip is None
                                                   else basis[1:] @ slip]))   # J_rel: object minus hand
-                columns += list(basis @ pairs.J_rel[row])
+                columns += list(rows)
                 kinds.append((row, "sticking", slice(start, start + len(basis)), basis))
             else:
                 # Sliding: no lift-off; the friction on its cone's edge along the (kept) direction,
