@@ -241,6 +241,33 @@ def test_refined_runs_start_at_the_first_program(name):
         assert max(normal, tangential) <= EVENT_CLOSING_TOLERANCE * largest, (link, normal, tangential)
 
 
+# A closing whose ramp steps overshoot: the distal link alone, sliding at mu 0.8 (the reference: 0.6368,
+# +0.5095 slides). Link 6 comes within a few micrometres of the cylinder while the distal contact slides,
+# and the correction of an overshooting step drives it into the cylinder, where it pulls. Measured: fixed
+# ramps of 1, 2, 8, 16, 32, 40 and 128 increments give the reference's forces; 4, 64 and 256 increments end
+# sticking, 8-30 % off (their steps grow until a program at rest decides), so the default refines.
+GRAZING = (0.07319456301052157, (0.04848984515501918, 0.050786426681357286), 0.8, 5.0)
+
+
+def test_a_pair_the_correction_drives_in_is_taken_up_to_its_contact():
+    """The default closing and a fixed ramp of 16 increments (which took a program at rest and stuck, 29 % off,
+    before such a correction was taken up to the grazing pair's contact) against the reference."""
+    from drake_hand.physics.geometry.objects import Cylinder
+    from drake_hand.physics.quasistatic.finger import QuasistaticParameters, QuasistaticSolver
+
+    diameter, center, mu, tendon = GRAZING
+    expected = ReferenceClosing(finger(), [(diameter, center)], mu, normal_stiffness_N_per_m=1e8,
+                                tangential_stiffness_N_per_m=1e8).close(tendon, steps=REFERENCE_STEPS, hold_steps=50)
+    assert [c.link for c in expected.contacts] == [7] and expected.contacts[0].slipping
+    largest = largest_force_N(expected)
+    for parameters, tolerance in ((QuasistaticParameters(mu=mu), CLOSING_TOLERANCE),
+                                  (QuasistaticParameters(mu=mu, steps=16, tolerance=None), EVENT_CLOSING_TOLERANCE)):
+        result = QuasistaticSolver([Cylinder(diameter, center)], parameters).close(tendon)
+        assert [c.link for c in result.contacts] == [7] and result.contacts[0].mode == "sliding"
+        for link, (normal, tangential) in force_errors_N(result, expected).items():
+            assert max(normal, tangential) <= tolerance * largest, (link, normal, tangential)
+
+
 @pytest.mark.parametrize("name", cases())
 def test_default_closing_reports_sliding_contacts(name):
     """A contact the reference has sliding at rest (on its cone's edge, slip in the last step) is

@@ -1354,6 +1354,7 @@ class ContactSolver:
                 switched = self._switch(switched, pending, pairs, system, solution)
             return step, forces, bound_duals, switched, drive + theta * (np.asarray(target) - drive), bounds
         switches = 0
+        closing = None
         for _ in range(RULE_SWITCHES + 1):
             system = self._mode_system(pairs, Q, bounds, modes, {}, fixed, at_lower[fixed], slips)
             if system is not None:
@@ -1364,9 +1365,28 @@ class ContactSolver:
             if solutions is None:
                 return None
             theta, event = self._first_event(pairs, system, solutions, modes)
+            if event is not None and theta <= 1e-9 and event[0] == "separate" and closing is not None \
+                    and closing[3] == event[1]:
+                # A pair the state's own correction (theta = 0) drives into the object and that pulls once in
+                # contact: the correction, linearised far from where it ends (after a step that overshot), is
+                # taken up to that pair's contact, and linearised again there.
+                system, solutions, modes, row = closing
+                _, step_a = self._mode_values(pairs, system, solutions[:, 0])
+                gap_a = float(pairs.gap_m[row] + pairs.gap_rates[row] @ step_a)
+                if not pairs.gap_m[row] > 0 > gap_a:
+                    return None
+                solution = solutions[:, 0].copy()
+                solution[:system["n"]] *= (1 - 1e-6) * pairs.gap_m[row] / (pairs.gap_m[row] - gap_a)
+                outcome = self._mode_outcome(pairs, system, solution, modes, reversal=False)
+                if outcome is None or outcome[0] != "exact":
+                    return None
+                _, step, forces, bound_duals, switched = outcome
+                return step, forces, bound_duals, switched, drive.copy(), bounds
             if event is not None and theta <= 1e-9:
                 if event[0] in ("box", "limit") or switches == RULE_SWITCHES:
                     return None
+                if event[0] == "new":
+                    closing = (system, solutions, modes, event[1])
                 modes = self._switch(modes, event)
                 switches += 1
                 continue
