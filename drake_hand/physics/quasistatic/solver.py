@@ -68,7 +68,10 @@ a contact starts to stick is where the equilibrium puts it, not where the linear
 each scaled by (11) below) until a step moves no joint by more than `EVENT_STEP_rad`, and the mode
 is switched by its rule (a new contact sticks, a sticking one past its cone slides along its
 friction, a separating one leaves, a sliding one whose slip would reverse sticks); an event at a
-step's start switches at once (up to `RULE_SWITCHES` times, then a program decides). The step (7)
+step's start switches at once (up to `RULE_SWITCHES` times, then a program decides), but a pair
+that the state's own correction (theta = 0) drives into the object and that pulls once in contact
+(the correction of a step that overshot, linearised far from where it ends) takes the correction
+up to that pair's contact, to be linearised again there. The step (7)
 is linear in dv, so a sticking contact's point slips by the second order of the step; that slip
 is measured after each step on the contact's material points (the hand's in its body frame, the
 object's) and undone by the next one's no-slip condition (J_rel dv tangential = the slip so far) (9)
