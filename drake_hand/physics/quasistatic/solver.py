@@ -1773,7 +1773,8 @@ class ContactSolver:
             increment, increments = resume["increment"]
             first = (increment - 1) * steps // increments + 1
         for step in range(first, steps + 1):
-            if record and "first_program" not in state:
+            if record and "first_program" not in state and state.get("event") is None:
+                # (an increment that starts in the Newton iterations of an event is not a refined run's start)
                 start_of_increment = self._snapshot(state)
                 start_of_increment["increment"] = (step, steps)
             value = start + (target - start) * step / steps
