@@ -64,43 +64,66 @@ increment, and the first event
 
 ends the step at theta*. At a mode event the old modes are then iterated at the event's drive
 (Newton iterations of (7) with theta free, so that the event's condition holds: the point where
-a contact starts to stick is where the equilibrium puts it, not where the linearised step did)
-until a step moves no joint by more than `EVENT_STEP_rad`, and the mode is switched by its rule
-(a new contact sticks, a sticking one past its cone slides along its friction, a separating one
-leaves, a sliding one whose slip would reverse sticks); an event at a step's start switches at
-once (up to `RULE_SWITCHES` times, then a program decides). The step (7) is linear in dv, so a
-sticking contact's point slips by the second order of the step; that slip is measured after each
-step on the contact's material points (the hand's in its body frame, the object's) and undone
-by the next one's no-slip condition (J_rel dv tangential = the slip so far)                (9)
-so that what a sticking contact keeps does not depend on the steps. Sliding contacts are
-history-free (their state at T is the equilibrium at T), so a closing's answer depends on its
-increments only through the events' positions, which (8) and its Newton iterations fix:
-measured on the benchmark closing (mu 0.5, D 84 mm), 1 to 40 increments change no rest force by
-more than 3e-4 of the largest and all are within 6e-4 of the tests' independent reference, where
-a program per step is off by 14 % (5 steps) to 1.8 % (160 steps); on the seven reference closings
-of the tests every force is within 2e-4 of the largest at 16 and 40 increments. Coarser ramps
-(1-8 increments) can take another branch where a program has to decide the modes after an event
-(3.6-14 % on one of the seven), so the refinement starts at 8 and doubles.
+a contact starts to stick is where the equilibrium puts it, not where the linearised step did;
+each scaled by (11) below) until a step moves no joint by more than `EVENT_STEP_rad`, and the mode
+is switched by its rule (a new contact sticks, a sticking one past its cone slides along its
+friction, a separating one leaves, a sliding one whose slip would reverse sticks); an event at a
+step's start switches at once (up to `RULE_SWITCHES` times, then a program decides), but a pair
+that the state's own correction (theta = 0) drives into the object and that pulls once in contact
+(the correction of a step that overshot, linearised far from where it ends) takes the correction
+up to that pair's contact, to be linearised again there. The step (7)
+is linear in dv, so a sticking contact's point slips by the second order of the step; that slip
+is measured after each step on the contact's material points (the hand's in its body frame, the
+object's) and undone by the next one's no-slip condition (J_rel dv tangential = the slip so far) (9)
+so that what a sticking contact keeps does not depend on the steps. Where the rules do not decide
+the modes a program does, over `PROBE_FRACTION` of the rest of its increment (over all of it the
+relaxation can pick another branch) and from its own modes (at the final drive too: the modes the
+exact steps kept there are for the rest iterations, not for a new event); once: if the exact
+steps still cannot go on, the program takes the increment. Sliding contacts are history-free
+(their state at T is the equilibrium at T), so a closing's answer depends on its increments only
+through the events' positions, which (8) and its Newton iterations fix, and through the programs'
+decisions: measured on the benchmark closing (mu 0.5, D 84 mm), 1 to 40 increments change no rest
+force by more than 3e-4 of the largest, where a program per step is off by 14 % (5 steps) to
+1.8 % (160 steps); on the seven reference closings of the tests every force is within 1.7e-4 of
+the largest of the independent reference at 1, 2, 4, 8, 16 and 40 increments.
 
 Converged by default. `ContactSolver.close` runs the ramp with ``steps`` equal increments (by
 default `EVENT_STEPS` = 8 for the exact steps between events, `PROGRAM_STEPS` = 40 for a program
 per step), then with twice as many, until the rest forces of the last two runs differ by at most
 ``tolerance`` times the largest force (``converged``); that difference is the reported
-``error_estimate_N``. ``tolerance=None`` runs ``steps`` once, and so does a frictionless closing
-(its rest state, a minimum of the potential energy, does not depend on the ramp). A program per
-step (``events=False``, a motor drive, rolling resistance) is first order in the step: 0.5-7 %
-of the largest force at 40 steps, 0.2-1.6 % at 80 on four finger closings at mu 0.2-0.8.
+``error_estimate_N``. The refined runs take the first run's steps up to the start of the
+increment in which it solved its first program, and their own increments from there           (10)
+(before it every step is an exact step between events, which the increments do not change; the
+programs' decisions are what the refinement checks). A closing without a program is therefore one
+run, its ``error_estimate_N`` 0: the benchmark closing is one run of 8 increments, 25 exact steps.
+``tolerance=None`` runs ``steps`` once, and so does a frictionless closing (its rest state, a
+minimum of the potential energy, does not depend on the ramp). A program per step
+(``events=False``, a motor drive, rolling resistance) is first order in the step: 0.5-7 % of the
+largest force at 40 steps, 0.2-1.6 % at 80 on four finger closings at mu 0.2-0.8.
 
 Steps, trust boxes and rest: within a ramp increment steps are repeated while the trust box
 binds (delta moves no point by more than a few mm, so nothing tunnels; an exact step's box is
-`EXACT_TRUST_SCALE` times a program's, the pairs kept near covering it); a program that
-reverses the previous one scales the cost's matrix by 1 + c, c doubling from 1 (a proximal
-term: the rest states are unchanged); at the final drive the steps are repeated until the step
-changes no spring torque by more than ``rest_tolerance_Nm`` (leaves no free object's force above
-``rest_tolerance_N``, and an exact step slides no contact by more than `REST_SLIP_m`), with an
-Aitken extrapolation of a creeping iteration. A free object is held while the hand closes (its
-box (4) is zero), then released at the final drive and iterated to rest by programs, or given up
-once it moved more than ``held_displacement_m``. ``programs`` counts the convex programs solved.
+`EXACT_TRUST_SCALE` times a program's, the pairs kept near covering it). The new contact an exact
+step stopped at may penetrate by the linearisation's second order (up to `EVENT_PENETRATION_m`;
+the Newton iterations at the event take it back); another pair that penetrates by more than
+`MISSED_PENETRATION_m` was missed, and the step is taken again in a box a quarter as large. A
+program that reverses the previous program scales the cost's matrix by 1 + c, c doubling from 1
+(a proximal term: the rest states are unchanged). At the final drive the steps are repeated until
+the step changes no spring torque by more than ``rest_tolerance_Nm`` (leaves no free object's force
+above ``rest_tolerance_N``, and an exact step slides no contact by more than `REST_SLIP_m`), with an
+Aitken extrapolation of a creeping iteration of programs. The exact steps there, like the Newton
+iterations at an event, converge linearly (the Jacobian of (7) lacks the contacts' curvature, the
+normals and points turning with q): along the slowest mode a step is gamma times the error, and a
+step dv against the previous one, taken scaled by s_k, gives gamma and the next scale
+
+    rho = dv . dv_prev / |dv_prev|^2 = (1 - s_k gamma) / s_k,    s_(k+1) = 1 / gamma          (11)
+
+(a secant step: always when gamma > 1, the steps overshooting and bouncing; when gamma < 1 only
+once two gains agree within 2 %, and within the bounds). The hand's rest, which bounced by -0.57
+per step into damped programs (7 per run), comes to rest in 8 exact steps; its events take 3
+iterations instead of 6-8. A free object is held while the hand closes (its box (4) is zero), then
+released at the final drive and iterated to rest by programs, or given up once it moved more than
+``held_displacement_m``. ``programs`` counts the convex programs solved.
 """
 
 from __future__ import annotations
@@ -142,6 +165,9 @@ MODE_SWITCHES = 6
 # An exact step after which a pair outside its modes, open before it, penetrates by more than this (m)
 # missed a new contact: it is taken again in a box a quarter as large (which then doubles per step).
 MISSED_PENETRATION_m = 1e-7
+# The pair an exact step stopped at (a new contact) may penetrate by up to this after it (m): the linearisation's
+# second order, which the Newton iterations at the event undo.
+EVENT_PENETRATION_m = 1e-4
 # At rest an exact step slides no loaded contact by more than this (m).
 REST_SLIP_m = 1e-10
 # Default ramp increments: of a closing by exact steps between events (on the tests' reference
@@ -337,9 +363,9 @@ class Mechanism:
 
 def capsule_frames(plant: MultibodyPlant, context, capsules: Sequence[LinkCapsule]):
     """World end points A, B (k, 3) of the capsules' segments and their bodies' rotations R_WB (k, 3, 3)."""
-    poses = [plant.EvalBodyPoseInWorld(context, capsule.body) for capsule in capsules]
-    A = np.array([X_WB.translation() for X_WB in poses]).reshape(-1, 3)
-    R = np.array([X_WB.rotation().matrix() for X_WB in poses]).reshape(-1, 3, 3)
+    X = np.array([plant.EvalBodyPoseInWorld(context, capsule.body).GetAsMatrix34() for capsule in capsules]
+                 ).reshape(-1, 3, 4)
+    A, R = X[:, :, 3], X[:, :, :3]
     lengths = np.array([capsule.length_m for capsule in capsules], dtype=float)
     return A, A + lengths[:, None] * R[:, :, 0], R
 
@@ -557,6 +583,16 @@ class _Pairs:
     def _directions(self) -> tuple[np.ndarray, np.ndarray]:
         return self.generators()
 
+    @functools.cached_property
+    def gap_rates(self) -> np.ndarray:
+        """n^T J_rel per pair (m, nvar): the gaps' first order in the step, phi + gap_rates @ dv."""
+        return np.einsum("mk,mkv->mv", self.normals, self.J_rel)
+
+    @functools.cached_property
+    def near_gaps(self) -> np.ndarray:
+        """phi of the near pairs, 1 m for the others (finite: they take no part in the gaps' first order)."""
+        return np.where(self.near, self.gap_m, 1.0)
+
     @property
     def force_directions(self) -> np.ndarray:
         """n + mu e per generator (m, g, 3)."""
@@ -606,10 +642,15 @@ class ContactSolver:
             raise InputError("the quasi-static closing needs a positive spring stiffness at every joint")
         self.plant = mechanism.plant
         self._context = self.plant.CreateDefaultContext()
+        self._world = self.plant.world_frame()
+        self._capsule_frames = [capsule.body.body_frame() for capsule in mechanism.capsules]
         self._positions = mechanism.open_positions.copy()
         self._nj = mechanism.num_joints
         self._capsule_radii = np.array([c.radius_m for c in mechanism.capsules], dtype=float)
         self._K = np.asarray(mechanism.stiffness_Nm_per_rad, dtype=float)
+        # Per chain its tendon's moment arms over the joints (s_c = r_c^T q).
+        self._chain_arms = np.array([np.where(mechanism.chain_index == c, mechanism.moment_arms_m, 0.0)
+                                     for c in range(len(mechanism.chains))], dtype=float).reshape(-1, self._nj)
         self._q0 = np.asarray(mechanism.reference_rad, dtype=float)
         edges = parameters.cone_edges or (2 if mechanism.planar else 8)
         edges = edges if parameters.mu > 0 else 1
@@ -706,7 +747,7 @@ class ContactSolver:
     def _pairs(self, q: np.ndarray) -> _Pairs:
         self._set_state(q)
         plant, context, mech = self.plant, self._context, self.mechanism
-        world = plant.world_frame()
+        world, frames, columns = self._world, self._capsule_frames, self._columns
         m, nvar, k = self._num_pairs, self._nvar, len(mech.capsules)
         near_m = self._near_m()
         gaps = np.full(m, np.inf)
@@ -725,17 +766,20 @@ class ContactSolver:
                 p_hand[rows], p_object[rows], normals[rows] = batch.p_hand_m, batch.p_object_m, batch.normal
                 along[rows] = batch.along_m
                 close = batch.distance_m < near_m
-                for i in np.flatnonzero(close):
-                    capsule = mech.capsules[i]
-                    if not batch.on_side[i]:
-                        raise InputError(f"the hand touches the end of {obj.name} ({capsule.chain} link "
-                                         f"{capsule.link}): the solver models its side only; use a longer "
-                                         "object or another pose")
-                    p_BoC_B = rotations[i].T @ (batch.p_hand_m[i] - origins[i])
-                    J_V = plant.CalcJacobianSpatialVelocity(context, JacobianWrtVariable.kV, capsule.body.body_frame(),
-                                                            p_BoC_B, world, world)[:, self._columns]
-                    J_hand[row + i] = J_V[3:]
-                    Jw_rel[row + i] = -J_V[:3]
+                indices = np.flatnonzero(close)
+                if not np.all(batch.on_side[indices]):
+                    capsule = mech.capsules[indices[~batch.on_side[indices]][0]]
+                    raise InputError(f"the hand touches the end of {obj.name} ({capsule.chain} link "
+                                     f"{capsule.link}): the solver models its side only; use a longer "
+                                     "object or another pose")
+                # The hand's witness points in their bodies' frames: p_BoC_B = R_WB^T (p_WC - p_WBo).
+                points = [rotations[i].T @ (batch.p_hand_m[i] - origins[i]) for i in indices]
+                if len(indices):
+                    J_V = np.array([plant.CalcJacobianSpatialVelocity(context, JacobianWrtVariable.kV, frames[i],
+                                                                      p_BoC_B, world, world)
+                                    for i, p_BoC_B in zip(indices, points)])[:, :, columns]
+                    J_hand[row + indices] = J_V[:, 3:]
+                    Jw_rel[row + indices] = -J_V[:, :3]
                 if np.any(close):
                     tangents[row:row + k][close] = _tangents(batch.normal[close], axes[close])
                 near[rows] = close
@@ -930,9 +974,15 @@ class ContactSolver:
                   corrected: dict | None = None) -> list[PairContact]:
         """The contacts of a program: from its duals, or from the exact step's forces (``corrected``)."""
         mu = self.parameters.mu
-        force, moment, bitangents = pairs.force_directions, pairs.moment_directions, pairs.bitangents
+        bitangents = pairs.bitangents
+        if corrected is None:   # (the generators only for a program's duals)
+            force, moment = pairs.force_directions, pairs.moment_directions
+            loaded = duals.sum(axis=1) > FORCE_TOLERANCE_N
+        else:
+            loaded = np.zeros(len(pairs.near), dtype=bool)
+            loaded[list(corrected)] = True
         contacts = []
-        for row in np.flatnonzero(pairs.near):
+        for row in np.flatnonzero(pairs.near & (loaded | (pairs.gap_m <= 1e-9))):
             if corrected is not None:
                 F, rolling, mode = corrected.get(row, (np.zeros(3), 0.0, "separated"))
                 f_n = float(F @ pairs.normals[row])
@@ -1034,11 +1084,12 @@ class ContactSolver:
                 # off the plane, b) is free.
                 basis = np.array([normal, pairs.tangents[row]] + ([] if planar or pairs.in_plane[row]
                                                                   else [bitangents[row]]))
-                blocks_eq.append(basis @ pairs.J_rel[row])
+                rows = basis @ pairs.J_rel[row]
+                blocks_eq.append(rows)
                 slip = slips.get(row)
                 blocks_rhs.append(np.concatenate([[-pairs.gap_m[row]], np.zeros(len(basis) - 1) if slip is None
                                                   else basis[1:] @ slip]))   # J_rel: object minus hand
-                columns += list(basis @ pairs.J_rel[row])
+                columns += list(rows)
                 kinds.append((row, "sticking", slice(start, start + len(basis)), basis))
             else:
                 # Sliding: no lift-off; the friction on its cone's edge along the (kept) direction,
@@ -1184,8 +1235,9 @@ class ContactSolver:
             result[row] = (F, moment, mode)
             switched[row] = (mode, basis if mode == "sliding" else None, slip)
         # Pairs outside the system must not penetrate.
-        for row in np.flatnonzero(pairs.near):
-            if row not in modes and pairs.gap_m[row] + pairs.normals[row] @ (pairs.J_rel[row] @ step) < -1e-9:
+        gaps = pairs.near_gaps + pairs.gap_rates @ step
+        for row in np.flatnonzero(pairs.near & (gaps < -1e-9)):
+            if row not in modes:
                 switched[row] = ("sticking", None, np.zeros(3))
                 changed = True
         if changed:
@@ -1284,12 +1336,12 @@ class ContactSolver:
             # Another pair that closes before it (two contacts closing together): the earlier is the event.
             _, step_a = self._mode_values(pairs, system, solutions[:, 0])
             _, step_b = self._mode_values(pairs, system, solutions[:, 1])
-            for row in np.flatnonzero(pairs.near):
+            gaps_a, gaps_b = pairs.near_gaps + pairs.gap_rates @ step_a, pairs.near_gaps + pairs.gap_rates @ step_b
+            for row in np.flatnonzero(pairs.near & (gaps_a + theta * (gaps_b - gaps_a) < -1e-9)):
                 if row in modes or (pending[0] == "new" and row == pending[1]):
                     continue
-                g_a = pairs.gap_m[row] + pairs.normals[row] @ (pairs.J_rel[row] @ step_a)
-                g_b = pairs.gap_m[row] + pairs.normals[row] @ (pairs.J_rel[row] @ step_b)
-                if g_a != g_b and g_a + theta * (g_b - g_a) < -1e-9:
+                g_a, g_b = gaps_a[row], gaps_b[row]
+                if g_a != g_b:
                     earlier = float(np.clip(g_a / (g_a - g_b), -1.0, 1.0))
                     if earlier < theta:
                         theta, pending = earlier, ("new", int(row))
@@ -1305,6 +1357,7 @@ class ContactSolver:
                 switched = self._switch(switched, pending, pairs, system, solution)
             return step, forces, bound_duals, switched, drive + theta * (np.asarray(target) - drive), bounds
         switches = 0
+        closing = None
         for _ in range(RULE_SWITCHES + 1):
             system = self._mode_system(pairs, Q, bounds, modes, {}, fixed, at_lower[fixed], slips)
             if system is not None:
@@ -1315,9 +1368,28 @@ class ContactSolver:
             if solutions is None:
                 return None
             theta, event = self._first_event(pairs, system, solutions, modes)
+            if event is not None and theta <= 1e-9 and event[0] == "separate" and closing is not None \
+                    and closing[3] == event[1]:
+                # A pair the state's own correction (theta = 0) drives into the object and that pulls once in
+                # contact: the correction, linearised far from where it ends (after a step that overshot), is
+                # taken up to that pair's contact, and linearised again there.
+                system, solutions, modes, row = closing
+                _, step_a = self._mode_values(pairs, system, solutions[:, 0])
+                gap_a = float(pairs.gap_m[row] + pairs.gap_rates[row] @ step_a)
+                if not pairs.gap_m[row] > 0 > gap_a:
+                    return None
+                solution = solutions[:, 0].copy()
+                solution[:system["n"]] *= (1 - 1e-6) * pairs.gap_m[row] / (pairs.gap_m[row] - gap_a)
+                outcome = self._mode_outcome(pairs, system, solution, modes, reversal=False)
+                if outcome is None or outcome[0] != "exact":
+                    return None
+                _, step, forces, bound_duals, switched = outcome
+                return step, forces, bound_duals, switched, drive.copy(), bounds
             if event is not None and theta <= 1e-9:
                 if event[0] in ("box", "limit") or switches == RULE_SWITCHES:
                     return None
+                if event[0] == "new":
+                    closing = (system, solutions, modes, event[1])
                 modes = self._switch(modes, event)
                 switches += 1
                 continue
@@ -1408,13 +1480,10 @@ class ContactSolver:
                 rate = s_b - s_a
                 if float(basis @ rate) > 1e-9 * (1 + np.linalg.norm(rate)) and np.linalg.norm(rate) > 1e-12:
                     events.append((0.0, ("stick", row), 0.0))
-        for row in np.flatnonzero(pairs.near):
-            if row in modes:
-                continue
-            g_a = pairs.gap_m[row] + pairs.normals[row] @ (pairs.J_rel[row] @ step_a)
-            g_b = pairs.gap_m[row] + pairs.normals[row] @ (pairs.J_rel[row] @ step_b)
-            if g_b < -1e-9:
-                events.append((crossing(g_a, g_b), ("new", int(row)), 0.0))
+        gaps_a, gaps_b = pairs.near_gaps + pairs.gap_rates @ step_a, pairs.near_gaps + pairs.gap_rates @ step_b
+        for row in np.flatnonzero(pairs.near & (gaps_b < -1e-9)):
+            if row not in modes:
+                events.append((crossing(float(gaps_a[row]), float(gaps_b[row])), ("new", int(row)), 0.0))
         lower, upper = system["bounds"]
         box = system.get("box", self.trust_rad)
         free = np.ones(len(lower), dtype=bool)
@@ -1468,6 +1537,8 @@ class ContactSolver:
         parameters = self.parameters
         q, pairs, tensions, excursions = state["q"], state["pairs"], state["tensions"], state["excursions"]
         previous = previous_rho = None
+        previous_scale, previous_exact = 1.0, False
+        event_previous, event_scale, event_gain, previous_gain = None, 1.0, None, None
         damping = 0.0
         kept_modes = None
         fast = self.event_driven and excursions is None and not objects_free
@@ -1477,7 +1548,10 @@ class ContactSolver:
                               state["modes"].items()}
         for _ in range(budget):
             saved = (q, pairs, state["modes"], state["drive"], state.get("event"), state.get("event_iterations"))
+            box_scale = state.get("box_scale", EXACT_TRUST_SCALE)
+            pending = state.get("event")
             step = self._mode_step(state, q, pairs, tensions) if fast and damping == 0 else None
+            event_iteration = step is not None and pending is not None
             if step is not None:
                 state["probed"] = False
                 # The exact step in the modes of the last step, to the drive or to its first event.
@@ -1485,6 +1559,7 @@ class ContactSolver:
                 duals = np.zeros((self._num_pairs, self._generators))
                 state["exact_steps"] += 1
             else:
+                state["took_program"] = True
                 drive = tensions
                 if fast and damping == 0 and not state.get("probed"):
                     # The modes the exact steps could not decide, from a program over a small part of
@@ -1502,7 +1577,7 @@ class ContactSolver:
                 # linearisation's small imbalance).
                 if parameters.correct and excursions is None and parameters.mu > 0:
                     exact = None
-                    if at_rest and kept_modes:
+                    if at_rest and kept_modes and drive is tensions:   # (a probe decides its own modes)
                         exact = self._corrected_step(pairs, duals, dv, Q, tau, bounds, kept=kept_modes)
                     if exact is None:
                         exact = self._corrected_step(pairs, duals, dv, Q, tau, bounds)
@@ -1516,16 +1591,28 @@ class ContactSolver:
             state["modes"], state["drive"] = modes, np.asarray(used_tensions, dtype=float).copy()
             reached = excursions is not None or bool(np.all(state["drive"] == tensions))
             if not reached:
-                previous = previous_rho = None    # on the way to the drive: no extrapolation of the steps
+                previous = previous_rho = previous_gain = None    # on the way to the drive: no extrapolation of the steps
             if at_rest and corrected is not None:
                 kept_modes = modes
             torque_Nm, force_N = self._unbalanced(dv, damping)
-            if previous is not None and float(dv @ previous) < -0.5 * float(previous @ previous):
-                # Steps bouncing back and forth: the surface's curvature, absent from (2), holds a
+            exact_at_rest = at_rest and step is not None
+            if previous is not None and float(dv @ previous) < -0.5 * float(previous @ previous) and step is None \
+                    and not previous_exact:
+                # Programs bouncing back and forth: the surface's curvature, absent from (2), holds a
                 # sliding link that the linearised program sends past its rest and back. A proximal
-                # term c Q damps the iteration (its fixed points are unchanged).
+                # term c Q damps the iteration (its fixed points are unchanged; exact steps are scaled instead).
                 damping = max(2.0 * damping, 1.0)
-            if at_rest and previous is not None and float(previous @ previous) > 0:
+            scaled = 1.0
+            if event_iteration and event_previous is not None:
+                # The Newton iterations at an event converge like those at rest (below): the secant scaling (11).
+                scaled, event_gain = _secant_scale(dv, event_previous, event_scale, event_gain, bounds)
+                dv = dv * scaled
+            elif at_rest and previous is not None and float(previous @ previous) > 0 and exact_at_rest:
+                # The exact steps at rest are Newton steps of the equilibrium without the contacts' curvature
+                # (the normals and points turning with q), scaled by the secant of their gain (11).
+                scaled, previous_gain = _secant_scale(dv, previous, previous_scale, previous_gain, bounds)
+                dv = dv * scaled
+            elif at_rest and previous is not None and float(previous @ previous) > 0:
                 # At rest the iteration converges linearly: it can overshoot and alternate (rho < 0)
                 # or, where the contact's curvature nearly cancels the springs, creep (rho -> 1).
                 # Scaling the step by 1/(1 - rho) removes that mode (Aitken); a shorter step stays
@@ -1540,6 +1627,10 @@ class ContactSolver:
                     room = np.where(dv > 0, upper, -lower)[moving] / np.abs(dv[moving])
                     dv = dv * min(scale, float(np.min(room, initial=scale)))
                 previous_rho = rho
+            if step is not None:
+                event_previous, event_scale = (dv, scaled) if event_iteration else (None, 1.0)
+                event_gain = event_gain if event_iteration else None
+            previous_scale, previous_exact = scaled, step is not None
             previous = dv if reached else None
             contacts = self._contacts(pairs, duals, dv, corrected)
             q = self._move(q, dv)
@@ -1550,16 +1641,20 @@ class ContactSolver:
                          tensions_used=used_tensions)
             pairs = self._pairs(q)
             state.update(q=q, pairs=pairs)
+            # The new contact a step stopped at may penetrate by the linearisation's second order: the Newton
+            # iterations at the event take it back to the contact (up to EVENT_PENETRATION_m).
+            pending = state.get("event")
+            closing_row = pending[1] if step is not None and pending is not None and pending[0] == "new" else None
             if step is not None and step_rad > 1e-6 and any(
-                    pairs.gap_m[row] < -MISSED_PENETRATION_m < saved[1].gap_m[row] for row in np.flatnonzero(pairs.near)
-                    if row not in state["modes"]):
+                    pairs.gap_m[row] < -(EVENT_PENETRATION_m if row == closing_row else MISSED_PENETRATION_m)
+                    < saved[1].gap_m[row] for row in np.flatnonzero(pairs.near) if row not in state["modes"]):
                 # A contact the step's linearisation did not see closing (a large step past a curved
                 # surface): the step is taken again in a smaller box.
                 q, pairs, state["modes"], state["drive"], state["event"], state["event_iterations"] = saved
                 state["history"].pop()
                 state.update(q=q, pairs=pairs)
                 state["box_scale"] = 0.25 * state.get("box_scale", EXACT_TRUST_SCALE)
-                previous = previous_rho = None
+                previous = previous_rho = previous_gain = None
                 continue
             if step is not None:
                 state["box_scale"] = min(EXACT_TRUST_SCALE, 2.0 * state.get("box_scale", EXACT_TRUST_SCALE))
@@ -1568,7 +1663,8 @@ class ContactSolver:
                 state["stick_slips"], state["anchors"] = {}, {}
             lower, upper = bounds
             movable = upper > lower
-            trust = np.full(self._nvar, self.trust_rad)
+            # An exact step's box is box_scale times a program's.
+            trust = np.full(self._nvar, self.trust_rad * (1.0 if step is None else box_scale))
             trust[self._nj:] = np.inf
             at_box = bool(np.any((np.abs(dv) >= trust * (1 - 1e-6))[movable]))
             if watch is not None and watch():
@@ -1588,10 +1684,23 @@ class ContactSolver:
         raise SolverError(f"{label} did not finish within {budget} programs of the trust box {self.trust_rad:.3g} rad; "
                           "try more steps")
 
+    def _snapshot(self, state: dict) -> dict:
+        """A copy of a closing's state (and the objects' poses) that `_restore` returns to."""
+        copy = {key: list(value) if isinstance(value, list) else dict(value) if isinstance(value, dict) else value
+                for key, value in state.items() if key not in ("first_program", "took_program")}
+        copy["poses"] = list(self._poses)
+        return copy
+
+    def _restore(self, state: dict, snapshot: dict) -> None:
+        """Returns a closing's state to a `_snapshot` of it."""
+        kept = {key: state[key] for key in ("programs", "first_program", "took_program") if key in state}
+        state.clear()
+        state.update(self._snapshot(snapshot))
+        self._poses = list(state.pop("poses"))
+        state.update(kept)
+
     def _excursions(self, q: np.ndarray) -> np.ndarray:
-        mech = self.mechanism
-        return np.array([float(np.where(mech.chain_index == c, mech.moment_arms_m, 0.0) @ q)
-                         for c in range(len(mech.chains))])
+        return self._chain_arms @ q
 
     # -- the closing -----------------------------------------------------------------------------------
 
@@ -1611,13 +1720,21 @@ class ContactSolver:
         steps, programs, previous, error = self.ramp_steps, 0, None, None
         # Without friction the rest state does not depend on the ramp (a minimum of the potential energy).
         refine = parameters.tolerance is not None and (parameters.mu > 0 or parameters.eta_m > 0)
+        resume = None
         while True:
-            run = self._run(target, start, q_start, steps)
+            run = self._run(target, start, q_start, steps, resume=resume, record=refine and previous is None)
             programs += run["programs"]
             if not refine:
                 break
             scale = max((float(np.linalg.norm(c.force_N)) for c in run["rest"]), default=0.0)
-            if previous is not None:
+            if previous is None:
+                # The refined runs take the first run's steps up to the increment of its first program (10);
+                # without one, it is the only run.
+                resume = run.get("first_program")
+                if resume is None:
+                    error = 0.0
+                    break
+            else:
                 error = _force_difference(previous["rest"], run["rest"])
                 if error <= parameters.tolerance * max(scale, FORCE_TOLERANCE_N):
                     break
@@ -1627,25 +1744,39 @@ class ContactSolver:
         converged = not refine or (error is not None and error <= parameters.tolerance * max(scale, FORCE_TOLERANCE_N))
         return self._rest_state(run, programs, steps, converged, error, time.perf_counter() - started)
 
-    def _run(self, target: np.ndarray, start: np.ndarray, q_start, steps: int) -> dict:
-        """One closing: ``steps`` equal ramp steps, the rest at the final drive, then the release."""
+    def _run(self, target: np.ndarray, start: np.ndarray, q_start, steps: int, *, resume: dict | None = None,
+             record: bool = False) -> dict:
+        """One closing: ``steps`` equal ramp steps, the rest at the final drive, then the release. ``record``: the
+        state at the start of the increment of the run's first program is kept as ``first_program`` (with the
+        increment); ``resume``: such a state of another run, the run starts there (at the same fraction of the ramp)."""
         parameters = self.parameters
         tension_drive = parameters.drive == "tension"
-        self._poses = [(np.asarray(o.position_m, dtype=float).copy(), np.asarray(o.rotation, dtype=float).copy())
-                       for o in self.objects]
-        q = self._q0.copy() if q_start is None else np.asarray(q_start, dtype=float).copy()
-        if q.shape != (self._nj,) or not np.all(np.isfinite(q)):
-            raise InputError(f"q_start must hold {self._nj} finite joint angles")
         mech = self.mechanism
-        if np.any(q < mech.lower_rad - 1e-12) or np.any(q > mech.upper_rad + 1e-12):
-            raise InputError("the start configuration is beyond a joint limit")
-        pairs = self._pairs(q)
-        if len(pairs.gap_m) and np.min(pairs.gap_m) < -1e-9:
-            raise InputError("the start configuration penetrates an object: start where every link is outside")
-        state = {"q": q, "pairs": pairs, "programs": 0, "corrected": 0, "exact_steps": 0, "history": [],
-                 "release_programs": 0, "held": None, "modes": {}, "drive": start.copy(), "event": None,
-                 "event_iterations": 0}
-        for step in range(1, steps + 1):
+        first = 1
+        if resume is None:
+            self._poses = [(np.asarray(o.position_m, dtype=float).copy(), np.asarray(o.rotation, dtype=float).copy())
+                           for o in self.objects]
+            q = self._q0.copy() if q_start is None else np.asarray(q_start, dtype=float).copy()
+            if q.shape != (self._nj,) or not np.all(np.isfinite(q)):
+                raise InputError(f"q_start must hold {self._nj} finite joint angles")
+            if np.any(q < mech.lower_rad - 1e-12) or np.any(q > mech.upper_rad + 1e-12):
+                raise InputError("the start configuration is beyond a joint limit")
+            pairs = self._pairs(q)
+            if len(pairs.gap_m) and np.min(pairs.gap_m) < -1e-9:
+                raise InputError("the start configuration penetrates an object: start where every link is outside")
+            state = {"q": q, "pairs": pairs, "programs": 0, "corrected": 0, "exact_steps": 0, "history": [],
+                     "release_programs": 0, "held": None, "modes": {}, "drive": start.copy(), "event": None,
+                     "event_iterations": 0}
+        else:
+            state = {}
+            self._restore(state, resume)
+            increment, increments = resume["increment"]
+            first = (increment - 1) * steps // increments + 1
+        for step in range(first, steps + 1):
+            if record and "first_program" not in state and state.get("event") is None:
+                # (an increment that starts in the Newton iterations of an event is not a refined run's start)
+                start_of_increment = self._snapshot(state)
+                start_of_increment["increment"] = (step, steps)
             value = start + (target - start) * step / steps
             final = step == steps
             state["tensions"] = value if tension_drive else np.zeros(len(mech.chains))
@@ -1655,6 +1786,8 @@ class ContactSolver:
             state["last_increment"] = len(state["history"])
             self._iterate(state, parameters.max_rest_programs if final else parameters.max_programs_per_step,
                           at_rest=final, objects_free=False, label=label)
+            if record and "first_program" not in state and state.pop("took_program", False):
+                state["first_program"] = start_of_increment
         if any(o.free for o in self.objects):
             placed = [np.asarray(o.position_m, dtype=float) for o in self.objects]
             limits = [parameters.held_displacement_m or o.size_m for o in self.objects]
@@ -1738,6 +1871,28 @@ class ContactSolver:
             max_contact_gap_m=max((abs(float(pairs.gap_m[c.pair])) for c in contacts if pairs.near[c.pair]),
                                   default=0.0),
             corrected_programs=run["corrected"], solve_time_s=solve_time_s)
+
+
+def _secant_scale(dv: np.ndarray, previous: np.ndarray, previous_scale: float, previous_gain: float | None,
+                  bounds: tuple[np.ndarray, np.ndarray]) -> tuple[float, float]:
+    """The scale (11) of a step of a linearly converging Newton iteration (its Jacobian without the contacts'
+    curvature), and its gain. Along the iteration's slowest mode the step is the gain gamma times the error;
+    from the step against the last one, taken scaled by s_k, rho = dv . prev / |prev|^2 = (1 - s_k gamma) / s_k.
+    The step is scaled by 1 / gamma (a secant step): always when it overshoots (gamma > 1), when it falls short
+    (gamma < 1) only if two gains agree within 2 % (and up to the bounds)."""
+    norm = float(previous @ previous)
+    if norm <= 0:
+        return 1.0, None
+    rho = float(dv @ previous) / norm
+    gain = (1.0 - rho * previous_scale) / previous_scale
+    if gain > 1.0:
+        return 1.0 / gain, gain
+    if 0.0 < gain < 1.0 and previous_gain is not None and abs(gain - previous_gain) < 0.02 * gain:
+        lower, upper = bounds
+        moving = np.abs(dv) > 0
+        room = np.where(dv > 0, upper, -lower)[moving] / np.abs(dv[moving])
+        return min(MAX_EXTRAPOLATION, 1.0 / gain, float(np.min(room, initial=1.0 / gain))), gain
+    return 1.0, gain
 
 
 def _cone_crossing(mu: float, f_a: float, r_a: np.ndarray, f_b: float, r_b: np.ndarray) -> float:
