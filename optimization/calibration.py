@@ -601,24 +601,29 @@ def calibrate(spec: FingerSpec, *, evaluations: int, fit_grid: tuple[int, int] =
     before = parameters_of(spec)
     fitted, fit_record = fit(spec, evaluations=evaluations, grid=fit_grid, workers=workers, max_seconds=max_seconds,
                              log=log)
-    log(f"scoring the fitted finger on the {report_grid[0]} x {report_grid[1]} grid")
-    with tempfile.TemporaryDirectory() as folder, ProcessPoolExecutor(max_workers=max(1, workers)) as pool:
-        final = evaluate(fitted, Path(folder), grid=report_grid, pool=pool, name="fitted")
-        finger = load_finger(_written(fitted, Path(folder), "fitted"))
-    if not final["feasible"]:
-        raise DrakeHandError("the fitted finger lost a Fig. 5 pin on the reported grid")
-    bounds = joint_bounds(finger, final["sec51"])
     record = {
         "what": "calibration of the article finger to the article's measurements (Sec. 5.1 pair agreement, "
                 "Sec. 5.2 sensor observations) in the full closing; Sec. 4.1 kept as a check of its model reading",
         "parameters": {"names": list(PARAMETER_NAMES), "before": [float(v) for v in before],
                        "after": [float(v) for v in parameters_of(fitted)]},
-        "fit": fit_record, "cost": final["cost"], "residuals_N": final["residuals_N"],
-        "sec51": final["sec51"], "sec52": final["sec52"],
-        "sec41_model_reading_check": sec41_model_reading(fitted),
-        "joint_bounds": bounds, "unsatisfiable": unsatisfiable(finger, final["sec51"], final["sec52"], bounds),
+        "fit": fit_record,
     }
-    return fitted, record
+    return fitted, record | score(fitted, report_grid=report_grid, workers=workers, log=log)
+
+
+def score(spec: FingerSpec, *, report_grid: tuple[int, int] = SEARCH_GRID, workers: int = 2, log=print) -> dict:
+    """The record's scoring of ``spec`` on ``report_grid``: cost, residuals, the Sec. 5.1 and 5.2 blocks, the
+    Sec. 4.1 check, the joint bounds and the unsatisfied statements (the fit's candidates and plans apart)."""
+    log(f"scoring the fitted finger on the {report_grid[0]} x {report_grid[1]} grid")
+    with tempfile.TemporaryDirectory() as folder, ProcessPoolExecutor(max_workers=max(1, workers)) as pool:
+        final = evaluate(spec, Path(folder), grid=report_grid, pool=pool, name="fitted")
+        finger = load_finger(_written(spec, Path(folder), "fitted"))
+    if not final["feasible"]:
+        raise DrakeHandError("the fitted finger lost a Fig. 5 pin on the reported grid")
+    bounds = joint_bounds(finger, final["sec51"])
+    return {"cost": final["cost"], "residuals_N": final["residuals_N"], "sec51": final["sec51"],
+            "sec52": final["sec52"], "sec41_model_reading_check": sec41_model_reading(spec),
+            "joint_bounds": bounds, "unsatisfiable": unsatisfiable(finger, final["sec51"], final["sec52"], bounds)}
 
 
 def best_plans(plans: dict[str, list[dict]]) -> dict[str, dict]:

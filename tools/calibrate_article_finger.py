@@ -18,7 +18,9 @@ in 50 min (``--max-minutes 50``; 10-60 s a candidate on this project's 2 cores s
 jobs), the final scoring and the plans 3 min more; run it under ``nice``: one progress line per
 candidate. ``--quick`` fits 3 candidates on a coarse grid into ``--out`` (a smoke test, under
 a minute); ``--check`` recomputes the shipped record's residuals on the shipped model (seconds)
-and exits 1 on a mismatch; ``--plan-only`` reruns the plans.
+and exits 1 on a mismatch; ``--plan-only`` reruns the plans; ``--rescore`` recomputes the record's
+scoring of the shipped parameters (after a change of the solver: the fit's candidates and the
+plans are kept, the residuals, observations and bounds recomputed; 2-4 min).
 """
 
 import argparse
@@ -57,6 +59,16 @@ def plan_into(record_path: Path, model: str) -> None:
     print(f"wrote the plans into {record_path}")
 
 
+def rescore(spec_path: Path, stem: str, workers: int) -> None:
+    """The record's scoring recomputed on the shipped parameters; the fit's history and the plans kept."""
+    record_path = spec_path.with_name(f"{stem}.calibration.json")
+    record = json.loads(record_path.read_text())
+    record.update(calibration.score(load_spec(spec_path), workers=workers))
+    write_json_atomic(record_path, record)
+    print("\n".join(calibration.summary_lines(record)))
+    print(f"rescored {record_path}")
+
+
 def check_shipped(spec_path: Path, stem: str) -> int:
     record = json.loads(spec_path.with_name(f"{stem}.calibration.json").read_text())
     spec = load_spec(spec_path)
@@ -82,11 +94,16 @@ def main(argv=None) -> int:
     parser.add_argument("--check", action="store_true",
                         help="recompute the shipped record's residuals on the shipped model; exit 1 on a mismatch")
     parser.add_argument("--plan-only", action="store_true", help="keep the spec; (re)run only the plans of {2,6,7}")
+    parser.add_argument("--rescore", action="store_true",
+                        help="keep the spec, the fit's history and the plans; recompute the record's scoring")
     args = parser.parse_args(argv)
     spec_path, stem = _paths(args.spec)
     try:
         if args.check:
             return check_shipped(spec_path, stem)
+        if args.rescore:
+            rescore(spec_path, stem, args.workers)
+            return 0
         if args.plan_only:
             plan_into(spec_path.with_name(f"{stem}.calibration.json"), str(spec_path.with_name(f"{stem}.sdf")))
             return 0
