@@ -188,12 +188,36 @@ def article_finger():
     return load_finger(ARTICLE_MODEL)
 
 
-def test_a_contact_at_a_joint_is_reported_there_with_both_links(article_finger):
+@pytest.fixture(scope="module")
+def joint_placement(article_finger):
+    """A 60 mm cylinder centre whose frictionless equilibrium presses the joint between links 1 and 2 of the
+    calibrated finger: along y = 38.6 mm the contact moves from link 1 (x = 10 mm) to link 2 (x = 35 mm) and
+    passes the joint in a window of ~50 um of x; bisection on x finds it (whatever the calibration's springs)."""
+    y = 0.0386
+
+    def contacts_at(x):
+        return solve_equilibrium(article_finger, [Cylinder(0.06, (x, y))], TENDON_N).contacts
+
+    low, high = 0.010, 0.035
+    assert 1 in {c.link for c in contacts_at(low)} and 1 not in {c.link for c in contacts_at(high)}
+    for _ in range(40):
+        middle = 0.5 * (low + high)
+        contacts = contacts_at(middle)
+        if any(c.links == (1, 2) for c in contacts):
+            return (middle, y)
+        if 1 in {c.link for c in contacts}:
+            low = middle
+        else:
+            high = middle
+    raise AssertionError("no placement along y = 38.6 mm presses the joint between links 1 and 2")
+
+
+def test_a_contact_at_a_joint_is_reported_there_with_both_links(article_finger, joint_placement):
     """The calibrated finger (link 2 is 3 mm) on a 60 mm cylinder pressing the joint between links 1 and 2:
     the contact's point lies within the joint zone of O_2 (the test's own kinematics), so it is reported
     at joint 2 with links 1 and 2, and the contact set counts both."""
     finger = article_finger
-    cylinder = Cylinder(0.06, (0.0229, 0.0386))
+    cylinder = Cylinder(0.06, joint_placement)
     result = solve_equilibrium(finger, [cylinder], TENDON_N)
     origins, axes = reference_pose(result.q_rad, finger.link_lengths_m)
     near = []
@@ -242,7 +266,7 @@ def test_a_planned_267_keeps_its_contacts_inside_their_links(article_finger):
         assert contact.links == (contact.link,)
 
 
-def test_equilibrium_json_lists_the_joints_at_a_limit_and_the_joint_contacts(capsys, soft_dip):
+def test_equilibrium_json_lists_the_joints_at_a_limit_and_the_joint_contacts(capsys, soft_dip, joint_placement):
     import json
 
     from drake_hand.cli import main
@@ -256,7 +280,7 @@ def test_equilibrium_json_lists_the_joints_at_a_limit_and_the_joint_contacts(cap
     assert data["at_limit"] == [7] and data["limit_torque_Nm"]["7"] < 0
     assert data["q_rad"][6] == DIP_LIMIT_rad and data["joint_contacts"] == []
     assert [contact["links"] for contact in data["contacts"]] == [[7]]
-    code = main(["equilibrium", "--model", ARTICLE_MODEL, "--diameter", "0.06", "--center", "0.0229,0.0386",
+    code = main(["equilibrium", "--model", ARTICLE_MODEL, "--diameter", "0.06", "--center", f"{joint_placement[0]!r},{joint_placement[1]!r}",
                  "--json"])
     data = json.loads(capsys.readouterr()[0])
     assert code == 0 and data["at_limit"] == []
