@@ -280,8 +280,8 @@ def test_equilibrium_json_lists_the_joints_at_a_limit_and_the_joint_contacts(cap
     assert data["at_limit"] == [7] and data["limit_torque_Nm"]["7"] < 0
     assert data["q_rad"][6] == DIP_LIMIT_rad and data["joint_contacts"] == []
     assert [contact["links"] for contact in data["contacts"]] == [[7]]
-    code = main(["equilibrium", "--model", ARTICLE_MODEL, "--diameter", "0.06", "--center", f"{joint_placement[0]!r},{joint_placement[1]!r}",
-                 "--json"])
+    center = f"{joint_placement[0]!r},{joint_placement[1]!r}"
+    code = main(["equilibrium", "--model", ARTICLE_MODEL, "--diameter", "0.06", "--center", center, "--json"])
     data = json.loads(capsys.readouterr()[0])
     assert code == 0 and data["at_limit"] == []
     assert [entry["links"] for entry in data["joint_contacts"]] == [[1, 2]]
