@@ -760,8 +760,8 @@ def history_forces(run: dict, source: str) -> tuple[np.ndarray | None, np.ndarra
 
 def link1_spike(forces: np.ndarray, times_s: np.ndarray) -> dict | None:
     """Link 1's first touch in a simulated closing: time, peak within `IMPACT_PEAK_s` (held for
-    `IMPACT_HOLD_s`), and the mean force over `IMPACT_BASELINE_s` after the touch (None when link 1 is never touched, or the closing ends
-    before the baseline window)."""
+    `IMPACT_HOLD_s`), and the mean force over `IMPACT_BASELINE_s` after the touch (None when link 1 is
+    never touched, or the closing ends before the baseline window)."""
     column = forces[:, 0]
     touched = np.flatnonzero(column > SENSOR_RESOLUTION_N)
     if not len(touched):

@@ -1591,7 +1591,8 @@ class ContactSolver:
             state["modes"], state["drive"] = modes, np.asarray(used_tensions, dtype=float).copy()
             reached = excursions is not None or bool(np.all(state["drive"] == tensions))
             if not reached:
-                previous = previous_rho = previous_gain = None    # on the way to the drive: no extrapolation of the steps
+                # On the way to the drive: no extrapolation of the steps.
+                previous = previous_rho = previous_gain = None
             if at_rest and corrected is not None:
                 kept_modes = modes
             torque_Nm, force_N = self._unbalanced(dv, damping)
