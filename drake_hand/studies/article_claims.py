@@ -332,8 +332,7 @@ def _tendon_to_reach(curve: dict, reading: str, force_N: float) -> float:
     return float(t0 + (force_N - f0) / (f1 - f0) * (t1 - t0))
 
 
-def _least_tendon_variant(reading: str, curves: dict, forces: dict[int, float], trouble: dict[int, str],
-                          fig5: dict) -> Variant:
+def _least_tendon_variant(reading: str, curves: dict, forces: dict[int, float], trouble: dict[int, str]) -> Variant:
     """Link 2 against every other readable link: the tendon force each needs to press the common force."""
     if 2 not in forces:
         return every_item(reading, [Item("link 2", UNTESTABLE, trouble.get(2, "link 2 not pinned"))])
@@ -467,7 +466,7 @@ def sec41_claims(fig5: dict, model: str) -> list[Claim]:
     variants = []
     for reading in READINGS:
         forces, trouble = _final_forces(fig5, reading)
-        variants.append(_least_tendon_variant(reading, curves, forces, trouble, fig5))
+        variants.append(_least_tendon_variant(reading, curves, forces, trouble))
     claims.append(_claim(
         "sec42-link2-least-tendon", "4.2", "model",
         "when the contact point resides on link 2, the force transmission efficiency peaks, leading to minimized "
