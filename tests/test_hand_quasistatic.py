@@ -19,6 +19,7 @@ from drake_hand.physics.quasistatic.hand import (
     HandQuasistaticParameters,
     default_cylinder,
 )
+from drake_hand.physics.simulation.hand import simulate_hand_grasp
 
 TENDON_N = 5.0
 DIAMETER_m = 0.05
@@ -189,11 +190,27 @@ def test_fixed_grasp_equilibrium_from_the_plant(hand, fixed_grasp):
     assert result.max_penetration_m < 1e-6  # the relaxation's lift-off and the rest step, micrometres at most
 
 
-def test_free_object_is_held_at_the_default_pose(hand, free_grasp):
-    """Released under gravity along its axis, the cylinder comes to rest in the default grasp; its wrench balances."""
+def test_free_object_at_the_default_pose_rests_turned_as_in_sap(hand, free_grasp):
+    """Released under gravity along its axis, the 50 mm cylinder comes to rest in the default grasp, its wrench
+    balanced, but turned past the held rule's 10 deg: not held, as the SAP simulation finds (7.6 mm, 10.3 deg)."""
     result = free_grasp
-    assert result.held is True
+    assert result.converged and result.held is False and result.not_held_reason.startswith("it turned")
     assert result.displacement_m < held_limit_m(result.parameters.held_displacement_m)
+    simulated = simulate_hand_grasp(result.cylinder, DEFAULT_GRASP_TENDON_N, free=True, mu=0.5)
+    assert simulated.held is False
+    # The closing is converged: a ramp of twice the increments, run once, releases the object to the same rest
+    # (measured: 0.02 N, 0.8 % of the largest force, 0.1 mm apart; the check allows 2 % and 1 mm).
+    finer = HandGraspSolver(result.cylinder, HandQuasistaticParameters(tolerance=None, steps=2 * result.steps),
+                            free=True).grasp(DEFAULT_GRASP_TENDON_N)
+    assert finer.held is False
+    assert np.linalg.norm(finer.object_center_m - result.object_center_m) < 1e-3
+    largest = max(c.normal_force_N for c in result.contacts)
+    for name in (*hand.digit_names, "palm"):
+        mine = [c for c in result.contacts if c.digit == name]
+        theirs = [c for c in finer.contacts if c.digit == name]
+        assert sorted(c.link for c in mine) == sorted(c.link for c in theirs)
+        assert sum(c.normal_force_N for c in mine) == pytest.approx(sum(c.normal_force_N for c in theirs),
+                                                                    abs=0.02 * largest)
     residual, _, _ = plant_residual(hand, result)
     assert residual < 1e-7  # as for the fixed grasp
     check_contacts(result)

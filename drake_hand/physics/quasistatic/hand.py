@@ -20,6 +20,22 @@ rule too: the released object came to rest with its centre within ``held_displac
 (10 mm) and its frame turned by at most ``held_rotation_rad`` (10 deg) from its placement,
 relative to the palm. A grasp that never settles raises `SolverError`.
 
+Converged by default. The closing is the finger's: exact Coulomb steps between events, the ramp
+doubled from 8 increments until no rest force changes by more than ``tolerance`` (1 %) of the
+largest (``converged``, ``error_estimate_N``; the solver's refinement). A free object is closed on
+held and released once:
+
+    N* = the refined closing's increments with the object held fixed at its placement,
+    rest = the free grasp at N* increments (held while closing, then released)              (2)
+
+so ``converged`` and ``error_estimate_N`` are the closing's. The release is not refined by the ramp
+(its rest is reached by programs whose step is the object's trust box): a released object that slides
+comes to one of many frictional rests, and the forces of a contact that comes or goes on the way
+differ between closings that agree to 1 % (measured, the default free 60 mm cylinder from closings of
+16 to 128 increments: rest position within 1.4 mm and rotation within 1.7 deg, every one not held, one
+contact of 0.1-0.5 N on the thumb's link 1 there or not). ``SURROGATE`` is the cheaper closing of
+the searches (one ramp of 20 corrected programs, not refined), never the reported answer.
+
 The object's record (`HandGraspResult.object_record`, JSON ``object``): its shape and mass, its
 final pose (position, quaternion w x y z and rotation matrix of X_PO; the centre of mass), its
 displacement and rotation, and the wrench balance at rest about its centre of mass c,
@@ -91,35 +107,50 @@ from drake_hand.physics.quasistatic.solver import (
 )
 
 
+# The cheap closing of a search (`HandQuasistaticParameters.surrogate`): one ramp of 20 programs, each
+# followed by the exact Coulomb step in its modes, not refined.
+SURROGATE_STEPS = 20
+SURROGATE = {"events": False, "steps": SURROGATE_STEPS, "tolerance": None}
+
+
 @dataclasses.dataclass(frozen=True)
 class HandQuasistaticParameters(ContactParameters):
     """Parameters of the hand's quasi-static grasp: `ContactParameters` with the hand's defaults.
 
+    The default closing is the finger's: exact Coulomb steps between events, the ramp doubled from
+    8 increments until its rest forces agree to 1 % of the largest (``converged``, ``error_estimate_N``).
+    A free object's closing (object held) is the one refined; its release then runs once from that
+    closing (`HandGraspSolver.grasp`).
+
     Args:
         mu: Coulomb friction coefficient (0.5 is the hand model's contact mu).
         cone_edges: edges of the inscribed polygonal friction cone (8).
-        tolerance: None (default): one ramp of ``steps`` (20) corrected steps; refining the hand's
-            grasp to 1 % takes 160-320 steps (3-12 s, the default 60 mm grasp), too slow for its studies.
+        steps: the ramp's increments of the first run (None: 8 for exact steps between events).
+        tolerance: the closing is converged when doubling its increments changes no rest force by
+            more than this fraction of the largest (default 0.01); None: one run of ``steps``.
         link_gravity: the links' weight (``gravity_m_per_s2``) in tau.
         gravity_m_per_s2: gravity in the palm frame, on the free object (and the links when
             ``link_gravity``); default the glass pose (along +y, the cylinder's axis vertical).
         held_displacement_m: the `HeldRule`'s bound on the released object's final displacement (m); None:
             the rule's default (10 mm).
         held_rotation_rad: its bound on the final rotation (rad); None: the rule's default (10 deg).
-        events: False (default): a program per ramp step, each corrected; True: exact Coulomb steps
-            between events (the finger's default; the fixed 60 mm grasp then agrees at 20 and 40
-            increments, where 20 programs are 0.02 N off, but the released cylinder of the default free
-            grasp then moves 22 mm and turns 17 deg, not held, as SAP finds: 28 mm, 23 deg).
+        events: True (default): exact Coulomb steps between events; False: a program per ramp step, each
+            corrected (first order in the step: `surrogate`).
     """
 
     mu: float = 0.5
     cone_edges: int | None = 8
-    steps: int = 20
-    tolerance: float | None = None
+    steps: int | None = None
+    tolerance: float | None = 0.01
     link_gravity: bool = False
     gravity_m_per_s2: tuple[float, float, float] = GLASS_GRAVITY_P_m_per_s2
     held_rotation_rad: float | None = None
-    events: bool = False
+    events: bool = True
+
+    def surrogate(self) -> HandQuasistaticParameters:
+        """The cheap closing a search may rank placements with: one ramp of `SURROGATE_STEPS` corrected programs,
+        not refined (`SURROGATE` ; not converged: its verdicts are checked by the default closing)."""
+        return dataclasses.replace(self, **SURROGATE)
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -173,7 +204,8 @@ class HandGraspResult:
             ``rotation_rad`` is rolling about its axis).
         max_contact_gap_m: largest |phi| of a loaded contact at rest (the relaxation's lift-off).
         steps: ramp steps of the reported run.
-        converged: its rest forces agree with the run of half as many steps within the tolerance.
+        converged: its rest forces agree with the run of half as many steps within the tolerance (a free
+            object: its closing's, the object held; module docstring (2)).
         error_estimate_N: the largest difference of a contact force between those runs (None: one run).
         limit_torque_Nm: "digit/joint" of every joint at a limit at rest -> the stop's reaction (N m).
         object_at_rest: the object (shape, mass) at its rest pose.
@@ -285,7 +317,9 @@ class HandGraspResult:
             "servo_rad": {name: np.atleast_1d(q).tolist() for name, q in self.servo_rad.items()},
             "converged": self.converged,
             "error_estimate_N": self.error_estimate_N,
+            "tolerance": self.parameters.tolerance,
             "steps": self.steps,
+            "release_programs": self.release_programs,
             "at_limit": sorted(self.limit_torque_Nm),
             "limit_torque_Nm": dict(sorted(self.limit_torque_Nm.items())),
         }
@@ -406,6 +440,7 @@ class HandGraspSolver:
         self._owner = np.array([label[0] for label in mechanism.labels])
         self._core_parameters = dataclasses.replace(parameters, gravity=parameters.link_gravity)
         self._core = None
+        self._closing_core = None
         self._place(cylinder)
 
     @property
@@ -427,6 +462,19 @@ class HandGraspSolver:
         else:
             self._core.set_objects([solver_obj])
             self._core.parameters = parameters
+        if self._refines_closing:
+            # The free object's closing, refined with the object held where it was placed (fixed).
+            held = solver_object(obj, None)
+            if self._closing_core is None:
+                self._closing_core = ContactSolver(self.mechanism, [held], self._core_parameters)
+            else:
+                self._closing_core.set_objects([held])
+
+    @property
+    def _refines_closing(self) -> bool:
+        """A free object's closing is refined on its own (held), its release run once (`grasp`)."""
+        p = self.parameters
+        return self.free and p.tolerance is not None and (p.mu > 0 or p.eta_m > 0)
 
     def move_cylinder(self, cylinder: GraspCylinder | shapes.GraspObject) -> None:
         """Grasps another object (any shape, size, pose or mass) without rebuilding the plant (placement sweeps).
@@ -483,7 +531,23 @@ class HandGraspSolver:
     def grasp(self, tendon_N: float | Mapping[str, float]) -> HandGraspResult:
         """Ramps every active digit's tendon from 0 to ``tendon_N`` (N; one value or by digit) and settles."""
         targets = digit_tensions(tendon_N, self.digits)
-        rest = self._core.close(np.array([targets[name] for name in self.digits]))
+        drive = np.array([targets[name] for name in self.digits])
+        closing = None
+        if self._refines_closing:
+            # (2): the solver's refinement of the closing alone, the object held (doubling the ramp until its
+            # contact forces agree to the tolerance); then the free grasp at that ramp, released once.
+            closing = self._closing_core.close(drive)
+            core_parameters = self._core.parameters
+            self._core.parameters = dataclasses.replace(core_parameters, tolerance=None, steps=closing.steps)
+            try:
+                rest = self._core.close(drive)
+            finally:
+                self._core.parameters = core_parameters
+            rest = dataclasses.replace(rest, converged=closing.converged, error_estimate_N=closing.error_estimate_N,
+                                       programs=closing.programs + rest.programs,
+                                       solve_time_s=closing.solve_time_s + rest.solve_time_s)
+        else:
+            rest = self._core.close(drive)
         if not any(c.chain != PALM for c in rest.contacts) and not any(
                 c.chain != PALM for program in rest.history for c in program.contacts if c.normal_force_N > 0):
             raise InputError(f"the {self.object.kind} is out of reach of every digit at the tendon "
