@@ -109,6 +109,13 @@ LIFT_CLEARANCE_m = 0.0005
 DEFAULT_DESIGN = 16
 DEFAULT_BUDGET = 48
 VARIABLES = ("x_m", "y_m", "gap_m", "yaw_rad", "thumb_ratio")
+# The closings of an evaluation: the hand's default (exact steps between events, refined to 1 %: every
+# reported grasp) and the search's cheaper surrogate (`HandQuasistaticParameters.surrogate`).
+CONVERGED = "converged"
+SURROGATE = "surrogate"
+CLOSINGS = (CONVERGED, SURROGATE)
+# The search's best distinct placements re-solved with the converged closing; the plan is the best of them.
+DEFAULT_VERIFY = 4
 
 
 # -- objects --------------------------------------------------------------------------------------
@@ -335,6 +342,10 @@ def _grasp_task(hand: Hand, payload: dict) -> dict:
            "tendon_N": payload["tendon_N"]}
     parameters = HandQuasistaticParameters(mu=payload["mu"], held_displacement_m=payload["held_displacement_m"],
                                            held_rotation_rad=payload["held_rotation_rad"])
+    closing = payload.get("closing", CONVERGED)
+    if closing == SURROGATE:
+        parameters = parameters.surrogate()
+    out["closing"] = closing
     started, cpu = time.perf_counter(), time.process_time()
     try:
         solver = worker_cache(("envelope solver", hand.model, parameters, obj.text, obj.mass_kg),
@@ -376,6 +387,10 @@ class EnvelopeSettings:
         design: Sobol points of the first stage (a power of 2 is balanced).
         budget: evaluations of the whole search, design included (>= design + 1).
         seed: the Sobol scrambling's seed.
+        search_closing: the closing the search ranks placements with: ``surrogate`` (default, one ramp of 20
+            corrected programs) or ``converged`` (the hand's default).
+        verify: the search's best distinct valid placements re-solved with the converged closing (>= 1); the plan
+            is the best of them by Eq. (3) on the converged closing.
     """
 
     tendon_N: float = DEFAULT_GRASP_TENDON_N
@@ -385,6 +400,8 @@ class EnvelopeSettings:
     design: int = DEFAULT_DESIGN
     budget: int = DEFAULT_BUDGET
     seed: int = 0
+    search_closing: str = SURROGATE
+    verify: int = DEFAULT_VERIFY
 
     def __post_init__(self) -> None:
         check_tendon_N(self.tendon_N)
@@ -398,6 +415,11 @@ class EnvelopeSettings:
                              f"({self.design} points): the local search needs some")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise InputError(f"the seed must be an integer >= 0, got {self.seed!r}")
+        if self.search_closing not in CLOSINGS:
+            raise InputError(f"the search's closing must be one of {list(CLOSINGS)}, got {self.search_closing!r}")
+        if isinstance(self.verify, bool) or not isinstance(self.verify, int) or self.verify < 1:
+            raise InputError(f"the plan verifies its best placements with the converged closing: verify must be an "
+                             f"integer >= 1, got {self.verify!r}")
 
     def parameters(self) -> HandQuasistaticParameters:
         """The grasps' parameters (friction and the held rule; the hand's defaults otherwise)."""
@@ -414,11 +436,14 @@ class EnvelopePlan:
         settings: what was solved.
         box: the search box.
         held_rule: the held rule of the grasps (`HeldRule.as_dict`).
-        evaluations: every evaluation in order (the design first), each a summary with its ``score``.
-        best: index of the planned one in ``evaluations`` (None: no valid placement).
-        planned: the planned grasp's summary with its full answer (``grasp``).
-        stages: evaluations per stage (``design``, then each poll).
+        evaluations: every evaluation of the search in order (the design first, on ``settings.search_closing``),
+            each a summary with its ``score``.
+        best: index in ``evaluations`` of the placement planned (None: no valid placement).
+        planned: the planned grasp's summary on the converged closing, with its full answer (``grasp``).
+        stages: evaluations per stage (``design``, each poll, ``verify``).
         wall_time_s: the plan's wall time.
+        verified: the search's best placements on the converged closing (``evaluation``: their index in
+            ``evaluations``, ``search_score``: their score there); the planned one is the best of them.
     """
 
     obj: EnvelopeObject
@@ -430,6 +455,7 @@ class EnvelopePlan:
     planned: dict | None
     stages: tuple[dict, ...]
     wall_time_s: float
+    verified: tuple[dict, ...] = ()
 
     @property
     def variables(self) -> PoseVariables | None:
@@ -439,20 +465,21 @@ class EnvelopePlan:
         return {"object": self.obj.as_dict(), "settings": dataclasses.asdict(self.settings),
                 "held_rule": self.held_rule, "box": self.box.as_dict(), "weights": WEIGHTS,
                 "evaluations": list(self.evaluations), "best": self.best, "planned": self.planned,
+                "verified": list(self.verified), "search_closing": self.settings.search_closing,
                 "stages": list(self.stages), "wall_time_s": self.wall_time_s,
-                "cpu_time_s": float(sum(e.get("cpu_time_s", 0.0) for e in self.evaluations)),
+                "cpu_time_s": float(sum(e.get("cpu_time_s", 0.0) for e in (*self.evaluations, *self.verified))),
                 "valid": sum(1 for e in self.evaluations if not e.get("error")),
                 "invalid": sum(1 for e in self.evaluations if (e.get("error") or "").startswith("invalid")),
                 "failed": sum(1 for e in self.evaluations if (e.get("error") or "").startswith("failed"))}
 
 
 def _payload(hand: Hand, obj: EnvelopeObject, z: PoseVariables, settings: EnvelopeSettings, key, *,
-             full: bool = False, X_PO: RigidTransform | None = None) -> dict:
+             full: bool = False, X_PO: RigidTransform | None = None, closing: str = CONVERGED) -> dict:
     X_PO = placement(obj, z) if X_PO is None else X_PO
     return {"key": key, "object": obj.text, "mass_kg": obj.mass_kg, "variables": z.as_dict(),
             "pose": _pose_dict(X_PO), "tendon_N": tensions(hand, settings.tendon_N, z.thumb_ratio),
             "mu": settings.mu, "held_displacement_m": settings.held_displacement_m,
-            "held_rotation_rad": settings.held_rotation_rad, "full": full}
+            "held_rotation_rad": settings.held_rotation_rad, "full": full, "closing": closing}
 
 
 def plan_envelope(hand: Hand, obj: EnvelopeObject | str, settings: EnvelopeSettings | None = None, *,
@@ -477,8 +504,8 @@ def plan_envelope(hand: Hand, obj: EnvelopeObject | str, settings: EnvelopeSetti
             if key not in seen and key not in fresh:
                 fresh[key] = unit
         chosen = list(fresh.items())[:max(0, settings.budget - len(evaluations))]
-        payloads = [_payload(hand, obj, box.variables(unit), settings, len(evaluations) + i)
-                    for i, (_, unit) in enumerate(chosen)]
+        payloads = [_payload(hand, obj, box.variables(unit), settings, len(evaluations) + i,
+                             closing=settings.search_closing) for i, (_, unit) in enumerate(chosen)]
         results = run_all(executor, _grasp_task, hand, payloads, description=f"envelope plan {obj.label}: {stage}",
                           unit="grasp", progress=progress)
         for (key, unit), result in zip(chosen, results):
@@ -522,11 +549,26 @@ def plan_envelope(hand: Hand, obj: EnvelopeObject | str, settings: EnvelopeSetti
     if evaluations[best]["score"] <= INVALID_SCORE:
         return EnvelopePlan(obj, settings, box, rule.as_dict(), tuple(evaluations), None, None, tuple(stages),
                             time.perf_counter() - started)
-    z = PoseVariables(**evaluations[best]["variables"])
-    (planned,) = run_all(executor, _grasp_task, hand, [_payload(hand, obj, z, settings, "planned", full=True)],
-                         progress=False)
+    # Stage 3: the best distinct valid placements re-solved with the converged closing (the surrogate's are
+    # ranked on a closing that is not converged); the plan is the best of them there.
+    ranked = sorted((i for i, e in enumerate(evaluations) if e["score"] > INVALID_SCORE),
+                    key=lambda i: evaluations[i]["score"], reverse=True)
+    candidates = ranked[:settings.verify] if settings.search_closing == SURROGATE else [best]
+    checked = run_all(executor, _grasp_task, hand,
+                      [_payload(hand, obj, PoseVariables(**evaluations[i]["variables"]), settings, f"verify {i}",
+                                full=True, closing=CONVERGED) for i in candidates],
+                      description=f"envelope plan {obj.label}: verify", unit="grasp", progress=progress)
+    stages.append({"stage": "verify", "evaluations": len(checked)})
+    verified = [result | {"evaluation": i, "search_score": evaluations[i]["score"]}
+                for i, result in zip(candidates, checked)]
+    chosen = max(range(len(verified)), key=lambda k: verified[k]["score"])
+    planned = verified[chosen]
+    if planned["score"] <= INVALID_SCORE:
+        planned = None
+    verified = [{k: v for k, v in result.items() if k != "grasp"} for result in verified]
+    best = candidates[chosen] if planned is not None else None
     return EnvelopePlan(obj, settings, box, rule.as_dict(), tuple(evaluations), best, planned, tuple(stages),
-                        time.perf_counter() - started)
+                        time.perf_counter() - started, tuple(verified))
 
 
 # -- the arm's placement error --------------------------------------------------------------------
@@ -589,9 +631,12 @@ def perturbed_pose(obj: EnvelopeObject, X_PO: RigidTransform, delta_p: np.ndarra
 
 def perturb_plan(hand: Hand, plan: EnvelopePlan, *, error: PoseError | None = None, samples: int = 20,
                  random_count: int = 12, seed: int = 0, executor: Executor | None = None,
-                 progress: bool = True) -> dict:
+                 progress: bool = True, closing: str = CONVERGED) -> dict:
     """The planned grasp placed with ``error`` (``samples`` draws) and ``random_count`` placements uniform in the
-    plan's box, all at the planned tensions (module docstring); the draws come from ``seed`` alone."""
+    plan's box, all at the planned tensions (module docstring), on ``closing`` (default the converged one); the
+    draws come from ``seed`` alone."""
+    if closing not in CLOSINGS:
+        raise InputError(f"the closing must be one of {list(CLOSINGS)}, got {closing!r}")
     if plan.best is None:
         raise InputError(f"no valid placement of the {plan.obj.label} was found: nothing to perturb")
     for name, value in (("samples", samples), ("random placements", random_count)):
@@ -605,13 +650,13 @@ def perturb_plan(hand: Hand, plan: EnvelopePlan, *, error: PoseError | None = No
     for index in range(samples):
         delta_p, rotation_vector = error.sample(rng)
         X, lift = perturbed_pose(obj, X_planned, delta_p, rotation_vector)
-        payloads.append(_payload(hand, obj, z, settings, f"perturbed {index}", X_PO=X))
+        payloads.append(_payload(hand, obj, z, settings, f"perturbed {index}", X_PO=X, closing=closing))
         draws.append({"group": "perturbed", "delta_p_m": delta_p.tolist(),
                       "rotation_vector_rad": rotation_vector.tolist(), "lift_m": lift})
     for index in range(random_count):
         unit = rng.uniform(size=len(VARIABLES)) * plan.box.free
         random_z = dataclasses.replace(plan.box.variables(unit), thumb_ratio=z.thumb_ratio)
-        payloads.append(_payload(hand, obj, random_z, settings, f"random {index}"))
+        payloads.append(_payload(hand, obj, random_z, settings, f"random {index}", closing=closing))
         draws.append({"group": "random", "variables": random_z.as_dict()})
     started = time.perf_counter()
     results = run_all(executor or LocalPool(1), _grasp_task, hand, payloads,
@@ -619,7 +664,7 @@ def perturb_plan(hand: Hand, plan: EnvelopePlan, *, error: PoseError | None = No
     outcomes = [draw | result for draw, result in zip(draws, results)]
     planned = {"group": "planned"} | {k: v for k, v in plan.planned.items() if k != "grasp"}
     return {"object": obj.as_dict(), "error": error.as_dict(), "samples": samples, "random_count": random_count,
-            "seed": seed, "tendon_N": plan.planned["tendon_N"], "held_rule": plan.held_rule,
+            "seed": seed, "closing": closing, "tendon_N": plan.planned["tendon_N"], "held_rule": plan.held_rule,
             "planned": planned, "outcomes": outcomes, "wall_time_s": time.perf_counter() - started,
             "cpu_time_s": float(sum(o.get("cpu_time_s", 0.0) for o in outcomes)),
             "summary": {"planned": summarize([planned], hand),

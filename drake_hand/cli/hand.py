@@ -393,13 +393,19 @@ def _show_hand_plan(payload: dict) -> None:
     print(f"{plan['object']['text']}: {len(plan['evaluations'])} grasps ({plan['valid']} valid, {plan['invalid']} "
           f"overlapping or out of reach, {plan['failed']} failed) in {plan['wall_time_s']:.1f} s")
     planned = plan["planned"]
+    closing = plan.get("search_closing", "converged")
+    for result in plan.get("verified", []):
+        outcome = result.get("error") or ("held" if result["held"] else "not held")
+        print(f"  search's grasp {result['evaluation']} ({closing} closing, score {result['search_score']:.1f}) on the "
+              f"converged closing: {outcome}, score {result['score']:.1f}")
     if planned is None:
         print("no valid placement found")
     else:
         v = planned["variables"]
         print(f"planned: centre x {1e3 * v['x_m']:.1f} mm, y {1e3 * v['y_m']:.1f} mm, gap {1e3 * v['gap_m']:.1f} mm, "
               f"yaw {v['yaw_rad']:.3f} rad, thumb {v['thumb_ratio']:.2f} x the fingers' tension")
-        print(f"  {'held' if planned['held'] else 'dropped'} (moved {1e3 * planned['displacement_m']:.1f} mm, turned "
+        print(f"  converged closing: {'held' if planned['held'] else 'not held'} (moved "
+              f"{1e3 * planned['displacement_m']:.1f} mm, turned "
               f"{planned['rotation_rad']:.3f} rad); {planned['enveloping']} fingers stable on >= 2 phalanges; "
               f"epsilon {planned['epsilon']:.3g}")
         print("  pressed links: " + "; ".join(f"{name} {d['pressed_links']}" for name, d in planned["digits"].items()))

@@ -235,7 +235,11 @@ def _ignore_interrupt() -> None:
 
 
 class LocalPool(Executor):
-    """Processes on this machine (``workers``, default every core); one worker runs in this process."""
+    """Processes on this machine (``workers``, default every core); one worker runs in this process.
+
+    The processes persist from one `run` to the next until `close` (or the end of a ``with``), so what a
+    task keeps in `worker_cache` (a built plant, a solver) serves the later runs' tasks too.
+    """
 
     def __init__(self, workers: int | None = None, *, retries: int = RETRIES) -> None:
         if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
@@ -243,34 +247,45 @@ class LocalPool(Executor):
         self.workers = workers or os.cpu_count() or 1
         self.retries = retries
         self.name = f"local pool of {self.workers} process{'es' if self.workers > 1 else ''}"
+        self._pool: concurrent.futures.ProcessPoolExecutor | None = None
+
+    def _stop(self, wait: bool) -> None:
+        pool, self._pool = self._pool, None
+        if pool is None:
+            return
+        pool.shutdown(wait=wait, cancel_futures=True)
+        if not wait:
+            for process in list((getattr(pool, "_processes", None) or {}).values()):
+                process.terminate()
 
     def _outcomes(self, function: Callable, tasks: list[Task]) -> Iterator[tuple]:
-        if self.workers == 1 or len(tasks) == 1:
+        if self.workers == 1 or (len(tasks) == 1 and self._pool is None):
             for task in tasks:
                 yield _execute(function, task)
             return
         pending = {task.key: task for task in tasks}
         for attempt in range(self.retries + 1):
-            pool = concurrent.futures.ProcessPoolExecutor(max_workers=min(self.workers, len(pending)),
-                                                          initializer=_ignore_interrupt)
+            if self._pool is None:
+                self._pool = concurrent.futures.ProcessPoolExecutor(max_workers=self.workers,
+                                                                    initializer=_ignore_interrupt)
             try:
-                futures = [pool.submit(_execute, function, task) for task in pending.values()]
+                futures = [self._pool.submit(_execute, function, task) for task in pending.values()]
                 for future in concurrent.futures.as_completed(futures):
                     outcome = future.result()
                     pending.pop(outcome[0], None)
                     yield outcome
-                pool.shutdown()
                 return
             except BrokenProcessPool:
-                pool.shutdown(wait=False, cancel_futures=True)
+                self._stop(wait=False)
                 if attempt == self.retries:
                     raise SolverError(f"worker processes died {self.retries + 1} times with {len(pending)} tasks "
                                       "unfinished (out of memory?); run with fewer --workers") from None
             except BaseException:  # Ctrl-C, an error, or the caller stopped early: stop the workers now
-                pool.shutdown(wait=False, cancel_futures=True)
-                for process in list((getattr(pool, "_processes", None) or {}).values()):
-                    process.terminate()
+                self._stop(wait=False)
                 raise
+
+    def close(self) -> None:
+        self._stop(wait=True)
 
 
 def _dask():
@@ -349,8 +364,12 @@ def run_all(executor: Executor | None, function: Callable, finger: Finger | Hand
     in the order of ``payloads``; ``finger`` may be a `Hand`."""
     record = record_of(finger)
     tasks = [Task(index, record, payload) for index, payload in enumerate(payloads)]
-    results = dict((executor or LocalPool()).run(function, tasks, description=description, unit=unit,
-                                                 progress=progress))
+    engine = executor or LocalPool()
+    try:
+        results = dict(engine.run(function, tasks, description=description, unit=unit, progress=progress))
+    finally:
+        if executor is None:
+            engine.close()
     return [results[index] for index in range(len(tasks))]
 
 
