@@ -325,7 +325,8 @@ def grasp_summary(hand: Hand, answer: dict, rule) -> dict:
                              float(answer["object_rotation_rad"]) / rule.rotation_rad),
                "palm_contacts": len(answer["palm_contacts"]),
                "links_per_digit": float(np.mean([len(d["links"]) for d in digits.values()])),
-               "solve_time_s": float(answer["solve_time_s"])}
+               "solve_time_s": float(answer["solve_time_s"]), "converged": bool(answer["converged"]),
+               "error_estimate_N": answer["error_estimate_N"], "steps": int(answer["steps"])}
     summary["score"] = score_of(summary)
     return summary
 
@@ -561,7 +562,10 @@ def plan_envelope(hand: Hand, obj: EnvelopeObject | str, settings: EnvelopeSetti
     stages.append({"stage": "verify", "evaluations": len(checked)})
     verified = [result | {"evaluation": i, "search_score": evaluations[i]["score"]}
                 for i, result in zip(candidates, checked)]
-    chosen = max(range(len(verified)), key=lambda k: verified[k]["score"])
+    # A held grasp whose closing converged ranks first; then by score (a closing that did not converge within the
+    # solver's steps is reported with converged false).
+    chosen = max(range(len(verified)), key=lambda k: (bool(verified[k].get("held") and verified[k].get("converged")),
+                                                      verified[k]["score"]))
     planned = verified[chosen]
     if planned["score"] <= INVALID_SCORE:
         planned = None

@@ -18,7 +18,7 @@ from drake_hand.optimization.envelope import (
     perturb_plan,
     plan_envelope,
 )
-from pydrake.math import RollPitchYaw, RotationMatrix
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
 from drake_hand.cli import main
 from drake_hand.physics.geometry import shapes
@@ -95,17 +95,29 @@ def test_grasp_answer_has_the_issue_keys_and_consistent_quality(fixed_grasp):
 
 @pytest.mark.slow
 def test_planned_envelope_grasp_of_a_60mm_cylinder_presses_three_fingers_on_two_phalanges(hand):
-    # The plan of the docs (seed 0: its design and first poll); the check reads only the plan's JSON.
-    plan = json.loads(json.dumps(plan_envelope(hand, "cylinder,0.06", EnvelopeSettings(design=16, budget=28),
-                                               executor=LocalPool(1), progress=False).as_dict()))
-    scores = [e["score"] for e in plan["evaluations"]]
-    assert plan["best"] is not None and scores[plan["best"]] == max(scores)   # the plan is the best it saw
+    """The plan (seed 0, the docs' settings) on the converged closing: held, three fingers pressing on two
+    phalanges (two of them stable: on the exact closing the third's contacts rest at impending slip), and held
+    in the SAP simulation too. The check reads only the plan's JSON."""
+    from drake_hand.physics.simulation.hand import simulate_hand_grasp
+
+    with LocalPool(2) as pool:
+        plan = json.loads(json.dumps(plan_envelope(hand, "cylinder,0.06", EnvelopeSettings(), executor=pool,
+                                                   progress=False).as_dict()))
+    verified = {v["evaluation"]: v for v in plan["verified"]}
+    assert plan["best"] in verified   # the plan is one of the search's best, re-solved on the converged closing
     planned = plan["planned"]
+    assert planned["closing"] == "converged" and planned["grasp"]["tolerance"] == 0.01
     assert planned["held"]
     fingers = [d for d in planned["digits"].values() if not d["thumb"]]
     # Phalanges from the finger's grouping (links 1-4, 5-6, 7), not from the plan's own count.
     groups = [{1 if link <= 4 else 2 if link <= 6 else 3 for link in d["pressed_links"]} for d in fingers]
-    assert sum(1 for d, g in zip(fingers, groups) if d["stable"] and len(g) >= 2) >= 3
+    assert sum(1 for g in groups if len(g) >= 2) >= 3
+    assert sum(1 for d, g in zip(fingers, groups) if d["stable"] and len(g) >= 2) >= 2
+    # The same placement and tensions in SAP: held by the same rule.
+    pose = planned["pose"]
+    X_PO = RigidTransform(RotationMatrix(np.asarray(pose["rotation_matrix"])), pose["position_m"])
+    obj = shapes.GraspObject(shapes.parse_object("cylinder,0.06"), X_PO, planned["grasp"]["object"]["mass_kg"])
+    assert simulate_hand_grasp(obj, planned["tendon_N"], free=True, mu=0.5).held
     grasp = planned["grasp"]
     # Wrench balance of the released object at rest, from the JSON: sum F + m g = 0, sum (p - c) x F = 0.
     mass, centre = grasp["object"]["mass_kg"], np.asarray(grasp["object"]["position_m"])
@@ -132,10 +144,11 @@ def test_planned_envelope_grasp_of_a_60mm_cylinder_presses_three_fingers_on_two_
 
 
 def test_perturbed_placements_are_reproducible_from_the_seed(hand):
-    plan = plan_envelope(hand, "cylinder,0.06", EnvelopeSettings(design=2, budget=3), executor=LocalPool(1),
+    # The draws and their grasps, not the closing, are checked: the surrogate's cheap grasps serve.
+    plan = plan_envelope(hand, "cylinder,0.06", EnvelopeSettings(design=2, budget=3, verify=1), executor=LocalPool(1),
                          progress=False)
     runs = [perturb_plan(hand, plan, samples=samples, random_count=1, seed=seed, executor=LocalPool(workers),
-                         progress=False) for seed, workers, samples in ((7, 1, 2), (7, 2, 2), (8, 1, 1))]
+                         progress=False, closing="surrogate") for seed, workers, samples in ((7, 1, 2), (7, 2, 2), (8, 1, 1))]
     keys = ("group", "delta_p_m", "rotation_vector_rad", "variables", "error", "held", "displacement_m", "epsilon")
     first, again, other = ([{k: o.get(k) for k in keys} for o in run["outcomes"]] for run in runs)
     assert first == again   # same seed, another engine: the same draws and the same grasps
@@ -201,6 +214,7 @@ def test_cli_hand_grasp_bad_input_is_one_line(capsys, arguments, named):
     (["--budget", "4", "--design", "4"], "budget"),
     (["--object", "pyramid,0.05"], "pyramid"),
     (["--samples", "0"], "--samples"),
+    (["--verify", "0"], "verify"),
 ])
 def test_cli_hand_plan_bad_settings_fail_before_the_sweep(capsys, tmp_path, arguments, named):
     # Not "no valid placement": the setting itself is named, in one line, before any grasp runs.
@@ -212,8 +226,8 @@ def test_cli_hand_plan_bad_settings_fail_before_the_sweep(capsys, tmp_path, argu
 
 def test_cli_hand_perturb_writes_json_csv_and_figure(capsys, tmp_path):
     out = tmp_path / "perturb"
-    assert main(["hand", "perturb", "--object", "cylinder,0.06", "--design", "2", "--budget", "3", "--samples", "1",
-                 "--random", "1", "--workers", "1", "--out", str(out), "--json"]) == 0
+    assert main(["hand", "perturb", "--object", "cylinder,0.06", "--design", "2", "--budget", "3", "--verify", "1",
+                 "--samples", "1", "--random", "1", "--workers", "1", "--out", str(out), "--json"]) == 0
     payload = json.loads(capsys.readouterr().out)
     assert {"plan", "perturbation", "csv", "perturbation_csv", "plot"} <= set(payload)
     rows = (out / "hand_perturb.csv").read_text().strip().splitlines()

@@ -312,7 +312,7 @@ def _show_fingers(title: str, fingers: list, palm: list) -> None:
 
 
 def _plan_arguments(parser: argparse.ArgumentParser, perturb: bool = False) -> None:
-    from drake_hand.optimization.envelope import DEFAULT_BUDGET, DEFAULT_DESIGN
+    from drake_hand.optimization.envelope import DEFAULT_BUDGET, DEFAULT_DESIGN, DEFAULT_VERIFY
     from drake_hand.physics.quasistatic.hand import DEFAULT_GRASP_TENDON_N
     from drake_hand.studies.hand import HAND_MU
 
@@ -335,6 +335,12 @@ def _plan_arguments(parser: argparse.ArgumentParser, perturb: bool = False) -> N
                         help=f"Sobol points of the search's first stage (default {DEFAULT_DESIGN})")
     parser.add_argument("--budget", type=int, default=DEFAULT_BUDGET,
                         help=f"grasps of the whole search, design included (default {DEFAULT_BUDGET})")
+    parser.add_argument("--search-closing", choices=("surrogate", "converged"), default="surrogate",
+                        help="the closing the search ranks placements with: surrogate (default: one ramp of 20 "
+                             "corrected programs, about 5 times cheaper, not converged) or converged (the hand's default)")
+    parser.add_argument("--verify", type=int, default=DEFAULT_VERIFY, metavar="N",
+                        help=f"the search's best N placements re-solved on the converged closing; the plan is the "
+                             f"best of them there (default {DEFAULT_VERIFY})")
     parser.add_argument("--pose-error", default="5mm,5deg", metavar="POSITION,ANGLE",
                         help="the arm's placement error of the perturbed placements (default 5mm,5deg)")
     parser.add_argument("--samples", type=int, default=20 if perturb else None,
@@ -369,7 +375,7 @@ def hand_plan(args: argparse.Namespace) -> dict:
     obj = EnvelopeObject.parse(text, args.mass)
     settings = EnvelopeSettings(tendon_N=args.tendon, mu=args.mu, held_displacement_m=args.held_displacement,
                                 held_rotation_rad=args.held_rotation, design=args.design, budget=args.budget,
-                                seed=args.seed)
+                                seed=args.seed, search_closing=args.search_closing, verify=args.verify)
     error = PoseError.parse(args.pose_error)
     samples, random_count = args.samples or 0, args.random or 0
     hand = load_hand(args.model)
