@@ -23,7 +23,12 @@ thumb's tension against the fingers' common T. A sphere has no psi.
 The evaluation of one z (`_grasp_task`, a task of `drake_hand.studies.executor`): the hand's
 quasi-static frictional grasp of the free object (`drake_hand.physics.quasistatic.hand`,
 closed with the object held, then released under gravity until at rest or given up) and its
-quality (`drake_hand.studies.hand.grasp_answer`). Its score, maximised:
+quality (`drake_hand.studies.hand.grasp_answer`), on one of two closings: the hand's default,
+converged (exact Coulomb steps between events, refined to 1 % of the largest force), or the
+search's surrogate (one ramp of 20 programs each followed by the exact step in its modes, not
+refined, `HandQuasistaticParameters.surrogate`; about 5 times cheaper, and its verdicts can
+differ: at the default 60 mm placement it says held, 7.3 mm and 9.9 deg, where the converged
+closing and SAP find 22 and 28 mm). Its score, maximised:
 
     S(z) = W_h held + W_e E + W_p P + W_a A + W_eps eps - W_d max(d / d_h, theta / theta_h)   (3)
 
@@ -44,8 +49,12 @@ default placement: the object's far side 5 mm beyond the palm's edge, 2 mm above
 yaw, rho = 1), evaluated in parallel on the executor; then a compass (pattern) search from the
 best point (Kolda, Lewis and Torczon 2003): poll z +- s e_i for every variable i (clipped to
 the box, each poll in parallel), move to the best poll that improves S, else halve s; from
-s = 1/4 of the box down to 1/16, within ``budget`` evaluations in all. Every evaluation is a
-plain-data task, so the result does not depend on the engine (local pool or Dask).
+s = 1/4 of the box down to 1/16, within ``budget`` evaluations in all, each on the surrogate
+closing (``search_closing``). Then the verification: the ``verify`` best distinct valid placements
+of the search are solved again on the converged closing, and the plan is the best of them there
+(a held grasp whose closing converged first, then by S); every reported plan is the converged
+closing's answer. Every evaluation is a plain-data task, so the result does not depend on the engine
+(local pool or Dask; the local pool's processes persist across the stages, keeping their built hand).
 
 Robustness to the arm (`perturb_plan`): the planned pose perturbed by a placement error
 (delta p uniform in the ball of radius e_p, a rotation about a uniformly random axis by an angle
