@@ -125,6 +125,9 @@ SURROGATE = "surrogate"
 CLOSINGS = (CONVERGED, SURROGATE)
 # The search's best distinct placements re-solved with the converged closing; the plan is the best of them.
 DEFAULT_VERIFY = 4
+# The design's reach point (`reach_point`): an (x, y) grid of the box, and the free closing's samples per digit.
+REACH_GRID = (7, 11)
+REACH_SAMPLES = 40
 
 
 # -- objects --------------------------------------------------------------------------------------
@@ -531,6 +534,10 @@ def plan_envelope(hand: Hand, obj: EnvelopeObject | str, settings: EnvelopeSetti
     sobol = (qmc.Sobol(d=len(free), scramble=True, seed=settings.seed).random(2 ** math.ceil(math.log2(count)))[:count]
              if count else np.zeros((0, len(free))))
     design = [box.unit(box.default(hand, obj).vector())]
+    reach = reach_point(hand, obj, box, settings) if count else None
+    if reach is not None:
+        design.append(box.unit(reach.vector()))
+        sobol = sobol[:count - 1]
     for row in sobol:
         unit = np.zeros(len(VARIABLES))
         unit[free] = row
@@ -582,6 +589,50 @@ def plan_envelope(hand: Hand, obj: EnvelopeObject | str, settings: EnvelopeSetti
     best = candidates[chosen] if planned is not None else None
     return EnvelopePlan(obj, settings, box, rule.as_dict(), tuple(evaluations), best, planned, tuple(stages),
                         time.perf_counter() - started, tuple(verified))
+
+
+def reach_counts(hand: Hand, obj: EnvelopeObject, box: SearchBox, settings: EnvelopeSettings, *,
+                 grid: tuple[int, int] = REACH_GRID, samples: int = REACH_SAMPLES) -> list[tuple[PoseVariables, int]]:
+    """Per point of a ``grid`` over the box's (x, y) (the default gap, no yaw, the thumb's largest ratio): the
+    digits whose free closing q(T) = q0 + T r / k reaches the object (`free_closing_contacts`, no solve); a
+    placement that overlaps the palm or the open hand is left out."""
+    default = box.default(hand, obj)
+    solver, counts = None, []
+    tendon = tensions(hand, settings.tendon_N, float(box.high[VARIABLES.index("thumb_ratio")]))
+    for x in np.linspace(box.low[0], box.high[0], grid[0]):
+        for y in np.linspace(box.low[1], box.high[1], grid[1]):
+            z = dataclasses.replace(default, x_m=float(x), y_m=float(y), thumb_ratio=tendon_ratio(box))
+            try:
+                if solver is None:
+                    solver = HandGraspSolver(obj.at(placement(obj, z)), settings.parameters(), model=hand.model,
+                                             free=True)
+                else:
+                    solver.move_object(obj.at(placement(obj, z)))
+                reached = free_closing_contacts(solver, tendon, samples=samples)
+            except InputError:   # overlaps; or a link's axis passes into the object between two samples
+                continue
+            counts.append((z, sum(1 for first in reached.values() if first is not None)))
+    return counts
+
+
+def tendon_ratio(box: SearchBox) -> float:
+    """The thumb's largest tension ratio in the box (its free closing reaches furthest)."""
+    return float(box.high[VARIABLES.index("thumb_ratio")])
+
+
+def reach_point(hand: Hand, obj: EnvelopeObject, box: SearchBox, settings: EnvelopeSettings) -> PoseVariables | None:
+    """The design's second point: of the (x, y) grid of `reach_counts`, the placements where the most digits reach
+    the object, the one nearest their centroid (for a sphere in the hand's glass pose the thumb and the little
+    finger both reach it only in a band of y a few mm wide, which a Sobol design of 16 points over the box's
+    30 mm of y misses). None when no placement is valid."""
+    counts = reach_counts(hand, obj, box, settings)
+    if not counts:
+        return None
+    most = max(count for _, count in counts)
+    best = np.array([[z.x_m, z.y_m] for z, count in counts if count == most])
+    centre = best.mean(axis=0)
+    x, y = best[int(np.argmin(np.linalg.norm(best - centre, axis=1)))]
+    return next(z for z, count in counts if count == most and z.x_m == x and z.y_m == y)
 
 
 # -- the arm's placement error --------------------------------------------------------------------
