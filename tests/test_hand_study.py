@@ -12,11 +12,14 @@ import math
 import numpy as np
 import pytest
 from drake_hand.optimization.envelope import (
+    EnvelopeObject,
     EnvelopeSettings,
     PoseError,
+    SearchBox,
     depth_below_m,
     perturb_plan,
     plan_envelope,
+    reach_point,
 )
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
@@ -24,6 +27,7 @@ from drake_hand.cli import main
 from drake_hand.physics.geometry import shapes
 from drake_hand.physics.geometry.contact import HandContact
 from drake_hand.physics.model.hand import GLASS_GRAVITY_P_m_per_s2, load_hand, load_hand_plant, set_digit_positions
+from drake_hand.physics.model.hand_spec import load_hand_spec
 from drake_hand.physics.quasistatic.hand import HandGraspSolver, default_cylinder
 from drake_hand.studies.executor import LocalPool
 from drake_hand.studies.hand import (
@@ -141,6 +145,23 @@ def test_planned_envelope_grasp_of_a_60mm_cylinder_presses_three_fingers_on_two_
         friction = np.asarray(c.get("friction_vector_N", c["friction_N"]))
         assert np.linalg.norm(friction) <= grasp["mu"] * c["normal_force_N"] * (1 + 1e-6) + 1e-9
         assert abs(friction @ np.asarray(c["normal"])) <= 1e-6 * max(1.0, c["normal_force_N"])
+
+
+def test_the_designs_reach_point_of_a_sphere_lies_where_the_thumb_and_the_little_finger_both_reach(hand):
+    """At zero abduction the thumb closes in the plane y = y_T of its CMC, its links' pads R_T thick, the little
+    finger in y = y_L with pads R_L; both can touch a sphere of radius R centred at y only when
+    y - R <= y_T + R_T and y + R >= y_L - R_L: for 70 mm, y in [-10.6, -6] mm, a band 4.6 mm wide. The design's
+    reach point (the most digits reaching on the free closing) must lie in it, from the description's numbers."""
+    spec = load_hand_spec()
+    assert spec.thumb.abduction_rad == 0.0
+    radius = 0.035
+    little = spec.finger("little")
+    low = little.y_m - max(little.spec.contact_surface_offsets_m) - radius
+    high = spec.thumb.base_m[1] + spec.thumb.surface_offset_m + radius
+    obj = EnvelopeObject.parse("sphere,0.07")
+    point = reach_point(hand, obj, SearchBox.around(hand, obj), EnvelopeSettings())
+    # The grid's y spacing is 3 mm; the band's edges are reached only with the link's pad exactly in line.
+    assert low - 1e-9 <= point.y_m <= high + 1e-9, (low, point.y_m, high)
 
 
 def test_perturbed_placements_are_reproducible_from_the_seed(hand):
