@@ -822,7 +822,7 @@ def free_closing_contacts(solver: HandGraspSolver, tendon_N: float | dict[str, f
     targets = {name: check_tendon_N(tendon_N[name] if isinstance(tendon_N, dict) else tendon_N)
                for name in solver.digits}
     mech = solver.mechanism
-    core = solver._core            # noqa: SLF001 (the distances of reaches(); no public accessor)
+    core = solver.contact_solver
     obj = core.objects[0]
     radii = np.array([capsule.radius_m for capsule in mech.capsules])
     owners = np.array([capsule.chain for capsule in mech.capsules])

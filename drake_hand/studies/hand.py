@@ -160,7 +160,9 @@ class HandStudySettings:
         held_displacement_m: the held rule's bound on a released object's displacement (None: the rule's
             10 mm, `held_limit_m`).
         envelope_objects: the objects planned (``--object`` texts or shipped names).
-        plan_design, plan_budget: the plan's Sobol design and its evaluations in all, per object.
+        plan_design, plan_budget: the plan's Sobol design and its evaluations in all, per object (on the
+            surrogate closing).
+        plan_verify: the search's best placements re-solved on the converged closing, per object.
         perturb_object: the object whose plan is placed with ``pose_error`` (one of ``envelope_objects``).
         pose_error: the arm's placement error (position m, rotation rad).
         perturb_samples: perturbed placements.
@@ -177,6 +179,7 @@ class HandStudySettings:
     envelope_objects: tuple[str, ...] = ("cylinder,0.06", "sphere,0.07", "box,0.05,0.05,0.15", "bottle")
     plan_design: int = 8
     plan_budget: int = 16
+    plan_verify: int = 2
     perturb_object: str = "cylinder,0.06"
     pose_error: tuple[float, float] = (0.005, 0.08726646259971647)
     perturb_samples: int = 16
@@ -186,7 +189,7 @@ class HandStudySettings:
 
     @classmethod
     def quick(cls) -> HandStudySettings:
-        return cls(envelope_objects=("cylinder,0.06",), plan_design=4, plan_budget=6, perturb_samples=2,
+        return cls(envelope_objects=("cylinder,0.06",), plan_design=4, plan_budget=6, plan_verify=1, perturb_samples=2,
                    random_count=2, push_directions=("+y",))
 
 
@@ -245,7 +248,7 @@ def hand_study(hand: Hand, settings: HandStudySettings | None = None, *, executo
     envelope = envelope_study(
         hand, settings.envelope_objects,
         EnvelopeSettings(tendon_N=settings.tendon_N, mu=settings.mu, design=settings.plan_design,
-                         budget=settings.plan_budget, seed=settings.seed),
+                         budget=settings.plan_budget, seed=settings.seed, verify=settings.plan_verify),
         perturb_object=settings.perturb_object, error=PoseError(*settings.pose_error),
         samples=settings.perturb_samples, random_count=settings.random_count, seed=settings.seed,
         executor=executor, progress=progress, log=say)

@@ -447,6 +447,11 @@ class HandGraspSolver:
     def trust_rad(self) -> float:
         return self._core.trust_rad
 
+    @property
+    def contact_solver(self) -> ContactSolver:
+        """The contact solver of the grasp (its object's closed-form distances, the links' segments at q)."""
+        return self._core
+
     def _place(self, cylinder: GraspCylinder | shapes.GraspObject) -> None:
         obj = grasped_object(cylinder)
         check_object_size(self.hand, obj)
