@@ -115,17 +115,18 @@ def test_closing_on_shapes_agrees_with_sap(shape, center):
 
 
 def test_hand_holds_a_free_mesh_object():
-    """The shipped bottle's hull (convex OBJ) at 0.2 kg, released in the hand: held, its weight balanced
-    by the contact forces recomputed here from the reported contacts. (Full, 0.51 kg, it slips out at
-    10 N per digit from this placement.)"""
+    """The shipped bottle's hull (convex OBJ, 0.51 kg) released in the hand at its planned envelope placement
+    (`hand plan --object bottle`: x 25, y 15 mm, gap 4.2 mm, yaw 0.2 rad, the thumb at 4 x 10 N): held, its weight
+    balanced by the contact forces recomputed here from the reported contacts. (At the default placement the
+    converged closing lets it slide 22 mm.)"""
+    from drake_hand.optimization.envelope import EnvelopeObject, PoseVariables, placement, tensions
     from drake_hand.physics.model.hand import GLASS_GRAVITY_P_m_per_s2, load_hand
-    from drake_hand.physics.quasistatic.hand import HandGraspSolver, default_cylinder
+    from drake_hand.physics.quasistatic.hand import HandGraspSolver
 
     hand = load_hand()
-    shipped = shapes.shipped_object("bottle", RigidTransform())
-    bottle = shapes.GraspObject(shipped.shape, RigidTransform(shapes.axis_rotation((0.0, 1.0, 0.0)),
-                                                              list(default_cylinder(hand, 0.065).center_m)), 0.2)
-    dut = HandGraspSolver(bottle, free=True).grasp(10.0)
+    shipped = EnvelopeObject.parse("bottle")
+    bottle = shipped.at(placement(shipped, PoseVariables(0.025003, 0.015, 0.004151, 0.200248, 4.0)))
+    dut = HandGraspSolver(bottle, free=True).grasp(tensions(hand, 10.0, 4.0))
     assert dut.held and dut.object_at_rest.shape == bottle.shape
     total = sum(c.force_N for c in dut.contacts) + bottle.mass_kg * np.asarray(GLASS_GRAVITY_P_m_per_s2)
     assert np.linalg.norm(total) < 1e-5
