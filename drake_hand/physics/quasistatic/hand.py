@@ -33,8 +33,13 @@ so ``converged`` and ``error_estimate_N`` are the closing's. The release is not 
 comes to one of many frictional rests, and the forces of a contact that comes or goes on the way
 differ between closings that agree to 1 % (measured, the default free 60 mm cylinder from closings of
 16 to 128 increments: rest position within 1.4 mm and rotation within 1.7 deg, every one not held, one
-contact of 0.1-0.5 N on the thumb's link 1 there or not). ``SURROGATE`` is the cheaper closing of
-the searches (one ramp of 20 corrected programs, not refined), never the reported answer.
+contact of 0.1-0.5 N on the thumb's link 1 there or not). On envelope grasps (several contacts per
+finger, the thumb at 25-40 N) the refinement often reaches its ``max_steps`` without meeting the
+tolerance (measured: 4 of 22 planned placements converged, the others ended at 256 increments 0.05-9 N
+apart, the thumb's force alternating between two branches), and some such closings never come to rest
+(`SolverError`); the result then says ``converged`` False with its ``error_estimate_N``.
+``SURROGATE`` is the cheaper closing of the searches (one ramp of 20 corrected programs, not refined),
+never the reported answer.
 
 The object's record (`HandGraspResult.object_record`, JSON ``object``): its shape and mass, its
 final pose (position, quaternion w x y z and rotation matrix of X_PO; the centre of mass), its
