@@ -269,6 +269,11 @@ def _show_hand_grasp(payload: dict) -> None:
           f"{'free, ' + format(placed['mass_kg'], 'g') + ' kg' if payload['free'] else 'fixed'}, "
           f"mu = {payload['mu']:g}")
     _show_fingers("quasi-static", payload["fingers"], payload["palm_contacts"])
+    if payload.get("tolerance") is not None:
+        error = payload["error_estimate_N"]
+        estimate = "" if error is None else f", error estimate {error:.2g} N"
+        print(f"closing: {'converged' if payload['converged'] else 'NOT converged'} to {100 * payload['tolerance']:g} % "
+              f"of the largest force ({payload['steps']} increments{estimate}, {payload['programs']} programs)")
     if payload["free"]:
         rule = payload["held_rule"]
         outcome = "held" if payload["held"] else f"not held ({payload['not_held_reason']})"
