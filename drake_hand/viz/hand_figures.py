@@ -18,6 +18,7 @@ matplotlib.use("Agg")  # files only
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Polygon, Rectangle  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 from scipy.spatial import ConvexHull  # noqa: E402
 
 from drake_hand.physics.geometry import shapes  # noqa: E402
@@ -92,6 +93,7 @@ def draw_grasp(side, top, hand: Hand, grasp: dict, *, title: str = "") -> None:
     for axis, labels in ((side, ("x (toward the fingers) [m]", "z (out of the palm) [m]")),
                          (top, ("x [m]", "y (toward the little finger) [m]"))):
         axis.set_aspect("equal")
+        axis.xaxis.set_major_locator(MaxNLocator(5))   # an object turned across the palm makes the top view narrow
         axis.set_xlabel(labels[0])
         axis.set_ylabel(labels[1])
         axis.grid(alpha=0.4)
