@@ -169,7 +169,8 @@ def test_perturbed_placements_are_reproducible_from_the_seed(hand):
     plan = plan_envelope(hand, "cylinder,0.06", EnvelopeSettings(design=2, budget=3, verify=1), executor=LocalPool(1),
                          progress=False)
     runs = [perturb_plan(hand, plan, samples=samples, random_count=1, seed=seed, executor=LocalPool(workers),
-                         progress=False, closing="surrogate") for seed, workers, samples in ((7, 1, 2), (7, 2, 2), (8, 1, 1))]
+                         progress=False, closing="surrogate")
+            for seed, workers, samples in ((7, 1, 2), (7, 2, 2), (8, 1, 1))]
     keys = ("group", "delta_p_m", "rotation_vector_rad", "variables", "error", "held", "displacement_m", "epsilon")
     first, again, other = ([{k: o.get(k) for k in keys} for o in run["outcomes"]] for run in runs)
     assert first == again   # same seed, another engine: the same draws and the same grasps

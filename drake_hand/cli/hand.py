@@ -272,8 +272,9 @@ def _show_hand_grasp(payload: dict) -> None:
     if payload.get("tolerance") is not None:
         error = payload["error_estimate_N"]
         estimate = "" if error is None else f", error estimate {error:.2g} N"
-        print(f"closing: {'converged' if payload['converged'] else 'NOT converged'} to {100 * payload['tolerance']:g} % "
-              f"of the largest force ({payload['steps']} increments{estimate}, {payload['programs']} programs)")
+        state = "converged" if payload["converged"] else "NOT converged"
+        print(f"closing: {state} to {100 * payload['tolerance']:g} % of the largest force "
+              f"({payload['steps']} increments{estimate}, {payload['programs']} programs)")
     if payload["free"]:
         rule = payload["held_rule"]
         outcome = "held" if payload["held"] else f"not held ({payload['not_held_reason']})"
@@ -342,7 +343,8 @@ def _plan_arguments(parser: argparse.ArgumentParser, perturb: bool = False) -> N
                         help=f"grasps of the whole search, design included (default {DEFAULT_BUDGET})")
     parser.add_argument("--search-closing", choices=("surrogate", "converged"), default="surrogate",
                         help="the closing the search ranks placements with: surrogate (default: one ramp of 20 "
-                             "corrected programs, about 5 times cheaper, not converged) or converged (the hand's default)")
+                             "corrected programs, about 5 times cheaper, not converged) or converged (the hand's "
+                             "default)")
     parser.add_argument("--verify", type=int, default=DEFAULT_VERIFY, metavar="N",
                         help=f"the search's best N placements re-solved on the converged closing; the plan is the "
                              f"best of them there (default {DEFAULT_VERIFY})")

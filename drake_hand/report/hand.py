@@ -264,8 +264,8 @@ def _envelope_paragraphs(report: Report, facts: Facts, data: dict, figures: dict
         "and released; its score ranks held first, then the fingers in a stable contact state pressing on two or "
         "more phalanges, then the pressed phalanges, the article's advice (no contact on the first link; the "
         "second, the last but one and the last preferred), and ε (docs/hand_planning.md). The search ranks on a "
-        "cheaper closing (one ramp of 20 programs, not refined); its best {verify} placements are solved again on "
-        "the converged closing and the plan is the best of them there: every plan below is the converged "
+        "cheaper closing (one ramp of corrected programs, not refined); its best {verify} placements are solved "
+        "again on the converged closing and the plan is the best of them there: every plan below is the converged "
         "closing's answer.",
         tendon=q(at("settings", "tendon_N"), "g"), design=q(at("settings", "plan_design"), "d"),
         budget=q(at("settings", "plan_budget"), "d"), verify=q(at("settings", "plan_verify"), "d"))

@@ -189,8 +189,8 @@ class HandStudySettings:
 
     @classmethod
     def quick(cls) -> HandStudySettings:
-        return cls(envelope_objects=("cylinder,0.06",), plan_design=4, plan_budget=6, plan_verify=1, perturb_samples=2,
-                   random_count=2, push_directions=("+y",))
+        return cls(envelope_objects=("cylinder,0.06",), plan_design=4, plan_budget=6, plan_verify=1,
+                   perturb_samples=2, random_count=2, push_directions=("+y",))
 
 
 def _same_links(quasistatic: list[dict], simulated: list[dict]) -> dict:
