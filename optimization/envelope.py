@@ -404,6 +404,8 @@ class EnvelopeSettings:
             corrected programs) or ``converged`` (the hand's default).
         verify: the search's best distinct valid placements re-solved with the converged closing (>= 1); the plan
             is the best of them by Eq. (3) on the converged closing.
+        reach_points: the design's reach points (`reach_points`, 0-3; default 1: the reach region's centre), in
+            place of as many Sobol points.
     """
 
     tendon_N: float = DEFAULT_GRASP_TENDON_N
@@ -415,6 +417,7 @@ class EnvelopeSettings:
     seed: int = 0
     search_closing: str = SURROGATE
     verify: int = DEFAULT_VERIFY
+    reach_points: int = 1
 
     def __post_init__(self) -> None:
         check_tendon_N(self.tendon_N)
@@ -430,6 +433,8 @@ class EnvelopeSettings:
             raise InputError(f"the seed must be an integer >= 0, got {self.seed!r}")
         if self.search_closing not in CLOSINGS:
             raise InputError(f"the search's closing must be one of {list(CLOSINGS)}, got {self.search_closing!r}")
+        if isinstance(self.reach_points, bool) or self.reach_points not in (0, 1, 2, 3):
+            raise InputError(f"the design's reach points must be 0, 1, 2 or 3, got {self.reach_points!r}")
         if isinstance(self.verify, bool) or not isinstance(self.verify, int) or self.verify < 1:
             raise InputError(f"the plan verifies its best placements with the converged closing: verify must be an "
                              f"integer >= 1, got {self.verify!r}")
@@ -534,10 +539,9 @@ def plan_envelope(hand: Hand, obj: EnvelopeObject | str, settings: EnvelopeSetti
     sobol = (qmc.Sobol(d=len(free), scramble=True, seed=settings.seed).random(2 ** math.ceil(math.log2(count)))[:count]
              if count else np.zeros((0, len(free))))
     design = [box.unit(box.default(hand, obj).vector())]
-    reach = reach_point(hand, obj, box, settings) if count else None
-    if reach is not None:
-        design.append(box.unit(reach.vector()))
-        sobol = sobol[:count - 1]
+    reach = reach_points(hand, obj, box, settings)[:count] if count else []
+    design += [box.unit(z.vector()) for z in reach]
+    sobol = sobol[:count - len(reach)]
     for row in sobol:
         unit = np.zeros(len(VARIABLES))
         unit[free] = row
@@ -618,6 +622,33 @@ def reach_counts(hand: Hand, obj: EnvelopeObject, box: SearchBox, settings: Enve
 def tendon_ratio(box: SearchBox) -> float:
     """The thumb's largest tension ratio in the box (its free closing reaches furthest)."""
     return float(box.high[VARIABLES.index("thumb_ratio")])
+
+
+def reach_points(hand: Hand, obj: EnvelopeObject, box: SearchBox, settings: EnvelopeSettings) -> list[PoseVariables]:
+    """The design's reach points (``settings.reach_points`` of them): `reach_point`, then, of the placements where the
+    most digits reach the object, the one with the least y (the thumb's side) and the one with the largest, each
+    at the x nearest their centroid's (the reach region runs past where the thumb keeps a released object)."""
+    counts = reach_counts(hand, obj, box, settings)
+    if not counts:
+        return []
+    most = max(count for _, count in counts)
+    region = [z for z, count in counts if count == most]
+    centre_x = float(np.mean([z.x_m for z in region]))
+    points = [_nearest_centroid(region)]
+    for side in (min, max):
+        edge = side(z.y_m for z in region)
+        row = [z for z in region if z.y_m == edge]
+        points.append(min(row, key=lambda z: abs(z.x_m - centre_x)))
+    chosen: list[PoseVariables] = []
+    for z in points:
+        if z not in chosen:
+            chosen.append(z)
+    return chosen[:settings.reach_points]
+
+
+def _nearest_centroid(region: Sequence[PoseVariables]) -> PoseVariables:
+    best = np.array([[z.x_m, z.y_m] for z in region])
+    return region[int(np.argmin(np.linalg.norm(best - best.mean(axis=0), axis=1)))]
 
 
 def reach_point(hand: Hand, obj: EnvelopeObject, box: SearchBox, settings: EnvelopeSettings) -> PoseVariables | None:

@@ -237,6 +237,7 @@ def test_cli_hand_grasp_bad_input_is_one_line(capsys, arguments, named):
     (["--object", "pyramid,0.05"], "pyramid"),
     (["--samples", "0"], "--samples"),
     (["--verify", "0"], "verify"),
+    (["--reach-points", "4"], "reach points"),
 ])
 def test_cli_hand_plan_bad_settings_fail_before_the_sweep(capsys, tmp_path, arguments, named):
     # Not "no valid placement": the setting itself is named, in one line, before any grasp runs.

@@ -348,6 +348,9 @@ def _plan_arguments(parser: argparse.ArgumentParser, perturb: bool = False) -> N
     parser.add_argument("--verify", type=int, default=DEFAULT_VERIFY, metavar="N",
                         help=f"the search's best N placements re-solved on the converged closing; the plan is the "
                              f"best of them there (default {DEFAULT_VERIFY})")
+    parser.add_argument("--reach-points", type=int, default=1, metavar="N",
+                        help="the design's points where the most digits reach the object on their free closing: "
+                             "1 (default) the region's centre, 2 adds its thumb side, 3 its other side (0-3)")
     parser.add_argument("--pose-error", default="5mm,5deg", metavar="POSITION,ANGLE",
                         help="the arm's placement error of the perturbed placements (default 5mm,5deg)")
     parser.add_argument("--samples", type=int, default=20 if perturb else None,
@@ -382,7 +385,8 @@ def hand_plan(args: argparse.Namespace) -> dict:
     obj = EnvelopeObject.parse(text, args.mass)
     settings = EnvelopeSettings(tendon_N=args.tendon, mu=args.mu, held_displacement_m=args.held_displacement,
                                 held_rotation_rad=args.held_rotation, design=args.design, budget=args.budget,
-                                seed=args.seed, search_closing=args.search_closing, verify=args.verify)
+                                seed=args.seed, search_closing=args.search_closing, verify=args.verify,
+                                reach_points=args.reach_points)
     error = PoseError.parse(args.pose_error)
     samples, random_count = args.samples or 0, args.random or 0
     hand = load_hand(args.model)
