@@ -31,11 +31,13 @@ held and released once:
 so ``converged`` and ``error_estimate_N`` are the closing's. The release is not refined by the ramp
 (its rest is reached by programs whose step is the object's trust box): a released object that slides
 comes to one of many frictional rests, and the forces of a contact that comes or goes on the way
-differ between closings that agree to 1 % (measured, the default free 60 mm cylinder from closings of
-16 to 128 increments: rest position within 1.4 mm and rotation within 1.7 deg, every one not held, one
-contact of 0.1-0.5 N on the thumb's link 1 there or not). On envelope grasps (several contacts per
+differ between closings that agree to 1 % (measured, the default free 50 mm cylinder released after 8
+and after 16 increments: at rest 2.2 mm apart, 5.1 mm and 10.2 deg against 7.2 mm and 14.8 deg from its
+placement, both not held, the middle finger's link 3 at 0.72 against 0.08 N; the 60 mm one released
+after 16 increments does not come to rest within 1500 programs, after 8 it is held, 4.6 mm and 6.5 deg,
+where SAP lets it slide 28 mm). On envelope grasps (several contacts per
 finger, the thumb at 25-40 N) the refinement often reaches its ``max_steps`` without meeting the
-tolerance (measured: 4 of 22 planned placements converged, the others ended at 256 increments 0.05-9 N
+tolerance (measured on the envelope plans: 4 of 22 verified placements converged, the others ended at 256 increments 0.05-9 N
 apart, the thumb's force alternating between two branches), and some such closings never come to rest
 (`SolverError`); the result then says ``converged`` False with its ``error_estimate_N``.
 ``SURROGATE`` is the cheaper closing of the searches (one ramp of 20 corrected programs, not refined),
