@@ -115,18 +115,16 @@ def test_closing_on_shapes_agrees_with_sap(shape, center):
 
 
 def test_hand_holds_a_free_mesh_object():
-    """The shipped bottle's hull (convex OBJ, 0.51 kg) released in the hand at its planned envelope placement
-    (`hand plan --object bottle`: x 25, y 15 mm, gap 4.2 mm, yaw 0.2 rad, the thumb at 4 x 10 N): held, its weight
-    balanced by the contact forces recomputed here from the reported contacts. (At the default placement the
-    converged closing lets it slide 22 mm.)"""
+    """The shipped bottle's hull (convex OBJ, 0.51 kg) released in the hand at an envelope placement the
+    planner found (`hand plan --object bottle`: x 25, y 15 mm, gap 4.2 mm, yaw 0.2 rad, the thumb at 4 x 10 N):
+    held, its weight balanced by the contact forces recomputed here from the reported contacts."""
     from drake_hand.optimization.envelope import EnvelopeObject, PoseVariables, placement, tensions
     from drake_hand.physics.model.hand import GLASS_GRAVITY_P_m_per_s2, load_hand
     from drake_hand.physics.quasistatic.hand import HandGraspSolver
 
     hand = load_hand()
     shipped = EnvelopeObject.parse("bottle")
-    # The plan's variables to all their digits: rounded to 6, the converged closing's run of 128 increments never
-    # comes to rest (400 programs at the final tension still change a torque by 2e-3 N m), a fault of the closing.
+    # The plan's variables to all their digits (rounded to 6, the closing once failed to come to rest there).
     planned = PoseVariables(0.025003174878656866, 0.015, 0.004150795644149184, 0.20024772882461556, 4.0)
     bottle = shipped.at(placement(shipped, planned))
     dut = HandGraspSolver(bottle, free=True).grasp(tensions(hand, 10.0, 4.0))
