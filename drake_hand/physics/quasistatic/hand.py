@@ -37,8 +37,8 @@ placement, both not held, the middle finger's link 3 at 0.72 against 0.08 N; the
 after 16 increments does not come to rest within 1500 programs, after 8 it is held, 4.6 mm and 6.5 deg,
 where SAP lets it slide 28 mm). On envelope grasps (several contacts per
 finger, the thumb at 25-40 N) the refinement often reaches its ``max_steps`` without meeting the
-tolerance (measured on the envelope plans: 4 of 22 verified placements converged, the others ended at 256 increments 0.05-9 N
-apart, the thumb's force alternating between two branches), and some such closings never come to rest
+tolerance (measured on the envelope plans: 2 of 24 verified placements converged, the others ended at 256 increments
+0.02-9.8 N apart, the thumb's force alternating between two branches), and some such closings never come to rest
 (`SolverError`); the result then says ``converged`` False with its ``error_estimate_N``.
 ``SURROGATE`` is the cheaper closing of the searches (one ramp of 20 corrected programs, not refined),
 never the reported answer.
