@@ -476,3 +476,18 @@ def test_a_settings_record_builds_what_the_keywords_build(finger):
         (1e-3, 0.3)
     with pytest.raises(InputError, match="unknown simulation setting"):
         build_scene([cylinder], 5.0, settle_time=1.0)
+
+
+def test_a_mesh_on_a_moving_body_is_bounded_by_its_farthest_vertex():
+    """The SAP scene's bounding radius of a convex mesh (the hull Drake computes) against the OBJ's vertices
+    read here from the file's text: the farthest vertex from the shape's origin, times the scale."""
+    from pydrake.geometry import Convex
+
+    from drake_hand.physics.simulation.sap import shape_radius_m
+
+    path = models_directory() / "objects" / "mug.obj"
+    vertices = np.array([[float(v) for v in line.split()[1:4]] for line in path.read_text().splitlines()
+                         if line.startswith("v ")])
+    farthest = float(np.max(np.linalg.norm(vertices, axis=1)))
+    assert shape_radius_m(Convex(str(path), 1.0)) == pytest.approx(farthest, rel=1e-9)
+    assert shape_radius_m(Convex(str(path), 0.5)) == pytest.approx(0.5 * farthest, rel=1e-9)

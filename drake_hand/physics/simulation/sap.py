@@ -507,8 +507,8 @@ def shape_radius_m(shape: Shape) -> float:
     if isinstance(shape, Ellipsoid):
         return max(shape.a(), shape.b(), shape.c())
     if isinstance(shape, (Convex, Mesh)):
-        vertices = shape.GetConvexHull().vertices()
-        return max(float(np.linalg.norm(v)) for v in vertices)
+        hull = shape.GetConvexHull()   # in the shape's frame, scaled
+        return max(float(np.linalg.norm(hull.vertex(i))) for i in range(hull.num_vertices()))
     raise ModelError(f"no bounding radius for a {type(shape).__name__} on a moving body")
 
 
