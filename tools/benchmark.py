@@ -251,8 +251,8 @@ def hand_timings(repeats: int) -> dict:
 def hand_closing_timings(repeats: int) -> dict:
     """The hand's quasi-static grasp of the default 60 mm cylinder at the default tension (solver
     built each time, as `hand grasp` does), median wall time: fixed and free with the hand's default
-    (one ramp of 20 programs), and fixed by exact steps between events, one ramp of 20 increments and
-    converged to 1 % (two runs compared)."""
+    (exact steps between events, refined to 1 %), and with the searches' surrogate (one ramp of
+    corrected programs, not refined)."""
     from drake_hand.physics.model.hand import load_hand
     from drake_hand.physics.quasistatic.hand import (
         DEFAULT_GRASP_TENDON_N,
@@ -263,10 +263,9 @@ def hand_closing_timings(repeats: int) -> dict:
 
     cylinder = default_cylinder(load_hand(), 0.06)
     timings = {}
+    surrogate = HandQuasistaticParameters().surrogate()
     for label, free, parameters in (("fixed", False, None), ("free", True, None),
-                                    ("fixed_events", False, HandQuasistaticParameters(events=True)),
-                                    ("fixed_events_converged", False,
-                                     HandQuasistaticParameters(events=True, tolerance=0.01))):
+                                    ("fixed_surrogate", False, surrogate), ("free_surrogate", True, surrogate)):
         wall, result = [], None
         for _ in range(repeats):
             start = time.perf_counter()
