@@ -58,6 +58,24 @@ def _one_or_many(values: list[float]):
     return values if len(values) != 1 else values[0]
 
 
+# The --object text's kinds (`drake_hand.physics.geometry.shapes.parse_object`), for the options' help.
+OBJECT_KINDS = "sphere,D | box,X,Y,Z | capsule,D,L | cylinder,D[,L] (axis along z) | mesh,PATH[,SCALE] (a convex OBJ"
+
+
+def _add_diameter_or_object(parser: argparse.ArgumentParser, centred: str) -> None:
+    """--diameter D (the planar cylinder) or --object KIND,SIZES (another shape, its centre ``centred``)."""
+    parser.add_argument("--diameter", type=float, default=None, metavar="D", help="cylinder diameter in m")
+    parser.add_argument("--object", default=None, metavar="KIND,SIZES",
+                        help=f"an object of another shape instead of the cylinder, {centred}: {OBJECT_KINDS}); "
+                             "sizes in m")
+
+
+def _one_object(args: argparse.Namespace, command: str) -> None:
+    """Refuses none or both of --diameter and --object."""
+    if (args.diameter is None) == (args.object is None):
+        raise InputError(f"{command} needs one object: --diameter D (a cylinder) or --object KIND,SIZES (m)")
+
+
 def _add_objects(parser: argparse.ArgumentParser, physics: bool = True) -> None:
     """--diameter/--center or --cylinder (repeatable), --tendon; with ``physics`` also --mu and --gravity."""
     parser.add_argument("--diameter", type=float, default=None, metavar="D", help="cylinder diameter in m")
@@ -66,8 +84,7 @@ def _add_objects(parser: argparse.ArgumentParser, physics: bool = True) -> None:
     parser.add_argument("--cylinder", type=_floats, action="append", metavar="D,X,Y",
                         help="another cylinder (repeatable)")
     parser.add_argument("--object", default=None, metavar="KIND,SIZES",
-                        help="an object of another shape, centred at --center X,Y[,Z]: sphere,D | box,X,Y,Z | "
-                             "capsule,D,L | cylinder,D[,L] (axis along z) | mesh,PATH[,SCALE] (a convex OBJ, e.g. "
+                        help=f"an object of another shape, centred at --center X,Y[,Z]: {OBJECT_KINDS}, e.g. "
                              "package://drake_hand/objects/mug.obj); sizes in m")
     parser.add_argument("--tendon", type=float, default=5.0, metavar="T", help="tendon tension in N (default 5)")
     if physics:

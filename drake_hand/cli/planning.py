@@ -13,7 +13,15 @@ from drake_hand.cli.base import (
     _write_folder,
     register,
 )
-from drake_hand.cli.options import _add_friction, _add_reduction, _check_reach, _ints, _target
+from drake_hand.cli.options import (
+    _add_diameter_or_object,
+    _add_friction,
+    _add_reduction,
+    _check_reach,
+    _ints,
+    _one_object,
+    _target,
+)
 from drake_hand.errors import InputError
 from drake_hand.output import human_parameter
 from drake_hand.physics.geometry.objects import Cylinder, validate_cylinders
@@ -31,8 +39,7 @@ def plan(args: argparse.Namespace) -> dict:
     from drake_hand.viz.plots import plot_plan
 
     finger = load_finger(args.model)
-    if (args.diameter is None) == (args.object is None):
-        raise InputError("plan needs one object: --diameter D (a cylinder) or --object KIND,SIZES (m)")
+    _one_object(args, "plan")
     if args.object is not None and args.mu and args.friction != "cone":
         raise InputError("--object with --mu needs --friction cone (the fixed ratio's equilibrium solver takes "
                          "cylinders)")
@@ -48,11 +55,7 @@ def plan(args: argparse.Namespace) -> dict:
 
 
 def _plan_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--diameter", type=float, default=None, metavar="D", help="cylinder diameter in m")
-    parser.add_argument("--object", default=None, metavar="KIND,SIZES",
-                        help="an object of another shape instead of the cylinder, centred in the finger plane: "
-                             "sphere,D | box,X,Y,Z | capsule,D,L | cylinder,D[,L] (axis along z) | "
-                             "mesh,PATH[,SCALE] (a convex OBJ); sizes in m")
+    _add_diameter_or_object(parser, "centred in the finger plane")
     parser.add_argument("--target", type=_target, default=[2, 6, 7],
                         help="contact set, e.g. 2,6,7, or 'best' (default 2,6,7)")
     parser.add_argument("--tendon", type=float, default=5.0, help="tendon tension in N (default 5)")
@@ -178,8 +181,7 @@ def placement_command(args: argparse.Namespace) -> dict:
     from drake_hand.viz.plots import plot_placement
 
     finger = load_finger(args.model)
-    if (args.diameter is None) == (args.object is None):
-        raise InputError("placement needs one object: --diameter D (a cylinder) or --object KIND,SIZES (m)")
+    _one_object(args, "placement")
     if args.object is not None and args.mu is not None and args.friction != "cone":
         raise InputError("--object with --mu needs --friction cone (the fixed ratio's equilibrium solver takes "
                          "cylinders)")
@@ -222,11 +224,7 @@ def _check_some_placement_valid(finger: Finger, grid) -> None:
 
 
 def _placement_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--diameter", type=float, default=None, metavar="D", help="cylinder diameter in m")
-    parser.add_argument("--object", default=None, metavar="KIND,SIZES",
-                        help="an object of another shape instead of the cylinder, its centre moved over the grid: "
-                             "sphere,D | box,X,Y,Z | capsule,D,L | cylinder,D[,L] (axis along z) | "
-                             "mesh,PATH[,SCALE] (a convex OBJ); sizes in m")
+    _add_diameter_or_object(parser, "its centre moved over the grid")
     parser.add_argument("--grid", type=int, default=None, metavar="N",
                         help=f"N x N centres over the box (default {PLACEMENT_GRID_POINTS} with --box)")
     parser.add_argument("--box", type=_floats, default=None, metavar="X0,X1,Y0,Y1",
