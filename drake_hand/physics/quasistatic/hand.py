@@ -113,7 +113,6 @@ from drake_hand.physics.quasistatic.solver import (
     solver_object,
 )
 
-
 # The cheap closing of a search (`HandQuasistaticParameters.surrogate`): one ramp of 20 programs, each
 # followed by the exact Coulomb step in its modes, not refined.
 SURROGATE_STEPS = 20
