@@ -56,6 +56,19 @@ def reference_pose(q, lengths):
     return np.array(origins), np.array(axes)
 
 
+def assert_contacts_inside_links(finger, rest, inset_m):
+    """Every contact of ``rest`` (a rest state: ``q_rad``, ``contacts``) lies at least ``inset_m`` inside its
+    link along the link (this module's kinematics; the fingertip end is no joint) and on that link alone.
+    1e-9 m below ``inset_m`` is allowed: the planner's constraint tolerance on its inner bound."""
+    origins, axes = reference_pose(rest.q_rad, finger.link_lengths_m)
+    for contact in rest.contacts:
+        j = contact.link - 1
+        along = float((np.asarray(contact.point_m) - origins[j]) @ axes[j])
+        distal = np.inf if contact.link == finger.num_links else finger.link_lengths_m[j] - along
+        assert min(along, distal) >= inset_m - 1e-9, contact
+        assert contact.links == (contact.link,)
+
+
 def kept_joints(phalanges, contacts, reduction, num_links):
     """The kept joint equations (1-based): every joint for a contact on every link; else 'contact'
     keeps the contact links' joints, 'elastic' the first joint of each phalanx with a contact, and

@@ -9,7 +9,7 @@ from collections import Counter
 import numpy as np
 import pytest
 import yaml
-from conftest import capsule_gaps, free_closing_q, reference_pose
+from conftest import assert_contacts_inside_links, capsule_gaps, free_closing_q, reference_pose
 from drake_hand.optimization.design import PRESSED_N, reachability
 
 from drake_hand.article import (
@@ -262,14 +262,7 @@ def test_planned_267_placement_closes_to_267(article_finger, calibration):
     equilibrium = solve_equilibrium(article_finger, [cylinder], 5.0)
     forces = equilibrium.forces_by_link()
     assert tuple(forces) == (2, 6, 7) and min(forces.values()) > 0
-    origins, axes = reference_pose(equilibrium.q_rad, article_finger.link_lengths_m)
-    for contact in equilibrium.contacts:
-        j = contact.link - 1
-        along = float((np.asarray(contact.point_m) - origins[j]) @ axes[j])
-        distal = np.inf if contact.link == article_finger.num_links else article_finger.link_lengths_m[j] - along
-        # 1e-9 m: the planner's constraint tolerance on its inner bound.
-        assert min(along, distal) >= JOINT_ZONE_m - 1e-9, contact
-        assert contact.links == (contact.link,)
+    assert_contacts_inside_links(article_finger, equilibrium, JOINT_ZONE_m)
     simulated = simulate([cylinder], 5.0, model=MODEL, mu=0.0, max_time_s=3.0)
     if simulated.settled:
         assert simulated.contact_links == (2, 6, 7)

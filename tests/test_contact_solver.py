@@ -119,6 +119,7 @@ def test_hand_holds_a_free_mesh_object():
     planner found (`hand plan --object bottle`: x 25, y 15 mm, gap 4.2 mm, yaw 0.2 rad, the thumb at 4 x 10 N):
     held, its weight balanced by the contact forces recomputed here from the reported contacts."""
     from drake_hand.optimization.envelope import EnvelopeObject, PoseVariables, placement, tensions
+
     from drake_hand.physics.model.hand import GLASS_GRAVITY_P_m_per_s2, load_hand
     from drake_hand.physics.quasistatic.hand import HandGraspSolver
 

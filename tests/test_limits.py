@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from conftest import reference_pose
+from conftest import assert_contacts_inside_links, reference_pose
 
 from drake_hand.physics.geometry.contact import (
     Contact,
@@ -255,15 +255,8 @@ def test_a_planned_267_keeps_its_contacts_inside_their_links(article_finger):
     assert plan.achievable and plan.placement.contacts == (2, 6, 7) and plan.placement.margin_N > 0
     cylinder = Cylinder(0.06, plan.placement.center_m)
     result = solve_equilibrium(finger, [cylinder], TENDON_N)
-    origins, axes = reference_pose(result.q_rad, finger.link_lengths_m)
     assert sorted(c.link for c in result.contacts) == [2, 6, 7]
-    for contact in result.contacts:
-        j = contact.link - 1
-        along = float((np.asarray(contact.point_m) - origins[j]) @ axes[j])
-        distal_end = np.inf if contact.link == finger.num_links else finger.link_lengths_m[j] - along
-        # 1e-9 m: the solver's constraint tolerance on the program's inner bound.
-        assert min(along, distal_end) >= JOINT_ZONE_m - 1e-9, contact
-        assert contact.links == (contact.link,)
+    assert_contacts_inside_links(finger, result, JOINT_ZONE_m)
 
 
 def test_equilibrium_json_lists_the_joints_at_a_limit_and_the_joint_contacts(capsys, soft_dip, joint_placement):
