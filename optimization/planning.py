@@ -261,7 +261,8 @@ def plan_placement(finger: Finger, diameter_m: float | None, target, tendon_N: f
         diameter_m = 2.0 * half_height_m(placement_shape(object_text))   # its extent along y
         if finger.model is None:
             raise InputError("the contact solver needs a finger loaded from its SDF (finger.model)")
-    with_friction = {"friction": friction, "mu": float(mu), "eta_m": float(eta_m), "object_text": object_text}
+    friction_record = {"friction": friction, "mu": float(mu), "eta_m": float(eta_m)}
+    closing = {**friction_record, "object_text": object_text}   # every closing's options
     if diameter_m is None or not np.isfinite(diameter_m) or not 0 < diameter_m <= MAX_DIAMETER_m:
         what = "cylinder diameter" if object_text is None else "the object's extent along y"
         raise InputError(f"{what} must be in (0, {MAX_DIAMETER_m}] m (60 mm is 0.06), got {diameter_m}")
@@ -278,7 +279,7 @@ def plan_placement(finger: Finger, diameter_m: float | None, target, tendon_N: f
                    unit="row", enabled=progress):
         for x in np.linspace(x_lo, x_hi, seed_grid[0]):
             solves += 1
-            placement = _closing(finger, diameter_m, (x, y), tendon_N, **with_friction)
+            placement = _closing(finger, diameter_m, (x, y), tendon_N, **closing)
             if placement is not None:
                 seeds.append(placement)
 
@@ -297,7 +298,7 @@ def plan_placement(finger: Finger, diameter_m: float | None, target, tendon_N: f
             best_verified, best_target = reaching[0], goal
         for start in (reaching or closest)[:programs_per_target]:
             if circle_m is None:
-                verified, closings = _search(finger, diameter_m, goal, tendon_N, box, start, with_friction)
+                verified, closings = _search(finger, diameter_m, goal, tendon_N, box, start, closing)
                 solves += closings
             else:
                 center = _planned_center(finger, circle_m, goal, tendon_N, box, start)
@@ -305,24 +306,23 @@ def plan_placement(finger: Finger, diameter_m: float | None, target, tendon_N: f
                 if center is None:
                     continue
                 solves += 1
-                verified = _closing(finger, diameter_m, center, tendon_N, **with_friction)
+                verified = _closing(finger, diameter_m, center, tendon_N, **closing)
             if verified is not None and verified.presses(goal) and (
                     best_verified is None or verified.margin_N > best_verified.margin_N):
                 best_verified, best_target = verified, goal
     achievable = best_verified is not None
     minimum = None
     if achievable and find_min_tendon:
-        minimum, extra = _min_tendon(finger, diameter_m, best_verified, tendon_N, with_friction)
+        minimum, extra = _min_tendon(finger, diameter_m, best_verified, tendon_N, closing)
         solves += extra
     wanted = "any three-contact set" if target == "best" else str(list(targets[0]))
     touched = str(list(best_any.contacts)) if best_any else "nothing"
     message = "" if achievable else (
         f"not achievable: no placement in the box makes the closing finger reach {wanted}; "
         f"the best found touches {touched}")
-    plain = {key: value for key, value in with_friction.items() if key != "object_text"}
     return PlanResult(float(diameter_m), float(tendon_N), best_target, achievable, best_verified,
                       best_verified or best_any, minimum, solves, programs, time.perf_counter() - started, message,
-                      friction=None if friction == "fixed" and mu == 0 else plain, object_text=object_text)
+                      friction=None if friction == "fixed" and mu == 0 else friction_record, object_text=object_text)
 
 
 def _planned_center(finger: Finger, circle_m: float, goal, tendon_N: float, box, start: Placement):
@@ -336,7 +336,7 @@ def _planned_center(finger: Finger, circle_m: float, goal, tendon_N: float, box,
 
 
 def _search(finger: Finger, diameter_m: float, goal, tendon_N: float, box, start: Placement,
-            with_friction: dict) -> tuple[Placement | None, int]:
+            closing: dict) -> tuple[Placement | None, int]:
     """Nelder-Mead from ``start`` on the verified closing (the module's cost); the best placement reaching
     ``goal`` it met (None if none), and the closings it took."""
     (x_lo, x_hi), (y_lo, y_hi) = box
@@ -345,7 +345,7 @@ def _search(finger: Finger, diameter_m: float, goal, tendon_N: float, box, start
     def cost(center) -> float:
         if not (x_lo <= center[0] <= x_hi and y_lo <= center[1] <= y_hi):
             return float(len(goal) + finger.num_links)   # outside the box: worse than any placement in it
-        placement = _closing(finger, diameter_m, center, tendon_N, **with_friction)
+        placement = _closing(finger, diameter_m, center, tendon_N, **closing)
         if placement is None:
             return float(len(goal) + finger.num_links)
         if placement.presses(goal):
@@ -365,14 +365,14 @@ def _score(placement: Placement, goal) -> tuple:
     return (len(set(placement.contacts) & set(goal)), placement.margin_N)
 
 
-def _min_tendon(finger: Finger, diameter: float, placement: Placement, tendon: float, with_friction: dict,
+def _min_tendon(finger: Finger, diameter: float, placement: Placement, tendon: float, closing: dict,
                 tolerance: float = 0.05):
     """Smallest T (bisection) at which the closing still reaches the planned set with every force > 0."""
     low, high, solves = 0.0, tendon, 0
     while high - low > tolerance:
         middle = 0.5 * (low + high)
         solves += 1
-        reached = _closing(finger, diameter, placement.center_m, middle, **with_friction)
+        reached = _closing(finger, diameter, placement.center_m, middle, **closing)
         if reached is not None and reached.presses(placement.contacts):
             high = middle
         else:
